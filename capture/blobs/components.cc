@@ -31,20 +31,8 @@ bool ComponentBuilder::GrowRuns() {
 
 int ComponentBuilder::Merge(int a, int b) {
   if (b < a) std::swap(a, b);
-  Component& keep = comps_[a];
-  Component& gone = comps_[b];
-  keep.w += gone.w;
-  keep.wx += gone.wx;
-  keep.wy += gone.wy;
-  keep.wxx += gone.wxx;
-  keep.wyy += gone.wyy;
-  keep.wxy += gone.wxy;
-  keep.count += gone.count;
-  keep.peak = std::max(keep.peak, gone.peak);
-  keep.x_min = std::min(keep.x_min, gone.x_min);
-  keep.x_max = std::max(keep.x_max, gone.x_max);
-  keep.y_min = std::min(keep.y_min, gone.y_min);
-  keep.y_max = std::max(keep.y_max, gone.y_max);
+  Chain& keep = comps_[a];
+  Chain& gone = comps_[b];
   keep.masked = keep.masked || gone.masked;
   runs_[keep.last_run].next = gone.first_run;
   keep.last_run = gone.last_run;
@@ -55,6 +43,52 @@ int ComponentBuilder::Merge(int a, int b) {
   for (int i = 0; i < cur_count_; ++i)
     if (cur_[i].comp == b) cur_[i].comp = a;
   return a;
+}
+
+void ComponentBuilder::Finish() {
+  finished_.resize(comps_.size());
+  for (size_t i = 0; i < comps_.size(); ++i) {
+    const Chain& chain = comps_[i];
+    Component& c = finished_[i];
+    c = Component{};
+    c.first_run = chain.first_run;
+    c.last_run = chain.last_run;
+    c.masked = chain.masked;
+    c.alive = chain.alive;
+    if (!chain.alive) continue;
+    uint64_t w = 0, wx = 0, wy = 0, wxx = 0, wyy = 0, wxy = 0;
+    int count = 0, peak = 0, x_min = INT_MAX, x_max = INT_MIN, y_min = INT_MAX, y_max = INT_MIN;
+    for (int r = chain.first_run; r >= 0; r = runs_[r].next) {
+      const ChainedRun& run = runs_[r];
+      const RunSums& s = run.sums;
+      const uint64_t ox = static_cast<uint64_t>(run.x0), oy = static_cast<uint64_t>(run.y);
+      const uint64_t run_wx = s.wdx + ox * s.w;  // Σ w x
+      w += s.w;
+      wx += run_wx;
+      wy += oy * s.w;
+      wxx += s.wdx2 + ox * (2 * s.wdx + ox * s.w);  // Σ w x²
+      wyy += oy * oy * s.w;
+      wxy += oy * run_wx;
+      count += run.x1 - run.x0;
+      peak = std::max(peak, s.peak);
+      x_min = std::min(x_min, run.x0);
+      x_max = std::max(x_max, run.x1 - 1);
+      y_min = std::min(y_min, run.y);
+      y_max = std::max(y_max, run.y);
+    }
+    c.w = w;
+    c.wx = wx;
+    c.wy = wy;
+    c.wxx = wxx;
+    c.wyy = wyy;
+    c.wxy = wxy;
+    c.count = count;
+    c.peak = peak;
+    c.x_min = x_min;
+    c.x_max = x_max;
+    c.y_min = y_min;
+    c.y_max = y_max;
+  }
 }
 
 }  // namespace glint::blobs

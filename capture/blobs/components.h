@@ -1,14 +1,17 @@
 #pragma once
 // Connected components of bright runs in one raster-order pass, without a label image and without a
 // union-find over runs: each run is matched against the runs of the row above by a merge walk (both
-// rows are sorted by x), joins the component of the first run it touches (8-connected) and adds its
-// weight sums to that component's accumulator at once. Only two rows of runs are kept for matching.
-// When a run touches two components they are merged on the spot: the one created later is folded
-// into the earlier one and the few labels of the two kept rows that name it are rewritten, so every
-// label in those rows is always a live component. This is the classic two-row run-length labelling
-// (Rosenfeld & Pfaltz, "Sequential operations in digital picture processing", J. ACM 13(4), 1966,
-// applied to runs), with the moments of each component accumulated as in Hu, "Visual pattern
-// recognition by moment invariants", IRE Trans. Inf. Theory 8(2), 1962.
+// rows are sorted by x) and joins the component of the first run it touches (8-connected). Only two
+// rows of runs are kept for matching. When a run touches two components they are merged on the
+// spot: the one created later is folded into the earlier one and the few labels of the two kept
+// rows that name it are rewritten, so every label in those rows is always a live component. This is
+// the classic two-row run-length labelling (Rosenfeld & Pfaltz, "Sequential operations in digital
+// picture processing", J. ACM 13(4), 1966, applied to runs).
+//
+// Adding a run only labels it and chains it to its component; the moments of each component (Hu,
+// "Visual pattern recognition by moment invariants", IRE Trans. Inf. Theory 8(2), 1962) are summed
+// once at the end, along its chain of runs, in registers (Finish). Summing them into the component
+// at every run cost about as much as the labelling itself.
 //
 // Components are numbered by their first run (top to bottom, left to right); merging keeps the
 // smaller number, so the order of the output does not depend on the shape. The weight sums are exact
@@ -22,8 +25,8 @@
 
 namespace glint::blobs {
 
-// The accumulated weight sums of one component, in pixel coordinates. Integers, added modulo 2^64
-// (every term is non-negative): exact while the true sums stay below 2^64, which
+// The weight sums of one component, in pixel coordinates, valid after Finish(). Integers, added
+// modulo 2^64 (every term is non-negative): exact while the true sums stay below 2^64, which
 // MomentsMayOverflow() tells (at 2^63, with room to spare).
 struct Component {
   uint64_t w = 0, wx = 0, wy = 0, wxx = 0, wyy = 0, wxy = 0;
@@ -44,9 +47,11 @@ inline bool MomentsMayOverflow(const Component& c, int max_weight) {
   return static_cast<double>(c.count) * max_weight * extent * extent >= 0x1p63;
 }
 
-// Pixels [x0, x1) of row y; `next` is the next run of the same component (-1 at the end).
+// Pixels [x0, x1) of row y with their sums; `next` is the next run of the same component (-1 at
+// the end).
 struct ChainedRun {
   int y = 0, x0 = 0, x1 = 0, next = -1;
+  RunSums sums;
 };
 
 class ComponentBuilder {
@@ -77,43 +82,32 @@ class ComponentBuilder {
       else if (c != label) label = Merge(label, c);
     }
     const int r = num_runs_++;
-    ChainedRun* runs = runs_.data();
-    runs[r] = {y, x0, x1, -1};
-    Component* comp;
+    ChainedRun& run = runs_[r];
+    run.y = y;
+    run.x0 = x0;
+    run.x1 = x1;
+    run.next = -1;
+    run.sums = s;
     if (label < 0) {
       label = static_cast<int>(comps_.size());
-      comps_.emplace_back();
-      comp = &comps_.back();
-      comp->x_min = x0;
-      comp->x_max = x1 - 1;
-      comp->y_min = y;
-      comp->first_run = r;
+      comps_.push_back({r, r, masked, true});
     } else {
-      comp = &comps_[label];
-      runs[comp->last_run].next = r;
+      Chain& chain = comps_[label];
+      runs_[chain.last_run].next = r;
+      chain.last_run = r;
+      chain.masked = chain.masked || masked;
     }
-    comp->last_run = r;
-    const uint64_t ox = static_cast<uint64_t>(x0), oy = static_cast<uint64_t>(y);
-    const uint64_t wx = s.wdx + ox * s.w;  // Σ w x
-    comp->w += s.w;
-    comp->wx += wx;
-    comp->wy += oy * s.w;
-    comp->wxx += s.wdx2 + ox * (2 * s.wdx + ox * s.w);  // Σ w x²
-    comp->wyy += oy * oy * s.w;
-    comp->wxy += oy * wx;
-    comp->count += x1 - x0;
-    comp->peak = s.peak > comp->peak ? s.peak : comp->peak;
-    comp->x_min = x0 < comp->x_min ? x0 : comp->x_min;
-    comp->x_max = x1 - 1 > comp->x_max ? x1 - 1 : comp->x_max;
-    comp->y_max = y;
-    comp->masked = comp->masked || masked;
     cur[n] = {x0, x1, label};
     cur_count_ = n + 1;
     return true;
   }
 
+  // Sums the moments, pixel count, peak and bounding box of every live component along its chain.
+  // Call once after the last Add; components() is valid after it.
+  void Finish();
+
   // The components in the order of their first run; merged ones have alive == false.
-  const std::vector<Component>& components() const { return comps_; }
+  const std::vector<Component>& components() const { return finished_; }
   // The runs; only the first num_runs() entries are valid.
   const std::vector<ChainedRun>& runs() const { return runs_; }
   int num_runs() const { return num_runs_; }
@@ -141,7 +135,13 @@ class ComponentBuilder {
   // Folds the later of components a and b into the earlier one; returns the survivor.
   int Merge(int a, int b);
 
-  std::vector<Component> comps_;
+  struct Chain {  // a component while runs are added
+    int first_run, last_run;
+    bool masked, alive;
+  };
+
+  std::vector<Chain> comps_;
+  std::vector<Component> finished_;
   std::vector<ChainedRun> runs_;  // capacity run_capacity_, num_runs_ used
   std::vector<RowRun> rows_[2];   // the two kept rows; each holds a row's runs and a sentinel
   RowRun* prev_ = nullptr;        // runs of the row above, ended by a sentinel

@@ -82,6 +82,7 @@ void Build(const std::vector<uint8_t>& image, int width, int height, int thresho
       return true;
     });
   }
+  builder->Finish();
 }
 
 void ExpectSameComponents(const std::vector<uint8_t>& image, int width, int height, int threshold, bool cut) {
