@@ -1,13 +1,18 @@
 // glint bench live: the whole live pipeline (live/live_pipeline.h) at camera rate on this machine. A
 // 4-camera 1280x1024 ring films real human motion (CMU 85_02 from the shared data, else the built-in
-// walker), rendered once into memory; the frames are replayed from memory at 120 fps with real-time
+// walker), rendered once into memory (compactly: live/compact_frames.h); the frames are replayed from memory at 120 fps with real-time
 // pacing (every camera due at the same instants, as a triggered rig) through detection, grouping,
 // reconstruction, tracking, causal gap filling and a UDP stream to localhost. Reported: frames
 // processed and dropped, latency median / p99 per stage and end to end; target no drops and an
 // end-to-end p99 under 5 ms. Baseline in the same run: the same frames processed one instant at a
 // time on one thread (4 detections, reconstruction, filling), the latency floor without a pipeline.
-// --priority N runs the pipeline's threads (and the baseline's) under SCHED_FIFO, which keeps other
-// processes on the host out of the latency tail.
+// The pipeline's threads (and the baseline's) run under SCHED_FIFO at live::kDefaultRealtimePriority
+// as `glint live` does, which keeps other processes on the host out of the latency tail; --priority 0
+// measures normal scheduling. The rendered 2.5 s are replayed --loops times (10 s by default), so that
+// the p99 rests on 12 instants, not 3, without holding more frames in memory.
+// The machine's own stalls are measured in the same run (live/stall_watch.h): an idle thread pinned
+// to each CPU wakes every millisecond, and every instant over the 5 ms target is checked against the
+// stalls they saw.
 // Also: the sustained rate when the replay runs as fast as possible without dropping.
 //
 // Second part: the same pipeline fed over the real GigE Vision protocol by 3 of Aravis's fake cameras
@@ -15,8 +20,10 @@
 // 640x480 at 100 fps, free running on their own clocks (timestamp grouping), serving a 3-camera
 // rendering of the same motion (looped); AravisSource receives them.
 
+
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstring>
 #include <cstdio>
 #include <cstdlib>
@@ -42,6 +49,7 @@
 #include "live/live_reconstruction.h"
 #include "live/memory_source.h"
 #include "live/stream.h"
+#include "live/stall_watch.h"
 #include "live/thread_priority.h"
 
 namespace glint::apps {
@@ -50,16 +58,22 @@ namespace {
 struct BenchLiveArgs {
   bool json = false;
   std::string data;
-  double duration = 2.5;  // s of motion (4 x 1.3 MB per instant stay in memory)
+  double duration = 2.5;  // s of motion rendered (held compactly in memory)
   double rate = 120.0;
   bool skip_fast = false;
-  int priority = 0;  // SCHED_FIFO priority of the pipeline's threads; 0: normal scheduling
+  int priority = live::kDefaultRealtimePriority;  // SCHED_FIFO priority of the pipeline's threads; 0: normal
+  int loops = 4;  // replays of the rendered motion in a row
   bool skip_aravis = false;
 };
 
-using CameraFrames = std::vector<std::shared_ptr<const std::vector<Frame>>>;
+using CameraFrames = std::vector<std::shared_ptr<const live::CompactFrames>>;
 
-// Renders `scene` with `rig` into memory: frames[c][k], device timestamps on the cameras' clocks.
+// Pixels below this are replaced by the dark level in memory: far below any detection threshold in
+// use (48 by default), so detection sees exactly the rendered frames (live/compact_frames.h).
+constexpr uint8_t kKeepAbove = 16;
+
+// Renders `scene` with `rig` into memory, compactly: frames[c]->frames[k], device timestamps on the
+// cameras' clocks.
 CameraFrames RenderToMemory(const Rig& rig, const synthetic::Scene& scene, double rate, double duration) {
   synthetic::SequenceOptions seq;
   seq.rate_hz = rate;
@@ -67,22 +81,33 @@ CameraFrames RenderToMemory(const Rig& rig, const synthetic::Scene& scene, doubl
   synthetic::RenderNoiseOptions noise;
   noise.seed = 85;
   const int n = synthetic::SequenceFrameCount(seq, scene.trajectories);
-  std::vector<std::vector<Frame>> frames(rig.NumCameras(), std::vector<Frame>(n));
-  synthetic::RenderSequence(seq, synthetic::TruthForScene(scene, rate), noise, rig, scene.trajectories,
+  const synthetic::RenderTruthOptions truth = synthetic::TruthForScene(scene, rate);
+  std::vector<live::CompactFrames> frames(rig.NumCameras());
+  for (int c = 0; c < rig.NumCameras(); ++c) {
+    frames[c].width = rig.cameras[c].intrinsics.width;
+    frames[c].height = rig.cameras[c].intrinsics.height;
+    frames[c].keep_above = kKeepAbove;
+    frames[c].fill = static_cast<uint8_t>(std::lround(truth.background));
+    frames[c].frames.resize(n);
+  }
+  synthetic::RenderSequence(seq, truth, noise, rig, scene.trajectories,
                             [&](const synthetic::RenderedFrame& r) {
-                              Frame& f = frames[r.camera][r.frame];  // distinct slots: thread-safe
+                              Frame f;
                               f.camera = r.camera;
                               f.frame_id = r.frame;
                               f.device_timestamp = r.clock_time;
                               f.image = *r.image;
+                              // Distinct slots: thread-safe.
+                              frames[r.camera].frames[r.frame] = live::MakeCompactFrame(f, frames[r.camera]);
                             });
   CameraFrames out;
-  for (auto& v : frames) out.push_back(std::make_shared<const std::vector<Frame>>(std::move(v)));
+  for (auto& v : frames) out.push_back(std::make_shared<const live::CompactFrames>(std::move(v)));
   return out;
 }
 
 live::LivePipelineOptions PipelineOptions(double rate, int priority = 0) {
   live::LivePipelineOptions o;
+  GLINT_CHECK(o.detector.threshold >= kKeepAbove);  // detection sees the rendered frames exactly
   o.realtime_priority = priority;
   o.frame_rate = rate;
   // The rendered cameras expose in step and count the same frames, as a hardware-triggered rig.
@@ -103,7 +128,8 @@ live::LatencyHistogram SerialBaseline(const Rig& rig, const CameraFrames& frames
   live::LiveReconstruction stage(ro, rig);
   std::vector<BlobDetector> detectors(rig.NumCameras(), BlobDetector(po.detector));
   live::LatencyHistogram h;
-  const size_t n = frames.front()->size();
+  const size_t n = frames.front()->frames.size();
+  Frame f;
   for (size_t k = 0; k < n; ++k) {
     const double t0 = MonotonicNow();
     FrameSet set;
@@ -111,7 +137,7 @@ live::LatencyHistogram SerialBaseline(const Rig& rig, const CameraFrames& frames
     set.timestamp = static_cast<double>(k) / rate;
     set.cameras.resize(rig.NumCameras());
     for (int c = 0; c < rig.NumCameras(); ++c) {
-      const Frame& f = (*frames[c])[k];
+      live::ExpandFrame(*frames[c], k, &f);  // as the replay does
       CameraObservation& o = set.cameras[c];
       o.camera = c;
       o.frame_id = f.frame_id;
@@ -125,28 +151,17 @@ live::LatencyHistogram SerialBaseline(const Rig& rig, const CameraFrames& frames
   return h;
 }
 
-// The host's scheduling noise floor, measured while the pipeline runs: a thread that does nothing
-// but sleep until each frame instant (from `start`, `count` of them) and records how late it woke (s).
-// No pipeline can put a frame out sooner after its instant than such a thread gets the CPU.
-live::LatencyHistogram WakeUpProbe(double start, double rate, int64_t count, int priority) {
-  std::string refused;
-  if (priority > 0) live::SetCurrentThreadRealtime(priority, &refused);
-  live::LatencyHistogram h;
-  for (int64_t k = 0; k < count; ++k) {
-    const double due = start + static_cast<double>(k) / rate;
-    const double wait = due - MonotonicNow();
-    if (wait > 0.0) std::this_thread::sleep_for(std::chrono::duration<double>(wait));
-    h.Add(MonotonicNow() - due);
-  }
-  return h;
-}
+// An output frame as the sink saw it.
+struct SinkRecord {
+  double capture = 0.0;  // s, CLOCK_MONOTONIC when its images reached the host
+  double latency = 0.0;  // s, from then to the sink, after the UDP send
+  int64_t index = 0;     // the instant
+};
 
-// One replay of the frames from memory through the live pipeline.
-// `worst` (optional) receives (latency at the sink, s; set index) of every output frame; `wakeup`
-// (optional, real time only) the wake-up lateness of a trivial thread over the same instants.
+// One replay of the frames from memory through the live pipeline, `loops` times in a row.
+// `records` (optional) receives every output frame.
 live::LiveStats RunReplay(const Rig& rig, const CameraFrames& frames, double rate, bool realtime, int priority,
-                          std::vector<std::pair<double, int64_t>>* worst = nullptr,
-                          live::LatencyHistogram* wakeup = nullptr) {
+                          int loops, std::vector<SinkRecord>* records = nullptr) {
   live::LivePipelineOptions o = PipelineOptions(rate, priority);
   o.lossless = !realtime;
   std::vector<std::unique_ptr<CameraSource>> sources;
@@ -156,24 +171,19 @@ live::LiveStats RunReplay(const Rig& rig, const CameraFrames& frames, double rat
     mo.name = rig.cameras[c].name;
     mo.realtime = realtime;
     mo.start_host_time = realtime ? start : 0.0;
+    mo.loops = loops;
     sources.push_back(std::make_unique<live::MemorySource>(mo, frames[c]));
   }
   live::LivePipeline pipeline(o, rig, std::move(sources));
   // The UDP stream to a port nobody listens on: the encoding and the send are paid as live.
   std::unique_ptr<live::LiveStream> stream = live::OpenLiveStream("udp://127.0.0.1:9");
-  pipeline.AddSink([&stream, worst](const live::LiveFrame& f) {
+  pipeline.AddSink([&stream, records](const live::LiveFrame& f) {
     stream->Send(f);
-    if (worst) worst->emplace_back(MonotonicNow() - f.capture_host_time, f.frame_index);
+    if (records) records->push_back({f.capture_host_time, MonotonicNow() - f.capture_host_time, f.frame_index});
   });
   std::vector<std::string> messages;
   pipeline.SetMessageHandler([&messages](const std::string& line) { messages.push_back(line); });
-  std::thread probe;
-  if (wakeup && realtime) {
-    const int64_t count = static_cast<int64_t>(frames.front()->size());
-    probe = std::thread([=] { *wakeup = WakeUpProbe(start, rate, count, priority); });
-  }
   const live::LiveStats stats = pipeline.Run();
-  if (probe.joinable()) probe.join();
   for (const std::string& m : messages) std::fprintf(stderr, "glint bench live: %s\n", m.c_str());
   return stats;
 }
@@ -218,8 +228,10 @@ AravisRun RunAravisFakes(const synthetic::Scene& scene, double duration, int pri
   fo.height = 480;
   fo.frame_rate = rate;
   fo.fill = [&frames](int camera, int64_t frame_index, Image8* image) {
-    const auto& v = *frames[camera];
-    const Image8& src = v[static_cast<size_t>(frame_index) % v.size()].image8();
+    const live::CompactFrames& v = *frames[camera];
+    Frame f;
+    live::ExpandFrame(v, static_cast<size_t>(frame_index) % v.frames.size(), &f);
+    const Image8& src = f.image8();
     if (src.width == image->width && src.height == image->height)
       std::memcpy(image->pixels.data(), src.pixels.data(), src.pixels.size());
   };
@@ -252,6 +264,8 @@ AravisRun RunAravisFakes(const synthetic::Scene& scene, double duration, int pri
   return run;
 }
 
+constexpr double kTarget = 0.005;  // s, end-to-end p99
+
 void RunBenchLive(const BenchLiveArgs& a) {
   std::string data = a.data;
   if (data.empty()) {
@@ -279,7 +293,7 @@ void RunBenchLive(const BenchLiveArgs& a) {
   const double r0 = MonotonicNow();
   const CameraFrames frames = RenderToMemory(rig, scene, a.rate, a.duration);
   const double render_s = MonotonicNow() - r0;
-  const int64_t instants = static_cast<int64_t>(frames.front()->size());
+  const int64_t instants = static_cast<int64_t>(frames.front()->frames.size()) * a.loops;
 
   // The baseline runs under the same scheduling as the pipeline's threads.
   live::LatencyHistogram serial;
@@ -290,9 +304,26 @@ void RunBenchLive(const BenchLiveArgs& a) {
     serial = SerialBaseline(rig, frames, a.rate);
   });
   baseline.join();
+  std::vector<SinkRecord> records;
+  live::StallWatchOptions wo;
+  wo.realtime_priority = a.priority;
+  live::StallWatch watch(wo);
+  const live::LiveStats rt = RunReplay(rig, frames, a.rate, true, a.priority, a.loops, &records);
+  watch.Stop();
+  const live::LatencyHistogram wakeup = watch.Lateness();
+  // The instants over the target, and those of them during which the machine stalled a CPU; the
+  // latency of the others (the pipeline's own tail on this machine).
+  int64_t over_target = 0, over_in_stall = 0;
+  live::LatencyHistogram unstalled;
+  for (const SinkRecord& r : records) {
+    const bool stalled = watch.Overlaps(r.capture, r.capture + r.latency);
+    if (!stalled) unstalled.Add(r.latency);
+    if (r.latency < kTarget) continue;
+    ++over_target;
+    over_in_stall += stalled;
+  }
   std::vector<std::pair<double, int64_t>> worst;
-  live::LatencyHistogram wakeup;
-  const live::LiveStats rt = RunReplay(rig, frames, a.rate, true, a.priority, &worst, &wakeup);
+  for (const SinkRecord& r : records) worst.emplace_back(r.latency, r.index);
   // Steady state: latency at the sink (after the UDP send) from the first 0.5 s on, when the threads'
   // first touches of their buffers (page faults, cold caches) are behind them.
   live::LatencyHistogram steady;
@@ -301,7 +332,7 @@ void RunBenchLive(const BenchLiveArgs& a) {
   std::sort(worst.rbegin(), worst.rend());
   worst.resize(std::min<size_t>(worst.size(), 5));
   live::LiveStats fast;
-  if (!a.skip_fast) fast = RunReplay(rig, frames, a.rate, false, a.priority);
+  if (!a.skip_fast) fast = RunReplay(rig, frames, a.rate, false, a.priority, 1);
   const double fast_fps = a.skip_fast || fast.elapsed <= 0.0 ? 0.0 : static_cast<double>(fast.frames_output) / fast.elapsed;
 
   const AravisRun aravis = a.skip_aravis ? AravisRun{false, "--no-aravis", {}, 0}
@@ -311,7 +342,7 @@ void RunBenchLive(const BenchLiveArgs& a) {
   for (const auto& c : rt.cameras) detection.Merge(c.detection);
   const int64_t drops = Drops(rt);
   const double p99 = rt.end_to_end.Quantile(0.99);
-  const bool pass = drops == 0 && rt.frames_output == instants && p99 < 0.005;
+  const bool pass = drops == 0 && rt.frames_output == instants && p99 < kTarget;
   const double ratio = serial.Quantile(0.5) > 0.0 ? rt.end_to_end.Quantile(0.5) / serial.Quantile(0.5) : 0.0;
 
   if (a.json) {
@@ -322,6 +353,7 @@ void RunBenchLive(const BenchLiveArgs& a) {
     j["height"] = 1024;
     j["rate_hz"] = a.rate;
     j["instants"] = instants;
+    j["loops"] = a.loops;
     j["realtime_priority"] = a.priority;
     j["render_seconds"] = render_s;
     j["realtime"] = {{"frames_output", rt.frames_output},
@@ -344,6 +376,10 @@ void RunBenchLive(const BenchLiveArgs& a) {
     j["realtime"]["worst_instants"] = w;
     j["realtime"]["steady_state_after_0.5s_at_sink"] = Ms(steady);
     j["realtime"]["idle_thread_wakeup_lateness"] = Ms(wakeup);
+    j["realtime"]["machine_stalls_over_2ms"] = watch.Stalls().size();
+    j["realtime"]["instants_over_5ms"] = over_target;
+    j["realtime"]["instants_over_5ms_during_a_machine_stall"] = over_in_stall;
+    j["realtime"]["instants_outside_machine_stalls"] = Ms(unstalled);
     if (aravis.ran) {
       j["aravis_fake_cameras"] = {{"run", true},
                                   {"cameras", 3},
@@ -360,8 +396,10 @@ void RunBenchLive(const BenchLiveArgs& a) {
     std::cout << j.dump(2) << "\n";
     return;
   }
-  std::printf("glint bench live: %s, 4 cameras 1280x1024 at %.0f Hz, %lld instants (rendered in %.1f s)\n",
-              scene_name.c_str(), a.rate, static_cast<long long>(instants), render_s);
+  std::printf("glint bench live: %s, 4 cameras 1280x1024 at %.0f Hz, %lld instants (%lld rendered in %.1f s, "
+              "replayed %d times)\n",
+              scene_name.c_str(), a.rate, static_cast<long long>(instants),
+              static_cast<long long>(frames.front()->frames.size()), render_s, a.loops);
   std::printf("real-time replay from memory (frame-id grouping, %s filling, UDP stream to localhost, %s):\n",
               predict::FindMethod(predict::kBestCausal)->name,
               a.priority > 0 ? ("SCHED_FIFO " + std::to_string(a.priority)).c_str() : "normal scheduling");
@@ -370,9 +408,14 @@ void RunBenchLive(const BenchLiveArgs& a) {
   for (const auto& [latency, index] : worst) std::printf(" %lld: %.2f", static_cast<long long>(index), 1e3 * latency);
   std::printf("\n  steady state (from 0.5 s on, at the sink after the UDP send): median %.3f ms, p99 %.3f ms\n",
               1e3 * steady.Quantile(0.5), 1e3 * steady.Quantile(0.99));
-  std::printf("  noise floor, a thread that only wakes at every instant (same run): late by median %.3f ms, p99 "
-              "%.3f ms, max %.3f ms\n",
-              1e3 * wakeup.Quantile(0.5), 1e3 * wakeup.Quantile(0.99), 1e3 * wakeup.max());
+  std::printf("  noise floor, an idle thread on each CPU waking every 1 ms (same run, same scheduling): late by median "
+              "%.3f ms, p99 %.3f ms, max %.3f ms; %zu stalls of 2 ms or more\n",
+              1e3 * wakeup.Quantile(0.5), 1e3 * wakeup.Quantile(0.99), 1e3 * wakeup.max(), watch.Stalls().size());
+  std::printf("  instants over 5 ms: %lld, of which %lld overlap such a stall (the machine held a CPU); the %lld "
+              "instants outside stalls: median %.3f ms, p99 %.3f ms, max %.3f ms\n",
+              static_cast<long long>(over_target), static_cast<long long>(over_in_stall),
+              static_cast<long long>(unstalled.count()), 1e3 * unstalled.Quantile(0.5), 1e3 * unstalled.Quantile(0.99),
+              1e3 * unstalled.max());
   std::printf("  baseline, one instant at a time on one thread: median %.3f ms, p99 %.3f ms; live median / baseline "
               "median = %.2f\n",
               1e3 * serial.Quantile(0.5), 1e3 * serial.Quantile(0.99), ratio);
@@ -398,13 +441,16 @@ void AddBenchLiveCommand(CLI::App& bench) {
   CLI::App* cmd = bench.add_subcommand("live", "The live pipeline at 120 fps on 4 x 1280x1024 cameras: drops, latency");
   cmd->add_flag("--json", args->json, "Machine-readable output");
   cmd->add_option("--data", args->data, "Shared data folder (default: $GLINT_DATA, else ../shared/data)");
-  cmd->add_option("--duration", args->duration, "Seconds of motion to replay (1.3 MB per camera frame in memory)")
+  cmd->add_option("--duration", args->duration, "Seconds of motion to render and replay")
       ->capture_default_str();
   cmd->add_option("--rate", args->rate, "Camera frame rate, Hz")->capture_default_str();
   cmd->add_flag("--no-fast", args->skip_fast, "Skip the as-fast-as-possible run");
   cmd->add_flag("--no-aravis", args->skip_aravis, "Skip the run over Aravis's fake GigE cameras");
   cmd->add_option("--priority", args->priority,
-                  "Run the pipeline's threads under SCHED_FIFO at this priority (1..99; needs the privilege)")
+                  "SCHED_FIFO priority of the pipeline's threads (1..99; needs the privilege); 0: normal scheduling")
+      ->capture_default_str();
+  cmd->add_option("--loops", args->loops, "Replays of the rendered motion in a row (frames stay in memory once)")
+      ->check(CLI::Range(1, 1000))
       ->capture_default_str();
   cmd->callback([args] { RunBenchLive(*args); });
 }

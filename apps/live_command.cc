@@ -19,6 +19,7 @@
 #include "core/rig.h"
 #include "core/trc.h"
 #include "live/live_pipeline.h"
+#include "live/thread_priority.h"
 #include "live/stream.h"
 #include "predict/method.h"
 #include "reconstruct/rigid_body.h"
@@ -40,7 +41,7 @@ struct LiveArgs {
   double rate = 0.0;
   int threshold = BlobDetectorOptions().threshold;
   bool quiet = false;
-  int priority = 0;
+  int priority = -1;  // -1: live::kDefaultRealtimePriority unless the replay is lossless
 };
 
 std::atomic<bool> g_stop{false};
@@ -116,7 +117,7 @@ void RunLive(const LiveArgs& a) {
   o.max_frames = a.frames;
   o.record_folder = a.record;
   o.detector.threshold = a.threshold;
-  o.realtime_priority = a.priority;
+  o.realtime_priority = a.priority >= 0 ? a.priority : o.lossless ? 0 : live::kDefaultRealtimePriority;
 
   live::LivePipeline pipeline(o, rig, std::move(sources));
   for (auto& s : streams) {
@@ -181,7 +182,9 @@ void AddLiveCommand(CLI::App& app) {
   cmd->add_option("--rate", args->rate, "Frame rate in Hz (default: the sources' frame_rate, else 120)");
   cmd->add_option("--threshold", args->threshold, "Blob detection threshold (pixel value)")->capture_default_str();
   cmd->add_option("--priority", args->priority,
-                  "Run the pipeline's threads under SCHED_FIFO at this priority (1..99; needs the privilege)");
+                  "SCHED_FIFO priority of the pipeline's threads (1..99, needs the privilege; refused: normal "
+                  "scheduling, said in one line); 0: normal scheduling. Default " +
+                      std::to_string(live::kDefaultRealtimePriority) + ", 0 for a lossless replay");
   cmd->add_flag("-q,--quiet", args->quiet, "No status line on stderr");
   cmd->footer(
       "Once a second stderr shows per camera fps, drops and blobs per frame, the markers, and the end-to-end\n"

@@ -10,6 +10,13 @@ namespace glint::live {
 MemorySource::MemorySource(const MemorySourceOptions& options, std::shared_ptr<const std::vector<Frame>> frames)
     : options_(options), frames_(std::move(frames)) {
   GLINT_CHECK(frames_ != nullptr);
+  if (options_.loops < 1) throw Error("memory source " + options_.name + ": loops must be >= 1");
+}
+
+MemorySource::MemorySource(const MemorySourceOptions& options, std::shared_ptr<const CompactFrames> frames)
+    : options_(options), compact_(std::move(frames)) {
+  GLINT_CHECK(compact_ != nullptr);
+  if (options_.loops < 1) throw Error("memory source " + options_.name + ": loops must be >= 1");
 }
 
 bool MemorySource::Start() {
@@ -26,15 +33,22 @@ void MemorySource::Stop() {
 
 std::optional<Frame> MemorySource::Grab(double timeout_s) {
   if (state_ != SourceState::kStreaming) return std::nullopt;
-  if (next_ >= frames_->size()) {
+  const size_t n = Count();
+  if (next_ >= n * static_cast<size_t>(options_.loops)) {
     state_ = SourceState::kEnded;
     return std::nullopt;
   }
-  const Frame& src = (*frames_)[next_];
+  const size_t loop = next_ / n;
+  const size_t k = next_ % n;
+  // Each further loop starts one frame period after the last frame of the previous one.
+  const double first = DeviceTimestamp(0);
+  const double period = n > 1 ? (DeviceTimestamp(n - 1) - first) / static_cast<double>(n - 1) : 0.0;
+  const double loop_shift = static_cast<double>(loop) * period * static_cast<double>(n);
+  const double device_timestamp = DeviceTimestamp(k) + loop_shift;
   double due = 0.0;
   if (options_.realtime) {
     if (start_ <= 0.0) start_ = MonotonicNow();
-    due = start_ + (src.device_timestamp - frames_->front().device_timestamp);
+    due = start_ + (device_timestamp - first);
     const double wait = due - MonotonicNow();
     if (wait > timeout_s) {
       std::this_thread::sleep_for(std::chrono::duration<double>(std::max(0.0, timeout_s)));
@@ -47,12 +61,18 @@ std::optional<Frame> MemorySource::Grab(double timeout_s) {
   // from the latency figures), or now when not paced; the copy below counts as the pipeline's time.
   const double now = MonotonicNow();
   std::optional<Frame> out(std::in_place);
-  out->camera = src.camera;
-  out->frame_id = src.frame_id;
-  out->device_timestamp = src.device_timestamp;
-  out->bit_depth = src.bit_depth;
-  if (src.Is16Bit()) out->image.emplace<Image16>(src.image16());
-  else out->image.emplace<Image8>(src.image8());
+  if (frames_) {
+    const Frame& src = (*frames_)[k];
+    out->camera = src.camera;
+    out->frame_id = src.frame_id;
+    out->bit_depth = src.bit_depth;
+    if (src.Is16Bit()) out->image.emplace<Image16>(src.image16());
+    else out->image.emplace<Image8>(src.image8());
+  } else {
+    ExpandFrame(*compact_, k, &*out);
+  }
+  out->frame_id += static_cast<int64_t>(loop * n);
+  out->device_timestamp = device_timestamp;
   ++next_;
   ++stats_.frames;
   out->host_timestamp = options_.realtime ? due : now;

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "capture/camera_source.h"
+#include "live/compact_frames.h"
 
 namespace glint::live {
 
@@ -19,12 +20,18 @@ struct MemorySourceOptions {
   // Host time (CLOCK_MONOTONIC, s) at which the first frame's device timestamp is due; several
   // sources given the same start run in step, as triggered cameras do. 0: at the first Grab.
   double start_host_time = 0.0;
+  // Plays the frames this many times in a row, as one longer recording: frame ids go on counting and
+  // device timestamps go on at the recording's own frame period (the span of the frames divided by
+  // their count less one) across each seam. A long replay then needs no more memory than one pass.
+  int loops = 1;
 };
 
 class MemorySource : public CameraSource {
  public:
   // `frames` in order (device timestamps increasing when realtime).
   MemorySource(const MemorySourceOptions& options, std::shared_ptr<const std::vector<Frame>> frames);
+  // The same from frames held compactly (compact_frames.h), each expanded as it is grabbed.
+  MemorySource(const MemorySourceOptions& options, std::shared_ptr<const CompactFrames> frames);
 
   std::string Describe() const override { return "memory " + options_.name; }
   bool Start() override;
@@ -39,10 +46,16 @@ class MemorySource : public CameraSource {
 
  private:
   MemorySourceOptions options_;
-  std::shared_ptr<const std::vector<Frame>> frames_;
+  size_t Count() const { return frames_ ? frames_->size() : compact_->frames.size(); }
+  double DeviceTimestamp(size_t k) const {
+    return frames_ ? (*frames_)[k].device_timestamp : compact_->frames[k].device_timestamp;
+  }
+
+  std::shared_ptr<const std::vector<Frame>> frames_;  // one of these two is set
+  std::shared_ptr<const CompactFrames> compact_;
   SourceState state_ = SourceState::kStopped;
   CameraSourceStats stats_;
-  size_t next_ = 0;
+  size_t next_ = 0;  // frames handed over, all loops counted
   double start_ = 0.0;
   double last_lateness_ = 0.0;
 };

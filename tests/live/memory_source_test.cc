@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include "core/error.h"
+
 namespace glint::live {
 namespace {
 
@@ -57,6 +59,25 @@ TEST(MemorySource, AsFastAsGrabbedAndTimeouts) {
   EXPECT_FALSE(later.Grab(0.001).has_value());
   EXPECT_EQ(later.state(), SourceState::kStreaming);
   EXPECT_EQ(later.Stats().timeouts, 1);
+}
+
+TEST(MemorySource, LoopsGoOnCountingFramesAndTime) {
+  MemorySourceOptions o;
+  o.realtime = false;
+  o.loops = 3;
+  MemorySource source(o, Frames(4, 100.0));
+  ASSERT_TRUE(source.Start());
+  for (int k = 0; k < 12; ++k) {
+    std::optional<Frame> f = source.Grab(0.0);
+    ASSERT_TRUE(f.has_value()) << k;
+    EXPECT_EQ(f->frame_id, 100 + k);
+    EXPECT_NEAR(f->device_timestamp, 5.0 + k / 100.0, 1e-9);  // one period across each seam
+    EXPECT_EQ(f->image8().pixels[0], k % 4);
+  }
+  EXPECT_FALSE(source.Grab(0.0).has_value());
+  EXPECT_EQ(source.state(), SourceState::kEnded);
+  o.loops = 0;
+  EXPECT_THROW(MemorySource(o, Frames(4, 100.0)), Error);
 }
 
 }  // namespace

@@ -1,0 +1,43 @@
+#pragma once
+// Frames of a mostly dark recording held compactly in memory: every pixel at or above `keep_above`
+// is kept exactly, as runs of row pixels; every other pixel is replaced by one fill value. A blob
+// detector whose threshold is at least `keep_above` finds exactly the same blobs in an expanded frame
+// as in the original (no pixel below the threshold has weight), at about 1/200 of the memory for
+// marker footage. glint bench live replays 4 cameras x 1280x1024 this way: the full frames took
+// 1.9 GB, and the kernel's page sampling over that much memory showed up as stalls of the whole
+// machine in the latency tail.
+
+#include <cstdint>
+#include <vector>
+
+#include "capture/camera_source.h"
+
+namespace glint::live {
+
+struct CompactFrame {
+  struct Run {
+    int y = 0, x0 = 0;             // first pixel
+    std::vector<uint8_t> pixels;  // the run's values, left to right
+  };
+  int camera = 0;
+  int64_t frame_id = -1;
+  double device_timestamp = 0.0;
+  int bit_depth = 8;
+  std::vector<Run> runs;
+};
+
+struct CompactFrames {
+  int width = 0, height = 0;
+  uint8_t keep_above = 0;  // pixels >= keep_above are kept exactly
+  uint8_t fill = 0;        // the value of every other pixel
+  std::vector<CompactFrame> frames;
+};
+
+// `frame` (8-bit, of the size of `into`) compacted with into's keep_above, for into.frames; throws
+// glint::Error for a 16-bit frame or one of another size.
+CompactFrame MakeCompactFrame(const Frame& frame, const CompactFrames& into);
+
+// Frame k of `frames` expanded into `out` (its image replaced; metadata copied).
+void ExpandFrame(const CompactFrames& frames, size_t k, Frame* out);
+
+}  // namespace glint::live

@@ -1,0 +1,69 @@
+#include "live/stall_watch.h"
+
+#include <pthread.h>
+#include <sched.h>
+
+#include <algorithm>
+#include <chrono>
+#include <string>
+
+#include "capture/camera_source.h"
+#include "live/thread_priority.h"
+
+namespace glint::live {
+
+StallWatch::StallWatch(const StallWatchOptions& options) : options_(options) {
+  const int cpus = options_.cpus > 0 ? options_.cpus : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  for (int c = 0; c < cpus; ++c) threads_.emplace_back([this, c] { Watch(c); });
+}
+
+StallWatch::~StallWatch() { Stop(); }
+
+void StallWatch::Stop() {
+  stop_ = true;
+  for (std::thread& t : threads_)
+    if (t.joinable()) t.join();
+}
+
+void StallWatch::Watch(int cpu) {
+  std::string refused;
+  if (options_.realtime_priority > 0) SetCurrentThreadRealtime(options_.realtime_priority, &refused);
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  CPU_SET(cpu, &set);
+  pthread_setaffinity_np(pthread_self(), sizeof(set), &set);  // best effort: unpinned it still watches
+  LatencyHistogram lateness;
+  std::vector<std::pair<double, double>> stalls;
+  double due = MonotonicNow();
+  while (!stop_.load(std::memory_order_relaxed)) {
+    due += options_.period_s;
+    const double wait = due - MonotonicNow();
+    if (wait > 0.0) std::this_thread::sleep_for(std::chrono::duration<double>(wait));
+    const double now = MonotonicNow();
+    lateness.Add(now - due);
+    if (now - due >= options_.stall_s) stalls.emplace_back(due, now);
+    if (now - due > options_.period_s) due = now;  // after a stall, go on from now: no burst of catch-ups
+  }
+  std::lock_guard<std::mutex> lock(mutex_);
+  stalls_.insert(stalls_.end(), stalls.begin(), stalls.end());
+  lateness_.Merge(lateness);
+}
+
+std::vector<std::pair<double, double>> StallWatch::Stalls() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return stalls_;
+}
+
+bool StallWatch::Overlaps(double t0, double t1) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (const auto& [a, b] : stalls_)
+    if (a <= t1 && b >= t0) return true;
+  return false;
+}
+
+LatencyHistogram StallWatch::Lateness() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return lateness_;
+}
+
+}  // namespace glint::live

@@ -1,0 +1,48 @@
+#include "live/stall_watch.h"
+
+#include <chrono>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "capture/camera_source.h"
+
+namespace glint::live {
+namespace {
+
+TEST(StallWatch, RecordsEveryWakeUpAtLeastStallLateAsAStall) {
+  StallWatchOptions o;
+  o.period_s = 0.001;
+  o.stall_s = 0.0;  // every wake-up counts: the stalls are then exactly the wake-ups
+  o.cpus = 1;
+  const double t0 = MonotonicNow();
+  StallWatch watch(o);
+  std::this_thread::sleep_for(std::chrono::milliseconds(30));
+  watch.Stop();
+  const double t1 = MonotonicNow();
+  const auto stalls = watch.Stalls();
+  ASSERT_GE(stalls.size(), 5u);  // about 30 at 1 ms
+  EXPECT_EQ(static_cast<int64_t>(stalls.size()), watch.Lateness().count());
+  for (const auto& [due, woke] : stalls) {
+    EXPECT_LE(due, woke);
+    EXPECT_GE(due, t0);
+    EXPECT_LE(woke, t1);
+  }
+  EXPECT_TRUE(watch.Overlaps(t0, t1));
+  EXPECT_FALSE(watch.Overlaps(t0 - 10.0, t0 - 9.0));
+  EXPECT_FALSE(watch.Overlaps(t1 + 1.0, t1 + 2.0));
+  watch.Stop();  // idempotent
+}
+
+TEST(StallWatch, NoStallBelowTheThreshold) {
+  StallWatchOptions o;
+  o.stall_s = 10.0;  // nothing on any machine is 10 s late
+  StallWatch watch(o);
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  watch.Stop();
+  EXPECT_TRUE(watch.Stalls().empty());
+  EXPECT_GT(watch.Lateness().count(), 0);
+}
+
+}  // namespace
+}  // namespace glint::live
