@@ -116,11 +116,13 @@ struct FrameGrouper::Impl {
     if (options.inactive_after_frames <= 0.0 || !any_pushed) return true;
     return newest_key - std::max(last_key[c], first_key) <= options.inactive_after_frames;
   }
-  // Every active camera has delivered to the set; `*skipped_inactive` is set when an inactive camera is absent.
-  bool Complete(const FrameSet& set, bool* skipped_inactive) const {
+  // Every active camera has delivered to the set, or has already delivered a frame of a later instant
+  // (frames of one camera come in order: its slot here stays empty); `*skipped_inactive` is set when
+  // an inactive camera is absent.
+  bool Complete(const OpenSet& o, bool* skipped_inactive) const {
     *skipped_inactive = false;
     for (int c = 0; c < options.num_cameras; ++c) {
-      if (set.cameras[c].present) continue;
+      if (o.set.cameras[c].present || last_key[c] >= o.key + 0.5) continue;
       if (Active(c)) return false;
       *skipped_inactive = true;
     }
@@ -163,7 +165,7 @@ struct FrameGrouper::Impl {
     while (!open.empty()) {
       OpenSet& front = open.front();
       bool skipped_inactive = false;
-      const bool complete = Complete(front.set, &skipped_inactive);
+      const bool complete = Complete(front, &skipped_inactive);
       // (1e-6 frames of slack: host-clock keys are sums of rounded times.)
       if (!complete && newest_key <= front.key + options.max_delay_frames + 1e-6) break;
       stats.inactive_sets += complete && skipped_inactive ? 1 : 0;

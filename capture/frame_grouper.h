@@ -15,8 +15,9 @@
 //    reference camera's first frame carry host-clock estimates instead. (Cameras whose transport
 //    latency differs by a constant are biased by that constant; it must stay well below half a period.)
 //
-// A set is emitted when every active camera has delivered, or when frames `max_delay_frames` periods
-// newer have arrived from any camera; cameras absent from an emitted set are counted as missing, and
+// A set is emitted when every active camera has delivered to it or has moved on (delivered a frame of
+// a later instant: its frame of this one is lost), or when frames `max_delay_frames` periods newer
+// have arrived from any camera; cameras absent from an emitted set are counted as missing, and
 // frames that arrive for a set already emitted are counted as late and discarded. Sets come out in
 // time order with consecutive indices (a gap in the indices means no camera saw that instant).
 //

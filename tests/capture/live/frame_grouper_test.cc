@@ -282,6 +282,37 @@ TEST(FrameGrouper, InfersASilentCameraAsInactiveAndItRejoins) {
   EXPECT_TRUE(grouper.IsActive(2));
 }
 
+// A frame lost by one camera: its set goes out as soon as that camera delivers its next frame (it
+// cannot fill the slot any more), not max_delay_frames periods later. By frame id and by timestamp.
+TEST(FrameGrouper, ASetDoesNotWaitForAFrameItsCameraHasMovedPast) {
+  for (const auto mode : {FrameGrouperOptions::Mode::kFrameId, FrameGrouperOptions::Mode::kTimestamp}) {
+    FrameGrouperOptions o;
+    o.mode = mode;
+    o.num_cameras = 2;
+    o.frame_rate = 100.0;
+    o.max_delay_frames = 3.0;
+    FrameGrouper grouper(o);
+    const auto push = [&](int c, int64_t k) {
+      const double t = 50.0 + k / 100.0;
+      grouper.Push(c, k, t, t + 0.001 * (c + 1), OneBlob(static_cast<double>(k)));
+      return grouper.Pop();
+    };
+    for (int64_t k = 0; k < 5; ++k) {
+      EXPECT_TRUE(push(0, k).empty());
+      EXPECT_EQ(push(1, k).size(), 1u);
+    }
+    EXPECT_TRUE(push(0, 5).empty());  // camera 1 loses frame 5
+    EXPECT_TRUE(push(0, 6).empty());
+    const std::vector<FrameSet> out = push(1, 6);  // camera 1 is past 5: set 5 (partial) and set 6 go
+    ASSERT_EQ(out.size(), 2u) << static_cast<int>(mode);
+    EXPECT_EQ(out[0].index, 5);
+    EXPECT_EQ(out[0].NumPresent(), 1);
+    EXPECT_EQ(out[1].index, 6);
+    EXPECT_EQ(out[1].NumPresent(), 2);
+    EXPECT_EQ(grouper.stats().missing, 1);
+  }
+}
+
 TEST(FrameGrouper, OptionsCheck) {
   FrameGrouperOptions o;
   EXPECT_NE(o.Check().find("num_cameras"), std::string::npos);
