@@ -1,6 +1,7 @@
 #include "capture/blobs/blob_bench.h"
 
 #include <algorithm>
+#include <functional>
 #include <chrono>
 
 #include <opencv2/features2d.hpp>
@@ -27,6 +28,30 @@ double MedianMicros(int reps, Fn&& fn) {
   }
   std::nth_element(t.begin(), t.begin() + reps / 2, t.end());
   return t[reps / 2];
+}
+
+// The median times of several methods measured in turn, one repetition of each after the other, so
+// that the machine's own changes of speed (other tenants of the host, frequency) fall on all of them
+// alike and the ratios between them hold: measured one method after the other in blocks, the ratio
+// of the detector to the floor moved by a quarter between runs here. `before` runs, untimed, before
+// each timed call, to start every method from the same state of the caches.
+std::vector<double> InterleavedMedianMicros(int reps, const std::vector<std::function<void()>>& fns,
+                                            const std::function<void()>& before) {
+  std::vector<std::vector<double>> t(fns.size(), std::vector<double>(reps));
+  for (const auto& fn : fns) fn();
+  for (int i = 0; i < reps; ++i)
+    for (size_t m = 0; m < fns.size(); ++m) {
+      before();
+      const auto start = Clock::now();
+      fns[m]();
+      t[m][i] = std::chrono::duration<double, std::micro>(Clock::now() - start).count();
+    }
+  std::vector<double> medians;
+  for (auto& v : t) {
+    std::nth_element(v.begin(), v.begin() + reps / 2, v.end());
+    medians.push_back(v[reps / 2]);
+  }
+  return medians;
 }
 
 std::vector<Eigen::Vector2d> ContoursWeighted(const cv::Mat& image, int threshold) {
@@ -153,22 +178,28 @@ std::vector<BlobBenchRow> RunBlobBench(const BlobBenchOptions& o,
         // The frame a repetition works on: always the first (warm) or the next copy (cold).
         const auto pick = [&] { return cold ? (next = (next + 1) % copies) : 0; };
         volatile uint64_t sink = 0;
-        const double floor_us = MedianMicros(o.repetitions, [&] {
-          const Image8& f = frames[pick()];
-          sink = sink + SumPixels(f.pixels.data(), width, height, width);
-        });
-        BlobBenchRow floor_row = Score("read_floor", field, {}, floor_us);
-        floor_row.recall = 0;
-
         BlobList glint_blobs;
-        const double glint_us = MedianMicros(o.repetitions, [&] { glint_blobs = detector.Detect(frames[pick()].View()); });
         std::vector<Eigen::Vector2d> contours;
-        const double contours_us =
-            MedianMicros(o.repetitions, [&] { contours = ContoursWeighted(mats[pick()], o.threshold); });
         cv::Mat binary, labels, stats, centroids;
         std::vector<Eigen::Vector2d> components;
-        const double components_us = MedianMicros(
-            o.repetitions, [&] { components = Components(mats[pick()], o.threshold, binary, labels, stats, centroids); });
+        const std::vector<double> us = InterleavedMedianMicros(
+            o.repetitions,
+            {[&] {
+               const Image8& f = frames[pick()];
+               sink = sink + SumPixels(f.pixels.data(), width, height, width);
+             },
+             [&] { glint_blobs = detector.Detect(frames[pick()].View()); },
+             [&] { contours = ContoursWeighted(mats[pick()], o.threshold); },
+             [&] { components = Components(mats[pick()], o.threshold, binary, labels, stats, centroids); }},
+            [&] {
+              // Warm: the frame back into the caches. Cold: a read of another cold copy, so that every
+              // method starts with the memory streaming reads and with no write-back of the previous
+              // method's buffers still in flight (which slowed the floor by half, after cv_components).
+              sink = sink + SumPixels(frames[cold ? pick() : 0].pixels.data(), width, height, width);
+            });
+        const double floor_us = us[0], glint_us = us[1], contours_us = us[2], components_us = us[3];
+        BlobBenchRow floor_row = Score("read_floor", field, {}, floor_us);
+        floor_row.recall = 0;
         std::vector<cv::KeyPoint> keypoints;
         const int simple_reps = std::max(3, o.repetitions / 6);  // it is slow; fewer runs keep the bench short
         const double simple_us = MedianMicros(simple_reps, [&] { simple->detect(mats[pick()], keypoints); });
