@@ -27,6 +27,7 @@
 #include <cstring>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <iostream>
 #include <memory>
 #include <string>
@@ -37,6 +38,7 @@
 #include <nlohmann/json.hpp>
 
 #include "apps/commands.h"
+#include "apps/plot.h"
 #include "capture/aravis_source.h"
 #include "capture/blobs/blob_detector.h"
 #include "capture/fake_gige_cameras.h"
@@ -63,6 +65,7 @@ struct BenchLiveArgs {
   bool skip_fast = false;
   int priority = live::kDefaultRealtimePriority;  // SCHED_FIFO priority of the pipeline's threads; 0: normal
   int loops = 4;  // replays of the rendered motion in a row
+  std::string plots;  // folder for the PNG plot (empty: none)
   bool skip_aravis = false;
 };
 
@@ -315,12 +318,30 @@ void RunBenchLive(const BenchLiveArgs& a) {
   // latency of the others (the pipeline's own tail on this machine).
   int64_t over_target = 0, over_in_stall = 0;
   live::LatencyHistogram unstalled;
+  Curve latency_curve{"end to end", {}, {}, 0, Curve::Style::kSolid, false, 1};
+  Curve stall_curve{"machine stall", {}, {}, 1, Curve::Style::kSolid, true, 1};
   for (const SinkRecord& r : records) {
-    const bool stalled = watch.Overlaps(r.capture, r.capture + r.latency);
+    const double stall = watch.LongestOverlap(r.capture, r.capture + r.latency);
+    const bool stalled = stall > 0.0;
+    const double t = r.capture - (records.empty() ? 0.0 : records.front().capture);
+    latency_curve.x.push_back(t);
+    latency_curve.y.push_back(1e3 * r.latency);
+    stall_curve.x.push_back(t);
+    stall_curve.y.push_back(stalled ? 1e3 * stall : 0.0);  // 0: off the log axis, the line breaks
     if (!stalled) unstalled.Add(r.latency);
     if (r.latency < kTarget) continue;
     ++over_target;
     over_in_stall += stalled;
+  }
+  if (!a.plots.empty() && !latency_curve.x.empty()) {
+    std::filesystem::create_directories(a.plots);
+    const Curve target{"5 ms target", {latency_curve.x.front(), latency_curve.x.back()}, {5.0, 5.0}, 2,
+                       Curve::Style::kDashed, false, 1};
+    WriteFigure(a.plots + "/live_latency.png",
+                {Panel{"glint bench live: end-to-end latency of every instant, 4 x 1280x1024 at 120 Hz",
+                       "time since the first instant (s)", "latency (ms)", true, {latency_curve, target}},
+                 Panel{"stalls of the machine itself: an idle thread on each CPU, 2 ms or more late",
+                       "time since the first instant (s)", "stall (ms)", true, {stall_curve, target}}});
   }
   std::vector<std::pair<double, int64_t>> worst;
   for (const SinkRecord& r : records) worst.emplace_back(r.latency, r.index);
@@ -430,6 +451,7 @@ void RunBenchLive(const BenchLiveArgs& a) {
   } else {
     std::printf("Aravis fake GigE cameras: not run: %s\n", aravis.why.c_str());
   }
+  if (!a.plots.empty()) std::printf("plot written to %s/live_latency.png\n", a.plots.c_str());
   std::printf("target: no drops, end-to-end p99 < 5 ms: %lld dropped, p99 %.3f ms: %s\n",
               static_cast<long long>(drops), 1e3 * p99, pass ? "PASS" : "FAIL");
 }
@@ -449,6 +471,7 @@ void AddBenchLiveCommand(CLI::App& bench) {
   cmd->add_option("--priority", args->priority,
                   "SCHED_FIFO priority of the pipeline's threads (1..99; needs the privilege); 0: normal scheduling")
       ->capture_default_str();
+  cmd->add_option("--plots", args->plots, "Folder to write live_latency.png to (latency and machine stalls per instant)");
   cmd->add_option("--loops", args->loops, "Replays of the rendered motion in a row (frames stay in memory once)")
       ->check(CLI::Range(1, 1000))
       ->capture_default_str();

@@ -99,6 +99,7 @@ struct FrameGrouper::Impl {
   bool any_pushed = false;
   double first_key = 0.0;           // of the first frame pushed: silence is counted from there
   std::vector<char> marked_active;  // per camera, SetActive
+  std::vector<char> timed_out;      // per camera: absent from a set that waited max_delay_frames for it
   std::vector<double> last_key;     // per camera, newest key pushed (-1e300: none yet)
   std::vector<FrameSet> ready;
   FrameGrouperStats stats;
@@ -114,6 +115,7 @@ struct FrameGrouper::Impl {
   bool Active(int c) const {
     if (!marked_active[c]) return false;
     if (options.inactive_after_frames <= 0.0 || !any_pushed) return true;
+    if (timed_out[c]) return false;
     return newest_key - std::max(last_key[c], first_key) <= options.inactive_after_frames;
   }
   // Every active camera has delivered to the set, or has already delivered a frame of a later instant
@@ -169,6 +171,11 @@ struct FrameGrouper::Impl {
       // (1e-6 frames of slack: host-clock keys are sums of rounded times.)
       if (!complete && newest_key <= front.key + options.max_delay_frames + 1e-6) break;
       stats.inactive_sets += complete && skipped_inactive ? 1 : 0;
+      // A camera a set waited for in vain is not waited for again until it delivers (with silence
+      // inferred): the sets after it in a gap of its frames go out at once, not each after the wait.
+      if (!complete && options.inactive_after_frames > 0.0)
+        for (int c = 0; c < options.num_cameras; ++c)
+          if (!front.set.cameras[c].present && last_key[c] < front.key + 0.5) timed_out[c] = 1;
       OpenSet o = std::move(front);
       open.pop_front();
       Emit(std::move(o));
@@ -188,6 +195,7 @@ struct FrameGrouper::Impl {
     if (!any_pushed) first_key = key;
     any_pushed = true;
     marked_active[c] = 1;  // it delivers: it has rejoined
+    timed_out[c] = 0;
     last_key[c] = std::max(last_key[c], key);
     if (any_emitted && key < last_emitted_key + 0.5) {
       ++stats.late;
@@ -244,6 +252,7 @@ FrameGrouper::FrameGrouper(const FrameGrouperOptions& options) : impl_(std::make
   impl_->period = 1.0 / options.frame_rate;
   impl_->fits.resize(options.num_cameras);
   impl_->marked_active.assign(options.num_cameras, 1);
+  impl_->timed_out.assign(options.num_cameras, 0);
   impl_->last_key.assign(options.num_cameras, -1e300);
 }
 
@@ -259,6 +268,7 @@ void FrameGrouper::SetActive(int camera, bool active) {
   GLINT_CHECK_MSG(camera >= 0 && camera < impl_->options.num_cameras,
                   "camera " << camera << " of " << impl_->options.num_cameras);
   impl_->marked_active[camera] = active ? 1 : 0;
+  if (active) impl_->timed_out[camera] = 0;
   if (active) impl_->last_key[camera] = std::max(impl_->last_key[camera], impl_->newest_key);  // silence restarts
   impl_->EmitReady();
 }

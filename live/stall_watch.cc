@@ -54,11 +54,12 @@ std::vector<std::pair<double, double>> StallWatch::Stalls() const {
   return stalls_;
 }
 
-bool StallWatch::Overlaps(double t0, double t1) const {
+double StallWatch::LongestOverlap(double t0, double t1) const {
   std::lock_guard<std::mutex> lock(mutex_);
+  double longest = 0.0;
   for (const auto& [a, b] : stalls_)
-    if (a <= t1 && b >= t0) return true;
-  return false;
+    if (a <= t1 && b >= t0) longest = std::max(longest, b - a);
+  return longest;
 }
 
 LatencyHistogram StallWatch::Lateness() const {

@@ -33,8 +33,8 @@ class StallWatch {
 
   // After Stop(): the stalls seen, [due, woke] on CLOCK_MONOTONIC (s), in no particular order.
   std::vector<std::pair<double, double>> Stalls() const;
-  // After Stop(): true if a stall overlaps [t0, t1].
-  bool Overlaps(double t0, double t1) const;
+  // After Stop(): the longest stall that overlaps [t0, t1] (s), 0 if none does.
+  double LongestOverlap(double t0, double t1) const;
   // After Stop(): the lateness of every wake-up of every thread (s).
   LatencyHistogram Lateness() const;
 

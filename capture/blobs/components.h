@@ -66,7 +66,7 @@ class ComponentBuilder {
   bool Add(int y, int x0, int x1, const RunSums& s, bool masked) {
     if (num_runs_ == run_capacity_ && !GrowRuns()) return false;
     if (y != row_y_) StartRow(y);
-    // Locals: stores into the components below cannot then make the compiler reload the state.
+    // Locals: stores into the runs and chains below cannot then make the compiler reload the state.
     const RowRun* prev = prev_;
     RowRun* cur = cur_;
     int n = cur_count_;

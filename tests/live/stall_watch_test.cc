@@ -1,5 +1,6 @@
 #include "live/stall_watch.h"
 
+#include <algorithm>
 #include <chrono>
 #include <thread>
 
@@ -28,9 +29,12 @@ TEST(StallWatch, RecordsEveryWakeUpAtLeastStallLateAsAStall) {
     EXPECT_GE(due, t0);
     EXPECT_LE(woke, t1);
   }
-  EXPECT_TRUE(watch.Overlaps(t0, t1));
-  EXPECT_FALSE(watch.Overlaps(t0 - 10.0, t0 - 9.0));
-  EXPECT_FALSE(watch.Overlaps(t1 + 1.0, t1 + 2.0));
+  double longest = 0.0;
+  for (const auto& [due, woke] : stalls) longest = std::max(longest, woke - due);
+  EXPECT_EQ(watch.LongestOverlap(t0, t1), longest);
+  EXPECT_EQ(watch.LongestOverlap(stalls[0].first, stalls[0].first), stalls[0].second - stalls[0].first);
+  EXPECT_EQ(watch.LongestOverlap(t0 - 10.0, t0 - 9.0), 0.0);
+  EXPECT_EQ(watch.LongestOverlap(t1 + 1.0, t1 + 2.0), 0.0);
   watch.Stop();  // idempotent
 }
 

@@ -282,6 +282,22 @@ TEST(FrameGrouper, InfersASilentCameraAsInactiveAndItRejoins) {
   EXPECT_TRUE(grouper.IsActive(2));
 }
 
+// Silence inferred late (8 periods, as the live pipeline does) against a 3-period wait: once one set
+// has waited for the gone camera in vain, the next ones go out at once rather than each waiting.
+TEST(FrameGrouper, OnlyTheFirstSetOfAGapWaitsForTheSilentCamera) {
+  FrameGrouperOptions o = ThreeCameras();
+  o.inactive_after_frames = 8.0;
+  const GoneRun run = RunWithCameraGone(o, 300, 600, false);
+  ASSERT_EQ(run.sets.size(), 900u);
+  EXPECT_GT(run.wait[300], 2.0 / 120.0);  // the first set of the gap waits max_delay_frames
+  // The sets opened meanwhile go out with it; from then on none waits.
+  for (int64_t k = 301; k < 304; ++k) EXPECT_LT(run.wait[k], run.wait[300]) << k;
+  for (int64_t k = 304; k < 600; ++k) EXPECT_LT(run.wait[k], 0.5 / 120.0) << k;
+  for (int64_t k = 600; k < 900; ++k) EXPECT_TRUE(run.sets[k].cameras[2].present) << "rejoined, set " << k;
+  EXPECT_EQ(run.stats.complete_sets, 900 - 300);
+  EXPECT_EQ(run.stats.late, 0);
+}
+
 // A frame lost by one camera: its set goes out as soon as that camera delivers its next frame (it
 // cannot fill the slot any more), not max_delay_frames periods later. By frame id and by timestamp.
 TEST(FrameGrouper, ASetDoesNotWaitForAFrameItsCameraHasMovedPast) {
