@@ -35,7 +35,7 @@ void StallWatch::Watch(int cpu) {
   LatencyHistogram lateness;
   std::vector<std::pair<double, double>> stalls;
   double due = MonotonicNow();
-  while (!stop_.load(std::memory_order_relaxed)) {
+  do {  // at least one wake-up, even when stopped at once
     due += options_.period_s;
     const double wait = due - MonotonicNow();
     if (wait > 0.0) std::this_thread::sleep_for(std::chrono::duration<double>(wait));
@@ -43,7 +43,7 @@ void StallWatch::Watch(int cpu) {
     lateness.Add(now - due);
     if (now - due >= options_.stall_s) stalls.emplace_back(due, now);
     if (now - due > options_.period_s) due = now;  // after a stall, go on from now: no burst of catch-ups
-  }
+  } while (!stop_.load(std::memory_order_relaxed));
   std::lock_guard<std::mutex> lock(mutex_);
   stalls_.insert(stalls_.end(), stalls.begin(), stalls.end());
   lateness_.Merge(lateness);

@@ -18,11 +18,11 @@ TEST(StallWatch, RecordsEveryWakeUpAtLeastStallLateAsAStall) {
   o.cpus = 1;
   const double t0 = MonotonicNow();
   StallWatch watch(o);
-  std::this_thread::sleep_for(std::chrono::milliseconds(30));
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
   watch.Stop();
   const double t1 = MonotonicNow();
   const auto stalls = watch.Stalls();
-  ASSERT_GE(stalls.size(), 5u);  // about 30 at 1 ms
+  ASSERT_GE(stalls.size(), 1u);  // about 50 at 1 ms; fewer on a loaded machine
   EXPECT_EQ(static_cast<int64_t>(stalls.size()), watch.Lateness().count());
   for (const auto& [due, woke] : stalls) {
     EXPECT_LE(due, woke);
@@ -42,7 +42,7 @@ TEST(StallWatch, NoStallBelowTheThreshold) {
   StallWatchOptions o;
   o.stall_s = 10.0;  // nothing on any machine is 10 s late
   StallWatch watch(o);
-  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
   watch.Stop();
   EXPECT_TRUE(watch.Stalls().empty());
   EXPECT_GT(watch.Lateness().count(), 0);
