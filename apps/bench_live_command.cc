@@ -9,10 +9,12 @@
 // The pipeline's threads (and the baseline's) run under SCHED_FIFO at live::kDefaultRealtimePriority
 // as `glint live` does, which keeps other processes on the host out of the latency tail; --priority 0
 // measures normal scheduling. The rendered 2.5 s are replayed --loops times (10 s by default), so that
-// the p99 rests on 12 instants, not 3, without holding more frames in memory.
+// the p99 rests on 12 instants, not 3, without holding more frames in memory. At each seam the
+// markers jump back to the start of the motion and the tracker takes them up again; those instants
+// are in the figures.
 // The machine's own stalls are measured in the same run (live/stall_watch.h): an idle thread pinned
-// to each CPU wakes every millisecond, and every instant over the 5 ms target is checked against the
-// stalls they saw.
+// to each CPU, one priority above the pipeline's, wakes every millisecond, and every instant over the
+// 5 ms target is checked against the stalls they saw.
 // Also: the sustained rate when the replay runs as fast as possible without dropping.
 //
 // Second part: the same pipeline fed over the real GigE Vision protocol by 3 of Aravis's fake cameras
@@ -24,7 +26,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstring>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -232,11 +233,8 @@ AravisRun RunAravisFakes(const synthetic::Scene& scene, double duration, int pri
   fo.frame_rate = rate;
   fo.fill = [&frames](int camera, int64_t frame_index, Image8* image) {
     const live::CompactFrames& v = *frames[camera];
-    Frame f;
-    live::ExpandFrame(v, static_cast<size_t>(frame_index) % v.frames.size(), &f);
-    const Image8& src = f.image8();
-    if (src.width == image->width && src.height == image->height)
-      std::memcpy(image->pixels.data(), src.pixels.data(), src.pixels.size());
+    if (image->width == v.width && image->height == v.height)
+      live::ExpandPixels(v, static_cast<size_t>(frame_index) % v.frames.size(), image);
   };
   try {
     FakeGigECameras fakes(fo);
@@ -309,7 +307,8 @@ void RunBenchLive(const BenchLiveArgs& a) {
   baseline.join();
   std::vector<SinkRecord> records;
   live::StallWatchOptions wo;
-  wo.realtime_priority = a.priority;
+  // Above the pipeline's threads, so that what the watch sees is the machine, not the pipeline.
+  wo.realtime_priority = std::min(99, a.priority + 1);
   live::StallWatch watch(wo);
   const live::LiveStats rt = RunReplay(rig, frames, a.rate, true, a.priority, a.loops, &records);
   watch.Stop();
@@ -353,7 +352,7 @@ void RunBenchLive(const BenchLiveArgs& a) {
   std::sort(worst.rbegin(), worst.rend());
   worst.resize(std::min<size_t>(worst.size(), 5));
   live::LiveStats fast;
-  if (!a.skip_fast) fast = RunReplay(rig, frames, a.rate, false, a.priority, 1);
+  if (!a.skip_fast) fast = RunReplay(rig, frames, a.rate, false, 0, 1);  // lossless: normal scheduling
   const double fast_fps = a.skip_fast || fast.elapsed <= 0.0 ? 0.0 : static_cast<double>(fast.frames_output) / fast.elapsed;
 
   const AravisRun aravis = a.skip_aravis ? AravisRun{false, "--no-aravis", {}, 0}
@@ -429,7 +428,7 @@ void RunBenchLive(const BenchLiveArgs& a) {
   for (const auto& [latency, index] : worst) std::printf(" %lld: %.2f", static_cast<long long>(index), 1e3 * latency);
   std::printf("\n  steady state (from 0.5 s on, at the sink after the UDP send): median %.3f ms, p99 %.3f ms\n",
               1e3 * steady.Quantile(0.5), 1e3 * steady.Quantile(0.99));
-  std::printf("  noise floor, an idle thread on each CPU waking every 1 ms (same run, same scheduling): late by median "
+  std::printf("  noise floor, an idle thread on each CPU waking every 1 ms (same run, above the pipeline): late by median "
               "%.3f ms, p99 %.3f ms, max %.3f ms; %zu stalls of 2 ms or more\n",
               1e3 * wakeup.Quantile(0.5), 1e3 * wakeup.Quantile(0.99), 1e3 * wakeup.max(), watch.Stalls().size());
   std::printf("  instants over 5 ms: %lld, of which %lld overlap such a stall (the machine held a CPU); the %lld "

@@ -99,7 +99,9 @@ struct FrameGrouper::Impl {
   bool any_pushed = false;
   double first_key = 0.0;           // of the first frame pushed: silence is counted from there
   std::vector<char> marked_active;  // per camera, SetActive
-  std::vector<char> timed_out;      // per camera: absent from a set that waited max_delay_frames for it
+  // Per camera: newest_key when a set that waited max_delay_frames for it went out without it; sets
+  // opened after that do not wait for it until it delivers (1e300: none).
+  std::vector<double> timed_out_at;
   std::vector<double> last_key;     // per camera, newest key pushed (-1e300: none yet)
   std::vector<FrameSet> ready;
   FrameGrouperStats stats;
@@ -115,17 +117,17 @@ struct FrameGrouper::Impl {
   bool Active(int c) const {
     if (!marked_active[c]) return false;
     if (options.inactive_after_frames <= 0.0 || !any_pushed) return true;
-    if (timed_out[c]) return false;
     return newest_key - std::max(last_key[c], first_key) <= options.inactive_after_frames;
   }
   // Every active camera has delivered to the set, or has already delivered a frame of a later instant
-  // (frames of one camera come in order: its slot here stays empty); `*skipped_inactive` is set when
-  // an inactive camera is absent.
+  // (frames of one camera come in order: its slot here stays empty), or a set before this one waited
+  // for it in vain while this one was not yet open; `*skipped_inactive` is set when a camera is
+  // absent for one of the last two reasons.
   bool Complete(const OpenSet& o, bool* skipped_inactive) const {
     *skipped_inactive = false;
     for (int c = 0; c < options.num_cameras; ++c) {
       if (o.set.cameras[c].present || last_key[c] >= o.key + 0.5) continue;
-      if (Active(c)) return false;
+      if (Active(c) && o.key <= timed_out_at[c]) return false;
       *skipped_inactive = true;
     }
     return true;
@@ -171,11 +173,14 @@ struct FrameGrouper::Impl {
       // (1e-6 frames of slack: host-clock keys are sums of rounded times.)
       if (!complete && newest_key <= front.key + options.max_delay_frames + 1e-6) break;
       stats.inactive_sets += complete && skipped_inactive ? 1 : 0;
-      // A camera a set waited for in vain is not waited for again until it delivers (with silence
-      // inferred): the sets after it in a gap of its frames go out at once, not each after the wait.
+      // A camera a set waited for in vain is, with silence inferred, not waited for by the sets opened
+      // from now on until it delivers: in a gap of its frames they go out at once rather than each
+      // after the wait. The sets already open keep their wait, so a camera that is only late loses
+      // no more than this one frame.
       if (!complete && options.inactive_after_frames > 0.0)
         for (int c = 0; c < options.num_cameras; ++c)
-          if (!front.set.cameras[c].present && last_key[c] < front.key + 0.5) timed_out[c] = 1;
+          if (!front.set.cameras[c].present && last_key[c] < front.key + 0.5)
+            timed_out_at[c] = std::min(timed_out_at[c], newest_key);
       OpenSet o = std::move(front);
       open.pop_front();
       Emit(std::move(o));
@@ -195,7 +200,7 @@ struct FrameGrouper::Impl {
     if (!any_pushed) first_key = key;
     any_pushed = true;
     marked_active[c] = 1;  // it delivers: it has rejoined
-    timed_out[c] = 0;
+    timed_out_at[c] = 1e300;
     last_key[c] = std::max(last_key[c], key);
     if (any_emitted && key < last_emitted_key + 0.5) {
       ++stats.late;
@@ -252,7 +257,7 @@ FrameGrouper::FrameGrouper(const FrameGrouperOptions& options) : impl_(std::make
   impl_->period = 1.0 / options.frame_rate;
   impl_->fits.resize(options.num_cameras);
   impl_->marked_active.assign(options.num_cameras, 1);
-  impl_->timed_out.assign(options.num_cameras, 0);
+  impl_->timed_out_at.assign(options.num_cameras, 1e300);
   impl_->last_key.assign(options.num_cameras, -1e300);
 }
 
@@ -268,7 +273,7 @@ void FrameGrouper::SetActive(int camera, bool active) {
   GLINT_CHECK_MSG(camera >= 0 && camera < impl_->options.num_cameras,
                   "camera " << camera << " of " << impl_->options.num_cameras);
   impl_->marked_active[camera] = active ? 1 : 0;
-  if (active) impl_->timed_out[camera] = 0;
+  if (active) impl_->timed_out_at[camera] = 1e300;
   if (active) impl_->last_key[camera] = std::max(impl_->last_key[camera], impl_->newest_key);  // silence restarts
   impl_->EmitReady();
 }

@@ -23,8 +23,9 @@
 //
 // Active cameras: a camera is not waited for while it is marked inactive (SetActive: the source said
 // it is disconnected or stalled) or, with inactive_after_frames > 0, while nothing has come from it for
-// that many periods of newer data, or since a set waited max_delay_frames for it in vain. Either way
-// its next frame makes it active again (it rejoins).
+// that many periods of newer data. Either way its next frame makes it active again (it rejoins). With
+// inactive_after_frames > 0, once a set has waited max_delay_frames for a camera in vain, the sets
+// opened after that do not wait for it either until it delivers (those already open keep their wait).
 
 #include <cstdint>
 #include <deque>

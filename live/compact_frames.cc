@@ -1,5 +1,6 @@
 #include "live/compact_frames.h"
 
+#include <algorithm>
 #include <cstring>
 #include <string>
 
@@ -34,15 +35,23 @@ CompactFrame MakeCompactFrame(const Frame& frame, const CompactFrames& into) {
   return c;
 }
 
+void ExpandPixels(const CompactFrames& frames, size_t k, Image8* image) {
+  if (image->width != frames.width || image->height != frames.height)
+    throw Error("compact frames: an image of " + std::to_string(image->width) + "x" + std::to_string(image->height) +
+                " for frames of " + std::to_string(frames.width) + "x" + std::to_string(frames.height));
+  std::fill(image->pixels.begin(), image->pixels.end(), frames.fill);
+  for (const CompactFrame::Run& r : frames.frames.at(k).runs)
+    std::memcpy(image->pixels.data() + static_cast<size_t>(r.y) * frames.width + r.x0, r.pixels.data(), r.pixels.size());
+}
+
 void ExpandFrame(const CompactFrames& frames, size_t k, Frame* out) {
   const CompactFrame& c = frames.frames.at(k);
   out->camera = c.camera;
   out->frame_id = c.frame_id;
   out->device_timestamp = c.device_timestamp;
   out->bit_depth = c.bit_depth;
-  Image8 image(frames.width, frames.height, frames.fill);
-  for (const CompactFrame::Run& r : c.runs)
-    std::memcpy(image.pixels.data() + static_cast<size_t>(r.y) * frames.width + r.x0, r.pixels.data(), r.pixels.size());
+  Image8 image(frames.width, frames.height);
+  ExpandPixels(frames, k, &image);
   out->image = std::move(image);
 }
 

@@ -1,9 +1,10 @@
 #pragma once
 // Frames of a mostly dark recording held compactly in memory: every pixel at or above `keep_above`
 // is kept exactly, as runs of row pixels; every other pixel is replaced by one fill value. A blob
-// detector whose threshold is at least `keep_above` finds exactly the same blobs in an expanded frame
-// as in the original (no pixel below the threshold has weight), at about 1/200 of the memory for
-// marker footage. glint bench live replays 4 cameras x 1280x1024 this way: the full frames took
+// detector with an absolute threshold (no relative_threshold: that one estimates the background from
+// the dark pixels) of at least `keep_above`, and above `fill`, finds exactly the same blobs in an
+// expanded frame as in the original (no pixel below the threshold has weight), at about 1/200 of the
+// memory for marker footage. glint bench live replays 4 cameras x 1280x1024 this way: the full frames took
 // 1.9 GB, and the kernel's page sampling over that much memory showed up as stalls of the whole
 // machine in the latency tail.
 
@@ -39,5 +40,7 @@ CompactFrame MakeCompactFrame(const Frame& frame, const CompactFrames& into);
 
 // Frame k of `frames` expanded into `out` (its image replaced; metadata copied).
 void ExpandFrame(const CompactFrames& frames, size_t k, Frame* out);
+// Frame k's pixels into `image`, which must be frames.width x frames.height (else glint::Error).
+void ExpandPixels(const CompactFrames& frames, size_t k, Image8* image);
 
 }  // namespace glint::live

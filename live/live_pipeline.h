@@ -65,8 +65,9 @@ struct LivePipelineOptions {
   FrameGrouperOptions::Mode grouping = FrameGrouperOptions::Mode::kTimestamp;
   double max_delay_frames = 3.0;  // frame periods a set waits for a missing camera
   // Not lossless: a camera silent for this many periods of the others' frames is not waited for
-  // until it delivers again (FrameGrouperOptions::inactive_after_frames); 0: only disconnections
-  // and stalls (stall_timeout) stop the waiting.
+  // until it delivers again, nor by the sets opened after one set waited max_delay_frames for it in
+  // vain (FrameGrouperOptions::inactive_after_frames); 0: only disconnections and stalls
+  // (stall_timeout) stop the waiting.
   double inactive_after_frames = 8.0;
 
   int camera_queue_capacity = 4;  // detected frames waiting for the grouper, per camera (one shared queue)

@@ -1,6 +1,7 @@
 #include "live/memory_source.h"
 
 #include <chrono>
+#include <string>
 #include <thread>
 
 #include "core/error.h"
@@ -10,13 +11,19 @@ namespace glint::live {
 MemorySource::MemorySource(const MemorySourceOptions& options, std::shared_ptr<const std::vector<Frame>> frames)
     : options_(options), frames_(std::move(frames)) {
   GLINT_CHECK(frames_ != nullptr);
-  if (options_.loops < 1) throw Error("memory source " + options_.name + ": loops must be >= 1");
+  CheckLoops();
 }
 
 MemorySource::MemorySource(const MemorySourceOptions& options, std::shared_ptr<const CompactFrames> frames)
     : options_(options), compact_(std::move(frames)) {
   GLINT_CHECK(compact_ != nullptr);
+  CheckLoops();
+}
+
+void MemorySource::CheckLoops() const {
   if (options_.loops < 1) throw Error("memory source " + options_.name + ": loops must be >= 1");
+  if (options_.loops > 1 && Count() < 2)
+    throw Error("memory source " + options_.name + ": looping needs at least 2 frames, has " + std::to_string(Count()));
 }
 
 bool MemorySource::Start() {
@@ -71,7 +78,7 @@ std::optional<Frame> MemorySource::Grab(double timeout_s) {
   } else {
     ExpandFrame(*compact_, k, &*out);
   }
-  out->frame_id += static_cast<int64_t>(loop * n);
+  out->frame_id += static_cast<int64_t>(loop) * (FrameId(n - 1) - FrameId(0) + 1);
   out->device_timestamp = device_timestamp;
   ++next_;
   ++stats_.frames;

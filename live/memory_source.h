@@ -20,9 +20,11 @@ struct MemorySourceOptions {
   // Host time (CLOCK_MONOTONIC, s) at which the first frame's device timestamp is due; several
   // sources given the same start run in step, as triggered cameras do. 0: at the first Grab.
   double start_host_time = 0.0;
-  // Plays the frames this many times in a row, as one longer recording: frame ids go on counting and
-  // device timestamps go on at the recording's own frame period (the span of the frames divided by
-  // their count less one) across each seam. A long replay then needs no more memory than one pass.
+  // Plays the frames this many times in a row, as one longer recording: each loop adds the span of
+  // the frame ids (last - first + 1) to the ids, and the span of the timestamps plus one frame period
+  // (the span over the count less one) to the device timestamps. Cameras replayed together must hold
+  // the same ids and times so that they stay in step across the seams. A long replay then needs no
+  // more memory than one pass. More than 1 needs at least 2 frames.
   int loops = 1;
 };
 
@@ -46,7 +48,9 @@ class MemorySource : public CameraSource {
 
  private:
   MemorySourceOptions options_;
+  void CheckLoops() const;  // throws glint::Error
   size_t Count() const { return frames_ ? frames_->size() : compact_->frames.size(); }
+  int64_t FrameId(size_t k) const { return frames_ ? (*frames_)[k].frame_id : compact_->frames[k].frame_id; }
   double DeviceTimestamp(size_t k) const {
     return frames_ ? (*frames_)[k].device_timestamp : compact_->frames[k].device_timestamp;
   }

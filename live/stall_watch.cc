@@ -13,8 +13,15 @@
 namespace glint::live {
 
 StallWatch::StallWatch(const StallWatchOptions& options) : options_(options) {
-  const int cpus = options_.cpus > 0 ? options_.cpus : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
-  for (int c = 0; c < cpus; ++c) threads_.emplace_back([this, c] { Watch(c); });
+  std::vector<int> cpus;
+  cpu_set_t allowed;
+  CPU_ZERO(&allowed);
+  if (sched_getaffinity(0, sizeof(allowed), &allowed) == 0)
+    for (int c = 0; c < CPU_SETSIZE; ++c)
+      if (CPU_ISSET(c, &allowed)) cpus.push_back(c);
+  if (cpus.empty()) cpus.push_back(-1);  // unknown: one thread, not pinned
+  if (options_.cpus > 0 && static_cast<int>(cpus.size()) > options_.cpus) cpus.resize(options_.cpus);
+  for (int c : cpus) threads_.emplace_back([this, c] { Watch(c); });
 }
 
 StallWatch::~StallWatch() { Stop(); }
@@ -28,10 +35,12 @@ void StallWatch::Stop() {
 void StallWatch::Watch(int cpu) {
   std::string refused;
   if (options_.realtime_priority > 0) SetCurrentThreadRealtime(options_.realtime_priority, &refused);
-  cpu_set_t set;
-  CPU_ZERO(&set);
-  CPU_SET(cpu, &set);
-  pthread_setaffinity_np(pthread_self(), sizeof(set), &set);  // best effort: unpinned it still watches
+  if (cpu >= 0) {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    CPU_SET(cpu, &set);
+    pthread_setaffinity_np(pthread_self(), sizeof(set), &set);  // best effort: unpinned it still watches
+  }
   LatencyHistogram lateness;
   std::vector<std::pair<double, double>> stalls;
   double due = MonotonicNow();

@@ -1,9 +1,9 @@
 #pragma once
-// The machine's own stalls, watched while something else runs: one thread pinned to each CPU that
-// does nothing but sleep for `period_s` and note how late it woke. A wake-up later than `stall_s`
-// is a stall of that CPU: something (the kernel, another tenant of the host) held it, and no thread
-// on it could have run then. Used by glint bench live to tell the pipeline's own latency tail from
-// the machine's: the threads run under the same scheduling as the pipeline's.
+// The machine's own stalls, watched while something else runs: one thread pinned to each CPU this
+// process may use, doing nothing but sleep for `period_s` and note how late it woke. Run above the
+// threads being measured (a higher SCHED_FIFO priority), a wake-up later than `stall_s` is a stall
+// of that CPU: something outside them (the kernel, another tenant of the host) held it. Used by glint
+// bench live to tell the pipeline's own latency tail from the machine's.
 
 #include <atomic>
 #include <mutex>
@@ -19,7 +19,7 @@ struct StallWatchOptions {
   double period_s = 0.001;    // each thread wakes this often
   double stall_s = 0.002;     // a wake-up at least this late is a stall
   int realtime_priority = 0;  // SCHED_FIFO priority of the threads (thread_priority.h); 0: normal
-  int cpus = 0;               // threads, one pinned to each of CPUs 0..cpus-1; 0: every CPU
+  int cpus = 0;               // threads, one pinned to each of the first `cpus` CPUs allowed; 0: all
 };
 
 class StallWatch {

@@ -9,8 +9,9 @@
 namespace glint::live {
 
 // The SCHED_FIFO priority `glint live` and `glint bench live` ask for by default when frames come at
-// camera rate: above every normal process and the kernel's threaded interrupts (50), as capture
-// software on a dedicated host runs. Lossless replays, which keep both cores busy, stay normal.
+// camera rate: above every normal process, below the kernel's threaded interrupt handlers (50) that
+// deliver the frames, as capture software on a dedicated host runs. Lossless replays, which keep both
+// cores busy, stay normal.
 inline constexpr int kDefaultRealtimePriority = 40;
 
 // Puts the calling thread under SCHED_FIFO at `priority` (1..99). False (with the reason in *error)

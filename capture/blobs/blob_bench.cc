@@ -17,19 +17,6 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 // Median wall time of `fn` in microseconds over `reps` runs (after one warm-up run).
-template <typename Fn>
-double MedianMicros(int reps, Fn&& fn) {
-  fn();
-  std::vector<double> t(reps);
-  for (int i = 0; i < reps; ++i) {
-    const auto start = Clock::now();
-    fn();
-    t[i] = std::chrono::duration<double, std::micro>(Clock::now() - start).count();
-  }
-  std::nth_element(t.begin(), t.begin() + reps / 2, t.end());
-  return t[reps / 2];
-}
-
 // The median times of several methods measured in turn, one repetition of each after the other, so
 // that the machine's own changes of speed (other tenants of the host, frequency) fall on all of them
 // alike and the ratios between them hold: measured one method after the other in blocks, the ratio
@@ -53,6 +40,8 @@ std::vector<double> InterleavedMedianMicros(int reps, const std::vector<std::fun
   }
   return medians;
 }
+
+double MedianMicros(int reps, const std::function<void()>& fn) { return InterleavedMedianMicros(reps, {fn}, [] {})[0]; }
 
 std::vector<Eigen::Vector2d> ContoursWeighted(const cv::Mat& image, int threshold) {
   cv::Mat binary;

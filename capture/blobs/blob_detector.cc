@@ -118,11 +118,10 @@ BlobList BlobDetector::DetectImpl(const ImageView<T>& image, BlobDetectionStats*
   };
   const bool use_mask = !mask_.empty() && mask_width_ == image.width && mask_height_ == image.height;
 
-  // 1. Runs in raster order, each measured (its weight sums) as soon as the scan finds it, while its
-  // pixels are in L1 and the memory reads of the scan are in flight: on a frame read from memory the
-  // vector work of the moments then costs next to nothing. Labelling is deferred to batches: its
-  // branches depend on the shapes and mispredict, and a mispredicted branch inside the scan stalls
-  // the reads ahead.
+  // 1. Runs in raster order. The scan only collects runs, a batch at a time; the batch is then
+  // measured (each run's weight sums) and labelled in a loop of its own, while its pixels are still in
+  // L1, so that the scan's unpredictable loop exits and the work on the runs do not interleave
+  // (measuring and labelling each run in the scan's callback took 1.03-1.10x the time, warm).
   components_.Reset(options_.max_runs, roi.x1 - roi.x0);
   const auto measure = [&](int y, int rx0, int rx1, int thr) {
     const T* row = image.Row(y);

@@ -6,6 +6,7 @@
 namespace glint::blobs {
 void ComponentBuilder::Reset(int max_runs, int row_width) {
   comps_.clear();
+  finished_.clear();
   max_runs_ = max_runs;
   num_runs_ = 0;
   run_capacity_ = static_cast<int>(std::min<size_t>(runs_.size(), max_runs));

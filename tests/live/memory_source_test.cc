@@ -78,6 +78,27 @@ TEST(MemorySource, LoopsGoOnCountingFramesAndTime) {
   EXPECT_EQ(source.state(), SourceState::kEnded);
   o.loops = 0;
   EXPECT_THROW(MemorySource(o, Frames(4, 100.0)), Error);
+  o.loops = 2;
+  EXPECT_THROW(MemorySource(o, Frames(1, 100.0)), Error);  // no period to go on with
+}
+
+TEST(MemorySource, LoopsStepIdsByTheirSpanWhenFramesAreMissing) {
+  auto v = std::make_shared<std::vector<Frame>>();
+  for (int64_t id : {10, 11, 13}) {  // frame 12 was lost when recording
+    Frame f;
+    f.frame_id = id;
+    f.device_timestamp = id / 100.0;
+    f.image = Image8(8, 4, 0);
+    v->push_back(std::move(f));
+  }
+  MemorySourceOptions o;
+  o.realtime = false;
+  o.loops = 2;
+  MemorySource source(o, v);
+  ASSERT_TRUE(source.Start());
+  std::vector<int64_t> ids;
+  while (std::optional<Frame> f = source.Grab(0.0)) ids.push_back(f->frame_id);
+  EXPECT_EQ(ids, (std::vector<int64_t>{10, 11, 13, 14, 15, 17}));
 }
 
 }  // namespace

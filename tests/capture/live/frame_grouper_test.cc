@@ -283,19 +283,48 @@ TEST(FrameGrouper, InfersASilentCameraAsInactiveAndItRejoins) {
 }
 
 // Silence inferred late (8 periods, as the live pipeline does) against a 3-period wait: once one set
-// has waited for the gone camera in vain, the next ones go out at once rather than each waiting.
-TEST(FrameGrouper, OnlyTheFirstSetOfAGapWaitsForTheSilentCamera) {
+// has waited for the gone camera in vain, the sets opened after that go out at once rather than each
+// waiting (before, every set of the first 8 periods waited the whole 3).
+TEST(FrameGrouper, SetsOpenedAfterAWaitInVainDoNotWaitForTheSilentCamera) {
   FrameGrouperOptions o = ThreeCameras();
   o.inactive_after_frames = 8.0;
   const GoneRun run = RunWithCameraGone(o, 300, 600, false);
   ASSERT_EQ(run.sets.size(), 900u);
   EXPECT_GT(run.wait[300], 2.0 / 120.0);  // the first set of the gap waits max_delay_frames
-  // The sets opened meanwhile go out with it; from then on none waits.
-  for (int64_t k = 301; k < 304; ++k) EXPECT_LT(run.wait[k], run.wait[300]) << k;
-  for (int64_t k = 304; k < 600; ++k) EXPECT_LT(run.wait[k], 0.5 / 120.0) << k;
+  // The sets already open then keep their wait (and hold back the ones after them, which go out in
+  // order); from about a wait later on, none waits.
+  for (int64_t k = 301; k < 308; ++k) EXPECT_LT(run.wait[k], (o.max_delay_frames + 1.5) / 120.0) << k;
+  for (int64_t k = 308; k < 600; ++k) EXPECT_LT(run.wait[k], 0.5 / 120.0) << k;
   for (int64_t k = 600; k < 900; ++k) EXPECT_TRUE(run.sets[k].cameras[2].present) << "rejoined, set " << k;
   EXPECT_EQ(run.stats.complete_sets, 900 - 300);
   EXPECT_EQ(run.stats.late, 0);
+}
+
+// A camera whose frames 100-103 come in a burst 4 periods late loses only frame 100 (its set waited
+// max_delay_frames and went); the sets already open keep waiting and get the other three.
+TEST(FrameGrouper, ACameraThatIsOnlyLateLosesOneFrame) {
+  FrameGrouperOptions o = ThreeCameras();
+  o.mode = FrameGrouperOptions::Mode::kFrameId;
+  o.inactive_after_frames = 8.0;
+  FrameGrouper grouper(o);
+  std::vector<FrameSet> sets;
+  const auto push = [&](int c, int64_t k) {
+    grouper.Push(c, k, k / 120.0, 1.0 + k / 120.0, {});
+    for (auto& s : grouper.Pop()) sets.push_back(std::move(s));
+  };
+  for (int64_t k = 0; k < 200; ++k) {
+    push(0, k);
+    push(1, k);
+    if (k == 104)
+      for (int64_t late = 100; late <= 103; ++late) push(2, late);
+    if (k < 100 || k > 103) push(2, k);
+  }
+  for (auto& s : grouper.Flush()) sets.push_back(std::move(s));
+  ASSERT_EQ(sets.size(), 200u);
+  EXPECT_EQ(grouper.stats().missing, 1);
+  EXPECT_EQ(grouper.stats().late, 1);
+  EXPECT_FALSE(sets[100].cameras[2].present);
+  for (int k = 101; k <= 103; ++k) EXPECT_TRUE(sets[k].cameras[2].present) << k;
 }
 
 // A frame lost by one camera: its set goes out as soon as that camera delivers its next frame (it
