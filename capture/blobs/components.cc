@@ -50,45 +50,34 @@ void ComponentBuilder::Finish() {
   finished_.resize(comps_.size());
   for (size_t i = 0; i < comps_.size(); ++i) {
     const Chain& chain = comps_[i];
-    Component& c = finished_[i];
-    c = Component{};
+    Component c;  // a local: its sums stay in registers along the chain
     c.first_run = chain.first_run;
     c.last_run = chain.last_run;
     c.masked = chain.masked;
     c.alive = chain.alive;
-    if (!chain.alive) continue;
-    uint64_t w = 0, wx = 0, wy = 0, wxx = 0, wyy = 0, wxy = 0;
-    int count = 0, peak = 0, x_min = INT_MAX, x_max = INT_MIN, y_min = INT_MAX, y_max = INT_MIN;
-    for (int r = chain.first_run; r >= 0; r = runs_[r].next) {
+    if (chain.alive) {
+      c.x_min = c.y_min = INT_MAX;
+      c.x_max = c.y_max = INT_MIN;
+    }
+    for (int r = chain.alive ? chain.first_run : -1; r >= 0; r = runs_[r].next) {
       const ChainedRun& run = runs_[r];
       const RunSums& s = run.sums;
       const uint64_t ox = static_cast<uint64_t>(run.x0), oy = static_cast<uint64_t>(run.y);
       const uint64_t run_wx = s.wdx + ox * s.w;  // Σ w x
-      w += s.w;
-      wx += run_wx;
-      wy += oy * s.w;
-      wxx += s.wdx2 + ox * (2 * s.wdx + ox * s.w);  // Σ w x²
-      wyy += oy * oy * s.w;
-      wxy += oy * run_wx;
-      count += run.x1 - run.x0;
-      peak = std::max(peak, s.peak);
-      x_min = std::min(x_min, run.x0);
-      x_max = std::max(x_max, run.x1 - 1);
-      y_min = std::min(y_min, run.y);
-      y_max = std::max(y_max, run.y);
+      c.w += s.w;
+      c.wx += run_wx;
+      c.wy += oy * s.w;
+      c.wxx += s.wdx2 + ox * (2 * s.wdx + ox * s.w);  // Σ w x²
+      c.wyy += oy * oy * s.w;
+      c.wxy += oy * run_wx;
+      c.count += run.x1 - run.x0;
+      c.peak = std::max(c.peak, s.peak);
+      c.x_min = std::min(c.x_min, run.x0);
+      c.x_max = std::max(c.x_max, run.x1 - 1);
+      c.y_min = std::min(c.y_min, run.y);
+      c.y_max = std::max(c.y_max, run.y);
     }
-    c.w = w;
-    c.wx = wx;
-    c.wy = wy;
-    c.wxx = wxx;
-    c.wyy = wyy;
-    c.wxy = wxy;
-    c.count = count;
-    c.peak = peak;
-    c.x_min = x_min;
-    c.x_max = x_max;
-    c.y_min = y_min;
-    c.y_max = y_max;
+    finished_[i] = c;
   }
 }
 
