@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "capture/blobs/blob_split.h"
+#include "capture/blobs/box_moments.h"
 #include "core/error.h"
 
 namespace glint {
@@ -118,60 +119,20 @@ BlobList BlobDetector::DetectImpl(const ImageView<T>& image, BlobDetectionStats*
   };
   const bool use_mask = !mask_.empty() && mask_width_ == image.width && mask_height_ == image.height;
 
-  // 1. Runs in raster order. The scan only collects runs, a batch at a time; the batch is then
-  // measured (each run's weight sums) and labelled in a loop of its own, while its pixels are still in
-  // L1, so that the scan's unpredictable loop exits and the work on the runs do not interleave
-  // (measuring and labelling each run in the scan's callback took 1.03-1.10x the time, warm).
-  components_.Reset(options_.max_runs, roi.x1 - roi.x0);
-  const auto measure = [&](int y, int rx0, int rx1, int thr) {
-    const T* row = image.Row(y);
-    blobs::RunSums s;
-    if constexpr (sizeof(T) == 1) {
-      // 16-byte loads may read up to the row stride, except on the last row of the buffer.
-      const int readable_end = y + 1 < image.height ? static_cast<int>(image.stride_bytes) : image.width;
-      s = blobs::RunMoments8(row, rx0, rx1, readable_end, static_cast<uint8_t>(thr));
-    } else {
-      for (int x = rx0; x < rx1; ++x) {
-        int v = row[x];
-        if (v > max_value) {
-          ++stats.invalid_pixels;
-          v = max_value;
-        }
-        const uint64_t w = static_cast<uint64_t>(v - thr + 1), dx = static_cast<uint64_t>(x - rx0);
-        s.w += w;
-        s.wdx += w * dx;
-        s.wdx2 += w * dx * dx;
-        s.peak = std::max(s.peak, v);
-      }
-    }
-    return s;
-  };
-  struct PendingRun {
-    int y, x0, x1, thr;
-  };
-  // A batch ends after kBatch runs or once the scan is kBatchBytes of rows past its first run.
-  constexpr int kBatch = 64;
-  constexpr std::ptrdiff_t kBatchBytes = 16 << 10;
-  const int batch_rows = static_cast<int>(std::max<std::ptrdiff_t>(1, kBatchBytes / image.stride_bytes));
-  PendingRun pending[kBatch];
-  int num_pending = 0;
-  const auto flush = [&] {
-    const int n = num_pending;
-    num_pending = 0;
-    for (int i = 0; i < n; ++i) {
-      const PendingRun& r = pending[i];
-      bool masked = false;
-      if (use_mask) {
-        const uint8_t* mask_row = mask_.data() + static_cast<size_t>(r.y) * mask_width_;
-        for (int x = r.x0; x < r.x1 && !masked; ++x) masked = mask_row[x] != 0;
-      }
-      if (!components_.Add(r.y, r.x0, r.x1, measure(r.y, r.x0, r.x1, r.thr), masked)) return false;
-    }
+  // 1. The bright runs in raster order, into a buffer: the scan's loop does nothing else (labelling
+  // each run as the scan found it took 1.25x the time of scanning first and labelling after). The
+  // scan's callback only stores a run or stops when the buffer is full; the buffer grows outside
+  // it, and the scan resumes (a callback that could grow the buffer itself took 1.3x the time).
+  blobs::Run* out = run_buffer_.data();
+  blobs::Run* out_end = out + run_buffer_.size();
+  // Room for `need` more runs, or as many as max_runs allows; false if there is no more room at all.
+  const auto grow = [&](size_t need) {
+    const size_t used = static_cast<size_t>(out - run_buffer_.data()), max_runs = options_.max_runs;
+    if (used >= max_runs) return false;
+    run_buffer_.resize(std::min(std::max({size_t{4096}, 2 * run_buffer_.size(), used + need}), max_runs));
+    out = run_buffer_.data() + used;
+    out_end = run_buffer_.data() + run_buffer_.size();
     return true;
-  };
-  const auto on_run = [&](int y, int rx0, int rx1, int thr) {
-    pending[num_pending++] = {y, rx0, rx1, thr};
-    return (num_pending < kBatch && y - pending[0].y < batch_rows) || flush();
   };
 
   bool complete = true;
@@ -180,14 +141,26 @@ BlobList BlobDetector::DetectImpl(const ImageView<T>& image, BlobDetectionStats*
   if (contiguous && whole && !relative && image.width * static_cast<int64_t>(image.height) < (int64_t{1} << 30)) {
     // The frame as one long row: no per-row overhead in the dark; runs are cut at row ends.
     const int W = image.width, thr = thresholds_[0];
-    if (thr <= std::numeric_limits<T>::max()) {
+    for (int begin = 0; thr <= std::numeric_limits<T>::max();) {
       // The row of a run by division, not by stepping over the rows in between: one unpredictable
       // loop exit less per run. A run that wraps past a row end is cut there.
-      complete = blobs::ForEachRun<T>(image.data, 0, W * image.height, static_cast<T>(thr), [&](int a, int b) {
-        for (int y = a / W, row_start = y * W; a < b; a = row_start += W, ++y)
-          if (!on_run(y, a - row_start, std::min(b - row_start, W), thr)) return false;
+      int resume = -1;  // the first pixel of the piece that found the buffer full
+      const bool done = blobs::ForEachRun<T>(image.data, begin, W * image.height, static_cast<T>(thr), [&](int a, int b) {
+        for (int y = a / W, row_start = y * W; a < b; a = row_start += W, ++y) {
+          if (out == out_end) {
+            resume = a;
+            return false;
+          }
+          *out++ = {y, a - row_start, std::min(b - row_start, W)};
+        }
         return true;
       });
+      if (done) break;
+      if (!grow(1)) {
+        complete = false;
+        break;
+      }
+      begin = resume;
     }
   } else {
     for (int y = roi.y0; y < roi.y1 && complete; ++y) {
@@ -197,38 +170,108 @@ BlobList BlobDetector::DetectImpl(const ImageView<T>& image, BlobDetectionStats*
         const int x1 = relative ? std::min(x0 + options_.background_tile, roi.x1) : roi.x1;
         const int thr = threshold_at(x0, y);
         if (thr > std::numeric_limits<T>::max()) continue;
-        complete = blobs::ForEachRun<T>(row, x0, x1, static_cast<T>(thr),
-                                        [&](int rx0, int rx1) { return on_run(y, rx0, rx1, thr); });
+        const size_t most = static_cast<size_t>(x1 - x0 + 1) / 2;  // runs of the segment, at most
+        if (static_cast<size_t>(out_end - out) < most) grow(most);  // else the callback stops at the cap
+        complete = blobs::ForEachRun<T>(row, x0, x1, static_cast<T>(thr), [&](int rx0, int rx1) {
+          if (out == out_end) return false;
+          *out++ = {y, rx0, rx1};
+          return true;
+        });
       }
     }
   }
-  if (complete) complete = flush();
   result.cap_hit = !complete;
-  components_.Finish();
 
-  // 2. Components in the order of their first run (top to bottom, left to right): deterministic.
-  const std::vector<blobs::Component>& comps = components_.components();
-  const std::vector<blobs::ChainedRun>& runs = components_.runs();
-  result.blobs.reserve(std::min<size_t>(comps.size(), options_.max_blobs));
-  for (const blobs::Component& sum : comps) {
+  // 2. Connected components of the runs.
+  const blobs::Run* const runs = run_buffer_.data();
+  const int num_runs = static_cast<int>(out - runs);
+  if (use_mask) {
+    run_masked_.assign(num_runs, 0);
+    for (int i = 0; i < num_runs; ++i) {
+      const uint8_t* mask_row = mask_.data() + static_cast<size_t>(runs[i].y) * mask_width_;
+      for (int x = runs[i].x0; x < runs[i].x1 && !run_masked_[i]; ++x) run_masked_[i] = mask_row[x];
+    }
+  }
+  components_.Label(runs, num_runs, roi.x1 - roi.x0, use_mask ? run_masked_.data() : nullptr);
+
+  // 3. The moments of a component: over its bounding box when that holds the component alone (8-bit
+  // frames, one threshold in the box), else run by run along its chain.
+  const auto run_sums = [&](const blobs::Run& r) {
+    const T* row = image.Row(r.y);
+    const int thr = threshold_at(r.x0, r.y);  // runs are cut at tile edges
+    blobs::RunSums s;
+    if constexpr (sizeof(T) == 1) {
+      // 16-byte loads may read up to the row stride, except on the last row of the buffer.
+      const int readable_end = r.y + 1 < image.height ? static_cast<int>(image.stride_bytes) : image.width;
+      s = blobs::RunMoments8(row, r.x0, r.x1, readable_end, static_cast<uint8_t>(thr));
+    } else {
+      for (int x = r.x0; x < r.x1; ++x) {
+        int v = row[x];
+        if (v > max_value) {
+          ++stats.invalid_pixels;
+          v = max_value;
+        }
+        const uint64_t w = static_cast<uint64_t>(v - thr + 1), dx = static_cast<uint64_t>(x - r.x0);
+        s.w += w;
+        s.wdx += w * dx;
+        s.wdx2 += w * dx * dx;
+        s.peak = std::max(s.peak, v);
+      }
+    }
+    return s;
+  };
+  const int tile = options_.background_tile;
+  const auto moments_of = [&](const blobs::Component& c) {
+    blobs::Moments m;
+    if constexpr (sizeof(T) == 1) {
+      const bool one_tile = !relative || ((c.x_min - roi.x0) / tile == (c.x_max - roi.x0) / tile &&
+                                          (c.y_min - roi.y0) / tile == (c.y_max - roi.y0) / tile);
+      if (one_tile && blobs::BoxFits8(c.x_min, c.x_max, c.y_min, c.y_max, image.width, image.height, image.stride_bytes) &&
+          blobs::BoxMoments8(image.data, image.stride_bytes, c.x_min, c.x_max, c.y_min, c.y_max,
+                             static_cast<uint8_t>(threshold_at(c.x_min, c.y_min)), &m) == c.count)
+        return m;
+      m = {};  // a neighbour reaches into the box
+    }
+    for (int i = c.first_run; i >= 0; i = components_.next(i)) {
+      const blobs::Run& r = runs[i];
+      const blobs::RunSums s = run_sums(r);
+      const uint64_t ox = static_cast<uint64_t>(r.x0), oy = static_cast<uint64_t>(r.y);
+      const uint64_t run_wx = s.wdx + ox * s.w;  // Σ w x
+      m.w += s.w;
+      m.wx += run_wx;
+      m.wy += oy * s.w;
+      m.wxx += s.wdx2 + ox * (2 * s.wdx + ox * s.w);  // Σ w x²
+      m.wyy += oy * oy * s.w;
+      m.wxy += oy * run_wx;
+      m.peak = std::max(m.peak, s.peak);
+    }
+    return m;
+  };
+
+  // 4. Components in the order of their first run (top to bottom, left to right): deterministic.
+  result.blobs.reserve(std::min(components_.num_components(), options_.max_blobs));
+  for (int ci = 0; ci < components_.num_components(); ++ci) {
+    const blobs::Component& sum = components_.component(ci);
     if (!sum.alive) continue;
     ++stats.components;
     const int min_x = sum.x_min, max_x = sum.x_max, min_y = sum.y_min, max_y = sum.y_max;
     const bool touches = min_x == roi.x0 || max_x == roi.x1 - 1 || min_y == roi.y0 || max_y == roi.y1 - 1;
-    if (sum.masked || sum.count < options_.min_area || sum.count > options_.max_area ||
-        sum.peak < options_.min_peak) {
-      ++stats.rejected;
-      continue;
-    }
-    double m[6] = {static_cast<double>(sum.w),   static_cast<double>(sum.wx),  static_cast<double>(sum.wy),
-                   static_cast<double>(sum.wxx), static_cast<double>(sum.wyy), static_cast<double>(sum.wxy)};
-    if (blobs::MomentsMayOverflow(sum, max_value)) {  // a huge component of a huge frame: sum in doubles
+    double m[6];
+    int peak = 0;
+    if (!blobs::MomentsMayOverflow(sum, max_value)) {
+      const blobs::Moments s = moments_of(sum);
+      peak = s.peak;
+      const uint64_t u[6] = {s.w, s.wx, s.wy, s.wxx, s.wyy, s.wxy};
+      for (int i = 0; i < 6; ++i) m[i] = static_cast<double>(u[i]);
+    } else {  // a huge component of a huge frame: sum in doubles
       std::fill(m, m + 6, 0.0);
-      for (int i = sum.first_run; i >= 0; i = runs[i].next) {
-        const blobs::ChainedRun& r = runs[i];
+      for (int i = sum.first_run; i >= 0; i = components_.next(i)) {
+        const blobs::Run& r = runs[i];
         const T* row = image.Row(r.y);
         for (int x = r.x0; x < r.x1; ++x) {
-          const double w = std::min<int>(row[x], max_value) - threshold_at(x, r.y) + 1, xd = x, yd = r.y;
+          const int v = std::min<int>(row[x], max_value);
+          const double w = v - threshold_at(x, r.y) + 1, xd = x, yd = r.y;
+          peak = std::max(peak, v);
           m[0] += w;
           m[1] += w * xd;
           m[2] += w * yd;
@@ -238,10 +281,14 @@ BlobList BlobDetector::DetectImpl(const ImageView<T>& image, BlobDetectionStats*
         }
       }
     }
+    if (sum.masked || sum.count < options_.min_area || sum.count > options_.max_area || peak < options_.min_peak) {
+      ++stats.rejected;
+      continue;
+    }
     Blob2D blob = blobs::BlobFromMoments(m[0], m[1], m[2], m[3], m[4], m[5]);
     blob.area = sum.count;
-    blob.peak = sum.peak;
-    if (sum.peak >= max_value) blob.flags |= Blob2D::kSaturated;
+    blob.peak = peak;
+    if (peak >= max_value) blob.flags |= Blob2D::kSaturated;
     if (touches) blob.flags |= Blob2D::kTouchesBorder;
 
     if (options_.split_touching && blob.area >= options_.split_min_area && blob.roundness < options_.split_roundness) {
@@ -251,8 +298,8 @@ BlobList BlobDetector::DetectImpl(const ImageView<T>& image, BlobDetectionStats*
       in.width = max_x - min_x + 1;
       in.height = max_y - min_y + 1;
       in.weights.assign(static_cast<size_t>(in.width) * in.height, 0.0f);
-      for (int i = sum.first_run; i >= 0; i = runs[i].next) {
-        const blobs::ChainedRun& r = runs[i];
+      for (int i = sum.first_run; i >= 0; i = components_.next(i)) {
+        const blobs::Run& r = runs[i];
         const T* row = image.Row(r.y);
         for (int x = r.x0; x < r.x1; ++x) {
           const int v = std::min<int>(row[x], max_value);

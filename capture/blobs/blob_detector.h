@@ -92,6 +92,8 @@ class BlobDetector {
 
   BlobDetectorOptions options_;
   // Scratch, reused between frames so that detection does not allocate in the steady state.
+  std::vector<blobs::Run> run_buffer_;  // the runs of a frame, at most max_runs
+  std::vector<uint8_t> run_masked_;     // per run: overlaps the reflection mask
   blobs::ComponentBuilder components_;
   std::vector<int> thresholds_;  // per background tile
   // Mask: one byte per pixel (1 = masked) of mask_width_ × mask_height_, empty if none.

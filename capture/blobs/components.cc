@@ -4,81 +4,100 @@
 #include <utility>
 
 namespace glint::blobs {
-void ComponentBuilder::Reset(int max_runs, int row_width) {
-  comps_.clear();
-  finished_.clear();
-  max_runs_ = max_runs;
-  num_runs_ = 0;
-  run_capacity_ = static_cast<int>(std::min<size_t>(runs_.size(), max_runs));
-  // A row holds at most one run per pixel (pieces cut at tile edges included), plus the sentinel.
-  const size_t row_runs = static_cast<size_t>(row_width) + 2;
-  for (auto& row : rows_)
-    if (row.size() < row_runs) row.resize(row_runs);
-  prev_ = rows_[0].data();
-  cur_ = rows_[1].data();
-  prev_[0] = {INT_MAX, INT_MAX, -1};
-  prev_count_ = cur_count_ = 0;
-  row_y_ = INT_MIN;
-  p_ = 0;
-}
+namespace {
 
-bool ComponentBuilder::GrowRuns() {
-  if (num_runs_ >= max_runs_) return false;
-  const size_t grown = std::max<size_t>(1024, runs_.size() * 2);
-  runs_.resize(std::min<size_t>(grown, max_runs_));
-  run_capacity_ = static_cast<int>(runs_.size());
-  return true;
-}
+struct Rows {  // the two kept rows; each holds a row's runs and ends with a sentinel
+  RowRun* prev;
+  int prev_count;
+  RowRun* cur;
+  int cur_count;
+};
 
-int ComponentBuilder::Merge(int a, int b) {
+// Folds the later of components a and b into the earlier one and returns the survivor.
+int Merge(int a, int b, Component* comps, int* next, const Rows& rows) {
   if (b < a) std::swap(a, b);
-  Chain& keep = comps_[a];
-  Chain& gone = comps_[b];
+  Component& keep = comps[a];
+  Component& gone = comps[b];
   keep.masked = keep.masked || gone.masked;
-  runs_[keep.last_run].next = gone.first_run;
+  keep.count += gone.count;
+  keep.x_min = std::min(keep.x_min, gone.x_min);
+  keep.x_max = std::max(keep.x_max, gone.x_max);
+  keep.y_min = std::min(keep.y_min, gone.y_min);
+  keep.y_max = std::max(keep.y_max, gone.y_max);
+  next[keep.last_run] = gone.first_run;
   keep.last_run = gone.last_run;
   gone.alive = false;
   // Only the two kept rows can still name b: rename it there.
-  for (int i = 0; i < prev_count_; ++i)
-    if (prev_[i].comp == b) prev_[i].comp = a;
-  for (int i = 0; i < cur_count_; ++i)
-    if (cur_[i].comp == b) cur_[i].comp = a;
+  for (int i = 0; i < rows.prev_count; ++i)
+    if (rows.prev[i].comp == b) rows.prev[i].comp = a;
+  for (int i = 0; i < rows.cur_count; ++i)
+    if (rows.cur[i].comp == b) rows.cur[i].comp = a;
   return a;
 }
 
-void ComponentBuilder::Finish() {
-  finished_.resize(comps_.size());
-  for (size_t i = 0; i < comps_.size(); ++i) {
-    const Chain& chain = comps_[i];
-    Component c;  // a local: its sums stay in registers along the chain
-    c.first_run = chain.first_run;
-    c.last_run = chain.last_run;
-    c.masked = chain.masked;
-    c.alive = chain.alive;
-    if (chain.alive) {
-      c.x_min = c.y_min = INT_MAX;
-      c.x_max = c.y_max = INT_MIN;
+}  // namespace
+
+void ComponentBuilder::Label(const Run* runs, int n, int row_width, const uint8_t* masked) {
+  // A row holds at most one run per pixel (pieces cut at tile edges included), plus the sentinel.
+  for (auto& row : kept_)
+    if (row.size() < static_cast<size_t>(row_width) + 2) row.resize(static_cast<size_t>(row_width) + 2);
+  if (next_.size() < static_cast<size_t>(n)) next_.resize(n);
+  constexpr RowRun kSentinel{INT_MAX, INT_MAX, -1};
+  Rows rows{kept_[0].data(), 0, kept_[1].data(), 0};
+  rows.prev[0] = kSentinel;
+  int* const next = next_.data();
+  Component* comps = comps_.data();
+  int num_comps = 0, capacity = static_cast<int>(comps_.size());
+  int row_y = INT_MIN;
+  int p = 0;  // first run of the row above that may touch the current run
+  for (int r = 0; r < n; ++r) {
+    const int y = runs[r].y, x0 = runs[r].x0, x1 = runs[r].x1;
+    if (y != row_y) {
+      if (y == row_y + 1) {
+        std::swap(rows.prev, rows.cur);
+        rows.prev_count = rows.cur_count;
+      } else {
+        rows.prev_count = 0;
+      }
+      rows.prev[rows.prev_count] = kSentinel;
+      rows.cur_count = 0;
+      p = 0;
+      row_y = y;
     }
-    for (int r = chain.alive ? chain.first_run : -1; r >= 0; r = runs_[r].next) {
-      const ChainedRun& run = runs_[r];
-      const RunSums& s = run.sums;
-      const uint64_t ox = static_cast<uint64_t>(run.x0), oy = static_cast<uint64_t>(run.y);
-      const uint64_t run_wx = s.wdx + ox * s.w;  // Σ w x
-      c.w += s.w;
-      c.wx += run_wx;
-      c.wy += oy * s.w;
-      c.wxx += s.wdx2 + ox * (2 * s.wdx + ox * s.w);  // Σ w x²
-      c.wyy += oy * oy * s.w;
-      c.wxy += oy * run_wx;
-      c.count += run.x1 - run.x0;
-      c.peak = std::max(c.peak, s.peak);
-      c.x_min = std::min(c.x_min, run.x0);
-      c.x_max = std::max(c.x_max, run.x1 - 1);
-      c.y_min = std::min(c.y_min, run.y);
-      c.y_max = std::max(c.y_max, run.y);
+    const int k = rows.cur_count;
+    int label = k > 0 && rows.cur[k - 1].x1 == x0 ? rows.cur[k - 1].comp : -1;
+    // Runs of the row above touch [x0, x1) 8-connectedly when they end at or after x0 (their last
+    // pixel is at x0 - 1 or later) and start at or before x1. The sentinel ends both loops.
+    while (rows.prev[p].x1 < x0) ++p;
+    for (int q = p; rows.prev[q].x0 <= x1; ++q) {
+      const int c = rows.prev[q].comp;
+      if (label < 0) label = c;
+      else if (c != label) label = Merge(label, c, comps, next, rows);
     }
-    finished_[i] = c;
+    next[r] = -1;
+    const bool m = masked != nullptr && masked[r] != 0;
+    if (label < 0) {
+      if (num_comps == capacity) {
+        comps_.resize(std::max(64, 2 * capacity));
+        comps = comps_.data();
+        capacity = static_cast<int>(comps_.size());
+      }
+      label = num_comps++;
+      comps[label] = {x1 - x0, x0, x1 - 1, y, y, r, r, m, true};
+    } else {
+      Component& c = comps[label];
+      next[c.last_run] = r;
+      c.last_run = r;
+      c.count += x1 - x0;
+      c.x_min = std::min(c.x_min, x0);
+      c.x_max = std::max(c.x_max, x1 - 1);
+      c.y_max = y;  // rows come in order
+      c.masked = c.masked || m;
+    }
+    rows.cur[k] = {x0, x1, label};
+    rows.cur_count = k + 1;
   }
+  num_comps_ = num_comps;
 }
 
 }  // namespace glint::blobs

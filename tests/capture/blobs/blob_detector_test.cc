@@ -12,6 +12,7 @@
 #include "capture/blobs/run_scan.h"
 #include "capture/synthetic/renderer.h"
 #include "core/error.h"
+#include "tests/capture/blobs/flood_fill.h"
 
 namespace glint {
 namespace {
@@ -87,6 +88,45 @@ TEST(BlobDetector, OutputIsDeterministicAndOrderedTopToBottom) {
     EXPECT_EQ(first.blobs[i].y, other.blobs[i].y);
     if (i > 0) {
       EXPECT_LE(first.blobs[i - 1].y - 4.0, first.blobs[i].y);
+    }
+  }
+}
+
+TEST(BlobDetector, CentroidsMatchFloodFillWhereNeighboursShareABox) {
+  // Dense random specks and shapes: many components' bounding boxes hold pixels of a neighbour, so
+  // the moments come from the box where it holds the component alone and from the runs elsewhere.
+  // Both must give every component's exact intensity-weighted centroid, in a contiguous frame (the
+  // scan as one long row, its buffer growing and resuming) and in a strided one (row by row).
+  std::mt19937 rng(21);
+  BlobDetectorOptions options;
+  options.min_area = 1;
+  options.min_roundness = 0;
+  options.split_touching = false;
+  options.threshold = 50;
+  options.max_area = 1e9;
+  options.max_blobs = 1000000;
+  for (int trial = 0; trial < 60; ++trial) {
+    BlobDetector detector(options);  // a new one: its run buffer grows from empty every time
+    const int width = 40 + static_cast<int>(rng() % 300), height = 20 + static_cast<int>(rng() % 200);
+    std::bernoulli_distribution bright(std::array<double, 3>{0.05, 0.2, 0.35}[trial % 3]);
+    std::vector<uint8_t> pixels(static_cast<size_t>(width) * height);
+    for (auto& v : pixels) v = static_cast<uint8_t>(bright(rng) ? 50 + rng() % 206 : rng() % 50);
+    const std::vector<blobs::FloodComponent> expected = blobs::FloodFill(pixels, width, height, 50);
+    const int stride = width + 7;
+    std::vector<uint8_t> strided(static_cast<size_t>(stride) * height, 255);
+    for (int y = 0; y < height; ++y) std::copy_n(&pixels[static_cast<size_t>(y) * width], width, &strided[static_cast<size_t>(y) * stride]);
+    for (const ImageView8& view : {ImageView8(pixels.data(), width, height, width),
+                                   ImageView8(strided.data(), width, height, stride)}) {
+      const BlobList found = detector.Detect(view);
+      ASSERT_FALSE(found.cap_hit);
+      ASSERT_EQ(found.blobs.size(), expected.size()) << "trial " << trial;
+      for (size_t i = 0; i < expected.size(); ++i) {
+        const blobs::FloodComponent& e = expected[i];
+        EXPECT_NEAR(found.blobs[i].x, static_cast<double>(e.wx) / e.w, 1e-9) << "trial " << trial << " blob " << i;
+        EXPECT_NEAR(found.blobs[i].y, static_cast<double>(e.wy) / e.w, 1e-9);
+        EXPECT_EQ(found.blobs[i].area, e.count);
+        EXPECT_EQ(found.blobs[i].peak, e.peak);
+      }
     }
   }
 }

@@ -1,0 +1,88 @@
+#include "capture/blobs/box_moments.h"
+
+#include <emmintrin.h>
+
+#include "capture/blobs/run_scan.h"
+
+namespace glint::blobs {
+namespace {
+
+// The sum of the four 32-bit lanes of v, each an unsigned value.
+inline uint64_t SumLanes(__m128i v) {
+  alignas(16) uint32_t lane[4];
+  _mm_store_si128(reinterpret_cast<__m128i*>(lane), v);
+  return uint64_t{lane[0]} + lane[1] + lane[2] + lane[3];
+}
+
+// Adds the bright pixels of the n rows of the 16-pixel column chunk at p (its first `lanes` columns)
+// to *m, with the chunk's first pixel at (x0, y0); returns how many there are.
+int ChunkMoments(const uint8_t* p, std::ptrdiff_t stride, int n, int lanes, int x0, int y0, uint8_t threshold,
+                 Moments* m) {
+  const __m128i tm1 = _mm_set1_epi8(static_cast<char>(threshold - 1));
+  const __m128i zero = _mm_setzero_si128(), one = _mm_set1_epi8(1);
+  const __m128i columns = _mm_load_si128(reinterpret_cast<const __m128i*>(kPrefix.bytes[lanes]));
+  const __m128i d_lo = _mm_setr_epi16(0, 1, 2, 3, 4, 5, 6, 7), d_hi = _mm_setr_epi16(8, 9, 10, 11, 12, 13, 14, 15);
+  const __m128i d2_lo = _mm_setr_epi16(0, 1, 4, 9, 16, 25, 36, 49);
+  const __m128i d2_hi = _mm_setr_epi16(64, 81, 100, 121, 144, 169, 196, 225);
+  // Per lane: bright pixels, largest weight; A, B, C of Σw; A, B of Σw·d; Σw·d² (d the column).
+  __m128i count = zero, peak = zero, aw = zero, bw = zero, cw = zero, awd = zero, bwd = zero, wdd = zero;
+  for (int k = 0; k < n; ++k, p += stride) {
+    const __m128i raw = _mm_and_si128(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p)), columns);
+    const __m128i w8 = _mm_subs_epu8(raw, tm1);  // the weight; 0 for dark pixels and masked columns
+    count = _mm_add_epi8(count, _mm_min_epu8(w8, one));
+    peak = _mm_max_epu8(peak, w8);
+    const __m128i lo = _mm_unpacklo_epi8(w8, zero), hi = _mm_unpackhi_epi8(w8, zero);
+    // w ≤ 255, d² ≤ 225: the multiply-adds' pair sums fit their 32-bit lanes.
+    aw = _mm_add_epi32(aw, _mm_sad_epu8(w8, zero));
+    awd = _mm_add_epi32(awd, _mm_add_epi32(_mm_madd_epi16(lo, d_lo), _mm_madd_epi16(hi, d_hi)));
+    wdd = _mm_add_epi32(wdd, _mm_add_epi32(_mm_madd_epi16(lo, d2_lo), _mm_madd_epi16(hi, d2_hi)));
+    bw = _mm_add_epi32(bw, aw);
+    cw = _mm_add_epi32(cw, bw);
+    bwd = _mm_add_epi32(bwd, awd);
+  }
+  // With n ≤ kMaxBoxHeight every lane stays below 2^32 (C of Σw, the largest, below 2040·n³/6).
+  const uint64_t W = SumLanes(aw), Swu = SumLanes(bw), Swuu = 2 * SumLanes(cw) - Swu;
+  const uint64_t Swd = SumLanes(awd), Swdu = SumLanes(bwd), Swdd = SumLanes(wdd);
+  // x = x0 + d and y = y0 + n - u.
+  const uint64_t X = static_cast<uint64_t>(x0), Y = static_cast<uint64_t>(y0 + n);
+  m->w += W;
+  m->wx += X * W + Swd;
+  m->wy += Y * W - Swu;
+  m->wxx += X * X * W + 2 * X * Swd + Swdd;
+  m->wyy += Y * Y * W - 2 * Y * Swu + Swuu;
+  m->wxy += X * Y * W - X * Swu + Y * Swd - Swdu;
+  peak = _mm_max_epu8(peak, _mm_srli_si128(peak, 8));
+  peak = _mm_max_epu8(peak, _mm_srli_si128(peak, 4));
+  peak = _mm_max_epu8(peak, _mm_srli_si128(peak, 2));
+  peak = _mm_max_epu8(peak, _mm_srli_si128(peak, 1));
+  const int top = _mm_cvtsi128_si32(peak) & 0xFF;
+  if (top > 0 && top + threshold - 1 > m->peak) m->peak = top + threshold - 1;
+  const __m128i counts = _mm_sad_epu8(count, zero);
+  return _mm_cvtsi128_si32(counts) + _mm_cvtsi128_si32(_mm_unpackhi_epi64(counts, counts));
+}
+
+}  // namespace
+
+bool BoxFits8(int x_min, int x_max, int y_min, int y_max, int width, int height, std::ptrdiff_t stride) {
+  const int box_width = x_max - x_min + 1, box_height = y_max - y_min + 1;
+  if (box_width < 1 || box_width > kMaxBoxWidth || box_height < 1 || box_height > kMaxBoxHeight) return false;
+  // The last chunk's loads end at x_min + 16·chunks in each row; the frame's memory ends after the
+  // width of its last row.
+  const int chunks = (box_width + 15) / 16;
+  const std::ptrdiff_t end = static_cast<std::ptrdiff_t>(x_min) + 16 * chunks;
+  return y_max * stride + end <= (height - 1) * stride + width;
+}
+
+int BoxMoments8(const uint8_t* data, std::ptrdiff_t stride, int x_min, int x_max, int y_min, int y_max,
+                uint8_t threshold, Moments* m) {
+  const int n = y_max - y_min + 1;
+  const uint8_t* row = data + static_cast<std::ptrdiff_t>(y_min) * stride;
+  int bright = 0;
+  for (int x = x_min; x <= x_max; x += 16) {
+    const int lanes = x_max + 1 - x < 16 ? x_max + 1 - x : 16;
+    bright += ChunkMoments(row + x, stride, n, lanes, x, y_min, threshold, m);
+  }
+  return bright;
+}
+
+}  // namespace glint::blobs
