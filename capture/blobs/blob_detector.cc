@@ -36,6 +36,10 @@ BlobList BlobDetector::Detect(const ImageView16& image, BlobDetectionStats* stat
 
 namespace {
 
+// The rows scanned before their runs are labelled and their closed components summed (16 and 32 KB
+// gained less on cold frames).
+constexpr std::ptrdiff_t kBandBytes = 8 << 10;
+
 template <typename T>
 void ValidateImage(const ImageView<T>& image) {
   if (image.width < 0 || image.height < 0) throw Error("blob detector: negative image size");
@@ -119,82 +123,7 @@ BlobList BlobDetector::DetectImpl(const ImageView<T>& image, BlobDetectionStats*
   };
   const bool use_mask = !mask_.empty() && mask_width_ == image.width && mask_height_ == image.height;
 
-  // 1. The bright runs in raster order, into a buffer: the scan's loop does nothing else (labelling
-  // each run as the scan found it took 1.25x the time of scanning first and labelling after). The
-  // scan's callback only stores a run or stops when the buffer is full; the buffer grows outside
-  // it, and the scan resumes (a callback that could grow the buffer itself took 1.3x the time).
-  blobs::Run* out = run_buffer_.data();
-  blobs::Run* out_end = out + run_buffer_.size();
-  // Room for `need` more runs, or as many as max_runs allows; false if there is no more room at all.
-  const auto grow = [&](size_t need) {
-    const size_t used = static_cast<size_t>(out - run_buffer_.data()), max_runs = options_.max_runs;
-    if (used >= max_runs) return false;
-    run_buffer_.resize(std::min(std::max({size_t{4096}, 2 * run_buffer_.size(), used + need}), max_runs));
-    out = run_buffer_.data() + used;
-    out_end = run_buffer_.data() + run_buffer_.size();
-    return true;
-  };
-
-  bool complete = true;
-  const bool contiguous = image.stride_bytes == static_cast<std::ptrdiff_t>(image.width * sizeof(T));
-  const bool whole = roi.x0 == 0 && roi.y0 == 0 && roi.x1 == image.width && roi.y1 == image.height;
-  if (contiguous && whole && !relative && image.width * static_cast<int64_t>(image.height) < (int64_t{1} << 30)) {
-    // The frame as one long row: no per-row overhead in the dark; runs are cut at row ends.
-    const int W = image.width, thr = thresholds_[0];
-    for (int begin = 0; thr <= std::numeric_limits<T>::max();) {
-      // The row of a run by division, not by stepping over the rows in between: one unpredictable
-      // loop exit less per run. A run that wraps past a row end is cut there.
-      int resume = -1;  // the first pixel of the piece that found the buffer full
-      const bool done = blobs::ForEachRun<T>(image.data, begin, W * image.height, static_cast<T>(thr), [&](int a, int b) {
-        for (int y = a / W, row_start = y * W; a < b; a = row_start += W, ++y) {
-          if (out == out_end) {
-            resume = a;
-            return false;
-          }
-          *out++ = {y, a - row_start, std::min(b - row_start, W)};
-        }
-        return true;
-      });
-      if (done) break;
-      if (!grow(1)) {
-        complete = false;
-        break;
-      }
-      begin = resume;
-    }
-  } else {
-    for (int y = roi.y0; y < roi.y1 && complete; ++y) {
-      const T* row = image.Row(y);
-      for (int seg = 0; seg < tiles_x && complete; ++seg) {
-        const int x0 = relative ? roi.x0 + seg * options_.background_tile : roi.x0;
-        const int x1 = relative ? std::min(x0 + options_.background_tile, roi.x1) : roi.x1;
-        const int thr = threshold_at(x0, y);
-        if (thr > std::numeric_limits<T>::max()) continue;
-        const size_t most = static_cast<size_t>(x1 - x0 + 1) / 2;  // runs of the segment, at most
-        if (static_cast<size_t>(out_end - out) < most) grow(most);  // else the callback stops at the cap
-        complete = blobs::ForEachRun<T>(row, x0, x1, static_cast<T>(thr), [&](int rx0, int rx1) {
-          if (out == out_end) return false;
-          *out++ = {y, rx0, rx1};
-          return true;
-        });
-      }
-    }
-  }
-  result.cap_hit = !complete;
-
-  // 2. Connected components of the runs.
-  const blobs::Run* const runs = run_buffer_.data();
-  const int num_runs = static_cast<int>(out - runs);
-  if (use_mask) {
-    run_masked_.assign(num_runs, 0);
-    for (int i = 0; i < num_runs; ++i) {
-      const uint8_t* mask_row = mask_.data() + static_cast<size_t>(runs[i].y) * mask_width_;
-      for (int x = runs[i].x0; x < runs[i].x1 && !run_masked_[i]; ++x) run_masked_[i] = mask_row[x];
-    }
-  }
-  components_.Label(runs, num_runs, roi.x1 - roi.x0, use_mask ? run_masked_.data() : nullptr);
-
-  // 3. The moments of a component: over its bounding box when that holds the component alone (8-bit
+  // The moments of a component: over its bounding box when that holds the component alone (8-bit
   // frames, one threshold in the box), else run by run along its chain.
   const auto run_sums = [&](const blobs::Run& r) {
     const T* row = image.Row(r.y);
@@ -233,7 +162,7 @@ BlobList BlobDetector::DetectImpl(const ImageView<T>& image, BlobDetectionStats*
       m = {};  // a neighbour reaches into the box
     }
     for (int i = c.first_run; i >= 0; i = components_.next(i)) {
-      const blobs::Run& r = runs[i];
+      const blobs::Run& r = run_buffer_[i];
       const blobs::RunSums s = run_sums(r);
       const uint64_t ox = static_cast<uint64_t>(r.x0), oy = static_cast<uint64_t>(r.y);
       const uint64_t run_wx = s.wdx + ox * s.w;  // Σ w x
@@ -248,6 +177,108 @@ BlobList BlobDetector::DetectImpl(const ImageView<T>& image, BlobDetectionStats*
     return m;
   };
 
+  // 1. The frame in bands of rows. Each band's bright runs go into a buffer: the scan's loop does
+  // nothing else (labelling each run as the scan found it took 1.25x the time of scanning first and
+  // labelling after). The scan's callback only stores a run or stops when the buffer is full; the
+  // buffer grows outside it, and the scan resumes (a callback that could grow the buffer itself
+  // took 1.3x the time). After each band its runs are labelled, and the moments of the components
+  // it closed are summed while their rows are still in the caches. Against labelling and summing
+  // once at the end of the frame, measured in turn in one process: cold frames 0.91-0.97x the time
+  // at 1280x1024 and 2048x1536 (larger than L2), 0.88-1.06x at 640x480; warm ones 1.04-1.06x.
+  blobs::Run* out = run_buffer_.data();
+  blobs::Run* out_end = out + run_buffer_.size();
+  // Room for `need` more runs, or as many as max_runs allows; false if there is no more room at all.
+  const auto grow = [&](size_t need) {
+    const size_t used = static_cast<size_t>(out - run_buffer_.data()), max_runs = options_.max_runs;
+    if (used >= max_runs) return false;
+    run_buffer_.resize(std::min(std::max({size_t{4096}, 2 * run_buffer_.size(), used + need}), max_runs));
+    out = run_buffer_.data() + used;
+    out_end = run_buffer_.data() + run_buffer_.size();
+    return true;
+  };
+
+  components_.Begin(roi.x1 - roi.x0);
+  int labelled = 0;    // runs of the buffer labelled so far
+  int first_open = 0;  // components before it are closed (or merged) and summed
+  const auto flush = [&](int until_row) {  // rows before until_row are scanned
+    const blobs::Run* runs = run_buffer_.data();
+    const int n = static_cast<int>(out - runs);
+    if (use_mask) {
+      run_masked_.resize(std::max<size_t>(run_masked_.size(), n));
+      for (int i = labelled; i < n; ++i) {
+        const uint8_t* mask_row = mask_.data() + static_cast<size_t>(runs[i].y) * mask_width_;
+        run_masked_[i] = 0;
+        for (int x = runs[i].x0; x < runs[i].x1 && !run_masked_[i]; ++x) run_masked_[i] = mask_row[x];
+      }
+    }
+    components_.Label(runs, labelled, n, use_mask ? run_masked_.data() : nullptr);
+    labelled = n;
+    // A component with no run in the last scanned row can get no more runs.
+    const int count = components_.num_components();
+    if (moments_.size() < static_cast<size_t>(count)) moments_.resize(std::max<size_t>(count, 2 * moments_.size()));
+    for (int ci = first_open; ci < count; ++ci) {
+      const blobs::Component& c = components_.component(ci);
+      const bool closed = c.y_max < until_row - 1;
+      if (closed && c.alive && !blobs::MomentsMayOverflow(c, max_value)) moments_[ci] = moments_of(c);
+      if (ci == first_open && (closed || !c.alive)) ++first_open;
+    }
+  };
+  const int band_rows = static_cast<int>(std::max<std::ptrdiff_t>(1, kBandBytes / image.stride_bytes));
+
+  bool complete = true;
+  const bool contiguous = image.stride_bytes == static_cast<std::ptrdiff_t>(image.width * sizeof(T));
+  const bool whole = roi.x0 == 0 && roi.y0 == 0 && roi.x1 == image.width && roi.y1 == image.height;
+  if (contiguous && whole && !relative && image.width * static_cast<int64_t>(image.height) < (int64_t{1} << 30)) {
+    // The frame as one long row: no per-row overhead in the dark; runs are cut at row ends.
+    const int W = image.width, thr = thresholds_[0];
+    for (int y0 = 0; y0 < image.height && complete && thr <= std::numeric_limits<T>::max(); y0 += band_rows) {
+      const int y1 = std::min(y0 + band_rows, image.height);
+      for (int begin = y0 * W;;) {
+        // The row of a run by division, not by stepping over the rows in between: one unpredictable
+        // loop exit less per run. A run that wraps past a row end is cut there.
+        int resume = -1;  // the first pixel of the piece that found the buffer full
+        const bool done = blobs::ForEachRun<T>(image.data, begin, y1 * W, static_cast<T>(thr), [&](int a, int b) {
+          for (int y = a / W, row_start = y * W; a < b; a = row_start += W, ++y) {
+            if (out == out_end) {
+              resume = a;
+              return false;
+            }
+            *out++ = {y, a - row_start, std::min(b - row_start, W)};
+          }
+          return true;
+        });
+        if (done) break;
+        if (!grow(1)) {
+          complete = false;
+          break;
+        }
+        begin = resume;
+      }
+      flush(y1);
+    }
+  } else {
+    for (int y = roi.y0; y < roi.y1 && complete; ++y) {
+      const T* row = image.Row(y);
+      for (int seg = 0; seg < tiles_x && complete; ++seg) {
+        const int x0 = relative ? roi.x0 + seg * options_.background_tile : roi.x0;
+        const int x1 = relative ? std::min(x0 + options_.background_tile, roi.x1) : roi.x1;
+        const int thr = threshold_at(x0, y);
+        if (thr > std::numeric_limits<T>::max()) continue;
+        const size_t most = static_cast<size_t>(x1 - x0 + 1) / 2;  // runs of the segment, at most
+        if (static_cast<size_t>(out_end - out) < most) grow(most);  // else the callback stops at the cap
+        complete = blobs::ForEachRun<T>(row, x0, x1, static_cast<T>(thr), [&](int rx0, int rx1) {
+          if (out == out_end) return false;
+          *out++ = {y, rx0, rx1};
+          return true;
+        });
+      }
+      if ((y + 1 - roi.y0) % band_rows == 0) flush(y + 1);
+    }
+  }
+  result.cap_hit = !complete;
+  flush(INT_MAX);  // the rest, and every component is closed
+  const blobs::Run* const runs = run_buffer_.data();
+
   // 4. Components in the order of their first run (top to bottom, left to right): deterministic.
   result.blobs.reserve(std::min(components_.num_components(), options_.max_blobs));
   for (int ci = 0; ci < components_.num_components(); ++ci) {
@@ -259,7 +290,7 @@ BlobList BlobDetector::DetectImpl(const ImageView<T>& image, BlobDetectionStats*
     double m[6];
     int peak = 0;
     if (!blobs::MomentsMayOverflow(sum, max_value)) {
-      const blobs::Moments s = moments_of(sum);
+      const blobs::Moments& s = moments_[ci];
       peak = s.peak;
       const uint64_t u[6] = {s.w, s.wx, s.wy, s.wxx, s.wyy, s.wxy};
       for (int i = 0; i < 6; ++i) m[i] = static_cast<double>(u[i]);

@@ -1,8 +1,9 @@
 #pragma once
 // Bright-blob detection for IR marker images: one pass of SIMD compare-and-skip over the frame
-// (capture/blobs/run_scan.h), connected components of the bright runs (8-connected, two-row run
-// labelling with the moments accumulated per component as runs arrive: capture/blobs/components.h),
-// and per component an intensity-weighted subpixel centroid. The weight of a pixel is its value
+// (capture/blobs/run_scan.h) in bands of rows, connected components of each band's bright runs
+// (8-connected, two-row run labelling: capture/blobs/components.h), the moments of each component
+// once it is closed, over its bounding box (capture/blobs/box_moments.h), and per component an
+// intensity-weighted subpixel centroid. The weight of a pixel is its value
 // above the threshold (plus one), so the weight is continuous where a pixel crosses the threshold and
 // noise at the rim barely moves the centroid; a binary (mask) centroid is several times less accurate.
 //
@@ -16,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "capture/blobs/box_moments.h"
 #include "capture/blobs/components.h"
 #include "capture/blobs/run_scan.h"
 #include "core/blob.h"
@@ -94,6 +96,7 @@ class BlobDetector {
   // Scratch, reused between frames so that detection does not allocate in the steady state.
   std::vector<blobs::Run> run_buffer_;  // the runs of a frame, at most max_runs
   std::vector<uint8_t> run_masked_;     // per run: overlaps the reflection mask
+  std::vector<blobs::Moments> moments_;  // per component, once it is closed
   blobs::ComponentBuilder components_;
   std::vector<int> thresholds_;  // per background tile
   // Mask: one byte per pixel (1 = masked) of mask_width_ × mask_height_, empty if none.

@@ -6,6 +6,8 @@
 namespace glint::blobs {
 namespace {
 
+constexpr RowRun kSentinel{INT_MAX, INT_MAX, -1};
+
 struct Rows {  // the two kept rows; each holds a row's runs and ends with a sentinel
   RowRun* prev;
   int prev_count;
@@ -37,20 +39,28 @@ int Merge(int a, int b, Component* comps, int* next, const Rows& rows) {
 
 }  // namespace
 
-void ComponentBuilder::Label(const Run* runs, int n, int row_width, const uint8_t* masked) {
+void ComponentBuilder::Begin(int row_width) {
   // A row holds at most one run per pixel (pieces cut at tile edges included), plus the sentinel.
   for (auto& row : kept_)
     if (row.size() < static_cast<size_t>(row_width) + 2) row.resize(static_cast<size_t>(row_width) + 2);
-  if (next_.size() < static_cast<size_t>(n)) next_.resize(n);
-  constexpr RowRun kSentinel{INT_MAX, INT_MAX, -1};
-  Rows rows{kept_[0].data(), 0, kept_[1].data(), 0};
-  rows.prev[0] = kSentinel;
+  prev_ = kept_[0].data();
+  cur_ = kept_[1].data();
+  prev_[0] = kSentinel;
+  prev_count_ = cur_count_ = 0;
+  row_y_ = INT_MIN;
+  p_ = 0;
+  num_comps_ = 0;
+}
+
+void ComponentBuilder::Label(const Run* runs, int first, int end, const uint8_t* masked) {
+  if (next_.size() < static_cast<size_t>(end)) next_.resize(std::max<size_t>(end, 2 * next_.size()));
+  Rows rows{prev_, prev_count_, cur_, cur_count_};
   int* const next = next_.data();
   Component* comps = comps_.data();
-  int num_comps = 0, capacity = static_cast<int>(comps_.size());
-  int row_y = INT_MIN;
-  int p = 0;  // first run of the row above that may touch the current run
-  for (int r = 0; r < n; ++r) {
+  int num_comps = num_comps_, capacity = static_cast<int>(comps_.size());
+  int row_y = row_y_;
+  int p = p_;  // first run of the row above that may touch the current run
+  for (int r = first; r < end; ++r) {
     const int y = runs[r].y, x0 = runs[r].x0, x1 = runs[r].x1;
     if (y != row_y) {
       if (y == row_y + 1) {
@@ -98,6 +108,12 @@ void ComponentBuilder::Label(const Run* runs, int n, int row_width, const uint8_
     rows.cur_count = k + 1;
   }
   num_comps_ = num_comps;
+  prev_ = rows.prev;
+  prev_count_ = rows.prev_count;
+  cur_ = rows.cur;
+  cur_count_ = rows.cur_count;
+  row_y_ = row_y;
+  p_ = p;
 }
 
 }  // namespace glint::blobs

@@ -48,13 +48,17 @@ struct RowRun {
 
 class ComponentBuilder {
  public:
-  // Labels the runs [runs, runs + n) of a frame whose rows hold at most `row_width` pixels, forgetting
-  // the previous frame (keeping the memory). Runs come in raster order: rows increasing, x increasing
-  // within a row; a run may start where the previous one of its row ended (the pieces of one run cut
-  // at a tile edge). masked[i] (if given) tells that run i overlaps the reflection mask.
+  // Forgets the previous frame (keeping the memory) for a frame whose rows hold at most `row_width`
+  // pixels.
+  void Begin(int row_width);
+
+  // Labels runs[first, end), the runs after those already labelled, which may be called for in
+  // parts (a band of rows at a time). Runs come in raster order: rows increasing, x increasing within
+  // a row; a run may start where the previous one of its row ended (the pieces of one run cut at a
+  // tile edge). masked[i] (if given) tells that run i overlaps the reflection mask.
   // One loop over the runs, its state in registers: labelling run by run through a member function
   // took 1.8x the time.
-  void Label(const Run* runs, int n, int row_width, const uint8_t* masked = nullptr);
+  void Label(const Run* runs, int first, int end, const uint8_t* masked = nullptr);
 
   // The components in the order of their first run; merged ones have alive == false.
   int num_components() const { return num_comps_; }
@@ -67,6 +71,11 @@ class ComponentBuilder {
   std::vector<int> next_;         // per run
   std::vector<RowRun> kept_[2];   // the two kept rows' storage
   int num_comps_ = 0;
+  // Where labelling stands between calls: the runs of the row above and of the current row (each
+  // ended by a sentinel), the current row, and the first run above that may touch the next run.
+  RowRun* prev_ = nullptr;
+  RowRun* cur_ = nullptr;
+  int prev_count_ = 0, cur_count_ = 0, row_y_ = 0, p_ = 0;
 };
 
 }  // namespace glint::blobs

@@ -43,7 +43,11 @@ void ExpectSameComponents(const std::vector<uint8_t>& image, int width, int heig
                           ComponentBuilder& builder) {
   const std::vector<FloodComponent> expected = FloodFill(image, width, height, threshold);
   const std::vector<Run> runs = Runs(image, width, height, threshold, cut);
-  builder.Label(runs.data(), static_cast<int>(runs.size()), width);
+  // In two parts, as the detector labels a band of rows at a time.
+  builder.Begin(width);
+  const int half = static_cast<int>(runs.size()) / 2;
+  builder.Label(runs.data(), 0, half);
+  builder.Label(runs.data(), half, static_cast<int>(runs.size()));
   const std::vector<Component> live = Alive(builder);
   ASSERT_EQ(live.size(), expected.size());
   for (size_t i = 0; i < live.size(); ++i) {
@@ -94,7 +98,8 @@ TEST(ComponentBuilder, AMaskedRunMarksItsWholeComponent) {
   const std::vector<blobs::Run> runs = {{0, 0, 1}, {0, 3, 4}, {1, 0, 4}, {5, 8, 9}};
   const uint8_t masked[] = {0, 1, 0, 0};
   ComponentBuilder builder;
-  builder.Label(runs.data(), 4, 10, masked);
+  builder.Begin(10);
+  builder.Label(runs.data(), 0, 4, masked);
   const std::vector<Component> live = Alive(builder);
   ASSERT_EQ(live.size(), 2u);
   EXPECT_TRUE(live[0].masked);
