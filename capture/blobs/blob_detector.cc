@@ -5,7 +5,6 @@
 #include <limits>
 
 #include "capture/blobs/blob_split.h"
-#include "capture/blobs/box_moments.h"
 #include "core/error.h"
 
 namespace glint {
@@ -199,7 +198,8 @@ BlobList BlobDetector::DetectImpl(const ImageView<T>& image, BlobDetectionStats*
 
   components_.Begin(roi.x1 - roi.x0);
   int labelled = 0;    // runs of the buffer labelled so far
-  int first_open = 0;  // components before it are closed (or merged) and summed
+  int known = 0;       // components seen by the flushes so far
+  open_.clear();       // of those, the ones that may still get runs
   const auto flush = [&](int until_row) {  // rows before until_row are scanned
     const blobs::Run* runs = run_buffer_.data();
     const int n = static_cast<int>(out - runs);
@@ -213,15 +213,21 @@ BlobList BlobDetector::DetectImpl(const ImageView<T>& image, BlobDetectionStats*
     }
     components_.Label(runs, labelled, n, use_mask ? run_masked_.data() : nullptr);
     labelled = n;
-    // A component with no run in the last scanned row can get no more runs.
+    // A component with no run in the last scanned row can get no more runs: it is summed, once.
     const int count = components_.num_components();
     if (moments_.size() < static_cast<size_t>(count)) moments_.resize(std::max<size_t>(count, 2 * moments_.size()));
-    for (int ci = first_open; ci < count; ++ci) {
+    for (; known < count; ++known) open_.push_back(known);
+    size_t kept = 0;
+    for (const int ci : open_) {
       const blobs::Component& c = components_.component(ci);
-      const bool closed = c.y_max < until_row - 1;
-      if (closed && c.alive && !blobs::MomentsMayOverflow(c, max_value)) moments_[ci] = moments_of(c);
-      if (ci == first_open && (closed || !c.alive)) ++first_open;
+      if (!c.alive) continue;  // merged into an earlier one
+      if (c.y_max >= until_row - 1) {
+        open_[kept++] = ci;
+        continue;
+      }
+      if (!blobs::MomentsMayOverflow(c, max_value)) moments_[ci] = moments_of(c);
     }
+    open_.resize(kept);
   };
   const int band_rows = static_cast<int>(std::max<std::ptrdiff_t>(1, kBandBytes / image.stride_bytes));
 
@@ -279,7 +285,7 @@ BlobList BlobDetector::DetectImpl(const ImageView<T>& image, BlobDetectionStats*
   flush(INT_MAX);  // the rest, and every component is closed
   const blobs::Run* const runs = run_buffer_.data();
 
-  // 4. Components in the order of their first run (top to bottom, left to right): deterministic.
+  // 2. Components in the order of their first run (top to bottom, left to right): deterministic.
   result.blobs.reserve(std::min(components_.num_components(), options_.max_blobs));
   for (int ci = 0; ci < components_.num_components(); ++ci) {
     const blobs::Component& sum = components_.component(ci);
@@ -300,7 +306,11 @@ BlobList BlobDetector::DetectImpl(const ImageView<T>& image, BlobDetectionStats*
         const blobs::Run& r = runs[i];
         const T* row = image.Row(r.y);
         for (int x = r.x0; x < r.x1; ++x) {
-          const int v = std::min<int>(row[x], max_value);
+          int v = row[x];
+          if (v > max_value) {
+            ++stats.invalid_pixels;
+            v = max_value;
+          }
           const double w = v - threshold_at(x, r.y) + 1, xd = x, yd = r.y;
           peak = std::max(peak, v);
           m[0] += w;

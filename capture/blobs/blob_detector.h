@@ -97,6 +97,7 @@ class BlobDetector {
   std::vector<blobs::Run> run_buffer_;  // the runs of a frame, at most max_runs
   std::vector<uint8_t> run_masked_;     // per run: overlaps the reflection mask
   std::vector<blobs::Moments> moments_;  // per component, once it is closed
+  std::vector<int> open_;                // components that may still get runs
   blobs::ComponentBuilder components_;
   std::vector<int> thresholds_;  // per background tile
   // Mask: one byte per pixel (1 = masked) of mask_width_ × mask_height_, empty if none.

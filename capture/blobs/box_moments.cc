@@ -40,7 +40,8 @@ int ChunkMoments(const uint8_t* p, std::ptrdiff_t stride, int n, int lanes, int 
     cw = _mm_add_epi32(cw, bw);
     bwd = _mm_add_epi32(bwd, awd);
   }
-  // With n ≤ kMaxBoxHeight every lane stays below 2^32 (C of Σw, the largest, below 2040·n³/6).
+  // With n ≤ kMaxBoxHeight every lane stays below 2^32 (C of Σw, the largest, at most
+  // 2040·n(n+1)(n+2)/6 ≈ 7.3e8).
   const uint64_t W = SumLanes(aw), Swu = SumLanes(bw), Swuu = 2 * SumLanes(cw) - Swu;
   const uint64_t Swd = SumLanes(awd), Swdu = SumLanes(bwd), Swdd = SumLanes(wdd);
   // x = x0 + d and y = y0 + n - u.

@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include "capture/blobs/blob_field.h"
+#include "capture/blobs/blob_split.h"
 #include "capture/blobs/run_scan.h"
 #include "capture/synthetic/renderer.h"
 #include "core/error.h"
@@ -126,6 +127,11 @@ TEST(BlobDetector, CentroidsMatchFloodFillWhereNeighboursShareABox) {
         EXPECT_NEAR(found.blobs[i].y, static_cast<double>(e.wy) / e.w, 1e-9);
         EXPECT_EQ(found.blobs[i].area, e.count);
         EXPECT_EQ(found.blobs[i].peak, e.peak);
+        // The second moments too: the same integer sums give the same roundness, to the bit.
+        const Blob2D ref = blobs::BlobFromMoments(static_cast<double>(e.w), static_cast<double>(e.wx),
+                                                  static_cast<double>(e.wy), static_cast<double>(e.wxx),
+                                                  static_cast<double>(e.wyy), static_cast<double>(e.wxy));
+        EXPECT_EQ(found.blobs[i].roundness, ref.roundness);
       }
     }
   }
@@ -284,6 +290,40 @@ TEST(BlobDetector, HugeSixteenBitComponentIsSummedWithoutOverflow) {
   EXPECT_EQ(b.area, 1 << 18);
   // A line: minor/major = sqrt((1/12) / ((2^36 - 1)/12)) = 2^-18.
   EXPECT_NEAR(b.roundness, 1.0 / (1 << 18), 1e-8);
+
+  // Pixels above the bit depth are counted on this path too.
+  o.bit_depth = 12;
+  BlobDetectionStats stats;
+  BlobDetector(o).Detect(line.View(), &stats);
+  EXPECT_EQ(stats.invalid_pixels, 1 << 18);
+}
+
+TEST(BlobDetector, AComponentOpenAcrossManyBandsLeavesTheOthersSummedOnce) {
+  // A bright column down the whole frame stays open through every band of rows; the markers beside
+  // it close band after band. Each must be summed exactly once: its invalid 16-bit pixel counted
+  // once, and its centroid that of the flood fill.
+  Image16 frame(64, 1000, 0);
+  for (int y = 0; y < 1000; ++y) frame.At(0, y) = 100;
+  for (int y = 3; y < 1000; y += 40)
+    for (int dy = 0; dy < 3; ++dy)
+      for (int dx = 0; dx < 3; ++dx) frame.At(10 + dx, y + dy) = 300;
+  frame.At(11, 4) = 2000;  // above 10 bits: clamped to 1023 and counted
+  BlobDetectorOptions o;
+  o.bit_depth = 10;
+  o.threshold = 50;
+  o.max_area = 1e6;
+  o.min_roundness = 0.0;
+  o.split_touching = false;
+  BlobDetectionStats stats;
+  const BlobList found = BlobDetector(o).Detect(frame.View(), &stats);
+  EXPECT_EQ(stats.invalid_pixels, 1);
+  ASSERT_EQ(found.blobs.size(), 26u);  // the column, then 25 markers
+  EXPECT_EQ(found.blobs[0].area, 1000);
+  for (size_t i = 1; i < found.blobs.size(); ++i) {
+    EXPECT_EQ(found.blobs[i].area, 9);
+    EXPECT_NEAR(found.blobs[i].x, 11.0, i == 1 ? 0.2 : 1e-12) << i;  // the first holds the clamped pixel
+    EXPECT_NEAR(found.blobs[i].y, 3 + 40.0 * (i - 1) + 1, i == 1 ? 0.2 : 1e-12);
+  }
 }
 
 TEST(BlobDetector, FloodedAndSaturatedFramesAreBoundedAndFlagged) {

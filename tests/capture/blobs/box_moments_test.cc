@@ -1,5 +1,6 @@
 #include "capture/blobs/box_moments.h"
 
+#include <array>
 #include <random>
 #include <vector>
 
