@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <random>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -93,11 +94,35 @@ TEST(BlobDetector, OutputIsDeterministicAndOrderedTopToBottom) {
   }
 }
 
+// Every blob of `found` is the flood fill's component of the same rank: exact centroid, area, peak
+// (scaled by `scale` for 16-bit copies) and second moments.
+void ExpectFloodFillBlobs(const BlobList& found, const std::vector<blobs::FloodComponent>& expected, int scale,
+                          const std::string& what) {
+  ASSERT_FALSE(found.cap_hit) << what;
+  ASSERT_EQ(found.blobs.size(), expected.size()) << what;
+  for (size_t i = 0; i < expected.size(); ++i) {
+    const blobs::FloodComponent& e = expected[i];
+    EXPECT_NEAR(found.blobs[i].x, static_cast<double>(e.wx) / e.w, 1e-9) << what << " blob " << i;
+    EXPECT_NEAR(found.blobs[i].y, static_cast<double>(e.wy) / e.w, 1e-9) << what << " blob " << i;
+    EXPECT_EQ(found.blobs[i].area, e.count) << what << " blob " << i;
+    EXPECT_EQ(found.blobs[i].peak, scale * e.peak) << what << " blob " << i;
+    // The second moments too: the same integer sums give the same roundness, to the bit.
+    const Blob2D ref = blobs::BlobFromMoments(static_cast<double>(e.w), static_cast<double>(e.wx),
+                                              static_cast<double>(e.wy), static_cast<double>(e.wxx),
+                                              static_cast<double>(e.wyy), static_cast<double>(e.wxy));
+    if (scale == 1) EXPECT_EQ(found.blobs[i].roundness, ref.roundness) << what << " blob " << i;
+    else EXPECT_NEAR(found.blobs[i].roundness, ref.roundness, 1e-12) << what << " blob " << i;
+  }
+}
+
 TEST(BlobDetector, CentroidsMatchFloodFillWhereNeighboursShareABox) {
   // Dense random specks and shapes: many components' bounding boxes hold pixels of a neighbour, so
   // the moments come from the box where it holds the component alone and from the runs elsewhere.
-  // Both must give every component's exact intensity-weighted centroid, in a contiguous frame (the
-  // scan as one long row, its buffer growing and resuming) and in a strided one (row by row).
+  // Both must give every component's exact moments: in a contiguous frame (the scan as one long
+  // row, its buffer growing and resuming), in a strided one (row by row), in a 16-bit copy (weights
+  // times 4: the same centroids), and with a relative threshold over tiles of random size on a flat
+  // background (runs cut at tile edges; a component inside one tile summed by its box, one across
+  // tiles by its runs).
   std::mt19937 rng(21);
   BlobDetectorOptions options;
   options.min_area = 1;
@@ -106,9 +131,11 @@ TEST(BlobDetector, CentroidsMatchFloodFillWhereNeighboursShareABox) {
   options.threshold = 50;
   options.max_area = 1e9;
   options.max_blobs = 1000000;
+  BlobDetectorOptions options16 = options;
+  options16.threshold = 4 * 50 - 3;  // v >= 50 <=> 4v >= 197; weight 4v - 196 = 4 (v - 49)
   for (int trial = 0; trial < 60; ++trial) {
-    BlobDetector detector(options);  // a new one: its run buffer grows from empty every time
     const int width = 40 + static_cast<int>(rng() % 300), height = 20 + static_cast<int>(rng() % 200);
+    const std::string what = "trial " + std::to_string(trial);
     std::bernoulli_distribution bright(std::array<double, 3>{0.05, 0.2, 0.35}[trial % 3]);
     std::vector<uint8_t> pixels(static_cast<size_t>(width) * height);
     for (auto& v : pixels) v = static_cast<uint8_t>(bright(rng) ? 50 + rng() % 206 : rng() % 50);
@@ -116,24 +143,22 @@ TEST(BlobDetector, CentroidsMatchFloodFillWhereNeighboursShareABox) {
     const int stride = width + 7;
     std::vector<uint8_t> strided(static_cast<size_t>(stride) * height, 255);
     for (int y = 0; y < height; ++y) std::copy_n(&pixels[static_cast<size_t>(y) * width], width, &strided[static_cast<size_t>(y) * stride]);
-    for (const ImageView8& view : {ImageView8(pixels.data(), width, height, width),
-                                   ImageView8(strided.data(), width, height, stride)}) {
-      const BlobList found = detector.Detect(view);
-      ASSERT_FALSE(found.cap_hit);
-      ASSERT_EQ(found.blobs.size(), expected.size()) << "trial " << trial;
-      for (size_t i = 0; i < expected.size(); ++i) {
-        const blobs::FloodComponent& e = expected[i];
-        EXPECT_NEAR(found.blobs[i].x, static_cast<double>(e.wx) / e.w, 1e-9) << "trial " << trial << " blob " << i;
-        EXPECT_NEAR(found.blobs[i].y, static_cast<double>(e.wy) / e.w, 1e-9);
-        EXPECT_EQ(found.blobs[i].area, e.count);
-        EXPECT_EQ(found.blobs[i].peak, e.peak);
-        // The second moments too: the same integer sums give the same roundness, to the bit.
-        const Blob2D ref = blobs::BlobFromMoments(static_cast<double>(e.w), static_cast<double>(e.wx),
-                                                  static_cast<double>(e.wy), static_cast<double>(e.wxx),
-                                                  static_cast<double>(e.wyy), static_cast<double>(e.wxy));
-        EXPECT_EQ(found.blobs[i].roundness, ref.roundness);
-      }
-    }
+    BlobDetector detector(options);  // a new one: its run buffer grows from empty
+    ExpectFloodFillBlobs(detector.Detect(ImageView8(pixels.data(), width, height, width)), expected, 1, what);
+    ExpectFloodFillBlobs(detector.Detect(ImageView8(strided.data(), width, height, stride)), expected, 1, what + " strided");
+    Image16 deep(width, height, 0);
+    for (size_t i = 0; i < pixels.size(); ++i) deep.pixels[i] = static_cast<uint16_t>(4 * pixels[i]);
+    ExpectFloodFillBlobs(BlobDetector(options16).Detect(deep.View()), expected, 4, what + " 16-bit");
+
+    // Relative: a flat background of 10 and bright pixels far above it, so every tile's threshold
+    // is 10 + 20 and the flood fill at 30 is the reference.
+    std::vector<uint8_t> flat(pixels.size());
+    for (size_t i = 0; i < pixels.size(); ++i) flat[i] = static_cast<uint8_t>(pixels[i] >= 50 ? 200 + pixels[i] % 56 : 10);
+    BlobDetectorOptions relative = options;
+    relative.relative_threshold = 20;
+    relative.background_tile = 16 + static_cast<int>(rng() % 52);  // 16+ samples: none lifted by markers
+    ExpectFloodFillBlobs(BlobDetector(relative).Detect(ImageView8(flat.data(), width, height, width)),
+                         blobs::FloodFill(flat, width, height, 30), 1, what + " relative");
   }
 }
 
