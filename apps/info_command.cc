@@ -18,6 +18,7 @@
 #include "core/recording.h"
 #include "core/rig.h"
 #include "core/trc.h"
+#include "geometry/statistics.h"
 
 namespace glint::apps {
 namespace {
@@ -254,8 +255,8 @@ void RecordingInfo(const InfoArgs& args) {
       for (size_t i = 1; i < t.size(); ++i) dts.push_back(t[i] - t[i - 1]);
     }
     if (!dts.empty()) {
-      std::nth_element(dts.begin(), dts.begin() + dts.size() / 2, dts.end());
-      if (dts[dts.size() / 2] > 0) rate = 1.0 / dts[dts.size() / 2];
+      const double dt = geometry::Median(std::move(dts));
+      if (dt > 0) rate = 1.0 / dt;
     }
   }
   const int64_t expected = max_frames * static_cast<int64_t>(index.cameras.size());

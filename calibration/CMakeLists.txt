@@ -3,5 +3,5 @@
 file(GLOB GLINT_CALIBRATION_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
 add_glint_library(glint_calibration
   SOURCES ${GLINT_CALIBRATION_SOURCES}
-  DEPS glint_core
+  DEPS glint_geometry glint_core
   PRIVATE_DEPS ${OpenCV_LIBS} Ceres::ceres nlohmann_json::nlohmann_json)

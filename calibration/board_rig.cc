@@ -11,6 +11,7 @@
 #include "calibration/board_timing.h"
 #include "calibration/view_graph.h"
 #include "core/error.h"
+#include "geometry/statistics.h"
 
 namespace glint::calibration {
 namespace {
@@ -28,9 +29,9 @@ Pose CentralPose(const std::vector<Pose>& candidates) {
   for (size_t i = 0; i < candidates.size(); ++i) {
     std::vector<double> d;
     for (const Pose& other : candidates) d.push_back(PoseDistance(candidates[i], other));
-    std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
-    if (d[d.size() / 2] < best_cost) {
-      best_cost = d[d.size() / 2];
+    const double cost = geometry::Median(std::move(d));
+    if (cost < best_cost) {
+      best_cost = cost;
       best = static_cast<int>(i);
     }
   }

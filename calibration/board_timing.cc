@@ -4,6 +4,7 @@
 #include <map>
 
 #include "core/error.h"
+#include "geometry/statistics.h"
 
 namespace glint::calibration {
 namespace {
@@ -56,10 +57,7 @@ CornerVelocities EstimateCornerVelocities(const BoardViews& views, const std::ve
       speeds.push_back(velocity[i].norm());
     }
     double speed = -1.0;
-    if (!speeds.empty()) {
-      std::nth_element(speeds.begin(), speeds.begin() + speeds.size() / 2, speeds.end());
-      speed = speeds[speeds.size() / 2];
-    }
+    if (!speeds.empty()) speed = geometry::Median(speeds);
     out.velocity.push_back(std::move(velocity));
     out.speed.push_back(speed);
   }

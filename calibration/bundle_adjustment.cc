@@ -10,9 +10,15 @@
 #include <ceres/ceres.h>
 
 #include "core/error.h"
+#include "geometry/so3.h"
 
 namespace glint::calibration {
 namespace {
+
+using geometry::LeftJacobianSO3;
+using geometry::PoseFromParams;
+using geometry::PoseToParams;
+using geometry::Skew;
 
 using Eigen::Matrix;
 using Eigen::Vector2d;
@@ -20,12 +26,6 @@ using Eigen::Vector3d;
 using RowMajor2x6 = Matrix<double, 2, 6, Eigen::RowMajor>;
 using RowMajor2x3 = Matrix<double, 2, 3, Eigen::RowMajor>;
 using RowMajor2x9 = Matrix<double, 2, 9, Eigen::RowMajor>;
-
-Eigen::Matrix3d Skew(const Vector3d& v) {
-  Eigen::Matrix3d s;
-  s << 0.0, -v.z(), v.y(), v.z(), 0.0, -v.x(), -v.y(), v.x(), 0.0;
-  return s;
-}
 
 Camera CameraFromBlocks(const double* intrinsics9, const double* pose6) {
   Camera cam;
@@ -145,26 +145,6 @@ double ObservationError(const BundleProblem& problem, const BundleProblem::Obser
 }
 
 }  // namespace
-
-Matrix<double, 6, 1> PoseToParams(const Pose& pose) {
-  Matrix<double, 6, 1> p;
-  p.head<3>() = RotationVectorFromQuaternion(pose.rotation);
-  p.tail<3>() = pose.translation;
-  return p;
-}
-
-Pose PoseFromParams(const double* p) {
-  return Pose(QuaternionFromRotationVector(Vector3d(p[0], p[1], p[2])), Vector3d(p[3], p[4], p[5]));
-}
-
-Eigen::Matrix3d LeftJacobianSO3(const Vector3d& w) {
-  const double theta2 = w.squaredNorm();
-  const Eigen::Matrix3d W = Skew(w);
-  if (theta2 < 1e-10) return Eigen::Matrix3d::Identity() + 0.5 * W + W * W / 6.0;
-  const double theta = std::sqrt(theta2);
-  return Eigen::Matrix3d::Identity() + (1.0 - std::cos(theta)) / theta2 * W +
-         (theta - std::sin(theta)) / (theta2 * theta) * W * W;
-}
 
 bool PointResidual(const double* intrinsics9, const double* cam_pose6, const double* point3, const Vector2d& observed,
                    double* residual2, double* J_pose, double* J_point, double* J_intrinsics) {

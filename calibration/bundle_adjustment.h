@@ -12,7 +12,7 @@
 //   r = (|X_a - X_b| - metres) / sigma                       [dimensionless]
 //
 // Parameterisation: every pose is a 6-vector (w, t), cam_from_world = (exp(w), t) with w a rotation
-// vector. The Jacobians are analytic: core's Project gives them for the left perturbation
+// vector (geometry/so3.h). The Jacobians are analytic: core's Project gives them for the left perturbation
 // exp(δw) R, and exp(w + δw) = exp(J_l(w) δw) exp(w) with J_l the left Jacobian of SO(3)
 // (T. Barfoot, "State Estimation for Robotics", 2017, eq. 7.77a).
 
@@ -25,13 +25,6 @@
 #include "core/pose.h"
 
 namespace glint::calibration {
-
-// The pose block (w, t) of a pose and back.
-Eigen::Matrix<double, 6, 1> PoseToParams(const Pose& pose);
-Pose PoseFromParams(const double* params6);
-
-// The left Jacobian of SO(3) at rotation vector w.
-Eigen::Matrix3d LeftJacobianSO3(const Eigen::Vector3d& w);
 
 // The reprojection residual of a free point and its Jacobians (row-major, each only when non-null)
 // with respect to the camera pose block (2x6), the point (2x3) and the intrinsics

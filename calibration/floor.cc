@@ -7,7 +7,7 @@
 
 #include <Eigen/SVD>
 
-#include "calibration/triangulation.h"
+#include "geometry/triangulation.h"
 #include "core/error.h"
 
 namespace glint::calibration {
@@ -16,7 +16,7 @@ using Eigen::Vector2d;
 using Eigen::Vector3d;
 
 
-Rig TransformRig(const Rig& rig, const Similarity3& new_from_old) {
+Rig TransformRig(const Rig& rig, const geometry::Similarity3& new_from_old) {
   GLINT_CHECK(new_from_old.scale > 0.0);
   Rig out = rig;
   for (Camera& cam : out.cameras) {
@@ -65,16 +65,16 @@ std::vector<Vector3d> TriangulateStaticMarkers(const Rig& rig, const std::vector
     for (int b = a + 1; b < N; ++b)
       for (const Vector2d& pa : blobs[a])
         for (const Vector2d& pb : blobs[b]) {
-          const auto X = TriangulateDlt(rig.cameras, {{a, pa}, {b, pb}});
+          const auto X = geometry::TriangulateDlt(rig.cameras, {{a, pa}, {b, pb}});
           if (!X) continue;
           Candidate c;
           support_of(*X, &c);
           if (c.support < std::max(2, min_cameras)) continue;
           // Refine from every supporting blob.
-          std::vector<RayObservation> rays;
+          std::vector<geometry::Observation> rays;
           for (int cam = 0; cam < N; ++cam)
             if (c.blob[cam] >= 0) rays.push_back({cam, blobs[cam][c.blob[cam]]});
-          const auto Y = TriangulateDlt(rig.cameras, rays);
+          const auto Y = geometry::TriangulateDlt(rig.cameras, rays);
           if (!Y) continue;
           support_of(*Y, &c);
           if (c.support < std::max(2, min_cameras)) continue;
@@ -114,7 +114,7 @@ FloorResult FloorFromLFrame(const Rig& rig, const std::vector<Vector3d>& measure
     if (k == known.size()) {
       std::vector<Vector3d> from;
       for (int i : assign) from.push_back(measured[i]);
-      const auto sim = AlignPoints(from, known, false);
+      const auto sim = geometry::AlignPoints(from, known, false);
       if (!sim) return;
       double sum = 0.0;
       for (size_t i = 0; i < known.size(); ++i) sum += ((*sim) * from[i] - known[i]).squaredNorm();

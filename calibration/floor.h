@@ -10,14 +10,14 @@
 
 #include <Eigen/Core>
 
-#include "calibration/align.h"
+#include "geometry/align.h"
 #include "core/rig.h"
 
 namespace glint::calibration {
 
 
 // The rig expressed in a new world frame: x_new = new_from_old * x_old (translations scale with it).
-Rig TransformRig(const Rig& rig, const Similarity3& new_from_old);
+Rig TransformRig(const Rig& rig, const geometry::Similarity3& new_from_old);
 
 // Static markers seen by several cameras in one instant (e.g. an L-frame): every blob pair of two
 // cameras is triangulated, candidates supported by the most cameras (reprojection within threshold_px)
@@ -28,7 +28,7 @@ std::vector<Eigen::Vector3d> TriangulateStaticMarkers(const Rig& rig,
 
 struct FloorResult {
   Rig rig;                           // the rig in the floor frame
-  Similarity3 floor_from_rig;        // rigid (scale 1)
+  geometry::Similarity3 floor_from_rig;  // rigid (scale 1)
   double rms_m = 0.0;                // fit residual of the markers, metres
   std::vector<int> assignment;       // per known marker: the index of the measured point matched to it
 };

@@ -6,6 +6,7 @@
 #include <opencv2/calib3d.hpp>
 
 #include "core/error.h"
+#include "geometry/statistics.h"
 
 namespace glint::calibration {
 namespace {
@@ -28,12 +29,6 @@ std::vector<cv::Point2f> ImagePoints(const BoardDetection& view) {
 Pose PoseFromRvecTvec(const cv::Vec3d& rvec, const cv::Vec3d& tvec) {
   return Pose(QuaternionFromRotationVector(Eigen::Vector3d(rvec[0], rvec[1], rvec[2])),
               Eigen::Vector3d(tvec[0], tvec[1], tvec[2]));
-}
-
-double Median(std::vector<double> v) {
-  GLINT_CHECK(!v.empty());
-  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-  return v[v.size() / 2];
 }
 
 }  // namespace
@@ -124,7 +119,7 @@ IntrinsicsResult CalibrateIntrinsics(const IntrinsicsOptions& options, const Boa
       result.cam_from_board[used[k]] = PoseFromRvecTvec(rvecs[k], tvecs[k]);
     }
     if (options.reject_factor == 0.0 || round >= options.max_rejection_rounds) break;
-    const double limit = std::max(options.reject_floor_px, options.reject_factor * Median(errors));
+    const double limit = std::max(options.reject_floor_px, options.reject_factor * geometry::Median(errors));
     std::vector<int> keep;
     for (size_t k = 0; k < used.size(); ++k)
       if (errors[k] <= limit) keep.push_back(used[k]);

@@ -20,7 +20,7 @@ RigComparison CompareRigs(const Rig& reference, const Rig& estimate, bool with_s
     from.push_back(estimate.cameras[c].CentreInWorld());
     to.push_back(reference.cameras[c].CentreInWorld());
   }
-  const auto sim = AlignPoints(from, to, with_scale);
+  const auto sim = geometry::AlignPoints(from, to, with_scale);
   if (!sim || !(sim->scale > 0.0))
     throw Error("rig comparison: the camera centres are fewer than three or on a line; the alignment is undetermined");
   RigComparison out;

@@ -6,13 +6,13 @@
 
 #include <vector>
 
-#include "calibration/align.h"
+#include "geometry/align.h"
 #include "core/rig.h"
 
 namespace glint::calibration {
 
 struct RigComparison {
-  Similarity3 reference_from_estimate;  // the alignment applied to the estimate
+  geometry::Similarity3 reference_from_estimate;  // the alignment applied to the estimate
   std::vector<double> centre_error_m;   // per camera: |centre - reference centre| after alignment, metres
   std::vector<double> rotation_error_rad;  // per camera: angle of R_est R_ref^T after alignment, radians
   double max_centre_error_m = 0.0, rms_centre_error_m = 0.0;

@@ -9,9 +9,10 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 
-#include "calibration/triangulation.h"
+#include "geometry/triangulation.h"
 #include "calibration/view_graph.h"
 #include "core/error.h"
+#include "geometry/statistics.h"
 
 namespace glint::calibration {
 namespace {
@@ -27,12 +28,6 @@ void MeanStd(const std::vector<double>& v, double* mean, double* std_dev) {
   *mean /= v.size();
   for (double e : v) *std_dev += (e - *mean) * (e - *mean);
   *std_dev = std::sqrt(*std_dev / v.size());
-}
-
-double Median(std::vector<double> v) {
-  GLINT_CHECK(!v.empty());
-  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-  return v[v.size() / 2];
 }
 
 // Per camera: the 2D positions that hold a blob in too many frames (static reflections).
@@ -123,7 +118,7 @@ int TriangulateAll(double threshold_px, const std::vector<bool>& registered, con
   int n = 0;
   const int num_points = static_cast<int>(bp->points.size());
   for (int p = 0; p < num_points; ++p) {
-    std::vector<RayObservation> rays;
+    std::vector<geometry::Observation> rays;
     std::vector<int> obs;
     for (int c = 0; c < table.num_cameras; ++c) {
       const int k = table.At(p, c);
@@ -136,7 +131,7 @@ int TriangulateAll(double threshold_px, const std::vector<bool>& registered, con
     (*valid)[p] = false;
     if (rays.size() < 2) continue;
     std::vector<bool> kept;
-    const auto X = TriangulateRobust(bp->cameras, rays, threshold_px, 2, &kept);
+    const auto X = geometry::TriangulateRobust(bp->cameras, rays, threshold_px, 2, &kept);
     if (!X) continue;
     bp->points[p] = *X;
     (*valid)[p] = true;
@@ -166,7 +161,7 @@ void DropUnderdeterminedPoints(const ObservationTable& table, BundleProblem* bp)
 // the current cameras; the observations within threshold_px of a consistent point become inliers.
 void RecoverPoints(double threshold_px, const ObservationTable& table, BundleProblem* bp) {
   for (int p = 0; p < static_cast<int>(bp->points.size()); ++p) {
-    std::vector<RayObservation> rays;
+    std::vector<geometry::Observation> rays;
     std::vector<int> obs;
     int inliers = 0;
     for (int c = 0; c < table.num_cameras; ++c) {
@@ -178,7 +173,7 @@ void RecoverPoints(double threshold_px, const ObservationTable& table, BundlePro
     }
     if (inliers >= 2 || rays.size() < 2) continue;
     std::vector<bool> kept;
-    const auto X = TriangulateRobust(bp->cameras, rays, threshold_px, 2, &kept);
+    const auto X = geometry::TriangulateRobust(bp->cameras, rays, threshold_px, 2, &kept);
     if (!X) continue;
     bp->points[p] = *X;
     for (size_t i = 0; i < obs.size(); ++i) bp->observations[obs[i]].inlier = kept[i];
@@ -282,7 +277,7 @@ Gauge ChainPoses(const WandOptions& options, const Rig& initial, const Observati
       if (scales.size() < 8)
         throw Error("wand calibration: camera \"" + initial.cameras[c].name +
                     "\" shares too few triangulated wand samples with the cameras already placed");
-      scale = Median(scales);
+      scale = geometry::Median(scales);
       if (!(scale > 0.0)) scale = std::abs(scale) + 1e-6;
     }
     bp.cameras[c].cam_from_world = Pose(R * p_from_world.RotationMatrix(), R * p_from_world.translation + scale * t);
@@ -550,7 +545,7 @@ WandResult CalibrateWand(const WandOptions& options, const Rig& initial, const s
     if (ratios.size() < 5)
       throw Error("wand calibration: the three-marker wand was triangulated in " + std::to_string(ratios.size()) +
                   " frames, too few to fix the scale; wave it where at least two cameras see it");
-    const double s = 1.0 / Median(ratios);
+    const double s = 1.0 / geometry::Median(ratios);
     for (auto& cam : bp.cameras) cam.cam_from_world.translation *= s;
     for (auto& X : bp.points) X *= s;
     result.scale_known = true;
@@ -616,11 +611,11 @@ WandResult CalibrateWand(const WandOptions& options, const Rig& initial, const s
   result.rms_px = InlierRms(bp);
   std::vector<double> wand_errors, check_errors;
   auto retriangulated = [&](int q) {
-    std::vector<RayObservation> rays;
+    std::vector<geometry::Observation> rays;
     for (int c = 0; c < N; ++c)
       if (table.At(q, c) >= 0 && bp.observations[table.At(q, c)].inlier)
         rays.push_back({c, bp.observations[table.At(q, c)].pixel});
-    return TriangulateDlt(bp.cameras, rays);
+    return geometry::TriangulateDlt(bp.cameras, rays);
   };
   for (const auto& w : wands) {
     if (!point_ok(w[0]) || !point_ok(w[1]) || !point_ok(w[2])) continue;

@@ -114,8 +114,8 @@ struct WandResult {
   int wand_samples = 0;             // three-marker frames triangulated
   double wand_error_mean_mm = 0.0;  // end-to-end length error of the bundle's points (which the
   double wand_error_std_mm = 0.0;   // wand-length terms pull towards zero): mean, std, millimetres
-  // The same length with each end triangulated anew (TriangulateDlt over its inlier observations) with
-  // the final rig and no length terms: how well the rig measures a known length. Millimetres.
+  // The same length with each end triangulated anew (geometry::TriangulateDlt over its inlier
+  // observations) with the final rig and no length terms: how well the rig measures a known length. Millimetres.
   int wand_check_samples = 0;
   double wand_check_mean_mm = 0.0, wand_check_std_mm = 0.0;
   std::vector<Eigen::Vector3d> points;  // the triangulated marker positions (world, metres)

@@ -38,10 +38,10 @@ void NeighbourModel::Reset(const std::vector<Eigen::Vector3d>& reference_neighbo
   max_residual_ = 0.0;
 }
 
-bool NeighbourModel::Features(const std::vector<Eigen::Vector3d>& neighbours, calibration::Similarity3* now_from_reference,
+bool NeighbourModel::Features(const std::vector<Eigen::Vector3d>& neighbours, geometry::Similarity3* now_from_reference,
                               Eigen::VectorXd* x) const {
   GLINT_CHECK(neighbours.size() == reference_.size());
-  const auto fit = calibration::AlignPoints(reference_, neighbours, /*with_scale=*/false, weights_, options_.min_sv_ratio);
+  const auto fit = geometry::AlignPoints(reference_, neighbours, /*with_scale=*/false, weights_, options_.min_sv_ratio);
   if (!fit) return false;
   *now_from_reference = *fit;
   const Eigen::Matrix3d rt = now_from_reference->R.transpose();
@@ -52,7 +52,7 @@ bool NeighbourModel::Features(const std::vector<Eigen::Vector3d>& neighbours, ca
 }
 
 bool NeighbourModel::AddSample(const std::vector<Eigen::Vector3d>& neighbours, const Eigen::Vector3d& target) {
-  calibration::Similarity3 t;
+  geometry::Similarity3 t;
   if (!Features(neighbours, &t, &x_)) return false;
   const Eigen::Vector3d y = t.R.transpose() * (target - t.t) - reference_target_;
   xtx_.selfadjointView<Eigen::Lower>().rankUpdate(x_);
@@ -77,7 +77,7 @@ void NeighbourModel::Solve() {
 }
 
 bool NeighbourModel::Predict(const std::vector<Eigen::Vector3d>& neighbours, Eigen::Vector3d* target) const {
-  calibration::Similarity3 t;
+  geometry::Similarity3 t;
   if (!Features(neighbours, &t, &x_)) return false;
   Eigen::Vector3d correction = b_.transpose() * x_;
   const double limit = options_.max_correction * max_residual_;

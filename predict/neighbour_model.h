@@ -23,7 +23,7 @@
 
 #include <Eigen/Core>
 
-#include "calibration/align.h"
+#include "geometry/align.h"
 
 namespace glint::predict {
 
@@ -61,7 +61,7 @@ class NeighbourModel {
 
  private:
   // now_from_reference and the neighbour residuals x (3K) for the given positions.
-  bool Features(const std::vector<Eigen::Vector3d>& neighbours, calibration::Similarity3* now_from_reference,
+  bool Features(const std::vector<Eigen::Vector3d>& neighbours, geometry::Similarity3* now_from_reference,
                 Eigen::VectorXd* x) const;
 
   NeighbourModelOptions options_;

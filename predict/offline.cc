@@ -6,7 +6,7 @@
 #include "core/error.h"
 #include "predict/causal_filler.h"
 #include "predict/constraint_matrix.h"
-#include "calibration/align.h"
+#include "geometry/align.h"
 #include "predict/pca_filler.h"
 
 namespace glint::predict {

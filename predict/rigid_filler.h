@@ -25,7 +25,7 @@
 #include <vector>
 
 #include "predict/causal_filler.h"
-#include "calibration/align.h"
+#include "geometry/align.h"
 #include "predict/neighbour_model.h"
 #include "predict/piazza_filler.h"
 

@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "geometry/statistics.h"
 
 namespace glint::reconstruct {
 
@@ -138,8 +139,7 @@ std::vector<Capsule> BodyOcclusion::Occluders(const std::vector<std::optional<Ve
         for (int i : p.surface)
           if (markers[i]) d.push_back(std::sqrt(SegmentSegmentDistanceSquared(*markers[i], *markers[i], cap.a, cap.b)));
         if (d.empty()) continue;
-        std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
-        cap.radius = options_.torso_radius_scale * d[d.size() / 2];
+        cap.radius = options_.torso_radius_scale * geometry::Median(std::move(d));
       }
     }
     if (cap.radius > 0.0) out.push_back(cap);

@@ -8,7 +8,7 @@
 #include <memory>
 #include <mutex>
 
-#include "calibration/triangulation.h"
+#include "geometry/triangulation.h"
 #include "capture/image_io.h"
 #include "capture/synthetic/renderer.h"
 #include "capture/synthetic/scenes.h"
@@ -157,9 +157,9 @@ void CheckWandLength(const calibration::WandOptions& options, const Rig& rig,
     Vector3d ends[2];
     bool ok = true;
     for (int e = 0; e < 2 && ok; ++e) {
-      std::vector<calibration::RayObservation> rays;
+      std::vector<geometry::Observation> rays;
       for (const auto* v : views) rays.push_back({v->camera, v->markers[e == 0 ? 0 : 2]});
-      const auto X = calibration::TriangulateRobust(rig.cameras, rays, options.outlier_px, 2);
+      const auto X = geometry::TriangulateRobust(rig.cameras, rays, options.outlier_px, 2);
       ok = X.has_value();
       if (ok) ends[e] = *X;
     }
@@ -272,7 +272,7 @@ RigComparison CompareRigs(const Rig& truth, const Rig& estimate, bool align_rigi
       from.push_back(estimate.cameras[match[c]].CentreInWorld());
       to.push_back(truth.cameras[c].CentreInWorld());
     }
-    const auto sim = calibration::AlignPoints(from, to, false);
+    const auto sim = geometry::AlignPoints(from, to, false);
     if (sim) est = calibration::TransformRig(estimate, *sim);
   }
   RigComparison out;

@@ -90,7 +90,7 @@ struct RigCalibration {
 };
 
 // The end-to-end length error of a three-marker wand triangulated per frame with `rig`
-// (calibration::TriangulateRobust over the frame's usable observations): count, mean and std, mm.
+// (geometry::TriangulateRobust over the frame's usable observations): count, mean and std, mm.
 void CheckWandLength(const calibration::WandOptions& options, const Rig& rig,
                      const calibration::WandSequence& sequence, int* samples, double* mean_mm, double* std_mm);
 

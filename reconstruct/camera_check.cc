@@ -8,6 +8,7 @@
 
 #include "core/camera.h"
 #include "core/error.h"
+#include "geometry/statistics.h"
 
 namespace glint::reconstruct {
 
@@ -24,16 +25,7 @@ std::string CameraCheckOptions::Check() const {
   return os.str();
 }
 
-namespace {
-
-double Quantile(std::vector<double> v, double q) {
-  if (v.empty()) return 0.0;
-  const auto k = static_cast<std::ptrdiff_t>(q * static_cast<double>(v.size() - 1) + 0.5);
-  std::nth_element(v.begin(), v.begin() + k, v.end());
-  return v[k];
-}
-
-}  // namespace
+using geometry::Quantile;
 
 CameraCheck::CameraCheck(const CameraCheckOptions& options, const Rig& rig)
     : options_(options), rig_(&rig), evidence_(rig.NumCameras()) {

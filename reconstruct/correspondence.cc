@@ -11,6 +11,7 @@
 
 #include "core/camera.h"
 #include "core/error.h"
+#include "geometry/epipolar.h"
 
 namespace glint::reconstruct {
 
@@ -47,12 +48,6 @@ Eigen::Matrix3d IntrinsicMatrix(const CameraIntrinsics& in) {
   return K;
 }
 
-Eigen::Matrix3d Skew(const Eigen::Vector3d& v) {
-  Eigen::Matrix3d S;
-  S << 0.0, -v.z(), v.y(), v.z(), 0.0, -v.x(), -v.y(), v.x(), 0.0;
-  return S;
-}
-
 constexpr double kPi = 3.14159265358979323846;
 
 // Angle of an undirected line direction, in [0, π).
@@ -64,16 +59,6 @@ double LineAngle(double dx, double dy) {
 }
 
 }  // namespace
-
-Eigen::Matrix3d FundamentalMatrix(const Camera& camera_i, const Camera& camera_j) {
-  const Eigen::Matrix3d Ri = camera_i.cam_from_world.RotationMatrix();
-  const Eigen::Matrix3d Rj = camera_j.cam_from_world.RotationMatrix();
-  const Eigen::Matrix3d R = Rj * Ri.transpose();  // cam_j_from_cam_i
-  const Eigen::Vector3d t = camera_j.cam_from_world.translation - R * camera_i.cam_from_world.translation;
-  const Eigen::Matrix3d E = Skew(t) * R;  // essential matrix, H&Z eq. 9.12
-  return IntrinsicMatrix(camera_j.intrinsics).inverse().transpose() * E *
-         IntrinsicMatrix(camera_i.intrinsics).inverse();
-}
 
 struct Reconstructor::Impl {
   CorrespondenceOptions options;
@@ -159,7 +144,7 @@ struct Reconstructor::Impl {
         Pair p;
         p.i = i;
         p.j = j;
-        p.F = FundamentalMatrix(rig.cameras[i], rig.cameras[j]);
+        p.F = geometry::FundamentalMatrix(rig.cameras[i], rig.cameras[j]);
         // Epipole of camera i in camera j: the image of camera i's centre.
         const Eigen::Vector3d ci = rig.cameras[i].CentreInWorld();
         const Eigen::Vector3d e =

@@ -125,7 +125,4 @@ class Reconstructor {
   std::unique_ptr<Impl> impl_;
 };
 
-// The fundamental matrix between ideal (undistorted) pixels of cameras i and j: x_jᵀ F x_i = 0.
-Eigen::Matrix3d FundamentalMatrix(const Camera& camera_i, const Camera& camera_j);
-
 }  // namespace glint::reconstruct

@@ -12,6 +12,7 @@
 
 #include "capture/image_io.h"
 #include "core/error.h"
+#include "geometry/statistics.h"
 
 namespace glint::reconstruct {
 
@@ -167,8 +168,7 @@ double RecordingRateHz(const RecordingIndex& recording, const std::string& camer
     if (df > 0) periods.push_back((rows[i].second - rows[i - 1].second) / static_cast<double>(df));
   }
   if (periods.empty()) return 0.0;
-  std::nth_element(periods.begin(), periods.begin() + periods.size() / 2, periods.end());
-  const double p = periods[periods.size() / 2];
+  const double p = geometry::Median(std::move(periods));
   // Clock stamps are rounded (to ns in timestamps.csv): report the rate to 1 mHz.
   return p > 0.0 ? std::round(1000.0 / p) / 1000.0 : 0.0;
 }

@@ -9,7 +9,7 @@
 #include <Eigen/Dense>
 #include <nlohmann/json.hpp>
 
-#include "calibration/align.h"
+#include "geometry/align.h"
 #include "core/error.h"
 
 namespace glint::reconstruct {
@@ -17,7 +17,7 @@ namespace glint::reconstruct {
 bool EstimateRigidTransform(const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen::Vector3d>& b,
                             const std::vector<double>& weights, Pose* b_from_a) {
   GLINT_CHECK(a.size() == b.size());
-  const auto t = calibration::AlignPoints(a, b, /*with_scale=*/false, weights);
+  const auto t = geometry::AlignPoints(a, b, /*with_scale=*/false, weights);
   if (!t) return false;
   *b_from_a = Pose(t->R, t->t);
   return true;

@@ -60,35 +60,6 @@ std::optional<Eigen::Vector3d> TriangulateMidpoint(const Ray& ray_a, const Ray& 
   return SolveMidpoint(A, b, 2);
 }
 
-std::optional<Eigen::Vector3d> TriangulateDlt(const Rig& rig, const std::vector<Observation>& observations) {
-  const int n = static_cast<int>(observations.size());
-  if (n < 2) return std::nullopt;
-  // Rows x P3 - P1 and y P3 - P2 for P = [R | t] in normalised coordinates (H&Z eq. 12.3); each row
-  // is scaled to unit norm so that every view weighs the same.
-  Eigen::MatrixXd A(2 * n, 4);
-  for (int i = 0; i < n; ++i) {
-    const Observation& o = observations[i];
-    GLINT_CHECK(o.camera >= 0 && o.camera < rig.NumCameras());
-    const Camera& camera = rig.cameras[o.camera];
-    const auto xy = UndistortToNormalized(camera.intrinsics, o.pixel);
-    if (!xy) return std::nullopt;
-    const Eigen::Matrix<double, 3, 4> P = camera.cam_from_world.Matrix3x4();
-    Eigen::RowVector4d r0 = xy->x() * P.row(2) - P.row(0);
-    Eigen::RowVector4d r1 = xy->y() * P.row(2) - P.row(1);
-    A.row(2 * i) = r0 / std::max(r0.norm(), 1e-300);
-    A.row(2 * i + 1) = r1 / std::max(r1.norm(), 1e-300);
-  }
-  Eigen::JacobiSVD<Eigen::MatrixXd> svd(A, Eigen::ComputeFullV);
-  const Eigen::Vector4d X = svd.matrixV().col(3);
-  // A second null direction means the rays do not fix the point.
-  const auto& s = svd.singularValues();
-  if (!(s(2) > 1e-9 * s(0)) || !(s(3) < 0.5 * s(2))) return std::nullopt;
-  if (std::abs(X(3)) < 1e-12 * X.head<3>().norm()) return std::nullopt;
-  const Eigen::Vector3d point = X.head<3>() / X(3);
-  if (!point.allFinite()) return std::nullopt;
-  return point;
-}
-
 double PointRayDistance(const Ray& ray, const Eigen::Vector3d& point) {
   const Eigen::Vector3d d = point - ray.origin;
   const double along = d.dot(ray.direction);

@@ -3,8 +3,7 @@
 //
 //  - TriangulateMidpoint: the point closest, in the least-squares sense, to every observation ray
 //    (the N-view midpoint; Hartley & Sturm, "Triangulation", CVIU 68(2), 1997, section 5.3).
-//  - TriangulateDlt: the linear homogeneous method on undistorted normalised coordinates (Hartley &
-//    Zisserman, Multiple View Geometry, 2nd ed., section 12.2).
+//  - the linear (DLT) estimate is geometry::TriangulateDlt (geometry/triangulation.h).
 //  - RefinePoint: Gauss–Newton on the reprojection error in distorted pixels over every supporting
 //    view (core's Project and its d(u,v)/d(point) Jacobian), and the 3×3 covariance of the point from
 //    the centroid noise: Σ = σ² (Jᵀ J)⁻¹ (Hartley & Zisserman, section 5.2.3, first-order propagation).
@@ -18,14 +17,12 @@
 #include <Eigen/Core>
 
 #include "core/rig.h"
+#include "geometry/triangulation.h"
 
 namespace glint::reconstruct {
 
-// One 2D observation of a point: a blob centroid (distorted pixels, OpenCV convention) in a rig camera.
-struct Observation {
-  int camera = -1;                                  // rig camera index
-  Eigen::Vector2d pixel = Eigen::Vector2d::Zero();  // pixels
-};
+// One 2D observation of a point: a blob centroid (distorted pixels) in a rig camera (its index).
+using geometry::Observation;
 
 // A ray in the world frame: origin (the camera centre) and unit direction, metres.
 struct Ray {
@@ -43,10 +40,6 @@ std::optional<Eigen::Vector3d> TriangulateMidpoint(const std::vector<Ray>& rays)
 
 // The same for two rays, without a vector.
 std::optional<Eigen::Vector3d> TriangulateMidpoint(const Ray& ray_a, const Ray& ray_b);
-
-// Linear (DLT) triangulation. Returns nullopt for fewer than 2 observations, an observation that
-// cannot be undistorted, or a degenerate system.
-std::optional<Eigen::Vector3d> TriangulateDlt(const Rig& rig, const std::vector<Observation>& observations);
 
 // Distance (metres) from a point to a ray (to the ray's origin if the point is behind it).
 double PointRayDistance(const Ray& ray, const Eigen::Vector3d& point);

@@ -1,6 +1,7 @@
 include(GoogleTest)
 # One test executable per source folder; tests/<folder>/foo_test.cc tests <folder>/foo.cc.
 add_subdirectory(core)
+add_subdirectory(geometry)
 add_subdirectory(capture)
 add_subdirectory(predict)
 add_subdirectory(calibration)

@@ -10,6 +10,7 @@
 #include "capture/blobs/blob_detector.h"
 #include "capture/blobs/blob_field.h"
 #include "capture/blobs/run_scan.h"
+#include "geometry/statistics.h"
 
 namespace glint::blobs {
 namespace {
@@ -34,10 +35,7 @@ std::vector<double> InterleavedMedianMicros(int reps, const std::vector<std::fun
       t[m][i] = std::chrono::duration<double, std::micro>(Clock::now() - start).count();
     }
   std::vector<double> medians;
-  for (auto& v : t) {
-    std::nth_element(v.begin(), v.begin() + reps / 2, v.end());
-    medians.push_back(v[reps / 2]);
-  }
+  for (auto& v : t) medians.push_back(geometry::Median(std::move(v)));
   return medians;
 }
 

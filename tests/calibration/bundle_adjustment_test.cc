@@ -5,12 +5,15 @@
 
 #include <gtest/gtest.h>
 
+#include "geometry/so3.h"
+
 namespace glint::calibration {
 namespace {
 
 using Eigen::Matrix;
 using Eigen::Vector2d;
 using Eigen::Vector3d;
+using geometry::PoseFromParams;
 
 struct Blocks {
   Matrix<double, 9, 1> intrinsics;
@@ -92,16 +95,6 @@ TEST(BundleAdjustment, ObjectPointResidualJacobiansMatchFiniteDifferences) {
     const auto Np = NumericJacobian<6>(f, b.pose.data(), 1e-6);
     EXPECT_LT((Matrix<double, 2, 6>(J_object) - No).norm(), 1e-5 * (1.0 + J_object.norm())) << "trial " << trial;
     EXPECT_LT((Matrix<double, 2, 6>(J_pose) - Np).norm(), 1e-5 * (1.0 + J_pose.norm()));
-  }
-}
-
-TEST(BundleAdjustment, LeftJacobianIsExactNearZeroAndLarge) {
-  for (const Vector3d& w : {Vector3d(1e-9, 0, 0), Vector3d(0.3, -0.2, 0.1), Vector3d(2.5, 1.0, -0.4)}) {
-    // exp(w + d) ≈ exp(J_l d) exp(w) for a small d.
-    const Vector3d d(1e-6, -2e-6, 1.5e-6);
-    const Eigen::Quaterniond lhs = QuaternionFromRotationVector(w + d);
-    const Eigen::Quaterniond rhs = QuaternionFromRotationVector(LeftJacobianSO3(w) * d) * QuaternionFromRotationVector(w);
-    EXPECT_LT(lhs.angularDistance(rhs), 1e-11);
   }
 }
 

@@ -16,8 +16,8 @@ using Eigen::Vector2d;
 using Eigen::Vector3d;
 
 // A rig in an arbitrary frame (as wand calibration leaves it): truth moved by a rigid transform.
-Similarity3 SomeRigidTransform() {
-  Similarity3 s;
+geometry::Similarity3 SomeRigidTransform() {
+  geometry::Similarity3 s;
   s.R = Eigen::AngleAxisd(0.7, Vector3d(0.3, -0.5, 0.8).normalized()).toRotationMatrix();
   s.t = Vector3d(0.4, -1.2, 2.0);
   return s;
@@ -26,19 +26,19 @@ Similarity3 SomeRigidTransform() {
 TEST(Floor, AlignPointsRecoversASimilarity) {
   std::mt19937 rng(1);
   std::uniform_real_distribution<double> u(-1, 1);
-  Similarity3 truth = SomeRigidTransform();
+  geometry::Similarity3 truth = SomeRigidTransform();
   truth.scale = 1.7;
   std::vector<Vector3d> from, to;
   for (int i = 0; i < 10; ++i) {
     from.emplace_back(u(rng), u(rng), u(rng));
     to.push_back(truth * from.back());
   }
-  const auto s = AlignPoints(from, to, true);
+  const auto s = geometry::AlignPoints(from, to, true);
   ASSERT_TRUE(s.has_value());
   EXPECT_NEAR(s->scale, 1.7, 1e-12);
   EXPECT_LT((s->R - truth.R).norm(), 1e-12);
   EXPECT_LT((s->t - truth.t).norm(), 1e-12);
-  EXPECT_FALSE(AlignPoints({Vector3d(0, 0, 0), Vector3d(1, 0, 0), Vector3d(2, 0, 0)},
+  EXPECT_FALSE(geometry::AlignPoints({Vector3d(0, 0, 0), Vector3d(1, 0, 0), Vector3d(2, 0, 0)},
                            {Vector3d(0, 0, 0), Vector3d(1, 0, 0), Vector3d(2, 0, 0)}, true));
 }
 

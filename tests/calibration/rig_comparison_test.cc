@@ -15,7 +15,7 @@ Rig Ring6() { return testing::RingRig(6); }
 
 TEST(RigComparison, SimilarityMovedRigIsTheSame) {
   const Rig truth = Ring6();
-  Similarity3 moved;
+  geometry::Similarity3 moved;
   moved.scale = 0.37;
   moved.R = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
   moved.t = Eigen::Vector3d(4, -5, 6);

@@ -34,7 +34,7 @@ TEST(Triangulation, ExactWithoutNoiseWithDistortion) {
     std::vector<Ray> rays;
     for (const auto& o : obs) rays.push_back(*ObservationRay(rig, o));
     const auto mid = TriangulateMidpoint(rays);
-    const auto dlt = TriangulateDlt(rig, obs);
+    const auto dlt = geometry::TriangulateDlt(rig.cameras, obs);
     ASSERT_TRUE(mid && dlt);
     EXPECT_LT((*mid - X).norm(), 1e-9);
     EXPECT_LT((*dlt - X).norm(), 1e-9);
@@ -57,7 +57,7 @@ TEST(Triangulation, GaussNewtonResidualMatchesNoiseAndCovarianceIsCalibrated) {
   const auto points = testing::RandomPoints(rng, 400, 0.0);
   for (const Vector3d& X : points) {
     const auto obs = Observe(rig, X, sigma, rng);
-    const auto start = TriangulateDlt(rig, obs);
+    const auto start = geometry::TriangulateDlt(rig.cameras, obs);
     ASSERT_TRUE(start);
     const auto r = RefinePoint(options, rig, obs, *start);
     ASSERT_TRUE(r);
@@ -101,7 +101,7 @@ TEST(Triangulation, ParallelRaysAreAnExpectedFailure) {
   EXPECT_FALSE(TriangulateMidpoint({a, b}));
   EXPECT_FALSE(TriangulateMidpoint({a}));
   const Rig rig = testing::TestRig(4);
-  EXPECT_FALSE(TriangulateDlt(rig, {{0, Vector2d(640, 512)}}));
+  EXPECT_FALSE(geometry::TriangulateDlt(rig.cameras, {{0, Vector2d(640, 512)}}));
 }
 
 TEST(Triangulation, PointBehindACameraFailsRefinement) {

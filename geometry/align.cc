@@ -1,4 +1,4 @@
-#include "calibration/align.h"
+#include "geometry/align.h"
 
 #include <cmath>
 
@@ -6,7 +6,7 @@
 
 #include "core/error.h"
 
-namespace glint::calibration {
+namespace glint::geometry {
 
 std::optional<Similarity3> AlignPoints(const std::vector<Eigen::Vector3d>& from, const std::vector<Eigen::Vector3d>& to,
                                        bool with_scale, const std::vector<double>& weights, double min_sv_ratio) {
@@ -48,4 +48,4 @@ std::optional<Similarity3> AlignPoints(const std::vector<Eigen::Vector3d>& from,
   return sim;
 }
 
-}  // namespace glint::calibration
+}  // namespace glint::geometry

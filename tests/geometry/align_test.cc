@@ -1,11 +1,11 @@
-#include "calibration/align.h"
+#include "geometry/align.h"
 
 #include <random>
 
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
 
-namespace glint::calibration {
+namespace glint::geometry {
 namespace {
 
 TEST(AlignPoints, RecoversRigidAndSimilarityTransforms) {
@@ -52,4 +52,4 @@ TEST(AlignPoints, DegenerateSetsAreRejected) {
 }
 
 }  // namespace
-}  // namespace glint::calibration
+}  // namespace glint::geometry

@@ -1,4 +1,4 @@
-#include "calibration/triangulation.h"
+#include "geometry/triangulation.h"
 
 #include <algorithm>
 #include <cmath>
@@ -6,14 +6,17 @@
 
 #include <Eigen/Eigenvalues>
 
-namespace glint::calibration {
+#include "core/error.h"
+
+namespace glint::geometry {
 
 std::optional<Eigen::Vector3d> TriangulateDlt(const std::vector<Camera>& cameras,
-                                              const std::vector<RayObservation>& observations) {
+                                              const std::vector<Observation>& observations) {
   // The null vector of A (two rows per view) as the eigenvector of A^T A with the smallest eigenvalue.
   Eigen::Matrix4d AtA = Eigen::Matrix4d::Zero();
   int rows = 0;
   for (const auto& o : observations) {
+    GLINT_CHECK(o.camera >= 0 && o.camera < static_cast<int>(cameras.size()));
     const auto xy = UndistortToNormalized(cameras[o.camera].intrinsics, o.pixel);
     if (!xy) continue;
     const Eigen::Matrix<double, 3, 4> P = cameras[o.camera].cam_from_world.Matrix3x4();
@@ -36,7 +39,7 @@ namespace {
 
 // Which observations X reprojects within the threshold (in front of the camera), and the sum of
 // their squared errors.
-int Support(const std::vector<Camera>& cameras, const std::vector<RayObservation>& observations,
+int Support(const std::vector<Camera>& cameras, const std::vector<Observation>& observations,
             const Eigen::Vector3d& X, double threshold_px, std::vector<bool>* agree, double* sum_sq) {
   agree->assign(observations.size(), false);
   *sum_sq = 0.0;
@@ -53,8 +56,8 @@ int Support(const std::vector<Camera>& cameras, const std::vector<RayObservation
   return n;
 }
 
-std::vector<RayObservation> Selected(const std::vector<RayObservation>& observations, const std::vector<bool>& use) {
-  std::vector<RayObservation> out;
+std::vector<Observation> Selected(const std::vector<Observation>& observations, const std::vector<bool>& use) {
+  std::vector<Observation> out;
   for (size_t i = 0; i < observations.size(); ++i)
     if (use[i]) out.push_back(observations[i]);
   return out;
@@ -63,7 +66,7 @@ std::vector<RayObservation> Selected(const std::vector<RayObservation>& observat
 }  // namespace
 
 std::optional<Eigen::Vector3d> TriangulateRobust(const std::vector<Camera>& cameras,
-                                                 const std::vector<RayObservation>& observations,
+                                                 const std::vector<Observation>& observations,
                                                  double threshold_px, int min_views, std::vector<bool>* kept) {
   const int n = static_cast<int>(observations.size());
   const int needed = std::max(2, min_views);
@@ -104,4 +107,4 @@ std::optional<Eigen::Vector3d> TriangulateRobust(const std::vector<Camera>& came
   return X;
 }
 
-}  // namespace glint::calibration
+}  // namespace glint::geometry

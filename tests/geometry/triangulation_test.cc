@@ -1,4 +1,4 @@
-#include "calibration/triangulation.h"
+#include "geometry/triangulation.h"
 
 #include <random>
 
@@ -6,15 +6,15 @@
 
 #include "tests/calibration/ring_rigs.h"
 
-namespace glint::calibration {
+namespace glint::geometry {
 namespace {
 
-std::vector<Camera> Ring6() { return testing::RingRig(6, -0.05, 0.02).cameras; }
+std::vector<Camera> Ring6() { return calibration::testing::RingRig(6, -0.05, 0.02).cameras; }
 
 TEST(Triangulation, DltRecoversExactPoint) {
   const std::vector<Camera> cams = Ring6();
   const Eigen::Vector3d X(0.3, -0.4, 1.2);
-  std::vector<RayObservation> obs;
+  std::vector<geometry::Observation> obs;
   for (int c = 0; c < 6; ++c) {
     Eigen::Vector2d px;
     ASSERT_TRUE(Project(cams[c], X, &px));
@@ -36,7 +36,7 @@ TEST(Triangulation, RobustFindsThePointDespiteOneWildOutlier) {
   for (int t = 0; t < 2000; ++t) {
     const Eigen::Vector3d X(u(rng), u(rng), 1.1 + 0.6 * u(rng));
     const int views = 3 + static_cast<int>(u01(rng) * 3.0);  // 3 to 5
-    std::vector<RayObservation> obs;
+    std::vector<geometry::Observation> obs;
     for (int c = 0; c < views; ++c) {
       Eigen::Vector2d px;
       ASSERT_TRUE(Project(cams[c], X, &px));
@@ -58,9 +58,9 @@ TEST(Triangulation, RobustFindsThePointDespiteOneWildOutlier) {
 
 TEST(Triangulation, RobustGivesUpWithoutTwoConsistentViews) {
   const std::vector<Camera> cams = Ring6();
-  const std::vector<RayObservation> obs = {{0, {100.0, 100.0}}, {1, {1200.0, 900.0}}, {2, {640.0, 20.0}}};
+  const std::vector<geometry::Observation> obs = {{0, {100.0, 100.0}}, {1, {1200.0, 900.0}}, {2, {640.0, 20.0}}};
   EXPECT_FALSE(TriangulateRobust(cams, obs, 1.0, 2).has_value());
 }
 
 }  // namespace
-}  // namespace glint::calibration
+}  // namespace glint::geometry

@@ -2,15 +2,15 @@
 // Least-squares alignment of two point sets: the similarity (or rigid transform) b = s R a + t
 // minimising Σ w_i |s R a_i + t - b_i|² (Umeyama, "Least-squares estimation of transformation
 // parameters between two point patterns", IEEE PAMI 13(4), 1991, eqs. 34-43; without scale this is
-// Kabsch's rotation, Acta Cryst. A32, 1976). Used for the floor and origin here, and above this
-// layer for rigid bodies (reconstruct/) and rigid-neighbour gap filling (predict/).
+// Kabsch's rotation, Acta Cryst. A32, 1976). Used for the floor and origin and rig comparisons
+// (calibration/), rigid bodies (reconstruct/) and rigid-neighbour gap filling (predict/).
 
 #include <optional>
 #include <vector>
 
 #include <Eigen/Core>
 
-namespace glint::calibration {
+namespace glint::geometry {
 
 // x_to = scale * R * x_from + t.
 struct Similarity3 {
@@ -29,4 +29,4 @@ std::optional<Similarity3> AlignPoints(const std::vector<Eigen::Vector3d>& from,
                                        bool with_scale, const std::vector<double>& weights = {},
                                        double min_sv_ratio = 1e-9);
 
-}  // namespace glint::calibration
+}  // namespace glint::geometry
