@@ -33,7 +33,7 @@ find_package(benchmark REQUIRED)
 
 include(cmake/GlintHelpers.cmake)
 
-# Layer order (README, Layout): core < geometry < capture < calibration < reconstruct < predict < live < apps.
+# Layer order (README, Layout): core < geometry < capture < calibration, reconstruct < predict < live < apps.
 add_subdirectory(core)
 add_subdirectory(geometry)
 add_subdirectory(capture)

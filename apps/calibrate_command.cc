@@ -1,8 +1,7 @@
 // glint calibrate: camera intrinsics from board images or a video (glint calibrate intrinsics), and
 // the whole rig from a waved wand, with the floor from an L-frame (glint calibrate wand), or from one
 // board filmed by every camera (glint calibrate board); the floor of a calibrated rig from an L-frame
-// (glint calibrate floor). Thin over
-// calibration/ and reconstruct/calibration_session.h.
+// (glint calibrate floor). Thin over calibration/ (calibration_session.h: the workflow).
 
 #include <unistd.h>
 
@@ -19,15 +18,15 @@
 #include "apps/commands.h"
 #include "calibration/board.h"
 #include "calibration/board_rig.h"
+#include "calibration/calibration_session.h"
 #include "calibration/floor.h"
 #include "calibration/intrinsics.h"
 #include "calibration/report.h"
 #include "calibration/wand.h"
-#include "capture/synthetic/scenes.h"
+#include "capture/recording_blobs.h"
 #include "core/error.h"
 #include "core/recording.h"
 #include "core/rig.h"
-#include "reconstruct/calibration_session.h"
 
 namespace glint::apps {
 namespace {
@@ -60,7 +59,7 @@ class Progress {
 
 // The L-frame's marker centres in the floor frame: --lframe-points x,y,z,... or Glint's L-frame.
 std::vector<Eigen::Vector3d> LFrameMarkerPositions(const std::vector<double>& xyz) {
-  if (xyz.empty()) return synthetic::LFrameMarkers();
+  if (xyz.empty()) return calibration::GlintLFrameMarkers();
   if (xyz.size() % 3 != 0 || xyz.size() < 9)
     throw Error("--lframe-points: expected x,y,z triples (metres) of at least three markers");
   std::vector<Eigen::Vector3d> known;
@@ -190,17 +189,17 @@ Rig StartingRig(const WandArgs& a) {
     base = ReadRig(a.rig_guess);
   } else {
     const RecordingIndex index = ReadRecordingIndex(a.recording);
-    base = index.has_rig ? index.rig : reconstruct::RigFromRecordingImages(index);
+    base = index.has_rig ? index.rig : calibration::RigFromRecordingImages(index);
     if (!(a.focal > 0.0))
       throw Error("glint calibrate wand: give --focal PX (the cameras' nominal focal length in pixels, e.g. from the "
                   "lens and sensor datasheets) or --rig-guess RIG with starting intrinsics");
   }
-  if (a.focal > 0.0) return reconstruct::NominalRig(base, a.focal);
+  if (a.focal > 0.0) return calibration::NominalRig(base, a.focal);
   for (Camera& cam : base.cameras) cam.cam_from_world = Pose::Identity();
   return base;
 }
 
-void PrintCalibration(const reconstruct::RigCalibration& r) {
+void PrintCalibration(const calibration::RigCalibration& r) {
   const calibration::WandResult& w = r.wand;
   std::printf("wand calibration: %d cameras, RMS %.3f px, %s, %.2f s\n", r.rig.NumCameras(), w.rms_px,
               w.scale_known ? "scale from the wand" : "scale unknown", w.seconds);
@@ -228,7 +227,7 @@ void RunWand(const WandArgs& a) {
   if (a.out.empty()) throw Error("glint calibrate wand: give --out RIG");
   Progress progress(a.quiet);
   const Rig initial = StartingRig(a);
-  reconstruct::RecordingBlobsOptions blobs;
+  RecordingBlobsOptions blobs;
   blobs.use_recorded = !a.detect;
   blobs.detector.threshold = a.threshold;
 
@@ -240,7 +239,7 @@ void RunWand(const WandArgs& a) {
     bool from_csv = false;
     calibration::WandSequence seq;
     seq.wand = spec;
-    seq.frames = reconstruct::RecordingBlobs(blobs, initial, folder, &from_csv,
+    seq.frames = RecordingBlobs(blobs, initial, folder, &from_csv,
                                              staged("blobs " + fs::path(folder).filename().string()));
     progress.Say(folder + ": " + std::to_string(seq.frames.size()) + " frames, blobs " +
                  (from_csv ? "from blobs.csv" : "detected in the images"));
@@ -249,7 +248,7 @@ void RunWand(const WandArgs& a) {
   load(a.recording, calibration::ParseWandSpec(a.wand));
   if (!a.wand1.empty()) load(a.wand1, calibration::ParseWandSpec("1"));
 
-  reconstruct::RigCalibrationOptions options;
+  calibration::RigCalibrationOptions options;
   options.wand.refine_principal_point = a.refine_principal_point;
   if (a.fixed_intrinsics) options.wand.refine_focal = options.wand.refine_distortion = false;
   // Feedback before solving: what each camera has seen of the wand.
@@ -275,9 +274,9 @@ void RunWand(const WandArgs& a) {
 
   std::vector<FrameSet> lframe;
   const std::vector<Eigen::Vector3d> known = LFrameMarkerPositions(a.lframe_points);
-  if (!a.lframe.empty()) lframe = reconstruct::RecordingBlobs(blobs, initial, a.lframe, nullptr, staged("blobs L-frame"));
+  if (!a.lframe.empty()) lframe = RecordingBlobs(blobs, initial, a.lframe, nullptr, staged("blobs L-frame"));
   progress.Say("calibrating ...");
-  const reconstruct::RigCalibration r = reconstruct::CalibrateRig(options, initial, sequences, lframe, known);
+  const calibration::RigCalibration r = calibration::CalibrateRig(options, initial, sequences, lframe, known);
 
   Rig rig = r.rig;
   for (int c = 0; c < rig.NumCameras(); ++c) {
@@ -388,10 +387,10 @@ void RunFloor(const FloorArgs& a) {
   const Rig rig = ReadRig(a.rig);
   const std::vector<Eigen::Vector3d> known = LFrameMarkerPositions(a.lframe_points);
   progress.Say("reading the L-frame blobs of " + a.lframe);
-  const auto frames = reconstruct::RecordingBlobs(reconstruct::RecordingBlobsOptions(), rig, a.lframe);
-  const reconstruct::RigCalibrationOptions options;
+  const auto frames = RecordingBlobs(RecordingBlobsOptions(), rig, a.lframe);
+  const calibration::RigCalibrationOptions options;
   const auto measured =
-      reconstruct::MeasureStaticMarkers(rig, frames, options.static_match_px, options.static_threshold_px);
+      calibration::MeasureStaticMarkers(rig, frames, options.static_match_px, options.static_threshold_px);
   if (measured.size() < known.size())
     throw Error(a.lframe + ": found " + std::to_string(measured.size()) + " static markers seen by two cameras, the " +
                 "L-frame has " + std::to_string(known.size()) + "; is it in view of at least two cameras?");

@@ -17,7 +17,9 @@
 #include <CLI/CLI.hpp>
 
 #include "apps/commands.h"
+#include "calibration/calibration_session.h"
 #include "calibration/report.h"
+#include "calibration/rig_comparison.h"
 #include "capture/synthetic/recording_writer.h"
 #include "capture/synthetic/rig_layouts.h"
 #include "capture/synthetic/scenes.h"
@@ -27,8 +29,8 @@
 #include "core/rig.h"
 #include "predict/method.h"
 #include "predict/offline.h"
-#include "reconstruct/calibration_session.h"
 #include "reconstruct/pipeline.h"
+#include "reconstruct/trajectory_comparison.h"
 
 namespace glint::apps {
 namespace {
@@ -94,17 +96,17 @@ void RunDemo(const DemoArgs& a) {
   const Rig truth_rig = MakeRingRig(ring);
 
   // 1. Calibration from the rendered wand and L-frame.
-  reconstruct::SyntheticCalibrationOptions cal;
+  calibration::SyntheticCalibrationOptions cal;
   cal.noise.seed = a.seed;
-  const reconstruct::RigCalibration calibrated = reconstruct::CalibrateSyntheticRig(cal, truth_rig, report);
+  const calibration::RigCalibration calibrated = calibration::CalibrateSyntheticRig(cal, truth_rig, report);
   const std::string rig_path = (fs::path(folder) / "rig.json").string();
   const std::string report_png = (fs::path(folder) / "calibration_report.png").string();
   const std::string report_json = (fs::path(folder) / "calibration_report.json").string();
   WriteRig(rig_path, calibrated.rig);
   calibration::WriteReportPng(report_png, calibrated.report);
   calibration::WriteReportJson(report_json, calibrated.report);
-  const reconstruct::RigComparison rig_error = reconstruct::CompareRigs(truth_rig, calibrated.rig);
-  const reconstruct::RigComparison rig_aligned = reconstruct::CompareRigs(truth_rig, calibrated.rig, true);
+  const calibration::RigErrors rig_error = calibration::CompareRigsByName(truth_rig, calibrated.rig);
+  const calibration::RigErrors rig_aligned = calibration::CompareRigsByName(truth_rig, calibrated.rig, true);
 
   // 2. The walker, rendered to a recording folder (its rig.json is the truth).
   SceneOptions so;

@@ -13,6 +13,8 @@
 #include <CLI/CLI.hpp>
 
 #include "apps/commands.h"
+#include "calibration/floor.h"
+#include "calibration/wand.h"
 #include "capture/synthetic/recording_writer.h"
 #include "capture/synthetic/renderer.h"
 #include "capture/synthetic/rig_layouts.h"
@@ -152,6 +154,8 @@ void RunSynth(const SynthArgs& a) {
     SceneOptions so;
     so.rate_hz = a.rate;
     so.duration = a.duration;
+    so.wand_offsets = calibration::GlintWand().offsets;  // the targets of the "wand" and "lframe" scenes
+    so.lframe_markers = calibration::GlintLFrameMarkers(Scene().marker_diameter);
     scene = MakeScene(a.scene, so);
   } else {
     MotionOptions mo;

@@ -15,6 +15,10 @@ namespace glint::calibration {
 using Eigen::Vector2d;
 using Eigen::Vector3d;
 
+std::vector<Vector3d> GlintLFrameMarkers(double marker_diameter) {
+  const double z = 0.5 * marker_diameter;
+  return {{0.0, 0.0, z}, {0.15, 0.0, z}, {0.40, 0.0, z}, {0.0, 0.30, z}};
+}
 
 Rig TransformRig(const Rig& rig, const geometry::Similarity3& new_from_old) {
   GLINT_CHECK(new_from_old.scale > 0.0);

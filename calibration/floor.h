@@ -15,6 +15,10 @@
 
 namespace glint::calibration {
 
+// Glint's L-frame: the marker centres (floor frame, metres) of markers of `marker_diameter` resting on
+// the floor: the corner at the origin, along +x at 0.15 and 0.40 m, along +y at 0.30 m. The one
+// definition: the app's default, the renderer's "lframe" scene, the demo.
+std::vector<Eigen::Vector3d> GlintLFrameMarkers(double marker_diameter = 0.014);
 
 // The rig expressed in a new world frame: x_new = new_from_old * x_old (translations scale with it).
 Rig TransformRig(const Rig& rig, const geometry::Similarity3& new_from_old);

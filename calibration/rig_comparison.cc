@@ -43,4 +43,36 @@ RigComparison CompareRigs(const Rig& reference, const Rig& estimate, bool with_s
   return out;
 }
 
+RigErrors CompareRigsByName(const Rig& truth, const Rig& estimate, bool align_rigid) {
+  std::vector<int> match(truth.NumCameras());
+  for (int c = 0; c < truth.NumCameras(); ++c) {
+    match[c] = estimate.FindCamera(truth.cameras[c].name);
+    if (match[c] < 0) throw Error("rig comparison: the estimate has no camera \"" + truth.cameras[c].name + "\"");
+  }
+  Rig est = estimate;
+  if (align_rigid) {
+    std::vector<Eigen::Vector3d> from, to;
+    for (int c = 0; c < truth.NumCameras(); ++c) {
+      from.push_back(estimate.cameras[match[c]].CentreInWorld());
+      to.push_back(truth.cameras[c].CentreInWorld());
+    }
+    const auto sim = geometry::AlignPoints(from, to, false);
+    if (sim) est = TransformRig(estimate, *sim);
+  }
+  RigErrors out;
+  for (int c = 0; c < truth.NumCameras(); ++c) {
+    const Camera& t = truth.cameras[c];
+    const Camera& e = est.cameras[match[c]];
+    CameraError ce;
+    ce.name = t.name;
+    ce.centre_mm = 1000.0 * (e.CentreInWorld() - t.CentreInWorld()).norm();
+    ce.rotation_deg = e.cam_from_world.rotation.angularDistance(t.cam_from_world.rotation) * 180.0 / M_PI;
+    ce.focal_percent = 100.0 * (e.intrinsics.fx / t.intrinsics.fx - 1.0);
+    out.max_centre_mm = std::max(out.max_centre_mm, ce.centre_mm);
+    out.max_rotation_deg = std::max(out.max_rotation_deg, ce.rotation_deg);
+    out.cameras.push_back(ce);
+  }
+  return out;
+}
+
 }  // namespace glint::calibration

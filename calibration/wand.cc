@@ -302,6 +302,12 @@ void WandSpec::Check() const {
                 "so that the ends can be told apart");
 }
 
+WandSpec GlintWand() {
+  WandSpec spec;
+  spec.offsets = {0.0, 0.20, 0.50};
+  return spec;
+}
+
 WandSpec ParseWandSpec(const std::string& text) {
   WandSpec w;
   if (text == "1") return w;

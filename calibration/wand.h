@@ -36,6 +36,11 @@ struct WandSpec {
   void Check() const;  // one marker, or three with the middle one off-centre
 };
 
+// Glint's three-marker wand: markers at 0, 0.20 and 0.50 m along the rod (the middle one off-centre so
+// that the ends can be told apart). The one definition: the app's default, the renderer's "wand" scene,
+// the simulations.
+WandSpec GlintWand();
+
 // "1" (one marker) or "3:A,B" (three markers at 0, A and B metres). Throws glint::Error.
 WandSpec ParseWandSpec(const std::string& text);
 

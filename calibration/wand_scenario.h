@@ -16,7 +16,7 @@ namespace glint::calibration {
 struct WandScenarioOptions {
   int one_marker_frames = 2000;     // one-marker wand frames
   int three_marker_frames = 500;    // three-marker wand frames (scale)
-  std::vector<double> wand = {0.0, 0.2, 0.5};  // the three-marker wand, metres
+  std::vector<double> wand = GlintWand().offsets;  // the three-marker wand, metres
   double noise_px = 0.1;            // centroid noise per image axis, pixels
   double outlier_rate = 0.0;        // per blob: replaced by a ghost or a reflection
   double focal_error = 0.05;        // the starting focal length is the true one times (1 + this)

@@ -17,7 +17,7 @@ namespace glint::calibration {
 struct WandSimulationOptions {
   // Ground truth.
   int frames = 400;                                 // wand poses, one frame each
-  std::vector<double> offsets = {0.0, 0.2, 0.5};    // the wand (WandSpec::offsets), metres
+  std::vector<double> offsets = GlintWand().offsets;  // the wand (WandSpec::offsets), metres
   Eigen::Vector3d box_min{-1.0, -1.0, 0.5};         // wand centres uniform in this box, world, metres
   Eigen::Vector3d box_max{1.0, 1.0, 1.8};
   // Noise and outliers.

@@ -201,7 +201,7 @@ Trajectories SequenceReconstructor::Finish(double rate_hz, PipelineSummary* summ
 }
 
 Trajectories ReconstructRecording(const PipelineOptions& options, const Rig& rig, const std::string& folder,
-                                  PipelineSummary* summary, const PipelineProgress& progress) {
+                                  PipelineSummary* summary, const Progress& progress) {
   Checked(options);
   if (rig.NumCameras() < 2) throw Error("reconstruction needs a rig of at least 2 cameras");
   const auto t0 = std::chrono::steady_clock::now();

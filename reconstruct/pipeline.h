@@ -8,7 +8,7 @@
 // Cameras whose calibration is clearly wrong (camera_check.h) are excluded once the check window is
 // complete: their blobs are ignored from then on, with a one-line message naming each.
 //
-// ReconstructRecording runs it over a recording folder read by RecordingBlobs (recording_blobs.h:
+// ReconstructRecording runs it over a recording folder read by RecordingBlobs (capture/recording_blobs.h:
 // the recording's blobs.csv, or blobs detected in its images). It judges the cameras over the first
 // frames before the main pass, so that an excluded camera is left out of every frame.
 
@@ -23,7 +23,7 @@
 #include "core/trajectories.h"
 #include "reconstruct/camera_check.h"
 #include "reconstruct/correspondence.h"
-#include "reconstruct/recording_blobs.h"
+#include "capture/recording_blobs.h"
 #include "reconstruct/tracker.h"
 
 namespace glint::reconstruct {
@@ -117,11 +117,9 @@ class SequenceReconstructor {
   std::vector<std::string> check_warnings_; // suspects kept
 };
 
-using PipelineProgress = SessionProgress;
-
 // Reads (RecordingBlobs), reconstructs and tracks a whole recording folder with `rig`. Throws
 // glint::Error for a mismatch (CheckRigMatchesRecording) or an unreadable image (naming the file).
 Trajectories ReconstructRecording(const PipelineOptions& options, const Rig& rig, const std::string& folder,
-                                  PipelineSummary* summary, const PipelineProgress& progress = nullptr);
+                                  PipelineSummary* summary, const Progress& progress = nullptr);
 
 }  // namespace glint::reconstruct

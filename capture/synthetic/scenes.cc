@@ -40,7 +40,7 @@ const std::vector<SceneInfo>& Catalogue() {
       {"car", "a toy car with 3 markers driving in a straight line at 0.8 m/s", 3.5},
       {"arm", "a two-marker arm spinning at 1 rev/s about a vibrating hub marker", 4.0},
       {"walker", "a 7-marker walking person (head, hips, knees, ankles); the left ankle is lost 0.8-1.2 s", 2.0},
-      {"wand", "a 3-marker calibration wand (0, 0.20, 0.50 m along the rod) waved through the volume", 10.0},
+      {"wand", "a 3-marker calibration wand (Glint's: 0, 0.20, 0.50 m along the rod) waved through the volume", 10.0},
       {"wand1", "a 1-marker calibration wand waved through the volume", 10.0},
       {"lframe", "an L-frame on the floor at the origin: 4 markers at known positions", 1.0},
   };
@@ -149,7 +149,7 @@ void WandPose(double t, Vector3d* centre, Vector3d* direction) {
 
 Scene Wand(const SceneOptions& o) {
   Scene s;
-  const std::vector<double> spacing = WandSpacing();
+  const std::vector<double>& spacing = o.wand_offsets;
   const double mid = 0.5 * spacing.back();
   s.trajectories = SampleScene({"wand_0", "wand_1", "wand_2"}, o, DurationOr(o, 10.0), [&](double t) {
     Vector3d c, d;
@@ -175,7 +175,7 @@ Scene Wand1(const SceneOptions& o) {
 
 Scene LFrame(const SceneOptions& o) {
   Scene s;
-  const std::vector<Vector3d> markers = LFrameMarkers(s.marker_diameter);
+  const std::vector<Vector3d>& markers = o.lframe_markers;
   s.trajectories = SampleScene({"origin", "x_near", "x_far", "y"}, o, DurationOr(o, 1.0), [&](double) { return markers; });
   for (int a = 0; a < 4; ++a)
     for (int b = a + 1; b < 4; ++b) s.rigid_distances.push_back({a, b, (markers[a] - markers[b]).norm()});
@@ -189,6 +189,12 @@ void SceneOptions::Check() const {
     throw Error("SceneOptions.rate_hz: expected 0 to 10000 frames per second, found " + std::to_string(rate_hz));
   if (!(duration >= 0 && duration <= 3600))
     throw Error("SceneOptions.duration: expected 0 (the scene's default) to 3600 s, found " + std::to_string(duration));
+  if (!wand_offsets.empty() && (wand_offsets.size() != 3 || wand_offsets[0] != 0.0 ||
+                                !(wand_offsets[1] > 0.0 && wand_offsets[2] > wand_offsets[1])))
+    throw Error("SceneOptions.wand_offsets: expected three ascending offsets from 0 (metres)");
+  if (!lframe_markers.empty() && lframe_markers.size() != 4)
+    throw Error("SceneOptions.lframe_markers: expected the centres of 4 markers, found " +
+                std::to_string(lframe_markers.size()));
 }
 
 void MotionOptions::Check() const {
@@ -202,13 +208,6 @@ void MotionOptions::Check() const {
 
 std::vector<SceneInfo> ListScenes() { return Catalogue(); }
 
-std::vector<Eigen::Vector3d> LFrameMarkers(double marker_diameter) {
-  const double z = 0.5 * marker_diameter;
-  return {{0.0, 0.0, z}, {0.15, 0.0, z}, {0.40, 0.0, z}, {0.0, 0.30, z}};
-}
-
-std::vector<double> WandSpacing() { return {0.0, 0.20, 0.50}; }
-
 Scene MakeScene(const std::string& name, const SceneOptions& options) {
   options.Check();
   Scene s;
@@ -217,10 +216,16 @@ Scene MakeScene(const std::string& name, const SceneOptions& options) {
   else if (name == "car") s = Car(options);
   else if (name == "arm") s = Arm(options);
   else if (name == "walker") s = Walker(options);
-  else if (name == "wand") s = Wand(options);
-  else if (name == "wand1") s = Wand1(options);
-  else if (name == "lframe") s = LFrame(options);
-  else {
+  else if (name == "wand") {
+    if (options.wand_offsets.empty()) throw Error("scene \"wand\": SceneOptions.wand_offsets is empty (give the wand)");
+    s = Wand(options);
+  } else if (name == "wand1") {
+    s = Wand1(options);
+  } else if (name == "lframe") {
+    if (options.lframe_markers.empty())
+      throw Error("scene \"lframe\": SceneOptions.lframe_markers is empty (give the L-frame)");
+    s = LFrame(options);
+  } else {
     std::string known;
     for (const SceneInfo& info : Catalogue()) known += (known.empty() ? "" : ", ") + info.name;
     throw Error("unknown scene \"" + name + "\" (the scenes are: " + known + ")");

@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Core>
+
 #include "capture/synthetic/renderer.h"
 #include "core/trajectories.h"
 
@@ -31,6 +33,10 @@ struct Scene {
 struct SceneOptions {
   double rate_hz = 120.0;  // samples per second of the generated trajectories
   double duration = 0.0;   // seconds; 0: the scene's own default length
+  // The calibration targets that the "wand" and "lframe" scenes draw; those scenes need them (Glint's
+  // own: calibration::GlintWand().offsets and calibration::GlintLFrameMarkers(), calibration/).
+  std::vector<double> wand_offsets;             // the 3-marker wand: metres along the rod from marker 0
+  std::vector<Eigen::Vector3d> lframe_markers;  // the L-frame's marker centres, world, metres
 
   void Check() const;  // throws glint::Error naming the field
 };
@@ -47,19 +53,13 @@ struct SceneInfo {
 //   car      a toy car with 3 markers (front, rear left, rear right) driving in a straight line
 //   arm      a two-marker spinning arm: a vibrating hub marker and a tip marker 0.35 m from it
 //   walker   a 7-marker walking person (head, hips, knees, ankles); the left ankle is lost for 0.4 s
-//   wand     a 3-marker calibration wand (markers at 0, 0.20 and 0.50 m along the rod) waved about
+//   wand     a 3-marker calibration wand (SceneOptions::wand_offsets) waved about
 //   wand1    a 1-marker wand waved along the same path
-//   lframe   an L-frame lying on the floor at the origin: 4 markers at known positions
+//   lframe   an L-frame lying on the floor at the origin (SceneOptions::lframe_markers)
 std::vector<SceneInfo> ListScenes();
 
 // Builds a built-in scene. Throws glint::Error for an unknown name (listing the known ones).
 Scene MakeScene(const std::string& name, const SceneOptions& options = SceneOptions());
-
-// The L-frame's marker centres (world, metres): origin (0, 0), along +x at 0.15 and 0.40 m, along +y at
-// 0.30 m, each resting on the floor (centre at the marker radius).
-std::vector<Eigen::Vector3d> LFrameMarkers(double marker_diameter = 0.014);
-// The 3-marker wand's marker offsets along the rod from its first marker, metres.
-std::vector<double> WandSpacing();
 
 struct MotionOptions {
   bool recentre = true;           // move the motion's mean floor position to the origin, its lowest point to the floor

@@ -45,7 +45,7 @@ TEST(Floor, AlignPointsRecoversASimilarity) {
 TEST(Floor, LFrameSetsZUpAndTheOriginAtItsCorner) {
   synthetic::RingLayoutOptions ring;
   const Rig truth = synthetic::MakeRingRig(ring);
-  const std::vector<Vector3d> lframe = synthetic::LFrameMarkers();
+  const std::vector<Vector3d> lframe = GlintLFrameMarkers();
   // The L-frame's blobs in every camera, 0.1 px noise, in shuffled order, one ghost in cam0.
   std::mt19937 rng(4);
   std::normal_distribution<double> noise(0.0, 0.1);
@@ -88,7 +88,7 @@ TEST(Floor, FloorMarkersGiveZUp) {
 TEST(Floor, TooFewMarkersIsAnError) {
   synthetic::RingLayoutOptions ring;
   const Rig rig = synthetic::MakeRingRig(ring);
-  EXPECT_THROW(FloorFromLFrame(rig, {Vector3d(0, 0, 0), Vector3d(1, 0, 0)}, synthetic::LFrameMarkers()), Error);
+  EXPECT_THROW(FloorFromLFrame(rig, {Vector3d(0, 0, 0), Vector3d(1, 0, 0)}, GlintLFrameMarkers()), Error);
   EXPECT_THROW(FloorFromPoints(rig, {Vector3d(0, 0, 0), Vector3d(1, 0, 0), Vector3d(2, 0, 0)}), Error);
 }
 

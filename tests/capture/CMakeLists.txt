@@ -6,7 +6,7 @@ list(REMOVE_ITEM GLINT_CAPTURE_TESTS ${GLINT_ARAVIS_TESTS})
 # Test helpers of the live-capture tests: the user-space V4L2 stand-in.
 add_glint_test(capture_test SOURCES ${GLINT_CAPTURE_TESTS}
   ${CMAKE_CURRENT_SOURCE_DIR}/live/v4l2_fake_device.cc
-  DEPS glint_capture glint_core ${OpenCV_LIBS})
+  DEPS glint_capture glint_calibration glint_core ${OpenCV_LIBS})
 target_include_directories(capture_test PRIVATE ${V4L2_INCLUDE_DIR})
 add_glint_test(capture_aravis_test SOURCES ${GLINT_ARAVIS_TESTS}
   ${CMAKE_CURRENT_SOURCE_DIR}/live/private_network.cc

@@ -7,13 +7,15 @@
 
 #include <gtest/gtest.h>
 
+#include "calibration/calibration_session.h"
+#include "calibration/rig_comparison.h"
 #include "capture/synthetic/rig_layouts.h"
 #include "capture/synthetic/scenes.h"
 #include "capture/synthetic/sequence.h"
 #include "predict/method.h"
 #include "predict/offline.h"
-#include "reconstruct/calibration_session.h"
 #include "reconstruct/pipeline.h"
+#include "reconstruct/trajectory_comparison.h"
 #include "test_scene.h"
 
 namespace glint::reconstruct {
@@ -23,15 +25,15 @@ Rig TruthRig() { return testing::SmallImageRig(); }
 
 TEST(EndToEndFromWand, CalibrateReconstructTrackFillAgainstTheTruth) {
   const Rig truth_rig = TruthRig();
-  SyntheticCalibrationOptions cal;
+  calibration::SyntheticCalibrationOptions cal;
   cal.noise.seed = 11;
   cal.threads = 2;
-  const RigCalibration calibrated = CalibrateSyntheticRig(cal, truth_rig);
+  const calibration::RigCalibration calibrated = calibration::CalibrateSyntheticRig(cal, truth_rig);
   ASSERT_TRUE(calibrated.has_floor);
-  const RigComparison rig_error = CompareRigs(truth_rig, calibrated.rig);
+  const calibration::RigErrors rig_error = calibration::CompareRigsByName(truth_rig, calibrated.rig);
   std::printf("calibration: RMS %.3f px, wand %.2f +- %.2f mm, L-frame fit %.2f mm\n", calibrated.wand.rms_px,
               calibrated.wand_check_mean_mm, calibrated.wand_check_std_mm, 1000 * calibrated.floor.rms_m);
-  for (const CameraError& e : rig_error.cameras)
+  for (const calibration::CameraError& e : rig_error.cameras)
     std::printf("  %s: centre %.2f mm, rotation %.4f deg, focal %+.3f %%\n", e.name.c_str(), e.centre_mm, e.rotation_deg,
                 e.focal_percent);
   EXPECT_LT(calibrated.wand.rms_px, 0.3);
@@ -51,7 +53,7 @@ TEST(EndToEndFromWand, CalibrateReconstructTrackFillAgainstTheTruth) {
   seq.threads = 2;
   synthetic::RenderNoiseOptions noise;
   noise.seed = 12;
-  const std::vector<FrameSet> frames = RenderBlobs(seq, synthetic::TruthForScene(scene, seq.rate_hz), noise,
+  const std::vector<FrameSet> frames = calibration::RenderBlobs(seq, synthetic::TruthForScene(scene, seq.rate_hz), noise,
                                                    BlobDetectorOptions(), truth_rig, scene.trajectories);
   SequenceReconstructor reconstructor(PipelineOptions(), calibrated.rig);
   for (const FrameSet& fs : frames) reconstructor.Push(fs);

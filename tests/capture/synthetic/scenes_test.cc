@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include "calibration/floor.h"
+#include "calibration/wand.h"
 #include "core/error.h"
 
 namespace glint::synthetic {
@@ -15,8 +17,11 @@ using Eigen::Vector3d;
 Vector3d P(const Trajectories& t, int frame, int marker) { return t.At(frame, marker).position; }
 
 TEST(Scenes, EveryListedSceneBuildsWithinTheVolume) {
+  SceneOptions options;  // with Glint's calibration targets for the "wand" and "lframe" scenes
+  options.wand_offsets = calibration::GlintWand().offsets;
+  options.lframe_markers = calibration::GlintLFrameMarkers(Scene().marker_diameter);
   for (const SceneInfo& info : ListScenes()) {
-    const Scene s = MakeScene(info.name);
+    const Scene s = MakeScene(info.name, options);
     EXPECT_EQ(s.name, info.name);
     const Trajectories& t = s.trajectories;
     EXPECT_GT(t.NumMarkers(), 0) << info.name;
@@ -119,10 +124,12 @@ TEST(Scenes, WalkerHasSevenMarkersAndLosesAnAnkle) {
 }
 
 TEST(Scenes, WandSpacingIsConstantAndTheWandMoves) {
-  const Scene s = MakeScene("wand");
+  SceneOptions options;
+  options.wand_offsets = calibration::GlintWand().offsets;
+  const Scene s = MakeScene("wand", options);
   const Trajectories& t = s.trajectories;
   ASSERT_EQ(t.NumMarkers(), 3);
-  const std::vector<double> spacing = WandSpacing();
+  const std::vector<double> spacing = options.wand_offsets;
   double travelled = 0;
   for (int f = 0; f < t.NumFrames(); ++f) {
     EXPECT_NEAR((P(t, f, 1) - P(t, f, 0)).norm(), spacing[1], 1e-12);
@@ -137,9 +144,11 @@ TEST(Scenes, WandSpacingIsConstantAndTheWandMoves) {
 }
 
 TEST(Scenes, LFrameLiesOnTheFloorAtKnownPositions) {
-  const Scene s = MakeScene("lframe");
+  SceneOptions options;
+  options.lframe_markers = calibration::GlintLFrameMarkers(Scene().marker_diameter);
+  const Scene s = MakeScene("lframe", options);
   const Trajectories& t = s.trajectories;
-  const std::vector<Vector3d> truth = LFrameMarkers(s.marker_diameter);
+  const std::vector<Vector3d> truth = options.lframe_markers;
   ASSERT_EQ(t.NumMarkers(), 4);
   for (int f = 0; f < t.NumFrames(); ++f)
     for (int m = 0; m < 4; ++m) {

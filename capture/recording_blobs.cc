@@ -1,4 +1,4 @@
-#include "reconstruct/recording_blobs.h"
+#include "capture/recording_blobs.h"
 
 #include <algorithm>
 #include <atomic>
@@ -14,7 +14,7 @@
 #include "core/error.h"
 #include "geometry/statistics.h"
 
-namespace glint::reconstruct {
+namespace glint {
 
 std::string RecordingBlobsOptions::Check() const {
   if (threads < 0) return "threads: expected 0 (automatic) or more";
@@ -89,7 +89,7 @@ void CheckRigMatchesRecording(const Rig& rig, const RecordingIndex& recording) {
 }
 
 std::vector<FrameSet> RecordingBlobs(const RecordingBlobsOptions& options, const Rig& rig, const std::string& folder,
-                                     bool* from_csv, const SessionProgress& progress) {
+                                     bool* from_csv, const Progress& progress) {
   const std::string why = options.Check();
   if (!why.empty()) throw Error("recording blobs: " + why);
   const RecordingIndex rec = ReadRecordingIndex(folder);
@@ -173,4 +173,4 @@ double RecordingRateHz(const RecordingIndex& recording, const std::string& camer
   return p > 0.0 ? std::round(1000.0 / p) / 1000.0 : 0.0;
 }
 
-}  // namespace glint::reconstruct
+}  // namespace glint

@@ -1,4 +1,4 @@
-#include "reconstruct/calibration_session.h"
+#include "calibration/calibration_session.h"
 
 #include <algorithm>
 #include <chrono>
@@ -8,13 +8,13 @@
 #include <memory>
 #include <mutex>
 
-#include "geometry/triangulation.h"
 #include "capture/image_io.h"
 #include "capture/synthetic/renderer.h"
 #include "capture/synthetic/scenes.h"
 #include "core/error.h"
+#include "geometry/triangulation.h"
 
-namespace glint::reconstruct {
+namespace glint::calibration {
 
 using Eigen::Vector2d;
 using Eigen::Vector3d;
@@ -57,7 +57,7 @@ Rig RigFromRecordingImages(const RecordingIndex& recording) {
 
 std::vector<FrameSet> RenderBlobs(const synthetic::SequenceOptions& sequence, const synthetic::RenderTruthOptions& truth,
                                   const synthetic::RenderNoiseOptions& noise, const BlobDetectorOptions& detector,
-                                  const Rig& rig, const Trajectories& trajectories, const SessionProgress& progress) {
+                                  const Rig& rig, const Trajectories& trajectories, const Progress& progress) {
   const std::string why = detector.Check();
   if (!why.empty()) throw Error("detector options: " + why);
   const int nc = rig.NumCameras();
@@ -132,7 +132,7 @@ std::vector<Vector3d> MeasureStaticMarkers(const Rig& rig, const std::vector<Fra
     for (size_t r = 0; r < reference.size(); ++r)
       if (2 * seen[r] >= frames_with_blobs && seen[r] > 0) averaged[c].push_back(sum[r] / seen[r]);
   }
-  return calibration::TriangulateStaticMarkers(rig, averaged, threshold_px);
+  return TriangulateStaticMarkers(rig, averaged, threshold_px);
 }
 
 void RigCalibrationOptions::Check() const {
@@ -142,14 +142,14 @@ void RigCalibrationOptions::Check() const {
   if (!(floor_max_rms_m > 0.0)) throw Error("RigCalibrationOptions.floor_max_rms_m: expected > 0 metres");
 }
 
-void CheckWandLength(const calibration::WandOptions& options, const Rig& rig,
-                     const calibration::WandSequence& sequence, int* samples, double* mean_mm, double* std_mm) {
+void CheckWandLength(const WandOptions& options, const Rig& rig,
+                     const WandSequence& sequence, int* samples, double* mean_mm, double* std_mm) {
   *samples = 0;
   *mean_mm = *std_mm = 0.0;
   if (sequence.wand.NumMarkers() != 3) return;
-  const std::vector<calibration::WandObservation> obs =
-      calibration::ExtractWandObservations(options, sequence, rig.NumCameras());
-  std::map<int64_t, std::vector<const calibration::WandObservation*>> by_frame;
+  const std::vector<WandObservation> obs =
+      ExtractWandObservations(options, sequence, rig.NumCameras());
+  std::map<int64_t, std::vector<const WandObservation*>> by_frame;
   for (const auto& o : obs) by_frame[o.frame].push_back(&o);
   std::vector<double> errors;
   for (const auto& [frame, views] : by_frame) {
@@ -176,17 +176,17 @@ void CheckWandLength(const calibration::WandOptions& options, const Rig& rig,
 }
 
 RigCalibration CalibrateRig(const RigCalibrationOptions& options, const Rig& initial,
-                            const std::vector<calibration::WandSequence>& wand, const std::vector<FrameSet>& lframe,
+                            const std::vector<WandSequence>& wand, const std::vector<FrameSet>& lframe,
                             const std::vector<Vector3d>& lframe_known) {
   options.Check();
   RigCalibration out;
-  out.wand = calibration::CalibrateWand(options.wand, initial, wand);
+  out.wand = CalibrateWand(options.wand, initial, wand);
   out.rig = out.wand.rig;
-  for (const calibration::WandSequence& seq : wand)
+  for (const WandSequence& seq : wand)
     if (seq.wand.NumMarkers() == 3 && out.wand_check_samples == 0)
       CheckWandLength(options.wand, out.wand.rig, seq, &out.wand_check_samples, &out.wand_check_mean_mm,
                       &out.wand_check_std_mm);
-  calibration::WandResult moved = out.wand;
+  WandResult moved = out.wand;
   if (out.wand_check_samples > 0) {  // the report shows the independent figure
     moved.wand_error_mean_mm = out.wand_check_mean_mm;
     moved.wand_error_std_mm = out.wand_check_std_mm;
@@ -200,13 +200,13 @@ RigCalibration CalibrateRig(const RigCalibrationOptions& options, const Rig& ini
                   std::to_string(lframe_known.size()) +
                   " markers were found in two or more cameras; every marker must be seen by at least two cameras "
                   "(and the wand calibration must be right)");
-    out.floor = calibration::FloorFromLFrame(out.wand.rig, out.lframe_measured, lframe_known, options.floor_max_rms_m);
+    out.floor = FloorFromLFrame(out.wand.rig, out.lframe_measured, lframe_known, options.floor_max_rms_m);
     out.has_floor = true;
     out.rig = out.floor.rig;
     moved.rig = out.rig;
     for (Vector3d& p : moved.points) p = out.floor.floor_from_rig * p;
   }
-  out.report = calibration::MakeReport(moved);
+  out.report = MakeReport(moved);
   return out;
 }
 
@@ -226,7 +226,7 @@ void SyntheticCalibrationOptions::Check() const {
 }
 
 RigCalibration CalibrateSyntheticRig(const SyntheticCalibrationOptions& options, const Rig& truth,
-                                     const SessionProgress& progress) {
+                                     const Progress& progress) {
   options.Check();
   if (truth.NumCameras() < 2) throw Error("synthetic calibration: the rig needs at least two cameras");
   const std::vector<synthetic::Reflection> reflections =
@@ -235,18 +235,20 @@ RigCalibration CalibrateSyntheticRig(const SyntheticCalibrationOptions& options,
     synthetic::SceneOptions so;
     so.rate_hz = rate;
     so.duration = seconds;
+    so.wand_offsets = GlintWand().offsets;
+    so.lframe_markers = GlintLFrameMarkers(synthetic::Scene().marker_diameter);
     const synthetic::Scene scene = synthetic::MakeScene(name, so);
     synthetic::SequenceOptions seq;
     seq.rate_hz = rate;
     seq.threads = options.threads;
     synthetic::RenderTruthOptions t = synthetic::TruthForScene(scene, rate);
     t.reflections = reflections;
-    SessionProgress staged;
+    Progress staged;
     if (progress) staged = [&](const char*, int done, int total) { progress(stage, done, total); };
     return RenderBlobs(seq, t, options.noise, options.detector, truth, scene.trajectories, staged);
   };
-  calibration::WandSequence wand;
-  wand.wand.offsets = synthetic::WandSpacing();
+  WandSequence wand;
+  wand.wand = GlintWand();
   wand.frames = render("wand", options.wand_seconds, options.wand_rate_hz, "render wand");
   std::vector<FrameSet> lframe;
   if (options.lframe_seconds > 0.0)
@@ -254,92 +256,9 @@ RigCalibration CalibrateSyntheticRig(const SyntheticCalibrationOptions& options,
   const Rig initial = NominalRig(truth, (1.0 + options.focal_error) * truth.cameras[0].intrinsics.fx);
   if (progress) progress("calibrate", 0, 1);
   RigCalibration r = CalibrateRig(options.calibration, initial, {wand}, lframe,
-                                  synthetic::LFrameMarkers(synthetic::Scene().marker_diameter));
+                                  GlintLFrameMarkers(synthetic::Scene().marker_diameter));
   if (progress) progress("calibrate", 1, 1);
   return r;
 }
 
-RigComparison CompareRigs(const Rig& truth, const Rig& estimate, bool align_rigid) {
-  std::vector<int> match(truth.NumCameras());
-  for (int c = 0; c < truth.NumCameras(); ++c) {
-    match[c] = estimate.FindCamera(truth.cameras[c].name);
-    if (match[c] < 0) throw Error("rig comparison: the estimate has no camera \"" + truth.cameras[c].name + "\"");
-  }
-  Rig est = estimate;
-  if (align_rigid) {
-    std::vector<Vector3d> from, to;
-    for (int c = 0; c < truth.NumCameras(); ++c) {
-      from.push_back(estimate.cameras[match[c]].CentreInWorld());
-      to.push_back(truth.cameras[c].CentreInWorld());
-    }
-    const auto sim = geometry::AlignPoints(from, to, false);
-    if (sim) est = calibration::TransformRig(estimate, *sim);
-  }
-  RigComparison out;
-  for (int c = 0; c < truth.NumCameras(); ++c) {
-    const Camera& t = truth.cameras[c];
-    const Camera& e = est.cameras[match[c]];
-    CameraError ce;
-    ce.name = t.name;
-    ce.centre_mm = 1000.0 * (e.CentreInWorld() - t.CentreInWorld()).norm();
-    ce.rotation_deg = e.cam_from_world.rotation.angularDistance(t.cam_from_world.rotation) * 180.0 / M_PI;
-    ce.focal_percent = 100.0 * (e.intrinsics.fx / t.intrinsics.fx - 1.0);
-    out.max_centre_mm = std::max(out.max_centre_mm, ce.centre_mm);
-    out.max_rotation_deg = std::max(out.max_rotation_deg, ce.rotation_deg);
-    out.cameras.push_back(ce);
-  }
-  return out;
-}
-
-TrajectoryComparison CompareTrajectories(const Trajectories& estimate, const Trajectories& truth) {
-  TrajectoryComparison out;
-  const int frames = std::min(estimate.NumFrames(), truth.NumFrames());
-  out.truth_of_marker.assign(estimate.NumMarkers(), -1);
-  for (int m = 0; m < estimate.NumMarkers(); ++m) {
-    double best = std::numeric_limits<double>::infinity();
-    for (int k = 0; k < truth.NumMarkers(); ++k) {
-      double sum = 0.0;
-      int n = 0;
-      for (int f = 0; f < frames; ++f) {
-        if (estimate.At(f, m).provenance != Provenance::kMeasured || !truth.Valid(f, k)) continue;
-        sum += (estimate.At(f, m).position - truth.At(f, k).position).norm();
-        ++n;
-      }
-      if (n > 0 && sum / n < best) {
-        best = sum / n;
-        out.truth_of_marker[m] = k;
-      }
-    }
-  }
-  std::vector<int> uses(truth.NumMarkers(), 0);
-  for (int k : out.truth_of_marker)
-    if (k >= 0 && ++uses[k] > 1) out.one_to_one = false;
-  double sq_measured = 0.0, sq_filled = 0.0;
-  for (int m = 0; m < estimate.NumMarkers(); ++m) {
-    const int k = out.truth_of_marker[m];
-    if (k < 0) continue;
-    for (int f = 0; f < frames; ++f) {
-      if (!truth.Valid(f, k)) continue;
-      const Sample& s = estimate.At(f, m);
-      if (!s.Valid()) {
-        ++out.missing;
-        continue;
-      }
-      const double e = (s.position - truth.At(f, k).position).norm();
-      if (s.provenance == Provenance::kMeasured) {
-        ++out.measured;
-        sq_measured += e * e;
-        out.measured_max_m = std::max(out.measured_max_m, e);
-      } else {
-        ++out.filled;
-        sq_filled += e * e;
-        out.filled_max_m = std::max(out.filled_max_m, e);
-      }
-    }
-  }
-  if (out.measured > 0) out.measured_rmse_m = std::sqrt(sq_measured / out.measured);
-  if (out.filled > 0) out.filled_rmse_m = std::sqrt(sq_filled / out.filled);
-  return out;
-}
-
-}  // namespace glint::reconstruct
+}  // namespace glint::calibration

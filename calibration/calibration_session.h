@@ -1,15 +1,13 @@
 #pragma once
-// A rig calibrated from wand and L-frame blobs: the glue between capture/ (images to blobs, the
-// synthetic renderer) and calibration/ (wand bundle adjustment, floor and origin) that
-// `glint calibrate wand`, `glint demo` and the end-to-end test share, and the comparisons of a
-// calibrated rig and of reconstructed trajectories with a synthetic truth.
+// The calibration workflow: a rig calibrated from wand and L-frame blobs, read from recordings
+// (capture/recording_blobs.h) or rendered (capture/synthetic/), with the wand calibration
+// (calibration/wand.h) and the floor (calibration/floor.h). `glint calibrate wand`, `glint demo`, the
+// end-to-end test and the studio call it; long steps report through a glint::Progress.
 //
 // World frame of a calibrated rig: the floor frame of calibration/floor.h (z up, origin at the
 // L-frame's corner) when an L-frame recording is given, else the wand calibration's root-camera
 // frame. Metres, pixels, seconds.
 
-#include <cstdint>
-#include <functional>
 #include <string>
 #include <vector>
 
@@ -19,15 +17,16 @@
 #include "calibration/report.h"
 #include "calibration/wand.h"
 #include "capture/blobs/blob_detector.h"
+#include "capture/recording_blobs.h"
 #include "capture/synthetic/rig_layouts.h"
 #include "capture/synthetic/sequence.h"
 #include "core/frame_set.h"
 #include "core/recording.h"
 #include "core/rig.h"
+#include "core/progress.h"
 #include "core/trajectories.h"
-#include "reconstruct/recording_blobs.h"
 
-namespace glint::reconstruct {
+namespace glint::calibration {
 
 // ---------------------------------------------------------------------------------------------
 // Starting intrinsics.
@@ -45,14 +44,14 @@ Rig RigFromRecordingImages(const RecordingIndex& recording);
 // ---------------------------------------------------------------------------------------------
 // Blobs.
 
-// Recordings: RecordingBlobs (recording_blobs.h).
+// Recordings: RecordingBlobs (capture/recording_blobs.h).
 
 // Renders `trajectories` with `rig` (capture/synthetic/sequence.h, frames on worker threads) and
 // detects the blobs of every image in memory: one FrameSet per frame, every camera present.
 std::vector<FrameSet> RenderBlobs(const synthetic::SequenceOptions& sequence, const synthetic::RenderTruthOptions& truth,
                                   const synthetic::RenderNoiseOptions& noise, const BlobDetectorOptions& detector,
                                   const Rig& rig, const Trajectories& trajectories,
-                                  const SessionProgress& progress = nullptr);
+                                  const Progress& progress = nullptr);
 
 // ---------------------------------------------------------------------------------------------
 // Calibration.
@@ -60,13 +59,13 @@ std::vector<FrameSet> RenderBlobs(const synthetic::SequenceOptions& sequence, co
 // Markers that do not move (an L-frame): in each camera the blobs of the first frame where it has
 // any are followed through the frames (nearest blob within match_px), the positions of those seen in
 // at least half of the frames are averaged (the centroid noise drops with the number of frames),
-// and the averaged blobs are triangulated (calibration::TriangulateStaticMarkers). World frame of
+// and the averaged blobs are triangulated (TriangulateStaticMarkers in floor.h). World frame of
 // `rig`, metres.
 std::vector<Eigen::Vector3d> MeasureStaticMarkers(const Rig& rig, const std::vector<FrameSet>& frames,
                                                   double match_px = 1.5, double threshold_px = 2.0);
 
 struct RigCalibrationOptions {
-  calibration::WandOptions wand;     // wand observations and bundle adjustment
+  WandOptions wand;     // wand observations and bundle adjustment
   double static_match_px = 1.5;      // L-frame: blob tracking radius across frames, pixels
   double static_threshold_px = 2.0;  // L-frame: triangulation support threshold, pixels
   double floor_max_rms_m = 0.01;     // L-frame: largest fit residual accepted, metres
@@ -75,9 +74,9 @@ struct RigCalibrationOptions {
 };
 
 struct RigCalibration {
-  calibration::WandResult wand;        // as calibrated (root-camera frame)
+  WandResult wand;        // as calibrated (root-camera frame)
   bool has_floor = false;
-  calibration::FloorResult floor;      // when has_floor
+  FloorResult floor;      // when has_floor
   std::vector<Eigen::Vector3d> lframe_measured;  // the L-frame markers found (wand frame), when has_floor
   Rig rig;                             // the result: in the floor frame when has_floor
   // The three-marker wand's end-to-end length triangulated anew from each frame's blobs with the
@@ -85,21 +84,21 @@ struct RigCalibration {
   // towards zero): how well the rig measures a known length. Millimetres.
   int wand_check_samples = 0;
   double wand_check_mean_mm = 0.0, wand_check_std_mm = 0.0;
-  calibration::CalibrationReport report;  // of `rig` (sample points moved to its frame; the wand
+  CalibrationReport report;  // of `rig` (sample points moved to its frame; the wand
                                           // length error is the re-triangulated wand_check_*)
 };
 
 // The end-to-end length error of a three-marker wand triangulated per frame with `rig`
 // (geometry::TriangulateRobust over the frame's usable observations): count, mean and std, mm.
-void CheckWandLength(const calibration::WandOptions& options, const Rig& rig,
-                     const calibration::WandSequence& sequence, int* samples, double* mean_mm, double* std_mm);
+void CheckWandLength(const WandOptions& options, const Rig& rig,
+                     const WandSequence& sequence, int* samples, double* mean_mm, double* std_mm);
 
-// Wand calibration (calibration::CalibrateWand from `initial`'s names, sizes and intrinsics), then,
-// when `lframe` is not empty, the floor from the static L-frame recording whose markers lie at
-// `lframe_known` (floor frame, metres). Throws glint::Error as CalibrateWand does, and naming the
-// L-frame when fewer markers than known are found or the fit fails.
+// Wand calibration (CalibrateWand from `initial`'s names, sizes and intrinsics), then, when `lframe`
+// is not empty, the floor from the static L-frame recording whose markers lie at `lframe_known` (floor
+// frame, metres; Glint's L-frame: GlintLFrameMarkers() in floor.h). Throws glint::Error as
+// CalibrateWand does, and naming the L-frame when fewer markers than known are found or the fit fails.
 RigCalibration CalibrateRig(const RigCalibrationOptions& options, const Rig& initial,
-                            const std::vector<calibration::WandSequence>& wand, const std::vector<FrameSet>& lframe,
+                            const std::vector<WandSequence>& wand, const std::vector<FrameSet>& lframe,
                             const std::vector<Eigen::Vector3d>& lframe_known);
 
 // ---------------------------------------------------------------------------------------------
@@ -124,41 +123,6 @@ struct SyntheticCalibrationOptions {
 // Renders the wand and the L-frame with the true rig, detects their blobs and calibrates
 // (CalibrateRig from NominalRig(truth, (1 + focal_error) * truth fx)).
 RigCalibration CalibrateSyntheticRig(const SyntheticCalibrationOptions& options, const Rig& truth,
-                                     const SessionProgress& progress = nullptr);
+                                     const Progress& progress = nullptr);
 
-// ---------------------------------------------------------------------------------------------
-// Comparisons with the truth.
-
-struct CameraError {
-  std::string name;
-  double centre_mm = 0.0;      // distance of the camera centres
-  double rotation_deg = 0.0;   // angle of R_estimate R_truthᵀ
-  double focal_percent = 0.0;  // 100 (fx_estimate / fx_truth - 1)
-};
-
-struct RigComparison {
-  std::vector<CameraError> cameras;  // truth order (matched by name)
-  double max_centre_mm = 0.0;
-  double max_rotation_deg = 0.0;
-};
-
-// Compares two rigs camera by camera (by name) in their common world frame; with align_rigid, the
-// estimate is first moved by the rigid transform that best maps its camera centres onto the truth's.
-// Throws glint::Error naming a truth camera the estimate lacks.
-RigComparison CompareRigs(const Rig& truth, const Rig& estimate, bool align_rigid = false);
-
-struct TrajectoryComparison {
-  std::vector<int> truth_of_marker;  // per estimated marker: the truth marker it follows (-1: none)
-  bool one_to_one = true;            // no truth marker is followed by two estimated markers
-  int64_t measured = 0;              // samples compared, by provenance
-  int64_t filled = 0;                // predicted or filled
-  int64_t missing = 0;               // estimated samples left missing where the truth has a marker
-  double measured_rmse_m = 0.0, measured_max_m = 0.0;
-  double filled_rmse_m = 0.0, filled_max_m = 0.0;
-};
-
-// Matches every estimated marker to the truth marker nearest on average over its measured samples
-// (same frame indices, same world frame) and compares the samples.
-TrajectoryComparison CompareTrajectories(const Trajectories& estimate, const Trajectories& truth);
-
-}  // namespace glint::reconstruct
+}  // namespace glint::calibration

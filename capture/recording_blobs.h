@@ -1,22 +1,19 @@
 #pragma once
-// The one reader of recording folders (core/recording.h) for everything above capture/: the blobs of
+// The one reader of recording folders (core/recording.h) for everything above it: the blobs of
 // every rig camera per frame, from the recording's blobs.csv (written by glint detect or the
 // recorder) or detected in its images. glint reconstruct (pipeline.h), glint calibrate, glint demo
 // and the end-to-end test all read recordings through it.
 
-#include <functional>
 #include <string>
 #include <vector>
 
 #include "capture/blobs/blob_detector.h"
 #include "core/frame_set.h"
+#include "core/progress.h"
 #include "core/recording.h"
 #include "core/rig.h"
 
-namespace glint::reconstruct {
-
-// Called with a stage name ("detect", "read blobs", ...) and the work done so far out of total.
-using SessionProgress = std::function<void(const char* stage, int done, int total)>;
+namespace glint {
 
 struct RecordingBlobsOptions {
   bool use_recorded = true;       // read <folder>/blobs.csv when the recording has one
@@ -38,10 +35,10 @@ void CheckRigMatchesRecording(const Rig& rig, const RecordingIndex& recording);
 // the recording (CheckRigMatchesRecording), an image cannot be read, or blobs.csv has blobs for a
 // frame without an image.
 std::vector<FrameSet> RecordingBlobs(const RecordingBlobsOptions& options, const Rig& rig, const std::string& folder,
-                                     bool* from_csv = nullptr, const SessionProgress& progress = nullptr);
+                                     bool* from_csv = nullptr, const Progress& progress = nullptr);
 
 // The frame rate of a recording from its timestamps.csv (median period of `camera`'s frames, to
 // 1 mHz); 0 when the recording has no usable timestamps for it.
 double RecordingRateHz(const RecordingIndex& recording, const std::string& camera);
 
-}  // namespace glint::reconstruct
+}  // namespace glint
