@@ -16,6 +16,7 @@
 #include "apps/commands.h"
 #include "apps/plot.h"
 #include "core/error.h"
+#include "core/options.h"
 #include "core/trc.h"
 #include "predict/evaluation.h"
 
@@ -98,8 +99,7 @@ void RunBenchFill(const BenchFillArgs& a) {
   protocol.trials = a.trials;
   protocol.seed = a.seed;
   protocol.timing_repeats = a.repeats;
-  std::string why;
-  if (!protocol.Check(&why)) throw Error("glint bench fill: " + why);
+  CheckOptions(protocol, "glint bench fill");
 
   std::vector<Row> rows;
   if (!a.json) {

@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "core/error.h"
+#include "core/options.h"
 
 namespace glint::predict {
 
@@ -30,15 +31,13 @@ void HoldLastFiller::Push(const std::vector<Sample>& frame, std::vector<Sample>*
   }
 }
 
-bool ConstantVelocityOptions::Check(std::string* why) const {
-  if (window >= 2) return true;
-  if (why) *why = "ConstantVelocityOptions.window must be >= 2 frames";
-  return false;
+std::string ConstantVelocityOptions::Check() const {
+  if (window < 2) return "ConstantVelocityOptions.window must be >= 2 frames";
+  return {};
 }
 
 ConstantVelocityFiller::ConstantVelocityFiller(const ConstantVelocityOptions& options) : options_(options) {
-  std::string why;
-  GLINT_CHECK_MSG(options.Check(&why), why);
+  CheckOptions(options);
 }
 
 void ConstantVelocityFiller::Reset(int num_markers, double rate_hz) {
@@ -97,20 +96,15 @@ void ConstantVelocityFiller::Push(const std::vector<Sample>& frame, std::vector<
   ++frame_;
 }
 
-bool KalmanOptions::Check(std::string* why) const {
-  auto fail = [why](const char* msg) {
-    if (why) *why = msg;
-    return false;
-  };
-  if (!(accel_sigma > 0.0)) return fail("KalmanOptions.accel_sigma must be > 0 m/s^2");
-  if (!(measurement_sigma > 0.0)) return fail("KalmanOptions.measurement_sigma must be > 0 m");
-  if (!(initial_velocity_sigma > 0.0)) return fail("KalmanOptions.initial_velocity_sigma must be > 0 m/s");
-  return true;
+std::string KalmanOptions::Check() const {
+  if (!(accel_sigma > 0.0)) return "KalmanOptions.accel_sigma must be > 0 m/s^2";
+  if (!(measurement_sigma > 0.0)) return "KalmanOptions.measurement_sigma must be > 0 m";
+  if (!(initial_velocity_sigma > 0.0)) return "KalmanOptions.initial_velocity_sigma must be > 0 m/s";
+  return {};
 }
 
 KalmanFiller::KalmanFiller(const KalmanOptions& options) : options_(options) {
-  std::string why;
-  GLINT_CHECK_MSG(options.Check(&why), why);
+  CheckOptions(options);
 }
 
 void KalmanFiller::Reset(int num_markers, double rate_hz) {

@@ -27,7 +27,7 @@ class HoldLastFiller : public CausalFiller {
 struct ConstantVelocityOptions {
   int window = 5;  // measured frames the least-squares line is fitted to (>= 2)
 
-  bool Check(std::string* why = nullptr) const;
+  std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
 
 // Fits position = a + b*frame by least squares to the last `window` measured samples of the marker
@@ -62,7 +62,7 @@ struct KalmanOptions {
   double measurement_sigma = 0.001;   // m, standard deviation of a measured position
   double initial_velocity_sigma = 1.0;  // m/s, prior on the velocity at a marker's first sample
 
-  bool Check(std::string* why = nullptr) const;
+  std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
 
 class KalmanFiller : public CausalFiller {

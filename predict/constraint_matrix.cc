@@ -4,26 +4,22 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "core/options.h"
 
 namespace glint::predict {
 
-bool ConstraintMatrixOptions::Check(std::string* why) const {
-  auto fail = [why](const char* msg) {
-    if (why) *why = msg;
-    return false;
-  };
-  if (!(max_range > 0.0)) return fail("ConstraintMatrixOptions.max_range must be > 0 m");
-  if (min_frames < 1) return fail("ConstraintMatrixOptions.min_frames must be >= 1");
-  if (iterations < 0) return fail("ConstraintMatrixOptions.iterations must be >= 0");
+std::string ConstraintMatrixOptions::Check() const {
+  if (!(max_range > 0.0)) return "ConstraintMatrixOptions.max_range must be > 0 m";
+  if (min_frames < 1) return "ConstraintMatrixOptions.min_frames must be >= 1";
+  if (iterations < 0) return "ConstraintMatrixOptions.iterations must be >= 0";
   if (!(predicted_weight >= 0.0 && predicted_weight <= 1.0))
-    return fail("ConstraintMatrixOptions.predicted_weight must be in [0, 1]");
-  return true;
+    return "ConstraintMatrixOptions.predicted_weight must be in [0, 1]";
+  return {};
 }
 
 ConstraintMatrix::ConstraintMatrix(int num_markers, const ConstraintMatrixOptions& options)
     : n_(num_markers), options_(options) {
-  std::string why;
-  GLINT_CHECK_MSG(options.Check(&why), why);
+  CheckOptions(options);
   GLINT_CHECK(num_markers >= 0);
   pairs_.assign(static_cast<size_t>(n_) * n_, Pair());
 }

@@ -31,7 +31,7 @@ struct ConstraintMatrixOptions {
   int iterations = 1;       // correction sweeps per Adjust call
   double predicted_weight = 0.5;  // weight of a correction towards a predicted reference
 
-  bool Check(std::string* why = nullptr) const;
+  std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
 
 class ConstraintMatrix {

@@ -7,24 +7,21 @@
 #include <random>
 
 #include "core/error.h"
+#include "core/options.h"
 #include "predict/causal_filler.h"
 #include "predict/constraint_matrix.h"
 #include "predict/offline.h"
 
 namespace glint::predict {
 
-bool GapProtocolOptions::Check(std::string* why) const {
-  auto fail = [why](const char* msg) {
-    if (why) *why = msg;
-    return false;
-  };
-  if (!(history >= 0.0)) return fail("GapProtocolOptions.history must be >= 0 s");
-  if (!(context > 0.0)) return fail("GapProtocolOptions.context must be > 0 s");
-  if (trials < 1) return fail("GapProtocolOptions.trials must be >= 1");
-  if (timing_repeats < 1) return fail("GapProtocolOptions.timing_repeats must be >= 1");
+std::string GapProtocolOptions::Check() const {
+  if (!(history >= 0.0)) return "GapProtocolOptions.history must be >= 0 s";
+  if (!(context > 0.0)) return "GapProtocolOptions.context must be > 0 s";
+  if (trials < 1) return "GapProtocolOptions.trials must be >= 1";
+  if (timing_repeats < 1) return "GapProtocolOptions.timing_repeats must be >= 1";
   for (double h : horizons)
-    if (!(h >= 0.0)) return fail("GapProtocolOptions.horizons must be >= 0 s");
-  return true;
+    if (!(h >= 0.0)) return "GapProtocolOptions.horizons must be >= 0 s";
+  return {};
 }
 
 std::vector<int> CompleteMarkers(const Trajectories& t) {
@@ -40,8 +37,7 @@ std::vector<int> CompleteMarkers(const Trajectories& t) {
 
 std::vector<GapTrial> MakeGapTrials(const GapProtocolOptions& options, const Trajectories& complete,
                                     double length_s, bool cluster, uint64_t seed) {
-  std::string why;
-  GLINT_CHECK_MSG(options.Check(&why), why);
+  CheckOptions(options);
   GLINT_CHECK(complete.Rate() > 0.0 && length_s > 0.0);
   const int length = std::max(1, static_cast<int>(std::lround(length_s * complete.Rate())));
   const int first = static_cast<int>(std::ceil(options.history * complete.Rate()));

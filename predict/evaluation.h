@@ -32,7 +32,7 @@ struct GapProtocolOptions {
   // adds time); the errors are those of the first run (all runs give the same output).
   int timing_repeats = 3;
 
-  bool Check(std::string* why = nullptr) const;
+  std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
 
 // Markers that are valid in every frame and whose label does not begin with '*'.

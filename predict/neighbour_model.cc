@@ -5,23 +5,19 @@
 #include <Eigen/Dense>
 
 #include "core/error.h"
+#include "core/options.h"
 
 namespace glint::predict {
 
-bool NeighbourModelOptions::Check(std::string* why) const {
-  auto fail = [why](const char* msg) {
-    if (why) *why = msg;
-    return false;
-  };
-  if (!(ridge >= 0.0)) return fail("NeighbourModelOptions.ridge must be >= 0");
-  if (!(max_correction >= 0.0)) return fail("NeighbourModelOptions.max_correction must be >= 0");
-  if (!(min_sv_ratio >= 0.0 && min_sv_ratio < 1.0)) return fail("NeighbourModelOptions.min_sv_ratio must be in [0, 1)");
-  return true;
+std::string NeighbourModelOptions::Check() const {
+  if (!(ridge >= 0.0)) return "NeighbourModelOptions.ridge must be >= 0";
+  if (!(max_correction >= 0.0)) return "NeighbourModelOptions.max_correction must be >= 0";
+  if (!(min_sv_ratio >= 0.0 && min_sv_ratio < 1.0)) return "NeighbourModelOptions.min_sv_ratio must be in [0, 1)";
+  return {};
 }
 
 NeighbourModel::NeighbourModel(const NeighbourModelOptions& options) : options_(options) {
-  std::string why;
-  GLINT_CHECK_MSG(options.Check(&why), why);
+  CheckOptions(options);
 }
 
 void NeighbourModel::Reset(const std::vector<Eigen::Vector3d>& reference_neighbours,

@@ -35,7 +35,7 @@ struct NeighbourModelOptions {
   // that a configuration far from every training frame cannot throw the estimate away.
   double max_correction = 1.5;
 
-  bool Check(std::string* why = nullptr) const;
+  std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
 
 class NeighbourModel {

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "core/options.h"
 #include "predict/causal_filler.h"
 #include "predict/constraint_matrix.h"
 #include "geometry/align.h"
@@ -110,15 +111,13 @@ void SplineFillGap(const SplineFillOptions& options, const Trajectories& t, int 
 }
 
 
-bool SplineFillOptions::Check(std::string* why) const {
-  if (support >= 1) return true;
-  if (why) *why = "SplineFillOptions.support must be >= 1 sample";
-  return false;
+std::string SplineFillOptions::Check() const {
+  if (support < 1) return "SplineFillOptions.support must be >= 1 sample";
+  return {};
 }
 
 Trajectories FillSpline(const SplineFillOptions& options, const Trajectories& input) {
-  std::string why;
-  GLINT_CHECK_MSG(options.Check(&why), why);
+  CheckOptions(options);
   Trajectories out = input;
   std::vector<Eigen::Vector3d> values;
   for (int m = 0; m < input.NumMarkers(); ++m)
@@ -129,19 +128,15 @@ Trajectories FillSpline(const SplineFillOptions& options, const Trajectories& in
   return out;
 }
 
-bool RigidOfflineOptions::Check(std::string* why) const {
-  auto fail = [why](const char* msg) {
-    if (why) *why = msg;
-    return false;
-  };
-  if (!model.Check(why)) return false;
-  if (min_neighbours < 3) return fail("RigidOfflineOptions.min_neighbours must be >= 3");
-  if (max_neighbours < min_neighbours) return fail("RigidOfflineOptions.max_neighbours must be >= min_neighbours");
-  if (!(max_neighbour_range > 0.0)) return fail("RigidOfflineOptions.max_neighbour_range must be > 0 m");
-  if (!(weight_power >= 0.0)) return fail("RigidOfflineOptions.weight_power must be >= 0");
-  if (!(train_window >= 0.0)) return fail("RigidOfflineOptions.train_window must be >= 0 s");
-  if (!(train_stride > 0.0)) return fail("RigidOfflineOptions.train_stride must be > 0 s");
-  return spline.Check(why);
+std::string RigidOfflineOptions::Check() const {
+  if (std::string problem = model.Check(); !problem.empty()) return problem;
+  if (min_neighbours < 3) return "RigidOfflineOptions.min_neighbours must be >= 3";
+  if (max_neighbours < min_neighbours) return "RigidOfflineOptions.max_neighbours must be >= min_neighbours";
+  if (!(max_neighbour_range > 0.0)) return "RigidOfflineOptions.max_neighbour_range must be > 0 m";
+  if (!(weight_power >= 0.0)) return "RigidOfflineOptions.weight_power must be >= 0";
+  if (!(train_window >= 0.0)) return "RigidOfflineOptions.train_window must be >= 0 s";
+  if (!(train_stride > 0.0)) return "RigidOfflineOptions.train_stride must be > 0 s";
+  return spline.Check();
 }
 
 namespace {
@@ -205,8 +200,7 @@ class GapSide {
 }  // namespace
 
 Trajectories FillRigidOffline(const RigidOfflineOptions& options, const Trajectories& input) {
-  std::string why;
-  GLINT_CHECK_MSG(options.Check(&why), why);
+  CheckOptions(options);
   const int n = input.NumMarkers();
   ConstraintMatrixOptions cm_options;
   cm_options.max_range = options.max_neighbour_range;

@@ -20,7 +20,7 @@ namespace glint::predict {
 struct SplineFillOptions {
   int support = 3;  // measured samples used on each side of a gap (>= 1; 1 each side: linear)
 
-  bool Check(std::string* why = nullptr) const;
+  std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
 Trajectories FillSpline(const SplineFillOptions& options, const Trajectories& input);
 
@@ -44,7 +44,7 @@ struct RigidOfflineOptions {
   double train_stride = 1.0 / 60.0;   // s between training frames
   SplineFillOptions spline;           // the fallback
 
-  bool Check(std::string* why = nullptr) const;
+  std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
 Trajectories FillRigidOffline(const RigidOfflineOptions& options, const Trajectories& input);
 

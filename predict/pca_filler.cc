@@ -6,21 +6,18 @@
 #include <Eigen/Dense>
 
 #include "core/error.h"
+#include "core/options.h"
 
 namespace glint::predict {
 
-bool PcaFillOptions::Check(std::string* why) const {
-  auto fail = [why](const char* msg) {
-    if (why) *why = msg;
-    return false;
-  };
-  if (!(context > 0.0)) return fail("PcaFillOptions.context must be > 0 s");
-  if (!(sigma > 0.0)) return fail("PcaFillOptions.sigma must be > 0 m");
-  if (!(missing_weight > 0.0 && missing_weight <= 1.0)) return fail("PcaFillOptions.missing_weight must be in (0, 1]");
-  if (!(variance_kept > 0.0 && variance_kept <= 1.0)) return fail("PcaFillOptions.variance_kept must be in (0, 1]");
-  if (!(min_presence >= 0.0 && min_presence <= 1.0)) return fail("PcaFillOptions.min_presence must be in [0, 1]");
-  if (min_training_frames < 2) return fail("PcaFillOptions.min_training_frames must be >= 2");
-  return spline.Check(why);
+std::string PcaFillOptions::Check() const {
+  if (!(context > 0.0)) return "PcaFillOptions.context must be > 0 s";
+  if (!(sigma > 0.0)) return "PcaFillOptions.sigma must be > 0 m";
+  if (!(missing_weight > 0.0 && missing_weight <= 1.0)) return "PcaFillOptions.missing_weight must be in (0, 1]";
+  if (!(variance_kept > 0.0 && variance_kept <= 1.0)) return "PcaFillOptions.variance_kept must be in (0, 1]";
+  if (!(min_presence >= 0.0 && min_presence <= 1.0)) return "PcaFillOptions.min_presence must be in [0, 1]";
+  if (min_training_frames < 2) return "PcaFillOptions.min_training_frames must be >= 2";
+  return spline.Check();
 }
 
 namespace {
@@ -155,8 +152,7 @@ bool PcaGap(const PcaFillOptions& options, const Trajectories& t, int i, const G
 }  // namespace
 
 Trajectories FillPca(const PcaFillOptions& options, const Trajectories& input) {
-  std::string why;
-  GLINT_CHECK_MSG(options.Check(&why), why);
+  CheckOptions(options);
   Trajectories out = input;
   std::vector<Eigen::Vector3d> values;
   for (int i = 0; i < input.NumMarkers(); ++i)

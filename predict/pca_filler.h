@@ -46,7 +46,7 @@ struct PcaFillOptions {
   bool match_ends = true;         // (7)
   SplineFillOptions spline;       // the fallback
 
-  bool Check(std::string* why = nullptr) const;
+  std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
 
 Trajectories FillPca(const PcaFillOptions& options, const Trajectories& input);

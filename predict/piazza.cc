@@ -6,19 +6,16 @@
 #include <Eigen/Geometry>
 
 #include "core/error.h"
+#include "core/options.h"
 
 namespace glint::predict {
 
-bool PiazzaOptions::Check(std::string* why) const {
-  auto fail = [why](const char* msg) {
-    if (why) *why = msg;
-    return false;
-  };
-  if (backlog_frames < 4) return fail("PiazzaOptions.backlog_frames must be at least 4 (four samples P1..P4)");
-  if (!(rest_speed >= 0.0)) return fail("PiazzaOptions.rest_speed must be >= 0 m/s");
-  if (!(parallel_sine >= 0.0 && parallel_sine < 1.0)) return fail("PiazzaOptions.parallel_sine must be in [0, 1)");
-  if (!(max_radius > 0.0)) return fail("PiazzaOptions.max_radius must be > 0 m");
-  return true;
+std::string PiazzaOptions::Check() const {
+  if (backlog_frames < 4) return "PiazzaOptions.backlog_frames must be at least 4 (four samples P1..P4)";
+  if (!(rest_speed >= 0.0)) return "PiazzaOptions.rest_speed must be >= 0 m/s";
+  if (!(parallel_sine >= 0.0 && parallel_sine < 1.0)) return "PiazzaOptions.parallel_sine must be in [0, 1)";
+  if (!(max_radius > 0.0)) return "PiazzaOptions.max_radius must be > 0 m";
+  return {};
 }
 
 namespace {
@@ -52,8 +49,7 @@ bool AllFinite(const Eigen::Vector3d& v) { return v.allFinite(); }
 std::optional<Eigen::Vector3d> PiazzaPredict(const PiazzaOptions& options,
                                              const std::vector<Eigen::Vector3d>& backlog,
                                              double rate_hz, PiazzaTerms* terms) {
-  std::string why;
-  GLINT_CHECK_MSG(options.Check(&why), why);
+  CheckOptions(options);
   GLINT_CHECK_MSG(rate_hz > 0.0, "PiazzaPredict: rate_hz must be > 0, got " << rate_hz);
   PiazzaTerms local;
   PiazzaTerms& out = terms ? *terms : local;

@@ -58,8 +58,7 @@ struct PiazzaOptions {
   double parallel_sine = 1e-6;      // |v1 x v2| < parallel_sine*|v1||v2|: velocities parallel, pure line
   double max_radius = 1e3;          // m; a larger fitted circle is treated as a line (alpha = 0)
 
-  // True if usable; otherwise false with the reason in *why (when given).
-  bool Check(std::string* why = nullptr) const;
+  std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
 
 // The intermediate terms of one prediction, for tests, plots and diagnostics.

@@ -1,16 +1,17 @@
 #include "predict/piazza_filler.h"
 
 #include "core/error.h"
+#include "core/options.h"
 
 namespace glint::predict {
 
-bool PiazzaFillerOptions::Check(std::string* why) const {
-  return predictor.Check(why) && constraints.Check(why);
+std::string PiazzaFillerOptions::Check() const {
+  if (std::string problem = predictor.Check(); !problem.empty()) return problem;
+  return constraints.Check();
 }
 
 PiazzaFiller::PiazzaFiller(const PiazzaFillerOptions& options) : options_(options) {
-  std::string why;
-  GLINT_CHECK_MSG(options.Check(&why), why);
+  CheckOptions(options);
 }
 
 void PiazzaFiller::Reset(int num_markers, double rate_hz) {

@@ -20,7 +20,7 @@ struct PiazzaFillerOptions {
   bool use_constraint_matrix = false;      // WM (true) or WOM (false)
   ConstraintMatrixOptions constraints;     // WM only
 
-  bool Check(std::string* why = nullptr) const;
+  std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
 
 class PiazzaFiller : public CausalFiller {

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "core/options.h"
 
 namespace glint::predict {
 
@@ -15,26 +16,22 @@ PiazzaFillerOptions WithConstraints(PiazzaFillerOptions o) {
 bool IsMeasured(const Sample& s) { return s.provenance == Provenance::kMeasured; }
 }  // namespace
 
-bool RigidFillerOptions::Check(std::string* why) const {
-  auto fail = [why](const char* msg) {
-    if (why) *why = msg;
-    return false;
-  };
-  if (!fallback.Check(why) || !model.Check(why)) return false;
-  if (min_neighbours < 3) return fail("RigidFillerOptions.min_neighbours must be >= 3 (a rigid transform needs 3 points)");
-  if (max_neighbours < min_neighbours) return fail("RigidFillerOptions.max_neighbours must be >= min_neighbours");
-  if (!(max_neighbour_range > 0.0)) return fail("RigidFillerOptions.max_neighbour_range must be > 0 m");
-  if (!(weight_power >= 0.0)) return fail("RigidFillerOptions.weight_power must be >= 0");
-  if (!(train_window >= 0.0 && train_window <= 60.0)) return fail("RigidFillerOptions.train_window must be in [0, 60] s");
-  if (!(train_stride > 0.0)) return fail("RigidFillerOptions.train_stride must be > 0 s");
-  if (!(blend_time >= 0.0)) return fail("RigidFillerOptions.blend_time must be >= 0 s");
-  return true;
+std::string RigidFillerOptions::Check() const {
+  if (std::string problem = fallback.Check(); !problem.empty()) return problem;
+  if (std::string problem = model.Check(); !problem.empty()) return problem;
+  if (min_neighbours < 3) return "RigidFillerOptions.min_neighbours must be >= 3 (a rigid transform needs 3 points)";
+  if (max_neighbours < min_neighbours) return "RigidFillerOptions.max_neighbours must be >= min_neighbours";
+  if (!(max_neighbour_range > 0.0)) return "RigidFillerOptions.max_neighbour_range must be > 0 m";
+  if (!(weight_power >= 0.0)) return "RigidFillerOptions.weight_power must be >= 0";
+  if (!(train_window >= 0.0 && train_window <= 60.0)) return "RigidFillerOptions.train_window must be in [0, 60] s";
+  if (!(train_stride > 0.0)) return "RigidFillerOptions.train_stride must be > 0 s";
+  if (!(blend_time >= 0.0)) return "RigidFillerOptions.blend_time must be >= 0 s";
+  return {};
 }
 
 RigidFiller::RigidFiller(const RigidFillerOptions& options)
     : options_(options), fallback_(WithConstraints(options.fallback)) {
-  std::string why;
-  GLINT_CHECK_MSG(options.Check(&why), why);
+  CheckOptions(options);
 }
 
 void RigidFiller::Reset(int num_markers, double rate_hz) {

@@ -43,7 +43,7 @@ struct RigidFillerOptions {
   bool translate_with_few = true;     // 1 or 2 usable neighbours: translate with them (else fallback)
   double blend_time = 0.2;            // s; decay time of the offset after a change of neighbours
 
-  bool Check(std::string* why = nullptr) const;
+  std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
 
 class RigidFiller : public CausalFiller {

@@ -51,10 +51,11 @@ TEST(KalmanFiller, TracksAndExtrapolatesALine) {
 
 TEST(KalmanOptions, Check) {
   KalmanOptions options;
-  EXPECT_TRUE(options.Check());
+  EXPECT_TRUE(options.Check().empty());
   options.measurement_sigma = 0.0;
   std::string why;
-  EXPECT_FALSE(options.Check(&why));
+  why = options.Check();
+  EXPECT_FALSE(why.empty());
   EXPECT_NE(why.find("measurement_sigma"), std::string::npos);
 }
 

@@ -113,10 +113,11 @@ TEST(ConstraintMatrix, RigidNeighboursMostRigidFirst) {
 
 TEST(ConstraintMatrixOptions, Check) {
   ConstraintMatrixOptions options;
-  EXPECT_TRUE(options.Check());
+  EXPECT_TRUE(options.Check().empty());
   options.max_range = 0.0;
   std::string why;
-  EXPECT_FALSE(options.Check(&why));
+  why = options.Check();
+  EXPECT_FALSE(why.empty());
   EXPECT_NE(why.find("max_range"), std::string::npos);
 }
 

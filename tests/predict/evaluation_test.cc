@@ -70,7 +70,7 @@ TEST(GapProtocol, TimingRepeatsGiveTheSameErrors) {
   }
   GapProtocolOptions bad;
   bad.timing_repeats = 0;
-  EXPECT_FALSE(bad.Check());
+  EXPECT_FALSE(bad.Check().empty());
 }
 
 }  // namespace

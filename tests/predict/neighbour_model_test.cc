@@ -106,10 +106,11 @@ TEST(NeighbourModel, DegenerateNeighboursFail) {
 
 TEST(NeighbourModelOptions, Check) {
   NeighbourModelOptions options;
-  EXPECT_TRUE(options.Check());
+  EXPECT_TRUE(options.Check().empty());
   options.ridge = -1.0;
   std::string why;
-  EXPECT_FALSE(options.Check(&why));
+  why = options.Check();
+  EXPECT_FALSE(why.empty());
   EXPECT_NE(why.find("ridge"), std::string::npos);
 }
 

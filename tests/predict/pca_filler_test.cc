@@ -85,10 +85,11 @@ TEST(FillPca, TooLittleToLearnFallsBackToTheSpline) {
 
 TEST(PcaFillOptions, Check) {
   PcaFillOptions options;
-  EXPECT_TRUE(options.Check());
+  EXPECT_TRUE(options.Check().empty());
   options.variance_kept = 0.0;
   std::string why;
-  EXPECT_FALSE(options.Check(&why));
+  why = options.Check();
+  EXPECT_FALSE(why.empty());
   EXPECT_NE(why.find("variance_kept"), std::string::npos);
 }
 

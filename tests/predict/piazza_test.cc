@@ -175,9 +175,11 @@ TEST(Piazza, DegenerateInputsNeverGiveNaN) {
 TEST(PiazzaOptions, CheckNamesTheField) {
   PiazzaOptions options;
   std::string why;
-  EXPECT_TRUE(options.Check(&why));
+  why = options.Check();
+  EXPECT_TRUE(why.empty());
   options.backlog_frames = 3;
-  EXPECT_FALSE(options.Check(&why));
+  why = options.Check();
+  EXPECT_FALSE(why.empty());
   EXPECT_NE(why.find("backlog_frames"), std::string::npos);
 }
 

@@ -127,10 +127,11 @@ TEST(RigidFiller, DeformationModelBeatsThePlainRigidFill) {
 
 TEST(RigidFillerOptions, Check) {
   RigidFillerOptions options;
-  EXPECT_TRUE(options.Check());
+  EXPECT_TRUE(options.Check().empty());
   options.min_neighbours = 2;
   std::string why;
-  EXPECT_FALSE(options.Check(&why));
+  why = options.Check();
+  EXPECT_FALSE(why.empty());
   EXPECT_NE(why.find("min_neighbours"), std::string::npos);
 }
 
