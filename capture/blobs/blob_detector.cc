@@ -3,8 +3,12 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
 
 #include "capture/blobs/blob_split.h"
+#include "capture/blobs/box_moments.h"
+#include "capture/blobs/components.h"
+#include "capture/blobs/run_scan.h"
 #include "core/error.h"
 
 namespace glint {
@@ -25,13 +29,53 @@ std::string BlobDetectorOptions::Check() const {
   return "";
 }
 
-BlobDetector::BlobDetector(const BlobDetectorOptions& options) : options_(options) {
-  const std::string why = options_.Check();
+struct BlobDetector::Impl {
+  template <typename T>
+  BlobList DetectImpl(const ImageView<T>& image, BlobDetectionStats* stats);
+  template <typename T>
+  void LearnMaskImpl(const ImageView<T>& image, int grow);
+
+  BlobDetectorOptions options_;
+  // Scratch, reused between frames so that detection does not allocate in the steady state.
+  std::vector<blobs::Run> run_buffer_;  // the runs of a frame, at most max_runs
+  std::vector<uint8_t> run_masked_;     // per run: overlaps the reflection mask
+  std::vector<blobs::Moments> moments_;  // per component, once it is closed
+  std::vector<int> open_;                // components that may still get runs
+  blobs::ComponentBuilder components_;
+  std::vector<int> thresholds_;  // per background tile
+  // Mask: one byte per pixel (1 = masked) of mask_width_ × mask_height_, empty if none.
+  std::vector<uint8_t> mask_;
+  int mask_width_ = 0, mask_height_ = 0;
+};
+
+BlobDetector::BlobDetector(const BlobDetectorOptions& options) : impl_(std::make_unique<Impl>()) {
+  impl_->options_ = options;
+  const std::string why = options.Check();
   if (!why.empty()) throw Error("blob detector options: " + why);
 }
 
-BlobList BlobDetector::Detect(const ImageView8& image, BlobDetectionStats* stats) { return DetectImpl(image, stats); }
-BlobList BlobDetector::Detect(const ImageView16& image, BlobDetectionStats* stats) { return DetectImpl(image, stats); }
+BlobDetector::BlobDetector(const BlobDetector& other) : impl_(std::make_unique<Impl>(*other.impl_)) {}
+BlobDetector& BlobDetector::operator=(const BlobDetector& other) {
+  if (this == &other) return *this;
+  if (impl_) {
+    *impl_ = *other.impl_;
+  } else {
+    impl_ = std::make_unique<Impl>(*other.impl_);  // this one was moved from
+  }
+  return *this;
+}
+BlobDetector::BlobDetector(BlobDetector&&) noexcept = default;
+BlobDetector& BlobDetector::operator=(BlobDetector&&) noexcept = default;
+BlobDetector::~BlobDetector() = default;
+
+const BlobDetectorOptions& BlobDetector::options() const { return impl_->options_; }
+
+BlobList BlobDetector::Detect(const ImageView8& image, BlobDetectionStats* stats) {
+  return impl_->DetectImpl(image, stats);
+}
+BlobList BlobDetector::Detect(const ImageView16& image, BlobDetectionStats* stats) {
+  return impl_->DetectImpl(image, stats);
+}
 
 namespace {
 
@@ -97,7 +141,7 @@ void TileThresholds(const ImageView<T>& image, const Rect& roi, int tile, int re
 }  // namespace
 
 template <typename T>
-BlobList BlobDetector::DetectImpl(const ImageView<T>& image, BlobDetectionStats* stats_out) {
+BlobList BlobDetector::Impl::DetectImpl(const ImageView<T>& image, BlobDetectionStats* stats_out) {
   ValidateImage(image);
   BlobDetectionStats stats;
   BlobList result;
@@ -379,7 +423,7 @@ BlobList BlobDetector::DetectImpl(const ImageView<T>& image, BlobDetectionStats*
 }
 
 template <typename T>
-void BlobDetector::LearnMaskImpl(const ImageView<T>& image, int grow) {
+void BlobDetector::Impl::LearnMaskImpl(const ImageView<T>& image, int grow) {
   ValidateImage(image);
   if (mask_width_ != image.width || mask_height_ != image.height) {
     mask_.assign(static_cast<size_t>(image.width) * image.height, 0);
@@ -406,17 +450,17 @@ void BlobDetector::LearnMaskImpl(const ImageView<T>& image, int grow) {
   }
 }
 
-void BlobDetector::LearnMask(const ImageView8& frame, int grow) { LearnMaskImpl(frame, grow); }
-void BlobDetector::LearnMask(const ImageView16& frame, int grow) { LearnMaskImpl(frame, grow); }
+void BlobDetector::LearnMask(const ImageView8& frame, int grow) { impl_->LearnMaskImpl(frame, grow); }
+void BlobDetector::LearnMask(const ImageView16& frame, int grow) { impl_->LearnMaskImpl(frame, grow); }
 
 void BlobDetector::ClearMask() {
-  mask_.clear();
-  mask_width_ = mask_height_ = 0;
+  impl_->mask_.clear();
+  impl_->mask_width_ = impl_->mask_height_ = 0;
 }
 
 int64_t BlobDetector::MaskedPixels() const {
   int64_t n = 0;
-  for (uint8_t m : mask_) n += m;
+  for (uint8_t m : impl_->mask_) n += m;
   return n;
 }
 

@@ -11,15 +11,14 @@
 // roundness and peak filters; splitting of two touching markers where the component has two separate
 // maxima; a static-reflection mask learnt from frames without markers; a region of interest; a hard
 // cap on blobs per frame (flagged). Output is deterministic. One detector per camera: a detector
-// keeps scratch buffers and is not shared between threads.
+// keeps scratch buffers (behind a pointer: the SIMD scanner and the component builder stay private to
+// blob_detector.cc) and is not shared between threads.
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
-#include "capture/blobs/box_moments.h"
-#include "capture/blobs/components.h"
-#include "capture/blobs/run_scan.h"
 #include "core/blob.h"
 #include "core/image.h"
 
@@ -70,8 +69,13 @@ struct BlobDetectionStats {
 class BlobDetector {
  public:
   explicit BlobDetector(const BlobDetectorOptions& options);  // throws glint::Error if !Check().empty()
+  BlobDetector(const BlobDetector& other);  // copies the options and the mask
+  BlobDetector& operator=(const BlobDetector& other);
+  BlobDetector(BlobDetector&&) noexcept;
+  BlobDetector& operator=(BlobDetector&&) noexcept;
+  ~BlobDetector();
 
-  const BlobDetectorOptions& options() const { return options_; }
+  const BlobDetectorOptions& options() const;
 
   // Throws glint::Error for an image the detector cannot read (null data with non-zero size, a
   // stride smaller than the row), naming what is wrong. A zero-size image gives no blobs.
@@ -87,22 +91,8 @@ class BlobDetector {
   int64_t MaskedPixels() const;
 
  private:
-  template <typename T>
-  BlobList DetectImpl(const ImageView<T>& image, BlobDetectionStats* stats);
-  template <typename T>
-  void LearnMaskImpl(const ImageView<T>& image, int grow);
-
-  BlobDetectorOptions options_;
-  // Scratch, reused between frames so that detection does not allocate in the steady state.
-  std::vector<blobs::Run> run_buffer_;  // the runs of a frame, at most max_runs
-  std::vector<uint8_t> run_masked_;     // per run: overlaps the reflection mask
-  std::vector<blobs::Moments> moments_;  // per component, once it is closed
-  std::vector<int> open_;                // components that may still get runs
-  blobs::ComponentBuilder components_;
-  std::vector<int> thresholds_;  // per background tile
-  // Mask: one byte per pixel (1 = masked) of mask_width_ × mask_height_, empty if none.
-  std::vector<uint8_t> mask_;
-  int mask_width_ = 0, mask_height_ = 0;
+  struct Impl;  // the options, the scratch buffers reused between frames, the mask (blob_detector.cc)
+  std::unique_ptr<Impl> impl_;
 };
 
 }  // namespace glint
