@@ -82,12 +82,6 @@ struct IntrinsicsArgs {
   bool quiet = false;
 };
 
-bool IsVideo(const std::string& path) {
-  std::string ext = fs::path(path).extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  return ext == ".mp4" || ext == ".avi" || ext == ".mkv" || ext == ".mov" || ext == ".webm";
-}
-
 bool IsImage(const fs::path& path) {
   std::string ext = path.extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
@@ -101,7 +95,7 @@ void RunIntrinsics(const IntrinsicsArgs& a) {
   Progress progress(a.quiet);
   calibration::BoardDetectionOptions detection;
   calibration::BoardViews views;
-  if (a.inputs.size() == 1 && IsVideo(a.inputs[0])) {
+  if (a.inputs.size() == 1 && IsVideoFile(a.inputs[0])) {
     progress.Say("detecting the board in " + a.inputs[0] + " ...");
     views = calibration::DetectBoardInVideo(detection, board, a.inputs[0], a.stride);
   } else {
@@ -117,7 +111,7 @@ void RunIntrinsics(const IntrinsicsArgs& a) {
         paths.insert(paths.end(), found.begin(), found.end());
       } else {
         if (!fs::exists(in, ec)) throw Error(in + ": no such file");
-        if (IsVideo(in)) throw Error(in + ": give one video file alone, or images");
+        if (IsVideoFile(in)) throw Error(in + ": give one video file alone, or images");
         paths.push_back(in);
       }
     }
@@ -154,7 +148,7 @@ void RunIntrinsics(const IntrinsicsArgs& a) {
   int rejected = 0;
   for (const calibration::ViewError& v : r.views) {
     std::string where = fs::path(v.source).filename().string();
-    if (IsVideo(v.source)) where += " frame " + std::to_string(v.frame);
+    if (IsVideoFile(v.source)) where += " frame " + std::to_string(v.frame);
     std::printf("  %-40s %7d %8.4f  %s\n", where.c_str(), v.points, v.rms_px, v.used ? "" : "rejected");
     rejected += v.used ? 0 : 1;
   }

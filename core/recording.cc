@@ -115,9 +115,13 @@ bool IsImageExtension(const std::string& ext) {
   return ext == ".png" || ext == ".pgm" || ext == ".tif" || ext == ".tiff" || ext == ".bmp";
 }
 
-bool IsVideoExtension(const std::string& ext) { return ext == ".mkv" || ext == ".avi" || ext == ".mp4"; }
-
 }  // namespace
+
+bool IsVideoFile(const std::string& path) {
+  std::string ext = fs::path(path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return ext == ".mkv" || ext == ".avi" || ext == ".mp4" || ext == ".mov" || ext == ".webm";
+}
 
 std::string FrameImageName(int64_t frame, const std::string& extension) {
   GLINT_CHECK(frame >= 0);
@@ -274,7 +278,7 @@ RecordingIndex ReadRecordingIndex(const std::string& folder) {
       if (cam.frames.empty()) continue;
       std::sort(cam.frames.begin(), cam.frames.end());
       found[name] = std::move(cam);
-    } else if (entry.is_regular_file() && IsVideoExtension(entry.path().extension().string())) {
+    } else if (entry.is_regular_file() && IsVideoFile(entry.path().string())) {
       RecordingIndex::CameraFiles cam;
       cam.name = entry.path().stem().string();
       cam.video = entry.path().string();

@@ -31,6 +31,10 @@ inline constexpr const char* kRecordingRigFile = "rig.json";
 inline constexpr const char* kRecordingTimestampsFile = "timestamps.csv";
 inline constexpr const char* kRecordingTruthFolder = "truth";
 
+// True for a video file that a recording or `glint calibrate intrinsics` reads (OpenCV videoio):
+// .mkv, .avi, .mp4, .mov or .webm, in any case. The one list of video extensions.
+bool IsVideoFile(const std::string& path);
+
 // "000042.png" for frame 42 (six digits, more when needed).
 std::string FrameImageName(int64_t frame, const std::string& extension = ".png");
 // <folder>/<camera>/<FrameImageName(frame)>.
@@ -98,7 +102,7 @@ struct RecordingIndex {
     std::string name;             // folder (or video file stem) name
     std::vector<int64_t> frames;  // frame indices of the images found, ascending
     std::string extension;        // ".png", ".pgm", ...; empty for a video
-    std::string video;            // path of <name>.mkv/.avi/.mp4 when the camera is a video file
+    std::string video;            // path of <name>.mkv/... (IsVideoFile) when the camera is a video file
   };
   std::vector<CameraFiles> cameras;  // rig order when there is a rig, else by name (cam2 before cam10)
   bool has_timestamps = false;

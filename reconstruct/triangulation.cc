@@ -183,15 +183,4 @@ std::optional<RefinedPoint> RefinePoint(const RefineOptions& options, const Rig&
   return Finish(options, rig, observations, x, rays, it, lin, std::move(errors));
 }
 
-std::optional<RefinedPoint> EvaluatePoint(const RefineOptions& options, const Rig& rig,
-                                          const std::vector<Observation>& observations, const Eigen::Vector3d& point,
-                                          const std::vector<Ray>* rays) {
-  if (observations.empty() || !point.allFinite()) return std::nullopt;
-  GLINT_CHECK(!rays || rays->size() == observations.size());
-  Linearisation lin;
-  std::vector<double> errors;
-  if (!Linearise(rig, observations, point, &lin, &errors)) return std::nullopt;
-  return Finish(options, rig, observations, point, rays, 0, lin, std::move(errors));
-}
-
 }  // namespace glint::reconstruct

@@ -72,9 +72,4 @@ std::optional<RefinedPoint> RefinePoint(const RefineOptions& options, const Rig&
                                         const std::vector<Observation>& observations, const Eigen::Vector3d& initial,
                                         const std::vector<Ray>* rays = nullptr);
 
-// Evaluates a point without moving it: residuals and covariance as RefinePoint reports them.
-std::optional<RefinedPoint> EvaluatePoint(const RefineOptions& options, const Rig& rig,
-                                          const std::vector<Observation>& observations, const Eigen::Vector3d& point,
-                                          const std::vector<Ray>* rays = nullptr);
-
 }  // namespace glint::reconstruct
