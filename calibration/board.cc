@@ -10,6 +10,7 @@
 #include <opencv2/videoio.hpp>
 
 #include "core/error.h"
+#include "core/options.h"
 
 namespace glint::calibration {
 namespace {
@@ -93,19 +94,20 @@ cv::Mat ToGray(const cv::Mat& image) {
 
 }  // namespace
 
-void BoardSpec::Check() const {
+std::string BoardSpec::Check() const {
   const int min_size = type == Type::kChessboard ? 2 : 3;
   if (cols < min_size || rows < min_size)
-    throw Error("board: expected at least " + std::to_string(min_size) + "x" + std::to_string(min_size) +
+    return std::string("board: expected at least " + std::to_string(min_size) + "x" + std::to_string(min_size) +
                 (type == Type::kChessboard ? " inner corners" : " squares") + ", got " + std::to_string(cols) +
                 "x" + std::to_string(rows));
   if (!(square > 0.0) || !(square < 10.0))
-    throw Error("board: square size must be in (0, 10) m, got " + std::to_string(square));
+    return std::string("board: square size must be in (0, 10) m, got " + std::to_string(square));
   if (type == Type::kCharuco) {
     if (!(marker_ratio > 0.0 && marker_ratio < 1.0))
-      throw Error("board: ChArUco marker ratio must be in (0, 1), got " + std::to_string(marker_ratio));
-    if (!Dictionaries().count(dictionary)) throw Error("board: unknown ArUco dictionary \"" + dictionary + "\"");
+      return std::string("board: ChArUco marker ratio must be in (0, 1), got " + std::to_string(marker_ratio));
+    if (!Dictionaries().count(dictionary)) return std::string("board: unknown ArUco dictionary \"" + dictionary + "\"");
   }
+  return {};
 }
 
 int BoardSpec::NumCorners() const {
@@ -149,20 +151,21 @@ BoardSpec ParseBoardSpec(const std::string& text) {
     if (f[5] != "inverted") throw Error("board \"" + text + "\": the last field may only be \"inverted\"");
     b.inverted = true;
   }
-  b.Check();
+  CheckOptions(b);
   return b;
 }
 
-void BoardDetectionOptions::Check() const {
+std::string BoardDetectionOptions::Check() const {
   if (subpix_half_window < 1 || subpix_half_window > 50)
-    throw Error("board detection: subpix_half_window must be in [1, 50]");
-  if (min_charuco_corners < 4) throw Error("board detection: min_charuco_corners must be >= 4");
+    return std::string("board detection: subpix_half_window must be in [1, 50]");
+  if (min_charuco_corners < 4) return std::string("board detection: min_charuco_corners must be >= 4");
+  return {};
 }
 
 std::optional<BoardDetection> DetectBoard(const BoardDetectionOptions& options, const BoardSpec& board,
                                           const ImageView8& image) {
-  options.Check();
-  board.Check();
+  CheckOptions(options);
+  CheckOptions(board);
   const cv::Mat gray(image.height, image.width, CV_8UC1, const_cast<uint8_t*>(image.data),
                      static_cast<size_t>(image.stride_bytes));
   CharucoObjects charuco;
@@ -172,8 +175,8 @@ std::optional<BoardDetection> DetectBoard(const BoardDetectionOptions& options, 
 
 BoardViews DetectBoardInImages(const BoardDetectionOptions& options, const BoardSpec& board,
                                const std::vector<std::string>& paths) {
-  options.Check();
-  board.Check();
+  CheckOptions(options);
+  CheckOptions(board);
   if (paths.empty()) throw Error("board detection: no images given");
   CharucoObjects charuco;
   if (board.type == BoardSpec::Type::kCharuco) charuco = MakeCharuco(board);
@@ -205,8 +208,8 @@ BoardViews DetectBoardInImages(const BoardDetectionOptions& options, const Board
 
 BoardViews DetectBoardInVideo(const BoardDetectionOptions& options, const BoardSpec& board,
                               const std::string& path, int stride) {
-  options.Check();
-  board.Check();
+  CheckOptions(options);
+  CheckOptions(board);
   if (stride < 1) throw Error("board detection: video frame stride must be >= 1");
   cv::VideoCapture video(path);
   if (!video.isOpened()) throw Error(path + ": cannot open the video (missing file or no decoder)");

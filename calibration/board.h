@@ -29,7 +29,7 @@ struct BoardSpec {
   bool inverted = false;        // white-on-black print: the image is inverted before detection
 
   // Throws glint::Error naming the first field that is out of range.
-  void Check() const;
+  [[nodiscard]] std::string Check() const;
   // Number of corners with an id: cols * rows (chessboard) or (cols - 1) * (rows - 1) (ChArUco).
   int NumCorners() const;
   // Corner `id` in the board frame (metres, z = 0). Chessboard ids run row-major as OpenCV returns
@@ -55,7 +55,7 @@ struct BoardDetectionOptions {
   int min_charuco_corners = 6;   // ChArUco views with fewer interpolated corners are not kept
   bool fast_check = false;       // chessboard: CALIB_CB_FAST_CHECK (quick reject of board-less images)
 
-  void Check() const;
+  [[nodiscard]] std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
 
 // Detects the board in one image. nullopt when it is not found (or too few ChArUco corners).

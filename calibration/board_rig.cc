@@ -11,6 +11,7 @@
 #include "calibration/board_timing.h"
 #include "calibration/view_graph.h"
 #include "core/error.h"
+#include "core/options.h"
 #include "geometry/statistics.h"
 
 namespace glint::calibration {
@@ -77,26 +78,27 @@ std::vector<IntrinsicsResult> CameraIntrinsicsOf(const BoardRigOptions& options,
 
 }  // namespace
 
-void BoardRigOptions::Check() const {
-  intrinsics.Check();
-  if (min_corners < 4) throw Error("board rig: min_corners must be >= 4");
-  if (!(max_view_rms_px > 0.0)) throw Error("board rig: max_view_rms_px must be > 0");
-  if (!(loss_scale_px > 0.0)) throw Error("board rig: loss_scale_px must be > 0");
-  if (!(outlier_px > 0.0)) throw Error("board rig: outlier_px must be > 0");
-  if (min_pair_instants < 1) throw Error("board rig: min_pair_instants must be >= 1");
-  if (num_threads < 1) throw Error("board rig: num_threads must be >= 1");
-  if (!(time_shift_sigma > 0.0)) throw Error("board rig: time_shift_sigma must be > 0");
-  if (!(time_shift_noise_px > 0.0)) throw Error("board rig: time_shift_noise_px must be > 0");
-  if (!(max_time_shift >= 0.0)) throw Error("board rig: max_time_shift must be >= 0");
-  if (time_shift_rounds < 0) throw Error("board rig: time_shift_rounds must be >= 0");
-  if (!(time_shift_tolerance >= 0.0)) throw Error("board rig: time_shift_tolerance must be >= 0");
-  if (!(max_board_speed_px >= 0.0)) throw Error("board rig: max_board_speed_px must be >= 0 (0: no limit)");
+std::string BoardRigOptions::Check() const {
+  if (std::string problem = intrinsics.Check(); !problem.empty()) return problem;
+  if (min_corners < 4) return std::string("board rig: min_corners must be >= 4");
+  if (!(max_view_rms_px > 0.0)) return std::string("board rig: max_view_rms_px must be > 0");
+  if (!(loss_scale_px > 0.0)) return std::string("board rig: loss_scale_px must be > 0");
+  if (!(outlier_px > 0.0)) return std::string("board rig: outlier_px must be > 0");
+  if (min_pair_instants < 1) return std::string("board rig: min_pair_instants must be >= 1");
+  if (num_threads < 1) return std::string("board rig: num_threads must be >= 1");
+  if (!(time_shift_sigma > 0.0)) return std::string("board rig: time_shift_sigma must be > 0");
+  if (!(time_shift_noise_px > 0.0)) return std::string("board rig: time_shift_noise_px must be > 0");
+  if (!(max_time_shift >= 0.0)) return std::string("board rig: max_time_shift must be >= 0");
+  if (time_shift_rounds < 0) return std::string("board rig: time_shift_rounds must be >= 0");
+  if (!(time_shift_tolerance >= 0.0)) return std::string("board rig: time_shift_tolerance must be >= 0");
+  if (!(max_board_speed_px >= 0.0)) return std::string("board rig: max_board_speed_px must be >= 0 (0: no limit)");
+  return {};
 }
 
 BoardRigResult CalibrateBoardRig(const BoardRigOptions& options, const BoardSpec& board,
                                  const std::vector<BoardRigCamera>& cameras) {
-  options.Check();
-  board.Check();
+  CheckOptions(options);
+  CheckOptions(board);
   const int N = static_cast<int>(cameras.size());
   if (N < 2) throw Error("board rig: at least two cameras are needed, got " + std::to_string(N));
   BoardRigResult result;

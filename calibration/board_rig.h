@@ -54,7 +54,7 @@ struct BoardRigOptions {
   // every view.
   double max_board_speed_px = 0.0;
 
-  void Check() const;
+  [[nodiscard]] std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
 
 // One camera's board detections and, per detection frame, the common instant it belongs to.

@@ -10,6 +10,7 @@
 #include <ceres/ceres.h>
 
 #include "core/error.h"
+#include "core/options.h"
 #include "geometry/so3.h"
 
 namespace glint::calibration {
@@ -175,17 +176,18 @@ bool ObjectPointResidual(const double* intrinsics9, const double* cam_pose6, con
   return true;
 }
 
-void BundleOptions::Check() const {
-  if (!(loss_scale_px > 0.0)) throw Error("bundle adjustment: loss_scale_px must be > 0");
-  if (!(distance_sigma_m > 0.0)) throw Error("bundle adjustment: distance_sigma_m must be > 0");
-  if (max_iterations < 1) throw Error("bundle adjustment: max_iterations must be >= 1");
-  if (!(function_tolerance > 0.0)) throw Error("bundle adjustment: function_tolerance must be > 0");
-  if (!(initial_trust_region_radius > 0.0)) throw Error("bundle adjustment: initial_trust_region_radius must be > 0");
-  if (num_threads < 1) throw Error("bundle adjustment: num_threads must be >= 1");
+std::string BundleOptions::Check() const {
+  if (!(loss_scale_px > 0.0)) return std::string("bundle adjustment: loss_scale_px must be > 0");
+  if (!(distance_sigma_m > 0.0)) return std::string("bundle adjustment: distance_sigma_m must be > 0");
+  if (max_iterations < 1) return std::string("bundle adjustment: max_iterations must be >= 1");
+  if (!(function_tolerance > 0.0)) return std::string("bundle adjustment: function_tolerance must be > 0");
+  if (!(initial_trust_region_radius > 0.0)) return std::string("bundle adjustment: initial_trust_region_radius must be > 0");
+  if (num_threads < 1) return std::string("bundle adjustment: num_threads must be >= 1");
+  return {};
 }
 
 BundleSummary SolveBundle(const BundleOptions& options, BundleProblem* problem) {
-  options.Check();
+  CheckOptions(options);
   GLINT_CHECK(problem != nullptr);
   const auto start = std::chrono::steady_clock::now();
   BundleProblem& bp = *problem;

@@ -81,7 +81,7 @@ struct BundleOptions {
   double initial_trust_region_radius = 1e4;
   int num_threads = 2;
 
-  void Check() const;  // throws glint::Error naming the field
+  [[nodiscard]] std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
 
 struct BundleSummary {

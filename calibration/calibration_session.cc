@@ -12,6 +12,7 @@
 #include "capture/synthetic/renderer.h"
 #include "capture/synthetic/scenes.h"
 #include "core/error.h"
+#include "core/options.h"
 #include "geometry/triangulation.h"
 
 namespace glint::calibration {
@@ -135,11 +136,12 @@ std::vector<Vector3d> MeasureStaticMarkers(const Rig& rig, const std::vector<Fra
   return TriangulateStaticMarkers(rig, averaged, threshold_px);
 }
 
-void RigCalibrationOptions::Check() const {
-  wand.Check();
-  if (!(static_match_px > 0.0)) throw Error("RigCalibrationOptions.static_match_px: expected > 0 pixels");
-  if (!(static_threshold_px > 0.0)) throw Error("RigCalibrationOptions.static_threshold_px: expected > 0 pixels");
-  if (!(floor_max_rms_m > 0.0)) throw Error("RigCalibrationOptions.floor_max_rms_m: expected > 0 metres");
+std::string RigCalibrationOptions::Check() const {
+  if (std::string problem = wand.Check(); !problem.empty()) return problem;
+  if (!(static_match_px > 0.0)) return std::string("RigCalibrationOptions.static_match_px: expected > 0 pixels");
+  if (!(static_threshold_px > 0.0)) return std::string("RigCalibrationOptions.static_threshold_px: expected > 0 pixels");
+  if (!(floor_max_rms_m > 0.0)) return std::string("RigCalibrationOptions.floor_max_rms_m: expected > 0 metres");
+  return {};
 }
 
 void CheckWandLength(const WandOptions& options, const Rig& rig,
@@ -178,7 +180,7 @@ void CheckWandLength(const WandOptions& options, const Rig& rig,
 RigCalibration CalibrateRig(const RigCalibrationOptions& options, const Rig& initial,
                             const std::vector<WandSequence>& wand, const std::vector<FrameSet>& lframe,
                             const std::vector<Vector3d>& lframe_known) {
-  options.Check();
+  CheckOptions(options);
   RigCalibration out;
   out.wand = CalibrateWand(options.wand, initial, wand);
   out.rig = out.wand.rig;
@@ -210,24 +212,24 @@ RigCalibration CalibrateRig(const RigCalibrationOptions& options, const Rig& ini
   return out;
 }
 
-void SyntheticCalibrationOptions::Check() const {
+std::string SyntheticCalibrationOptions::Check() const {
   if (!(focal_error > -0.5 && focal_error < 0.5))
-    throw Error("SyntheticCalibrationOptions.focal_error: expected a fraction in (-0.5, 0.5)");
+    return std::string("SyntheticCalibrationOptions.focal_error: expected a fraction in (-0.5, 0.5)");
   if (!(wand_seconds > 0.0 && wand_rate_hz > 0.0))
-    throw Error("SyntheticCalibrationOptions.wand_seconds, wand_rate_hz: expected > 0");
+    return std::string("SyntheticCalibrationOptions.wand_seconds, wand_rate_hz: expected > 0");
   if (!(lframe_seconds >= 0.0 && lframe_rate_hz > 0.0))
-    throw Error("SyntheticCalibrationOptions.lframe_seconds: expected >= 0 (0: no floor); lframe_rate_hz > 0");
-  if (reflections_per_camera < 0) throw Error("SyntheticCalibrationOptions.reflections_per_camera: expected >= 0");
-  if (threads < 0) throw Error("SyntheticCalibrationOptions.threads: expected 0 (automatic) or more");
-  noise.Check();
-  const std::string why = detector.Check();
-  if (!why.empty()) throw Error("SyntheticCalibrationOptions.detector: " + why);
-  calibration.Check();
+    return std::string("SyntheticCalibrationOptions.lframe_seconds: expected >= 0 (0: no floor); lframe_rate_hz > 0");
+  if (reflections_per_camera < 0) return std::string("SyntheticCalibrationOptions.reflections_per_camera: expected >= 0");
+  if (threads < 0) return std::string("SyntheticCalibrationOptions.threads: expected 0 (automatic) or more");
+  if (std::string problem = noise.Check(); !problem.empty()) return problem;
+  if (std::string why = detector.Check(); !why.empty()) return "SyntheticCalibrationOptions.detector: " + why;
+  if (std::string problem = calibration.Check(); !problem.empty()) return problem;
+  return {};
 }
 
 RigCalibration CalibrateSyntheticRig(const SyntheticCalibrationOptions& options, const Rig& truth,
                                      const Progress& progress) {
-  options.Check();
+  CheckOptions(options);
   if (truth.NumCameras() < 2) throw Error("synthetic calibration: the rig needs at least two cameras");
   const std::vector<synthetic::Reflection> reflections =
       synthetic::RandomReflections(truth, options.reflections_per_camera, options.noise.seed + 101);

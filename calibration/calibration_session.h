@@ -70,7 +70,7 @@ struct RigCalibrationOptions {
   double static_threshold_px = 2.0;  // L-frame: triangulation support threshold, pixels
   double floor_max_rms_m = 0.01;     // L-frame: largest fit residual accepted, metres
 
-  void Check() const;  // throws glint::Error naming the field
+  [[nodiscard]] std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
 
 struct RigCalibration {
@@ -117,7 +117,7 @@ struct SyntheticCalibrationOptions {
   RigCalibrationOptions calibration;
   int threads = 0;                   // rendering threads; 0: the hardware's
 
-  void Check() const;  // throws glint::Error naming the field
+  [[nodiscard]] std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
 
 // Renders the wand and the L-frame with the true rig, detects their blobs and calibrates

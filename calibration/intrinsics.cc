@@ -6,6 +6,7 @@
 #include <opencv2/calib3d.hpp>
 
 #include "core/error.h"
+#include "core/options.h"
 #include "geometry/statistics.h"
 
 namespace glint::calibration {
@@ -33,21 +34,22 @@ Pose PoseFromRvecTvec(const cv::Vec3d& rvec, const cv::Vec3d& tvec) {
 
 }  // namespace
 
-void IntrinsicsOptions::Check() const {
+std::string IntrinsicsOptions::Check() const {
   if (reject_factor != 0.0 && !(reject_factor > 1.0))
-    throw Error("intrinsics: reject_factor must be 0 (keep all views) or > 1");
-  if (!(reject_floor_px >= 0.0)) throw Error("intrinsics: reject_floor_px must be >= 0");
-  if (max_rejection_rounds < 0) throw Error("intrinsics: max_rejection_rounds must be >= 0");
-  if (min_views < 1) throw Error("intrinsics: min_views must be >= 1");
-  if (min_points_per_view < 4) throw Error("intrinsics: min_points_per_view must be >= 4");
-  if (max_iterations < 1) throw Error("intrinsics: max_iterations must be >= 1");
-  if (!(epsilon >= 0.0)) throw Error("intrinsics: epsilon must be >= 0");
+    return std::string("intrinsics: reject_factor must be 0 (keep all views) or > 1");
+  if (!(reject_floor_px >= 0.0)) return std::string("intrinsics: reject_floor_px must be >= 0");
+  if (max_rejection_rounds < 0) return std::string("intrinsics: max_rejection_rounds must be >= 0");
+  if (min_views < 1) return std::string("intrinsics: min_views must be >= 1");
+  if (min_points_per_view < 4) return std::string("intrinsics: min_points_per_view must be >= 4");
+  if (max_iterations < 1) return std::string("intrinsics: max_iterations must be >= 1");
+  if (!(epsilon >= 0.0)) return std::string("intrinsics: epsilon must be >= 0");
+  return {};
 }
 
 IntrinsicsResult CalibrateIntrinsics(const IntrinsicsOptions& options, const BoardSpec& board,
                                      const BoardViews& views) {
-  options.Check();
-  board.Check();
+  CheckOptions(options);
+  CheckOptions(board);
   const std::string who = "camera \"" + views.camera + "\"";
   if (views.width <= 0 || views.height <= 0) throw Error(who + ": image size unknown (no image read)");
   IntrinsicsResult result;

@@ -27,7 +27,7 @@ struct IntrinsicsOptions {
   // which runs every iteration; each costs a dense solve over 6 x views + 14 parameters).
   double epsilon = 1e-9;
 
-  void Check() const;
+  [[nodiscard]] std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
 
 struct ViewError {

@@ -4,19 +4,21 @@
 #include <opencv2/core/eigen.hpp>
 
 #include "core/error.h"
+#include "core/options.h"
 
 namespace glint::calibration {
 
-void RelativePoseOptions::Check() const {
-  if (!(threshold > 0.0 && threshold < 0.1)) throw Error("relative pose: threshold must be in (0, 0.1) (normalised units)");
-  if (!(confidence > 0.0 && confidence < 1.0)) throw Error("relative pose: confidence must be in (0, 1)");
-  if (min_inliers < 5) throw Error("relative pose: min_inliers must be >= 5");
+std::string RelativePoseOptions::Check() const {
+  if (!(threshold > 0.0 && threshold < 0.1)) return std::string("relative pose: threshold must be in (0, 0.1) (normalised units)");
+  if (!(confidence > 0.0 && confidence < 1.0)) return std::string("relative pose: confidence must be in (0, 1)");
+  if (min_inliers < 5) return std::string("relative pose: min_inliers must be >= 5");
+  return {};
 }
 
 std::optional<RelativePose> EstimateRelativePose(const RelativePoseOptions& options,
                                                  const std::vector<Eigen::Vector2d>& x_a,
                                                  const std::vector<Eigen::Vector2d>& x_b) {
-  options.Check();
+  CheckOptions(options);
   GLINT_CHECK(x_a.size() == x_b.size());
   if (static_cast<int>(x_a.size()) < options.min_inliers) return std::nullopt;
   std::vector<cv::Point2d> pa, pb;

@@ -9,6 +9,7 @@
 // Graph: cameras are nodes, pairs with a relative pose are edges weighted by their inlier count; the
 // maximum spanning tree (Prim) gives the best-connected pairs along which poses are chained.
 
+#include <string>
 #include <optional>
 #include <vector>
 
@@ -23,7 +24,7 @@ struct RelativePoseOptions {
   double confidence = 0.999; // RANSAC confidence
   int min_inliers = 15;      // fewer: no relative pose
 
-  void Check() const;
+  [[nodiscard]] std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
 
 struct RelativePose {

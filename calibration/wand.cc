@@ -9,6 +9,7 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 
+#include "core/options.h"
 #include "geometry/triangulation.h"
 #include "calibration/view_graph.h"
 #include "core/error.h"
@@ -290,16 +291,17 @@ Gauge ChainPoses(const WandOptions& options, const Rig& initial, const Observati
 
 }  // namespace
 
-void WandSpec::Check() const {
-  if (offsets.size() == 1) return;
+std::string WandSpec::Check() const {
+  if (offsets.size() == 1) return {};
   if (offsets.size() != 3)
-    throw Error("wand: expected a one-marker or a three-marker wand, got " + std::to_string(offsets.size()) + " markers");
+    return std::string("wand: expected a one-marker or a three-marker wand, got " + std::to_string(offsets.size()) + " markers");
   if (!(offsets[0] < offsets[1] && offsets[1] < offsets[2]))
-    throw Error("wand: marker offsets must be strictly ascending");
+    return std::string("wand: marker offsets must be strictly ascending");
   const double r = (offsets[1] - offsets[0]) / Length();
   if (std::abs(r - 0.5) < 0.08)
-    throw Error("wand: the middle marker must be off-centre (below 42 % or above 58 % of the length) "
+    return std::string("wand: the middle marker must be off-centre (below 42 % or above 58 % of the length) "
                 "so that the ends can be told apart");
+  return {};
 }
 
 WandSpec GlintWand() {
@@ -321,7 +323,7 @@ WandSpec ParseWandSpec(const std::string& text) {
   } catch (const std::exception&) {
     throw Error("wand \"" + text + "\": cannot read the offsets; " + expected);
   }
-  w.Check();
+  CheckOptions(w);
   return w;
 }
 
@@ -343,32 +345,33 @@ double CoverageGrid::Coverage() const {
   return static_cast<double>(filled) / counts.size();
 }
 
-void WandOptions::Check() const {
+std::string WandOptions::Check() const {
   auto positive = [](double v, const char* name) {
-    if (!(v > 0.0)) throw Error(std::string("wand calibration: ") + name + " must be > 0");
+    return v > 0.0 ? std::string() : std::string("wand calibration: ") + name + " must be > 0";
   };
-  positive(ransac_threshold_px, "ransac_threshold_px");
-  positive(init_outlier_px, "init_outlier_px");
-  positive(outlier_px, "outlier_px");
-  positive(loss_scale_px, "loss_scale_px");
-  positive(wand_sigma_m, "wand_sigma_m");
-  positive(collinearity_px, "collinearity_px");
-  positive(static_radius_px, "static_radius_px");
-  if (!(end_ratio_margin >= 0.0 && end_ratio_margin < 0.5)) throw Error("wand calibration: end_ratio_margin must be in [0, 0.5)");
-  if (!(static_fraction > 0.0 && static_fraction <= 1.0)) throw Error("wand calibration: static_fraction must be in (0, 1]");
-  if (min_samples_per_camera < 8) throw Error("wand calibration: min_samples_per_camera must be >= 8");
-  if (min_pair_samples < 8) throw Error("wand calibration: min_pair_samples must be >= 8");
-  if (max_pair_samples < min_pair_samples) throw Error("wand calibration: max_pair_samples must be >= min_pair_samples");
-  if (grid_cols < 1 || grid_rows < 1) throw Error("wand calibration: the coverage grid needs at least one cell");
-  if (max_iterations < 1 || num_threads < 1) throw Error("wand calibration: max_iterations and num_threads must be >= 1");
-  if (coarse_frames < 0) throw Error("wand calibration: coarse_frames must be >= 0 (0: all frames)");
-  if (max_rounds < 1) throw Error("wand calibration: max_rounds must be >= 1");
+  if (std::string problem = positive(ransac_threshold_px, "ransac_threshold_px"); !problem.empty()) return problem;
+  if (std::string problem = positive(init_outlier_px, "init_outlier_px"); !problem.empty()) return problem;
+  if (std::string problem = positive(outlier_px, "outlier_px"); !problem.empty()) return problem;
+  if (std::string problem = positive(loss_scale_px, "loss_scale_px"); !problem.empty()) return problem;
+  if (std::string problem = positive(wand_sigma_m, "wand_sigma_m"); !problem.empty()) return problem;
+  if (std::string problem = positive(collinearity_px, "collinearity_px"); !problem.empty()) return problem;
+  if (std::string problem = positive(static_radius_px, "static_radius_px"); !problem.empty()) return problem;
+  if (!(end_ratio_margin >= 0.0 && end_ratio_margin < 0.5)) return std::string("wand calibration: end_ratio_margin must be in [0, 0.5)");
+  if (!(static_fraction > 0.0 && static_fraction <= 1.0)) return std::string("wand calibration: static_fraction must be in (0, 1]");
+  if (min_samples_per_camera < 8) return std::string("wand calibration: min_samples_per_camera must be >= 8");
+  if (min_pair_samples < 8) return std::string("wand calibration: min_pair_samples must be >= 8");
+  if (max_pair_samples < min_pair_samples) return std::string("wand calibration: max_pair_samples must be >= min_pair_samples");
+  if (grid_cols < 1 || grid_rows < 1) return std::string("wand calibration: the coverage grid needs at least one cell");
+  if (max_iterations < 1 || num_threads < 1) return std::string("wand calibration: max_iterations and num_threads must be >= 1");
+  if (coarse_frames < 0) return std::string("wand calibration: coarse_frames must be >= 0 (0: all frames)");
+  if (max_rounds < 1) return std::string("wand calibration: max_rounds must be >= 1");
+  return {};
 }
 
 std::vector<WandObservation> ExtractWandObservations(const WandOptions& options, const WandSequence& seq,
                                                      int num_cameras) {
-  options.Check();
-  seq.wand.Check();
+  CheckOptions(options);
+  CheckOptions(seq.wand);
   const StaticBlobMask mask(options, seq, num_cameras);
   std::vector<WandObservation> out;
   for (const FrameSet& fs : seq.frames) {
@@ -395,13 +398,13 @@ std::vector<WandObservation> ExtractWandObservations(const WandOptions& options,
 }
 
 WandResult CalibrateWand(const WandOptions& options, const Rig& initial, const std::vector<WandSequence>& sequences) {
-  options.Check();
+  CheckOptions(options);
   const auto start = std::chrono::steady_clock::now();
   const int N = initial.NumCameras();
   if (N < 2) throw Error("wand calibration: the rig needs at least two cameras, it has " + std::to_string(N));
   bool any_three = false;
   for (const auto& s : sequences) {
-    s.wand.Check();
+    CheckOptions(s.wand);
     any_three = any_three || s.wand.NumMarkers() == 3;
   }
   if (!any_three && !options.allow_unknown_scale)

@@ -33,7 +33,7 @@ struct WandSpec {
 
   int NumMarkers() const { return static_cast<int>(offsets.size()); }
   double Length() const { return offsets.back() - offsets.front(); }
-  void Check() const;  // one marker, or three with the middle one off-centre
+  [[nodiscard]] std::string Check() const;  // one marker, or three with the middle one off-centre
 };
 
 // Glint's three-marker wand: markers at 0, 0.20 and 0.50 m along the rod (the middle one off-centre so
@@ -90,7 +90,7 @@ struct WandOptions {
   int max_rounds = 4;                   // solves of the whole problem, outliers rejected between
   int num_threads = 2;
 
-  void Check() const;  // throws glint::Error naming the field
+  [[nodiscard]] std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
 
 // One recording of a wand: the blobs of every rig camera per instant.

@@ -5,22 +5,24 @@
 
 #include "calibration/wand_simulation.h"
 #include "core/error.h"
+#include "core/options.h"
 
 namespace glint::calibration {
 
-void WandScenarioOptions::Check() const {
+std::string WandScenarioOptions::Check() const {
   if (one_marker_frames < 0 || three_marker_frames < 1)
-    throw Error("wand scenario: one_marker_frames must be >= 0 and three_marker_frames >= 1");
-  if (wand.size() != 3) throw Error("wand scenario: wand must list three marker offsets");
-  WandSpec{wand}.Check();
-  if (!(noise_px >= 0.0)) throw Error("wand scenario: noise_px must be >= 0");
-  if (!(outlier_rate >= 0.0 && outlier_rate <= 1.0)) throw Error("wand scenario: outlier_rate must be in [0, 1]");
-  if (!(focal_error > -0.5 && focal_error < 0.5)) throw Error("wand scenario: focal_error must be in (-0.5, 0.5)");
-  if (!(principal_point_offset_px >= 0.0)) throw Error("wand scenario: principal_point_offset_px must be >= 0");
+    return std::string("wand scenario: one_marker_frames must be >= 0 and three_marker_frames >= 1");
+  if (wand.size() != 3) return std::string("wand scenario: wand must list three marker offsets");
+  if (std::string problem = WandSpec{wand}.Check(); !problem.empty()) return problem;
+  if (!(noise_px >= 0.0)) return std::string("wand scenario: noise_px must be >= 0");
+  if (!(outlier_rate >= 0.0 && outlier_rate <= 1.0)) return std::string("wand scenario: outlier_rate must be in [0, 1]");
+  if (!(focal_error > -0.5 && focal_error < 0.5)) return std::string("wand scenario: focal_error must be in (-0.5, 0.5)");
+  if (!(principal_point_offset_px >= 0.0)) return std::string("wand scenario: principal_point_offset_px must be >= 0");
+  return {};
 }
 
 WandScenario MakeWandScenario(const WandScenarioOptions& o, const Rig& base) {
-  o.Check();
+  CheckOptions(o);
   WandScenario s;
   s.truth = base;
   std::mt19937 rng(o.seed + 1000u);

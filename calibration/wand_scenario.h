@@ -5,6 +5,7 @@
 // the rig is calibrated from Glint's own initialisation and, on the same observations, by the same
 // refinement started from the true rig; both are compared with each other and with the truth.
 
+#include <string>
 #include <vector>
 
 #include "calibration/rig_comparison.h"
@@ -23,7 +24,7 @@ struct WandScenarioOptions {
   double principal_point_offset_px = 6.0;  // truth: principal points up to this far from the image centre
   unsigned seed = 1;
 
-  void Check() const;  // throws glint::Error naming the field
+  [[nodiscard]] std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
 
 struct WandScenario {

@@ -3,21 +3,23 @@
 #include <random>
 
 #include "core/error.h"
+#include "core/options.h"
 
 namespace glint::calibration {
 
-void WandSimulationOptions::Check() const {
-  if (frames < 0) throw Error("wand simulation: frames must be >= 0");
-  WandSpec{offsets}.Check();
-  if (!(box_min.array() <= box_max.array()).all()) throw Error("wand simulation: box_min must be <= box_max");
-  if (!(noise_px >= 0.0)) throw Error("wand simulation: noise_px must be >= 0");
-  if (!(replace_rate >= 0.0 && replace_rate <= 1.0)) throw Error("wand simulation: replace_rate must be in [0, 1]");
-  if (!(ghost_rate >= 0.0 && ghost_rate <= 1.0)) throw Error("wand simulation: ghost_rate must be in [0, 1]");
-  if (reflection_spots < 1) throw Error("wand simulation: reflection_spots must be >= 1");
+std::string WandSimulationOptions::Check() const {
+  if (frames < 0) return std::string("wand simulation: frames must be >= 0");
+  if (std::string problem = WandSpec{offsets}.Check(); !problem.empty()) return problem;
+  if (!(box_min.array() <= box_max.array()).all()) return std::string("wand simulation: box_min must be <= box_max");
+  if (!(noise_px >= 0.0)) return std::string("wand simulation: noise_px must be >= 0");
+  if (!(replace_rate >= 0.0 && replace_rate <= 1.0)) return std::string("wand simulation: replace_rate must be in [0, 1]");
+  if (!(ghost_rate >= 0.0 && ghost_rate <= 1.0)) return std::string("wand simulation: ghost_rate must be in [0, 1]");
+  if (reflection_spots < 1) return std::string("wand simulation: reflection_spots must be >= 1");
+  return {};
 }
 
 WandSequence SimulateWand(const WandSimulationOptions& o, const Rig& rig, WandTruth* truth) {
-  o.Check();
+  CheckOptions(o);
   std::mt19937 rng(o.seed);
   std::uniform_real_distribution<double> u01(0.0, 1.0);
   std::normal_distribution<double> gauss(0.0, 1.0);

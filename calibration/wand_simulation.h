@@ -5,6 +5,7 @@
 // the calibration tests and by `glint bench calibrate`. Ground truth and noise are separate options;
 // every run is a pure function of its options (seeded).
 
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -28,7 +29,7 @@ struct WandSimulationOptions {
   bool static_reflection = false; // a bright spot in every frame of camera 1 (removed as static)
   unsigned seed = 1;
 
-  void Check() const;  // throws glint::Error naming the field
+  [[nodiscard]] std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
 
 // The wand markers of every frame (WandSpec order), world, metres.

@@ -11,6 +11,7 @@
 #include "capture/synthetic/png_writer.h"
 #include "core/c3d.h"
 #include "core/error.h"
+#include "core/options.h"
 #include "core/recording.h"
 #include "core/trc.h"
 
@@ -97,8 +98,8 @@ RecordingSummary WriteSyntheticRecording(const std::string& folder, const Scene&
                                          const ProgressCallback& progress) {
   const auto start = std::chrono::steady_clock::now();
   sequence.Check(rig.NumCameras());
-  truth.Check();
-  noise.Check();
+  CheckOptions(truth);
+  CheckOptions(noise);
   if (rig.NumCameras() == 0) throw Error("WriteSyntheticRecording: the rig has no cameras");
   const fs::path root(folder);
   std::error_code ec;

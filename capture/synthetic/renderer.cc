@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/options.h"
 
 namespace glint::synthetic {
 namespace {
@@ -53,10 +54,10 @@ inline uint8_t ToPixel(double value) {
   return static_cast<uint8_t>(std::clamp(r, 0.0, 255.0));
 }
 
-[[noreturn]] void Bad(const std::string& where, const std::string& expected, double value) {
+std::string Problem(const std::string& where, const std::string& expected, double value) {
   std::ostringstream os;
   os << where << ": expected " << expected << ", found " << value;
-  throw Error(os.str());
+  return (os.str());
 }
 
 bool SplitNumbers(const std::string& text, std::vector<double>* out) {
@@ -118,18 +119,19 @@ Occluder Occluder::Cylinder(double x, double y, double radius, double z_min, dou
   return o;
 }
 
-void Occluder::Check() const {
+std::string Occluder::Check() const {
   switch (shape) {
     case Shape::kSphere:
     case Shape::kCylinder:
-      if (!(radius > 0)) Bad("Occluder.radius", "a positive radius in metres", radius);
-      if (shape == Shape::kCylinder && !(z_max > z_min)) Bad("Occluder.z_max", "above z_min", z_max);
+      if (!(radius > 0)) return Problem("Occluder.radius", "a positive radius in metres", radius);
+      if (shape == Shape::kCylinder && !(z_max > z_min)) return Problem("Occluder.z_max", "above z_min", z_max);
       break;
     case Shape::kBox:
       for (int a = 0; a < 3; ++a)
-        if (!(box_max[a] > box_min[a])) Bad("Occluder.box_max", "above box_min on every axis", box_max[a]);
+        if (!(box_max[a] > box_min[a])) return Problem("Occluder.box_max", "above box_min on every axis", box_max[a]);
       break;
   }
+  return {};
 }
 
 bool Occluder::Blocks(const Eigen::Vector3d& from, const Eigen::Vector3d& to) const {
@@ -206,7 +208,7 @@ std::optional<Occluder> ParseOccluder(const std::string& text, std::string* erro
     return fail("unknown shape \"" + kind + "\" (expected sphere, box or cylinder)");
   }
   try {
-    o.Check();
+    CheckOptions(o);
   } catch (const Error& e) {
     return fail(e.what());
   }
@@ -216,32 +218,34 @@ std::optional<Occluder> ParseOccluder(const std::string& text, std::string* erro
 // ---------------------------------------------------------------------------------------------------
 // Options
 
-void RenderTruthOptions::Check() const {
-  if (!(marker_diameter > 0 && marker_diameter < 1)) Bad("RenderTruthOptions.marker_diameter", "0 to 1 m", marker_diameter);
-  if (!(lens_blur >= 0.3 && lens_blur < 50)) Bad("RenderTruthOptions.lens_blur", "0.3 to 50 pixels", lens_blur);
-  if (!(marker_peak > 0 && marker_peak < 1e5)) Bad("RenderTruthOptions.marker_peak", "a positive DN value", marker_peak);
-  if (!(reference_depth > 0)) Bad("RenderTruthOptions.reference_depth", "a positive depth in metres", reference_depth);
+std::string RenderTruthOptions::Check() const {
+  if (!(marker_diameter > 0 && marker_diameter < 1)) return Problem("RenderTruthOptions.marker_diameter", "0 to 1 m", marker_diameter);
+  if (!(lens_blur >= 0.3 && lens_blur < 50)) return Problem("RenderTruthOptions.lens_blur", "0.3 to 50 pixels", lens_blur);
+  if (!(marker_peak > 0 && marker_peak < 1e5)) return Problem("RenderTruthOptions.marker_peak", "a positive DN value", marker_peak);
+  if (!(reference_depth > 0)) return Problem("RenderTruthOptions.reference_depth", "a positive depth in metres", reference_depth);
   if (!(falloff_exponent >= 0 && falloff_exponent <= 4))
-    Bad("RenderTruthOptions.falloff_exponent", "0 to 4", falloff_exponent);
-  if (!(background >= 0 && background <= 255)) Bad("RenderTruthOptions.background", "0 to 255 DN", background);
-  if (!(min_depth > 0)) Bad("RenderTruthOptions.min_depth", "a positive depth in metres", min_depth);
+    return Problem("RenderTruthOptions.falloff_exponent", "0 to 4", falloff_exponent);
+  if (!(background >= 0 && background <= 255)) return Problem("RenderTruthOptions.background", "0 to 255 DN", background);
+  if (!(min_depth > 0)) return Problem("RenderTruthOptions.min_depth", "a positive depth in metres", min_depth);
   for (const Reflection& r : reflections) {
-    if (!(r.sigma > 0.2 && r.sigma < 100)) Bad("RenderTruthOptions.reflections[].sigma", "0.2 to 100 pixels", r.sigma);
-    if (!(r.peak > 0)) Bad("RenderTruthOptions.reflections[].peak", "a positive DN value", r.peak);
-    if (!std::isfinite(r.x) || !std::isfinite(r.y)) Bad("RenderTruthOptions.reflections[].x", "finite pixels", r.x);
+    if (!(r.sigma > 0.2 && r.sigma < 100)) return Problem("RenderTruthOptions.reflections[].sigma", "0.2 to 100 pixels", r.sigma);
+    if (!(r.peak > 0)) return Problem("RenderTruthOptions.reflections[].peak", "a positive DN value", r.peak);
+    if (!std::isfinite(r.x) || !std::isfinite(r.y)) return Problem("RenderTruthOptions.reflections[].x", "finite pixels", r.x);
   }
-  for (const Occluder& o : occluders) o.Check();
+  for (const Occluder& o : occluders) if (std::string problem = o.Check(); !problem.empty()) return problem;
   for (const ScriptedOcclusion& s : scripted) {
-    if (s.marker < 0) Bad("RenderTruthOptions.scripted[].marker", "a marker index >= 0", s.marker);
-    if (s.last_frame < s.first_frame) Bad("RenderTruthOptions.scripted[].last_frame", "at least first_frame", s.last_frame);
+    if (s.marker < 0) return Problem("RenderTruthOptions.scripted[].marker", "a marker index >= 0", s.marker);
+    if (s.last_frame < s.first_frame) return Problem("RenderTruthOptions.scripted[].last_frame", "at least first_frame", s.last_frame);
   }
+  return {};
 }
 
-void RenderNoiseOptions::Check() const {
-  if (!(read_noise >= 0 && read_noise <= 100)) Bad("RenderNoiseOptions.read_noise", "0 to 100 DN", read_noise);
+std::string RenderNoiseOptions::Check() const {
+  if (!(read_noise >= 0 && read_noise <= 100)) return Problem("RenderNoiseOptions.read_noise", "0 to 100 DN", read_noise);
   if (!(shot_noise_gain >= 0 && shot_noise_gain <= 100))
-    Bad("RenderNoiseOptions.shot_noise_gain", "0 to 100 DN per electron", shot_noise_gain);
-  if (!(jitter >= 0 && jitter < 1)) Bad("RenderNoiseOptions.jitter", "0 to 1 s", jitter);
+    return Problem("RenderNoiseOptions.shot_noise_gain", "0 to 100 DN per electron", shot_noise_gain);
+  if (!(jitter >= 0 && jitter < 1)) return Problem("RenderNoiseOptions.jitter", "0 to 1 s", jitter);
+  return {};
 }
 
 const char* VisibilityName(Visibility v) {
@@ -261,8 +265,8 @@ const char* VisibilityName(Visibility v) {
 
 FrameRenderer::FrameRenderer(const RenderTruthOptions& truth, const RenderNoiseOptions& noise, const Rig& rig)
     : truth_(truth), noise_(noise), rig_(rig) {
-  truth_.Check();
-  noise_.Check();
+  CheckOptions(truth_);
+  CheckOptions(noise_);
   for (const Reflection& r : truth_.reflections)
     if (r.camera < 0 || r.camera >= rig_.NumCameras())
       throw Error("RenderTruthOptions.reflections[].camera: expected a camera index below " +

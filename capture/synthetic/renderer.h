@@ -51,7 +51,7 @@ struct Occluder {
 
   // True if the segment from `from` to `to` (world, metres) passes through the occluder.
   bool Blocks(const Eigen::Vector3d& from, const Eigen::Vector3d& to) const;
-  void Check() const;  // throws glint::Error for a non-positive size or an empty box
+  [[nodiscard]] std::string Check() const;  // throws glint::Error for a non-positive size or an empty box
 };
 
 // Parses "sphere:X,Y,Z,R", "box:X0,Y0,Z0,X1,Y1,Z1" or "cylinder:X,Y,R,Z0,Z1" (metres). Returns
@@ -93,7 +93,7 @@ struct RenderTruthOptions {
   std::vector<ScriptedOcclusion> scripted;  // scripted per-camera, per-marker hidden intervals
   double min_depth = 0.05;          // m, markers closer to the camera centre than this are invisible
 
-  void Check() const;  // throws glint::Error naming the field
+  [[nodiscard]] std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
 
 // Sensor noise. Every render takes the seed; the same seed gives byte-identical output.
@@ -103,7 +103,7 @@ struct RenderNoiseOptions {
   double jitter = 0.0;           // s, standard deviation of each frame's exposure-instant jitter
   uint64_t seed = 1;             // seeds every random draw (pixel noise, jitter)
 
-  void Check() const;  // throws glint::Error naming the field
+  [[nodiscard]] std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
 
 // Why a marker is or is not seen by a camera in a frame.

@@ -3,32 +3,34 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "core/options.h"
 
 namespace glint::synthetic {
 namespace {
 
-[[noreturn]] void Bad(const std::string& field, const std::string& expected, double value) {
-  throw Error("RingLayoutOptions." + field + ": expected " + expected + ", found " + std::to_string(value));
+std::string Problem(const std::string& field, const std::string& expected, double value) {
+  return ("RingLayoutOptions." + field + ": expected " + expected + ", found " + std::to_string(value));
 }
 
 }  // namespace
 
-void RingLayoutOptions::Check() const {
-  if (num_cameras < 1 || num_cameras > 64) Bad("num_cameras", "1 to 64", num_cameras);
-  if (!(volume_size > 0)) Bad("volume_size", "a positive size in metres", volume_size);
-  if (!(ring_radius > 0)) Bad("ring_radius", "a positive radius in metres", ring_radius);
-  if (!std::isfinite(camera_height)) Bad("camera_height", "a finite height in metres", camera_height);
-  if (!std::isfinite(target_height)) Bad("target_height", "a finite height in metres", target_height);
-  if (!std::isfinite(first_azimuth_deg)) Bad("first_azimuth_deg", "a finite angle", first_azimuth_deg);
-  if (width < 16 || width > 100000) Bad("width", "16 to 100000 pixels", width);
-  if (height < 16 || height > 100000) Bad("height", "16 to 100000 pixels", height);
-  if (!(focal_length > 0)) Bad("focal_length", "a positive focal length in pixels", focal_length);
-  if (!std::isfinite(k1) || std::abs(k1) > 1.0) Bad("k1", "a coefficient in [-1, 1]", k1);
-  if (!std::isfinite(k2) || std::abs(k2) > 1.0) Bad("k2", "a coefficient in [-1, 1]", k2);
+std::string RingLayoutOptions::Check() const {
+  if (num_cameras < 1 || num_cameras > 64) return Problem("num_cameras", "1 to 64", num_cameras);
+  if (!(volume_size > 0)) return Problem("volume_size", "a positive size in metres", volume_size);
+  if (!(ring_radius > 0)) return Problem("ring_radius", "a positive radius in metres", ring_radius);
+  if (!std::isfinite(camera_height)) return Problem("camera_height", "a finite height in metres", camera_height);
+  if (!std::isfinite(target_height)) return Problem("target_height", "a finite height in metres", target_height);
+  if (!std::isfinite(first_azimuth_deg)) return Problem("first_azimuth_deg", "a finite angle", first_azimuth_deg);
+  if (width < 16 || width > 100000) return Problem("width", "16 to 100000 pixels", width);
+  if (height < 16 || height > 100000) return Problem("height", "16 to 100000 pixels", height);
+  if (!(focal_length > 0)) return Problem("focal_length", "a positive focal length in pixels", focal_length);
+  if (!std::isfinite(k1) || std::abs(k1) > 1.0) return Problem("k1", "a coefficient in [-1, 1]", k1);
+  if (!std::isfinite(k2) || std::abs(k2) > 1.0) return Problem("k2", "a coefficient in [-1, 1]", k2);
+  return {};
 }
 
 Rig MakeRingRig(const RingLayoutOptions& options) {
-  options.Check();
+  CheckOptions(options);
   Rig rig;
   const Eigen::Vector3d target(0.0, 0.0, options.target_height);
   for (int i = 0; i < options.num_cameras; ++i) {

@@ -23,7 +23,7 @@ struct RingLayoutOptions {
   double k2 = 0.0;                // second radial distortion coefficient
 
   // Throws glint::Error naming the first field that is out of range and what was expected.
-  void Check() const;
+  [[nodiscard]] std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
 
 // The ring rig. Camera i sits at azimuth first_azimuth_deg + 360 i / N, its optical axis through the

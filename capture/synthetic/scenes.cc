@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "core/error.h"
+#include "core/options.h"
 #include "core/trc.h"
 
 namespace glint::synthetic {
@@ -184,32 +185,34 @@ Scene LFrame(const SceneOptions& o) {
 
 }  // namespace
 
-void SceneOptions::Check() const {
+std::string SceneOptions::Check() const {
   if (!(rate_hz > 0 && rate_hz <= 10000))
-    throw Error("SceneOptions.rate_hz: expected 0 to 10000 frames per second, found " + std::to_string(rate_hz));
+    return std::string("SceneOptions.rate_hz: expected 0 to 10000 frames per second, found " + std::to_string(rate_hz));
   if (!(duration >= 0 && duration <= 3600))
-    throw Error("SceneOptions.duration: expected 0 (the scene's default) to 3600 s, found " + std::to_string(duration));
+    return std::string("SceneOptions.duration: expected 0 (the scene's default) to 3600 s, found " + std::to_string(duration));
   if (!wand_offsets.empty() && (wand_offsets.size() != 3 || wand_offsets[0] != 0.0 ||
                                 !(wand_offsets[1] > 0.0 && wand_offsets[2] > wand_offsets[1])))
-    throw Error("SceneOptions.wand_offsets: expected three ascending offsets from 0 (metres)");
+    return std::string("SceneOptions.wand_offsets: expected three ascending offsets from 0 (metres)");
   if (!lframe_markers.empty() && lframe_markers.size() != 4)
-    throw Error("SceneOptions.lframe_markers: expected the centres of 4 markers, found " +
+    return std::string("SceneOptions.lframe_markers: expected the centres of 4 markers, found " +
                 std::to_string(lframe_markers.size()));
+  return {};
 }
 
-void MotionOptions::Check() const {
+std::string MotionOptions::Check() const {
   if (up_axis != "auto" && up_axis != "x" && up_axis != "y" && up_axis != "z")
-    throw Error("MotionOptions.up_axis: expected auto, x, y or z, found \"" + up_axis + "\"");
-  if (!(start >= 0)) throw Error("MotionOptions.start: expected a time >= 0 s, found " + std::to_string(start));
-  if (!(duration >= 0)) throw Error("MotionOptions.duration: expected a time >= 0 s, found " + std::to_string(duration));
+    return std::string("MotionOptions.up_axis: expected auto, x, y or z, found \"" + up_axis + "\"");
+  if (!(start >= 0)) return std::string("MotionOptions.start: expected a time >= 0 s, found " + std::to_string(start));
+  if (!(duration >= 0)) return std::string("MotionOptions.duration: expected a time >= 0 s, found " + std::to_string(duration));
   if (!(floor_clearance >= 0 && floor_clearance < 1))
-    throw Error("MotionOptions.floor_clearance: expected 0 to 1 m, found " + std::to_string(floor_clearance));
+    return std::string("MotionOptions.floor_clearance: expected 0 to 1 m, found " + std::to_string(floor_clearance));
+  return {};
 }
 
 std::vector<SceneInfo> ListScenes() { return Catalogue(); }
 
 Scene MakeScene(const std::string& name, const SceneOptions& options) {
-  options.Check();
+  CheckOptions(options);
   Scene s;
   if (name == "circle") s = Circle(options);
   else if (name == "groove") s = Groove(options);
@@ -237,7 +240,7 @@ Scene MakeScene(const std::string& name, const SceneOptions& options) {
 }
 
 Scene LoadMotionScene(const std::string& path, const MotionOptions& options) {
-  options.Check();
+  CheckOptions(options);
   const Trajectories in = ReadTrajectories(path);
   if (in.NumMarkers() == 0 || in.NumFrames() == 0) throw Error(path + ": no markers or no frames to render");
   if (!(in.Rate() > 0)) throw Error(path + ": the frame rate is unknown; it is needed to render the motion");

@@ -38,7 +38,7 @@ struct SceneOptions {
   std::vector<double> wand_offsets;             // the 3-marker wand: metres along the rod from marker 0
   std::vector<Eigen::Vector3d> lframe_markers;  // the L-frame's marker centres, world, metres
 
-  void Check() const;  // throws glint::Error naming the field
+  [[nodiscard]] std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
 
 struct SceneInfo {
@@ -69,7 +69,7 @@ struct MotionOptions {
   double duration = 0.0;          // seconds; 0: to the end
   double floor_clearance = 0.007; // m, the lowest marker centre ends up this far above the floor
 
-  void Check() const;  // throws glint::Error naming the field
+  [[nodiscard]] std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
 
 // Reads marker motion from a C3D, TRC or CSV file (ReadTrajectories: metres) and places it in the

@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "core/error.h"
+#include "core/options.h"
 
 namespace glint::synthetic {
 namespace {
@@ -88,8 +89,8 @@ void RenderSequence(const SequenceOptions& options, const RenderTruthOptions& tr
                     const Rig& rig, const Trajectories& trajectories, const FrameSink& sink,
                     const ProgressCallback& progress) {
   options.Check(rig.NumCameras());
-  truth.Check();
-  noise.Check();
+  CheckOptions(truth);
+  CheckOptions(noise);
   if (!(trajectories.Rate() > 0)) throw Error("RenderSequence: the trajectories have no frame rate");
   const int frames = SequenceFrameCount(options, trajectories);
   const int cams = rig.NumCameras();

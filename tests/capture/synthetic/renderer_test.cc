@@ -9,6 +9,7 @@
 
 #include "capture/synthetic/rig_layouts.h"
 #include "core/error.h"
+#include "core/options.h"
 
 namespace glint::synthetic {
 namespace {
@@ -288,16 +289,16 @@ TEST(RenderOptions, CheckNamesTheBadField) {
   RenderTruthOptions truth;
   truth.marker_diameter = -1;
   try {
-    truth.Check();
+    CheckOptions(truth);
     FAIL() << "expected glint::Error";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("marker_diameter"), std::string::npos);
   }
   RenderNoiseOptions noise;
   noise.read_noise = -0.5;
-  EXPECT_THROW(noise.Check(), Error);
-  EXPECT_NO_THROW(RenderTruthOptions().Check());
-  EXPECT_NO_THROW(RenderNoiseOptions().Check());
+  EXPECT_THROW(CheckOptions(noise), Error);
+  EXPECT_NO_THROW(CheckOptions(RenderTruthOptions()));
+  EXPECT_NO_THROW(CheckOptions(RenderNoiseOptions()));
 }
 
 }  // namespace

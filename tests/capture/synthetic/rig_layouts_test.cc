@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include "core/error.h"
+#include "core/options.h"
 
 namespace glint::synthetic {
 namespace {
@@ -84,7 +85,7 @@ TEST(RingLayoutOptions, OptionalDistortionAndChecks) {
   options = RingLayoutOptions();
   options.focal_length = -1;
   try {
-    options.Check();
+    CheckOptions(options);
     FAIL();
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("focal_length"), std::string::npos);
