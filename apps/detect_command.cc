@@ -1,5 +1,6 @@
 // glint detect: bright blobs (marker centroids) in one image or in every frame of a recording folder.
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <future>
@@ -67,18 +68,23 @@ void PrintBlobs(const DetectArgs& a, const BlobList& list) {
 void DetectRecording(const DetectArgs& a) {
   const RecordingIndex index = ReadRecordingIndex(a.input);
   const int cams = static_cast<int>(index.cameras.size());
-  int64_t frames = 0;
+  // The frame indices any camera has, in order: a gap in the numbering is skipped, not walked.
+  std::vector<int64_t> indices;
   for (const auto& c : index.cameras) {
     if (!c.video.empty())
       throw Error(c.video + ": video recordings are not read by glint detect yet; use an image sequence");
-    if (!c.frames.empty()) frames = std::max(frames, c.frames.back() + 1);
+    indices.insert(indices.end(), c.frames.begin(), c.frames.end());
   }
+  std::sort(indices.begin(), indices.end());
+  indices.erase(std::unique(indices.begin(), indices.end()), indices.end());
+  const int64_t frames = static_cast<int64_t>(indices.size());
   DetectionWorkers workers(a.options, cams);
   const std::string out_path = (std::filesystem::path(a.input) / kRecordingBlobsFile).string();
   BlobsCsvWriter writer(out_path);
   std::vector<int64_t> blob_count(cams, 0), frame_count(cams, 0), cap_hits(cams, 0);
   std::vector<size_t> next(cams, 0);  // position in each camera's frame list
-  for (int64_t f = 0; f < frames; ++f) {
+  for (int64_t k = 0; k < frames; ++k) {
+    const int64_t f = indices[static_cast<size_t>(k)];
     // Read every camera's image of this frame in parallel (decoding dominates), then detect.
     std::vector<std::future<GrayImage>> reads(cams);
     std::vector<bool> present(cams, false);
@@ -115,8 +121,8 @@ void DetectRecording(const DetectArgs& a) {
       ++frame_count[c];
       cap_hits[c] += lists[c].cap_hit ? 1 : 0;
     }
-    if (!a.quiet && (f % 50 == 49 || f + 1 == frames))
-      std::fprintf(stderr, "detecting: frame %lld/%lld (%d cameras)\n", static_cast<long long>(f + 1),
+    if (!a.quiet && (k % 50 == 49 || k + 1 == frames))
+      std::fprintf(stderr, "detecting: frame %lld/%lld (%d cameras)\n", static_cast<long long>(k + 1),
                    static_cast<long long>(frames), cams);
   }
   std::printf("%s: blobs of %lld frames x %d cameras written to %s\n", a.input.c_str(), static_cast<long long>(frames),

@@ -155,7 +155,7 @@ void TrajectoryInfo(const InfoArgs& args) {
   j["per_marker"] = per_marker;
 
   if (args.json) {
-    std::cout << j.dump(2) << "\n";
+    std::cout << j.dump(2, ' ', false, json::error_handler_t::replace) << "\n";
     return;
   }
   std::cout << "file:      " << args.path << "\n";
@@ -216,7 +216,7 @@ void RigInfo(const InfoArgs& args) {
   }
   j["cameras"] = cams;
   if (args.json) {
-    std::cout << j.dump(2) << "\n";
+    std::cout << j.dump(2, ' ', false, json::error_handler_t::replace) << "\n";
     return;
   }
   std::cout << "file:      " << args.path << "\nformat:    glint rig\ncameras:   " << rig.NumCameras() << "\n\n";
@@ -276,7 +276,7 @@ void RecordingInfo(const InfoArgs& args) {
   const std::string truth_c3d = (std::filesystem::path(args.path) / kRecordingTruthFolder / "truth.c3d").string();
   if (index.has_truth && std::filesystem::exists(truth_c3d)) j["markers"] = ReadC3d(truth_c3d).NumMarkers();
   if (args.json) {
-    std::cout << j.dump(2) << "\n";
+    std::cout << j.dump(2, ' ', false, json::error_handler_t::replace) << "\n";
     return;
   }
   std::cout << "folder:    " << args.path << "\n"
@@ -286,6 +286,7 @@ void RecordingInfo(const InfoArgs& args) {
             << "frames:    " << max_frames << "\n"
             << "rate:      ";
   if (rate > 0) std::printf("%.6g Hz (median frame interval in timestamps.csv)\n", rate);
+  else if (index.has_timestamps) std::cout << "unknown (timestamps.csv has no two frames of one camera)\n";
   else std::cout << "unknown (no timestamps.csv)\n";
   if (!j["markers"].is_null()) std::cout << "markers:   " << j["markers"].get<int>() << " (truth)\n";
   std::printf("missing:   %.2f %% of camera frames\n\n", 100.0 * j["missing_fraction"].get<double>());

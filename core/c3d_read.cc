@@ -31,6 +31,7 @@ namespace {
 
 using c3d_internal::kBlock;
 using c3d_internal::kKey;
+using c3d_internal::kMaxLabelLength;
 using c3d_internal::LoadF32;
 using c3d_internal::LoadI16;
 using c3d_internal::LoadU16;
@@ -375,6 +376,16 @@ Trajectories C3dDecoder::Decode(C3dInfo* info) {
          "; reading " + std::to_string(fallback));
     frames = fallback;
   }
+  if (frame_bytes == 0) {
+    // No point or analog data in a frame: nothing in the file bounds a parameter's frame count, so
+    // only the header's 16-bit range is believed (TRIAL fields or LONG_FRAMES of 2e9 with 0 points).
+    const int64_t header_frames = hdr_last >= hdr_first ? hdr_last - hdr_first + 1 : 0;
+    if (frames > header_frames) {
+      Warn("no point or analog data per frame; a frame count of " + std::to_string(frames) +
+           " from the parameters is not believed, reading the header's " + std::to_string(header_frames));
+      frames = header_frames;
+    }
+  }
   if (frames > (int64_t{1} << 31) - 1) Fail(8, "frame count " + std::to_string(frames) + " is too large");
 
   // --- Rate and units.
@@ -382,7 +393,8 @@ Trajectories C3dDecoder::Decode(C3dInfo* info) {
   if (std::optional<double> r = Number(Find("POINT", "RATE"))) {
     if (*r > 0.0) rate = *r;
   }
-  if (!(rate > 0.0) || !std::isfinite(rate)) rate = 0.0;
+  if (!(rate > 0.0)) rate = 0.0;
+  io_internal::CheckRate(rate, source_ + ": C3D", "POINT:RATE (or header word 11)");
   std::string units = "mm";
   {
     const std::vector<std::string> u = Strings(Find("POINT", "UNITS"));
@@ -427,7 +439,7 @@ Trajectories C3dDecoder::Decode(C3dInfo* info) {
     kept.push_back(i);
     labels.push_back(l);
   }
-  const int repaired = io_internal::RepairLabels(&labels);
+  const int repaired = io_internal::RepairLabels(&labels, kMaxLabelLength);
   if (repaired && Find("POINT", "LABELS") != nullptr)
     Warn(std::to_string(repaired) + " empty or repeated labels renamed");
 

@@ -91,7 +91,10 @@ void AddStringParams(std::vector<Entry>* entries, int group, const std::string& 
                      const std::vector<std::string>& strings, const std::string& description) {
   size_t width = 1;
   for (const std::string& s : strings) width = std::max(width, s.size());
-  if (width > 255) throw Error("C3D: a label or description is " + std::to_string(width) + " characters; at most 255 fit");
+  for (size_t i = 0; i < strings.size(); ++i)
+    if (strings[i].size() > c3d_internal::kMaxLabelLength)
+      throw Error("C3D: POINT:" + name + " entry " + std::to_string(i + 1) + " (\"" + strings[i].substr(0, 40) +
+                  "...\") is " + std::to_string(strings[i].size()) + " characters; at most 255 fit");
   const size_t per = std::min<size_t>(255, kMaxParamData / width);
   size_t k = 1;
   for (size_t i = 0; i < strings.size() || (i == 0 && k == 1); i += per, ++k) {
@@ -157,12 +160,27 @@ bool Writable(const Sample& s) {
   return s.Valid() && std::isfinite(s.position.x()) && std::isfinite(s.position.y()) && std::isfinite(s.position.z());
 }
 
+// Float C3D holds coordinates up to FLT_MAX mm: beyond that a value would be written as inf.
+void CheckFitsFloat(const Trajectories& t, double max_mm) {
+  constexpr double kMaxMm = 1e38;  // FLT_MAX is 3.4e38; the scale computed from it must fit too
+  if (max_mm <= kMaxMm) return;
+  for (int f = 0; f < t.NumFrames(); ++f)
+    for (int m = 0; m < t.NumMarkers(); ++m) {
+      const Sample& s = t.At(f, m);
+      if (Writable(s) && s.position.cwiseAbs().maxCoeff() * 1000.0 > kMaxMm)
+        throw Error("C3D: marker \"" + t.Label(m) + "\" frame " + std::to_string(f) + ": a coordinate of " +
+                    io_internal::FormatShortest(s.position.cwiseAbs().maxCoeff() * 1000.0) +
+                    " mm does not fit a C3D float (at most 1e38 mm)");
+    }
+}
+
 }  // namespace
 
 std::string SerializeC3d(const Trajectories& t) {
   const int num_markers = t.NumMarkers();
   const int num_frames = t.NumFrames();
   if (num_markers > 32767) throw Error("C3D: " + std::to_string(num_markers) + " markers; at most 32767 fit");
+  io_internal::CheckRate(t.Rate(), "C3D", "the frame rate");
   const float rate = static_cast<float>(t.Rate());
 
   // Scale: 0.1 mm steps for the residual byte unless coordinates exceed what int16 × 0.1 holds.
@@ -172,12 +190,14 @@ std::string SerializeC3d(const Trajectories& t) {
       const Sample& s = t.At(f, m);
       if (Writable(s)) max_mm = std::max(max_mm, s.position.cwiseAbs().maxCoeff() * 1000.0);
     }
+  CheckFitsFloat(t, max_mm);
   const float scale = static_cast<float>(-0.1 * std::max(1.0, std::ceil(max_mm / 3200.0)));
   const double abs_scale = std::fabs(static_cast<double>(scale));
 
   const int first_frame = std::clamp(t.FirstFrame(), 1, 65535);
   const int64_t last_frame64 = static_cast<int64_t>(first_frame) + num_frames - 1;
-  const int last_frame = static_cast<int>(std::min<int64_t>(std::max<int64_t>(last_frame64, first_frame), 65535));
+  // 0 frames: last = first - 1, which every reader takes as an empty trial.
+  const int last_frame = static_cast<int>(std::min<int64_t>(last_frame64, 65535));
 
   // --- Parameters.
   constexpr int kPoint = 1, kAnalog = 2, kTrial = 3, kManufacturer = 4;
@@ -218,7 +238,7 @@ std::string SerializeC3d(const Trajectories& t) {
   entries.push_back(FloatParam(kAnalog, "GEN_SCALE", 1.0f, "General analog scale"));
   entries.push_back(Group(kTrial, "TRIAL", "Trial parameters"));
   {
-    const int64_t end = static_cast<int64_t>(first_frame) + std::max(num_frames, 1) - 1;
+    const int64_t end = static_cast<int64_t>(first_frame) + num_frames - 1;
     Entry s = Int16Param(kTrial, "ACTUAL_START_FIELD", 0, "First frame (low, high word)");
     s.dims = {2};
     s.data = Int16Bytes({first_frame & 0xffff, first_frame >> 16});

@@ -158,7 +158,12 @@ Trajectories ParseCsv(const std::string& text, const std::string& source, TextFi
       out.SetMeasured(static_cast<int>(r), m, Eigen::Vector3d(xyz[0], xyz[1], xyz[2]), -1.0f);
     }
   }
-  if (time_col >= 0) out.SetRate(RateFromTimes(times));
+  if (time_col >= 0) {
+    const double rate = RateFromTimes(times);
+    io_internal::CheckRate(rate, source + ": CSV column " + std::to_string(time_col + 1),
+                           "the spacing of the time column gives a rate of");
+    out.SetRate(rate);
+  }
   std::string units = "m";
   if (numeric) {
     // Headerless files say nothing about units; coordinates beyond 50 m mean millimetres.
@@ -193,6 +198,7 @@ Trajectories ReadCsv(const std::string& path, TextFileInfo* info) {
 Trajectories ReadCsv(const std::string& path) { return ReadCsv(path, nullptr); }
 
 std::string SerializeCsv(const Trajectories& t) {
+  io_internal::CheckRate(t.Rate(), "CSV", "the frame rate");
   std::string s = "frame,time";
   for (const std::string& l : t.Labels()) s += "," + l + "_x," + l + "_y," + l + "_z";
   s += "\n";
@@ -212,7 +218,13 @@ std::string SerializeCsv(const Trajectories& t) {
 }
 
 void WriteCsv(const std::string& path, const Trajectories& trajectories) {
-  io_internal::WriteFileBytes(path, SerializeCsv(trajectories));
+  std::string bytes;
+  try {
+    bytes = SerializeCsv(trajectories);
+  } catch (const Error& e) {
+    throw Error(path + ": " + e.what());
+  }
+  io_internal::WriteFileBytes(path, bytes);
 }
 
 }  // namespace glint

@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/text_input.h"
 
 namespace glint {
 namespace fs = std::filesystem;
@@ -51,6 +52,7 @@ struct CsvReader {
       Fail("empty file; expected the header row");
     }
     line_no = 1;
+    StripUtf8Bom(&line);
     const std::vector<std::string> cols = SplitComma(StripCr(line));
     for (size_t i = 0; i < expected.size(); ++i)
       if (i >= cols.size() || cols[i] != expected[i]) {
@@ -117,6 +119,22 @@ bool IsImageExtension(const std::string& ext) {
 
 bool IsVideoExtension(const std::string& ext) { return ext == ".mkv" || ext == ".avi" || ext == ".mp4"; }
 
+// Throws if the frames of all cameras together leave a gap of more than kMaxFrameGap indices.
+void CheckFrameGaps(const std::map<std::string, RecordingIndex::CameraFiles>& cameras) {
+  std::vector<std::pair<int64_t, const RecordingIndex::CameraFiles*>> all;
+  for (const auto& [name, cam] : cameras)
+    for (int64_t f : cam.frames) all.emplace_back(f, &cam);
+  std::sort(all.begin(), all.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  for (size_t i = 1; i < all.size(); ++i) {
+    const int64_t gap = all[i].first - all[i - 1].first - 1;
+    if (gap <= kMaxFrameGap) continue;
+    const std::string file = all[i].second->name + "/" + FrameImageName(all[i].first, all[i].second->extension);
+    throw Error(file + ": frame " + std::to_string(all[i].first) + " follows frame " + std::to_string(all[i - 1].first) +
+                " with " + std::to_string(gap) + " frames missing in every camera; at most " +
+                std::to_string(kMaxFrameGap) + " may be missing in a row (a stray file?)");
+  }
+}
+
 }  // namespace
 
 std::string FrameImageName(int64_t frame, const std::string& extension) {
@@ -151,7 +169,7 @@ std::vector<FrameTimestamp> ReadTimestampsCsv(const std::string& path) {
     r.camera = f[0];
     if (r.camera.empty()) csv.Fail("column camera: expected a camera name");
     r.frame = csv.Integer(f[1], "frame");
-    if (r.frame < 0) csv.Fail("column frame: expected a frame index >= 0");
+    if (r.frame < 0 || r.frame > kMaxFrameIndex) csv.Fail("column frame: expected a frame index from 0 to 2147483647");
     r.t = csv.Number(f[2], "t", false);
     if (!std::isfinite(r.t)) csv.Fail("column t: expected a finite time in seconds");
     rows.push_back(std::move(r));
@@ -222,11 +240,14 @@ std::vector<BlobRow> ReadBlobsCsv(const std::string& path) {
     r.camera = f[0];
     if (r.camera.empty()) csv.Fail("column camera: expected a camera name");
     r.frame = csv.Integer(f[1], "frame");
+    if (r.frame < 0 || r.frame > kMaxFrameIndex) csv.Fail("column frame: expected a frame index from 0 to 2147483647");
     r.blob.x = csv.Number(f[2], "x", false);
     r.blob.y = csv.Number(f[3], "y", false);
     r.blob.area = csv.Number(f[4], "area", false);
     r.blob.peak = csv.Number(f[5], "peak", false);
-    if (!std::isfinite(r.blob.x) || !std::isfinite(r.blob.y)) csv.Fail("columns x, y: expected finite pixel coordinates");
+    if (!(std::fabs(r.blob.x) <= 1e6 && std::fabs(r.blob.y) <= 1e6))
+      csv.Fail("columns x, y: expected pixel coordinates within +-1e6");
+    if (!std::isfinite(r.blob.area) || !std::isfinite(r.blob.peak)) csv.Fail("columns area, peak: expected finite numbers");
     if (f.size() > 6 && !f[6].empty()) r.blob.roundness = csv.Number(f[6], "roundness", false);
     if (f.size() > 7 && !f[7].empty()) r.blob.flags = static_cast<uint32_t>(csv.Integer(f[7], "flags"));
     rows.push_back(std::move(r));
@@ -269,6 +290,9 @@ RecordingIndex ReadRecordingIndex(const std::string& folder) {
           continue;
         if (cam.extension.empty()) cam.extension = ext;
         if (ext != cam.extension) continue;
+        if (stem.size() > 10 || std::stoll(stem) > kMaxFrameIndex)
+          throw Error(file.path().string() + ": frame index " + stem + " in the file name is beyond " +
+                      std::to_string(kMaxFrameIndex));
         cam.frames.push_back(std::stoll(stem));
       }
       if (cam.frames.empty()) continue;
@@ -283,6 +307,7 @@ RecordingIndex ReadRecordingIndex(const std::string& folder) {
   }
   if (found.empty())
     throw Error(folder + ": no camera folders with numbered images (cam0/000000.png, ...) and no camera videos");
+  CheckFrameGaps(found);
 
   if (index.has_rig) {
     for (const Camera& c : index.rig.cameras) {

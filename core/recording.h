@@ -109,8 +109,15 @@ struct RecordingIndex {
   int FindCamera(const std::string& name) const;  // -1 if absent
 };
 
+// Limits of a recording's frame indices (in image names and CSV files): at most kMaxFrameIndex,
+// and no more than kMaxFrameGap indices missing in every camera between two frames (a stray file
+// such as cam0/100000000.png among frames 0..59 is an error, not 1e8 empty frames).
+inline constexpr int64_t kMaxFrameIndex = 2147483647;
+inline constexpr int64_t kMaxFrameGap = 100000;
+
 // Scans a recording folder. Throws glint::Error if it is not a folder, holds no camera images or
-// videos, or its rig.json or timestamps.csv is malformed.
+// videos, an image's frame index is beyond the limits above, or its rig.json or timestamps.csv is
+// malformed.
 RecordingIndex ReadRecordingIndex(const std::string& folder);
 
 }  // namespace glint

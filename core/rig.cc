@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "core/text_input.h"
 
 namespace glint {
 namespace {
@@ -52,6 +53,11 @@ std::vector<double> GetArray(const json& obj, const char* key, size_t n, const s
   return out;
 }
 
+// Documented maxima of the rig file (README, "The rig file"): beyond them no real camera lies.
+constexpr double kMaxFocalPx = 1e6;
+constexpr double kMaxDistortion = 1e4;
+constexpr double kMaxTranslationM = 1e4;
+
 const std::set<std::string> kKnownCameraKeys = {"name", "width", "height", "fx", "fy", "cx", "cy", "dist", "R", "t"};
 
 }  // namespace
@@ -64,17 +70,21 @@ int Rig::FindCamera(const std::string& name) const {
 
 Rig ParseRig(const std::string& text, const std::string& source) {
   json doc;
+  const std::string body = WithoutUtf8Bom(text);
+  CheckJsonNesting(body, source);
   try {
-    doc = json::parse(text);
+    doc = json::parse(body);
   } catch (const json::parse_error& e) {
     Fail(source, "JSON", std::string("not valid JSON (") + e.what() + ")");
+  } catch (const json::exception& e) {  // e.g. a number beyond double range such as 1e400
+    Fail(source, "JSON", std::string("a value cannot be read (") + std::string(e.what()).substr(0, 120) + ")");
   }
   if (!doc.is_object()) Fail(source, "top level", "expected a JSON object");
   if (!doc.contains("format") || doc["format"] != "glint-rig")
     Fail(source, "format", "expected \"glint-rig\"");
   if (!doc.contains("version") || !doc["version"].is_number_integer())
     Fail(source, "version", "expected the integer 1");
-  if (doc["version"].get<int>() != 1)
+  if (doc["version"] != 1)
     Fail(source, "version", "this Glint reads version 1, the file has version " + doc["version"].dump());
   if (doc.contains("units") && doc["units"] != "m") Fail(source, "units", "expected \"m\", found " + doc["units"].dump());
   if (!doc.contains("cameras") || !doc["cameras"].is_array()) Fail(source, "cameras", "expected an array of cameras");
@@ -96,11 +106,19 @@ Rig ParseRig(const std::string& text, const std::string& source) {
     in.height = GetPositiveInt(c, "height", source, where);
     in.fx = GetNumber(c, "fx", source, where);
     in.fy = GetNumber(c, "fy", source, where);
-    if (in.fx <= 0 || in.fy <= 0) Fail(source, where, "fx and fy must be positive");
+    if (in.fx <= 0 || in.fy <= 0 || in.fx > kMaxFocalPx || in.fy > kMaxFocalPx)
+      Fail(source, where, "fx and fy must be positive and at most 1e6 pixels, found fx " + c["fx"].dump() +
+                              ", fy " + c["fy"].dump());
     in.cx = GetNumber(c, "cx", source, where);
     in.cy = GetNumber(c, "cy", source, where);
+    if (std::fabs(in.cx) > 10.0 * in.width || std::fabs(in.cy) > 10.0 * in.height)
+      Fail(source, where, "the principal point (cx, cy) must lie within 10 image sizes of the image");
     const auto d = GetArray(c, "dist", 5, source, where);
-    for (int k = 0; k < 5; ++k) in.dist[k] = d[k];
+    for (int k = 0; k < 5; ++k) {
+      in.dist[k] = d[k];
+      if (std::fabs(d[k]) > kMaxDistortion)
+        Fail(source, where + ".dist[" + std::to_string(k) + "]", "expected a coefficient within +-1e4");
+    }
     const auto R = GetArray(c, "R", 9, source, where);
     const auto t = GetArray(c, "t", 3, source, where);
     Eigen::Matrix3d Rm;
@@ -109,6 +127,9 @@ Rig ParseRig(const std::string& text, const std::string& source) {
     if (ortho_err > 1e-6 || Rm.determinant() < 0)
       Fail(source, where + ".R", "expected a rotation matrix (orthonormal, det +1); |R R^T - I| = " +
                                       std::to_string(ortho_err));
+    for (int k = 0; k < 3; ++k)
+      if (std::fabs(t[k]) > kMaxTranslationM)
+        Fail(source, where + ".t[" + std::to_string(k) + "]", "expected metres within +-1e4 (10 km)");
     cam.cam_from_world = Pose(Rm, Eigen::Vector3d(t[0], t[1], t[2]));
     for (auto it = c.begin(); it != c.end(); ++it)
       if (!kKnownCameraKeys.count(it.key())) cam.extra[it.key()] = it.value().dump();

@@ -23,6 +23,13 @@ enum class Provenance : uint8_t {
 
 const char* ProvenanceName(Provenance p);
 
+// The frame rates Glint reads and writes (README, "Trajectory files"): 0 for unknown, else within
+// [kMinRateHz, kMaxRateHz]. Beyond them a rate is a fault of the file (a time column would
+// overflow, a filler would size its history from it).
+inline constexpr double kMinRateHz = 1e-3;
+inline constexpr double kMaxRateHz = 1e5;
+inline bool RateInRange(double rate_hz) { return rate_hz == 0.0 || (rate_hz >= kMinRateHz && rate_hz <= kMaxRateHz); }
+
 struct Sample {
   Eigen::Vector3d position = Eigen::Vector3d::Zero();  // metres
   float residual = -1.0f;     // metres; negative where unknown or missing

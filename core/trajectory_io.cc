@@ -1,6 +1,7 @@
 // ReadTrajectories / WriteTrajectories (dispatch on the extension) and the helpers shared by the
 // trajectory file formats.
 
+#include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <cstdlib>
@@ -12,6 +13,7 @@
 #include "core/c3d.h"
 #include "core/error.h"
 #include "core/trajectory_io_internal.h"
+#include "core/trajectories.h"
 #include "core/trc.h"
 
 namespace glint {
@@ -66,8 +68,19 @@ double UnitsPerMetre(const std::string& units) {
   return 0.0;
 }
 
-int RepairLabels(std::vector<std::string>* labels) {
+void CheckRate(double rate_hz, const std::string& source, const std::string& field) {
+  if (RateInRange(rate_hz)) return;
+  throw Error(source + ": " + field + " " + FormatShortest(rate_hz) + " Hz: expected a frame rate between " +
+              FormatShortest(kMinRateHz) + " and " + FormatShortest(kMaxRateHz) + " Hz");
+}
+
+int RepairLabels(std::vector<std::string>* labels, size_t max_length) {
   int changed = 0;
+  for (std::string& label : *labels)
+    if (label.size() > max_length) {
+      label.resize(max_length);
+      ++changed;
+    }
   std::set<std::string> used;
   // Labels that are fine keep their names; only empty and repeated ones are renamed, so first
   // collect the names that stay.
@@ -88,7 +101,9 @@ int RepairLabels(std::vector<std::string>* labels) {
         candidate = std::string(buf) + "_" + std::to_string(k);
     } else {
       for (int k = 2;; ++k) {
-        candidate = label + "_" + std::to_string(k);
+        const std::string suffix = "_" + std::to_string(k);
+        const size_t keep = max_length == std::string::npos ? label.size() : std::min(label.size(), max_length - suffix.size());
+        candidate = label.substr(0, keep) + suffix;
         if (!used.count(candidate) && !original.count(candidate)) break;
       }
     }
@@ -102,7 +117,8 @@ int RepairLabels(std::vector<std::string>* labels) {
 std::vector<std::string> SplitLines(const std::string& text) {
   std::vector<std::string> lines;
   std::string cur;
-  for (size_t i = 0; i < text.size(); ++i) {
+  const size_t bom = text.compare(0, 3, "\xEF\xBB\xBF") == 0 ? 3 : 0;  // a UTF-8 byte-order mark
+  for (size_t i = bom; i < text.size(); ++i) {
     const char c = text[i];
     if (c == '\n' || c == '\r') {
       lines.push_back(cur);

@@ -21,8 +21,11 @@ std::string Lower(std::string s);
 double UnitsPerMetre(const std::string& units);
 
 // Makes every label non-empty ("M012" for the 12th, 1-based) and unique (a repeated label gets
-// "_2", "_3", ...). Returns how many labels were changed.
-int RepairLabels(std::vector<std::string>* labels);
+// "_2", "_3", ...), at most `max_length` bytes long (longer labels are cut so that the suffix fits).
+// Returns how many labels were changed.
+int RepairLabels(std::vector<std::string>* labels, size_t max_length = std::string::npos);
+// Throws glint::Error naming `source` and `field` unless the rate is 0 (unknown) or in range.
+void CheckRate(double rate_hz, const std::string& source, const std::string& field);
 
 // Splits a text file into lines (LF or CRLF; a lone CR also ends a line).
 std::vector<std::string> SplitLines(const std::string& text);

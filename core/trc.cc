@@ -50,6 +50,12 @@ Trajectories ParseTrc(const std::string& text, const std::string& source, TextFi
   const std::vector<std::string> values = Fields(lines[i + 1]);
   if (names.empty() || Lower(names[0]) != "datarate")
     Fail(source, i + 1, "expected the header names row starting with \"DataRate\", found \"" + Trim(lines[i]).substr(0, 40) + "\"");
+  {
+    double first_value;
+    if (values.empty() || !ParseNumber(values[0], &first_value))
+      Fail(source, i + 2, "expected the values row of the header (DataRate, CameraRate, ... as numbers), found \"" +
+                              Trim(lines[i + 1]).substr(0, 40) + "\"");
+  }
   std::map<std::string, std::string> header;
   for (size_t k = 0; k < names.size() && k < values.size(); ++k) header[Lower(names[k])] = values[k];
   const size_t values_line = i + 2;
@@ -59,9 +65,17 @@ Trajectories ParseTrc(const std::string& text, const std::string& source, TextFi
     return it != header.end() && ParseNumber(it->second, v) && std::isfinite(*v);
   };
   double rate = 0.0;
+  const char* rate_field = "DataRate";
   if (!number("datarate", &rate) || rate <= 0.0) {
+    rate_field = "CameraRate";
     if (!number("camerarate", &rate) || rate <= 0.0) rate = 0.0;
   }
+  {
+    const auto given = header.find(rate_field == std::string("DataRate") ? "datarate" : "camerarate");
+    double v;
+    if (given != header.end() && ParseNumber(given->second, &v) && std::isinf(v)) rate = v;  // 1e400: out of range
+  }
+  io_internal::CheckRate(rate, source + ": TRC line " + std::to_string(values_line), rate_field);
   double declared_frames = -1, declared_markers = -1, orig_start = 1;
   if (!number("numframes", &declared_frames) || declared_frames < 0 || declared_frames > 1e9) declared_frames = -1;
   if (!number("nummarkers", &declared_markers) || declared_markers < 0 || declared_markers > 1e6) declared_markers = -1;
@@ -121,12 +135,6 @@ Trajectories ParseTrc(const std::string& text, const std::string& source, TextFi
   } else {
     num_markers = std::max(xyz_markers, static_cast<int>(labels.size()));
   }
-  if (static_cast<int>(labels.size()) != num_markers && !labels.empty())
-    warnings += "line " + std::to_string(labels_line) + " has " + std::to_string(labels.size()) + " labels for " +
-                std::to_string(num_markers) + " markers\n";
-  labels.resize(static_cast<size_t>(num_markers));
-  const int repaired = io_internal::RepairLabels(&labels);
-
   // Data rows.
   struct Row {
     size_t line;
@@ -137,6 +145,25 @@ Trajectories ParseTrc(const std::string& text, const std::string& source, TextFi
     if (Blank(lines[i])) continue;
     rows.push_back({i + 1, Fields(lines[i])});
   }
+  // What the file can hold: a header claiming more markers than any row, label or X1 Y1 Z1 entry
+  // names is not believed (a 241-byte file claiming 10,000 markers).
+  {
+    size_t widest = 0;
+    for (const Row& row : rows) widest = std::max(widest, row.fields.size());
+    const int evidence = std::max({xyz_markers, static_cast<int>(labels.size()),
+                                   static_cast<int>(widest > 2 ? (widest - 2 + 2) / 3 : 0)});
+    if (num_markers > evidence) {
+      warnings += "NumMarkers = " + std::to_string(num_markers) + " but the file names and holds at most " +
+                  std::to_string(evidence) + " markers; reading " + std::to_string(evidence) + "\n";
+      num_markers = evidence;
+    }
+  }
+  if (static_cast<int>(labels.size()) != num_markers && !labels.empty())
+    warnings += "line " + std::to_string(labels_line) + " has " + std::to_string(labels.size()) + " labels for " +
+                std::to_string(num_markers) + " markers\n";
+  labels.resize(static_cast<size_t>(num_markers));
+  const int repaired = io_internal::RepairLabels(&labels);
+
   if (declared_frames >= 0 && static_cast<size_t>(declared_frames) != rows.size())
     warnings += "NumFrames = " + std::to_string(static_cast<int64_t>(declared_frames)) + " but the file has " +
                 std::to_string(rows.size()) + " data rows; reading the rows\n";
@@ -188,6 +215,7 @@ Trajectories ReadTrc(const std::string& path) { return ReadTrc(path, nullptr); }
 
 std::string SerializeTrc(const Trajectories& t, const std::string& file_name) {
   using io_internal::FormatShortest;
+  io_internal::CheckRate(t.Rate(), "TRC", "the frame rate");
   const std::string rate = FormatShortest(t.Rate());
   const std::string frames = std::to_string(t.NumFrames());
   std::string s;
@@ -211,7 +239,12 @@ std::string SerializeTrc(const Trajectories& t, const std::string& file_name) {
         s += "\t\t\t";
         continue;
       }
-      for (int a = 0; a < 3; ++a) s += "\t" + io_internal::FormatScaled(smp.position[a], 1000.0);
+      for (int a = 0; a < 3; ++a) {
+        if (!std::isfinite(smp.position[a] * 1000.0))
+          throw Error("TRC: marker \"" + t.Label(m) + "\" frame " + std::to_string(f) + ": a coordinate of " +
+                      FormatShortest(smp.position[a]) + " m overflows in millimetres");
+        s += "\t" + io_internal::FormatScaled(smp.position[a], 1000.0);
+      }
     }
     s += "\n";
   }
@@ -221,7 +254,13 @@ std::string SerializeTrc(const Trajectories& t, const std::string& file_name) {
 void WriteTrc(const std::string& path, const Trajectories& trajectories) {
   const size_t slash = path.find_last_of('/');
   const std::string name = slash == std::string::npos ? path : path.substr(slash + 1);
-  io_internal::WriteFileBytes(path, SerializeTrc(trajectories, name));
+  std::string bytes;
+  try {
+    bytes = SerializeTrc(trajectories, name);
+  } catch (const Error& e) {
+    throw Error(path + ": " + e.what());
+  }
+  io_internal::WriteFileBytes(path, bytes);
 }
 
 }  // namespace glint

@@ -11,6 +11,7 @@
 
 #include "calibration/align.h"
 #include "core/error.h"
+#include "core/text_input.h"
 
 namespace glint::reconstruct {
 
@@ -56,14 +57,16 @@ RigidBodyDefinition DefineRigidBody(const std::string& name, const std::vector<E
 RigidBodyDefinition ParseRigidBody(const std::string& json_text, const std::string& source) {
   nlohmann::json j;
   try {
-    j = nlohmann::json::parse(json_text);
+    const std::string text = WithoutUtf8Bom(json_text);
+    CheckJsonNesting(text, source);
+    j = nlohmann::json::parse(text);
   } catch (const nlohmann::json::exception& e) {
     throw Error(source + ": not valid JSON: " + e.what());
   }
   if (!j.is_object()) throw Error(source + ": expected a JSON object");
   if (j.value("format", std::string()) != "glint-rigid-body")
     throw Error(source + ": field \"format\" must be \"glint-rigid-body\"");
-  if (!j.contains("version") || !j["version"].is_number_integer() || j["version"].get<int>() != 1)
+  if (!j.contains("version") || !j["version"].is_number_integer() || j["version"] != 1)
     throw Error(source + ": field \"version\" must be 1");
   if (j.contains("units") && j["units"] != "m") throw Error(source + ": field \"units\" must be \"m\"");
   RigidBodyDefinition body;

@@ -13,6 +13,7 @@
 #include "core/error.h"
 #include "tests/test_data.h"
 #include "core/trc.h"
+#include "tests/core/written_back.h"
 
 namespace glint {
 namespace {
@@ -597,6 +598,85 @@ TEST(C3dBadInput, RandomByteCorruptionNeverCrashes) {
       if (trial % 5 == 0) bytes.resize(std::uniform_int_distribution<size_t>(0, bytes.size())(rng));
       ExpectErrorOrSuccess(bytes, "corrupt");
     }
+  }
+}
+
+}  // namespace
+}  // namespace glint
+
+// --- The faults campaign's files (../shared/data/faults/README.md, issue 17).
+
+namespace glint {
+namespace {
+
+using testdata::ExpectWrittenBackOrRefused;
+using testdata::FaultPath;
+
+Trajectories ReadFault(const std::string& name) { return ReadC3d(FaultPath(name)); }
+
+TEST(C3dFaults, ValuesBeyondFloatRangeAreRefusedByTheWriterNotWrittenAsInf) {
+  if (!Exists(FaultPath("README.md"))) GTEST_SKIP() << "no " << FaultPath("");
+  for (const char* name : {"c3d_b0_par_SCALE_1e+38.c3d", "c3d_b1_par_SCALE_3.4e+38.c3d", "c3d_hand_int16_scale_3e38.c3d",
+                           "c3d_b4_data_big_xyz.c3d"}) {
+    const Trajectories t = ReadFault(name);
+    EXPECT_THROW(SerializeC3d(t), Error) << name;
+    ExpectWrittenBackOrRefused(t, name);
+  }
+}
+
+TEST(C3dFaults, DuplicateLongestLabelsStayWithinTheFormat) {
+  if (!Exists(FaultPath("README.md"))) GTEST_SKIP();
+  const Trajectories t = ReadFault("c3d_hand_labels_255x255.c3d");
+  ASSERT_GE(t.NumMarkers(), 2);
+  for (const std::string& l : t.Labels()) EXPECT_LE(l.size(), 255u);
+  EXPECT_NE(t.Label(0), t.Label(1));
+  EXPECT_TRUE(ParseC3d(C3dReadOptions(), SerializeC3d(t), "back.c3d") == t);
+}
+
+TEST(C3dFaults, ZeroPointsWithHugeFrameCountsReadTheHeaderAndWriteBack) {
+  if (!Exists(FaultPath("README.md"))) GTEST_SKIP();
+  for (const char* name : {"c3d_hand_zero_pts_trialfields.c3d", "c3d_hand_zero_pts_longframes_2e9.c3d"}) {
+    const auto start = std::chrono::steady_clock::now();
+    const Trajectories t = ReadFault(name);
+    EXPECT_LE(t.NumFrames(), 65535) << name;
+    EXPECT_EQ(t.NumMarkers(), 0);
+    EXPECT_TRUE(ParseC3d(C3dReadOptions(), SerializeC3d(t), "back.c3d") == t) << name;
+    ExpectWrittenBackOrRefused(t, name);
+    EXPECT_LT(testdata::SecondsSince(start), 2.0) << name;
+  }
+}
+
+TEST(C3dFaults, LabelsThatAreNotUtf8AreRead) {
+  if (!Exists(FaultPath("README.md"))) GTEST_SKIP();
+  const Trajectories t = ReadFault("c3d_b0_par_LABELS_utf8junk.c3d");
+  EXPECT_GT(t.NumMarkers(), 0);
+  ExpectWrittenBackOrRefused(t, "utf8junk");
+}
+
+TEST(C3dWriter, ZeroFramesReadBack) {
+  Trajectories t({"a", "b"}, 0, 100.0);
+  const Trajectories back = ParseC3d(C3dReadOptions(), SerializeC3d(t), "empty.c3d");
+  EXPECT_TRUE(back == t);
+}
+
+TEST(C3dWriter, RatesOutsideTheDocumentedRangeAreErrors) {
+  for (double rate : {1e308, 1e-308, 5e-324, -1.0, std::nan(""), 1e6}) {
+    Trajectories t({"a"}, 1, rate);
+    t.SetMeasured(0, 0, Eigen::Vector3d(1, 2, 3));
+    EXPECT_THROW(SerializeC3d(t), Error) << rate;
+    EXPECT_THROW(SerializeTrc(t), Error) << rate;
+    EXPECT_THROW(SerializeCsv(t), Error) << rate;
+  }
+}
+
+TEST(C3dWriter, CoordinatesBeyondFloatAreErrorsNamingTheMarker) {
+  Trajectories t({"knee"}, 2, 100.0);
+  t.SetMeasured(1, 0, Eigen::Vector3d(1e36, 0, 0));
+  try {
+    SerializeC3d(t);
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("knee"), std::string::npos) << e.what();
   }
 }
 

@@ -140,3 +140,21 @@ TEST(CsvFormats, ConvertBetweenFormats) {
 
 }  // namespace
 }  // namespace glint
+
+namespace glint {
+namespace {
+
+TEST(CsvFaults, ByteOrderMarkIsSkipped) {
+  const std::string text = "frame,time,a_x,a_y,a_z\n1,0,1,2,3\n2,0.01,1,2,3\n";
+  const Trajectories with = ParseCsv("\xEF\xBB\xBF" + text, "bom.csv");
+  EXPECT_TRUE(with == ParseCsv(text, "plain.csv"));
+  EXPECT_EQ(with.Label(0), "a");
+}
+
+TEST(CsvFaults, AbsurdRateFromTheTimeColumnIsAnError) {
+  EXPECT_THROW(ParseCsv("frame,time,a_x,a_y,a_z\n1,0,1,2,3\n2,1e-300,1,2,3\n", "fast.csv"), Error);
+  EXPECT_THROW(ParseCsv("frame,time,a_x,a_y,a_z\n1,0,1,2,3\n2,1e300,1,2,3\n", "slow.csv"), Error);
+}
+
+}  // namespace
+}  // namespace glint

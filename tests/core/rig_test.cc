@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "core/error.h"
+#include "tests/core/written_back.h"
 
 namespace glint {
 namespace {
@@ -131,6 +132,52 @@ TEST(Rig, DuplicateCameraNamesAreRejected) {
   const size_t end = two.find("}", start) + 1;
   two.insert(end, ", " + two.substr(start, end - start));
   EXPECT_NE(ErrorOf(two).find("duplicate"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace glint
+
+// --- The faults campaign's rig files (../shared/data/faults/README.md, issue 17).
+
+namespace glint {
+namespace {
+
+std::string RigErrorOf(const std::string& path) {
+  try {
+    ReadRig(path);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(RigFaults, EachIsAnErrorNamingTheFileAndField) {
+  if (!testdata::Exists(testdata::FaultPath("README.md"))) GTEST_SKIP();
+  const std::pair<const char*, const char*> cases[] = {{"rig_deep_extra_70000.json", "nest"},
+                                                       {"rig_deep_extra_100000.json", "nest"},
+                                                       {"rig_fx_1e400_literal.json", "JSON"},
+                                                       {"rig_fx_1e308_all.json", "fx"},
+                                                       {"rig_version_4294967297.json", "version"}};
+  for (const auto& [name, field] : cases) {
+    const std::string e = RigErrorOf(testdata::FaultPath(name));
+    EXPECT_NE(e.find(name), std::string::npos) << name << ": " << e;
+    EXPECT_NE(e.find(field), std::string::npos) << name << ": " << e;
+  }
+}
+
+TEST(RigFaults, ByteOrderMarkIsSkipped) {
+  const Rig rig = ParseRig(std::string("\xEF\xBB\xBF") + kDesignExample, "bom.json");
+  EXPECT_EQ(rig.NumCameras(), 1);
+}
+
+TEST(RigFaults, NestingIsBoundedButBracketsInStringsDoNotCount) {
+  std::string deep = kDesignExample;
+  deep.insert(deep.find("\"name\""), "\"extra\": " + std::string(100, '[') + std::string(100, ']') + ", ");
+  EXPECT_THROW(ParseRig(deep, "deep.json"), Error);
+  std::string in_string = kDesignExample;
+  in_string.insert(in_string.find("\"name\""), "\"note\": \"" + std::string(100, '[') + "\\\"\", ");
+  const Rig rig = ParseRig(in_string, "string.json");
+  EXPECT_EQ(rig.cameras[0].extra.count("note"), 1u);
 }
 
 }  // namespace

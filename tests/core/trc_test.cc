@@ -10,6 +10,7 @@
 
 #include "core/error.h"
 #include "tests/test_data.h"
+#include "tests/core/written_back.h"
 
 namespace glint {
 namespace {
@@ -191,6 +192,110 @@ TEST(TrcBadInput, TruncationAndCorruptionNeverCrash) {
     } catch (const std::exception& e) {
       ADD_FAILURE() << len << ": " << e.what();
     }
+  }
+}
+
+}  // namespace
+}  // namespace glint
+
+// --- The faults campaign's files (../shared/data/faults/README.md, issue 17).
+
+namespace glint {
+namespace {
+
+using testdata::ExpectWrittenBackOrRefused;
+using testdata::FaultPath;
+
+bool HaveFaults() { return Exists(FaultPath("README.md")); }
+
+std::string ErrorOf(const std::string& path) {
+  try {
+    ReadTrc(path);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(TrcFaults, ByteOrderMarkIsSkipped) {
+  if (!HaveFaults()) GTEST_SKIP();
+  const std::string bytes = testdata::ReadBytes(FaultPath("trc_t0_bom.trc"));
+  ASSERT_EQ(bytes.compare(0, 3, "\xEF\xBB\xBF"), 0);
+  const Trajectories with = ReadTrc(FaultPath("trc_t0_bom.trc"));
+  const Trajectories without = ParseTrc(bytes.substr(3), "no-bom.trc");
+  EXPECT_GT(with.NumMarkers(), 0);
+  EXPECT_TRUE(with == without);
+}
+
+TEST(TrcFaults, MissingValuesRowIsAnErrorNamingIt) {
+  if (!HaveFaults()) GTEST_SKIP();
+  const std::string e = ErrorOf(FaultPath("trc_t0_no_values_row.trc"));
+  EXPECT_NE(e.find("values row"), std::string::npos) << e;
+  EXPECT_NE(e.find("trc_t0_no_values_row.trc"), std::string::npos) << e;
+}
+
+TEST(TrcFaults, AbsurdRatesAreErrorsNamingTheField) {
+  if (!HaveFaults()) GTEST_SKIP();
+  for (const char* name : {"trc_t0_hdr_DataRate_1e308.trc", "trc_t0_hdr_DataRate_1e-308.trc", "trc_g_tiny_rate_5e-324.trc",
+                           "trc_rate_1e6.trc", "trc_rate_1e9.trc"}) {
+    const std::string e = ErrorOf(FaultPath(name));
+    EXPECT_NE(e.find("Rate"), std::string::npos) << name << ": " << e;
+    EXPECT_NE(e.find(name), std::string::npos) << e;
+  }
+}
+
+TEST(TrcFaults, MarkerCountIsBoundedByWhatTheFileHolds) {
+  if (!HaveFaults()) GTEST_SKIP();
+  for (const char* name : {"trc_tiny_nm_10000.trc", "trc_g_tiny_nm_999999.trc"}) {
+    const auto start = std::chrono::steady_clock::now();
+    TextFileInfo info;
+    Trajectories t;
+    try {
+      t = ReadTrc(FaultPath(name), &info);
+    } catch (const Error&) {
+      continue;  // a clear error is fine too
+    }
+    EXPECT_LT(t.NumMarkers(), 100) << name;
+    ExpectWrittenBackOrRefused(t, name);
+    EXPECT_LT(testdata::SecondsSince(start), 2.0) << name;
+  }
+}
+
+TEST(TrcFaults, ZeroRowsWriteAC3dThatReadsBack) {
+  if (!HaveFaults()) GTEST_SKIP();
+  const Trajectories t = ReadTrc(FaultPath("trc_t0_zero_rows.trc"));
+  EXPECT_EQ(t.NumFrames(), 0);
+  EXPECT_GT(t.NumMarkers(), 0);
+  EXPECT_TRUE(ParseC3d(C3dReadOptions(), SerializeC3d(t), "back.c3d") == t);
+  ExpectWrittenBackOrRefused(t, "zero rows");
+}
+
+TEST(TrcFaults, ValuesBeyondFloatRangeAreRefusedByTheC3dWriter) {
+  if (!HaveFaults()) GTEST_SKIP();
+  const Trajectories t = ReadTrc(FaultPath("trc_t0_allval_3.5e38.trc"));
+  EXPECT_THROW(SerializeC3d(t), Error);
+  ExpectWrittenBackOrRefused(t, "3.5e38");
+}
+
+TEST(TrcFaults, LabelsThatAreNotUtf8AreRead) {
+  if (!HaveFaults()) GTEST_SKIP();
+  const Trajectories t = ReadTrc(FaultPath("trc_t2_labels_badutf8.trc"));
+  EXPECT_GT(t.NumMarkers(), 0);
+}
+
+TEST(TrcFaults, EveryFaultFileGivesAResultOrAnErrorQuickly) {
+  if (!HaveFaults()) GTEST_SKIP();
+  for (const char* name : {"trc_g_tiny_nm_999999.trc", "trc_g_tiny_rate_5e-324.trc", "trc_rate_1e6.trc", "trc_rate_1e9.trc",
+                           "trc_t0_allval_3.5e38.trc", "trc_t0_bom.trc", "trc_t0_hdr_DataRate_1e-308.trc",
+                           "trc_t0_hdr_DataRate_1e308.trc", "trc_t0_no_values_row.trc", "trc_t0_zero_rows.trc",
+                           "trc_t2_labels_badutf8.trc", "trc_tiny_nm_10000.trc"}) {
+    const auto start = std::chrono::steady_clock::now();
+    try {
+      ExpectWrittenBackOrRefused(ReadTrc(FaultPath(name)), name);
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(name), std::string::npos) << e.what();
+    }
+    EXPECT_LT(testdata::SecondsSince(start), 2.0) << name;
   }
 }
 
