@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "apps/commands.h"
+#include "apps/flag_checks.h"
 #include "capture/camera_source.h"
 #include "core/error.h"
 #include "live/latency_histogram.h"
@@ -323,7 +324,7 @@ void AddListenCommand(CLI::App& app) {
       ->required();
   cmd->add_flag("--json", args->json, "one JSON object per frame with every marker and body; the summary last");
   cmd->add_option("--frames", args->frames, "stop after N frames (0: no limit)")->check(CLI::NonNegativeNumber);
-  cmd->add_option("--duration", args->duration, "stop after S seconds (0: no limit)")->check(CLI::NonNegativeNumber);
+  cmd->add_option("--duration", args->duration, "stop after S seconds (0: no limit)")->check(FiniteRange(0, 1e7));
   cmd->add_flag("--quiet", args->quiet, "no line per frame: the summary only");
   cmd->callback([args] { RunListen(*args); });
 }

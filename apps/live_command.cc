@@ -14,6 +14,7 @@
 #include <CLI/CLI.hpp>
 
 #include "apps/commands.h"
+#include "apps/flag_checks.h"
 #include "capture/camera_config.h"
 #include "core/error.h"
 #include "core/rig.h"
@@ -88,6 +89,7 @@ void RunLive(const LiveArgs& a) {
     const std::string ext = std::filesystem::path(a.out).extension().string();
     if (ext != ".c3d" && ext != ".trc" && ext != ".csv")
       throw Error("--out " + a.out + ": the extension must be .c3d, .trc or .csv");
+    CheckOutputFile("--out", a.out);  // before the take, not after it
   }
   if (a.sync != "auto" && a.sync != "frame-id" && a.sync != "timestamp")
     throw Error("--sync \"" + a.sync + "\": expected auto, frame-id or timestamp");
@@ -108,6 +110,7 @@ void RunLive(const LiveArgs& a) {
   double rate = a.rate;
   bool all_playback = false, all_paced = false, all_triggered = false;
   auto sources = OpenSources(rig, a.rig, &rate, &all_playback, &all_paced, &all_triggered);
+  if (!RateInRange(rate)) throw Error(a.rig + ": a camera's source frame_rate " + std::to_string(rate) + " Hz is out of range");
   o.frame_rate = rate > 0.0 ? rate : 120.0;
   const bool frame_ids = a.sync == "frame-id" || (a.sync == "auto" && (all_playback || all_triggered));
   o.grouping = frame_ids ? FrameGrouperOptions::Mode::kFrameId : FrameGrouperOptions::Mode::kTimestamp;
@@ -170,8 +173,8 @@ void AddLiveCommand(CLI::App& app) {
   cmd->add_option("--record", args->record, "Record every frame (PGM) and its blobs into this new folder");
   cmd->add_option("--stream", args->streams, "Live output: udp://HOST:PORT or osc://HOST:PORT (repeatable)");
   cmd->add_option("-o,--out", args->out, "Trajectories written at the end (.c3d, .trc or .csv)");
-  cmd->add_option("--duration", args->duration, "Stop after this many seconds");
-  cmd->add_option("--frames", args->frames, "Stop after this many output frames");
+  cmd->add_option("--duration", args->duration, "Stop after this many seconds")->check(FiniteRange(0, 1e7));
+  cmd->add_option("--frames", args->frames, "Stop after this many output frames")->check(CLI::NonNegativeNumber);
   cmd->add_option("--fill", args->fill, "Causal gap-filling method (glint fill --list), or 'causal' for the best")
       ->capture_default_str();
   cmd->add_flag("--no-fill", args->no_fill, "Output the measured markers only");
@@ -179,12 +182,16 @@ void AddLiveCommand(CLI::App& app) {
   cmd->add_option("--sync", args->sync,
                   "Frame grouping: frame-id (hardware-triggered cameras, recorded footage), timestamp, or auto")
       ->capture_default_str();
-  cmd->add_option("--rate", args->rate, "Frame rate in Hz (default: the sources' frame_rate, else 120)");
-  cmd->add_option("--threshold", args->threshold, "Blob detection threshold (pixel value)")->capture_default_str();
+  cmd->add_option("--rate", args->rate, "Frame rate in Hz (default: the sources' frame_rate, else 120)")
+      ->check(FiniteRange(0.001, kMaxRateHz));
+  cmd->add_option("--threshold", args->threshold, "Blob detection threshold (pixel value)")
+      ->capture_default_str()
+      ->check(FiniteRange(0, 65535));
   cmd->add_option("--priority", args->priority,
                   "SCHED_FIFO priority of the pipeline's threads (1..99, needs the privilege; refused: normal "
                   "scheduling, said in one line); 0: normal scheduling. Default " +
-                      std::to_string(live::kDefaultRealtimePriority) + ", 0 for a lossless replay");
+                      std::to_string(live::kDefaultRealtimePriority) + ", 0 for a lossless replay")
+      ->check(CLI::Range(0, 99));
   cmd->add_flag("-q,--quiet", args->quiet, "No status line on stderr");
   cmd->footer(
       "Once a second stderr shows per camera fps, drops and blobs per frame, the markers, and the end-to-end\n"

@@ -25,7 +25,7 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    return app.exit(e) == 0 ? 0 : 1;  // --help is 0; every bad flag or value is a usage error: 1
   } catch (const glint::Error& e) {
     std::fprintf(stderr, "glint: error: %s\n", e.what());
     return 1;

@@ -12,6 +12,7 @@
 #include <CLI/CLI.hpp>
 
 #include "apps/commands.h"
+#include "apps/flag_checks.h"
 #include "core/error.h"
 #include "core/recording.h"
 #include "core/rig.h"
@@ -179,7 +180,8 @@ void AddReconstructCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_flag("--no-fill", args->no_fill, "Leave the gaps");
   cmd->add_flag("--detect", args->detect, "Detect blobs in the images even where RECORDING/blobs.csv exists");
-  cmd->add_option("--rate", args->rate, "Frame rate in Hz (default: from timestamps.csv, else 120)");
+  cmd->add_option("--rate", args->rate, "Frame rate in Hz (default: from timestamps.csv, else 120)")
+      ->check(FiniteRange(0.001, kMaxRateHz));
   cmd->add_option("--threshold", args->threshold, "Blob detection threshold (pixel value)")->capture_default_str();
   cmd->add_option("--min-views", args->min_views, "Cameras a marker needs (>= 2)")->capture_default_str();
   cmd->add_option("--min-track-frames", args->min_track_frames, "Shorter tracks are dropped")->capture_default_str();

@@ -48,6 +48,7 @@ void CameraWorker::WatchState() {
     counters_.state = st;
     counters_.source_dropped = source_->Stats().dropped;
   }
+  CountSourceRejects();
   if (st == reported_) return;
   const std::string who = "camera " + name_ + " (" + source_->Describe() + ")";
   if (st == SourceState::kDisconnected || st == SourceState::kFailed) {
@@ -88,6 +89,22 @@ void CameraWorker::WarmUp() {
 }
 
 void CameraWorker::Loop() {
+  // Nothing a camera does may take the process down: an exception that escapes the source or the
+  // detector (an OpenCV error on a corrupt image, bad_alloc on an absurd header) ends this camera
+  // with one line, and the pipeline goes on with the others.
+  try {
+    Run();
+  } catch (const std::exception& e) {
+    context_.message("camera " + name_ + ": failed: " + e.what() + "; going on with the other cameras");
+    try {
+      source_->Stop();
+    } catch (const std::exception&) {
+    }
+    finished_ = true;
+  }
+}
+
+void CameraWorker::Run() {
   if (context_.on_thread_start) context_.on_thread_start();
   const bool started = source_->Start();
   WatchState();
@@ -113,8 +130,22 @@ void CameraWorker::Loop() {
   finished_ = true;
 }
 
+// Frames the source itself rejected (a recorded image of another size, an incomplete buffer) are
+// counted with the worker's own wrong-size frames and reported once, naming the file or frame.
+void CameraWorker::CountSourceRejects() {
+  const int64_t rejected = source_->Stats().incomplete;
+  if (rejected == source_rejected_) return;
+  if (source_rejected_ == 0)
+    context_.message("camera " + name_ + ": frame rejected by the source: " + source_->last_error() +
+                     " (counted as wrong size)");
+  std::lock_guard<std::mutex> lock(mutex_);
+  counters_.wrong_size += rejected - source_rejected_;
+  source_rejected_ = rejected;
+}
+
 void CameraWorker::Handle(Frame& frame) {
   frame.camera = camera_;
+  CountSourceRejects();
   const double grabbed = MonotonicNow();
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -142,7 +173,7 @@ void CameraWorker::Handle(Frame& frame) {
   out.host_timestamp = frame.host_timestamp;
   try {
     out.blobs = frame.Is16Bit() ? detector_.Detect(frame.image16().View()) : detector_.Detect(frame.image8().View());
-  } catch (const Error& e) {
+  } catch (const std::exception& e) {
     context_.message("camera " + name_ + ": frame " + std::to_string(frame.frame_id) + " skipped: " + e.what());
     return;
   }

@@ -105,7 +105,9 @@ class CameraWorker {
   std::string Describe() const { return source_->Describe(); }
 
  private:
-  void Loop();
+  void Loop();  // Run, with every exception caught and reported
+  void Run();
+  void CountSourceRejects();
   void WarmUp();  // before the start gate: first-touch costs of detection (camera_worker.cc)
   void Handle(Frame& frame);
   void WatchState();
@@ -123,6 +125,7 @@ class CameraWorker {
   double last_frame_time_ = 0.0;   // under mutex_: CLOCK_MONOTONIC of the last frame grabbed (0: none)
   SourceState reported_ = SourceState::kStopped;  // worker thread only
   bool reported_wrong_size_ = false;              // worker thread only
+  int64_t source_rejected_ = 0;                   // the source's Stats().incomplete counted so far (worker thread)
 };
 
 }  // namespace glint::live

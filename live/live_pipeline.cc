@@ -100,6 +100,7 @@ struct LivePipeline::Impl {
   std::atomic<bool> stop_workers{false};
   std::atomic<bool> recording{false};
   std::atomic<bool> output_full{false};  // max_frames reached
+  std::atomic<bool> stage_failed{false};  // grouping or reconstruction threw (reported)
   std::vector<char> stalled;             // per camera, as last reported (Run's thread)
 
   // Under stats_mutex.
@@ -358,8 +359,19 @@ LiveStats LivePipeline::Run(const std::atomic<bool>* stop) {
 
   StartGate gate(static_cast<int>(m.workers.size()));
   ctx.gate = &gate;
-  std::thread reconstruct_thread([&m] { m.ReconstructLoop(); });
-  std::thread group_thread([&m] { m.GroupLoop(); });
+  // A stage that throws ends the take (what was collected is kept) with one line, never the process.
+  auto guarded = [&m](const char* stage, void (Impl::*loop)()) {
+    try {
+      (m.*loop)();
+    } catch (const std::exception& e) {
+      m.Message(std::string(stage) + " failed: " + e.what() + "; the take ends here");
+      m.stage_failed = true;
+      m.frame_queue.Close();
+      m.set_queue.Close();
+    }
+  };
+  std::thread reconstruct_thread([&] { guarded("reconstruction", &Impl::ReconstructLoop); });
+  std::thread group_thread([&] { guarded("frame grouping", &Impl::GroupLoop); });
   for (auto& w : m.workers) w->Start(ctx);
   // The run (duration, stall detection, status) begins once every source has started.
   while (!gate.open() && !(stop && stop->load())) std::this_thread::sleep_for(std::chrono::milliseconds(5));
@@ -383,7 +395,8 @@ LiveStats LivePipeline::Run(const std::atomic<bool>* stop) {
       any_finished = any_finished || w->finished();
     }
     all_done = all_done && any_finished;
-    if (all_done || (stop && stop->load()) || m.output_full.load() || (o.duration > 0.0 && now - start >= o.duration))
+    if (all_done || (stop && stop->load()) || m.output_full.load() || m.stage_failed.load() ||
+        (o.duration > 0.0 && now - start >= o.duration))
       break;
     // Stalled cameras: streaming, silent for stall_timeout (the grouper goes on without them).
     for (size_t c = 0; c < nc; ++c) {

@@ -34,6 +34,12 @@ constexpr int32_t kRestartWindow = 64;
 constexpr size_t kReceiveBytes = 65536;      // larger than any UDP payload
 constexpr int kReceiveBufferBytes = 4 << 20;  // SO_RCVBUF asked for (the kernel caps it at rmem_max)
 constexpr size_t kReserveItems = 1024;        // OSC: markers or bodies reserved ahead of their arrival
+// Sequence steps beyond this are not counted as lost frames but as a restart (resynchronised on).
+constexpr int64_t kMaxCountedGap = 1024;
+// OSC frames: no real scene has more; a frame announcing more is rejected, and the natnet dialect
+// (which announces nothing) stops taking items beyond them.
+constexpr size_t kMaxOscMarkers = 65536;
+constexpr size_t kMaxOscBodies = 1024;
 
 std::string Endpoint(const StreamReceiverOptions& o) {
   const bool v6 = o.host.find(':') != std::string::npos;
@@ -143,11 +149,11 @@ struct StreamReceiver::Impl {
     r.same_host_clock = send_host_time > 0.0 && transit >= 0.0 && transit <= options.same_host_window_s;
     std::lock_guard<std::mutex> lock(mutex);
     ++stats.frames;
-    if (any_frame && delta > 1) {
+    if (any_frame && delta > 1 && delta <= kMaxCountedGap) {
       ++stats.gaps;
       stats.frames_missing += static_cast<uint64_t>(delta - 1);
-    } else if (any_frame && delta <= 0) {
-      ++stats.restarts;
+    } else if (any_frame && (delta <= 0 || delta > kMaxCountedGap)) {
+      ++stats.restarts;  // backwards, or a jump no loss explains (a restarted sender, a forged number)
     }
     any_frame = true;
     return r;
@@ -432,6 +438,8 @@ class OscReceiver : public StreamReceiver::Impl {
       if (types != "hdddiii") return "expected types hdddiii";
       if (!Finite({a[1]->d, a[2]->d, a[3]->d})) return "a time is not finite";
       if (a[4]->i < 0 || a[5]->i < 0 || a[6]->i < 0) return "a count is negative";
+      if (static_cast<size_t>(a[5]->i) > kMaxOscMarkers || static_cast<size_t>(a[6]->i) > kMaxOscBodies)
+        return "announces more than 65536 markers or 1024 bodies";
       LiveFrame f;
       f.frame_index = a[0]->h;
       f.timestamp = a[1]->d;
@@ -508,13 +516,16 @@ class OscReceiver : public StreamReceiver::Impl {
     }
     if (path == "/marker") {
       if (what != "position" || types != "isfff") return "expected isfff with \"position\"";
+      if (pending_.markers.size() >= kMaxOscMarkers) return "more than 65536 markers in one frame";
       LiveMarker m;
       m.id = a[0]->i;
       m.position = Eigen::Vector3d(v[0], v[1], v[2]);
       pending_.markers.push_back(m);
       return "";
     }
-    LiveRigidBody& b = Body(a[0]->i);
+    LiveRigidBody* body = Body(a[0]->i);
+    if (!body) return "more than 1024 rigid bodies in one frame";
+    LiveRigidBody& b = *body;
     if (what == "tracked" && types == "isi") {
       b.tracked = a[2]->i != 0;
     } else if (what == "position" && types == "isfff") {
@@ -529,14 +540,16 @@ class OscReceiver : public StreamReceiver::Impl {
     return "";
   }
 
-  // The pending frame's body with this id, added on first mention.
-  LiveRigidBody& Body(int id) {
+  // The pending frame's body with this id, added on first mention; null beyond kMaxOscBodies (so the
+  // search stays bounded).
+  LiveRigidBody* Body(int id) {
     for (LiveRigidBody& b : pending_.bodies) {
-      if (b.id == id) return b;
+      if (b.id == id) return &b;
     }
+    if (pending_.bodies.size() >= kMaxOscBodies) return nullptr;
     pending_.bodies.emplace_back();
     pending_.bodies.back().id = id;
-    return pending_.bodies.back();
+    return &pending_.bodies.back();
   }
 
   lo_server server_ = nullptr;

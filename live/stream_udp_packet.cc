@@ -222,6 +222,10 @@ UdpDatagramHeader ParseUdpDatagramHeader(const uint8_t* data, size_t size) {
     Reject("frame size " + std::to_string(h.frame_bytes) + " bytes, expected " + std::to_string(kUdpFrameHeaderBytes) +
            ".." + std::to_string(kUdpMaxFrameBytes));
   }
+  if (h.frame_bytes > size_t{h.fragment_count} * (kUdpMaxDatagramBytes - kUdpDatagramHeaderBytes)) {
+    Reject("frame size " + std::to_string(h.frame_bytes) + " bytes cannot be carried by " +
+           std::to_string(h.fragment_count) + " fragments");
+  }
   const size_t n = size - kUdpDatagramHeaderBytes;
   const bool last = h.fragment_index + 1 == h.fragment_count;
   if (size_t{h.fragment_offset} + n > h.frame_bytes || (last && h.fragment_offset + n != h.frame_bytes) ||
@@ -307,7 +311,9 @@ void UdpFrameAssembler::Start(const UdpDatagramHeader& header) {
   any_frame_ = true;
   current_ = header;
   last_sequence_ = header.sequence;
-  payload_.resize(header.frame_bytes);
+  // The buffer only grows (to kUdpMaxFrameBytes at most): frames of alternating sizes cost no
+  // allocation or clearing each.
+  if (payload_.size() < header.frame_bytes) payload_.resize(header.frame_bytes);
   received_.assign(header.fragment_count, false);
   fragments_received_ = 0;
   bytes_received_ = 0;
@@ -316,7 +322,10 @@ void UdpFrameAssembler::Start(const UdpDatagramHeader& header) {
 std::optional<UdpFrame> UdpFrameAssembler::Add(const uint8_t* data, size_t size) {
   const UdpDatagramHeader h = ParseUdpDatagramHeader(data, size);
   const int32_t age = static_cast<int32_t>(h.sequence - last_sequence_);  // modulo 2^32
-  if (!any_frame_ || age > 0) {
+  if (!any_frame_ || age > 0 || age < -kUdpResyncWindow) {
+    // Newer, or so much older that the sequence was forged or the sender restarted: resynchronise on
+    // it rather than ignore every genuine frame until the numbers catch up.
+    if (any_frame_ && age < -kUdpResyncWindow) ++resyncs_;
     Start(h);
   } else if (age < 0 || !active_) {
     ++fragments_ignored_;  // an older frame, or a repeat of one already delivered
@@ -340,7 +349,7 @@ std::optional<UdpFrame> UdpFrameAssembler::Add(const uint8_t* data, size_t size)
     Reject("the fragments of frame sequence " + std::to_string(h.sequence) + " hold " +
            std::to_string(bytes_received_) + " bytes, the frame has " + std::to_string(current_.frame_bytes));
   }
-  UdpFrame frame = DecodeUdpFramePayload(payload_.data(), payload_.size(), current_.sequence);
+  UdpFrame frame = DecodeUdpFramePayload(payload_.data(), current_.frame_bytes, current_.sequence);
   ++frames_completed_;
   return frame;
 }

@@ -32,6 +32,9 @@ inline constexpr size_t kUdpMaxNameBytes = 255;      // longer body names are cu
 inline constexpr size_t kUdpMinDatagramBytes = 512;  // so that 65535 fragments hold the largest frame
 inline constexpr size_t kUdpMaxDatagramBytes = kMaxDatagramBytes;
 inline constexpr size_t kUdpMaxFrameBytes = size_t{16} << 20;  // a receiver never allocates more per frame
+// A sequence number this far behind the frame being assembled is not a late fragment but a restart of
+// the sender (or a forged number ahead): the receiver resynchronises on it.
+inline constexpr int32_t kUdpResyncWindow = 1024;
 
 inline constexpr uint8_t kUdpMarkerPredicted = 1;  // marker flags
 inline constexpr uint8_t kUdpBodyTracked = 1;      // body flags
@@ -96,6 +99,7 @@ class UdpFrameAssembler {
   uint64_t frames_completed() const { return frames_completed_; }
   uint64_t frames_abandoned() const { return frames_abandoned_; }  // a fragment never came
   uint64_t fragments_ignored() const { return fragments_ignored_; }
+  uint64_t resyncs() const { return resyncs_; }  // sequence jumps back beyond kUdpResyncWindow
 
  private:
   void Start(const UdpDatagramHeader& header);
@@ -111,6 +115,7 @@ class UdpFrameAssembler {
   uint64_t frames_completed_ = 0;
   uint64_t frames_abandoned_ = 0;
   uint64_t fragments_ignored_ = 0;
+  uint64_t resyncs_ = 0;
 };
 
 }  // namespace glint::live

@@ -268,8 +268,27 @@ TEST(StreamReceiver, OscCountsFromTheNetworkAreNotBelievedAhead) {
   const std::vector<ReceivedFrame> got = listener.WaitFor(1);
   ASSERT_EQ(got.size(), 1u);
   ExpectIdentical(frame, got[0].frame);
-  EXPECT_EQ(listener.receiver().Stats().abandoned, 1u);
-  EXPECT_EQ(listener.receiver().Stats().rejected, 0u);
+  // More markers than any scene has (at most 65536) is rejected at once, not waited for.
+  EXPECT_EQ(listener.receiver().Stats().abandoned, 0u);
+  EXPECT_EQ(listener.receiver().Stats().rejected, 1u);
+}
+
+TEST(StreamReceiver, AForgedFrameFarAheadIsARestartNotABillionLostFrames) {
+  Listener listener(StreamProtocol::kUdp);
+  const int port = listener.receiver().port();
+  const std::vector<LiveFrame> frames = MakeFrames(4, 10, 1);
+  const uint32_t sequences[] = {0, 1u << 30, 1, 2};  // a forged complete frame between genuine ones
+  for (size_t i = 0; i < frames.size(); ++i) {
+    DatagramBatch batch;
+    EncodeUdpFrame(frames[i], sequences[i], 1.0, 1400, &batch);
+    SendBatch(port, batch);
+  }
+  const std::vector<ReceivedFrame> got = listener.WaitFor(4);
+  ASSERT_EQ(got.size(), 4u);
+  EXPECT_EQ(got[3].sequence, 2);
+  const StreamReceiverStats s = listener.receiver().Stats();
+  EXPECT_EQ(s.frames_missing, 0u);
+  EXPECT_EQ(s.restarts, 2u);  // the jump ahead and the jump back
 }
 
 TEST(StreamReceiver, CountsGapsAbandonedFramesAndRestarts) {

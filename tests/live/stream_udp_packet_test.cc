@@ -1,5 +1,6 @@
 #include "live/stream_udp_packet.h"
 
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -331,6 +332,90 @@ TEST(UdpPacket, DecodeFrameNeedsEveryFragment) {
     std::memcpy(missing.Append(batch.size(i)), batch.data(i), batch.size(i));
   }
   EXPECT_THROW(DecodeUdpFrame(missing), Error);
+}
+
+}  // namespace
+}  // namespace glint::live
+
+// --- Forged datagrams (../shared/data/faults/README.md, issue 17): valid CRCs, hostile numbers.
+
+namespace glint::live {
+namespace {
+
+std::vector<DatagramBatch> Encoded(int count, uint32_t first_sequence, int markers, size_t max_datagram) {
+  std::vector<DatagramBatch> out(static_cast<size_t>(count));
+  for (int i = 0; i < count; ++i)
+    EncodeUdpFrame(MakeFrame(markers, 0, static_cast<uint64_t>(i)), first_sequence + static_cast<uint32_t>(i), 0.0,
+                   max_datagram, &out[static_cast<size_t>(i)]);
+  return out;
+}
+
+int AddAll(UdpFrameAssembler* assembler, const DatagramBatch& batch) {
+  int completed = 0;
+  for (size_t i = 0; i < batch.count(); ++i) completed += assembler->Add(batch.data(i), batch.size(i)) ? 1 : 0;
+  return completed;
+}
+
+TEST(UdpAssemblerForged, AFragmentFarAheadDoesNotSilenceTheGenuineFrames) {
+  const std::vector<DatagramBatch> genuine = Encoded(60, 0, 5, 1400);
+  const std::vector<DatagramBatch> forged = Encoded(1, 10u + (1u << 30), 200, 512);
+  ASSERT_GT(forged[0].count(), 1u);
+  UdpFrameAssembler assembler;
+  int completed = 0;
+  for (int i = 0; i < 10; ++i) completed += AddAll(&assembler, genuine[i]);
+  EXPECT_FALSE(assembler.Add(forged[0].data(0), forged[0].size(0)));  // one fragment of a forged frame
+  for (int i = 10; i < 60; ++i) completed += AddAll(&assembler, genuine[i]);
+  EXPECT_EQ(completed, 60);
+  EXPECT_EQ(assembler.resyncs(), 1u);
+  EXPECT_EQ(assembler.frames_abandoned(), 1u);  // the forged one
+}
+
+TEST(UdpAssemblerForged, AForgedCompleteFrameAheadIsFollowedByTheGenuineOnes) {
+  const std::vector<DatagramBatch> genuine = Encoded(20, 0, 5, 1400);
+  const std::vector<DatagramBatch> forged = Encoded(1, 1u << 30, 5, 1400);
+  UdpFrameAssembler assembler;
+  int completed = 0;
+  for (int i = 0; i < 10; ++i) completed += AddAll(&assembler, genuine[i]);
+  EXPECT_EQ(AddAll(&assembler, forged[0]), 1);
+  for (int i = 10; i < 20; ++i) completed += AddAll(&assembler, genuine[i]);
+  EXPECT_EQ(completed, 20);
+}
+
+TEST(UdpAssemblerForged, AlternatingHugeAndTinyFramesCostNoReallocation) {
+  // A 14 MB frame's first fragment, then a one-datagram frame, over and over: the buffer keeps its
+  // size, so each costs a header check and a copy, not a 14 MB clear (147 us each before).
+  const std::vector<DatagramBatch> huge = Encoded(1, 0, 600000, kUdpMaxDatagramBytes);
+  ASSERT_GT(huge[0].count(), 1u);
+  const std::vector<DatagramBatch> tiny = Encoded(1, 0, 1, 1400);
+  std::vector<uint8_t> big(huge[0].data(0), huge[0].data(0) + huge[0].size(0));
+  std::vector<uint8_t> small(tiny[0].data(0), tiny[0].data(0) + tiny[0].size(0));
+  constexpr int kRounds = 300;
+  std::vector<std::vector<uint8_t>> datagrams;
+  for (int k = 0; k < kRounds; ++k) {
+    // New sequence numbers (little-endian u32 at byte 16) and CRCs (bytes 4..7, over bytes 8..).
+    for (const std::vector<uint8_t>* d : {&big, &small}) {
+      std::vector<uint8_t> copy = *d;
+      const uint32_t sequence = static_cast<uint32_t>(2 * k + (d == &small ? 1 : 0));
+      for (int b = 0; b < 4; ++b) copy[16 + b] = static_cast<uint8_t>(sequence >> (8 * b));
+      const uint32_t crc = Crc32(copy.data() + 8, copy.size() - 8);
+      for (int b = 0; b < 4; ++b) copy[4 + b] = static_cast<uint8_t>(crc >> (8 * b));
+      datagrams.push_back(std::move(copy));
+    }
+  }
+  // The same work without the assembler's buffer: checking the two datagrams (their CRCs dominate).
+  auto start = std::chrono::steady_clock::now();
+  for (const std::vector<uint8_t>& d : datagrams) ParseUdpDatagramHeader(d.data(), d.size());
+  const double check = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  UdpFrameAssembler assembler;
+  start = std::chrono::steady_clock::now();
+  for (int k = 0; k < kRounds; ++k) {
+    assembler.Add(datagrams[2 * k].data(), datagrams[2 * k].size());
+    ASSERT_TRUE(assembler.Add(datagrams[2 * k + 1].data(), datagrams[2 * k + 1].size())) << k;
+  }
+  const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  // Measured against the datagram checks in the same run: a 14 MB clear per round would be tens of
+  // times their cost; copying the 64 kB fragment is about one CRC.
+  EXPECT_LT(total, 4.0 * check + 0.01) << "checks " << check << " s, assembling " << total << " s";
 }
 
 }  // namespace

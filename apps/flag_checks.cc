@@ -1,0 +1,35 @@
+#include "apps/flag_checks.h"
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <unistd.h>
+
+#include "core/error.h"
+
+namespace glint::apps {
+
+CLI::Validator FiniteRange(double lo, double hi) {
+  const std::string range = "[" + CLI::detail::to_string(lo) + ", " + CLI::detail::to_string(hi) + "]";
+  return CLI::Validator(
+      [lo, hi, range](std::string& text) -> std::string {
+        char* end = nullptr;
+        const double v = std::strtod(text.c_str(), &end);
+        if (text.empty() || *end != '\0' || !std::isfinite(v) || v < lo || v > hi)
+          return "expected a finite number in " + range + ", found \"" + text + "\"";
+        return "";
+      },
+      "NUMBER in " + range);
+}
+
+void CheckOutputFile(const std::string& flag, const std::string& path) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (fs::is_directory(path, ec)) throw Error(flag + " " + path + ": is a folder; expected a file name");
+  const fs::path parent = fs::path(path).has_parent_path() ? fs::path(path).parent_path() : fs::path(".");
+  if (!fs::is_directory(parent, ec)) throw Error(flag + " " + path + ": the folder " + parent.string() + " does not exist");
+  if (::access(parent.c_str(), W_OK) != 0) throw Error(flag + " " + path + ": the folder " + parent.string() + " is not writable");
+}
+
+}  // namespace glint::apps
