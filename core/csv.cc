@@ -173,7 +173,7 @@ Trajectories ParseCsv(const std::string& text, const std::string& source, TextFi
         if (out.Valid(f, m)) max_abs = std::max(max_abs, out.At(f, m).position.cwiseAbs().maxCoeff());
     if (max_abs > 50.0) {
       units = "mm";
-      warnings += "no header: coordinates up to " + std::to_string(static_cast<int64_t>(max_abs)) +
+      warnings += "no header: coordinates up to " + io_internal::FormatShortest(std::round(max_abs)) +
                   " taken as millimetres\n";
       for (int f = 0; f < out.NumFrames(); ++f)
         for (int m = 0; m < num_markers; ++m)

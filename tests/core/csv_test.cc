@@ -158,3 +158,15 @@ TEST(CsvFaults, AbsurdRateFromTheTimeColumnIsAnError) {
 
 }  // namespace
 }  // namespace glint
+
+namespace glint {
+namespace {
+
+// Found by fuzz_csv: a coordinate beyond int64 in the "taken as millimetres" warning.
+TEST(CsvFaults, HugeHeaderlessCoordinatesAreReadWithoutOverflow) {
+  const Trajectories t = ParseCsv("55 5 5\n99999999999999999999 5 5\n", "huge.csv");
+  EXPECT_EQ(t.NumFrames(), 2);
+}
+
+}  // namespace
+}  // namespace glint

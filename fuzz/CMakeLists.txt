@@ -1,0 +1,18 @@
+# fuzz/: libFuzzer harnesses, one per decoder (built only with -DGLINT_FUZZ=ON and clang; see
+# scripts/fuzz). Each links only what its decoder needs: glint_core, and for the UDP packets the
+# one live/ source that decodes them.
+function(add_glint_fuzzer name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_compile_options(${name} PRIVATE ${GLINT_WARNINGS})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS})
+  target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+endfunction()
+
+add_glint_fuzzer(fuzz_c3d SOURCES fuzz_c3d.cc DEPS glint_core)
+add_glint_fuzzer(fuzz_trc SOURCES fuzz_trc.cc DEPS glint_core)
+add_glint_fuzzer(fuzz_csv SOURCES fuzz_csv.cc DEPS glint_core)
+add_glint_fuzzer(fuzz_rig SOURCES fuzz_rig.cc DEPS glint_core)
+add_glint_fuzzer(fuzz_blobs_csv SOURCES fuzz_blobs_csv.cc DEPS glint_core)
+add_glint_fuzzer(fuzz_recording_index SOURCES fuzz_recording_index.cc DEPS glint_core)
+add_glint_fuzzer(fuzz_udp_packet SOURCES fuzz_udp_packet.cc ${PROJECT_SOURCE_DIR}/live/stream_udp_packet.cc DEPS glint_core)
