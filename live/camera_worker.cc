@@ -100,6 +100,16 @@ void CameraWorker::Loop() {
       source_->Stop();
     } catch (const std::exception&) {
     }
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      counters_.state = SourceState::kFailed;
+    }
+    reported_ = SourceState::kFailed;
+    // As for a camera that failed: the grouper stops waiting for it after what it queued.
+    DetectedFrame gone;
+    gone.camera = camera_;
+    gone.set_active = false;
+    context_.queue->Push(std::move(gone));
     finished_ = true;
   }
 }

@@ -4,6 +4,7 @@
 // disconnection, a stall (streaming but silent), frames of the wrong size.
 
 #include <chrono>
+#include <stdexcept>
 #include <thread>
 
 #include "capture/camera_source.h"
@@ -20,6 +21,7 @@ struct FakeCameraScript {
   double stall_for = 0.0;      // s: > 0: the stall ends after this long (paced frames then catch up)
   int wrong_size_from = -1;    // frames [from, to) are delivered at half the size
   int wrong_size_to = -1;
+  int throw_at = -1;           // >= 0: Grab throws std::runtime_error at this frame (as OpenCV may)
 };
 
 class FakeCamera : public CameraSource {
@@ -44,6 +46,7 @@ class FakeCamera : public CameraSource {
       state_ = SourceState::kDisconnected;
       return std::nullopt;
     }
+    if (next_ == script_.throw_at) throw std::runtime_error("scripted exception from the source");
     if (next_ >= script_.frames) {
       state_ = SourceState::kEnded;
       return std::nullopt;

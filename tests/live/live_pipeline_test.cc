@@ -272,6 +272,30 @@ TEST(LivePipeline, ACameraThatDisconnectsIsReportedAndTheOthersGoOn) {
   for (int n : cameras_after) EXPECT_EQ(n, 2);
 }
 
+// Issue 17: an exception escaping a camera's source (an OpenCV error on an image whose header declares
+// 100000x100000) took the whole process down; now that camera fails in one line and the rest go on.
+TEST(LivePipeline, ACameraWhoseSourceThrowsFailsInOneLineAndTheOthersGoOn) {
+  FakeCameraScript s;
+  s.frames = 80;
+  FakeCameraScript throws = s;
+  throws.throw_at = 20;
+  LivePipeline pipeline(FakeOptions(), SmallRig(3), Fakes({s, throws, s}));
+  Messages messages;
+  messages.Attach(pipeline);
+  int frames_after = 0;
+  pipeline.AddSink([&](const LiveFrame& f) {
+    if (f.frame_index >= 30) {
+      ++frames_after;
+      EXPECT_EQ(f.cameras, 2);
+    }
+  });
+  const LiveStats stats = pipeline.Run();
+  EXPECT_EQ(messages.Count("camera cam1: failed: scripted exception from the source"), 1);
+  EXPECT_EQ(stats.cameras[1].state, SourceState::kFailed);
+  EXPECT_EQ(stats.cameras[1].frames, 20);
+  EXPECT_EQ(frames_after, 50);
+}
+
 TEST(LivePipeline, FramesOfTheWrongSizeAreRejectedAndCountedInOneLine) {
   FakeCameraScript s;
   s.frames = 50;
