@@ -106,6 +106,8 @@ struct StreamReceiver::Impl {
   }
   // Receives until stopping; calls Deliver for every complete frame.
   virtual void Receive(const FrameCallback& on_frame) = 0;
+  // Decodes one datagram as if it had just arrived (StreamReceiver::Decode).
+  virtual void Decode(const uint8_t* data, size_t size, const FrameCallback& on_frame) = 0;
 
   std::string Where() const {
     return std::string(options.protocol == StreamProtocol::kUdp ? "udp://" : "osc://") + Endpoint(options);
@@ -182,6 +184,10 @@ class UdpReceiver : public StreamReceiver::Impl {
   explicit UdpReceiver(const StreamReceiverOptions& o) : Impl(o) { Open(); }
   ~UdpReceiver() override {
     if (fd_ >= 0) close(fd_);
+  }
+
+  void Decode(const uint8_t* data, size_t size, const StreamReceiver::FrameCallback& on_frame) override {
+    Handle(data, size, on_frame);
   }
 
   void Receive(const StreamReceiver::FrameCallback& on_frame) override {
@@ -355,6 +361,18 @@ class OscReceiver : public StreamReceiver::Impl {
   }
   ~OscReceiver() override {
     if (server_ != nullptr) lo_server_free(server_);
+  }
+
+  void Decode(const uint8_t* data, size_t size, const StreamReceiver::FrameCallback& on_frame) override {
+    CountDatagram(size);
+    {
+      const ScopedReceiver scope(this);
+      std::vector<uint8_t> copy(data, data + size);  // liblo may rewrite the buffer it parses
+      if (lo_server_dispatch_data(server_, copy.data(), copy.size()) < 0) Reject("invalid OSC datagram");
+    }
+    std::vector<ReceivedFrame> ready = std::move(ready_);
+    ready_.clear();
+    for (const ReceivedFrame& r : ready) on_frame(r);
   }
 
   void Receive(const StreamReceiver::FrameCallback& on_frame) override {
@@ -580,6 +598,10 @@ StreamReceiver::StreamReceiver(const StreamReceiverOptions& options) {
 StreamReceiver::StreamReceiver(const std::string& url) : StreamReceiver(ParseStreamReceiverUrl(url)) {}
 
 StreamReceiver::~StreamReceiver() = default;
+
+void StreamReceiver::Decode(const uint8_t* data, size_t size, const FrameCallback& on_frame) {
+  impl_->Decode(data, size, on_frame);
+}
 
 void StreamReceiver::Run(const FrameCallback& on_frame) {
   impl_->Receive(on_frame);

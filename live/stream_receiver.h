@@ -90,6 +90,9 @@ class StreamReceiver {
   // An exception from `on_frame` leaves Run. Throws glint::Error if the socket fails.
   void Run(const FrameCallback& on_frame);
 
+  // Decodes one datagram as if it had just arrived on the socket, calling `on_frame` for a frame it
+  // completes: for fuzzing and for tests of forged traffic. Not while Run runs (same state).
+  void Decode(const uint8_t* data, size_t size, const FrameCallback& on_frame);
   // Makes the running Run return (after the callback it may be in), or the next one if none runs.
   // Safe from any thread, from `on_frame`, and from a signal handler (an atomic store and a write to
   // an eventfd).
