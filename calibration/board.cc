@@ -179,7 +179,12 @@ BoardViews DetectBoardInImages(const BoardDetectionOptions& options, const Board
   if (board.type == BoardSpec::Type::kCharuco) charuco = MakeCharuco(board);
   BoardViews out;
   for (size_t i = 0; i < paths.size(); ++i) {
-    const cv::Mat image = cv::imread(paths[i], cv::IMREAD_GRAYSCALE);
+    cv::Mat image;
+    try {
+      image = cv::imread(paths[i], cv::IMREAD_GRAYSCALE);
+    } catch (const cv::Exception& e) {  // a header declaring more pixels than OpenCV's limit
+      throw Error(paths[i] + ": cannot decode the image (" + e.err + ")");
+    }
     if (image.empty()) throw Error(paths[i] + ": cannot read the image (missing file or unknown format)");
     if (out.frames_read == 0) {
       out.width = image.cols;

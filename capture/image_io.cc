@@ -10,7 +10,12 @@
 namespace glint {
 
 GrayImage ReadGrayImage(const std::string& path) {
-  cv::Mat m = cv::imread(path, cv::IMREAD_ANYDEPTH | cv::IMREAD_GRAYSCALE);
+  cv::Mat m;
+  try {
+    m = cv::imread(path, cv::IMREAD_ANYDEPTH | cv::IMREAD_GRAYSCALE);
+  } catch (const cv::Exception& e) {  // e.g. a header declaring more pixels than OpenCV's limit
+    throw Error(path + ": cannot decode the image (" + e.err + ")");
+  }
   if (m.empty()) throw Error(path + ": cannot read as an image (missing, unreadable or not an image format)");
   GrayImage out;
   if (m.depth() == CV_8U) {

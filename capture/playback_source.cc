@@ -102,7 +102,12 @@ struct PlaybackSource::Impl {
     if (!files.video.empty()) {
       if (!video.read(m)) return false;
     } else {
-      m = cv::imread(what, cv::IMREAD_UNCHANGED);
+      try {
+        m = cv::imread(what, cv::IMREAD_UNCHANGED);
+      } catch (const cv::Exception& e) {  // e.g. a header declaring 100000x100000 pixels
+        error = what + ": cannot decode (" + e.err + ")";
+        return false;
+      }
     }
     if (!MatToFrame(m, frame)) {
       error = what + ": cannot decode (expected an 8- or 16-bit grayscale image)";
