@@ -13,6 +13,7 @@
 #include <CLI/CLI.hpp>
 
 #include "apps/commands.h"
+#include "apps/flag_checks.h"
 #include "capture/synthetic/recording_writer.h"
 #include "capture/synthetic/renderer.h"
 #include "capture/synthetic/rig_layouts.h"
@@ -223,15 +224,21 @@ void AddSynthCommand(CLI::App& app) {
   auto* motion = cmd->add_option("--motion", args->motion, "Marker motion file (.c3d, .trc, .csv) to render instead");
   scene->excludes(motion);
   cmd->add_option("--up", args->up, "Up axis of the motion file: auto, x, y or z")->capture_default_str();
-  cmd->add_option("--start", args->start, "Seconds into the motion file to start at")->capture_default_str();
-  cmd->add_option("--duration", args->duration, "Seconds of scene or motion to render (0: the whole)")->capture_default_str();
+  cmd->add_option("--start", args->start, "Seconds into the motion file to start at")
+      ->capture_default_str()
+      ->check(FiniteRange(0, 1e7));
+  cmd->add_option("--duration", args->duration, "Seconds of scene or motion to render (0: the whole)")
+      ->capture_default_str()
+      ->check(FiniteRange(0, 1e7));
   auto* cams = cmd->add_option("--cameras", args->cameras, "Ring of N cameras around a 4 m x 4 m volume (4, 6, 8, ...)")
                    ->capture_default_str();
   auto* rig = cmd->add_option("--rig", args->rig, "Rig file to use instead of a ring")->check(CLI::ExistingFile);
   cams->excludes(rig);
   cmd->add_option("--k1", args->k1, "Radial distortion k1 of the ring cameras (e.g. -0.05)")->capture_default_str();
-  cmd->add_option("--frames", args->frames, "Frames per camera (0: the scene's length)")->capture_default_str();
-  cmd->add_option("--rate", args->rate, "Camera frame rate, Hz")->capture_default_str();
+  cmd->add_option("--frames", args->frames, "Frames per camera (0: the scene's length)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 100000000));
+  cmd->add_option("--rate", args->rate, "Camera frame rate, Hz")->capture_default_str()->check(FiniteRange(0.001, kMaxRateHz));
   cmd->add_option("--noise", args->noise, "Read noise sigma, DN (8-bit)")->capture_default_str();
   cmd->add_option("--shot-noise", args->shot_noise, "Shot-noise gain, DN per electron (0: off)")->capture_default_str();
   cmd->add_option("--seed", args->seed, "Random seed: same seed, same bytes")->capture_default_str();
