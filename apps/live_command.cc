@@ -143,8 +143,13 @@ void RunLive(const LiveArgs& a) {
   std::printf("%s", live::FormatRunSummary(stats).c_str());
   for (const auto& s : streams) {
     const live::LiveStreamStats ss = s->Stats();
-    std::printf("  stream %s: %llu frames sent, %llu send errors\n", s->Url().c_str(),
+    std::printf("  stream %s: %llu frames sent, %llu send errors", s->Url().c_str(),
                 static_cast<unsigned long long>(ss.frames_sent), static_cast<unsigned long long>(ss.send_errors));
+    if (ss.frames_dropped + ss.bad_input > 0) {
+      std::printf(", %llu frames not delivered to a client, %llu bad inputs from clients dropped",
+                  static_cast<unsigned long long>(ss.frames_dropped), static_cast<unsigned long long>(ss.bad_input));
+    }
+    std::printf("\n");
   }
   if (!a.record.empty()) {
     int64_t recorded = 0;
@@ -168,7 +173,7 @@ void AddLiveCommand(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand("live", "Run the rig live: cameras to tracked, gap-filled 3D markers in real time");
   cmd->add_option("--rig", args->rig, "Rig file whose cameras have a \"source\" object")->required();
   cmd->add_option("--record", args->record, "Record every frame (PGM) and its blobs into this new folder");
-  cmd->add_option("--stream", args->streams, "Live output: udp://HOST:PORT or osc://HOST:PORT (repeatable)");
+  cmd->add_option("--stream", args->streams, "Live output (repeatable): udp://HOST:PORT, osc://HOST:PORT, or a server: vrpn://[ADDR][:PORT][?markers=1&frame=yup]");
   cmd->add_option("-o,--out", args->out, "Trajectories written at the end (.c3d, .trc or .csv)");
   cmd->add_option("--duration", args->duration, "Stop after this many seconds");
   cmd->add_option("--frames", args->frames, "Stop after this many output frames");

@@ -10,6 +10,7 @@
 #include "live/stream_osc.h"
 #include "live/stream_socket.h"
 #include "live/stream_udp_packet.h"
+#include "live/stream_vrpn.h"
 
 namespace glint::live {
 
@@ -240,6 +241,9 @@ std::unique_ptr<LiveStream> OpenLiveStream(const LiveStreamOptions& options) {
   return std::make_unique<DatagramStream>(options);
 }
 
-std::unique_ptr<LiveStream> OpenLiveStream(const std::string& url) { return OpenLiveStream(ParseLiveStreamUrl(url)); }
+std::unique_ptr<LiveStream> OpenLiveStream(const std::string& url) {
+  if (url.rfind("vrpn://", 0) == 0) return OpenVrpnServer(ParseVrpnUrl(url));
+  return OpenLiveStream(ParseLiveStreamUrl(url));
+}
 
 }  // namespace glint::live

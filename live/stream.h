@@ -68,6 +68,10 @@ struct LiveStreamStats {
   uint64_t send_errors = 0;      // datagrams not sent: send buffer full (would block) or a network error
   uint64_t markers_omitted = 0;  // markers left out because their position was not finite
   int last_error = 0;            // errno of the latest failed send, 0 if none
+  // Server streams (vrpn://, natnet://; live/stream_vrpn.h, live/stream_natnet.h):
+  uint64_t clients = 0;          // clients connected now
+  uint64_t frames_dropped = 0;   // frames a client did not get (server behind, or the client's backlog full)
+  uint64_t bad_input = 0;        // malformed or unwanted input from clients, counted and dropped
 };
 
 // What the pipeline calls: one Send per frame, from one thread.
@@ -88,6 +92,7 @@ class LiveStream {
 // glint::Error for options that fail Check(), a host that does not resolve or a socket that cannot be
 // set up. (A broadcast destination without `broadcast` opens, and every send fails with EACCES.)
 std::unique_ptr<LiveStream> OpenLiveStream(const LiveStreamOptions& options);
+// The URL form also opens the servers: vrpn://... (live/stream_vrpn.h) and natnet://... (live/stream_natnet.h).
 std::unique_ptr<LiveStream> OpenLiveStream(const std::string& url);
 
 }  // namespace glint::live

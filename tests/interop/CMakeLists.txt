@@ -1,0 +1,19 @@
+# Interoperability with software Glint did not write: the third-party peers in ../shared/peers (GLINT_PEERS),
+# built here from their own folders and never copied. Where a peer is missing the test says so and skips.
+set(GLINT_PEERS "${PROJECT_SOURCE_DIR}/../shared/peers" CACHE PATH "Folder of third-party peers for interop tests")
+find_program(GLINT_PYTHON3 NAMES python3 REQUIRED)
+
+# vrpn/: VRPN's client library and vrpn_print_devices against `glint live --stream vrpn://`.
+if(EXISTS "${GLINT_PEERS}/vrpn/CMakeLists.txt")
+  add_subdirectory("${GLINT_PEERS}/vrpn" "${CMAKE_BINARY_DIR}/vrpn-peer")
+  add_executable(vrpn_test_client vrpn_test_client.cc)
+  target_link_libraries(vrpn_test_client PRIVATE vrpn_client)
+  add_test(NAME interop.vrpn
+           COMMAND ${GLINT_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/vrpn_interop_test.py --glint $<TARGET_FILE:glint>
+                   --print-devices $<TARGET_FILE:vrpn_print_devices> --client $<TARGET_FILE:vrpn_test_client>)
+  set_tests_properties(interop.vrpn PROPERTIES TIMEOUT 120)
+else()
+  add_test(NAME interop.vrpn COMMAND ${CMAKE_COMMAND} -E echo
+           "SKIPPED: no VRPN peer at ${GLINT_PEERS}/vrpn (set -DGLINT_PEERS=...)")
+  set_tests_properties(interop.vrpn PROPERTIES SKIP_REGULAR_EXPRESSION "SKIPPED")
+endif()
