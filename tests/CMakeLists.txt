@@ -1,4 +1,6 @@
 include(GoogleTest)
+# Third-party peers (client software, captured traffic) that interop tests check Glint's outputs against.
+set(GLINT_PEERS "${PROJECT_SOURCE_DIR}/../shared/peers" CACHE PATH "Folder of third-party peers for interop tests")
 # One test executable per source folder; tests/<folder>/foo_test.cc tests <folder>/foo.cc.
 add_subdirectory(core)
 add_subdirectory(capture)

@@ -1,6 +1,6 @@
 # Interoperability with software Glint did not write: the third-party peers in ../shared/peers (GLINT_PEERS),
 # built here from their own folders and never copied. Where a peer is missing the test says so and skips.
-set(GLINT_PEERS "${PROJECT_SOURCE_DIR}/../shared/peers" CACHE PATH "Folder of third-party peers for interop tests")
+
 find_program(GLINT_PYTHON3 NAMES python3 REQUIRED)
 
 # vrpn/: VRPN's client library and vrpn_print_devices against `glint live --stream vrpn://`.
