@@ -173,7 +173,7 @@ void AddLiveCommand(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand("live", "Run the rig live: cameras to tracked, gap-filled 3D markers in real time");
   cmd->add_option("--rig", args->rig, "Rig file whose cameras have a \"source\" object")->required();
   cmd->add_option("--record", args->record, "Record every frame (PGM) and its blobs into this new folder");
-  cmd->add_option("--stream", args->streams, "Live output (repeatable): udp://HOST:PORT, osc://HOST:PORT, or a server: vrpn://[ADDR][:PORT][?markers=1&frame=yup]");
+  cmd->add_option("--stream", args->streams, "Live output (repeatable): udp://HOST:PORT, osc://HOST:PORT, or a server: vrpn://[ADDR][:PORT][?markers=1&frame=yup], natnet://[ADDR][?multicast=0&frame=yup]");
   cmd->add_option("-o,--out", args->out, "Trajectories written at the end (.c3d, .trc or .csv)");
   cmd->add_option("--duration", args->duration, "Stop after this many seconds");
   cmd->add_option("--frames", args->frames, "Stop after this many output frames");

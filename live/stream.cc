@@ -10,6 +10,7 @@
 #include "live/stream_osc.h"
 #include "live/stream_socket.h"
 #include "live/stream_udp_packet.h"
+#include "live/stream_natnet.h"
 #include "live/stream_vrpn.h"
 
 namespace glint::live {
@@ -243,6 +244,7 @@ std::unique_ptr<LiveStream> OpenLiveStream(const LiveStreamOptions& options) {
 
 std::unique_ptr<LiveStream> OpenLiveStream(const std::string& url) {
   if (url.rfind("vrpn://", 0) == 0) return OpenVrpnServer(ParseVrpnUrl(url));
+  if (url.rfind("natnet://", 0) == 0) return OpenNatNetServer(ParseNatNetUrl(url));
   return OpenLiveStream(ParseLiveStreamUrl(url));
 }
 

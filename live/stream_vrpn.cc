@@ -20,6 +20,7 @@
 
 #include "capture/camera_source.h"
 #include "core/error.h"
+#include "live/frame_convention.h"
 #include "live/server_socket.h"
 #include "live/server_url.h"
 #include "live/stream_values.h"
@@ -107,7 +108,7 @@ class VrpnServerImpl : public VrpnServer {
       const detail::SendablePose sendable = detail::BodyPose(body);
       if (!sendable.tracked) continue;
       Pose pose = sendable.pose;
-      if (options_.y_up) pose = YUp(pose);
+      if (options_.y_up) pose = YUpFromZUp(pose);
       add(TrackerName(body), 0, pose.translation, pose.rotation);
     }
     size_t omitted = 0;
@@ -117,8 +118,7 @@ class VrpnServerImpl : public VrpnServer {
           ++omitted;
           continue;
         }
-        const Eigen::Vector3d p = options_.y_up ? Eigen::Vector3d(m.position.x(), m.position.z(), -m.position.y())
-                                                : m.position;
+        const Eigen::Vector3d p = options_.y_up ? YUpFromZUp(m.position) : m.position;
         add(kMarkersTracker, m.id, p, Eigen::Quaterniond::Identity());
       }
     }
@@ -175,11 +175,6 @@ class VrpnServerImpl : public VrpnServer {
 
  private:
   // ---- the pipeline's side --------------------------------------------------------------------
-
-  static Pose YUp(const Pose& p) {
-    static const Eigen::Quaterniond turn(Eigen::AngleAxisd(-M_PI / 2.0, Eigen::Vector3d::UnitX()));
-    return Pose(turn * p.rotation * turn.conjugate(), turn * p.translation);
-  }
 
   // The tracker's name: the body's name cut to VRPN's 99 bytes (at a UTF-8 boundary), "body<id>" if empty.
   std::string TrackerName(const LiveRigidBody& body) {
