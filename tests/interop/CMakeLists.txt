@@ -17,3 +17,15 @@ else()
            "SKIPPED: no VRPN peer at ${GLINT_PEERS}/vrpn (set -DGLINT_PEERS=...)")
   set_tests_properties(interop.vrpn PROPERTIES SKIP_REGULAR_EXPRESSION "SKIPPED")
 endif()
+
+# natnet/: python_natnet (discovery, connect, clock sync, frames) against `glint live --stream natnet://`.
+if(EXISTS "${GLINT_PEERS}/natnet/src/natnet/__init__.py")
+  add_test(NAME interop.natnet
+           COMMAND ${GLINT_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/natnet_interop_test.py --glint $<TARGET_FILE:glint>
+                   --peer ${GLINT_PEERS}/natnet/src)
+  set_tests_properties(interop.natnet PROPERTIES TIMEOUT 120)
+else()
+  add_test(NAME interop.natnet COMMAND ${CMAKE_COMMAND} -E echo
+           "SKIPPED: no python_natnet peer at ${GLINT_PEERS}/natnet (set -DGLINT_PEERS=...)")
+  set_tests_properties(interop.natnet PROPERTIES SKIP_REGULAR_EXPRESSION "SKIPPED")
+endif()

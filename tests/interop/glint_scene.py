@@ -5,10 +5,11 @@ import os
 import subprocess
 
 
-def render_car(glint, folder, seconds=3.0, rate=60):
+def render_car(glint, folder, seconds=3.0, rate=60, hide=None):
     """Renders the built-in car scene (3 markers, one rigid body) with a ring of four 640x512 cameras into
     folder/car, defines the body "car" from its true markers and writes folder/live_rig.json whose cameras
-    replay the recording in real time. Returns (live_rig_path, body_path)."""
+    replay the recording in real time; `hide` (CAMERA:MARKER:FIRST:LAST, glint synth --hide) makes a gap
+    that the causal filler fills. Returns (live_rig_path, body_path)."""
     ring = os.path.join(folder, "ring")
     subprocess.run([glint, "synth", "--scene", "lframe", "--frames", "1", "--out", ring, "-q"], check=True)
     rig = json.load(open(os.path.join(ring, "rig.json")))
@@ -23,7 +24,7 @@ def render_car(glint, folder, seconds=3.0, rate=60):
     json.dump(rig, open(small, "w"))
     car = os.path.join(folder, "car")
     subprocess.run([glint, "synth", "--scene", "car", "--rig", small, "--duration", str(seconds), "--rate", str(rate),
-                    "--threads", "2", "--out", car, "-q"], check=True)
+                    "--threads", "2", "--out", car, "-q"] + (["--hide", hide] if hide else []), check=True)
     body = os.path.join(folder, "car.json")
     subprocess.run([glint, "reconstruct", "--define-rigid-body", "car", "--markers", "front,rear_left,rear_right",
                     os.path.join(car, "truth", "truth.c3d"), "--out", body], check=True, stdout=subprocess.DEVNULL)
