@@ -15,6 +15,7 @@ void AddBenchCommand(CLI::App& app) {
   AddBenchPiazzaCommand(*bench);
   AddBenchCalibrateCommand(*bench);
   AddBenchLiveCommand(*bench);
+  AddBenchStreamsCommand(*bench);
 }
 
 }  // namespace glint::apps

@@ -28,5 +28,6 @@ void AddBenchPiazzaCommand(CLI::App& bench);
 void AddBenchReconstructCommand(CLI::App& bench);
 void AddBenchCalibrateCommand(CLI::App& bench);
 void AddBenchLiveCommand(CLI::App& bench);
+void AddBenchStreamsCommand(CLI::App& bench);
 
 }  // namespace glint::apps

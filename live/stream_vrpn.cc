@@ -97,6 +97,8 @@ class VrpnServerImpl : public VrpnServer {
     const vrpn::Time time = vrpn::TimeFromSeconds(capture + RealtimeMinusMonotonic());
     const uint32_t sequence = static_cast<uint32_t>(frame.frame_index);
     std::vector<std::string> new_senders;
+    encoded->messages.reserve(vrpn::kPosQuatMessageBytes *
+                              (frame.bodies.size() + (options_.markers ? frame.markers.size() : 0)));
     const auto add = [&](const std::string& name, int32_t sensor, const Eigen::Vector3d& p,
                          const Eigen::Quaterniond& q) {
       const int32_t sender = SenderId(name, &new_senders);
