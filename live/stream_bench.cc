@@ -2,7 +2,9 @@
 
 #include <arpa/inet.h>
 #include <poll.h>
+#include <sys/resource.h>
 #include <sys/socket.h>
+#include <sys/syscall.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -62,6 +64,9 @@ class Drain {
 
  private:
   void Run() {
+    // A receiver is another program or machine: woken by a datagram on loopback, it must not take the
+    // CPU from the sender being timed.
+    setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 10);
     std::vector<pollfd> p;
     for (int fd : fds_) p.push_back({fd, POLLIN, 0});
     std::vector<uint8_t> buffer(1 << 16);

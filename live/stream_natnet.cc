@@ -6,7 +6,9 @@
 #include <netinet/in.h>
 #include <poll.h>
 #include <sys/eventfd.h>
+#include <sys/resource.h>
 #include <sys/socket.h>
+#include <sys/syscall.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -101,6 +103,8 @@ class NatNetServerImpl : public NatNetServer {
     address_ = ResolveBindAddress(options.address, "natnet server");
     command_.Reset(OpenUdpSocket(address_, options.command_port, "natnet server"));
     port_ = BoundPort(command_.get());
+    const int receive_buffer = 1 << 20;  // room for a burst of requests (capped by net.core.rmem_max)
+    setsockopt(command_.get(), SOL_SOCKET, SO_RCVBUF, &receive_buffer, sizeof(receive_buffer));
     OpenDiscoverySocket();
     if (options.multicast) {
       DatagramSenderOptions d;
@@ -270,6 +274,7 @@ class NatNetServerImpl : public NatNetServer {
   }
 
   void Run() {
+    setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 10);  // below the pipeline's threads
     while (!stop_) {
       pollfd fds[3] = {{wake_.get(), POLLIN, 0}, {command_.get(), POLLIN, 0}, {discovery_.get(), POLLIN, 0}};
       const int n = discovery_.get() >= 0 ? 3 : 2;

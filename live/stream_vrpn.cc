@@ -3,6 +3,8 @@
 #include <arpa/inet.h>
 #include <poll.h>
 #include <sys/eventfd.h>
+#include <sys/resource.h>
+#include <sys/syscall.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
@@ -39,6 +41,7 @@ constexpr size_t kControlSlackBytes = 1 << 16;  // descriptions and pongs may ex
 constexpr size_t kReadBytes = 1 << 16;     // read per client per turn
 constexpr int kUdpRequestsPerTurn = 64;
 constexpr int kKernelSendBufferBytes = 1 << 18;
+constexpr int kServerNice = 10;  // the server thread's nice value
 
 // A frame's reports, encoded once for every client.
 struct EncodedFrame {
@@ -215,6 +218,8 @@ class VrpnServerImpl : public VrpnServer {
   }
 
   void Run() {
+    // Below the pipeline's threads: woken by a frame, it must not take the CPU from the one that sent it.
+    setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), kServerNice);
     std::vector<pollfd> fds;
     while (!stop_) {
       fds.clear();

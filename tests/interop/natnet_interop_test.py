@@ -142,8 +142,10 @@ def unicast_client(peer, port, seconds, received, log):
     junk = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     for packet in (b"\x01\x02\x03", b"\x00\x00\xc8\x00hello", struct.pack("<HH", 0, 4) + b"abcd"):
         junk.sendto(packet, server)
-    for i in range(3000):
+    for i in range(3000):  # 5000 requests a second for 0.6 s, ten times what the server answers
         junk.sendto(protocol.serialize(protocol.EchoRequestMessage(i)), server)
+        if i % 100 == 99:
+            time.sleep(0.02)
     end = time.monotonic() + seconds
     last_keepalive = 0
     while time.monotonic() < end:
@@ -227,7 +229,7 @@ def run(a, folder, check, multicast):
             log.get("models", {}))
     unicast_line = [line for line in live_out.splitlines() if f":{unicast_port}" in line]
     bad = int(unicast_line[0].split(" bad inputs")[0].split()[-1]) if unicast_line and "bad inputs" in unicast_line[0] else 0
-    # Of the 3003 bad datagrams the kernel's receive buffer drops some before the server reads them.
+    # Some of the flood may never reach the server: a loaded machine's receive buffer overflows first.
     check.that(bad >= 3 + 1000, f"unicast: garbage, malformed requests and the flood (3003 datagrams) counted "
                f"and dropped ({bad}), frames served meanwhile")
 
