@@ -22,6 +22,18 @@ int ParseUrlInt(const std::string& url, const std::string& field, const std::str
   return static_cast<int>(v);
 }
 
+bool ParseYUp(const std::string& url, const std::string& value) {
+  if (value != "zup" && value != "yup") BadServerUrl(url, "frame '" + value + "': expected zup or yup");
+  return value == "yup";
+}
+
+std::string WriteServerUrl(const std::string& scheme, const std::string& address, int port,
+                           const std::vector<std::string>& items) {
+  std::string url = scheme + "://" + address + ":" + std::to_string(port);
+  for (size_t i = 0; i < items.size(); ++i) url += (i == 0 ? "?" : "&") + items[i];
+  return url;
+}
+
 ServerUrl ParseServerUrl(const std::string& url, const std::string& scheme) {
   const std::string prefix = scheme + "://";
   if (url.compare(0, prefix.size(), prefix) != 0) BadServerUrl(url, "expected " + prefix + "[ADDR][:PORT]");

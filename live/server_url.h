@@ -21,7 +21,14 @@ ServerUrl ParseServerUrl(const std::string& url, const std::string& scheme);
 // `text` as a whole decimal number in [lo, hi], else a glint::Error naming the URL and the field.
 int ParseUrlInt(const std::string& url, const std::string& field, const std::string& text, int lo, int hi);
 
-// Throws glint::Error "SCHEME stream URL 'URL': WHAT".
+// Throws glint::Error "stream URL 'URL': WHAT".
 [[noreturn]] void BadServerUrl(const std::string& url, const std::string& what);
+
+// The `frame` key: "zup" (false) or "yup" (true), else a glint::Error naming the URL.
+bool ParseYUp(const std::string& url, const std::string& value);
+
+// "SCHEME://ADDR:PORT" followed by "?a=1&b=2" for the items added.
+std::string WriteServerUrl(const std::string& scheme, const std::string& address, int port,
+                           const std::vector<std::string>& items);
 
 }  // namespace glint::live

@@ -529,8 +529,7 @@ NatNetServerOptions ParseNatNetUrl(const std::string& url) {
     } else if (key == "ttl") {
       o.multicast_ttl = ParseUrlInt(url, "ttl", value, 0, 255);
     } else if (key == "frame") {
-      if (value != "zup" && value != "yup") BadServerUrl(url, "frame '" + value + "': expected zup or yup");
-      o.y_up = value == "yup";
+      o.y_up = ParseYUp(url, value);
     } else {
       BadServerUrl(url, "unknown option '" + key + "' (expected multicast, data, ttl, frame)");
     }
@@ -541,15 +540,13 @@ NatNetServerOptions ParseNatNetUrl(const std::string& url) {
 
 std::string NatNetUrl(const NatNetServerOptions& o) {
   const NatNetServerOptions d;
-  std::string url = "natnet://" + o.address + ":" + std::to_string(o.command_port);
-  std::string query;
-  const auto add = [&query](const std::string& item) { query += (query.empty() ? "?" : "&") + item; };
-  if (!o.multicast) add("multicast=0");
-  if (o.multicast && o.multicast_group != d.multicast_group) add("multicast=" + o.multicast_group);
-  if (o.data_port != d.data_port) add("data=" + std::to_string(o.data_port));
-  if (o.multicast_ttl != d.multicast_ttl) add("ttl=" + std::to_string(o.multicast_ttl));
-  if (o.y_up) add("frame=yup");
-  return url + query;
+  std::vector<std::string> items;
+  if (!o.multicast) items.push_back("multicast=0");
+  if (o.multicast && o.multicast_group != d.multicast_group) items.push_back("multicast=" + o.multicast_group);
+  if (o.data_port != d.data_port) items.push_back("data=" + std::to_string(o.data_port));
+  if (o.multicast_ttl != d.multicast_ttl) items.push_back("ttl=" + std::to_string(o.multicast_ttl));
+  if (o.y_up) items.push_back("frame=yup");
+  return WriteServerUrl("natnet", o.address, o.command_port, items);
 }
 
 std::unique_ptr<NatNetServer> OpenNatNetServer(const NatNetServerOptions& options) {

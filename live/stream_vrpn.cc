@@ -580,8 +580,7 @@ VrpnServerOptions ParseVrpnUrl(const std::string& url) {
     if (key == "markers") {
       o.markers = ParseUrlInt(url, "markers", value, 0, 1) == 1;
     } else if (key == "frame") {
-      if (value != "zup" && value != "yup") BadServerUrl(url, "frame '" + value + "': expected zup or yup");
-      o.y_up = value == "yup";
+      o.y_up = ParseYUp(url, value);
     } else if (key == "clients") {
       o.max_clients = ParseUrlInt(url, "clients", value, 1, 1000);
     } else {
@@ -593,14 +592,11 @@ VrpnServerOptions ParseVrpnUrl(const std::string& url) {
 }
 
 std::string VrpnUrl(const VrpnServerOptions& o) {
-  const VrpnServerOptions d;
-  std::string url = "vrpn://" + o.address + ":" + std::to_string(o.port);
-  std::string query;
-  const auto add = [&query](const std::string& item) { query += (query.empty() ? "?" : "&") + item; };
-  if (o.markers) add("markers=1");
-  if (o.y_up) add("frame=yup");
-  if (o.max_clients != d.max_clients) add("clients=" + std::to_string(o.max_clients));
-  return url + query;
+  std::vector<std::string> items;
+  if (o.markers) items.push_back("markers=1");
+  if (o.y_up) items.push_back("frame=yup");
+  if (o.max_clients != VrpnServerOptions().max_clients) items.push_back("clients=" + std::to_string(o.max_clients));
+  return WriteServerUrl("vrpn", o.address, o.port, items);
 }
 
 std::unique_ptr<VrpnServer> OpenVrpnServer(const VrpnServerOptions& options) {

@@ -29,3 +29,8 @@ else()
            "SKIPPED: no python_natnet peer at ${GLINT_PEERS}/natnet (set -DGLINT_PEERS=...)")
   set_tests_properties(interop.natnet PROPERTIES SKIP_REGULAR_EXPRESSION "SKIPPED")
 endif()
+
+# liblo's oscdump (liblo-tools) against `glint live --stream osc://` in both dialects.
+add_test(NAME interop.osc
+         COMMAND ${GLINT_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/osc_interop_test.py --glint $<TARGET_FILE:glint>)
+set_tests_properties(interop.osc PROPERTIES TIMEOUT 120 SKIP_REGULAR_EXPRESSION "SKIPPED")
