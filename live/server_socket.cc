@@ -95,6 +95,19 @@ int OpenUdpSocket(const in_addr& address, int port, const std::string& what) {
   return OpenBound(SOCK_DGRAM, address, port, what);
 }
 
+void CheckUdpPortFree(const in_addr& address, int port, const std::string& what) {
+  if (port == 0) return;
+  sockaddr_in at{};
+  at.sin_family = AF_INET;
+  at.sin_addr = address;
+  at.sin_port = htons(static_cast<uint16_t>(port));
+  const int fd = socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  if (fd < 0) return;
+  const bool taken = bind(fd, reinterpret_cast<const sockaddr*>(&at), sizeof(at)) != 0 && errno == EADDRINUSE;
+  close(fd);
+  if (taken) Fail(what, Ipv4Text(at), "the UDP port is taken (another server has it; choose another with :PORT)");
+}
+
 int BoundPort(int fd) {
   sockaddr_in at{};
   socklen_t length = sizeof(at);

@@ -25,6 +25,10 @@ std::string Ipv4Text(const sockaddr_in& address);
 int OpenTcpListener(const in_addr& address, int port, const std::string& what);
 int OpenUdpSocket(const in_addr& address, int port, const std::string& what);
 
+// Throws glint::Error naming `what` if a UDP socket is already bound to address:port (the sockets above
+// share ports by SO_REUSEADDR, so that a second server would otherwise bind the same port silently).
+void CheckUdpPortFree(const in_addr& address, int port, const std::string& what);
+
 // The port a bound socket has.
 int BoundPort(int fd);
 

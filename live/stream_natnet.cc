@@ -101,6 +101,7 @@ class NatNetServerImpl : public NatNetServer {
  public:
   explicit NatNetServerImpl(const NatNetServerOptions& options) : options_(options) {
     address_ = ResolveBindAddress(options.address, "natnet server");
+    CheckUdpPortFree(address_, options.command_port, "natnet server");
     command_.Reset(OpenUdpSocket(address_, options.command_port, "natnet server"));
     port_ = BoundPort(command_.get());
     const int receive_buffer = 1 << 20;  // room for a burst of requests (capped by net.core.rmem_max)

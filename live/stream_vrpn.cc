@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -209,6 +210,7 @@ class VrpnServerImpl : public VrpnServer {
       tcp_.Reset(OpenTcpListener(address, options_.port, "vrpn server"));
       port_ = BoundPort(tcp_.get());
       try {
+        CheckUdpPortFree(address, port_, "vrpn server");
         udp_.Reset(OpenUdpSocket(address, port_, "vrpn server"));
         return;
       } catch (const Error&) {

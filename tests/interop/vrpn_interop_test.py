@@ -6,7 +6,8 @@ Glint's own UDP stream (received by `glint listen --json`) and over VRPN. Client
 VRPN client library (../shared/peers/vrpn) connect: vrpn_print_devices and vrpn_test_client, one from the
 start, one late, one that disconnects and connects again, several at once. Every pose they receive must
 equal the UDP stream's pose of the same frame to float precision (UDP carries float32, VRPN float64), with
-the frame's capture instant as its time, in order, one report per frame at the camera rate.
+the frame's capture instant as its time, in order, one report per frame at the camera rate; a client that
+connects by TCP itself ("tcp://" names, reports over TCP) too.
 """
 
 import argparse
@@ -116,11 +117,13 @@ def main():
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         time.sleep(0.3)
 
-        def client(seconds, out):
-            return subprocess.Popen([a.client, str(seconds), device], stdout=open(out, "w"), stderr=subprocess.DEVNULL)
+        def client(seconds, out, name=device):
+            return subprocess.Popen([a.client, str(seconds), name], stdout=open(out, "w"), stderr=subprocess.DEVNULL)
 
         long_run = SECONDS + 8
         first = client(long_run, os.path.join(folder, "first.txt"))
+        # A client that connects by TCP itself (VRPN's "tcp://" names) and so gets its reports over TCP.
+        tcp = client(long_run, os.path.join(folder, "tcp.txt"), f"car@tcp://127.0.0.1:{vrpn_port}")
         printer = subprocess.Popen([a.print_devices, device], stdout=open(os.path.join(folder, "print.txt"), "w"),
                                    stderr=subprocess.DEVNULL)
         # The replay starts once the cameras have preloaded their frames: the first UDP frame says when.
@@ -135,7 +138,7 @@ def main():
         live_out, live_err = live.communicate(timeout=60)
         time.sleep(0.5)
         printer.send_signal(signal.SIGINT)  # it stops cleanly (and flushes) on SIGINT
-        for p in (first, late, back, printer):
+        for p in (first, tcp, late, back, printer):
             p.wait(timeout=20)
         listen.terminate()
         listen.wait(timeout=10)
@@ -147,13 +150,12 @@ def main():
         check.that(len(frames) >= SECONDS * RATE * 0.95 and tracked >= 0.9 * len(frames),
                    f"the UDP stream carried {len(frames)} frames, the car tracked in {tracked}")
         results = {}
-        for name in ("first", "leaving", "late", "back"):
+        for name in ("first", "tcp", "leaving", "late", "back"):
             reports = parse_client(open(os.path.join(folder, name + ".txt")).read())
             results[name] = match_reports(check, name, reports, frames, offset)
-        if results["first"] and results["late"]:
-            check.that(results["late"][0] >= results["first"][0] + 1.0 * RATE,
-                       f"late: joined a second or more after the first client (frames {results['first'][0]} "
-                       f"and {results['late'][0]})")
+        if results["late"]:  # started 1.2 s after the first frame went out
+            check.that(results["late"][0] >= 1.0 * RATE,
+                       f"late: joined a second or more into the stream (its first frame {results['late'][0]})")
         if results["leaving"] and results["back"]:
             check.that(results["back"][0] > results["leaving"][-1],
                        f"back: reconnected after leaving (frames {results['leaving'][-1]} -> {results['back'][0]})")

@@ -184,6 +184,18 @@ TEST(NatNetServer, MalformedRequestsAndFloodsAreCountedAndDropped) {
   EXPECT_TRUE(c.Next(natnet::kEchoResponse));
 }
 
+TEST(NatNetServer, ATakenPortIsAClearError) {
+  auto first = OpenNatNetServer(Unicast());
+  NatNetServerOptions o = Unicast();
+  o.command_port = first->command_port();
+  try {
+    OpenNatNetServer(o);
+    FAIL() << "a second server bound the same port";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("the UDP port is taken"), std::string::npos) << e.what();
+  }
+}
+
 TEST(NatNetServer, UrlsParseAndPrint) {
   NatNetServerOptions o = ParseNatNetUrl("natnet://");
   EXPECT_EQ(o.address, "127.0.0.1");

@@ -371,6 +371,13 @@ TEST(VrpnServer, YUpTurnsPositionsAndRotationsMinus90DegreesAboutX) {
   EXPECT_NEAR((in_yup - Vector3d(in_zup.x(), in_zup.z(), -in_zup.y())).norm(), 0.0, 1e-12);
 }
 
+TEST(VrpnServer, ATakenPortIsAClearError) {
+  auto first = OpenVrpnServer(TestOptions());
+  VrpnServerOptions o = TestOptions();
+  o.port = first->port();
+  EXPECT_THROW(OpenVrpnServer(o), Error);
+}
+
 TEST(VrpnServer, UrlsParseAndPrint) {
   VrpnServerOptions o = ParseVrpnUrl("vrpn://");
   EXPECT_EQ(o.address, "127.0.0.1");
