@@ -37,6 +37,7 @@ constexpr uint64_t kClockHz = 1000000000;        // our NatNet clock: CLOCK_MONO
 constexpr double kModelsChangedSeconds = 1.0;    // frames flag a change of bodies for this long
 constexpr int kDatagramsPerTurn = 256;           // requests read per wake-up, at most
 constexpr size_t kMaxRateEntries = 1024;         // addresses whose request rate is tracked
+constexpr size_t kMaxBodies = 1000;              // rigid bodies per frame (38 bytes each in one datagram)
 const natnet::Version kNatNetVersion{3, 0, 0, 0};
 
 uint64_t Ticks(double monotonic_seconds) {
@@ -213,6 +214,7 @@ class NatNetServerImpl : public NatNetServer {
     f.mid_exposure = f.data_received = Ticks(frame.capture_host_time > 0.0 ? frame.capture_host_time : now);
     std::vector<BodyModel> bodies;
     for (const LiveRigidBody& b : frame.bodies) {
+      if (f.rigid_bodies.size() >= kMaxBodies) break;  // one datagram (a run has a handful)
       const detail::SendablePose sendable = detail::BodyPose(b);
       const Pose pose = options_.y_up ? YUpFromZUp(sendable.pose) : sendable.pose;
       natnet::FrameRigidBody out;
@@ -226,7 +228,8 @@ class NatNetServerImpl : public NatNetServer {
       bodies.push_back({out.id, b.name});
     }
     // One datagram: markers beyond what fits are left out (and counted).
-    const size_t room = (natnet::kMaxPayloadBytes - 200 - 40 * f.rigid_bodies.size()) / 26;
+    const size_t fixed = 200 + 40 * f.rigid_bodies.size();  // header fields and bodies, generously
+    const size_t room = fixed < natnet::kMaxPayloadBytes ? (natnet::kMaxPayloadBytes - fixed) / 26 : 0;
     for (const LiveMarker& m : frame.markers) {
       if (!detail::MarkerSendable(m) || f.labelled_markers.size() >= room) {
         ++*omitted;

@@ -11,7 +11,7 @@ if(EXISTS "${GLINT_PEERS}/vrpn/CMakeLists.txt")
   add_test(NAME interop.vrpn
            COMMAND ${GLINT_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/vrpn_interop_test.py --glint $<TARGET_FILE:glint>
                    --print-devices $<TARGET_FILE:vrpn_print_devices> --client $<TARGET_FILE:vrpn_test_client>)
-  set_tests_properties(interop.vrpn PROPERTIES TIMEOUT 120)
+  set_tests_properties(interop.vrpn PROPERTIES TIMEOUT 120 RESOURCE_LOCK glint_realtime_replay)
 else()
   add_test(NAME interop.vrpn COMMAND ${CMAKE_COMMAND} -E echo
            "SKIPPED: no VRPN peer at ${GLINT_PEERS}/vrpn (set -DGLINT_PEERS=...)")
@@ -23,7 +23,7 @@ if(EXISTS "${GLINT_PEERS}/natnet/src/natnet/__init__.py")
   add_test(NAME interop.natnet
            COMMAND ${GLINT_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/natnet_interop_test.py --glint $<TARGET_FILE:glint>
                    --peer ${GLINT_PEERS}/natnet/src)
-  set_tests_properties(interop.natnet PROPERTIES TIMEOUT 120)
+  set_tests_properties(interop.natnet PROPERTIES TIMEOUT 120 RESOURCE_LOCK glint_realtime_replay)
 else()
   add_test(NAME interop.natnet COMMAND ${CMAKE_COMMAND} -E echo
            "SKIPPED: no python_natnet peer at ${GLINT_PEERS}/natnet (set -DGLINT_PEERS=...)")
@@ -33,4 +33,5 @@ endif()
 # liblo's oscdump (liblo-tools) against `glint live --stream osc://` in both dialects.
 add_test(NAME interop.osc
          COMMAND ${GLINT_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/osc_interop_test.py --glint $<TARGET_FILE:glint>)
-set_tests_properties(interop.osc PROPERTIES TIMEOUT 120 SKIP_REGULAR_EXPRESSION "SKIPPED")
+set_tests_properties(interop.osc PROPERTIES TIMEOUT 120 SKIP_REGULAR_EXPRESSION "SKIPPED"
+                     RESOURCE_LOCK glint_realtime_replay)

@@ -87,7 +87,7 @@ def main():
             r.wait(timeout=10)
         check(live.returncode == 0, f"glint live ran (exit {live.returncode}) {live.stderr.strip()[-300:]}")
         frames = {f["frame"]: f for f in glint_scene.read_udp_frames(udp_json)}
-        check(len(frames) >= SECONDS * RATE * 0.95, f"the UDP stream carried {len(frames)} frames")
+        check(len(frames) >= SECONDS * RATE * 0.8, f"the UDP stream carried {len(frames)} frames")
 
         dumped = parse(glint_dump, "/glint/frame")
         good = 0

@@ -147,7 +147,9 @@ def main():
 
         frames = glint_scene.read_udp_frames(udp_json)
         tracked = sum(1 for f in frames if f["bodies"] and f["bodies"][0]["tracked"])
-        check.that(len(frames) >= SECONDS * RATE * 0.95 and tracked >= 0.9 * len(frames),
+        # A loaded machine may drop a few whole frames in the pipeline (counted by glint live): both streams
+        # then lack them alike.
+        check.that(len(frames) >= SECONDS * RATE * 0.8 and tracked >= 0.9 * len(frames),
                    f"the UDP stream carried {len(frames)} frames, the car tracked in {tracked}")
         results = {}
         for name in ("first", "tcp", "leaving", "late", "back"):

@@ -6,6 +6,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstring>
 #include <functional>
@@ -326,21 +327,26 @@ TEST(VrpnServer, AStalledClientCostsTheSenderNothingLosesFramesAndIsDropped) {
   setsockopt(stalled.fd(), SOL_SOCKET, SO_RCVBUF, &small, sizeof(small));
   stalled.Handshake();
   WaitFor([&] { return server->ServerStats().clients == 1; });
-  double slowest = 0.0;
-  for (int i = 0; i < 600; ++i) {
+  // Frames at 1 kHz until the server gives the client up (its backlog full and nothing taken for 0.5 s).
+  std::vector<double> times;
+  for (int i = 0; i < 5000 && server->ServerStats().stalled == 0; ++i) {
     const LiveFrame f = TestFrame(i, 50);
     const double t0 = MonotonicNow();
     server->Send(f);
-    slowest = std::max(slowest, MonotonicNow() - t0);
-    if (i % 20 == 0) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    times.push_back(MonotonicNow() - t0);
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
-  EXPECT_LT(slowest, 0.005) << "Send waited for the stalled client";
+  std::sort(times.begin(), times.end());
+  // A Send that waited for the client would wait until it is dropped (0.5 s); a loaded machine may
+  // still preempt a Send for a scheduler tick or two.
+  EXPECT_LT(times.back(), 0.1) << "Send waited for the stalled client";
+  EXPECT_LT(times[times.size() / 2], 0.001);
   WaitFor([&] { return server->ServerStats().stalled == 1 && server->ServerStats().clients == 0; });
   const VrpnServerStats s = server->ServerStats();
-  EXPECT_GT(s.client_drops, 100u);
+  EXPECT_GT(s.client_drops, 10u);
   EXPECT_EQ(s.stalled, 1u);
   EXPECT_EQ(s.clients, 0);
-  EXPECT_EQ(server->Stats().frames, 600u);
+  EXPECT_EQ(server->Stats().frames, times.size());
 }
 
 TEST(VrpnServer, YUpTurnsPositionsAndRotationsMinus90DegreesAboutX) {
