@@ -30,16 +30,24 @@ pkg_check_modules(ARAVIS REQUIRED IMPORTED_TARGET aravis-0.8)
 pkg_check_modules(LIBLO REQUIRED IMPORTED_TARGET liblo)
 find_path(V4L2_INCLUDE_DIR linux/videodev2.h REQUIRED)
 find_package(benchmark REQUIRED)
+# civetweb (libcivetweb-dev): its CMake package also wants the civetweb server binary, so the library
+# is found directly.
+find_path(CIVETWEB_INCLUDE_DIR civetweb.h REQUIRED)
+find_library(CIVETWEB_LIBRARY civetweb REQUIRED)
+add_library(civetweb::civetweb UNKNOWN IMPORTED)
+set_target_properties(civetweb::civetweb PROPERTIES IMPORTED_LOCATION ${CIVETWEB_LIBRARY}
+  INTERFACE_INCLUDE_DIRECTORIES ${CIVETWEB_INCLUDE_DIR})
 
 include(cmake/GlintHelpers.cmake)
 
-# Layer order (DESIGN.md): core < capture, calibration < reconstruct < predict < live < apps.
+# Layer order (DESIGN.md): core < capture, calibration < reconstruct < predict < live < studio < apps.
 add_subdirectory(core)
 add_subdirectory(capture)
 add_subdirectory(calibration)
 add_subdirectory(reconstruct)
 add_subdirectory(predict)
 add_subdirectory(live)
+add_subdirectory(studio)
 add_subdirectory(apps)
 
 if(GLINT_BUILD_TESTS)

@@ -20,6 +20,7 @@ void AddReconstructCommand(CLI::App& app);
 void AddCalibrateCommand(CLI::App& app);
 void AddLiveCommand(CLI::App& app);
 void AddListenCommand(CLI::App& app);
+void AddStudioCommand(CLI::App& app);
 
 // Benchmarks, registered on the `bench` subcommand.
 void AddBenchBlobsCommand(CLI::App& bench);

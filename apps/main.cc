@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
   glint::apps::AddCalibrateCommand(app);
   glint::apps::AddLiveCommand(app);
   glint::apps::AddListenCommand(app);
+  glint::apps::AddStudioCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

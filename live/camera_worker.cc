@@ -113,8 +113,19 @@ void CameraWorker::Loop() {
   finished_ = true;
 }
 
+void CameraWorker::SetDetectorOptions(const BlobDetectorOptions& options) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  pending_options_ = options;
+  options_pending_ = true;
+}
+
 void CameraWorker::Handle(Frame& frame) {
   frame.camera = camera_;
+  if (options_pending_.load(std::memory_order_relaxed)) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    detector_ = BlobDetector(pending_options_);
+    options_pending_ = false;
+  }
   const double grabbed = MonotonicNow();
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -155,6 +166,7 @@ void CameraWorker::Handle(Frame& frame) {
       if (context_.recording->exchange(false) && context_.recording_failed) context_.recording_failed(e.what());
     }
   }
+  if (context_.tap) context_.tap(frame, out.blobs);
   out.detected_time = MonotonicNow();
   const int64_t blobs = static_cast<int64_t>(out.blobs.blobs.size());
   const double detection = out.detected_time - out.host_timestamp;

@@ -83,6 +83,9 @@ struct CameraWorkerContext {
   const std::atomic<bool>* stop = nullptr;
   StartGate* gate = nullptr;                       // null: grab at once
   std::function<void()> on_thread_start;           // called first on the worker's thread (may be empty)
+  // Called on the worker's thread with every frame and its blobs after detection (may be empty);
+  // must be quick and never block (the viewer copies a frame only when it wants one).
+  std::function<void(const Frame&, const BlobList&)> tap;
 };
 
 class CameraWorker {
@@ -102,6 +105,8 @@ class CameraWorker {
   // The source's state and the host time of the last frame grabbed (0: none yet), cheaply.
   SourceState State(double* last_frame_time = nullptr) const;
   const std::string& name() const { return name_; }
+  // Thread-safe: the detector uses `options` (already checked) from the next frame on.
+  void SetDetectorOptions(const BlobDetectorOptions& options);
   std::string Describe() const { return source_->Describe(); }
 
  private:
@@ -115,6 +120,8 @@ class CameraWorker {
   const int width_, height_;
   std::unique_ptr<CameraSource> source_;
   BlobDetector detector_;
+  std::atomic<bool> options_pending_{false};
+  BlobDetectorOptions pending_options_;  // under mutex_ while options_pending_
   CameraWorkerContext context_;
   std::thread thread_;
   std::atomic<bool> finished_{false};

@@ -92,6 +92,7 @@ struct LivePipeline::Impl {
   std::vector<LiveSink> sinks;
   LiveMessageHandler message_handler;
   LiveStatusHandler status_handler;
+  LiveFrameTap frame_tap;
   std::mutex message_mutex;
   bool ran = false;
 
@@ -331,6 +332,15 @@ LivePipeline::~LivePipeline() = default;
 void LivePipeline::AddSink(LiveSink sink) { impl_->sinks.push_back(std::move(sink)); }
 void LivePipeline::SetMessageHandler(LiveMessageHandler handler) { impl_->message_handler = std::move(handler); }
 void LivePipeline::SetStatusHandler(LiveStatusHandler handler) { impl_->status_handler = std::move(handler); }
+void LivePipeline::SetFrameTap(LiveFrameTap tap) { impl_->frame_tap = std::move(tap); }
+
+void LivePipeline::SetDetectorOptions(int camera, const BlobDetectorOptions& options) {
+  if (camera < 0 || camera >= static_cast<int>(impl_->workers.size()))
+    throw Error("live pipeline: no camera " + std::to_string(camera));
+  const std::string why = options.Check();
+  if (!why.empty()) throw Error("camera " + impl_->workers[camera]->name() + ": detector options: " + why);
+  impl_->workers[camera]->SetDetectorOptions(options);
+}
 
 LiveStats LivePipeline::Run(const std::atomic<bool>* stop) {
   Impl& m = *impl_;
@@ -345,6 +355,7 @@ LiveStats LivePipeline::Run(const std::atomic<bool>* stop) {
   ctx.recording = &m.recording;
   ctx.stop = &m.stop_workers;
   ctx.on_thread_start = [&m] { m.OnThreadStart(); };
+  ctx.tap = m.frame_tap;
   ctx.message = [&m](const std::string& line) { m.Message(line); };
   ctx.recording_failed = [&m](const std::string& error) {
     const int64_t kept = m.recorder->frames_written();

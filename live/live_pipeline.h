@@ -131,6 +131,9 @@ struct LiveStats {
 using LiveSink = std::function<void(const LiveFrame&)>;
 using LiveMessageHandler = std::function<void(const std::string& line)>;
 using LiveStatusHandler = std::function<void(const LiveStats& stats)>;
+// A look at every camera frame and its blobs, on that camera's worker thread right after detection
+// (Frame::camera is the rig index). It must be quick and never block: copy what is wanted, or nothing.
+using LiveFrameTap = std::function<void(const Frame& frame, const BlobList& blobs)>;
 
 class LivePipeline {
  public:
@@ -149,6 +152,12 @@ class LivePipeline {
   void SetMessageHandler(LiveMessageHandler handler);
   // Called from Run's thread every status_interval (default: nothing).
   void SetStatusHandler(LiveStatusHandler handler);
+
+  // Before Run: a tap on every camera's frames (viewers).
+  void SetFrameTap(LiveFrameTap tap);
+  // Thread-safe, also during Run: rig camera `camera`'s detector uses `options` from its next frame
+  // on. Throws glint::Error naming what is wrong when they fail Check() or the camera does not exist.
+  void SetDetectorOptions(int camera, const BlobDetectorOptions& options);
 
   // Runs until *stop becomes true, the duration or max_frames is reached, or every source has ended
   // or failed; then drains the queues and stops the sources. Returns the final figures. Once only.

@@ -1,0 +1,72 @@
+// glint studio: the browser UI (studio/): serves the web app and its WebSocket API, runs the rig's
+// cameras through the live pipeline or replays a recording, until Ctrl-C.
+
+#include <atomic>
+#include <csignal>
+#include <cstdio>
+#include <memory>
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+#include "apps/commands.h"
+#include "studio/studio.h"
+#include "studio/web_server.h"
+
+namespace glint::apps {
+namespace {
+
+std::atomic<bool> g_stop{false};
+extern "C" void OnStudioInterrupt(int) { g_stop = true; }
+
+struct StudioArgs {
+  std::string rig, recording, bind = "127.0.0.1", web;
+  int port = 8080;
+  double speed = 1.0;
+  bool no_loop = false;
+};
+
+void RunStudio(const StudioArgs& a) {
+  studio::StudioOptions o;
+  o.rig_path = a.rig;
+  o.recording = a.recording;
+  o.server.bind = a.bind;
+  o.server.port = a.port;
+  o.server.web_root = a.web.empty() ? studio::DefaultWebRoot() : a.web;
+  if (a.bind != "127.0.0.1") o.server.token = studio::RandomToken();
+  o.speed = a.speed;
+  o.loop = !a.no_loop;
+  studio::Studio s(o);
+  std::printf("glint studio: open %s\n", s.Url().c_str());
+  std::fflush(stdout);
+  g_stop = false;
+  const auto old_int = std::signal(SIGINT, OnStudioInterrupt);
+  const auto old_term = std::signal(SIGTERM, OnStudioInterrupt);
+  s.Run(g_stop);
+  std::signal(SIGINT, old_int);
+  std::signal(SIGTERM, old_term);
+  std::printf("glint studio: stopped\n");
+}
+
+}  // namespace
+
+void AddStudioCommand(CLI::App& app) {
+  auto args = std::make_shared<StudioArgs>();
+  CLI::App* cmd = app.add_subcommand("studio", "Browser UI: watch the cameras, blobs and 3D markers live; review a recording");
+  cmd->add_option("--rig", args->rig, "Rig file (cameras with a \"source\"); thresholds set in the page are saved here");
+  cmd->add_option("--recording", args->recording, "Recording folder: replayed live (looped) and reviewed frame by frame");
+  cmd->add_option("--port", args->port, "TCP port (0: any free port)")->capture_default_str();
+  cmd->add_option("--bind", args->bind,
+                  "Address to listen on; any other than 127.0.0.1 requires a random token (printed in the URL)")
+      ->capture_default_str();
+  cmd->add_option("--speed", args->speed, "Replay speed of --recording (1: its own frame rate)")->capture_default_str();
+  cmd->add_flag("--no-loop", args->no_loop, "Replay --recording once");
+  cmd->add_option("--web", args->web, "Folder of the built web app (default: the build's studio/web)");
+  cmd->footer(
+      "Prints the URL to open. The page shows a tile per camera (live picture, blobs, fps, drops, threshold),\n"
+      "the markers in 3D by provenance, latency per stage, and with --recording a scrubber over its frames.\n"
+      "Example: glint studio --recording take1 --port 8080   (then open http://127.0.0.1:8080/)");
+  cmd->callback([args] { RunStudio(*args); });
+}
+
+}  // namespace glint::apps

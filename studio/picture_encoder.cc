@@ -1,0 +1,155 @@
+#include "studio/picture_encoder.h"
+
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
+#include <chrono>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "core/error.h"
+
+namespace glint::studio {
+namespace {
+
+// Copies `from` into `to`, reusing to's pixel buffer (no allocation once it has grown).
+template <typename T>
+void CopyImage(const Image<T>& from, Frame* to) {
+  if (!std::holds_alternative<Image<T>>(to->image)) to->image = Image<T>();
+  Image<T>& dst = std::get<Image<T>>(to->image);
+  dst.width = from.width;
+  dst.height = from.height;
+  dst.pixels.assign(from.pixels.begin(), from.pixels.end());
+}
+
+}  // namespace
+
+std::string PictureEncoderOptions::Check() const {
+  if (!(rate_hz > 0.0 && rate_hz <= 120.0)) return "rate_hz: expected (0, 120] pictures per second";
+  if (tile_width < 32 || tile_width > 4096) return "tile_width: expected 32..4096 pixels";
+  if (full_width < tile_width || full_width > 8192) return "full_width: expected tile_width..8192 pixels";
+  if (jpeg_quality < 1 || jpeg_quality > 100) return "jpeg_quality: expected 1..100";
+  if (nice < 0 || nice > 19) return "nice: expected 0..19";
+  return "";
+}
+
+std::vector<uint8_t> EncodePicture(const Frame& frame, int max_width, int quality, double* scale) {
+  cv::Mat gray;
+  if (frame.Is16Bit()) {
+    const Image16& im = frame.image16();
+    const cv::Mat m16(im.height, im.width, CV_16UC1, const_cast<uint16_t*>(im.pixels.data()));
+    const int bits = frame.bit_depth > 8 && frame.bit_depth <= 16 ? frame.bit_depth : 16;
+    m16.convertTo(gray, CV_8UC1, 255.0 / static_cast<double>((1 << bits) - 1));
+  } else {
+    const Image8& im = frame.image8();
+    gray = cv::Mat(im.height, im.width, CV_8UC1, const_cast<uint8_t*>(im.pixels.data()));
+  }
+  *scale = 1.0;
+  cv::Mat out = gray;
+  if (gray.cols > max_width && gray.cols > 0) {
+    *scale = static_cast<double>(max_width) / gray.cols;
+    const int h = std::max(1, static_cast<int>(std::lround(gray.rows * *scale)));
+    cv::resize(gray, out, cv::Size(max_width, h), 0, 0, cv::INTER_AREA);
+  }
+  std::vector<uint8_t> jpeg;
+  if (out.empty()) return jpeg;
+  cv::imencode(".jpg", out, jpeg, {cv::IMWRITE_JPEG_QUALITY, quality});
+  return jpeg;
+}
+
+PictureEncoder::PictureEncoder(const PictureEncoderOptions& options, std::vector<std::string> camera_names,
+                               Output output)
+    : options_(options), names_(std::move(camera_names)), output_(std::move(output)) {
+  const std::string why = options.Check();
+  if (!why.empty()) throw Error("picture encoder: " + why);
+  for (size_t c = 0; c < names_.size(); ++c) slots_.push_back(std::make_unique<Slot>());
+  thread_ = std::thread([this] { Loop(); });
+}
+
+PictureEncoder::~PictureEncoder() {
+  {
+    std::lock_guard<std::mutex> lock(wake_mutex_);
+    stop_ = true;
+  }
+  wake_.notify_all();
+  thread_.join();
+}
+
+void PictureEncoder::Offer(const Frame& frame, const BlobList& blobs) {
+  if (!active_.load(std::memory_order_relaxed)) return;
+  if (frame.camera < 0 || frame.camera >= static_cast<int>(slots_.size())) return;
+  Slot& s = *slots_[frame.camera];
+  const double now = MonotonicNow();
+  if (now < s.next_due.load(std::memory_order_relaxed)) return;
+  std::unique_lock<std::mutex> lock(s.mutex, std::try_to_lock);
+  if (!lock.owns_lock() || s.ready) {
+    ++skipped_;
+    return;
+  }
+  if (frame.Is16Bit())
+    CopyImage(frame.image16(), &s.frame);
+  else
+    CopyImage(frame.image8(), &s.frame);
+  s.frame.camera = frame.camera;
+  s.frame.frame_id = frame.frame_id;
+  s.frame.device_timestamp = frame.device_timestamp;
+  s.frame.host_timestamp = frame.host_timestamp;
+  s.frame.bit_depth = frame.bit_depth;
+  s.blobs = blobs;
+  s.ready = true;
+  s.next_due = now + 1.0 / options_.rate_hz;
+  lock.unlock();
+  wake_.notify_one();
+}
+
+PictureStats PictureEncoder::Stats() const {
+  PictureStats s;
+  s.encoded = encoded_.load();
+  s.skipped = skipped_.load();
+  s.encode_ms = s.encoded > 0 ? 1e3 * encode_seconds_.load() / static_cast<double>(s.encoded) : 0.0;
+  return s;
+}
+
+void PictureEncoder::Loop() {
+  // Lower priority than the pipeline: on Linux, setpriority on a thread id sets that thread's nice.
+  setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), options_.nice);
+  Frame frame;
+  BlobList blobs;
+  bool worked = false;
+  for (;;) {
+    {
+      std::unique_lock<std::mutex> lock(wake_mutex_);
+      if (!worked) wake_.wait_for(lock, std::chrono::milliseconds(20));
+      if (stop_) return;
+    }
+    worked = false;
+    for (size_t c = 0; c < slots_.size(); ++c) {
+      Slot& s = *slots_[c];
+      {
+        std::lock_guard<std::mutex> lock(s.mutex);
+        if (!s.ready) continue;
+        std::swap(frame, s.frame);  // buffers change hands: neither side allocates again
+        std::swap(blobs, s.blobs);
+        s.ready = false;
+      }
+      worked = true;
+      const double start = MonotonicNow();
+      const int width = full_view_.load() == static_cast<int>(c) ? options_.full_width : options_.tile_width;
+      PictureHeader h;
+      h.camera = static_cast<int>(c);
+      h.name = names_[c];
+      h.frame = frame.frame_id;
+      h.width = frame.width();
+      h.height = frame.height();
+      const std::vector<uint8_t> jpeg = EncodePicture(frame, width, options_.jpeg_quality, &h.scale);
+      std::string message = PictureMessage(h, blobs, jpeg);
+      encode_seconds_ = encode_seconds_.load() + (MonotonicNow() - start);
+      ++encoded_;
+      output_(std::move(message));
+    }
+  }
+}
+
+}  // namespace glint::studio

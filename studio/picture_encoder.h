@@ -1,0 +1,79 @@
+#pragma once
+// Camera pictures for the browser, off the pipeline's hot path: Offer() is called by every camera
+// worker with each frame and its blobs (live::LiveFrameTap) and costs an atomic load unless that
+// camera's picture is due, and then one copy of the frame, taken only if the encoder is not busy
+// with it (try-lock: the worker never waits). A thread at lower priority (nice) downscales the copy
+// (cv::INTER_AREA), encodes it as JPEG (OpenCV) and hands the picture message (protocol.h) on.
+
+#include <atomic>
+#include <condition_variable>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "capture/camera_source.h"
+#include "core/blob.h"
+#include "studio/protocol.h"
+
+namespace glint::studio {
+
+struct PictureEncoderOptions {
+  double rate_hz = 15.0;    // pictures per second per camera, at most
+  int tile_width = 320;     // px, width of the pictures of every camera
+  int full_width = 1280;    // px, at most, for the camera viewed at full size
+  int jpeg_quality = 75;    // 1..100
+  int nice = 10;            // added to the encoder thread's nice value (lower priority)
+
+  std::string Check() const;  // empty if usable, else what is wrong, in words
+};
+
+// Downscales an 8- or 16-bit image to at most `max_width` pixels wide (16-bit: scaled by its bit
+// depth to 8 bits) and encodes it as JPEG. *scale = picture / image pixels.
+std::vector<uint8_t> EncodePicture(const Frame& frame, int max_width, int quality, double* scale);
+
+class PictureEncoder {
+ public:
+  using Output = std::function<void(std::string message)>;  // a picture message, on the encoder thread
+
+  PictureEncoder(const PictureEncoderOptions& options, std::vector<std::string> camera_names, Output output);
+  ~PictureEncoder();  // stops the thread
+  PictureEncoder(const PictureEncoder&) = delete;
+  PictureEncoder& operator=(const PictureEncoder&) = delete;
+
+  // From any camera worker thread (Frame::camera is the rig index). Never blocks.
+  void Offer(const Frame& frame, const BlobList& blobs);
+  // The camera shown at full size (-1: none).
+  void SetFullView(int camera) { full_view_ = camera; }
+  // Pictures are encoded only while someone watches.
+  void SetActive(bool active) { active_ = active; }
+
+  PictureStats Stats() const;
+
+ private:
+  struct Slot {
+    std::mutex mutex;
+    bool ready = false;  // under mutex: frame and blobs wait to be encoded
+    Frame frame;
+    BlobList blobs;
+    std::atomic<double> next_due{0.0};  // CLOCK_MONOTONIC when the next picture may be taken
+  };
+  void Loop();
+
+  const PictureEncoderOptions options_;
+  const std::vector<std::string> names_;
+  Output output_;
+  std::vector<std::unique_ptr<Slot>> slots_;
+  std::atomic<int> full_view_{-1};
+  std::atomic<bool> active_{true};
+  std::mutex wake_mutex_;
+  std::condition_variable wake_;
+  bool stop_ = false;  // under wake_mutex_
+  std::atomic<int64_t> encoded_{0}, skipped_{0};
+  std::atomic<double> encode_seconds_{0.0};
+  std::thread thread_;
+};
+
+}  // namespace glint::studio

@@ -1,0 +1,284 @@
+#include "studio/protocol.h"
+
+#include <cmath>
+#include <cstring>
+#include <set>
+
+#include <nlohmann/json.hpp>
+
+namespace glint::studio {
+namespace {
+
+using nlohmann::json;
+
+// Finite numbers only: a NaN or inf never reaches a browser (JSON has no such values).
+double Finite(double v) { return std::isfinite(v) ? v : 0.0; }
+double Ms(const live::LatencyHistogram& h, double q) { return Finite(1e3 * h.Quantile(q)); }
+double Round(double v, double step) { return Finite(std::round(v / step) * step); }
+
+json LatencyJson(const live::LatencyHistogram& h) {
+  return {{"count", h.count()}, {"median_ms", Ms(h, 0.5)}, {"p99_ms", Ms(h, 0.99)}, {"max_ms", Finite(1e3 * h.max())}};
+}
+
+// The camera a "camera" field names (-1 for "all" where allowed, for null where allowed).
+bool ReadCamera(const json& j, const Rig& rig, bool all_ok, bool null_ok, int* camera, std::string* error) {
+  if (!j.contains("camera")) {
+    *error = "camera: missing; expected a camera name";
+    return false;
+  }
+  const json& c = j["camera"];
+  if (c.is_null() && null_ok) {
+    *camera = -1;
+    return true;
+  }
+  if (!c.is_string()) {
+    *error = "camera: expected a camera name (string), found " + c.dump();
+    return false;
+  }
+  const std::string name = c.get<std::string>();
+  if (name == "all" && all_ok) {
+    *camera = -1;
+    return true;
+  }
+  *camera = rig.FindCamera(name);
+  if (*camera < 0) {
+    std::string names;
+    for (const Camera& cam : rig.cameras) names += (names.empty() ? "" : ", ") + cam.name;
+    *error = "camera \"" + name.substr(0, 64) + "\": no such camera; expected one of " + names +
+             (all_ok ? " or \"all\"" : "");
+    return false;
+  }
+  return true;
+}
+
+bool ReadInteger(const json& j, const char* key, int64_t lo, int64_t hi, int64_t* out, std::string* error) {
+  if (!j.contains(key)) {
+    *error = std::string(key) + ": missing; expected an integer in " + std::to_string(lo) + ".." + std::to_string(hi);
+    return false;
+  }
+  const json& v = j[key];
+  if (!v.is_number_integer()) {
+    *error = std::string(key) + ": expected an integer, found " + v.dump().substr(0, 64);
+    return false;
+  }
+  const int64_t x = v.get<int64_t>();
+  if (v.is_number_unsigned() && v.get<uint64_t>() > static_cast<uint64_t>(hi)) {
+    *error = std::string(key) + " " + v.dump() + ": out of range; expected " + std::to_string(lo) + ".." +
+             std::to_string(hi);
+    return false;
+  }
+  if (x < lo || x > hi) {
+    *error = std::string(key) + " " + std::to_string(x) + ": out of range; expected " + std::to_string(lo) + ".." +
+             std::to_string(hi);
+    return false;
+  }
+  *out = x;
+  return true;
+}
+
+bool OnlyFields(const json& j, const std::set<std::string>& allowed, std::string* error) {
+  for (const auto& [key, value] : j.items()) {
+    if (!allowed.count(key)) {
+      std::string names;
+      for (const std::string& a : allowed) names += (names.empty() ? "" : ", ") + a;
+      *error = "field \"" + key.substr(0, 64) + "\": not expected here; the fields are " + names;
+      return false;
+    }
+  }
+  return true;
+}
+
+}  // namespace
+
+std::optional<ControlRequest> ParseControl(const std::string& text, const Rig& rig, int64_t review_frames,
+                                           std::string* error, std::string* id_json) {
+  *id_json = "null";
+  const json j = json::parse(text, nullptr, /*allow_exceptions=*/false);
+  if (j.is_discarded()) {
+    *error = "not valid JSON";
+    return std::nullopt;
+  }
+  if (!j.is_object()) {
+    *error = "expected a JSON object {\"type\": ...}";
+    return std::nullopt;
+  }
+  if (j.contains("id")) {
+    const json& id = j["id"];
+    if (!(id.is_number_integer() || (id.is_string() && id.get<std::string>().size() <= 64))) {
+      *error = "id: expected an integer or a string of at most 64 characters";
+      return std::nullopt;
+    }
+    *id_json = id.dump();
+  }
+  if (!j.contains("type") || !j["type"].is_string()) {
+    *error = "type: missing or not a string; expected set_threshold, view or review_frame";
+    return std::nullopt;
+  }
+  const std::string type = j["type"].get<std::string>();
+  ControlRequest r;
+  r.id_json = *id_json;
+  if (type == "set_threshold") {
+    r.kind = ControlRequest::Kind::kSetThreshold;
+    int64_t value = 0;
+    if (!OnlyFields(j, {"type", "id", "camera", "value"}, error) || !ReadCamera(j, rig, true, false, &r.camera, error) ||
+        !ReadInteger(j, "value", 1, 65535, &value, error))
+      return std::nullopt;
+    r.value = static_cast<int>(value);
+  } else if (type == "view") {
+    r.kind = ControlRequest::Kind::kView;
+    if (!OnlyFields(j, {"type", "id", "camera"}, error) || !ReadCamera(j, rig, false, true, &r.camera, error))
+      return std::nullopt;
+  } else if (type == "review_frame") {
+    r.kind = ControlRequest::Kind::kReviewFrame;
+    if (review_frames <= 0) {
+      *error = "review_frame: no recorded footage to review (start glint studio with --recording DIR)";
+      return std::nullopt;
+    }
+    if (!OnlyFields(j, {"type", "id", "frame"}, error) || !ReadInteger(j, "frame", 0, review_frames - 1, &r.frame, error))
+      return std::nullopt;
+  } else {
+    *error = "type \"" + type.substr(0, 64) + "\": unknown; expected set_threshold, view or review_frame";
+    return std::nullopt;
+  }
+  return r;
+}
+
+std::string OkJson(const std::string& id_json, const std::string& message) {
+  json j = {{"type", "ok"}, {"id", json::parse(id_json)}, {"message", message}};
+  return j.dump();
+}
+
+std::string ErrorJson(const std::string& id_json, const std::string& message) {
+  json j = {{"type", "error"}, {"id", json::parse(id_json)}, {"message", message}};
+  return j.dump();
+}
+
+std::string HelloJson(const Rig& rig, const HelloInfo& info) {
+  json cams = json::array();
+  for (int c = 0; c < rig.NumCameras(); ++c) {
+    const Camera& cam = rig.cameras[c];
+    const Eigen::Matrix3d R = cam.cam_from_world.RotationMatrix();
+    const Eigen::Vector3d centre = cam.CentreInWorld();
+    json r = json::array();
+    for (int i = 0; i < 3; ++i)
+      for (int k = 0; k < 3; ++k) r.push_back(Finite(R(i, k)));
+    cams.push_back({{"name", cam.name},
+                    {"index", c},
+                    {"width", cam.intrinsics.width},
+                    {"height", cam.intrinsics.height},
+                    {"fx", Finite(cam.intrinsics.fx)},
+                    {"fy", Finite(cam.intrinsics.fy)},
+                    {"cx", Finite(cam.intrinsics.cx)},
+                    {"cy", Finite(cam.intrinsics.cy)},
+                    {"R", r},
+                    {"centre", {Finite(centre.x()), Finite(centre.y()), Finite(centre.z())}},
+                    {"threshold", c < static_cast<int>(info.thresholds.size()) ? info.thresholds[c] : 0}});
+  }
+  json j = {{"type", "hello"},        {"mode", info.mode},
+            {"rig", info.rig_path},   {"recording", info.recording},
+            {"cameras", cams},        {"review_frames", info.review_frames},
+            {"rate_hz", Finite(info.rate_hz)}};
+  return j.dump();
+}
+
+std::string StatusJson(const live::LiveStats& s, const std::vector<int>& thresholds,
+                       const std::vector<ClientStats>& clients, const PictureStats& pictures,
+                       const std::string& review_state, int64_t pipeline_runs) {
+  json cams = json::array();
+  for (size_t c = 0; c < s.cameras.size(); ++c) {
+    const live::LiveCameraStats& k = s.cameras[c];
+    cams.push_back({{"name", k.name},
+                    {"state", k.stalled ? "stalled" : SourceStateName(k.state)},
+                    {"frames", k.frames},
+                    {"fps", Round(k.fps, 0.1)},
+                    {"drops", k.source_dropped + k.queue_dropped},
+                    {"source_dropped", k.source_dropped},
+                    {"queue_dropped", k.queue_dropped},
+                    {"wrong_size", k.wrong_size},
+                    {"blobs_per_frame", Round(k.blobs_per_frame, 0.01)},
+                    {"threshold", c < thresholds.size() ? thresholds[c] : 0},
+                    {"detection", LatencyJson(k.detection)}});
+  }
+  json cl = json::array();
+  for (const ClientStats& c : clients)
+    cl.push_back({{"id", c.id}, {"sent", c.sent}, {"dropped", c.dropped}, {"queued", c.queued}, {"bytes", c.bytes}});
+  json j = {{"type", "status"},
+            {"elapsed", Round(s.elapsed, 0.01)},
+            {"cameras", cams},
+            {"frames_output", s.frames_output},
+            {"sets_dropped", s.sets_dropped},
+            {"frames_skipped", s.frames_skipped},
+            {"markers", s.markers},
+            {"predicted", s.predicted},
+            {"recording", s.recording},
+            {"latency",
+             {{"grouping", LatencyJson(s.grouping)},
+              {"reconstruction", LatencyJson(s.reconstruction)},
+              {"fill", LatencyJson(s.fill)},
+              {"end_to_end", LatencyJson(s.end_to_end)},
+              {"end_to_end_recent", LatencyJson(s.end_to_end_recent)}}},
+            {"clients", cl},
+            {"pictures",
+             {{"encoded", pictures.encoded}, {"skipped", pictures.skipped}, {"encode_ms", Round(pictures.encode_ms, 0.01)}}},
+            {"review", review_state},
+            {"runs", pipeline_runs}};
+  return j.dump();
+}
+
+std::string MarkersJson(const live::LiveFrame& f) {
+  json markers = json::array();
+  for (const live::LiveMarker& m : f.markers) {
+    markers.push_back({{"id", m.id},
+                       {"p", {Round(m.position.x(), 1e-5), Round(m.position.y(), 1e-5), Round(m.position.z(), 1e-5)}},
+                       {"prov", m.predicted ? "predicted" : "measured"},
+                       {"cameras", m.cameras}});
+  }
+  json bodies = json::array();
+  for (const live::LiveRigidBody& b : f.bodies) {
+    const Eigen::Quaterniond& q = b.world_from_body.rotation;
+    const Eigen::Vector3d& t = b.world_from_body.translation;
+    bodies.push_back({{"id", b.id},
+                      {"name", b.name},
+                      {"tracked", b.tracked},
+                      {"q", {Finite(q.w()), Finite(q.x()), Finite(q.y()), Finite(q.z())}},
+                      {"t", {Finite(t.x()), Finite(t.y()), Finite(t.z())}},
+                      {"markers", b.markers}});
+  }
+  json j = {{"type", "markers"},  {"frame", f.frame_index}, {"t", Finite(f.timestamp)},
+            {"cameras", f.cameras}, {"markers", markers},  {"bodies", bodies}};
+  return j.dump();
+}
+
+std::string ReviewJson(const Trajectories& t, int frame, int64_t recording_frame) {
+  json markers = json::array();
+  if (frame >= 0 && frame < t.NumFrames()) {
+    for (int m = 0; m < t.NumMarkers(); ++m) {
+      const Sample& s = t.At(frame, m);
+      if (!s.Valid()) continue;
+      markers.push_back({{"id", m},
+                         {"label", t.Label(m)},
+                         {"p", {Round(s.position.x(), 1e-5), Round(s.position.y(), 1e-5), Round(s.position.z(), 1e-5)}},
+                         {"prov", ProvenanceName(s.provenance)}});
+    }
+  }
+  json j = {{"type", "review"}, {"frame", frame}, {"recording_frame", recording_frame}, {"markers", markers}};
+  return j.dump();
+}
+
+std::string PictureMessage(const PictureHeader& h, const BlobList& blobs, const std::vector<uint8_t>& jpeg) {
+  json list = json::array();
+  for (const Blob2D& b : blobs.blobs)
+    list.push_back({Round(b.x, 0.01), Round(b.y, 0.01), Round(b.area, 0.1), b.flags});
+  json j = {{"type", "picture"}, {"camera", h.camera}, {"name", h.name},   {"frame", h.frame},
+            {"width", h.width},  {"height", h.height}, {"scale", Finite(h.scale)}, {"blobs", list},
+            {"cap_hit", blobs.cap_hit}, {"review", h.review}};
+  const std::string header = j.dump();
+  std::string out(4, '\0');
+  const uint32_t n = static_cast<uint32_t>(header.size());
+  for (int i = 0; i < 4; ++i) out[i] = static_cast<char>((n >> (8 * i)) & 0xff);
+  out += header;
+  out.append(reinterpret_cast<const char*>(jpeg.data()), jpeg.size());
+  return out;
+}
+
+}  // namespace glint::studio

@@ -1,0 +1,92 @@
+#pragma once
+// The WebSocket API of glint studio (docs/studio.md): JSON text messages both ways, and binary
+// picture messages from the server.
+//
+// Server to browser (text): {"type": "hello", ...} once on connecting (the rig's cameras with
+// intrinsics and pose for the frusta, the mode, the detector thresholds), "status" (per camera fps,
+// drops, blobs, state; per stage latency; the clients' send queues), "markers" (one LiveFrame:
+// markers with id, position in metres and provenance, rigid bodies), "review" (one frame of the
+// recorded footage: the reconstructed markers with their provenance), "ok" / "error" (the answer to
+// a request, with its "id").
+//
+// Server to browser (binary): a picture: uint32 little-endian n, then n bytes of JSON header
+// {"type": "picture", "camera", "name", "frame", "width", "height" (of the camera image), "scale"
+// (picture pixels per image pixel), "blobs": [[x, y, area, flags], ...] in image pixels, "cap_hit",
+// "review" (true: a frame of the recorded footage)}, then the JPEG.
+//
+// Browser to server: {"type": T, "id": ANY (optional, echoed)} with T one of
+//   "set_threshold" {"camera": NAME|"all", "value": 1..65535}
+//   "view"          {"camera": NAME|null}: this camera's pictures at full size (null: none)
+//   "review_frame"  {"frame": 0..frames-1}: one frame of the recorded footage
+// Everything is validated: unknown types or fields, wrong types, values out of range and unknown
+// camera names are answered with an error naming the field and what was expected.
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/blob.h"
+#include "core/rig.h"
+#include "core/trajectories.h"
+#include "live/live_frame.h"
+#include "live/live_pipeline.h"
+#include "studio/web_server.h"
+
+namespace glint::studio {
+
+struct ControlRequest {
+  enum class Kind { kSetThreshold, kView, kReviewFrame };
+  Kind kind = Kind::kSetThreshold;
+  std::string id_json = "null";  // the request's "id", as JSON, echoed in the answer
+  int camera = -1;               // rig index; -1: all cameras (set_threshold) or none (view)
+  int value = 0;                 // set_threshold: the threshold
+  int64_t frame = 0;             // review_frame
+};
+
+// Parses and validates one message from a browser. nullopt with *error (what is wrong, naming the
+// field) for anything malformed; *id_json is the request's id when it could be read, else "null".
+std::optional<ControlRequest> ParseControl(const std::string& text, const Rig& rig, int64_t review_frames,
+                                           std::string* error, std::string* id_json);
+
+std::string OkJson(const std::string& id_json, const std::string& message);
+std::string ErrorJson(const std::string& id_json, const std::string& message);
+
+struct HelloInfo {
+  std::string mode;             // "live" or "recording"
+  std::string rig_path;         // where thresholds are saved ("" when not saved)
+  std::string recording;        // the recording folder ("" when none)
+  std::vector<int> thresholds;  // per rig camera
+  int64_t review_frames = 0;    // frames of the recorded footage to scrub (0: none)
+  double rate_hz = 0.0;
+};
+std::string HelloJson(const Rig& rig, const HelloInfo& info);
+
+// Per camera fps, drops, blobs and state; latency per stage (ms); the clients' queues and drops;
+// the picture encoder's counts.
+struct PictureStats {
+  int64_t encoded = 0;      // pictures encoded
+  int64_t skipped = 0;      // frames offered while the encoder was busy with that camera
+  double encode_ms = 0.0;   // mean time to scale and encode one picture
+};
+std::string StatusJson(const live::LiveStats& stats, const std::vector<int>& thresholds,
+                       const std::vector<ClientStats>& clients, const PictureStats& pictures,
+                       const std::string& review_state, int64_t pipeline_runs);
+
+std::string MarkersJson(const live::LiveFrame& frame);
+
+// One frame of reconstructed trajectories: markers with label, position and provenance.
+std::string ReviewJson(const Trajectories& trajectories, int frame, int64_t recording_frame);
+
+struct PictureHeader {
+  int camera = 0;
+  std::string name;
+  int64_t frame = 0;
+  int width = 0, height = 0;  // camera image
+  double scale = 1.0;         // picture / image pixels
+  bool review = false;
+};
+// The binary message: header (with the blobs) and the JPEG bytes.
+std::string PictureMessage(const PictureHeader& header, const BlobList& blobs, const std::vector<uint8_t>& jpeg);
+
+}  // namespace glint::studio

@@ -1,0 +1,66 @@
+#pragma once
+// glint studio: one process that runs the live pipeline (live/live_pipeline.h) on the rig's cameras,
+// or replays a recording folder through it again and again, and serves the browser UI and its
+// WebSocket API (protocol.h, web_server.h).
+//
+//   camera workers --tap--> PictureEncoder (nice 10: downscale, JPEG) --> every client's send queue
+//   output thread --sink--> latest LiveFrame --(30 Hz, broadcaster thread)--> markers messages
+//   status handler (2 Hz) --> status messages
+//   browser --> ParseControl --> detector threshold (live, saved into the rig file's source),
+//                                 full-size view, review frames (RecordingReview, own thread)
+//
+// The pipeline never waits for the UI: its threads only copy a frame now and then (try-lock) or the
+// last LiveFrame (a short lock); encoding and sending happen on other threads, and each client's
+// queue drops what it cannot send (web_server.h).
+//
+// Files: only the rig file named by rig_path is written (thresholds), only the recording folder
+// named by recording is read; nothing a browser sends names a path.
+
+#include <atomic>
+#include <memory>
+#include <string>
+
+#include "studio/live_viewer.h"
+#include "studio/review.h"
+#include "studio/web_server.h"
+
+namespace glint::studio {
+
+struct StudioOptions {
+  std::string rig_path;      // --rig: cameras with "source" objects; thresholds are saved here
+  std::string recording;     // --recording: replayed live (looped) and reviewed frame by frame
+  WebServerOptions server;   // bind, port, web_root, token
+  LiveViewerOptions viewer;  // pictures, markers and status to the browsers
+  ReviewOptions review;
+  double speed = 1.0;        // replay speed of the recording (1: its own rate)
+  bool loop = true;            // replay the recording again when it ends
+  int realtime_priority = 0;   // live cameras: SCHED_FIFO priority of the pipeline (0: normal)
+
+  std::string Check() const;  // empty if usable, else what is wrong, in words
+};
+
+// The built web app's folder: $GLINT_STUDIO_WEB when set, else the build folder's studio/web.
+std::string DefaultWebRoot();
+
+class Studio {
+ public:
+  // Reads the rig (rig_path, else the recording's rig.json) and the recording's index and starts the
+  // web server. Throws glint::Error naming the file or option that is wrong.
+  explicit Studio(const StudioOptions& options);
+  ~Studio();
+  Studio(const Studio&) = delete;
+  Studio& operator=(const Studio&) = delete;
+
+  // The address to open in a browser (with the token when one is required).
+  std::string Url() const;
+  int port() const;
+
+  // Runs the pipeline and serves until *stop becomes true.
+  void Run(const std::atomic<bool>& stop);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace glint::studio

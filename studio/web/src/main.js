@@ -1,0 +1,139 @@
+// Glint Studio's page: connects to the WebSocket of `glint studio`, shows a tile per camera, the
+// pipeline's figures, the 3D view, and with a recording a scrubber over its frames. The state hook
+// window.__glintStudio exposes what the page holds (tests read it).
+import './style.css';
+import { Connection } from './connection.js';
+import { Tiles, FullView } from './tiles.js';
+import { Scene3D } from './scene3d.js';
+
+const $ = (id) => document.getElementById(id);
+const token = new URLSearchParams(location.search).get('token');
+const wsUrl = `${location.protocol === 'https:' ? 'wss' : 'ws'}://${location.host}/ws${token ? `?token=${encodeURIComponent(token)}` : ''}`;
+
+const state = {
+  connected: false,
+  hello: null,
+  status: null,
+  markers: null,          // the last live markers message
+  review: null,           // the last review message
+  pictures: {},           // camera name -> header of the last picture shown (live or review)
+  picturesReceived: 0,
+  errors: [],
+  reviewing: false,
+};
+let tiles = null;
+const scene = new Scene3D($('view3d'));
+const full = new FullView($('full'), () => conn.request({ type: 'view', camera: null }).catch(() => {}));
+
+function say(text) {
+  const m = $('messages');
+  m.textContent = `${new Date().toLocaleTimeString()} ${text}\n${m.textContent}`.slice(0, 4000);
+}
+
+function onHello(h) {
+  state.hello = h;
+  $('mode').textContent = h.mode === 'recording' ? `recording ${h.recording}` : `live ${h.rig}`;
+  tiles = new Tiles($('tiles'), h.cameras, {
+    setThreshold: async (camera, value) => {
+      const r = await conn.request({ type: 'set_threshold', camera, value });
+      say(r.message);
+      return r;
+    },
+    view: (name) => {
+      const cam = h.cameras.find((c) => c.name === name);
+      full.open(cam);
+      conn.request({ type: 'view', camera: name }).catch((e) => say(e.message));
+      if (state.reviewing) requestReview();
+    },
+  });
+  scene.setCameras(h.cameras);
+  $('review').hidden = !(h.review_frames > 0);
+  $('review-frame').max = Math.max(0, h.review_frames - 1);
+}
+
+function onStatus(s) {
+  state.status = s;
+  tiles?.status(s.cameras);
+  const rows = ['grouping', 'reconstruction', 'fill', 'end_to_end'].map((k) => {
+    const l = s.latency[k];
+    return `<tr><td>${k.replace(/_/g, ' ')}</td><td>${l.median_ms.toFixed(2)}</td><td>${l.p99_ms.toFixed(2)}</td><td>${l.count}</td></tr>`;
+  });
+  const det = s.cameras.map((c) => `<tr><td>detection ${c.name}</td><td>${c.detection.median_ms.toFixed(2)}</td><td>${c.detection.p99_ms.toFixed(2)}</td><td>${c.detection.count}</td></tr>`);
+  $('latency').querySelector('tbody').innerHTML = det.concat(rows).join('');
+  const camDrops = s.cameras.reduce((a, c) => a + c.drops, 0);
+  $('drops').textContent = `drops: ${camDrops} camera frames, ${s.sets_dropped} sets; ${s.frames_output} frames output; pictures ${s.pictures.encoded} encoded (${s.pictures.encode_ms} ms each)`;
+  $('clients').textContent = 'viewers: ' + s.clients.map((c) => `#${c.id} sent ${c.sent}, dropped ${c.dropped}, queued ${c.queued}`).join('; ');
+  $('summary').textContent = `${s.elapsed.toFixed(1)} s  ${s.markers} markers (${s.predicted} predicted)  e2e ${s.latency.end_to_end_recent.median_ms.toFixed(2)} / ${s.latency.end_to_end_recent.p99_ms.toFixed(2)} ms`;
+  if (s.review) $('review-state').textContent = `reconstruction ${s.review}`;
+}
+
+function onPicture({ header, jpeg }) {
+  if (header.review !== state.reviewing) return;  // a live picture while reviewing, or the reverse
+  state.pictures[header.name] = { frame: header.frame, blobs: header.blobs.length, review: header.review, scale: header.scale, width: header.width, height: header.height, flagged: header.blobs.filter((b) => b[3] & ~8).length };
+  state.picturesReceived++;
+  tiles?.picture(header, jpeg);
+  full.picture(header, jpeg);
+}
+
+const conn = new Connection(wsUrl, {
+  open: () => { state.connected = true; $('connection').textContent = 'connected'; $('connection').className = 'good'; },
+  close: () => { state.connected = false; $('connection').textContent = 'disconnected (retrying)'; $('connection').className = 'bad'; },
+  picture: onPicture,
+  message: (m) => {
+    switch (m.type) {
+      case 'hello': onHello(m); break;
+      case 'status': onStatus(m); break;
+      case 'markers':
+        state.markers = m;
+        if (!state.reviewing) {
+          scene.update(m.markers, m.bodies);
+          $('marker-count').textContent = `${m.markers.length} markers, frame ${m.frame}`;
+        }
+        break;
+      case 'review':
+        state.review = m;
+        if (state.reviewing) {
+          scene.update(m.markers);
+          $('marker-count').textContent = `${m.markers.length} markers, recording frame ${m.recording_frame}`;
+        }
+        break;
+      case 'error': state.errors.push(m.message); say(`error: ${m.message}`); break;
+      case 'message': say(m.text); break;
+      default: break;
+    }
+  },
+});
+
+// Review: scrubbing sends the frame wanted; the server answers with every camera's picture of it.
+let reviewTimer = null;
+function requestReview() {
+  clearTimeout(reviewTimer);
+  reviewTimer = setTimeout(() => {
+    const frame = Number($('review-frame').value);
+    $('review-label').textContent = `frame ${frame}`;
+    conn.request({ type: 'review_frame', frame }).catch((e) => say(e.message));
+  }, 30);
+}
+$('review-on').addEventListener('change', (e) => {
+  state.reviewing = e.target.checked;
+  scene.clearTrails();
+  if (state.reviewing) requestReview();
+});
+$('review-frame').addEventListener('input', () => { scene.clearTrails(); requestReview(); });
+for (const [id, step] of [['review-prev', -1], ['review-next', 1]]) {
+  $(id).addEventListener('click', () => {
+    const r = $('review-frame');
+    r.value = Math.min(Number(r.max), Math.max(0, Number(r.value) + step));
+    scene.clearTrails();
+    requestReview();
+  });
+}
+
+window.__glintStudio = {
+  state,
+  scene: { markers: () => scene.snapshot(), error: () => scene.error ?? null },
+  request: (body) => conn.request(body),
+  sendRaw: (text) => conn.sendRaw(text),
+  setReviewing: (on) => { $('review-on').checked = on; $('review-on').dispatchEvent(new Event('change')); },
+  setReviewFrame: (k) => { $('review-frame').value = k; requestReview(); },
+};

@@ -1,0 +1,208 @@
+// Glint Studio in a real browser: Debian's chromium, headless, driven by Playwright, against
+// `glint studio` replaying a rendered synthetic recording (a 4-camera ring at 640 x 512 watching the
+// walker). Run by ctest (studio/CMakeLists.txt) with GLINT_BIN = the glint binary; the screenshot
+// goes to GLINT_STUDIO_SCREENSHOT (default: the test's temporary folder).
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { spawn, execFileSync } from 'node:child_process';
+import { mkdtempSync, readFileSync, writeFileSync, rmSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import path from 'node:path';
+import { chromium } from 'playwright-core';
+
+const GLINT = process.env.GLINT_BIN ?? path.resolve('../../../build/apps/glint');
+const CHROMIUM = process.env.GLINT_CHROMIUM ?? '/usr/bin/chromium';
+const ARGS = ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
+  '--disable-background-networking', '--disable-component-update', '--disable-sync',
+  '--enable-unsafe-swiftshader'];
+const tmp = mkdtempSync(path.join(tmpdir(), 'glint-studio-test-'));
+const rec = path.join(tmp, 'rec');
+const rigPath = path.join(tmp, 'rig.json');
+let studio = null, url = null, context = null, page = null;
+
+function glint(args) {
+  return execFileSync(GLINT, args, { encoding: 'utf8', stdio: ['ignore', 'pipe', 'pipe'] });
+}
+
+// Starts `glint studio ARGS` and resolves with its process and the URL it prints.
+function startStudio(args) {
+  return new Promise((resolve, reject) => {
+    const p = spawn(GLINT, ['studio', ...args], { stdio: ['ignore', 'pipe', 'pipe'] });
+    let out = '', err = '';
+    const timer = setTimeout(() => reject(new Error(`glint studio printed no URL: ${out} ${err}`)), 20000);
+    p.stdout.on('data', (d) => {
+      out += d;
+      const m = out.match(/open (http:\/\/\S+)/);
+      if (m) { clearTimeout(timer); resolve({ p, url: m[1] }); }
+    });
+    p.stderr.on('data', (d) => { err += d; });
+    p.on('exit', (code) => { clearTimeout(timer); reject(new Error(`glint studio exited (${code}): ${err}`)); });
+  });
+}
+
+function stopStudio(s) {
+  return new Promise((resolve) => {
+    if (!s || s.p.exitCode !== null) { resolve(); return; }
+    s.p.removeAllListeners('exit');
+    s.p.on('exit', () => resolve());
+    s.p.kill('SIGTERM');
+    setTimeout(() => { s.p.kill('SIGKILL'); resolve(); }, 5000);
+  });
+}
+
+const hook = (fn, arg) => page.evaluate(fn, arg);
+async function waitFor(fn, arg, what, timeout = 20000) {
+  try {
+    await page.waitForFunction(fn, arg, { timeout, polling: 50 });
+  } catch (e) {
+    throw new Error(`timed out waiting for ${what}`);
+  }
+}
+
+before(async () => {
+  // A 640 x 512 version of the 4-camera ring (focal length and principal point halved).
+  glint(['synth', '--scene', 'walker', '--frames', '1', '-q', '--out', path.join(tmp, 'ring')]);
+  const ring = JSON.parse(readFileSync(path.join(tmp, 'ring', 'rig.json'), 'utf8'));
+  for (const c of ring.cameras) {
+    c.width /= 2; c.height /= 2; c.fx /= 2; c.fy /= 2;
+    c.cx = (c.cx + 0.5) / 2 - 0.5; c.cy = (c.cy + 0.5) / 2 - 0.5;
+  }
+  writeFileSync(path.join(tmp, 'small.json'), JSON.stringify(ring));
+  glint(['synth', '--scene', 'walker', '--rig', path.join(tmp, 'small.json'), '--frames', '120', '--reflections', '1',
+    '-q', '--out', rec]);
+  writeFileSync(rigPath, readFileSync(path.join(rec, 'rig.json')));
+  const s = await startStudio(['--rig', rigPath, '--recording', rec, '--port', '0', '--speed', '0.5']);
+  studio = s;
+  url = s.url;
+  context = await chromium.launchPersistentContext(path.join(tmp, 'profile'), {
+    executablePath: CHROMIUM, headless: true, args: ARGS, viewport: { width: 1400, height: 900 },
+  });
+  page = context.pages()[0] ?? await context.newPage();
+  await page.goto(url);
+  await waitFor(() => window.__glintStudio?.state.hello && window.__glintStudio.state.status, null, 'hello and status');
+});
+
+after(async () => {
+  await context?.close();
+  await stopStudio(studio);
+  rmSync(tmp, { recursive: true, force: true });
+});
+
+test('every tile shows as many blobs as glint detect finds in its frame', async () => {
+  await waitFor(() => ['cam0', 'cam1', 'cam2', 'cam3'].every((c) => window.__glintStudio.state.pictures[c]), null,
+    'a picture of every camera');
+  const pictures = await hook(() => structuredClone(window.__glintStudio.state.pictures));
+  let total = 0;
+  for (const [name, pic] of Object.entries(pictures)) {
+    const file = path.join(rec, name, `${String(pic.frame).padStart(6, '0')}.png`);
+    const detected = JSON.parse(glint(['detect', file, '--json'])).blobs.length;
+    assert.equal(pic.blobs, detected, `${name} frame ${pic.frame}: the tile shows ${pic.blobs} blobs, glint detect finds ${detected}`);
+    total += detected;
+  }
+  assert.ok(total > 4, `only ${total} blobs in 4 cameras`);
+  // The tile's own text says the same.
+  const text = await page.locator('.tile[data-camera="cam0"] .blobs').textContent();
+  assert.match(text, /^\d+ blobs$/);
+});
+
+test('the threshold set in the page changes the blobs the detector reports, and is saved in the rig file', async () => {
+  const before = await hook(() => window.__glintStudio.state.status.cameras[0].blobs_per_frame);
+  assert.ok(before > 0, `cam0 reports ${before} blobs per frame before the change`);
+  const input = page.locator('.tile[data-camera="cam0"] input.threshold');
+  await input.fill('256');
+  await input.dispatchEvent('change');
+  // A status of a whole interval after the change: the detector's own count.
+  await waitFor(() => {
+    const s = window.__glintStudio.state.status;
+    return s.cameras[0].threshold === 256 && s.cameras[0].blobs_per_frame === 0;
+  }, null, 'cam0 reporting no blobs at threshold 256 (above every 8-bit pixel)', 15000);
+  await waitFor(() => {
+    const c = window.__glintStudio.state.status.cameras;
+    return c[0].threshold === 256 && c[1].threshold === 48 && c[1].blobs_per_frame > 0;
+  }, null, 'cam1 keeping threshold 48 and its blobs');
+  await waitFor(() => window.__glintStudio.state.pictures.cam0.blobs === 0, null, 'a cam0 picture without blobs');
+  const saved = JSON.parse(readFileSync(rigPath, 'utf8'));
+  assert.equal(saved.cameras[0].source.threshold, 256);
+  assert.equal(saved.cameras[0].source.backend, 'playback');
+  const r = await hook(() => window.__glintStudio.request({ type: 'set_threshold', camera: 'all', value: 48 }));
+  assert.match(r.message, /threshold 48 for cam0, cam1, cam2, cam3/);
+  await waitFor(() => window.__glintStudio.state.status.cameras[0].blobs_per_frame > 0.5, null, 'cam0 blobs again');
+});
+
+test('bad control messages are answered with an error naming the field', async () => {
+  const error = (body) => hook((b) => window.__glintStudio.request(b).then(() => 'accepted', (e) => e.message), body);
+  assert.match(await error({ type: 'set_threshold', camera: 'cam0', value: 0 }), /value 0: out of range; expected 1\.\.65535/);
+  assert.match(await error({ type: 'set_threshold', camera: 'cam0', value: 'x' }), /value: expected an integer/);
+  assert.match(await error({ type: 'set_threshold', camera: 'nope', value: 9 }), /camera "nope": no such camera/);
+  assert.match(await error({ type: 'set_threshold', camera: 'cam0', value: 9, path: '/etc' }), /field "path": not expected/);
+  assert.match(await error({ type: 'rm', camera: 'cam0' }), /type "rm": unknown/);
+  assert.match(await error({ type: 'review_frame', frame: 100000 }), /frame 100000: out of range/);
+  const errors = await hook(() => window.__glintStudio.state.errors.length);
+  await hook(() => window.__glintStudio.sendRaw('{not json'));
+  await waitFor((n) => window.__glintStudio.state.errors.length > n, errors, 'the error for a message that is not JSON');
+  assert.ok(await hook(() => window.__glintStudio.state.connected), 'the connection survives');
+});
+
+test('the 3D view holds the reconstructed markers', async () => {
+  await waitFor(() => window.__glintStudio.scene.markers().length >= 5, null, 'at least 5 markers in the 3D view');
+  const { markers, live } = await hook(() => ({
+    markers: window.__glintStudio.scene.markers(), live: window.__glintStudio.state.markers.markers.length }));
+  assert.equal(await hook(() => window.__glintStudio.scene.error()), null);
+  assert.ok(Math.abs(markers.length - live) <= 2, `${markers.length} markers in the scene, ${live} in the last message`);
+  for (const m of markers) {
+    assert.ok(['measured', 'predicted', 'filled'].includes(m.prov));
+    // The walker stays inside the volume: |x|, |y| < 3 m, 0 <= z < 2 m.
+    assert.ok(Math.abs(m.p[0]) < 3 && Math.abs(m.p[1]) < 3 && m.p[2] > -0.05 && m.p[2] < 2.2, JSON.stringify(m));
+  }
+  const shot = process.env.GLINT_STUDIO_SCREENSHOT ?? path.join(tmp, 'studio.png');
+  await page.screenshot({ path: shot });
+  const png = readFileSync(shot);
+  assert.ok(png.length > 20000, `screenshot of ${png.length} bytes`);
+});
+
+test('review: a scrubbed frame shows every camera with its blobs and the reconstructed markers', async () => {
+  await waitFor(() => /^reconstruction ready/.test(document.getElementById('review-state').textContent), null,
+    'the offline reconstruction', 30000);
+  await hook(() => window.__glintStudio.setReviewing(true));
+  await hook(() => window.__glintStudio.setReviewFrame(60));
+  await waitFor(() => {
+    const s = window.__glintStudio.state;
+    return s.review?.frame === 60 && ['cam0', 'cam1', 'cam2', 'cam3'].every((c) => s.pictures[c]?.review && s.pictures[c].frame === 60);
+  }, null, 'frame 60 of every camera');
+  const { pictures, review, scene } = await hook(() => ({
+    pictures: structuredClone(window.__glintStudio.state.pictures), review: window.__glintStudio.state.review,
+    scene: window.__glintStudio.scene.markers() }));
+  for (const [name, pic] of Object.entries(pictures)) {
+    const detected = JSON.parse(glint(['detect', path.join(rec, name, '000060.png'), '--json'])).blobs.length;
+    assert.equal(pic.blobs, detected, `${name}: review shows ${pic.blobs} blobs, glint detect finds ${detected}`);
+  }
+  assert.ok(review.markers.length >= 6, `${review.markers.length} markers in review frame 60`);
+  assert.ok(review.markers.every((m) => ['measured', 'predicted', 'filled'].includes(m.prov)));
+  assert.equal(scene.length, review.markers.length);
+  await hook(() => window.__glintStudio.setReviewing(false));
+});
+
+test('another address than 127.0.0.1 requires the token printed at start-up', async () => {
+  const s = await startStudio(['--rig', rigPath, '--recording', rec, '--port', '0', '--bind', '127.0.0.2', '--speed', '0.2']);
+  try {
+    const token = new URL(s.url).searchParams.get('token');
+    assert.match(token ?? '', /^[0-9a-f]{32}$/);
+    const base = s.url.split('?')[0];
+    assert.equal((await fetch(base)).status, 403);
+    assert.equal((await fetch(`${base}?token=${'0'.repeat(32)}`)).status, 403);
+    assert.equal((await fetch(s.url)).status, 200);
+    assert.equal((await fetch(`${base}../../etc/passwd`)).status, 404);
+    const p2 = await context.newPage();
+    const opened = await p2.evaluate((u) => new Promise((resolve) => {
+      const ws = new WebSocket(u);
+      ws.onopen = () => resolve('open');
+      ws.onerror = () => resolve('refused');
+    }), base.replace('http', 'ws') + 'ws');
+    assert.equal(opened, 'refused');
+    await p2.goto(s.url);
+    await p2.waitForFunction(() => window.__glintStudio?.state.hello, null, { timeout: 15000 });
+    await p2.close();
+  } finally {
+    await stopStudio(s);
+  }
+});

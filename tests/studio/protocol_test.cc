@@ -1,0 +1,112 @@
+#include "studio/protocol.h"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+namespace glint::studio {
+namespace {
+
+Rig TwoCameras() {
+  Rig rig;
+  for (const char* name : {"cam0", "cam1"}) {
+    Camera c;
+    c.name = name;
+    c.intrinsics.width = 640;
+    c.intrinsics.height = 480;
+    rig.cameras.push_back(c);
+  }
+  return rig;
+}
+
+std::string Error(const std::string& text, int64_t review_frames = 10) {
+  std::string error, id;
+  EXPECT_FALSE(ParseControl(text, TwoCameras(), review_frames, &error, &id).has_value()) << text;
+  return error;
+}
+
+TEST(ParseControl, SetThresholdOfOneCameraOrAll) {
+  std::string error, id;
+  auto r = ParseControl(R"({"type":"set_threshold","camera":"cam1","value":60,"id":7})", TwoCameras(), 0, &error, &id);
+  ASSERT_TRUE(r.has_value()) << error;
+  EXPECT_EQ(r->kind, ControlRequest::Kind::kSetThreshold);
+  EXPECT_EQ(r->camera, 1);
+  EXPECT_EQ(r->value, 60);
+  EXPECT_EQ(r->id_json, "7");
+  r = ParseControl(R"({"type":"set_threshold","camera":"all","value":1})", TwoCameras(), 0, &error, &id);
+  ASSERT_TRUE(r.has_value());
+  EXPECT_EQ(r->camera, -1);
+}
+
+TEST(ParseControl, ViewAndReviewFrame) {
+  std::string error, id;
+  auto r = ParseControl(R"({"type":"view","camera":null})", TwoCameras(), 0, &error, &id);
+  ASSERT_TRUE(r.has_value());
+  EXPECT_EQ(r->camera, -1);
+  r = ParseControl(R"({"type":"review_frame","frame":9})", TwoCameras(), 10, &error, &id);
+  ASSERT_TRUE(r.has_value());
+  EXPECT_EQ(r->frame, 9);
+}
+
+TEST(ParseControl, RejectsMalformedMessagesNamingTheField) {
+  EXPECT_EQ(Error("{oops"), "not valid JSON");
+  EXPECT_EQ(Error("[1,2]"), "expected a JSON object {\"type\": ...}");
+  EXPECT_NE(Error(R"({"camera":"cam0"})").find("type: missing"), std::string::npos);
+  EXPECT_NE(Error(R"({"type":"format_disk"})").find("type \"format_disk\": unknown"), std::string::npos);
+  EXPECT_NE(Error(R"({"type":"set_threshold","camera":"cam9","value":5})").find("camera \"cam9\": no such camera; expected one of cam0, cam1"),
+            std::string::npos);
+  EXPECT_NE(Error(R"({"type":"set_threshold","camera":3,"value":5})").find("camera: expected a camera name"), std::string::npos);
+  EXPECT_NE(Error(R"({"type":"set_threshold","camera":"cam0","value":0})").find("value 0: out of range"), std::string::npos);
+  EXPECT_NE(Error(R"({"type":"set_threshold","camera":"cam0","value":70000})").find("out of range"), std::string::npos);
+  EXPECT_NE(Error(R"({"type":"set_threshold","camera":"cam0","value":1e30})").find("expected an integer"), std::string::npos);
+  EXPECT_NE(Error(R"({"type":"set_threshold","camera":"cam0","value":18446744073709551615})").find("out of range"),
+            std::string::npos);
+  EXPECT_NE(Error(R"({"type":"set_threshold","camera":"cam0","value":5,"file":"/etc/passwd"})").find("field \"file\": not expected"),
+            std::string::npos);
+  EXPECT_NE(Error(R"({"type":"view","camera":"all"})").find("no such camera"), std::string::npos);
+  EXPECT_NE(Error(R"({"type":"review_frame","frame":10})").find("frame 10: out of range; expected 0..9"), std::string::npos);
+  EXPECT_NE(Error(R"({"type":"review_frame","frame":1})", 0).find("no recorded footage"), std::string::npos);
+  EXPECT_NE(Error(R"({"type":"view","camera":null,"id":{"a":1}})").find("id: expected"), std::string::npos);
+}
+
+TEST(PictureMessage, HeaderLengthJsonThenJpeg) {
+  PictureHeader h;
+  h.camera = 1;
+  h.name = "cam1";
+  h.frame = 42;
+  h.width = 640;
+  h.height = 480;
+  h.scale = 0.5;
+  BlobList blobs;
+  Blob2D b;
+  b.x = 10.25;
+  b.y = 20.5;
+  b.area = 12;
+  b.flags = Blob2D::kSaturated;
+  blobs.blobs.push_back(b);
+  const std::vector<uint8_t> jpeg = {0xff, 0xd8, 0xff, 0xd9};
+  const std::string m = PictureMessage(h, blobs, jpeg);
+  const uint32_t n = static_cast<uint8_t>(m[0]) | static_cast<uint8_t>(m[1]) << 8 | static_cast<uint8_t>(m[2]) << 16 |
+                     static_cast<uint32_t>(static_cast<uint8_t>(m[3])) << 24;
+  ASSERT_EQ(m.size(), 4 + n + jpeg.size());
+  const auto j = nlohmann::json::parse(m.substr(4, n));
+  EXPECT_EQ(j["name"], "cam1");
+  EXPECT_EQ(j["frame"], 42);
+  EXPECT_EQ(j["blobs"][0][0], 10.25);
+  EXPECT_EQ(j["blobs"][0][3], 1);
+  EXPECT_EQ(static_cast<uint8_t>(m[4 + n]), 0xff);
+}
+
+TEST(MarkersJson, NeverHoldsNaN) {
+  live::LiveFrame f;
+  live::LiveMarker m;
+  m.id = 3;
+  m.position = Eigen::Vector3d(std::nan(""), 1.0, 2.0);
+  m.predicted = true;
+  f.markers.push_back(m);
+  const auto j = nlohmann::json::parse(MarkersJson(f));
+  EXPECT_EQ(j["markers"][0]["p"][0], 0.0);
+  EXPECT_EQ(j["markers"][0]["prov"], "predicted");
+}
+
+}  // namespace
+}  // namespace glint::studio

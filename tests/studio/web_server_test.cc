@@ -1,0 +1,112 @@
+#include "studio/web_server.h"
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "core/error.h"
+
+namespace glint::studio {
+namespace {
+
+// One HTTP/1.0 GET to 127.0.0.1:port; the whole response.
+std::string Get(int port, const std::string& target) {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(static_cast<uint16_t>(port));
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  if (connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a)) != 0) {
+    close(fd);
+    return "";
+  }
+  const std::string req = "GET " + target + " HTTP/1.0\r\nHost: 127.0.0.1\r\n\r\n";
+  (void)!write(fd, req.data(), req.size());
+  std::string out;
+  char buf[4096];
+  ssize_t n;
+  while ((n = read(fd, buf, sizeof(buf))) > 0) out.append(buf, static_cast<size_t>(n));
+  close(fd);
+  return out;
+}
+
+TEST(IsServablePath, OnlyPlainNamesBelowTheRoot) {
+  EXPECT_TRUE(IsServablePath("/index.html"));
+  EXPECT_TRUE(IsServablePath("/assets/index-Ab_3.js"));
+  EXPECT_FALSE(IsServablePath("index.html"));
+  EXPECT_FALSE(IsServablePath("/../etc/passwd"));
+  EXPECT_FALSE(IsServablePath("/assets/../../x"));
+  EXPECT_FALSE(IsServablePath("/.git/config"));
+  EXPECT_FALSE(IsServablePath("/a//b"));
+  EXPECT_FALSE(IsServablePath("/a b"));
+  EXPECT_FALSE(IsServablePath("/a%2e%2e"));
+}
+
+TEST(RandomToken, HexOfTheLengthAskedAndDifferentEachTime) {
+  const std::string a = RandomToken(16), b = RandomToken(16);
+  EXPECT_EQ(a.size(), 32u);
+  EXPECT_NE(a, b);
+  EXPECT_EQ(a.find_first_not_of("0123456789abcdef"), std::string::npos);
+}
+
+TEST(WebServerOptions, ATokenIsRequiredOffTheLoopbackAddress) {
+  WebServerOptions o;
+  o.web_root = "/tmp";
+  EXPECT_EQ(o.Check(), "");
+  o.bind = "0.0.0.0";
+  EXPECT_NE(o.Check().find("a token is required"), std::string::npos);
+  o.token = "abc";
+  EXPECT_EQ(o.Check(), "");
+  o.bind = "localhost; rm";
+  EXPECT_NE(o.Check().find("expected an IPv4 address"), std::string::npos);
+}
+
+TEST(WebServer, ServesTheWebFolderAndNothingElse) {
+  const std::filesystem::path root = std::filesystem::temp_directory_path() / ("glint_ws_test_" + std::to_string(getpid()));
+  std::filesystem::create_directories(root / "assets");
+  std::ofstream(root / "index.html") << "<html>studio</html>";
+  std::ofstream(root / "assets" / "app.js") << "console.log(1)";
+  WebServerOptions o;
+  o.web_root = root.string();
+  o.port = 0;
+  o.bind = "127.0.0.1";
+  {
+    WebServer server(o, nullptr, nullptr);
+    ASSERT_GT(server.port(), 0);
+    const std::string index = Get(server.port(), "/");
+    EXPECT_NE(index.find("200 OK"), std::string::npos) << index;
+    EXPECT_NE(index.find("<html>studio</html>"), std::string::npos);
+    EXPECT_NE(Get(server.port(), "/assets/app.js").find("text/javascript"), std::string::npos);
+    EXPECT_NE(Get(server.port(), "/assets/../../etc/passwd").find("404"), std::string::npos);
+    EXPECT_NE(Get(server.port(), "/missing.js").find("404"), std::string::npos);
+    EXPECT_EQ(server.NumClients(), 0);
+  }
+  o.token = "s3cret";
+  o.bind = "127.0.0.2";
+  {
+    WebServer server(o, nullptr, nullptr);
+    EXPECT_EQ(Get(server.port(), "/"), "");  // listening on 127.0.0.2 only
+  }
+  std::filesystem::remove_all(root);
+}
+
+TEST(WebServer, AMissingWebFolderIsAClearError) {
+  WebServerOptions o;
+  o.web_root = "/nonexistent/glint";
+  o.port = 0;
+  try {
+    WebServer server(o, nullptr, nullptr);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/glint/index.html: missing"), std::string::npos);
+  }
+}
+
+}  // namespace
+}  // namespace glint::studio
