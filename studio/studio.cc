@@ -170,7 +170,8 @@ struct Studio::Impl {
       std::lock_guard<std::mutex> lock(mutex);
       pipeline = nullptr;
     }
-    viewer->SetFinalStats(final_stats);
+    // A replay that starts again keeps showing the last periodic figures (not "stopped" in between).
+    if (!(recording && options.loop)) viewer->SetFinalStats(final_stats);
   }
 
   void PipelineLoop() {
