@@ -29,6 +29,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <functional>
 #include <iostream>
 #include <memory>
 #include <string>
@@ -54,6 +55,8 @@
 #include "live/stream.h"
 #include "live/stall_watch.h"
 #include "live/thread_priority.h"
+#include "studio/studio.h"
+#include "studio/viewer_load.h"
 
 namespace glint::apps {
 namespace {
@@ -68,6 +71,7 @@ struct BenchLiveArgs {
   int loops = 4;  // replays of the rendered motion in a row
   std::string plots;  // folder for the PNG plot (empty: none)
   bool skip_aravis = false;
+  bool viewers = false;  // also the replay with 0, 1 and 4 glint studio viewers attached
 };
 
 using CameraFrames = std::vector<std::shared_ptr<const live::CompactFrames>>;
@@ -164,8 +168,10 @@ struct SinkRecord {
 
 // One replay of the frames from memory through the live pipeline, `loops` times in a row.
 // `records` (optional) receives every output frame.
+// `attach` (optional) is called with the pipeline before it runs.
 live::LiveStats RunReplay(const Rig& rig, const CameraFrames& frames, double rate, bool realtime, int priority,
-                          int loops, std::vector<SinkRecord>* records = nullptr) {
+                          int loops, std::vector<SinkRecord>* records = nullptr,
+                          const std::function<void(live::LivePipeline&)>& attach = nullptr) {
   live::LivePipelineOptions o = PipelineOptions(rate, priority);
   o.lossless = !realtime;
   std::vector<std::unique_ptr<CameraSource>> sources;
@@ -187,6 +193,7 @@ live::LiveStats RunReplay(const Rig& rig, const CameraFrames& frames, double rat
   });
   std::vector<std::string> messages;
   pipeline.SetMessageHandler([&messages](const std::string& line) { messages.push_back(line); });
+  if (attach) attach(pipeline);
   const live::LiveStats stats = pipeline.Run();
   for (const std::string& m : messages) std::fprintf(stderr, "glint bench live: %s\n", m.c_str());
   return stats;
@@ -266,6 +273,77 @@ AravisRun RunAravisFakes(const synthetic::Scene& scene, double duration, int pri
 }
 
 constexpr double kTarget = 0.005;  // s, end-to-end p99
+
+// --viewers: the real-time replay three times in a row with glint studio's viewer attached (frame
+// tap, pictures encoded at nice 10, markers and status to every client) and 0, 1 and 4 WebSocket
+// clients on 127.0.0.1: 1 reading as fast as it can; 2 reading and 2 that never read (stalled).
+struct ViewerRun {
+  int readers = 0, stalled = 0;
+  live::LiveStats stats;
+  studio::ViewerLoadReport report;
+};
+
+std::vector<ViewerRun> RunViewers(const Rig& rig, const CameraFrames& frames, const BenchLiveArgs& a) {
+  std::vector<ViewerRun> runs;
+  for (const auto& [readers, stalled] : {std::pair<int, int>{0, 0}, {1, 0}, {2, 2}}) {
+    ViewerRun v;
+    v.readers = readers;
+    v.stalled = stalled;
+    if (readers + stalled == 0) {
+      v.stats = RunReplay(rig, frames, a.rate, true, a.priority, a.loops);
+    } else {
+      studio::ViewerLoad load(rig, readers, stalled, studio::DefaultWebRoot());
+      v.stats = RunReplay(rig, frames, a.rate, true, a.priority, a.loops, nullptr,
+                          [&load](live::LivePipeline& p) { load.Attach(p); });
+      v.report = load.Report();
+    }
+    runs.push_back(std::move(v));
+  }
+  return runs;
+}
+
+nlohmann::json ViewersJson(const std::vector<ViewerRun>& runs) {
+  nlohmann::json out = nlohmann::json::array();
+  const double p99_0 = runs.front().stats.end_to_end.Quantile(0.99);
+  for (const ViewerRun& v : runs) {
+    nlohmann::json clients = nlohmann::json::array();
+    for (size_t k = 0; k < v.report.clients.size(); ++k)
+      clients.push_back({{"sent", v.report.clients[k].sent},
+                         {"dropped", v.report.clients[k].dropped},
+                         {"read", k < v.report.read.size() ? v.report.read[k] : 0}});
+    const double p99 = v.stats.end_to_end.Quantile(0.99);
+    out.push_back({{"clients", v.readers + v.stalled},
+                   {"reading", v.readers},
+                   {"stalled", v.stalled},
+                   {"frames_output", v.stats.frames_output},
+                   {"drops", Drops(v.stats)},
+                   {"end_to_end", Ms(v.stats.end_to_end)},
+                   {"p99_over_no_viewer_p99", p99_0 > 0.0 ? p99 / p99_0 : 0.0},
+                   {"pictures_encoded", v.report.pictures.encoded},
+                   {"picture_encode_ms", v.report.pictures.encode_ms},
+                   {"per_client", clients}});
+  }
+  return out;
+}
+
+void PrintViewers(const std::vector<ViewerRun>& runs) {
+  std::printf("with glint studio viewers (the same real-time replay, 0 / 1 / 4 WebSocket clients on 127.0.0.1):\n");
+  const double p99_0 = runs.front().stats.end_to_end.Quantile(0.99);
+  for (const ViewerRun& v : runs) {
+    const double p99 = v.stats.end_to_end.Quantile(0.99);
+    std::printf("  %d clients (%d reading, %d stalled): %lld instants, %lld dropped, end to end median %.3f ms, p99 "
+                "%.3f ms (%.2f x the run without viewers); %lld pictures encoded (%.2f ms each)\n",
+                v.readers + v.stalled, v.readers, v.stalled, static_cast<long long>(v.stats.frames_output),
+                static_cast<long long>(Drops(v.stats)), 1e3 * v.stats.end_to_end.Quantile(0.5), 1e3 * p99,
+                p99_0 > 0.0 ? p99 / p99_0 : 0.0, static_cast<long long>(v.report.pictures.encoded),
+                v.report.pictures.encode_ms);
+    for (size_t k = 0; k < v.report.clients.size(); ++k)
+      std::printf("    client %zu (%s): %lld messages sent, %lld dropped by its queue, %lld read\n", k + 1,
+                  static_cast<int>(k) < v.readers ? "reading" : "stalled",
+                  static_cast<long long>(v.report.clients[k].sent), static_cast<long long>(v.report.clients[k].dropped),
+                  static_cast<long long>(k < v.report.read.size() ? v.report.read[k] : 0));
+  }
+}
 
 void RunBenchLive(const BenchLiveArgs& a) {
   std::string data = a.data;
@@ -355,6 +433,8 @@ void RunBenchLive(const BenchLiveArgs& a) {
   if (!a.skip_fast) fast = RunReplay(rig, frames, a.rate, false, 0, 1);  // lossless: normal scheduling
   const double fast_fps = a.skip_fast || fast.elapsed <= 0.0 ? 0.0 : static_cast<double>(fast.frames_output) / fast.elapsed;
 
+  const std::vector<ViewerRun> viewer_runs = a.viewers ? RunViewers(rig, frames, a) : std::vector<ViewerRun>();
+
   const AravisRun aravis = a.skip_aravis ? AravisRun{false, "--no-aravis", {}, 0}
                                          : RunAravisFakes(scene, a.duration, a.priority);
 
@@ -400,6 +480,7 @@ void RunBenchLive(const BenchLiveArgs& a) {
     j["realtime"]["instants_over_5ms"] = over_target;
     j["realtime"]["instants_over_5ms_during_a_machine_stall"] = over_in_stall;
     j["realtime"]["instants_outside_machine_stalls"] = Ms(unstalled);
+    if (!viewer_runs.empty()) j["viewers"] = ViewersJson(viewer_runs);
     if (aravis.ran) {
       j["aravis_fake_cameras"] = {{"run", true},
                                   {"cameras", 3},
@@ -444,6 +525,7 @@ void RunBenchLive(const BenchLiveArgs& a) {
                 "%lld dropped\n",
                 static_cast<long long>(fast.frames_output), fast.elapsed, fast_fps, fast_fps / a.rate,
                 static_cast<long long>(Drops(fast)));
+  if (!viewer_runs.empty()) PrintViewers(viewer_runs);
   if (aravis.ran) {
     std::printf("Aravis fake GigE cameras (3 x 640x480 at 100 fps, timestamp grouping), %.1f s:\n", aravis.stats.elapsed);
     std::printf("%s", live::FormatRunSummary(aravis.stats).c_str());
@@ -467,6 +549,9 @@ void AddBenchLiveCommand(CLI::App& bench) {
   cmd->add_option("--rate", args->rate, "Camera frame rate, Hz")->capture_default_str();
   cmd->add_flag("--no-fast", args->skip_fast, "Skip the as-fast-as-possible run");
   cmd->add_flag("--no-aravis", args->skip_aravis, "Skip the run over Aravis's fake GigE cameras");
+  cmd->add_flag("--viewers", args->viewers,
+                "Also replay with glint studio's viewer and 0, 1 and 4 WebSocket clients (1 reading; 2 reading, 2 "
+                "stalled): drops and latency against the run without viewers");
   cmd->add_option("--priority", args->priority,
                   "SCHED_FIFO priority of the pipeline's threads (1..99; needs the privilege); 0: normal scheduling")
       ->capture_default_str();

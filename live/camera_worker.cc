@@ -166,16 +166,20 @@ void CameraWorker::Handle(Frame& frame) {
       if (context_.recording->exchange(false) && context_.recording_failed) context_.recording_failed(e.what());
     }
   }
-  if (context_.tap) context_.tap(frame, out.blobs);
+  BlobList tapped;
+  if (context_.tap) tapped = out.blobs;  // the tap runs after the hand-over, off this frame's latency
   out.detected_time = MonotonicNow();
   const int64_t blobs = static_cast<int64_t>(out.blobs.blobs.size());
   const double detection = out.detected_time - out.host_timestamp;
   const bool queued = context_.lossless ? context_.queue->Push(std::move(out)) : context_.queue->TryPush(std::move(out));
-  std::lock_guard<std::mutex> lock(mutex_);
-  counters_.blobs += blobs;
-  counters_.recorded += recorded ? 1 : 0;
-  counters_.queue_dropped += queued ? 0 : 1;
-  counters_.detection.Add(detection);
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    counters_.blobs += blobs;
+    counters_.recorded += recorded ? 1 : 0;
+    counters_.queue_dropped += queued ? 0 : 1;
+    counters_.detection.Add(detection);
+  }
+  if (context_.tap) context_.tap(frame, tapped);
 }
 
 }  // namespace glint::live

@@ -83,9 +83,10 @@ struct CameraWorkerContext {
   const std::atomic<bool>* stop = nullptr;
   StartGate* gate = nullptr;                       // null: grab at once
   std::function<void()> on_thread_start;           // called first on the worker's thread (may be empty)
-  // Called on the worker's thread with every frame and its blobs after detection (may be empty);
-  // must be quick and never block (the viewer copies a frame only when it wants one).
-  std::function<void(const Frame&, const BlobList&)> tap;
+  // Called on the worker's thread with every frame and its blobs once they are queued for the
+  // grouper (may be empty); must be quick and never block; may take the frame's image (the worker
+  // is done with it).
+  std::function<void(Frame&, const BlobList&)> tap;
 };
 
 class CameraWorker {

@@ -131,9 +131,10 @@ struct LiveStats {
 using LiveSink = std::function<void(const LiveFrame&)>;
 using LiveMessageHandler = std::function<void(const std::string& line)>;
 using LiveStatusHandler = std::function<void(const LiveStats& stats)>;
-// A look at every camera frame and its blobs, on that camera's worker thread right after detection
-// (Frame::camera is the rig index). It must be quick and never block: copy what is wanted, or nothing.
-using LiveFrameTap = std::function<void(const Frame& frame, const BlobList& blobs)>;
+// A look at every camera frame and its blobs, on that camera's worker thread once they are handed to
+// the grouper (Frame::camera is the rig index). It must be quick and never block. The worker is done
+// with the frame: the tap may take its image (std::swap, no copy) and leave another in its place.
+using LiveFrameTap = std::function<void(Frame& frame, const BlobList& blobs)>;
 
 class LivePipeline {
  public:

@@ -4,6 +4,7 @@
 #include <sys/syscall.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 
 #include <opencv2/imgcodecs.hpp>
@@ -14,14 +15,31 @@
 namespace glint::studio {
 namespace {
 
-// Copies `from` into `to`, reusing to's pixel buffer (no allocation once it has grown).
+// `from` reduced by `k` in each direction into `to`, each pixel the brightest of its k x k block
+// (markers of a pixel or two stay visible), reusing to's pixel buffer (no allocation once it has
+// grown). k = 1 copies. Reads the frame once and writes 1/k^2 of it.
 template <typename T>
-void CopyImage(const Image<T>& from, Frame* to) {
+void ReduceImage(const Image<T>& from, int k, Frame* to) {
   if (!std::holds_alternative<Image<T>>(to->image)) to->image = Image<T>();
   Image<T>& dst = std::get<Image<T>>(to->image);
-  dst.width = from.width;
-  dst.height = from.height;
-  dst.pixels.assign(from.pixels.begin(), from.pixels.end());
+  if (k <= 1) {
+    dst.width = from.width;
+    dst.height = from.height;
+    dst.pixels.assign(from.pixels.begin(), from.pixels.end());
+    return;
+  }
+  dst.width = from.width / k;
+  dst.height = from.height / k;
+  dst.pixels.assign(static_cast<size_t>(dst.width) * dst.height, 0);
+  for (int y = 0; y < dst.height * k; ++y) {
+    const T* row = from.pixels.data() + static_cast<size_t>(y) * from.width;
+    T* out = dst.pixels.data() + static_cast<size_t>(y / k) * dst.width;
+    for (int x = 0; x < dst.width; ++x) {
+      T m = out[x];
+      for (int i = 0; i < k; ++i) m = std::max(m, row[x * k + i]);
+      out[x] = m;
+    }
+  }
 }
 
 }  // namespace
@@ -77,7 +95,7 @@ PictureEncoder::~PictureEncoder() {
   thread_.join();
 }
 
-void PictureEncoder::Offer(const Frame& frame, const BlobList& blobs) {
+void PictureEncoder::Offer(Frame& frame, const BlobList& blobs) {
   if (!active_.load(std::memory_order_relaxed)) return;
   if (frame.camera < 0 || frame.camera >= static_cast<int>(slots_.size())) return;
   Slot& s = *slots_[frame.camera];
@@ -88,10 +106,7 @@ void PictureEncoder::Offer(const Frame& frame, const BlobList& blobs) {
     ++skipped_;
     return;
   }
-  if (frame.Is16Bit())
-    CopyImage(frame.image16(), &s.frame);
-  else
-    CopyImage(frame.image8(), &s.frame);
+  std::swap(s.frame.image, frame.image);  // the worker is done with it (live::LiveFrameTap)
   s.frame.camera = frame.camera;
   s.frame.frame_id = frame.frame_id;
   s.frame.device_timestamp = frame.device_timestamp;
@@ -117,6 +132,7 @@ void PictureEncoder::Loop() {
   setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), options_.nice);
   Frame frame;
   BlobList blobs;
+  Frame reduced;
   bool worked = false;
   for (;;) {
     {
@@ -136,14 +152,26 @@ void PictureEncoder::Loop() {
       }
       worked = true;
       const double start = MonotonicNow();
-      const int width = full_view_.load() == static_cast<int>(c) ? options_.full_width : options_.tile_width;
+      const bool full = full_view_.load() == static_cast<int>(c);
+      const int width = full ? options_.full_width : options_.tile_width;
+      const int k = full ? 1 : std::max(1, frame.width() / options_.tile_width);
       PictureHeader h;
       h.camera = static_cast<int>(c);
       h.name = names_[c];
       h.frame = frame.frame_id;
       h.width = frame.width();
       h.height = frame.height();
-      const std::vector<uint8_t> jpeg = EncodePicture(frame, width, options_.jpeg_quality, &h.scale);
+      const Frame* source = &frame;
+      if (k > 1) {
+        reduced.bit_depth = frame.bit_depth;
+        if (frame.Is16Bit())
+          ReduceImage(frame.image16(), k, &reduced);
+        else
+          ReduceImage(frame.image8(), k, &reduced);
+        source = &reduced;
+      }
+      const std::vector<uint8_t> jpeg = EncodePicture(*source, width, options_.jpeg_quality, &h.scale);
+      h.scale /= k;  // picture pixels per camera image pixel
       std::string message = PictureMessage(h, blobs, jpeg);
       encode_seconds_ = encode_seconds_.load() + (MonotonicNow() - start);
       ++encoded_;

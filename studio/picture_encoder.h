@@ -1,9 +1,12 @@
 #pragma once
 // Camera pictures for the browser, off the pipeline's hot path: Offer() is called by every camera
-// worker with each frame and its blobs (live::LiveFrameTap) and costs an atomic load unless that
-// camera's picture is due, and then one copy of the frame, taken only if the encoder is not busy
-// with it (try-lock: the worker never waits). A thread at lower priority (nice) downscales the copy
-// (cv::INTER_AREA), encodes it as JPEG (OpenCV) and hands the picture message (protocol.h) on.
+// worker with each frame and its blobs (live::LiveFrameTap, after the frame was handed on) and
+// costs an atomic load unless that camera's picture is due; then, if the encoder is not busy with
+// that camera (try-lock: the worker never waits), it takes the frame's image by swapping buffers (no
+// copy). A thread at lower priority (nice) reduces it to tile size keeping the brightest pixel of
+// each k x k block (markers of a pixel or two stay visible; the camera viewed at full size keeps its
+// size), scales the rest of the way (cv::INTER_AREA), encodes JPEG (OpenCV) and hands the picture
+// message (protocol.h) on.
 
 #include <atomic>
 #include <condition_variable>
@@ -43,8 +46,9 @@ class PictureEncoder {
   PictureEncoder(const PictureEncoder&) = delete;
   PictureEncoder& operator=(const PictureEncoder&) = delete;
 
-  // From any camera worker thread (Frame::camera is the rig index). Never blocks.
-  void Offer(const Frame& frame, const BlobList& blobs);
+  // From any camera worker thread (Frame::camera is the rig index). Never blocks; may take the
+  // frame's image, leaving an earlier buffer (or an empty image) in its place.
+  void Offer(Frame& frame, const BlobList& blobs);
   // The camera shown at full size (-1: none).
   void SetFullView(int camera) { full_view_ = camera; }
   // Pictures are encoded only while someone watches.

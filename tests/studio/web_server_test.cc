@@ -5,12 +5,17 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <mutex>
+#include <thread>
 
 #include <gtest/gtest.h>
 
 #include "core/error.h"
+#include "studio/ws_client.h"
 
 namespace glint::studio {
 namespace {
@@ -94,6 +99,56 @@ TEST(WebServer, ServesTheWebFolderAndNothingElse) {
     EXPECT_EQ(Get(server.port(), "/"), "");  // listening on 127.0.0.2 only
   }
   std::filesystem::remove_all(root);
+}
+
+// A folder with an index.html, removed at the end.
+struct WebRoot {
+  std::filesystem::path path = std::filesystem::temp_directory_path() / ("glint_ws_root_" + std::to_string(getpid()));
+  WebRoot() {
+    std::filesystem::create_directories(path);
+    std::ofstream(path / "index.html") << "<html></html>";
+  }
+  ~WebRoot() { std::filesystem::remove_all(path); }
+};
+
+bool WaitFor(const std::function<bool()>& done) {
+  for (int i = 0; i < 500 && !done(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  return done();
+}
+
+TEST(WebServer, AStalledClientDropsWhatItCannotTakeAndCostsTheSenderNothing) {
+  WebRoot root;
+  WebServerOptions o;
+  o.web_root = root.path.string();
+  o.port = 0;
+  o.send_queue = 8;
+  std::vector<std::string> received;
+  std::mutex mutex;
+  WebServer server(o, nullptr, [&](int, const std::string& text) {
+    std::lock_guard<std::mutex> lock(mutex);
+    received.push_back(text);
+  });
+  WsClient reader("127.0.0.1", server.port(), "/ws", WsClient::Mode::kReader);
+  WsClient stalled("127.0.0.1", server.port(), "/ws", WsClient::Mode::kStalled);
+  ASSERT_TRUE(WaitFor([&] { return server.NumClients() == 2; }));
+  const std::string picture(200000, 'x');  // 200 kB: a few fill any socket buffer
+  const auto start = std::chrono::steady_clock::now();
+  for (int k = 0; k < 200; ++k) {
+    server.Broadcast(BinaryMessage(picture));
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_LT(seconds, 2.0);  // 200 broadcasts never wait for the stalled client's socket
+  ASSERT_TRUE(WaitFor([&] {
+    const auto c = server.Clients();
+    return c.size() == 2 && c[0].queued == 0;
+  }));
+  const std::vector<ClientStats> c = server.Clients();
+  EXPECT_EQ(c[0].sent + c[0].dropped, 200);
+  EXPECT_GT(c[0].sent, 100);         // the reader takes most of them
+  EXPECT_GT(c[1].dropped, 150);      // the stalled one drops nearly all, counted
+  EXPECT_LE(c[1].queued, o.send_queue);
+  EXPECT_TRUE(WaitFor([&] { return reader.binary_messages() == c[0].sent; }));
 }
 
 TEST(WebServer, AMissingWebFolderIsAClearError) {
