@@ -1,0 +1,99 @@
+// The live pipeline's hooks for viewers (glint studio): the frame tap and per-camera detector
+// options changed while it runs.
+#include <atomic>
+#include <mutex>
+
+#include <gtest/gtest.h>
+
+#include "capture/synthetic/rig_layouts.h"
+#include "core/error.h"
+#include "live/live_pipeline.h"
+#include "tests/live/fake_camera.h"
+
+namespace glint::live {
+namespace {
+
+using testing::FakeCamera;
+using testing::FakeCameraScript;
+
+Rig TwoSmallCameras() {
+  synthetic::RingLayoutOptions ring;
+  ring.num_cameras = 2;
+  ring.width = 64;
+  ring.height = 64;
+  ring.focal_length = 50;
+  return synthetic::MakeRingRig(ring);
+}
+
+LivePipelineOptions Lossless() {
+  LivePipelineOptions o;
+  o.grouping = FrameGrouperOptions::Mode::kFrameId;
+  o.fill.method = predict::FillMethod::kNone;
+  o.detector.threshold = 100;
+  o.lossless = true;
+  return o;
+}
+
+std::vector<std::unique_ptr<CameraSource>> TwoFakes(int frames) {
+  FakeCameraScript s;
+  s.frames = frames;
+  std::vector<std::unique_ptr<CameraSource>> out;
+  out.push_back(std::make_unique<FakeCamera>(s));
+  out.push_back(std::make_unique<FakeCamera>(s));
+  return out;
+}
+
+TEST(LivePipelineTap, SeesEveryFrameWithItsBlobsAndMayTakeTheImage) {
+  LivePipeline pipeline(Lossless(), TwoSmallCameras(), TwoFakes(40));
+  std::mutex mutex;
+  std::vector<int> frames(2, 0), blobs(2, 0), taken(2, 0);
+  pipeline.SetFrameTap([&](Frame& f, const BlobList& b) {
+    Image8 spare;
+    if (f.frame_id % 2 == 0 && !f.Is16Bit()) {
+      std::swap(std::get<Image8>(f.image), spare);  // take the image: the worker is done with it
+    }
+    std::lock_guard<std::mutex> lock(mutex);
+    ++frames[f.camera];
+    blobs[f.camera] += static_cast<int>(b.blobs.size());
+    taken[f.camera] += spare.width == 64 ? 1 : 0;
+  });
+  const LiveStats stats = pipeline.Run();
+  EXPECT_EQ(stats.frames_output, 40);
+  for (int c = 0; c < 2; ++c) {
+    EXPECT_EQ(frames[c], 40);
+    EXPECT_EQ(blobs[c], 3 * 40);  // the fake camera draws 3 blobs per frame
+    EXPECT_EQ(taken[c], 20);
+    EXPECT_EQ(stats.cameras[c].blobs, 3 * 40);  // taking images changes nothing downstream
+  }
+}
+
+TEST(LivePipelineTap, DetectorOptionsOfOneCameraChangeItsBlobsOnly) {
+  LivePipeline pipeline(Lossless(), TwoSmallCameras(), TwoFakes(30));
+  BlobDetectorOptions high;
+  high.threshold = 250;  // above the fake blobs' 200
+  pipeline.SetDetectorOptions(1, high);
+  std::atomic<int> blobs0{0}, blobs1{0};
+  pipeline.SetFrameTap([&](Frame& f, const BlobList& b) {
+    (f.camera == 0 ? blobs0 : blobs1) += static_cast<int>(b.blobs.size());
+  });
+  const LiveStats stats = pipeline.Run();
+  EXPECT_EQ(blobs0.load(), 90);
+  EXPECT_EQ(blobs1.load(), 0);
+  EXPECT_EQ(stats.cameras[1].blobs, 0);
+}
+
+TEST(LivePipelineTap, BadDetectorOptionsAreAClearError) {
+  LivePipeline pipeline(Lossless(), TwoSmallCameras(), TwoFakes(5));
+  BlobDetectorOptions bad;
+  bad.min_area = -1.0;
+  try {
+    pipeline.SetDetectorOptions(0, bad);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("detector options"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(pipeline.SetDetectorOptions(2, BlobDetectorOptions()), Error);
+}
+
+}  // namespace
+}  // namespace glint::live
