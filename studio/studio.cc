@@ -132,10 +132,10 @@ struct Studio::Impl {
       return sources;
     }
     const std::filesystem::path rig_dir = std::filesystem::path(options.rig_path).parent_path();
+    *playback = true;  // every camera replays footage: frame-id grouping
     for (int c = 0; c < rig.NumCameras(); ++c) {
       CameraSourceConfig config = ParseCameraSource(rig, c, options.rig_path);
       if (config.backend == CameraSourceConfig::Backend::kPlayback) {
-        *playback = *playback || c == 0;
         auto& folder = config.playback.folder;
         if (std::filesystem::path(folder).is_relative() && std::filesystem::exists(rig_dir / folder))
           folder = (rig_dir / folder).string();
