@@ -20,7 +20,7 @@ std::atomic<bool> g_stop{false};
 extern "C" void OnStudioInterrupt(int) { g_stop = true; }
 
 struct StudioArgs {
-  std::string rig, recording, bind = "127.0.0.1", web;
+  std::string rig, recording, record_to, bind = "127.0.0.1", web;
   int port = 8080;
   double speed = 1.0;
   bool no_loop = false;
@@ -30,6 +30,7 @@ void RunStudio(const StudioArgs& a) {
   studio::StudioOptions o;
   o.rig_path = a.rig;
   o.recording = a.recording;
+  o.record_root = a.record_to;
   o.server.bind = a.bind;
   o.server.port = a.port;
   o.server.web_root = a.web.empty() ? studio::DefaultWebRoot() : a.web;
@@ -55,6 +56,7 @@ void AddStudioCommand(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand("studio", "Browser UI: watch the cameras, blobs and 3D markers live; review a recording");
   cmd->add_option("--rig", args->rig, "Rig file (cameras with a \"source\"); thresholds set in the page are saved here");
   cmd->add_option("--recording", args->recording, "Recording folder: replayed live (looped) and reviewed frame by frame");
+  cmd->add_option("--record-to", args->record_to, "Folder for takes recorded from the page (DIR/take001, ...)");
   cmd->add_option("--port", args->port, "TCP port (0: any free port)")->capture_default_str();
   cmd->add_option("--bind", args->bind,
                   "Address to listen on; any other than 127.0.0.1 requires a random token (printed in the URL)")

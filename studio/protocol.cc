@@ -111,7 +111,7 @@ std::optional<ControlRequest> ParseControl(const std::string& text, const Rig& r
     *id_json = id.dump();
   }
   if (!j.contains("type") || !j["type"].is_string()) {
-    *error = "type: missing or not a string; expected set_threshold, view or review_frame";
+    *error = "type: missing or not a string; expected set_threshold, view, review_frame or record";
     return std::nullopt;
   }
   const std::string type = j["type"].get<std::string>();
@@ -136,8 +136,16 @@ std::optional<ControlRequest> ParseControl(const std::string& text, const Rig& r
     }
     if (!OnlyFields(j, {"type", "id", "frame"}, error) || !ReadInteger(j, "frame", 0, review_frames - 1, &r.frame, error))
       return std::nullopt;
+  } else if (type == "record") {
+    r.kind = ControlRequest::Kind::kRecord;
+    if (!OnlyFields(j, {"type", "id", "on"}, error)) return std::nullopt;
+    if (!j.contains("on") || !j["on"].is_boolean()) {
+      *error = "on: expected true (start a take) or false (stop)";
+      return std::nullopt;
+    }
+    r.on = j["on"].get<bool>();
   } else {
-    *error = "type \"" + type.substr(0, 64) + "\": unknown; expected set_threshold, view or review_frame";
+    *error = "type \"" + type.substr(0, 64) + "\": unknown; expected set_threshold, view, review_frame or record";
     return std::nullopt;
   }
   return r;
@@ -176,6 +184,7 @@ std::string HelloJson(const Rig& rig, const HelloInfo& info) {
   }
   json j = {{"type", "hello"},        {"mode", info.mode},
             {"rig", info.rig_path},   {"recording", info.recording},
+            {"record_root", info.record_root},
             {"cameras", cams},        {"review_frames", info.review_frames},
             {"rate_hz", Finite(info.rate_hz)}};
   return j.dump();

@@ -18,6 +18,7 @@
 //   "set_threshold" {"camera": NAME|"all", "value": 1..65535}
 //   "view"          {"camera": NAME|null}: this camera's pictures at full size (null: none)
 //   "review_frame"  {"frame": 0..frames-1}: one frame of the recorded footage
+//   "record"        {"on": true|false}: start a new take (in the folder given by --record-to) or stop
 // Everything is validated: unknown types or fields, wrong types, values out of range and unknown
 // camera names are answered with an error naming the field and what was expected.
 
@@ -36,12 +37,13 @@
 namespace glint::studio {
 
 struct ControlRequest {
-  enum class Kind { kSetThreshold, kView, kReviewFrame };
+  enum class Kind { kSetThreshold, kView, kReviewFrame, kRecord };
   Kind kind = Kind::kSetThreshold;
   std::string id_json = "null";  // the request's "id", as JSON, echoed in the answer
   int camera = -1;               // rig index; -1: all cameras (set_threshold) or none (view)
   int value = 0;                 // set_threshold: the threshold
   int64_t frame = 0;             // review_frame
+  bool on = false;               // record: start (true) or stop
 };
 
 // Parses and validates one message from a browser. nullopt with *error (what is wrong, naming the
@@ -58,6 +60,7 @@ struct HelloInfo {
   std::string recording;        // the recording folder ("" when none)
   std::vector<int> thresholds;  // per rig camera
   int64_t review_frames = 0;    // frames of the recorded footage to scrub (0: none)
+  std::string record_root;      // where takes are recorded ("" : recording from the page is off)
   double rate_hz = 0.0;
 };
 std::string HelloJson(const Rig& rig, const HelloInfo& info);

@@ -88,6 +88,9 @@ struct Studio::Impl {
   live::LivePipeline* pipeline = nullptr;  // under mutex, while one runs
 
   std::atomic<bool> stop_pipeline{false};
+  std::atomic<bool> run_stop{false};  // ends the current run (stop, or a restart to start/stop a take)
+  std::atomic<bool> restart{false};   // the current run ends to start again at once
+  std::string record_folder;          // under mutex: the take the next run records ("": none)
   std::atomic<bool> serving{false};  // server and viewer both exist: handlers may run
   std::atomic<int> full_view{-1};
 
@@ -157,6 +160,10 @@ struct Studio::Impl {
     o.status_interval = options.viewer.status_interval;
     o.collect_trajectories = false;
     o.realtime_priority = playback ? 0 : options.realtime_priority;
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      o.record_folder = record_folder;
+    }
     live::LivePipeline p(o, rig, std::move(sources));
     viewer->Attach(p);
     p.SetMessageHandler([this](const std::string& line) { Say(line); });
@@ -165,7 +172,7 @@ struct Studio::Impl {
       for (int c = 0; c < rig.NumCameras(); ++c) p.SetDetectorOptions(c, DetectorFor(c));
       pipeline = &p;
     }
-    const live::LiveStats final_stats = p.Run(&stop_pipeline);
+    const live::LiveStats final_stats = p.Run(&run_stop);
     {
       std::lock_guard<std::mutex> lock(mutex);
       pipeline = nullptr;
@@ -176,12 +183,15 @@ struct Studio::Impl {
 
   void PipelineLoop() {
     while (!stop_pipeline) {
+      run_stop = false;
+      if (stop_pipeline) break;  // Run sets stop_pipeline before run_stop: a stop is never lost
       try {
         RunPipelineOnce();
       } catch (const std::exception& e) {
         Say(std::string("pipeline: ") + e.what());
       }
       if (stop_pipeline) break;
+      if (restart.exchange(false)) continue;
       if (recording && !options.loop) break;
       // Live cameras that all ended or failed: try again in a second (a replugged camera comes back).
       if (!recording)
@@ -194,6 +204,7 @@ struct Studio::Impl {
     info.mode = recording ? "recording" : "live";
     info.rig_path = options.rig_path;
     info.recording = options.recording;
+    info.record_root = options.record_root;
     info.review_frames = review ? review->NumFrames() : 0;
     info.rate_hz = rate_hz;
     {
@@ -244,6 +255,33 @@ struct Studio::Impl {
     return "threshold " + std::to_string(value) + " for " + who + "; " + SaveThresholds();
   }
 
+  // Starts a take in the next free record_root/takeNNN, or stops the one running: the pipeline
+  // restarts with (or without) a recorder.
+  std::string Record(bool on) {
+    if (options.record_root.empty()) throw Error("record: start glint studio with --record-to DIR to record takes");
+    std::string message;
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      if (on == !record_folder.empty()) return on ? "already recording to " + record_folder : "not recording";
+      if (on) {
+        for (int k = 1; k < 10000 && record_folder.empty(); ++k) {
+          char name[16];
+          std::snprintf(name, sizeof(name), "take%03d", k);
+          const std::filesystem::path take = std::filesystem::path(options.record_root) / name;
+          if (!std::filesystem::exists(take)) record_folder = take.string();
+        }
+        if (record_folder.empty()) throw Error("record: " + options.record_root + " holds 9999 takes already");
+        message = "recording to " + record_folder;
+      } else {
+        message = "recording stopped: " + record_folder;
+        record_folder.clear();
+      }
+    }
+    restart = true;
+    run_stop = true;
+    return message;
+  }
+
   void OnReceive(int client, const std::string& text) {
     if (!serving) return;
     std::string error, id_json;
@@ -264,6 +302,9 @@ struct Studio::Impl {
           server->Send(client, TextMessage(OkJson(
                                    r->id_json, r->camera < 0 ? "no full-size view"
                                                              : "full-size view of " + rig.cameras[r->camera].name)));
+          break;
+        case ControlRequest::Kind::kRecord:
+          server->Send(client, TextMessage(OkJson(r->id_json, Record(r->on))));
           break;
         case ControlRequest::Kind::kReviewFrame: {
           {
@@ -366,6 +407,7 @@ std::string Studio::Url() const {
 void Studio::Run(const std::atomic<bool>& stop) {
   Impl& m = *impl_;
   m.stop_pipeline = false;
+  m.run_stop = false;
   std::thread pipeline([&m] { m.PipelineLoop(); });
   std::thread review;
   if (m.review) review = std::thread([&m] { m.ReviewLoop(); });
@@ -374,6 +416,7 @@ void Studio::Run(const std::atomic<bool>& stop) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
   m.stop_pipeline = true;
+  m.run_stop = true;
   pipeline.join();
   {
     std::lock_guard<std::mutex> lock(m.review_mutex);

@@ -14,7 +14,8 @@
 // queue drops what it cannot send (web_server.h).
 //
 // Files: only the rig file named by rig_path is written (thresholds), only the recording folder
-// named by recording is read; nothing a browser sends names a path.
+// named by recording is read, takes are written only below record_root (a new takeNNN folder each);
+// nothing a browser sends names a path.
 
 #include <atomic>
 #include <memory>
@@ -29,6 +30,7 @@ namespace glint::studio {
 struct StudioOptions {
   std::string rig_path;      // --rig: cameras with "source" objects; thresholds are saved here
   std::string recording;     // --recording: replayed live (looped) and reviewed frame by frame
+  std::string record_root;   // --record-to: takes started from the page go to DIR/take001, take002, ...
   WebServerOptions server;   // bind, port, web_root, token
   LiveViewerOptions viewer;  // pictures, markers and status to the browsers
   ReviewOptions review;

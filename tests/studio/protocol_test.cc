@@ -45,6 +45,13 @@ TEST(ParseControl, ViewAndReviewFrame) {
   r = ParseControl(R"({"type":"review_frame","frame":9})", TwoCameras(), 10, &error, &id);
   ASSERT_TRUE(r.has_value());
   EXPECT_EQ(r->frame, 9);
+  r = ParseControl(R"({"type":"record","on":true})", TwoCameras(), 0, &error, &id);
+  ASSERT_TRUE(r.has_value());
+  EXPECT_EQ(r->kind, ControlRequest::Kind::kRecord);
+  EXPECT_TRUE(r->on);
+  EXPECT_NE(Error(R"({"type":"record","on":1})").find("on: expected true"), std::string::npos);
+  EXPECT_NE(Error(R"({"type":"record","on":true,"folder":"/tmp"})").find("field \"folder\": not expected"),
+            std::string::npos);
 }
 
 TEST(ParseControl, RejectsMalformedMessagesNamingTheField) {

@@ -48,6 +48,7 @@ function onHello(h) {
   });
   scene.setCameras(h.cameras);
   $('review').hidden = !(h.review_frames > 0);
+  $('record').hidden = !h.record_root;
   $('review-frame').max = Math.max(0, h.review_frames - 1);
 }
 
@@ -65,6 +66,8 @@ function onStatus(s) {
   $('clients').textContent = 'viewers: ' + s.clients.map((c) => `#${c.id} sent ${c.sent}, dropped ${c.dropped}, queued ${c.queued}`).join('; ');
   $('summary').textContent = `${s.elapsed.toFixed(1)} s  ${s.markers} markers (${s.predicted} predicted)  e2e ${s.latency.end_to_end_recent.median_ms.toFixed(2)} / ${s.latency.end_to_end_recent.p99_ms.toFixed(2)} ms`;
   if (s.review) $('review-state').textContent = `reconstruction ${s.review}`;
+  $('record').textContent = s.recording ? '\u25A0 stop recording' : '\u25CF record';
+  $('record').classList.toggle('recording', s.recording);
 }
 
 function onPicture({ header, jpeg }) {
@@ -102,6 +105,10 @@ const conn = new Connection(wsUrl, {
       default: break;
     }
   },
+});
+
+$('record').addEventListener('click', () => {
+  conn.request({ type: 'record', on: !state.status?.recording }).then((r) => say(r.message), (e) => say(e.message));
 });
 
 // Review: scrubbing sends the frame wanted; the server answers with every camera's picture of it.

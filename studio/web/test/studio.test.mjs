@@ -5,7 +5,7 @@
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { spawn, execFileSync } from 'node:child_process';
-import { mkdtempSync, readFileSync, writeFileSync, rmSync } from 'node:fs';
+import { existsSync, mkdtempSync, readdirSync, readFileSync, writeFileSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import path from 'node:path';
 import { chromium } from 'playwright-core';
@@ -71,7 +71,8 @@ before(async () => {
   glint(['synth', '--scene', 'walker', '--rig', path.join(tmp, 'small.json'), '--frames', '120', '--reflections', '1',
     '-q', '--out', rec]);
   writeFileSync(rigPath, readFileSync(path.join(rec, 'rig.json')));
-  const s = await startStudio(['--rig', rigPath, '--recording', rec, '--port', '0', '--speed', '0.5']);
+  const s = await startStudio(['--rig', rigPath, '--recording', rec, '--port', '0', '--speed', '0.5',
+    '--record-to', path.join(tmp, 'takes')]);
   studio = s;
   url = s.url;
   context = await chromium.launchPersistentContext(path.join(tmp, 'profile'), {
@@ -180,6 +181,22 @@ test('review: a scrubbed frame shows every camera with its blobs and the reconst
   assert.ok(review.markers.every((m) => ['measured', 'predicted', 'filled'].includes(m.prov)));
   assert.equal(scene.length, review.markers.length);
   await hook(() => window.__glintStudio.setReviewing(false));
+});
+
+test('the record button records a take into the folder named on the command line', async () => {
+  await page.locator('#record').click();
+  await waitFor(() => window.__glintStudio.state.status.recording === true, null, 'recording');
+  await page.waitForTimeout(1500);
+  await page.locator('#record').click();
+  await waitFor(() => window.__glintStudio.state.status.recording === false, null, 'recording stopped');
+  const take = path.join(tmp, 'takes', 'take001');
+  const info = glint(['info', take]);
+  assert.match(info, /cam0/, info);
+  const frames = readdirSync(path.join(take, 'cam0')).filter((f) => f.endsWith('.pgm')).length;
+  assert.ok(frames >= 20, `take001/cam0 holds ${frames} frames`);
+  assert.ok(existsSync(path.join(take, 'blobs.csv')));
+  const error = await hook(() => window.__glintStudio.request({ type: 'record', on: 'yes' }).then(() => 'accepted', (e) => e.message));
+  assert.match(error, /on: expected true/);
 });
 
 test('another address than 127.0.0.1 requires the token printed at start-up', async () => {
