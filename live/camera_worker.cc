@@ -153,9 +153,20 @@ void CameraWorker::CountSourceRejects() {
   source_rejected_ = rejected;
 }
 
+void CameraWorker::SetDetectorOptions(const BlobDetectorOptions& options) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  pending_options_ = options;
+  options_pending_ = true;
+}
+
 void CameraWorker::Handle(Frame& frame) {
   frame.camera = camera_;
   CountSourceRejects();
+  if (options_pending_.load(std::memory_order_relaxed)) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    detector_ = BlobDetector(pending_options_);
+    options_pending_ = false;
+  }
   const double grabbed = MonotonicNow();
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -196,15 +207,20 @@ void CameraWorker::Handle(Frame& frame) {
       if (context_.recording->exchange(false) && context_.recording_failed) context_.recording_failed(e.what());
     }
   }
+  BlobList tapped;
+  if (context_.tap) tapped = out.blobs;  // the tap runs after the hand-over, off this frame's latency
   out.detected_time = MonotonicNow();
   const int64_t blobs = static_cast<int64_t>(out.blobs.blobs.size());
   const double detection = out.detected_time - out.host_timestamp;
   const bool queued = context_.lossless ? context_.queue->Push(std::move(out)) : context_.queue->TryPush(std::move(out));
-  std::lock_guard<std::mutex> lock(mutex_);
-  counters_.blobs += blobs;
-  counters_.recorded += recorded ? 1 : 0;
-  counters_.queue_dropped += queued ? 0 : 1;
-  counters_.detection.Add(detection);
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    counters_.blobs += blobs;
+    counters_.recorded += recorded ? 1 : 0;
+    counters_.queue_dropped += queued ? 0 : 1;
+    counters_.detection.Add(detection);
+  }
+  if (context_.tap) context_.tap(frame, tapped);
 }
 
 }  // namespace glint::live
