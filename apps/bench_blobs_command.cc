@@ -23,7 +23,8 @@ void AddBenchBlobsCommand(CLI::App& bench) {
   auto args = std::make_shared<Args>();
   cmd->add_flag("--json", args->json, "print one JSON object instead of a table");
   cmd->add_flag("--quick", args->quick, "only 640x480 with 60 markers, fewer repetitions");
-  cmd->add_option("--reps", args->reps, "timed repetitions per method and frame (median reported)")->check(CLI::Range(1, 100000));
+  cmd->add_option("--reps", args->reps, "timed repetitions per method and frame (median reported)")
+      ->check(CLI::Range(1, 100000));
   cmd->add_option("--seed", args->seed, "seed of the rendered frames");
   cmd->callback([args] {
     blobs::BlobBenchOptions o;
@@ -36,7 +37,8 @@ void AddBenchBlobsCommand(CLI::App& bench) {
     }
     const std::string why = o.Check();
     if (!why.empty()) throw Error("bench blobs: " + why);
-    const auto rows = blobs::RunBlobBench(o, [](const std::string& msg) { std::fprintf(stderr, "bench blobs: %s\n", msg.c_str()); });
+    const auto rows =
+        blobs::RunBlobBench(o, [](const std::string& msg) { std::fprintf(stderr, "bench blobs: %s\n", msg.c_str()); });
     if (args->json) {
       nlohmann::json out = nlohmann::json::object();
       out["benchmark"] = "blobs";
@@ -44,49 +46,115 @@ void AddBenchBlobsCommand(CLI::App& bench) {
       out["repetitions"] = o.repetitions;
       nlohmann::json list = nlohmann::json::array();
       for (const auto& r : rows)
-        list.push_back({{"width", r.width}, {"height", r.height}, {"markers", r.markers}, {"method", r.method}, {"cache", r.cache},
-                        {"time_us", r.time_us}, {"ratio_to_floor", r.ratio_to_floor}, {"mean_error_px", r.mean_error},
-                        {"median_error_px", r.median_error}, {"max_error_px", r.max_error}, {"recall", r.recall},
+        list.push_back({{"width", r.width},
+                        {"height", r.height},
+                        {"markers", r.markers},
+                        {"method", r.method},
+                        {"cache", r.cache},
+                        {"time_us", r.time_us},
+                        {"ratio_to_floor", r.ratio_to_floor},
+                        {"mean_error_px", r.mean_error},
+                        {"median_error_px", r.median_error},
+                        {"max_error_px", r.max_error},
+                        {"recall", r.recall},
                         {"false_positives", r.false_positives}});
       out["rows"] = list;
       out["headline_cache"] = blobs::kHeadlineCache;
       nlohmann::json targets = nlohmann::json::array();
       for (const auto& t : blobs::EvaluateBlobTargets(rows))
-        targets.push_back({{"width", t.width}, {"height", t.height}, {"markers", t.markers}, {"cache", t.cache},
-                           {"headline", t.cache == blobs::kHeadlineCache}, {"glint_us", t.glint_us},
-                           {"floor_us", t.floor_us}, {"ratio_to_floor", t.ratio_to_floor}, {"floor_met", t.floor_met},
-                           {"best_opencv", t.best_opencv}, {"opencv_us", t.opencv_us}, {"speedup", t.speedup},
+        targets.push_back({{"width", t.width},
+                           {"height", t.height},
+                           {"markers", t.markers},
+                           {"cache", t.cache},
+                           {"headline", t.cache == blobs::kHeadlineCache},
+                           {"glint_us", t.glint_us},
+                           {"floor_us", t.floor_us},
+                           {"ratio_to_floor", t.ratio_to_floor},
+                           {"floor_met", t.floor_met},
+                           {"best_opencv", t.best_opencv},
+                           {"opencv_us", t.opencv_us},
+                           {"speedup", t.speedup},
                            {"opencv_met", t.opencv_met}});
       out["targets"] = targets;
       std::cout << out.dump(2) << "\n";
       return;
     }
-    std::printf("%-5s %-11s %7s %-14s %10s %8s %9s %9s %9s %7s %5s\n", "cache", "frame", "markers", "method", "time_us", "x_floor",
-                "mean_px", "median_px", "max_px", "recall", "fp");
+    std::printf("%-5s %-11s %7s %-14s %10s %8s %9s %9s %9s %7s %5s\n",
+                "cache",
+                "frame",
+                "markers",
+                "method",
+                "time_us",
+                "x_floor",
+                "mean_px",
+                "median_px",
+                "max_px",
+                "recall",
+                "fp");
     for (const auto& r : rows) {
       const std::string frame = std::to_string(r.width) + "x" + std::to_string(r.height);
       if (r.method == "read_floor") {
-        std::printf("%-5s %-11s %7d %-14s %10.1f %8.2f %9s %9s %9s %7s %5s\n", r.cache.c_str(), frame.c_str(), r.markers, r.method.c_str(),
-                    r.time_us, 1.0, "-", "-", "-", "-", "-");
+        std::printf("%-5s %-11s %7d %-14s %10.1f %8.2f %9s %9s %9s %7s %5s\n",
+                    r.cache.c_str(),
+                    frame.c_str(),
+                    r.markers,
+                    r.method.c_str(),
+                    r.time_us,
+                    1.0,
+                    "-",
+                    "-",
+                    "-",
+                    "-",
+                    "-");
         continue;
       }
-      std::printf("%-5s %-11s %7d %-14s %10.1f %8.2f %9.4f %9.4f %9.4f %6.1f%% %5d\n", r.cache.c_str(), frame.c_str(), r.markers,
-                  r.method.c_str(), r.time_us, r.ratio_to_floor, r.mean_error, r.median_error, r.max_error,
-                  100.0 * r.recall, r.false_positives);
+      std::printf("%-5s %-11s %7d %-14s %10.1f %8.2f %9.4f %9.4f %9.4f %6.1f%% %5d\n",
+                  r.cache.c_str(),
+                  frame.c_str(),
+                  r.markers,
+                  r.method.c_str(),
+                  r.time_us,
+                  r.ratio_to_floor,
+                  r.mean_error,
+                  r.median_error,
+                  r.max_error,
+                  100.0 * r.recall,
+                  r.false_positives);
     }
     const auto targets = blobs::EvaluateBlobTargets(rows);
     if (targets.empty()) return;
-    std::printf("\ntargets (issue 3, 60 markers): glint <= %.0fx the read floor, >= %.0fx faster than the fastest OpenCV "
-                "pipeline.\nHeadline: the %s floor (a live frame arrives by DMA and is first read from memory; the warm "
-                "floor sums a frame\nalready in the CPU caches, which no live frame is). Warm rows are shown beside it.\n",
-                blobs::kFloorTarget, blobs::kOpenCvTarget, blobs::kHeadlineCache);
-    std::printf("%-11s %-5s %-8s %9s %9s %8s %-7s %-14s %9s %8s %-7s\n", "frame", "cache", "", "glint_us", "floor_us",
-                "x_floor", "floor", "fastest_cv", "cv_us", "speedup", "cv");
+    std::printf(
+        "\ntargets (issue 3, 60 markers): glint <= %.0fx the read floor, >= %.0fx faster than the fastest OpenCV "
+        "pipeline.\nHeadline: the %s floor (a live frame arrives by DMA and is first read from memory; the warm "
+        "floor sums a frame\nalready in the CPU caches, which no live frame is). Warm rows are shown beside it.\n",
+        blobs::kFloorTarget,
+        blobs::kOpenCvTarget,
+        blobs::kHeadlineCache);
+    std::printf("%-11s %-5s %-8s %9s %9s %8s %-7s %-14s %9s %8s %-7s\n",
+                "frame",
+                "cache",
+                "",
+                "glint_us",
+                "floor_us",
+                "x_floor",
+                "floor",
+                "fastest_cv",
+                "cv_us",
+                "speedup",
+                "cv");
     for (const auto& t : targets) {
       const std::string frame = std::to_string(t.width) + "x" + std::to_string(t.height);
-      std::printf("%-11s %-5s %-8s %9.1f %9.1f %8.2f %-7s %-14s %9.1f %8.2f %-7s\n", frame.c_str(), t.cache.c_str(),
-                  t.cache == blobs::kHeadlineCache ? "headline" : "", t.glint_us, t.floor_us, t.ratio_to_floor,
-                  t.floor_met ? "met" : "NOT met", t.best_opencv.c_str(), t.opencv_us, t.speedup,
+      std::printf("%-11s %-5s %-8s %9.1f %9.1f %8.2f %-7s %-14s %9.1f %8.2f %-7s\n",
+                  frame.c_str(),
+                  t.cache.c_str(),
+                  t.cache == blobs::kHeadlineCache ? "headline" : "",
+                  t.glint_us,
+                  t.floor_us,
+                  t.ratio_to_floor,
+                  t.floor_met ? "met" : "NOT met",
+                  t.best_opencv.c_str(),
+                  t.opencv_us,
+                  t.speedup,
                   t.opencv_met ? "met" : "NOT met");
     }
   });

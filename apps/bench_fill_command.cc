@@ -25,41 +25,54 @@ namespace {
 
 struct BenchFillArgs {
   bool json = false;
-  std::string data;               // folder holding mocap_120hz/ and mocap/
-  std::vector<std::string> files; // explicit files instead
-  bool other = false;             // the complete files of mocap/ instead of the 120 Hz set
-  bool per_file = false;          // also a table per file
+  std::string data;                // folder holding mocap_120hz/ and mocap/
+  std::vector<std::string> files;  // explicit files instead
+  bool other = false;              // the complete files of mocap/ instead of the 120 Hz set
+  bool per_file = false;           // also a table per file
   std::vector<std::string> methods;
   std::vector<double> lengths = {0.1, 0.25, 0.5, 1.0, 2.0};
   int trials = 25;
   int repeats = 3;
   uint64_t seed = predict::GapProtocolOptions().seed;
-  std::string plots;              // folder for PNG plots (empty: none)
+  std::string plots;  // folder for PNG plots (empty: none)
 };
 
 // The complete files of mocap/ (data/README.md: no missing samples).
-const char* const kOtherCompleteFiles[] = {"ktk_tennis_serve.c3d",        "ezc3d_Qualisys.c3d",
-                                           "c3dorg_sample13_Dance.c3d",   "osim_subject01_walk1.trc",
-                                           "osim_rajagopal_motion_capture_run.trc", "btk_SprintMotion.trc"};
+const char* const kOtherCompleteFiles[] = {"ktk_tennis_serve.c3d",
+                                           "ezc3d_Qualisys.c3d",
+                                           "c3dorg_sample13_Dance.c3d",
+                                           "osim_subject01_walk1.trc",
+                                           "osim_rajagopal_motion_capture_run.trc",
+                                           "btk_SprintMotion.trc"};
 
 struct Row {
   std::string method;
   bool causal = false;
   bool cluster = false;
   double length = 0.0;
-  predict::ErrorSummary summary;              // pooled over the files
+  predict::ErrorSummary summary;  // pooled over the files
   std::vector<predict::ErrorSummary> per_file;
 };
 
 std::string BaseName(const std::string& path) { return std::filesystem::path(path).filename().string(); }
 
-void PrintRow(const predict::GapProtocolOptions& protocol, const std::string& method, bool cluster, double length,
+void PrintRow(const predict::GapProtocolOptions& protocol,
+              const std::string& method,
+              bool cluster,
+              double length,
               const predict::ErrorSummary& s) {
-  std::printf("%-9s %6.2f %-14s %8.1f %8.1f %8.1f |", cluster ? "3 markers" : "1 marker", length, method.c_str(),
-              1e3 * s.mean, 1e3 * s.median, 1e3 * s.p95);
+  std::printf("%-9s %6.2f %-14s %8.1f %8.1f %8.1f |",
+              cluster ? "3 markers" : "1 marker",
+              length,
+              method.c_str(),
+              1e3 * s.mean,
+              1e3 * s.median,
+              1e3 * s.p95);
   for (size_t h = 0; h < s.horizon_mean.size(); ++h) {
-    if (protocol.horizons[h] < length) std::printf(" %7.1f", 1e3 * s.horizon_mean[h]);
-    else std::printf(" %7s", "-");
+    if (protocol.horizons[h] < length)
+      std::printf(" %7.1f", 1e3 * s.horizon_mean[h]);
+    else
+      std::printf(" %7s", "-");
   }
   std::printf(" | %9.2f\n", s.us_per_sample);
   std::fflush(stdout);
@@ -105,17 +118,27 @@ void RunBenchFill(const BenchFillArgs& a) {
   if (!a.json) {
     std::printf("pooled over %zu file(s):", files.size());
     for (const std::string& f : files) std::printf(" %s", BaseName(f).c_str());
-    std::printf("\n%-9s %-6s %-14s %8s %8s %8s |%s| %9s\n", "condition", "gap s", "method", "mean mm", "median", "p95",
-                " error at 50/100/150/250/500 ms (mm)        ", "us/sample");
+    std::printf("\n%-9s %-6s %-14s %8s %8s %8s |%s| %9s\n",
+                "condition",
+                "gap s",
+                "method",
+                "mean mm",
+                "median",
+                "p95",
+                " error at 50/100/150/250/500 ms (mm)        ",
+                "us/sample");
   }
   for (int cluster = 0; cluster < 2; ++cluster)
     for (double length : a.lengths) {
       // Same gaps for every method: trials per file drawn from one seed per (file, length, condition).
       std::vector<std::vector<predict::GapTrial>> trials;
       for (size_t i = 0; i < data.size(); ++i)
-        trials.push_back(predict::MakeGapTrials(protocol, data[i], length, cluster != 0,
-                                                protocol.seed + 1000 * i + static_cast<uint64_t>(std::llround(length * 100)) +
-                                                    100000 * cluster));
+        trials.push_back(predict::MakeGapTrials(
+            protocol,
+            data[i],
+            length,
+            cluster != 0,
+            protocol.seed + 1000 * i + static_cast<uint64_t>(std::llround(length * 100)) + 100000 * cluster));
       for (const predict::MethodInfo& m : methods) {
         predict::GapErrors pooled;
         Row row{m.name, m.causal, cluster != 0, length, {}, {}};
@@ -144,8 +167,11 @@ void RunBenchFill(const BenchFillArgs& a) {
     for (int cluster = 0; cluster < 2; ++cluster) {
       std::printf("\nmean error (mm) per file, %s; columns: gap length (s)\n", cluster ? "3 markers" : "1 marker");
       for (size_t i = 0; i < files.size(); ++i) {
-        std::printf("%s (%.4g Hz, %d frames, %zu complete markers)\n", BaseName(files[i]).c_str(), data[i].Rate(),
-                    data[i].NumFrames(), predict::CompleteMarkers(data[i]).size());
+        std::printf("%s (%.4g Hz, %d frames, %zu complete markers)\n",
+                    BaseName(files[i]).c_str(),
+                    data[i].Rate(),
+                    data[i].NumFrames(),
+                    predict::CompleteMarkers(data[i]).size());
         std::printf("  %-14s", "method");
         for (double l : a.lengths) std::printf(" %7.2f", l);
         std::printf("\n");
@@ -154,8 +180,10 @@ void RunBenchFill(const BenchFillArgs& a) {
           for (double l : a.lengths)
             for (const Row& r : rows)
               if (r.method == m.name && r.cluster == (cluster != 0) && r.length == l) {
-                if (r.per_file[i].samples > 0) std::printf(" %7.1f", 1e3 * r.per_file[i].mean);
-                else std::printf(" %7s", "-");
+                if (r.per_file[i].samples > 0)
+                  std::printf(" %7.1f", 1e3 * r.per_file[i].mean);
+                else
+                  std::printf(" %7s", "-");
               }
           std::printf("\n");
         }
@@ -168,15 +196,27 @@ void RunBenchFill(const BenchFillArgs& a) {
     std::vector<double> horizons_ms;
     for (double h : protocol.horizons) horizons_ms.push_back(1e3 * h);
     for (int cluster = 0; cluster < 2; ++cluster) {
-      Panel by_length{std::string("mean error vs gap length, ") + (cluster ? "marker + 2 rigid neighbours" : "single marker"),
-                      "gap length (s)", "mean error (mm)", true, {}};
+      Panel by_length{
+          std::string("mean error vs gap length, ") + (cluster ? "marker + 2 rigid neighbours" : "single marker"),
+          "gap length (s)",
+          "mean error (mm)",
+          true,
+          {}};
       char title[128];
-      std::snprintf(title, sizeof(title), "mean error vs horizon (gaps of %g s), %s", a.lengths.back(),
+      std::snprintf(title,
+                    sizeof(title),
+                    "mean error vs horizon (gaps of %g s), %s",
+                    a.lengths.back(),
                     cluster ? "3 markers" : "1 marker");
       Panel by_horizon{title, "horizon after the gap onset (ms)", "mean error (mm)", true, {}};
       for (size_t k = 0; k < methods.size(); ++k) {
-        Curve cl{methods[k].name, {}, {}, static_cast<int>(k),
-                 methods[k].causal ? Curve::Style::kSolid : Curve::Style::kDashed, true, 2};
+        Curve cl{methods[k].name,
+                 {},
+                 {},
+                 static_cast<int>(k),
+                 methods[k].causal ? Curve::Style::kSolid : Curve::Style::kDashed,
+                 true,
+                 2};
         Curve ch = cl;
         for (const Row& r : rows) {
           if (r.cluster != (cluster != 0) || r.method != methods[k].name) continue;
@@ -241,13 +281,16 @@ void RunBenchFill(const BenchFillArgs& a) {
 
 void AddBenchFillCommand(CLI::App& bench) {
   auto args = std::make_shared<BenchFillArgs>();
-  CLI::App* cmd = bench.add_subcommand("fill", "Gap filling on complete real recordings: error per method and gap length");
+  CLI::App* cmd =
+      bench.add_subcommand("fill", "Gap filling on complete real recordings: error per method and gap length");
   cmd->add_flag("--json", args->json, "Print one JSON object instead of the table");
   cmd->add_option("--data", args->data, "Data folder holding mocap_120hz/ (default: $GLINT_DATA, else ../shared/data)");
   cmd->add_option("--file", args->files, "Complete trajectory file(s) to use instead of the 120 Hz set");
-  cmd->add_flag("--other", args->other, "Use the other complete files of mocap/ (tennis, Qualisys, Dance, walk, run, sprint)");
+  cmd->add_flag(
+      "--other", args->other, "Use the other complete files of mocap/ (tennis, Qualisys, Dance, walk, run, sprint)");
   cmd->add_flag("--per-file", args->per_file, "Also print the mean error per file (and per file in --json)");
-  cmd->add_option("--repeats", args->repeats, "Fill each trial this many times and time the fastest")->capture_default_str();
+  cmd->add_option("--repeats", args->repeats, "Fill each trial this many times and time the fastest")
+      ->capture_default_str();
   cmd->add_option("--methods", args->methods, "Methods to run (default: all)")->delimiter(',');
   cmd->add_option("--lengths", args->lengths, "Gap lengths, s")->delimiter(',')->capture_default_str();
   cmd->add_option("--trials", args->trials, "Gaps per file, gap length and condition")->capture_default_str();

@@ -1,7 +1,7 @@
 // glint bench live: the whole live pipeline (live/live_pipeline.h) at camera rate on this machine. A
 // 4-camera 1280x1024 ring films real human motion (CMU 85_02 from the shared data, else the built-in
-// walker), rendered once into memory (compactly: live/compact_frames.h); the frames are replayed from memory at 120 fps with real-time
-// pacing (every camera due at the same instants, as a triggered rig) through detection, grouping,
+// walker), rendered once into memory (compactly: live/compact_frames.h); the frames are replayed from memory at 120 fps
+// with real-time pacing (every camera due at the same instants, as a triggered rig) through detection, grouping,
 // reconstruction, tracking, causal gap filling and a UDP stream to localhost. Reported: frames
 // processed and dropped, latency median / p99 per stage and end to end; target no drops and an
 // end-to-end p99 under 5 ms. Baseline in the same run: the same frames processed one instant at a
@@ -21,7 +21,6 @@
 // (capture/fake_gige_cameras.h, each on its own loopback address in a private network namespace),
 // 640x480 at 100 fps, free running on their own clocks (timestamp grouping), serving a 3-camera
 // rendering of the same motion (looped); AravisSource receives them.
-
 
 #include <algorithm>
 #include <chrono>
@@ -52,8 +51,8 @@
 #include "live/live_pipeline.h"
 #include "live/live_reconstruction.h"
 #include "live/memory_source.h"
-#include "live/stream.h"
 #include "live/stall_watch.h"
+#include "live/stream.h"
 #include "live/thread_priority.h"
 #include "studio/studio.h"
 #include "studio/viewer_load.h"
@@ -68,8 +67,8 @@ struct BenchLiveArgs {
   double rate = 120.0;
   bool skip_fast = false;
   int priority = live::kDefaultRealtimePriority;  // SCHED_FIFO priority of the pipeline's threads; 0: normal
-  int loops = 4;  // replays of the rendered motion in a row
-  std::string plots;  // folder for the PNG plot (empty: none)
+  int loops = 4;                                  // replays of the rendered motion in a row
+  std::string plots;                              // folder for the PNG plot (empty: none)
   bool skip_aravis = false;
   bool viewers = false;  // also the replay with 0, 1 and 4 glint studio viewers attached
 };
@@ -98,16 +97,15 @@ CameraFrames RenderToMemory(const Rig& rig, const synthetic::Scene& scene, doubl
     frames[c].fill = static_cast<uint8_t>(std::lround(truth.background));
     frames[c].frames.resize(n);
   }
-  synthetic::RenderSequence(seq, truth, noise, rig, scene.trajectories,
-                            [&](const synthetic::RenderedFrame& r) {
-                              Frame f;
-                              f.camera = r.camera;
-                              f.frame_id = r.frame;
-                              f.device_timestamp = r.clock_time;
-                              f.image = *r.image;
-                              // Distinct slots: thread-safe.
-                              frames[r.camera].frames[r.frame] = live::MakeCompactFrame(f, frames[r.camera]);
-                            });
+  synthetic::RenderSequence(seq, truth, noise, rig, scene.trajectories, [&](const synthetic::RenderedFrame& r) {
+    Frame f;
+    f.camera = r.camera;
+    f.frame_id = r.frame;
+    f.device_timestamp = r.clock_time;
+    f.image = *r.image;
+    // Distinct slots: thread-safe.
+    frames[r.camera].frames[r.frame] = live::MakeCompactFrame(f, frames[r.camera]);
+  });
   CameraFrames out;
   for (auto& v : frames) out.push_back(std::make_shared<const live::CompactFrames>(std::move(v)));
   return out;
@@ -169,8 +167,13 @@ struct SinkRecord {
 // One replay of the frames from memory through the live pipeline, `loops` times in a row.
 // `records` (optional) receives every output frame.
 // `attach` (optional) is called with the pipeline before it runs.
-live::LiveStats RunReplay(const Rig& rig, const CameraFrames& frames, double rate, bool realtime, int priority,
-                          int loops, std::vector<SinkRecord>* records = nullptr,
+live::LiveStats RunReplay(const Rig& rig,
+                          const CameraFrames& frames,
+                          double rate,
+                          bool realtime,
+                          int priority,
+                          int loops,
+                          std::vector<SinkRecord>* records = nullptr,
                           const std::function<void(live::LivePipeline&)>& attach = nullptr) {
   live::LivePipelineOptions o = PipelineOptions(rate, priority);
   o.lossless = !realtime;
@@ -200,7 +203,9 @@ live::LiveStats RunReplay(const Rig& rig, const CameraFrames& frames, double rat
 }
 
 nlohmann::json Ms(const live::LatencyHistogram& h) {
-  return {{"median_ms", 1e3 * h.Quantile(0.5)}, {"p99_ms", 1e3 * h.Quantile(0.99)}, {"max_ms", 1e3 * h.max()},
+  return {{"median_ms", 1e3 * h.Quantile(0.5)},
+          {"p99_ms", 1e3 * h.Quantile(0.99)},
+          {"max_ms", 1e3 * h.max()},
           {"count", h.count()}};
 }
 
@@ -293,8 +298,8 @@ std::vector<ViewerRun> RunViewers(const Rig& rig, const CameraFrames& frames, co
       v.stats = RunReplay(rig, frames, a.rate, true, a.priority, a.loops);
     } else {
       studio::ViewerLoad load(rig, readers, stalled, studio::DefaultWebRoot());
-      v.stats = RunReplay(rig, frames, a.rate, true, a.priority, a.loops, nullptr,
-                          [&load](live::LivePipeline& p) { load.Attach(p); });
+      v.stats = RunReplay(
+          rig, frames, a.rate, true, a.priority, a.loops, nullptr, [&load](live::LivePipeline& p) { load.Attach(p); });
       v.report = load.Report();
     }
     runs.push_back(std::move(v));
@@ -331,16 +336,25 @@ void PrintViewers(const std::vector<ViewerRun>& runs) {
   const double p99_0 = runs.front().stats.end_to_end.Quantile(0.99);
   for (const ViewerRun& v : runs) {
     const double p99 = v.stats.end_to_end.Quantile(0.99);
-    std::printf("  %d clients (%d reading, %d stalled): %lld instants, %lld dropped, end to end median %.3f ms, p99 "
-                "%.3f ms (%.2f x the run without viewers); %lld pictures encoded (%.2f ms each)\n",
-                v.readers + v.stalled, v.readers, v.stalled, static_cast<long long>(v.stats.frames_output),
-                static_cast<long long>(Drops(v.stats)), 1e3 * v.stats.end_to_end.Quantile(0.5), 1e3 * p99,
-                p99_0 > 0.0 ? p99 / p99_0 : 0.0, static_cast<long long>(v.report.pictures.encoded),
-                v.report.pictures.encode_ms);
+    std::printf(
+        "  %d clients (%d reading, %d stalled): %lld instants, %lld dropped, end to end median %.3f ms, p99 "
+        "%.3f ms (%.2f x the run without viewers); %lld pictures encoded (%.2f ms each)\n",
+        v.readers + v.stalled,
+        v.readers,
+        v.stalled,
+        static_cast<long long>(v.stats.frames_output),
+        static_cast<long long>(Drops(v.stats)),
+        1e3 * v.stats.end_to_end.Quantile(0.5),
+        1e3 * p99,
+        p99_0 > 0.0 ? p99 / p99_0 : 0.0,
+        static_cast<long long>(v.report.pictures.encoded),
+        v.report.pictures.encode_ms);
     for (size_t k = 0; k < v.report.clients.size(); ++k)
-      std::printf("    client %zu (%s): %lld messages sent, %lld dropped by its queue, %lld read\n", k + 1,
+      std::printf("    client %zu (%s): %lld messages sent, %lld dropped by its queue, %lld read\n",
+                  k + 1,
                   static_cast<int>(k) < v.readers ? "reading" : "stalled",
-                  static_cast<long long>(v.report.clients[k].sent), static_cast<long long>(v.report.clients[k].dropped),
+                  static_cast<long long>(v.report.clients[k].sent),
+                  static_cast<long long>(v.report.clients[k].dropped),
                   static_cast<long long>(k < v.report.read.size() ? v.report.read[k] : 0));
   }
 }
@@ -367,8 +381,12 @@ void RunBenchLive(const BenchLiveArgs& a) {
     scene = synthetic::MakeScene("walker", so);
     scene_name = "walker (built-in)";
   }
-  if (!a.json) std::fprintf(stderr, "rendering %s, 4 cameras 1280x1024, %.1f s at %.0f Hz into memory...\n",
-                            scene_name.c_str(), a.duration, a.rate);
+  if (!a.json)
+    std::fprintf(stderr,
+                 "rendering %s, 4 cameras 1280x1024, %.1f s at %.0f Hz into memory...\n",
+                 scene_name.c_str(),
+                 a.duration,
+                 a.rate);
   const double r0 = MonotonicNow();
   const CameraFrames frames = RenderToMemory(rig, scene, a.rate, a.duration);
   const double render_s = MonotonicNow() - r0;
@@ -412,13 +430,24 @@ void RunBenchLive(const BenchLiveArgs& a) {
   }
   if (!a.plots.empty() && !latency_curve.x.empty()) {
     std::filesystem::create_directories(a.plots);
-    const Curve target{"5 ms target", {latency_curve.x.front(), latency_curve.x.back()}, {5.0, 5.0}, 2,
-                       Curve::Style::kDashed, false, 1};
+    const Curve target{"5 ms target",
+                       {latency_curve.x.front(), latency_curve.x.back()},
+                       {5.0, 5.0},
+                       2,
+                       Curve::Style::kDashed,
+                       false,
+                       1};
     WriteFigure(a.plots + "/live_latency.png",
                 {Panel{"glint bench live: end-to-end latency of every instant, 4 x 1280x1024 at 120 Hz",
-                       "time since the first instant (s)", "latency (ms)", true, {latency_curve, target}},
+                       "time since the first instant (s)",
+                       "latency (ms)",
+                       true,
+                       {latency_curve, target}},
                  Panel{"stalls of the machine itself: an idle thread on each CPU, 2 ms or more late",
-                       "time since the first instant (s)", "stall (ms)", true, {stall_curve, target}}});
+                       "time since the first instant (s)",
+                       "stall (ms)",
+                       true,
+                       {stall_curve, target}}});
   }
   std::vector<std::pair<double, int64_t>> worst;
   for (const SinkRecord& r : records) worst.emplace_back(r.latency, r.index);
@@ -431,12 +460,13 @@ void RunBenchLive(const BenchLiveArgs& a) {
   worst.resize(std::min<size_t>(worst.size(), 5));
   live::LiveStats fast;
   if (!a.skip_fast) fast = RunReplay(rig, frames, a.rate, false, 0, 1);  // lossless: normal scheduling
-  const double fast_fps = a.skip_fast || fast.elapsed <= 0.0 ? 0.0 : static_cast<double>(fast.frames_output) / fast.elapsed;
+  const double fast_fps =
+      a.skip_fast || fast.elapsed <= 0.0 ? 0.0 : static_cast<double>(fast.frames_output) / fast.elapsed;
 
   const std::vector<ViewerRun> viewer_runs = a.viewers ? RunViewers(rig, frames, a) : std::vector<ViewerRun>();
 
-  const AravisRun aravis = a.skip_aravis ? AravisRun{false, "--no-aravis", {}, 0}
-                                         : RunAravisFakes(scene, a.duration, a.priority);
+  const AravisRun aravis =
+      a.skip_aravis ? AravisRun{false, "--no-aravis", {}, 0} : RunAravisFakes(scene, a.duration, a.priority);
 
   live::LatencyHistogram detection;
   for (const auto& c : rt.cameras) detection.Merge(c.detection);
@@ -468,7 +498,9 @@ void RunBenchLive(const BenchLiveArgs& a) {
                      {"markers_last_frame", rt.markers}};
     j["serial_baseline"] = Ms(serial);
     j["end_to_end_median_over_serial_median"] = ratio;
-    j["as_fast_as_possible"] = {{"frames_output", fast.frames_output}, {"seconds", fast.elapsed}, {"fps", fast_fps},
+    j["as_fast_as_possible"] = {{"frames_output", fast.frames_output},
+                                {"seconds", fast.elapsed},
+                                {"fps", fast_fps},
                                 {"drops", a.skip_fast ? 0 : Drops(fast)}};
     j["target"] = {{"drops", 0}, {"end_to_end_p99_ms", 5.0}, {"pass", pass}};
     nlohmann::json w = nlohmann::json::array();
@@ -497,10 +529,15 @@ void RunBenchLive(const BenchLiveArgs& a) {
     std::cout << j.dump(2) << "\n";
     return;
   }
-  std::printf("glint bench live: %s, 4 cameras 1280x1024 at %.0f Hz, %lld instants (%lld rendered in %.1f s, "
-              "replayed %d times)\n",
-              scene_name.c_str(), a.rate, static_cast<long long>(instants),
-              static_cast<long long>(frames.front()->frames.size()), render_s, a.loops);
+  std::printf(
+      "glint bench live: %s, 4 cameras 1280x1024 at %.0f Hz, %lld instants (%lld rendered in %.1f s, "
+      "replayed %d times)\n",
+      scene_name.c_str(),
+      a.rate,
+      static_cast<long long>(instants),
+      static_cast<long long>(frames.front()->frames.size()),
+      render_s,
+      a.loops);
   std::printf("real-time replay from memory (frame-id grouping, %s filling, UDP stream to localhost, %s):\n",
               predict::FindMethod(predict::kBestCausal)->name,
               a.priority > 0 ? ("SCHED_FIFO " + std::to_string(a.priority)).c_str() : "normal scheduling");
@@ -508,33 +545,52 @@ void RunBenchLive(const BenchLiveArgs& a) {
   std::printf("  worst instants (index: ms):");
   for (const auto& [latency, index] : worst) std::printf(" %lld: %.2f", static_cast<long long>(index), 1e3 * latency);
   std::printf("\n  steady state (from 0.5 s on, at the sink after the UDP send): median %.3f ms, p99 %.3f ms\n",
-              1e3 * steady.Quantile(0.5), 1e3 * steady.Quantile(0.99));
-  std::printf("  noise floor, an idle thread on each CPU waking every 1 ms (same run, above the pipeline): late by median "
-              "%.3f ms, p99 %.3f ms, max %.3f ms; %zu stalls of 2 ms or more\n",
-              1e3 * wakeup.Quantile(0.5), 1e3 * wakeup.Quantile(0.99), 1e3 * wakeup.max(), watch.Stalls().size());
-  std::printf("  instants over 5 ms: %lld, of which %lld overlap such a stall (the machine held a CPU); the %lld "
-              "instants outside stalls: median %.3f ms, p99 %.3f ms, max %.3f ms\n",
-              static_cast<long long>(over_target), static_cast<long long>(over_in_stall),
-              static_cast<long long>(unstalled.count()), 1e3 * unstalled.Quantile(0.5), 1e3 * unstalled.Quantile(0.99),
-              1e3 * unstalled.max());
-  std::printf("  baseline, one instant at a time on one thread: median %.3f ms, p99 %.3f ms; live median / baseline "
-              "median = %.2f\n",
-              1e3 * serial.Quantile(0.5), 1e3 * serial.Quantile(0.99), ratio);
+              1e3 * steady.Quantile(0.5),
+              1e3 * steady.Quantile(0.99));
+  std::printf(
+      "  noise floor, an idle thread on each CPU waking every 1 ms (same run, above the pipeline): late by median "
+      "%.3f ms, p99 %.3f ms, max %.3f ms; %zu stalls of 2 ms or more\n",
+      1e3 * wakeup.Quantile(0.5),
+      1e3 * wakeup.Quantile(0.99),
+      1e3 * wakeup.max(),
+      watch.Stalls().size());
+  std::printf(
+      "  instants over 5 ms: %lld, of which %lld overlap such a stall (the machine held a CPU); the %lld "
+      "instants outside stalls: median %.3f ms, p99 %.3f ms, max %.3f ms\n",
+      static_cast<long long>(over_target),
+      static_cast<long long>(over_in_stall),
+      static_cast<long long>(unstalled.count()),
+      1e3 * unstalled.Quantile(0.5),
+      1e3 * unstalled.Quantile(0.99),
+      1e3 * unstalled.max());
+  std::printf(
+      "  baseline, one instant at a time on one thread: median %.3f ms, p99 %.3f ms; live median / baseline "
+      "median = %.2f\n",
+      1e3 * serial.Quantile(0.5),
+      1e3 * serial.Quantile(0.99),
+      ratio);
   if (!a.skip_fast)
-    std::printf("as fast as possible (lossless): %lld instants in %.2f s = %.0f instants/s (%.1f x real time), "
-                "%lld dropped\n",
-                static_cast<long long>(fast.frames_output), fast.elapsed, fast_fps, fast_fps / a.rate,
-                static_cast<long long>(Drops(fast)));
+    std::printf(
+        "as fast as possible (lossless): %lld instants in %.2f s = %.0f instants/s (%.1f x real time), "
+        "%lld dropped\n",
+        static_cast<long long>(fast.frames_output),
+        fast.elapsed,
+        fast_fps,
+        fast_fps / a.rate,
+        static_cast<long long>(Drops(fast)));
   if (!viewer_runs.empty()) PrintViewers(viewer_runs);
   if (aravis.ran) {
-    std::printf("Aravis fake GigE cameras (3 x 640x480 at 100 fps, timestamp grouping), %.1f s:\n", aravis.stats.elapsed);
+    std::printf("Aravis fake GigE cameras (3 x 640x480 at 100 fps, timestamp grouping), %.1f s:\n",
+                aravis.stats.elapsed);
     std::printf("%s", live::FormatRunSummary(aravis.stats).c_str());
   } else {
     std::printf("Aravis fake GigE cameras: not run: %s\n", aravis.why.c_str());
   }
   if (!a.plots.empty()) std::printf("plot written to %s/live_latency.png\n", a.plots.c_str());
   std::printf("target: no drops, end-to-end p99 < 5 ms: %lld dropped, p99 %.3f ms: %s\n",
-              static_cast<long long>(drops), 1e3 * p99, pass ? "PASS" : "FAIL");
+              static_cast<long long>(drops),
+              1e3 * p99,
+              pass ? "PASS" : "FAIL");
 }
 
 }  // namespace
@@ -544,18 +600,20 @@ void AddBenchLiveCommand(CLI::App& bench) {
   CLI::App* cmd = bench.add_subcommand("live", "The live pipeline at 120 fps on 4 x 1280x1024 cameras: drops, latency");
   cmd->add_flag("--json", args->json, "Machine-readable output");
   cmd->add_option("--data", args->data, "Shared data folder (default: $GLINT_DATA, else ../shared/data)");
-  cmd->add_option("--duration", args->duration, "Seconds of motion to render and replay")
-      ->capture_default_str();
+  cmd->add_option("--duration", args->duration, "Seconds of motion to render and replay")->capture_default_str();
   cmd->add_option("--rate", args->rate, "Camera frame rate, Hz")->capture_default_str();
   cmd->add_flag("--no-fast", args->skip_fast, "Skip the as-fast-as-possible run");
   cmd->add_flag("--no-aravis", args->skip_aravis, "Skip the run over Aravis's fake GigE cameras");
-  cmd->add_flag("--viewers", args->viewers,
+  cmd->add_flag("--viewers",
+                args->viewers,
                 "Also replay with glint studio's viewer and 0, 1 and 4 WebSocket clients (1 reading; 2 reading, 2 "
                 "stalled): drops and latency against the run without viewers");
-  cmd->add_option("--priority", args->priority,
+  cmd->add_option("--priority",
+                  args->priority,
                   "SCHED_FIFO priority of the pipeline's threads (1..99; needs the privilege); 0: normal scheduling")
       ->capture_default_str();
-  cmd->add_option("--plots", args->plots, "Folder to write live_latency.png to (latency and machine stalls per instant)");
+  cmd->add_option(
+      "--plots", args->plots, "Folder to write live_latency.png to (latency and machine stalls per instant)");
   cmd->add_option("--loops", args->loops, "Replays of the rendered motion in a row (frames stay in memory once)")
       ->check(CLI::Range(1, 1000))
       ->capture_default_str();

@@ -23,8 +23,8 @@ namespace glint::apps {
 namespace {
 
 struct BenchPiazzaArgs {
-  std::string out;          // folder for the PNG figures (empty: none)
-  double noise_mm = 0.0;    // measurement noise added to every sample
+  std::string out;        // folder for the PNG figures (empty: none)
+  double noise_mm = 0.0;  // measurement noise added to every sample
   uint64_t seed = 2009;
 };
 
@@ -50,9 +50,18 @@ double UsefulFor(const std::vector<double>& error_mm, double mm, double rate, bo
 void RunBenchPiazza(const BenchPiazzaArgs& a) {
   if (!(a.noise_mm >= 0.0)) throw Error("--noise must be >= 0 mm");
   if (!a.out.empty()) std::filesystem::create_directories(a.out);
-  std::printf("Piazza et al. 2009 predictor on synthetic scenes (noise %.2f mm); time until the error first\n"
-              "exceeds 1 / 5 / 10 / 50 mm (\">\" : never within the gap)\n", a.noise_mm);
-  std::printf("%-8s %-4s %8s | %9s %9s %9s %9s | %s\n", "scene", "", "gap s", "1 mm", "5 mm", "10 mm", "50 mm",
+  std::printf(
+      "Piazza et al. 2009 predictor on synthetic scenes (noise %.2f mm); time until the error first\n"
+      "exceeds 1 / 5 / 10 / 50 mm (\">\" : never within the gap)\n",
+      a.noise_mm);
+  std::printf("%-8s %-4s %8s | %9s %9s %9s %9s | %s\n",
+              "scene",
+              "",
+              "gap s",
+              "1 mm",
+              "5 mm",
+              "10 mm",
+              "50 mm",
               "mean error mm");
   for (const predict::PiazzaScene& scene : predict::MakePiazzaScenes()) {
     Trajectories input = scene.truth;
@@ -70,7 +79,8 @@ void RunBenchPiazza(const BenchPiazzaArgs& a) {
       for (int k = 0; k < scene.lost_frames; ++k) {
         const int f = scene.lost_from + k;
         run.error_mm.push_back(
-            1e3 * (run.output.At(f, scene.lost_marker).position - scene.truth.At(f, scene.lost_marker).position).norm());
+            1e3 *
+            (run.output.At(f, scene.lost_marker).position - scene.truth.At(f, scene.lost_marker).position).norm());
       }
       runs.push_back(std::move(run));
     }
@@ -106,15 +116,21 @@ void RunBenchPiazza(const BenchPiazzaArgs& a) {
       }
       p.curves.push_back(measured);
       for (size_t r = 0; r < runs.size(); ++r) {
-        Curve c{"predicted " + runs[r].label, {}, {}, static_cast<int>(r),
-                r == 0 ? Curve::Style::kDashed : Curve::Style::kSolid, false, 2};
+        Curve c{"predicted " + runs[r].label,
+                {},
+                {},
+                static_cast<int>(r),
+                r == 0 ? Curve::Style::kDashed : Curve::Style::kSolid,
+                false,
+                2};
         for (int f = scene.lost_from; f < last; ++f) {
           c.x.push_back(f / rate);
           c.y.push_back(1e3 * runs[r].output.At(f, scene.lost_marker).position(axis));
         }
         p.curves.push_back(c);
       }
-      Curve onset{"marker lost", {scene.lost_from / rate, scene.lost_from / rate}, {}, 8, Curve::Style::kDotted, false, 1};
+      Curve onset{
+          "marker lost", {scene.lost_from / rate, scene.lost_from / rate}, {}, 8, Curve::Style::kDotted, false, 1};
       double lo = 1e300, hi = -1e300;
       for (const Curve& c : p.curves)
         for (double y : c.y) lo = std::min(lo, y), hi = std::max(hi, y);
@@ -128,7 +144,8 @@ void RunBenchPiazza(const BenchPiazzaArgs& a) {
     err.y_label = "error (mm)";
     err.log_y = true;
     for (size_t r = 0; r < runs.size(); ++r) {
-      Curve c{runs[r].label, {}, {}, static_cast<int>(r), r == 0 ? Curve::Style::kDashed : Curve::Style::kSolid, false, 2};
+      Curve c{
+          runs[r].label, {}, {}, static_cast<int>(r), r == 0 ? Curve::Style::kDashed : Curve::Style::kSolid, false, 2};
       for (size_t k = 0; k < runs[r].error_mm.size(); ++k) {
         c.x.push_back((k + 1) / rate);
         c.y.push_back(std::max(runs[r].error_mm[k], 1e-4));
@@ -137,8 +154,13 @@ void RunBenchPiazza(const BenchPiazzaArgs& a) {
     }
     for (size_t t = 0; t < 4; ++t) {
       const double x0 = 1.0 / rate, x1 = scene.lost_frames / rate;
-      err.curves.push_back({t == 0 ? "1/5/10/50 mm" : "", {x0, x1}, {kThresholdsMm[t], kThresholdsMm[t]}, 8,
-                            Curve::Style::kDotted, false, 1});
+      err.curves.push_back({t == 0 ? "1/5/10/50 mm" : "",
+                            {x0, x1},
+                            {kThresholdsMm[t], kThresholdsMm[t]},
+                            8,
+                            Curve::Style::kDotted,
+                            false,
+                            1});
     }
     panels.push_back(err);
     FigureOptions figure;
@@ -157,7 +179,8 @@ void AddBenchPiazzaCommand(CLI::App& bench) {
   CLI::App* cmd = bench.add_subcommand(
       "piazza", "The Piazza et al. 2009 experiments on synthetic scenes: how long the prediction stays useful");
   cmd->add_option("--out", args->out, "Folder to write the PNG figures to (piazza_<scene>.png)");
-  cmd->add_option("--noise", args->noise_mm, "Gaussian measurement noise added to every sample, mm")->capture_default_str();
+  cmd->add_option("--noise", args->noise_mm, "Gaussian measurement noise added to every sample, mm")
+      ->capture_default_str();
   cmd->add_option("--seed", args->seed, "Seed of the noise")->capture_default_str();
   cmd->footer("Example: glint bench piazza --out docs/figures");
   cmd->callback([args] { RunBenchPiazza(*args); });

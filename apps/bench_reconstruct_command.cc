@@ -35,7 +35,7 @@ namespace {
 struct BenchReconstructArgs {
   bool json = false;
   std::string data;
-  std::string motion;          // empty: <data>/mocap_120hz/85_02.c3d
+  std::string motion;  // empty: <data>/mocap_120hz/85_02.c3d
   std::string occlusion = "body";
   int max_unexplained = reconstruct::CorrespondenceOptions().max_unexplained_views_two_view;
   double noise = 0.1;
@@ -46,9 +46,13 @@ struct BenchReconstructArgs {
 
 // A frame of blobs projected from `points` (nullopt: missing), shuffled; blob_point[c][b] is the truth
 // marker of each blob. `occluders` (may be empty) hide markers from cameras (BodyOcclusion::Hidden).
-FrameSet Project(const Rig& rig, const std::vector<std::optional<Eigen::Vector3d>>& points, double noise,
-                 std::mt19937& rng, std::vector<std::vector<int>>* blob_point,
-                 const std::vector<reconstruct::Capsule>& occluders = {}, int64_t* views_hidden = nullptr,
+FrameSet Project(const Rig& rig,
+                 const std::vector<std::optional<Eigen::Vector3d>>& points,
+                 double noise,
+                 std::mt19937& rng,
+                 std::vector<std::vector<int>>* blob_point,
+                 const std::vector<reconstruct::Capsule>& occluders = {},
+                 int64_t* views_hidden = nullptr,
                  int64_t* views_in_image = nullptr) {
   std::normal_distribution<double> n01(0.0, 1.0);
   FrameSet fs;
@@ -89,15 +93,19 @@ struct Accuracy {
   int64_t all = 0;    // valid truth samples (marker x frame)
   int64_t truth = 0;  // of which visible in >= 2 cameras: the reconstructible ones
   int64_t output = 0, correct = 0, swaps = 0;
-  int64_t foreign_blobs = 0;  // correct markers supported by a blob of another marker too
-  int excluded = 0;           // good cameras the calibration check excluded (should be 0)
+  int64_t foreign_blobs = 0;                     // correct markers supported by a blob of another marker too
+  int excluded = 0;                              // good cameras the calibration check excluded (should be 0)
   int64_t views_in_image = 0, views_hidden = 0;  // marker-camera pairs inside the image, of which hidden
   double sq = 0.0;
   double us_per_frame = 0.0;
 };
 
-Accuracy RunAccuracy(const Trajectories& motion, const reconstruct::BodyOcclusion* body, int cameras, double noise,
-                     uint64_t seed, int max_unexplained) {
+Accuracy RunAccuracy(const Trajectories& motion,
+                     const reconstruct::BodyOcclusion* body,
+                     int cameras,
+                     double noise,
+                     uint64_t seed,
+                     int max_unexplained) {
   synthetic::RingLayoutOptions ring;
   ring.num_cameras = cameras;
   const Rig rig = synthetic::MakeRingRig(ring);
@@ -114,8 +122,13 @@ Accuracy RunAccuracy(const Trajectories& motion, const reconstruct::BodyOcclusio
     for (int m = 0; m < motion.NumMarkers(); ++m)
       if (motion.Valid(f, m)) pts[m] = motion.At(f, m).position;
     std::vector<std::vector<int>> blob_point;
-    const FrameSet fs = Project(rig, pts, noise, rng, &blob_point,
-                                body ? body->Occluders(pts) : std::vector<reconstruct::Capsule>(), &acc.views_hidden,
+    const FrameSet fs = Project(rig,
+                                pts,
+                                noise,
+                                rng,
+                                &blob_point,
+                                body ? body->Occluders(pts) : std::vector<reconstruct::Capsule>(),
+                                &acc.views_hidden,
                                 &acc.views_in_image);
     for (int m = 0; m < motion.NumMarkers(); ++m) {
       acc.all += pts[m] ? 1 : 0;
@@ -179,8 +192,8 @@ std::vector<std::vector<std::optional<Eigen::Vector3d>>> SpeedFrames(int frames,
   return out;
 }
 
-double SpeedRun(const Rig& rig, const std::vector<FrameSet>& frames, bool index, bool camera_check,
-                int64_t* pair_tests) {
+double SpeedRun(
+    const Rig& rig, const std::vector<FrameSet>& frames, bool index, bool camera_check, int64_t* pair_tests) {
   reconstruct::PipelineOptions o;
   o.correspondence.use_epipolar_index = index;
   o.camera_check.enabled = camera_check;
@@ -204,8 +217,8 @@ void RunBench(const BenchReconstructArgs& a) {
   synthetic::MotionOptions mo;
   mo.duration = a.duration;
   const synthetic::Scene scene = synthetic::LoadMotionScene(path, mo);
-  const Trajectories motion = synthetic::ResampleTrajectories(
-      scene.trajectories, 120.0, static_cast<int>(std::floor(a.duration * 120.0)));
+  const Trajectories motion =
+      synthetic::ResampleTrajectories(scene.trajectories, 120.0, static_cast<int>(std::floor(a.duration * 120.0)));
 
   // Speed.
   synthetic::RingLayoutOptions ring;
@@ -231,7 +244,8 @@ void RunBench(const BenchReconstructArgs& a) {
   if (a.occlusion == "body") {
     body = std::make_unique<reconstruct::BodyOcclusion>(reconstruct::BodyOcclusionOptions(), motion.Labels());
     if (body->NumParts() == 0)
-      throw Error(path + ": no marker has a Plug-in Gait name (LFWT, C7, LKNE, ...): the body cannot occlude; "
+      throw Error(path +
+                  ": no marker has a Plug-in Gait name (LFWT, C7, LKNE, ...): the body cannot occlude; "
                   "use --occlusion none");
   }
   std::vector<Accuracy> rows;
@@ -239,56 +253,77 @@ void RunBench(const BenchReconstructArgs& a) {
 
   if (a.json) {
     nlohmann::json j;
-    j["speed"] = {{"cameras", 8}, {"markers", 50}, {"frames", a.speed_frames},
-                  {"us_per_frame_epipolar_index", us_index}, {"us_per_frame_brute_force", us_brute},
+    j["speed"] = {{"cameras", 8},
+                  {"markers", 50},
+                  {"frames", a.speed_frames},
+                  {"us_per_frame_epipolar_index", us_index},
+                  {"us_per_frame_brute_force", us_brute},
                   {"us_per_frame_index_without_camera_check", us_no_check},
                   {"pair_tests_per_frame_index", static_cast<double>(tests_index) / a.speed_frames},
                   {"pair_tests_per_frame_brute", static_cast<double>(tests_brute) / a.speed_frames}};
     for (const Accuracy& r : rows)
-      j["accuracy"].push_back({{"cameras", r.cameras}, {"file", path}, {"frames", motion.NumFrames()},
-                               {"markers", motion.NumMarkers()}, {"noise_px", a.noise},
-                               {"occlusion", a.occlusion},
-                               {"visible_2plus", r.all ? static_cast<double>(r.truth) / r.all : 1.0},
-                               {"recall", r.truth ? static_cast<double>(r.correct) / r.truth : 1.0},
-                               {"recall_all", r.all ? static_cast<double>(r.correct) / r.all : 1.0},
-                               {"precision", r.output ? static_cast<double>(r.correct) / r.output : 1.0},
-                               {"ghost_rate", r.output ? static_cast<double>(r.output - r.correct) / r.output : 0.0},
-                               {"id_swaps", r.swaps},
-                               {"cameras_excluded", r.excluded},
-                               {"views_hidden_by_body", r.views_in_image ? static_cast<double>(r.views_hidden) / r.views_in_image : 0.0},
-                               {"shared_blob_rate", r.correct ? static_cast<double>(r.foreign_blobs) / r.correct : 0.0},
-                               {"rmse_mm", r.correct ? 1000.0 * std::sqrt(r.sq / r.correct) : 0.0},
-                               {"us_per_frame", r.us_per_frame}});
+      j["accuracy"].push_back(
+          {{"cameras", r.cameras},
+           {"file", path},
+           {"frames", motion.NumFrames()},
+           {"markers", motion.NumMarkers()},
+           {"noise_px", a.noise},
+           {"occlusion", a.occlusion},
+           {"visible_2plus", r.all ? static_cast<double>(r.truth) / r.all : 1.0},
+           {"recall", r.truth ? static_cast<double>(r.correct) / r.truth : 1.0},
+           {"recall_all", r.all ? static_cast<double>(r.correct) / r.all : 1.0},
+           {"precision", r.output ? static_cast<double>(r.correct) / r.output : 1.0},
+           {"ghost_rate", r.output ? static_cast<double>(r.output - r.correct) / r.output : 0.0},
+           {"id_swaps", r.swaps},
+           {"cameras_excluded", r.excluded},
+           {"views_hidden_by_body", r.views_in_image ? static_cast<double>(r.views_hidden) / r.views_in_image : 0.0},
+           {"shared_blob_rate", r.correct ? static_cast<double>(r.foreign_blobs) / r.correct : 0.0},
+           {"rmse_mm", r.correct ? 1000.0 * std::sqrt(r.sq / r.correct) : 0.0},
+           {"us_per_frame", r.us_per_frame}});
     std::cout << j.dump(2) << "\n";
     return;
   }
   std::printf("Speed, 8 cameras x 50 markers, %d frames, %.2g px noise (correspondence + triangulation + tracking):\n",
-              a.speed_frames, a.noise);
-  std::printf("  epipolar index  %8.1f us/frame  (%.0f pair tests per frame)\n", us_index,
+              a.speed_frames,
+              a.noise);
+  std::printf("  epipolar index  %8.1f us/frame  (%.0f pair tests per frame)\n",
+              us_index,
               static_cast<double>(tests_index) / a.speed_frames);
   std::printf("  index, no calibration check %8.1f us/frame (the check runs over the first 60 frames)\n", us_no_check);
-  std::printf("  brute force     %8.1f us/frame  (%.0f pair tests per frame)\n", us_brute,
+  std::printf("  brute force     %8.1f us/frame  (%.0f pair tests per frame)\n",
+              us_brute,
               static_cast<double>(tests_brute) / a.speed_frames);
   std::printf("\nAccuracy, %s: %d markers, %d frames at 120 Hz, %.2g px noise, ring rigs, occlusion: %s:\n",
-              path.c_str(), motion.NumMarkers(), motion.NumFrames(), a.noise,
+              path.c_str(),
+              motion.NumMarkers(),
+              motion.NumFrames(),
+              a.noise,
               body ? "by the body (torso, head, limb capsules)" : "none");
-  std::printf("  cameras  hidden  visible>=2   recall  recall(all)  precision  ghost rate  ID swaps  RMSE mm  shared  us/frame\n");
+  std::printf(
+      "  cameras  hidden  visible>=2   recall  recall(all)  precision  ghost rate  ID swaps  RMSE mm  shared  "
+      "us/frame\n");
   for (const Accuracy& r : rows)
     std::printf("  %7d  %5.1f%%    %6.2f%%  %6.2f%%     %6.2f%%    %6.2f%%    %6.3f%%  %8lld  %7.3f  %5.2f%%  %8.1f\n",
-                r.cameras, r.views_in_image ? 100.0 * r.views_hidden / r.views_in_image : 0.0,
-                r.all ? 100.0 * r.truth / r.all : 100.0, r.truth ? 100.0 * r.correct / r.truth : 100.0,
-                r.all ? 100.0 * r.correct / r.all : 100.0, r.output ? 100.0 * r.correct / r.output : 100.0,
-                r.output ? 100.0 * (r.output - r.correct) / r.output : 0.0, static_cast<long long>(r.swaps),
+                r.cameras,
+                r.views_in_image ? 100.0 * r.views_hidden / r.views_in_image : 0.0,
+                r.all ? 100.0 * r.truth / r.all : 100.0,
+                r.truth ? 100.0 * r.correct / r.truth : 100.0,
+                r.all ? 100.0 * r.correct / r.all : 100.0,
+                r.output ? 100.0 * r.correct / r.output : 100.0,
+                r.output ? 100.0 * (r.output - r.correct) / r.output : 0.0,
+                static_cast<long long>(r.swaps),
                 r.correct ? 1000.0 * std::sqrt(r.sq / r.correct) : 0.0,
-                r.correct ? 100.0 * r.foreign_blobs / r.correct : 0.0, r.us_per_frame);
+                r.correct ? 100.0 * r.foreign_blobs / r.correct : 0.0,
+                r.us_per_frame);
   int excluded = 0;
   for (const Accuracy& r : rows) excluded += r.excluded;
   std::printf("(cameras excluded by the calibration check, all rigs being right: %d)\n", excluded);
-  std::printf("(hidden: marker views inside a camera's image that the body blocks; visible>=2: marker samples\n"
-              " seen by >= 2 cameras; recall counts those (the reconstructible ones), recall(all) every marker\n"
-              " sample of the motion; an output marker is true when most of its blobs are one\n"
-              " marker's, within 5 mm of it, that marker not yet claimed in the frame; ghost rate: the others;\n"
-              " shared: true markers that also use a blob of another marker, e.g. of one in front of it.)\n");
+  std::printf(
+      "(hidden: marker views inside a camera's image that the body blocks; visible>=2: marker samples\n"
+      " seen by >= 2 cameras; recall counts those (the reconstructible ones), recall(all) every marker\n"
+      " sample of the motion; an output marker is true when most of its blobs are one\n"
+      " marker's, within 5 mm of it, that marker not yet claimed in the frame; ghost rate: the others;\n"
+      " shared: true markers that also use a blob of another marker, e.g. of one in front of it.)\n");
 }
 
 }  // namespace
@@ -303,7 +338,8 @@ void AddBenchReconstructCommand(CLI::App& bench) {
   cmd->add_option("--occlusion", args->occlusion, "body: the body hides markers (capsules from its markers); none")
       ->capture_default_str();
   cmd->add_option("--duration", args->duration, "Seconds of the motion to use")->capture_default_str();
-  cmd->add_option("--max-unexplained", args->max_unexplained,
+  cmd->add_option("--max-unexplained",
+                  args->max_unexplained,
                   "Two-view ghost test: cameras that should see a two-view point and have no blob there, at most")
       ->capture_default_str();
   cmd->add_option("--speed-frames", args->speed_frames, "Frames of the speed run")->capture_default_str();

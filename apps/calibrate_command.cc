@@ -3,8 +3,6 @@
 // board filmed by every camera (glint calibrate board); the floor of a calibrated rig from an L-frame
 // (glint calibrate floor). Thin over calibration/ (calibration_session.h: the workflow).
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -14,6 +12,7 @@
 #include <vector>
 
 #include <CLI/CLI.hpp>
+#include <unistd.h>
 
 #include "apps/commands.h"
 #include "calibration/board.h"
@@ -84,7 +83,8 @@ struct IntrinsicsArgs {
 
 bool IsImage(const fs::path& path) {
   std::string ext = path.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  std::transform(
+      ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   return ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".pgm" || ext == ".bmp" || ext == ".tif" ||
          ext == ".tiff";
 }
@@ -138,11 +138,20 @@ void RunIntrinsics(const IntrinsicsArgs& a) {
   WriteRig(a.out, rig);
 
   const CameraIntrinsics& in = r.intrinsics;
-  std::printf("%s: %dx%d, board %s, %d of %zu views used\n", a.name.c_str(), in.width, in.height, a.board.c_str(),
-              r.views_used, r.views.size());
+  std::printf("%s: %dx%d, board %s, %d of %zu views used\n",
+              a.name.c_str(),
+              in.width,
+              in.height,
+              a.board.c_str(),
+              r.views_used,
+              r.views.size());
   std::printf("  RMS reprojection error: %.4f px (%.4f px before rejecting views)\n", r.rms_px, r.rms_all_views_px);
   std::printf("  fx %.2f  fy %.2f  cx %.2f  cy %.2f\n", in.fx, in.fy, in.cx, in.cy);
-  std::printf("  dist k1 %.5f  k2 %.5f  p1 %.5f  p2 %.5f  k3 %.5f\n", in.dist[0], in.dist[1], in.dist[2], in.dist[3],
+  std::printf("  dist k1 %.5f  k2 %.5f  p1 %.5f  p2 %.5f  k3 %.5f\n",
+              in.dist[0],
+              in.dist[1],
+              in.dist[2],
+              in.dist[3],
               in.dist[4]);
   std::printf("  %-40s %7s %8s  %s\n", "view", "corners", "RMS px", "");
   int rejected = 0;
@@ -161,7 +170,7 @@ void RunIntrinsics(const IntrinsicsArgs& a) {
 struct WandArgs {
   std::string recording;
   std::string wand = "3:0.2,0.5";
-  std::string wand1;       // one-marker recording, optional
+  std::string wand1;  // one-marker recording, optional
   std::string rig_guess;
   double focal = 0.0;
   std::string out;
@@ -185,8 +194,9 @@ Rig StartingRig(const WandArgs& a) {
     const RecordingIndex index = ReadRecordingIndex(a.recording);
     base = index.has_rig ? index.rig : calibration::RigFromRecordingImages(index);
     if (!(a.focal > 0.0))
-      throw Error("glint calibrate wand: give --focal PX (the cameras' nominal focal length in pixels, e.g. from the "
-                  "lens and sensor datasheets) or --rig-guess RIG with starting intrinsics");
+      throw Error(
+          "glint calibrate wand: give --focal PX (the cameras' nominal focal length in pixels, e.g. from the "
+          "lens and sensor datasheets) or --rig-guess RIG with starting intrinsics");
   }
   if (a.focal > 0.0) return calibration::NominalRig(base, a.focal);
   for (Camera& cam : base.cameras) cam.cam_from_world = Pose::Identity();
@@ -195,24 +205,40 @@ Rig StartingRig(const WandArgs& a) {
 
 void PrintCalibration(const calibration::RigCalibration& r) {
   const calibration::WandResult& w = r.wand;
-  std::printf("wand calibration: %d cameras, RMS %.3f px, %s, %.2f s\n", r.rig.NumCameras(), w.rms_px,
-              w.scale_known ? "scale from the wand" : "scale unknown", w.seconds);
+  std::printf("wand calibration: %d cameras, RMS %.3f px, %s, %.2f s\n",
+              r.rig.NumCameras(),
+              w.rms_px,
+              w.scale_known ? "scale from the wand" : "scale unknown",
+              w.seconds);
   if (r.wand_check_samples > 0)
-    std::printf("  wand length error: %.3f +- %.3f mm (mean, std; %d frames re-triangulated with the calibrated rig;\n"
-                "                     %.3f +- %.3f mm in the bundle adjustment, which holds the length)\n",
-                r.wand_check_mean_mm, r.wand_check_std_mm, r.wand_check_samples, w.wand_error_mean_mm,
-                w.wand_error_std_mm);
-  std::printf("  %-10s %8s %8s %9s %8s %8s  %s\n", "camera", "samples", "rejected", "coverage", "RMS px", "f px",
-              "centre (m)");
+    std::printf(
+        "  wand length error: %.3f +- %.3f mm (mean, std; %d frames re-triangulated with the calibrated rig;\n"
+        "                     %.3f +- %.3f mm in the bundle adjustment, which holds the length)\n",
+        r.wand_check_mean_mm,
+        r.wand_check_std_mm,
+        r.wand_check_samples,
+        w.wand_error_mean_mm,
+        w.wand_error_std_mm);
+  std::printf(
+      "  %-10s %8s %8s %9s %8s %8s  %s\n", "camera", "samples", "rejected", "coverage", "RMS px", "f px", "centre (m)");
   for (int c = 0; c < r.rig.NumCameras(); ++c) {
     const calibration::CameraStats& s = w.cameras[c];
     const Camera& cam = r.rig.cameras[c];
     const Eigen::Vector3d p = cam.CentreInWorld();
-    std::printf("  %-10s %8d %8d %8.0f%% %8.3f %8.1f  (%.3f, %.3f, %.3f)\n", s.name.c_str(), s.samples, s.rejected,
-                100.0 * s.grid.Coverage(), s.rms_px, cam.intrinsics.fx, p.x(), p.y(), p.z());
+    std::printf("  %-10s %8d %8d %8.0f%% %8.3f %8.1f  (%.3f, %.3f, %.3f)\n",
+                s.name.c_str(),
+                s.samples,
+                s.rejected,
+                100.0 * s.grid.Coverage(),
+                s.rms_px,
+                cam.intrinsics.fx,
+                p.x(),
+                p.y(),
+                p.z());
   }
   if (r.has_floor)
-    std::printf("  floor: from the L-frame, fit residual %.2f mm (z up, origin at its corner)\n", 1000.0 * r.floor.rms_m);
+    std::printf("  floor: from the L-frame, fit residual %.2f mm (z up, origin at its corner)\n",
+                1000.0 * r.floor.rms_m);
   else
     std::printf("  floor: none given (world frame: camera %s's)\n", r.rig.cameras[0].name.c_str());
 }
@@ -233,8 +259,8 @@ void RunWand(const WandArgs& a) {
     bool from_csv = false;
     calibration::WandSequence seq;
     seq.wand = spec;
-    seq.frames = RecordingBlobs(blobs, initial, folder, &from_csv,
-                                             staged("blobs " + fs::path(folder).filename().string()));
+    seq.frames =
+        RecordingBlobs(blobs, initial, folder, &from_csv, staged("blobs " + fs::path(folder).filename().string()));
     progress.Say(folder + ": " + std::to_string(seq.frames.size()) + " frames, blobs " +
                  (from_csv ? "from blobs.csv" : "detected in the images"));
     sequences.push_back(std::move(seq));
@@ -259,7 +285,11 @@ void RunWand(const WandArgs& a) {
     std::string line = "usable wand samples (" + std::to_string(seq.wand.NumMarkers()) + "-marker):";
     for (int c = 0; c < initial.NumCameras(); ++c) {
       char buf[96];
-      std::snprintf(buf, sizeof buf, " %s %d (%.0f%% of the image)", initial.cameras[c].name.c_str(), count[c],
+      std::snprintf(buf,
+                    sizeof buf,
+                    " %s %d (%.0f%% of the image)",
+                    initial.cameras[c].name.c_str(),
+                    count[c],
                     100.0 * grids[c].Coverage());
       line += buf;
     }
@@ -296,7 +326,7 @@ void RunWand(const WandArgs& a) {
 struct BoardArgs {
   std::vector<std::string> inputs;  // one video file or image folder per camera, in rig order
   std::vector<std::string> names;
-  std::vector<int> offsets;         // frame offsets: camera i's frame k is instant k + offsets[i]
+  std::vector<int> offsets;  // frame offsets: camera i's frame k is instant k + offsets[i]
   std::string board;
   std::string out;
   std::string intrinsics;           // rig file whose cameras' intrinsics are known (held, then refined)
@@ -354,13 +384,23 @@ void RunBoard(const BoardArgs& a) {
   const calibration::BoardRigResult r = calibration::CalibrateBoardRig(rig_options, board, cameras);
   WriteRig(a.out, r.rig);
   std::printf("board rig: %zu cameras, %d board poses, global RMS %.3f px (%.3f px before the bundle adjustment)\n",
-              cameras.size(), r.board_poses, r.rms_px, r.initial_rms_px);
+              cameras.size(),
+              r.board_poses,
+              r.rms_px,
+              r.initial_rms_px);
   std::printf("%-10s %7s %9s %10s %14s   %s\n", "camera", "views", "corners", "RMS px", "alone RMS px", "centre (m)");
   for (size_t i = 0; i < r.cameras.size(); ++i) {
     const auto& c = r.cameras[i];
     const Eigen::Vector3d centre = r.rig.cameras[i].CentreInWorld();
-    std::printf("%-10s %7d %9d %10.3f %14.3f   (%.3f, %.3f, %.3f)\n", c.name.c_str(), c.views, c.corners, c.rms_px,
-                c.intrinsics_rms_px, centre.x(), centre.y(), centre.z());
+    std::printf("%-10s %7d %9d %10.3f %14.3f   (%.3f, %.3f, %.3f)\n",
+                c.name.c_str(),
+                c.views,
+                c.corners,
+                c.rms_px,
+                c.intrinsics_rms_px,
+                centre.x(),
+                centre.y(),
+                centre.z());
   }
   std::printf("rig written to %s (world frame: %s's)\n", a.out.c_str(), r.rig.cameras[0].name.c_str());
 }
@@ -388,11 +428,12 @@ void RunFloor(const FloorArgs& a) {
   if (measured.size() < known.size())
     throw Error(a.lframe + ": found " + std::to_string(measured.size()) + " static markers seen by two cameras, the " +
                 "L-frame has " + std::to_string(known.size()) + "; is it in view of at least two cameras?");
-  const calibration::FloorResult floor =
-      calibration::FloorFromLFrame(rig, measured, known, options.floor_max_rms_m);
+  const calibration::FloorResult floor = calibration::FloorFromLFrame(rig, measured, known, options.floor_max_rms_m);
   WriteRig(a.out, floor.rig);
-  std::printf("floor from %zu L-frame markers (%zu static markers found), fit RMS %.2f mm\n", known.size(),
-              measured.size(), 1000.0 * floor.rms_m);
+  std::printf("floor from %zu L-frame markers (%zu static markers found), fit RMS %.2f mm\n",
+              known.size(),
+              measured.size(),
+              1000.0 * floor.rms_m);
   std::printf("%-10s   %s\n", "camera", "centre in the floor frame (m)");
   for (const Camera& cam : floor.rig.cameras) {
     const Eigen::Vector3d c = cam.CentreInWorld();
@@ -410,7 +451,8 @@ void AddCalibrateCommand(CLI::App& app) {
   auto ia = std::make_shared<IntrinsicsArgs>();
   CLI::App* in = cal->add_subcommand("intrinsics", "One camera's intrinsics from chessboard or ChArUco views");
   in->add_option("inputs", ia->inputs, "Board images, folders of images, or one video file")->required();
-  in->add_option("--board", ia->board, "chess:COLSxROWS:SQUARE (inner corners, m) or charuco:COLSxROWS:SQUARE[:RATIO[:DICT]]")
+  in->add_option(
+        "--board", ia->board, "chess:COLSxROWS:SQUARE (inner corners, m) or charuco:COLSxROWS:SQUARE[:RATIO[:DICT]]")
       ->required();
   in->add_option("-o,--out", ia->out, "Rig file to write (one camera, identity pose)")->required();
   in->add_option("--name", ia->name, "Camera name in the rig file")->capture_default_str();
@@ -428,13 +470,16 @@ void AddCalibrateCommand(CLI::App& app) {
   wd->add_option("--wand", wa->wand, "The wand: 1 (one marker) or 3:A,B (markers at 0, A, B m)")->capture_default_str();
   wd->add_option("--wand1", wa->wand1, "A second recording, of a one-marker wand");
   wd->add_option("--rig-guess", wa->rig_guess, "Rig file with the cameras' names, image sizes and starting intrinsics");
-  wd->add_option("--focal", wa->focal, "Nominal focal length, px (starting intrinsics: principal point at the centre, "
-                                       "no distortion)");
+  wd->add_option("--focal",
+                 wa->focal,
+                 "Nominal focal length, px (starting intrinsics: principal point at the centre, "
+                 "no distortion)");
   wd->add_option("-o,--out", wa->out, "Rig file to write")->required();
   wd->add_option("--report", wa->report_png, "Report picture to write (.png)");
   wd->add_option("--report-json", wa->report_json, "Report to write as JSON");
   wd->add_option("--lframe", wa->lframe, "L-frame recording: sets the floor (z up, origin at the corner)");
-  wd->add_option("--lframe-points", wa->lframe_points,
+  wd->add_option("--lframe-points",
+                 wa->lframe_points,
                  "The L-frame's marker centres x,y,z,... in m (default: 0,0 / 0.15,0 / 0.40,0 / 0,0.30, 7 mm up)")
       ->delimiter(',');
   wd->add_flag("--detect", wa->detect, "Detect blobs in the images even where blobs.csv exists");
@@ -458,17 +503,21 @@ void AddCalibrateCommand(CLI::App& app) {
   bd->add_option("--offsets", ba->offsets, "Frame offsets: camera i's frame k is the instant k + offset i")
       ->delimiter(',');
   bd->add_option("--stride", ba->stride, "Videos: use every N-th frame")->capture_default_str();
-  bd->add_option("--intrinsics", ba->intrinsics,
+  bd->add_option("--intrinsics",
+                 ba->intrinsics,
                  "Rig file with the cameras' intrinsics from an earlier calibration (by name), used instead of "
                  "calibrating them from the board views");
-  bd->add_option("--time-shift", ba->time_shift,
+  bd->add_option("--time-shift",
+                 ba->time_shift,
                  "Cameras not exposed together: estimate a time shift per camera or per view from the board's "
                  "image motion and correct the corners (none, camera, view)")
       ->check(CLI::IsMember({"none", "camera", "view"}))
       ->capture_default_str();
   bd->add_flag("-q,--quiet", ba->quiet, "No progress on stderr");
-  bd->footer("Example: glint calibrate board cam_0.mp4 cam_1.mp4 cam_2.mp4 --board charuco:4x5:0.054:0.75:DICT_4X4_1000:inverted "
-             "--out rig.json");
+  bd->footer(
+      "Example: glint calibrate board cam_0.mp4 cam_1.mp4 cam_2.mp4 --board "
+      "charuco:4x5:0.054:0.75:DICT_4X4_1000:inverted "
+      "--out rig.json");
   bd->callback([ba] { RunBoard(*ba); });
 
   auto fa = std::make_shared<FloorArgs>();
@@ -476,7 +525,8 @@ void AddCalibrateCommand(CLI::App& app) {
   fl->add_option("rig", fa->rig, "Calibrated rig file")->required();
   fl->add_option("lframe", fa->lframe, "Recording folder of the L-frame lying where the origin should be")->required();
   fl->add_option("-o,--out", fa->out, "Rig file to write (may be the input)")->required();
-  fl->add_option("--lframe-points", fa->lframe_points,
+  fl->add_option("--lframe-points",
+                 fa->lframe_points,
                  "The L-frame's marker centres x,y,z,... in m (default: 0,0 / 0.15,0 / 0.40,0 / 0,0.30, 7 mm up)")
       ->delimiter(',');
   fl->add_flag("-q,--quiet", fa->quiet, "No progress on stderr");

@@ -23,15 +23,25 @@ void AddCamerasCommand(CLI::App& app) {
     for (const auto& d : v4l2) {
       std::string formats;
       for (const auto& f : d.formats) formats += (formats.empty() ? "" : ",") + f;
-      std::printf("  %-14s %-28s bus:%s serial:%s driver:%s formats:%s\n", d.path.c_str(), d.card.c_str(),
-                  d.bus_info.c_str(), d.serial.empty() ? "-" : d.serial.c_str(), d.driver.c_str(), formats.c_str());
+      std::printf("  %-14s %-28s bus:%s serial:%s driver:%s formats:%s\n",
+                  d.path.c_str(),
+                  d.card.c_str(),
+                  d.bus_info.c_str(),
+                  d.serial.empty() ? "-" : d.serial.c_str(),
+                  d.driver.c_str(),
+                  formats.c_str());
     }
     if (*no_aravis) return;
     const auto arv = ListAravisCameras();
     std::printf("Aravis (%zu):\n", arv.size());
     for (const auto& c : arv)
-      std::printf("  %-28s %s %s serial:%s address:%s protocol:%s\n", c.id.c_str(), c.vendor.c_str(), c.model.c_str(),
-                  c.serial.c_str(), c.address.c_str(), c.protocol.c_str());
+      std::printf("  %-28s %s %s serial:%s address:%s protocol:%s\n",
+                  c.id.c_str(),
+                  c.vendor.c_str(),
+                  c.model.c_str(),
+                  c.serial.c_str(),
+                  c.address.c_str(),
+                  c.protocol.c_str());
   });
 }
 

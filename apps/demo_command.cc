@@ -5,8 +5,6 @@
 // 0.4 s) is rendered to a recording folder, detected, reconstructed and tracked with the calibrated
 // rig, its gaps filled by the best offline filler and written as C3D.
 
-#include <unistd.h>
-
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -15,6 +13,7 @@
 #include <vector>
 
 #include <CLI/CLI.hpp>
+#include <unistd.h>
 
 #include "apps/commands.h"
 #include "calibration/calibration_session.h"
@@ -122,9 +121,10 @@ void RunDemo(const DemoArgs& a) {
   RecordingWriterOptions writer;
   writer.overwrite = a.force;
   const std::string recording = (fs::path(folder) / "walker").string();
-  const RecordingSummary rendered = WriteSyntheticRecording(
-      recording, scene, truth_rig, seq, truth, noise, writer,
-      [&](int done, int total) { progress("render walker", done, total); });
+  const RecordingSummary rendered =
+      WriteSyntheticRecording(recording, scene, truth_rig, seq, truth, noise, writer, [&](int done, int total) {
+        progress("render walker", done, total);
+      });
 
   // 3. Detection, reconstruction and tracking with the calibrated rig; 4. gap filling.
   reconstruct::PipelineOptions options;
@@ -143,55 +143,99 @@ void RunDemo(const DemoArgs& a) {
   const Camera& c0 = truth_rig.cameras[0];
   const calibration::WandResult& w = calibrated.wand;
   std::printf("glint demo: the whole pipeline on a synthetic scene, compared with the truth\n\n");
-  std::printf("rig: a ring of %d cameras, %dx%d, f = %.0f px, k1 = %.2f (the calibration is told only the image\n"
-              "     size and f = %.0f px, no distortion, no poses)\n",
-              truth_rig.NumCameras(), c0.intrinsics.width, c0.intrinsics.height, c0.intrinsics.fx, c0.intrinsics.dist[0],
-              (1.0 + cal.focal_error) * c0.intrinsics.fx);
+  std::printf(
+      "rig: a ring of %d cameras, %dx%d, f = %.0f px, k1 = %.2f (the calibration is told only the image\n"
+      "     size and f = %.0f px, no distortion, no poses)\n",
+      truth_rig.NumCameras(),
+      c0.intrinsics.width,
+      c0.intrinsics.height,
+      c0.intrinsics.fx,
+      c0.intrinsics.dist[0],
+      (1.0 + cal.focal_error) * c0.intrinsics.fx);
   std::printf("\ncalibration from a rendered 3-marker wand (%.0f s at %g Hz) and an L-frame, %.2f s:\n",
-              cal.wand_seconds, cal.wand_rate_hz, w.seconds);
+              cal.wand_seconds,
+              cal.wand_rate_hz,
+              w.seconds);
   std::printf("  reprojection RMS %.3f px; L-frame fit %.2f mm\n", w.rms_px, 1000.0 * calibrated.floor.rms_m);
   std::printf("  wand length error %.3f +- %.3f mm (mean, std; %d frames re-triangulated with the calibrated rig)\n",
-              calibrated.wand_check_mean_mm, calibrated.wand_check_std_mm, calibrated.wand_check_samples);
-  std::printf("  %-6s %8s %9s %9s %8s %9s %12s\n", "camera", "samples", "coverage", "RMS px", "centre", "rotation",
+              calibrated.wand_check_mean_mm,
+              calibrated.wand_check_std_mm,
+              calibrated.wand_check_samples);
+  std::printf("  %-6s %8s %9s %9s %8s %9s %12s\n",
+              "camera",
+              "samples",
+              "coverage",
+              "RMS px",
+              "centre",
+              "rotation",
               "focal error");
   for (int c = 0; c < truth_rig.NumCameras(); ++c) {
     const auto& s = w.cameras[c];
     const auto& e = rig_error.cameras[c];
-    std::printf("  %-6s %8d %8.0f%% %9.3f %5.2f mm %5.3f deg %+10.3f %%\n", s.name.c_str(), s.samples,
-                100.0 * s.grid.Coverage(), s.rms_px, e.centre_mm, e.rotation_deg, e.focal_percent);
+    std::printf("  %-6s %8d %8.0f%% %9.3f %5.2f mm %5.3f deg %+10.3f %%\n",
+                s.name.c_str(),
+                s.samples,
+                100.0 * s.grid.Coverage(),
+                s.rms_px,
+                e.centre_mm,
+                e.rotation_deg,
+                e.focal_percent);
   }
-  std::printf("  camera errors vs the truth in the floor frame: max %.2f mm, %.3f deg (after a rigid alignment of the\n"
-              "  centres: max %.2f mm, %.3f deg)\n",
-              rig_error.max_centre_mm, rig_error.max_rotation_deg, rig_aligned.max_centre_mm,
-              rig_aligned.max_rotation_deg);
-  std::printf("\nwalker (%s): %d frames x %d cameras rendered in %.1f s\n", scene.description.c_str(), rendered.frames,
-              rendered.cameras, rendered.render_seconds);
-  std::printf("  reconstruction with the calibrated rig: %d markers (truth: %d), %d frames, mean residual %.3f px "
-              "(%.3f mm)\n",
-              summary.markers, truth_traj.NumMarkers(), summary.frames, summary.mean_residual_px,
-              1000.0 * summary.mean_residual_m);
+  std::printf(
+      "  camera errors vs the truth in the floor frame: max %.2f mm, %.3f deg (after a rigid alignment of the\n"
+      "  centres: max %.2f mm, %.3f deg)\n",
+      rig_error.max_centre_mm,
+      rig_error.max_rotation_deg,
+      rig_aligned.max_centre_mm,
+      rig_aligned.max_rotation_deg);
+  std::printf("\nwalker (%s): %d frames x %d cameras rendered in %.1f s\n",
+              scene.description.c_str(),
+              rendered.frames,
+              rendered.cameras,
+              rendered.render_seconds);
+  std::printf(
+      "  reconstruction with the calibrated rig: %d markers (truth: %d), %d frames, mean residual %.3f px "
+      "(%.3f mm)\n",
+      summary.markers,
+      truth_traj.NumMarkers(),
+      summary.frames,
+      summary.mean_residual_px,
+      1000.0 * summary.mean_residual_m);
   std::printf("  ghosts rejected %lld; %.1f s detection, %.2f s reconstruction\n",
-              static_cast<long long>(summary.ghosts_rejected), summary.detect_seconds, summary.reconstruct_seconds);
-  std::printf("  gaps filled: %lld samples by %s; %lld left missing\n", static_cast<long long>(gaps_filled),
-              method ? method->name : "?", static_cast<long long>(filled.Count(Provenance::kMissing)));
-  std::printf("  position error vs the truth: measured RMSE %.3f mm (max %.3f, %lld samples), filled RMSE %.1f mm "
-              "(max %.1f, %lld samples)%s\n",
-              1000.0 * cmp.measured_rmse_m, 1000.0 * cmp.measured_max_m, static_cast<long long>(cmp.measured),
-              1000.0 * cmp.filled_rmse_m, 1000.0 * cmp.filled_max_m, static_cast<long long>(cmp.filled),
-              cmp.one_to_one ? "" : "; two trajectories follow one marker");
+              static_cast<long long>(summary.ghosts_rejected),
+              summary.detect_seconds,
+              summary.reconstruct_seconds);
+  std::printf("  gaps filled: %lld samples by %s; %lld left missing\n",
+              static_cast<long long>(gaps_filled),
+              method ? method->name : "?",
+              static_cast<long long>(filled.Count(Provenance::kMissing)));
+  std::printf(
+      "  position error vs the truth: measured RMSE %.3f mm (max %.3f, %lld samples), filled RMSE %.1f mm "
+      "(max %.1f, %lld samples)%s\n",
+      1000.0 * cmp.measured_rmse_m,
+      1000.0 * cmp.measured_max_m,
+      static_cast<long long>(cmp.measured),
+      1000.0 * cmp.filled_rmse_m,
+      1000.0 * cmp.filled_max_m,
+      static_cast<long long>(cmp.filled),
+      cmp.one_to_one ? "" : "; two trajectories follow one marker");
   for (const std::string& line : summary.excluded) std::printf("  %s\n", line.c_str());
   for (const std::string& warning : summary.warnings) std::printf("  warning: %s\n", warning.c_str());
 
   std::printf("\nEverything is in %s:\n", folder.c_str());
   std::printf("  rig.json                   the calibrated rig (floor frame: z up, origin at the L-frame's corner)\n");
   std::printf("  calibration_report.png     the rig from above and the side, error per camera (also .json)\n");
-  std::printf("  walker/                    the recording: cam0/ .. cam%d/ PNG images, timestamps.csv, rig.json (the\n"
-              "                             true rig), truth/ (true trajectories and 2D centroids)\n",
-              truth_rig.NumCameras() - 1);
-  std::printf("  walker.c3d                 the reconstructed, tracked and filled trajectories (mm; provenance per "
-              "sample)\n");
-  std::printf("\nNext: glint info %s, or glint reconstruct --rig %s %s --out walker.trc\n", c3d_path.c_str(),
-              rig_path.c_str(), recording.c_str());
+  std::printf(
+      "  walker/                    the recording: cam0/ .. cam%d/ PNG images, timestamps.csv, rig.json (the\n"
+      "                             true rig), truth/ (true trajectories and 2D centroids)\n",
+      truth_rig.NumCameras() - 1);
+  std::printf(
+      "  walker.c3d                 the reconstructed, tracked and filled trajectories (mm; provenance per "
+      "sample)\n");
+  std::printf("\nNext: glint info %s, or glint reconstruct --rig %s %s --out walker.trc\n",
+              c3d_path.c_str(),
+              rig_path.c_str(),
+              recording.c_str());
 }
 
 }  // namespace
@@ -199,8 +243,9 @@ void RunDemo(const DemoArgs& a) {
 void AddDemoCommand(CLI::App& app) {
   auto args = std::make_shared<DemoArgs>();
   CLI::App* cmd = app.add_subcommand(
-      "demo", "Run the whole pipeline on a synthetic scene (calibrate from a wand, reconstruct, track, fill) and "
-              "compare with the truth");
+      "demo",
+      "Run the whole pipeline on a synthetic scene (calibrate from a wand, reconstruct, track, fill) and "
+      "compare with the truth");
   cmd->add_option("-o,--out", args->out, "Folder to write (default: a new temporary folder)");
   cmd->add_flag("--force", args->force, "Overwrite an earlier demo in the folder");
   cmd->add_flag("--small", args->small, "640x512 cameras instead of 1280x1024 (faster)");

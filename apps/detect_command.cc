@@ -40,8 +40,8 @@ void PrintBlobs(const DetectArgs& a, const BlobList& list) {
     j["cap_hit"] = list.cap_hit;
     nlohmann::json arr = nlohmann::json::array();
     for (const Blob2D& b : list.blobs)
-      arr.push_back({{"x", b.x}, {"y", b.y}, {"area", b.area}, {"peak", b.peak}, {"roundness", b.roundness},
-                     {"flags", b.flags}});
+      arr.push_back(
+          {{"x", b.x}, {"y", b.y}, {"area", b.area}, {"peak", b.peak}, {"roundness", b.roundness}, {"flags", b.flags}});
     j["blobs"] = arr;
     std::cout << j.dump(2) << "\n";
     return;
@@ -52,7 +52,9 @@ void PrintBlobs(const DetectArgs& a, const BlobList& list) {
       std::printf("%.4f,%.4f,%.0f,%.0f,%.3f,%u\n", b.x, b.y, b.area, b.peak, b.roundness, b.flags);
     return;
   }
-  std::printf("%s: %zu blobs%s\n", a.input.c_str(), list.blobs.size(),
+  std::printf("%s: %zu blobs%s\n",
+              a.input.c_str(),
+              list.blobs.size(),
               list.cap_hit ? " (the blob cap was reached: the list is incomplete)" : "");
   std::printf("%10s %10s %7s %6s %6s  %s\n", "x", "y", "area", "peak", "round", "flags");
   for (const Blob2D& b : list.blobs) {
@@ -122,14 +124,22 @@ void DetectRecording(const DetectArgs& a) {
       cap_hits[c] += lists[c].cap_hit ? 1 : 0;
     }
     if (!a.quiet && (k % 50 == 49 || k + 1 == frames))
-      std::fprintf(stderr, "detecting: frame %lld/%lld (%d cameras)\n", static_cast<long long>(k + 1),
-                   static_cast<long long>(frames), cams);
+      std::fprintf(stderr,
+                   "detecting: frame %lld/%lld (%d cameras)\n",
+                   static_cast<long long>(k + 1),
+                   static_cast<long long>(frames),
+                   cams);
   }
-  std::printf("%s: blobs of %lld frames x %d cameras written to %s\n", a.input.c_str(), static_cast<long long>(frames),
-              cams, out_path.c_str());
+  std::printf("%s: blobs of %lld frames x %d cameras written to %s\n",
+              a.input.c_str(),
+              static_cast<long long>(frames),
+              cams,
+              out_path.c_str());
   std::printf("%-12s %8s %12s %10s\n", "camera", "frames", "blobs/frame", "cap hits");
   for (int c = 0; c < cams; ++c)
-    std::printf("%-12s %8lld %12.2f %10lld\n", index.cameras[c].name.c_str(), static_cast<long long>(frame_count[c]),
+    std::printf("%-12s %8lld %12.2f %10lld\n",
+                index.cameras[c].name.c_str(),
+                static_cast<long long>(frame_count[c]),
                 frame_count[c] ? static_cast<double>(blob_count[c]) / frame_count[c] : 0.0,
                 static_cast<long long>(cap_hits[c]));
 }
@@ -154,22 +164,25 @@ void RunDetect(DetectArgs a) {
 
 void AddDetectCommand(CLI::App& app) {
   auto a = std::make_shared<DetectArgs>();
-  auto* cmd = app.add_subcommand("detect",
-                                 "Find the bright blobs (marker centroids) in an image, or in every frame of a recording "
-                                 "folder (written to DIR/blobs.csv)");
+  auto* cmd =
+      app.add_subcommand("detect",
+                         "Find the bright blobs (marker centroids) in an image, or in every frame of a recording "
+                         "folder (written to DIR/blobs.csv)");
   cmd->add_option("input", a->input, "An image file (PNG, PGM, TIFF, ...) or a recording folder")->required();
   cmd->add_flag("--json", a->json, "For an image: one JSON object");
   cmd->add_flag("--csv", a->csv, "For an image: CSV rows x,y,area,peak,roundness,flags");
   cmd->add_option("--threshold", a->options.threshold, "Absolute threshold, pixel units")->capture_default_str();
-  cmd->add_option("--relative", a->options.relative_threshold,
-                  "Threshold above the local background instead (0: absolute)")->capture_default_str();
+  cmd->add_option(
+         "--relative", a->options.relative_threshold, "Threshold above the local background instead (0: absolute)")
+      ->capture_default_str();
   cmd->add_option("--bits", a->options.bit_depth, "Bit depth of 16-bit images (10, 12, 16)")->capture_default_str();
   cmd->add_option("--min-area", a->options.min_area, "Smallest blob, pixels")->capture_default_str();
   cmd->add_option("--max-area", a->options.max_area, "Largest blob, pixels")->capture_default_str();
   cmd->add_option("--min-roundness", a->options.min_roundness, "Minor/major axis ratio")->capture_default_str();
   cmd->add_option("--max-blobs", a->options.max_blobs, "Cap per frame")->capture_default_str();
   cmd->add_option("--roi", a->roi, "Region of interest X,Y,WIDTH,HEIGHT")->delimiter(',');
-  cmd->add_flag("--no-split", [a](int64_t) { a->options.split_touching = false; }, "Do not split touching markers");
+  cmd->add_flag(
+      "--no-split", [a](int64_t) { a->options.split_touching = false; }, "Do not split touching markers");
   cmd->add_flag("-q,--quiet", a->quiet, "No progress output");
   cmd->callback([a] { RunDetect(*a); });
 }

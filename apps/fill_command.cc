@@ -24,11 +24,16 @@ struct FillArgs {
 void ListMethods() {
   std::printf("Gap-filling methods (glint fill --method NAME):\n");
   for (const predict::MethodInfo& m : predict::AllMethods())
-    std::printf("  %-14s %-8s id %-3d %s\n", m.name, m.causal ? "causal" : "offline", static_cast<int>(m.method),
+    std::printf("  %-14s %-8s id %-3d %s\n",
+                m.name,
+                m.causal ? "causal" : "offline",
+                static_cast<int>(m.method),
                 m.description);
-  std::printf("  %-14s          same as %s (the best causal method)\n", "causal",
+  std::printf("  %-14s          same as %s (the best causal method)\n",
+              "causal",
               predict::FindMethod(predict::kBestCausal)->name);
-  std::printf("  %-14s          same as %s (the best offline method; the default)\n", "offline",
+  std::printf("  %-14s          same as %s (the best offline method; the default)\n",
+              "offline",
               predict::FindMethod(predict::kBestOffline)->name);
   std::printf(
       "Causal methods use only the past of a missing marker (and the current frame of the others) and mark\n"
@@ -52,9 +57,14 @@ void RunFill(const FillArgs& a) {
   const int64_t filled = output.Count(Provenance::kPredicted) + output.Count(Provenance::kFilled) -
                          input.Count(Provenance::kPredicted) - input.Count(Provenance::kFilled);
   std::printf("%s: %d markers, %d frames, %lld samples missing; %s filled %lld, %lld left missing -> %s\n",
-              a.in.c_str(), input.NumMarkers(), input.NumFrames(),
-              static_cast<long long>(input.Count(Provenance::kMissing)), method->name,
-              static_cast<long long>(filled), static_cast<long long>(output.Count(Provenance::kMissing)), a.out.c_str());
+              a.in.c_str(),
+              input.NumMarkers(),
+              input.NumFrames(),
+              static_cast<long long>(input.Count(Provenance::kMissing)),
+              method->name,
+              static_cast<long long>(filled),
+              static_cast<long long>(output.Count(Provenance::kMissing)),
+              a.out.c_str());
 }
 
 }  // namespace
@@ -63,7 +73,8 @@ void AddFillCommand(CLI::App& app) {
   auto args = std::make_shared<FillArgs>();
   CLI::App* cmd = app.add_subcommand("fill", "Fill the gaps of a trajectory file (.c3d, .trc, .csv)");
   cmd->add_flag("--list", args->list, "List the methods, say which are causal, and exit");
-  cmd->add_option("-m,--method", args->method, "Method name, or 'causal' / 'offline' (see --list)")->capture_default_str();
+  cmd->add_option("-m,--method", args->method, "Method name, or 'causal' / 'offline' (see --list)")
+      ->capture_default_str();
   cmd->add_option("in", args->in, "Input trajectory file");
   cmd->add_option("out", args->out, "Output trajectory file (format from the extension)");
   cmd->footer(

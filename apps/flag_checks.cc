@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+
 #include <unistd.h>
 
 #include "core/error.h"
@@ -28,8 +29,10 @@ void CheckOutputFile(const std::string& flag, const std::string& path) {
   std::error_code ec;
   if (fs::is_directory(path, ec)) throw Error(flag + " " + path + ": is a folder; expected a file name");
   const fs::path parent = fs::path(path).has_parent_path() ? fs::path(path).parent_path() : fs::path(".");
-  if (!fs::is_directory(parent, ec)) throw Error(flag + " " + path + ": the folder " + parent.string() + " does not exist");
-  if (::access(parent.c_str(), W_OK) != 0) throw Error(flag + " " + path + ": the folder " + parent.string() + " is not writable");
+  if (!fs::is_directory(parent, ec))
+    throw Error(flag + " " + path + ": the folder " + parent.string() + " does not exist");
+  if (::access(parent.c_str(), W_OK) != 0)
+    throw Error(flag + " " + path + ": the folder " + parent.string() + " is not writable");
 }
 
 }  // namespace glint::apps

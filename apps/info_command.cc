@@ -4,8 +4,8 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <map>
 #include <iostream>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -194,8 +194,13 @@ void TrajectoryInfo(const InfoArgs& args) {
   std::printf("\n%-*s %8s %6s %9s %8s\n", static_cast<int>(width), "marker", "missing", "gaps", "interior", "longest");
   for (int m = 0; m < t.NumMarkers(); ++m) {
     const MarkerStats& s = stats[m];
-    std::printf("%-*s %8d %6d %9d %8d\n", static_cast<int>(width), t.Label(m).substr(0, width).c_str(), s.missing,
-                s.gaps, s.interior_gaps, s.longest_gap);
+    std::printf("%-*s %8d %6d %9d %8d\n",
+                static_cast<int>(width),
+                t.Label(m).substr(0, width).c_str(),
+                s.missing,
+                s.gaps,
+                s.interior_gaps,
+                s.longest_gap);
   }
 }
 
@@ -225,8 +230,14 @@ void RigInfo(const InfoArgs& args) {
   for (const Camera& c : rig.cameras) {
     const Eigen::Vector3d p = c.CentreInWorld();
     const std::string res = std::to_string(c.intrinsics.width) + "x" + std::to_string(c.intrinsics.height);
-    std::printf("%-12s %11s %10.2f %10.2f   (%.3f, %.3f, %.3f)\n", c.name.c_str(), res.c_str(), c.intrinsics.fx,
-                c.intrinsics.fy, p.x(), p.y(), p.z());
+    std::printf("%-12s %11s %10.2f %10.2f   (%.3f, %.3f, %.3f)\n",
+                c.name.c_str(),
+                res.c_str(),
+                c.intrinsics.fx,
+                c.intrinsics.fy,
+                p.x(),
+                p.y(),
+                p.z());
   }
 }
 
@@ -263,8 +274,10 @@ void RecordingInfo(const InfoArgs& args) {
   json cams = json::array();
   for (const auto& cam : index.cameras) {
     json c = {{"name", cam.name}, {"frames", cam.frames.size()}};
-    if (!cam.video.empty()) c["video"] = cam.video;
-    else c["extension"] = cam.extension;
+    if (!cam.video.empty())
+      c["video"] = cam.video;
+    else
+      c["extension"] = cam.extension;
     cams.push_back(c);
   }
   j["cameras"] = cams;
@@ -286,14 +299,19 @@ void RecordingInfo(const InfoArgs& args) {
             << "cameras:   " << index.cameras.size() << "\n"
             << "frames:    " << max_frames << "\n"
             << "rate:      ";
-  if (rate > 0) std::printf("%.6g Hz (median frame interval in timestamps.csv)\n", rate);
-  else if (index.has_timestamps) std::cout << "unknown (timestamps.csv has no two frames of one camera)\n";
-  else std::cout << "unknown (no timestamps.csv)\n";
+  if (rate > 0)
+    std::printf("%.6g Hz (median frame interval in timestamps.csv)\n", rate);
+  else if (index.has_timestamps)
+    std::cout << "unknown (timestamps.csv has no two frames of one camera)\n";
+  else
+    std::cout << "unknown (no timestamps.csv)\n";
   if (!j["markers"].is_null()) std::cout << "markers:   " << j["markers"].get<int>() << " (truth)\n";
   std::printf("missing:   %.2f %% of camera frames\n\n", 100.0 * j["missing_fraction"].get<double>());
   std::printf("%-12s %8s  %s\n", "camera", "frames", "source");
   for (const auto& cam : index.cameras)
-    std::printf("%-12s %8zu  %s\n", cam.name.c_str(), cam.frames.size(),
+    std::printf("%-12s %8zu  %s\n",
+                cam.name.c_str(),
+                cam.frames.size(),
                 cam.video.empty() ? (cam.name + "/*" + cam.extension).c_str() : cam.video.c_str());
 }
 
@@ -315,10 +333,13 @@ void AddInfoCommand(CLI::App& app) {
       "missing samples and gaps per marker (and for C3D the processor and data type); for a rig file\n"
       "(.json) the cameras with resolution, focal length and position; for a recording folder the\n"
       "cameras, frames, rate and missing frames.");
-  sub->add_option("file", args->path, "C3D, TRC or CSV trajectory file, a glint rig .json, or a recording folder")->required();
-  sub->add_flag("--unlabelled", args->unlabelled,
+  sub->add_option("file", args->path, "C3D, TRC or CSV trajectory file, a glint rig .json, or a recording folder")
+      ->required();
+  sub->add_flag("--unlabelled",
+                args->unlabelled,
                 "Count C3D trajectories labelled \"*N\" (unlabelled fragments, Vicon's convention) as markers");
-  sub->add_flag("--json", args->json,
+  sub->add_flag("--json",
+                args->json,
                 "Print one JSON object (markers, frames, rate, missing_fraction, per_marker, ...) instead of text");
   sub->footer(
       "Examples:\n"

@@ -198,8 +198,14 @@ std::string FrameText(const live::ReceivedFrame& r) {
   size_t tracked = 0;
   for (const live::LiveRigidBody& b : f.bodies) tracked += b.tracked ? 1 : 0;
   char line[256];
-  std::snprintf(line, sizeof(line), "frame %lld  t %.6f s  markers %zu  predicted %zu  bodies %zu/%zu tracked",
-                static_cast<long long>(f.frame_index), f.timestamp, f.markers.size(), predicted, tracked,
+  std::snprintf(line,
+                sizeof(line),
+                "frame %lld  t %.6f s  markers %zu  predicted %zu  bodies %zu/%zu tracked",
+                static_cast<long long>(f.frame_index),
+                f.timestamp,
+                f.markers.size(),
+                predicted,
+                tracked,
                 f.bodies.size());
   std::string text = line;
   if (const std::optional<double> latency = r.Latency()) {
@@ -235,7 +241,10 @@ double LossShare(const live::StreamReceiverStats& s) {
   return expected > 0.0 ? static_cast<double>(s.frames_missing) / expected : 0.0;
 }
 
-std::string SummaryJson(const std::string& url, const Tally& t, const live::StreamReceiverStats& s, double elapsed,
+std::string SummaryJson(const std::string& url,
+                        const Tally& t,
+                        const live::StreamReceiverStats& s,
+                        double elapsed,
                         const char* stopped_by) {
   JsonLine j;
   j.Open('{').Key("summary").Open('{').Key("url").String(url).Key("stopped_by").String(stopped_by);
@@ -244,8 +253,8 @@ std::string SummaryJson(const std::string& url, const Tally& t, const live::Stre
   j.Key("abandoned").Number(s.abandoned).Key("gaps").Number(s.gaps).Key("frames_missing").Number(s.frames_missing);
   j.Key("loss").Number(LossShare(s)).Key("restarts").Number(s.restarts);
   j.Key("last_rejection").String(s.last_rejection);
-  for (const auto& [key, h] : {std::pair<const char*, const live::LatencyHistogram*>{"latency", &t.latency},
-                               {"transit", &t.transit}}) {
+  for (const auto& [key, h] :
+       {std::pair<const char*, const live::LatencyHistogram*>{"latency", &t.latency}, {"transit", &t.transit}}) {
     j.Key(key).Open('{').Key("frames").Number(h->count());
     const bool any = h->count() > 0;
     OptionalSeconds(&j, "median_s", any ? std::optional<double>(h->Quantile(0.5)) : std::nullopt);
@@ -257,26 +266,40 @@ std::string SummaryJson(const std::string& url, const Tally& t, const live::Stre
   return j.text();
 }
 
-void PrintSummaryText(const std::string& url, const Tally& t, const live::StreamReceiverStats& s, double elapsed,
+void PrintSummaryText(const std::string& url,
+                      const Tally& t,
+                      const live::StreamReceiverStats& s,
+                      double elapsed,
                       const char* stopped_by) {
-  std::printf("glint listen %s: %llu frames in %.2f s (%.1f Hz), stopped by %s\n", url.c_str(),
-              static_cast<unsigned long long>(s.frames), elapsed, t.Rate(), stopped_by);
+  std::printf("glint listen %s: %llu frames in %.2f s (%.1f Hz), stopped by %s\n",
+              url.c_str(),
+              static_cast<unsigned long long>(s.frames),
+              elapsed,
+              t.Rate(),
+              stopped_by);
   std::printf("  datagrams %llu (%llu bytes), rejected %llu, abandoned frames %llu\n",
-              static_cast<unsigned long long>(s.datagrams), static_cast<unsigned long long>(s.bytes),
-              static_cast<unsigned long long>(s.rejected), static_cast<unsigned long long>(s.abandoned));
+              static_cast<unsigned long long>(s.datagrams),
+              static_cast<unsigned long long>(s.bytes),
+              static_cast<unsigned long long>(s.rejected),
+              static_cast<unsigned long long>(s.abandoned));
   std::printf("  sequence gaps %llu (%llu frames missing, %.2f %% lost), restarts %llu\n",
-              static_cast<unsigned long long>(s.gaps), static_cast<unsigned long long>(s.frames_missing),
-              100.0 * LossShare(s), static_cast<unsigned long long>(s.restarts));
+              static_cast<unsigned long long>(s.gaps),
+              static_cast<unsigned long long>(s.frames_missing),
+              100.0 * LossShare(s),
+              static_cast<unsigned long long>(s.restarts));
   if (!s.last_rejection.empty()) std::printf("  last rejected: %s\n", s.last_rejection.c_str());
   if (t.latency.count() > 0) {
     std::printf("  latency, capture to arrival: median %.3f ms, p99 %.3f ms, max %.3f ms over %lld frames\n",
-                t.latency.Quantile(0.5) * 1e3, t.latency.Quantile(0.99) * 1e3, t.latency.max() * 1e3,
+                t.latency.Quantile(0.5) * 1e3,
+                t.latency.Quantile(0.99) * 1e3,
+                t.latency.max() * 1e3,
                 static_cast<long long>(t.latency.count()));
   } else if (t.frames > 0) {
     std::printf("  latency: not measured (the frames carry no host times on this host's clock)\n");
   }
   if (t.transit.count() > 0) {
-    std::printf("  transit, send to arrival: median %.3f ms, p99 %.3f ms\n", t.transit.Quantile(0.5) * 1e3,
+    std::printf("  transit, send to arrival: median %.3f ms, p99 %.3f ms\n",
+                t.transit.Quantile(0.5) * 1e3,
                 t.transit.Quantile(0.99) * 1e3);
   }
 }
@@ -300,7 +323,7 @@ void RunListen(const ListenArgs& a) {
     });
   }
   const double elapsed = MonotonicNow() - start;
-  const char* stopped_by = g_interrupted                                   ? "the user"
+  const char* stopped_by = g_interrupted                              ? "the user"
                            : a.frames > 0 && tally.frames >= a.frames ? "--frames"
                                                                       : "--duration";
   const live::StreamReceiverStats stats = receiver.Stats();
@@ -318,7 +341,8 @@ void AddListenCommand(CLI::App& app) {
   auto args = std::make_shared<ListenArgs>();
   auto* cmd = app.add_subcommand(
       "listen", "receives a Glint live stream (udp:// or osc://) and prints its frames, losses and latency");
-  cmd->add_option("url", args->url,
+  cmd->add_option("url",
+                  args->url,
                   "udp://HOST:PORT or osc://HOST:PORT[?dialect=natnet]: HOST is a local address (0.0.0.0: all) "
                   "or a multicast group to join (iface=NAME picks the interface)")
       ->required();

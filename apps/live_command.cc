@@ -20,8 +20,8 @@
 #include "core/rig.h"
 #include "core/trc.h"
 #include "live/live_pipeline.h"
-#include "live/thread_priority.h"
 #include "live/stream.h"
+#include "live/thread_priority.h"
 #include "predict/method.h"
 #include "reconstruct/rigid_body.h"
 
@@ -49,8 +49,12 @@ std::atomic<bool> g_stop{false};
 extern "C" void OnInterrupt(int) { g_stop = true; }
 
 // The sources of every rig camera; `frame_rate` and `sync` from what they are.
-std::vector<std::unique_ptr<CameraSource>> OpenSources(const Rig& rig, const std::string& rig_path, double* frame_rate,
-                                                       bool* all_playback, bool* all_paced, bool* all_triggered) {
+std::vector<std::unique_ptr<CameraSource>> OpenSources(const Rig& rig,
+                                                       const std::string& rig_path,
+                                                       double* frame_rate,
+                                                       bool* all_playback,
+                                                       bool* all_paced,
+                                                       bool* all_triggered) {
   const std::filesystem::path rig_dir = std::filesystem::path(rig_path).parent_path();
   std::vector<std::unique_ptr<CameraSource>> sources;
   *all_playback = *all_paced = *all_triggered = true;
@@ -110,7 +114,8 @@ void RunLive(const LiveArgs& a) {
   double rate = a.rate;
   bool all_playback = false, all_paced = false, all_triggered = false;
   auto sources = OpenSources(rig, a.rig, &rate, &all_playback, &all_paced, &all_triggered);
-  if (!RateInRange(rate)) throw Error(a.rig + ": a camera's source frame_rate " + std::to_string(rate) + " Hz is out of range");
+  if (!RateInRange(rate))
+    throw Error(a.rig + ": a camera's source frame_rate " + std::to_string(rate) + " Hz is out of range");
   o.frame_rate = rate > 0.0 ? rate : 120.0;
   const bool frame_ids = a.sync == "frame-id" || (a.sync == "auto" && (all_playback || all_triggered));
   o.grouping = frame_ids ? FrameGrouperOptions::Mode::kFrameId : FrameGrouperOptions::Mode::kTimestamp;
@@ -140,31 +145,43 @@ void RunLive(const LiveArgs& a) {
   std::signal(SIGINT, old_int);
   std::signal(SIGTERM, old_term);
 
-  std::printf("glint live: %d cameras, %.1f s, %s grouping%s%s\n", rig.NumCameras(), stats.elapsed,
-              frame_ids ? "frame-id" : "timestamp", o.lossless ? ", lossless replay" : "",
+  std::printf("glint live: %d cameras, %.1f s, %s grouping%s%s\n",
+              rig.NumCameras(),
+              stats.elapsed,
+              frame_ids ? "frame-id" : "timestamp",
+              o.lossless ? ", lossless replay" : "",
               g_stop ? ", stopped by the user" : "");
   std::printf("%s", live::FormatRunSummary(stats).c_str());
   for (const auto& s : streams) {
     const live::LiveStreamStats ss = s->Stats();
-    std::printf("  stream %s: %llu frames sent, %llu send errors", s->Url().c_str(),
-                static_cast<unsigned long long>(ss.frames_sent), static_cast<unsigned long long>(ss.send_errors));
+    std::printf("  stream %s: %llu frames sent, %llu send errors",
+                s->Url().c_str(),
+                static_cast<unsigned long long>(ss.frames_sent),
+                static_cast<unsigned long long>(ss.send_errors));
     if (ss.frames_dropped + ss.bad_input > 0) {
       std::printf(", %llu frames not delivered to a client, %llu bad inputs from clients dropped",
-                  static_cast<unsigned long long>(ss.frames_dropped), static_cast<unsigned long long>(ss.bad_input));
+                  static_cast<unsigned long long>(ss.frames_dropped),
+                  static_cast<unsigned long long>(ss.bad_input));
     }
     std::printf("\n");
   }
   if (!a.record.empty()) {
     int64_t recorded = 0;
     for (const auto& c : stats.cameras) recorded += c.recorded;
-    std::printf("  recording %s: %lld frames%s%s\n", a.record.c_str(), static_cast<long long>(recorded),
-                stats.recording_error.empty() ? "" : ", stopped: ", stats.recording_error.c_str());
+    std::printf("  recording %s: %lld frames%s%s\n",
+                a.record.c_str(),
+                static_cast<long long>(recorded),
+                stats.recording_error.empty() ? "" : ", stopped: ",
+                stats.recording_error.c_str());
   }
   if (!a.out.empty()) {
     const Trajectories t = pipeline.Collected();
     WriteTrajectories(a.out, t);
-    std::printf("  -> %s: %d markers, %d frames (%lld measured, %lld predicted samples)\n", a.out.c_str(),
-                t.NumMarkers(), t.NumFrames(), static_cast<long long>(t.Count(Provenance::kMeasured)),
+    std::printf("  -> %s: %d markers, %d frames (%lld measured, %lld predicted samples)\n",
+                a.out.c_str(),
+                t.NumMarkers(),
+                t.NumFrames(),
+                static_cast<long long>(t.Count(Provenance::kMeasured)),
                 static_cast<long long>(t.Count(Provenance::kPredicted)));
   }
 }
@@ -173,10 +190,14 @@ void RunLive(const LiveArgs& a) {
 
 void AddLiveCommand(CLI::App& app) {
   auto args = std::make_shared<LiveArgs>();
-  CLI::App* cmd = app.add_subcommand("live", "Run the rig live: cameras to tracked, gap-filled 3D markers in real time");
+  CLI::App* cmd =
+      app.add_subcommand("live", "Run the rig live: cameras to tracked, gap-filled 3D markers in real time");
   cmd->add_option("--rig", args->rig, "Rig file whose cameras have a \"source\" object")->required();
   cmd->add_option("--record", args->record, "Record every frame (PGM) and its blobs into this new folder");
-  cmd->add_option("--stream", args->streams, "Live output (repeatable): udp://HOST:PORT, osc://HOST:PORT, or a server: vrpn://[ADDR][:PORT][?markers=1&frame=yup], natnet://[ADDR][?multicast=0&frame=yup]");
+  cmd->add_option("--stream",
+                  args->streams,
+                  "Live output (repeatable): udp://HOST:PORT, osc://HOST:PORT, or a server: "
+                  "vrpn://[ADDR][:PORT][?markers=1&frame=yup], natnet://[ADDR][?multicast=0&frame=yup]");
   cmd->add_option("-o,--out", args->out, "Trajectories written at the end (.c3d, .trc or .csv)");
   cmd->add_option("--duration", args->duration, "Stop after this many seconds")->check(FiniteRange(0, 1e7));
   cmd->add_option("--frames", args->frames, "Stop after this many output frames")->check(CLI::NonNegativeNumber);
@@ -184,7 +205,8 @@ void AddLiveCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_flag("--no-fill", args->no_fill, "Output the measured markers only");
   cmd->add_option("--rigid-body", args->rigid_bodies, "Rigid-body definition (JSON) to track (repeatable)");
-  cmd->add_option("--sync", args->sync,
+  cmd->add_option("--sync",
+                  args->sync,
                   "Frame grouping: frame-id (hardware-triggered cameras, recorded footage), timestamp, or auto")
       ->capture_default_str();
   cmd->add_option("--rate", args->rate, "Frame rate in Hz (default: the sources' frame_rate, else 120)")
@@ -192,7 +214,8 @@ void AddLiveCommand(CLI::App& app) {
   cmd->add_option("--threshold", args->threshold, "Blob detection threshold (pixel value)")
       ->capture_default_str()
       ->check(FiniteRange(0, 65535));
-  cmd->add_option("--priority", args->priority,
+  cmd->add_option("--priority",
+                  args->priority,
                   "SCHED_FIFO priority of the pipeline's threads (1..99, needs the privilege; refused: normal "
                   "scheduling, said in one line); 0: normal scheduling. Default " +
                       std::to_string(live::kDefaultRealtimePriority) + ", 0 for a lossless replay")

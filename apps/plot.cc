@@ -15,8 +15,14 @@ namespace glint::apps {
 namespace {
 
 // A colour-blind friendly palette (BGR).
-const cv::Scalar kPalette[] = {{178, 114, 0},  {0, 94, 213},  {115, 158, 0},  {167, 121, 204},
-                               {0, 159, 230},  {233, 180, 86}, {66, 228, 240}, {0, 0, 0},
+const cv::Scalar kPalette[] = {{178, 114, 0},
+                               {0, 94, 213},
+                               {115, 158, 0},
+                               {167, 121, 204},
+                               {0, 159, 230},
+                               {233, 180, 86},
+                               {66, 228, 240},
+                               {0, 0, 0},
                                {127, 127, 127}};
 constexpr int kPaletteSize = sizeof(kPalette) / sizeof(kPalette[0]);
 const cv::Scalar kBlack(0, 0, 0), kGrid(225, 225, 225);
@@ -24,8 +30,10 @@ constexpr int kFont = cv::FONT_HERSHEY_SIMPLEX;
 
 std::string Format(double v) {
   char buf[32];
-  if (v != 0.0 && (std::abs(v) < 1e-3 || std::abs(v) >= 1e5)) std::snprintf(buf, sizeof(buf), "%.0e", v);
-  else std::snprintf(buf, sizeof(buf), "%g", std::abs(v) < 1e-12 ? 0.0 : v);
+  if (v != 0.0 && (std::abs(v) < 1e-3 || std::abs(v) >= 1e5))
+    std::snprintf(buf, sizeof(buf), "%.0e", v);
+  else
+    std::snprintf(buf, sizeof(buf), "%g", std::abs(v) < 1e-12 ? 0.0 : v);
   return buf;
 }
 
@@ -38,8 +46,8 @@ int TextWidth(const std::string& s, double scale = 0.45) {
   return cv::getTextSize(s, kFont, scale, 1, &base).width;
 }
 
-void StyledLine(cv::Mat& img, cv::Point2d a, cv::Point2d b, const cv::Scalar& c, int thickness, Curve::Style style,
-                double* phase) {
+void StyledLine(
+    cv::Mat& img, cv::Point2d a, cv::Point2d b, const cv::Scalar& c, int thickness, Curve::Style style, double* phase) {
   if (style == Curve::Style::kSolid) {
     cv::line(img, a, b, c, thickness, cv::LINE_AA);
     return;
@@ -100,8 +108,8 @@ void DrawPanel(cv::Mat& img, const Panel& panel, int top, int width, int height)
   const std::vector<double> xticks = NiceTicks(x0, x1, 8);
   auto px = [&](double x) { return left + (x - x0) / (x1 - x0) * (plot_right - left); };
   auto py = [&](double y) {
-    const double u = panel.log_y ? (std::log10(y) - std::log10(y0)) / (std::log10(y1) - std::log10(y0))
-                                 : (y - y0) / (y1 - y0);
+    const double u =
+        panel.log_y ? (std::log10(y) - std::log10(y0)) / (std::log10(y1) - std::log10(y0)) : (y - y0) / (y1 - y0);
     return bottom - u * (bottom - ptop);
   };
   for (double t : yticks) {
@@ -153,8 +161,13 @@ void DrawPanel(cv::Mat& img, const Panel& panel, int top, int width, int height)
     if (c.name.empty()) continue;
     const int ly = ptop + 14 + 20 * legend_row++;
     double lphase = 0.0;
-    StyledLine(img, cv::Point2d(plot_right + 12, ly - 4), cv::Point2d(plot_right + 40, ly - 4), colour, c.thickness,
-               c.style, &lphase);
+    StyledLine(img,
+               cv::Point2d(plot_right + 12, ly - 4),
+               cv::Point2d(plot_right + 40, ly - 4),
+               colour,
+               c.thickness,
+               c.style,
+               &lphase);
     Text(img, c.name, {plot_right + 46, ly});
   }
 }
@@ -180,7 +193,8 @@ std::vector<double> NiceTicks(double lo, double hi, int target) {
 std::vector<double> LogTicks(double lo, double hi) {
   std::vector<double> ticks;
   if (!(lo > 0.0) || !(hi > lo)) return ticks;
-  for (double e = std::ceil(std::log10(lo) - 1e-9); e <= std::log10(hi) + 1e-9; e += 1.0) ticks.push_back(std::pow(10.0, e));
+  for (double e = std::ceil(std::log10(lo) - 1e-9); e <= std::log10(hi) + 1e-9; e += 1.0)
+    ticks.push_back(std::pow(10.0, e));
   return ticks;
 }
 
@@ -190,8 +204,7 @@ void WriteFigure(const std::string& path, const std::vector<Panel>& panels, cons
   cv::Mat img(options.panel_height * panel_count, options.width, CV_8UC3, cv::Scalar(255, 255, 255));
   for (size_t p = 0; p < panels.size(); ++p)
     DrawPanel(img, panels[p], static_cast<int>(p) * options.panel_height, options.width, options.panel_height);
-  if (!cv::imwrite(path, img, {cv::IMWRITE_PNG_COMPRESSION, 9}))
-    throw Error(path + ": cannot write the PNG figure");
+  if (!cv::imwrite(path, img, {cv::IMWRITE_PNG_COMPRESSION, 9})) throw Error(path + ": cannot write the PNG figure");
 }
 
 }  // namespace glint::apps

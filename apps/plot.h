@@ -14,8 +14,8 @@ struct Curve {
   std::vector<double> x, y;  // same size
   int colour = -1;           // index into the palette; -1: the curve's position in the panel
   enum class Style { kSolid, kDashed, kDotted } style = Style::kSolid;
-  bool markers = false;      // a dot at every sample
-  int thickness = 2;         // px
+  bool markers = false;  // a dot at every sample
+  int thickness = 2;     // px
 };
 
 struct Panel {

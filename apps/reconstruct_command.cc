@@ -67,8 +67,11 @@ void RunDefineRigidBody(const ReconstructArgs& a) {
   const reconstruct::RigidBodyDefinition body =
       reconstruct::DefineRigidBodyFromTrajectories(a.define_name, traj, SplitCommas(a.define_markers), a.define_frame);
   reconstruct::WriteRigidBody(a.out, body);
-  std::printf("rigid body \"%s\": %zu markers from %s -> %s\n", body.name.c_str(), body.markers_in_body.size(),
-              a.recording.c_str(), a.out.c_str());
+  std::printf("rigid body \"%s\": %zu markers from %s -> %s\n",
+              body.name.c_str(),
+              body.markers_in_body.size(),
+              a.recording.c_str(),
+              a.out.c_str());
   for (size_t i = 0; i < body.markers_in_body.size(); ++i) {
     const Eigen::Vector3d& p = body.markers_in_body[i];
     std::printf("  %zu: %8.2f %8.2f %8.2f mm\n", i, 1000 * p.x(), 1000 * p.y(), 1000 * p.z());
@@ -91,8 +94,7 @@ void RunReconstruct(const ReconstructArgs& a) {
   std::string rig_path = a.rig;
   if (rig_path.empty()) {
     rig_path = (std::filesystem::path(a.recording) / kRecordingRigFile).string();
-    if (!std::filesystem::exists(rig_path))
-      throw Error("no --rig given and " + rig_path + " does not exist");
+    if (!std::filesystem::exists(rig_path)) throw Error("no --rig given and " + rig_path + " does not exist");
   }
   const Rig rig = ReadRig(rig_path);
   std::vector<reconstruct::RigidBodyDefinition> bodies;
@@ -132,8 +134,14 @@ void RunReconstruct(const ReconstructArgs& a) {
     for (const auto& p : poses)
       if (p) rms += p->rms, ++found;
     char line[512];
-    std::snprintf(line, sizeof(line), "  rigid body %-8s found in %d of %d frames, mean fit %.3f mm -> %s",
-                  body.name.c_str(), found, traj.NumFrames(), found ? 1000.0 * rms / found : 0.0, path.c_str());
+    std::snprintf(line,
+                  sizeof(line),
+                  "  rigid body %-8s found in %d of %d frames, mean fit %.3f mm -> %s",
+                  body.name.c_str(),
+                  found,
+                  traj.NumFrames(),
+                  found ? 1000.0 * rms / found : 0.0,
+                  path.c_str());
     body_lines.emplace_back(line);
   }
   int64_t filled = 0;
@@ -145,22 +153,29 @@ void RunReconstruct(const ReconstructArgs& a) {
   WriteTrajectories(a.out, traj);
 
   for (const std::string& w : summary.warnings) std::fprintf(stderr, "glint: warning: %s\n", w.c_str());
-  std::printf("%s: %d cameras, %d frames at %.6g Hz\n", a.recording.c_str(), summary.cameras, summary.frames,
-              traj.Rate());
+  std::printf(
+      "%s: %d cameras, %d frames at %.6g Hz\n", a.recording.c_str(), summary.cameras, summary.frames, traj.Rate());
   std::printf("  markers:          %d tracked (%d short tracks dropped)\n", summary.markers, summary.tracks_dropped);
   std::printf("  measured samples: %lld (%lld seen by two cameras only)\n",
-              static_cast<long long>(summary.measured_samples), static_cast<long long>(summary.two_view_samples));
+              static_cast<long long>(summary.measured_samples),
+              static_cast<long long>(summary.two_view_samples));
   std::printf("  mean residual:    %.3f px, %.3f mm\n", summary.mean_residual_px, 1000.0 * summary.mean_residual_m);
   std::printf("  ghosts rejected:  %lld\n", static_cast<long long>(summary.ghosts_rejected));
-  std::printf("  gaps filled:      %lld samples%s%s, %lld left missing\n", static_cast<long long>(filled),
-              method ? " by " : "", method ? method->name : " (--no-fill)",
+  std::printf("  gaps filled:      %lld samples%s%s, %lld left missing\n",
+              static_cast<long long>(filled),
+              method ? " by " : "",
+              method ? method->name : " (--no-fill)",
               static_cast<long long>(traj.Count(Provenance::kMissing)));
   std::printf("  time:             %.2f s detection, %.2f s reconstruction (%.0f us per frame)\n",
-              summary.detect_seconds, summary.reconstruct_seconds,
+              summary.detect_seconds,
+              summary.reconstruct_seconds,
               summary.frames ? 1e6 * summary.reconstruct_seconds / summary.frames : 0.0);
   for (const auto& c : summary.per_camera)
-    std::printf("  %-10s %8lld blobs, %8lld used, mean error %.3f px%s\n", c.name.c_str(),
-                static_cast<long long>(c.blobs), static_cast<long long>(c.observations), c.mean_error_px,
+    std::printf("  %-10s %8lld blobs, %8lld used, mean error %.3f px%s\n",
+                c.name.c_str(),
+                static_cast<long long>(c.blobs),
+                static_cast<long long>(c.observations),
+                c.mean_error_px,
                 c.check.excluded ? " (excluded: calibration wrong)" : "");
   for (const std::string& line : body_lines) std::printf("%s\n", line.c_str());
   std::printf("  -> %s\n", a.out.c_str());
@@ -171,10 +186,12 @@ void RunReconstruct(const ReconstructArgs& a) {
 void AddReconstructCommand(CLI::App& app) {
   auto args = std::make_shared<ReconstructArgs>();
   CLI::App* cmd = app.add_subcommand("reconstruct", "Recorded footage to labelled 3D trajectories (.c3d, .trc, .csv)");
-  cmd->add_option("recording", args->recording,
+  cmd->add_option("recording",
+                  args->recording,
                   "Recording folder (cam0/000000.png, ...); with --define-rigid-body: a trajectory file");
   cmd->add_option("--rig", args->rig, "Rig file (default: RECORDING/rig.json)");
-  cmd->add_option("-o,--out", args->out, "Output trajectories (.c3d, .trc or .csv); with --define-rigid-body: BODY.json")
+  cmd->add_option(
+         "-o,--out", args->out, "Output trajectories (.c3d, .trc or .csv); with --define-rigid-body: BODY.json")
       ->required();
   cmd->add_option("--fill", args->fill, "Gap-filling method (glint fill --list), or 'causal' / 'offline'")
       ->capture_default_str();
@@ -185,15 +202,19 @@ void AddReconstructCommand(CLI::App& app) {
   cmd->add_option("--threshold", args->threshold, "Blob detection threshold (pixel value)")->capture_default_str();
   cmd->add_option("--min-views", args->min_views, "Cameras a marker needs (>= 2)")->capture_default_str();
   cmd->add_option("--min-track-frames", args->min_track_frames, "Shorter tracks are dropped")->capture_default_str();
-  cmd->add_flag("--no-camera-check", args->no_camera_check,
+  cmd->add_flag("--no-camera-check",
+                args->no_camera_check,
                 "Keep every camera, even one whose calibration disagrees with the others");
-  cmd->add_option("--rigid-body", args->rigid_bodies,
+  cmd->add_option("--rigid-body",
+                  args->rigid_bodies,
                   "Rigid-body definition (JSON, repeatable): its 6-DoF pose per frame goes to OUT.<name>.csv")
       ->allow_extra_args(false);
-  cmd->add_option("--define-rigid-body", args->define_name,
+  cmd->add_option("--define-rigid-body",
+                  args->define_name,
                   "Write a rigid-body definition NAME from --markers of the trajectory file given as RECORDING");
   cmd->add_option("--markers", args->define_markers, "With --define-rigid-body: marker labels, e.g. M001,M004,M007");
-  cmd->add_option("--frame", args->define_frame,
+  cmd->add_option("--frame",
+                  args->define_frame,
                   "With --define-rigid-body: the file's frame number (default: the first frame with every marker)");
   cmd->add_flag("-q,--quiet", args->quiet, "No progress on stderr");
   cmd->footer(

@@ -53,12 +53,16 @@ void RunStudio(const StudioArgs& a) {
 
 void AddStudioCommand(CLI::App& app) {
   auto args = std::make_shared<StudioArgs>();
-  CLI::App* cmd = app.add_subcommand("studio", "Browser UI: watch the cameras, blobs and 3D markers live; review a recording");
-  cmd->add_option("--rig", args->rig, "Rig file (cameras with a \"source\"); thresholds set in the page are saved here");
-  cmd->add_option("--recording", args->recording, "Recording folder: replayed live (looped) and reviewed frame by frame");
+  CLI::App* cmd =
+      app.add_subcommand("studio", "Browser UI: watch the cameras, blobs and 3D markers live; review a recording");
+  cmd->add_option(
+      "--rig", args->rig, "Rig file (cameras with a \"source\"); thresholds set in the page are saved here");
+  cmd->add_option(
+      "--recording", args->recording, "Recording folder: replayed live (looped) and reviewed frame by frame");
   cmd->add_option("--record-to", args->record_to, "Folder for takes recorded from the page (DIR/take001, ...)");
   cmd->add_option("--port", args->port, "TCP port (0: any free port)")->capture_default_str();
-  cmd->add_option("--bind", args->bind,
+  cmd->add_option("--bind",
+                  args->bind,
                   "Address to listen on; any other than 127.0.0.1 requires a random token (printed in the URL)")
       ->capture_default_str();
   cmd->add_option("--speed", args->speed, "Replay speed of --recording (1: its own frame rate)")->capture_default_str();

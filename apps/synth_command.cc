@@ -1,7 +1,5 @@
 // glint synth: render a scene (built-in or from a motion file) with a rig into a recording folder.
 
-#include <unistd.h>
-
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -11,6 +9,7 @@
 #include <vector>
 
 #include <CLI/CLI.hpp>
+#include <unistd.h>
 
 #include "apps/commands.h"
 #include "apps/flag_checks.h"
@@ -98,7 +97,8 @@ ScriptedOcclusion ParseHide(const std::string& text, const Rig& rig, const Traje
   std::stringstream ss(text);
   std::string p;
   while (std::getline(ss, p, ':')) parts.push_back(p);
-  if (parts.size() != 4) throw Error("--hide \"" + text + "\": expected CAMERA:MARKER:FIRST:LAST (e.g. cam0:ankle_l:100:160)");
+  if (parts.size() != 4)
+    throw Error("--hide \"" + text + "\": expected CAMERA:MARKER:FIRST:LAST (e.g. cam0:ankle_l:100:160)");
   auto index = [&](const std::string& s, int found, int count, const char* what) {
     if (found >= 0) return found;
     try {
@@ -118,7 +118,8 @@ ScriptedOcclusion ParseHide(const std::string& text, const Rig& rig, const Traje
   } catch (const std::exception&) {
     throw Error("--hide \"" + text + "\": FIRST and LAST must be frame numbers");
   }
-  if (o.last_frame < o.first_frame || o.first_frame < 0) throw Error("--hide \"" + text + "\": expected 0 <= FIRST <= LAST");
+  if (o.last_frame < o.first_frame || o.first_frame < 0)
+    throw Error("--hide \"" + text + "\": expected 0 <= FIRST <= LAST");
   return o;
 }
 
@@ -134,7 +135,8 @@ void RunSynth(const SynthArgs& a) {
     ListSceneNames();
     return;
   }
-  if (a.scene.empty() == a.motion.empty()) throw Error("give exactly one of --scene NAME and --motion FILE (see --list)");
+  if (a.scene.empty() == a.motion.empty())
+    throw Error("give exactly one of --scene NAME and --motion FILE (see --list)");
   if (a.out.empty()) throw Error("--out DIR is required: the recording folder to write");
   std::error_code ec;
   if (!a.force && std::filesystem::is_directory(a.out, ec) && !std::filesystem::is_empty(a.out, ec))
@@ -174,7 +176,8 @@ void RunSynth(const SynthArgs& a) {
   if (!a.phase_offsets.empty() || !a.clock_offsets.empty()) {
     for (const auto* list : {&a.phase_offsets, &a.clock_offsets})
       if (!list->empty() && static_cast<int>(list->size()) != rig.NumCameras())
-        throw Error("--phase-offsets and --clock-offsets take one value per camera (" + std::to_string(rig.NumCameras()) + ")");
+        throw Error("--phase-offsets and --clock-offsets take one value per camera (" +
+                    std::to_string(rig.NumCameras()) + ")");
     seq.timing.resize(rig.NumCameras());
     for (int c = 0; c < rig.NumCameras(); ++c) {
       if (!a.phase_offsets.empty()) seq.timing[c].phase_offset = a.phase_offsets[c];
@@ -206,12 +209,20 @@ void RunSynth(const SynthArgs& a) {
   RecordingWriterOptions writer;
   writer.overwrite = a.force;
   ProgressLine progress(a.quiet, rig.NumCameras());
-  const RecordingSummary s = WriteSyntheticRecording(a.out, scene, rig, seq, truth, noise, writer,
-                                                     [&](int done, int total) { progress(done, total); });
+  const RecordingSummary s = WriteSyntheticRecording(
+      a.out, scene, rig, seq, truth, noise, writer, [&](int done, int total) { progress(done, total); });
   std::printf("rendered %s: %d cameras x %d frames (%.2f s at %g Hz), %d markers, %.1f%% of marker views visible\n",
-              scene.name.c_str(), s.cameras, s.frames, s.duration, seq.rate_hz, s.markers, 100.0 * s.visible_fraction);
+              scene.name.c_str(),
+              s.cameras,
+              s.frames,
+              s.duration,
+              seq.rate_hz,
+              s.markers,
+              100.0 * s.visible_fraction);
   std::printf("wrote %lld images, rig.json, timestamps.csv and truth/ to %s (%.1f s)\n",
-              static_cast<long long>(s.images), s.folder.c_str(), s.render_seconds);
+              static_cast<long long>(s.images),
+              s.folder.c_str(),
+              s.render_seconds);
 }
 
 }  // namespace
@@ -242,12 +253,15 @@ void AddSynthCommand(CLI::App& app) {
   cmd->add_option("--frames", args->frames, "Frames per camera (0: the scene's length)")
       ->capture_default_str()
       ->check(CLI::Range(0, 100000000));
-  cmd->add_option("--rate", args->rate, "Camera frame rate, Hz")->capture_default_str()->check(FiniteRange(0.001, kMaxRateHz));
+  cmd->add_option("--rate", args->rate, "Camera frame rate, Hz")
+      ->capture_default_str()
+      ->check(FiniteRange(0.001, kMaxRateHz));
   cmd->add_option("--noise", args->noise, "Read noise sigma, DN (8-bit)")->capture_default_str();
   cmd->add_option("--shot-noise", args->shot_noise, "Shot-noise gain, DN per electron (0: off)")->capture_default_str();
   cmd->add_option("--seed", args->seed, "Random seed: same seed, same bytes")->capture_default_str();
   cmd->add_option("--reflections", args->reflections, "Static bright reflections per camera")->capture_default_str();
-  cmd->add_option("--occluder", args->occluders,
+  cmd->add_option("--occluder",
+                  args->occluders,
                   "Occluder (repeatable): sphere:X,Y,Z,R | box:X0,Y0,Z0,X1,Y1,Z1 | cylinder:X,Y,R,Z0,Z1 (metres)");
   cmd->add_option("--hide", args->hide, "Scripted gap (repeatable): CAMERA:MARKER:FIRST:LAST (CAMERA '*' = all)");
   cmd->add_flag("--no-scene-gaps", args->no_scene_gaps, "Leave out the scene's own scripted gaps (the walker's ankle)");
@@ -256,8 +270,10 @@ void AddSynthCommand(CLI::App& app) {
   cmd->add_option("--peak", args->peak, "Marker blob peak above background, DN")->capture_default_str();
   cmd->add_option("--background", args->background, "Dark background level, DN")->capture_default_str();
   cmd->add_option("--jitter", args->jitter, "Exposure-time jitter sigma, s")->capture_default_str();
-  cmd->add_option("--phase-offsets", args->phase_offsets, "Per-camera exposure offsets, s (one per camera)")->delimiter(',');
-  cmd->add_option("--clock-offsets", args->clock_offsets, "Per-camera clock offsets, s (one per camera)")->delimiter(',');
+  cmd->add_option("--phase-offsets", args->phase_offsets, "Per-camera exposure offsets, s (one per camera)")
+      ->delimiter(',');
+  cmd->add_option("--clock-offsets", args->clock_offsets, "Per-camera clock offsets, s (one per camera)")
+      ->delimiter(',');
   cmd->add_option("--threads", args->threads, "Worker threads (0: all cores)")->capture_default_str();
   cmd->add_flag("--force", args->force, "Overwrite an earlier recording in DIR");
   cmd->add_flag("-q,--quiet", args->quiet, "No progress output");

@@ -17,14 +17,22 @@ namespace {
 
 const std::map<std::string, cv::aruco::PREDEFINED_DICTIONARY_NAME>& Dictionaries() {
   static const std::map<std::string, cv::aruco::PREDEFINED_DICTIONARY_NAME> names = {
-      {"DICT_4X4_50", cv::aruco::DICT_4X4_50},     {"DICT_4X4_100", cv::aruco::DICT_4X4_100},
-      {"DICT_4X4_250", cv::aruco::DICT_4X4_250},   {"DICT_4X4_1000", cv::aruco::DICT_4X4_1000},
-      {"DICT_5X5_50", cv::aruco::DICT_5X5_50},     {"DICT_5X5_100", cv::aruco::DICT_5X5_100},
-      {"DICT_5X5_250", cv::aruco::DICT_5X5_250},   {"DICT_5X5_1000", cv::aruco::DICT_5X5_1000},
-      {"DICT_6X6_50", cv::aruco::DICT_6X6_50},     {"DICT_6X6_100", cv::aruco::DICT_6X6_100},
-      {"DICT_6X6_250", cv::aruco::DICT_6X6_250},   {"DICT_6X6_1000", cv::aruco::DICT_6X6_1000},
-      {"DICT_7X7_50", cv::aruco::DICT_7X7_50},     {"DICT_7X7_100", cv::aruco::DICT_7X7_100},
-      {"DICT_7X7_250", cv::aruco::DICT_7X7_250},   {"DICT_7X7_1000", cv::aruco::DICT_7X7_1000},
+      {"DICT_4X4_50", cv::aruco::DICT_4X4_50},
+      {"DICT_4X4_100", cv::aruco::DICT_4X4_100},
+      {"DICT_4X4_250", cv::aruco::DICT_4X4_250},
+      {"DICT_4X4_1000", cv::aruco::DICT_4X4_1000},
+      {"DICT_5X5_50", cv::aruco::DICT_5X5_50},
+      {"DICT_5X5_100", cv::aruco::DICT_5X5_100},
+      {"DICT_5X5_250", cv::aruco::DICT_5X5_250},
+      {"DICT_5X5_1000", cv::aruco::DICT_5X5_1000},
+      {"DICT_6X6_50", cv::aruco::DICT_6X6_50},
+      {"DICT_6X6_100", cv::aruco::DICT_6X6_100},
+      {"DICT_6X6_250", cv::aruco::DICT_6X6_250},
+      {"DICT_6X6_1000", cv::aruco::DICT_6X6_1000},
+      {"DICT_7X7_50", cv::aruco::DICT_7X7_50},
+      {"DICT_7X7_100", cv::aruco::DICT_7X7_100},
+      {"DICT_7X7_250", cv::aruco::DICT_7X7_250},
+      {"DICT_7X7_1000", cv::aruco::DICT_7X7_1000},
       {"DICT_ARUCO_ORIGINAL", cv::aruco::DICT_ARUCO_ORIGINAL}};
   return names;
 }
@@ -46,19 +54,24 @@ struct CharucoObjects {
 CharucoObjects MakeCharuco(const BoardSpec& b) {
   CharucoObjects o;
   o.dictionary = cv::aruco::getPredefinedDictionary(Dictionaries().at(b.dictionary));
-  o.board = cv::aruco::CharucoBoard::create(b.cols, b.rows, static_cast<float>(b.square),
-                                            static_cast<float>(b.square * b.marker_ratio), o.dictionary);
+  o.board = cv::aruco::CharucoBoard::create(
+      b.cols, b.rows, static_cast<float>(b.square), static_cast<float>(b.square * b.marker_ratio), o.dictionary);
   return o;
 }
 
 void Refine(const BoardDetectionOptions& options, const cv::Mat& gray, std::vector<cv::Point2f>* corners) {
   const int w = options.subpix_half_window;
-  cv::cornerSubPix(gray, *corners, cv::Size(w, w), cv::Size(-1, -1),
+  cv::cornerSubPix(gray,
+                   *corners,
+                   cv::Size(w, w),
+                   cv::Size(-1, -1),
                    cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 30, 1e-4));
 }
 
-std::optional<BoardDetection> Detect(const BoardDetectionOptions& options, const BoardSpec& board,
-                                     const CharucoObjects* charuco, const cv::Mat& gray_in) {
+std::optional<BoardDetection> Detect(const BoardDetectionOptions& options,
+                                     const BoardSpec& board,
+                                     const CharucoObjects* charuco,
+                                     const cv::Mat& gray_in) {
   cv::Mat gray = gray_in;
   if (board.inverted) cv::bitwise_not(gray_in, gray);
   BoardDetection det;
@@ -98,8 +111,8 @@ std::string BoardSpec::Check() const {
   const int min_size = type == Type::kChessboard ? 2 : 3;
   if (cols < min_size || rows < min_size)
     return std::string("board: expected at least " + std::to_string(min_size) + "x" + std::to_string(min_size) +
-                (type == Type::kChessboard ? " inner corners" : " squares") + ", got " + std::to_string(cols) +
-                "x" + std::to_string(rows));
+                       (type == Type::kChessboard ? " inner corners" : " squares") + ", got " + std::to_string(cols) +
+                       "x" + std::to_string(rows));
   if (!(square > 0.0) || !(square < 10.0))
     return std::string("board: square size must be in (0, 10) m, got " + std::to_string(square));
   if (type == Type::kCharuco) {
@@ -110,9 +123,7 @@ std::string BoardSpec::Check() const {
   return {};
 }
 
-int BoardSpec::NumCorners() const {
-  return type == Type::kChessboard ? cols * rows : (cols - 1) * (rows - 1);
-}
+int BoardSpec::NumCorners() const { return type == Type::kChessboard ? cols * rows : (cols - 1) * (rows - 1); }
 
 Eigen::Vector3d BoardSpec::CornerInBoard(int id) const {
   GLINT_CHECK(id >= 0 && id < NumCorners());
@@ -162,18 +173,20 @@ std::string BoardDetectionOptions::Check() const {
   return {};
 }
 
-std::optional<BoardDetection> DetectBoard(const BoardDetectionOptions& options, const BoardSpec& board,
+std::optional<BoardDetection> DetectBoard(const BoardDetectionOptions& options,
+                                          const BoardSpec& board,
                                           const ImageView8& image) {
   CheckOptions(options);
   CheckOptions(board);
-  const cv::Mat gray(image.height, image.width, CV_8UC1, const_cast<uint8_t*>(image.data),
-                     static_cast<size_t>(image.stride_bytes));
+  const cv::Mat gray(
+      image.height, image.width, CV_8UC1, const_cast<uint8_t*>(image.data), static_cast<size_t>(image.stride_bytes));
   CharucoObjects charuco;
   if (board.type == BoardSpec::Type::kCharuco) charuco = MakeCharuco(board);
   return Detect(options, board, &charuco, gray);
 }
 
-BoardViews DetectBoardInImages(const BoardDetectionOptions& options, const BoardSpec& board,
+BoardViews DetectBoardInImages(const BoardDetectionOptions& options,
+                               const BoardSpec& board,
                                const std::vector<std::string>& paths) {
   CheckOptions(options);
   CheckOptions(board);
@@ -206,13 +219,16 @@ BoardViews DetectBoardInImages(const BoardDetectionOptions& options, const Board
   }
   if (out.views.empty())
     throw Error("board detection: the board was found in none of the " + std::to_string(paths.size()) +
-                " images (first: " + paths[0] + "); check the board size (inner corners for a chessboard, "
+                " images (first: " + paths[0] +
+                "); check the board size (inner corners for a chessboard, "
                 "squares for ChArUco), dictionary and colours");
   return out;
 }
 
-BoardViews DetectBoardInVideo(const BoardDetectionOptions& options, const BoardSpec& board,
-                              const std::string& path, int stride) {
+BoardViews DetectBoardInVideo(const BoardDetectionOptions& options,
+                              const BoardSpec& board,
+                              const std::string& path,
+                              int stride) {
   CheckOptions(options);
   CheckOptions(board);
   if (stride < 1) throw Error("board detection: video frame stride must be >= 1");

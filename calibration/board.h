@@ -7,12 +7,11 @@
 // corner 0 (ChArUco, as OpenCV's CharucoBoard), x along the columns, y along the rows, z = 0 on the
 // board; metres.
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "core/image.h"
 
@@ -21,12 +20,12 @@ namespace glint::calibration {
 struct BoardSpec {
   enum class Type { kChessboard, kCharuco };
   Type type = Type::kChessboard;
-  int cols = 9;                 // chessboard: inner corners per row; ChArUco: squares per row (x)
-  int rows = 6;                 // chessboard: inner corners per column; ChArUco: squares per column (y)
-  double square = 0.025;        // m, side of one square
-  double marker_ratio = 0.75;   // ChArUco: marker side / square side, in (0, 1)
+  int cols = 9;                              // chessboard: inner corners per row; ChArUco: squares per row (x)
+  int rows = 6;                              // chessboard: inner corners per column; ChArUco: squares per column (y)
+  double square = 0.025;                     // m, side of one square
+  double marker_ratio = 0.75;                // ChArUco: marker side / square side, in (0, 1)
   std::string dictionary = "DICT_4X4_1000";  // ChArUco: OpenCV predefined dictionary name
-  bool inverted = false;        // white-on-black print: the image is inverted before detection
+  bool inverted = false;                     // white-on-black print: the image is inverted before detection
 
   // Throws glint::Error naming the first field that is out of range.
   [[nodiscard]] std::string Check() const;
@@ -44,40 +43,44 @@ BoardSpec ParseBoardSpec(const std::string& text);
 
 // The corners found in one image.
 struct BoardDetection {
-  std::string source;   // image file, or video file
-  int64_t frame = -1;   // frame index in a video (or position in the image list)
-  std::vector<int> ids;                        // corner ids (BoardSpec::CornerInBoard)
-  std::vector<Eigen::Vector2d> image_points;   // pixels, OpenCV convention
+  std::string source;                         // image file, or video file
+  int64_t frame = -1;                         // frame index in a video (or position in the image list)
+  std::vector<int> ids;                       // corner ids (BoardSpec::CornerInBoard)
+  std::vector<Eigen::Vector2d> image_points;  // pixels, OpenCV convention
 };
 
 struct BoardDetectionOptions {
-  int subpix_half_window = 11;   // cornerSubPix half window (OpenCV's Size(11, 11), as its samples)
-  int min_charuco_corners = 6;   // ChArUco views with fewer interpolated corners are not kept
-  bool fast_check = false;       // chessboard: CALIB_CB_FAST_CHECK (quick reject of board-less images)
+  int subpix_half_window = 11;  // cornerSubPix half window (OpenCV's Size(11, 11), as its samples)
+  int min_charuco_corners = 6;  // ChArUco views with fewer interpolated corners are not kept
+  bool fast_check = false;      // chessboard: CALIB_CB_FAST_CHECK (quick reject of board-less images)
 
   [[nodiscard]] std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
 
 // Detects the board in one image. nullopt when it is not found (or too few ChArUco corners).
-std::optional<BoardDetection> DetectBoard(const BoardDetectionOptions& options, const BoardSpec& board,
+std::optional<BoardDetection> DetectBoard(const BoardDetectionOptions& options,
+                                          const BoardSpec& board,
                                           const ImageView8& image);
 
 // The detections of one camera: every image or video frame where the board was found.
 struct BoardViews {
-  std::string camera;        // name (for messages and reports)
-  int width = 0, height = 0; // image size, pixels
-  int frames_read = 0;       // images or frames looked at
+  std::string camera;         // name (for messages and reports)
+  int width = 0, height = 0;  // image size, pixels
+  int frames_read = 0;        // images or frames looked at
   std::vector<BoardDetection> views;
 };
 
 // Reads the images (any format cv::imread reads; colour is converted to gray) and detects the board.
 // Throws glint::Error for an unreadable image, images of different sizes, or a board found in none.
-BoardViews DetectBoardInImages(const BoardDetectionOptions& options, const BoardSpec& board,
+BoardViews DetectBoardInImages(const BoardDetectionOptions& options,
+                               const BoardSpec& board,
                                const std::vector<std::string>& paths);
 
 // Reads every `stride`-th frame of a video file. Throws glint::Error if the file cannot be opened or
 // decoded, or the board is found in no frame.
-BoardViews DetectBoardInVideo(const BoardDetectionOptions& options, const BoardSpec& board,
-                              const std::string& path, int stride = 1);
+BoardViews DetectBoardInVideo(const BoardDetectionOptions& options,
+                              const BoardSpec& board,
+                              const std::string& path,
+                              int stride = 1);
 
 }  // namespace glint::calibration

@@ -42,7 +42,8 @@ Pose CentralPose(const std::vector<Pose>& candidates) {
 // Every camera's intrinsics: the given ones, or calibrated from its views (cv::calibrateCamera, whose
 // dense solves take seconds for 50 views), on up to options.num_threads threads. The first camera's
 // error (in camera order) is rethrown.
-std::vector<IntrinsicsResult> CameraIntrinsicsOf(const BoardRigOptions& options, const BoardSpec& board,
+std::vector<IntrinsicsResult> CameraIntrinsicsOf(const BoardRigOptions& options,
+                                                 const BoardSpec& board,
                                                  const std::vector<BoardRigCamera>& cameras) {
   const int N = static_cast<int>(cameras.size());
   std::vector<IntrinsicsResult> out(N);
@@ -95,7 +96,8 @@ std::string BoardRigOptions::Check() const {
   return {};
 }
 
-BoardRigResult CalibrateBoardRig(const BoardRigOptions& options, const BoardSpec& board,
+BoardRigResult CalibrateBoardRig(const BoardRigOptions& options,
+                                 const BoardSpec& board,
                                  const std::vector<BoardRigCamera>& cameras) {
   CheckOptions(options);
   CheckOptions(board);
@@ -132,7 +134,8 @@ BoardRigResult CalibrateBoardRig(const BoardRigOptions& options, const BoardSpec
       }
       ViewPose vp;
       vp.view = v;
-      if (!EstimateBoardPose(cam.intrinsics, board, det, &vp.cam_from_board, &vp.rms) || vp.rms > options.max_view_rms_px)
+      if (!EstimateBoardPose(cam.intrinsics, board, det, &vp.cam_from_board, &vp.rms) ||
+          vp.rms > options.max_view_rms_px)
         continue;
       int64_t instant = det.frame;
       const auto& map = cameras[c].instant_of_frame;
@@ -169,8 +172,10 @@ BoardRigResult CalibrateBoardRig(const BoardRigOptions& options, const BoardSpec
   const ViewGraphTree tree = BestConnectedTree(N, edges);
   for (int c = 0; c < N; ++c)
     if (std::find(tree.order.begin(), tree.order.end(), c) == tree.order.end())
-      throw Error("board rig: camera \"" + cameras[c].name + "\" never sees the board at the same instant as the other "
-                  "cameras (at least " + std::to_string(options.min_pair_instants) +
+      throw Error("board rig: camera \"" + cameras[c].name +
+                  "\" never sees the board at the same instant as the other "
+                  "cameras (at least " +
+                  std::to_string(options.min_pair_instants) +
                   " shared views are needed); check the frame synchronisation");
   bp.cameras[tree.root].cam_from_world = Pose::Identity();
   for (size_t k = 1; k < tree.order.size(); ++k) {
@@ -278,7 +283,8 @@ BoardRigResult CalibrateBoardRig(const BoardRigOptions& options, const BoardSpec
     // Per camera and view (one shift per view: its first observation's).
     std::map<std::pair<int, int>, double> shift_of_view;
     for (size_t k = 0; k < bp.observations.size(); ++k)
-      shift_of_view.emplace(std::make_pair(bp.observations[k].camera, bp.observations[k].object), shift_of_observation[k]);
+      shift_of_view.emplace(std::make_pair(bp.observations[k].camera, bp.observations[k].object),
+                            shift_of_observation[k]);
     std::vector<int64_t> instant_of_object(bp.objects.size());
     for (const auto& [instant, o] : object_of) instant_of_object[o] = instant;
     for (const auto& [key, shift] : shift_of_view)

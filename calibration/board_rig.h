@@ -26,23 +26,23 @@
 namespace glint::calibration {
 
 struct BoardRigOptions {
-  IntrinsicsOptions intrinsics;     // per-camera intrinsics
-  int min_corners = 6;              // views with fewer corners give no board pose
-  double max_view_rms_px = 3.0;     // views whose PnP error is larger are not used
-  bool refine_intrinsics = true;    // also refine fx, fy, cx, cy, k1, k2 in the bundle adjustment
+  IntrinsicsOptions intrinsics;        // per-camera intrinsics
+  int min_corners = 6;                 // views with fewer corners give no board pose
+  double max_view_rms_px = 3.0;        // views whose PnP error is larger are not used
+  bool refine_intrinsics = true;       // also refine fx, fy, cx, cy, k1, k2 in the bundle adjustment
   bool refine_principal_point = true;  // ... cx, cy among them (with refine_intrinsics)
-  double loss_scale_px = 1.0;       // Huber loss scale, pixels
-  double outlier_px = 3.0;          // corners off by more than this (or 4x the RMS) are rejected
-  int min_pair_instants = 2;        // pairs that see the board together fewer times get no edge
+  double loss_scale_px = 1.0;          // Huber loss scale, pixels
+  double outlier_px = 3.0;             // corners off by more than this (or 4x the RMS) are rejected
+  int min_pair_instants = 2;           // pairs that see the board together fewer times get no edge
   int num_threads = 2;
   // Exposure timing of untriggered cameras (board_timing.h). kPerCamera: one shift per camera (a
   // constant clock offset); kPerView: one per camera and instant (jittery frame times). The root
   // camera's shifts are 0 (the gauge).
   enum class TimeShift { kNone, kPerCamera, kPerView };
   TimeShift time_shift = TimeShift::kNone;
-  double time_shift_sigma = 0.15;   // prior standard deviation of a shift, instants
-  double time_shift_noise_px = 0.5; // corner noise assumed by that prior, pixels
-  double max_time_shift = 0.5;      // |shift| is clamped to this, instants
+  double time_shift_sigma = 0.15;    // prior standard deviation of a shift, instants
+  double time_shift_noise_px = 0.5;  // corner noise assumed by that prior, pixels
+  double max_time_shift = 0.5;       // |shift| is clamped to this, instants
   // Estimate-correct-solve rounds: the alternation converges slowly (each solve lets the board poses
   // take up part of the shifts; board_timing_test's synthetic sessions need 34 rounds for 60
   // instants, 40+ for 40). It stops earlier once no shift changes by more than time_shift_tolerance
@@ -71,12 +71,12 @@ struct BoardRigCamera {
 
 struct BoardRigCameraStats {
   std::string name;
-  int views = 0;            // board views used
-  int corners = 0;          // inlier corners in the bundle adjustment
-  double rms_px = 0.0;      // their RMS reprojection error
+  int views = 0;                   // board views used
+  int corners = 0;                 // inlier corners in the bundle adjustment
+  double rms_px = 0.0;             // their RMS reprojection error
   double intrinsics_rms_px = 0.0;  // the single-camera calibration's RMS (0 for given intrinsics)
-  int fast_views = 0;       // views left out for board speed (max_board_speed_px)
-  double rms_time_shift = 0.0;  // RMS of the estimated time shifts over its inlier corners, instants
+  int fast_views = 0;              // views left out for board speed (max_board_speed_px)
+  double rms_time_shift = 0.0;     // RMS of the estimated time shifts over its inlier corners, instants
   std::vector<std::pair<int64_t, double>> time_shifts;  // (instant, shift in instants) per view; empty
                                                         // without BoardRigOptions::time_shift
 };
@@ -85,17 +85,18 @@ struct BoardRigResult {
   Rig rig;
   std::vector<IntrinsicsResult> intrinsics;  // per camera
   std::vector<BoardRigCameraStats> cameras;
-  std::vector<std::pair<int, int>> tree;     // (parent, child) edges the poses were chained along
-  int board_poses = 0;                       // instants in the bundle adjustment
-  double rms_px = 0.0;                       // global RMS over inlier corners, pixels
-  double initial_rms_px = 0.0;               // before the bundle adjustment
-  int time_shift_rounds = 0;                 // estimate-correct-solve rounds run (BoardRigOptions::time_shift)
+  std::vector<std::pair<int, int>> tree;  // (parent, child) edges the poses were chained along
+  int board_poses = 0;                    // instants in the bundle adjustment
+  double rms_px = 0.0;                    // global RMS over inlier corners, pixels
+  double initial_rms_px = 0.0;            // before the bundle adjustment
+  int time_shift_rounds = 0;              // estimate-correct-solve rounds run (BoardRigOptions::time_shift)
   BundleSummary bundle;
 };
 
 // Throws glint::Error naming the camera when its intrinsics cannot be calibrated or it never sees the
 // board together with a camera already placed.
-BoardRigResult CalibrateBoardRig(const BoardRigOptions& options, const BoardSpec& board,
+BoardRigResult CalibrateBoardRig(const BoardRigOptions& options,
+                                 const BoardSpec& board,
                                  const std::vector<BoardRigCamera>& cameras);
 
 }  // namespace glint::calibration

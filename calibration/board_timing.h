@@ -13,10 +13,9 @@
 // systems", IROS 2013, reduced to a first-order shift in the image). Instants and velocities are in
 // the caller's instant unit (sync index), pixels per instant.
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "calibration/board.h"
 

@@ -2,8 +2,8 @@
 
 #include <algorithm>
 #include <chrono>
-#include <functional>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <memory>
 
@@ -37,8 +37,14 @@ Camera CameraFromBlocks(const double* intrinsics9, const double* pose6) {
 
 // Shared tail of both residuals: project X, fill the residual and the camera-side Jacobians, and
 // return d(u,v)/dX for the caller's chain rule.
-bool ProjectInto(const double* intrinsics9, const double* cam_pose6, const Vector3d& X, const Vector2d& observed,
-                 double* residual2, double* J_pose, double* J_intrinsics, Matrix<double, 2, 3>* J_X) {
+bool ProjectInto(const double* intrinsics9,
+                 const double* cam_pose6,
+                 const Vector3d& X,
+                 const Vector2d& observed,
+                 double* residual2,
+                 double* J_pose,
+                 double* J_intrinsics,
+                 Matrix<double, 2, 3>* J_X) {
   const Camera cam = CameraFromBlocks(intrinsics9, cam_pose6);
   Vector2d pixel;
   Matrix<double, 2, 6> J_left;
@@ -67,8 +73,14 @@ class PointCost final : public ceres::CostFunction {
   bool Evaluate(double const* const* p, double* residuals, double** jacobians) const override {
     double J_point[6];
     const bool want_point = jacobians && jacobians[2];
-    if (!PointResidual(p[0], p[1], p[2] + 3 * slot_, observed_, residuals, jacobians ? jacobians[1] : nullptr,
-                       want_point ? J_point : nullptr, jacobians ? jacobians[0] : nullptr))
+    if (!PointResidual(p[0],
+                       p[1],
+                       p[2] + 3 * slot_,
+                       observed_,
+                       residuals,
+                       jacobians ? jacobians[1] : nullptr,
+                       want_point ? J_point : nullptr,
+                       jacobians ? jacobians[0] : nullptr))
       return false;
     if (want_point) {
       const int cols = parameter_block_sizes()[2];
@@ -90,8 +102,15 @@ class ObjectPointCost final : public ceres::SizedCostFunction<2, 9, 6, 6> {
  public:
   ObjectPointCost(const Vector3d& local, const Vector2d& observed) : local_(local), observed_(observed) {}
   bool Evaluate(double const* const* p, double* residuals, double** jacobians) const override {
-    return ObjectPointResidual(p[0], p[1], p[2], local_, observed_, residuals, jacobians ? jacobians[1] : nullptr,
-                               jacobians ? jacobians[2] : nullptr, jacobians ? jacobians[0] : nullptr);
+    return ObjectPointResidual(p[0],
+                               p[1],
+                               p[2],
+                               local_,
+                               observed_,
+                               residuals,
+                               jacobians ? jacobians[1] : nullptr,
+                               jacobians ? jacobians[2] : nullptr,
+                               jacobians ? jacobians[0] : nullptr);
   }
 
  private:
@@ -130,9 +149,12 @@ class DistanceCost final : public ceres::CostFunction {
 
 ceres::LossFunction* MakeLoss(const BundleOptions& o) {
   switch (o.loss) {
-    case BundleOptions::Loss::kHuber: return new ceres::HuberLoss(o.loss_scale_px);
-    case BundleOptions::Loss::kCauchy: return new ceres::CauchyLoss(o.loss_scale_px);
-    case BundleOptions::Loss::kTrivial: break;
+    case BundleOptions::Loss::kHuber:
+      return new ceres::HuberLoss(o.loss_scale_px);
+    case BundleOptions::Loss::kCauchy:
+      return new ceres::CauchyLoss(o.loss_scale_px);
+    case BundleOptions::Loss::kTrivial:
+      break;
   }
   return nullptr;
 }
@@ -147,19 +169,37 @@ double ObservationError(const BundleProblem& problem, const BundleProblem::Obser
 
 }  // namespace
 
-bool PointResidual(const double* intrinsics9, const double* cam_pose6, const double* point3, const Vector2d& observed,
-                   double* residual2, double* J_pose, double* J_point, double* J_intrinsics) {
+bool PointResidual(const double* intrinsics9,
+                   const double* cam_pose6,
+                   const double* point3,
+                   const Vector2d& observed,
+                   double* residual2,
+                   double* J_pose,
+                   double* J_point,
+                   double* J_intrinsics) {
   Matrix<double, 2, 3> J_X;
-  if (!ProjectInto(intrinsics9, cam_pose6, Eigen::Map<const Vector3d>(point3), observed, residual2, J_pose,
-                   J_intrinsics, J_point ? &J_X : nullptr))
+  if (!ProjectInto(intrinsics9,
+                   cam_pose6,
+                   Eigen::Map<const Vector3d>(point3),
+                   observed,
+                   residual2,
+                   J_pose,
+                   J_intrinsics,
+                   J_point ? &J_X : nullptr))
     return false;
   if (J_point) Eigen::Map<RowMajor2x3>{J_point} = J_X;
   return true;
 }
 
-bool ObjectPointResidual(const double* intrinsics9, const double* cam_pose6, const double* object_pose6,
-                         const Vector3d& local, const Vector2d& observed, double* residual2, double* J_pose,
-                         double* J_object, double* J_intrinsics) {
+bool ObjectPointResidual(const double* intrinsics9,
+                         const double* cam_pose6,
+                         const double* object_pose6,
+                         const Vector3d& local,
+                         const Vector2d& observed,
+                         double* residual2,
+                         double* J_pose,
+                         double* J_object,
+                         double* J_intrinsics) {
   const Pose world_from_object = PoseFromParams(object_pose6);
   const Vector3d rotated = world_from_object.rotation * local;
   const Vector3d X = rotated + world_from_object.translation;
@@ -181,7 +221,8 @@ std::string BundleOptions::Check() const {
   if (!(distance_sigma_m > 0.0)) return std::string("bundle adjustment: distance_sigma_m must be > 0");
   if (max_iterations < 1) return std::string("bundle adjustment: max_iterations must be >= 1");
   if (!(function_tolerance > 0.0)) return std::string("bundle adjustment: function_tolerance must be > 0");
-  if (!(initial_trust_region_radius > 0.0)) return std::string("bundle adjustment: initial_trust_region_radius must be > 0");
+  if (!(initial_trust_region_radius > 0.0))
+    return std::string("bundle adjustment: initial_trust_region_radius must be > 0");
   if (num_threads < 1) return std::string("bundle adjustment: num_threads must be >= 1");
   return {};
 }
@@ -246,12 +287,17 @@ BundleSummary SolveBundle(const BundleOptions& options, BundleProblem* problem) 
       cluster_used[k] = true;
       point_used[o.point] = true;
       ceres_problem.AddResidualBlock(new PointCost(o.pixel, static_cast<int>(members[k].size()), slot_of[o.point]),
-                                     MakeLoss(options), intrinsics[o.camera].data(), poses[o.camera].data(),
+                                     MakeLoss(options),
+                                     intrinsics[o.camera].data(),
+                                     poses[o.camera].data(),
                                      clusters[k].data());
     } else {
       object_used[o.object] = true;
-      ceres_problem.AddResidualBlock(new ObjectPointCost(o.local, o.pixel), MakeLoss(options),
-                                     intrinsics[o.camera].data(), poses[o.camera].data(), objects[o.object].data());
+      ceres_problem.AddResidualBlock(new ObjectPointCost(o.local, o.pixel),
+                                     MakeLoss(options),
+                                     intrinsics[o.camera].data(),
+                                     poses[o.camera].data(),
+                                     objects[o.object].data());
     }
   }
   int num_distances = 0;
@@ -259,8 +305,10 @@ BundleSummary SolveBundle(const BundleOptions& options, BundleProblem* problem) 
     if (!point_used[d.a] || !point_used[d.b]) continue;
     const int k = cluster_of[d.a];
     ceres_problem.AddResidualBlock(
-        new DistanceCost(d.metres, options.distance_sigma_m, static_cast<int>(members[k].size()), slot_of[d.a], slot_of[d.b]),
-        nullptr, clusters[k].data());
+        new DistanceCost(
+            d.metres, options.distance_sigma_m, static_cast<int>(members[k].size()), slot_of[d.a], slot_of[d.b]),
+        nullptr,
+        clusters[k].data());
     ++num_distances;
   }
   BundleSummary summary;
@@ -299,10 +347,13 @@ BundleSummary SolveBundle(const BundleOptions& options, BundleProblem* problem) 
   ceres::Solver::Options solver;
   switch (options.solver) {
     case BundleOptions::Solver::kSparseSchur:
-      solver.linear_solver_type =
-          ceres::IsSparseLinearAlgebraLibraryTypeAvailable(ceres::SUITE_SPARSE) ? ceres::SPARSE_SCHUR : ceres::DENSE_SCHUR;
+      solver.linear_solver_type = ceres::IsSparseLinearAlgebraLibraryTypeAvailable(ceres::SUITE_SPARSE)
+                                      ? ceres::SPARSE_SCHUR
+                                      : ceres::DENSE_SCHUR;
       break;
-    case BundleOptions::Solver::kDenseSchur: solver.linear_solver_type = ceres::DENSE_SCHUR; break;
+    case BundleOptions::Solver::kDenseSchur:
+      solver.linear_solver_type = ceres::DENSE_SCHUR;
+      break;
     case BundleOptions::Solver::kIterativeSchur:
       solver.linear_solver_type = ceres::ITERATIVE_SCHUR;
       solver.preconditioner_type = ceres::SCHUR_JACOBI;

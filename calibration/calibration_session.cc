@@ -56,9 +56,13 @@ Rig RigFromRecordingImages(const RecordingIndex& recording) {
   return rig;
 }
 
-std::vector<FrameSet> RenderBlobs(const synthetic::SequenceOptions& sequence, const synthetic::RenderTruthOptions& truth,
-                                  const synthetic::RenderNoiseOptions& noise, const BlobDetectorOptions& detector,
-                                  const Rig& rig, const Trajectories& trajectories, const Progress& progress) {
+std::vector<FrameSet> RenderBlobs(const synthetic::SequenceOptions& sequence,
+                                  const synthetic::RenderTruthOptions& truth,
+                                  const synthetic::RenderNoiseOptions& noise,
+                                  const BlobDetectorOptions& detector,
+                                  const Rig& rig,
+                                  const Trajectories& trajectories,
+                                  const Progress& progress) {
   const std::string why = detector.Check();
   if (!why.empty()) throw Error("detector options: " + why);
   const int nc = rig.NumCameras();
@@ -97,7 +101,9 @@ std::vector<FrameSet> RenderBlobs(const synthetic::SequenceOptions& sequence, co
   return frames;
 }
 
-std::vector<Vector3d> MeasureStaticMarkers(const Rig& rig, const std::vector<FrameSet>& frames, double match_px,
+std::vector<Vector3d> MeasureStaticMarkers(const Rig& rig,
+                                           const std::vector<FrameSet>& frames,
+                                           double match_px,
                                            double threshold_px) {
   const int nc = rig.NumCameras();
   std::vector<std::vector<Vector2d>> averaged(nc);
@@ -139,18 +145,22 @@ std::vector<Vector3d> MeasureStaticMarkers(const Rig& rig, const std::vector<Fra
 std::string RigCalibrationOptions::Check() const {
   if (std::string problem = wand.Check(); !problem.empty()) return problem;
   if (!(static_match_px > 0.0)) return std::string("RigCalibrationOptions.static_match_px: expected > 0 pixels");
-  if (!(static_threshold_px > 0.0)) return std::string("RigCalibrationOptions.static_threshold_px: expected > 0 pixels");
+  if (!(static_threshold_px > 0.0))
+    return std::string("RigCalibrationOptions.static_threshold_px: expected > 0 pixels");
   if (!(floor_max_rms_m > 0.0)) return std::string("RigCalibrationOptions.floor_max_rms_m: expected > 0 metres");
   return {};
 }
 
-void CheckWandLength(const WandOptions& options, const Rig& rig,
-                     const WandSequence& sequence, int* samples, double* mean_mm, double* std_mm) {
+void CheckWandLength(const WandOptions& options,
+                     const Rig& rig,
+                     const WandSequence& sequence,
+                     int* samples,
+                     double* mean_mm,
+                     double* std_mm) {
   *samples = 0;
   *mean_mm = *std_mm = 0.0;
   if (sequence.wand.NumMarkers() != 3) return;
-  const std::vector<WandObservation> obs =
-      ExtractWandObservations(options, sequence, rig.NumCameras());
+  const std::vector<WandObservation> obs = ExtractWandObservations(options, sequence, rig.NumCameras());
   std::map<int64_t, std::vector<const WandObservation*>> by_frame;
   for (const auto& o : obs) by_frame[o.frame].push_back(&o);
   std::vector<double> errors;
@@ -177,8 +187,10 @@ void CheckWandLength(const WandOptions& options, const Rig& rig,
   *std_mm = std::sqrt(var / errors.size());
 }
 
-RigCalibration CalibrateRig(const RigCalibrationOptions& options, const Rig& initial,
-                            const std::vector<WandSequence>& wand, const std::vector<FrameSet>& lframe,
+RigCalibration CalibrateRig(const RigCalibrationOptions& options,
+                            const Rig& initial,
+                            const std::vector<WandSequence>& wand,
+                            const std::vector<FrameSet>& lframe,
                             const std::vector<Vector3d>& lframe_known) {
   CheckOptions(options);
   RigCalibration out;
@@ -186,8 +198,8 @@ RigCalibration CalibrateRig(const RigCalibrationOptions& options, const Rig& ini
   out.rig = out.wand.rig;
   for (const WandSequence& seq : wand)
     if (seq.wand.NumMarkers() == 3 && out.wand_check_samples == 0)
-      CheckWandLength(options.wand, out.wand.rig, seq, &out.wand_check_samples, &out.wand_check_mean_mm,
-                      &out.wand_check_std_mm);
+      CheckWandLength(
+          options.wand, out.wand.rig, seq, &out.wand_check_samples, &out.wand_check_mean_mm, &out.wand_check_std_mm);
   WandResult moved = out.wand;
   if (out.wand_check_samples > 0) {  // the report shows the independent figure
     moved.wand_error_mean_mm = out.wand_check_mean_mm;
@@ -219,7 +231,8 @@ std::string SyntheticCalibrationOptions::Check() const {
     return std::string("SyntheticCalibrationOptions.wand_seconds, wand_rate_hz: expected > 0");
   if (!(lframe_seconds >= 0.0 && lframe_rate_hz > 0.0))
     return std::string("SyntheticCalibrationOptions.lframe_seconds: expected >= 0 (0: no floor); lframe_rate_hz > 0");
-  if (reflections_per_camera < 0) return std::string("SyntheticCalibrationOptions.reflections_per_camera: expected >= 0");
+  if (reflections_per_camera < 0)
+    return std::string("SyntheticCalibrationOptions.reflections_per_camera: expected >= 0");
   if (threads < 0) return std::string("SyntheticCalibrationOptions.threads: expected 0 (automatic) or more");
   if (std::string problem = noise.Check(); !problem.empty()) return problem;
   if (std::string why = detector.Check(); !why.empty()) return "SyntheticCalibrationOptions.detector: " + why;
@@ -227,7 +240,8 @@ std::string SyntheticCalibrationOptions::Check() const {
   return {};
 }
 
-RigCalibration CalibrateSyntheticRig(const SyntheticCalibrationOptions& options, const Rig& truth,
+RigCalibration CalibrateSyntheticRig(const SyntheticCalibrationOptions& options,
+                                     const Rig& truth,
                                      const Progress& progress) {
   CheckOptions(options);
   if (truth.NumCameras() < 2) throw Error("synthetic calibration: the rig needs at least two cameras");
@@ -257,8 +271,8 @@ RigCalibration CalibrateSyntheticRig(const SyntheticCalibrationOptions& options,
     lframe = render("lframe", options.lframe_seconds, options.lframe_rate_hz, "render L-frame");
   const Rig initial = NominalRig(truth, (1.0 + options.focal_error) * truth.cameras[0].intrinsics.fx);
   if (progress) progress("calibrate", 0, 1);
-  RigCalibration r = CalibrateRig(options.calibration, initial, {wand}, lframe,
-                                  GlintLFrameMarkers(synthetic::Scene().marker_diameter));
+  RigCalibration r = CalibrateRig(
+      options.calibration, initial, {wand}, lframe, GlintLFrameMarkers(synthetic::Scene().marker_diameter));
   if (progress) progress("calibrate", 1, 1);
   return r;
 }

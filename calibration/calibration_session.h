@@ -8,10 +8,9 @@
 // L-frame's corner) when an L-frame recording is given, else the wand calibration's root-camera
 // frame. Metres, pixels, seconds.
 
+#include <Eigen/Core>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "calibration/floor.h"
 #include "calibration/report.h"
@@ -21,9 +20,9 @@
 #include "capture/synthetic/rig_layouts.h"
 #include "capture/synthetic/sequence.h"
 #include "core/frame_set.h"
+#include "core/progress.h"
 #include "core/recording.h"
 #include "core/rig.h"
-#include "core/progress.h"
 #include "core/trajectories.h"
 
 namespace glint::calibration {
@@ -48,9 +47,12 @@ Rig RigFromRecordingImages(const RecordingIndex& recording);
 
 // Renders `trajectories` with `rig` (capture/synthetic/sequence.h, frames on worker threads) and
 // detects the blobs of every image in memory: one FrameSet per frame, every camera present.
-std::vector<FrameSet> RenderBlobs(const synthetic::SequenceOptions& sequence, const synthetic::RenderTruthOptions& truth,
-                                  const synthetic::RenderNoiseOptions& noise, const BlobDetectorOptions& detector,
-                                  const Rig& rig, const Trajectories& trajectories,
+std::vector<FrameSet> RenderBlobs(const synthetic::SequenceOptions& sequence,
+                                  const synthetic::RenderTruthOptions& truth,
+                                  const synthetic::RenderNoiseOptions& noise,
+                                  const BlobDetectorOptions& detector,
+                                  const Rig& rig,
+                                  const Trajectories& trajectories,
                                   const Progress& progress = nullptr);
 
 // ---------------------------------------------------------------------------------------------
@@ -61,11 +63,13 @@ std::vector<FrameSet> RenderBlobs(const synthetic::SequenceOptions& sequence, co
 // at least half of the frames are averaged (the centroid noise drops with the number of frames),
 // and the averaged blobs are triangulated (TriangulateStaticMarkers in floor.h). World frame of
 // `rig`, metres.
-std::vector<Eigen::Vector3d> MeasureStaticMarkers(const Rig& rig, const std::vector<FrameSet>& frames,
-                                                  double match_px = 1.5, double threshold_px = 2.0);
+std::vector<Eigen::Vector3d> MeasureStaticMarkers(const Rig& rig,
+                                                  const std::vector<FrameSet>& frames,
+                                                  double match_px = 1.5,
+                                                  double threshold_px = 2.0);
 
 struct RigCalibrationOptions {
-  WandOptions wand;     // wand observations and bundle adjustment
+  WandOptions wand;                  // wand observations and bundle adjustment
   double static_match_px = 1.5;      // L-frame: blob tracking radius across frames, pixels
   double static_threshold_px = 2.0;  // L-frame: triangulation support threshold, pixels
   double floor_max_rms_m = 0.01;     // L-frame: largest fit residual accepted, metres
@@ -74,31 +78,37 @@ struct RigCalibrationOptions {
 };
 
 struct RigCalibration {
-  WandResult wand;        // as calibrated (root-camera frame)
+  WandResult wand;  // as calibrated (root-camera frame)
   bool has_floor = false;
-  FloorResult floor;      // when has_floor
+  FloorResult floor;                             // when has_floor
   std::vector<Eigen::Vector3d> lframe_measured;  // the L-frame markers found (wand frame), when has_floor
-  Rig rig;                             // the result: in the floor frame when has_floor
+  Rig rig;                                       // the result: in the floor frame when has_floor
   // The three-marker wand's end-to-end length triangulated anew from each frame's blobs with the
   // calibrated rig, free of the bundle adjustment's wand-length terms (which pull wand.wand_error_*
   // towards zero): how well the rig measures a known length. Millimetres.
   int wand_check_samples = 0;
   double wand_check_mean_mm = 0.0, wand_check_std_mm = 0.0;
   CalibrationReport report;  // of `rig` (sample points moved to its frame; the wand
-                                          // length error is the re-triangulated wand_check_*)
+                             // length error is the re-triangulated wand_check_*)
 };
 
 // The end-to-end length error of a three-marker wand triangulated per frame with `rig`
 // (geometry::TriangulateRobust over the frame's usable observations): count, mean and std, mm.
-void CheckWandLength(const WandOptions& options, const Rig& rig,
-                     const WandSequence& sequence, int* samples, double* mean_mm, double* std_mm);
+void CheckWandLength(const WandOptions& options,
+                     const Rig& rig,
+                     const WandSequence& sequence,
+                     int* samples,
+                     double* mean_mm,
+                     double* std_mm);
 
 // Wand calibration (CalibrateWand from `initial`'s names, sizes and intrinsics), then, when `lframe`
 // is not empty, the floor from the static L-frame recording whose markers lie at `lframe_known` (floor
 // frame, metres; Glint's L-frame: GlintLFrameMarkers() in floor.h). Throws glint::Error as
 // CalibrateWand does, and naming the L-frame when fewer markers than known are found or the fit fails.
-RigCalibration CalibrateRig(const RigCalibrationOptions& options, const Rig& initial,
-                            const std::vector<WandSequence>& wand, const std::vector<FrameSet>& lframe,
+RigCalibration CalibrateRig(const RigCalibrationOptions& options,
+                            const Rig& initial,
+                            const std::vector<WandSequence>& wand,
+                            const std::vector<FrameSet>& lframe,
                             const std::vector<Eigen::Vector3d>& lframe_known);
 
 // ---------------------------------------------------------------------------------------------
@@ -106,23 +116,24 @@ RigCalibration CalibrateRig(const RigCalibrationOptions& options, const Rig& ini
 // the image sizes and a nominal focal length.
 
 struct SyntheticCalibrationOptions {
-  double focal_error = 0.03;         // the nominal focal length is the true one times (1 + this)
-  double wand_seconds = 20.0;        // the 3-marker wand ("wand" scene), waved this long
-  double wand_rate_hz = 30.0;        // ... rendered at this rate
-  double lframe_seconds = 0.5;       // the L-frame ("lframe" scene), filmed this long
+  double focal_error = 0.03;    // the nominal focal length is the true one times (1 + this)
+  double wand_seconds = 20.0;   // the 3-marker wand ("wand" scene), waved this long
+  double wand_rate_hz = 30.0;   // ... rendered at this rate
+  double lframe_seconds = 0.5;  // the L-frame ("lframe" scene), filmed this long
   double lframe_rate_hz = 60.0;
-  int reflections_per_camera = 1;    // static bright spots in every image (synthetic::RandomReflections)
+  int reflections_per_camera = 1;       // static bright spots in every image (synthetic::RandomReflections)
   synthetic::RenderNoiseOptions noise;  // sensor noise (seeded)
   BlobDetectorOptions detector;
   RigCalibrationOptions calibration;
-  int threads = 0;                   // rendering threads; 0: the hardware's
+  int threads = 0;  // rendering threads; 0: the hardware's
 
   [[nodiscard]] std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
 
 // Renders the wand and the L-frame with the true rig, detects their blobs and calibrates
 // (CalibrateRig from NominalRig(truth, (1 + focal_error) * truth fx)).
-RigCalibration CalibrateSyntheticRig(const SyntheticCalibrationOptions& options, const Rig& truth,
+RigCalibration CalibrateSyntheticRig(const SyntheticCalibrationOptions& options,
+                                     const Rig& truth,
                                      const Progress& progress = nullptr);
 
 }  // namespace glint::calibration

@@ -1,14 +1,13 @@
 #include "calibration/floor.h"
 
+#include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
 #include <functional>
 #include <limits>
 
-#include <Eigen/SVD>
-
-#include "geometry/triangulation.h"
 #include "core/error.h"
+#include "geometry/triangulation.h"
 
 namespace glint::calibration {
 
@@ -33,8 +32,10 @@ Rig TransformRig(const Rig& rig, const geometry::Similarity3& new_from_old) {
   return out;
 }
 
-std::vector<Vector3d> TriangulateStaticMarkers(const Rig& rig, const std::vector<std::vector<Vector2d>>& blobs,
-                                               double threshold_px, int min_cameras) {
+std::vector<Vector3d> TriangulateStaticMarkers(const Rig& rig,
+                                               const std::vector<std::vector<Vector2d>>& blobs,
+                                               double threshold_px,
+                                               int min_cameras) {
   GLINT_CHECK(static_cast<int>(blobs.size()) == rig.NumCameras());
   const int N = rig.NumCameras();
   struct Candidate {
@@ -103,8 +104,10 @@ std::vector<Vector3d> TriangulateStaticMarkers(const Rig& rig, const std::vector
   return out;
 }
 
-FloorResult FloorFromLFrame(const Rig& rig, const std::vector<Vector3d>& measured,
-                            const std::vector<Vector3d>& known, double max_rms_m) {
+FloorResult FloorFromLFrame(const Rig& rig,
+                            const std::vector<Vector3d>& measured,
+                            const std::vector<Vector3d>& known,
+                            double max_rms_m) {
   if (known.size() < 3) throw Error("floor: the L-frame needs at least three known markers");
   if (measured.size() < known.size())
     throw Error("floor: " + std::to_string(measured.size()) + " markers were found, the L-frame has " +
@@ -149,7 +152,8 @@ FloorResult FloorFromLFrame(const Rig& rig, const std::vector<Vector3d>& measure
 }
 
 FloorResult FloorFromPoints(const Rig& rig, const std::vector<Vector3d>& measured, double marker_height) {
-  if (measured.size() < 3) throw Error("floor: at least three floor markers are needed, got " + std::to_string(measured.size()));
+  if (measured.size() < 3)
+    throw Error("floor: at least three floor markers are needed, got " + std::to_string(measured.size()));
   Vector3d mean = Vector3d::Zero();
   for (const auto& p : measured) mean += p;
   mean /= static_cast<double>(measured.size());

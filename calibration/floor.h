@@ -5,13 +5,12 @@
 // Point-set alignment is Umeyama's least-squares similarity (S. Umeyama, "Least-squares estimation of
 // transformation parameters between two point patterns", IEEE TPAMI 13(4), 1991).
 
+#include <Eigen/Core>
 #include <optional>
 #include <vector>
 
-#include <Eigen/Core>
-
-#include "geometry/align.h"
 #include "core/rig.h"
+#include "geometry/align.h"
 
 namespace glint::calibration {
 
@@ -28,21 +27,24 @@ Rig TransformRig(const Rig& rig, const geometry::Similarity3& new_from_old);
 // are kept greedily, each blob used once. World frame of the rig, metres.
 std::vector<Eigen::Vector3d> TriangulateStaticMarkers(const Rig& rig,
                                                       const std::vector<std::vector<Eigen::Vector2d>>& blobs_per_camera,
-                                                      double threshold_px = 2.0, int min_cameras = 2);
+                                                      double threshold_px = 2.0,
+                                                      int min_cameras = 2);
 
 struct FloorResult {
-  Rig rig;                           // the rig in the floor frame
+  Rig rig;                               // the rig in the floor frame
   geometry::Similarity3 floor_from_rig;  // rigid (scale 1)
-  double rms_m = 0.0;                // fit residual of the markers, metres
-  std::vector<int> assignment;       // per known marker: the index of the measured point matched to it
+  double rms_m = 0.0;                    // fit residual of the markers, metres
+  std::vector<int> assignment;           // per known marker: the index of the measured point matched to it
 };
 
 // From the measured L-frame markers (rig frame, any order, possibly with extra points) and their known
 // positions in the floor frame (z up, origin at the corner). The markers are matched by trying every
 // assignment. Throws glint::Error when fewer measured points than known markers are given, or when the
 // best fit leaves a residual above max_rms_m (the frame was not found, or the scale is wrong).
-FloorResult FloorFromLFrame(const Rig& rig, const std::vector<Eigen::Vector3d>& measured,
-                            const std::vector<Eigen::Vector3d>& known_in_floor, double max_rms_m = 0.01);
+FloorResult FloorFromLFrame(const Rig& rig,
+                            const std::vector<Eigen::Vector3d>& measured,
+                            const std::vector<Eigen::Vector3d>& known_in_floor,
+                            double max_rms_m = 0.01);
 
 // From markers lying on the floor (rig frame, at least three, not on a line), each `marker_height`
 // above it: z up (towards the cameras), the origin under measured[0], x towards measured[1].

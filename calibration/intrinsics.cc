@@ -46,7 +46,8 @@ std::string IntrinsicsOptions::Check() const {
   return {};
 }
 
-IntrinsicsResult CalibrateIntrinsics(const IntrinsicsOptions& options, const BoardSpec& board,
+IntrinsicsResult CalibrateIntrinsics(const IntrinsicsOptions& options,
+                                     const BoardSpec& board,
                                      const BoardViews& views) {
   CheckOptions(options);
   CheckOptions(board);
@@ -99,16 +100,17 @@ IntrinsicsResult CalibrateIntrinsics(const IntrinsicsOptions& options, const Boa
     std::vector<cv::Mat> rvecs, tvecs;
     cv::Mat std_intr, std_extr, per_view;
     double rms = 0.0;
-    const cv::TermCriteria stop(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, options.max_iterations,
-                                options.epsilon);
+    const cv::TermCriteria stop(
+        cv::TermCriteria::COUNT + cv::TermCriteria::EPS, options.max_iterations, options.epsilon);
     try {
-      rms = cv::calibrateCamera(object, image, size, K, D, rvecs, tvecs, std_intr, std_extr, per_view, round_flags,
-                                stop);
+      rms =
+          cv::calibrateCamera(object, image, size, K, D, rvecs, tvecs, std_intr, std_extr, per_view, round_flags, stop);
     } catch (const cv::Exception& e) {
       throw Error(who + ": cv::calibrateCamera failed (" + std::string(e.what()) + ")");
     }
     if (!std::isfinite(rms) || !cv::checkRange(K) || !cv::checkRange(D))
-      throw Error(who + ": calibration diverged (non-finite result); the views may be degenerate (all fronto-parallel?)");
+      throw Error(who +
+                  ": calibration diverged (non-finite result); the views may be degenerate (all fronto-parallel?)");
     if (round == 0) result.rms_all_views_px = rms;
     result.rms_px = rms;
     for (auto& e : result.views) e.used = false;
@@ -148,8 +150,11 @@ IntrinsicsResult CalibrateIntrinsics(const IntrinsicsOptions& options, const Boa
   return result;
 }
 
-bool EstimateBoardPose(const CameraIntrinsics& in, const BoardSpec& board, const BoardDetection& view,
-                       Pose* cam_from_board, double* rms_px) {
+bool EstimateBoardPose(const CameraIntrinsics& in,
+                       const BoardSpec& board,
+                       const BoardDetection& view,
+                       Pose* cam_from_board,
+                       double* rms_px) {
   if (view.ids.size() < 4) return false;
   const std::vector<cv::Point3f> object = ObjectPoints(board, view);
   const std::vector<cv::Point2f> image = ImagePoints(view);

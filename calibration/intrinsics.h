@@ -31,11 +31,11 @@ struct IntrinsicsOptions {
 };
 
 struct ViewError {
-  std::string source;    // image or video file
-  int64_t frame = -1;    // frame (video) or list position (images)
-  int points = 0;        // corners in the view
-  double rms_px = 0.0;   // RMS reprojection error of this view under the final calibration, pixels
-  bool used = false;     // kept in the final calibration
+  std::string source;   // image or video file
+  int64_t frame = -1;   // frame (video) or list position (images)
+  int points = 0;       // corners in the view
+  double rms_px = 0.0;  // RMS reprojection error of this view under the final calibration, pixels
+  bool used = false;    // kept in the final calibration
 };
 
 struct IntrinsicsResult {
@@ -43,18 +43,20 @@ struct IntrinsicsResult {
   double rms_px = 0.0;            // RMS over the used views' corners (as cv::calibrateCamera returns it)
   double rms_all_views_px = 0.0;  // RMS of the first calibration, before any view was rejected
   int views_used = 0;
-  std::vector<ViewError> views;   // every view given, in input order
+  std::vector<ViewError> views;      // every view given, in input order
   std::vector<Pose> cam_from_board;  // per view (input order) under the final intrinsics; identity if unused
 };
 
 // Calibrates one camera from its board views. Throws glint::Error naming the camera when there are
 // fewer than min_views usable views or the calibration fails.
-IntrinsicsResult CalibrateIntrinsics(const IntrinsicsOptions& options, const BoardSpec& board,
-                                     const BoardViews& views);
+IntrinsicsResult CalibrateIntrinsics(const IntrinsicsOptions& options, const BoardSpec& board, const BoardViews& views);
 
 // The board pose in one view for known intrinsics (cv::solvePnP, iterative, from the planar
 // homography), and its RMS reprojection error in pixels. false if the pose cannot be found.
-bool EstimateBoardPose(const CameraIntrinsics& intrinsics, const BoardSpec& board, const BoardDetection& view,
-                       Pose* cam_from_board, double* rms_px);
+bool EstimateBoardPose(const CameraIntrinsics& intrinsics,
+                       const BoardSpec& board,
+                       const BoardDetection& view,
+                       Pose* cam_from_board,
+                       double* rms_px);
 
 }  // namespace glint::calibration

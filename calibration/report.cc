@@ -62,7 +62,8 @@ std::string ReportJson(const CalibrationReport& rep) {
   for (int c = 0; c < rep.rig.NumCameras(); ++c) {
     const Camera& cam = rep.rig.cameras[c];
     const Eigen::Vector3d centre = cam.CentreInWorld();
-    nlohmann::json j = {{"name", cam.name}, {"position_m", {Finite(centre.x()), Finite(centre.y()), Finite(centre.z())}}};
+    nlohmann::json j = {{"name", cam.name},
+                        {"position_m", {Finite(centre.x()), Finite(centre.y()), Finite(centre.z())}}};
     if (c < static_cast<int>(rep.cameras.size())) {
       const CameraStats& st = rep.cameras[c];
       j["samples"] = st.samples;
@@ -116,7 +117,9 @@ void WriteReportPng(const std::string& path, const CalibrationReport& rep) {
       const CameraIntrinsics& in = cam.intrinsics;
       std::vector<cv::Point> corners;
       const double depth = 0.4;
-      for (const auto& px : {Eigen::Vector2d(0, 0), Eigen::Vector2d(in.width, 0), Eigen::Vector2d(in.width, in.height),
+      for (const auto& px : {Eigen::Vector2d(0, 0),
+                             Eigen::Vector2d(in.width, 0),
+                             Eigen::Vector2d(in.width, in.height),
                              Eigen::Vector2d(0, in.height)}) {
         const Eigen::Vector3d ray((px.x() - in.cx) / in.fx, (px.y() - in.cy) / in.fy, 1.0);
         corners.push_back(view.Map(world_from_cam * (depth * ray)));
@@ -128,16 +131,35 @@ void WriteReportPng(const std::string& path, const CalibrationReport& rep) {
       }
       char label[96];
       std::snprintf(label, sizeof(label), "%s %.2fpx", cam.name.c_str(), rms);
-      cv::putText(img, label, o + cv::Point(6, -6), cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(40, 40, 40), 1, cv::LINE_AA);
+      cv::putText(
+          img, label, o + cv::Point(6, -6), cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(40, 40, 40), 1, cv::LINE_AA);
     }
   }
-  cv::putText(img, "top (x right, y up)", cv::Point(10, 30), cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
-  cv::putText(img, "side (x right, z up)", cv::Point(610, 30), cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(0, 0, 0), 1,
+  cv::putText(img,
+              "top (x right, y up)",
+              cv::Point(10, 30),
+              cv::FONT_HERSHEY_SIMPLEX,
+              0.6,
+              cv::Scalar(0, 0, 0),
+              1,
+              cv::LINE_AA);
+  cv::putText(img,
+              "side (x right, z up)",
+              cv::Point(610, 30),
+              cv::FONT_HERSHEY_SIMPLEX,
+              0.6,
+              cv::Scalar(0, 0, 0),
+              1,
               cv::LINE_AA);
   char footer[160];
   if (rep.has_wand)
-    std::snprintf(footer, sizeof(footer), "RMS %.3f px   wand length error %.2f +- %.2f mm (%d samples)", rep.rms_px,
-                  rep.wand_error_mean_mm, rep.wand_error_std_mm, rep.wand_samples);
+    std::snprintf(footer,
+                  sizeof(footer),
+                  "RMS %.3f px   wand length error %.2f +- %.2f mm (%d samples)",
+                  rep.rms_px,
+                  rep.wand_error_mean_mm,
+                  rep.wand_error_std_mm,
+                  rep.wand_samples);
   else
     std::snprintf(footer, sizeof(footer), "RMS %.3f px", rep.rms_px);
   cv::putText(img, footer, cv::Point(10, 585), cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);

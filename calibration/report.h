@@ -13,7 +13,7 @@ namespace glint::calibration {
 
 struct CalibrationReport {
   Rig rig;
-  std::vector<CameraStats> cameras;   // per rig camera (same order)
+  std::vector<CameraStats> cameras;  // per rig camera (same order)
   double rms_px = 0.0;
   bool has_wand = false;
   double wand_error_mean_mm = 0.0, wand_error_std_mm = 0.0;

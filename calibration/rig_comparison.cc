@@ -1,9 +1,8 @@
 #include "calibration/rig_comparison.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
-
-#include <Eigen/Geometry>
 
 #include "calibration/floor.h"
 #include "core/error.h"
@@ -13,8 +12,8 @@ namespace glint::calibration {
 RigComparison CompareRigs(const Rig& reference, const Rig& estimate, bool with_scale) {
   const int n = reference.NumCameras();
   if (estimate.NumCameras() != n)
-    throw Error("rig comparison: the rigs have " + std::to_string(n) + " and " +
-                std::to_string(estimate.NumCameras()) + " cameras");
+    throw Error("rig comparison: the rigs have " + std::to_string(n) + " and " + std::to_string(estimate.NumCameras()) +
+                " cameras");
   std::vector<Eigen::Vector3d> from, to;
   for (int c = 0; c < n; ++c) {
     from.push_back(estimate.cameras[c].CentreInWorld());
@@ -31,7 +30,8 @@ RigComparison CompareRigs(const Rig& reference, const Rig& estimate, bool with_s
     const Camera& a = aligned.cameras[c];
     const Camera& r = reference.cameras[c];
     const double e = (a.CentreInWorld() - r.CentreInWorld()).norm();
-    const double angle = std::abs(Eigen::AngleAxisd(a.cam_from_world.rotation * r.cam_from_world.rotation.conjugate()).angle());
+    const double angle =
+        std::abs(Eigen::AngleAxisd(a.cam_from_world.rotation * r.cam_from_world.rotation.conjugate()).angle());
     out.centre_error_m.push_back(e);
     out.rotation_error_rad.push_back(angle);
     out.focal_error.push_back(a.intrinsics.fx / r.intrinsics.fx - 1.0);

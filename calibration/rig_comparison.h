@@ -7,18 +7,18 @@
 #include <string>
 #include <vector>
 
-#include "geometry/align.h"
 #include "core/rig.h"
+#include "geometry/align.h"
 
 namespace glint::calibration {
 
 struct RigComparison {
   geometry::Similarity3 reference_from_estimate;  // the alignment applied to the estimate
-  std::vector<double> centre_error_m;   // per camera: |centre - reference centre| after alignment, metres
-  std::vector<double> rotation_error_rad;  // per camera: angle of R_est R_ref^T after alignment, radians
+  std::vector<double> centre_error_m;             // per camera: |centre - reference centre| after alignment, metres
+  std::vector<double> rotation_error_rad;         // per camera: angle of R_est R_ref^T after alignment, radians
   double max_centre_error_m = 0.0, rms_centre_error_m = 0.0;
   double max_rotation_error_rad = 0.0;
-  std::vector<double> focal_error;      // per camera: fx / reference fx - 1
+  std::vector<double> focal_error;  // per camera: fx / reference fx - 1
 };
 
 // The rigs must list the same cameras in the same order. with_scale: a similarity (for results whose

@@ -9,7 +9,8 @@
 namespace glint::calibration {
 
 std::string RelativePoseOptions::Check() const {
-  if (!(threshold > 0.0 && threshold < 0.1)) return std::string("relative pose: threshold must be in (0, 0.1) (normalised units)");
+  if (!(threshold > 0.0 && threshold < 0.1))
+    return std::string("relative pose: threshold must be in (0, 0.1) (normalised units)");
   if (!(confidence > 0.0 && confidence < 1.0)) return std::string("relative pose: confidence must be in (0, 1)");
   if (min_inliers < 5) return std::string("relative pose: min_inliers must be >= 5");
   return {};

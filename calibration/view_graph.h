@@ -9,28 +9,27 @@
 // Graph: cameras are nodes, pairs with a relative pose are edges weighted by their inlier count; the
 // maximum spanning tree (Prim) gives the best-connected pairs along which poses are chained.
 
-#include <string>
-#include <optional>
-#include <vector>
-
 #include <Eigen/Core>
+#include <optional>
+#include <string>
+#include <vector>
 
 #include "core/pose.h"
 
 namespace glint::calibration {
 
 struct RelativePoseOptions {
-  double threshold = 1e-3;   // RANSAC inlier threshold on the normalised image plane (pixels / focal)
-  double confidence = 0.999; // RANSAC confidence
-  int min_inliers = 15;      // fewer: no relative pose
+  double threshold = 1e-3;    // RANSAC inlier threshold on the normalised image plane (pixels / focal)
+  double confidence = 0.999;  // RANSAC confidence
+  int min_inliers = 15;       // fewer: no relative pose
 
   [[nodiscard]] std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
 
 struct RelativePose {
-  int a = -1, b = -1;          // camera indices
-  Pose b_from_a;               // |translation| = 1 (scale unknown)
-  int inliers = 0;             // correspondences in front of both cameras within the threshold
+  int a = -1, b = -1;             // camera indices
+  Pose b_from_a;                  // |translation| = 1 (scale unknown)
+  int inliers = 0;                // correspondences in front of both cameras within the threshold
   std::vector<bool> inlier_mask;  // per input correspondence
 };
 

@@ -1,19 +1,18 @@
 #include "calibration/wand.h"
 
+#include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <map>
 #include <sstream>
 
-#include <Eigen/Eigenvalues>
-#include <Eigen/SVD>
-
-#include "core/options.h"
-#include "geometry/triangulation.h"
 #include "calibration/view_graph.h"
 #include "core/error.h"
+#include "core/options.h"
 #include "geometry/statistics.h"
+#include "geometry/triangulation.h"
 
 namespace glint::calibration {
 namespace {
@@ -54,7 +53,8 @@ class StaticBlobMask {
   }
 
   bool IsStatic(int cam, double x, double y) const {
-    const long long cx = static_cast<long long>(std::floor(x / cell_)), cy = static_cast<long long>(std::floor(y / cell_));
+    const long long cx = static_cast<long long>(std::floor(x / cell_)),
+                    cy = static_cast<long long>(std::floor(y / cell_));
     int n = 0;
     for (long long dy = -1; dy <= 1; ++dy)
       for (long long dx = -1; dx <= 1; ++dx) {
@@ -77,7 +77,9 @@ class StaticBlobMask {
 
 // The three blobs as wand markers 0, 1, 2, or false when they are not collinear or the ends cannot be
 // told apart.
-bool LabelThreeMarkers(const WandOptions& o, const WandSpec& wand, const std::vector<Vector2d>& p,
+bool LabelThreeMarkers(const WandOptions& o,
+                       const WandSpec& wand,
+                       const std::vector<Vector2d>& p,
                        std::vector<Vector2d>* markers) {
   int e1 = 0, e2 = 1, m = 2;
   double longest = -1.0;
@@ -114,8 +116,11 @@ struct ObservationTable {
 
 // Re-triangulates every point seen by at least two registered cameras; marks the observations it keeps
 // as inliers, all others as outliers. Returns the number of points triangulated.
-int TriangulateAll(double threshold_px, const std::vector<bool>& registered, const ObservationTable& table,
-                   std::vector<bool>* valid, BundleProblem* bp) {
+int TriangulateAll(double threshold_px,
+                   const std::vector<bool>& registered,
+                   const ObservationTable& table,
+                   std::vector<bool>* valid,
+                   BundleProblem* bp) {
   int n = 0;
   const int num_points = static_cast<int>(bp->points.size());
   for (int p = 0; p < num_points; ++p) {
@@ -210,7 +215,10 @@ struct Gauge {
 // Poses without any prior: pairwise relative poses from each camera's own normalised coordinates, the
 // view graph's best-connected tree, poses chained along it (each new edge's scale from the samples
 // already triangulated), every point triangulated. Appends the tree's edges to `tree_edges`.
-Gauge ChainPoses(const WandOptions& options, const Rig& initial, const ObservationTable& table, BundleProblem* problem,
+Gauge ChainPoses(const WandOptions& options,
+                 const Rig& initial,
+                 const ObservationTable& table,
+                 BundleProblem* problem,
                  std::vector<std::pair<int, int>>* tree_edges) {
   BundleProblem& bp = *problem;
   const int N = table.num_cameras;
@@ -251,7 +259,8 @@ Gauge ChainPoses(const WandOptions& options, const Rig& initial, const Observati
       if (std::find(tree.order.begin(), tree.order.end(), c) == tree.order.end())
         missing += (missing.empty() ? "\"" : ", \"") + initial.cameras[c].name + "\"";
     throw Error("wand calibration: camera(s) " + missing + " share too few wand samples with the others (at least " +
-                std::to_string(options.min_pair_samples) + " frames seen together with another camera are needed); "
+                std::to_string(options.min_pair_samples) +
+                " frames seen together with another camera are needed); "
                 "wave the wand where these cameras and their neighbours overlap");
   }
 
@@ -294,13 +303,15 @@ Gauge ChainPoses(const WandOptions& options, const Rig& initial, const Observati
 std::string WandSpec::Check() const {
   if (offsets.size() == 1) return {};
   if (offsets.size() != 3)
-    return std::string("wand: expected a one-marker or a three-marker wand, got " + std::to_string(offsets.size()) + " markers");
+    return std::string("wand: expected a one-marker or a three-marker wand, got " + std::to_string(offsets.size()) +
+                       " markers");
   if (!(offsets[0] < offsets[1] && offsets[1] < offsets[2]))
     return std::string("wand: marker offsets must be strictly ascending");
   const double r = (offsets[1] - offsets[0]) / Length();
   if (std::abs(r - 0.5) < 0.08)
-    return std::string("wand: the middle marker must be off-centre (below 42 % or above 58 % of the length) "
-                "so that the ends can be told apart");
+    return std::string(
+        "wand: the middle marker must be off-centre (below 42 % or above 58 % of the length) "
+        "so that the ends can be told apart");
   return {};
 }
 
@@ -356,19 +367,24 @@ std::string WandOptions::Check() const {
   if (std::string problem = positive(wand_sigma_m, "wand_sigma_m"); !problem.empty()) return problem;
   if (std::string problem = positive(collinearity_px, "collinearity_px"); !problem.empty()) return problem;
   if (std::string problem = positive(static_radius_px, "static_radius_px"); !problem.empty()) return problem;
-  if (!(end_ratio_margin >= 0.0 && end_ratio_margin < 0.5)) return std::string("wand calibration: end_ratio_margin must be in [0, 0.5)");
-  if (!(static_fraction > 0.0 && static_fraction <= 1.0)) return std::string("wand calibration: static_fraction must be in (0, 1]");
+  if (!(end_ratio_margin >= 0.0 && end_ratio_margin < 0.5))
+    return std::string("wand calibration: end_ratio_margin must be in [0, 0.5)");
+  if (!(static_fraction > 0.0 && static_fraction <= 1.0))
+    return std::string("wand calibration: static_fraction must be in (0, 1]");
   if (min_samples_per_camera < 8) return std::string("wand calibration: min_samples_per_camera must be >= 8");
   if (min_pair_samples < 8) return std::string("wand calibration: min_pair_samples must be >= 8");
-  if (max_pair_samples < min_pair_samples) return std::string("wand calibration: max_pair_samples must be >= min_pair_samples");
+  if (max_pair_samples < min_pair_samples)
+    return std::string("wand calibration: max_pair_samples must be >= min_pair_samples");
   if (grid_cols < 1 || grid_rows < 1) return std::string("wand calibration: the coverage grid needs at least one cell");
-  if (max_iterations < 1 || num_threads < 1) return std::string("wand calibration: max_iterations and num_threads must be >= 1");
+  if (max_iterations < 1 || num_threads < 1)
+    return std::string("wand calibration: max_iterations and num_threads must be >= 1");
   if (coarse_frames < 0) return std::string("wand calibration: coarse_frames must be >= 0 (0: all frames)");
   if (max_rounds < 1) return std::string("wand calibration: max_rounds must be >= 1");
   return {};
 }
 
-std::vector<WandObservation> ExtractWandObservations(const WandOptions& options, const WandSequence& seq,
+std::vector<WandObservation> ExtractWandObservations(const WandOptions& options,
+                                                     const WandSequence& seq,
                                                      int num_cameras) {
   CheckOptions(options);
   CheckOptions(seq.wand);
@@ -408,8 +424,9 @@ WandResult CalibrateWand(const WandOptions& options, const Rig& initial, const s
     any_three = any_three || s.wand.NumMarkers() == 3;
   }
   if (!any_three && !options.allow_unknown_scale)
-    throw Error("wand calibration: no three-marker wand recording, so the scale is unknown; add a recording of "
-                "the three-marker wand (or allow an arbitrary scale)");
+    throw Error(
+        "wand calibration: no three-marker wand recording, so the scale is unknown; add a recording of "
+        "the three-marker wand (or allow an arbitrary scale)");
 
   BundleProblem bp;
   bp.cameras = initial.cameras;
@@ -423,7 +440,8 @@ WandResult CalibrateWand(const WandOptions& options, const Rig& initial, const s
     std::map<std::pair<int64_t, int>, int> point_of;  // (frame, marker) -> point
     std::map<int64_t, int> frame_index;
     for (const WandObservation& o : obs) {
-      const int frame = frame_index.try_emplace(o.frame, num_frames + static_cast<int>(frame_index.size())).first->second;
+      const int frame =
+          frame_index.try_emplace(o.frame, num_frames + static_cast<int>(frame_index.size())).first->second;
       for (int m = 0; m < static_cast<int>(o.markers.size()); ++m) {
         auto [it, added] = point_of.try_emplace({o.frame, m}, static_cast<int>(bp.points.size()));
         if (added) {
@@ -451,10 +469,13 @@ WandResult CalibrateWand(const WandOptions& options, const Rig& initial, const s
   for (int c = 0; c < N; ++c) {
     const std::string who = "wand calibration: camera \"" + initial.cameras[c].name + "\"";
     if (samples[c] < options.min_samples_per_camera)
-      throw Error(who + " has " + std::to_string(samples[c]) + " usable wand samples (frames showing exactly the wand's "
-                  "markers), at least " + std::to_string(options.min_samples_per_camera) +
-                  " are needed; check that it sees the volume, its exposure and threshold, and wave the wand in its view "
-                  "(blobs that stay in place are taken for reflections)");
+      throw Error(
+          who + " has " + std::to_string(samples[c]) +
+          " usable wand samples (frames showing exactly the wand's "
+          "markers), at least " +
+          std::to_string(options.min_samples_per_camera) +
+          " are needed; check that it sees the volume, its exposure and threshold, and wave the wand in its view "
+          "(blobs that stay in place are taken for reflections)");
     // All samples on one image line: the wand moved along a line (or the camera sees it edge-on).
     Eigen::Vector2d mean = Eigen::Vector2d::Zero();
     for (const auto& p : pixels_of[c]) mean += p;
@@ -467,7 +488,8 @@ WandResult CalibrateWand(const WandOptions& options, const Rig& initial, const s
       throw Error(who + ": its wand samples all lie in one small spot of the image (spread " +
                   std::to_string(spread_px) + " px); the wand was held still: wave it through the whole volume");
     if (!(eig.eigenvalues()[0] > 1e-4 * eig.eigenvalues()[1]))
-      throw Error(who + ": its wand samples lie on a line in the image; wave the wand through the whole volume, "
+      throw Error(who +
+                  ": its wand samples lie on a line in the image; wave the wand through the whole volume, "
                   "not along one path");
   }
 
@@ -573,7 +595,8 @@ WandResult CalibrateWand(const WandOptions& options, const Rig& initial, const s
   solve_coarse(ba, options.outlier_px);
   for (int round = 0;; ++round) {
     result.bundle = SolveBundle(ba, &bp);
-    if (!result.bundle.usable) throw Error("wand calibration: bundle adjustment failed (" + result.bundle.message + ")");
+    if (!result.bundle.usable)
+      throw Error("wand calibration: bundle adjustment failed (" + result.bundle.message + ")");
     if (round + 1 >= options.max_rounds) break;  // the last solve keeps its inlier set
     std::vector<bool> before;
     for (const auto& o : bp.observations) before.push_back(o.inlier);
@@ -598,8 +621,8 @@ WandResult CalibrateWand(const WandOptions& options, const Rig& initial, const s
       throw Error("wand calibration: camera \"" + initial.cameras[c].name + "\" has a non-finite solution");
     CameraStats st;
     st.name = initial.cameras[c].name;
-    st.grid = CoverageGrid(options.grid_cols, options.grid_rows, bp.cameras[c].intrinsics.width,
-                           bp.cameras[c].intrinsics.height);
+    st.grid = CoverageGrid(
+        options.grid_cols, options.grid_rows, bp.cameras[c].intrinsics.width, bp.cameras[c].intrinsics.height);
     result.cameras.push_back(st);
   }
   const std::vector<double> errors = ReprojectionErrors(bp);
@@ -638,8 +661,8 @@ WandResult CalibrateWand(const WandOptions& options, const Rig& initial, const s
   MeanStd(check_errors, &result.wand_check_mean_mm, &result.wand_check_std_mm);
 
   // The size of the last solve, for the expected residual of a least-squares fit.
-  const int refined_intrinsics = (options.refine_focal ? 2 : 0) + (options.refine_principal_point ? 2 : 0) +
-                                 (options.refine_distortion ? 2 : 0);
+  const int refined_intrinsics =
+      (options.refine_focal ? 2 : 0) + (options.refine_principal_point ? 2 : 0) + (options.refine_distortion ? 2 : 0);
   result.free_parameters = 6 * (N - 1) + refined_intrinsics * N + (any_three ? 0 : -1);
   for (int q = 0; q < static_cast<int>(bp.points.size()); ++q) result.free_parameters += point_ok(q) ? 3 : 0;
   result.inlier_observations = result.bundle.inliers;

@@ -53,7 +53,7 @@ struct CoverageGrid {
   CoverageGrid() = default;
   CoverageGrid(int cols, int rows, int width, int height);
   void Add(double x, double y);
-  double Coverage() const;    // fraction of cells with at least one sample
+  double Coverage() const;  // fraction of cells with at least one sample
 };
 
 // The wand markers one camera saw in one frame: pixels per marker, in WandSpec order.
@@ -86,8 +86,8 @@ struct WandOptions {
   bool use_initial_poses = false;
   BundleOptions::Solver solver = BundleOptions::Solver::kSparseSchur;
   int max_iterations = 100;
-  int coarse_frames = 500;              // the first solves use at most this many wand frames (0: all)
-  int max_rounds = 4;                   // solves of the whole problem, outliers rejected between
+  int coarse_frames = 500;  // the first solves use at most this many wand frames (0: all)
+  int max_rounds = 4;       // solves of the whole problem, outliers rejected between
   int num_threads = 2;
 
   [[nodiscard]] std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
@@ -100,21 +100,22 @@ struct WandSequence {
 };
 
 // Step 1 alone (also what a live collector shows): the usable observations of a sequence.
-std::vector<WandObservation> ExtractWandObservations(const WandOptions& options, const WandSequence& sequence,
+std::vector<WandObservation> ExtractWandObservations(const WandOptions& options,
+                                                     const WandSequence& sequence,
                                                      int num_cameras);
 
 struct CameraStats {
   std::string name;
-  int samples = 0;       // inlier observations (markers) in the final solution
-  int rejected = 0;      // observations rejected as outliers
-  double rms_px = 0.0;   // RMS reprojection error of the inliers, pixels
-  CoverageGrid grid;     // inlier samples over the image
+  int samples = 0;      // inlier observations (markers) in the final solution
+  int rejected = 0;     // observations rejected as outliers
+  double rms_px = 0.0;  // RMS reprojection error of the inliers, pixels
+  CoverageGrid grid;    // inlier samples over the image
 };
 
 struct WandResult {
-  Rig rig;                          // intrinsics and cam_from_world of every camera
-  bool scale_known = false;         // a three-marker wand fixed the scale
-  double rms_px = 0.0;              // RMS over all inlier observations, pixels
+  Rig rig;                   // intrinsics and cam_from_world of every camera
+  bool scale_known = false;  // a three-marker wand fixed the scale
+  double rms_px = 0.0;       // RMS over all inlier observations, pixels
   std::vector<CameraStats> cameras;
   int wand_samples = 0;             // three-marker frames triangulated
   double wand_error_mean_mm = 0.0;  // end-to-end length error of the bundle's points (which the
@@ -123,16 +124,16 @@ struct WandResult {
   // observations) with the final rig and no length terms: how well the rig measures a known length. Millimetres.
   int wand_check_samples = 0;
   double wand_check_mean_mm = 0.0, wand_check_std_mm = 0.0;
-  std::vector<Eigen::Vector3d> points;  // the triangulated marker positions (world, metres)
+  std::vector<Eigen::Vector3d> points;    // the triangulated marker positions (world, metres)
   std::vector<std::pair<int, int>> tree;  // view-graph edges used to chain the poses (parent, child);
                                           // empty with use_initial_poses
-  BundleSummary bundle;             // the last solve
-  int inlier_observations = 0;      // marker observations in the last solve (2 residuals each)
-  int free_parameters = 0;          // parameters refined in the last solve (points, poses, intrinsics)
-  int distance_terms = 0;           // wand-length terms in the last solve
-  double init_seconds = 0.0;        // observations, pairwise poses, view graph, chaining
-  double bundle_seconds = 0.0;      // every bundle adjustment with the outlier rounds between
-  double seconds = 0.0;             // the whole calibration
+  BundleSummary bundle;                   // the last solve
+  int inlier_observations = 0;            // marker observations in the last solve (2 residuals each)
+  int free_parameters = 0;                // parameters refined in the last solve (points, poses, intrinsics)
+  int distance_terms = 0;                 // wand-length terms in the last solve
+  double init_seconds = 0.0;              // observations, pairwise poses, view graph, chaining
+  double bundle_seconds = 0.0;            // every bundle adjustment with the outlier rounds between
+  double seconds = 0.0;                   // the whole calibration
 };
 
 // Calibrates the rig. `initial` gives the cameras' names, image sizes and starting intrinsics (its

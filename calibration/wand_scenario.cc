@@ -15,8 +15,10 @@ std::string WandScenarioOptions::Check() const {
   if (wand.size() != 3) return std::string("wand scenario: wand must list three marker offsets");
   if (std::string problem = WandSpec{wand}.Check(); !problem.empty()) return problem;
   if (!(noise_px >= 0.0)) return std::string("wand scenario: noise_px must be >= 0");
-  if (!(outlier_rate >= 0.0 && outlier_rate <= 1.0)) return std::string("wand scenario: outlier_rate must be in [0, 1]");
-  if (!(focal_error > -0.5 && focal_error < 0.5)) return std::string("wand scenario: focal_error must be in (-0.5, 0.5)");
+  if (!(outlier_rate >= 0.0 && outlier_rate <= 1.0))
+    return std::string("wand scenario: outlier_rate must be in [0, 1]");
+  if (!(focal_error > -0.5 && focal_error < 0.5))
+    return std::string("wand scenario: focal_error must be in (-0.5, 0.5)");
   if (!(principal_point_offset_px >= 0.0)) return std::string("wand scenario: principal_point_offset_px must be >= 0");
   return {};
 }

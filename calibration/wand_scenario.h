@@ -15,22 +15,22 @@
 namespace glint::calibration {
 
 struct WandScenarioOptions {
-  int one_marker_frames = 2000;     // one-marker wand frames
-  int three_marker_frames = 500;    // three-marker wand frames (scale)
+  int one_marker_frames = 2000;                    // one-marker wand frames
+  int three_marker_frames = 500;                   // three-marker wand frames (scale)
   std::vector<double> wand = GlintWand().offsets;  // the three-marker wand, metres
-  double noise_px = 0.1;            // centroid noise per image axis, pixels
-  double outlier_rate = 0.0;        // per blob: replaced by a ghost or a reflection
-  double focal_error = 0.05;        // the starting focal length is the true one times (1 + this)
-  double principal_point_offset_px = 6.0;  // truth: principal points up to this far from the image centre
+  double noise_px = 0.1;                           // centroid noise per image axis, pixels
+  double outlier_rate = 0.0;                       // per blob: replaced by a ghost or a reflection
+  double focal_error = 0.05;                       // the starting focal length is the true one times (1 + this)
+  double principal_point_offset_px = 6.0;          // truth: principal points up to this far from the image centre
   unsigned seed = 1;
 
   [[nodiscard]] std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
 
 struct WandScenario {
-  Rig truth;                          // the true rig (`base` with moved principal points)
-  Rig rough;                          // what the solver is told: focal off, centred principal point,
-                                      // no distortion, identity poses
+  Rig truth;                            // the true rig (`base` with moved principal points)
+  Rig rough;                            // what the solver is told: focal off, centred principal point,
+                                        // no distortion, identity poses
   std::vector<WandSequence> sequences;  // the three-marker recording, then the one-marker one
 };
 

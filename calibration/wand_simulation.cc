@@ -12,7 +12,8 @@ std::string WandSimulationOptions::Check() const {
   if (std::string problem = WandSpec{offsets}.Check(); !problem.empty()) return problem;
   if (!(box_min.array() <= box_max.array()).all()) return std::string("wand simulation: box_min must be <= box_max");
   if (!(noise_px >= 0.0)) return std::string("wand simulation: noise_px must be >= 0");
-  if (!(replace_rate >= 0.0 && replace_rate <= 1.0)) return std::string("wand simulation: replace_rate must be in [0, 1]");
+  if (!(replace_rate >= 0.0 && replace_rate <= 1.0))
+    return std::string("wand simulation: replace_rate must be in [0, 1]");
   if (!(ghost_rate >= 0.0 && ghost_rate <= 1.0)) return std::string("wand simulation: ghost_rate must be in [0, 1]");
   if (reflection_spots < 1) return std::string("wand simulation: reflection_spots must be >= 1");
   return {};
@@ -41,8 +42,8 @@ WandSequence SimulateWand(const WandSimulationOptions& o, const Rig& rig, WandTr
   seq.wand.offsets = o.offsets;
   const double mid = 0.5 * (o.offsets.front() + o.offsets.back());
   for (int f = 0; f < o.frames; ++f) {
-    const Eigen::Vector3d centre = o.box_min + (o.box_max - o.box_min).cwiseProduct(
-                                                   Eigen::Vector3d(u01(rng), u01(rng), u01(rng)));
+    const Eigen::Vector3d centre =
+        o.box_min + (o.box_max - o.box_min).cwiseProduct(Eigen::Vector3d(u01(rng), u01(rng), u01(rng)));
     const Eigen::Vector3d dir = Eigen::Vector3d(gauss(rng), gauss(rng), gauss(rng)).normalized();
     std::vector<Eigen::Vector3d> markers;
     for (double along : o.offsets) markers.push_back(centre + (along - mid) * dir);

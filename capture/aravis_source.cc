@@ -2,9 +2,6 @@
 
 #include "capture/aravis_source.h"
 
-#include <arpa/inet.h>
-#include <arv.h>
-
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -13,6 +10,9 @@
 #include <mutex>
 #include <sstream>
 #include <thread>
+
+#include <arpa/inet.h>
+#include <arv.h>
 
 #include "core/error.h"
 
@@ -53,7 +53,8 @@ std::string AravisSourceOptions::Check() const {
   if ((roi_width == 0) != (roi_height == 0)) return "roi_width/roi_height: give both or neither";
   if (!(frame_rate >= 0.0)) return "frame_rate: must be >= 0";
   if (trigger == AravisTrigger::kHardware && trigger_line.empty()) return "trigger_line: empty for a hardware trigger";
-  if (packet_size < -1 || (packet_size > 0 && packet_size < 576)) return "packet_size: -1 (negotiate), 0 (leave) or >= 576";
+  if (packet_size < -1 || (packet_size > 0 && packet_size < 576))
+    return "packet_size: -1 (negotiate), 0 (leave) or >= 576";
   if (num_buffers < 2 || num_buffers > 256) return "num_buffers: must be in [2, 256]";
   if (socket_buffer_bytes < 0) return "socket_buffer_bytes: must be >= 0";
   if (!(stall_timeout >= 0.0)) return "stall_timeout: must be >= 0";
@@ -117,7 +118,9 @@ struct Connection {
   }
 };
 
-std::string Who(const AravisSourceOptions& o) { return o.camera.empty() ? std::string("first Aravis camera") : o.camera; }
+std::string Who(const AravisSourceOptions& o) {
+  return o.camera.empty() ? std::string("first Aravis camera") : o.camera;
+}
 
 std::string DescribeCamera(const AravisSourceOptions& o, const std::string& serial) {
   std::string s = "aravis " + (serial.empty() ? Who(o) : serial);
@@ -166,8 +169,8 @@ std::unique_ptr<Connection> Connect(const AravisSourceOptions& options, std::str
   conn->model = Str(arv_camera_get_model_name(camera, &e));
   g_clear_error(&e);
   conn->is_gv = arv_camera_is_gv_device(camera);
-  conn->control_lost_handler = g_signal_connect(arv_camera_get_device(camera), "control-lost",
-                                                G_CALLBACK(&Connection::OnControlLost), conn.get());
+  conn->control_lost_handler = g_signal_connect(
+      arv_camera_get_device(camera), "control-lost", G_CALLBACK(&Connection::OnControlLost), conn.get());
   const std::string who = DescribeCamera(options, conn->serial);
   auto ok = [&](const std::string& what) {
     if (e == nullptr) return true;
@@ -233,8 +236,8 @@ std::unique_ptr<Connection> Connect(const AravisSourceOptions& options, std::str
     conn->packet = static_cast<int>(arv_camera_gv_get_packet_size(camera, &e));
     g_clear_error(&e);
     // Must be set before the stream is created.
-    arv_camera_gv_set_stream_options(camera, options.use_packet_socket ? ARV_GV_STREAM_OPTION_NONE
-                                                                       : ARV_GV_STREAM_OPTION_PACKET_SOCKET_DISABLED);
+    arv_camera_gv_set_stream_options(
+        camera, options.use_packet_socket ? ARV_GV_STREAM_OPTION_NONE : ARV_GV_STREAM_OPTION_PACKET_SOCKET_DISABLED);
   }
   conn->stream = arv_camera_create_stream(camera, nullptr, nullptr, &e);
   if (conn->stream == nullptr) {
@@ -243,12 +246,18 @@ std::unique_ptr<Connection> Connect(const AravisSourceOptions& options, std::str
   }
   if (conn->is_gv && ARV_IS_GV_STREAM(conn->stream)) {
     if (options.socket_buffer_bytes > 0)
-      g_object_set(conn->stream, "socket-buffer", ARV_GV_STREAM_SOCKET_BUFFER_FIXED, "socket-buffer-size",
-                   options.socket_buffer_bytes, nullptr);
+      g_object_set(conn->stream,
+                   "socket-buffer",
+                   ARV_GV_STREAM_SOCKET_BUFFER_FIXED,
+                   "socket-buffer-size",
+                   options.socket_buffer_bytes,
+                   nullptr);
     else
       g_object_set(conn->stream, "socket-buffer", ARV_GV_STREAM_SOCKET_BUFFER_AUTO, nullptr);
-    g_object_set(conn->stream, "packet-resend",
-                 options.packet_resend ? ARV_GV_STREAM_PACKET_RESEND_ALWAYS : ARV_GV_STREAM_PACKET_RESEND_NEVER, nullptr);
+    g_object_set(conn->stream,
+                 "packet-resend",
+                 options.packet_resend ? ARV_GV_STREAM_PACKET_RESEND_ALWAYS : ARV_GV_STREAM_PACKET_RESEND_NEVER,
+                 nullptr);
   }
   const guint payload = arv_camera_get_payload(camera, &e);
   if (!ok("payload size")) return nullptr;
@@ -361,7 +370,8 @@ struct AravisSource::Impl {
     std::unique_lock<std::mutex> lock(reconnector->mutex);
     const double left = deadline - MonotonicNow();
     if (left > 0.0)
-      reconnector->wake.wait_for(lock, std::chrono::duration<double>(left), [&] { return reconnector->ready != nullptr; });
+      reconnector->wake.wait_for(
+          lock, std::chrono::duration<double>(left), [&] { return reconnector->ready != nullptr; });
     if (reconnector->ready == nullptr) {
       if (!reconnector->attempt_error.empty())
         error = Describe() + ": camera disappeared; reopening: " + reconnector->attempt_error;
@@ -394,9 +404,11 @@ struct AravisSource::Impl {
     int64_t delta = id - last_raw_id;
     const bool near_top = last_raw_id > 65535 - kWrapWindow && last_raw_id <= 65535;
     const bool near_bottom = last_raw_id < kWrapWindow;
-    if (delta <= 0 && near_top && id < kWrapWindow) delta += 65535;  // wrapped past 65535 -> 1
-    else if (delta > 0 && near_bottom && id > 65535 - kWrapWindow && id <= 65535) delta -= 65535;  // late, pre-wrap
-    if (delta <= 0) {  // late (or repeated) buffer of an earlier frame
+    if (delta <= 0 && near_top && id < kWrapWindow)
+      delta += 65535;  // wrapped past 65535 -> 1
+    else if (delta > 0 && near_bottom && id > 65535 - kWrapWindow && id <= 65535)
+      delta -= 65535;                                       // late, pre-wrap
+    if (delta <= 0) {                                       // late (or repeated) buffer of an earlier frame
       if (delta < 0 && stats.dropped > 0) --stats.dropped;  // its gap counted it as dropped: it came after all
       return unwrapped_id + delta;
     }
@@ -476,8 +488,10 @@ struct AravisSource::Impl {
         ++stats.incomplete;
         // The frame id still advances the counter, so the damaged frame is not also counted as dropped.
         const uint64_t raw = arv_buffer_get_frame_id(buffer);
-        if (raw != 0) Unwrap(raw);
-        else ++unnumbered_incomplete;
+        if (raw != 0)
+          Unwrap(raw);
+        else
+          ++unnumbered_incomplete;
         arv_stream_push_buffer(conn->stream, buffer);
         if (MonotonicNow() >= deadline) return std::nullopt;
         continue;

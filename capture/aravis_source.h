@@ -70,7 +70,7 @@ struct AravisSourceOptions {
 };
 
 struct AravisCameraInfo {
-  std::string id;        // Aravis device id
+  std::string id;  // Aravis device id
   std::string vendor;
   std::string model;
   std::string serial;

@@ -38,9 +38,12 @@ struct Fields {
 
 const char* TriggerName(AravisTrigger t) {
   switch (t) {
-    case AravisTrigger::kFreeRunning: return "free";
-    case AravisTrigger::kSoftware: return "software";
-    case AravisTrigger::kHardware: return "line";
+    case AravisTrigger::kFreeRunning:
+      return "free";
+    case AravisTrigger::kSoftware:
+      return "software";
+    case AravisTrigger::kHardware:
+      return "line";
   }
   return "free";
 }
@@ -53,7 +56,8 @@ CameraSourceConfig ParseCameraSource(const Rig& rig, int index, const std::strin
   const std::string where = rig_path + ": camera \"" + cam.name + "\"";
   const auto it = cam.extra.find("source");
   if (it == cam.extra.end())
-    throw Error(where + ": no \"source\" field (which camera to open: {\"backend\": \"v4l2\"|\"aravis\"|\"playback\", ...})");
+    throw Error(where +
+                ": no \"source\" field (which camera to open: {\"backend\": \"v4l2\"|\"aravis\"|\"playback\", ...})");
   const json obj = json::parse(it->second);
   if (!obj.is_object()) throw Error(where + ".source: expected an object, found " + obj.dump());
   const Fields f{obj, where};
@@ -90,10 +94,14 @@ CameraSourceConfig ParseCameraSource(const Rig& rig, int index, const std::strin
     if (f.Has("frame_rate")) o.frame_rate = f.Number("frame_rate");
     if (f.Has("trigger")) {
       const std::string t = f.String("trigger");
-      if (t == "free") o.trigger = AravisTrigger::kFreeRunning;
-      else if (t == "software") o.trigger = AravisTrigger::kSoftware;
-      else if (t == "line") o.trigger = AravisTrigger::kHardware;
-      else f.Fail("trigger", "expected \"free\", \"software\" or \"line\", found \"" + t + "\"");
+      if (t == "free")
+        o.trigger = AravisTrigger::kFreeRunning;
+      else if (t == "software")
+        o.trigger = AravisTrigger::kSoftware;
+      else if (t == "line")
+        o.trigger = AravisTrigger::kHardware;
+      else
+        f.Fail("trigger", "expected \"free\", \"software\" or \"line\", found \"" + t + "\"");
     }
     if (f.Has("trigger_line")) o.trigger_line = f.String("trigger_line");
     if (f.Has("packet_size")) o.packet_size = f.Integer("packet_size");
@@ -131,7 +139,9 @@ void SetCameraSource(const CameraSourceConfig& c, int index, Rig* rig) {
       cam.intrinsics.height = c.v4l2.height;
       break;
     case CameraSourceConfig::Backend::kAravis:
-      j = {{"backend", "aravis"}, {"camera", c.aravis.camera}, {"pixel_format", c.aravis.pixel_format},
+      j = {{"backend", "aravis"},
+           {"camera", c.aravis.camera},
+           {"pixel_format", c.aravis.pixel_format},
            {"trigger", TriggerName(c.aravis.trigger)}};
       if (c.aravis.exposure_us >= 0) j["exposure_us"] = c.aravis.exposure_us;
       if (c.aravis.gain >= 0) j["gain"] = c.aravis.gain;
@@ -156,9 +166,12 @@ void SetCameraSource(const CameraSourceConfig& c, int index, Rig* rig) {
 
 std::unique_ptr<CameraSource> OpenCameraSource(const CameraSourceConfig& c) {
   switch (c.backend) {
-    case CameraSourceConfig::Backend::kV4l2: return std::make_unique<V4l2Source>(c.v4l2);
-    case CameraSourceConfig::Backend::kAravis: return std::make_unique<AravisSource>(c.aravis);
-    case CameraSourceConfig::Backend::kPlayback: return std::make_unique<PlaybackSource>(c.playback);
+    case CameraSourceConfig::Backend::kV4l2:
+      return std::make_unique<V4l2Source>(c.v4l2);
+    case CameraSourceConfig::Backend::kAravis:
+      return std::make_unique<AravisSource>(c.aravis);
+    case CameraSourceConfig::Backend::kPlayback:
+      return std::make_unique<PlaybackSource>(c.playback);
   }
   return nullptr;
 }

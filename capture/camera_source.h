@@ -6,12 +6,12 @@
 //
 // Threading: a source is driven by one thread (Start, Grab, Stop, Stats, state); it is not shared.
 
-#include <time.h>
-
 #include <cstdint>
 #include <optional>
 #include <string>
 #include <variant>
+
+#include <time.h>
 
 #include "core/image.h"
 
@@ -35,7 +35,7 @@ struct Frame {
   std::variant<Image8, Image16> image;
 
   bool Is16Bit() const { return std::holds_alternative<Image16>(image); }
-  const Image8& image8() const { return std::get<Image8>(image); }    // throws std::bad_variant_access if 16-bit
+  const Image8& image8() const { return std::get<Image8>(image); }  // throws std::bad_variant_access if 16-bit
   const Image16& image16() const { return std::get<Image16>(image); }
   int width() const { return Is16Bit() ? image16().width : image8().width; }
   int height() const { return Is16Bit() ? image16().height : image8().height; }
@@ -60,11 +60,16 @@ enum class SourceState {
 };
 inline const char* SourceStateName(SourceState state) {
   switch (state) {
-    case SourceState::kStopped: return "stopped";
-    case SourceState::kStreaming: return "streaming";
-    case SourceState::kEnded: return "ended";
-    case SourceState::kDisconnected: return "disconnected";
-    case SourceState::kFailed: return "failed";
+    case SourceState::kStopped:
+      return "stopped";
+    case SourceState::kStreaming:
+      return "streaming";
+    case SourceState::kEnded:
+      return "ended";
+    case SourceState::kDisconnected:
+      return "disconnected";
+    case SourceState::kFailed:
+      return "failed";
   }
   return "?";
 }

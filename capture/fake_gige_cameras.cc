@@ -2,6 +2,11 @@
 
 #include "capture/fake_gige_cameras.h"
 
+#include <atomic>
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+
 #include <arpa/inet.h>
 #include <arv.h>
 #include <fcntl.h>
@@ -11,11 +16,6 @@
 #include <sys/ioctl.h>
 #include <sys/socket.h>
 #include <unistd.h>
-
-#include <atomic>
-#include <cerrno>
-#include <cmath>
-#include <cstring>
 
 #include "capture/camera_source.h"
 #include "core/error.h"
@@ -234,7 +234,8 @@ struct FakeGigECameras::Impl {
     ArvFakeCamera* fake = arv_gv_fake_camera_get_fake_camera(gv);
     arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_WIDTH, static_cast<guint32>(options.width));
     arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_HEIGHT, static_cast<guint32>(options.height));
-    arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_ACQUISITION_FRAME_PERIOD_US,
+    arv_fake_camera_write_register(fake,
+                                   ARV_FAKE_CAMERA_REGISTER_ACQUISITION_FRAME_PERIOD_US,
                                    static_cast<guint32>(std::lround(1e6 / options.frame_rate)));
     cam->stalled = false;
     arv_fake_camera_set_fill_pattern(fake, &Impl::Fill, cam);

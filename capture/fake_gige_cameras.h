@@ -48,16 +48,16 @@ using FakeImageFill = std::function<void(int camera, int64_t frame_index, Image8
 
 struct FakeGigECamerasOptions {
   int num_cameras = 1;
-  int width = 640;            // pixels: the cameras' initial region (the host may set another)
-  int height = 480;           // pixels
-  double frame_rate = 100.0;  // fps: the cameras' initial rate (AravisSourceOptions::frame_rate overrides)
+  int width = 640;                      // pixels: the cameras' initial region (the host may set another)
+  int height = 480;                     // pixels
+  double frame_rate = 100.0;            // fps: the cameras' initial rate (AravisSourceOptions::frame_rate overrides)
   std::string serial_prefix = "GLINT";  // camera c's serial number: serial_prefix + c ("GLINT0", ...)
   // Camera clocks: camera c stamps a frame with clock_offsets[c] + (1 + clock_drifts[c]) * t, where t is
   // the host's CLOCK_MONOTONIC (s) when the frame is drawn. Missing entries are 0 (empty: every camera
   // on the host clock). Drift is a ratio (1e-5 = 10 ppm fast).
   std::vector<double> clock_offsets;  // s
   std::vector<double> clock_drifts;   // dimensionless
-  FakeImageFill fill;  // empty: a pattern (a diagonal ramp that moves by one pixel per frame)
+  FakeImageFill fill;                 // empty: a pattern (a diagonal ramp that moves by one pixel per frame)
 
   std::string Check() const;  // empty if usable, else what is wrong, in words
 };

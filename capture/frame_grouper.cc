@@ -102,7 +102,7 @@ struct FrameGrouper::Impl {
   // Per camera: newest_key when a set that waited max_delay_frames for it went out without it; sets
   // opened after that do not wait for it until it delivers (1e300: none).
   std::vector<double> timed_out_at;
-  std::vector<double> last_key;     // per camera, newest key pushed (-1e300: none yet)
+  std::vector<double> last_key;  // per camera, newest key pushed (-1e300: none yet)
   std::vector<FrameSet> ready;
   FrameGrouperStats stats;
 

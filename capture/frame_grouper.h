@@ -41,12 +41,12 @@ struct FrameGrouperOptions {
   enum class Mode { kFrameId, kTimestamp };
   Mode mode = Mode::kTimestamp;
   int num_cameras = 0;
-  double frame_rate = 120.0;            // Hz, nominal rate of every camera
-  int reference_camera = 0;             // whose clock the set timestamps are on
-  double max_delay_frames = 3.0;        // how long (in frame periods of newer data) a set waits
+  double frame_rate = 120.0;              // Hz, nominal rate of every camera
+  int reference_camera = 0;               // whose clock the set timestamps are on
+  double max_delay_frames = 3.0;          // how long (in frame periods of newer data) a set waits
   std::vector<int64_t> frame_id_offsets;  // kFrameId: added to camera c's frame ids (empty: zeros)
-  int fit_window = 600;                 // kTimestamp: frames per camera in the running clock fit
-  double min_fit_span = 1.0;            // s of device time before the slope (drift) is fitted; slope 1 before
+  int fit_window = 600;                   // kTimestamp: frames per camera in the running clock fit
+  double min_fit_span = 1.0;              // s of device time before the slope (drift) is fitted; slope 1 before
   // A camera silent for this many periods of newer data (from any camera) is not waited for until
   // it delivers again; 0: never inferred (only SetActive). A camera that merely lags the others by
   // more than this loses its frames as late (as one lagging by more than max_delay_frames does).

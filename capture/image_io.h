@@ -9,7 +9,7 @@
 namespace glint {
 
 struct GrayImage {
-  int bits = 8;   // 8 or 16: which of the two images holds the pixels
+  int bits = 8;  // 8 or 16: which of the two images holds the pixels
   Image8 image8;
   Image16 image16;
 

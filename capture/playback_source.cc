@@ -21,12 +21,15 @@ namespace {
 bool MatToFrame(const cv::Mat& decoded, Frame* frame) {
   if (decoded.empty()) return false;
   cv::Mat gray = decoded;
-  if (decoded.channels() == 3) cv::cvtColor(decoded, gray, cv::COLOR_BGR2GRAY);
-  else if (decoded.channels() == 4) cv::cvtColor(decoded, gray, cv::COLOR_BGRA2GRAY);
+  if (decoded.channels() == 3)
+    cv::cvtColor(decoded, gray, cv::COLOR_BGR2GRAY);
+  else if (decoded.channels() == 4)
+    cv::cvtColor(decoded, gray, cv::COLOR_BGRA2GRAY);
   if (gray.channels() != 1) return false;
   if (gray.depth() == CV_8U) {
     Image8 img(gray.cols, gray.rows);
-    for (int y = 0; y < gray.rows; ++y) std::memcpy(&img.pixels[static_cast<size_t>(y) * gray.cols], gray.ptr(y), gray.cols);
+    for (int y = 0; y < gray.rows; ++y)
+      std::memcpy(&img.pixels[static_cast<size_t>(y) * gray.cols], gray.ptr(y), gray.cols);
     frame->image = std::move(img);
     frame->bit_depth = 8;
     return true;
@@ -65,7 +68,7 @@ struct PlaybackSource::Impl {
   std::vector<Frame> preloaded;
   size_t next = 0;
   double start_host = 0.0, first_t = 0.0;
-  Frame pending;               // read, not yet delivered, when has_pending
+  Frame pending;  // read, not yet delivered, when has_pending
   bool has_pending = false;
   int width = 0, height = 0;  // the camera's frame size (options, else the first frame's)
   int64_t wrong_size = 0;
@@ -228,7 +231,9 @@ PlaybackSource::PlaybackSource(const PlaybackSourceOptions& options, const Recor
 
 PlaybackSource::~PlaybackSource() = default;
 
-std::string PlaybackSource::Describe() const { return "playback " + impl_->options.folder + " " + impl_->options.camera; }
+std::string PlaybackSource::Describe() const {
+  return "playback " + impl_->options.folder + " " + impl_->options.camera;
+}
 
 bool PlaybackSource::Start() {
   impl_->stats = CameraSourceStats{};

@@ -51,7 +51,7 @@ class PlaybackSource : public CameraSource {
   SourceState state() const override;
   std::string last_error() const override;
 
-  int64_t num_frames() const;  // valid after Start (videos: as OpenCV reports)
+  int64_t num_frames() const;         // valid after Start (videos: as OpenCV reports)
   int64_t wrong_size_frames() const;  // frames skipped because of their size (also in Stats().incomplete)
 
  private:

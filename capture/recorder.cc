@@ -1,17 +1,16 @@
 #include "capture/recorder.h"
 
-#include <fcntl.h>
-#include <unistd.h>
-
 #include <cerrno>
 #include <cinttypes>
 #include <cstdio>
 #include <cstring>
-#include <memory>
 #include <filesystem>
+#include <memory>
 #include <mutex>
 
+#include <fcntl.h>
 #include <opencv2/imgcodecs.hpp>
+#include <unistd.h>
 
 #include "capture/synthetic/png_writer.h"
 #include "core/recording.h"
@@ -55,7 +54,8 @@ void WriteFileFully(const std::string& path, const std::vector<uint8_t>& bytes, 
 std::vector<uint8_t> EncodePgm(const Frame& frame) {
   const int w = frame.width(), h = frame.height();
   const bool sixteen = frame.Is16Bit();
-  const std::string header = "P5\n" + std::to_string(w) + " " + std::to_string(h) + "\n" + (sixteen ? "65535" : "255") + "\n";
+  const std::string header =
+      "P5\n" + std::to_string(w) + " " + std::to_string(h) + "\n" + (sixteen ? "65535" : "255") + "\n";
   std::vector<uint8_t> out(header.begin(), header.end());
   const size_t n = static_cast<size_t>(w) * h;
   if (!sixteen) {
@@ -162,8 +162,8 @@ Recorder::Recorder(const RecorderOptions& options) : impl_(std::make_unique<Impl
   }
   impl_->timestamps = std::make_unique<CsvAppender>(ts_path, "camera,frame,t", false);
   if (options.record_blobs)
-    impl_->blobs = std::make_unique<CsvAppender>((fs::path(options.folder) / kRecordingBlobsFile).string(),
-                                                 "camera,frame,x,y,area,peak", false);
+    impl_->blobs = std::make_unique<CsvAppender>(
+        (fs::path(options.folder) / kRecordingBlobsFile).string(), "camera,frame,x,y,area,peak", false);
 }
 
 Recorder::~Recorder() = default;

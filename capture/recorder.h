@@ -31,13 +31,12 @@ struct RecorderOptions {
   std::string folder;                     // created if missing; must not already hold a recording
   std::vector<std::string> camera_names;  // name of Frame::camera i (cam0, cam1, ... in rig order)
   RecordingImageFormat format = RecordingImageFormat::kPgm;
-  bool record_blobs = false;              // write blobs.csv
-  bool sync_every_frame = false;          // fsync images and CSVs after every frame
-  bool overwrite = false;                 // allow a folder that already has timestamps.csv
+  bool record_blobs = false;      // write blobs.csv
+  bool sync_every_frame = false;  // fsync images and CSVs after every frame
+  bool overwrite = false;         // allow a folder that already has timestamps.csv
 
   std::string Check() const;  // empty if usable, else what is wrong, in words
 };
-
 
 class Recorder {
  public:

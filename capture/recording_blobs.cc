@@ -88,8 +88,11 @@ void CheckRigMatchesRecording(const Rig& rig, const RecordingIndex& recording) {
   }
 }
 
-std::vector<FrameSet> RecordingBlobs(const RecordingBlobsOptions& options, const Rig& rig, const std::string& folder,
-                                     bool* from_csv, const Progress& progress) {
+std::vector<FrameSet> RecordingBlobs(const RecordingBlobsOptions& options,
+                                     const Rig& rig,
+                                     const std::string& folder,
+                                     bool* from_csv,
+                                     const Progress& progress) {
   const std::string why = options.Check();
   if (!why.empty()) throw Error("recording blobs: " + why);
   const RecordingIndex rec = ReadRecordingIndex(folder);

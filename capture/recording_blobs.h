@@ -16,11 +16,11 @@
 namespace glint {
 
 struct RecordingBlobsOptions {
-  bool use_recorded = true;       // read <folder>/blobs.csv when the recording has one
-  BlobDetectorOptions detector;   // otherwise detect with these options
-  int threads = 0;                // detection threads; 0: the hardware's, at most one per camera
+  bool use_recorded = true;      // read <folder>/blobs.csv when the recording has one
+  BlobDetectorOptions detector;  // otherwise detect with these options
+  int threads = 0;               // detection threads; 0: the hardware's, at most one per camera
 
-  std::string Check() const;      // empty if usable, else what is wrong
+  std::string Check() const;  // empty if usable, else what is wrong
 };
 
 // Throws glint::Error naming the camera (and the file) where the rig does not match the recording:
@@ -34,8 +34,11 @@ void CheckRigMatchesRecording(const Rig& rig, const RecordingIndex& recording);
 // *from_csv says which. Throws glint::Error naming the camera or file where the rig does not match
 // the recording (CheckRigMatchesRecording), an image cannot be read, or blobs.csv has blobs for a
 // frame without an image.
-std::vector<FrameSet> RecordingBlobs(const RecordingBlobsOptions& options, const Rig& rig, const std::string& folder,
-                                     bool* from_csv = nullptr, const Progress& progress = nullptr);
+std::vector<FrameSet> RecordingBlobs(const RecordingBlobsOptions& options,
+                                     const Rig& rig,
+                                     const std::string& folder,
+                                     bool* from_csv = nullptr,
+                                     const Progress& progress = nullptr);
 
 // The frame rate of a recording from its timestamps.csv (median period of `camera`'s frames, to
 // 1 mHz); 0 when the recording has no usable timestamps for it.

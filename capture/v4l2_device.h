@@ -7,13 +7,13 @@
 // sets errno on failure. `arg` of Ioctl points at the V4L2 structure of the request
 // (<linux/videodev2.h>, included by the implementations only).
 
-#include <poll.h>
-#include <sys/types.h>
-
 #include <cstddef>
 #include <memory>
 #include <string>
 #include <vector>
+
+#include <poll.h>
+#include <sys/types.h>
 
 namespace glint {
 

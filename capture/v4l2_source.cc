@@ -3,10 +3,6 @@
 
 #include "capture/v4l2_source.h"
 
-#include <fcntl.h>
-#include <linux/videodev2.h>
-#include <sys/mman.h>
-
 #include <algorithm>
 #include <cctype>
 #include <cerrno>
@@ -14,7 +10,10 @@
 #include <cstring>
 #include <sstream>
 
+#include <fcntl.h>
+#include <linux/videodev2.h>
 #include <opencv2/imgcodecs.hpp>
+#include <sys/mman.h>
 
 #include "core/error.h"
 
@@ -32,12 +31,18 @@ std::string FourccString(uint32_t f) {
 
 uint32_t FourccOf(V4l2PixelFormat f) {
   switch (f) {
-    case V4l2PixelFormat::kGrey: return V4L2_PIX_FMT_GREY;
-    case V4l2PixelFormat::kY10: return V4L2_PIX_FMT_Y10;
-    case V4l2PixelFormat::kY16: return V4L2_PIX_FMT_Y16;
-    case V4l2PixelFormat::kYuyv: return V4L2_PIX_FMT_YUYV;
-    case V4l2PixelFormat::kMjpeg: return V4L2_PIX_FMT_MJPEG;
-    case V4l2PixelFormat::kAuto: break;
+    case V4l2PixelFormat::kGrey:
+      return V4L2_PIX_FMT_GREY;
+    case V4l2PixelFormat::kY10:
+      return V4L2_PIX_FMT_Y10;
+    case V4l2PixelFormat::kY16:
+      return V4L2_PIX_FMT_Y16;
+    case V4l2PixelFormat::kYuyv:
+      return V4L2_PIX_FMT_YUYV;
+    case V4l2PixelFormat::kMjpeg:
+      return V4L2_PIX_FMT_MJPEG;
+    case V4l2PixelFormat::kAuto:
+      break;
   }
   return 0;
 }
@@ -48,9 +53,7 @@ std::string CString(const uint8_t* s, size_t n) {
   return std::string(reinterpret_cast<const char*>(s), len);
 }
 
-std::string Errno(const char* what) {
-  return std::string(what) + ": " + std::strerror(errno);
-}
+std::string Errno(const char* what) { return std::string(what) + ": " + std::strerror(errno); }
 
 struct Caps {
   std::string driver, card, bus_info;
@@ -83,12 +86,18 @@ std::vector<uint32_t> EnumFormats(V4l2Device& dev, int fd) {
 
 const char* V4l2PixelFormatName(V4l2PixelFormat format) {
   switch (format) {
-    case V4l2PixelFormat::kAuto: return "auto";
-    case V4l2PixelFormat::kGrey: return "GREY";
-    case V4l2PixelFormat::kY10: return "Y10";
-    case V4l2PixelFormat::kY16: return "Y16";
-    case V4l2PixelFormat::kYuyv: return "YUYV";
-    case V4l2PixelFormat::kMjpeg: return "MJPG";
+    case V4l2PixelFormat::kAuto:
+      return "auto";
+    case V4l2PixelFormat::kGrey:
+      return "GREY";
+    case V4l2PixelFormat::kY10:
+      return "Y10";
+    case V4l2PixelFormat::kY16:
+      return "Y16";
+    case V4l2PixelFormat::kYuyv:
+      return "YUYV";
+    case V4l2PixelFormat::kMjpeg:
+      return "MJPG";
   }
   return "?";
 }
@@ -96,8 +105,12 @@ const char* V4l2PixelFormatName(V4l2PixelFormat format) {
 bool ParseV4l2PixelFormat(const std::string& text, V4l2PixelFormat* format) {
   std::string up;
   for (char c : text) up += static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
-  for (V4l2PixelFormat f : {V4l2PixelFormat::kAuto, V4l2PixelFormat::kGrey, V4l2PixelFormat::kY10,
-                            V4l2PixelFormat::kY16, V4l2PixelFormat::kYuyv, V4l2PixelFormat::kMjpeg}) {
+  for (V4l2PixelFormat f : {V4l2PixelFormat::kAuto,
+                            V4l2PixelFormat::kGrey,
+                            V4l2PixelFormat::kY10,
+                            V4l2PixelFormat::kY16,
+                            V4l2PixelFormat::kYuyv,
+                            V4l2PixelFormat::kMjpeg}) {
     std::string name = V4l2PixelFormatName(f);
     for (char& c : name) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
     if (up == name || (f == V4l2PixelFormat::kMjpeg && up == "MJPEG")) {
@@ -221,7 +234,8 @@ struct V4l2Source::Impl {
     const std::vector<uint32_t> offered = EnumFormats(*dev, fd);
     uint32_t want = FourccOf(options.format);
     if (options.format == V4l2PixelFormat::kAuto) {
-      for (uint32_t f : {V4L2_PIX_FMT_GREY, V4L2_PIX_FMT_Y16, V4L2_PIX_FMT_Y10, V4L2_PIX_FMT_YUYV, V4L2_PIX_FMT_MJPEG}) {
+      for (uint32_t f :
+           {V4L2_PIX_FMT_GREY, V4L2_PIX_FMT_Y16, V4L2_PIX_FMT_Y10, V4L2_PIX_FMT_YUYV, V4L2_PIX_FMT_MJPEG}) {
         if (std::find(offered.begin(), offered.end(), f) != offered.end()) {
           want = f;
           break;
@@ -246,8 +260,8 @@ struct V4l2Source::Impl {
     if (fmt.fmt.pix.width != static_cast<uint32_t>(options.width) ||
         fmt.fmt.pix.height != static_cast<uint32_t>(options.height)) {
       std::ostringstream os;
-      os << path << ": asked for " << options.width << "x" << options.height << ", driver chose "
-         << fmt.fmt.pix.width << "x" << fmt.fmt.pix.height;
+      os << path << ": asked for " << options.width << "x" << options.height << ", driver chose " << fmt.fmt.pix.width
+         << "x" << fmt.fmt.pix.height;
       return Fail(os.str());
     }
     fourcc = fmt.fmt.pix.pixelformat;
@@ -348,7 +362,8 @@ struct V4l2Source::Impl {
       frame->bit_depth = 8;
       return true;
     }
-    if (used < static_cast<size_t>(bytes_per_line) * (height - 1) + static_cast<size_t>(width) * (fourcc == V4L2_PIX_FMT_GREY ? 1 : 2))
+    if (used < static_cast<size_t>(bytes_per_line) * (height - 1) +
+                   static_cast<size_t>(width) * (fourcc == V4L2_PIX_FMT_GREY ? 1 : 2))
       return false;
     if (fourcc == V4L2_PIX_FMT_GREY) {
       Image8 img(width, height);
@@ -432,7 +447,8 @@ struct V4l2Source::Impl {
       Frame frame;
       frame.camera = options.camera_index;
       frame.frame_id = seq;
-      frame.device_timestamp = static_cast<double>(buf.timestamp.tv_sec) + 1e-6 * static_cast<double>(buf.timestamp.tv_usec);
+      frame.device_timestamp =
+          static_cast<double>(buf.timestamp.tv_sec) + 1e-6 * static_cast<double>(buf.timestamp.tv_usec);
       frame.host_timestamp = host;
       const size_t used = std::min<size_t>(buf.bytesused, buffers[buf.index].length);
       const bool ok = !(buf.flags & V4L2_BUF_FLAG_ERROR) &&

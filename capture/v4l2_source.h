@@ -37,7 +37,7 @@ struct V4l2SourceOptions {
   // "card:<card name>" (first match). Non-path selectors scan V4l2Device::ListDevices().
   std::string device = "/dev/video0";
   V4l2PixelFormat format = V4l2PixelFormat::kAuto;
-  int width = 640;          // pixels; the driver's choice must match exactly
+  int width = 640;  // pixels; the driver's choice must match exactly
   int height = 480;
   double frame_rate = 0.0;  // frames per second (VIDIOC_S_PARM); 0 leaves the driver's rate
   int exposure = -1;        // V4L2_CID_EXPOSURE_ABSOLUTE in 100 µs units, manual exposure; -1 leaves it
@@ -51,11 +51,11 @@ struct V4l2SourceOptions {
 
 // A device found by ListV4l2Devices.
 struct V4l2DeviceInfo {
-  std::string path;       // /dev/videoN
-  std::string driver;     // VIDIOC_QUERYCAP driver
-  std::string card;       // VIDIOC_QUERYCAP card
-  std::string bus_info;   // VIDIOC_QUERYCAP bus_info
-  std::string serial;     // USB serial, "" if unknown
+  std::string path;                  // /dev/videoN
+  std::string driver;                // VIDIOC_QUERYCAP driver
+  std::string card;                  // VIDIOC_QUERYCAP card
+  std::string bus_info;              // VIDIOC_QUERYCAP bus_info
+  std::string serial;                // USB serial, "" if unknown
   std::vector<std::string> formats;  // fourcc codes offered for capture
 };
 

@@ -16,11 +16,11 @@ struct Blob2D {
     kMasked = 1u << 4,         // overlaps the static-reflection mask
   };
 
-  double x = 0.0;      // subpixel centroid, pixels (OpenCV convention: pixel centres at integers)
+  double x = 0.0;  // subpixel centroid, pixels (OpenCV convention: pixel centres at integers)
   double y = 0.0;
-  double area = 0.0;   // pixels above threshold
-  double peak = 0.0;   // highest pixel value (in the sensor's units)
-  double sum = 0.0;    // intensity above background summed over the blob
+  double area = 0.0;       // pixels above threshold
+  double peak = 0.0;       // highest pixel value (in the sensor's units)
+  double sum = 0.0;        // intensity above background summed over the blob
   double roundness = 1.0;  // minor/major axis ratio from second moments, in (0, 1]
   uint32_t flags = kNone;
 };

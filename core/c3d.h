@@ -34,17 +34,17 @@
 namespace glint {
 
 struct C3dInfo {
-  std::string processor;    // "intel", "dec" or "mips"
-  bool float_data = false;  // false: int16 with POINT:SCALE
-  double scale = 1.0;       // POINT:SCALE as stored (negative means float data)
-  std::string units;        // POINT:UNITS as stored ("mm" when absent)
-  int analog_per_frame = 0; // analog values per 3D frame (header word 3)
+  std::string processor;     // "intel", "dec" or "mips"
+  bool float_data = false;   // false: int16 with POINT:SCALE
+  double scale = 1.0;        // POINT:SCALE as stored (negative means float data)
+  std::string units;         // POINT:UNITS as stored ("mm" when absent)
+  int analog_per_frame = 0;  // analog values per 3D frame (header word 3)
   bool had_point_group = true;
-  int points_in_file = 0;       // points per frame in the data section
+  int points_in_file = 0;         // points per frame in the data section
   int model_outputs_skipped = 0;  // points left out as ANGLES/FORCES/MOMENTS/POWERS
-  int unlabelled = 0;           // points whose label starts with '*' (kept or dropped, see options)
-  int labels_repaired = 0;      // empty or duplicate labels renamed
-  std::string warnings;         // faults that were worked around, one per line
+  int unlabelled = 0;             // points whose label starts with '*' (kept or dropped, see options)
+  int labels_repaired = 0;        // empty or duplicate labels renamed
+  std::string warnings;           // faults that were worked around, one per line
 };
 
 struct C3dReadOptions {

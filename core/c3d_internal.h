@@ -13,7 +13,8 @@ namespace glint::c3d_internal {
 
 constexpr size_t kBlock = 512;
 constexpr uint8_t kKey = 0x50;
-constexpr size_t kMaxLabelLength = 255;  // a character parameter's first dimension is one byte  // header byte 1, and byte 1 of the parameter section
+constexpr size_t kMaxLabelLength =
+    255;  // a character parameter's first dimension is one byte  // header byte 1, and byte 1 of the parameter section
 
 enum class Processor : uint8_t { kIntel = 84, kDec = 85, kMips = 86 };
 

@@ -18,9 +18,12 @@ namespace c3d_internal {
 
 const char* ProcessorName(Processor p) {
   switch (p) {
-    case Processor::kIntel: return "intel";
-    case Processor::kDec: return "dec";
-    case Processor::kMips: return "mips";
+    case Processor::kIntel:
+      return "intel";
+    case Processor::kDec:
+      return "dec";
+    case Processor::kMips:
+      return "mips";
   }
   return "unknown";
 }
@@ -63,7 +66,10 @@ std::string Hex(unsigned v) {
 class C3dDecoder {
  public:
   C3dDecoder(const C3dReadOptions& options, const std::string& bytes, const std::string& source)
-      : options_(options), data_(reinterpret_cast<const uint8_t*>(bytes.data())), size_(bytes.size()), source_(source) {}
+      : options_(options),
+        data_(reinterpret_cast<const uint8_t*>(bytes.data())),
+        size_(bytes.size()),
+        source_(source) {}
 
   Trajectories Decode(C3dInfo* info);
 
@@ -80,8 +86,9 @@ class C3dDecoder {
   // Pointer to n bytes at offset; fails with `what` if the file is shorter.
   const uint8_t* At(size_t offset, size_t n, const char* what) const {
     if (offset > size_ || n > size_ - offset)
-      Fail(offset, std::string("expected ") + what + " (" + std::to_string(n) + " bytes), but the file ends at byte " +
-                       std::to_string(size_));
+      Fail(offset,
+           std::string("expected ") + what + " (" + std::to_string(n) + " bytes), but the file ends at byte " +
+               std::to_string(size_));
     return data_ + offset;
   }
 
@@ -129,8 +136,8 @@ Processor C3dDecoder::DetectProcessor(size_t param_start) {
   return guess;
 }
 
-bool C3dDecoder::ReadParameterBody(size_t at, size_t next_off, int group_id, const std::string& name, size_t entry,
-                                   bool probe) {
+bool C3dDecoder::ReadParameterBody(
+    size_t at, size_t next_off, int group_id, const std::string& name, size_t entry, bool probe) {
   Param p;
   p.group_id = group_id;
   p.name = name;
@@ -160,8 +167,9 @@ bool C3dDecoder::ReadParameterBody(size_t at, size_t next_off, int group_id, con
   p.size = count * static_cast<size_t>(std::abs(p.type));
   if (p.offset > size_ || p.size > size_ - p.offset) {
     if (probe) return false;
-    Fail(p.offset, "parameter " + GroupName(group_id) + ":" + name + ": expected " + std::to_string(p.size) +
-                       " bytes of data, but the file ends at byte " + std::to_string(size_));
+    Fail(p.offset,
+         "parameter " + GroupName(group_id) + ":" + name + ": expected " + std::to_string(p.size) +
+             " bytes of data, but the file ends at byte " + std::to_string(size_));
   }
   if (probe && next_off != 0 && p.offset + p.size > next_off) return false;
   if (next_off != 0 && p.offset + p.size > next_off)
@@ -301,8 +309,9 @@ Trajectories C3dDecoder::Decode(C3dInfo* info) {
       data_start = static_cast<int>(ToCount(*p_ds));
       Warn("header data start " + std::to_string(hdr_data_start) + " is invalid; using POINT:DATA_START");
     } else {
-      Fail(16, "data start block " + std::to_string(hdr_data_start) + "; expected a block after the parameters (" +
-                   std::to_string(param_block + 1) + " or later) inside the file");
+      Fail(16,
+           "data start block " + std::to_string(hdr_data_start) + "; expected a block after the parameters (" +
+               std::to_string(param_block + 1) + " or later) inside the file");
     }
   } else if (p_ds && ToCount(*p_ds) != hdr_data_start) {
     Warn("POINT:DATA_START = " + std::to_string(ToCount(*p_ds)) + " differs from the header's " +
@@ -360,7 +369,8 @@ Trajectories C3dDecoder::Decode(C3dInfo* info) {
     };
     const size_t used_end = data_offset + static_cast<size_t>(frames) * frame_bytes;
     const size_t pad_start = used_end >= kBlock ? used_end - kBlock : 0;
-    while (frames > 0 && data_offset + static_cast<size_t>(frames - 1) * frame_bytes >= pad_start && all_zero(frames - 1))
+    while (frames > 0 && data_offset + static_cast<size_t>(frames - 1) * frame_bytes >= pad_start &&
+           all_zero(frames - 1))
       --frames;
   }
   if (frame_bytes > 0 && frames > capacity) {
@@ -528,7 +538,9 @@ Trajectories C3dDecoder::Decode(C3dInfo* info) {
 
 }  // namespace
 
-Trajectories ParseC3d(const C3dReadOptions& options, const std::string& bytes, const std::string& source,
+Trajectories ParseC3d(const C3dReadOptions& options,
+                      const std::string& bytes,
+                      const std::string& source,
                       C3dInfo* info) {
   C3dDecoder decoder(options, bytes, source);
   return decoder.Decode(info);

@@ -68,7 +68,10 @@ Entry FloatParam(int group, const std::string& name, float value, const std::str
 }
 
 // A character parameter holding `strings`, padded with spaces to a common width.
-Entry StringsParam(int group, const std::string& name, const std::vector<std::string>& strings, bool one_dim,
+Entry StringsParam(int group,
+                   const std::string& name,
+                   const std::vector<std::string>& strings,
+                   bool one_dim,
                    const std::string& description) {
   Entry e;
   e.id = group;
@@ -87,8 +90,11 @@ Entry StringsParam(int group, const std::string& name, const std::vector<std::st
 }
 
 // Splits strings over NAME, NAME2, NAME3, ...: at most 255 per parameter and 32000 bytes.
-void AddStringParams(std::vector<Entry>* entries, int group, const std::string& name,
-                     const std::vector<std::string>& strings, const std::string& description) {
+void AddStringParams(std::vector<Entry>* entries,
+                     int group,
+                     const std::string& name,
+                     const std::vector<std::string>& strings,
+                     const std::string& description) {
   size_t width = 1;
   for (const std::string& s : strings) width = std::max(width, s.size());
   for (size_t i = 0; i < strings.size(); ++i)
@@ -98,8 +104,9 @@ void AddStringParams(std::vector<Entry>* entries, int group, const std::string& 
   const size_t per = std::min<size_t>(255, kMaxParamData / width);
   size_t k = 1;
   for (size_t i = 0; i < strings.size() || (i == 0 && k == 1); i += per, ++k) {
-    const std::vector<std::string> part(strings.begin() + static_cast<std::ptrdiff_t>(i),
-                                        strings.begin() + static_cast<std::ptrdiff_t>(std::min(strings.size(), i + per)));
+    const std::vector<std::string> part(
+        strings.begin() + static_cast<std::ptrdiff_t>(i),
+        strings.begin() + static_cast<std::ptrdiff_t>(std::min(strings.size(), i + per)));
     entries->push_back(StringsParam(group, k == 1 ? name : name + std::to_string(k), part, false, description));
     if (strings.empty()) break;
   }
@@ -216,7 +223,8 @@ std::string SerializeC3d(const Trajectories& t) {
     entries.push_back(FloatParam(kPoint, "FRAMES", static_cast<float>(num_frames), "Number of frames"));
   }
   AddStringParams(&entries, kPoint, "LABELS", t.Labels(), "Point labels");
-  AddStringParams(&entries, kPoint, "DESCRIPTIONS", std::vector<std::string>(t.Labels().size(), ""), "Point descriptions");
+  AddStringParams(
+      &entries, kPoint, "DESCRIPTIONS", std::vector<std::string>(t.Labels().size(), ""), "Point descriptions");
   entries.push_back(StringsParam(kPoint, "UNITS", {"mm"}, true, "Length units"));
   const std::vector<int> runs = ProvenanceRuns(t);
   const size_t per_param = 255 * 6;
@@ -268,7 +276,8 @@ std::string SerializeC3d(const Trajectories& t) {
   std::string params = serialize_params();
   const size_t param_blocks = params.size() / kBlock;
   if (param_blocks > 255)
-    throw Error("C3D: the parameters need " + std::to_string(param_blocks) + " blocks; at most 255 fit (too many labels or provenance runs)");
+    throw Error("C3D: the parameters need " + std::to_string(param_blocks) +
+                " blocks; at most 255 fit (too many labels or provenance runs)");
   const int data_start = 2 + static_cast<int>(param_blocks);
   entries[data_start_index].data = Int16Bytes({data_start});
   params = serialize_params();

@@ -28,7 +28,9 @@ bool CameraIntrinsics::HasDistortion() const {
   return false;
 }
 
-Eigen::Vector2d DistortNormalized(const CameraIntrinsics& c, const Eigen::Vector2d& xy, Eigen::Matrix2d* J_xy,
+Eigen::Vector2d DistortNormalized(const CameraIntrinsics& c,
+                                  const Eigen::Vector2d& xy,
+                                  Eigen::Matrix2d* J_xy,
                                   Eigen::Matrix<double, 2, 9>* J_intr) {
   const double k1 = c.dist[0], k2 = c.dist[1], p1 = c.dist[2], p2 = c.dist[3], k3 = c.dist[4];
   const double x = xy.x(), y = xy.y();
@@ -64,8 +66,11 @@ Eigen::Vector2d DistortNormalized(const CameraIntrinsics& c, const Eigen::Vector
   return {c.fx * xd + c.cx, c.fy * yd + c.cy};
 }
 
-bool Project(const Camera& camera, const Eigen::Vector3d& point_in_world, Eigen::Vector2d* pixel,
-             Eigen::Matrix<double, 2, 3>* J_point, Eigen::Matrix<double, 2, 6>* J_pose,
+bool Project(const Camera& camera,
+             const Eigen::Vector3d& point_in_world,
+             Eigen::Vector2d* pixel,
+             Eigen::Matrix<double, 2, 3>* J_point,
+             Eigen::Matrix<double, 2, 6>* J_pose,
              Eigen::Matrix<double, 2, 9>* J_intrinsics) {
   const Eigen::Vector3d rotated = camera.cam_from_world.rotation * point_in_world;
   const Eigen::Vector3d p = rotated + camera.cam_from_world.translation;

@@ -9,22 +9,21 @@
 //   y_d = y (1 + k1 r² + k2 r⁴ + k3 r⁶) + p1 (r² + 2 y²) + 2 p2 x y
 //   u = fx x_d + cx,  v = fy y_d + cy
 
+#include <Eigen/Core>
 #include <array>
 #include <map>
 #include <optional>
 #include <string>
-
-#include <Eigen/Core>
 
 #include "core/pose.h"
 
 namespace glint {
 
 struct CameraIntrinsics {
-  int width = 0;   // pixels
-  int height = 0;  // pixels
-  double fx = 1.0, fy = 1.0;  // focal lengths, pixels
-  double cx = 0.0, cy = 0.0;  // principal point, pixels
+  int width = 0;                                 // pixels
+  int height = 0;                                // pixels
+  double fx = 1.0, fy = 1.0;                     // focal lengths, pixels
+  double cx = 0.0, cy = 0.0;                     // principal point, pixels
   std::array<double, 5> dist = {0, 0, 0, 0, 0};  // k1, k2, p1, p2, k3 (OpenCV order)
 
   // Parameter order used by the intrinsics Jacobian: fx, fy, cx, cy, k1, k2, p1, p2, k3.
@@ -48,7 +47,8 @@ struct Camera {
 
 // Normalised image point (x, y) = (X/Z, Y/Z) to distorted pixel. The Jacobians, when non-null, are
 // d(u,v)/d(x,y) and d(u,v)/d(fx, fy, cx, cy, k1, k2, p1, p2, k3).
-Eigen::Vector2d DistortNormalized(const CameraIntrinsics& intr, const Eigen::Vector2d& xy,
+Eigen::Vector2d DistortNormalized(const CameraIntrinsics& intr,
+                                  const Eigen::Vector2d& xy,
                                   Eigen::Matrix2d* J_xy = nullptr,
                                   Eigen::Matrix<double, 2, 9>* J_intrinsics = nullptr);
 
@@ -58,8 +58,11 @@ Eigen::Vector2d DistortNormalized(const CameraIntrinsics& intr, const Eigen::Vec
 //  - J_pose: d(u,v)/d(δw, δt) for the left perturbation cam_from_world' = (exp(δw) R, t + δt),
 //    δw a rotation vector in the camera frame;
 //  - J_intrinsics: d(u,v)/d(fx, fy, cx, cy, k1, k2, p1, p2, k3).
-bool Project(const Camera& camera, const Eigen::Vector3d& point_in_world, Eigen::Vector2d* pixel,
-             Eigen::Matrix<double, 2, 3>* J_point = nullptr, Eigen::Matrix<double, 2, 6>* J_pose = nullptr,
+bool Project(const Camera& camera,
+             const Eigen::Vector3d& point_in_world,
+             Eigen::Vector2d* pixel,
+             Eigen::Matrix<double, 2, 3>* J_point = nullptr,
+             Eigen::Matrix<double, 2, 6>* J_pose = nullptr,
              Eigen::Matrix<double, 2, 9>* J_intrinsics = nullptr);
 
 // Undistorts a pixel to the normalised image point (x, y) (the ray direction is (x, y, 1) in the

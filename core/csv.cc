@@ -104,8 +104,10 @@ Trajectories ParseCsv(const std::string& text, const std::string& source, TextFi
       const auto [label, axis] = SplitAxis(first[c]);
       const size_t expected = coord_col.size() % 3;
       if (axis < 0 || static_cast<size_t>(axis) != expected || (axis > 0 && label != labels.back()))
-        Fail(source, i + 1, "column " + std::to_string(c + 1) + " \"" + first[c] + "\": expected " +
-                                (expected == 0 ? std::string("<label>_x") : labels.back() + "_" + "xyz"[expected]));
+        Fail(source,
+             i + 1,
+             "column " + std::to_string(c + 1) + " \"" + first[c] + "\": expected " +
+                 (expected == 0 ? std::string("<label>_x") : labels.back() + "_" + "xyz"[expected]));
       if (axis == 0) labels.push_back(label);
       coord_col.push_back(static_cast<int>(c));
     }
@@ -150,8 +152,10 @@ Trajectories ParseCsv(const std::string& text, const std::string& source, TextFi
           continue;
         }
         if (!ParseNumber(row.fields[col], &xyz[a]))
-          Fail(source, row.line, "field " + std::to_string(col + 1) + ": expected a number, NaN or a blank, found \"" +
-                                     row.fields[col].substr(0, 20) + "\"");
+          Fail(source,
+               row.line,
+               "field " + std::to_string(col + 1) + ": expected a number, NaN or a blank, found \"" +
+                   row.fields[col].substr(0, 20) + "\"");
         if (!std::isfinite(xyz[a])) valid = false;
       }
       if (!valid || (xyz[0] == 0.0 && xyz[1] == 0.0 && xyz[2] == 0.0)) continue;
@@ -160,7 +164,8 @@ Trajectories ParseCsv(const std::string& text, const std::string& source, TextFi
   }
   if (time_col >= 0) {
     const double rate = RateFromTimes(times);
-    io_internal::CheckRate(rate, source + ": CSV column " + std::to_string(time_col + 1),
+    io_internal::CheckRate(rate,
+                           source + ": CSV column " + std::to_string(time_col + 1),
                            "the spacing of the time column gives a rate of");
     out.SetRate(rate);
   }

@@ -22,16 +22,16 @@ namespace internal {
 
 }  // namespace glint
 
-#define GLINT_CHECK(cond)                                                 \
-  do {                                                                    \
+#define GLINT_CHECK(cond)                                                       \
+  do {                                                                          \
     if (!(cond)) ::glint::internal::CheckFailed(#cond, __FILE__, __LINE__, ""); \
   } while (0)
 
-#define GLINT_CHECK_MSG(cond, msg)                                        \
-  do {                                                                    \
-    if (!(cond)) {                                                        \
-      std::ostringstream glint_check_os_;                                 \
-      glint_check_os_ << msg;                                             \
+#define GLINT_CHECK_MSG(cond, msg)                                                      \
+  do {                                                                                  \
+    if (!(cond)) {                                                                      \
+      std::ostringstream glint_check_os_;                                               \
+      glint_check_os_ << msg;                                                           \
       ::glint::internal::CheckFailed(#cond, __FILE__, __LINE__, glint_check_os_.str()); \
-    }                                                                     \
+    }                                                                                   \
   } while (0)

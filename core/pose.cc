@@ -6,9 +6,7 @@
 
 namespace glint {
 
-Pose::Pose(const Eigen::Matrix3d& R, const Eigen::Vector3d& t) : rotation(R), translation(t) {
-  rotation.normalize();
-}
+Pose::Pose(const Eigen::Matrix3d& R, const Eigen::Vector3d& t) : rotation(R), translation(t) { rotation.normalize(); }
 
 Eigen::Matrix<double, 3, 4> Pose::Matrix3x4() const {
   Eigen::Matrix<double, 3, 4> m;

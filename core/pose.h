@@ -38,7 +38,8 @@ Eigen::Vector3d RotationVectorFromQuaternion(const Eigen::Quaterniond& q);
 
 // A pose at `position_in_world` whose optical axis (+z) points at `target_in_world`, with image +y
 // (down) as close to world -`up` as possible. Returns cam_from_world.
-Pose LookAt(const Eigen::Vector3d& position_in_world, const Eigen::Vector3d& target_in_world,
+Pose LookAt(const Eigen::Vector3d& position_in_world,
+            const Eigen::Vector3d& target_in_world,
             const Eigen::Vector3d& up = Eigen::Vector3d::UnitZ());
 
 }  // namespace glint

@@ -1,8 +1,8 @@
 #include "core/recording.h"
 
 #include <algorithm>
-#include <cerrno>
 #include <cctype>
+#include <cerrno>
 #include <cinttypes>
 #include <cmath>
 #include <cstdio>
@@ -80,7 +80,8 @@ struct CsvReader {
     char* end = nullptr;
     errno = 0;
     const long long v = std::strtoll(s.c_str(), &end, 10);
-    if (s.empty() || *end != '\0' || errno != 0) Fail(std::string("column ") + column + ": expected an integer, found \"" + s + "\"");
+    if (s.empty() || *end != '\0' || errno != 0)
+      Fail(std::string("column ") + column + ": expected an integer, found \"" + s + "\"");
     return v;
   }
   double Number(const std::string& s, const char* column, bool allow_empty) const {
@@ -127,9 +128,10 @@ void CheckFrameGaps(const std::map<std::string, RecordingIndex::CameraFiles>& ca
     const int64_t gap = all[i].first - all[i - 1].first - 1;
     if (gap <= kMaxFrameGap) continue;
     const std::string file = all[i].second->name + "/" + FrameImageName(all[i].first, all[i].second->extension);
-    throw Error(file + ": frame " + std::to_string(all[i].first) + " follows frame " + std::to_string(all[i - 1].first) +
-                " with " + std::to_string(gap) + " frames missing in every camera; at most " +
-                std::to_string(kMaxFrameGap) + " may be missing in a row (a stray file?)");
+    throw Error(file + ": frame " + std::to_string(all[i].first) + " follows frame " +
+                std::to_string(all[i - 1].first) + " with " + std::to_string(gap) +
+                " frames missing in every camera; at most " + std::to_string(kMaxFrameGap) +
+                " may be missing in a row (a stray file?)");
   }
 }
 
@@ -137,7 +139,8 @@ void CheckFrameGaps(const std::map<std::string, RecordingIndex::CameraFiles>& ca
 
 bool IsVideoFile(const std::string& path) {
   std::string ext = fs::path(path).extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  std::transform(
+      ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   return ext == ".mkv" || ext == ".avi" || ext == ".mp4" || ext == ".mov" || ext == ".webm";
 }
 
@@ -148,7 +151,9 @@ std::string FrameImageName(int64_t frame, const std::string& extension) {
   return buf + extension;
 }
 
-std::string FrameImagePath(const std::string& folder, const std::string& camera, int64_t frame,
+std::string FrameImagePath(const std::string& folder,
+                           const std::string& camera,
+                           int64_t frame,
                            const std::string& extension) {
   return (fs::path(folder) / camera / FrameImageName(frame, extension)).string();
 }
@@ -186,8 +191,15 @@ void WriteCentroidsCsv(const std::string& path, const std::vector<CentroidTruth>
   char buf[160];
   for (const CentroidTruth& r : rows) {
     if (std::isfinite(r.x) && std::isfinite(r.y))
-      std::snprintf(buf, sizeof(buf), ",%" PRId64 ",%d,%.6f,%.6f,%d,%.6f,", r.frame, r.marker, r.x, r.y,
-                    r.visible ? 1 : 0, r.sigma);
+      std::snprintf(buf,
+                    sizeof(buf),
+                    ",%" PRId64 ",%d,%.6f,%.6f,%d,%.6f,",
+                    r.frame,
+                    r.marker,
+                    r.x,
+                    r.y,
+                    r.visible ? 1 : 0,
+                    r.sigma);
     else
       std::snprintf(buf, sizeof(buf), ",%" PRId64 ",%d,,,%d,%.6f,", r.frame, r.marker, r.visible ? 1 : 0, r.sigma);
     text += r.camera + buf + r.why + "\n";
@@ -229,8 +241,16 @@ BlobsCsvWriter::~BlobsCsvWriter() {
 
 void BlobsCsvWriter::Write(const std::string& camera, int64_t frame, const BlobList& blobs) {
   for (const Blob2D& b : blobs.blobs)
-    std::fprintf(file_, "%s,%" PRId64 ",%.6f,%.6f,%.0f,%.1f,%.4f,%u\n", camera.c_str(), frame, b.x, b.y, b.area, b.peak,
-                 b.roundness, static_cast<unsigned>(b.flags));
+    std::fprintf(file_,
+                 "%s,%" PRId64 ",%.6f,%.6f,%.0f,%.1f,%.4f,%u\n",
+                 camera.c_str(),
+                 frame,
+                 b.x,
+                 b.y,
+                 b.area,
+                 b.peak,
+                 b.roundness,
+                 static_cast<unsigned>(b.flags));
   if (std::fflush(file_) != 0) throw Error(path_ + ": write failed (disk full?)");
 }
 
@@ -251,7 +271,8 @@ std::vector<BlobRow> ReadBlobsCsv(const std::string& path) {
     r.blob.peak = csv.Number(f[5], "peak", false);
     if (!(std::fabs(r.blob.x) <= 1e6 && std::fabs(r.blob.y) <= 1e6))
       csv.Fail("columns x, y: expected pixel coordinates within +-1e6");
-    if (!std::isfinite(r.blob.area) || !std::isfinite(r.blob.peak)) csv.Fail("columns area, peak: expected finite numbers");
+    if (!std::isfinite(r.blob.area) || !std::isfinite(r.blob.peak))
+      csv.Fail("columns area, peak: expected finite numbers");
     if (f.size() > 6 && !f[6].empty()) r.blob.roundness = csv.Number(f[6], "roundness", false);
     if (f.size() > 7 && !f[7].empty()) r.blob.flags = static_cast<uint32_t>(csv.Integer(f[7], "flags"));
     rows.push_back(std::move(r));

@@ -38,7 +38,9 @@ bool IsVideoFile(const std::string& path);
 // "000042.png" for frame 42 (six digits, more when needed).
 std::string FrameImageName(int64_t frame, const std::string& extension = ".png");
 // <folder>/<camera>/<FrameImageName(frame)>.
-std::string FrameImagePath(const std::string& folder, const std::string& camera, int64_t frame,
+std::string FrameImagePath(const std::string& folder,
+                           const std::string& camera,
+                           int64_t frame,
                            const std::string& extension = ".png");
 
 // One row of timestamps.csv.
@@ -97,7 +99,7 @@ std::vector<BlobRow> ReadBlobsCsv(const std::string& path);
 struct RecordingIndex {
   std::string folder;
   bool has_rig = false;
-  Rig rig;                   // when has_rig
+  Rig rig;  // when has_rig
   struct CameraFiles {
     std::string name;             // folder (or video file stem) name
     std::vector<int64_t> frames;  // frame indices of the images found, ascending
@@ -107,8 +109,8 @@ struct RecordingIndex {
   std::vector<CameraFiles> cameras;  // rig order when there is a rig, else by name (cam2 before cam10)
   bool has_timestamps = false;
   std::vector<FrameTimestamp> timestamps;
-  bool has_truth = false;    // a truth/ folder (synthetic recording)
-  bool has_blobs = false;    // a blobs.csv with recorded 2D blobs
+  bool has_truth = false;  // a truth/ folder (synthetic recording)
+  bool has_blobs = false;  // a blobs.csv with recorded 2D blobs
 
   int FindCamera(const std::string& name) const;  // -1 if absent
 };

@@ -37,8 +37,8 @@ int GetPositiveInt(const json& obj, const char* key, const std::string& source, 
   return static_cast<int>(v.get<long long>());
 }
 
-std::vector<double> GetArray(const json& obj, const char* key, size_t n, const std::string& source,
-                             const std::string& where) {
+std::vector<double> GetArray(
+    const json& obj, const char* key, size_t n, const std::string& source, const std::string& where) {
   if (!obj.contains(key))
     Fail(source, where, std::string("missing field \"") + key + "\" (an array of " + std::to_string(n) + " numbers)");
   const json& v = obj.at(key);
@@ -80,13 +80,13 @@ Rig ParseRig(const std::string& text, const std::string& source) {
     Fail(source, "JSON", std::string("a value cannot be read (") + std::string(e.what()).substr(0, 120) + ")");
   }
   if (!doc.is_object()) Fail(source, "top level", "expected a JSON object");
-  if (!doc.contains("format") || doc["format"] != "glint-rig")
-    Fail(source, "format", "expected \"glint-rig\"");
+  if (!doc.contains("format") || doc["format"] != "glint-rig") Fail(source, "format", "expected \"glint-rig\"");
   if (!doc.contains("version") || !doc["version"].is_number_integer())
     Fail(source, "version", "expected the integer 1");
   if (doc["version"] != 1)
     Fail(source, "version", "this Glint reads version 1, the file has version " + doc["version"].dump());
-  if (doc.contains("units") && doc["units"] != "m") Fail(source, "units", "expected \"m\", found " + doc["units"].dump());
+  if (doc.contains("units") && doc["units"] != "m")
+    Fail(source, "units", "expected \"m\", found " + doc["units"].dump());
   if (!doc.contains("cameras") || !doc["cameras"].is_array()) Fail(source, "cameras", "expected an array of cameras");
 
   Rig rig;
@@ -107,8 +107,9 @@ Rig ParseRig(const std::string& text, const std::string& source) {
     in.fx = GetNumber(c, "fx", source, where);
     in.fy = GetNumber(c, "fy", source, where);
     if (in.fx <= 0 || in.fy <= 0 || in.fx > kMaxFocalPx || in.fy > kMaxFocalPx)
-      Fail(source, where, "fx and fy must be positive and at most 1e6 pixels, found fx " + c["fx"].dump() +
-                              ", fy " + c["fy"].dump());
+      Fail(source,
+           where,
+           "fx and fy must be positive and at most 1e6 pixels, found fx " + c["fx"].dump() + ", fy " + c["fy"].dump());
     in.cx = GetNumber(c, "cx", source, where);
     in.cy = GetNumber(c, "cy", source, where);
     if (std::fabs(in.cx) > 10.0 * in.width || std::fabs(in.cy) > 10.0 * in.height)
@@ -125,8 +126,9 @@ Rig ParseRig(const std::string& text, const std::string& source) {
     Rm << R[0], R[1], R[2], R[3], R[4], R[5], R[6], R[7], R[8];
     const double ortho_err = (Rm * Rm.transpose() - Eigen::Matrix3d::Identity()).norm();
     if (ortho_err > 1e-6 || Rm.determinant() < 0)
-      Fail(source, where + ".R", "expected a rotation matrix (orthonormal, det +1); |R R^T - I| = " +
-                                      std::to_string(ortho_err));
+      Fail(source,
+           where + ".R",
+           "expected a rotation matrix (orthonormal, det +1); |R R^T - I| = " + std::to_string(ortho_err));
     for (int k = 0; k < 3; ++k)
       if (std::fabs(t[k]) > kMaxTranslationM)
         Fail(source, where + ".t[" + std::to_string(k) + "]", "expected metres within +-1e4 (10 km)");
@@ -175,8 +177,8 @@ std::string SerializeRig(const Rig& rig) {
     text += c ? ",\n    {\n" : "\n    {\n";
     text += "      \"name\": " + json(cam.name).dump() + ", \"width\": " + std::to_string(in.width) +
             ", \"height\": " + std::to_string(in.height) + ",\n";
-    text += "      \"fx\": " + num(in.fx) + ", \"fy\": " + num(in.fy) + ", \"cx\": " + num(in.cx) + ", \"cy\": " +
-            num(in.cy) + ",\n";
+    text += "      \"fx\": " + num(in.fx) + ", \"fy\": " + num(in.fy) + ", \"cx\": " + num(in.cx) +
+            ", \"cy\": " + num(in.cy) + ",\n";
     text += "      \"dist\": " + array(in.dist) + ",\n";
     text += "      \"R\": " + r_text + ",\n";
     text += "      \"t\": " + array(std::array<double, 3>{t.x(), t.y(), t.z()});

@@ -4,10 +4,14 @@ namespace glint {
 
 const char* ProvenanceName(Provenance p) {
   switch (p) {
-    case Provenance::kMissing: return "missing";
-    case Provenance::kMeasured: return "measured";
-    case Provenance::kPredicted: return "predicted";
-    case Provenance::kFilled: return "filled";
+    case Provenance::kMissing:
+      return "missing";
+    case Provenance::kMeasured:
+      return "measured";
+    case Provenance::kPredicted:
+      return "predicted";
+    case Provenance::kFilled:
+      return "filled";
   }
   return "unknown";
 }

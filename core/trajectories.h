@@ -3,11 +3,10 @@
 // provenance per sample. This is what C3D/TRC files hold, what reconstruct/ produces and what
 // predict/ fills.
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "core/error.h"
 
@@ -32,10 +31,10 @@ inline bool RateInRange(double rate_hz) { return rate_hz == 0.0 || (rate_hz >= k
 
 struct Sample {
   Eigen::Vector3d position = Eigen::Vector3d::Zero();  // metres
-  float residual = -1.0f;     // metres; negative where unknown or missing
-  uint8_t camera_mask = 0;    // bit i set: camera i (of the first 7) contributed, as in C3D
+  float residual = -1.0f;                              // metres; negative where unknown or missing
+  uint8_t camera_mask = 0;                             // bit i set: camera i (of the first 7) contributed, as in C3D
   Provenance provenance = Provenance::kMissing;
-  uint8_t method = 0;         // which predictor/filler produced a non-measured sample (0 = none)
+  uint8_t method = 0;  // which predictor/filler produced a non-measured sample (0 = none)
 
   bool Valid() const { return provenance != Provenance::kMissing; }
 };

@@ -4,16 +4,16 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
-#include <cstdlib>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <set>
 #include <sstream>
 
 #include "core/c3d.h"
 #include "core/error.h"
-#include "core/trajectory_io_internal.h"
 #include "core/trajectories.h"
+#include "core/trajectory_io_internal.h"
 #include "core/trc.h"
 
 namespace glint {
@@ -102,7 +102,8 @@ int RepairLabels(std::vector<std::string>* labels, size_t max_length) {
     } else {
       for (int k = 2;; ++k) {
         const std::string suffix = "_" + std::to_string(k);
-        const size_t keep = max_length == std::string::npos ? label.size() : std::min(label.size(), max_length - suffix.size());
+        const size_t keep =
+            max_length == std::string::npos ? label.size() : std::min(label.size(), max_length - suffix.size());
         candidate = label.substr(0, keep) + suffix;
         if (!used.count(candidate) && !original.count(candidate)) break;
       }

@@ -1,12 +1,13 @@
 // TRC marker files (Motion Analysis / OpenSim): reader and writer.
 
+#include "core/trc.h"
+
 #include <algorithm>
 #include <cmath>
 #include <map>
 
 #include "core/error.h"
 #include "core/trajectory_io_internal.h"
-#include "core/trc.h"
 
 namespace glint {
 namespace {
@@ -40,21 +41,28 @@ Trajectories ParseTrc(const std::string& text, const std::string& source, TextFi
   while (i < lines.size() && Blank(lines[i])) ++i;
   if (i >= lines.size()) Fail(source, 1, "empty file; expected a PathFileType line");
   if (Lower(Trim(lines[i])).rfind("pathfiletype", 0) != 0)
-    Fail(source, i + 1, "expected the \"PathFileType\" line of a TRC file, found \"" + Trim(lines[i]).substr(0, 40) + "\"");
+    Fail(source,
+         i + 1,
+         "expected the \"PathFileType\" line of a TRC file, found \"" + Trim(lines[i]).substr(0, 40) + "\"");
   ++i;
 
   // Names row and values row.
   while (i < lines.size() && Blank(lines[i])) ++i;
-  if (i + 1 >= lines.size()) Fail(source, i + 1, "expected the DataRate/CameraRate/NumFrames/... names and values rows");
+  if (i + 1 >= lines.size())
+    Fail(source, i + 1, "expected the DataRate/CameraRate/NumFrames/... names and values rows");
   const std::vector<std::string> names = Fields(lines[i]);
   const std::vector<std::string> values = Fields(lines[i + 1]);
   if (names.empty() || Lower(names[0]) != "datarate")
-    Fail(source, i + 1, "expected the header names row starting with \"DataRate\", found \"" + Trim(lines[i]).substr(0, 40) + "\"");
+    Fail(source,
+         i + 1,
+         "expected the header names row starting with \"DataRate\", found \"" + Trim(lines[i]).substr(0, 40) + "\"");
   {
     double first_value;
     if (values.empty() || !ParseNumber(values[0], &first_value))
-      Fail(source, i + 2, "expected the values row of the header (DataRate, CameraRate, ... as numbers), found \"" +
-                              Trim(lines[i + 1]).substr(0, 40) + "\"");
+      Fail(source,
+           i + 2,
+           "expected the values row of the header (DataRate, CameraRate, ... as numbers), found \"" +
+               Trim(lines[i + 1]).substr(0, 40) + "\"");
   }
   std::map<std::string, std::string> header;
   for (size_t k = 0; k < names.size() && k < values.size(); ++k) header[Lower(names[k])] = values[k];
@@ -84,7 +92,8 @@ Trajectories ParseTrc(const std::string& text, const std::string& source, TextFi
   if (units.empty()) units = "mm";
   double units_per_m = io_internal::UnitsPerMetre(units);
   if (units_per_m == 0.0) {
-    warnings += "Units \"" + units + "\" (line " + std::to_string(values_line) + ") is not a length unit; assuming mm\n";
+    warnings +=
+        "Units \"" + units + "\" (line " + std::to_string(values_line) + ") is not a length unit; assuming mm\n";
     units_per_m = 1000.0;
   }
 
@@ -120,9 +129,9 @@ Trajectories ParseTrc(const std::string& text, const std::string& source, TextFi
     if (!label_fields[k].empty()) sequential.push_back(label_fields[k]);
     if ((k - 2) % 3 == 0) positional.push_back(label_fields[k]);
   }
-  const auto non_empty = std::count_if(positional.begin(), positional.end(), [](const std::string& s) { return !s.empty(); });
-  std::vector<std::string> labels =
-      static_cast<size_t>(non_empty) < sequential.size() ? sequential : positional;
+  const auto non_empty =
+      std::count_if(positional.begin(), positional.end(), [](const std::string& s) { return !s.empty(); });
+  std::vector<std::string> labels = static_cast<size_t>(non_empty) < sequential.size() ? sequential : positional;
   while (!labels.empty() && labels.back().empty()) labels.pop_back();
   // NumMarkers decides (exporters write short label rows, e.g. BTK's Gait.trc); without it, the
   // X1 Y1 Z1 row, then the labels.
@@ -150,8 +159,8 @@ Trajectories ParseTrc(const std::string& text, const std::string& source, TextFi
   {
     size_t widest = 0;
     for (const Row& row : rows) widest = std::max(widest, row.fields.size());
-    const int evidence = std::max({xyz_markers, static_cast<int>(labels.size()),
-                                   static_cast<int>(widest > 2 ? (widest - 2 + 2) / 3 : 0)});
+    const int evidence = std::max(
+        {xyz_markers, static_cast<int>(labels.size()), static_cast<int>(widest > 2 ? (widest - 2 + 2) / 3 : 0)});
     if (num_markers > evidence) {
       warnings += "NumMarkers = " + std::to_string(num_markers) + " but the file names and holds at most " +
                   std::to_string(evidence) + " markers; reading " + std::to_string(evidence) + "\n";
@@ -173,8 +182,10 @@ Trajectories ParseTrc(const std::string& text, const std::string& source, TextFi
     const Row& row = rows[r];
     double v;
     if (row.fields.empty() || !ParseNumber(row.fields[0], &v) || !std::isfinite(v))
-      Fail(source, row.line, "field 1 (Frame#): expected a frame number, found \"" +
-                                 (row.fields.empty() ? std::string() : row.fields[0].substr(0, 20)) + "\"");
+      Fail(source,
+           row.line,
+           "field 1 (Frame#): expected a frame number, found \"" +
+               (row.fields.empty() ? std::string() : row.fields[0].substr(0, 20)) + "\"");
     if (r == 0 && std::fabs(v) < 2e9) first_frame = static_cast<int>(std::lround(v));
     for (int m = 0; m < num_markers; ++m) {
       double xyz[3];
@@ -186,13 +197,17 @@ Trajectories ParseTrc(const std::string& text, const std::string& source, TextFi
           continue;
         }
         if (!ParseNumber(row.fields[col], &xyz[a]))
-          Fail(source, row.line, "field " + std::to_string(col + 1) + " (" + labels[m] + " " + "XYZ"[a] +
-                                     "): expected a number or a blank, found \"" + row.fields[col].substr(0, 20) + "\"");
+          Fail(source,
+               row.line,
+               "field " + std::to_string(col + 1) + " (" + labels[m] + " " + "XYZ"[a] +
+                   "): expected a number or a blank, found \"" + row.fields[col].substr(0, 20) + "\"");
         if (!std::isfinite(xyz[a])) valid = false;
       }
       if (!valid || (xyz[0] == 0.0 && xyz[1] == 0.0 && xyz[2] == 0.0)) continue;
-      out.SetMeasured(static_cast<int>(r), m,
-                      Eigen::Vector3d(xyz[0] / units_per_m, xyz[1] / units_per_m, xyz[2] / units_per_m), -1.0f);
+      out.SetMeasured(static_cast<int>(r),
+                      m,
+                      Eigen::Vector3d(xyz[0] / units_per_m, xyz[1] / units_per_m, xyz[2] / units_per_m),
+                      -1.0f);
     }
   }
   out.SetFirstFrame(first_frame);

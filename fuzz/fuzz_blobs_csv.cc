@@ -1,10 +1,10 @@
 // libFuzzer harness: blobs.csv and timestamps.csv (core/recording.cc), read from a file as Glint does.
 
-#include <unistd.h>
-
 #include <cstdint>
 #include <cstdio>
 #include <string>
+
+#include <unistd.h>
 
 #include "core/error.h"
 #include "core/recording.h"

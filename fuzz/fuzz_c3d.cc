@@ -13,6 +13,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   } catch (const glint::Error&) {
     return 0;
   }
-  if (static_cast<int64_t>(t.NumFrames()) * t.NumMarkers() < 100000) glint::fuzz::CheckWritesBack(t);  // larger: slow under ASan, not a finding
+  if (static_cast<int64_t>(t.NumFrames()) * t.NumMarkers() < 100000)
+    glint::fuzz::CheckWritesBack(t);  // larger: slow under ASan, not a finding
   return 0;
 }

@@ -2,12 +2,12 @@
 // create below a fresh folder ("cam0/000001.png", "rig.json", ...; at most 16, empty files except
 // rig.json and timestamps.csv, which get the rest of the input after a line "--").
 
-#include <unistd.h>
-
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <string>
+
+#include <unistd.h>
 
 #include "core/error.h"
 #include "core/recording.h"

@@ -3,8 +3,8 @@
 // the three formats, and what is written reads back with the same frames and markers; a writer may
 // refuse (glint::Error) what its format cannot hold. Anything else thrown is a finding.
 
-#include <cstdlib>
 #include <cstdio>
+#include <cstdlib>
 
 #include "core/c3d.h"
 #include "core/error.h"

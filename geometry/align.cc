@@ -1,15 +1,17 @@
 #include "geometry/align.h"
 
-#include <cmath>
-
 #include <Eigen/Dense>
+#include <cmath>
 
 #include "core/error.h"
 
 namespace glint::geometry {
 
-std::optional<Similarity3> AlignPoints(const std::vector<Eigen::Vector3d>& from, const std::vector<Eigen::Vector3d>& to,
-                                       bool with_scale, const std::vector<double>& weights, double min_sv_ratio) {
+std::optional<Similarity3> AlignPoints(const std::vector<Eigen::Vector3d>& from,
+                                       const std::vector<Eigen::Vector3d>& to,
+                                       bool with_scale,
+                                       const std::vector<double>& weights,
+                                       double min_sv_ratio) {
   GLINT_CHECK(weights.empty() || weights.size() == from.size());
   if (from.size() != to.size() || from.size() < 3) return std::nullopt;
   const auto weight = [&](size_t i) { return weights.empty() ? 1.0 : weights[i]; };

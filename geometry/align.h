@@ -5,10 +5,9 @@
 // Kabsch's rotation, Acta Cryst. A32, 1976). Used for the floor and origin and rig comparisons
 // (calibration/), rigid bodies (reconstruct/) and rigid-neighbour gap filling (predict/).
 
+#include <Eigen/Core>
 #include <optional>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace glint::geometry {
 
@@ -25,8 +24,10 @@ struct Similarity3 {
 // nullopt, an expected failure, for fewer than 3 points, a non-positive total weight, or points so
 // close to a line that the rotation about it is undetermined: the second singular value of the
 // weighted cross-covariance below min_sv_ratio times the first.
-std::optional<Similarity3> AlignPoints(const std::vector<Eigen::Vector3d>& from, const std::vector<Eigen::Vector3d>& to,
-                                       bool with_scale, const std::vector<double>& weights = {},
+std::optional<Similarity3> AlignPoints(const std::vector<Eigen::Vector3d>& from,
+                                       const std::vector<Eigen::Vector3d>& to,
+                                       bool with_scale,
+                                       const std::vector<double>& weights = {},
                                        double min_sv_ratio = 1e-9);
 
 }  // namespace glint::geometry

@@ -1,10 +1,9 @@
 #include "geometry/triangulation.h"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <limits>
-
-#include <Eigen/Eigenvalues>
 
 #include "core/error.h"
 
@@ -39,8 +38,12 @@ namespace {
 
 // Which observations X reprojects within the threshold (in front of the camera), and the sum of
 // their squared errors.
-int Support(const std::vector<Camera>& cameras, const std::vector<Observation>& observations,
-            const Eigen::Vector3d& X, double threshold_px, std::vector<bool>* agree, double* sum_sq) {
+int Support(const std::vector<Camera>& cameras,
+            const std::vector<Observation>& observations,
+            const Eigen::Vector3d& X,
+            double threshold_px,
+            std::vector<bool>* agree,
+            double* sum_sq) {
   agree->assign(observations.size(), false);
   *sum_sq = 0.0;
   int n = 0;
@@ -67,7 +70,9 @@ std::vector<Observation> Selected(const std::vector<Observation>& observations, 
 
 std::optional<Eigen::Vector3d> TriangulateRobust(const std::vector<Camera>& cameras,
                                                  const std::vector<Observation>& observations,
-                                                 double threshold_px, int min_views, std::vector<bool>* kept) {
+                                                 double threshold_px,
+                                                 int min_views,
+                                                 std::vector<bool>* kept) {
   const int n = static_cast<int>(observations.size());
   const int needed = std::max(2, min_views);
   if (n < needed) return std::nullopt;

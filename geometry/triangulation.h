@@ -5,10 +5,9 @@
 // DLT of the code base: calibration (wand, floor) and reconstruction use it. reconstruct/triangulation.h
 // adds rays, the N-view midpoint and Gauss-Newton refinement with covariance.
 
+#include <Eigen/Core>
 #include <optional>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "core/camera.h"
 
@@ -35,7 +34,8 @@ std::optional<Eigen::Vector3d> TriangulateDlt(const std::vector<Camera>& cameras
 // consistent with at least max(2, `min_views`) observations.
 std::optional<Eigen::Vector3d> TriangulateRobust(const std::vector<Camera>& cameras,
                                                  const std::vector<Observation>& observations,
-                                                 double threshold_px, int min_views,
+                                                 double threshold_px,
+                                                 int min_views,
                                                  std::vector<bool>* kept = nullptr);
 
 }  // namespace glint::geometry

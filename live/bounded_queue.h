@@ -53,8 +53,7 @@ class BoundedQueue {
     std::optional<T> out;
     {
       std::unique_lock<std::mutex> lock(mutex_);
-      not_empty_.wait_for(lock, std::chrono::duration<double>(timeout_s),
-                          [&] { return closed_ || !items_.empty(); });
+      not_empty_.wait_for(lock, std::chrono::duration<double>(timeout_s), [&] { return closed_ || !items_.empty(); });
       if (items_.empty()) return std::nullopt;
       out.emplace(std::move(items_.front()));
       items_.pop_front();

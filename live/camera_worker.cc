@@ -6,7 +6,9 @@
 
 namespace glint::live {
 
-CameraWorker::CameraWorker(int camera, const Camera& rig_camera, std::unique_ptr<CameraSource> source,
+CameraWorker::CameraWorker(int camera,
+                           const Camera& rig_camera,
+                           std::unique_ptr<CameraSource> source,
                            const BlobDetectorOptions& detector)
     : camera_(camera),
       name_(rig_camera.name),
@@ -212,7 +214,8 @@ void CameraWorker::Handle(Frame& frame) {
   out.detected_time = MonotonicNow();
   const int64_t blobs = static_cast<int64_t>(out.blobs.blobs.size());
   const double detection = out.detected_time - out.host_timestamp;
-  const bool queued = context_.lossless ? context_.queue->Push(std::move(out)) : context_.queue->TryPush(std::move(out));
+  const bool queued =
+      context_.lossless ? context_.queue->Push(std::move(out)) : context_.queue->TryPush(std::move(out));
   {
     std::lock_guard<std::mutex> lock(mutex_);
     counters_.blobs += blobs;

@@ -75,14 +75,14 @@ class StartGate {
 struct CameraWorkerContext {
   BoundedQueue<DetectedFrame>* queue = nullptr;
   bool lossless = false;
-  double grab_timeout = 0.05;                      // s
-  Recorder* recorder = nullptr;                    // null: not recording
-  std::atomic<bool>* recording = nullptr;          // cleared by the first worker whose Write throws
-  std::function<void(const std::string&)> message; // thread-safe
+  double grab_timeout = 0.05;                                // s
+  Recorder* recorder = nullptr;                              // null: not recording
+  std::atomic<bool>* recording = nullptr;                    // cleared by the first worker whose Write throws
+  std::function<void(const std::string&)> message;           // thread-safe
   std::function<void(const std::string&)> recording_failed;  // called once, with the error
   const std::atomic<bool>* stop = nullptr;
-  StartGate* gate = nullptr;                       // null: grab at once
-  std::function<void()> on_thread_start;           // called first on the worker's thread (may be empty)
+  StartGate* gate = nullptr;              // null: grab at once
+  std::function<void()> on_thread_start;  // called first on the worker's thread (may be empty)
   // Called on the worker's thread with every frame and its blobs once they are queued for the
   // grouper (may be empty); must be quick and never block; may take the frame's image (the worker
   // is done with it).
@@ -91,7 +91,9 @@ struct CameraWorkerContext {
 
 class CameraWorker {
  public:
-  CameraWorker(int camera, const Camera& rig_camera, std::unique_ptr<CameraSource> source,
+  CameraWorker(int camera,
+               const Camera& rig_camera,
+               std::unique_ptr<CameraSource> source,
                const BlobDetectorOptions& detector);
   ~CameraWorker();
   CameraWorker(const CameraWorker&) = delete;
@@ -129,8 +131,8 @@ class CameraWorker {
   std::thread thread_;
   std::atomic<bool> finished_{false};
   mutable std::mutex mutex_;
-  LiveCameraStats counters_;       // under mutex_
-  double last_frame_time_ = 0.0;   // under mutex_: CLOCK_MONOTONIC of the last frame grabbed (0: none)
+  LiveCameraStats counters_;                      // under mutex_
+  double last_frame_time_ = 0.0;                  // under mutex_: CLOCK_MONOTONIC of the last frame grabbed (0: none)
   SourceState reported_ = SourceState::kStopped;  // worker thread only
   bool reported_wrong_size_ = false;              // worker thread only
   int64_t source_rejected_ = 0;                   // the source's Stats().incomplete counted so far (worker thread)

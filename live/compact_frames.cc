@@ -9,7 +9,8 @@
 namespace glint::live {
 
 CompactFrame MakeCompactFrame(const Frame& frame, const CompactFrames& into) {
-  if (frame.Is16Bit()) throw Error("compact frames: frame " + std::to_string(frame.frame_id) + " is 16-bit; 8-bit only");
+  if (frame.Is16Bit())
+    throw Error("compact frames: frame " + std::to_string(frame.frame_id) + " is 16-bit; 8-bit only");
   const Image8& image = frame.image8();
   if (image.width != into.width || image.height != into.height)
     throw Error("compact frames: frame " + std::to_string(frame.frame_id) + " is " + std::to_string(image.width) + "x" +
@@ -41,7 +42,8 @@ void ExpandPixels(const CompactFrames& frames, size_t k, Image8* image) {
                 " for frames of " + std::to_string(frames.width) + "x" + std::to_string(frames.height));
   std::fill(image->pixels.begin(), image->pixels.end(), frames.fill);
   for (const CompactFrame::Run& r : frames.frames.at(k).runs)
-    std::memcpy(image->pixels.data() + static_cast<size_t>(r.y) * frames.width + r.x0, r.pixels.data(), r.pixels.size());
+    std::memcpy(
+        image->pixels.data() + static_cast<size_t>(r.y) * frames.width + r.x0, r.pixels.data(), r.pixels.size());
 }
 
 void ExpandFrame(const CompactFrames& frames, size_t k, Frame* out) {

@@ -17,7 +17,7 @@ namespace glint::live {
 
 struct CompactFrame {
   struct Run {
-    int y = 0, x0 = 0;             // first pixel
+    int y = 0, x0 = 0;            // first pixel
     std::vector<uint8_t> pixels;  // the run's values, left to right
   };
   int camera = 0;

@@ -4,9 +4,8 @@
 // convention of Unity, of Motive's default and of its VRPN. A pose is conjugated, so that a body at rest
 // in one frame is at rest (identity rotation) in the other.
 
-#include <cmath>
-
 #include <Eigen/Geometry>
+#include <cmath>
 
 #include "core/pose.h"
 

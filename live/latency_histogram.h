@@ -23,7 +23,7 @@ class LatencyHistogram {
   void Clear();
 
   int64_t count() const { return count_; }
-  double max() const { return max_; }   // s, largest added (exact); 0 when empty
+  double max() const { return max_; }  // s, largest added (exact); 0 when empty
   double mean() const { return count_ ? sum_ / static_cast<double>(count_) : 0.0; }
   // The q-quantile (0 <= q <= 1) in seconds; 0 when empty.
   double Quantile(double q) const;

@@ -11,8 +11,10 @@ std::string LiveFillerOptions::Check() const {
   std::ostringstream os;
   if (method != predict::FillMethod::kNone) {
     const predict::MethodInfo* info = predict::FindMethod(method);
-    if (!info) os << "method: unknown id " << static_cast<int>(method) << "; ";
-    else if (!info->causal) os << "method: " << info->name << " is not causal (a live stream needs a causal filler); ";
+    if (!info)
+      os << "method: unknown id " << static_cast<int>(method) << "; ";
+    else if (!info->causal)
+      os << "method: " << info->name << " is not causal (a live stream needs a causal filler); ";
   }
   if (slots < 1) os << "slots must be >= 1 (got " << slots << "); ";
   if (!(rate_hz > 0.0)) os << "rate_hz must be > 0 (got " << rate_hz << "); ";
@@ -44,7 +46,8 @@ void LiveFiller::ResetSlots(const std::vector<int>& keep_ids) {
   }
 }
 
-void LiveFiller::Push(const std::vector<LiveMarker>& measured, const std::vector<int>& held_ids,
+void LiveFiller::Push(const std::vector<LiveMarker>& measured,
+                      const std::vector<int>& held_ids,
                       std::vector<LiveMarker>* predicted) {
   if (!filler_) return;
   // Slots for new IDs; a reset when none is left keeps the IDs measured now first.

@@ -24,8 +24,8 @@ namespace glint::live {
 
 struct LiveFillerOptions {
   predict::FillMethod method = predict::kBestCausal;  // a causal method; kNone: no filling
-  int slots = 96;          // markers the filler follows at once (track IDs per reset)
-  double rate_hz = 120.0;  // frames per second of the stream
+  int slots = 96;                                     // markers the filler follows at once (track IDs per reset)
+  double rate_hz = 120.0;                             // frames per second of the stream
 
   std::string Check() const;  // empty if usable, else what is wrong, in words
 };
@@ -37,7 +37,8 @@ class LiveFiller {
   // One instant: `measured` are this frame's markers (IDs distinct), `held_ids` every ID the tracker
   // still holds (measured or coasting). Appends a predicted marker to *predicted for each held ID
   // that is not measured and that the filler can estimate (finite positions only).
-  void Push(const std::vector<LiveMarker>& measured, const std::vector<int>& held_ids,
+  void Push(const std::vector<LiveMarker>& measured,
+            const std::vector<int>& held_ids,
             std::vector<LiveMarker>* predicted);
 
   int64_t resets() const { return resets_; }

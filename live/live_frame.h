@@ -3,11 +3,10 @@
 // rigid bodies, with the times needed to measure latency. The streams (live/stream_*.h) send it; the
 // C3D/TRC writer at the end of a live run collects it.
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "core/pose.h"
 
@@ -23,20 +22,20 @@ struct LiveMarker {
 };
 
 struct LiveRigidBody {
-  int id = 0;             // index of the body in the run's definitions
+  int id = 0;  // index of the body in the run's definitions
   std::string name;
-  bool tracked = false;   // false: the pose is the last known one (or identity) and must not be used
+  bool tracked = false;  // false: the pose is the last known one (or identity) and must not be used
   Pose world_from_body;
-  float rms_m = 0.0f;     // m, fit error of the pose
-  int markers = 0;        // body markers matched this frame
+  float rms_m = 0.0f;  // m, fit error of the pose
+  int markers = 0;     // body markers matched this frame
 };
 
 struct LiveFrame {
-  int64_t frame_index = 0;        // consecutive set index from the frame grouper
-  double timestamp = 0.0;         // s, the instant on the reference camera's clock
-  double capture_host_time = 0.0; // s, CLOCK_MONOTONIC: earliest host arrival of the frame's images
-                                  // (end-to-end latency = output time - this)
-  int cameras = 0;                // cameras that delivered a frame for this instant
+  int64_t frame_index = 0;         // consecutive set index from the frame grouper
+  double timestamp = 0.0;          // s, the instant on the reference camera's clock
+  double capture_host_time = 0.0;  // s, CLOCK_MONOTONIC: earliest host arrival of the frame's images
+                                   // (end-to-end latency = output time - this)
+  int cameras = 0;                 // cameras that delivered a frame for this instant
   std::vector<LiveMarker> markers;
   std::vector<LiveRigidBody> bodies;
 };

@@ -100,9 +100,9 @@ struct LivePipeline::Impl {
   BoundedQueue<GroupedSet> set_queue;
   std::atomic<bool> stop_workers{false};
   std::atomic<bool> recording{false};
-  std::atomic<bool> output_full{false};  // max_frames reached
+  std::atomic<bool> output_full{false};   // max_frames reached
   std::atomic<bool> stage_failed{false};  // grouping or reconstruction threw (reported)
-  std::vector<char> stalled;             // per camera, as last reported (Run's thread)
+  std::vector<char> stalled;              // per camera, as last reported (Run's thread)
 
   // Under stats_mutex.
   mutable std::mutex stats_mutex;
@@ -118,8 +118,10 @@ struct LivePipeline::Impl {
 
   void Message(const std::string& line) {
     std::lock_guard<std::mutex> lock(message_mutex);
-    if (message_handler) message_handler(line);
-    else std::fprintf(stderr, "glint live: %s\n", line.c_str());
+    if (message_handler)
+      message_handler(line);
+    else
+      std::fprintf(stderr, "glint live: %s\n", line.c_str());
   }
 
   // The pipeline's threads call this first: real-time scheduling when asked (one line if refused).
@@ -133,7 +135,9 @@ struct LivePipeline::Impl {
 
   void GroupLoop();
   void ReconstructLoop();
-  LiveStats Snapshot(std::vector<int64_t>* last_frames, std::vector<int64_t>* last_blobs, double* last_time,
+  LiveStats Snapshot(std::vector<int64_t>* last_frames,
+                     std::vector<int64_t>* last_blobs,
+                     double* last_time,
                      double start);
 };
 
@@ -269,8 +273,10 @@ void LivePipeline::Impl::ReconstructLoop() {
   }
 }
 
-LiveStats LivePipeline::Impl::Snapshot(std::vector<int64_t>* last_frames, std::vector<int64_t>* last_blobs,
-                                       double* last_time, double start) {
+LiveStats LivePipeline::Impl::Snapshot(std::vector<int64_t>* last_frames,
+                                       std::vector<int64_t>* last_blobs,
+                                       double* last_time,
+                                       double start) {
   const double now = MonotonicNow();
   const double dt = std::max(1e-9, now - *last_time);
   std::vector<LiveCameraStats> cameras;
@@ -300,20 +306,22 @@ LiveStats LivePipeline::Impl::Snapshot(std::vector<int64_t>* last_frames, std::v
   return out;
 }
 
-LivePipeline::LivePipeline(const LivePipelineOptions& options, const Rig& rig,
+LivePipeline::LivePipeline(const LivePipelineOptions& options,
+                           const Rig& rig,
                            std::vector<std::unique_ptr<CameraSource>> sources) {
   const std::string why = options.Check();
   if (!why.empty()) throw Error("live pipeline options: " + why);
-  if (rig.NumCameras() < 2) throw Error("live pipeline: the rig has " + std::to_string(rig.NumCameras()) +
-                                        " cameras; reconstruction needs at least 2");
+  if (rig.NumCameras() < 2)
+    throw Error("live pipeline: the rig has " + std::to_string(rig.NumCameras()) +
+                " cameras; reconstruction needs at least 2");
   if (static_cast<int>(sources.size()) != rig.NumCameras())
     throw Error("live pipeline: " + std::to_string(sources.size()) + " camera sources for a rig of " +
                 std::to_string(rig.NumCameras()) + " cameras");
   impl_ = std::make_unique<Impl>(options, rig);
   for (int c = 0; c < rig.NumCameras(); ++c) {
     if (!sources[c]) throw Error("live pipeline: no source for camera " + rig.cameras[c].name);
-    impl_->workers.push_back(std::make_unique<CameraWorker>(c, rig.cameras[c], std::move(sources[c]),
-                                                            options.detector));
+    impl_->workers.push_back(
+        std::make_unique<CameraWorker>(c, rig.cameras[c], std::move(sources[c]), options.detector));
   }
   if (!options.record_folder.empty()) {
     RecorderOptions ro;
@@ -325,7 +333,8 @@ LivePipeline::LivePipeline(const LivePipelineOptions& options, const Rig& rig,
     impl_->recording = true;
   }
   if (options.collect_trajectories)
-    impl_->collector = std::make_unique<TrajectoryCollector>(options.reconstruction.min_track_frames, options.fill.method);
+    impl_->collector =
+        std::make_unique<TrajectoryCollector>(options.reconstruction.min_track_frames, options.fill.method);
 }
 
 LivePipeline::~LivePipeline() = default;

@@ -57,7 +57,7 @@ struct LivePipelineOptions {
   // Correspondence, tracking, use_prediction and min_track_frames (the file's short tracks); the
   // recording and camera-check fields are not used here.
   reconstruct::PipelineOptions reconstruction;
-  LiveFillerOptions fill;                       // method kNone: no gap filling; rate_hz is set from frame_rate
+  LiveFillerOptions fill;  // method kNone: no gap filling; rate_hz is set from frame_rate
   std::vector<reconstruct::RigidBodyDefinition> rigid_bodies;
   reconstruct::RigidBodyOptions rigid_body_options;
 
@@ -77,17 +77,17 @@ struct LivePipelineOptions {
   bool lossless = false;
   double lossless_max_delay_frames = 600.0;
 
-  double duration = 0.0;    // s of running; 0: until stopped or every source has ended
-  int64_t max_frames = 0;   // LiveFrames to output; 0: no limit
-  double stall_timeout = 1.0;     // s without a frame from a streaming camera before it is reported stalled
-  double status_interval = 1.0;   // s between status callbacks
-  double grab_timeout = 0.05;     // s, a worker's longest wait in Grab (also how fast it sees a stop)
+  double duration = 0.0;         // s of running; 0: until stopped or every source has ended
+  int64_t max_frames = 0;        // LiveFrames to output; 0: no limit
+  double stall_timeout = 1.0;    // s without a frame from a streaming camera before it is reported stalled
+  double status_interval = 1.0;  // s between status callbacks
+  double grab_timeout = 0.05;    // s, a worker's longest wait in Grab (also how fast it sees a stop)
 
   // 1..99: run the camera, grouping and reconstruction threads under SCHED_FIFO at this priority
   // (thread_priority.h; refused without the privilege, said in one line); 0: normal scheduling.
   int realtime_priority = 0;
 
-  std::string record_folder;      // non-empty: record frames + blobs there (capture/recorder.h)
+  std::string record_folder;  // non-empty: record frames + blobs there (capture/recorder.h)
   RecordingImageFormat record_format = RecordingImageFormat::kPgm;
 
   bool collect_trajectories = true;  // keep the output for Collected()
@@ -98,34 +98,34 @@ struct LivePipelineOptions {
 struct LiveCameraStats {
   std::string name;
   SourceState state = SourceState::kStopped;
-  int64_t frames = 0;          // frames grabbed
-  int64_t source_dropped = 0;  // lost before they reached the host (the source's count)
-  int64_t wrong_size = 0;      // rejected: image size differs from the rig's
-  int64_t queue_dropped = 0;   // dropped: the grouping queue was full
-  int64_t blobs = 0;           // blobs detected in total
-  int64_t recorded = 0;        // frames written by the recorder
-  double fps = 0.0;            // frames grabbed per second over the last status interval
+  int64_t frames = 0;            // frames grabbed
+  int64_t source_dropped = 0;    // lost before they reached the host (the source's count)
+  int64_t wrong_size = 0;        // rejected: image size differs from the rig's
+  int64_t queue_dropped = 0;     // dropped: the grouping queue was full
+  int64_t blobs = 0;             // blobs detected in total
+  int64_t recorded = 0;          // frames written by the recorder
+  double fps = 0.0;              // frames grabbed per second over the last status interval
   double blobs_per_frame = 0.0;  // over the last status interval
-  bool stalled = false;        // streaming but silent for stall_timeout
-  LatencyHistogram detection;  // s, detection done - host arrival
+  bool stalled = false;          // streaming but silent for stall_timeout
+  LatencyHistogram detection;    // s, detection done - host arrival
 };
 
 struct LiveStats {
-  double elapsed = 0.0;             // s since Run started
+  double elapsed = 0.0;  // s since Run started
   std::vector<LiveCameraStats> cameras;
   FrameGrouperStats grouper;
-  int64_t sets_dropped = 0;         // sets dropped because reconstruction was behind
-  int64_t frames_output = 0;        // LiveFrames handed to the sinks
-  int64_t frames_skipped = 0;       // set indices that never reached the output (dropped or no camera)
-  int64_t frames_waiting_max = 0;   // most detected frames ever queued for the grouper (<= its capacity)
-  int64_t sets_waiting_max = 0;     // most sets ever queued for reconstruction (<= set_queue_capacity)
-  int markers = 0;                  // in the last LiveFrame
-  int predicted = 0;                // of which predicted
+  int64_t sets_dropped = 0;        // sets dropped because reconstruction was behind
+  int64_t frames_output = 0;       // LiveFrames handed to the sinks
+  int64_t frames_skipped = 0;      // set indices that never reached the output (dropped or no camera)
+  int64_t frames_waiting_max = 0;  // most detected frames ever queued for the grouper (<= its capacity)
+  int64_t sets_waiting_max = 0;    // most sets ever queued for reconstruction (<= set_queue_capacity)
+  int markers = 0;                 // in the last LiveFrame
+  int predicted = 0;               // of which predicted
   int64_t filler_resets = 0;
-  bool recording = false;           // a recorder is writing
-  std::string recording_error;      // why recording stopped (empty while it runs or if none)
+  bool recording = false;       // a recorder is writing
+  std::string recording_error;  // why recording stopped (empty while it runs or if none)
   LatencyHistogram grouping, reconstruction, fill, end_to_end;  // s, the whole run
-  LatencyHistogram end_to_end_recent;  // s, since the previous status callback
+  LatencyHistogram end_to_end_recent;                           // s, since the previous status callback
 };
 
 using LiveSink = std::function<void(const LiveFrame&)>;
@@ -141,8 +141,7 @@ class LivePipeline {
   // sources[c] feeds rig camera c (Frame::camera is taken from the position). Throws glint::Error for
   // bad options, a rig of fewer than 2 cameras, a source count that differs from the rig's, or a
   // recording folder that cannot be created.
-  LivePipeline(const LivePipelineOptions& options, const Rig& rig,
-               std::vector<std::unique_ptr<CameraSource>> sources);
+  LivePipeline(const LivePipelineOptions& options, const Rig& rig, std::vector<std::unique_ptr<CameraSource>> sources);
   ~LivePipeline();
   LivePipeline(const LivePipeline&) = delete;
   LivePipeline& operator=(const LivePipeline&) = delete;

@@ -73,8 +73,10 @@ std::optional<Frame> MemorySource::Grab(double timeout_s) {
     out->camera = src.camera;
     out->frame_id = src.frame_id;
     out->bit_depth = src.bit_depth;
-    if (src.Is16Bit()) out->image.emplace<Image16>(src.image16());
-    else out->image.emplace<Image8>(src.image8());
+    if (src.Is16Bit())
+      out->image.emplace<Image16>(src.image16());
+    else
+      out->image.emplace<Image8>(src.image8());
   } else {
     ExpandFrame(*compact_, k, &*out);
   }

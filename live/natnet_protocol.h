@@ -52,8 +52,8 @@ enum MessageId : uint16_t {
 };
 
 inline constexpr size_t kHeaderBytes = 4;
-inline constexpr size_t kNameFieldBytes = 256;     // fixed name fields of connect and server info
-inline constexpr size_t kMaxPacketBytes = 65507;   // one IPv4 UDP datagram
+inline constexpr size_t kNameFieldBytes = 256;    // fixed name fields of connect and server info
+inline constexpr size_t kMaxPacketBytes = 65507;  // one IPv4 UDP datagram
 inline constexpr size_t kMaxPayloadBytes = kMaxPacketBytes - kHeaderBytes;
 
 inline constexpr int16_t kMarkerOccluded = 0x01;
@@ -104,8 +104,8 @@ struct RigidBodyModel {
   int32_t id = 0;
   int32_t parent_id = -1;
   Vec3 offset{};
-  std::vector<Vec3> markers;          // in the body frame
-  std::vector<int32_t> active_labels; // one per marker, 0 for passive markers
+  std::vector<Vec3> markers;           // in the body frame
+  std::vector<int32_t> active_labels;  // one per marker, 0 for passive markers
 };
 
 // A model definition: a marker set (type 0) or a rigid body (type 1); other types are not decoded.
@@ -136,7 +136,7 @@ struct FrameSkeleton {
 struct FrameLabelledMarker {
   uint32_t id = 0;  // model id << 16 | marker id
   Vec3 position{};
-  float size = 0.0f;      // m
+  float size = 0.0f;  // m
   int16_t flags = 0;
   float residual = 0.0f;  // m
   int model_id() const { return static_cast<int>(id >> 16); }
@@ -159,7 +159,7 @@ struct Frame {
   std::vector<FrameDevice> devices;
   uint32_t timecode = 0;
   uint32_t timecode_subframe = 0;
-  double timestamp = 0.0;  // s
+  double timestamp = 0.0;                                      // s
   uint64_t mid_exposure = 0, data_received = 0, transmit = 0;  // ticks
   int16_t flags = 0;
   uint32_t end_of_data = 0;  // the last word, 0 in every packet seen
@@ -173,7 +173,7 @@ std::vector<uint8_t> EncodeFrame(const Frame& frame);
 std::vector<uint8_t> EncodeEchoRequest(uint64_t client_time);
 std::vector<uint8_t> EncodeEchoResponse(uint64_t client_time, uint64_t server_time);
 std::vector<uint8_t> EncodeString(MessageId id, const std::string& text);  // request, response, message
-std::vector<uint8_t> EncodeEmpty(MessageId id);  // request model definitions, keep-alive, unrecognized
+std::vector<uint8_t> EncodeEmpty(MessageId id);         // request model definitions, keep-alive, unrecognized
 std::vector<uint8_t> EncodeResponseCode(int32_t code);  // a command's numeric answer (0: done)
 std::vector<uint8_t> EncodeResponseFloat(float value);
 

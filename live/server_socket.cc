@@ -1,15 +1,15 @@
 #include "live/server_socket.h"
 
+#include <cerrno>
+#include <cstring>
+#include <ctime>
+
 #include <arpa/inet.h>
 #include <fcntl.h>
 #include <ifaddrs.h>
 #include <netdb.h>
 #include <sys/socket.h>
 #include <unistd.h>
-
-#include <cerrno>
-#include <cstring>
-#include <ctime>
 
 #include "core/error.h"
 
@@ -47,7 +47,8 @@ int OpenBound(int type, const in_addr& address, int port, const std::string& wha
   if (bind(fd, reinterpret_cast<const sockaddr*>(&at), sizeof(at)) != 0) {
     const int error = errno;
     close(fd);
-    Fail(what, where,
+    Fail(what,
+         where,
          std::string("cannot bind: ") + std::strerror(error) +
              (error == EADDRINUSE ? " (another server has the port; choose another with :PORT)" : ""));
   }

@@ -4,10 +4,10 @@
 // wall clock of an instant on CLOCK_MONOTONIC (the clock of LiveFrame::capture_host_time), which the
 // protocols' timestamps are on.
 
-#include <netinet/in.h>
-
 #include <cstdint>
 #include <string>
+
+#include <netinet/in.h>
 
 namespace glint::live {
 

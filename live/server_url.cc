@@ -7,17 +7,15 @@
 
 namespace glint::live {
 
-void BadServerUrl(const std::string& url, const std::string& what) {
-  throw Error("stream URL '" + url + "': " + what);
-}
+void BadServerUrl(const std::string& url, const std::string& what) { throw Error("stream URL '" + url + "': " + what); }
 
 int ParseUrlInt(const std::string& url, const std::string& field, const std::string& text, int lo, int hi) {
   char* end = nullptr;
   errno = 0;
   const long v = text.empty() ? 0 : std::strtol(text.c_str(), &end, 10);
   if (text.empty() || *end != '\0' || errno != 0 || v < lo || v > hi) {
-    BadServerUrl(url, field + " '" + text + "' is not a whole number in " + std::to_string(lo) + ".." +
-                          std::to_string(hi));
+    BadServerUrl(url,
+                 field + " '" + text + "' is not a whole number in " + std::to_string(lo) + ".." + std::to_string(hi));
   }
   return static_cast<int>(v);
 }
@@ -27,7 +25,9 @@ bool ParseYUp(const std::string& url, const std::string& value) {
   return value == "yup";
 }
 
-std::string WriteServerUrl(const std::string& scheme, const std::string& address, int port,
+std::string WriteServerUrl(const std::string& scheme,
+                           const std::string& address,
+                           int port,
                            const std::vector<std::string>& items) {
   std::string url = scheme + "://" + address + ":" + std::to_string(port);
   for (size_t i = 0; i < items.size(); ++i) url += (i == 0 ? "?" : "&") + items[i];

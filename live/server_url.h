@@ -9,8 +9,8 @@
 namespace glint::live {
 
 struct ServerUrl {
-  std::string address;  // empty: not given
-  int port = -1;        // -1: not given
+  std::string address;                                     // empty: not given
+  int port = -1;                                           // -1: not given
   std::vector<std::pair<std::string, std::string>> query;  // in order; a key without '=' has an empty value
 };
 
@@ -28,7 +28,9 @@ int ParseUrlInt(const std::string& url, const std::string& field, const std::str
 bool ParseYUp(const std::string& url, const std::string& value);
 
 // "SCHEME://ADDR:PORT" followed by "?a=1&b=2" for the items added.
-std::string WriteServerUrl(const std::string& scheme, const std::string& address, int port,
+std::string WriteServerUrl(const std::string& scheme,
+                           const std::string& address,
+                           int port,
                            const std::vector<std::string>& items);
 
 }  // namespace glint::live

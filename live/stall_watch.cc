@@ -1,11 +1,11 @@
 #include "live/stall_watch.h"
 
-#include <pthread.h>
-#include <sched.h>
-
 #include <algorithm>
 #include <chrono>
 #include <string>
+
+#include <pthread.h>
+#include <sched.h>
 
 #include "capture/camera_source.h"
 #include "live/thread_priority.h"

@@ -1,6 +1,6 @@
 #include <cstdio>
-#include <utility>
 #include <string>
+#include <utility>
 
 #include "live/live_pipeline.h"
 
@@ -14,20 +14,34 @@ std::string FormatStatusLine(const LiveStats& s) {
   for (const LiveCameraStats& c : s.cameras) {
     const int64_t drops = c.source_dropped + c.queue_dropped;
     const char* note = c.state == SourceState::kStreaming ? (c.stalled ? " STALLED" : "") : SourceStateName(c.state);
-    std::snprintf(buf, sizeof(buf), "| %s %5.1f fps %lld drop %4.1f blobs%s%s ", c.name.c_str(), c.fps,
-                  static_cast<long long>(drops), c.blobs_per_frame, *note && *note != ' ' ? " " : "", note);
+    std::snprintf(buf,
+                  sizeof(buf),
+                  "| %s %5.1f fps %lld drop %4.1f blobs%s%s ",
+                  c.name.c_str(),
+                  c.fps,
+                  static_cast<long long>(drops),
+                  c.blobs_per_frame,
+                  *note && *note != ' ' ? " " : "",
+                  note);
     line += buf;
     if (c.wrong_size > 0) {
       std::snprintf(buf, sizeof(buf), "(%lld wrong size) ", static_cast<long long>(c.wrong_size));
       line += buf;
     }
   }
-  std::snprintf(buf, sizeof(buf), "| %d markers (%d predicted) | latency %.2f / %.2f ms (median / p99) | %lld sets dropped",
-                s.markers, s.predicted, 1e3 * s.end_to_end_recent.Quantile(0.5), 1e3 * s.end_to_end_recent.Quantile(0.99),
+  std::snprintf(buf,
+                sizeof(buf),
+                "| %d markers (%d predicted) | latency %.2f / %.2f ms (median / p99) | %lld sets dropped",
+                s.markers,
+                s.predicted,
+                1e3 * s.end_to_end_recent.Quantile(0.5),
+                1e3 * s.end_to_end_recent.Quantile(0.99),
                 static_cast<long long>(s.sets_dropped));
   line += buf;
-  if (!s.recording_error.empty()) line += " | recording stopped";
-  else if (s.recording) line += " | recording";
+  if (!s.recording_error.empty())
+    line += " | recording stopped";
+  else if (s.recording)
+    line += " | recording";
   return line;
 }
 
@@ -39,33 +53,45 @@ std::string FormatRunSummary(const LiveStats& s) {
   std::string out;
   char buf[200];
   for (const LiveCameraStats& c : s.cameras) {
-    std::snprintf(buf, sizeof(buf),
+    std::snprintf(buf,
+                  sizeof(buf),
                   "  %-8s %7lld frames  %4lld lost by the source  %4lld dropped (queue full)  %4lld wrong size  "
                   "%5.1f blobs/frame  %s\n",
-                  c.name.c_str(), static_cast<long long>(c.frames), static_cast<long long>(c.source_dropped),
-                  static_cast<long long>(c.queue_dropped), static_cast<long long>(c.wrong_size),
+                  c.name.c_str(),
+                  static_cast<long long>(c.frames),
+                  static_cast<long long>(c.source_dropped),
+                  static_cast<long long>(c.queue_dropped),
+                  static_cast<long long>(c.wrong_size),
                   c.frames > 0 ? static_cast<double>(c.blobs) / static_cast<double>(c.frames) : 0.0,
                   SourceStateName(c.state));
     out += buf;
   }
-  std::snprintf(buf, sizeof(buf),
+  std::snprintf(buf,
+                sizeof(buf),
                 "  sets:    %lld output, %lld dropped (reconstruction behind), %lld instants skipped, "
                 "%lld complete, %lld camera frames late\n",
-                static_cast<long long>(s.frames_output), static_cast<long long>(s.sets_dropped),
-                static_cast<long long>(s.frames_skipped), static_cast<long long>(s.grouper.complete_sets),
+                static_cast<long long>(s.frames_output),
+                static_cast<long long>(s.sets_dropped),
+                static_cast<long long>(s.frames_skipped),
+                static_cast<long long>(s.grouper.complete_sets),
                 static_cast<long long>(s.grouper.late));
   out += buf;
   LatencyHistogram detection;
   for (const LiveCameraStats& c : s.cameras) detection.Merge(c.detection);
   const std::pair<const char*, const LatencyHistogram*> rows[] = {{"detection", &detection},
-                                                                   {"grouping", &s.grouping},
-                                                                   {"reconstruction", &s.reconstruction},
-                                                                   {"fill", &s.fill},
-                                                                   {"end to end", &s.end_to_end}};
+                                                                  {"grouping", &s.grouping},
+                                                                  {"reconstruction", &s.reconstruction},
+                                                                  {"fill", &s.fill},
+                                                                  {"end to end", &s.end_to_end}};
   out += "  latency (ms)        median     p99     max\n";
   for (const auto& [name, h] : rows) {
-    std::snprintf(buf, sizeof(buf), "    %-15s %8.3f %7.3f %7.3f\n", name, 1e3 * h->Quantile(0.5),
-                  1e3 * h->Quantile(0.99), 1e3 * h->max());
+    std::snprintf(buf,
+                  sizeof(buf),
+                  "    %-15s %8.3f %7.3f %7.3f\n",
+                  name,
+                  1e3 * h->Quantile(0.5),
+                  1e3 * h->Quantile(0.99),
+                  1e3 * h->max());
     out += buf;
   }
   return out;

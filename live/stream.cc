@@ -7,10 +7,10 @@
 
 #include "capture/camera_source.h"
 #include "core/error.h"
+#include "live/stream_natnet.h"
 #include "live/stream_osc.h"
 #include "live/stream_socket.h"
 #include "live/stream_udp_packet.h"
-#include "live/stream_natnet.h"
 #include "live/stream_vrpn.h"
 
 namespace glint::live {

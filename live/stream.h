@@ -69,9 +69,9 @@ struct LiveStreamStats {
   uint64_t markers_omitted = 0;  // markers left out because their position was not finite
   int last_error = 0;            // errno of the latest failed send, 0 if none
   // Server streams (vrpn://, natnet://; live/stream_vrpn.h, live/stream_natnet.h):
-  uint64_t clients = 0;          // clients connected now
-  uint64_t frames_dropped = 0;   // frames a client did not get (server behind, or the client's backlog full)
-  uint64_t bad_input = 0;        // malformed or unwanted input from clients, counted and dropped
+  uint64_t clients = 0;         // clients connected now
+  uint64_t frames_dropped = 0;  // frames a client did not get (server behind, or the client's backlog full)
+  uint64_t bad_input = 0;       // malformed or unwanted input from clients, counted and dropped
 };
 
 // What the pipeline calls: one Send per frame, from one thread.

@@ -1,18 +1,18 @@
 #include "live/stream_bench.h"
 
-#include <arpa/inet.h>
-#include <poll.h>
-#include <sys/resource.h>
-#include <sys/socket.h>
-#include <sys/syscall.h>
-#include <unistd.h>
-
 #include <algorithm>
 #include <atomic>
 #include <cstring>
 #include <functional>
 #include <memory>
 #include <thread>
+
+#include <arpa/inet.h>
+#include <poll.h>
+#include <sys/resource.h>
+#include <sys/socket.h>
+#include <sys/syscall.h>
+#include <unistd.h>
 
 #include "capture/camera_source.h"
 #include "core/error.h"
@@ -97,8 +97,13 @@ void ConnectVrpnClient(int port, const FileDescriptor& tcp, const FileDescriptor
   const auto cookie = vrpn::Cookie();
   std::copy(cookie.begin(), cookie.end(), hello.begin());
   const std::string host = "127.0.0.1";
-  vrpn::AppendMessage(&hello, {}, BoundPort(udp.get()), vrpn::kUdpDescription, 0,
-                      reinterpret_cast<const uint8_t*>(host.c_str()), host.size() + 1);
+  vrpn::AppendMessage(&hello,
+                      {},
+                      BoundPort(udp.get()),
+                      vrpn::kUdpDescription,
+                      0,
+                      reinterpret_cast<const uint8_t*>(host.c_str()),
+                      host.size() + 1);
   if (send(tcp.get(), hello.data(), hello.size(), MSG_NOSIGNAL) != static_cast<ssize_t>(hello.size()))
     throw Error("bench streams: cannot greet the vrpn server");
 }
@@ -168,8 +173,12 @@ std::vector<StreamBenchRow> RunStreamBench(const StreamBenchOptions& options) {
   auto natnet_server = OpenNatNetServer(no);
   const sockaddr_in natnet_to = To(natnet_server->command_port());
   const auto connect_packet = natnet::EncodeConnect(natnet::kConnect, {});
-  sendto(natnet_rx.get(), connect_packet.data(), connect_packet.size(), 0,
-         reinterpret_cast<const sockaddr*>(&natnet_to), sizeof(natnet_to));
+  sendto(natnet_rx.get(),
+         connect_packet.data(),
+         connect_packet.size(),
+         0,
+         reinterpret_cast<const sockaddr*>(&natnet_to),
+         sizeof(natnet_to));
   const double wait_until = MonotonicNow() + 2.0;
   while ((vrpn_server->ServerStats().clients < 1 || natnet_server->ServerStats().clients < 1) &&
          MonotonicNow() < wait_until) {
@@ -184,16 +193,22 @@ std::vector<StreamBenchRow> RunStreamBench(const StreamBenchOptions& options) {
 
   uint64_t raw_errors = 0;
   std::vector<Candidate> candidates;
-  candidates.push_back({"sendto", [&](const LiveFrame&) { raw_errors += raw.Send(raw_datagram.data(), raw_datagram.size()) != 0; },
-                        [&] {
-                          LiveStreamStats s;
-                          s.send_errors = raw_errors;
-                          return s;
-                        },
-                        0, {}});
+  candidates.push_back(
+      {"sendto",
+       [&](const LiveFrame&) { raw_errors += raw.Send(raw_datagram.data(), raw_datagram.size()) != 0; },
+       [&] {
+         LiveStreamStats s;
+         s.send_errors = raw_errors;
+         return s;
+       },
+       0,
+       {}});
   const auto add = [&](const std::string& name, LiveStream* stream, size_t drain_index) {
-    candidates.push_back({name, [stream](const LiveFrame& f) { stream->Send(f); }, [stream] { return stream->Stats(); },
-                          drain_index, {}});
+    candidates.push_back({name,
+                          [stream](const LiveFrame& f) { stream->Send(f); },
+                          [stream] { return stream->Stats(); },
+                          drain_index,
+                          {}});
   };
   add("udp", udp.get(), 1);
   add("osc", osc.get(), 2);

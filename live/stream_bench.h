@@ -11,18 +11,18 @@
 namespace glint::live {
 
 struct StreamBenchOptions {
-  int markers = 50;           // markers per frame
-  int bodies = 2;             // rigid bodies per frame
-  int frames_per_round = 300; // frames per protocol and round
-  int rounds = 4;             // rounds over all protocols
-  double rate_hz = 1000.0;    // frames per second while measuring (the pipeline's pace, not as fast as possible)
+  int markers = 50;            // markers per frame
+  int bodies = 2;              // rigid bodies per frame
+  int frames_per_round = 300;  // frames per protocol and round
+  int rounds = 4;              // rounds over all protocols
+  double rate_hz = 1000.0;     // frames per second while measuring (the pipeline's pace, not as fast as possible)
 
   std::string Check() const;
 };
 
 struct StreamBenchRow {
-  std::string protocol;     // "sendto", "udp", "osc", "vrpn", "natnet"
-  double median_us = 0.0;   // per frame, on the sending thread
+  std::string protocol;    // "sendto", "udp", "osc", "vrpn", "natnet"
+  double median_us = 0.0;  // per frame, on the sending thread
   double p99_us = 0.0;
   double ratio_to_sendto = 0.0;  // median / sendto's median
   size_t bytes_per_frame = 0;    // payload bytes one client receives per frame

@@ -1,5 +1,14 @@
 #include "live/stream_natnet.h"
 
+#include <atomic>
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <mutex>
+#include <thread>
+#include <unordered_map>
+#include <vector>
+
 #include <arpa/inet.h>
 #include <ifaddrs.h>
 #include <net/if.h>
@@ -10,15 +19,6 @@
 #include <sys/socket.h>
 #include <sys/syscall.h>
 #include <unistd.h>
-
-#include <atomic>
-#include <cerrno>
-#include <cmath>
-#include <cstring>
-#include <mutex>
-#include <thread>
-#include <unordered_map>
-#include <vector>
 
 #include "capture/camera_source.h"
 #include "core/error.h"
@@ -33,11 +33,11 @@ namespace glint::live {
 
 namespace {
 
-constexpr uint64_t kClockHz = 1000000000;        // our NatNet clock: CLOCK_MONOTONIC in nanoseconds
-constexpr double kModelsChangedSeconds = 1.0;    // frames flag a change of bodies for this long
-constexpr int kDatagramsPerTurn = 256;           // requests read per wake-up, at most
-constexpr size_t kMaxRateEntries = 1024;         // addresses whose request rate is tracked
-constexpr size_t kMaxBodies = 1000;              // rigid bodies per frame (38 bytes each in one datagram)
+constexpr uint64_t kClockHz = 1000000000;      // our NatNet clock: CLOCK_MONOTONIC in nanoseconds
+constexpr double kModelsChangedSeconds = 1.0;  // frames flag a change of bodies for this long
+constexpr int kDatagramsPerTurn = 256;         // requests read per wake-up, at most
+constexpr size_t kMaxRateEntries = 1024;       // addresses whose request rate is tracked
+constexpr size_t kMaxBodies = 1000;            // rigid bodies per frame (38 bytes each in one datagram)
 const natnet::Version kNatNetVersion{3, 0, 0, 0};
 
 uint64_t Ticks(double monotonic_seconds) {
@@ -73,8 +73,10 @@ bool ParseVersion(const std::string& text, natnet::Version* out) {
     if (end == text.c_str() + at || n < 0 || n > 255) return false;
     v[parts++] = static_cast<uint8_t>(n);
     at = static_cast<size_t>(end - text.c_str());
-    if (at < text.size() && text[at] == '.') ++at;
-    else break;
+    if (at < text.size() && text[at] == '.')
+      ++at;
+    else
+      break;
   }
   if (parts < 2 || text.find_first_not_of(' ', at) != std::string::npos) return false;
   *out = v;
@@ -147,8 +149,12 @@ class NatNetServerImpl : public NatNetServer {
       sent = error == 0 ? 1 : 0;
     } else {
       for (const sockaddr_in& a : to) {
-        if (sendto(command_.get(), packet.data(), packet.size(), MSG_DONTWAIT | MSG_NOSIGNAL,
-                   reinterpret_cast<const sockaddr*>(&a), sizeof(a)) < 0) {
+        if (sendto(command_.get(),
+                   packet.data(),
+                   packet.size(),
+                   MSG_DONTWAIT | MSG_NOSIGNAL,
+                   reinterpret_cast<const sockaddr*>(&a),
+                   sizeof(a)) < 0) {
           error = errno;
         } else {
           ++sent;
@@ -342,8 +348,12 @@ class NatNetServerImpl : public NatNetServer {
   }
 
   void Reply(const std::vector<uint8_t>& packet, const sockaddr_in& to) {
-    if (sendto(command_.get(), packet.data(), packet.size(), MSG_DONTWAIT | MSG_NOSIGNAL,
-               reinterpret_cast<const sockaddr*>(&to), sizeof(to)) >= 0) {
+    if (sendto(command_.get(),
+               packet.data(),
+               packet.size(),
+               MSG_DONTWAIT | MSG_NOSIGNAL,
+               reinterpret_cast<const sockaddr*>(&to),
+               sizeof(to)) >= 0) {
       Bump(counters_.requests);
     }
   }
@@ -372,8 +382,11 @@ class NatNetServerImpl : public NatNetServer {
           Bump(counters_.echoes);
           return Reply(natnet::EncodeEchoResponse(client_time, Ticks(MonotonicNow())), from);
         }
-        case natnet::kKeepAlive: Heard(from, false); return;
-        case natnet::kRequest: return Command(natnet::DecodeString(p), from);
+        case natnet::kKeepAlive:
+          Heard(from, false);
+          return;
+        case natnet::kRequest:
+          return Command(natnet::DecodeString(p), from);
         case natnet::kRequestFrameOfData: {
           std::vector<uint8_t> latest;
           {
@@ -383,8 +396,11 @@ class NatNetServerImpl : public NatNetServer {
           if (!latest.empty()) Reply(latest, from);
           return;
         }
-        case natnet::kDisconnect: Forget(from); return;
-        default: return Refuse(from);
+        case natnet::kDisconnect:
+          Forget(from);
+          return;
+        default:
+          return Refuse(from);
       }
     } catch (const Error&) {
       Bump(counters_.bad_input);  // malformed: dropped without an answer
@@ -404,9 +420,10 @@ class NatNetServerImpl : public NatNetServer {
         return Reply(natnet::EncodeResponseCode(0), from);
       }
       Bump(counters_.bad_input);
-      return Reply(natnet::EncodeString(natnet::kResponse, "Bitstream '" + argument +
-                                                                "' refused: Glint serves NatNet 3.0 only (Bitstream,3.0)"),
-                   from);
+      return Reply(
+          natnet::EncodeString(natnet::kResponse,
+                               "Bitstream '" + argument + "' refused: Glint serves NatNet 3.0 only (Bitstream,3.0)"),
+          from);
     }
     if (name == "FrameRate") return Reply(natnet::EncodeResponseFloat(rate_hz_.load()), from);
     if (name == "UnitsToMillimeters") return Reply(natnet::EncodeResponseFloat(1000.0f), from);
@@ -450,8 +467,7 @@ class NatNetServerImpl : public NatNetServer {
         return;
       }
     }
-    if (connect && static_cast<int>(clients_.size()) < options_.max_clients)
-      clients_.push_back({from, MonotonicNow()});
+    if (connect && static_cast<int>(clients_.size()) < options_.max_clients) clients_.push_back({from, MonotonicNow()});
   }
 
   void Forget(const sockaddr_in& from) {
@@ -503,12 +519,14 @@ class NatNetServerImpl : public NatNetServer {
 
 std::string NatNetServerOptions::Check() const {
   if (address.empty()) return "address is empty: expected an IPv4 address, a host or an interface name";
-  if (command_port < 0 || command_port > 65535) return "command_port " + std::to_string(command_port) + " is not in 0..65535";
+  if (command_port < 0 || command_port > 65535)
+    return "command_port " + std::to_string(command_port) + " is not in 0..65535";
   if (data_port < 1 || data_port > 65535) return "data_port " + std::to_string(data_port) + " is not in 1..65535";
   in_addr group{};
   if (inet_pton(AF_INET, multicast_group.c_str(), &group) != 1 || (ntohl(group.s_addr) >> 28) != 0xE)
     return "multicast_group '" + multicast_group + "' is not an IPv4 multicast address (224.0.0.0/4)";
-  if (multicast_ttl < 0 || multicast_ttl > 255) return "multicast_ttl " + std::to_string(multicast_ttl) + " is not in 0..255";
+  if (multicast_ttl < 0 || multicast_ttl > 255)
+    return "multicast_ttl " + std::to_string(multicast_ttl) + " is not in 0..255";
   if (!(client_timeout_s > 0.0)) return "client_timeout_s must be positive";
   if (max_clients < 1) return "max_clients must be at least 1";
   if (max_requests_per_second < 1) return "max_requests_per_second must be at least 1";

@@ -34,16 +34,16 @@
 namespace glint::live {
 
 struct NatNetServerOptions {
-  std::string address = "127.0.0.1";         // IPv4 address, host or interface name to serve on
-  int command_port = 1510;                   // UDP, 0..65535 (0: a free one)
-  int data_port = 1511;                      // UDP destination port of the frames
-  bool multicast = true;                     // frames to multicast_group; false: to each connected client
+  std::string address = "127.0.0.1";  // IPv4 address, host or interface name to serve on
+  int command_port = 1510;            // UDP, 0..65535 (0: a free one)
+  int data_port = 1511;               // UDP destination port of the frames
+  bool multicast = true;              // frames to multicast_group; false: to each connected client
   std::string multicast_group = "239.255.42.99";
-  int multicast_ttl = 1;                     // hops
-  bool y_up = false;                         // y-up frame (x, z, -y) instead of the rig's z-up one
-  double client_timeout_s = 10.0;            // unicast: a client silent this long gets no more frames
-  int max_clients = 32;                      // unicast clients served at once
-  int max_requests_per_second = 500;         // per client address; more are dropped and counted
+  int multicast_ttl = 1;              // hops
+  bool y_up = false;                  // y-up frame (x, z, -y) instead of the rig's z-up one
+  double client_timeout_s = 10.0;     // unicast: a client silent this long gets no more frames
+  int max_clients = 32;               // unicast clients served at once
+  int max_requests_per_second = 500;  // per client address; more are dropped and counted
 
   std::string Check() const;
 };
@@ -54,12 +54,12 @@ NatNetServerOptions ParseNatNetUrl(const std::string& url);
 std::string NatNetUrl(const NatNetServerOptions& options);
 
 struct NatNetServerStats {
-  uint64_t requests = 0;      // requests answered
-  uint64_t bad_input = 0;     // malformed or unknown requests, refused versions, flood drops
-  uint64_t flood_drops = 0;   // of those: requests over the rate limit
-  uint64_t connects = 0;      // connect and discovery requests answered
+  uint64_t requests = 0;     // requests answered
+  uint64_t bad_input = 0;    // malformed or unknown requests, refused versions, flood drops
+  uint64_t flood_drops = 0;  // of those: requests over the rate limit
+  uint64_t connects = 0;     // connect and discovery requests answered
   uint64_t echoes = 0;
-  int clients = 0;            // unicast clients now
+  int clients = 0;  // unicast clients now
 };
 
 class NatNetServer : public LiveStream {

@@ -31,7 +31,7 @@ namespace {
 // A UDP fragment this many frames behind the latest delivered one is taken for a restarted sender
 // (whose sequence begins at 0 again), not for a late fragment.
 constexpr int32_t kRestartWindow = 64;
-constexpr size_t kReceiveBytes = 65536;      // larger than any UDP payload
+constexpr size_t kReceiveBytes = 65536;       // larger than any UDP payload
 constexpr int kReceiveBufferBytes = 4 << 20;  // SO_RCVBUF asked for (the kernel caps it at rmem_max)
 constexpr size_t kReserveItems = 1024;        // OSC: markers or bodies reserved ahead of their arrival
 // Sequence steps beyond this are not counted as lost frames but as a restart (resynchronised on).
@@ -260,7 +260,8 @@ class UdpReceiver : public StreamReceiver::Impl {
     const std::string& iface = options.multicast_interface;
     const unsigned index = iface.empty() ? 0 : if_nametoindex(iface.c_str());
     in_addr iface_address{};
-    const bool by_address = family == AF_INET && !iface.empty() && inet_pton(AF_INET, iface.c_str(), &iface_address) == 1;
+    const bool by_address =
+        family == AF_INET && !iface.empty() && inet_pton(AF_INET, iface.c_str(), &iface_address) == 1;
     if (!iface.empty() && index == 0 && !by_address) {
       Fail("multicast interface '" + iface + "' is not an interface name or an IPv4 address of this host", ENODEV);
     }

@@ -27,10 +27,10 @@ namespace glint::live {
 
 struct StreamReceiverOptions {
   StreamProtocol protocol = StreamProtocol::kUdp;
-  std::string host = "0.0.0.0";      // local address to bind, or a multicast group to join
-  int port = 9870;                   // UDP port, 1..65535; 0 = any free port (see StreamReceiver::port)
+  std::string host = "0.0.0.0";  // local address to bind, or a multicast group to join
+  int port = 9870;               // UDP port, 1..65535; 0 = any free port (see StreamReceiver::port)
   OscDialect osc_dialect = OscDialect::kGlint;
-  std::string multicast_interface;   // multicast: join on this interface (name or IPv4 address); empty: default
+  std::string multicast_interface;  // multicast: join on this interface (name or IPv4 address); empty: default
   // A sender on this host is recognised when its send time is within this many seconds before the
   // arrival on this host's CLOCK_MONOTONIC (another host's monotonic clock is far off, by its uptime).
   double same_host_window_s = 1.0;
@@ -46,9 +46,9 @@ StreamReceiverOptions ParseStreamReceiverUrl(const std::string& url);
 
 // One frame as it arrived.
 struct ReceivedFrame {
-  LiveFrame frame;              // positions and poses came as float32
-  int64_t sequence = 0;         // udp: the packet sequence number; osc: the frame index
-  double send_host_time = 0.0;  // s, the sender's CLOCK_MONOTONIC when it encoded the frame; 0 if not sent
+  LiveFrame frame;                 // positions and poses came as float32
+  int64_t sequence = 0;            // udp: the packet sequence number; osc: the frame index
+  double send_host_time = 0.0;     // s, the sender's CLOCK_MONOTONIC when it encoded the frame; 0 if not sent
   double receive_host_time = 0.0;  // s, this host's CLOCK_MONOTONIC when the frame's last datagram came
   bool same_host_clock = false;    // send_host_time (and capture_host_time) are on this host's clock
 

@@ -1,13 +1,5 @@
 #include "live/stream_vrpn.h"
 
-#include <arpa/inet.h>
-#include <poll.h>
-#include <sys/eventfd.h>
-#include <sys/resource.h>
-#include <sys/syscall.h>
-#include <sys/socket.h>
-#include <unistd.h>
-
 #include <atomic>
 #include <cctype>
 #include <cerrno>
@@ -20,6 +12,14 @@
 #include <thread>
 #include <unordered_map>
 #include <vector>
+
+#include <arpa/inet.h>
+#include <poll.h>
+#include <sys/eventfd.h>
+#include <sys/resource.h>
+#include <sys/socket.h>
+#include <sys/syscall.h>
+#include <unistd.h>
 
 #include "capture/camera_source.h"
 #include "core/error.h"
@@ -37,9 +37,9 @@ constexpr int32_t kPosQuatTypeId = 0;  // our type ids, described to every clien
 constexpr int32_t kPongTypeId = 1;
 constexpr char kMarkersTracker[] = "markers";
 constexpr size_t kReportsPerDatagram = vrpn::kMaxUdpDatagramBytes / vrpn::kPosQuatMessageBytes;
-constexpr size_t kMaxPeerNames = 2000;     // vrpn_CONNECTION_MAX_SENDERS / _TYPES: a client's table
+constexpr size_t kMaxPeerNames = 2000;          // vrpn_CONNECTION_MAX_SENDERS / _TYPES: a client's table
 constexpr size_t kControlSlackBytes = 1 << 16;  // descriptions and pongs may exceed the backlog by this
-constexpr size_t kReadBytes = 1 << 16;     // read per client per turn
+constexpr size_t kReadBytes = 1 << 16;          // read per client per turn
 constexpr int kUdpRequestsPerTurn = 64;
 constexpr int kKernelSendBufferBytes = 1 << 18;
 constexpr int kServerNice = 10;  // the server thread's nice value
@@ -103,13 +103,13 @@ class VrpnServerImpl : public VrpnServer {
     std::vector<std::string> new_senders;
     encoded->messages.reserve(vrpn::kPosQuatMessageBytes *
                               (frame.bodies.size() + (options_.markers ? frame.markers.size() : 0)));
-    const auto add = [&](const std::string& name, int32_t sensor, const Eigen::Vector3d& p,
-                         const Eigen::Quaterniond& q) {
-      const int32_t sender = SenderId(name, &new_senders);
-      uint8_t payload[vrpn::kPosQuatPayloadBytes];
-      vrpn::WritePosQuat(payload, sensor, p, q);
-      vrpn::AppendMessage(&encoded->messages, time, sender, kPosQuatTypeId, sequence, payload, sizeof(payload));
-    };
+    const auto add =
+        [&](const std::string& name, int32_t sensor, const Eigen::Vector3d& p, const Eigen::Quaterniond& q) {
+          const int32_t sender = SenderId(name, &new_senders);
+          uint8_t payload[vrpn::kPosQuatPayloadBytes];
+          vrpn::WritePosQuat(payload, sensor, p, q);
+          vrpn::AppendMessage(&encoded->messages, time, sender, kPosQuatTypeId, sequence, payload, sizeof(payload));
+        };
     for (const LiveRigidBody& body : frame.bodies) {
       const detail::SendablePose sendable = detail::BodyPose(body);
       if (!sendable.tracked) continue;
@@ -291,8 +291,8 @@ class VrpnServerImpl : public VrpnServer {
       char message[256];
       sockaddr_in from{};
       socklen_t length = sizeof(from);
-      const ssize_t n = recvfrom(udp_.get(), message, sizeof(message) - 1, MSG_DONTWAIT,
-                                 reinterpret_cast<sockaddr*>(&from), &length);
+      const ssize_t n =
+          recvfrom(udp_.get(), message, sizeof(message) - 1, MSG_DONTWAIT, reinterpret_cast<sockaddr*>(&from), &length);
       if (n < 0) return;
       message[n] = '\0';
       const int port = CallbackPort(message, static_cast<size_t>(n));
@@ -447,7 +447,10 @@ class VrpnServerImpl : public VrpnServer {
     std::lock_guard<std::mutex> lock(mutex_);
     const size_t before = c.senders_described;
     for (; c.senders_described < senders_.size(); ++c.senders_described) {
-      vrpn::AppendDescription(&c.out, NowTime(), vrpn::kSenderDescription, static_cast<int32_t>(c.senders_described),
+      vrpn::AppendDescription(&c.out,
+                              NowTime(),
+                              vrpn::kSenderDescription,
+                              static_cast<int32_t>(c.senders_described),
                               senders_[c.senders_described]);
     }
     return c.senders_described > before;
@@ -507,8 +510,12 @@ class VrpnServerImpl : public VrpnServer {
     const size_t per = kReportsPerDatagram * vrpn::kPosQuatMessageBytes;
     for (size_t begin = 0; begin < frame.messages.size(); begin += per) {
       const size_t size = std::min(per, frame.messages.size() - begin);
-      const ssize_t n = sendto(udp_.get(), frame.messages.data() + begin, size, MSG_DONTWAIT | MSG_NOSIGNAL,
-                               reinterpret_cast<const sockaddr*>(&c.udp_to), sizeof(c.udp_to));
+      const ssize_t n = sendto(udp_.get(),
+                               frame.messages.data() + begin,
+                               size,
+                               MSG_DONTWAIT | MSG_NOSIGNAL,
+                               reinterpret_cast<const sockaddr*>(&c.udp_to),
+                               sizeof(c.udp_to));
       if (n < 0) {
         Bump(counters_.send_errors);
         counters_.last_error.store(errno);
@@ -567,7 +574,8 @@ std::string VrpnServerOptions::Check() const {
   if (port < 0 || port > 65535) return "port " + std::to_string(port) + " is not in 1..65535 (or 0: any free port)";
   if (max_clients < 1) return "max_clients " + std::to_string(max_clients) + " is not at least 1";
   if (queue_frames < 1) return "queue_frames " + std::to_string(queue_frames) + " is not at least 1";
-  if (client_buffer_bytes < 4096) return "client_buffer_bytes " + std::to_string(client_buffer_bytes) + " is under 4096";
+  if (client_buffer_bytes < 4096)
+    return "client_buffer_bytes " + std::to_string(client_buffer_bytes) + " is under 4096";
   if (!(stall_timeout_s > 0.0)) return "stall_timeout_s must be positive";
   if (!(handshake_timeout_s > 0.0)) return "handshake_timeout_s must be positive";
   return "";

@@ -32,14 +32,14 @@ namespace glint::live {
 
 struct VrpnServerOptions {
   std::string address = "127.0.0.1";  // IPv4 address, host or interface name to bind ("0.0.0.0": all)
-  int port = 3883;                     // TCP and UDP port, 1..65535 (0: a free one, see VrpnServer::port)
-  bool markers = false;                // also serve the labelled markers as tracker "markers"
-  bool y_up = false;                   // y-up frame (x, z, -y) instead of the rig's z-up one
-  int max_clients = 32;                // connections served at once; more are refused and counted
-  int queue_frames = 16;               // frames waiting for the server thread; the oldest is dropped
-  int client_buffer_bytes = 1 << 20;   // TCP backlog per client; a frame that does not fit is dropped
-  double stall_timeout_s = 10.0;       // a client that reads nothing for this long (backlog full) is dropped
-  double handshake_timeout_s = 5.0;    // to connect back and exchange cookies
+  int port = 3883;                    // TCP and UDP port, 1..65535 (0: a free one, see VrpnServer::port)
+  bool markers = false;               // also serve the labelled markers as tracker "markers"
+  bool y_up = false;                  // y-up frame (x, z, -y) instead of the rig's z-up one
+  int max_clients = 32;               // connections served at once; more are refused and counted
+  int queue_frames = 16;              // frames waiting for the server thread; the oldest is dropped
+  int client_buffer_bytes = 1 << 20;  // TCP backlog per client; a frame that does not fit is dropped
+  double stall_timeout_s = 10.0;      // a client that reads nothing for this long (backlog full) is dropped
+  double handshake_timeout_s = 5.0;   // to connect back and exchange cookies
 
   // Empty if usable, else what is wrong.
   std::string Check() const;
@@ -52,16 +52,16 @@ std::string VrpnUrl(const VrpnServerOptions& options);
 
 // The server's counters beyond LiveStreamStats.
 struct VrpnServerStats {
-  uint64_t connections = 0;      // clients that completed the cookie exchange
-  uint64_t callbacks = 0;        // UDP requests to be called back that were acted on
-  uint64_t refused = 0;          // connections refused: max_clients reached
-  uint64_t bad_input = 0;        // bad cookies, malformed messages or requests; the client is dropped
-  uint64_t pings = 0;            // pings answered
-  uint64_t queue_drops = 0;      // frames dropped because the server thread was behind
-  uint64_t client_drops = 0;     // frames a client did not get (its TCP backlog full)
-  uint64_t stalled = 0;          // clients dropped for reading nothing for stall_timeout_s
-  uint64_t disconnects = 0;      // clients that went away
-  int clients = 0;               // connected now
+  uint64_t connections = 0;   // clients that completed the cookie exchange
+  uint64_t callbacks = 0;     // UDP requests to be called back that were acted on
+  uint64_t refused = 0;       // connections refused: max_clients reached
+  uint64_t bad_input = 0;     // bad cookies, malformed messages or requests; the client is dropped
+  uint64_t pings = 0;         // pings answered
+  uint64_t queue_drops = 0;   // frames dropped because the server thread was behind
+  uint64_t client_drops = 0;  // frames a client did not get (its TCP backlog full)
+  uint64_t stalled = 0;       // clients dropped for reading nothing for stall_timeout_s
+  uint64_t disconnects = 0;   // clients that went away
+  int clients = 0;            // connected now
 };
 
 class VrpnServer : public LiveStream {

@@ -1,9 +1,9 @@
 #include "live/thread_priority.h"
 
+#include <cstring>
+
 #include <pthread.h>
 #include <sched.h>
-
-#include <cstring>
 
 namespace glint::live {
 
@@ -12,8 +12,9 @@ bool SetCurrentThreadRealtime(int priority, std::string* error) {
   param.sched_priority = priority;
   const int rc = pthread_setschedparam(pthread_self(), SCHED_FIFO, &param);
   if (rc == 0) return true;
-  if (error) *error = std::string("real-time scheduling (SCHED_FIFO ") + std::to_string(priority) +
-                      ") refused: " + std::strerror(rc);
+  if (error)
+    *error =
+        std::string("real-time scheduling (SCHED_FIFO ") + std::to_string(priority) + ") refused: " + std::strerror(rc);
   return false;
 }
 

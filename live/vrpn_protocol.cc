@@ -65,7 +65,12 @@ std::string CheckCookie(const uint8_t* cookie) {
   return "";
 }
 
-void WriteMessage(uint8_t* out, Time time, int32_t sender, int32_t type, uint32_t sequence, const uint8_t* payload,
+void WriteMessage(uint8_t* out,
+                  Time time,
+                  int32_t sender,
+                  int32_t type,
+                  uint32_t sequence,
+                  const uint8_t* payload,
                   size_t payload_bytes) {
   std::memset(out, 0, MessageBytes(payload_bytes));
   PutU32(out, static_cast<uint32_t>(kHeaderBytes + payload_bytes));
@@ -77,8 +82,13 @@ void WriteMessage(uint8_t* out, Time time, int32_t sender, int32_t type, uint32_
   if (payload_bytes > 0) std::memcpy(out + kHeaderBytes, payload, payload_bytes);
 }
 
-void AppendMessage(std::vector<uint8_t>* out, Time time, int32_t sender, int32_t type, uint32_t sequence,
-                   const uint8_t* payload, size_t payload_bytes) {
+void AppendMessage(std::vector<uint8_t>* out,
+                   Time time,
+                   int32_t sender,
+                   int32_t type,
+                   uint32_t sequence,
+                   const uint8_t* payload,
+                   size_t payload_bytes) {
   const size_t begin = out->size();
   out->resize(begin + MessageBytes(payload_bytes));
   WriteMessage(out->data() + begin, time, sender, type, sequence, payload, payload_bytes);
@@ -128,7 +138,8 @@ PosQuat ReadPosQuat(const uint8_t* payload) {
   PosQuat r;
   r.sensor = static_cast<int32_t>(GetU32(payload));
   for (int i = 0; i < 3; ++i) r.position[i] = GetF64(payload + 8 + 8 * i);
-  r.rotation = Eigen::Quaterniond(GetF64(payload + 56), GetF64(payload + 32), GetF64(payload + 40), GetF64(payload + 48));
+  r.rotation =
+      Eigen::Quaterniond(GetF64(payload + 56), GetF64(payload + 32), GetF64(payload + 40), GetF64(payload + 48));
   return r;
 }
 

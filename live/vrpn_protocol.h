@@ -14,6 +14,8 @@
 //   - "vrpn_Tracker Pos_Quat": int32 sensor, int32 padding, position x y z and quaternion x y z w as
 //     big-endian float64 (64 bytes). A UDP datagram holds whole messages, at most 1472 bytes.
 
+#include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <array>
 #include <cstddef>
 #include <cstdint>
@@ -21,19 +23,16 @@
 #include <string>
 #include <vector>
 
-#include <Eigen/Core>
-#include <Eigen/Geometry>
-
 namespace glint::live::vrpn {
 
 inline constexpr char kMagic[] = "vrpn: ver. 07.38";
 inline constexpr size_t kMagicBytes = 16;
 inline constexpr size_t kCookieBytes = 24;
 inline constexpr size_t kAlign = 8;
-inline constexpr size_t kHeaderBytes = 24;              // five words and the sequence number, padded
+inline constexpr size_t kHeaderBytes = 24;                        // five words and the sequence number, padded
 inline constexpr size_t kMaxPayloadBytes = 64000 - kHeaderBytes;  // vrpn_CONNECTION_TCP_BUFLEN
-inline constexpr size_t kMaxUdpDatagramBytes = 1472;    // vrpn_CONNECTION_UDP_BUFLEN
-inline constexpr size_t kMaxNameBytes = 100;            // vrpn_CNAME holds 100 bytes with the NUL
+inline constexpr size_t kMaxUdpDatagramBytes = 1472;              // vrpn_CONNECTION_UDP_BUFLEN
+inline constexpr size_t kMaxNameBytes = 100;                      // vrpn_CNAME holds 100 bytes with the NUL
 inline constexpr size_t kPosQuatPayloadBytes = 64;
 inline constexpr size_t kPosQuatMessageBytes = kHeaderBytes + kPosQuatPayloadBytes;
 
@@ -64,11 +63,21 @@ std::array<uint8_t, kCookieBytes> Cookie();
 std::string CheckCookie(const uint8_t* cookie);
 
 // Writes one message at `out` (MessageBytes(payload_bytes) bytes): header, payload, zero padding.
-void WriteMessage(uint8_t* out, Time time, int32_t sender, int32_t type, uint32_t sequence, const uint8_t* payload,
+void WriteMessage(uint8_t* out,
+                  Time time,
+                  int32_t sender,
+                  int32_t type,
+                  uint32_t sequence,
+                  const uint8_t* payload,
                   size_t payload_bytes);
 // Appends one message to `out`.
-void AppendMessage(std::vector<uint8_t>* out, Time time, int32_t sender, int32_t type, uint32_t sequence,
-                   const uint8_t* payload, size_t payload_bytes);
+void AppendMessage(std::vector<uint8_t>* out,
+                   Time time,
+                   int32_t sender,
+                   int32_t type,
+                   uint32_t sequence,
+                   const uint8_t* payload,
+                   size_t payload_bytes);
 // Appends a sender (kSenderDescription) or type (kTypeDescription) description of `name` with id `id`.
 // A name longer than kMaxNameBytes - 1 is a bug of the caller (GLINT_CHECK).
 void AppendDescription(std::vector<uint8_t>* out, Time time, int32_t kind, int32_t id, const std::string& name);

@@ -103,9 +103,7 @@ std::string KalmanOptions::Check() const {
   return {};
 }
 
-KalmanFiller::KalmanFiller(const KalmanOptions& options) : options_(options) {
-  CheckOptions(options);
-}
+KalmanFiller::KalmanFiller(const KalmanOptions& options) : options_(options) { CheckOptions(options); }
 
 void KalmanFiller::Reset(int num_markers, double rate_hz) {
   GLINT_CHECK(num_markers >= 0 && rate_hz > 0.0);

@@ -3,10 +3,9 @@
 // the conventions): hold the last position, constant velocity over the last frames, and a
 // constant-velocity Kalman filter.
 
+#include <Eigen/Core>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "predict/causal_filler.h"
 
@@ -58,8 +57,8 @@ class ConstantVelocityFiller : public CausalFiller {
 // with independent Gaussian noise of standard deviation measurement_sigma. The three axes share the
 // same model and hence one 2x2 covariance. In a gap the filter only predicts (constant velocity).
 struct KalmanOptions {
-  double accel_sigma = 20.0;          // m/s^2, standard deviation of the white-noise acceleration
-  double measurement_sigma = 0.001;   // m, standard deviation of a measured position
+  double accel_sigma = 20.0;            // m/s^2, standard deviation of the white-noise acceleration
+  double measurement_sigma = 0.001;     // m, standard deviation of a measured position
   double initial_velocity_sigma = 1.0;  // m/s, prior on the velocity at a marker's first sample
 
   std::string Check() const;  // empty if usable, else what is wrong (core/options.h)

@@ -19,17 +19,23 @@ Sample PredictedSample(const Eigen::Vector3d& position, FillMethod method) {
 
 std::unique_ptr<CausalFiller> MakeCausalFiller(FillMethod method) {
   switch (method) {
-    case FillMethod::kHoldLast: return std::make_unique<HoldLastFiller>();
-    case FillMethod::kConstantVelocity: return std::make_unique<ConstantVelocityFiller>();
-    case FillMethod::kKalman: return std::make_unique<KalmanFiller>();
-    case FillMethod::kPiazza: return std::make_unique<PiazzaFiller>();
+    case FillMethod::kHoldLast:
+      return std::make_unique<HoldLastFiller>();
+    case FillMethod::kConstantVelocity:
+      return std::make_unique<ConstantVelocityFiller>();
+    case FillMethod::kKalman:
+      return std::make_unique<KalmanFiller>();
+    case FillMethod::kPiazza:
+      return std::make_unique<PiazzaFiller>();
     case FillMethod::kPiazzaConstraint: {
       PiazzaFillerOptions options;
       options.use_constraint_matrix = true;
       return std::make_unique<PiazzaFiller>(options);
     }
-    case FillMethod::kRigid: return std::make_unique<RigidFiller>();
-    default: return nullptr;
+    case FillMethod::kRigid:
+      return std::make_unique<RigidFiller>();
+    default:
+      return nullptr;
   }
 }
 

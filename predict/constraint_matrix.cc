@@ -66,7 +66,8 @@ bool ConstraintMatrix::Valid(int i, int j) const {
   return At(i, j).count >= options_.min_frames && Range(i, j) <= options_.max_range;
 }
 
-Eigen::Vector3d ConstraintMatrix::Adjust(int target, const Eigen::Vector3d& estimate,
+Eigen::Vector3d ConstraintMatrix::Adjust(int target,
+                                         const Eigen::Vector3d& estimate,
                                          const std::vector<Eigen::Vector3d>& positions,
                                          const std::vector<uint8_t>& available,
                                          const std::vector<uint8_t>& measured) const {

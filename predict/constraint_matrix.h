@@ -16,19 +16,18 @@
 //  - Rigidity ranking for other fillers: the range max - min (smaller is more rigid); pairs never
 //    measured together have no constraint.
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <limits>
 #include <string>
 #include <vector>
 
-#include <Eigen/Core>
-
 namespace glint::predict {
 
 struct ConstraintMatrixOptions {
-  double max_range = 0.10;  // m; a pair with max - min above this is not a valid constraint
-  int min_frames = 1;       // frames measured together before a pair can be valid
-  int iterations = 1;       // correction sweeps per Adjust call
+  double max_range = 0.10;        // m; a pair with max - min above this is not a valid constraint
+  int min_frames = 1;             // frames measured together before a pair can be valid
+  int iterations = 1;             // correction sweeps per Adjust call
   double predicted_weight = 0.5;  // weight of a correction towards a predicted reference
 
   std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
@@ -45,16 +44,17 @@ class ConstraintMatrix {
   // Updates (min, max) for every pair measured in this frame. positions[i] is used where measured[i].
   void Update(const std::vector<Eigen::Vector3d>& positions, const std::vector<uint8_t>& measured);
 
-  double Min(int i, int j) const;  // +inf when never seen together
-  double Max(int i, int j) const;  // 0 when never seen together
-  int Count(int i, int j) const;   // frames seen together
+  double Min(int i, int j) const;    // +inf when never seen together
+  double Max(int i, int j) const;    // 0 when never seen together
+  int Count(int i, int j) const;     // frames seen together
   double Range(int i, int j) const;  // max - min, +inf when never seen together
   bool Valid(int i, int j) const;    // i != j, seen min_frames times, range <= max_range
 
   // Adjusts the estimate of marker `target` against every valid reference marker r != target
   // with available[r]; `measured[r]` selects the full (1) or the halved weight.
   // Returns the adjusted position (the input when no constraint is violated).
-  Eigen::Vector3d Adjust(int target, const Eigen::Vector3d& estimate,
+  Eigen::Vector3d Adjust(int target,
+                         const Eigen::Vector3d& estimate,
                          const std::vector<Eigen::Vector3d>& positions,
                          const std::vector<uint8_t>& available,
                          const std::vector<uint8_t>& measured) const;

@@ -35,8 +35,8 @@ std::vector<int> CompleteMarkers(const Trajectories& t) {
   return out;
 }
 
-std::vector<GapTrial> MakeGapTrials(const GapProtocolOptions& options, const Trajectories& complete,
-                                    double length_s, bool cluster, uint64_t seed) {
+std::vector<GapTrial> MakeGapTrials(
+    const GapProtocolOptions& options, const Trajectories& complete, double length_s, bool cluster, uint64_t seed) {
   CheckOptions(options);
   GLINT_CHECK(complete.Rate() > 0.0 && length_s > 0.0);
   const int length = std::max(1, static_cast<int>(std::lround(length_s * complete.Rate())));
@@ -88,8 +88,11 @@ Trajectories Crop(const Trajectories& t, int begin, int end) {
 
 }  // namespace
 
-void EvaluateGaps(const GapProtocolOptions& options, FillMethod method, const Trajectories& complete,
-                  const std::vector<GapTrial>& trials, GapErrors* errors) {
+void EvaluateGaps(const GapProtocolOptions& options,
+                  FillMethod method,
+                  const Trajectories& complete,
+                  const std::vector<GapTrial>& trials,
+                  GapErrors* errors) {
   const MethodInfo* info = FindMethod(method);
   GLINT_CHECK(info != nullptr);
   const int ctx = static_cast<int>(std::lround(options.context * complete.Rate()));

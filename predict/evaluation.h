@@ -23,10 +23,10 @@ struct GapTrial {
 };
 
 struct GapProtocolOptions {
-  double history = 2.0;       // s of complete data before every gap (at least)
-  double context = 5.0;       // s of data kept on each side of the gap when filling (bounds runtime)
-  int trials = 20;            // gaps per file, gap length and condition
-  uint64_t seed = 20090601;   // the fixed seed of the gap positions
+  double history = 2.0;      // s of complete data before every gap (at least)
+  double context = 5.0;      // s of data kept on each side of the gap when filling (bounds runtime)
+  int trials = 20;           // gaps per file, gap length and condition
+  uint64_t seed = 20090601;  // the fixed seed of the gap positions
   std::vector<double> horizons = {0.05, 0.10, 0.15, 0.25, 0.50};  // s after the onset
   // Each trial is filled this many times and the fastest run is timed (the machine's load only ever
   // adds time); the errors are those of the first run (all runs give the same output).
@@ -41,23 +41,26 @@ std::vector<int> CompleteMarkers(const Trajectories& trajectories);
 // `options.trials` gaps of `length_s` seconds in `complete` (deterministic for a given seed, file
 // and length); with cluster, each removes the marker and its two most rigid complete neighbours.
 // Empty if the file is too short for the history plus one gap.
-std::vector<GapTrial> MakeGapTrials(const GapProtocolOptions& options, const Trajectories& complete,
-                                    double length_s, bool cluster, uint64_t seed);
+std::vector<GapTrial> MakeGapTrials(
+    const GapProtocolOptions& options, const Trajectories& complete, double length_s, bool cluster, uint64_t seed);
 
 // Errors of one method over a set of trials, in metres.
 struct GapErrors {
-  std::vector<double> errors;          // one per missing sample (marker-frame) of every trial
-  std::vector<double> horizon_sum;     // per horizon: summed error over the trials reaching it
+  std::vector<double> errors;       // one per missing sample (marker-frame) of every trial
+  std::vector<double> horizon_sum;  // per horizon: summed error over the trials reaching it
   std::vector<int> horizon_count;
-  double seconds = 0.0;                // time spent filling the gap frames
-  int64_t missing_samples = 0;         // marker-frames filled (for the runtime per sample)
-  int64_t unfilled = 0;                // gap samples the method left missing (counted, not scored)
+  double seconds = 0.0;         // time spent filling the gap frames
+  int64_t missing_samples = 0;  // marker-frames filled (for the runtime per sample)
+  int64_t unfilled = 0;         // gap samples the method left missing (counted, not scored)
 };
 
 // Fills every trial with `method` and appends to *errors. For a causal method the time is that of
 // the Push calls on gap frames; for an offline one the whole fill call (best of timing_repeats).
-void EvaluateGaps(const GapProtocolOptions& options, FillMethod method, const Trajectories& complete,
-                  const std::vector<GapTrial>& trials, GapErrors* errors);
+void EvaluateGaps(const GapProtocolOptions& options,
+                  FillMethod method,
+                  const Trajectories& complete,
+                  const std::vector<GapTrial>& trials,
+                  GapErrors* errors);
 
 struct ErrorSummary {
   double mean = 0.0, median = 0.0, p95 = 0.0;  // m

@@ -9,10 +9,19 @@ const std::vector<MethodInfo>& AllMethods() {
       {FillMethod::kKalman, "kalman", true, "constant-velocity Kalman filter (white-noise acceleration)"},
       {FillMethod::kPiazza, "piazza", true, "Piazza et al. 2009 linear/circular extrapolation (WOM)"},
       {FillMethod::kPiazzaConstraint, "piazza-cm", true, "Piazza et al. 2009 with the constraint matrix (WM)"},
-      {FillMethod::kRigid, "rigid", true, "carried along by its most rigid visible neighbours (Kabsch + deformation model); piazza-cm fallback"},
+      {FillMethod::kRigid,
+       "rigid",
+       true,
+       "carried along by its most rigid visible neighbours (Kabsch + deformation model); piazza-cm fallback"},
       {FillMethod::kSpline, "spline", false, "cubic spline through the samples on both sides of the gap"},
-      {FillMethod::kRigidOffline, "rigid-offline", false, "two-sided rigid-neighbour fill with a deformation model, blended across the gap"},
-      {FillMethod::kPca, "pca", false, "PCA over marker intercorrelations with distance weights (Gloersen & Federolf 2016)"},
+      {FillMethod::kRigidOffline,
+       "rigid-offline",
+       false,
+       "two-sided rigid-neighbour fill with a deformation model, blended across the gap"},
+      {FillMethod::kPca,
+       "pca",
+       false,
+       "PCA over marker intercorrelations with distance weights (Gloersen & Federolf 2016)"},
   };
   return kMethods;
 }

@@ -20,14 +20,14 @@ enum class FillMethod : uint8_t {
   kPiazzaConstraint = 5,  // Piazza et al. 2009 with the constraint matrix (WM)
   kRigid = 6,             // rigid-neighbour fill (Kabsch), Piazza WM as fallback
   // Offline (both sides of the gap); they mark samples Provenance::kFilled.
-  kSpline = 16,           // cubic spline through the samples on both sides
-  kRigidOffline = 17,     // two-sided rigid-neighbour fill, blended across the gap
-  kPca = 18,              // PCA over marker intercorrelations (Gløersen & Federolf 2016)
+  kSpline = 16,        // cubic spline through the samples on both sides
+  kRigidOffline = 17,  // two-sided rigid-neighbour fill, blended across the gap
+  kPca = 18,           // PCA over marker intercorrelations (Gløersen & Federolf 2016)
 };
 
 struct MethodInfo {
   FillMethod method = FillMethod::kNone;
-  const char* name = "";         // command-line name
+  const char* name = "";  // command-line name
   bool causal = false;
   const char* description = "";  // one line
 };

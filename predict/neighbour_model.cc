@@ -1,8 +1,7 @@
 #include "predict/neighbour_model.h"
 
-#include <algorithm>
-
 #include <Eigen/Dense>
+#include <algorithm>
 
 #include "core/error.h"
 #include "core/options.h"
@@ -16,12 +15,11 @@ std::string NeighbourModelOptions::Check() const {
   return {};
 }
 
-NeighbourModel::NeighbourModel(const NeighbourModelOptions& options) : options_(options) {
-  CheckOptions(options);
-}
+NeighbourModel::NeighbourModel(const NeighbourModelOptions& options) : options_(options) { CheckOptions(options); }
 
 void NeighbourModel::Reset(const std::vector<Eigen::Vector3d>& reference_neighbours,
-                           const Eigen::Vector3d& reference_target, const std::vector<double>& weights) {
+                           const Eigen::Vector3d& reference_target,
+                           const std::vector<double>& weights) {
   GLINT_CHECK(weights.size() == reference_neighbours.size());
   reference_ = reference_neighbours;
   reference_target_ = reference_target;
@@ -34,7 +32,8 @@ void NeighbourModel::Reset(const std::vector<Eigen::Vector3d>& reference_neighbo
   max_residual_ = 0.0;
 }
 
-bool NeighbourModel::Features(const std::vector<Eigen::Vector3d>& neighbours, geometry::Similarity3* now_from_reference,
+bool NeighbourModel::Features(const std::vector<Eigen::Vector3d>& neighbours,
+                              geometry::Similarity3* now_from_reference,
                               Eigen::VectorXd* x) const {
   GLINT_CHECK(neighbours.size() == reference_.size());
   const auto fit = geometry::AlignPoints(reference_, neighbours, /*with_scale=*/false, weights_, options_.min_sv_ratio);

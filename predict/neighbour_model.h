@@ -18,10 +18,9 @@
 // Measured on the 120 Hz CMU/HDM05 files (docs/prediction.md): the regression roughly halves the
 // error of the plain rigid fill at 0.5 s.
 
+#include <Eigen/Core>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "geometry/align.h"
 
@@ -44,7 +43,8 @@ class NeighbourModel {
 
   // Starts a model: the K neighbours' positions and the target's at the reference instant, and the
   // Kabsch weight of each neighbour. Forgets the training samples.
-  void Reset(const std::vector<Eigen::Vector3d>& reference_neighbours, const Eigen::Vector3d& reference_target,
+  void Reset(const std::vector<Eigen::Vector3d>& reference_neighbours,
+             const Eigen::Vector3d& reference_target,
              const std::vector<double>& weights);
   int NumNeighbours() const { return static_cast<int>(reference_.size()); }
 
@@ -61,16 +61,17 @@ class NeighbourModel {
 
  private:
   // now_from_reference and the neighbour residuals x (3K) for the given positions.
-  bool Features(const std::vector<Eigen::Vector3d>& neighbours, geometry::Similarity3* now_from_reference,
+  bool Features(const std::vector<Eigen::Vector3d>& neighbours,
+                geometry::Similarity3* now_from_reference,
                 Eigen::VectorXd* x) const;
 
   NeighbourModelOptions options_;
   std::vector<Eigen::Vector3d> reference_;
   Eigen::Vector3d reference_target_ = Eigen::Vector3d::Zero();
   std::vector<double> weights_;
-  Eigen::MatrixXd xtx_;   // 3K x 3K
-  Eigen::MatrixXd xty_;   // 3K x 3
-  Eigen::MatrixXd b_;     // 3K x 3 (zero: plain rigid)
+  Eigen::MatrixXd xtx_;  // 3K x 3K
+  Eigen::MatrixXd xty_;  // 3K x 3
+  Eigen::MatrixXd b_;    // 3K x 3 (zero: plain rigid)
   int samples_ = 0;
   double max_residual_ = 0.0;  // largest |y| among the samples, m
   mutable Eigen::VectorXd x_;  // scratch

@@ -5,9 +5,9 @@
 
 #include "core/error.h"
 #include "core/options.h"
+#include "geometry/align.h"
 #include "predict/causal_filler.h"
 #include "predict/constraint_matrix.h"
-#include "geometry/align.h"
 #include "predict/pca_filler.h"
 
 namespace glint::predict {
@@ -86,7 +86,10 @@ class NaturalSpline {
 // The spline (or hold, for an edge gap) estimate of marker m over gap g, written into *out.
 }  // namespace
 
-void SplineFillGap(const SplineFillOptions& options, const Trajectories& t, int m, const GapRun& g,
+void SplineFillGap(const SplineFillOptions& options,
+                   const Trajectories& t,
+                   int m,
+                   const GapRun& g,
                    std::vector<Eigen::Vector3d>* out) {
   out->assign(g.end - g.begin, Eigen::Vector3d::Zero());
   if (!g.has_before || !g.has_after) {
@@ -109,7 +112,6 @@ void SplineFillGap(const SplineFillOptions& options, const Trajectories& t, int 
   const NaturalSpline spline(knots_t, knots_y);
   for (int f = g.begin; f < g.end; ++f) (*out)[f - g.begin] = spline(f);
 }
-
 
 std::string SplineFillOptions::Check() const {
   if (support < 1) return "SplineFillOptions.support must be >= 1 sample";
@@ -145,10 +147,23 @@ namespace {
 // the set of usable neighbours changes.
 class GapSide {
  public:
-  GapSide(const RigidOfflineOptions& options, const Trajectories& input, const ConstraintMatrix& cm, int i,
-          int ref, int train_begin, int train_end, int stride)
-      : options_(options), input_(input), cm_(cm), i_(i), ref_(ref), train_begin_(train_begin),
-        train_end_(train_end), stride_(stride), model_(options.model) {}
+  GapSide(const RigidOfflineOptions& options,
+          const Trajectories& input,
+          const ConstraintMatrix& cm,
+          int i,
+          int ref,
+          int train_begin,
+          int train_end,
+          int stride)
+      : options_(options),
+        input_(input),
+        cm_(cm),
+        i_(i),
+        ref_(ref),
+        train_begin_(train_begin),
+        train_end_(train_end),
+        stride_(stride),
+        model_(options.model) {}
 
   // False when fewer than min_neighbours candidates are usable at f (or they are degenerate).
   bool Estimate(const std::vector<int>& candidates, int f, Eigen::Vector3d* p) {
@@ -256,10 +271,14 @@ Trajectories FillRigidOffline(const RigidOfflineOptions& options, const Trajecto
 
 Trajectories FillOffline(FillMethod method, const Trajectories& input) {
   switch (method) {
-    case FillMethod::kSpline: return FillSpline(SplineFillOptions(), input);
-    case FillMethod::kRigidOffline: return FillRigidOffline(RigidOfflineOptions(), input);
-    case FillMethod::kPca: return FillPca(PcaFillOptions(), input);
-    default: break;
+    case FillMethod::kSpline:
+      return FillSpline(SplineFillOptions(), input);
+    case FillMethod::kRigidOffline:
+      return FillRigidOffline(RigidOfflineOptions(), input);
+    case FillMethod::kPca:
+      return FillPca(PcaFillOptions(), input);
+    default:
+      break;
   }
   GLINT_CHECK_MSG(false, "FillOffline: not an offline method: " << MethodName(static_cast<uint8_t>(method)));
   return input;

@@ -38,11 +38,11 @@ struct RigidOfflineOptions {
   NeighbourModelOptions model;
   int min_neighbours = 3;
   int max_neighbours = 5;
-  double max_neighbour_range = 1.0;   // m; pairs with a larger max - min are never neighbours
-  double weight_power = 2.0;          // Kabsch weight (range + 1 mm)^-weight_power
-  double train_window = 4.0;          // s on each side of the gap (0: plain rigid)
-  double train_stride = 1.0 / 60.0;   // s between training frames
-  SplineFillOptions spline;           // the fallback
+  double max_neighbour_range = 1.0;  // m; pairs with a larger max - min are never neighbours
+  double weight_power = 2.0;         // Kabsch weight (range + 1 mm)^-weight_power
+  double train_window = 4.0;         // s on each side of the gap (0: plain rigid)
+  double train_stride = 1.0 / 60.0;  // s between training frames
+  SplineFillOptions spline;          // the fallback
 
   std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
@@ -60,8 +60,11 @@ std::vector<GapRun> FindGaps(const Trajectories& trajectories, int marker);
 Sample FilledSample(const Eigen::Vector3d& position, FillMethod method);
 
 // The spline fill of one gap of `marker` (held for an edge gap), one position per gap frame.
-void SplineFillGap(const SplineFillOptions& options, const Trajectories& trajectories, int marker,
-                   const GapRun& gap, std::vector<Eigen::Vector3d>* out);
+void SplineFillGap(const SplineFillOptions& options,
+                   const Trajectories& trajectories,
+                   int marker,
+                   const GapRun& gap,
+                   std::vector<Eigen::Vector3d>* out);
 
 // An offline method with its default options. GLINT_CHECK fails for a causal method.
 Trajectories FillOffline(FillMethod method, const Trajectories& input);

@@ -1,9 +1,8 @@
 #include "predict/pca_filler.h"
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
-
-#include <Eigen/Dense>
 
 #include "core/error.h"
 #include "core/options.h"
@@ -25,8 +24,8 @@ namespace {
 bool IsMeasured(const Trajectories& t, int f, int m) { return t.At(f, m).provenance == Provenance::kMeasured; }
 
 // The PCA reconstruction of one gap of marker i; false if there is too little to learn from.
-bool PcaGap(const PcaFillOptions& options, const Trajectories& t, int i, const GapRun& g,
-            std::vector<Eigen::Vector3d>* out) {
+bool PcaGap(
+    const PcaFillOptions& options, const Trajectories& t, int i, const GapRun& g, std::vector<Eigen::Vector3d>* out) {
   const int frames = t.NumFrames();
   const double rate = t.Rate() > 0.0 ? t.Rate() : 100.0;
   const int context = std::max(1, static_cast<int>(std::lround(options.context * rate)));
@@ -111,14 +110,14 @@ bool PcaGap(const PcaFillOptions& options, const Trajectories& t, int i, const G
   const Eigen::MatrixXd v_known = vectors.topLeftCorner(3 * k, kept);
   const Eigen::MatrixXd v_target = vectors.block(3 * k, 0, 3, kept);
   // (6) Least squares for the scores from the known coordinates: s = (Vk^T Vk)^-1 Vk^T x_known.
-  const Eigen::MatrixXd projector =
-      (v_known.transpose() * v_known).ldlt().solve(v_known.transpose());  // kept x 3k
+  const Eigen::MatrixXd projector = (v_known.transpose() * v_known).ldlt().solve(v_known.transpose());  // kept x 3k
   auto reconstruct = [&](int f) {
     row(f, false, &x);
     const Eigen::VectorXd known =
         ((x.head(3 * k).transpose() - mean.head(3 * k)).array() * factor.head(3 * k).array()).matrix().transpose();
     const Eigen::Vector3d target = v_target * (projector * known);
-    const Eigen::Vector3d local = target.array() / factor.tail<3>().transpose().array() + mean.tail<3>().transpose().array();
+    const Eigen::Vector3d local =
+        target.array() / factor.tail<3>().transpose().array() + mean.tail<3>().transpose().array();
     return Eigen::Vector3d(local + centroid(f));
   };
 

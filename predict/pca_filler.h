@@ -37,14 +37,14 @@
 namespace glint::predict {
 
 struct PcaFillOptions {
-  double context = 5.0;           // s of data used on each side of a gap
-  double sigma = 0.2;             // m, distance scale of the weighting (4)
-  double missing_weight = 0.02;   // weight of the missing marker's own columns (4)
-  double variance_kept = 0.99999; // fraction of the variance of the kept components (5)
-  double min_presence = 0.9;      // a marker must be measured in this fraction of the window (1)
-  int min_training_frames = 10;   // fewer: the spline fill
-  bool match_ends = true;         // (7)
-  SplineFillOptions spline;       // the fallback
+  double context = 5.0;            // s of data used on each side of a gap
+  double sigma = 0.2;              // m, distance scale of the weighting (4)
+  double missing_weight = 0.02;    // weight of the missing marker's own columns (4)
+  double variance_kept = 0.99999;  // fraction of the variance of the kept components (5)
+  double min_presence = 0.9;       // a marker must be measured in this fraction of the window (1)
+  int min_training_frames = 10;    // fewer: the spline fill
+  bool match_ends = true;          // (7)
+  SplineFillOptions spline;        // the fallback
 
   std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };

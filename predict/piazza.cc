@@ -1,9 +1,8 @@
 #include "predict/piazza.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
-
-#include <Eigen/Geometry>
 
 #include "core/error.h"
 #include "core/options.h"
@@ -28,8 +27,12 @@ double DistanceToLine(const Eigen::Vector3d& p, const Eigen::Vector3d& origin, c
 }
 
 // Mutually closest points of the lines a + t*u and b + s*w (6). False if they are parallel.
-bool ClosestPoints(const Eigen::Vector3d& a, const Eigen::Vector3d& u, const Eigen::Vector3d& b,
-                   const Eigen::Vector3d& w, Eigen::Vector3d* h, Eigen::Vector3d* q) {
+bool ClosestPoints(const Eigen::Vector3d& a,
+                   const Eigen::Vector3d& u,
+                   const Eigen::Vector3d& b,
+                   const Eigen::Vector3d& w,
+                   Eigen::Vector3d* h,
+                   Eigen::Vector3d* q) {
   const Eigen::Vector3d r = a - b;
   const double uu = u.dot(u), uw = u.dot(w), ww = w.dot(w);
   const double ur = u.dot(r), wr = w.dot(r);
@@ -48,7 +51,8 @@ bool AllFinite(const Eigen::Vector3d& v) { return v.allFinite(); }
 
 std::optional<Eigen::Vector3d> PiazzaPredict(const PiazzaOptions& options,
                                              const std::vector<Eigen::Vector3d>& backlog,
-                                             double rate_hz, PiazzaTerms* terms) {
+                                             double rate_hz,
+                                             PiazzaTerms* terms) {
   CheckOptions(options);
   GLINT_CHECK_MSG(rate_hz > 0.0, "PiazzaPredict: rate_hz must be > 0, got " << rate_hz);
   PiazzaTerms local;
@@ -129,7 +133,8 @@ std::optional<Eigen::Vector3d> PiazzaPredict(const PiazzaOptions& options,
       out.omega = omega;
       out.circular = predicted;
       out.circle_error = (std::abs((p1 - centre).norm() - radius) + std::abs((p2 - centre).norm() - radius) +
-                          std::abs((p3 - centre).norm() - radius)) / 3.0;  // (10)
+                          std::abs((p3 - centre).norm() - radius)) /
+                         3.0;  // (10)
     }
   }
 

@@ -44,36 +44,35 @@
 // k = 2 or 3 a linear step from the oldest to the newest; with k = 1 the position is held; with
 // k = 0 there is no prediction.
 
+#include <Eigen/Core>
 #include <optional>
 #include <string>
 #include <vector>
 
-#include <Eigen/Core>
-
 namespace glint::predict {
 
 struct PiazzaOptions {
-  int backlog_frames = 30;          // N, frames kept per marker (the paper uses 30)
-  double rest_speed = 1e-6;         // m/s; |v1| below this: the marker is at rest, no circle
-  double parallel_sine = 1e-6;      // |v1 x v2| < parallel_sine*|v1||v2|: velocities parallel, pure line
-  double max_radius = 1e3;          // m; a larger fitted circle is treated as a line (alpha = 0)
+  int backlog_frames = 30;      // N, frames kept per marker (the paper uses 30)
+  double rest_speed = 1e-6;     // m/s; |v1| below this: the marker is at rest, no circle
+  double parallel_sine = 1e-6;  // |v1 x v2| < parallel_sine*|v1||v2|: velocities parallel, pure line
+  double max_radius = 1e3;      // m; a larger fitted circle is treated as a line (alpha = 0)
 
   std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
 
 // The intermediate terms of one prediction, for tests, plots and diagnostics.
 struct PiazzaTerms {
-  int spacing = 0;                  // s, frames between P1, P2, P3, P4 (0: fewer than 4 samples)
-  bool circle_valid = false;        // false: degenerate circle, alpha forced to 0
+  int spacing = 0;                                     // s, frames between P1, P2, P3, P4 (0: fewer than 4 samples)
+  bool circle_valid = false;                           // false: degenerate circle, alpha forced to 0
   Eigen::Vector3d linear = Eigen::Vector3d::Zero();    // L' (13)
   Eigen::Vector3d circular = Eigen::Vector3d::Zero();  // C' (20); equals L' if !circle_valid
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();    // C (6)
   Eigen::Vector3d axis = Eigen::Vector3d::Zero();      // n, unit (14-19)
-  double radius = 0.0;              // r (7), m
-  double omega = 0.0;               // rad/s, signed about axis (14-19)
-  double line_error = 0.0;          // eL (8-9), m
-  double circle_error = 0.0;        // eC (10), m
-  double alpha = 0.0;               // (11-12)
+  double radius = 0.0;                                 // r (7), m
+  double omega = 0.0;                                  // rad/s, signed about axis (14-19)
+  double line_error = 0.0;                             // eL (8-9), m
+  double circle_error = 0.0;                           // eC (10), m
+  double alpha = 0.0;                                  // (11-12)
 };
 
 // Predicts the marker's position one frame period `dt` (seconds) after the newest backlog sample.
@@ -82,7 +81,8 @@ struct PiazzaTerms {
 // for finite input.
 std::optional<Eigen::Vector3d> PiazzaPredict(const PiazzaOptions& options,
                                              const std::vector<Eigen::Vector3d>& backlog,
-                                             double rate_hz, PiazzaTerms* terms = nullptr);
+                                             double rate_hz,
+                                             PiazzaTerms* terms = nullptr);
 
 // A fixed-capacity history of one marker's positions, oldest first (a ring buffer).
 class Backlog {

@@ -10,9 +10,7 @@ std::string PiazzaFillerOptions::Check() const {
   return constraints.Check();
 }
 
-PiazzaFiller::PiazzaFiller(const PiazzaFillerOptions& options) : options_(options) {
-  CheckOptions(options);
-}
+PiazzaFiller::PiazzaFiller(const PiazzaFillerOptions& options) : options_(options) { CheckOptions(options); }
 
 void PiazzaFiller::Reset(int num_markers, double rate_hz) {
   GLINT_CHECK(num_markers >= 0 && rate_hz > 0.0);
@@ -24,7 +22,8 @@ void PiazzaFiller::Reset(int num_markers, double rate_hz) {
   available_.assign(num_markers, 0);
 }
 
-void PiazzaFiller::Estimate(const std::vector<Sample>& frame, std::vector<Sample>* filled,
+void PiazzaFiller::Estimate(const std::vector<Sample>& frame,
+                            std::vector<Sample>* filled,
                             const std::vector<uint8_t>* wanted) {
   const int n = static_cast<int>(backlogs_.size());
   GLINT_CHECK(static_cast<int>(frame.size()) == n);

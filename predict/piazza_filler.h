@@ -16,9 +16,9 @@
 namespace glint::predict {
 
 struct PiazzaFillerOptions {
-  PiazzaOptions predictor;                 // eqs. (2)-(21)
-  bool use_constraint_matrix = false;      // WM (true) or WOM (false)
-  ConstraintMatrixOptions constraints;     // WM only
+  PiazzaOptions predictor;              // eqs. (2)-(21)
+  bool use_constraint_matrix = false;   // WM (true) or WOM (false)
+  ConstraintMatrixOptions constraints;  // WM only
 
   std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
@@ -38,7 +38,8 @@ class PiazzaFiller : public CausalFiller {
   // `final_frame` that are missing leave their backlog untouched. With `wanted`, only the missing
   // markers with wanted[i] != 0 are predicted (the others come out missing and are no reference of
   // the constraint adjustment), to save the time of estimates the caller replaces anyway.
-  void Estimate(const std::vector<Sample>& frame, std::vector<Sample>* filled,
+  void Estimate(const std::vector<Sample>& frame,
+                std::vector<Sample>* filled,
                 const std::vector<uint8_t>* wanted = nullptr);
   void Commit(const std::vector<Sample>& final_frame);
 

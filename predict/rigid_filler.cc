@@ -80,8 +80,8 @@ void RigidFiller::BuildModel(int i, const std::vector<int>& set) {
   gap.model_valid = true;
 }
 
-bool RigidFiller::CarryAlong(int i, const std::vector<int>& set, const std::vector<Sample>& frame, bool build,
-                             Eigen::Vector3d* out) {
+bool RigidFiller::CarryAlong(
+    int i, const std::vector<int>& set, const std::vector<Sample>& frame, bool build, Eigen::Vector3d* out) {
   if (set.empty()) return false;
   Gap& gap = gaps_[i];
   if (static_cast<int>(set.size()) >= options_.min_neighbours) {

@@ -24,24 +24,24 @@
 
 #include <vector>
 
-#include "predict/causal_filler.h"
 #include "geometry/align.h"
+#include "predict/causal_filler.h"
 #include "predict/neighbour_model.h"
 #include "predict/piazza_filler.h"
 
 namespace glint::predict {
 
 struct RigidFillerOptions {
-  PiazzaFillerOptions fallback;       // the WM fallback (use_constraint_matrix is forced on)
-  NeighbourModelOptions model;        // rigid transform + regression of the deformation
-  int min_neighbours = 3;             // fewer usable rigid neighbours: fallback
-  int max_neighbours = 5;             // most rigid ones used per missing marker
-  double max_neighbour_range = 1.0;   // m; pairs with a larger max - min are not rigid neighbours
-  double weight_power = 2.0;          // Kabsch weight of a neighbour: (range + 1 mm)^-weight_power
-  double train_window = 2.0;          // s of history the regression learns from (0: plain rigid)
-  double train_stride = 1.0 / 15.0;   // s between training frames
-  bool translate_with_few = true;     // 1 or 2 usable neighbours: translate with them (else fallback)
-  double blend_time = 0.2;            // s; decay time of the offset after a change of neighbours
+  PiazzaFillerOptions fallback;      // the WM fallback (use_constraint_matrix is forced on)
+  NeighbourModelOptions model;       // rigid transform + regression of the deformation
+  int min_neighbours = 3;            // fewer usable rigid neighbours: fallback
+  int max_neighbours = 5;            // most rigid ones used per missing marker
+  double max_neighbour_range = 1.0;  // m; pairs with a larger max - min are not rigid neighbours
+  double weight_power = 2.0;         // Kabsch weight of a neighbour: (range + 1 mm)^-weight_power
+  double train_window = 2.0;         // s of history the regression learns from (0: plain rigid)
+  double train_stride = 1.0 / 15.0;  // s between training frames
+  bool translate_with_few = true;    // 1 or 2 usable neighbours: translate with them (else fallback)
+  double blend_time = 0.2;           // s; decay time of the offset after a change of neighbours
 
   std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
@@ -56,20 +56,20 @@ class RigidFiller : public CausalFiller {
  private:
   struct Gap {
     bool active = false;
-    std::vector<int> candidates;         // rigid neighbours measured in the reference frame, best first
-    std::vector<int> used;               // neighbours used in the last frame (empty: fallback)
-    bool model_valid = false;            // `model` is built for `used`
+    std::vector<int> candidates;  // rigid neighbours measured in the reference frame, best first
+    std::vector<int> used;        // neighbours used in the last frame (empty: fallback)
+    bool model_valid = false;     // `model` is built for `used`
     NeighbourModel model;
     Eigen::Vector3d offset = Eigen::Vector3d::Zero();
     // This frame's work between the two passes of Push.
-    std::vector<int> next;               // neighbours usable now
+    std::vector<int> next;  // neighbours usable now
     bool raw_ok = false, old_ok = false;
     Eigen::Vector3d raw = Eigen::Vector3d::Zero(), old = Eigen::Vector3d::Zero();
   };
   // Marker i's estimate from neighbours `set` in this frame; builds gap.model for `set` when
   // `build` (else uses the model as it is). False if degenerate.
-  bool CarryAlong(int i, const std::vector<int>& set, const std::vector<Sample>& frame, bool build,
-                  Eigen::Vector3d* out);
+  bool CarryAlong(
+      int i, const std::vector<int>& set, const std::vector<Sample>& frame, bool build, Eigen::Vector3d* out);
   void BuildModel(int i, const std::vector<int>& set);
 
   RigidFillerOptions options_;

@@ -1,10 +1,9 @@
 #include "predict/synthetic_motion.h"
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <random>
 #include <string>
-
-#include <Eigen/Geometry>
 
 #include "core/error.h"
 

@@ -4,11 +4,10 @@
 // markers). Truth and noise are separate: build the truth, then AddNoise with a seeded generator.
 // Metres, seconds.
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "core/trajectories.h"
 
@@ -48,8 +47,8 @@ struct PiazzaScene {
   std::string description;  // one line
   Trajectories truth;
   int lost_marker = 0;
-  int lost_from = 0;        // first frame the marker is missing
-  int lost_frames = 0;      // how long it stays missing
+  int lost_from = 0;                 // first frame the marker is missing
+  int lost_frames = 0;               // how long it stays missing
   bool compare_constraints = false;  // the paper compares WM and WOM on this scene
 };
 // "circle": one marker on a horizontal circle (r = 0.25 m, 1.6 s per turn) at 120 fps, lost at

@@ -147,7 +147,9 @@ std::vector<Capsule> BodyOcclusion::Occluders(const std::vector<std::optional<Ve
   return out;
 }
 
-bool BodyOcclusion::Hidden(const std::vector<Capsule>& occluders, const Vector3d& camera_centre, const Vector3d& marker) {
+bool BodyOcclusion::Hidden(const std::vector<Capsule>& occluders,
+                           const Vector3d& camera_centre,
+                           const Vector3d& marker) {
   for (const Capsule& c : occluders) {
     const double r2 = c.radius * c.radius;
     if (SegmentSegmentDistanceSquared(marker, marker, c.a, c.b) <= r2) continue;  // on (in) this part

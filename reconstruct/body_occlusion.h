@@ -20,11 +20,10 @@
 //
 // Closest points of two segments: C. Ericson, Real-Time Collision Detection, 2005, section 5.1.9.
 
+#include <Eigen/Core>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace glint::reconstruct {
 
@@ -50,7 +49,9 @@ struct Capsule {
 };
 
 // The squared distance between segments p0-p1 and q0-q1.
-double SegmentSegmentDistanceSquared(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1, const Eigen::Vector3d& q0,
+double SegmentSegmentDistanceSquared(const Eigen::Vector3d& p0,
+                                     const Eigen::Vector3d& p1,
+                                     const Eigen::Vector3d& q0,
                                      const Eigen::Vector3d& q1);
 
 class BodyOcclusion {
@@ -65,14 +66,15 @@ class BodyOcclusion {
   std::vector<Capsule> Occluders(const std::vector<std::optional<Eigen::Vector3d>>& markers) const;
 
   // True if marker `marker` (at markers[marker]) is hidden from `camera_centre` by `occluders`.
-  static bool Hidden(const std::vector<Capsule>& occluders, const Eigen::Vector3d& camera_centre,
+  static bool Hidden(const std::vector<Capsule>& occluders,
+                     const Eigen::Vector3d& camera_centre,
                      const Eigen::Vector3d& marker);
 
  private:
   enum class Kind { kTorso, kHead, kLimb };
   struct Part {
     Kind kind;
-    std::vector<int> a, b;  // markers averaged into each end (head: a only)
+    std::vector<int> a, b;     // markers averaged into each end (head: a only)
     std::vector<int> surface;  // torso: the markers whose distances set the radius
     double radius = 0.0;       // limbs
   };

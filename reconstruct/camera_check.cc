@@ -1,9 +1,9 @@
 #include "reconstruct/camera_check.h"
 
 #include <algorithm>
-#include <cstdio>
 #include <cmath>
 #include <cstddef>
+#include <cstdio>
 #include <sstream>
 
 #include "core/camera.h"
@@ -100,12 +100,19 @@ std::vector<CameraVerdict> CameraCheck::Judge(const std::vector<char>& excluded)
     if (!v.wrong) continue;
     v.excluded = safe;
     char line[400];
-    std::snprintf(line, sizeof(line),
-                  "camera %s %s: the markers of the other cameras project %.2f px (lower quartile) from its nearest "
-                  "blobs (median camera: %.2f px) and it supports %.1f %% of those it should see (median camera: %.1f %%); "
-                  "its calibration looks wrong%s",
-                  v.name.c_str(), safe ? "excluded" : "suspect", v.offset_px, median_offset, 100.0 * v.support_rate,
-                  100.0 * median_rate, safe ? "" : " (kept: too few cameras agree to exclude it safely)");
+    std::snprintf(
+        line,
+        sizeof(line),
+        "camera %s %s: the markers of the other cameras project %.2f px (lower quartile) from its nearest "
+        "blobs (median camera: %.2f px) and it supports %.1f %% of those it should see (median camera: %.1f %%); "
+        "its calibration looks wrong%s",
+        v.name.c_str(),
+        safe ? "excluded" : "suspect",
+        v.offset_px,
+        median_offset,
+        100.0 * v.support_rate,
+        100.0 * median_rate,
+        safe ? "" : " (kept: too few cameras agree to exclude it safely)");
     v.message = line;
   }
   return out;

@@ -29,14 +29,14 @@
 namespace glint::reconstruct {
 
 struct CameraCheckOptions {
-  bool enabled = true;             // false: no camera is ever excluded
-  int frames = 60;                 // frames with markers in the window (0.5 s at 120 Hz)
-  int min_expected = 40;           // markers a camera should have seen before it is judged
-  double offset_quantile = 0.25;   // which quantile of the nearest-blob distances is the offset
-  double max_offset_ratio = 5.0;   // wrong above this times the median camera's offset ...
-  double min_offset_px = 1.0;      // ... and above this, pixels
-  double search_px = 40.0;         // nearest blobs farther than this count as this far, pixels
-  int min_good_cameras = 3;        // cameras that must remain for an exclusion to be safe
+  bool enabled = true;            // false: no camera is ever excluded
+  int frames = 60;                // frames with markers in the window (0.5 s at 120 Hz)
+  int min_expected = 40;          // markers a camera should have seen before it is judged
+  double offset_quantile = 0.25;  // which quantile of the nearest-blob distances is the offset
+  double max_offset_ratio = 5.0;  // wrong above this times the median camera's offset ...
+  double min_offset_px = 1.0;     // ... and above this, pixels
+  double search_px = 40.0;        // nearest blobs farther than this count as this far, pixels
+  int min_good_cameras = 3;       // cameras that must remain for an exclusion to be safe
 
   // Empty if the options are usable, else what is wrong, in words.
   std::string Check() const;

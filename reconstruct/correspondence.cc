@@ -1,13 +1,12 @@
 #include "reconstruct/correspondence.h"
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <queue>
 #include <sstream>
 #include <tuple>
-
-#include <Eigen/Dense>
 
 #include "core/camera.h"
 #include "core/error.h"
@@ -18,8 +17,7 @@ namespace glint::reconstruct {
 std::string CorrespondenceOptions::Check() const {
   std::ostringstream os;
   if (!(epipolar_gate_px > 0.0)) os << "epipolar_gate_px must be > 0 px (got " << epipolar_gate_px << "); ";
-  if (!(reprojection_gate_px > 0.0))
-    os << "reprojection_gate_px must be > 0 px (got " << reprojection_gate_px << "); ";
+  if (!(reprojection_gate_px > 0.0)) os << "reprojection_gate_px must be > 0 px (got " << reprojection_gate_px << "); ";
   if (!(seed_gate_px > 0.0)) os << "seed_gate_px must be > 0 px (got " << seed_gate_px << "); ";
   if (min_views < 2) os << "min_views must be >= 2 (got " << min_views << "); ";
   if (!(min_ray_angle_deg >= 0.0 && min_ray_angle_deg < 90.0))
@@ -115,7 +113,7 @@ struct Reconstructor::Impl {
   std::vector<CameraData> cams;
 
   struct Hypothesis {
-    std::vector<int> blob_of_cam;  // -1 where the camera does not support it
+    std::vector<int> blob_of_cam;               // -1 where the camera does not support it
     std::vector<std::pair<int, int>> original;  // (camera, blob) as first formed
     RefinedPoint fit;
     int unexplained = 0;
@@ -147,8 +145,7 @@ struct Reconstructor::Impl {
         p.F = geometry::FundamentalMatrix(rig.cameras[i], rig.cameras[j]);
         // Epipole of camera i in camera j: the image of camera i's centre.
         const Eigen::Vector3d ci = rig.cameras[i].CentreInWorld();
-        const Eigen::Vector3d e =
-            IntrinsicMatrix(rig.cameras[j].intrinsics) * (rig.cameras[j].cam_from_world * ci);
+        const Eigen::Vector3d e = IntrinsicMatrix(rig.cameras[j].intrinsics) * (rig.cameras[j].cam_from_world * ci);
         if (std::abs(e.z()) > 1e-6 * e.head<2>().norm()) {
           p.finite_epipole = true;
           p.epipole = e.head<2>() / e.z();
@@ -327,8 +324,12 @@ struct Reconstructor::Impl {
 
   // Forms the support of a point from an initial assignment, refines it and drops outlying views.
   // Returns false if fewer than two views remain or the point cannot be refined.
-  bool Build(const Eigen::Vector3d& initial, std::vector<int> blob_of_cam, bool seeded, Hypothesis* out,
-             std::vector<Observation>* obs_scratch, std::vector<Ray>* ray_scratch) {
+  bool Build(const Eigen::Vector3d& initial,
+             std::vector<int> blob_of_cam,
+             bool seeded,
+             Hypothesis* out,
+             std::vector<Observation>* obs_scratch,
+             std::vector<Ray>* ray_scratch) {
     Eigen::Vector3d X = initial;
     const double gate = options.reprojection_gate_px;
     std::vector<int> unexplained_cams;
@@ -498,7 +499,8 @@ struct Reconstructor::Impl {
     return false;
   }
 
-  std::vector<Marker3D> Run(const FrameSet& frame, const std::vector<Eigen::Vector3d>& predicted,
+  std::vector<Marker3D> Run(const FrameSet& frame,
+                            const std::vector<Eigen::Vector3d>& predicted,
                             CorrespondenceStats* stats) {
     GLINT_CHECK_MSG(static_cast<int>(frame.cameras.size()) == num_cameras,
                     "frame set has " << frame.cameras.size() << " cameras, the rig " << num_cameras);
@@ -679,7 +681,8 @@ Reconstructor& Reconstructor::operator=(Reconstructor&&) noexcept = default;
 const CorrespondenceOptions& Reconstructor::options() const { return impl_->options; }
 const Rig& Reconstructor::rig() const { return impl_->rig; }
 
-std::vector<Marker3D> Reconstructor::Reconstruct(const FrameSet& frame, const std::vector<Eigen::Vector3d>& predicted,
+std::vector<Marker3D> Reconstructor::Reconstruct(const FrameSet& frame,
+                                                 const std::vector<Eigen::Vector3d>& predicted,
                                                  CorrespondenceStats* stats) {
   return impl_->Run(frame, predicted, stats);
 }

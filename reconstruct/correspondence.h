@@ -30,12 +30,11 @@
 // Every output marker carries its residual (px and m), its cameras and blobs, and a 3×3 covariance
 // (σ² (JᵀJ)⁻¹ from pixel_sigma and the ray geometry). Units: metres, pixels.
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "core/frame_set.h"
 #include "core/rig.h"
@@ -44,11 +43,11 @@
 namespace glint::reconstruct {
 
 struct CorrespondenceOptions {
-  double epipolar_gate_px = 1.5;      // px, largest distance of a blob from the other blob's epipolar line
-  double reprojection_gate_px = 2.0;  // px, largest reprojection error of a supporting view
-  double seed_gate_px = 6.0;          // px, how far from a predicted point's projection a blob may be
-  int min_views = 2;                  // views a marker needs (>= 2)
-  double min_ray_angle_deg = 2.0;     // two-view hypotheses whose rays meet at a smaller angle are dropped
+  double epipolar_gate_px = 1.5;           // px, largest distance of a blob from the other blob's epipolar line
+  double reprojection_gate_px = 2.0;       // px, largest reprojection error of a supporting view
+  double seed_gate_px = 6.0;               // px, how far from a predicted point's projection a blob may be
+  int min_views = 2;                       // views a marker needs (>= 2)
+  double min_ray_angle_deg = 2.0;          // two-view hypotheses whose rays meet at a smaller angle are dropped
   int max_unexplained_views_two_view = 1;  // a two-view point is a ghost if more cameras than this should
                                            // see it (in front, inside the image) and have no blob there
   // Occluder reasoning for the two-view test (step 6): a camera with no blob where a two-view point
@@ -57,18 +56,18 @@ struct CorrespondenceOptions {
   // camera and within occluder_max_distance_m of the point (on a body the markers sit on the surface
   // that blocks the view). Only a point that fits within occluder_max_residual_px and whose rays meet
   // at occluder_min_ray_angle_deg or more is let through this way. 0 in radius or distance: off.
-  double occluder_radius_m = 0.10;          // m, blocker distance from the line of sight
+  double occluder_radius_m = 0.10;           // m, blocker distance from the line of sight
   double occluder_max_distance_m = 0.3;      // m, blocker distance from the point
   double occluder_min_gap_m = 0.1;           // m, how much nearer the camera the blocker must be
   double occluder_max_residual_px = 0.5;     // px, RMS fit of a point let through this way
   double occluder_min_ray_angle_deg = 60.0;  // degrees, its two rays meet at this angle or more
-  double image_margin_px = 2.0;       // a point "should be seen" when it projects this far inside the image
-  double min_depth = 0.05;            // m, points closer to a camera (or behind it) are not seen by it
-  bool use_epipolar_index = true;     // false: test every blob pair (brute force, for benchmarks)
+  double image_margin_px = 2.0;              // a point "should be seen" when it projects this far inside the image
+  double min_depth = 0.05;                   // m, points closer to a camera (or behind it) are not seen by it
+  bool use_epipolar_index = true;            // false: test every blob pair (brute force, for benchmarks)
   // Skip a candidate pair whose two blobs both already support hypotheses of 3 or more views (such
   // a pair could only form a ghost that conflict resolution would reject).
   bool skip_explained_pairs = true;
-  RefineOptions refine;               // Gauss–Newton and the centroid noise for the covariance
+  RefineOptions refine;  // Gauss–Newton and the centroid noise for the covariance
 
   // Empty if the options are usable, else what is wrong, in words.
   std::string Check() const;
@@ -76,29 +75,29 @@ struct CorrespondenceOptions {
 
 // One reconstructed 3D marker.
 struct Marker3D {
-  Eigen::Vector3d position = Eigen::Vector3d::Zero();  // world, metres
-  double residual_px = 0.0;   // RMS reprojection error over its views, pixels
-  double residual_m = 0.0;    // RMS distance to its rays, metres
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();    // world, metres
+  double residual_px = 0.0;                              // RMS reprojection error over its views, pixels
+  double residual_m = 0.0;                               // RMS distance to its rays, metres
   Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();  // m²
-  std::vector<Observation> observations;  // the supporting blobs' centroids, one per camera
-  std::vector<int> blobs;                 // blob index in its camera's BlobList (same order)
-  uint64_t camera_mask = 0;               // bit c: rig camera c supports the marker (first 64)
-  bool seeded = false;                    // found from a predicted point
+  std::vector<Observation> observations;                 // the supporting blobs' centroids, one per camera
+  std::vector<int> blobs;                                // blob index in its camera's BlobList (same order)
+  uint64_t camera_mask = 0;                              // bit c: rig camera c supports the marker (first 64)
+  bool seeded = false;                                   // found from a predicted point
 
   int NumViews() const { return static_cast<int>(observations.size()); }
 };
 
 // What a frame's correspondence did.
 struct CorrespondenceStats {
-  int64_t pair_tests = 0;        // blob pairs whose epipolar distance was computed
-  int64_t pair_candidates = 0;   // pairs within the epipolar gate
-  int64_t pairs_explained = 0;   // candidates skipped because both blobs were explained (skip_explained_pairs;
-                                 // pairs that prediction-guided matching never tests are not counted)
-  int hypotheses = 0;            // hypotheses formed (after support search and refinement)
-  int seeded = 0;                // hypotheses from predicted points
-  int accepted = 0;              // markers output
-  int two_view = 0;              // of which seen by exactly two cameras
-  int ghosts_rejected = 0;       // rejected hypotheses that share at most one blob with any accepted marker
+  int64_t pair_tests = 0;       // blob pairs whose epipolar distance was computed
+  int64_t pair_candidates = 0;  // pairs within the epipolar gate
+  int64_t pairs_explained = 0;  // candidates skipped because both blobs were explained (skip_explained_pairs;
+                                // pairs that prediction-guided matching never tests are not counted)
+  int hypotheses = 0;           // hypotheses formed (after support search and refinement)
+  int seeded = 0;               // hypotheses from predicted points
+  int accepted = 0;             // markers output
+  int two_view = 0;             // of which seen by exactly two cameras
+  int ghosts_rejected = 0;      // rejected hypotheses that share at most one blob with any accepted marker
 };
 
 // Correspondence and triangulation for one rig. Holds the per-pair epipolar geometry and scratch
@@ -117,7 +116,8 @@ class Reconstructor {
   // The markers of one frame. frame.cameras must have one entry per rig camera (in rig order; absent
   // cameras have present = false); GLINT_CHECK fails otherwise. `predicted` (may be empty) are 3D
   // points expected in this frame, e.g. from the tracker.
-  std::vector<Marker3D> Reconstruct(const FrameSet& frame, const std::vector<Eigen::Vector3d>& predicted = {},
+  std::vector<Marker3D> Reconstruct(const FrameSet& frame,
+                                    const std::vector<Eigen::Vector3d>& predicted = {},
                                     CorrespondenceStats* stats = nullptr);
 
  private:

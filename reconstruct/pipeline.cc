@@ -79,8 +79,10 @@ const FrameResult& SequenceReconstructor::Push(const FrameSet& input) {
       check_decided_ = true;
       verdicts_ = check_.Judge(excluded_);
       for (const CameraVerdict& v : verdicts_) {
-        if (v.excluded) ExcludeCamera(v.camera, v.message);
-        else if (v.wrong) check_warnings_.push_back(v.message);
+        if (v.excluded)
+          ExcludeCamera(v.camera, v.message);
+        else if (v.wrong)
+          check_warnings_.push_back(v.message);
       }
     }
   }
@@ -200,8 +202,11 @@ Trajectories SequenceReconstructor::Finish(double rate_hz, PipelineSummary* summ
   return out;
 }
 
-Trajectories ReconstructRecording(const PipelineOptions& options, const Rig& rig, const std::string& folder,
-                                  PipelineSummary* summary, const Progress& progress) {
+Trajectories ReconstructRecording(const PipelineOptions& options,
+                                  const Rig& rig,
+                                  const std::string& folder,
+                                  PipelineSummary* summary,
+                                  const Progress& progress) {
   Checked(options);
   if (rig.NumCameras() < 2) throw Error("reconstruction needs a rig of at least 2 cameras");
   const auto t0 = std::chrono::steady_clock::now();

@@ -17,13 +17,13 @@
 #include <string>
 #include <vector>
 
+#include "capture/recording_blobs.h"
 #include "core/frame_set.h"
 #include "core/recording.h"
 #include "core/rig.h"
 #include "core/trajectories.h"
 #include "reconstruct/camera_check.h"
 #include "reconstruct/correspondence.h"
-#include "capture/recording_blobs.h"
 #include "reconstruct/tracker.h"
 
 namespace glint::reconstruct {
@@ -43,24 +43,24 @@ struct PipelineOptions {
 
 struct CameraSummary {
   std::string name;
-  int64_t frames_missing = 0;   // frames of the sequence this camera has no image for
-  int64_t blobs = 0;            // blobs detected
-  int64_t observations = 0;     // blobs that support a marker
-  double mean_error_px = 0.0;   // mean reprojection error of those observations
-  CameraVerdict check;          // the calibration check (camera_check.h)
+  int64_t frames_missing = 0;  // frames of the sequence this camera has no image for
+  int64_t blobs = 0;           // blobs detected
+  int64_t observations = 0;    // blobs that support a marker
+  double mean_error_px = 0.0;  // mean reprojection error of those observations
+  CameraVerdict check;         // the calibration check (camera_check.h)
 };
 
 struct PipelineSummary {
   int frames = 0;
   int cameras = 0;
-  int markers = 0;              // output trajectories (tracks kept)
-  int tracks_dropped = 0;       // tracks shorter than min_track_frames
+  int markers = 0;         // output trajectories (tracks kept)
+  int tracks_dropped = 0;  // tracks shorter than min_track_frames
   int64_t measured_samples = 0;
   int64_t two_view_samples = 0;
   double mean_residual_px = 0.0;  // over the measured samples kept
   double mean_residual_m = 0.0;
   int64_t ghosts_rejected = 0;
-  double detect_seconds = 0.0;     // wall time of reading and detection
+  double detect_seconds = 0.0;       // wall time of reading and detection
   double reconstruct_seconds = 0.0;  // wall time of correspondence, triangulation and tracking
   std::vector<CameraSummary> per_camera;
   std::vector<std::string> excluded;  // one line per camera excluded as miscalibrated
@@ -111,15 +111,18 @@ class SequenceReconstructor {
   std::vector<CameraSummary> cameras_;
   CameraCheck check_;
   bool check_decided_ = false;
-  std::vector<CameraVerdict> verdicts_;     // as decided at the end of the check window
-  std::vector<char> excluded_;              // per rig camera
-  std::vector<std::string> exclusions_;     // messages
-  std::vector<std::string> check_warnings_; // suspects kept
+  std::vector<CameraVerdict> verdicts_;      // as decided at the end of the check window
+  std::vector<char> excluded_;               // per rig camera
+  std::vector<std::string> exclusions_;      // messages
+  std::vector<std::string> check_warnings_;  // suspects kept
 };
 
 // Reads (RecordingBlobs), reconstructs and tracks a whole recording folder with `rig`. Throws
 // glint::Error for a mismatch (CheckRigMatchesRecording) or an unreadable image (naming the file).
-Trajectories ReconstructRecording(const PipelineOptions& options, const Rig& rig, const std::string& folder,
-                                  PipelineSummary* summary, const Progress& progress = nullptr);
+Trajectories ReconstructRecording(const PipelineOptions& options,
+                                  const Rig& rig,
+                                  const std::string& folder,
+                                  PipelineSummary* summary,
+                                  const Progress& progress = nullptr);
 
 }  // namespace glint::reconstruct

@@ -1,22 +1,24 @@
 #include "reconstruct/rigid_body.h"
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <limits>
 #include <sstream>
 
-#include <Eigen/Dense>
 #include <nlohmann/json.hpp>
 
-#include "geometry/align.h"
 #include "core/error.h"
 #include "core/text_input.h"
+#include "geometry/align.h"
 
 namespace glint::reconstruct {
 
-bool EstimateRigidTransform(const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen::Vector3d>& b,
-                            const std::vector<double>& weights, Pose* b_from_a) {
+bool EstimateRigidTransform(const std::vector<Eigen::Vector3d>& a,
+                            const std::vector<Eigen::Vector3d>& b,
+                            const std::vector<double>& weights,
+                            Pose* b_from_a) {
   GLINT_CHECK(a.size() == b.size());
   const auto t = geometry::AlignPoints(a, b, /*with_scale=*/false, weights);
   if (!t) return false;
@@ -125,8 +127,11 @@ namespace {
 
 // Re-matches every body marker to its nearest unused point within tol under `pose`, solves the pose
 // again and fills *out. False if fewer than min_markers match or the fit is too poor.
-bool FitFromPose(const RigidBodyOptions& options, const RigidBodyDefinition& body,
-                 const std::vector<Eigen::Vector3d>& points, const std::vector<int>& candidates, const Pose& pose,
+bool FitFromPose(const RigidBodyOptions& options,
+                 const RigidBodyDefinition& body,
+                 const std::vector<Eigen::Vector3d>& points,
+                 const std::vector<int>& candidates,
+                 const Pose& pose,
                  RigidBodyPose* out) {
   const int nb = static_cast<int>(body.markers_in_body.size());
   // All (marker, point) pairs within the tolerance, nearest first, taken greedily.
@@ -172,7 +177,8 @@ bool FitFromPose(const RigidBodyOptions& options, const RigidBodyDefinition& bod
 
 }  // namespace
 
-std::optional<RigidBodyPose> TrackRigidBody(const RigidBodyOptions& options, const RigidBodyDefinition& body,
+std::optional<RigidBodyPose> TrackRigidBody(const RigidBodyOptions& options,
+                                            const RigidBodyDefinition& body,
                                             const std::vector<Eigen::Vector3d>& points,
                                             const std::optional<Pose>& previous) {
   const std::string why = options.Check();

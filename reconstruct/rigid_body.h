@@ -17,11 +17,10 @@
 // Metres. File format (JSON): {"format": "glint-rigid-body", "version": 1, "units": "m",
 //   "name": "wand", "markers": [[x, y, z], ...]} with the markers in the body frame.
 
+#include <Eigen/Core>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "core/pose.h"
 
@@ -44,15 +43,17 @@ void WriteRigidBody(const std::string& path, const RigidBodyDefinition& body);
 
 // b_from_a minimising Σ w_i |R a_i + t - b_i|². False (an expected failure) with fewer than 3 pairs,
 // non-positive weights in total, or (near-)collinear points. weights may be empty (all 1).
-bool EstimateRigidTransform(const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen::Vector3d>& b,
-                            const std::vector<double>& weights, Pose* b_from_a);
+bool EstimateRigidTransform(const std::vector<Eigen::Vector3d>& a,
+                            const std::vector<Eigen::Vector3d>& b,
+                            const std::vector<double>& weights,
+                            Pose* b_from_a);
 
 struct RigidBodyOptions {
   double distance_tolerance = 0.004;  // m, how far a point may be from where the pattern says
   int min_markers = 3;                // markers a pose needs (>= 3)
   double max_rms = 0.002;             // m, largest RMS fit error of an accepted pose
   // With a previous pose: only points within the body's radius plus this of its previous centre.
-  double search_radius = 0.3;         // m
+  double search_radius = 0.3;  // m
 
   // Empty if the options are usable, else what is wrong, in words.
   std::string Check() const;
@@ -62,12 +63,13 @@ struct RigidBodyPose {
   Pose world_from_body;
   std::vector<int> point_of_marker;  // index into the points for each body marker, -1 where missing
   int num_matched = 0;
-  double rms = 0.0;                  // m, RMS distance between the placed markers and their points
+  double rms = 0.0;  // m, RMS distance between the placed markers and their points
 };
 
 // The body's pose among `points` (world, metres), or nullopt if fewer than min_markers match.
 // `previous` (optional) restricts the search to the neighbourhood of the last pose.
-std::optional<RigidBodyPose> TrackRigidBody(const RigidBodyOptions& options, const RigidBodyDefinition& body,
+std::optional<RigidBodyPose> TrackRigidBody(const RigidBodyOptions& options,
+                                            const RigidBodyDefinition& body,
                                             const std::vector<Eigen::Vector3d>& points,
                                             const std::optional<Pose>& previous = std::nullopt);
 

@@ -7,8 +7,10 @@
 
 namespace glint::reconstruct {
 
-RigidBodyDefinition DefineRigidBodyFromTrajectories(const std::string& name, const Trajectories& trajectories,
-                                                    const std::vector<std::string>& labels, int frame) {
+RigidBodyDefinition DefineRigidBodyFromTrajectories(const std::string& name,
+                                                    const Trajectories& trajectories,
+                                                    const std::vector<std::string>& labels,
+                                                    int frame) {
   if (labels.size() < 3)
     throw Error("rigid body \"" + name + "\": give at least 3 markers (got " + std::to_string(labels.size()) + ")");
   std::vector<int> columns;
@@ -60,7 +62,8 @@ std::vector<std::optional<RigidBodyPose>> TrackRigidBodySequence(const RigidBody
   return poses;
 }
 
-void WriteRigidBodyPoses(const std::string& path, const Trajectories& trajectories,
+void WriteRigidBodyPoses(const std::string& path,
+                         const Trajectories& trajectories,
                          const std::vector<std::optional<RigidBodyPose>>& poses) {
   std::ofstream out(path);
   if (!out) throw Error(path + ": cannot write the rigid-body poses");
@@ -76,8 +79,20 @@ void WriteRigidBodyPoses(const std::string& path, const Trajectories& trajectori
       Eigen::Quaterniond q = poses[f]->world_from_body.rotation.normalized();
       if (q.w() < 0.0) q.coeffs() = -q.coeffs();
       const Eigen::Vector3d x = 1000.0 * poses[f]->world_from_body.translation;
-      std::snprintf(line, sizeof(line), "%d,%.6f,%.9f,%.9f,%.9f,%.9f,%.4f,%.4f,%.4f,%.4f,%d\n", frame, t, q.w(), q.x(),
-                    q.y(), q.z(), x.x(), x.y(), x.z(), 1000.0 * poses[f]->rms, poses[f]->num_matched);
+      std::snprintf(line,
+                    sizeof(line),
+                    "%d,%.6f,%.9f,%.9f,%.9f,%.9f,%.4f,%.4f,%.4f,%.4f,%d\n",
+                    frame,
+                    t,
+                    q.w(),
+                    q.x(),
+                    q.y(),
+                    q.z(),
+                    x.x(),
+                    x.y(),
+                    x.z(),
+                    1000.0 * poses[f]->rms,
+                    poses[f]->num_matched);
     }
     out << line;
   }

@@ -25,8 +25,10 @@ namespace glint::reconstruct {
 // (FirstFrame-based); frame < 0: the first frame where all of them are valid. The body frame is at
 // their centroid with world-parallel axes (DefineRigidBody). Throws glint::Error naming an unknown
 // label, a frame outside the file, or a marker missing in that frame.
-RigidBodyDefinition DefineRigidBodyFromTrajectories(const std::string& name, const Trajectories& trajectories,
-                                                    const std::vector<std::string>& labels, int frame = -1);
+RigidBodyDefinition DefineRigidBodyFromTrajectories(const std::string& name,
+                                                    const Trajectories& trajectories,
+                                                    const std::vector<std::string>& labels,
+                                                    int frame = -1);
 
 // The body's pose in every frame among that frame's valid samples (world, metres), each frame
 // searched near the last pose found; nullopt where fewer than min_markers match.
@@ -36,7 +38,8 @@ std::vector<std::optional<RigidBodyPose>> TrackRigidBodySequence(const RigidBody
 
 // Writes the pose file (format above) for `trajectories`' frames. Throws glint::Error naming the
 // file if it cannot be written.
-void WriteRigidBodyPoses(const std::string& path, const Trajectories& trajectories,
+void WriteRigidBodyPoses(const std::string& path,
+                         const Trajectories& trajectories,
                          const std::vector<std::optional<RigidBodyPose>>& poses);
 
 }  // namespace glint::reconstruct

@@ -56,9 +56,12 @@ int Find(std::vector<int>& parent, int x) {
 
 // Minimum-cost association of tracks with measurements within per-track gates, solved per connected
 // component of the gating graph. `tracks` and `meas` select the candidates; results go to the maps.
-void Tracker::Associate(const std::vector<int>& tracks, const std::vector<int>& meas,
-                        const std::vector<Eigen::Vector3d>& centres, const std::vector<double>& gates,
-                        const std::vector<Eigen::Vector3d>& measurements, std::vector<int>* meas_of_track,
+void Tracker::Associate(const std::vector<int>& tracks,
+                        const std::vector<int>& meas,
+                        const std::vector<Eigen::Vector3d>& centres,
+                        const std::vector<double>& gates,
+                        const std::vector<Eigen::Vector3d>& measurements,
+                        std::vector<int>* meas_of_track,
                         std::vector<int>* track_of_meas) const {
   const int nt = static_cast<int>(tracks.size());
   const int nm = static_cast<int>(meas.size());

@@ -12,21 +12,21 @@
 // the ID comes back when the marker does; after that the ID is retired (never reused). Measurements
 // left over are then offered to the coasting tracks once more with a re-acquisition gate that grows
 // with the time coasted (a marker's motion during an occlusion is not a straight line), again by a
-// global assignment. A measurement still left over starts a track with a new ID. Positions in metres, velocities in metres per frame.
-
-#include <string>
-#include <vector>
+// global assignment. A measurement still left over starts a track with a new ID. Positions in metres, velocities in
+// metres per frame.
 
 #include <Eigen/Core>
+#include <string>
+#include <vector>
 
 namespace glint::reconstruct {
 
 struct TrackerOptions {
-  double gate = 0.04;               // m, largest distance from a measured track's prediction
-  double gate_growth = 0.004;       // m added to the gate per coasted frame
-  double max_gate = 0.12;           // m, the gate never exceeds this
-  int max_coast_frames = 120;       // frames a track survives without a measurement
-  double velocity_gain = 0.6;       // (0, 1], how much of a prediction error goes into the velocity
+  double gate = 0.04;                  // m, largest distance from a measured track's prediction
+  double gate_growth = 0.004;          // m added to the gate per coasted frame
+  double max_gate = 0.12;              // m, the gate never exceeds this
+  int max_coast_frames = 120;          // frames a track survives without a measurement
+  double velocity_gain = 0.6;          // (0, 1], how much of a prediction error goes into the velocity
   double coast_velocity_decay = 0.97;  // (0, 1], velocity factor per coasted frame
   // Re-acquisition of a coasting track by a measurement no track took: the gate grows by this much
   // per coasted frame around the last measured position (m per frame; 0.015 = 1.8 m/s at 120 Hz).
@@ -42,8 +42,8 @@ struct Track {
   Eigen::Vector3d position = Eigen::Vector3d::Zero();  // last measurement, or the coasted prediction, m
   Eigen::Vector3d velocity = Eigen::Vector3d::Zero();  // m per frame
   Eigen::Vector3d last_measured = Eigen::Vector3d::Zero();
-  int coasted = 0;         // frames since the last measurement
-  int measured_frames = 0; // frames with a measurement so far
+  int coasted = 0;          // frames since the last measurement
+  int measured_frames = 0;  // frames with a measurement so far
 };
 
 class Tracker {
@@ -67,9 +67,12 @@ class Tracker {
 
  private:
   double Gate(const Track& t) const;
-  void Associate(const std::vector<int>& tracks, const std::vector<int>& meas,
-                 const std::vector<Eigen::Vector3d>& centres, const std::vector<double>& gates,
-                 const std::vector<Eigen::Vector3d>& measurements, std::vector<int>* meas_of_track,
+  void Associate(const std::vector<int>& tracks,
+                 const std::vector<int>& meas,
+                 const std::vector<Eigen::Vector3d>& centres,
+                 const std::vector<double>& gates,
+                 const std::vector<Eigen::Vector3d>& measurements,
+                 std::vector<int>* meas_of_track,
                  std::vector<int>* track_of_meas) const;
 
   TrackerOptions options_;

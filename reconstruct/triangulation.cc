@@ -1,11 +1,10 @@
 #include "reconstruct/triangulation.h"
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
 #include <sstream>
 #include <utility>
-
-#include <Eigen/Dense>
 
 #include "core/camera.h"
 #include "core/error.h"
@@ -86,8 +85,11 @@ struct Linearisation {
 
 // Residuals, normal matrix and gradient at `point`; errors (px per observation) are written when
 // given. False if the point is behind a camera.
-bool Linearise(const Rig& rig, const std::vector<Observation>& observations, const Eigen::Vector3d& point,
-               Linearisation* lin, std::vector<double>* errors) {
+bool Linearise(const Rig& rig,
+               const std::vector<Observation>& observations,
+               const Eigen::Vector3d& point,
+               Linearisation* lin,
+               std::vector<double>* errors) {
   lin->JtJ.setZero();
   lin->Jtr.setZero();
   lin->sum_sq = 0.0;
@@ -108,9 +110,13 @@ bool Linearise(const Rig& rig, const std::vector<Observation>& observations, con
 }
 
 // The quality figures of `point`, whose linearisation `lin` and per-view errors are already known.
-std::optional<RefinedPoint> Finish(const RefineOptions& options, const Rig& rig,
-                                   const std::vector<Observation>& observations, const Eigen::Vector3d& point,
-                                   const std::vector<Ray>* rays, int iterations, const Linearisation& lin,
+std::optional<RefinedPoint> Finish(const RefineOptions& options,
+                                   const Rig& rig,
+                                   const std::vector<Observation>& observations,
+                                   const Eigen::Vector3d& point,
+                                   const std::vector<Ray>* rays,
+                                   int iterations,
+                                   const Linearisation& lin,
                                    std::vector<double>&& errors) {
   const Eigen::LDLT<Eigen::Matrix3d> ldlt(lin.JtJ);
   if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > 1e-12 * std::max(1.0, lin.JtJ.trace())))
@@ -142,8 +148,10 @@ std::optional<RefinedPoint> Finish(const RefineOptions& options, const Rig& rig,
 
 }  // namespace
 
-std::optional<RefinedPoint> RefinePoint(const RefineOptions& options, const Rig& rig,
-                                        const std::vector<Observation>& observations, const Eigen::Vector3d& initial,
+std::optional<RefinedPoint> RefinePoint(const RefineOptions& options,
+                                        const Rig& rig,
+                                        const std::vector<Observation>& observations,
+                                        const Eigen::Vector3d& initial,
                                         const std::vector<Ray>* rays) {
   if (observations.size() < 2 || !initial.allFinite()) return std::nullopt;
   GLINT_CHECK(!rays || rays->size() == observations.size());

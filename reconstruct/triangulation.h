@@ -10,11 +10,10 @@
 //
 // Rays come from core's UnprojectToWorldRay (the distortion model inverted by Newton iteration).
 
+#include <Eigen/Core>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "core/rig.h"
 #include "geometry/triangulation.h"
@@ -45,9 +44,9 @@ std::optional<Eigen::Vector3d> TriangulateMidpoint(const Ray& ray_a, const Ray& 
 double PointRayDistance(const Ray& ray, const Eigen::Vector3d& point);
 
 struct RefineOptions {
-  int max_iterations = 10;        // Gauss–Newton iterations at most
-  double step_tolerance = 1e-9;   // m: stop when the update is shorter than this
-  double pixel_sigma = 0.1;       // px, standard deviation of a centroid per axis (for the covariance)
+  int max_iterations = 10;       // Gauss–Newton iterations at most
+  double step_tolerance = 1e-9;  // m: stop when the update is shorter than this
+  double pixel_sigma = 0.1;      // px, standard deviation of a centroid per axis (for the covariance)
 
   // Empty if the options are usable, else what is wrong, in words.
   std::string Check() const;
@@ -55,21 +54,23 @@ struct RefineOptions {
 
 // A refined point with its quality figures.
 struct RefinedPoint {
-  Eigen::Vector3d position = Eigen::Vector3d::Zero();     // world, metres
-  double residual_px = 0.0;   // RMS reprojection error over the views, pixels
-  double residual_m = 0.0;    // RMS distance from the point to the observation rays, metres
-  double max_error_px = 0.0;  // largest reprojection error of one view, pixels
-  std::vector<double> errors_px;  // reprojection error per observation, pixels (same order)
-  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();   // m², from pixel_sigma and the ray geometry
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();    // world, metres
+  double residual_px = 0.0;                              // RMS reprojection error over the views, pixels
+  double residual_m = 0.0;                               // RMS distance from the point to the observation rays, metres
+  double max_error_px = 0.0;                             // largest reprojection error of one view, pixels
+  std::vector<double> errors_px;                         // reprojection error per observation, pixels (same order)
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();  // m², from pixel_sigma and the ray geometry
   int iterations = 0;
 };
 
 // Gauss–Newton refinement of `initial` over the observations (>= 2); it stops when the next step
-// would be shorter than step_tolerance (the point is then within about that distance of the optimum). Returns nullopt (an expected
-// failure) if the point falls behind a camera or the normal equations are singular (parallel rays).
+// would be shorter than step_tolerance (the point is then within about that distance of the optimum). Returns nullopt
+// (an expected failure) if the point falls behind a camera or the normal equations are singular (parallel rays).
 // `rays`, when given, are the observations' rays (same order), saving their undistortion.
-std::optional<RefinedPoint> RefinePoint(const RefineOptions& options, const Rig& rig,
-                                        const std::vector<Observation>& observations, const Eigen::Vector3d& initial,
+std::optional<RefinedPoint> RefinePoint(const RefineOptions& options,
+                                        const Rig& rig,
+                                        const std::vector<Observation>& observations,
+                                        const Eigen::Vector3d& initial,
                                         const std::vector<Ray>* rays = nullptr);
 
 }  // namespace glint::reconstruct

@@ -27,8 +27,9 @@ LiveViewer::LiveViewer(const LiveViewerOptions& options, const Rig& rig, WebServ
     : options_(options),
       rig_(rig),
       server_(server),
-      encoder_(options.pictures, CameraNames(rig),
-               [server](std::string message) { server->Broadcast(BinaryMessage(std::move(message), true)); }) {
+      encoder_(options.pictures, CameraNames(rig), [server](std::string message) {
+        server->Broadcast(BinaryMessage(std::move(message), true));
+      }) {
   GLINT_CHECK(server_ != nullptr);
   const std::string why = options.Check();
   if (!why.empty()) throw Error("live viewer: " + why);
@@ -94,8 +95,8 @@ std::string LiveViewer::StatusText() const {
 void LiveViewer::BroadcastLoop() {
   using Clock = std::chrono::steady_clock;
   const auto marker_period = std::chrono::duration<double>(1.0 / options_.marker_rate);
-  const auto status_period = std::chrono::duration_cast<Clock::duration>(
-      std::chrono::duration<double>(options_.status_interval));
+  const auto status_period =
+      std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(options_.status_interval));
   auto next_status = Clock::now();
   int64_t sent_seq = 0;
   while (!stop_) {

@@ -21,8 +21,8 @@ namespace glint::studio {
 
 struct LiveViewerOptions {
   PictureEncoderOptions pictures;
-  double marker_rate = 30.0;      // markers messages per second, at most
-  double status_interval = 0.5;   // s between status messages
+  double marker_rate = 30.0;     // markers messages per second, at most
+  double status_interval = 0.5;  // s between status messages
 
   std::string Check() const;  // empty if usable, else what is wrong, in words
 };
@@ -39,11 +39,11 @@ class LiveViewer {
   void Attach(live::LivePipeline& pipeline);
 
   void SetFullView(int camera) { encoder_.SetFullView(camera); }  // rig index, -1: none
-  void SetThresholds(const std::vector<int>& thresholds);          // shown in the status
-  void SetReviewState(const std::string& state);                   // shown in the status
-  void SetFinalStats(const live::LiveStats& stats);                // after a Run
+  void SetThresholds(const std::vector<int>& thresholds);         // shown in the status
+  void SetReviewState(const std::string& state);                  // shown in the status
+  void SetFinalStats(const live::LiveStats& stats);               // after a Run
 
-  std::string StatusText() const;  // the status message now (protocol.h)
+  std::string StatusText() const;                // the status message now (protocol.h)
   int64_t runs() const { return runs_.load(); }  // pipelines attached
   PictureStats pictures() const { return encoder_.Stats(); }
 
@@ -55,13 +55,13 @@ class LiveViewer {
   WebServer* server_;
   PictureEncoder encoder_;
   mutable std::mutex mutex_;
-  live::LiveStats stats_;         // under mutex_
-  bool have_stats_ = false;       // under mutex_
-  std::vector<int> thresholds_;   // under mutex_
-  std::string review_state_;      // under mutex_
+  live::LiveStats stats_;        // under mutex_
+  bool have_stats_ = false;      // under mutex_
+  std::vector<int> thresholds_;  // under mutex_
+  std::string review_state_;     // under mutex_
   std::mutex frame_mutex_;
-  live::LiveFrame frame_;         // under frame_mutex_
-  int64_t frame_seq_ = 0;         // under frame_mutex_
+  live::LiveFrame frame_;  // under frame_mutex_
+  int64_t frame_seq_ = 0;  // under frame_mutex_
   std::atomic<int64_t> runs_{0};
   std::atomic<bool> stop_{false};
   std::thread thread_;

@@ -1,14 +1,13 @@
 #include "studio/picture_encoder.h"
 
-#include <sys/resource.h>
-#include <sys/syscall.h>
-#include <unistd.h>
-
 #include <algorithm>
 #include <chrono>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
 
 #include "core/error.h"
 
@@ -77,7 +76,8 @@ std::vector<uint8_t> EncodePicture(const Frame& frame, int max_width, int qualit
   return jpeg;
 }
 
-PictureEncoder::PictureEncoder(const PictureEncoderOptions& options, std::vector<std::string> camera_names,
+PictureEncoder::PictureEncoder(const PictureEncoderOptions& options,
+                               std::vector<std::string> camera_names,
                                Output output)
     : options_(options), names_(std::move(camera_names)), output_(std::move(output)) {
   const std::string why = options.Check();

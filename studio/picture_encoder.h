@@ -24,11 +24,11 @@
 namespace glint::studio {
 
 struct PictureEncoderOptions {
-  double rate_hz = 15.0;    // pictures per second per camera, at most
-  int tile_width = 320;     // px, width of the pictures of every camera
-  int full_width = 1280;    // px, at most, for the camera viewed at full size
-  int jpeg_quality = 75;    // 1..100
-  int nice = 10;            // added to the encoder thread's nice value (lower priority)
+  double rate_hz = 15.0;  // pictures per second per camera, at most
+  int tile_width = 320;   // px, width of the pictures of every camera
+  int full_width = 1280;  // px, at most, for the camera viewed at full size
+  int jpeg_quality = 75;  // 1..100
+  int nice = 10;          // added to the encoder thread's nice value (lower priority)
 
   std::string Check() const;  // empty if usable, else what is wrong, in words
 };

@@ -90,8 +90,8 @@ bool OnlyFields(const json& j, const std::set<std::string>& allowed, std::string
 
 }  // namespace
 
-std::optional<ControlRequest> ParseControl(const std::string& text, const Rig& rig, int64_t review_frames,
-                                           std::string* error, std::string* id_json) {
+std::optional<ControlRequest> ParseControl(
+    const std::string& text, const Rig& rig, int64_t review_frames, std::string* error, std::string* id_json) {
   *id_json = "null";
   const json j = json::parse(text, nullptr, /*allow_exceptions=*/false);
   if (j.is_discarded()) {
@@ -120,8 +120,8 @@ std::optional<ControlRequest> ParseControl(const std::string& text, const Rig& r
   if (type == "set_threshold") {
     r.kind = ControlRequest::Kind::kSetThreshold;
     int64_t value = 0;
-    if (!OnlyFields(j, {"type", "id", "camera", "value"}, error) || !ReadCamera(j, rig, true, false, &r.camera, error) ||
-        !ReadInteger(j, "value", 1, 65535, &value, error))
+    if (!OnlyFields(j, {"type", "id", "camera", "value"}, error) ||
+        !ReadCamera(j, rig, true, false, &r.camera, error) || !ReadInteger(j, "value", 1, 65535, &value, error))
       return std::nullopt;
     r.value = static_cast<int>(value);
   } else if (type == "view") {
@@ -134,7 +134,8 @@ std::optional<ControlRequest> ParseControl(const std::string& text, const Rig& r
       *error = "review_frame: no recorded footage to review (start glint studio with --recording DIR)";
       return std::nullopt;
     }
-    if (!OnlyFields(j, {"type", "id", "frame"}, error) || !ReadInteger(j, "frame", 0, review_frames - 1, &r.frame, error))
+    if (!OnlyFields(j, {"type", "id", "frame"}, error) ||
+        !ReadInteger(j, "frame", 0, review_frames - 1, &r.frame, error))
       return std::nullopt;
   } else if (type == "record") {
     r.kind = ControlRequest::Kind::kRecord;
@@ -182,17 +183,23 @@ std::string HelloJson(const Rig& rig, const HelloInfo& info) {
                     {"centre", {Finite(centre.x()), Finite(centre.y()), Finite(centre.z())}},
                     {"threshold", c < static_cast<int>(info.thresholds.size()) ? info.thresholds[c] : 0}});
   }
-  json j = {{"type", "hello"},        {"mode", info.mode},
-            {"rig", info.rig_path},   {"recording", info.recording},
+  json j = {{"type", "hello"},
+            {"mode", info.mode},
+            {"rig", info.rig_path},
+            {"recording", info.recording},
             {"record_root", info.record_root},
-            {"cameras", cams},        {"review_frames", info.review_frames},
+            {"cameras", cams},
+            {"review_frames", info.review_frames},
             {"rate_hz", Finite(info.rate_hz)}};
   return j.dump();
 }
 
-std::string StatusJson(const live::LiveStats& s, const std::vector<int>& thresholds,
-                       const std::vector<ClientStats>& clients, const PictureStats& pictures,
-                       const std::string& review_state, int64_t pipeline_runs) {
+std::string StatusJson(const live::LiveStats& s,
+                       const std::vector<int>& thresholds,
+                       const std::vector<ClientStats>& clients,
+                       const PictureStats& pictures,
+                       const std::string& review_state,
+                       int64_t pipeline_runs) {
   json cams = json::array();
   for (size_t c = 0; c < s.cameras.size(); ++c) {
     const live::LiveCameraStats& k = s.cameras[c];
@@ -211,26 +218,27 @@ std::string StatusJson(const live::LiveStats& s, const std::vector<int>& thresho
   json cl = json::array();
   for (const ClientStats& c : clients)
     cl.push_back({{"id", c.id}, {"sent", c.sent}, {"dropped", c.dropped}, {"queued", c.queued}, {"bytes", c.bytes}});
-  json j = {{"type", "status"},
-            {"elapsed", Round(s.elapsed, 0.01)},
-            {"cameras", cams},
-            {"frames_output", s.frames_output},
-            {"sets_dropped", s.sets_dropped},
-            {"frames_skipped", s.frames_skipped},
-            {"markers", s.markers},
-            {"predicted", s.predicted},
-            {"recording", s.recording},
-            {"latency",
-             {{"grouping", LatencyJson(s.grouping)},
-              {"reconstruction", LatencyJson(s.reconstruction)},
-              {"fill", LatencyJson(s.fill)},
-              {"end_to_end", LatencyJson(s.end_to_end)},
-              {"end_to_end_recent", LatencyJson(s.end_to_end_recent)}}},
-            {"clients", cl},
-            {"pictures",
-             {{"encoded", pictures.encoded}, {"skipped", pictures.skipped}, {"encode_ms", Round(pictures.encode_ms, 0.01)}}},
-            {"review", review_state},
-            {"runs", pipeline_runs}};
+  json j = {
+      {"type", "status"},
+      {"elapsed", Round(s.elapsed, 0.01)},
+      {"cameras", cams},
+      {"frames_output", s.frames_output},
+      {"sets_dropped", s.sets_dropped},
+      {"frames_skipped", s.frames_skipped},
+      {"markers", s.markers},
+      {"predicted", s.predicted},
+      {"recording", s.recording},
+      {"latency",
+       {{"grouping", LatencyJson(s.grouping)},
+        {"reconstruction", LatencyJson(s.reconstruction)},
+        {"fill", LatencyJson(s.fill)},
+        {"end_to_end", LatencyJson(s.end_to_end)},
+        {"end_to_end_recent", LatencyJson(s.end_to_end_recent)}}},
+      {"clients", cl},
+      {"pictures",
+       {{"encoded", pictures.encoded}, {"skipped", pictures.skipped}, {"encode_ms", Round(pictures.encode_ms, 0.01)}}},
+      {"review", review_state},
+      {"runs", pipeline_runs}};
   return j.dump();
 }
 
@@ -253,8 +261,12 @@ std::string MarkersJson(const live::LiveFrame& f) {
                       {"t", {Finite(t.x()), Finite(t.y()), Finite(t.z())}},
                       {"markers", b.markers}});
   }
-  json j = {{"type", "markers"},  {"frame", f.frame_index}, {"t", Finite(f.timestamp)},
-            {"cameras", f.cameras}, {"markers", markers},  {"bodies", bodies}};
+  json j = {{"type", "markers"},
+            {"frame", f.frame_index},
+            {"t", Finite(f.timestamp)},
+            {"cameras", f.cameras},
+            {"markers", markers},
+            {"bodies", bodies}};
   return j.dump();
 }
 
@@ -276,11 +288,17 @@ std::string ReviewJson(const Trajectories& t, int frame, int64_t recording_frame
 
 std::string PictureMessage(const PictureHeader& h, const BlobList& blobs, const std::vector<uint8_t>& jpeg) {
   json list = json::array();
-  for (const Blob2D& b : blobs.blobs)
-    list.push_back({Round(b.x, 0.01), Round(b.y, 0.01), Round(b.area, 0.1), b.flags});
-  json j = {{"type", "picture"}, {"camera", h.camera}, {"name", h.name},   {"frame", h.frame},
-            {"width", h.width},  {"height", h.height}, {"scale", Finite(h.scale)}, {"blobs", list},
-            {"cap_hit", blobs.cap_hit}, {"review", h.review}};
+  for (const Blob2D& b : blobs.blobs) list.push_back({Round(b.x, 0.01), Round(b.y, 0.01), Round(b.area, 0.1), b.flags});
+  json j = {{"type", "picture"},
+            {"camera", h.camera},
+            {"name", h.name},
+            {"frame", h.frame},
+            {"width", h.width},
+            {"height", h.height},
+            {"scale", Finite(h.scale)},
+            {"blobs", list},
+            {"cap_hit", blobs.cap_hit},
+            {"review", h.review}};
   const std::string header = j.dump();
   std::string out(4, '\0');
   const uint32_t n = static_cast<uint32_t>(header.size());

@@ -48,8 +48,8 @@ struct ControlRequest {
 
 // Parses and validates one message from a browser. nullopt with *error (what is wrong, naming the
 // field) for anything malformed; *id_json is the request's id when it could be read, else "null".
-std::optional<ControlRequest> ParseControl(const std::string& text, const Rig& rig, int64_t review_frames,
-                                           std::string* error, std::string* id_json);
+std::optional<ControlRequest> ParseControl(
+    const std::string& text, const Rig& rig, int64_t review_frames, std::string* error, std::string* id_json);
 
 std::string OkJson(const std::string& id_json, const std::string& message);
 std::string ErrorJson(const std::string& id_json, const std::string& message);
@@ -68,13 +68,16 @@ std::string HelloJson(const Rig& rig, const HelloInfo& info);
 // Per camera fps, drops, blobs and state; latency per stage (ms); the clients' queues and drops;
 // the picture encoder's counts.
 struct PictureStats {
-  int64_t encoded = 0;      // pictures encoded
-  int64_t skipped = 0;      // frames offered while the encoder was busy with that camera
-  double encode_ms = 0.0;   // mean time to scale and encode one picture
+  int64_t encoded = 0;     // pictures encoded
+  int64_t skipped = 0;     // frames offered while the encoder was busy with that camera
+  double encode_ms = 0.0;  // mean time to scale and encode one picture
 };
-std::string StatusJson(const live::LiveStats& stats, const std::vector<int>& thresholds,
-                       const std::vector<ClientStats>& clients, const PictureStats& pictures,
-                       const std::string& review_state, int64_t pipeline_runs);
+std::string StatusJson(const live::LiveStats& stats,
+                       const std::vector<int>& thresholds,
+                       const std::vector<ClientStats>& clients,
+                       const PictureStats& pictures,
+                       const std::string& review_state,
+                       int64_t pipeline_runs);
 
 std::string MarkersJson(const live::LiveFrame& frame);
 

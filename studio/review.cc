@@ -57,8 +57,7 @@ void RecordingReview::Reconstruct() {
   }
 }
 
-std::vector<std::string> RecordingReview::Pictures(int64_t k, const std::vector<int>& thresholds,
-                                                   int full_view) const {
+std::vector<std::string> RecordingReview::Pictures(int64_t k, const std::vector<int>& thresholds, int full_view) const {
   std::vector<std::string> out;
   const int64_t frame_id = first_frame_ + k;
   for (int c = 0; c < rig_.NumCameras(); ++c) {

@@ -35,7 +35,7 @@ class RecordingReview {
   RecordingReview(const RecordingReview&) = delete;
   RecordingReview& operator=(const RecordingReview&) = delete;
 
-  int64_t NumFrames() const { return num_frames_; }  // frames to scrub: 0..NumFrames()-1
+  int64_t NumFrames() const { return num_frames_; }    // frames to scrub: 0..NumFrames()-1
   int64_t FirstFrame() const { return first_frame_; }  // recording frame index of frame 0
   // "reconstructing", "ready: N markers, M measured / F filled samples" or "failed: why".
   std::string State() const;

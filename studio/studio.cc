@@ -1,9 +1,9 @@
 #include "studio/studio.h"
 
 #include <chrono>
-#include <cstdlib>
 #include <condition_variable>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <mutex>
@@ -14,10 +14,10 @@
 
 #include "capture/camera_config.h"
 #include "capture/playback_source.h"
+#include "capture/recording_blobs.h"
 #include "core/error.h"
 #include "core/recording.h"
 #include "live/live_pipeline.h"
-#include "capture/recording_blobs.h"
 #include "studio/protocol.h"
 
 namespace glint::studio {
@@ -33,8 +33,8 @@ int SourceThreshold(const Rig& rig, int c, const std::string& rig_path, int fall
   if (!src.is_object() || !src.contains("threshold")) return fallback;
   const json& t = src["threshold"];
   if (!t.is_number_integer() || t.get<int64_t>() < 1 || t.get<int64_t>() > 65535)
-    throw Error(rig_path + ": camera \"" + rig.cameras[c].name + "\".source.threshold: expected an integer 1..65535, found " +
-                t.dump());
+    throw Error(rig_path + ": camera \"" + rig.cameras[c].name +
+                "\".source.threshold: expected an integer 1..65535, found " + t.dump());
   return t.get<int>();
 }
 
@@ -91,7 +91,7 @@ struct Studio::Impl {
   std::atomic<bool> run_stop{false};  // ends the current run (stop, or a restart to start/stop a take)
   std::atomic<bool> restart{false};   // the current run ends to start again at once
   std::string record_folder;          // under mutex: the take the next run records ("": none)
-  std::atomic<bool> serving{false};  // server and viewer both exist: handlers may run
+  std::atomic<bool> serving{false};   // server and viewer both exist: handlers may run
   std::atomic<int> full_view{-1};
 
   struct ReviewJob {
@@ -285,8 +285,7 @@ struct Studio::Impl {
   void OnReceive(int client, const std::string& text) {
     if (!serving) return;
     std::string error, id_json;
-    const std::optional<ControlRequest> r =
-        ParseControl(text, rig, review ? review->NumFrames() : 0, &error, &id_json);
+    const std::optional<ControlRequest> r = ParseControl(text, rig, review ? review->NumFrames() : 0, &error, &id_json);
     if (!r) {
       server->Send(client, TextMessage(ErrorJson(id_json, error)));
       return;
@@ -299,9 +298,10 @@ struct Studio::Impl {
         case ControlRequest::Kind::kView:
           full_view = r->camera;
           viewer->SetFullView(r->camera);
-          server->Send(client, TextMessage(OkJson(
-                                   r->id_json, r->camera < 0 ? "no full-size view"
-                                                             : "full-size view of " + rig.cameras[r->camera].name)));
+          server->Send(client,
+                       TextMessage(OkJson(
+                           r->id_json,
+                           r->camera < 0 ? "no full-size view" : "full-size view of " + rig.cameras[r->camera].name)));
           break;
         case ControlRequest::Kind::kRecord:
           server->Send(client, TextMessage(OkJson(r->id_json, Record(r->on))));
@@ -364,8 +364,8 @@ Studio::Studio(const StudioOptions& options) : impl_(std::make_unique<Impl>()) {
   if (m.rig.NumCameras() < 2)
     throw Error("glint studio: the rig has " + std::to_string(m.rig.NumCameras()) + " cameras; at least 2 are needed");
   for (int c = 0; c < m.rig.NumCameras(); ++c)
-    m.thresholds.push_back(SourceThreshold(m.rig, c, options.rig_path.empty() ? "rig" : options.rig_path,
-                                           BlobDetectorOptions().threshold));
+    m.thresholds.push_back(SourceThreshold(
+        m.rig, c, options.rig_path.empty() ? "rig" : options.rig_path, BlobDetectorOptions().threshold));
   if (m.recording) {
     CheckRigMatchesRecording(m.rig, *m.recording);
     const double rate = RecordingRateHz(*m.recording, m.rig.cameras[0].name);
@@ -381,7 +381,8 @@ Studio::Studio(const StudioOptions& options) : impl_(std::make_unique<Impl>()) {
     }
   }
   m.server = std::make_unique<WebServer>(
-      options.server, [&m](int client) { m.OnConnect(client); },
+      options.server,
+      [&m](int client) { m.OnConnect(client); },
       [&m](int client, const std::string& text) { m.OnReceive(client, text); });
   m.viewer = std::make_unique<LiveViewer>(options.viewer, m.rig, m.server.get());
   m.viewer->SetThresholds(m.thresholds);

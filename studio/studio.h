@@ -34,9 +34,9 @@ struct StudioOptions {
   WebServerOptions server;   // bind, port, web_root, token
   LiveViewerOptions viewer;  // pictures, markers and status to the browsers
   ReviewOptions review;
-  double speed = 1.0;        // replay speed of the recording (1: its own rate)
-  bool loop = true;            // replay the recording again when it ends
-  int realtime_priority = 0;   // live cameras: SCHED_FIFO priority of the pipeline (0: normal)
+  double speed = 1.0;         // replay speed of the recording (1: its own rate)
+  bool loop = true;           // replay the recording again when it ends
+  int realtime_priority = 0;  // live cameras: SCHED_FIFO priority of the pipeline (0: normal)
 
   std::string Check() const;  // empty if usable, else what is wrong, in words
 };

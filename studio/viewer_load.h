@@ -19,9 +19,9 @@ namespace glint::studio {
 
 struct ViewerLoadReport {
   int readers = 0, stalled = 0;
-  PictureStats pictures;              // encoded by the viewer
-  std::vector<ClientStats> clients;   // the server's side: sent, dropped, queued per client
-  std::vector<int64_t> read;          // messages each client read (stalled: 0)
+  PictureStats pictures;             // encoded by the viewer
+  std::vector<ClientStats> clients;  // the server's side: sent, dropped, queued per client
+  std::vector<int64_t> read;         // messages each client read (stalled: 0)
 };
 
 class ViewerLoad {

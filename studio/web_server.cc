@@ -1,11 +1,5 @@
 #include "studio/web_server.h"
 
-#include <dlfcn.h>
-#include <pthread.h>
-#include <sys/random.h>
-
-#include <civetweb.h>
-
 #include <algorithm>
 #include <atomic>
 #include <condition_variable>
@@ -17,6 +11,11 @@
 #include <map>
 #include <mutex>
 #include <thread>
+
+#include <civetweb.h>
+#include <dlfcn.h>
+#include <pthread.h>
+#include <sys/random.h>
 
 #include "core/error.h"
 
@@ -78,7 +77,8 @@ std::string WebServerOptions::Check() const {
       return "bind \"" + bind + "\": expected an IPv4 address such as 127.0.0.1 or 0.0.0.0";
   if (port < 0 || port > 65535) return "port " + std::to_string(port) + ": expected 0..65535";
   if (web_root.empty()) return "web_root: empty; expected the folder of the built web app";
-  if (bind != "127.0.0.1" && token.empty()) return "bind " + bind + ": a token is required on any address but 127.0.0.1";
+  if (bind != "127.0.0.1" && token.empty())
+    return "bind " + bind + ": a token is required on any address but 127.0.0.1";
   if (max_clients < 1 || max_clients > 64) return "max_clients " + std::to_string(max_clients) + ": expected 1..64";
   if (send_queue < 2) return "send_queue " + std::to_string(send_queue) + ": expected at least 2";
   if (max_message_bytes < 256) return "max_message_bytes: expected at least 256";
@@ -139,9 +139,9 @@ struct Client {
   std::string address;
   std::mutex mutex;
   std::condition_variable wake;
-  std::deque<OutMessagePtr> queue;  // under mutex
-  bool closing = false;             // under mutex: the connection is going away
-  bool broken = false;              // under mutex: a write failed; nothing more is sent
+  std::deque<OutMessagePtr> queue;           // under mutex
+  bool closing = false;                      // under mutex: the connection is going away
+  bool broken = false;                       // under mutex: a write failed; nothing more is sent
   int64_t sent = 0, dropped = 0, bytes = 0;  // under mutex
   std::thread sender;
 
@@ -156,8 +156,8 @@ struct Client {
         m = std::move(queue.front());
         queue.pop_front();
       }
-      const int n = mg_websocket_write(conn, m->binary ? MG_WEBSOCKET_OPCODE_BINARY : MG_WEBSOCKET_OPCODE_TEXT,
-                                       m->data.data(), m->data.size());
+      const int n = mg_websocket_write(
+          conn, m->binary ? MG_WEBSOCKET_OPCODE_BINARY : MG_WEBSOCKET_OPCODE_TEXT, m->data.data(), m->data.size());
       std::lock_guard<std::mutex> lock(mutex);
       if (n <= 0) {
         broken = true;
@@ -277,12 +277,15 @@ struct WebServer::Impl {
   // civetweb's worker threads have 100 KiB of stack, most of it used before a handler runs: the
   // handlers build their answers on the heap and write them with mg_write only.
   static int Reply(mg_connection* conn, int code, const std::string& type, const std::string& body, bool head) {
-    const char* reason = code == 200 ? "OK" : code == 403 ? "Forbidden" : code == 404 ? "Not Found" : "Method Not Allowed";
-    auto out = std::make_unique<std::string>("HTTP/1.1 " + std::to_string(code) + " " + reason +
-                                             "\r\nContent-Type: " + type + "\r\nContent-Length: " +
-                                             std::to_string(body.size()) +
-                                             "\r\nCache-Control: no-store\r\nX-Content-Type-Options: nosniff\r\n"
-                                             "Connection: close\r\n\r\n");
+    const char* reason = code == 200   ? "OK"
+                         : code == 403 ? "Forbidden"
+                         : code == 404 ? "Not Found"
+                                       : "Method Not Allowed";
+    auto out =
+        std::make_unique<std::string>("HTTP/1.1 " + std::to_string(code) + " " + reason + "\r\nContent-Type: " + type +
+                                      "\r\nContent-Length: " + std::to_string(body.size()) +
+                                      "\r\nCache-Control: no-store\r\nX-Content-Type-Options: nosniff\r\n"
+                                      "Connection: close\r\n\r\n");
     if (!head) *out += body;
     mg_write(conn, out->data(), out->size());
     return code;
@@ -292,7 +295,8 @@ struct WebServer::Impl {
     const mg_request_info* info = mg_get_request_info(conn);
     const bool head = std::strcmp(info->request_method, "HEAD") == 0;
     if (!HostOk(conn)) return Reply(conn, 403, "text/plain", "Forbidden: unexpected Host header\n", head);
-    if (std::strcmp(info->request_method, "GET") != 0 && !head) return Reply(conn, 405, "text/plain", "Only GET\n", false);
+    if (std::strcmp(info->request_method, "GET") != 0 && !head)
+      return Reply(conn, 405, "text/plain", "Only GET\n", false);
     auto path = std::make_unique<std::string>(info->local_uri_raw ? info->local_uri_raw : "/");
     if (*path == "/") *path = "/index.html";
     if (*path == "/index.html" && !TokenOk(info))
@@ -347,7 +351,8 @@ struct WebServer::Impl {
       return 1;
     }
     if (!Post({client->id, false, std::string(data, length)}))
-      client->Push(TextMessage("{\"type\":\"error\",\"message\":\"server busy: message dropped\"}"), options.send_queue);
+      client->Push(TextMessage("{\"type\":\"error\",\"message\":\"server busy: message dropped\"}"),
+                   options.send_queue);
     return 1;
   }
 
@@ -384,13 +389,20 @@ WebServer::WebServer(const WebServerOptions& options, ConnectHandler on_connect,
   mg_init_library(MG_FEATURES_WEBSOCKET);
   const std::string ports = options.bind + ":" + std::to_string(options.port);
   const std::string threads = std::to_string(options.max_clients + 4);
-  const char* config[] = {"listening_ports", ports.c_str(),
-                          "num_threads", threads.c_str(),
-                          "enable_websocket_ping_pong", "yes",
-                          "websocket_timeout_ms", "10000",
-                          "request_timeout_ms", "10000",
-                          "tcp_nodelay", "1",
-                          "enable_directory_listing", "no",
+  const char* config[] = {"listening_ports",
+                          ports.c_str(),
+                          "num_threads",
+                          threads.c_str(),
+                          "enable_websocket_ping_pong",
+                          "yes",
+                          "websocket_timeout_ms",
+                          "10000",
+                          "request_timeout_ms",
+                          "10000",
+                          "tcp_nodelay",
+                          "1",
+                          "enable_directory_listing",
+                          "no",
                           nullptr};
   mg_callbacks callbacks{};
   callbacks.log_message = [](const mg_connection* conn, const char* message) {
@@ -410,13 +422,15 @@ WebServer::WebServer(const WebServerOptions& options, ConnectHandler on_connect,
   mg_set_request_handler(
       m.ctx, "/", [](mg_connection* conn, void* data) { return static_cast<Impl*>(data)->ServeFile(conn); }, &m);
   mg_set_websocket_handler(
-      m.ctx, "/ws",
+      m.ctx,
+      "/ws",
       [](const mg_connection* conn, void* data) { return static_cast<Impl*>(data)->Connect(conn); },
       [](mg_connection* conn, void* data) { static_cast<Impl*>(data)->Ready(conn); },
       [](mg_connection* conn, int bits, char* d, size_t n, void* data) {
         return static_cast<Impl*>(data)->Data(conn, bits, d, n);
       },
-      [](const mg_connection* conn, void* data) { static_cast<Impl*>(data)->Close(conn); }, &m);
+      [](const mg_connection* conn, void* data) { static_cast<Impl*>(data)->Close(conn); },
+      &m);
   mg_server_port list[4];
   const int n = mg_get_server_ports(m.ctx, 4, list);
   m.port = n > 0 ? list[0].port : options.port;

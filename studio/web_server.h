@@ -45,15 +45,15 @@ using OutMessagePtr = std::shared_ptr<const OutMessage>;
 struct ClientStats {
   int id = 0;
   std::string address;
-  int64_t sent = 0;      // messages written to the socket
-  int64_t dropped = 0;   // messages dropped because the queue was full
-  int64_t bytes = 0;     // bytes written
-  int queued = 0;        // messages waiting now
+  int64_t sent = 0;     // messages written to the socket
+  int64_t dropped = 0;  // messages dropped because the queue was full
+  int64_t bytes = 0;    // bytes written
+  int queued = 0;       // messages waiting now
 };
 
 class WebServer {
  public:
-  using ConnectHandler = std::function<void(int client)>;                     // a browser connected
+  using ConnectHandler = std::function<void(int client)>;                      // a browser connected
   using ReceiveHandler = std::function<void(int client, const std::string&)>;  // a text message
 
   // Starts listening. Throws glint::Error naming the address and port when it cannot (in use, bad

@@ -1,12 +1,12 @@
 #include "studio/ws_client.h"
 
+#include <cstring>
+
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <poll.h>
 #include <sys/socket.h>
 #include <unistd.h>
-
-#include <cstring>
 
 #include "core/error.h"
 #include "studio/web_server.h"

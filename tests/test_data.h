@@ -4,6 +4,7 @@
 
 #include <cstdlib>
 #include <string>
+
 #include <sys/stat.h>
 
 namespace glint::testdata {

@@ -1,8 +1,8 @@
 #include "capture/blobs/blob_bench.h"
 
 #include <algorithm>
-#include <functional>
 #include <chrono>
+#include <functional>
 
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
@@ -23,7 +23,8 @@ using Clock = std::chrono::steady_clock;
 // alike and the ratios between them hold: measured one method after the other in blocks, the ratio
 // of the detector to the floor moved by a quarter between runs here. `before` runs, untimed, before
 // each timed call, to start every method from the same state of the caches.
-std::vector<double> InterleavedMedianMicros(int reps, const std::vector<std::function<void()>>& fns,
+std::vector<double> InterleavedMedianMicros(int reps,
+                                            const std::vector<std::function<void()>>& fns,
                                             const std::function<void()>& before) {
   std::vector<std::vector<double>> t(fns.size(), std::vector<double>(reps));
   for (const auto& fn : fns) fn();
@@ -39,7 +40,9 @@ std::vector<double> InterleavedMedianMicros(int reps, const std::vector<std::fun
   return medians;
 }
 
-double MedianMicros(int reps, const std::function<void()>& fn) { return InterleavedMedianMicros(reps, {fn}, [] {})[0]; }
+double MedianMicros(int reps, const std::function<void()>& fn) {
+  return InterleavedMedianMicros(reps, {fn}, [] {})[0];
+}
 
 std::vector<Eigen::Vector2d> ContoursWeighted(const cv::Mat& image, int threshold) {
   cv::Mat binary;
@@ -66,13 +69,14 @@ std::vector<Eigen::Vector2d> ContoursWeighted(const cv::Mat& image, int threshol
   return out;
 }
 
-std::vector<Eigen::Vector2d> Components(const cv::Mat& image, int threshold, cv::Mat& binary, cv::Mat& labels,
-                                        cv::Mat& stats, cv::Mat& centroids) {
+std::vector<Eigen::Vector2d> Components(
+    const cv::Mat& image, int threshold, cv::Mat& binary, cv::Mat& labels, cv::Mat& stats, cv::Mat& centroids) {
   cv::threshold(image, binary, threshold - 1, 255, cv::THRESH_BINARY);
   const int n = cv::connectedComponentsWithStats(binary, labels, stats, centroids, 8, CV_32S);
   std::vector<Eigen::Vector2d> out;
   for (int i = 1; i < n; ++i)
-    if (stats.at<int>(i, cv::CC_STAT_AREA) >= 2) out.emplace_back(centroids.at<double>(i, 0), centroids.at<double>(i, 1));
+    if (stats.at<int>(i, cv::CC_STAT_AREA) >= 2)
+      out.emplace_back(centroids.at<double>(i, 0), centroids.at<double>(i, 1));
   return out;
 }
 
@@ -94,7 +98,9 @@ cv::Ptr<cv::SimpleBlobDetector> BrightBlobDetector(int threshold) {
   return cv::SimpleBlobDetector::create(p);
 }
 
-BlobBenchRow Score(const std::string& method, const BlobField& field, const std::vector<Eigen::Vector2d>& found,
+BlobBenchRow Score(const std::string& method,
+                   const BlobField& field,
+                   const std::vector<Eigen::Vector2d>& found,
                    double time_us) {
   BlobBenchRow row;
   row.width = field.image.width;
@@ -193,7 +199,8 @@ std::vector<BlobBenchRow> RunBlobBench(const BlobBenchOptions& o,
         std::vector<Eigen::Vector2d> simple_points;
         for (const auto& k : keypoints) simple_points.emplace_back(k.pt.x, k.pt.y);
 
-        for (BlobBenchRow row : {floor_row, Score("glint", field, Centroids(glint_blobs), glint_us),
+        for (BlobBenchRow row : {floor_row,
+                                 Score("glint", field, Centroids(glint_blobs), glint_us),
                                  Score("cv_contours", field, contours, contours_us),
                                  Score("cv_components", field, components, components_us),
                                  Score("cv_simpleblob", field, simple_points, simple_us)}) {

@@ -30,14 +30,14 @@ namespace glint::blobs {
 struct BlobBenchOptions {
   std::vector<std::pair<int, int>> sizes = {{640, 480}, {1280, 1024}, {2048, 1536}};  // pixels
   std::vector<int> marker_counts = {20, 60, 200};
-  int repetitions = 60;       // timed runs per method and frame (the median is reported)
-  double min_sigma = 1.5;     // pixels
+  int repetitions = 60;    // timed runs per method and frame (the median is reported)
+  double min_sigma = 1.5;  // pixels
   double max_sigma = 3.0;
-  double peak = 200.0;        // DN
-  double read_noise = 3.0;    // DN
-  int threshold = 48;         // DN, the same for every method
+  double peak = 200.0;      // DN
+  double read_noise = 3.0;  // DN
+  int threshold = 48;       // DN, the same for every method
   uint64_t seed = 1;
-  bool cold = true;           // also measure the cold-cache condition
+  bool cold = true;                      // also measure the cold-cache condition
   size_t cold_bytes = size_t{96} << 20;  // memory spanned by the frame copies of the cold condition
 
   std::string Check() const;  // empty if usable
@@ -46,11 +46,11 @@ struct BlobBenchOptions {
 struct BlobBenchRow {
   int width = 0, height = 0, markers = 0;
   std::string method;
-  std::string cache;           // "warm" or "cold"
-  double time_us = 0.0;        // median per frame
-  double ratio_to_floor = 0.0; // time_us / read floor's time_us
+  std::string cache;                                             // "warm" or "cold"
+  double time_us = 0.0;                                          // median per frame
+  double ratio_to_floor = 0.0;                                   // time_us / read floor's time_us
   double mean_error = 0.0, median_error = 0.0, max_error = 0.0;  // pixels, matched detections
-  double recall = 0.0;         // matched / rendered markers
+  double recall = 0.0;                                           // matched / rendered markers
   int false_positives = 0;
 };
 
@@ -58,12 +58,12 @@ struct BlobBenchRow {
 // and at least 4x faster than the fastest OpenCV pipeline, both measured in the same run.
 struct BlobBenchTarget {
   int width = 0, height = 0, markers = 0;
-  std::string cache;            // "warm" or "cold"
+  std::string cache;  // "warm" or "cold"
   double glint_us = 0.0, floor_us = 0.0;
   double ratio_to_floor = 0.0;  // glint_us / floor_us; target <= 2
   std::string best_opencv;      // the fastest OpenCV method in the same condition
   double opencv_us = 0.0;
-  double speedup = 0.0;         // opencv_us / glint_us; target >= 4
+  double speedup = 0.0;  // opencv_us / glint_us; target >= 4
   bool floor_met = false, opencv_met = false;
 };
 inline constexpr double kFloorTarget = 2.0, kOpenCvTarget = 4.0;

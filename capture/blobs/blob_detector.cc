@@ -37,8 +37,8 @@ struct BlobDetector::Impl {
 
   BlobDetectorOptions options_;
   // Scratch, reused between frames so that detection does not allocate in the steady state.
-  std::vector<blobs::Run> run_buffer_;  // the runs of a frame, at most max_runs
-  std::vector<uint8_t> run_masked_;     // per run: overlaps the reflection mask
+  std::vector<blobs::Run> run_buffer_;   // the runs of a frame, at most max_runs
+  std::vector<uint8_t> run_masked_;      // per run: overlaps the reflection mask
   std::vector<blobs::Moments> moments_;  // per component, once it is closed
   std::vector<int> open_;                // components that may still get runs
   blobs::ComponentBuilder components_;
@@ -99,7 +99,9 @@ struct Rect {
 
 Rect ClipRoi(const BlobDetectorOptions& o, int width, int height) {
   if (o.roi_width == 0 || o.roi_height == 0) return {0, 0, width, height};
-  Rect r{std::min(o.roi_x, width), std::min(o.roi_y, height), std::min(o.roi_x + o.roi_width, width),
+  Rect r{std::min(o.roi_x, width),
+         std::min(o.roi_y, height),
+         std::min(o.roi_x + o.roi_width, width),
          std::min(o.roi_y + o.roi_height, height)};
   return r;
 }
@@ -107,8 +109,13 @@ Rect ClipRoi(const BlobDetectorOptions& o, int width, int height) {
 // Local background per tile: the mean of a sparse sample of the tile, then the mean again over the
 // samples not brighter than that mean plus `relative` (so that markers do not lift it).
 template <typename T>
-void TileThresholds(const ImageView<T>& image, const Rect& roi, int tile, int relative, int max_value,
-                    std::vector<int>* thresholds, int* tiles_x) {
+void TileThresholds(const ImageView<T>& image,
+                    const Rect& roi,
+                    int tile,
+                    int relative,
+                    int max_value,
+                    std::vector<int>* thresholds,
+                    int* tiles_x) {
   *tiles_x = (roi.x1 - roi.x0 + tile - 1) / tile;
   const int tiles_y = (roi.y1 - roi.y0 + tile - 1) / tile;
   thresholds->assign(static_cast<size_t>(*tiles_x) * tiles_y, 1);
@@ -154,8 +161,8 @@ BlobList BlobDetector::Impl::DetectImpl(const ImageView<T>& image, BlobDetection
   const bool relative = options_.relative_threshold > 0;
   int tiles_x = 1;
   if (relative) {
-    TileThresholds(image, roi, options_.background_tile, options_.relative_threshold, max_value, &thresholds_,
-                   &tiles_x);
+    TileThresholds(
+        image, roi, options_.background_tile, options_.relative_threshold, max_value, &thresholds_, &tiles_x);
   } else {
     thresholds_.assign(1, std::min(options_.threshold, 65535));
   }
@@ -198,9 +205,16 @@ BlobList BlobDetector::Impl::DetectImpl(const ImageView<T>& image, BlobDetection
     if constexpr (sizeof(T) == 1) {
       const bool one_tile = !relative || ((c.x_min - roi.x0) / tile == (c.x_max - roi.x0) / tile &&
                                           (c.y_min - roi.y0) / tile == (c.y_max - roi.y0) / tile);
-      if (one_tile && blobs::BoxFits8(c.x_min, c.x_max, c.y_min, c.y_max, image.width, image.height, image.stride_bytes) &&
-          blobs::BoxMoments8(image.data, image.stride_bytes, c.x_min, c.x_max, c.y_min, c.y_max,
-                             static_cast<uint8_t>(threshold_at(c.x_min, c.y_min)), &m) == c.count)
+      if (one_tile &&
+          blobs::BoxFits8(c.x_min, c.x_max, c.y_min, c.y_max, image.width, image.height, image.stride_bytes) &&
+          blobs::BoxMoments8(image.data,
+                             image.stride_bytes,
+                             c.x_min,
+                             c.x_max,
+                             c.y_min,
+                             c.y_max,
+                             static_cast<uint8_t>(threshold_at(c.x_min, c.y_min)),
+                             &m) == c.count)
         return m;
       m = {};  // a neighbour reaches into the box
     }
@@ -241,9 +255,9 @@ BlobList BlobDetector::Impl::DetectImpl(const ImageView<T>& image, BlobDetection
   };
 
   components_.Begin(roi.x1 - roi.x0);
-  int labelled = 0;    // runs of the buffer labelled so far
-  int known = 0;       // components seen by the flushes so far
-  open_.clear();       // of those, the ones that may still get runs
+  int labelled = 0;                        // runs of the buffer labelled so far
+  int known = 0;                           // components seen by the flushes so far
+  open_.clear();                           // of those, the ones that may still get runs
   const auto flush = [&](int until_row) {  // rows before until_row are scanned
     const blobs::Run* runs = run_buffer_.data();
     const int n = static_cast<int>(out - runs);
@@ -314,7 +328,7 @@ BlobList BlobDetector::Impl::DetectImpl(const ImageView<T>& image, BlobDetection
         const int x1 = relative ? std::min(x0 + options_.background_tile, roi.x1) : roi.x1;
         const int thr = threshold_at(x0, y);
         if (thr > std::numeric_limits<T>::max()) continue;
-        const size_t most = static_cast<size_t>(x1 - x0 + 1) / 2;  // runs of the segment, at most
+        const size_t most = static_cast<size_t>(x1 - x0 + 1) / 2;   // runs of the segment, at most
         if (static_cast<size_t>(out_end - out) < most) grow(most);  // else the callback stops at the cap
         complete = blobs::ForEachRun<T>(row, x0, x1, static_cast<T>(thr), [&](int rx0, int rx1) {
           if (out == out_end) return false;
@@ -437,7 +451,8 @@ void BlobDetector::Impl::LearnMaskImpl(const ImageView<T>& image, int grow) {
   int tiles_x = 1;
   std::vector<int> thr(1, std::min(o.threshold, 65535));
   const int max_value = sizeof(T) == 1 ? 255 : (1 << o.bit_depth) - 1;
-  if (o.relative_threshold > 0) TileThresholds(image, all, o.background_tile, o.relative_threshold, max_value, &thr, &tiles_x);
+  if (o.relative_threshold > 0)
+    TileThresholds(image, all, o.background_tile, o.relative_threshold, max_value, &thr, &tiles_x);
   for (int y = 0; y < image.height; ++y) {
     const T* row = image.Row(y);
     for (int x = 0; x < image.width; ++x) {

@@ -36,10 +36,10 @@ struct BlobDetectorOptions {
   // Sensor bit depth of 16-bit frames (10, 12 or 16); pixels above 2^bits - 1 are counted as invalid.
   int bit_depth = 16;
 
-  double min_area = 2.0;          // pixels
-  double max_area = 5000.0;       // pixels
-  double min_roundness = 0.3;     // minor/major axis ratio from second moments
-  int min_peak = 0;               // blobs whose brightest pixel is below this are dropped
+  double min_area = 2.0;       // pixels
+  double max_area = 5000.0;    // pixels
+  double min_roundness = 0.3;  // minor/major axis ratio from second moments
+  int min_peak = 0;            // blobs whose brightest pixel is below this are dropped
 
   // Splitting touching markers: components at least this large whose roundness is below
   // split_roundness are examined for two maxima separated by a dip.
@@ -51,8 +51,8 @@ struct BlobDetectorOptions {
   // Region of interest (pixels); width or height 0 means the whole image.
   int roi_x = 0, roi_y = 0, roi_width = 0, roi_height = 0;
 
-  int max_blobs = 1000;     // hard cap per frame; BlobList::cap_hit says when it was reached
-  int max_runs = 200000;    // bound on the work for flooded frames (also sets cap_hit)
+  int max_blobs = 1000;   // hard cap per frame; BlobList::cap_hit says when it was reached
+  int max_runs = 200000;  // bound on the work for flooded frames (also sets cap_hit)
 
   // Empty if the options are usable, else what is wrong, in words.
   std::string Check() const;
@@ -60,16 +60,16 @@ struct BlobDetectorOptions {
 
 // What a detection saw besides the blobs.
 struct BlobDetectionStats {
-  int components = 0;        // connected components before filtering
-  int rejected = 0;          // dropped by the area/roundness/peak filters or the mask
-  int split = 0;             // components split into two markers
+  int components = 0;          // connected components before filtering
+  int rejected = 0;            // dropped by the area/roundness/peak filters or the mask
+  int split = 0;               // components split into two markers
   int64_t invalid_pixels = 0;  // 16-bit pixels above the stated bit depth (clamped)
 };
 
 class BlobDetector {
  public:
   explicit BlobDetector(const BlobDetectorOptions& options);  // throws glint::Error if !Check().empty()
-  BlobDetector(const BlobDetector& other);  // copies the options and the mask
+  BlobDetector(const BlobDetector& other);                    // copies the options and the mask
   BlobDetector& operator=(const BlobDetector& other);
   BlobDetector(BlobDetector&&) noexcept;
   BlobDetector& operator=(BlobDetector&&) noexcept;

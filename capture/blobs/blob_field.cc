@@ -68,7 +68,8 @@ BlobField RenderBlobField(const BlobFieldOptions& o) {
   return field;
 }
 
-BlobMatch MatchBlobs(const std::vector<Eigen::Vector2d>& detections, const std::vector<synthetic::MarkerTruth2D>& truth,
+BlobMatch MatchBlobs(const std::vector<Eigen::Vector2d>& detections,
+                     const std::vector<synthetic::MarkerTruth2D>& truth,
                      double radius) {
   BlobMatch m;
   std::vector<bool> used(truth.size(), false);

@@ -12,14 +12,14 @@
 namespace glint::blobs {
 
 struct BlobFieldOptions {
-  int width = 640;            // pixels
-  int height = 480;           // pixels
-  int num_blobs = 60;         // isolated blobs (fewer if they do not fit at min_separation)
-  double min_sigma = 1.5;     // pixels, blob sigma drawn uniformly in [min_sigma, max_sigma]
+  int width = 640;         // pixels
+  int height = 480;        // pixels
+  int num_blobs = 60;      // isolated blobs (fewer if they do not fit at min_separation)
+  double min_sigma = 1.5;  // pixels, blob sigma drawn uniformly in [min_sigma, max_sigma]
   double max_sigma = 3.0;
-  double peak = 200.0;        // DN above background at the blob centre
-  double background = 8.0;    // DN
-  double read_noise = 3.0;    // DN, Gaussian
+  double peak = 200.0;           // DN above background at the blob centre
+  double background = 8.0;       // DN
+  double read_noise = 3.0;       // DN, Gaussian
   double min_separation = 12.0;  // in units of max_sigma, between blob centres
   uint64_t seed = 1;
 };
@@ -41,10 +41,11 @@ synthetic::RenderTruthOptions BlobFieldTruthOptions(double peak, double backgrou
 struct BlobMatch {
   int matched = 0;
   int false_positives = 0;
-  int truths = 0;               // visible truth markers
-  std::vector<double> errors;   // pixels, one per matched detection
+  int truths = 0;              // visible truth markers
+  std::vector<double> errors;  // pixels, one per matched detection
 };
-BlobMatch MatchBlobs(const std::vector<Eigen::Vector2d>& detections, const std::vector<synthetic::MarkerTruth2D>& truth,
+BlobMatch MatchBlobs(const std::vector<Eigen::Vector2d>& detections,
+                     const std::vector<synthetic::MarkerTruth2D>& truth,
                      double radius = 2.0);
 std::vector<Eigen::Vector2d> Centroids(const BlobList& blobs);
 

@@ -68,7 +68,8 @@ bool SplitTwo(const SplitInput& in, double dip, Blob2D out[2]) {
     float saddle = std::min(a.v, peaks[i].v);
     for (int s = 1; s < steps; ++s) {
       const double t = static_cast<double>(s) / steps;
-      saddle = std::min(saddle, at(static_cast<int>(std::lround(a.x + t * dx)), static_cast<int>(std::lround(a.y + t * dy))));
+      saddle = std::min(saddle,
+                        at(static_cast<int>(std::lround(a.x + t * dx)), static_cast<int>(std::lround(a.y + t * dy))));
     }
     if (saddle < dip * std::min(a.v, peaks[i].v)) b = &peaks[i];
   }

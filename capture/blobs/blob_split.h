@@ -13,7 +13,7 @@ Blob2D BlobFromMoments(double w, double wx, double wy, double wxx, double wyy, d
 
 // The weights of one component in its bounding box (0 outside the component).
 struct SplitInput {
-  int x0 = 0, y0 = 0;        // bounding box origin in the image
+  int x0 = 0, y0 = 0;  // bounding box origin in the image
   int width = 0, height = 0;
   std::vector<float> weights;  // row-major, width * height
   float value_offset = 0;      // pixel value = weight + value_offset (for the blobs' peaks)

@@ -16,8 +16,8 @@ inline uint64_t SumLanes(__m128i v) {
 
 // Adds the bright pixels of the n rows of the 16-pixel column chunk at p (its first `lanes` columns)
 // to *m, with the chunk's first pixel at (x0, y0); returns how many there are.
-int ChunkMoments(const uint8_t* p, std::ptrdiff_t stride, int n, int lanes, int x0, int y0, uint8_t threshold,
-                 Moments* m) {
+int ChunkMoments(
+    const uint8_t* p, std::ptrdiff_t stride, int n, int lanes, int x0, int y0, uint8_t threshold, Moments* m) {
   const __m128i tm1 = _mm_set1_epi8(static_cast<char>(threshold - 1));
   const __m128i zero = _mm_setzero_si128(), one = _mm_set1_epi8(1);
   const __m128i columns = _mm_load_si128(reinterpret_cast<const __m128i*>(kPrefix.bytes[lanes]));
@@ -74,8 +74,14 @@ bool BoxFits8(int x_min, int x_max, int y_min, int y_max, int width, int height,
   return y_max * stride + end <= (height - 1) * stride + width;
 }
 
-int BoxMoments8(const uint8_t* data, std::ptrdiff_t stride, int x_min, int x_max, int y_min, int y_max,
-                uint8_t threshold, Moments* m) {
+int BoxMoments8(const uint8_t* data,
+                std::ptrdiff_t stride,
+                int x_min,
+                int x_max,
+                int y_min,
+                int y_max,
+                uint8_t threshold,
+                Moments* m) {
   const int n = y_max - y_min + 1;
   const uint8_t* row = data + static_cast<std::ptrdiff_t>(y_min) * stride;
   int bright = 0;

@@ -35,7 +35,13 @@ bool BoxFits8(int x_min, int x_max, int y_min, int y_max, int width, int height,
 
 // Sums the bright pixels (>= threshold >= 1) of the box into *m and returns how many there are.
 // Requires BoxFits8.
-int BoxMoments8(const uint8_t* data, std::ptrdiff_t stride, int x_min, int x_max, int y_min, int y_max,
-                uint8_t threshold, Moments* m);
+int BoxMoments8(const uint8_t* data,
+                std::ptrdiff_t stride,
+                int x_min,
+                int x_max,
+                int y_min,
+                int y_max,
+                uint8_t threshold,
+                Moments* m);
 
 }  // namespace glint::blobs

@@ -81,8 +81,10 @@ void ComponentBuilder::Label(const Run* runs, int first, int end, const uint8_t*
     while (rows.prev[p].x1 < x0) ++p;
     for (int q = p; rows.prev[q].x0 <= x1; ++q) {
       const int c = rows.prev[q].comp;
-      if (label < 0) label = c;
-      else if (c != label) label = Merge(label, c, comps, next, rows);
+      if (label < 0)
+        label = c;
+      else if (c != label)
+        label = Merge(label, c, comps, next, rows);
     }
     next[r] = -1;
     const bool m = masked != nullptr && masked[r] != 0;

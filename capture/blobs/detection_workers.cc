@@ -31,8 +31,10 @@ void DetectionWorkers::WorkerLoop(int camera) {
       seen = generation_;
     }
     try {
-      if (frames8_) results_[camera] = detectors_[camera]->Detect((*frames8_)[camera]);
-      else results_[camera] = detectors_[camera]->Detect((*frames16_)[camera]);
+      if (frames8_)
+        results_[camera] = detectors_[camera]->Detect((*frames8_)[camera]);
+      else
+        results_[camera] = detectors_[camera]->Detect((*frames16_)[camera]);
     } catch (...) {
       errors_[camera] = std::current_exception();
     }

@@ -39,8 +39,8 @@ class DetectionWorkers {
   std::vector<std::thread> threads_;
   std::mutex mutex_;
   std::condition_variable start_, done_;
-  uint64_t generation_ = 0;   // incremented per Detect call
-  int pending_ = 0;           // workers still busy with the current generation
+  uint64_t generation_ = 0;  // incremented per Detect call
+  int pending_ = 0;          // workers still busy with the current generation
   bool stop_ = false;
   // The current job.
   const std::vector<ImageView8>* frames8_ = nullptr;

@@ -49,8 +49,9 @@ uint64_t SumPixels(const uint8_t* data, int width, int height, std::ptrdiff_t st
       const __m128i b = _mm_loadu_si128(reinterpret_cast<const __m128i*>(row + x + 16));
       const __m128i c = _mm_loadu_si128(reinterpret_cast<const __m128i*>(row + x + 32));
       const __m128i d = _mm_loadu_si128(reinterpret_cast<const __m128i*>(row + x + 48));
-      acc = _mm_add_epi64(acc, _mm_add_epi64(_mm_add_epi64(_mm_sad_epu8(a, zero), _mm_sad_epu8(b, zero)),
-                                             _mm_add_epi64(_mm_sad_epu8(c, zero), _mm_sad_epu8(d, zero))));
+      acc = _mm_add_epi64(acc,
+                          _mm_add_epi64(_mm_add_epi64(_mm_sad_epu8(a, zero), _mm_sad_epu8(b, zero)),
+                                        _mm_add_epi64(_mm_sad_epu8(c, zero), _mm_sad_epu8(d, zero))));
     }
     alignas(16) uint64_t lanes[2];
     _mm_store_si128(reinterpret_cast<__m128i*>(lanes), acc);

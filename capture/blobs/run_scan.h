@@ -6,12 +6,12 @@
 // arithmetic, so the cost per run is a few instructions and no per-pixel branches. Everything after
 // the scan touches only bright pixels.
 
-#include <emmintrin.h>
-#include <xmmintrin.h>
-
 #include <cstddef>
 #include <cstdint>
 #include <vector>
+
+#include <emmintrin.h>
+#include <xmmintrin.h>
 
 namespace glint::blobs {
 
@@ -52,8 +52,9 @@ inline int SkipDarkBlocks(const uint8_t* row, int x, int end, uint8_t threshold)
     _mm_prefetch(reinterpret_cast<const char*>(row + x + 1024), _MM_HINT_T0);
     _mm_prefetch(reinterpret_cast<const char*>(row + x + 8192), _MM_HINT_T1);
     _mm_prefetch(reinterpret_cast<const char*>(row + x + 8192 + 64), _MM_HINT_T1);
-    const __m128i m = _mm_max_epu8(_mm_max_epu8(_mm_max_epu8(load(x), load(x + 16)), _mm_max_epu8(load(x + 32), load(x + 48))),
-                                   _mm_max_epu8(_mm_max_epu8(load(x + 64), load(x + 80)), _mm_max_epu8(load(x + 96), load(x + 112))));
+    const __m128i m =
+        _mm_max_epu8(_mm_max_epu8(_mm_max_epu8(load(x), load(x + 16)), _mm_max_epu8(load(x + 32), load(x + 48))),
+                     _mm_max_epu8(_mm_max_epu8(load(x + 64), load(x + 80)), _mm_max_epu8(load(x + 96), load(x + 112))));
     // v >= t  <=>  saturating (v - (t - 1)) != 0.
     if (_mm_movemask_epi8(_mm_cmpeq_epi8(_mm_subs_epu8(m, tm1), zero)) != 0xFFFF) break;
   }

@@ -60,8 +60,10 @@ class BitWriter {
     filled_ += count;
     if (filled_ >= 32) {
       const uint32_t word = static_cast<uint32_t>(buffer_);
-      const uint8_t bytes[4] = {static_cast<uint8_t>(word), static_cast<uint8_t>(word >> 8),
-                                static_cast<uint8_t>(word >> 16), static_cast<uint8_t>(word >> 24)};
+      const uint8_t bytes[4] = {static_cast<uint8_t>(word),
+                                static_cast<uint8_t>(word >> 8),
+                                static_cast<uint8_t>(word >> 16),
+                                static_cast<uint8_t>(word >> 24)};
       out_->insert(out_->end(), bytes, bytes + 4);
       buffer_ >>= 32;
       filled_ -= 32;

@@ -47,8 +47,12 @@ void ClearEarlierRecording(const fs::path& root, const Rig& rig) {
   fs::remove_all(root / kRecordingTruthFolder, ec);
 }
 
-nlohmann::json SceneJson(const Scene& scene, const Rig& rig, const SequenceOptions& sequence, int frames,
-                         const RenderTruthOptions& truth, const RenderNoiseOptions& noise) {
+nlohmann::json SceneJson(const Scene& scene,
+                         const Rig& rig,
+                         const SequenceOptions& sequence,
+                         int frames,
+                         const RenderTruthOptions& truth,
+                         const RenderNoiseOptions& noise) {
   using nlohmann::json;
   json j;
   j["format"] = "glint-synthetic-scene";
@@ -62,22 +66,31 @@ nlohmann::json SceneJson(const Scene& scene, const Rig& rig, const SequenceOptio
   json timing = json::array();
   for (int c = 0; c < rig.NumCameras(); ++c) {
     const CameraTiming t = c < static_cast<int>(sequence.timing.size()) ? sequence.timing[c] : CameraTiming();
-    timing.push_back({{"camera", rig.cameras[c].name}, {"phase_offset", t.phase_offset}, {"clock_offset", t.clock_offset}});
+    timing.push_back(
+        {{"camera", rig.cameras[c].name}, {"phase_offset", t.phase_offset}, {"clock_offset", t.clock_offset}});
   }
   j["timing"] = timing;
-  j["truth"] = {{"marker_diameter", truth.marker_diameter}, {"lens_blur", truth.lens_blur},
-                {"marker_peak", truth.marker_peak},         {"reference_depth", truth.reference_depth},
-                {"falloff_exponent", truth.falloff_exponent}, {"background", truth.background},
-                {"reflections", truth.reflections.size()},  {"occluders", truth.occluders.size()},
+  j["truth"] = {{"marker_diameter", truth.marker_diameter},
+                {"lens_blur", truth.lens_blur},
+                {"marker_peak", truth.marker_peak},
+                {"reference_depth", truth.reference_depth},
+                {"falloff_exponent", truth.falloff_exponent},
+                {"background", truth.background},
+                {"reflections", truth.reflections.size()},
+                {"occluders", truth.occluders.size()},
                 {"scripted_occlusions", truth.scripted.size()}};
-  j["noise"] = {{"read_noise", noise.read_noise}, {"shot_noise_gain", noise.shot_noise_gain},
-                {"jitter", noise.jitter},         {"seed", noise.seed}};
+  j["noise"] = {{"read_noise", noise.read_noise},
+                {"shot_noise_gain", noise.shot_noise_gain},
+                {"jitter", noise.jitter},
+                {"seed", noise.seed}};
   json gaps = json::array();
   for (const ScriptedOcclusion& s : truth.scripted)
-    gaps.push_back({{"camera", s.camera}, {"marker", s.marker}, {"first_frame", s.first_frame}, {"last_frame", s.last_frame}});
+    gaps.push_back(
+        {{"camera", s.camera}, {"marker", s.marker}, {"first_frame", s.first_frame}, {"last_frame", s.last_frame}});
   j["scripted_occlusions"] = gaps;
   json rigid = json::array();
-  for (const Scene::Distance& d : scene.rigid_distances) rigid.push_back({{"a", d.a}, {"b", d.b}, {"metres", d.metres}});
+  for (const Scene::Distance& d : scene.rigid_distances)
+    rigid.push_back({{"a", d.a}, {"b", d.b}, {"metres", d.metres}});
   j["rigid_distances"] = rigid;
   return j;
 }
@@ -92,9 +105,13 @@ Image8 ReadPng8(const std::string& path) {
   return out;
 }
 
-RecordingSummary WriteSyntheticRecording(const std::string& folder, const Scene& scene, const Rig& rig,
-                                         const SequenceOptions& sequence, const RenderTruthOptions& truth,
-                                         const RenderNoiseOptions& noise, const RecordingWriterOptions& writer,
+RecordingSummary WriteSyntheticRecording(const std::string& folder,
+                                         const Scene& scene,
+                                         const Rig& rig,
+                                         const SequenceOptions& sequence,
+                                         const RenderTruthOptions& truth,
+                                         const RenderNoiseOptions& noise,
+                                         const RecordingWriterOptions& writer,
                                          const ProgressCallback& progress) {
   const auto start = std::chrono::steady_clock::now();
   sequence.Check(rig.NumCameras());
@@ -124,31 +141,35 @@ RecordingSummary WriteSyntheticRecording(const std::string& folder, const Scene&
   const size_t jobs = static_cast<size_t>(frames) * cams;
   std::vector<FrameTimestamp> clock(jobs), exposure(jobs);
   std::vector<std::vector<CentroidTruth>> centroids(jobs);
-  RenderSequence(sequence, truth, noise, rig, scene.trajectories,
-                 [&](const RenderedFrame& f) {
-                   const std::string& name = rig.cameras[f.camera].name;
-                   WritePngGray8(FrameImagePath(folder, name, f.frame), *f.image);
-                   const size_t job = static_cast<size_t>(f.frame) * cams + f.camera;  // frame-major
-                   clock[job] = {name, f.frame, f.clock_time};
-                   exposure[job] = {name, f.frame, f.exposure_time};
-                   std::vector<CentroidTruth>& rows = centroids[job];
-                   rows.resize(f.truth->size());
-                   for (size_t m = 0; m < f.truth->size(); ++m) {
-                     const MarkerTruth2D& t = (*f.truth)[m];
-                     CentroidTruth& r = rows[m];
-                     r.camera = name;
-                     r.frame = f.frame;
-                     r.marker = static_cast<int>(m);
-                     const bool projected =
-                         t.visibility != Visibility::kMissing && t.visibility != Visibility::kBehindCamera;
-                     r.x = projected ? t.pixel.x() : std::nan("");
-                     r.y = projected ? t.pixel.y() : std::nan("");
-                     r.visible = t.Visible();
-                     r.sigma = projected ? t.sigma : 0.0;
-                     r.why = VisibilityName(t.visibility);
-                   }
-                 },
-                 progress);
+  RenderSequence(
+      sequence,
+      truth,
+      noise,
+      rig,
+      scene.trajectories,
+      [&](const RenderedFrame& f) {
+        const std::string& name = rig.cameras[f.camera].name;
+        WritePngGray8(FrameImagePath(folder, name, f.frame), *f.image);
+        const size_t job = static_cast<size_t>(f.frame) * cams + f.camera;  // frame-major
+        clock[job] = {name, f.frame, f.clock_time};
+        exposure[job] = {name, f.frame, f.exposure_time};
+        std::vector<CentroidTruth>& rows = centroids[job];
+        rows.resize(f.truth->size());
+        for (size_t m = 0; m < f.truth->size(); ++m) {
+          const MarkerTruth2D& t = (*f.truth)[m];
+          CentroidTruth& r = rows[m];
+          r.camera = name;
+          r.frame = f.frame;
+          r.marker = static_cast<int>(m);
+          const bool projected = t.visibility != Visibility::kMissing && t.visibility != Visibility::kBehindCamera;
+          r.x = projected ? t.pixel.x() : std::nan("");
+          r.y = projected ? t.pixel.y() : std::nan("");
+          r.visible = t.Visible();
+          r.sigma = projected ? t.sigma : 0.0;
+          r.why = VisibilityName(t.visibility);
+        }
+      },
+      progress);
 
   // Camera-major order in the files: all of cam0's frames, then cam1's, ...
   std::vector<FrameTimestamp> clock_rows, exposure_rows;

@@ -18,16 +18,15 @@ struct RecordingWriterOptions {
   bool overwrite = false;   // replace an earlier recording in the folder (its rig.json, timestamps.csv,
                             // truth/ and camera folders only); otherwise the folder must be empty or new
   bool write_truth = true;  // write truth/
-
 };
 
 struct RecordingSummary {
   std::string folder;
   int cameras = 0;
-  int frames = 0;            // per camera
+  int frames = 0;  // per camera
   int markers = 0;
   int64_t images = 0;
-  double duration = 0.0;     // s, frames / rate
+  double duration = 0.0;          // s, frames / rate
   double visible_fraction = 0.0;  // of (camera, frame, marker) triples
   double render_seconds = 0.0;    // wall time spent
 };
@@ -35,9 +34,13 @@ struct RecordingSummary {
 // Renders `scene` with `rig` into `folder`. `truth` is used as given (see TruthForScene to take the
 // scene's marker size and scripted gaps). Throws glint::Error when the folder cannot be written or is
 // not empty (unless overwrite), or for invalid options.
-RecordingSummary WriteSyntheticRecording(const std::string& folder, const Scene& scene, const Rig& rig,
-                                         const SequenceOptions& sequence, const RenderTruthOptions& truth,
-                                         const RenderNoiseOptions& noise, const RecordingWriterOptions& writer = {},
+RecordingSummary WriteSyntheticRecording(const std::string& folder,
+                                         const Scene& scene,
+                                         const Rig& rig,
+                                         const SequenceOptions& sequence,
+                                         const RenderTruthOptions& truth,
+                                         const RenderNoiseOptions& noise,
+                                         const RecordingWriterOptions& writer = {},
                                          const ProgressCallback& progress = nullptr);
 
 // Reads an 8-bit grayscale image (OpenCV; any PNG is converted to 8-bit gray). Throws glint::Error

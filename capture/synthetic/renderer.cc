@@ -219,29 +219,39 @@ std::optional<Occluder> ParseOccluder(const std::string& text, std::string* erro
 // Options
 
 std::string RenderTruthOptions::Check() const {
-  if (!(marker_diameter > 0 && marker_diameter < 1)) return Problem("RenderTruthOptions.marker_diameter", "0 to 1 m", marker_diameter);
-  if (!(lens_blur >= 0.3 && lens_blur < 50)) return Problem("RenderTruthOptions.lens_blur", "0.3 to 50 pixels", lens_blur);
-  if (!(marker_peak > 0 && marker_peak < 1e5)) return Problem("RenderTruthOptions.marker_peak", "a positive DN value", marker_peak);
-  if (!(reference_depth > 0)) return Problem("RenderTruthOptions.reference_depth", "a positive depth in metres", reference_depth);
+  if (!(marker_diameter > 0 && marker_diameter < 1))
+    return Problem("RenderTruthOptions.marker_diameter", "0 to 1 m", marker_diameter);
+  if (!(lens_blur >= 0.3 && lens_blur < 50))
+    return Problem("RenderTruthOptions.lens_blur", "0.3 to 50 pixels", lens_blur);
+  if (!(marker_peak > 0 && marker_peak < 1e5))
+    return Problem("RenderTruthOptions.marker_peak", "a positive DN value", marker_peak);
+  if (!(reference_depth > 0))
+    return Problem("RenderTruthOptions.reference_depth", "a positive depth in metres", reference_depth);
   if (!(falloff_exponent >= 0 && falloff_exponent <= 4))
     return Problem("RenderTruthOptions.falloff_exponent", "0 to 4", falloff_exponent);
-  if (!(background >= 0 && background <= 255)) return Problem("RenderTruthOptions.background", "0 to 255 DN", background);
+  if (!(background >= 0 && background <= 255))
+    return Problem("RenderTruthOptions.background", "0 to 255 DN", background);
   if (!(min_depth > 0)) return Problem("RenderTruthOptions.min_depth", "a positive depth in metres", min_depth);
   for (const Reflection& r : reflections) {
-    if (!(r.sigma > 0.2 && r.sigma < 100)) return Problem("RenderTruthOptions.reflections[].sigma", "0.2 to 100 pixels", r.sigma);
+    if (!(r.sigma > 0.2 && r.sigma < 100))
+      return Problem("RenderTruthOptions.reflections[].sigma", "0.2 to 100 pixels", r.sigma);
     if (!(r.peak > 0)) return Problem("RenderTruthOptions.reflections[].peak", "a positive DN value", r.peak);
-    if (!std::isfinite(r.x) || !std::isfinite(r.y)) return Problem("RenderTruthOptions.reflections[].x", "finite pixels", r.x);
+    if (!std::isfinite(r.x) || !std::isfinite(r.y))
+      return Problem("RenderTruthOptions.reflections[].x", "finite pixels", r.x);
   }
-  for (const Occluder& o : occluders) if (std::string problem = o.Check(); !problem.empty()) return problem;
+  for (const Occluder& o : occluders)
+    if (std::string problem = o.Check(); !problem.empty()) return problem;
   for (const ScriptedOcclusion& s : scripted) {
     if (s.marker < 0) return Problem("RenderTruthOptions.scripted[].marker", "a marker index >= 0", s.marker);
-    if (s.last_frame < s.first_frame) return Problem("RenderTruthOptions.scripted[].last_frame", "at least first_frame", s.last_frame);
+    if (s.last_frame < s.first_frame)
+      return Problem("RenderTruthOptions.scripted[].last_frame", "at least first_frame", s.last_frame);
   }
   return {};
 }
 
 std::string RenderNoiseOptions::Check() const {
-  if (!(read_noise >= 0 && read_noise <= 100)) return Problem("RenderNoiseOptions.read_noise", "0 to 100 DN", read_noise);
+  if (!(read_noise >= 0 && read_noise <= 100))
+    return Problem("RenderNoiseOptions.read_noise", "0 to 100 DN", read_noise);
   if (!(shot_noise_gain >= 0 && shot_noise_gain <= 100))
     return Problem("RenderNoiseOptions.shot_noise_gain", "0 to 100 DN per electron", shot_noise_gain);
   if (!(jitter >= 0 && jitter < 1)) return Problem("RenderNoiseOptions.jitter", "0 to 1 s", jitter);
@@ -250,12 +260,18 @@ std::string RenderNoiseOptions::Check() const {
 
 const char* VisibilityName(Visibility v) {
   switch (v) {
-    case Visibility::kVisible: return "visible";
-    case Visibility::kMissing: return "missing";
-    case Visibility::kBehindCamera: return "behind";
-    case Visibility::kOutsideImage: return "outside";
-    case Visibility::kOccluded: return "occluded";
-    case Visibility::kHidden: return "hidden";
+    case Visibility::kVisible:
+      return "visible";
+    case Visibility::kMissing:
+      return "missing";
+    case Visibility::kBehindCamera:
+      return "behind";
+    case Visibility::kOutsideImage:
+      return "outside";
+    case Visibility::kOccluded:
+      return "occluded";
+    case Visibility::kHidden:
+      return "hidden";
   }
   return "unknown";
 }
@@ -275,7 +291,9 @@ FrameRenderer::FrameRenderer(const RenderTruthOptions& truth, const RenderNoiseO
   for (int i = 0; i < 65536; ++i) background_table_[i] = ToPixel(truth_.background + noise_.read_noise * normal[i]);
 }
 
-MarkerTruth2D FrameRenderer::Predict(int camera, int64_t frame, int marker,
+MarkerTruth2D FrameRenderer::Predict(int camera,
+                                     int64_t frame,
+                                     int marker,
                                      const std::optional<Eigen::Vector3d>& position) const {
   GLINT_CHECK(camera >= 0 && camera < rig_.NumCameras());
   MarkerTruth2D out;
@@ -346,8 +364,11 @@ void FrameRenderer::AddGaussian(int width, int height, double u, double v, doubl
   touched_.push_back({x0, y0, x1, y1});
 }
 
-void FrameRenderer::Render(int camera, int64_t frame, const std::vector<std::optional<Eigen::Vector3d>>& markers,
-                           Image8* image, std::vector<MarkerTruth2D>* truth) {
+void FrameRenderer::Render(int camera,
+                           int64_t frame,
+                           const std::vector<std::optional<Eigen::Vector3d>>& markers,
+                           Image8* image,
+                           std::vector<MarkerTruth2D>* truth) {
   GLINT_CHECK(camera >= 0 && camera < rig_.NumCameras());
   GLINT_CHECK(image != nullptr);
   const CameraIntrinsics& in = rig_.cameras[camera].intrinsics;

@@ -21,12 +21,11 @@
 // Randomness is counter-based: a pixel's noise depends only on (seed, camera, frame, pixel), so the
 // same seed gives byte-identical images in any order and on any number of threads.
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "core/camera.h"
 #include "core/image.h"
@@ -38,12 +37,12 @@ namespace glint::synthetic {
 struct Occluder {
   enum class Shape { kSphere, kBox, kCylinder };
   Shape shape = Shape::kSphere;
-  Eigen::Vector3d centre = Eigen::Vector3d::Zero();  // sphere: centre; cylinder: (x, y) of the axis
-  double radius = 0.1;                               // sphere and cylinder radius, m
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();   // sphere: centre; cylinder: (x, y) of the axis
+  double radius = 0.1;                                // sphere and cylinder radius, m
   Eigen::Vector3d box_min = Eigen::Vector3d::Zero();  // box: lower corner (axis-aligned)
   Eigen::Vector3d box_max = Eigen::Vector3d::Zero();  // box: upper corner
-  double z_min = 0.0;                                // cylinder: bottom height, m
-  double z_max = 2.0;                                // cylinder: top height, m
+  double z_min = 0.0;                                 // cylinder: bottom height, m
+  double z_max = 2.0;                                 // cylinder: top height, m
 
   static Occluder Sphere(const Eigen::Vector3d& centre, double radius);
   static Occluder Box(const Eigen::Vector3d& box_min, const Eigen::Vector3d& box_max);
@@ -60,10 +59,10 @@ std::optional<Occluder> ParseOccluder(const std::string& text, std::string* erro
 
 // A marker hidden from one camera (or all) for an interval of frames, whatever the geometry says.
 struct ScriptedOcclusion {
-  int camera = -1;       // rig camera index; -1: every camera
-  int marker = 0;        // marker index in the trajectories
-  int first_frame = 0;   // first hidden frame (render frame index, inclusive)
-  int last_frame = 0;    // last hidden frame (inclusive)
+  int camera = -1;      // rig camera index; -1: every camera
+  int marker = 0;       // marker index in the trajectories
+  int first_frame = 0;  // first hidden frame (render frame index, inclusive)
+  int last_frame = 0;   // last hidden frame (inclusive)
 
   bool Covers(int cam, int mark, int64_t frame) const {
     return (camera < 0 || camera == cam) && marker == mark && frame >= first_frame && frame <= last_frame;
@@ -72,8 +71,8 @@ struct ScriptedOcclusion {
 
 // A static bright spot in one camera's image (a reflection off a shiny surface or a lamp).
 struct Reflection {
-  int camera = 0;       // rig camera index
-  double x = 0.0;       // centre, pixels
+  int camera = 0;  // rig camera index
+  double x = 0.0;  // centre, pixels
   double y = 0.0;
   double sigma = 2.0;   // pixels
   double peak = 255.0;  // DN above background at the centre (above 255 - background saturates)
@@ -81,17 +80,17 @@ struct Reflection {
 
 // The scene as it really is: what a perfect sensor would see. Noise and jitter are RenderNoiseOptions.
 struct RenderTruthOptions {
-  double marker_diameter = 0.014;   // m (14 mm is the common mocap marker)
-  double lens_blur = 0.7;           // pixels, sigma of the lens/defocus blur (PSF floor)
-  double marker_peak = 220.0;       // DN above background at a marker blob's centre at reference_depth
-  double reference_depth = 3.5;     // m, depth at which marker_peak holds
-  double falloff_exponent = 0.0;    // peak ∝ (reference_depth / depth)^falloff_exponent (0: exposure set so
-                                    // that depth does not matter; 2: an unregulated ring light)
-  double background = 6.0;          // DN, dark level of the sensor
+  double marker_diameter = 0.014;           // m (14 mm is the common mocap marker)
+  double lens_blur = 0.7;                   // pixels, sigma of the lens/defocus blur (PSF floor)
+  double marker_peak = 220.0;               // DN above background at a marker blob's centre at reference_depth
+  double reference_depth = 3.5;             // m, depth at which marker_peak holds
+  double falloff_exponent = 0.0;            // peak ∝ (reference_depth / depth)^falloff_exponent (0: exposure set so
+                                            // that depth does not matter; 2: an unregulated ring light)
+  double background = 6.0;                  // DN, dark level of the sensor
   std::vector<Reflection> reflections;      // static bright spots
   std::vector<Occluder> occluders;          // world geometry blocking the view
   std::vector<ScriptedOcclusion> scripted;  // scripted per-camera, per-marker hidden intervals
-  double min_depth = 0.05;          // m, markers closer to the camera centre than this are invisible
+  double min_depth = 0.05;                  // m, markers closer to the camera centre than this are invisible
 
   [[nodiscard]] std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
@@ -109,20 +108,20 @@ struct RenderNoiseOptions {
 // Why a marker is or is not seen by a camera in a frame.
 enum class Visibility : uint8_t {
   kVisible = 0,
-  kMissing = 1,        // the trajectory has no sample there
-  kBehindCamera = 2,   // not in front of the camera (or closer than min_depth)
-  kOutsideImage = 3,   // projects outside the image
-  kOccluded = 4,       // blocked by an occluder
-  kHidden = 5,         // hidden by a scripted interval
+  kMissing = 1,       // the trajectory has no sample there
+  kBehindCamera = 2,  // not in front of the camera (or closer than min_depth)
+  kOutsideImage = 3,  // projects outside the image
+  kOccluded = 4,      // blocked by an occluder
+  kHidden = 5,        // hidden by a scripted interval
 };
 const char* VisibilityName(Visibility v);
 
 // The 2D truth of one marker in one camera frame.
 struct MarkerTruth2D {
   Eigen::Vector2d pixel = Eigen::Vector2d::Zero();  // projected centre (valid unless kMissing/kBehindCamera)
-  double sigma = 0.0;    // pixels, Gaussian sigma of the blob
-  double peak = 0.0;     // DN above background of the continuous Gaussian's centre
-  double depth = 0.0;    // m, z in the camera frame
+  double sigma = 0.0;                               // pixels, Gaussian sigma of the blob
+  double peak = 0.0;                                // DN above background of the continuous Gaussian's centre
+  double depth = 0.0;                               // m, z in the camera frame
   Visibility visibility = Visibility::kMissing;
   bool Visible() const { return visibility == Visibility::kVisible; }
 };
@@ -135,7 +134,10 @@ class FrameRenderer {
   // Renders camera `camera`'s frame `frame` with the markers at `markers` (world, metres; nullopt =
   // missing). `frame` selects the noise and the scripted occlusions. `image` is resized to the camera;
   // `truth` (optional) gets one entry per marker.
-  void Render(int camera, int64_t frame, const std::vector<std::optional<Eigen::Vector3d>>& markers, Image8* image,
+  void Render(int camera,
+              int64_t frame,
+              const std::vector<std::optional<Eigen::Vector3d>>& markers,
+              Image8* image,
               std::vector<MarkerTruth2D>* truth = nullptr);
 
   // The 2D truth alone (no image): projection, sigma, peak and visibility.

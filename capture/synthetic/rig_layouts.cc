@@ -35,8 +35,8 @@ Rig MakeRingRig(const RingLayoutOptions& options) {
   const Eigen::Vector3d target(0.0, 0.0, options.target_height);
   for (int i = 0; i < options.num_cameras; ++i) {
     const double azimuth = (options.first_azimuth_deg + 360.0 * i / options.num_cameras) * M_PI / 180.0;
-    const Eigen::Vector3d centre(options.ring_radius * std::cos(azimuth), options.ring_radius * std::sin(azimuth),
-                                 options.camera_height);
+    const Eigen::Vector3d centre(
+        options.ring_radius * std::cos(azimuth), options.ring_radius * std::sin(azimuth), options.camera_height);
     Camera cam;
     cam.name = "cam" + std::to_string(i);
     CameraIntrinsics& in = cam.intrinsics;
@@ -54,10 +54,14 @@ Rig MakeRingRig(const RingLayoutOptions& options) {
 
 bool MakeNamedRig(const std::string& name, Rig* rig) {
   RingLayoutOptions options;
-  if (name == "ring4") options.num_cameras = 4;
-  else if (name == "ring6") options.num_cameras = 6;
-  else if (name == "ring8") options.num_cameras = 8;
-  else return false;
+  if (name == "ring4")
+    options.num_cameras = 4;
+  else if (name == "ring6")
+    options.num_cameras = 6;
+  else if (name == "ring8")
+    options.num_cameras = 8;
+  else
+    return false;
   *rig = MakeRingRig(options);
   return true;
 }

@@ -10,17 +10,17 @@
 namespace glint::synthetic {
 
 struct RingLayoutOptions {
-  int num_cameras = 4;            // cameras evenly spaced around the ring (>= 1)
-  double volume_size = 4.0;       // m, side of the square floor area the ring surrounds
-  double ring_radius = 4.0;       // m, horizontal distance of every camera from the volume's centre
-  double camera_height = 2.5;     // m, height of every camera centre above the floor
-  double target_height = 1.0;     // m, the cameras look at (0, 0, target_height)
-  double first_azimuth_deg = 0;   // degrees, azimuth of cam0 from +x towards +y
-  int width = 1280;               // pixels
-  int height = 1024;              // pixels
-  double focal_length = 1100.0;   // pixels (fx = fy)
-  double k1 = 0.0;                // radial distortion of every camera (e.g. -0.05 for a slight barrel)
-  double k2 = 0.0;                // second radial distortion coefficient
+  int num_cameras = 4;           // cameras evenly spaced around the ring (>= 1)
+  double volume_size = 4.0;      // m, side of the square floor area the ring surrounds
+  double ring_radius = 4.0;      // m, horizontal distance of every camera from the volume's centre
+  double camera_height = 2.5;    // m, height of every camera centre above the floor
+  double target_height = 1.0;    // m, the cameras look at (0, 0, target_height)
+  double first_azimuth_deg = 0;  // degrees, azimuth of cam0 from +x towards +y
+  int width = 1280;              // pixels
+  int height = 1024;             // pixels
+  double focal_length = 1100.0;  // pixels (fx = fy)
+  double k1 = 0.0;               // radial distortion of every camera (e.g. -0.05 for a slight barrel)
+  double k2 = 0.0;               // second radial distortion coefficient
 
   // Throws glint::Error naming the first field that is out of range and what was expected.
   [[nodiscard]] std::string Check() const;  // empty if usable, else what is wrong (core/options.h)

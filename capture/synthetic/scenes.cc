@@ -18,8 +18,10 @@ using PositionsAt = std::function<std::vector<Vector3d>(double t)>;
 
 constexpr double kGravity = 9.81;  // m/s²
 
-Trajectories SampleScene(const std::vector<std::string>& labels, const SceneOptions& options, double duration,
-                    const PositionsAt& positions) {
+Trajectories SampleScene(const std::vector<std::string>& labels,
+                         const SceneOptions& options,
+                         double duration,
+                         const PositionsAt& positions) {
   const int n = std::max(1, static_cast<int>(std::lround(duration * options.rate_hz)));
   Trajectories traj(labels, n, options.rate_hz);
   for (int k = 0; k < n; ++k) {
@@ -97,8 +99,8 @@ Scene Arm(const SceneOptions& o) {
   const double length = 0.35, omega = 2.0 * M_PI, tilt = 20.0 * M_PI / 180.0, amp = 0.003;
   s.trajectories = SampleScene({"hub", "tip"}, o, DurationOr(o, 4.0), [&](double t) {
     const Vector3d hub = Vector3d(0.0, 0.0, 1.2) + amp * Vector3d(std::sin(2 * M_PI * 11 * t),
-                                                                 std::sin(2 * M_PI * 13 * t + 1.0),
-                                                                 std::sin(2 * M_PI * 17 * t + 2.0));
+                                                                  std::sin(2 * M_PI * 13 * t + 1.0),
+                                                                  std::sin(2 * M_PI * 17 * t + 2.0));
     const Vector3d arm(std::cos(omega * t), std::sin(omega * t) * std::cos(tilt), std::sin(omega * t) * std::sin(tilt));
     return std::vector<Vector3d>{hub, hub + length * arm};
   });
@@ -110,26 +112,26 @@ Scene Walker(const SceneOptions& o) {
   Scene s;
   const double speed = 1.1, x0 = -1.1, cadence = 0.9;  // m/s, m, strides per second
   const double thigh = 0.44, shank = 0.42, half_hip = 0.1;
-  s.trajectories = SampleScene({"head", "hip_l", "hip_r", "knee_l", "knee_r", "ankle_l", "ankle_r"}, o,
-                          DurationOr(o, 2.0), [&](double t) {
-    const double phase = 2.0 * M_PI * cadence * t;
-    const Vector3d pelvis(x0 + speed * t, 0.0, 0.93 + 0.02 * std::cos(2.0 * phase));
-    std::vector<Vector3d> p(7);
-    p[0] = pelvis + Vector3d(0.03, 0.02 * std::sin(phase), 0.75);
-    for (int side = 0; side < 2; ++side) {  // 0: left (+y when walking along +x), 1: right
-      const double ph = phase + side * M_PI;
-      const double hip_flex = 0.35 * std::sin(ph);
-      const double knee_flex = 0.1 + 0.55 * std::pow(0.5 + 0.5 * std::sin(ph + 1.0), 3);
-      const Vector3d hip = pelvis + Vector3d(0.0, side == 0 ? half_hip : -half_hip, 0.0);
-      const Vector3d knee = hip + thigh * Vector3d(std::sin(hip_flex), 0.0, -std::cos(hip_flex));
-      const Vector3d ankle =
-          knee + shank * Vector3d(std::sin(hip_flex - knee_flex), 0.0, -std::cos(hip_flex - knee_flex));
-      p[1 + side] = hip;
-      p[3 + side] = knee;
-      p[5 + side] = ankle;
-    }
-    return p;
-  });
+  s.trajectories = SampleScene(
+      {"head", "hip_l", "hip_r", "knee_l", "knee_r", "ankle_l", "ankle_r"}, o, DurationOr(o, 2.0), [&](double t) {
+        const double phase = 2.0 * M_PI * cadence * t;
+        const Vector3d pelvis(x0 + speed * t, 0.0, 0.93 + 0.02 * std::cos(2.0 * phase));
+        std::vector<Vector3d> p(7);
+        p[0] = pelvis + Vector3d(0.03, 0.02 * std::sin(phase), 0.75);
+        for (int side = 0; side < 2; ++side) {  // 0: left (+y when walking along +x), 1: right
+          const double ph = phase + side * M_PI;
+          const double hip_flex = 0.35 * std::sin(ph);
+          const double knee_flex = 0.1 + 0.55 * std::pow(0.5 + 0.5 * std::sin(ph + 1.0), 3);
+          const Vector3d hip = pelvis + Vector3d(0.0, side == 0 ? half_hip : -half_hip, 0.0);
+          const Vector3d knee = hip + thigh * Vector3d(std::sin(hip_flex), 0.0, -std::cos(hip_flex));
+          const Vector3d ankle =
+              knee + shank * Vector3d(std::sin(hip_flex - knee_flex), 0.0, -std::cos(hip_flex - knee_flex));
+          p[1 + side] = hip;
+          p[3 + side] = knee;
+          p[5 + side] = ankle;
+        }
+        return p;
+      });
   s.rigid_distances = {{1, 3, thigh}, {2, 4, thigh}, {3, 5, shank}, {4, 6, shank}, {1, 2, 2 * half_hip}};
   const int n = s.trajectories.NumFrames();
   const int first = static_cast<int>(std::lround(0.8 * o.rate_hz));
@@ -141,8 +143,8 @@ Scene Walker(const SceneOptions& o) {
 // The wand's path: centre on a Lissajous curve inside the volume, rod direction turning and tilting.
 void WandPose(double t, Vector3d* centre, Vector3d* direction) {
   const double w = 2.0 * M_PI;
-  *centre = Vector3d(1.0 * std::sin(w * 0.11 * t), 0.9 * std::sin(w * 0.17 * t + 0.7),
-                     1.1 + 0.5 * std::sin(w * 0.23 * t + 0.3));
+  *centre = Vector3d(
+      1.0 * std::sin(w * 0.11 * t), 0.9 * std::sin(w * 0.17 * t + 0.7), 1.1 + 0.5 * std::sin(w * 0.23 * t + 0.3));
   const double yaw = w * 0.31 * t + 0.4 * std::sin(w * 0.07 * t);
   const double pitch = 0.7 * std::sin(w * 0.19 * t);
   *direction = Vector3d(std::cos(pitch) * std::cos(yaw), std::cos(pitch) * std::sin(yaw), std::sin(pitch));
@@ -177,7 +179,8 @@ Scene Wand1(const SceneOptions& o) {
 Scene LFrame(const SceneOptions& o) {
   Scene s;
   const std::vector<Vector3d>& markers = o.lframe_markers;
-  s.trajectories = SampleScene({"origin", "x_near", "x_far", "y"}, o, DurationOr(o, 1.0), [&](double) { return markers; });
+  s.trajectories =
+      SampleScene({"origin", "x_near", "x_far", "y"}, o, DurationOr(o, 1.0), [&](double) { return markers; });
   for (int a = 0; a < 4; ++a)
     for (int b = a + 1; b < 4; ++b) s.rigid_distances.push_back({a, b, (markers[a] - markers[b]).norm()});
   return s;
@@ -189,13 +192,14 @@ std::string SceneOptions::Check() const {
   if (!(rate_hz > 0 && rate_hz <= 10000))
     return std::string("SceneOptions.rate_hz: expected 0 to 10000 frames per second, found " + std::to_string(rate_hz));
   if (!(duration >= 0 && duration <= 3600))
-    return std::string("SceneOptions.duration: expected 0 (the scene's default) to 3600 s, found " + std::to_string(duration));
+    return std::string("SceneOptions.duration: expected 0 (the scene's default) to 3600 s, found " +
+                       std::to_string(duration));
   if (!wand_offsets.empty() && (wand_offsets.size() != 3 || wand_offsets[0] != 0.0 ||
                                 !(wand_offsets[1] > 0.0 && wand_offsets[2] > wand_offsets[1])))
     return std::string("SceneOptions.wand_offsets: expected three ascending offsets from 0 (metres)");
   if (!lframe_markers.empty() && lframe_markers.size() != 4)
     return std::string("SceneOptions.lframe_markers: expected the centres of 4 markers, found " +
-                std::to_string(lframe_markers.size()));
+                       std::to_string(lframe_markers.size()));
   return {};
 }
 
@@ -203,7 +207,8 @@ std::string MotionOptions::Check() const {
   if (up_axis != "auto" && up_axis != "x" && up_axis != "y" && up_axis != "z")
     return std::string("MotionOptions.up_axis: expected auto, x, y or z, found \"" + up_axis + "\"");
   if (!(start >= 0)) return std::string("MotionOptions.start: expected a time >= 0 s, found " + std::to_string(start));
-  if (!(duration >= 0)) return std::string("MotionOptions.duration: expected a time >= 0 s, found " + std::to_string(duration));
+  if (!(duration >= 0))
+    return std::string("MotionOptions.duration: expected a time >= 0 s, found " + std::to_string(duration));
   if (!(floor_clearance >= 0 && floor_clearance < 1))
     return std::string("MotionOptions.floor_clearance: expected 0 to 1 m, found " + std::to_string(floor_clearance));
   return {};
@@ -214,11 +219,16 @@ std::vector<SceneInfo> ListScenes() { return Catalogue(); }
 Scene MakeScene(const std::string& name, const SceneOptions& options) {
   CheckOptions(options);
   Scene s;
-  if (name == "circle") s = Circle(options);
-  else if (name == "groove") s = Groove(options);
-  else if (name == "car") s = Car(options);
-  else if (name == "arm") s = Arm(options);
-  else if (name == "walker") s = Walker(options);
+  if (name == "circle")
+    s = Circle(options);
+  else if (name == "groove")
+    s = Groove(options);
+  else if (name == "car")
+    s = Car(options);
+  else if (name == "arm")
+    s = Arm(options);
+  else if (name == "walker")
+    s = Walker(options);
   else if (name == "wand") {
     if (options.wand_offsets.empty()) throw Error("scene \"wand\": SceneOptions.wand_offsets is empty (give the wand)");
     s = Wand(options);
@@ -251,12 +261,15 @@ Scene LoadMotionScene(const std::string& path, const MotionOptions& options) {
   if (keep.empty()) throw Error(path + ": every marker is unlabelled ('*'); nothing to render");
   const int first = std::min(in.NumFrames() - 1, static_cast<int>(std::lround(options.start * in.Rate())));
   int count = in.NumFrames() - first;
-  if (options.duration > 0) count = std::min(count, std::max(1, static_cast<int>(std::lround(options.duration * in.Rate()))));
+  if (options.duration > 0)
+    count = std::min(count, std::max(1, static_cast<int>(std::lround(options.duration * in.Rate()))));
 
   // Up axis: a person is taller than wide, so the axis with the largest per-frame spread is vertical.
   int up = 2;
-  if (options.up_axis == "x") up = 0;
-  else if (options.up_axis == "y") up = 1;
+  if (options.up_axis == "x")
+    up = 0;
+  else if (options.up_axis == "y")
+    up = 1;
   else if (options.up_axis == "auto") {
     Vector3d spread = Vector3d::Zero();
     for (int f = first; f < first + count; ++f) {
@@ -273,9 +286,12 @@ Scene LoadMotionScene(const std::string& path, const MotionOptions& options) {
     spread.maxCoeff(&up);
   }
   Eigen::Matrix3d world_from_file;  // a proper rotation taking the up axis to +z
-  if (up == 2) world_from_file.setIdentity();
-  else if (up == 1) world_from_file << 1, 0, 0, 0, 0, -1, 0, 1, 0;
-  else world_from_file << 0, 1, 0, 0, 0, 1, 1, 0, 0;
+  if (up == 2)
+    world_from_file.setIdentity();
+  else if (up == 1)
+    world_from_file << 1, 0, 0, 0, 0, -1, 0, 1, 0;
+  else
+    world_from_file << 0, 1, 0, 0, 0, 1, 1, 0, 0;
 
   std::vector<std::string> labels;
   for (int m : keep) labels.push_back(in.Label(m));

@@ -4,10 +4,9 @@
 // calibration targets) or real motion read from a C3D/TRC/CSV file. World frame: z up, origin at the
 // capture volume's centre on the floor, metres, seconds.
 
+#include <Eigen/Core>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "capture/synthetic/renderer.h"
 #include "core/trajectories.h"
@@ -19,9 +18,9 @@ namespace glint::synthetic {
 struct Scene {
   std::string name;
   std::string description;
-  Trajectories trajectories;                 // metres, at trajectories.Rate()
-  double marker_diameter = 0.014;            // m
-  std::vector<ScriptedOcclusion> occlusions; // frame indices at trajectories.Rate()
+  Trajectories trajectories;                  // metres, at trajectories.Rate()
+  double marker_diameter = 0.014;             // m
+  std::vector<ScriptedOcclusion> occlusions;  // frame indices at trajectories.Rate()
   // Fixed, known distances between marker pairs (rigid parts): (marker a, marker b, metres).
   struct Distance {
     int a = 0, b = 0;
@@ -62,12 +61,12 @@ std::vector<SceneInfo> ListScenes();
 Scene MakeScene(const std::string& name, const SceneOptions& options = SceneOptions());
 
 struct MotionOptions {
-  bool recentre = true;           // move the motion's mean floor position to the origin, its lowest point to the floor
-  std::string up_axis = "auto";   // "x", "y", "z" or "auto" (the axis of largest per-frame marker spread)
-  bool drop_unlabelled = true;    // leave out markers whose label begins with '*'
-  double start = 0.0;             // seconds into the file
-  double duration = 0.0;          // seconds; 0: to the end
-  double floor_clearance = 0.007; // m, the lowest marker centre ends up this far above the floor
+  bool recentre = true;            // move the motion's mean floor position to the origin, its lowest point to the floor
+  std::string up_axis = "auto";    // "x", "y", "z" or "auto" (the axis of largest per-frame marker spread)
+  bool drop_unlabelled = true;     // leave out markers whose label begins with '*'
+  double start = 0.0;              // seconds into the file
+  double duration = 0.0;           // seconds; 0: to the end
+  double floor_clearance = 0.007;  // m, the lowest marker centre ends up this far above the floor
 
   [[nodiscard]] std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };

@@ -24,14 +24,16 @@ CameraTiming TimingOf(const SequenceOptions& options, int camera) {
 void SequenceOptions::Check(int num_cameras) const {
   if (!(rate_hz > 0 && rate_hz <= 10000))
     throw Error("SequenceOptions.rate_hz: expected 0 to 10000 frames per second, found " + std::to_string(rate_hz));
-  if (num_frames < 0) throw Error("SequenceOptions.num_frames: expected >= 0 (0: the whole scene), found " + std::to_string(num_frames));
+  if (num_frames < 0)
+    throw Error("SequenceOptions.num_frames: expected >= 0 (0: the whole scene), found " + std::to_string(num_frames));
   if (!timing.empty() && static_cast<int>(timing.size()) != num_cameras)
     throw Error("SequenceOptions.timing: expected one entry per camera (" + std::to_string(num_cameras) + "), found " +
                 std::to_string(timing.size()));
   for (const CameraTiming& t : timing)
     if (!std::isfinite(t.phase_offset) || !std::isfinite(t.clock_offset) || std::abs(t.phase_offset) > 10)
       throw Error("SequenceOptions.timing: expected finite offsets (phase within 10 s)");
-  if (threads < 0 || threads > 256) throw Error("SequenceOptions.threads: expected 0 to 256, found " + std::to_string(threads));
+  if (threads < 0 || threads > 256)
+    throw Error("SequenceOptions.threads: expected 0 to 256, found " + std::to_string(threads));
 }
 
 int SequenceFrameCount(const SequenceOptions& options, const Trajectories& trajectories) {
@@ -44,8 +46,8 @@ int SequenceFrameCount(const SequenceOptions& options, const Trajectories& traje
 double ExposureTime(const SequenceOptions& options, const RenderNoiseOptions& noise, int camera, int64_t frame) {
   double t = frame / options.rate_hz + TimingOf(options, camera).phase_offset;
   if (noise.jitter > 0)
-    t += noise.jitter * HashNormal(noise.seed, kJitterStream ^ (static_cast<uint64_t>(camera) << 40),
-                                   static_cast<uint64_t>(frame));
+    t += noise.jitter *
+         HashNormal(noise.seed, kJitterStream ^ (static_cast<uint64_t>(camera) << 40), static_cast<uint64_t>(frame));
   return t;
 }
 
@@ -64,7 +66,8 @@ Trajectories ResampleTrajectories(const Trajectories& in, double rate_hz, int nu
   return out;
 }
 
-std::vector<ScriptedOcclusion> RescaleOcclusions(const std::vector<ScriptedOcclusion>& occlusions, double from_rate,
+std::vector<ScriptedOcclusion> RescaleOcclusions(const std::vector<ScriptedOcclusion>& occlusions,
+                                                 double from_rate,
                                                  double to_rate) {
   GLINT_CHECK(from_rate > 0 && to_rate > 0);
   std::vector<ScriptedOcclusion> out;
@@ -81,12 +84,17 @@ std::vector<ScriptedOcclusion> RescaleOcclusions(const std::vector<ScriptedOcclu
 RenderTruthOptions TruthForScene(const Scene& scene, double render_rate_hz, RenderTruthOptions base) {
   base.marker_diameter = scene.marker_diameter;
   const double rate = scene.trajectories.Rate() > 0 ? scene.trajectories.Rate() : render_rate_hz;
-  for (const ScriptedOcclusion& s : RescaleOcclusions(scene.occlusions, rate, render_rate_hz)) base.scripted.push_back(s);
+  for (const ScriptedOcclusion& s : RescaleOcclusions(scene.occlusions, rate, render_rate_hz))
+    base.scripted.push_back(s);
   return base;
 }
 
-void RenderSequence(const SequenceOptions& options, const RenderTruthOptions& truth, const RenderNoiseOptions& noise,
-                    const Rig& rig, const Trajectories& trajectories, const FrameSink& sink,
+void RenderSequence(const SequenceOptions& options,
+                    const RenderTruthOptions& truth,
+                    const RenderNoiseOptions& noise,
+                    const Rig& rig,
+                    const Trajectories& trajectories,
+                    const FrameSink& sink,
                     const ProgressCallback& progress) {
   options.Check(rig.NumCameras());
   CheckOptions(truth);

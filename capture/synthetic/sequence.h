@@ -46,7 +46,8 @@ Trajectories ResampleTrajectories(const Trajectories& trajectories, double rate_
 
 // Scripted occlusions given in frames at `from_rate` converted to frames at `to_rate` (the render
 // frames whose nominal instants fall in the interval).
-std::vector<ScriptedOcclusion> RescaleOcclusions(const std::vector<ScriptedOcclusion>& occlusions, double from_rate,
+std::vector<ScriptedOcclusion> RescaleOcclusions(const std::vector<ScriptedOcclusion>& occlusions,
+                                                 double from_rate,
                                                  double to_rate);
 
 // The render truth options for a scene: its marker diameter and its scripted gaps (rescaled to the
@@ -70,8 +71,12 @@ using ProgressCallback = std::function<void(int frames_done, int frames_total)>;
 
 // Renders every camera's frames 0 .. SequenceFrameCount - 1. Output depends only on the options and
 // the seed, not on the number of threads.
-void RenderSequence(const SequenceOptions& options, const RenderTruthOptions& truth, const RenderNoiseOptions& noise,
-                    const Rig& rig, const Trajectories& trajectories, const FrameSink& sink,
+void RenderSequence(const SequenceOptions& options,
+                    const RenderTruthOptions& truth,
+                    const RenderNoiseOptions& noise,
+                    const Rig& rig,
+                    const Trajectories& trajectories,
+                    const FrameSink& sink,
                     const ProgressCallback& progress = nullptr);
 
 }  // namespace glint::synthetic

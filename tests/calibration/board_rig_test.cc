@@ -136,13 +136,28 @@ struct Agreement {
 
 // Prints the result and its agreement with camera_array.toml per camera pair.
 Agreement Compare(const BoardRigResult& r, const Reference& ref) {
-  std::printf("board rig: %d board poses, global RMS %.3f px (before BA %.3f px), %s\n", r.board_poses, r.rms_px,
-              r.initial_rms_px, r.bundle.message.c_str());
+  std::printf("board rig: %d board poses, global RMS %.3f px (before BA %.3f px), %s\n",
+              r.board_poses,
+              r.rms_px,
+              r.initial_rms_px,
+              r.bundle.message.c_str());
   for (size_t c = 0; c < r.rig.cameras.size(); ++c) {
     const CameraIntrinsics& in = r.rig.cameras[c].intrinsics;
-    std::printf("  %s: fx %.1f fy %.1f cx %.1f cy %.1f k1 %.3f k2 %.3f k3 %.3f; %d views, %d corners, RMS %.3f px, "
-                "intrinsics RMS %.3f px\n", r.cameras[c].name.c_str(), in.fx, in.fy, in.cx, in.cy, in.dist[0], in.dist[1],
-                in.dist[4], r.cameras[c].views, r.cameras[c].corners, r.cameras[c].rms_px, r.cameras[c].intrinsics_rms_px);
+    std::printf(
+        "  %s: fx %.1f fy %.1f cx %.1f cy %.1f k1 %.3f k2 %.3f k3 %.3f; %d views, %d corners, RMS %.3f px, "
+        "intrinsics RMS %.3f px\n",
+        r.cameras[c].name.c_str(),
+        in.fx,
+        in.fy,
+        in.cx,
+        in.cy,
+        in.dist[0],
+        in.dist[1],
+        in.dist[4],
+        r.cameras[c].views,
+        r.cameras[c].corners,
+        r.cameras[c].rms_px,
+        r.cameras[c].intrinsics_rms_px);
     if (r.time_shift_rounds > 0) std::printf("    time shifts: RMS %.3f instants\n", r.cameras[c].rms_time_shift);
   }
   if (r.time_shift_rounds > 0) std::printf("  time shifts: %d rounds\n", r.time_shift_rounds);
@@ -152,10 +167,17 @@ Agreement Compare(const BoardRigResult& r, const Reference& ref) {
       const double d_ref = (ref.poses[a].SourceOriginInTarget() - ref.poses[b].SourceOriginInTarget()).norm();
       const double d = (r.rig.cameras[a].CentreInWorld() - r.rig.cameras[b].CentreInWorld()).norm();
       const Eigen::Quaterniond rel_ref = ref.poses[a].rotation * ref.poses[b].rotation.conjugate();
-      const Eigen::Quaterniond rel = r.rig.cameras[a].cam_from_world.rotation * r.rig.cameras[b].cam_from_world.rotation.conjugate();
+      const Eigen::Quaterniond rel =
+          r.rig.cameras[a].cam_from_world.rotation * r.rig.cameras[b].cam_from_world.rotation.conjugate();
       const double angle = rel.angularDistance(rel_ref) * 180.0 / M_PI;
-      std::printf("  cam_%d-cam_%d: centre distance %.4f m (reference %.4f, %+.2f %%), relative rotation off by %.3f deg\n",
-                  a, b, d, d_ref, 100.0 * (d - d_ref) / d_ref, angle);
+      std::printf(
+          "  cam_%d-cam_%d: centre distance %.4f m (reference %.4f, %+.2f %%), relative rotation off by %.3f deg\n",
+          a,
+          b,
+          d,
+          d_ref,
+          100.0 * (d - d_ref) / d_ref,
+          angle);
       g.max_distance_error = std::max(g.max_distance_error, std::abs(d - d_ref) / d_ref);
       g.max_rotation_error = std::max(g.max_rotation_error, angle);
     }

@@ -138,11 +138,19 @@ TEST(BoardRigTimeShift, PerViewShiftsUndoUnsynchronisedExposures) {
   const BoardRigResult shifted = CalibrateBoardRig(options, board, s.cameras);
   const auto [d0, r0] = PairErrors(s.rig, plain.rig);
   const auto [d1, r1] = PairErrors(s.rig, shifted.rig);
-  std::printf("no shift: RMS %.3f px, distances %.3f %%, rotations %.3f deg; per-view shift: RMS %.3f px, %.3f %%, "
-              "%.3f deg (%d rounds)\n", plain.rms_px, 100 * d0, r0, shifted.rms_px, 100 * d1, r1,
-              shifted.time_shift_rounds);
-  for (const auto& c : shifted.cameras) std::printf("  %s: RMS shift %.3f instants\n", c.name.c_str(), c.rms_time_shift);
-  EXPECT_GT(plain.rms_px, 1.0);  // the timing errors are visible ...
+  std::printf(
+      "no shift: RMS %.3f px, distances %.3f %%, rotations %.3f deg; per-view shift: RMS %.3f px, %.3f %%, "
+      "%.3f deg (%d rounds)\n",
+      plain.rms_px,
+      100 * d0,
+      r0,
+      shifted.rms_px,
+      100 * d1,
+      r1,
+      shifted.time_shift_rounds);
+  for (const auto& c : shifted.cameras)
+    std::printf("  %s: RMS shift %.3f instants\n", c.name.c_str(), c.rms_time_shift);
+  EXPECT_GT(plain.rms_px, 1.0);     // the timing errors are visible ...
   EXPECT_LT(shifted.rms_px, 0.25);  // ... and gone (corner noise 0.15 px per axis: 0.21 px)
   EXPECT_LT(d1, 0.2 * d0);
   EXPECT_LT(r1, 0.2 * r0);
@@ -164,7 +172,10 @@ TEST(BoardRigTimeShift, PerViewShiftsUndoUnsynchronisedExposures) {
   options.time_shift = BoardRigOptions::TimeShift::kPerCamera;
   const BoardRigResult constant = CalibrateBoardRig(options, board, s.cameras);
   const auto [d2, r2] = PairErrors(s.rig, constant.rig);
-  std::printf("per-camera shift: RMS %.3f px, %.3f %%, %.3f deg (%d rounds)\n", constant.rms_px, 100 * d2, r2,
+  std::printf("per-camera shift: RMS %.3f px, %.3f %%, %.3f deg (%d rounds)\n",
+              constant.rms_px,
+              100 * d2,
+              r2,
               constant.time_shift_rounds);
   EXPECT_LT(constant.rms_px, plain.rms_px);
   EXPECT_GT(constant.rms_px, shifted.rms_px);

@@ -24,8 +24,8 @@ struct Blocks {
 Blocks RandomBlocks(std::mt19937* rng) {
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   Blocks b;
-  b.intrinsics << 1000 + 50 * u(*rng), 990 + 50 * u(*rng), 640 + 10 * u(*rng), 512 + 10 * u(*rng), -0.1 + 0.05 * u(*rng),
-      0.02 * u(*rng), 0.001 * u(*rng), 0.001 * u(*rng), 0.01 * u(*rng);
+  b.intrinsics << 1000 + 50 * u(*rng), 990 + 50 * u(*rng), 640 + 10 * u(*rng), 512 + 10 * u(*rng),
+      -0.1 + 0.05 * u(*rng), 0.02 * u(*rng), 0.001 * u(*rng), 0.001 * u(*rng), 0.01 * u(*rng);
   b.pose << 1.5 * u(*rng), 1.5 * u(*rng), 1.5 * u(*rng), 0.3 * u(*rng), 0.3 * u(*rng), 3.0;
   b.object << 2.0 * u(*rng), 2.0 * u(*rng), 2.0 * u(*rng), 0.1 * u(*rng), 0.1 * u(*rng), 0.1 * u(*rng);
   // A point in front of the camera: place it in the camera frame, then map to the world.
@@ -60,10 +60,17 @@ TEST(BundleAdjustment, PointResidualJacobiansMatchFiniteDifferences) {
     Matrix<double, 2, 3, Eigen::RowMajor> J_point;
     Matrix<double, 2, 9, Eigen::RowMajor> J_intr;
     Vector2d r;
-    ASSERT_TRUE(PointResidual(b.intrinsics.data(), b.pose.data(), b.point.data(), observed, r.data(), J_pose.data(),
-                              J_point.data(), J_intr.data()));
+    ASSERT_TRUE(PointResidual(b.intrinsics.data(),
+                              b.pose.data(),
+                              b.point.data(),
+                              observed,
+                              r.data(),
+                              J_pose.data(),
+                              J_point.data(),
+                              J_intr.data()));
     auto f = [&](double* out) {
-      ASSERT_TRUE(PointResidual(b.intrinsics.data(), b.pose.data(), b.point.data(), observed, out, nullptr, nullptr, nullptr));
+      ASSERT_TRUE(
+          PointResidual(b.intrinsics.data(), b.pose.data(), b.point.data(), observed, out, nullptr, nullptr, nullptr));
     };
     const auto Np = NumericJacobian<6>(f, b.pose.data(), 1e-6);
     const auto Nx = NumericJacobian<3>(f, b.point.data(), 1e-6);
@@ -85,11 +92,18 @@ TEST(BundleAdjustment, ObjectPointResidualJacobiansMatchFiniteDifferences) {
     Matrix<double, 2, 6, Eigen::RowMajor> J_pose, J_object;
     Matrix<double, 2, 9, Eigen::RowMajor> J_intr;
     Vector2d r;
-    ASSERT_TRUE(ObjectPointResidual(b.intrinsics.data(), b.pose.data(), b.object.data(), local, observed, r.data(),
-                                    J_pose.data(), J_object.data(), J_intr.data()));
+    ASSERT_TRUE(ObjectPointResidual(b.intrinsics.data(),
+                                    b.pose.data(),
+                                    b.object.data(),
+                                    local,
+                                    observed,
+                                    r.data(),
+                                    J_pose.data(),
+                                    J_object.data(),
+                                    J_intr.data()));
     auto f = [&](double* out) {
-      ASSERT_TRUE(ObjectPointResidual(b.intrinsics.data(), b.pose.data(), b.object.data(), local, observed, out, nullptr,
-                                      nullptr, nullptr));
+      ASSERT_TRUE(ObjectPointResidual(
+          b.intrinsics.data(), b.pose.data(), b.object.data(), local, observed, out, nullptr, nullptr, nullptr));
     };
     const auto No = NumericJacobian<6>(f, b.object.data(), 1e-6);
     const auto Np = NumericJacobian<6>(f, b.pose.data(), 1e-6);
@@ -117,7 +131,8 @@ TEST(BundleAdjustment, ConvergesToTruthWithDistanceTerms) {
     truth.cameras.push_back(cam);
   }
   for (int p = 0; p < 100; ++p) truth.points.emplace_back(u(rng), u(rng), u(rng));
-  for (int p = 0; p + 1 < 100; p += 2) truth.distances.push_back({p, p + 1, (truth.points[p] - truth.points[p + 1]).norm()});
+  for (int p = 0; p + 1 < 100; p += 2)
+    truth.distances.push_back({p, p + 1, (truth.points[p] - truth.points[p + 1]).norm()});
   for (int c = 0; c < 3; ++c)
     for (int p = 0; p < 100; ++p) {
       BundleProblem::Observation o;

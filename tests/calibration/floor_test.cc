@@ -39,7 +39,8 @@ TEST(Floor, AlignPointsRecoversASimilarity) {
   EXPECT_LT((s->R - truth.R).norm(), 1e-12);
   EXPECT_LT((s->t - truth.t).norm(), 1e-12);
   EXPECT_FALSE(geometry::AlignPoints({Vector3d(0, 0, 0), Vector3d(1, 0, 0), Vector3d(2, 0, 0)},
-                           {Vector3d(0, 0, 0), Vector3d(1, 0, 0), Vector3d(2, 0, 0)}, true));
+                                     {Vector3d(0, 0, 0), Vector3d(1, 0, 0), Vector3d(2, 0, 0)},
+                                     true));
 }
 
 TEST(Floor, LFrameSetsZUpAndTheOriginAtItsCorner) {

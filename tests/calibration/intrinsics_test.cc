@@ -59,10 +59,16 @@ TEST(Intrinsics, OpenCvLeftSampleMatchesReference) {
   IntrinsicsOptions options;
   options.fix_aspect_ratio = true;
   const IntrinsicsResult r = CalibrateIntrinsics(options, board, views);
-  std::printf("left: all views RMS %.4f px (reference 0.3926), final RMS %.4f px on %d views, fx %.3f fy %.3f "
-              "cx %.2f cy %.2f\n",
-              r.rms_all_views_px, r.rms_px, r.views_used, r.intrinsics.fx, r.intrinsics.fy, r.intrinsics.cx,
-              r.intrinsics.cy);
+  std::printf(
+      "left: all views RMS %.4f px (reference 0.3926), final RMS %.4f px on %d views, fx %.3f fy %.3f "
+      "cx %.2f cy %.2f\n",
+      r.rms_all_views_px,
+      r.rms_px,
+      r.views_used,
+      r.intrinsics.fx,
+      r.intrinsics.fy,
+      r.intrinsics.cx,
+      r.intrinsics.cy);
   EXPECT_NEAR(r.rms_all_views_px, 0.39259, 0.05 * 0.39259);
   EXPECT_NEAR(r.intrinsics.fx, 535.9157, 0.01 * 535.9157);
   EXPECT_NEAR(r.intrinsics.fy, r.intrinsics.fx, 1e-9 * r.intrinsics.fx);

@@ -30,11 +30,18 @@ WandScenarioResult RunScenario(double outlier_rate, unsigned seed) {
 }
 
 void ExpectIssueTargets(const WandScenarioResult& r, const char* name) {
-  std::printf("%s: own init vs BA from truth %.4f mm, vs truth %.3f mm (max centre), RMS %.4f px/axis "
-              "(expected %.4f), wand %.3f +- %.3f mm, %.2f s (init %.2f s)\n",
-              name, 1000.0 * r.own_vs_from_truth.max_centre_error_m, 1000.0 * r.own_vs_truth.max_centre_error_m,
-              r.rms_axis_px, r.expected_rms_axis_px, r.own.wand_check_mean_mm, r.own.wand_check_std_mm,
-              r.own.seconds, r.own.init_seconds);
+  std::printf(
+      "%s: own init vs BA from truth %.4f mm, vs truth %.3f mm (max centre), RMS %.4f px/axis "
+      "(expected %.4f), wand %.3f +- %.3f mm, %.2f s (init %.2f s)\n",
+      name,
+      1000.0 * r.own_vs_from_truth.max_centre_error_m,
+      1000.0 * r.own_vs_truth.max_centre_error_m,
+      r.rms_axis_px,
+      r.expected_rms_axis_px,
+      r.own.wand_check_mean_mm,
+      r.own.wand_check_std_mm,
+      r.own.seconds,
+      r.own.init_seconds);
   // Glint's own initialisation reaches the minimum that bundle adjustment reaches from the truth.
   EXPECT_LT(1000.0 * r.own_vs_from_truth.max_centre_error_m, 0.1);
   EXPECT_EQ(r.own.inlier_observations, r.from_truth.inlier_observations);

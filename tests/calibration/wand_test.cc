@@ -67,18 +67,28 @@ TEST(Wand, ThreeMarkerWandRecoversRingRigWithOutliers) {
   WandOptions options;
   const WandResult r = CalibrateWand(options, RoughRig(truth), seqs);
   const RigErrors e = Errors(truth, r.rig, false);
-  std::printf("wand (4-camera ring, 3-marker 500 + 1-marker 800 frames, 0.1 px, ghosts): RMS %.4f px, "
-              "max centre error %.3f mm (rigid alignment), max rotation error %.4f deg, wand error %.3f +- %.3f mm "
-              "(%d), %.2f s\n",
-              r.rms_px, e.max_centre_mm, e.max_rotation_deg, r.wand_error_mean_mm, r.wand_error_std_mm,
-              r.wand_samples, r.seconds);
+  std::printf(
+      "wand (4-camera ring, 3-marker 500 + 1-marker 800 frames, 0.1 px, ghosts): RMS %.4f px, "
+      "max centre error %.3f mm (rigid alignment), max rotation error %.4f deg, wand error %.3f +- %.3f mm "
+      "(%d), %.2f s\n",
+      r.rms_px,
+      e.max_centre_mm,
+      e.max_rotation_deg,
+      r.wand_error_mean_mm,
+      r.wand_error_std_mm,
+      r.wand_samples,
+      r.seconds);
   for (const auto& c : r.cameras)
-    std::printf("  %s: %d samples, %d rejected, RMS %.3f px, coverage %.0f %%\n", c.name.c_str(), c.samples, c.rejected,
-                c.rms_px, 100.0 * c.grid.Coverage());
+    std::printf("  %s: %d samples, %d rejected, RMS %.3f px, coverage %.0f %%\n",
+                c.name.c_str(),
+                c.samples,
+                c.rejected,
+                c.rms_px,
+                100.0 * c.grid.Coverage());
   EXPECT_TRUE(r.scale_known);
   EXPECT_LT(e.max_centre_mm, 5.0);
   EXPECT_LT(e.max_rotation_deg, 0.1);
-  EXPECT_LT(r.rms_px, 0.16);   // per-point 2D noise RMS is 0.1 * sqrt(2) = 0.141 px
+  EXPECT_LT(r.rms_px, 0.16);  // per-point 2D noise RMS is 0.1 * sqrt(2) = 0.141 px
   EXPECT_GT(r.rms_px, 0.10);
   EXPECT_LT(std::abs(r.wand_error_mean_mm), 0.3);
   EXPECT_LT(r.wand_error_std_mm, 1.0);
@@ -129,8 +139,11 @@ TEST(Wand, OneMarkerWandAloneNeedsScaleOrSaysSo) {
   EXPECT_FALSE(r.scale_known);
   // With the rough intrinsics held, the poses are only approximately right; up to scale.
   const RigErrors e = Errors(truth, r.rig, true);
-  std::printf("one-marker wand, intrinsics held at focal +3 %%: max centre error %.1f mm, rotation %.3f deg, RMS %.3f px\n",
-              e.max_centre_mm, e.max_rotation_deg, r.rms_px);
+  std::printf(
+      "one-marker wand, intrinsics held at focal +3 %%: max centre error %.1f mm, rotation %.3f deg, RMS %.3f px\n",
+      e.max_centre_mm,
+      e.max_rotation_deg,
+      r.rms_px);
   EXPECT_LT(e.max_rotation_deg, 3.0);
 }
 
@@ -178,8 +191,11 @@ TEST(Wand, WandMovedAlongALineIsRejected) {
 
 // Bad input (issue 4): every failure is a glint::Error that names the camera and says what to do,
 // never a rig with NaN in it.
-void ExpectErrorNaming(const std::vector<WandSequence>& seqs, const WandOptions& options, const Rig& rough,
-                       const std::string& camera, const std::string& what) {
+void ExpectErrorNaming(const std::vector<WandSequence>& seqs,
+                       const WandOptions& options,
+                       const Rig& rough,
+                       const std::string& camera,
+                       const std::string& what) {
   try {
     const WandResult r = CalibrateWand(options, rough, seqs);
     ADD_FAILURE() << "expected glint::Error, got a rig with RMS " << r.rms_px;

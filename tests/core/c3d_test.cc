@@ -4,16 +4,16 @@
 #include <cstdlib>
 #include <fstream>
 #include <random>
+
+#include <gtest/gtest.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include <gtest/gtest.h>
-
 #include "core/c3d_internal.h"
 #include "core/error.h"
-#include "tests/test_data.h"
 #include "core/trc.h"
 #include "tests/core/written_back.h"
+#include "tests/test_data.h"
 
 namespace glint {
 namespace {
@@ -493,7 +493,8 @@ TEST(C3dHandBuilt, PointParametersModelOutputsAndLockedEntries) {
   };
   // A parameter stored with a negative id (locked-group fault), after its group.
   C3dInfo info;
-  const Trajectories t = ParseC3d(C3dReadOptions(), BuildInt16C3d(5, 1.0f, 0, {"POINT", "SUBJECT"}, params), "p", &info);
+  const Trajectories t =
+      ParseC3d(C3dReadOptions(), BuildInt16C3d(5, 1.0f, 0, {"POINT", "SUBJECT"}, params), "p", &info);
   EXPECT_TRUE(info.had_point_group);
   EXPECT_EQ(info.model_outputs_skipped, 2);
   EXPECT_EQ(info.units, "cm");
@@ -545,8 +546,8 @@ TEST(C3dBadInput, NotAC3dFile) {
 
 TEST(C3dBadInput, TruncatedFilesGiveErrorsAtEveryLength) {
   const std::string full = SerializeC3d(MakeTrajectories(4, 30, 4));
-  const size_t data_start = c3d_internal::LoadU16(reinterpret_cast<const uint8_t*>(full.data()) + 16,
-                                                  c3d_internal::Processor::kIntel);
+  const size_t data_start =
+      c3d_internal::LoadU16(reinterpret_cast<const uint8_t*>(full.data()) + 16, c3d_internal::Processor::kIntel);
   const size_t data_end = (data_start - 1) * 512 + 4 * 30 * 16;
   // Every length through the header and parameters, then a stride through the data.
   for (size_t len = 0; len < full.size(); len += (len < 2048 ? 1 : 37)) {
@@ -567,7 +568,8 @@ TEST(C3dBadInput, TruncatedRealFile) {
   const std::string path = DataDir() + "/mocap/c3dorg_sample01_Eb015pi.c3d";
   if (!Exists(path)) GTEST_SKIP() << "no data";
   const std::string full = Slurp(path);
-  for (size_t len = 0; len < full.size(); len += (len < 4096 ? 7 : 1031)) ExpectErrorOrSuccess(full.substr(0, len), "Eb015");
+  for (size_t len = 0; len < full.size(); len += (len < 4096 ? 7 : 1031))
+    ExpectErrorOrSuccess(full.substr(0, len), "Eb015");
   try {
     ParseC3d(C3dReadOptions(), full.substr(0, full.size() / 2), "half.c3d");
     FAIL();
@@ -616,7 +618,9 @@ Trajectories ReadFault(const std::string& name) { return ReadC3d(FaultPath(name)
 
 TEST(C3dFaults, ValuesBeyondFloatRangeAreRefusedByTheWriterNotWrittenAsInf) {
   if (!Exists(FaultPath("README.md"))) GTEST_SKIP() << "no " << FaultPath("");
-  for (const char* name : {"c3d_b0_par_SCALE_1e+38.c3d", "c3d_b1_par_SCALE_3.4e+38.c3d", "c3d_hand_int16_scale_3e38.c3d",
+  for (const char* name : {"c3d_b0_par_SCALE_1e+38.c3d",
+                           "c3d_b1_par_SCALE_3.4e+38.c3d",
+                           "c3d_hand_int16_scale_3e38.c3d",
                            "c3d_b4_data_big_xyz.c3d"}) {
     const Trajectories t = ReadFault(name);
     EXPECT_THROW(SerializeC3d(t), Error) << name;

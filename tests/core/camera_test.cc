@@ -76,8 +76,12 @@ TEST(Camera, ProjectAgreesWithOpenCvProjectPoints) {
     const Eigen::Vector3d rvec = RotationVectorFromQuaternion(cam.cam_from_world.rotation);
     const Eigen::Vector3d& t = cam.cam_from_world.translation;
     std::vector<cv::Point2d> theirs;
-    cv::projectPoints(object, cv::Vec3d(rvec.x(), rvec.y(), rvec.z()), cv::Vec3d(t.x(), t.y(), t.z()),
-                      CameraMatrix(intr), DistCoeffs(intr), theirs);
+    cv::projectPoints(object,
+                      cv::Vec3d(rvec.x(), rvec.y(), rvec.z()),
+                      cv::Vec3d(t.x(), t.y(), t.z()),
+                      CameraMatrix(intr),
+                      DistCoeffs(intr),
+                      theirs);
     for (size_t i = 0; i < ours.size(); ++i) {
       EXPECT_NEAR(ours[i].x(), theirs[i].x, 1e-9);
       EXPECT_NEAR(ours[i].y(), theirs[i].y, 1e-9);
@@ -102,7 +106,12 @@ TEST(Camera, UndistortAgreesWithOpenCvUndistortPoints) {
     for (int i = 0; i < 500; ++i) pixels.emplace_back(ux(rng), uy(rng));
     // OpenCV iterates a fixed point a set number of times; ask it to converge fully.
     std::vector<cv::Point2d> theirs;
-    cv::undistortPoints(pixels, theirs, CameraMatrix(intr), DistCoeffs(intr), cv::noArray(), CameraMatrix(intr),
+    cv::undistortPoints(pixels,
+                        theirs,
+                        CameraMatrix(intr),
+                        DistCoeffs(intr),
+                        cv::noArray(),
+                        CameraMatrix(intr),
                         cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 1000, 1e-16));
     for (size_t i = 0; i < pixels.size(); ++i) {
       const auto ours = UndistortPixel(intr, Eigen::Vector2d(pixels[i].x, pixels[i].y));

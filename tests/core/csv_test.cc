@@ -1,15 +1,15 @@
 #include <cmath>
 #include <cstdlib>
 #include <random>
+
+#include <gtest/gtest.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include <gtest/gtest.h>
-
 #include "core/c3d.h"
 #include "core/error.h"
-#include "tests/test_data.h"
 #include "core/trc.h"
+#include "tests/test_data.h"
 
 namespace glint {
 namespace {

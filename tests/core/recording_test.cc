@@ -2,9 +2,9 @@
 
 #include <filesystem>
 #include <fstream>
-#include <unistd.h>
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include "core/error.h"
 #include "tests/core/written_back.h"
@@ -74,8 +74,12 @@ TEST(RecordingIndex, SmallGapsAreKept) {
 
 TEST(RecordingIndex, TimestampsAndBlobsWithAByteOrderMarkAreRead) {
   RecordingFolder rec;
-  rec.Touch("timestamps.csv", "\xEF\xBB\xBF" "camera,frame,t\ncam0,0,0.5\ncam0,1,0.51\n");
-  rec.Touch("blobs.csv", "\xEF\xBB\xBF" "camera,frame,x,y,area,peak,roundness,flags\ncam0,0,1.5,2.5,9,200,0.9,0\n");
+  rec.Touch("timestamps.csv",
+            "\xEF\xBB\xBF"
+            "camera,frame,t\ncam0,0,0.5\ncam0,1,0.51\n");
+  rec.Touch("blobs.csv",
+            "\xEF\xBB\xBF"
+            "camera,frame,x,y,area,peak,roundness,flags\ncam0,0,1.5,2.5,9,200,0.9,0\n");
   const RecordingIndex index = ReadRecordingIndex(rec.Path());
   ASSERT_EQ(index.timestamps.size(), 2u);
   EXPECT_DOUBLE_EQ(index.timestamps[1].t, 0.51);

@@ -77,7 +77,8 @@ TEST(Rig, SerializeParseRoundTripIsExact) {
 
 TEST(Rig, ExternalFileTextRoundTripKeepsRotationAsWritten) {
   // A rotation matrix written by another tool with its own rounding must come back as written.
-  const std::string text = R"({"format":"glint-rig","version":1,"units":"m","cameras":[{"name":"a","width":640,"height":480,
+  const std::string text =
+      R"({"format":"glint-rig","version":1,"units":"m","cameras":[{"name":"a","width":640,"height":480,
     "fx":600,"fy":600,"cx":320,"cy":240,"dist":[0,0,0,0,0],
     "R":[0.36,0.48,-0.8,-0.8,0.6,0.0,0.48,0.64,0.6],"t":[0.1,0.2,3.0],"exposure_us":800}]})";
   const Rig rig = ParseRig(text);

@@ -3,14 +3,14 @@
 #include <cmath>
 #include <cstdlib>
 #include <random>
+
+#include <gtest/gtest.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include <gtest/gtest.h>
-
 #include "core/error.h"
-#include "tests/test_data.h"
 #include "tests/core/written_back.h"
+#include "tests/test_data.h"
 
 namespace glint {
 namespace {
@@ -122,8 +122,8 @@ TEST(TrcParsing, ToleratesPaddingCrlfTrailingTabsShortRowsAndWrongNumFrames) {
       "\t\tX1\tY1\tZ1\tX2\tY2\tZ2\t\r\n"
       "\r\n"
       "1\t 0.00\t 1.0\t 2.0\t 3.0\t 4\t5\t6\t\t\r\n"
-      "2\t0.02\t\t\t\t4\t5\t6\r\n"  // A missing
-      "3\t0.04\t1\t2\t3\r\n"          // short row: B missing
+      "2\t0.02\t\t\t\t4\t5\t6\r\n"     // A missing
+      "3\t0.04\t1\t2\t3\r\n"           // short row: B missing
       "4   0.06   0 0 0   1 1 1\r\n";  // space separated; A at the origin = missing
   TextFileInfo info;
   const Trajectories t = ParseTrc(text, "x.trc", &info);
@@ -236,8 +236,11 @@ TEST(TrcFaults, MissingValuesRowIsAnErrorNamingIt) {
 
 TEST(TrcFaults, AbsurdRatesAreErrorsNamingTheField) {
   if (!HaveFaults()) GTEST_SKIP();
-  for (const char* name : {"trc_t0_hdr_DataRate_1e308.trc", "trc_t0_hdr_DataRate_1e-308.trc", "trc_g_tiny_rate_5e-324.trc",
-                           "trc_rate_1e6.trc", "trc_rate_1e9.trc"}) {
+  for (const char* name : {"trc_t0_hdr_DataRate_1e308.trc",
+                           "trc_t0_hdr_DataRate_1e-308.trc",
+                           "trc_g_tiny_rate_5e-324.trc",
+                           "trc_rate_1e6.trc",
+                           "trc_rate_1e9.trc"}) {
     const std::string e = ErrorOf(FaultPath(name));
     EXPECT_NE(e.find("Rate"), std::string::npos) << name << ": " << e;
     EXPECT_NE(e.find(name), std::string::npos) << e;
@@ -285,10 +288,18 @@ TEST(TrcFaults, LabelsThatAreNotUtf8AreRead) {
 
 TEST(TrcFaults, EveryFaultFileGivesAResultOrAnErrorQuickly) {
   if (!HaveFaults()) GTEST_SKIP();
-  for (const char* name : {"trc_g_tiny_nm_999999.trc", "trc_g_tiny_rate_5e-324.trc", "trc_rate_1e6.trc", "trc_rate_1e9.trc",
-                           "trc_t0_allval_3.5e38.trc", "trc_t0_bom.trc", "trc_t0_hdr_DataRate_1e-308.trc",
-                           "trc_t0_hdr_DataRate_1e308.trc", "trc_t0_no_values_row.trc", "trc_t0_zero_rows.trc",
-                           "trc_t2_labels_badutf8.trc", "trc_tiny_nm_10000.trc"}) {
+  for (const char* name : {"trc_g_tiny_nm_999999.trc",
+                           "trc_g_tiny_rate_5e-324.trc",
+                           "trc_rate_1e6.trc",
+                           "trc_rate_1e9.trc",
+                           "trc_t0_allval_3.5e38.trc",
+                           "trc_t0_bom.trc",
+                           "trc_t0_hdr_DataRate_1e-308.trc",
+                           "trc_t0_hdr_DataRate_1e308.trc",
+                           "trc_t0_no_values_row.trc",
+                           "trc_t0_zero_rows.trc",
+                           "trc_t2_labels_badutf8.trc",
+                           "trc_tiny_nm_10000.trc"}) {
     const auto start = std::chrono::steady_clock::now();
     try {
       ExpectWrittenBackOrRefused(ReadTrc(FaultPath(name)), name);

@@ -1,8 +1,8 @@
 #include "geometry/align.h"
 
+#include <Eigen/Geometry>
 #include <random>
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
 
 namespace glint::geometry {
@@ -40,13 +40,16 @@ TEST(AlignPoints, RecoversRigidAndSimilarityTransforms) {
 
 TEST(AlignPoints, DegenerateSetsAreRejected) {
   EXPECT_FALSE(AlignPoints({Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitX()},
-                           {Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitX()}, false));  // two points
-  const std::vector<Eigen::Vector3d> line = {Eigen::Vector3d::Zero(), Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(2, 0, 0)};
-  EXPECT_FALSE(AlignPoints(line, line, false));                     // collinear
-  EXPECT_FALSE(AlignPoints(line, line, false, {0.0, 0.0, 0.0}));    // no weight
-  EXPECT_FALSE(AlignPoints(line, line, false, {1.0, -1.0, 1.0}));   // negative weight
+                           {Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitX()},
+                           false));  // two points
+  const std::vector<Eigen::Vector3d> line = {
+      Eigen::Vector3d::Zero(), Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(2, 0, 0)};
+  EXPECT_FALSE(AlignPoints(line, line, false));                    // collinear
+  EXPECT_FALSE(AlignPoints(line, line, false, {0.0, 0.0, 0.0}));   // no weight
+  EXPECT_FALSE(AlignPoints(line, line, false, {1.0, -1.0, 1.0}));  // negative weight
   // A nearly collinear set passes a loose threshold and fails a strict one.
-  const std::vector<Eigen::Vector3d> thin = {Eigen::Vector3d::Zero(), Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(2, 1e-4, 0)};
+  const std::vector<Eigen::Vector3d> thin = {
+      Eigen::Vector3d::Zero(), Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(2, 1e-4, 0)};
   EXPECT_TRUE(AlignPoints(thin, thin, false, {}, 1e-12));
   EXPECT_FALSE(AlignPoints(thin, thin, false, {}, 1e-3));
 }

@@ -18,7 +18,7 @@ TEST(Epipolar, ProjectionsOfOnePointSatisfyTheEpipolarConstraint) {
     Eigen::Vector2d a, b, c;
     ASSERT_TRUE(Project(rig.cameras[0], X, &a) && Project(rig.cameras[1], X, &b));
     const Eigen::Matrix3d F = FundamentalMatrix(rig.cameras[0], rig.cameras[1]);
-    const Eigen::Vector3d line = F * a.homogeneous();  // the epipolar line of a in camera 1
+    const Eigen::Vector3d line = F * a.homogeneous();                              // the epipolar line of a in camera 1
     EXPECT_LT(std::abs(b.homogeneous().dot(line)) / line.head<2>().norm(), 1e-6);  // px
     // Another point's projection is off the line.
     ASSERT_TRUE(Project(rig.cameras[1], X + Eigen::Vector3d(0.0, 0.0, 0.05), &c));

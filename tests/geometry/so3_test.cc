@@ -1,6 +1,7 @@
 #include "geometry/so3.h"
 
 #include <Eigen/Geometry>
+
 #include <gtest/gtest.h>
 
 namespace glint::geometry {
@@ -13,7 +14,8 @@ TEST(So3, LeftJacobianIsExactNearZeroAndLarge) {
     // exp(w + d) ≈ exp(J_l d) exp(w) for a small d.
     const Vector3d d(1e-6, -2e-6, 1.5e-6);
     const Eigen::Quaterniond lhs = QuaternionFromRotationVector(w + d);
-    const Eigen::Quaterniond rhs = QuaternionFromRotationVector(LeftJacobianSO3(w) * d) * QuaternionFromRotationVector(w);
+    const Eigen::Quaterniond rhs =
+        QuaternionFromRotationVector(LeftJacobianSO3(w) * d) * QuaternionFromRotationVector(w);
     EXPECT_LT(lhs.angularDistance(rhs), 1e-11);
   }
 }

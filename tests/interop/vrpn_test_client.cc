@@ -28,9 +28,18 @@ struct Tracker {
 
 void VRPN_CALLBACK OnReport(void* data, const vrpn_TRACKERCB r) {
   const Tracker* t = static_cast<const Tracker*>(data);
-  std::printf("report %s %d %ld %06ld %.17g %.17g %.17g %.17g %.17g %.17g %.17g\n", t->name.c_str(),
-              static_cast<int>(r.sensor), static_cast<long>(r.msg_time.tv_sec), static_cast<long>(r.msg_time.tv_usec),
-              r.pos[0], r.pos[1], r.pos[2], r.quat[0], r.quat[1], r.quat[2], r.quat[3]);
+  std::printf("report %s %d %ld %06ld %.17g %.17g %.17g %.17g %.17g %.17g %.17g\n",
+              t->name.c_str(),
+              static_cast<int>(r.sensor),
+              static_cast<long>(r.msg_time.tv_sec),
+              static_cast<long>(r.msg_time.tv_usec),
+              r.pos[0],
+              r.pos[1],
+              r.pos[2],
+              r.quat[0],
+              r.quat[1],
+              r.quat[2],
+              r.quat[3]);
 }
 
 }  // namespace

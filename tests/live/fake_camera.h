@@ -13,15 +13,15 @@ namespace glint::live::testing {
 
 struct FakeCameraScript {
   int width = 64, height = 64;
-  int frames = 60;             // then the source ends
-  double rate_hz = 0.0;        // > 0: pace frames at this rate (host clock); 0: as fast as grabbed
+  int frames = 60;       // then the source ends
+  double rate_hz = 0.0;  // > 0: pace frames at this rate (host clock); 0: as fast as grabbed
   bool fail_start = false;
-  int disconnect_after = -1;   // >= 0: kDisconnected after this many frames
-  int stall_after = -1;        // >= 0: silent (still streaming) after this many frames
-  double stall_for = 0.0;      // s: > 0: the stall ends after this long (paced frames then catch up)
-  int wrong_size_from = -1;    // frames [from, to) are delivered at half the size
+  int disconnect_after = -1;  // >= 0: kDisconnected after this many frames
+  int stall_after = -1;       // >= 0: silent (still streaming) after this many frames
+  double stall_for = 0.0;     // s: > 0: the stall ends after this long (paced frames then catch up)
+  int wrong_size_from = -1;   // frames [from, to) are delivered at half the size
   int wrong_size_to = -1;
-  int throw_at = -1;           // >= 0: Grab throws std::runtime_error at this frame (as OpenCV may)
+  int throw_at = -1;  // >= 0: Grab throws std::runtime_error at this frame (as OpenCV may)
 };
 
 class FakeCamera : public CameraSource {

@@ -64,7 +64,8 @@ TEST(LiveFiller, NewIdsBeyondTheSlotsResetTheFillerAndNeverReuseASlot) {
   predicted.clear();
   // ID 3 is missing (held), ID 4 is new: after the reset ID 3 has no history, so nothing is predicted.
   filler.Push({Measured(1, PositionOf(1, 5)), Measured(2, PositionOf(2, 5)), Measured(4, PositionOf(4, 5))},
-              {1, 2, 3, 4}, &predicted);
+              {1, 2, 3, 4},
+              &predicted);
   EXPECT_EQ(filler.resets(), 1);
   EXPECT_TRUE(predicted.empty());
   // ID 4 measured after the reset is predicted when it goes missing, at its own last position.

@@ -73,9 +73,8 @@ TEST(LivePipelineTap, DetectorOptionsOfOneCameraChangeItsBlobsOnly) {
   high.threshold = 250;  // above the fake blobs' 200
   pipeline.SetDetectorOptions(1, high);
   std::atomic<int> blobs0{0}, blobs1{0};
-  pipeline.SetFrameTap([&](Frame& f, const BlobList& b) {
-    (f.camera == 0 ? blobs0 : blobs1) += static_cast<int>(b.blobs.size());
-  });
+  pipeline.SetFrameTap(
+      [&](Frame& f, const BlobList& b) { (f.camera == 0 ? blobs0 : blobs1) += static_cast<int>(b.blobs.size()); });
   const LiveStats stats = pipeline.Run();
   EXPECT_EQ(blobs0.load(), 90);
   EXPECT_EQ(blobs1.load(), 0);

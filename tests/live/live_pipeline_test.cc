@@ -1,14 +1,13 @@
 #include "live/live_pipeline.h"
 
-#include <sys/resource.h>
-#include <unistd.h>
-
 #include <csignal>
 #include <filesystem>
 #include <mutex>
 #include <thread>
 
 #include <gtest/gtest.h>
+#include <sys/resource.h>
+#include <unistd.h>
 
 #include "capture/image_io.h"
 #include "capture/playback_source.h"
@@ -69,8 +68,8 @@ class LiveReplay : public ::testing::Test {
     noise.seed = 11;
     synthetic::RecordingWriterOptions writer;
     writer.write_truth = false;
-    synthetic::WriteSyntheticRecording(folder_, scene, rig_, seq, synthetic::TruthForScene(scene, seq.rate_hz),
-                                       noise, writer);
+    synthetic::WriteSyntheticRecording(
+        folder_, scene, rig_, seq, synthetic::TruthForScene(scene, seq.rate_hz), noise, writer);
   }
   static void TearDownTestSuite() { fs::remove_all(folder_); }
 
@@ -350,8 +349,8 @@ void ExpectNoWaitingForAStalledCamera(double inactive_after_frames) {
   s.frames = 200;
   s.rate_hz = 200;  // 1 s
   FakeCameraScript stall = s;
-  stall.stall_after = 20;   // from 0.1 s
-  stall.stall_for = 0.45;   // to 0.55 s, then its backlog comes at once (late) and it catches up
+  stall.stall_after = 20;  // from 0.1 s
+  stall.stall_for = 0.45;  // to 0.55 s, then its backlog comes at once (late) and it catches up
   LivePipelineOptions o = FakeOptions();
   o.lossless = false;
   o.max_delay_frames = 20;  // 0.1 s: a set that waited for the missing camera would show it

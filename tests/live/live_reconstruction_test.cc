@@ -33,8 +33,8 @@ TEST(LiveReconstruction, TracksFillsAndPosesARigidBody) {
     points.push_back(Vector3d(-0.5, 0.4, 0.8 + 0.002 * f));
     points.push_back(Vector3d(-0.2, -0.6, 1.4));
     std::vector<std::vector<int>> truth;
-    FrameSet set = reconstruct::testing::ProjectFrame(rig, points, 0.05, rng, &truth,
-                                                      [&](int, int k) { return k == 3 && f >= 40 && f < 60; });
+    FrameSet set = reconstruct::testing::ProjectFrame(
+        rig, points, 0.05, rng, &truth, [&](int, int k) { return k == 3 && f >= 40 && f < 60; });
     set.index = f;
     const LiveFrame out = stage.Process(set);
     EXPECT_EQ(out.frame_index, f);
@@ -61,8 +61,8 @@ TEST(LiveReconstruction, TracksFillsAndPosesARigidBody) {
       EXPECT_LT(b.rms_m, 0.002f);
     }
   }
-  EXPECT_EQ(tracked, 80);          // with the hidden marker the body has the other three (or its prediction)
-  EXPECT_EQ(predicted, 20);        // every frame of the gap
+  EXPECT_EQ(tracked, 80);    // with the hidden marker the body has the other three (or its prediction)
+  EXPECT_EQ(predicted, 20);  // every frame of the gap
   EXPECT_EQ(stage.filler_resets(), 0);
 }
 

@@ -25,7 +25,7 @@ std::vector<uint8_t> ReadBytes(const fs::path& path) {
   return std::vector<uint8_t>(std::istreambuf_iterator<char>(in), {});
 }
 
-#define SKIP_WITHOUT_PEER()                                                                    \
+#define SKIP_WITHOUT_PEER() \
   if (!fs::exists(TestData())) GTEST_SKIP() << "no NatNet peer at " << TestData() << " (GLINT_PEERS)"
 
 // Decodes a packet and encodes what was decoded again.
@@ -33,17 +33,25 @@ std::vector<uint8_t> RoundTrip(const std::vector<uint8_t>& bytes) {
   const Packet p = ReadPacket(bytes.data(), bytes.size());
   switch (p.id) {
     case kConnect:
-    case kDiscovery: return EncodeConnect(static_cast<MessageId>(p.id), DecodeConnect(p));
-    case kServerInfo: return EncodeServerInfo(DecodeServerInfo(p));
-    case kModelDef: return EncodeModelDefinitions(DecodeModelDefinitions(p));
-    case kFrameOfData: return EncodeFrame(DecodeFrame(p));
-    case kEchoRequest: return EncodeEchoRequest(DecodeEchoRequest(p));
+    case kDiscovery:
+      return EncodeConnect(static_cast<MessageId>(p.id), DecodeConnect(p));
+    case kServerInfo:
+      return EncodeServerInfo(DecodeServerInfo(p));
+    case kModelDef:
+      return EncodeModelDefinitions(DecodeModelDefinitions(p));
+    case kFrameOfData:
+      return EncodeFrame(DecodeFrame(p));
+    case kEchoRequest:
+      return EncodeEchoRequest(DecodeEchoRequest(p));
     case kEchoResponse: {
       const auto [a, b] = DecodeEchoResponse(p);
       return EncodeEchoResponse(a, b);
     }
-    case kRequestModelDef: return EncodeEmpty(kRequestModelDef);
-    default: ADD_FAILURE() << "unexpected id " << p.id; return {};
+    case kRequestModelDef:
+      return EncodeEmpty(kRequestModelDef);
+    default:
+      ADD_FAILURE() << "unexpected id " << p.id;
+      return {};
   }
 }
 
@@ -106,19 +114,32 @@ std::vector<std::string> SampleClientLines(const Frame& f, uint64_t clock_freque
   }
   lines.push_back(Format("Rigid Bodies [Count=%zu]", f.rigid_bodies.size()));
   for (const FrameRigidBody& b : f.rigid_bodies) {
-    lines.push_back(Format("Rigid Body [ID=%d  Error=%3.2f  Valid=%d]", b.id, b.mean_error,
-                           (b.flags & kBodyTrackingValid) ? 1 : 0));
-    lines.push_back(Format("\t%3.2f\t%3.2f\t%3.2f\t%3.2f\t%3.2f\t%3.2f\t%3.2f", b.position[0], b.position[1],
-                           b.position[2], b.rotation[0], b.rotation[1], b.rotation[2], b.rotation[3]));
+    lines.push_back(Format(
+        "Rigid Body [ID=%d  Error=%3.2f  Valid=%d]", b.id, b.mean_error, (b.flags & kBodyTrackingValid) ? 1 : 0));
+    lines.push_back(Format("\t%3.2f\t%3.2f\t%3.2f\t%3.2f\t%3.2f\t%3.2f\t%3.2f",
+                           b.position[0],
+                           b.position[1],
+                           b.position[2],
+                           b.rotation[0],
+                           b.rotation[1],
+                           b.rotation[2],
+                           b.rotation[3]));
   }
   lines.push_back(Format("Skeletons [Count=%zu]", f.skeletons.size()));
   lines.push_back(Format("Labeled Markers [Count=%zu]", f.labelled_markers.size()));
   for (const FrameLabelledMarker& m : f.labelled_markers) {
-    lines.push_back(Format("Labeled Marker [ModelID=%d, MarkerID=%d, Occluded=%d, PCSolved=%d, ModelSolved=%d] "
-                           "[size=%3.2f] [pos=%3.2f,%3.2f,%3.2f]",
-                           m.model_id(), m.marker_id(), (m.flags & kMarkerOccluded) ? 1 : 0,
-                           (m.flags & kMarkerPointCloudSolved) ? 1 : 0, (m.flags & kMarkerModelSolved) ? 1 : 0,
-                           m.size, m.position[0], m.position[1], m.position[2]));
+    lines.push_back(
+        Format("Labeled Marker [ModelID=%d, MarkerID=%d, Occluded=%d, PCSolved=%d, ModelSolved=%d] "
+               "[size=%3.2f] [pos=%3.2f,%3.2f,%3.2f]",
+               m.model_id(),
+               m.marker_id(),
+               (m.flags & kMarkerOccluded) ? 1 : 0,
+               (m.flags & kMarkerPointCloudSolved) ? 1 : 0,
+               (m.flags & kMarkerModelSolved) ? 1 : 0,
+               m.size,
+               m.position[0],
+               m.position[1],
+               m.position[2]));
   }
   lines.push_back(Format("Force Plate [Count=%zu]", f.force_plates.size()));
   lines.push_back(Format("Device [Count=%zu]", f.devices.size()));

@@ -1,15 +1,14 @@
 #include "live/stream_natnet.h"
 
+#include <cstring>
+#include <optional>
+
 #include <arpa/inet.h>
+#include <gtest/gtest.h>
 #include <netinet/in.h>
 #include <poll.h>
 #include <sys/socket.h>
 #include <unistd.h>
-
-#include <cstring>
-#include <optional>
-
-#include <gtest/gtest.h>
 
 #include "capture/camera_source.h"
 #include "core/error.h"
@@ -169,9 +168,9 @@ TEST(NatNetServer, MalformedRequestsAndFloodsAreCountedAndDropped) {
   o.max_requests_per_second = 50;
   auto server = OpenNatNetServer(o);
   Client c(server->command_port());
-  c.Send({1, 2, 3});                                  // shorter than a header
-  c.Send({0, 0, 200, 0, 'x'});                       // a connect whose size lies
-  c.Send({0, 0, 4, 0, 'a', 'b', 'c', 'd'});          // a connect far too short
+  c.Send({1, 2, 3});                                                   // shorter than a header
+  c.Send({0, 0, 200, 0, 'x'});                                         // a connect whose size lies
+  c.Send({0, 0, 4, 0, 'a', 'b', 'c', 'd'});                            // a connect far too short
   for (int i = 0; i < 200; ++i) c.Send(natnet::EncodeEchoRequest(i));  // a flood
   for (int i = 0; i < 100 && server->ServerStats().bad_input < 3 + 150; ++i) usleep(5000);
   const NatNetServerStats s = server->ServerStats();

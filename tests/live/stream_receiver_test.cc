@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
-#include <cstdio>
 #include <condition_variable>
+#include <cstdio>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -234,7 +234,7 @@ TEST(StreamReceiver, GarbledUdpDatagramsAreCountedNotFatal) {
 
 TEST(StreamReceiver, GarbledOscDatagramsAreCountedNotFatal) {
   Listener listener(StreamProtocol::kOsc);
-  SendRaw(listener.receiver().port(), {'/', 'x', 0, 0, 0xff, 0xfe, 0, 0, 1});  // not OSC
+  SendRaw(listener.receiver().port(), {'/', 'x', 0, 0, 0xff, 0xfe, 0, 0, 1});         // not OSC
   SendRaw(listener.receiver().port(), {'#', 'b', 'u', 'n', 'd', 'l', 'e', 0, 1, 2});  // a truncated bundle
   const LiveFrame frame = MakeFrames(1, 10, 1)[0];
   auto stream = OpenLiveStream(listener.Url());
@@ -551,7 +551,15 @@ TEST(StreamReceiver, ReceiveCostsMicrosecondsFor50Markers) {
   std::printf(
       "receive 50 markers, 2 bodies, min of %d x %d: raw recv %.2f us; StreamReceiver udp %.2f us (%.2fx raw), "
       "osc %.2f us (%.2fx), osc natnet %.2f us (%.2fx)\n",
-      rounds, per_round, raw_us, udp_us, udp_us / raw_us, osc_us, osc_us / raw_us, natnet_us, natnet_us / raw_us);
+      rounds,
+      per_round,
+      raw_us,
+      udp_us,
+      udp_us / raw_us,
+      osc_us,
+      osc_us / raw_us,
+      natnet_us,
+      natnet_us / raw_us);
   // At 120 Hz a frame has 8333 us; receiving it must take a small fraction of that.
   EXPECT_LT(udp_us, 100.0);
   EXPECT_LT(osc_us, 400.0);

@@ -345,8 +345,11 @@ namespace {
 std::vector<DatagramBatch> Encoded(int count, uint32_t first_sequence, int markers, size_t max_datagram) {
   std::vector<DatagramBatch> out(static_cast<size_t>(count));
   for (int i = 0; i < count; ++i)
-    EncodeUdpFrame(MakeFrame(markers, 0, static_cast<uint64_t>(i)), first_sequence + static_cast<uint32_t>(i), 0.0,
-                   max_datagram, &out[static_cast<size_t>(i)]);
+    EncodeUdpFrame(MakeFrame(markers, 0, static_cast<uint64_t>(i)),
+                   first_sequence + static_cast<uint32_t>(i),
+                   0.0,
+                   max_datagram,
+                   &out[static_cast<size_t>(i)]);
   return out;
 }
 

@@ -1,11 +1,5 @@
 #include "live/stream_vrpn.h"
 
-#include <arpa/inet.h>
-#include <netinet/in.h>
-#include <poll.h>
-#include <sys/socket.h>
-#include <unistd.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cstring>
@@ -14,7 +8,12 @@
 #include <optional>
 #include <thread>
 
+#include <arpa/inet.h>
 #include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
 #include "capture/camera_source.h"
 #include "core/error.h"
@@ -208,8 +207,13 @@ TEST(VrpnServer, CallsBackAClientThatAsksOverUdpAndSendsReportsOverUdpOnceOffere
   client.Handshake();
   std::vector<uint8_t> offer;
   const std::string host = "127.0.0.1";
-  vrpn::AppendMessage(&offer, {}, BoundPort(inbound.get()), vrpn::kUdpDescription, 0,
-                      reinterpret_cast<const uint8_t*>(host.c_str()), host.size() + 1);
+  vrpn::AppendMessage(&offer,
+                      {},
+                      BoundPort(inbound.get()),
+                      vrpn::kUdpDescription,
+                      0,
+                      reinterpret_cast<const uint8_t*>(host.c_str()),
+                      host.size() + 1);
   client.Write(offer.data(), offer.size());
   Seen seen;
   for (int i = 0; i < 2; ++i) {  // the type descriptions come first, on TCP

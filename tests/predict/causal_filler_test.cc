@@ -1,8 +1,8 @@
 #include "predict/causal_filler.h"
 
+#include <Eigen/Geometry>
 #include <random>
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
 
 #include "predict/synthetic_motion.h"
@@ -21,7 +21,8 @@ std::vector<FillMethod> CausalMethods() {
 // one marker missing from the first frame, and a frame where almost everything is missing.
 Trajectories GappyScene(uint64_t seed) {
   RigidBodyMotion motion;
-  motion.body_points = {{0.1, 0, 0}, {0, 0.12, 0}, {-0.1, 0, 0.05}, {0, -0.1, 0.1}, {0.05, 0.05, 0.2}, {0.2, 0.1, -0.05}};
+  motion.body_points = {
+      {0.1, 0, 0}, {0, 0.12, 0}, {-0.1, 0, 0.05}, {0, -0.1, 0.1}, {0.05, 0.05, 0.2}, {0.2, 0.1, -0.05}};
   motion.wobble = 0.3;
   Trajectories t = MakeRigidBodyTrajectories(motion, 400, 120.0);
   AddNoise(0.001, seed, &t);
@@ -63,8 +64,10 @@ TEST(CausalFiller, FutureChangesDoNotChangeThePast) {
   Trajectories changed = input;
   for (int f = 150; f < changed.NumFrames(); ++f)
     for (int m = 0; m < changed.NumMarkers(); ++m)
-      if (f % 3 == 0) changed.SetMissing(f, m);
-      else if (changed.Valid(f, m)) changed.At(f, m).position += Eigen::Vector3d(0.5, -0.5, 0.1);
+      if (f % 3 == 0)
+        changed.SetMissing(f, m);
+      else if (changed.Valid(f, m))
+        changed.At(f, m).position += Eigen::Vector3d(0.5, -0.5, 0.1);
   for (const FillMethod method : CausalMethods()) {
     std::unique_ptr<CausalFiller> filler = MakeCausalFiller(method);
     const Trajectories a = FillCausal(*filler, input);

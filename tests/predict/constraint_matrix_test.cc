@@ -1,9 +1,9 @@
 #include "predict/constraint_matrix.h"
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <random>
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
 
 namespace glint::predict {
@@ -23,7 +23,7 @@ TEST(ConstraintMatrix, StartsEmptyAndRecordsMinMaxSymmetrically) {
   EXPECT_DOUBLE_EQ(cm.Max(1, 0), 0.25);
   EXPECT_EQ(cm.Count(0, 1), 2);
   EXPECT_EQ(cm.Count(0, 2), 1);
-  EXPECT_TRUE(cm.Valid(0, 1));   // range 5 cm <= 10 cm
+  EXPECT_TRUE(cm.Valid(0, 1));  // range 5 cm <= 10 cm
   EXPECT_TRUE(cm.Valid(0, 2));
   EXPECT_FALSE(cm.Valid(1, 1));  // never with itself
 }
@@ -80,8 +80,8 @@ TEST(ConstraintMatrix, AdjustmentIsHalvedTowardsAPredictedReference) {
 TEST(ConstraintMatrix, CoincidentReferenceGivesNoNaN) {
   ConstraintMatrix cm(2);
   cm.Update({Eigen::Vector3d::Zero(), Eigen::Vector3d(0.2, 0, 0)}, {1, 1});
-  const Eigen::Vector3d p = cm.Adjust(1, Eigen::Vector3d::Zero(), {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()},
-                                      {1, 1}, {1, 0});
+  const Eigen::Vector3d p =
+      cm.Adjust(1, Eigen::Vector3d::Zero(), {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()}, {1, 1}, {1, 0});
   EXPECT_TRUE(p.allFinite());
 }
 
@@ -89,8 +89,8 @@ TEST(ConstraintMatrix, SeveralReferencesAreAveraged) {
   // Reference 0 at the origin and 1 at (1, 0, 0), both 0.5 from marker 2 at (0.5, 0, 0), exactly.
   ConstraintMatrix cm(3);
   cm.Update({Eigen::Vector3d::Zero(), Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0.5, 0, 0)}, {1, 1, 1});
-  const std::vector<Eigen::Vector3d> positions = {Eigen::Vector3d::Zero(), Eigen::Vector3d(1, 0, 0),
-                                                  Eigen::Vector3d(0.5, 0.1, 0)};
+  const std::vector<Eigen::Vector3d> positions = {
+      Eigen::Vector3d::Zero(), Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0.5, 0.1, 0)};
   // Each reference alone pulls radially; the mean of both moves the estimate towards the true point.
   const Eigen::Vector3d once = cm.Adjust(2, positions[2], positions, {1, 1, 1}, {1, 1, 0});
   EXPECT_LT(once.y(), 0.1);
@@ -106,8 +106,9 @@ TEST(ConstraintMatrix, RigidNeighboursMostRigidFirst) {
   ConstraintMatrix cm(4);
   cm.Update({Eigen::Vector3d::Zero(), Eigen::Vector3d(0.1, 0, 0), Eigen::Vector3d(0.2, 0, 0), Eigen::Vector3d(5, 0, 0)},
             {1, 1, 1, 1});
-  cm.Update({Eigen::Vector3d::Zero(), Eigen::Vector3d(0.13, 0, 0), Eigen::Vector3d(0.21, 0, 0), Eigen::Vector3d(7, 0, 0)},
-            {1, 1, 1, 1});
+  cm.Update(
+      {Eigen::Vector3d::Zero(), Eigen::Vector3d(0.13, 0, 0), Eigen::Vector3d(0.21, 0, 0), Eigen::Vector3d(7, 0, 0)},
+      {1, 1, 1, 1});
   EXPECT_EQ(cm.RigidNeighbours(0), (std::vector<int>{2, 1}));  // ranges 1 cm, 3 cm; marker 3 invalid
 }
 

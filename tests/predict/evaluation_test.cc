@@ -28,9 +28,9 @@ TEST(GapProtocol, TrialsAreDeterministicAndRespectTheHistory) {
     EXPECT_EQ(a[k].onset, b[k].onset);
     EXPECT_EQ(a[k].markers.size(), 3u);
     EXPECT_EQ(a[k].length, 60);
-    EXPECT_GE(a[k].onset, 240);                       // 2 s of history at 120 Hz
+    EXPECT_GE(a[k].onset, 240);                          // 2 s of history at 120 Hz
     EXPECT_LT(a[k].onset + a[k].length, t.NumFrames());  // a measured frame after
-    for (int m : a[k].markers) EXPECT_LT(m, 6);       // never the '*' marker
+    for (int m : a[k].markers) EXPECT_LT(m, 6);          // never the '*' marker
   }
   EXPECT_TRUE(MakeGapTrials(options, t, 20.0, false, 7).empty());  // longer than the file
 }

@@ -72,7 +72,8 @@ TEST_P(FillRoundTrip, GapsSurviveTheFileAndFillsAreMarked) {
           motion.wobble = 0.3;
           return motion;
         }(),
-        300, 100.0);
+        300,
+        100.0);
     for (int f = 100; f < 160; ++f) ASSERT_LT((back.At(f, 0).position - truth.At(f, 0).position).norm(), 5e-3);
   }
 }

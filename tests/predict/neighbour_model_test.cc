@@ -1,9 +1,9 @@
 #include "predict/neighbour_model.h"
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <random>
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
 
 namespace glint::predict {
@@ -16,16 +16,18 @@ struct Hinge {
   Eigen::Vector3d target;
 };
 Hinge HingeAt(double t) {
-  const Eigen::Matrix3d world_from_body =
-      (Eigen::AngleAxisd(0.7 * t, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(0.3 * std::sin(t), Eigen::Vector3d::UnitX()))
-          .toRotationMatrix();
+  const Eigen::Matrix3d world_from_body = (Eigen::AngleAxisd(0.7 * t, Eigen::Vector3d::UnitZ()) *
+                                           Eigen::AngleAxisd(0.3 * std::sin(t), Eigen::Vector3d::UnitX()))
+                                              .toRotationMatrix();
   const Eigen::Vector3d origin(0.3 * t, 0.1 * std::sin(2.0 * t), 1.0);
   const double hinge = 0.6 * std::sin(1.7 * t);
   const Eigen::Vector3d joint(0.2, 0.0, 0.0);
   const Eigen::Matrix3d second = Eigen::AngleAxisd(hinge, Eigen::Vector3d::UnitY()).toRotationMatrix();
   auto world = [&](const Eigen::Vector3d& p) { return Eigen::Vector3d(origin + world_from_body * p); };
   Hinge h;
-  h.neighbours = {world({0.0, 0.0, 0.0}), world({0.1, 0.08, 0.0}), world({0.05, -0.06, 0.04}),
+  h.neighbours = {world({0.0, 0.0, 0.0}),
+                  world({0.1, 0.08, 0.0}),
+                  world({0.05, -0.06, 0.04}),
                   world(joint + second * Eigen::Vector3d(0.15, 0.0, 0.02))};
   h.target = world(joint + second * Eigen::Vector3d(0.25, 0.03, -0.02));
   return h;
@@ -69,7 +71,7 @@ TEST(NeighbourModel, RegressionLearnsTheHingeThatRigidMisses) {
     rigid_error += (a - h.target).norm();
     learnt_error += (b - h.target).norm();
   }
-  EXPECT_GT(rigid_error, 0.2);  // 20 frames: about 1 cm and more each
+  EXPECT_GT(rigid_error, 0.2);                 // 20 frames: about 1 cm and more each
   EXPECT_LT(learnt_error, 0.5 * rigid_error);  // linear in the residuals: not exact for a hinge, but far better
 }
 

@@ -13,8 +13,14 @@ namespace {
 // a few latent variables, which is what the PCA fill exploits.
 Trajectories Body(int frames) {
   RigidBodyMotion motion;
-  motion.body_points = {{0.1, 0, 0},  {0, 0.12, 0},   {-0.1, 0, 0.05}, {0, -0.1, 0.1},
-                        {0.05, 0.05, 0.2}, {0.2, 0.1, -0.05}, {-0.15, 0.1, 0.0}, {0.0, 0.0, -0.2}};
+  motion.body_points = {{0.1, 0, 0},
+                        {0, 0.12, 0},
+                        {-0.1, 0, 0.05},
+                        {0, -0.1, 0.1},
+                        {0.05, 0.05, 0.2},
+                        {0.2, 0.1, -0.05},
+                        {-0.15, 0.1, 0.0},
+                        {0.0, 0.0, -0.2}};
   motion.spin_rate = 0.0;
   motion.wobble = 0.25;
   motion.wobble_rate = 2.0;
@@ -56,7 +62,8 @@ TEST(FillPca, JoinsTheMeasurementsAtBothEnds) {
   for (int f = 200; f < 260; ++f) input.SetMissing(f, 5);
   const Trajectories out = FillPca(PcaFillOptions(), input);
   double max_step = 0.0;
-  for (int f = 1; f < 600; ++f) max_step = std::max(max_step, (truth.At(f, 5).position - truth.At(f - 1, 5).position).norm());
+  for (int f = 1; f < 600; ++f)
+    max_step = std::max(max_step, (truth.At(f, 5).position - truth.At(f - 1, 5).position).norm());
   for (int f = 200; f <= 260; ++f)
     EXPECT_LT((out.At(f, 5).position - out.At(f - 1, 5).position).norm(), 2.0 * max_step + 1e-4) << f;
 }

@@ -1,9 +1,9 @@
 #include "predict/piazza.h"
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <random>
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
 
 #include "predict/synthetic_motion.h"
@@ -20,7 +20,8 @@ std::vector<Eigen::Vector3d> CircleHistory(const CircleMotion& motion, int frame
 }
 
 // Predicts `steps` frames recursively (each prediction is appended to the backlog).
-std::vector<Eigen::Vector3d> Recursive(std::vector<Eigen::Vector3d> backlog, int steps,
+std::vector<Eigen::Vector3d> Recursive(std::vector<Eigen::Vector3d> backlog,
+                                       int steps,
                                        const PiazzaOptions& options = {}) {
   std::vector<Eigen::Vector3d> out;
   for (int k = 0; k < steps; ++k) {
@@ -43,7 +44,7 @@ TEST(Piazza, CircleAt120FpsIsExtrapolatedNearlyExactly) {
   EXPECT_NEAR((terms.centre - motion.centre).norm(), 0.0, 1e-9);
   // 2*pi / 2 s, counter-clockwise about +z (n1 = v1 x v2 points along -z, omega is then negative).
   EXPECT_NEAR((terms.omega * terms.axis - M_PI * Eigen::Vector3d::UnitZ()).norm(), 0.0, 1e-9);
-  EXPECT_NEAR(terms.alpha, 1.0, 1e-6);   // the line fits badly, the circle exactly (11-12)
+  EXPECT_NEAR(terms.alpha, 1.0, 1e-6);  // the line fits badly, the circle exactly (11-12)
 
   // Recursive prediction over 2 s (a full revolution) stays on the true circle.
   const std::vector<Eigen::Vector3d> predicted = Recursive(history, 240);
@@ -114,8 +115,8 @@ TEST(Piazza, ShortBacklogs) {
   const PiazzaOptions options;
   EXPECT_FALSE(PiazzaPredict(options, {}, kRate).has_value());
   const Eigen::Vector3d a(1.0, 2.0, 3.0), b(1.1, 2.0, 3.0), c(1.2, 2.0, 3.0);
-  EXPECT_EQ(*PiazzaPredict(options, {a}, kRate), a);                          // hold
-  EXPECT_LT((*PiazzaPredict(options, {a, b}, kRate) - c).norm(), 1e-12);      // one linear step
+  EXPECT_EQ(*PiazzaPredict(options, {a}, kRate), a);                      // hold
+  EXPECT_LT((*PiazzaPredict(options, {a, b}, kRate) - c).norm(), 1e-12);  // one linear step
   EXPECT_LT((*PiazzaPredict(options, {a, b, c}, kRate) - Eigen::Vector3d(1.3, 2.0, 3.0)).norm(), 1e-12);
   // From 4 samples on the full method runs with spacing floor((k-1)/3); a circle is still exact.
   CircleMotion motion;

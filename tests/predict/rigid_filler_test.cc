@@ -1,6 +1,7 @@
 #include "predict/rigid_filler.h"
 
 #include <Eigen/Geometry>
+
 #include <gtest/gtest.h>
 
 #include "predict/synthetic_motion.h"
@@ -10,7 +11,8 @@ namespace {
 
 RigidBodyMotion SixMarkerBody() {
   RigidBodyMotion motion;
-  motion.body_points = {{0.1, 0, 0}, {0, 0.12, 0}, {-0.1, 0, 0.05}, {0, -0.1, 0.1}, {0.05, 0.05, 0.2}, {0.2, 0.1, -0.05}};
+  motion.body_points = {
+      {0.1, 0, 0}, {0, 0.12, 0}, {-0.1, 0, 0.05}, {0, -0.1, 0.1}, {0.05, 0.05, 0.2}, {0.2, 0.1, -0.05}};
   motion.spin_rate = 2.0;
   motion.wobble = 0.4;
   return motion;
@@ -97,9 +99,13 @@ Trajectories HingedBody(int frames, double rate) {
     const double s = f / rate;
     const Eigen::Matrix3d world_from_body = Eigen::AngleAxisd(0.5 * s, Eigen::Vector3d::UnitZ()).toRotationMatrix();
     const Eigen::Vector3d origin(0.2 * s, 0.0, 1.0);
-    const Eigen::Matrix3d hinge = Eigen::AngleAxisd(0.5 * std::sin(2.0 * s), Eigen::Vector3d::UnitY()).toRotationMatrix();
+    const Eigen::Matrix3d hinge =
+        Eigen::AngleAxisd(0.5 * std::sin(2.0 * s), Eigen::Vector3d::UnitY()).toRotationMatrix();
     const Eigen::Vector3d joint(0.15, 0.0, 0.0);
-    const Eigen::Vector3d body[6] = {{0, 0, 0}, {0.1, 0.08, 0}, {0.05, -0.07, 0.05}, {-0.05, 0.0, 0.1},
+    const Eigen::Vector3d body[6] = {{0, 0, 0},
+                                     {0.1, 0.08, 0},
+                                     {0.05, -0.07, 0.05},
+                                     {-0.05, 0.0, 0.1},
                                      joint + hinge * Eigen::Vector3d(0.12, 0.02, 0.0),
                                      joint + hinge * Eigen::Vector3d(0.2, -0.02, 0.03)};
     for (int m = 0; m < 6; ++m) t.SetMeasured(f, m, origin + world_from_body * body[m]);

@@ -5,7 +5,9 @@
 namespace glint::predict {
 namespace {
 
-double Distance(const Trajectories& t, int f, int a, int b) { return (t.At(f, a).position - t.At(f, b).position).norm(); }
+double Distance(const Trajectories& t, int f, int a, int b) {
+  return (t.At(f, a).position - t.At(f, b).position).norm();
+}
 
 const PiazzaScene& Scene(const std::vector<PiazzaScene>& scenes, const std::string& name) {
   for (const PiazzaScene& s : scenes)

@@ -11,31 +11,38 @@ using Eigen::Vector3d;
 
 TEST(BodyOcclusion, SegmentDistanceMatchesTheGeometry) {
   // Crossing segments, 0.3 apart in z.
-  EXPECT_NEAR(SegmentSegmentDistanceSquared(Vector3d(-1, 0, 0), Vector3d(1, 0, 0), Vector3d(0, -1, 0.3),
-                                            Vector3d(0, 1, 0.3)),
-              0.09, 1e-12);
+  EXPECT_NEAR(
+      SegmentSegmentDistanceSquared(Vector3d(-1, 0, 0), Vector3d(1, 0, 0), Vector3d(0, -1, 0.3), Vector3d(0, 1, 0.3)),
+      0.09,
+      1e-12);
   // Parallel, overlapping.
-  EXPECT_NEAR(SegmentSegmentDistanceSquared(Vector3d(0, 0, 0), Vector3d(1, 0, 0), Vector3d(0.5, 0.2, 0),
-                                            Vector3d(2, 0.2, 0)),
-              0.04, 1e-12);
+  EXPECT_NEAR(
+      SegmentSegmentDistanceSquared(Vector3d(0, 0, 0), Vector3d(1, 0, 0), Vector3d(0.5, 0.2, 0), Vector3d(2, 0.2, 0)),
+      0.04,
+      1e-12);
   // Closest at the end points.
-  EXPECT_NEAR(SegmentSegmentDistanceSquared(Vector3d(0, 0, 0), Vector3d(1, 0, 0), Vector3d(2, 1, 0),
-                                            Vector3d(3, 1, 0)),
-              2.0, 1e-12);
+  EXPECT_NEAR(SegmentSegmentDistanceSquared(Vector3d(0, 0, 0), Vector3d(1, 0, 0), Vector3d(2, 1, 0), Vector3d(3, 1, 0)),
+              2.0,
+              1e-12);
   // A point and a segment.
-  EXPECT_NEAR(SegmentSegmentDistanceSquared(Vector3d(0.5, 0.5, 0), Vector3d(0.5, 0.5, 0), Vector3d(0, 0, 0),
-                                            Vector3d(1, 0, 0)),
-              0.25, 1e-12);
+  EXPECT_NEAR(
+      SegmentSegmentDistanceSquared(Vector3d(0.5, 0.5, 0), Vector3d(0.5, 0.5, 0), Vector3d(0, 0, 0), Vector3d(1, 0, 0)),
+      0.25,
+      1e-12);
 }
 
 // A standing torso: pelvis markers at z = 1, C7/CLAV at z = 1.5, a forearm marker in front of the belly.
 struct Figure {
-  std::vector<std::string> labels = {"Sub:LFWT", "Sub:RFWT", "Sub:LBWT", "Sub:RBWT", "Sub:C7", "Sub:CLAV", "Sub:STRN",
-                                     "Sub:T10"};
-  std::vector<std::optional<Vector3d>> markers = {Vector3d(0.12, 0.08, 1.0),  Vector3d(-0.12, 0.08, 1.0),
-                                                  Vector3d(0.10, -0.08, 1.0), Vector3d(-0.10, -0.08, 1.0),
-                                                  Vector3d(0.0, -0.10, 1.5),  Vector3d(0.0, 0.10, 1.5),
-                                                  Vector3d(0.0, 0.12, 1.3),   Vector3d(0.0, -0.12, 1.3)};
+  std::vector<std::string> labels = {
+      "Sub:LFWT", "Sub:RFWT", "Sub:LBWT", "Sub:RBWT", "Sub:C7", "Sub:CLAV", "Sub:STRN", "Sub:T10"};
+  std::vector<std::optional<Vector3d>> markers = {Vector3d(0.12, 0.08, 1.0),
+                                                  Vector3d(-0.12, 0.08, 1.0),
+                                                  Vector3d(0.10, -0.08, 1.0),
+                                                  Vector3d(-0.10, -0.08, 1.0),
+                                                  Vector3d(0.0, -0.10, 1.5),
+                                                  Vector3d(0.0, 0.10, 1.5),
+                                                  Vector3d(0.0, 0.12, 1.3),
+                                                  Vector3d(0.0, -0.12, 1.3)};
 };
 
 TEST(BodyOcclusion, TorsoHidesTheMarkersOnItsFarSide) {
@@ -58,14 +65,17 @@ TEST(BodyOcclusion, TorsoHidesTheMarkersOnItsFarSide) {
 
 TEST(BodyOcclusion, LimbHidesWhatIsBehindItButNotItsOwnMarkers) {
   const std::vector<std::string> labels = {"LSHO", "LELB", "LWRA", "LWRB", "LFIN", "X"};
-  const std::vector<std::optional<Vector3d>> markers = {
-      Vector3d(0.2, 0, 1.4), Vector3d(0.2, 0, 1.1), Vector3d(0.2, 0.02, 0.85), Vector3d(0.2, -0.02, 0.85),
-      Vector3d(0.2, 0, 0.75), Vector3d(0.2, -0.3, 1.25)};
+  const std::vector<std::optional<Vector3d>> markers = {Vector3d(0.2, 0, 1.4),
+                                                        Vector3d(0.2, 0, 1.1),
+                                                        Vector3d(0.2, 0.02, 0.85),
+                                                        Vector3d(0.2, -0.02, 0.85),
+                                                        Vector3d(0.2, 0, 0.75),
+                                                        Vector3d(0.2, -0.3, 1.25)};
   const BodyOcclusion body(BodyOcclusionOptions(), labels);
   EXPECT_EQ(body.NumParts(), 3);  // upper arm, forearm, hand
   const auto occ = body.Occluders(markers);
   const Vector3d cam(0.2, 4.0, 1.25);
-  EXPECT_TRUE(BodyOcclusion::Hidden(occ, cam, *markers[5]));   // X is behind the upper arm
+  EXPECT_TRUE(BodyOcclusion::Hidden(occ, cam, *markers[5]));  // X is behind the upper arm
   EXPECT_FALSE(BodyOcclusion::Hidden(occ, Vector3d(3.0, -0.3, 1.25), *markers[5]));
   for (int i = 0; i < 5; ++i) EXPECT_FALSE(BodyOcclusion::Hidden(occ, cam, *markers[i])) << labels[i];
   // A missing elbow removes the two capsules that need it.

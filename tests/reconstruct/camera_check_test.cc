@@ -1,10 +1,10 @@
 #include "reconstruct/camera_check.h"
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <cstdio>
 #include <random>
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
 
 #include "core/error.h"
@@ -20,8 +20,8 @@ constexpr double kPi = 3.14159265358979323846;
 
 // 35 markers moving smoothly; each (camera, marker) is hidden for stretches (occlusion) with about
 // `hidden` of the frames, camera `crowded` (if >= 0) with twice that.
-std::vector<FrameSet> MovingScene(const Rig& rig, int frames, double hidden, int crowded, uint32_t seed,
-                                  std::vector<std::vector<Vector3d>>* truth) {
+std::vector<FrameSet> MovingScene(
+    const Rig& rig, int frames, double hidden, int crowded, uint32_t seed, std::vector<std::vector<Vector3d>>* truth) {
   std::mt19937 rng(seed);
   const auto base = testing::RandomPoints(rng, 35, 0.08);
   std::uniform_real_distribution<double> u(0.0, 1.0);
@@ -54,8 +54,12 @@ struct Score {
 };
 
 // Reconstructs `frames` with `rig`; scores frames from `from` on against the truth.
-Score RunScored(const PipelineOptions& options, const Rig& rig, const std::vector<FrameSet>& frames,
-          const std::vector<std::vector<Vector3d>>& truth, int from, PipelineSummary* summary) {
+Score RunScored(const PipelineOptions& options,
+                const Rig& rig,
+                const std::vector<FrameSet>& frames,
+                const std::vector<std::vector<Vector3d>>& truth,
+                int from,
+                PipelineSummary* summary) {
   SequenceReconstructor seq(options, rig);
   Score s;
   for (size_t f = 0; f < frames.size(); ++f) {
@@ -96,16 +100,24 @@ void ExpectExcludedAndAsGoodAsWithout(const Rig& truth_rig, const Rig& wrong_rig
   const int from = PipelineOptions().camera_check.frames;
   PipelineSummary with_check, good_only, without_check;
   const Score a = RunScored(PipelineOptions(), wrong_rig, frames, truth, from, &with_check);
-  const Score g = RunScored(PipelineOptions(), WithoutCamera(truth_rig, bad), WithoutCamera(frames, bad), truth, from,
-                      &good_only);
+  const Score g =
+      RunScored(PipelineOptions(), WithoutCamera(truth_rig, bad), WithoutCamera(frames, bad), truth, from, &good_only);
   PipelineOptions off;
   off.camera_check.enabled = false;
   const Score n = RunScored(off, wrong_rig, frames, truth, from, &without_check);
-  std::printf("bad %s: with the check %lld correct, %lld ghosts, %.3f mm; good cameras only %lld, %lld, %.3f mm; "
-              "without the check %lld, %lld, %.3f mm\n",
-              truth_rig.cameras[bad].name.c_str(), static_cast<long long>(a.correct), static_cast<long long>(a.ghosts),
-              1000 * a.Rmse(), static_cast<long long>(g.correct), static_cast<long long>(g.ghosts), 1000 * g.Rmse(),
-              static_cast<long long>(n.correct), static_cast<long long>(n.ghosts), 1000 * n.Rmse());
+  std::printf(
+      "bad %s: with the check %lld correct, %lld ghosts, %.3f mm; good cameras only %lld, %lld, %.3f mm; "
+      "without the check %lld, %lld, %.3f mm\n",
+      truth_rig.cameras[bad].name.c_str(),
+      static_cast<long long>(a.correct),
+      static_cast<long long>(a.ghosts),
+      1000 * a.Rmse(),
+      static_cast<long long>(g.correct),
+      static_cast<long long>(g.ghosts),
+      1000 * g.Rmse(),
+      static_cast<long long>(n.correct),
+      static_cast<long long>(n.ghosts),
+      1000 * n.Rmse());
   ASSERT_EQ(with_check.excluded.size(), 1u);
   EXPECT_NE(with_check.excluded[0].find("camera " + truth_rig.cameras[bad].name + " excluded"), std::string::npos)
       << with_check.excluded[0];
@@ -133,8 +145,7 @@ TEST(CameraCheck, CameraShiftedByThreeCentimetresIsExcluded) {
   Rig wrong = truth;
   // The centre moves by 3 cm sideways: t' = t - R delta.
   const Pose& p = truth.cameras[4].cam_from_world;
-  wrong.cameras[4].cam_from_world =
-      Pose(p.rotation, p.translation - p.RotationMatrix() * Vector3d(0.03, 0.0, 0.0));
+  wrong.cameras[4].cam_from_world = Pose(p.rotation, p.translation - p.RotationMatrix() * Vector3d(0.03, 0.0, 0.0));
   ExpectExcludedAndAsGoodAsWithout(truth, wrong, 4);
 }
 

@@ -1,8 +1,8 @@
 #include "reconstruct/correspondence.h"
 
+#include <Eigen/Dense>
 #include <random>
 
-#include <Eigen/Dense>
 #include <gtest/gtest.h>
 
 #include "core/error.h"
@@ -24,8 +24,10 @@ struct Score {
   double Rmse() const { return correct ? std::sqrt(sq_error / correct) : 0.0; }
 };
 
-void ScoreFrame(const std::vector<Vector3d>& truth, const std::vector<std::vector<int>>& truth_blob,
-                const std::vector<Marker3D>& markers, Score* s) {
+void ScoreFrame(const std::vector<Vector3d>& truth,
+                const std::vector<std::vector<int>>& truth_blob,
+                const std::vector<Marker3D>& markers,
+                Score* s) {
   const int nc = static_cast<int>(truth_blob.size());
   for (size_t k = 0; k < truth.size(); ++k) {
     int views = 0;
@@ -152,8 +154,8 @@ TEST(Correspondence, TwoViewMarkerContinuingATrackIsKeptAndAPureGhostIsNot) {
   // off, 0.2 m away, beyond the seed gate): X is kept, G is not.
   const OccludedScene scene(32);
   Reconstructor rec(CorrespondenceOptions(), scene.rig);
-  const std::vector<Vector3d> predicted = {scene.x + Vector3d(0.002, 0.001, -0.001), scene.points[1],
-                                           scene.points[2], scene.g + Vector3d(0.2, 0.0, 0.0)};
+  const std::vector<Vector3d> predicted = {
+      scene.x + Vector3d(0.002, 0.001, -0.001), scene.points[1], scene.points[2], scene.g + Vector3d(0.2, 0.0, 0.0)};
   const auto out = rec.Reconstruct(scene.frame, predicted);
   EXPECT_EQ(OccludedScene::Near(out, scene.x), 1);
   EXPECT_EQ(OccludedScene::Near(out, scene.g), 0);

@@ -31,10 +31,16 @@ TEST(EndToEndFromWand, CalibrateReconstructTrackFillAgainstTheTruth) {
   const calibration::RigCalibration calibrated = calibration::CalibrateSyntheticRig(cal, truth_rig);
   ASSERT_TRUE(calibrated.has_floor);
   const calibration::RigErrors rig_error = calibration::CompareRigsByName(truth_rig, calibrated.rig);
-  std::printf("calibration: RMS %.3f px, wand %.2f +- %.2f mm, L-frame fit %.2f mm\n", calibrated.wand.rms_px,
-              calibrated.wand_check_mean_mm, calibrated.wand_check_std_mm, 1000 * calibrated.floor.rms_m);
+  std::printf("calibration: RMS %.3f px, wand %.2f +- %.2f mm, L-frame fit %.2f mm\n",
+              calibrated.wand.rms_px,
+              calibrated.wand_check_mean_mm,
+              calibrated.wand_check_std_mm,
+              1000 * calibrated.floor.rms_m);
   for (const calibration::CameraError& e : rig_error.cameras)
-    std::printf("  %s: centre %.2f mm, rotation %.4f deg, focal %+.3f %%\n", e.name.c_str(), e.centre_mm, e.rotation_deg,
+    std::printf("  %s: centre %.2f mm, rotation %.4f deg, focal %+.3f %%\n",
+                e.name.c_str(),
+                e.centre_mm,
+                e.rotation_deg,
                 e.focal_percent);
   EXPECT_LT(calibrated.wand.rms_px, 0.3);
   EXPECT_LT(rig_error.max_centre_mm, 5.0);
@@ -53,21 +59,29 @@ TEST(EndToEndFromWand, CalibrateReconstructTrackFillAgainstTheTruth) {
   seq.threads = 2;
   synthetic::RenderNoiseOptions noise;
   noise.seed = 12;
-  const std::vector<FrameSet> frames = calibration::RenderBlobs(seq, synthetic::TruthForScene(scene, seq.rate_hz), noise,
-                                                   BlobDetectorOptions(), truth_rig, scene.trajectories);
+  const std::vector<FrameSet> frames = calibration::RenderBlobs(
+      seq, synthetic::TruthForScene(scene, seq.rate_hz), noise, BlobDetectorOptions(), truth_rig, scene.trajectories);
   SequenceReconstructor reconstructor(PipelineOptions(), calibrated.rig);
   for (const FrameSet& fs : frames) reconstructor.Push(fs);
   PipelineSummary summary;
   const Trajectories measured = reconstructor.Finish(seq.rate_hz, &summary);
   const Trajectories filled = predict::FillWithMethod(predict::kBestOffline, measured);
-  const Trajectories truth = synthetic::ResampleTrajectories(scene.trajectories, seq.rate_hz,
-                                                             static_cast<int>(frames.size()));
+  const Trajectories truth =
+      synthetic::ResampleTrajectories(scene.trajectories, seq.rate_hz, static_cast<int>(frames.size()));
   const TrajectoryComparison cmp = CompareTrajectories(filled, truth);
-  std::printf("reconstruction: %d markers, %d frames, residual %.3f px; measured RMSE %.3f mm (max %.3f, %lld), "
-              "filled RMSE %.2f mm (max %.2f, %lld), %lld missing\n",
-              filled.NumMarkers(), filled.NumFrames(), summary.mean_residual_px, 1000 * cmp.measured_rmse_m,
-              1000 * cmp.measured_max_m, static_cast<long long>(cmp.measured), 1000 * cmp.filled_rmse_m,
-              1000 * cmp.filled_max_m, static_cast<long long>(cmp.filled), static_cast<long long>(cmp.missing));
+  std::printf(
+      "reconstruction: %d markers, %d frames, residual %.3f px; measured RMSE %.3f mm (max %.3f, %lld), "
+      "filled RMSE %.2f mm (max %.2f, %lld), %lld missing\n",
+      filled.NumMarkers(),
+      filled.NumFrames(),
+      summary.mean_residual_px,
+      1000 * cmp.measured_rmse_m,
+      1000 * cmp.measured_max_m,
+      static_cast<long long>(cmp.measured),
+      1000 * cmp.filled_rmse_m,
+      1000 * cmp.filled_max_m,
+      static_cast<long long>(cmp.filled),
+      static_cast<long long>(cmp.missing));
 
   // One trajectory per marker: the hidden ankle keeps its ID through the gap.
   ASSERT_EQ(filled.NumMarkers(), truth.NumMarkers());

@@ -8,12 +8,12 @@
 
 #include "capture/blobs/blob_detector.h"
 #include "capture/image_io.h"
-#include "core/recording.h"
 #include "capture/synthetic/recording_writer.h"
 #include "capture/synthetic/rig_layouts.h"
 #include "capture/synthetic/scenes.h"
 #include "capture/synthetic/sequence.h"
 #include "core/error.h"
+#include "core/recording.h"
 #include "core/trc.h"
 #include "predict/method.h"
 #include "predict/offline.h"
@@ -36,8 +36,8 @@ TEST(Pipeline, SequenceKeepsIdsThroughAnOcclusion) {
       pts.push_back(base[k] + 0.2 * Vector3d(std::sin(0.05 * f + k), std::cos(0.04 * f + 2.0 * k), 0.0));
     std::vector<std::vector<int>> tb;
     // Marker 3 is hidden from every camera for frames 40..69.
-    const FrameSet fs = testing::ProjectFrame(rig, pts, 0.1, rng, &tb,
-                                              [&](int, int k) { return k == 3 && f >= 40 && f < 70; });
+    const FrameSet fs =
+        testing::ProjectFrame(rig, pts, 0.1, rng, &tb, [&](int, int k) { return k == 3 && f >= 40 && f < 70; });
     seq.Push(fs);
   }
   PipelineSummary summary;
@@ -48,8 +48,10 @@ TEST(Pipeline, SequenceKeepsIdsThroughAnOcclusion) {
   for (int m = 0; m < t.NumMarkers(); ++m) {
     int missing = 0;
     for (int f = 0; f < frames; ++f) missing += t.Valid(f, m) ? 0 : 1;
-    if (missing == 30) ++with_gap;
-    else EXPECT_EQ(missing, 0);
+    if (missing == 30)
+      ++with_gap;
+    else
+      EXPECT_EQ(missing, 0);
   }
   EXPECT_EQ(with_gap, 1);
   EXPECT_GT(summary.mean_residual_px, 0.0);
@@ -93,8 +95,8 @@ class EndToEnd : public ::testing::Test {
     seq.threads = 2;
     synthetic::RenderNoiseOptions noise;
     noise.seed = 7;
-    synthetic::WriteSyntheticRecording(folder_, scene_, rig_, seq, synthetic::TruthForScene(scene_, seq.rate_hz),
-                                       noise);
+    synthetic::WriteSyntheticRecording(
+        folder_, scene_, rig_, seq, synthetic::TruthForScene(scene_, seq.rate_hz), noise);
   }
   static void TearDownTestSuite() { std::filesystem::remove_all(folder_); }
 
@@ -157,7 +159,11 @@ TEST_F(EndToEnd, RenderDetectReconstructTrackFill) {
   const double gap_rmse = std::sqrt(gap_sq / std::max(gap_n, 1));
   EXPECT_LT(gap_rmse, 0.05) << "gap RMSE " << gap_rmse * 1000 << " mm";
   std::printf("end to end: %d markers, RMSE %.3f mm, worst %.3f mm, %lld missing filled with RMSE %.1f mm, %.3f px\n",
-              out.NumMarkers(), rmse * 1000, worst * 1000, static_cast<long long>(missing), gap_rmse * 1000,
+              out.NumMarkers(),
+              rmse * 1000,
+              worst * 1000,
+              static_cast<long long>(missing),
+              gap_rmse * 1000,
               summary.mean_residual_px);
 }
 
@@ -174,7 +180,9 @@ TEST_F(EndToEnd, RecordedBlobsAreUsedInsteadOfDetectingAgain) {
     BlobDetector detector(options.blobs.detector);
     for (const auto& cam : index.cameras)
       for (int64_t f : cam.frames)
-        writer.Write(cam.name, f, detector.Detect(ReadGrayImage(FrameImagePath(copy, cam.name, f, cam.extension)).image8.View()));
+        writer.Write(cam.name,
+                     f,
+                     detector.Detect(ReadGrayImage(FrameImagePath(copy, cam.name, f, cam.extension)).image8.View()));
   }
   PipelineSummary detected_summary, recorded_summary;
   options.blobs.use_recorded = false;

@@ -1,12 +1,12 @@
 #include "reconstruct/rigid_body_sequence.h"
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <random>
 #include <sstream>
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
 
 #include "core/error.h"
@@ -16,8 +16,11 @@ namespace {
 
 using Eigen::Vector3d;
 
-const std::vector<Vector3d> kPattern = {Vector3d(0, 0, 0), Vector3d(0.08, 0, 0), Vector3d(0, 0.11, 0),
-                                        Vector3d(0.05, 0.06, 0.04), Vector3d(-0.04, 0.03, 0.07)};
+const std::vector<Vector3d> kPattern = {Vector3d(0, 0, 0),
+                                        Vector3d(0.08, 0, 0),
+                                        Vector3d(0, 0.11, 0),
+                                        Vector3d(0.05, 0.06, 0.04),
+                                        Vector3d(-0.04, 0.03, 0.07)};
 
 Pose TruePose(int f) {
   const Eigen::Quaterniond q(Eigen::AngleAxisd(0.03 * f, Vector3d(0.2, 0.5, 1.0).normalized()));

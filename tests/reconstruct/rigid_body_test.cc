@@ -14,7 +14,10 @@ using Eigen::Vector3d;
 
 std::vector<Vector3d> Pattern() {
   // An asymmetric 5-marker tree, as on a commercial rigid body (metres).
-  return {Vector3d(0, 0, 0), Vector3d(0.08, 0, 0), Vector3d(0, 0.11, 0), Vector3d(0.05, 0.06, 0.04),
+  return {Vector3d(0, 0, 0),
+          Vector3d(0.08, 0, 0),
+          Vector3d(0, 0.11, 0),
+          Vector3d(0.05, 0.06, 0.04),
           Vector3d(-0.04, 0.03, 0.07)};
 }
 
@@ -51,7 +54,8 @@ TEST(RigidBody, PoseWithOneMarkerMissingAndAStrayMarker) {
     std::vector<Vector3d> points;
     const int missing = trial % 5;
     for (int m = 0; m < 5; ++m)
-      if (m != missing) points.push_back(world_from_body * body.markers_in_body[m] + Vector3d(noise(rng), noise(rng), noise(rng)));
+      if (m != missing)
+        points.push_back(world_from_body * body.markers_in_body[m] + Vector3d(noise(rng), noise(rng), noise(rng)));
     // A stray marker 1.5 cm from a body marker, and unrelated markers around.
     points.push_back(world_from_body * body.markers_in_body[(missing + 1) % 5] + Vector3d(0.015, 0.0, 0.0));
     std::uniform_real_distribution<double> u(-1.5, 1.5);

@@ -2,10 +2,9 @@
 // Synthetic multi-view observations for the reconstruction tests: ring rigs, truth points in the
 // capture volume, projected with core's Project plus seeded Gaussian centroid noise.
 
+#include <Eigen/Core>
 #include <random>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "capture/synthetic/rig_layouts.h"
 #include "core/camera.h"
@@ -48,8 +47,12 @@ inline std::vector<Eigen::Vector3d> RandomPoints(std::mt19937& rng, int n, doubl
 // The frame set seeing `points`; truth_blob[c][k] is the blob index of point k in camera c (-1 if
 // unseen). Blobs are shuffled per camera. `hidden(c, k)` hides a point from a camera.
 template <typename Hidden>
-FrameSet ProjectFrame(const Rig& rig, const std::vector<Eigen::Vector3d>& points, double noise_px, std::mt19937& rng,
-                      std::vector<std::vector<int>>* truth_blob, Hidden&& hidden) {
+FrameSet ProjectFrame(const Rig& rig,
+                      const std::vector<Eigen::Vector3d>& points,
+                      double noise_px,
+                      std::mt19937& rng,
+                      std::vector<std::vector<int>>* truth_blob,
+                      Hidden&& hidden) {
   std::normal_distribution<double> n01(0.0, 1.0);
   FrameSet fs;
   fs.cameras.resize(rig.NumCameras());
@@ -80,8 +83,11 @@ FrameSet ProjectFrame(const Rig& rig, const std::vector<Eigen::Vector3d>& points
   return fs;
 }
 
-inline FrameSet ProjectFrame(const Rig& rig, const std::vector<Eigen::Vector3d>& points, double noise_px,
-                             std::mt19937& rng, std::vector<std::vector<int>>* truth_blob) {
+inline FrameSet ProjectFrame(const Rig& rig,
+                             const std::vector<Eigen::Vector3d>& points,
+                             double noise_px,
+                             std::mt19937& rng,
+                             std::vector<std::vector<int>>* truth_blob) {
   return ProjectFrame(rig, points, noise_px, rng, truth_blob, [](int, int) { return false; });
 }
 

@@ -1,9 +1,9 @@
 #include "reconstruct/triangulation.h"
 
+#include <Eigen/Dense>
 #include <cmath>
 #include <random>
 
-#include <Eigen/Dense>
 #include <gtest/gtest.h>
 
 #include "test_scene.h"

@@ -59,18 +59,24 @@ TEST(ParseControl, RejectsMalformedMessagesNamingTheField) {
   EXPECT_EQ(Error("[1,2]"), "expected a JSON object {\"type\": ...}");
   EXPECT_NE(Error(R"({"camera":"cam0"})").find("type: missing"), std::string::npos);
   EXPECT_NE(Error(R"({"type":"format_disk"})").find("type \"format_disk\": unknown"), std::string::npos);
-  EXPECT_NE(Error(R"({"type":"set_threshold","camera":"cam9","value":5})").find("camera \"cam9\": no such camera; expected one of cam0, cam1"),
+  EXPECT_NE(Error(R"({"type":"set_threshold","camera":"cam9","value":5})")
+                .find("camera \"cam9\": no such camera; expected one of cam0, cam1"),
             std::string::npos);
-  EXPECT_NE(Error(R"({"type":"set_threshold","camera":3,"value":5})").find("camera: expected a camera name"), std::string::npos);
-  EXPECT_NE(Error(R"({"type":"set_threshold","camera":"cam0","value":0})").find("value 0: out of range"), std::string::npos);
+  EXPECT_NE(Error(R"({"type":"set_threshold","camera":3,"value":5})").find("camera: expected a camera name"),
+            std::string::npos);
+  EXPECT_NE(Error(R"({"type":"set_threshold","camera":"cam0","value":0})").find("value 0: out of range"),
+            std::string::npos);
   EXPECT_NE(Error(R"({"type":"set_threshold","camera":"cam0","value":70000})").find("out of range"), std::string::npos);
-  EXPECT_NE(Error(R"({"type":"set_threshold","camera":"cam0","value":1e30})").find("expected an integer"), std::string::npos);
+  EXPECT_NE(Error(R"({"type":"set_threshold","camera":"cam0","value":1e30})").find("expected an integer"),
+            std::string::npos);
   EXPECT_NE(Error(R"({"type":"set_threshold","camera":"cam0","value":18446744073709551615})").find("out of range"),
             std::string::npos);
-  EXPECT_NE(Error(R"({"type":"set_threshold","camera":"cam0","value":5,"file":"/etc/passwd"})").find("field \"file\": not expected"),
+  EXPECT_NE(Error(R"({"type":"set_threshold","camera":"cam0","value":5,"file":"/etc/passwd"})")
+                .find("field \"file\": not expected"),
             std::string::npos);
   EXPECT_NE(Error(R"({"type":"view","camera":"all"})").find("no such camera"), std::string::npos);
-  EXPECT_NE(Error(R"({"type":"review_frame","frame":10})").find("frame 10: out of range; expected 0..9"), std::string::npos);
+  EXPECT_NE(Error(R"({"type":"review_frame","frame":10})").find("frame 10: out of range; expected 0..9"),
+            std::string::npos);
   EXPECT_NE(Error(R"({"type":"review_frame","frame":1})", 0).find("no recorded footage"), std::string::npos);
   EXPECT_NE(Error(R"({"type":"view","camera":null,"id":{"a":1}})").find("id: expected"), std::string::npos);
 }

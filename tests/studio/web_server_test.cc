@@ -1,10 +1,5 @@
 #include "studio/web_server.h"
 
-#include <arpa/inet.h>
-#include <netinet/in.h>
-#include <sys/socket.h>
-#include <unistd.h>
-
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -12,7 +7,11 @@
 #include <mutex>
 #include <thread>
 
+#include <arpa/inet.h>
 #include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
 #include "core/error.h"
 #include "studio/ws_client.h"
@@ -73,7 +72,8 @@ TEST(WebServerOptions, ATokenIsRequiredOffTheLoopbackAddress) {
 }
 
 TEST(WebServer, ServesTheWebFolderAndNothingElse) {
-  const std::filesystem::path root = std::filesystem::temp_directory_path() / ("glint_ws_test_" + std::to_string(getpid()));
+  const std::filesystem::path root =
+      std::filesystem::temp_directory_path() / ("glint_ws_test_" + std::to_string(getpid()));
   std::filesystem::create_directories(root / "assets");
   std::ofstream(root / "index.html") << "<html>studio</html>";
   std::ofstream(root / "assets" / "app.js") << "console.log(1)";
@@ -145,8 +145,8 @@ TEST(WebServer, AStalledClientDropsWhatItCannotTakeAndCostsTheSenderNothing) {
   }));
   const std::vector<ClientStats> c = server.Clients();
   EXPECT_EQ(c[0].sent + c[0].dropped, 200);
-  EXPECT_GT(c[0].sent, 50);          // the reader takes most of them
-  EXPECT_GT(c[1].dropped, 120);      // the stalled one drops nearly all, counted
+  EXPECT_GT(c[0].sent, 50);      // the reader takes most of them
+  EXPECT_GT(c[1].dropped, 120);  // the stalled one drops nearly all, counted
   EXPECT_LE(c[1].queued, o.send_queue);
   EXPECT_TRUE(WaitFor([&] { return reader.binary_messages() == c[0].sent; }));
 }

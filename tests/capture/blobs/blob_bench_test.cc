@@ -17,13 +17,16 @@ BlobBenchRow Row(const char* method, const char* cache, double us, int markers =
 }
 
 TEST(BlobBenchTargets, RatiosComeFromTheSameConditionAndTheFastestOpenCvPipeline) {
-  std::vector<BlobBenchRow> rows = {Row("read_floor", "warm", 3.0),     Row("glint", "warm", 12.0),
-                                    Row("cv_contours", "warm", 50.0),   Row("cv_components", "warm", 40.0),
-                                    Row("read_floor", "cold", 10.0),    Row("glint", "cold", 19.0),
-                                    Row("cv_contours", "cold", 80.0),   Row("cv_simpleblob", "cold", 300.0),
+  std::vector<BlobBenchRow> rows = {Row("read_floor", "warm", 3.0),
+                                    Row("glint", "warm", 12.0),
+                                    Row("cv_contours", "warm", 50.0),
+                                    Row("cv_components", "warm", 40.0),
+                                    Row("read_floor", "cold", 10.0),
+                                    Row("glint", "cold", 19.0),
+                                    Row("cv_contours", "cold", 80.0),
+                                    Row("cv_simpleblob", "cold", 300.0),
                                     Row("glint", "warm", 1.0, 20)};  // another marker count: ignored
-  for (BlobBenchRow& r : rows)
-    r.ratio_to_floor = r.time_us / (r.cache == std::string("warm") ? 3.0 : 10.0);
+  for (BlobBenchRow& r : rows) r.ratio_to_floor = r.time_us / (r.cache == std::string("warm") ? 3.0 : 10.0);
   const std::vector<BlobBenchTarget> t = EvaluateBlobTargets(rows, 60);
   ASSERT_EQ(t.size(), 2u);
   EXPECT_EQ(t[0].cache, "warm");

@@ -33,7 +33,8 @@ BlobField IsolatedBlobs(int width, int height, int n, uint64_t seed) {
   return blobs::RenderBlobField(o);
 }
 
-blobs::BlobMatch MatchToTruth(const BlobList& found, const std::vector<synthetic::MarkerTruth2D>& truth,
+blobs::BlobMatch MatchToTruth(const BlobList& found,
+                              const std::vector<synthetic::MarkerTruth2D>& truth,
                               double radius = 2.0) {
   return blobs::MatchBlobs(blobs::Centroids(found), truth, radius);
 }
@@ -56,7 +57,9 @@ TEST(BlobDetector, IsolatedNoisyGaussiansAreFoundWithSubpixelAccuracy) {
     EXPECT_FALSE(blobs.cap_hit);
     errors.insert(errors.end(), m.errors.begin(), m.errors.end());
   }
-  std::printf("mean centroid error %.4f px over %zu blobs, max %.4f px\n", Mean(errors), errors.size(),
+  std::printf("mean centroid error %.4f px over %zu blobs, max %.4f px\n",
+              Mean(errors),
+              errors.size(),
               *std::max_element(errors.begin(), errors.end()));
   EXPECT_LE(Mean(errors), 0.025);
   EXPECT_LE(*std::max_element(errors.begin(), errors.end()), 0.1);
@@ -96,7 +99,9 @@ TEST(BlobDetector, OutputIsDeterministicAndOrderedTopToBottom) {
 
 // Every blob of `found` is the flood fill's component of the same rank: exact centroid, area, peak
 // (scaled by `scale` for 16-bit copies) and second moments.
-void ExpectFloodFillBlobs(const BlobList& found, const std::vector<blobs::FloodComponent>& expected, int scale,
+void ExpectFloodFillBlobs(const BlobList& found,
+                          const std::vector<blobs::FloodComponent>& expected,
+                          int scale,
                           const std::string& what) {
   ASSERT_FALSE(found.cap_hit) << what;
   ASSERT_EQ(found.blobs.size(), expected.size()) << what;
@@ -107,11 +112,16 @@ void ExpectFloodFillBlobs(const BlobList& found, const std::vector<blobs::FloodC
     EXPECT_EQ(found.blobs[i].area, e.count) << what << " blob " << i;
     EXPECT_EQ(found.blobs[i].peak, scale * e.peak) << what << " blob " << i;
     // The second moments too: the same integer sums give the same roundness, to the bit.
-    const Blob2D ref = blobs::BlobFromMoments(static_cast<double>(e.w), static_cast<double>(e.wx),
-                                              static_cast<double>(e.wy), static_cast<double>(e.wxx),
-                                              static_cast<double>(e.wyy), static_cast<double>(e.wxy));
-    if (scale == 1) EXPECT_EQ(found.blobs[i].roundness, ref.roundness) << what << " blob " << i;
-    else EXPECT_NEAR(found.blobs[i].roundness, ref.roundness, 1e-12) << what << " blob " << i;
+    const Blob2D ref = blobs::BlobFromMoments(static_cast<double>(e.w),
+                                              static_cast<double>(e.wx),
+                                              static_cast<double>(e.wy),
+                                              static_cast<double>(e.wxx),
+                                              static_cast<double>(e.wyy),
+                                              static_cast<double>(e.wxy));
+    if (scale == 1)
+      EXPECT_EQ(found.blobs[i].roundness, ref.roundness) << what << " blob " << i;
+    else
+      EXPECT_NEAR(found.blobs[i].roundness, ref.roundness, 1e-12) << what << " blob " << i;
   }
 }
 
@@ -142,10 +152,12 @@ TEST(BlobDetector, CentroidsMatchFloodFillWhereNeighboursShareABox) {
     const std::vector<blobs::FloodComponent> expected = blobs::FloodFill(pixels, width, height, 50);
     const int stride = width + 7;
     std::vector<uint8_t> strided(static_cast<size_t>(stride) * height, 255);
-    for (int y = 0; y < height; ++y) std::copy_n(&pixels[static_cast<size_t>(y) * width], width, &strided[static_cast<size_t>(y) * stride]);
+    for (int y = 0; y < height; ++y)
+      std::copy_n(&pixels[static_cast<size_t>(y) * width], width, &strided[static_cast<size_t>(y) * stride]);
     BlobDetector detector(options);  // a new one: its run buffer grows from empty
     ExpectFloodFillBlobs(detector.Detect(ImageView8(pixels.data(), width, height, width)), expected, 1, what);
-    ExpectFloodFillBlobs(detector.Detect(ImageView8(strided.data(), width, height, stride)), expected, 1, what + " strided");
+    ExpectFloodFillBlobs(
+        detector.Detect(ImageView8(strided.data(), width, height, stride)), expected, 1, what + " strided");
     Image16 deep(width, height, 0);
     for (size_t i = 0; i < pixels.size(); ++i) deep.pixels[i] = static_cast<uint16_t>(4 * pixels[i]);
     ExpectFloodFillBlobs(BlobDetector(options16).Detect(deep.View()), expected, 4, what + " 16-bit");
@@ -153,12 +165,15 @@ TEST(BlobDetector, CentroidsMatchFloodFillWhereNeighboursShareABox) {
     // Relative: a flat background of 10 and bright pixels far above it, so every tile's threshold
     // is 10 + 20 and the flood fill at 30 is the reference.
     std::vector<uint8_t> flat(pixels.size());
-    for (size_t i = 0; i < pixels.size(); ++i) flat[i] = static_cast<uint8_t>(pixels[i] >= 50 ? 200 + pixels[i] % 56 : 10);
+    for (size_t i = 0; i < pixels.size(); ++i)
+      flat[i] = static_cast<uint8_t>(pixels[i] >= 50 ? 200 + pixels[i] % 56 : 10);
     BlobDetectorOptions relative = options;
     relative.relative_threshold = 20;
     relative.background_tile = 16 + static_cast<int>(rng() % 52);  // 16+ samples: none lifted by markers
     ExpectFloodFillBlobs(BlobDetector(relative).Detect(ImageView8(flat.data(), width, height, width)),
-                         blobs::FloodFill(flat, width, height, 30), 1, what + " relative");
+                         blobs::FloodFill(flat, width, height, 30),
+                         1,
+                         what + " relative");
   }
 }
 
@@ -194,7 +209,8 @@ BlobField TouchingPair(double separation) {
   synthetic::RenderNoiseOptions noise;
   noise.read_noise = 1.0;
   BlobField scene;
-  synthetic::FrameRenderer(BlobFieldTruthOptions(200.0, 8.0), noise, rig).Render(0, 0, markers, &scene.image, &scene.truth);
+  synthetic::FrameRenderer(BlobFieldTruthOptions(200.0, 8.0), noise, rig)
+      .Render(0, 0, markers, &scene.image, &scene.truth);
   return scene;
 }
 
@@ -243,7 +259,8 @@ TEST(BlobDetector, StaticReflectionMaskHidesReflectionsOnly) {
   Image8 empty_frame, frame;
   renderer.Render(0, 0, {}, &empty_frame);
   std::vector<synthetic::MarkerTruth2D> truth2d;
-  renderer.Render(0, 1, {BlobFieldMarker(rig, 300.2, 200.7, 2.0), BlobFieldMarker(rig, 103.0, 300.0, 2.0)}, &frame, &truth2d);
+  renderer.Render(
+      0, 1, {BlobFieldMarker(rig, 300.2, 200.7, 2.0), BlobFieldMarker(rig, 103.0, 300.0, 2.0)}, &frame, &truth2d);
 
   BlobDetector detector{BlobDetectorOptions()};
   EXPECT_EQ(detector.Detect(frame.View()).blobs.size(), 4u);

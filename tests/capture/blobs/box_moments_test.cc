@@ -42,8 +42,8 @@ TEST(BoxMoments, MatchFloodFillWhereTheBoxHoldsOneComponent) {
     for (const FloodComponent& c : FloodFill(image, width, height, threshold)) {
       if (!BoxFits8(c.x_min, c.x_max, c.y_min, c.y_max, width, height, width)) continue;
       Moments m;
-      const int n = BoxMoments8(image.data(), width, c.x_min, c.x_max, c.y_min, c.y_max,
-                                static_cast<uint8_t>(threshold), &m);
+      const int n =
+          BoxMoments8(image.data(), width, c.x_min, c.x_max, c.y_min, c.y_max, static_cast<uint8_t>(threshold), &m);
       EXPECT_EQ(n, BrightInBox(image, width, c, threshold));
       if (n == c.count) {
         ++alone;
@@ -73,13 +73,13 @@ TEST(BoxMoments, LargestBoxOfFullWeightStaysExact) {
 TEST(BoxMoments, FitsOnlyWhereItsLoadsStayInTheFrame) {
   // 16-byte chunks from x_min: past the width only on rows above the last.
   EXPECT_TRUE(BoxFits8(0, 15, 0, 9, 16, 10, 16));
-  EXPECT_TRUE(BoxFits8(10, 12, 0, 8, 20, 10, 20));    // reads into the next row's memory
-  EXPECT_FALSE(BoxFits8(10, 12, 0, 9, 20, 10, 20));   // the last row: no read past its width
-  EXPECT_FALSE(BoxFits8(10, 12, 0, 9, 20, 10, 64));   // not even with padding between the rows
-  EXPECT_TRUE(BoxFits8(30, 50, 0, 8, 60, 10, 64));    // two chunks, the second into the padding
-  EXPECT_FALSE(BoxFits8(0, kMaxBoxWidth, 0, 3, 200, 10, 200));     // too wide
-  EXPECT_FALSE(BoxFits8(0, 3, 0, kMaxBoxHeight, 200, 200, 200));   // too tall
-  EXPECT_FALSE(BoxFits8(5, 4, 0, 3, 200, 10, 200));                // empty
+  EXPECT_TRUE(BoxFits8(10, 12, 0, 8, 20, 10, 20));                // reads into the next row's memory
+  EXPECT_FALSE(BoxFits8(10, 12, 0, 9, 20, 10, 20));               // the last row: no read past its width
+  EXPECT_FALSE(BoxFits8(10, 12, 0, 9, 20, 10, 64));               // not even with padding between the rows
+  EXPECT_TRUE(BoxFits8(30, 50, 0, 8, 60, 10, 64));                // two chunks, the second into the padding
+  EXPECT_FALSE(BoxFits8(0, kMaxBoxWidth, 0, 3, 200, 10, 200));    // too wide
+  EXPECT_FALSE(BoxFits8(0, 3, 0, kMaxBoxHeight, 200, 200, 200));  // too tall
+  EXPECT_FALSE(BoxFits8(5, 4, 0, 3, 200, 10, 200));               // empty
 }
 
 }  // namespace

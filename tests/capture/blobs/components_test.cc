@@ -39,8 +39,8 @@ std::vector<Component> Alive(const ComponentBuilder& builder) {
   return live;
 }
 
-void ExpectSameComponents(const std::vector<uint8_t>& image, int width, int height, int threshold, bool cut,
-                          ComponentBuilder& builder) {
+void ExpectSameComponents(
+    const std::vector<uint8_t>& image, int width, int height, int threshold, bool cut, ComponentBuilder& builder) {
   const std::vector<FloodComponent> expected = FloodFill(image, width, height, threshold);
   const std::vector<Run> runs = Runs(image, width, height, threshold, cut);
   // In two parts, as the detector labels a band of rows at a time.
@@ -83,7 +83,8 @@ TEST(ComponentBuilder, MatchesFloodFillOnRandomImages) {
 TEST(ComponentBuilder, MergesAUShapeAndAComb) {
   // Arms that meet only at the bottom: the later component is folded into the earlier one.
   const int W = 12, H = 6;
-  const char* rows[H] = {"#..#..#..#..", "#..#..#..#..", "#..#..#..#..", "#..#..#..#..", "##########..", "..........##"};
+  const char* rows[H] = {
+      "#..#..#..#..", "#..#..#..#..", "#..#..#..#..", "#..#..#..#..", "##########..", "..........##"};
   std::vector<uint8_t> image;
   for (const char* r : rows)
     for (int x = 0; x < W; ++x) image.push_back(r[x] == '#' ? 200 : 0);

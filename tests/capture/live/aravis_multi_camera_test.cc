@@ -25,9 +25,7 @@ const std::vector<double> kOffsets = {100.0, 2000.0, 30000.0};  // s, camera clo
 const std::vector<double> kDrifts = {0.0, 2e-4, -2e-4};
 
 // Camera c's frame k: a ramp distinct per camera, with k in the first 8 pixels and c in the ninth.
-uint8_t PatternAt(int camera, int64_t k, int x, int y) {
-  return static_cast<uint8_t>(x + 3 * y + 41 * camera + k);
-}
+uint8_t PatternAt(int camera, int64_t k, int x, int y) { return static_cast<uint8_t>(x + 3 * y + 41 * camera + k); }
 void DrawPattern(int camera, int64_t k, Image8* image) {
   for (int y = 0; y < image->height; ++y)
     for (int x = 0; x < image->width; ++x) image->At(x, y) = PatternAt(camera, k, x, y);
@@ -58,7 +56,7 @@ AravisSourceOptions OptionsFor(const FakeGigECameras& fakes, int c) {
 }
 
 struct CameraRun {
-  std::vector<Frame> frames;  // without their images (checked as they arrive)
+  std::vector<Frame> frames;   // without their images (checked as they arrive)
   std::vector<int64_t> drawn;  // the fake's frame index drawn into each frame
   int bad_images = 0;
   CameraSourceStats stats;
@@ -121,9 +119,13 @@ TEST(AravisMultiCamera, ThreeCamerasStreamCompleteFramesConcurrently) {
     // Arrival rate (host timestamps: frames queued in the pool while the grabbing thread waited count
     // at the instant they arrived).
     const double fps = (run.frames.size() - 1) / (run.frames.back().host_timestamp - run.frames.front().host_timestamp);
-    std::printf("camera %d (%s): %.1f fps, %lld dropped, %lld incomplete, %lld timeouts\n", c,
-                fakes.Address(c).c_str(), fps, static_cast<long long>(run.stats.dropped),
-                static_cast<long long>(run.stats.incomplete), static_cast<long long>(run.stats.timeouts));
+    std::printf("camera %d (%s): %.1f fps, %lld dropped, %lld incomplete, %lld timeouts\n",
+                c,
+                fakes.Address(c).c_str(),
+                fps,
+                static_cast<long long>(run.stats.dropped),
+                static_cast<long long>(run.stats.incomplete),
+                static_cast<long long>(run.stats.timeouts));
     // The fake sends on a 1/rate grid but skips a slot when its thread wakes late on this shared
     // machine, so the rate can fall short of kRate; every frame it sends must arrive (below).
     EXPECT_GT(fps, 0.5 * kRate) << "camera " << c;

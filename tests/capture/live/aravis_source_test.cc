@@ -135,7 +135,8 @@ TEST(AravisSource, StreamsRenderedFramesFromTheFakeGigECamera) {
   // Every frame id from the first to the last is accounted for: delivered, damaged or dropped; to
   // within one, because a damaged buffer whose frame id did not arrive cannot be placed for certain
   // (seen under load: 43 counted for 42 ids; before the fix of those counts, up to 4 too many).
-  EXPECT_NEAR(static_cast<double>(stats.frames + stats.incomplete + stats.dropped), static_cast<double>(last_id + 1), 1.0)
+  EXPECT_NEAR(
+      static_cast<double>(stats.frames + stats.incomplete + stats.dropped), static_cast<double>(last_id + 1), 1.0)
       << "incomplete " << stats.incomplete << ", dropped " << stats.dropped;
   source.Stop();
   EXPECT_EQ(source.state(), SourceState::kStopped);
@@ -218,7 +219,9 @@ TEST(AravisSource, UnpluggedCameraNeverBlocksGrabAndIsReopenedInTheBackground) {
   while (!f && MonotonicNow() - t0 < 8.0) f = TimedGrab(&source, 0.1, &timing);
   ASSERT_TRUE(f) << SourceStateName(source.state()) << ": " << source.last_error();
   std::printf("unplugged camera: %d Grab(0.1 s) calls, longest overran its timeout by %.1f ms; back after %.2f s\n",
-              timing.calls, 1e3 * timing.longest_overrun, MonotonicNow() - t0);
+              timing.calls,
+              1e3 * timing.longest_overrun,
+              MonotonicNow() - t0);
   EXPECT_LT(timing.longest_overrun, 0.05);  // the timeout plus scheduling noise, never an open attempt
   EXPECT_EQ(source.Stats().reconnects, 1);
   EXPECT_EQ(source.state(), SourceState::kStreaming);
@@ -261,10 +264,12 @@ TEST(AravisSource, StalledCameraTimesOutThenComesBackWithoutReconnecting) {
   AravisSource source(options);
   ASSERT_TRUE(source.Start()) << source.last_error();
   ASSERT_GE(GrabFrames(&source, 5, 3.0), 5);
-  while (source.Grab(0.0)) {}  // empty the pool
+  while (source.Grab(0.0)) {
+  }  // empty the pool
   fake->Stall(0);
   // A frame may be on its way when the stall begins (late, on a loaded machine).
-  while (source.Grab(0.2)) {}
+  while (source.Grab(0.2)) {
+  }
   const int64_t timeouts_before = source.Stats().timeouts;
   int delivered = 0;
   const double t0 = MonotonicNow();
@@ -309,7 +314,8 @@ TEST(AravisSource, FramesOfTheWrongSizeAreRejectedCountedAndReported) {
   ASSERT_TRUE(source.Start()) << source.last_error();
   ASSERT_GE(GrabFrames(&source, 5, 3.0), 5);
   fake->SetFrameSize(0, 320, 240);  // reconfigured behind our back
-  while (source.Grab(0.0)) {}       // frames already in the pool
+  while (source.Grab(0.0)) {
+  }  // frames already in the pool
   const auto before = source.Stats();
   const int64_t wrong_before = source.wrong_size_frames();
   int delivered = 0;
@@ -319,8 +325,10 @@ TEST(AravisSource, FramesOfTheWrongSizeAreRejectedCountedAndReported) {
   const auto during = source.Stats();
   const int64_t wrong = source.wrong_size_frames() - wrong_before;
   std::printf("wrong size: %lld frames rejected in 0.5 s, %lld incomplete, %d delivered\n",
-              static_cast<long long>(wrong), static_cast<long long>(during.incomplete - before.incomplete), delivered);
-  EXPECT_GE(wrong, 20);  // 100 fps
+              static_cast<long long>(wrong),
+              static_cast<long long>(during.incomplete - before.incomplete),
+              delivered);
+  EXPECT_GE(wrong, 20);                                     // 100 fps
   EXPECT_GE(during.incomplete - before.incomplete, wrong);  // counted as incomplete too
   EXPECT_NE(source.last_error().find("320x240, expected 640x480"), std::string::npos) << source.last_error();
   EXPECT_EQ(source.state(), SourceState::kStreaming);

@@ -1,9 +1,9 @@
 #include "capture/camera_config.h"
 
 #include <filesystem>
-#include <unistd.h>
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include "capture/recorder.h"
 #include "core/error.h"
@@ -41,10 +41,10 @@ TEST(CameraConfig, ReadsEachBackend) {
   EXPECT_EQ(v4l2.v4l2.exposure, 20);
   EXPECT_EQ(v4l2.v4l2.gain, 8);
 
-  const auto gige = ParseCameraSource(
-      ParseRig(RigText(R"({"backend": "aravis", "camera": "192.168.1.20", "pixel_format": "Mono12",
+  const auto gige =
+      ParseCameraSource(ParseRig(RigText(R"({"backend": "aravis", "camera": "192.168.1.20", "pixel_format": "Mono12",
                             "exposure_us": 800, "trigger": "line", "trigger_line": "Line1", "packet_size": 8192})")),
-      0);
+                        0);
   ASSERT_EQ(gige.backend, CameraSourceConfig::Backend::kAravis);
   EXPECT_EQ(gige.aravis.camera, "192.168.1.20");
   EXPECT_EQ(gige.aravis.pixel_format, "Mono12");

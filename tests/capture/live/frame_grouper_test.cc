@@ -1,8 +1,7 @@
 #include "capture/frame_grouper.h"
 
-#include <functional>
-
 #include <algorithm>
+#include <functional>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -21,8 +20,14 @@ struct TimedFrame {
 // Cameras exposing at k / rate (true time), camera c's clock reads offset_c + (1 + drift_c) t, and
 // frames reach the host after latency + uniform jitter. Drops: (camera, k) pairs for which `drop`
 // is true. Returned in host arrival order.
-std::vector<TimedFrame> Streams(int cameras, int frames, double rate, const std::vector<double>& offset,
-                                const std::vector<double>& drift, double latency, double jitter, uint32_t seed,
+std::vector<TimedFrame> Streams(int cameras,
+                                int frames,
+                                double rate,
+                                const std::vector<double>& offset,
+                                const std::vector<double>& drift,
+                                double latency,
+                                double jitter,
+                                uint32_t seed,
                                 const std::function<bool(int, int64_t)>& drop) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> u(0.0, jitter);
@@ -35,7 +40,8 @@ std::vector<TimedFrame> Streams(int cameras, int frames, double rate, const std:
       out.push_back({c, k, offset[c] + (1.0 + drift[c]) * t, host});
     }
   }
-  std::stable_sort(out.begin(), out.end(), [](const TimedFrame& a, const TimedFrame& b) { return a.host_t < b.host_t; });
+  std::stable_sort(
+      out.begin(), out.end(), [](const TimedFrame& a, const TimedFrame& b) { return a.host_t < b.host_t; });
   return out;
 }
 

@@ -1,9 +1,3 @@
-#include <sched.h>
-#include <signal.h>
-#include <sys/mount.h>
-#include <sys/wait.h>
-#include <unistd.h>
-
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
@@ -16,6 +10,11 @@
 
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
+#include <sched.h>
+#include <signal.h>
+#include <sys/mount.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include "capture/playback_source.h"
 #include "capture/recorder.h"
@@ -148,7 +147,8 @@ TEST(Recorder, RecordingKilledWithSigkillIsReadableUpToItsLastCompleteFrame) {
     Image8 img(640, 480);
     for (int64_t k = 0;; ++k) {
       for (int c = 0; c < 2; ++c) {
-        for (size_t i = 0; i < img.pixels.size(); ++i) img.pixels[i] = static_cast<uint8_t>((i * 7 + k * 13 + c) & 0xff);
+        for (size_t i = 0; i < img.pixels.size(); ++i)
+          img.pixels[i] = static_cast<uint8_t>((i * 7 + k * 13 + c) & 0xff);
         Frame f;
         f.camera = c;
         f.frame_id = k;
@@ -205,7 +205,8 @@ std::string RunOnSmallTmpfs(const std::string& folder, size_t bytes, const std::
   if (pid == 0) {
     ::close(out[0]);
     auto report = [&](const std::string& text) {
-      if (::write(out[1], text.data(), text.size()) < 0) {}
+      if (::write(out[1], text.data(), text.size()) < 0) {
+      }
       ::_exit(text.empty() ? 0 : 1);
     };
     const uid_t uid = ::geteuid();
@@ -217,7 +218,8 @@ std::string RunOnSmallTmpfs(const std::string& folder, size_t bytes, const std::
       std::ofstream("/proc/self/gid_map") << gid << " " << gid << " 1\n";
     }
     // Keep the mount to this namespace, then put the small file system on the folder.
-    if (::mount(nullptr, "/", nullptr, MS_REC | MS_PRIVATE, nullptr) != 0) report("SKIP mount private: " + std::string(std::strerror(errno)));
+    if (::mount(nullptr, "/", nullptr, MS_REC | MS_PRIVATE, nullptr) != 0)
+      report("SKIP mount private: " + std::string(std::strerror(errno)));
     const std::string size = "size=" + std::to_string(bytes);
     if (::mount("glint-test", folder.c_str(), "tmpfs", 0, size.c_str()) != 0)
       report("SKIP mount tmpfs: " + std::string(std::strerror(errno)));

@@ -13,6 +13,6 @@ const std::string& PrivateNetworkError();
 
 }  // namespace glint::testing
 
-#define REQUIRE_PRIVATE_NETWORK()                                                                     \
-  if (!::glint::testing::PrivateNetworkError().empty())                                               \
+#define REQUIRE_PRIVATE_NETWORK()                       \
+  if (!::glint::testing::PrivateNetworkError().empty()) \
   GTEST_SKIP() << "cannot enter a private network namespace: " << ::glint::testing::PrivateNetworkError()

@@ -1,14 +1,13 @@
 #include "tests/capture/live/v4l2_fake_device.h"
 
-#include <linux/videodev2.h>
-#include <sys/mman.h>
-
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
 
+#include <linux/videodev2.h>
 #include <opencv2/imgcodecs.hpp>
+#include <sys/mman.h>
 
 namespace glint::testing {
 namespace {
@@ -167,7 +166,8 @@ int FakeV4l2Device::Ioctl(int fd, unsigned long request, void* arg) {
       CopyName(cap->card, sizeof(cap->card), config_.card);
       CopyName(cap->bus_info, sizeof(cap->bus_info), config_.bus_info);
       cap->version = 0x060100;
-      cap->device_caps = meta ? (V4L2_CAP_META_CAPTURE | V4L2_CAP_STREAMING) : (V4L2_CAP_VIDEO_CAPTURE | V4L2_CAP_STREAMING);
+      cap->device_caps =
+          meta ? (V4L2_CAP_META_CAPTURE | V4L2_CAP_STREAMING) : (V4L2_CAP_VIDEO_CAPTURE | V4L2_CAP_STREAMING);
       cap->capabilities = V4L2_CAP_VIDEO_CAPTURE | V4L2_CAP_META_CAPTURE | V4L2_CAP_STREAMING | V4L2_CAP_DEVICE_CAPS;
       return 0;
     }

@@ -33,10 +33,10 @@ class FakeV4l2Device : public V4l2Device {
     std::string card = "Glint Fake IR Camera";
     std::string bus_info = "usb-0000:00:14.0-3";
     std::string serial = "GLF0001";
-    std::vector<uint32_t> formats;             // fourcc codes offered; default GREY, Y16, YUYV, MJPG
-    std::vector<std::pair<int, int>> sizes;    // accepted sizes; default 640x480, 1280x1024
-    double max_rate = 120.0;                   // fps
-    double default_rate = 30.0;                // fps before S_PARM
+    std::vector<uint32_t> formats;           // fourcc codes offered; default GREY, Y16, YUYV, MJPG
+    std::vector<std::pair<int, int>> sizes;  // accepted sizes; default 640x480, 1280x1024
+    double max_rate = 120.0;                 // fps
+    double default_rate = 30.0;              // fps before S_PARM
     int max_buffers = 8;
   };
 
@@ -54,7 +54,7 @@ class FakeV4l2Device : public V4l2Device {
   void Unplug();
 
   // Observations.
-  int64_t produced() const { return sequence_; }         // sequence numbers used so far
+  int64_t produced() const { return sequence_; }  // sequence numbers used so far
   int64_t lost_no_buffer() const { return lost_no_buffer_; }
   int queued() const { return static_cast<int>(queued_.size()); }
   int done() const { return static_cast<int>(done_.size()); }
@@ -89,8 +89,8 @@ class FakeV4l2Device : public V4l2Device {
   };
 
   int Fail(int err);
-  void CatchUp();         // produces every frame due at now_
-  void Produce(double t); // one sensor frame at time t
+  void CatchUp();          // produces every frame due at now_
+  void Produce(double t);  // one sensor frame at time t
   void Encode(const Image8& image, Buffer* buffer);
   uint32_t SizeImage() const;
 
@@ -98,7 +98,7 @@ class FakeV4l2Device : public V4l2Device {
   std::function<Image8(int64_t, int, int)> source_;
   std::map<int, std::string> fds_;  // fd -> path
   int next_fd_ = 100;
-  int owner_fd_ = -1;               // the fd that allocated the buffers
+  int owner_fd_ = -1;  // the fd that allocated the buffers
   bool unplugged_ = false;
   double now_ = 1000.0;
 

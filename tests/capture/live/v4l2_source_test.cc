@@ -1,10 +1,9 @@
 #include "capture/v4l2_source.h"
 
-#include <linux/videodev2.h>
-
 #include <memory>
 
 #include <gtest/gtest.h>
+#include <linux/videodev2.h>
 
 #include "core/error.h"
 #include "tests/capture/live/v4l2_fake_device.h"

@@ -86,8 +86,13 @@ TEST(Recording, FolderHasTheDesignLayoutAndReadsBack) {
   EXPECT_EQ(w.summary.frames, 24);
   EXPECT_EQ(w.summary.markers, 7);
   EXPECT_EQ(w.summary.images, 96);
-  for (const char* f : {"rig.json", "timestamps.csv", "truth/truth.c3d", "truth/truth.csv", "truth/centroids_2d.csv",
-                        "truth/exposures.csv", "truth/scene.json"})
+  for (const char* f : {"rig.json",
+                        "timestamps.csv",
+                        "truth/truth.c3d",
+                        "truth/truth.csv",
+                        "truth/centroids_2d.csv",
+                        "truth/exposures.csv",
+                        "truth/scene.json"})
     EXPECT_TRUE(fs::is_regular_file(fs::path(folder) / f)) << f;
   EXPECT_TRUE(fs::is_regular_file(fs::path(folder) / "cam3" / "000023.png"));
   EXPECT_FALSE(fs::exists(fs::path(folder) / "cam3" / "000024.png"));
@@ -145,7 +150,8 @@ TEST(Recording, TruthCentroidsMatchTheImagesAndTheGap) {
       const Image8 image = ReadPng8(FrameImagePath(folder, r.camera, r.frame));
       int peak = 0;
       for (int y = static_cast<int>(r.y) - 4; y <= static_cast<int>(r.y) + 4; ++y)
-        for (int x = static_cast<int>(r.x) - 4; x <= static_cast<int>(r.x) + 4; ++x) peak = std::max<int>(peak, image.At(x, y));
+        for (int x = static_cast<int>(r.x) - 4; x <= static_cast<int>(r.x) + 4; ++x)
+          peak = std::max<int>(peak, image.At(x, y));
       EXPECT_LT(peak, 12);
     }
     if (!r.visible || r.frame % 7 != 0 || r.marker != 0) continue;

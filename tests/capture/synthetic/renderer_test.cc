@@ -54,8 +54,12 @@ std::vector<Vector3d> RandomPoints(int n, uint32_t seed) {
 
 // Renders each point alone (an isolated, unoccluded marker) in every camera and returns the largest
 // centroid error over all visible renders.
-double WorstCentroidError(const RenderTruthOptions& truth, const RenderNoiseOptions& noise, const Rig& rig,
-                          const std::vector<Vector3d>& points, double threshold, int* measured) {
+double WorstCentroidError(const RenderTruthOptions& truth,
+                          const RenderNoiseOptions& noise,
+                          const Rig& rig,
+                          const std::vector<Vector3d>& points,
+                          double threshold,
+                          int* measured) {
   FrameRenderer renderer(truth, noise, rig);
   Image8 image;
   std::vector<MarkerTruth2D> t2d;
@@ -73,8 +77,10 @@ double WorstCentroidError(const RenderTruthOptions& truth, const RenderNoiseOpti
       sum_error += (m - p).norm();
       ++*measured;
     }
-  std::printf("[ centroid ] %d blobs: mean error %.4f px, worst %.4f px\n", *measured,
-              *measured ? sum_error / *measured : 0.0, worst);
+  std::printf("[ centroid ] %d blobs: mean error %.4f px, worst %.4f px\n",
+              *measured,
+              *measured ? sum_error / *measured : 0.0,
+              worst);
   return worst;
 }
 

@@ -115,10 +115,10 @@ TEST(Scenes, WalkerHasSevenMarkersAndLosesAnAnkle) {
   EXPECT_EQ(s.occlusions[0].first_frame, 96);
   EXPECT_EQ(s.occlusions[0].last_frame, 143);
   for (int f = 0; f < t.NumFrames(); ++f) {
-    EXPECT_GT(P(t, f, 0).z(), 1.5);                 // head up high
-    EXPECT_LT(P(t, f, 5).z(), P(t, f, 3).z());       // ankle below knee
-    EXPECT_LT(P(t, f, 3).z(), P(t, f, 1).z());       // knee below hip
-    EXPECT_GT(P(t, f, 1).y(), P(t, f, 2).y());       // left hip on the left (+y) walking along +x
+    EXPECT_GT(P(t, f, 0).z(), 1.5);             // head up high
+    EXPECT_LT(P(t, f, 5).z(), P(t, f, 3).z());  // ankle below knee
+    EXPECT_LT(P(t, f, 3).z(), P(t, f, 1).z());  // knee below hip
+    EXPECT_GT(P(t, f, 1).y(), P(t, f, 2).y());  // left hip on the left (+y) walking along +x
   }
   EXPECT_NEAR(P(t, 119, 1).x() - P(t, 0, 1).x(), 1.1 * 119 / 120.0, 1e-9);
 }
@@ -167,9 +167,9 @@ TEST(Scenes, InterpolationIsLinearAndRespectsGaps) {
   auto p = InterpolateMarkers(t, 0.025);
   ASSERT_TRUE(p[0]);
   EXPECT_NEAR(p[0]->x(), 0.25, 1e-12);
-  EXPECT_FALSE(InterpolateMarkers(t, 0.15)[0]);   // frame 2 missing
-  EXPECT_TRUE(InterpolateMarkers(t, -1.0)[0]);    // clamped to frame 0
-  EXPECT_FALSE(InterpolateMarkers(t, 5.0)[0]);    // clamped to frame 2: missing
+  EXPECT_FALSE(InterpolateMarkers(t, 0.15)[0]);  // frame 2 missing
+  EXPECT_TRUE(InterpolateMarkers(t, -1.0)[0]);   // clamped to frame 0
+  EXPECT_FALSE(InterpolateMarkers(t, 5.0)[0]);   // clamped to frame 2: missing
 }
 
 TEST(MotionScene, RealWalkIsPlacedOnTheFloorAtTheOrigin) {

@@ -107,16 +107,21 @@ TEST(Sequence, OutputDoesNotDependOnTheNumberOfThreads) {
     std::map<std::pair<int, int64_t>, std::vector<uint8_t>> images;
     std::mutex mutex;
     int last_progress = -1;
-    RenderSequence(seq, truth, noise, rig, scene.trajectories,
-                   [&](const RenderedFrame& f) {
-                     std::lock_guard<std::mutex> lock(mutex);
-                     images[{f.camera, f.frame}] = f.image->pixels;
-                   },
-                   [&](int done, int total) {
-                     EXPECT_GE(done, last_progress);
-                     EXPECT_EQ(total, 20);
-                     last_progress = done;
-                   });
+    RenderSequence(
+        seq,
+        truth,
+        noise,
+        rig,
+        scene.trajectories,
+        [&](const RenderedFrame& f) {
+          std::lock_guard<std::mutex> lock(mutex);
+          images[{f.camera, f.frame}] = f.image->pixels;
+        },
+        [&](int done, int total) {
+          EXPECT_GE(done, last_progress);
+          EXPECT_EQ(total, 20);
+          last_progress = done;
+        });
     EXPECT_EQ(last_progress, 20);
     return images;
   };
