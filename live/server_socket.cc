@@ -141,4 +141,17 @@ void FileDescriptor::Reset(int fd) {
   fd_ = fd;
 }
 
+LiveStreamStats ServerCounters::ToStats() const {
+  LiveStreamStats s;
+  s.frames = frames.load();
+  s.frames_sent = frames_sent.load();
+  s.datagrams_sent = datagrams.load();
+  s.bytes_sent = bytes.load();
+  s.send_errors = send_errors.load();
+  s.markers_omitted = omitted.load();
+  s.last_error = last_error.load();
+  s.bad_input = bad_input.load();
+  return s;
+}
+
 }  // namespace glint::live

@@ -4,10 +4,13 @@
 // wall clock of an instant on CLOCK_MONOTONIC (the clock of LiveFrame::capture_host_time), which the
 // protocols' timestamps are on.
 
+#include <atomic>
 #include <cstdint>
 #include <string>
 
 #include <netinet/in.h>
+
+#include "live/stream.h"
 
 namespace glint::live {
 
@@ -54,5 +57,17 @@ class FileDescriptor {
  private:
   int fd_ = -1;
 };
+
+// What every stream server counts of its sending and of its clients' input (relaxed atomics: its
+// threads add, Stats() reads). A server's own counters derive from this.
+struct ServerCounters {
+  std::atomic<uint64_t> frames{0}, frames_sent{0}, datagrams{0}, bytes{0}, send_errors{0}, omitted{0}, bad_input{0};
+  std::atomic<int> last_error{0};
+
+  // The LiveStreamStats these counters fill in (clients and frames_dropped are the server's to add).
+  LiveStreamStats ToStats() const;
+};
+
+inline void Bump(std::atomic<uint64_t>& counter, uint64_t by = 1) { counter.fetch_add(by, std::memory_order_relaxed); }
 
 }  // namespace glint::live

@@ -46,8 +46,6 @@ uint64_t Ticks(double monotonic_seconds) {
 
 uint64_t Key(const sockaddr_in& a) { return (uint64_t{a.sin_addr.s_addr} << 16) | a.sin_port; }
 
-void Bump(std::atomic<uint64_t>& c, uint64_t by = 1) { c.fetch_add(by, std::memory_order_relaxed); }
-
 // The index of the interface that has `address`, 0 if none (or the wildcard address).
 unsigned InterfaceIndexOf(const in_addr& address) {
   ifaddrs* list = nullptr;
@@ -83,10 +81,8 @@ bool ParseVersion(const std::string& text, natnet::Version* out) {
   return true;
 }
 
-struct Counters {
-  std::atomic<uint64_t> frames{0}, frames_sent{0}, datagrams{0}, bytes{0}, send_errors{0}, omitted{0};
-  std::atomic<uint64_t> requests{0}, bad_input{0}, flood{0}, connects{0}, echoes{0};
-  std::atomic<int> last_error{0};
+struct Counters : ServerCounters {
+  std::atomic<uint64_t> requests{0}, flood{0}, connects{0}, echoes{0};
 };
 
 struct UnicastClient {
@@ -174,16 +170,8 @@ class NatNetServerImpl : public NatNetServer {
   }
 
   LiveStreamStats Stats() const override {
-    LiveStreamStats s;
-    s.frames = counters_.frames.load();
-    s.frames_sent = counters_.frames_sent.load();
-    s.datagrams_sent = counters_.datagrams.load();
-    s.bytes_sent = counters_.bytes.load();
-    s.send_errors = counters_.send_errors.load();
-    s.markers_omitted = counters_.omitted.load();
-    s.last_error = counters_.last_error.load();
+    LiveStreamStats s = counters_.ToStats();
     s.clients = static_cast<uint64_t>(ClientCount());
-    s.bad_input = counters_.bad_input.load();
     return s;
   }
 

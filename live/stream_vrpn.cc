@@ -49,13 +49,10 @@ struct EncodedFrame {
   std::vector<uint8_t> messages;  // Pos_Quat messages, kPosQuatMessageBytes each
 };
 
-void Bump(std::atomic<uint64_t>& c, uint64_t by = 1) { c.fetch_add(by, std::memory_order_relaxed); }
-
-struct Counters {
-  std::atomic<uint64_t> frames{0}, frames_sent{0}, datagrams{0}, bytes{0}, send_errors{0}, omitted{0};
-  std::atomic<uint64_t> connections{0}, callbacks{0}, refused{0}, bad_input{0}, pings{0}, queue_drops{0},
-      client_drops{0}, stalled{0}, disconnects{0};
-  std::atomic<int> clients{0}, last_error{0};
+struct Counters : ServerCounters {
+  std::atomic<uint64_t> connections{0}, callbacks{0}, refused{0}, pings{0}, queue_drops{0}, client_drops{0}, stalled{0},
+      disconnects{0};
+  std::atomic<int> clients{0};
 };
 
 // One client connection as the server thread sees it.
@@ -143,17 +140,9 @@ class VrpnServerImpl : public VrpnServer {
   }
 
   LiveStreamStats Stats() const override {
-    LiveStreamStats s;
-    s.frames = counters_.frames.load();
-    s.frames_sent = counters_.frames_sent.load();
-    s.datagrams_sent = counters_.datagrams.load();
-    s.bytes_sent = counters_.bytes.load();
-    s.send_errors = counters_.send_errors.load();
-    s.markers_omitted = counters_.omitted.load();
-    s.last_error = counters_.last_error.load();
+    LiveStreamStats s = counters_.ToStats();
     s.clients = static_cast<uint64_t>(counters_.clients.load());
     s.frames_dropped = counters_.queue_drops.load() + counters_.client_drops.load();
-    s.bad_input = counters_.bad_input.load();
     return s;
   }
 

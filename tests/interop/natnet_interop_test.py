@@ -74,9 +74,11 @@ def compare(check, name, frames_by_index, received, names):
     if not matched:
         return
     indices = [r[0] for r in matched]
-    expected = list(range(indices[0], indices[-1] + 1))
-    check.that(indices == expected, f"{name}: every frame from {indices[0]} to {indices[-1]}, in order "
-               f"({len(indices)} of {len(expected)})")
+    # Every frame the UDP stream carried in that span (a frame the pipeline itself dropped under load is
+    # in neither stream).
+    expected = [i for i in sorted(frames_by_index) if indices[0] <= i <= indices[-1]]
+    check.that(indices == expected, f"{name}: every frame of the UDP stream from {indices[0]} to {indices[-1]}, "
+               f"in order ({len(indices)} of {len(expected)})")
     bodies_ok = 0
     for i, bodies, _, _ in matched:
         if len(bodies) == 1 and names.get(bodies[0]["id"]) == "car" and same_body(

@@ -8,5 +8,6 @@ find_program(NODE_PROGRAM node REQUIRED)
 add_test(NAME studio_browser
   COMMAND ${NODE_PROGRAM} --test --test-reporter=spec test/
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/studio/web)
-set_tests_properties(studio_browser PROPERTIES TIMEOUT 180
+# It replays in real time, as the interop tests do: never at the same time as them (RESOURCE_LOCK).
+set_tests_properties(studio_browser PROPERTIES TIMEOUT 180 RESOURCE_LOCK glint_realtime_replay
   ENVIRONMENT "GLINT_BIN=$<TARGET_FILE:glint>;GLINT_STUDIO_SCREENSHOT=${PROJECT_BINARY_DIR}/studio/studio.png")
