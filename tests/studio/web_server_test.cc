@@ -128,7 +128,9 @@ TEST(WebServer, AStalledClientDropsWhatItCannotTakeAndCostsTheSenderNothing) {
     std::lock_guard<std::mutex> lock(mutex);
     received.push_back(text);
   });
+  // One after the other, so that the reader is the first of server.Clients() (ordered by client id).
   WsClient reader("127.0.0.1", server.port(), "/ws", WsClient::Mode::kReader);
+  ASSERT_TRUE(WaitFor([&] { return server.NumClients() == 1; }));
   WsClient stalled("127.0.0.1", server.port(), "/ws", WsClient::Mode::kStalled);
   ASSERT_TRUE(WaitFor([&] { return server.NumClients() == 2; }));
   const std::string picture(200000, 'x');  // 200 kB: a few fill any socket buffer
