@@ -33,6 +33,7 @@ struct LiveArgs {
   std::string record;
   std::vector<std::string> streams;
   std::string out;
+  std::string refined_rig;  // where the rig with re-estimated camera poses goes (at the end, on SIGUSR1)
   double duration = 0.0;
   int64_t frames = 0;
   std::string fill = "causal";
@@ -46,7 +47,29 @@ struct LiveArgs {
 };
 
 std::atomic<bool> g_stop{false};
+std::atomic<bool> g_write_rig{false};
 extern "C" void OnInterrupt(int) { g_stop = true; }
+extern "C" void OnWriteRig(int) { g_write_rig = true; }
+
+// The rig with the cameras the live monitor re-estimated (live_pipeline.h), to `path` through a
+// temporary file (the path may be the rig read at the start: a crash mid-write must not lose it).
+// Says in one line what was written, or why nothing was.
+void WriteRefinedRig(const live::LivePipeline& pipeline, const std::string& path) {
+  std::vector<std::string> refined;
+  const Rig rig = pipeline.RefinedRig(&refined);
+  if (refined.empty()) {
+    std::fprintf(stderr, "glint live: no camera has been re-estimated (none moved); %s not written\n", path.c_str());
+    return;
+  }
+  const std::string temporary = path + ".tmp";
+  WriteRig(temporary, rig);
+  std::error_code ec;
+  std::filesystem::rename(temporary, path, ec);
+  if (ec) throw Error("--refined-rig " + path + ": cannot replace it: " + ec.message());
+  std::string names;
+  for (const std::string& r : refined) names += (names.empty() ? "" : ", ") + r;
+  std::fprintf(stderr, "glint live: wrote the refined rig to %s: %s\n", path.c_str(), names.c_str());
+}
 
 // The sources of every rig camera; `frame_rate` and `sync` from what they are.
 std::vector<std::unique_ptr<capture::CameraSource>> OpenSources(const Rig& rig,
@@ -100,6 +123,7 @@ void RunLive(const LiveArgs& a) {
       throw Error("--out " + a.out + ": the extension must be .c3d, .trc or .csv");
     CheckOutputFile("--out", a.out);  // before the take, not after it
   }
+  if (!a.refined_rig.empty()) CheckOutputFile("--refined-rig", a.refined_rig);
   if (a.sync != "auto" && a.sync != "frame-id" && a.sync != "timestamp")
     throw Error("--sync \"" + a.sync + "\": expected auto, frame-id or timestamp");
   live::LivePipelineOptions o;
@@ -143,18 +167,28 @@ void RunLive(const LiveArgs& a) {
     live::LiveStream* stream = s.get();
     pipeline.AddSink([stream](const live::LiveFrame& f) { stream->Send(f); });
   }
-  if (!a.quiet) {
-    pipeline.SetStatusHandler([](const live::LiveStats& s) {
-      std::fprintf(stderr, "%s\n", live::FormatStatusLine(s).c_str());
-      std::fflush(stderr);
-    });
-  }
+  const live::LivePipeline* running = &pipeline;
+  pipeline.SetStatusHandler([&a, running](const live::LiveStats& s) {
+    if (g_write_rig.exchange(false) && !a.refined_rig.empty()) {
+      try {
+        WriteRefinedRig(*running, a.refined_rig);
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "glint live: %s\n", e.what());  // the take goes on
+      }
+    }
+    if (a.quiet) return;
+    std::fprintf(stderr, "%s\n", live::FormatStatusLine(s).c_str());
+    std::fflush(stderr);
+  });
   g_stop = false;
+  g_write_rig = false;
   const auto old_int = std::signal(SIGINT, OnInterrupt);
   const auto old_term = std::signal(SIGTERM, OnInterrupt);
+  const auto old_usr1 = std::signal(SIGUSR1, OnWriteRig);
   const live::LiveStats stats = pipeline.Run(&g_stop);
   std::signal(SIGINT, old_int);
   std::signal(SIGTERM, old_term);
+  std::signal(SIGUSR1, old_usr1);
 
   std::printf("glint live: %d cameras, %.1f s, %s grouping%s%s\n",
               rig.NumCameras(),
@@ -185,6 +219,7 @@ void RunLive(const LiveArgs& a) {
                 stats.recording_error.empty() ? "" : ", stopped: ",
                 stats.recording_error.c_str());
   }
+  if (!a.refined_rig.empty()) WriteRefinedRig(pipeline, a.refined_rig);
   if (!a.out.empty()) {
     const Trajectories t = pipeline.Collected();
     WriteTrajectories(a.out, t);
@@ -210,6 +245,10 @@ void AddLiveCommand(CLI::App& app) {
                   "Live output (repeatable): udp://HOST:PORT, osc://HOST:PORT, or a server: "
                   "vrpn://[ADDR][:PORT][?markers=1&frame=yup], natnet://[ADDR][?multicast=0&frame=yup]");
   cmd->add_option("-o,--out", args->out, "Trajectories written at the end (.c3d, .trc or .csv)");
+  cmd->add_option("--refined-rig",
+                  args->refined_rig,
+                  "Where to write the rig with the re-estimated poses of the cameras that moved: at the end, and "
+                  "when the process gets SIGUSR1 (kill -USR1 PID); may be the --rig file itself");
   cmd->add_option("--duration", args->duration, "Stop after this many seconds")->check(FiniteRange(0, 1e7));
   cmd->add_option("--frames", args->frames, "Stop after this many output frames")->check(CLI::NonNegativeNumber);
   cmd->add_option("--fill", args->fill, "Causal gap-filling method (glint fill --list), or 'causal' for the best")
@@ -238,7 +277,8 @@ void AddLiveCommand(CLI::App& app) {
       "Once a second stderr shows per camera fps, drops and blobs per frame, the markers, and the end-to-end\n"
       "latency (image arrival to output) median / p99. Faults (a camera that fails, disconnects, stalls or\n"
       "sends frames of the wrong size; a full disk while recording) are reported in one line and the run goes\n"
-      "on with what it has. Ctrl-C stops cleanly and writes --out.\n"
+      "on with what it has. A camera that moves (bumped) is named, left out and its pose re-estimated from the\n"
+      "live markers (--refined-rig saves it). Ctrl-C stops cleanly and writes --out.\n"
       "Example: glint live --rig rig.json --stream udp://127.0.0.1:9870 --out take1.c3d");
   cmd->callback([args] { RunLive(*args); });
 }

@@ -127,12 +127,15 @@ struct LivePipeline::Impl {
   LiveStats stats;
   std::string recording_error;
   std::unique_ptr<TrajectoryCollector> collector;
+  Rig refined_rig;                   // LiveReconstruction::RefinedRig as of its last event
+  std::vector<std::string> refined;  // its cameras
 
   Impl(const LivePipelineOptions& o, const Rig& r)
       : options(o),
         rig(r),
         frame_queue(static_cast<size_t>(o.camera_queue_capacity) * std::max<size_t>(1, r.cameras.size())),
-        set_queue(static_cast<size_t>(o.set_queue_capacity)) {}
+        set_queue(static_cast<size_t>(o.set_queue_capacity)),
+        refined_rig(r) {}
 
   void Message(const std::string& line) {
     std::lock_guard<std::mutex> lock(message_mutex);
@@ -255,7 +258,15 @@ void LivePipeline::Impl::ReconstructLoop() {
     last_index = g->set.index;
     LiveReconstructionTiming timing;
     LiveFrame lf = stage.Process(g->set, &timing);
-    for (const std::string& line : stage.TakeMessages()) Message(line);
+    const std::vector<std::string> events = stage.TakeMessages();
+    for (const std::string& line : events) Message(line);
+    if (!events.empty()) {
+      std::vector<std::string> refined_now;
+      Rig refined_rig_now = stage.RefinedRig(&refined_now);
+      std::lock_guard<std::mutex> lock(stats_mutex);
+      refined_rig = std::move(refined_rig_now);
+      refined = std::move(refined_now);
+    }
     lf.capture_host_time = g->capture_host_time;
     const double handed = capture::MonotonicNow();
     for (size_t s = 0; s < sinks.size(); ++s) {
@@ -489,6 +500,12 @@ Trajectories LivePipeline::Collected() const {
   std::lock_guard<std::mutex> lock(impl_->stats_mutex);
   if (!impl_->collector) return Trajectories();
   return impl_->collector->Finish(impl_->options.frame_rate);
+}
+
+Rig LivePipeline::RefinedRig(std::vector<std::string>* refined) const {
+  std::lock_guard<std::mutex> lock(impl_->stats_mutex);
+  if (refined) *refined = impl_->refined;
+  return impl_->refined_rig;
 }
 
 }  // namespace glint::live

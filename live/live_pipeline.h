@@ -177,6 +177,11 @@ class LivePipeline {
   // or failed; then drains the queues and stops the sources. Returns the final figures. Once only.
   LiveStats Run(const std::atomic<bool>* stop = nullptr);
 
+  // Thread-safe, also during Run: the rig with the final pose of every camera the live camera monitor
+  // re-estimated after it moved (live_reconstruction.h; the calibrated rig if none was), and in
+  // `refined` (optional) one line per such camera.
+  Rig RefinedRig(std::vector<std::string>* refined = nullptr) const;
+
   // After Run: the output collected (trajectory_collector.h), at frame_rate.
   glint::Trajectories Collected() const;
 

@@ -1,5 +1,7 @@
 #include "live/live_reconstruction.h"
 
+#include <cstdio>
+
 #include "capture/camera_source.h"
 #include "core/error.h"
 
@@ -30,6 +32,27 @@ LiveReconstruction::LiveReconstruction(const LiveReconstructionOptions& options,
 
 std::vector<std::string> LiveReconstruction::TakeMessages() {
   return drift_ ? drift_->TakeMessages() : std::vector<std::string>();
+}
+
+Rig LiveReconstruction::RefinedRig(std::vector<std::string>* refined) const {
+  Rig out = rig_;
+  if (refined) refined->clear();
+  if (!drift_) return out;
+  for (int c = 0; c < out.NumCameras(); ++c) {
+    const reconstruct::CameraDriftState& s = drift_->cameras()[c];
+    if (s.status != reconstruct::DriftStatus::kRecovered) continue;
+    out.cameras[c].cam_from_world = drift_->rig().cameras[c].cam_from_world;
+    if (!refined) continue;
+    char line[160];
+    std::snprintf(line,
+                  sizeof line,
+                  "%s (moved %.2f mm, turned %.3f deg)",
+                  out.cameras[c].name.c_str(),
+                  s.moved_mm,
+                  s.turned_deg);
+    refined->push_back(line);
+  }
+  return out;
 }
 
 // The set to reconstruct: without the cameras the monitor says moved.

@@ -53,6 +53,10 @@ class LiveReconstruction {
   std::vector<std::string> TakeMessages();
   // The rig with the poses of the cameras re-estimated so far (the calibrated rig if none was).
   const Rig& rig() const { return drift_ ? drift_->rig() : rig_; }
+  // The calibrated rig with the final pose of every camera the monitor re-estimated and found back
+  // to normal (a camera still drifted keeps its calibrated pose); `refined` (optional) gets one line
+  // per such camera: "cam1 (moved 0.31 mm, turned 0.50 deg)".
+  Rig RefinedRig(std::vector<std::string>* refined = nullptr) const;
 
  private:
   const FrameSet& WithoutMovedCameras(const FrameSet& set);

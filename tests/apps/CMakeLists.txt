@@ -9,3 +9,10 @@ if(EXISTS "${GLINT_FAULTS}")
   set_tests_properties(cli.synth_motion_beyond_float PROPERTIES
                        PASS_REGULAR_EXPRESSION "cannot be rendered, its truth would not fit a C3D file" TIMEOUT 30)
 endif()
+
+# Output paths are checked before a take starts (issue 17 item 3), the refined rig's too.
+add_test(NAME cli.live_refined_rig_folder_missing
+         COMMAND glint live --rig ${PROJECT_SOURCE_DIR}/data/rigs/ring4.json --refined-rig /nonexistent-folder/rig.json)
+set_tests_properties(cli.live_refined_rig_folder_missing PROPERTIES
+                     PASS_REGULAR_EXPRESSION "--refined-rig /nonexistent-folder/rig.json: the folder /nonexistent-folder does not exist"
+                     TIMEOUT 30)

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/live/bumped_take.h"
 #include "tests/reconstruct/test_scene.h"
 
 namespace glint::live {
@@ -69,28 +70,11 @@ TEST(LiveReconstruction, TracksFillsAndPosesARigidBody) {
 // A camera bumped during a take (turned 0.5 degrees about its centre): the stage says so, leaves it
 // out, re-estimates its pose from the live markers and uses it again.
 TEST(LiveReconstruction, LeavesOutAndReestimatesACameraThatMoved) {
-  const Rig calibrated = reconstruct::testing::TestRig(6);
-  Rig bumped = calibrated;
-  const Pose before = calibrated.cameras[1].cam_from_world;
-  const Eigen::Quaterniond turn(Eigen::AngleAxisd(0.5 * M_PI / 180.0, Vector3d(1.0, 0.2, -0.4).normalized()));
-  bumped.cameras[1].cam_from_world =
-      Pose(turn * before.rotation, -(turn * before.rotation * before.SourceOriginInTarget()));
-  LiveReconstruction stage(LiveReconstructionOptions(), calibrated);
-  std::mt19937 rng(5);
+  const testing::BumpedTake take = testing::MakeBumpedTake();
+  LiveReconstruction stage(LiveReconstructionOptions(), take.calibrated);
   std::vector<std::string> lines;
   bool used_while_moved = false, used_again = false;
-  for (int f = 0; f < 60 * 22; ++f) {
-    const double t = f / 60.0;
-    std::vector<Vector3d> points;
-    for (int k = 0; k < 30; ++k)
-      points.emplace_back(1.1 * std::sin(0.5 * t + 0.4 * k),
-                          1.1 * std::cos(0.37 * t + 0.9 * k),
-                          1.0 + 0.6 * std::sin(0.3 * t + 1.3 * k));
-    std::vector<std::vector<int>> truth;
-    FrameSet set = reconstruct::testing::ProjectFrame(
-        t >= 5.3 ? bumped : calibrated, points, 0.1, rng, &truth, [](int, int) { return false; });
-    set.index = f;
-    set.timestamp = t;
+  for (const FrameSet& set : take.sets) {
     const LiveFrame out = stage.Process(set);
     for (const std::string& line : stage.TakeMessages()) lines.push_back(line);
     const bool moved = lines.size() == 1;  // said it moved, not yet re-estimated
@@ -106,7 +90,7 @@ TEST(LiveReconstruction, LeavesOutAndReestimatesACameraThatMoved) {
   EXPECT_FALSE(used_while_moved);
   EXPECT_TRUE(used_again);
   const Pose& estimated = stage.rig().cameras[1].cam_from_world;
-  const Pose& real = bumped.cameras[1].cam_from_world;
+  const Pose& real = take.bumped.cameras[1].cam_from_world;
   EXPECT_LT((estimated.SourceOriginInTarget() - real.SourceOriginInTarget()).norm(), 0.0002);
   EXPECT_LT(Eigen::AngleAxisd(estimated.rotation * real.rotation.conjugate()).angle() * 180.0 / M_PI, 0.01);
 }
