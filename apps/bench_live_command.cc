@@ -1,15 +1,14 @@
 // glint bench live: the whole live pipeline (live/live_pipeline.h) at camera rate on this machine. A
-// 4-camera 1280x1024 ring films real human motion (CMU 85_02 from the shared data, else the built-in
-// walker), rendered once into memory (compactly: live/compact_frames.h); the frames are replayed from memory at 120 fps
-// with real-time pacing (every camera due at the same instants, as a triggered rig) through detection, grouping,
-// reconstruction, tracking, causal gap filling and a UDP stream to localhost. Reported: frames
-// processed and dropped, latency median / p99 per stage and end to end; target no drops and an
-// end-to-end p99 under 5 ms. Baseline in the same run: the same frames processed one instant at a
-// time on one thread (4 detections, reconstruction, filling), the latency floor without a pipeline.
-// The pipeline's threads (and the baseline's) run under SCHED_FIFO at live::kDefaultRealtimePriority
-// as `glint live` does, which keeps other processes on the host out of the latency tail; --priority 0
-// measures normal scheduling. The rendered 2.5 s are replayed --loops times (10 s by default), so that
-// the p99 rests on 12 instants, not 3, without holding more frames in memory. At each seam the
+// ring of cameras (--cameras, default 4; --size, default 1280x1024) films real human motion (CMU 85_02 from the shared
+// data, else the built-in walker), rendered once into memory (compactly: live/compact_frames.h); the frames are
+// replayed from memory at 120 fps with real-time pacing (every camera due at the same instants, as a triggered rig)
+// through detection, grouping, reconstruction, tracking, causal gap filling and a UDP stream to localhost. Reported:
+// frames processed and dropped, latency median / p99 per stage and end to end; target no drops and an end-to-end p99
+// under 5 ms. Baseline in the same run: the same frames processed one instant at a time on one thread (4 detections,
+// reconstruction, filling), the latency floor without a pipeline. The pipeline's threads (and the baseline's) run under
+// SCHED_FIFO at live::kDefaultRealtimePriority as `glint live` does, which keeps other processes on the host out of the
+// latency tail; --priority 0 measures normal scheduling. The rendered 2.5 s are replayed --loops times (10 s by
+// default), so that the p99 rests on 12 instants, not 3, without holding more frames in memory. At each seam the
 // markers jump back to the start of the motion and the tracker takes them up again; those instants
 // are in the figures.
 // The machine's own stalls are measured in the same run (live/stall_watch.h): an idle thread pinned
@@ -70,8 +69,37 @@ struct BenchLiveArgs {
   int loops = 4;                                  // replays of the rendered motion in a row
   std::string plots;                              // folder for the PNG plot (empty: none)
   bool skip_aravis = false;
-  bool viewers = false;  // also the replay with 0, 1 and 4 glint studio viewers attached
+  bool viewers = false;            // also the replay with 0, 1 and 4 glint studio viewers attached
+  int cameras = 4;                 // cameras of the replayed ring
+  std::string size = "1280x1024";  // their image size, WIDTHxHEIGHT
 };
+
+// The replayed ring: `cameras` cameras of the given size around the volume, the focal length scaled
+// with the width (the field of view of the default 1280-pixel, f = 1100 px cameras).
+Rig BenchRig(const BenchLiveArgs& a) {
+  synthetic::RingLayoutOptions ring;
+  ring.num_cameras = a.cameras;
+  if (std::sscanf(a.size.c_str(), "%dx%d", &ring.width, &ring.height) != 2 || ring.width < 64 || ring.height < 64 ||
+      ring.width > 8192 || ring.height > 8192)
+    throw Error("bench live: --size " + a.size + ": expected WIDTHxHEIGHT, 64 to 8192 pixels each (e.g. 640x480)");
+  ring.focal_length = 1100.0 * ring.width / 1280.0;
+  const std::string why = ring.Check();
+  if (!why.empty()) throw Error("bench live: " + why);
+  return synthetic::MakeRingRig(ring);
+}
+
+// "8 x 1280x1024 at 120 Hz"
+std::string RigLabel(const Rig& rig, double rate) {
+  char label[96];
+  std::snprintf(label,
+                sizeof label,
+                "%d x %dx%d at %.0f Hz",
+                rig.NumCameras(),
+                rig.cameras.front().intrinsics.width,
+                rig.cameras.front().intrinsics.height,
+                rate);
+  return label;
+}
 
 using CameraFrames = std::vector<std::shared_ptr<const live::CompactFrames>>;
 
@@ -397,12 +425,15 @@ struct RealtimeRun {
 };
 
 // The latency of every instant and the stalls over it, as a PNG in `folder`.
-void WriteLatencyPlot(const std::string& folder, const Curve& latency_curve, const Curve& stall_curve) {
+void WriteLatencyPlot(const std::string& folder,
+                      const std::string& rig_label,
+                      const Curve& latency_curve,
+                      const Curve& stall_curve) {
   std::filesystem::create_directories(folder);
   const Curve target{
       "5 ms target", {latency_curve.x.front(), latency_curve.x.back()}, {5.0, 5.0}, 2, Curve::Style::kDashed, false, 1};
   WriteFigure(folder + "/live_latency.png",
-              {Panel{"glint bench live: end-to-end latency of every instant, 4 x 1280x1024 at 120 Hz",
+              {Panel{"glint bench live: end-to-end latency of every instant, " + rig_label,
                      "time since the first instant (s)",
                      "latency (ms)",
                      true,
@@ -443,7 +474,8 @@ RealtimeRun RunRealtime(const Rig& rig, const CameraFrames& frames, const BenchL
     ++out.over_target;
     out.over_in_stall += stalled;
   }
-  if (!a.plots.empty() && !latency_curve.x.empty()) WriteLatencyPlot(a.plots, latency_curve, stall_curve);
+  if (!a.plots.empty() && !latency_curve.x.empty())
+    WriteLatencyPlot(a.plots, RigLabel(rig, a.rate), latency_curve, stall_curve);
   for (const SinkRecord& r : records) out.worst.emplace_back(r.latency, r.index);
   // Steady state: latency at the sink (after the UDP send) from the first 0.5 s on, when the threads'
   // first touches of their buffers (page faults, cold caches) are behind them.
@@ -457,7 +489,8 @@ RealtimeRun RunRealtime(const Rig& rig, const CameraFrames& frames, const BenchL
 // Everything the bench measured, for the JSON and the table.
 struct BenchLiveResult {
   std::string scene_name;
-  int cameras = 0;
+  std::string rig_label;  // RigLabel
+  int cameras = 0, width = 0, height = 0;
   int64_t rendered = 0;  // instants rendered
   int64_t instants = 0;  // instants replayed
   double render_s = 0.0;
@@ -481,8 +514,8 @@ void PrintBenchLiveJson(const BenchLiveArgs& a, const BenchLiveResult& b) {
   nlohmann::json j;
   j["scene"] = b.scene_name;
   j["cameras"] = b.cameras;
-  j["width"] = 1280;
-  j["height"] = 1024;
+  j["width"] = b.width;
+  j["height"] = b.height;
   j["rate_hz"] = a.rate;
   j["instants"] = b.instants;
   j["loops"] = a.loops;
@@ -534,15 +567,13 @@ void PrintBenchLiveJson(const BenchLiveArgs& a, const BenchLiveResult& b) {
 void PrintBenchLiveTable(const BenchLiveArgs& a, const BenchLiveResult& b) {
   const live::LiveStats& rt = b.realtime.rt;
   const RealtimeRun& r = b.realtime;
-  std::printf(
-      "glint bench live: %s, 4 cameras 1280x1024 at %.0f Hz, %lld instants (%lld rendered in %.1f s, "
-      "replayed %d times)\n",
-      b.scene_name.c_str(),
-      a.rate,
-      static_cast<long long>(b.instants),
-      static_cast<long long>(b.rendered),
-      b.render_s,
-      a.loops);
+  std::printf("glint bench live: %s, %s, %lld instants (%lld rendered in %.1f s, replayed %d times)\n",
+              b.scene_name.c_str(),
+              b.rig_label.c_str(),
+              static_cast<long long>(b.instants),
+              static_cast<long long>(b.rendered),
+              b.render_s,
+              a.loops);
   std::printf("real-time replay from memory (frame-id grouping, %s filling, UDP stream to localhost, %s):\n",
               predict::FindMethod(predict::kBestCausal)->name,
               a.priority > 0 ? ("SCHED_FIFO " + std::to_string(a.priority)).c_str() : "normal scheduling");
@@ -602,15 +633,15 @@ void PrintBenchLiveTable(const BenchLiveArgs& a, const BenchLiveResult& b) {
 // the replay as fast as possible, the viewers, the Aravis fake cameras; then the figures.
 void RunBenchLive(const BenchLiveArgs& a) {
   BenchLiveResult b;
-  const Rig rig = synthetic::MakeRingRig(synthetic::RingLayoutOptions());  // 4 x 1280x1024, f = 1100 px
+  const Rig rig = BenchRig(a);
   const synthetic::Scene scene = LoadBenchScene(a, &b.scene_name);
   b.cameras = rig.NumCameras();
+  b.width = rig.cameras.front().intrinsics.width;
+  b.height = rig.cameras.front().intrinsics.height;
+  b.rig_label = RigLabel(rig, a.rate);
   if (!a.json)
-    std::fprintf(stderr,
-                 "rendering %s, 4 cameras 1280x1024, %.1f s at %.0f Hz into memory...\n",
-                 b.scene_name.c_str(),
-                 a.duration,
-                 a.rate);
+    std::fprintf(
+        stderr, "rendering %s, %s, %.1f s into memory...\n", b.scene_name.c_str(), b.rig_label.c_str(), a.duration);
   const double r0 = capture::MonotonicNow();
   const CameraFrames frames = RenderToMemory(rig, scene, a.rate, a.duration);
   b.render_s = capture::MonotonicNow() - r0;
@@ -648,11 +679,16 @@ void RunBenchLive(const BenchLiveArgs& a) {
 
 void AddBenchLiveCommand(CLI::App& bench) {
   auto args = std::make_shared<BenchLiveArgs>();
-  CLI::App* cmd = bench.add_subcommand("live", "The live pipeline at 120 fps on 4 x 1280x1024 cameras: drops, latency");
+  CLI::App* cmd = bench.add_subcommand(
+      "live", "The live pipeline at camera rate (default 4 x 1280x1024 cameras at 120 fps): drops, latency");
   cmd->add_flag("--json", args->json, "Machine-readable output");
   cmd->add_option("--data", args->data, "Shared data folder (default: $GLINT_DATA, else ../shared/data)");
   cmd->add_option("--duration", args->duration, "Seconds of motion to render and replay")->capture_default_str();
-  cmd->add_option("--rate", args->rate, "Camera frame rate, Hz")->capture_default_str();
+  cmd->add_option("--rate", args->rate, "Camera frame rate, Hz")->check(CLI::Range(1.0, 2000.0))->capture_default_str();
+  cmd->add_option("--cameras", args->cameras, "Cameras of the replayed ring")
+      ->check(CLI::Range(2, 32))
+      ->capture_default_str();
+  cmd->add_option("--size", args->size, "Their image size, WIDTHxHEIGHT (e.g. 640x480)")->capture_default_str();
   cmd->add_flag("--no-fast", args->skip_fast, "Skip the as-fast-as-possible run");
   cmd->add_flag("--no-aravis", args->skip_aravis, "Skip the run over Aravis's fake GigE cameras");
   cmd->add_flag("--viewers",

@@ -21,8 +21,7 @@ inline BumpedTake MakeBumpedTake() {
   take.calibrated = reconstruct::testing::TestRig(6);
   take.bumped = take.calibrated;
   const Pose before = take.calibrated.cameras[1].cam_from_world;
-  const Eigen::Quaterniond turn(
-      Eigen::AngleAxisd(0.5 * M_PI / 180.0, Eigen::Vector3d(1.0, 0.2, -0.4).normalized()));
+  const Eigen::Quaterniond turn(Eigen::AngleAxisd(0.5 * M_PI / 180.0, Eigen::Vector3d(1.0, 0.2, -0.4).normalized()));
   take.bumped.cameras[1].cam_from_world =
       Pose(turn * before.rotation, -(turn * before.rotation * before.SourceOriginInTarget()));
   std::mt19937 rng(5);
