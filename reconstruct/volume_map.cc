@@ -58,10 +58,8 @@ std::vector<int> CamerasSeeing(const Rig& rig, const Eigen::Vector3d& point, con
   return seeing;
 }
 
-namespace {
-
 // The options' box, or the rig's: the camera centres in x and y, z from the floor to the highest one.
-Eigen::Matrix<double, 6, 1> Bounds(const Rig& rig, const VolumeMapOptions& options) {
+Eigen::Matrix<double, 6, 1> VolumeBounds(const Rig& rig, const VolumeMapOptions& options) {
   if (!options.bounds.isZero()) return options.bounds;
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
   Eigen::Vector3d hi = -lo;
@@ -74,6 +72,8 @@ Eigen::Matrix<double, 6, 1> Bounds(const Rig& rig, const VolumeMapOptions& optio
   return b;
 }
 
+namespace {
+
 int Steps(double lo, double hi, double spacing) { return static_cast<int>(std::floor((hi - lo) / spacing + 1e-9)) + 1; }
 
 }  // namespace
@@ -81,7 +81,7 @@ int Steps(double lo, double hi, double spacing) { return static_cast<int>(std::f
 VolumeMap ComputeVolumeMap(const Rig& rig, const VolumeMapOptions& options) {
   CheckOptions(options);
   if (rig.cameras.empty()) throw Error("rig map: the rig has no cameras");
-  const Eigen::Matrix<double, 6, 1> b = Bounds(rig, options);
+  const Eigen::Matrix<double, 6, 1> b = VolumeBounds(rig, options);
   if (!(b(3) > b(0)) || !(b(4) > b(1)) || !(b(5) > b(2)))
     throw Error("rig map: the volume is empty (give bounds: min x, y, z, max x, y, z in metres)");
   VolumeMap map;

@@ -54,6 +54,9 @@ std::vector<double> CameraNoise(const Rig& rig, const VolumeMapOptions& options)
 // The cameras (rig indices) that see a marker at `point`.
 std::vector<int> CamerasSeeing(const Rig& rig, const Eigen::Vector3d& point, const VolumeMapOptions& options);
 
+// The volume the map covers: the options' bounds, or the rig's (see VolumeMapOptions::bounds).
+Eigen::Matrix<double, 6, 1> VolumeBounds(const Rig& rig, const VolumeMapOptions& options);
+
 // The map over the options' volume. Throws glint::Error for options that fail Check(), a rig with no
 // cameras, or a volume that is empty or has more than max_points grid points.
 VolumeMap ComputeVolumeMap(const Rig& rig, const VolumeMapOptions& options);

@@ -23,6 +23,7 @@
 #include "live/stream.h"
 #include "studio/protocol.h"
 #include "studio/reflection_mask.h"
+#include "studio/volume_layer.h"
 
 namespace glint::studio {
 namespace {
@@ -91,6 +92,7 @@ struct Studio::Impl {
   std::atomic<bool> serving{false};   // server and viewer both exist: handlers may run
   std::atomic<int> full_view{-1};
   bool setup = false;               // --rig names a file that does not exist yet: the page makes it
+  std::string volume_text;          // the map of the volume for the 3D view (volume_layer.h); "" : none
   std::atomic<bool> reload{false};  // the page wrote the rig: Run returns to start again on it
 
   struct ReviewJob {
@@ -232,6 +234,7 @@ struct Studio::Impl {
     server->Send(client, TextMessage(HelloText()));
     if (viewer) server->Send(client, TextMessage(viewer->StatusText()));
     server->Send(client, TextMessage(StreamsText()));
+    if (!volume_text.empty()) server->Send(client, TextMessage(volume_text));
   }
 
   // Under mutex: the thresholds and device controls into the rig file's sources.
@@ -585,6 +588,11 @@ Studio::Studio(const StudioOptions& options) : impl_(std::make_unique<Impl>()) {
     m.backends.push_back(backend);
     for (const char* field : {"exposure", "exposure_us", "gain", "frame_rate"})
       if (src.is_object() && src.contains(field) && src[field].is_number()) m.controls.back()[field] = src[field];
+  }
+  if (!m.setup) {
+    std::string why;
+    m.volume_text = VolumeLayerJson(m.rig, VolumeLayerOptions(), &why).value_or("");
+    if (m.volume_text.empty()) std::fprintf(stderr, "glint studio: no map of the volume: %s\n", why.c_str());
   }
   if (m.recording) {
     capture::CheckRigMatchesRecording(m.rig, *m.recording);

@@ -6,6 +6,7 @@ import { Connection } from './connection.js';
 import { Tiles, FullView } from './tiles.js';
 import { Scene3D } from './scene3d.js';
 import { Setup } from './setup.js';
+import { makeVolumeLayer } from './volume_layer.js';
 
 const $ = (id) => document.getElementById(id);
 const token = new URLSearchParams(location.search).get('token');
@@ -23,7 +24,10 @@ const state = {
   reviewing: false,
   masks: {},              // camera name -> pixels masked (the last mask message)
   streams: [],            // the streams being sent (url, frames_sent, send_errors, clients)
+  volume: null,           // the map of the volume's summary (volume_layer.js), shown: state.volumeShown
+  volumeShown: false,
 };
+let volumeLayer = null;
 let tiles = null;
 const scene = new Scene3D($('view3d'));
 const full = new FullView($('full'), () => conn.request({ type: 'view', camera: null }).catch(() => {}));
@@ -123,10 +127,28 @@ const conn = new Connection(wsUrl, {
         break;
       case 'mask': state.masks[m.camera] = m.masked; tiles?.mask(m.camera, m.masked); break;
       case 'message': say(m.text); break;
+      case 'volume': onVolume(m); break;
       default: break;
     }
   },
 });
+
+function onVolume(v) {
+  if (volumeLayer) scene.scene.remove(volumeLayer.object);
+  volumeLayer = makeVolumeLayer(v);
+  volumeLayer.object.visible = state.volumeShown;
+  scene.scene.add(volumeLayer.object);
+  state.volume = volumeLayer.summary;
+  const s = volumeLayer.summary;
+  $('volume-label').textContent = s.triangulable
+    ? `volume map: ${s.triangulable} of ${s.points} points seen by 2+ cameras, green ${s.best_mm.toFixed(2)} to red ${s.worst_mm.toFixed(2)} mm`
+    : 'volume map: no point is seen by 2 cameras';
+}
+function showVolume(on) {
+  state.volumeShown = on;
+  if (volumeLayer) volumeLayer.object.visible = on;
+}
+$('volume-on').addEventListener('change', (e) => showVolume(e.target.checked));
 
 $('record').addEventListener('click', () => {
   conn.request({ type: 'record', on: !state.status?.recording }).then((r) => say(r.message), (e) => say(e.message));
@@ -167,4 +189,5 @@ window.__glintStudio = {
   sendRaw: (text) => conn.sendRaw(text),
   setReviewing: (on) => { $('review-on').checked = on; $('review-on').dispatchEvent(new Event('change')); },
   setReviewFrame: (k) => { $('review-frame').value = k; requestReview(); },
+  showVolume: (on) => { $('volume-on').checked = on; showVolume(on); },
 };

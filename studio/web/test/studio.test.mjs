@@ -207,6 +207,30 @@ test('the 3D view holds the reconstructed markers', async () => {
   assert.ok(png.length > 20000, `screenshot of ${png.length} bytes`);
 });
 
+test('the map of the volume in the 3D view agrees with glint rig-map on the same rig', async () => {
+  await waitFor(() => window.__glintStudio.state.volume !== null, null, 'the volume message');
+  const v = await hook(() => window.__glintStudio.state.volume);
+  assert.ok(v.points > 1000 && v.triangulable > 0, JSON.stringify(v));
+  // The same grid through the command line: the share seen by 2+ cameras and the worst precision.
+  const out = glint(['rig-map', rigPath, '--spacing', String(v.spacing), '--out', path.join(tmp, 'map.png')]);
+  const grid = out.match(/grid: (\d+) x (\d+) x (\d+) points/);
+  assert.ok(grid, out);
+  assert.equal(Number(grid[1]) * Number(grid[2]) * Number(grid[3]), v.points);
+  const seen = Number(out.match(/seen by >= 2 cameras: ([\d.]+) %/)[1]);
+  assert.ok(Math.abs(100 * v.triangulable / v.points - seen) < 0.1, `page ${100 * v.triangulable / v.points} %, rig-map ${seen} %`);
+  const worst = Number(out.match(/worst ([\d.]+) mm/)[1]);
+  assert.ok(Math.abs(v.worst_mm - worst) <= 0.01 + 0.001 * worst, `page worst ${v.worst_mm} mm, rig-map ${worst} mm`);
+  // Shown on request, hidden by default.
+  assert.equal(await hook(() => window.__glintStudio.state.volumeShown), false);
+  await hook(() => window.__glintStudio.showVolume(true));
+  assert.equal(await hook(() => window.__glintStudio.state.volumeShown), true);
+  if (process.env.GLINT_STUDIO_VOLUME_SCREENSHOT) {  // the README's picture of the layer
+    await page.waitForTimeout(500);
+    await page.screenshot({ path: process.env.GLINT_STUDIO_VOLUME_SCREENSHOT });
+  }
+  await hook(() => window.__glintStudio.showVolume(false));
+});
+
 test('review: a scrubbed frame shows every camera with its blobs and the reconstructed markers', async () => {
   await waitFor(() => /^reconstruction ready/.test(document.getElementById('review-state').textContent), null,
     'the offline reconstruction', 30000);
