@@ -21,67 +21,79 @@ std::string ConstraintMatrixOptions::Check() const {
 }
 
 ConstraintMatrix::ConstraintMatrix(int num_markers, const ConstraintMatrixOptions& options)
-    : n_(num_markers), options_(options) {
+    : n_(num_markers), stride_((num_markers + 3) / 4 * 4), options_(options) {
   CheckOptions(options);
   GLINT_CHECK(num_markers >= 0);
-  const size_t pairs = static_cast<size_t>(n_) * n_;
-  min2_.assign(pairs, std::numeric_limits<double>::infinity());
-  max2_.assign(pairs, 0.0);
-  count_.assign(pairs, 0.0);
+  const size_t pairs = static_cast<size_t>(n_) * stride_;
+  min2_.assign(pairs, std::numeric_limits<float>::infinity());
+  max2_.assign(pairs, 0.0f);
+  count_.assign(pairs, 0.0f);
 }
 
 void ConstraintMatrix::Update(const std::vector<Eigen::Vector3d>& positions, const std::vector<uint8_t>& measured) {
   GLINT_CHECK(static_cast<int>(positions.size()) == n_ && static_cast<int>(measured.size()) == n_);
-  x_.resize(n_);
-  y_.resize(n_);
-  z_.resize(n_);
-  mask_.resize(n_);
+  x_.assign(stride_, 0.0f);  // the padding past n_ stays 0, unmeasured
+  y_.assign(stride_, 0.0f);
+  z_.assign(stride_, 0.0f);
+  mask_.assign(stride_, 0.0f);
+  // Coordinates relative to the measured markers' mean, in float: a lab origin far from the volume
+  // costs no precision (float keeps ~7 digits of a few metres: well under a micrometre).
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  int count_measured = 0;
+  for (int i = 0; i < n_; ++i)
+    if (measured[i]) {
+      mean += positions[i];
+      ++count_measured;
+    }
+  if (count_measured > 0) mean /= count_measured;
   for (int i = 0; i < n_; ++i) {
     const bool m = measured[i] != 0;
-    x_[i] = m ? positions[i].x() : 0.0;
-    y_[i] = m ? positions[i].y() : 0.0;
-    z_[i] = m ? positions[i].z() : 0.0;
-    mask_[i] = m ? 1.0 : 0.0;
+    const Eigen::Vector3d p = m ? Eigen::Vector3d(positions[i] - mean) : Eigen::Vector3d::Zero();
+    x_[i] = static_cast<float>(p.x());
+    y_[i] = static_cast<float>(p.y());
+    z_[i] = static_cast<float>(p.z());
+    mask_[i] = m ? 1.0f : 0.0f;
   }
   // Squared distances (no square root per pair and frame); a pair with an unmeasured marker gets
   // +huge for the minimum and 0 for the maximum, so that it changes nothing, without a branch.
-  constexpr double kHuge = 1e300;
-  const int n = n_;  // a local: the stores below could otherwise alias the member
+  constexpr float kHuge = 1e30f;
+  const int n = n_, stride = stride_;  // locals: the stores below could otherwise alias the members
   for (int i = 0; i < n; ++i) {
     if (!measured[i]) continue;
-    const double xi = x_[i], yi = y_[i], zi = z_[i];
-    double* __restrict mn = &min2_[static_cast<size_t>(i) * n_];
-    double* __restrict mx = &max2_[static_cast<size_t>(i) * n_];
-    double* __restrict count = &count_[static_cast<size_t>(i) * n_];
-    const double* __restrict xs = x_.data();
-    const double* __restrict ys = y_.data();
-    const double* __restrict zs = z_.data();
-    const double* __restrict mask = mask_.data();
-    int j = i + 1;
+    const float xi = x_[i], yi = y_[i], zi = z_[i];
+    float* __restrict mn = &min2_[static_cast<size_t>(i) * stride];
+    float* __restrict mx = &max2_[static_cast<size_t>(i) * stride];
+    float* __restrict count = &count_[static_cast<size_t>(i) * stride];
+    const float* __restrict xs = x_.data();
+    const float* __restrict ys = y_.data();
+    const float* __restrict zs = z_.data();
+    const float* __restrict mask = mask_.data();
+    // From the block holding j = i + 1 to the end of the row, four pairs at a time (SSE, the x86-64
+    // baseline): the entries before i + 1 in that block and the padding get values never read.
 #if defined(__SSE2__)
-    // Two pairs at a time (SSE2, the x86-64 baseline); the scalar loop below does the rest.
-    const __m128d vx = _mm_set1_pd(xi), vy = _mm_set1_pd(yi), vz = _mm_set1_pd(zi);
-    const __m128d one = _mm_set1_pd(1.0), huge = _mm_set1_pd(kHuge);
-    for (; j + 1 < n; j += 2) {
-      const __m128d dx = _mm_sub_pd(vx, _mm_loadu_pd(xs + j)), dy = _mm_sub_pd(vy, _mm_loadu_pd(ys + j)),
-                    dz = _mm_sub_pd(vz, _mm_loadu_pd(zs + j));
-      const __m128d d2 = _mm_add_pd(_mm_add_pd(_mm_mul_pd(dx, dx), _mm_mul_pd(dy, dy)), _mm_mul_pd(dz, dz));
-      const __m128d m = _mm_loadu_pd(mask + j);
-      const __m128d for_min = _mm_add_pd(d2, _mm_mul_pd(_mm_sub_pd(one, m), huge));
-      _mm_storeu_pd(mn + j, _mm_min_pd(for_min, _mm_loadu_pd(mn + j)));
-      _mm_storeu_pd(mx + j, _mm_max_pd(_mm_mul_pd(d2, m), _mm_loadu_pd(mx + j)));
-      _mm_storeu_pd(count + j, _mm_add_pd(_mm_loadu_pd(count + j), m));
+    const __m128 vx = _mm_set1_ps(xi), vy = _mm_set1_ps(yi), vz = _mm_set1_ps(zi);
+    const __m128 one = _mm_set1_ps(1.0f), huge = _mm_set1_ps(kHuge);
+    for (int j = (i + 1) / 4 * 4; j < stride; j += 4) {
+      const __m128 dx = _mm_sub_ps(vx, _mm_loadu_ps(xs + j)), dy = _mm_sub_ps(vy, _mm_loadu_ps(ys + j)),
+                   dz = _mm_sub_ps(vz, _mm_loadu_ps(zs + j));
+      const __m128 d2 = _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
+      const __m128 m = _mm_loadu_ps(mask + j);
+      const __m128 for_min = _mm_add_ps(d2, _mm_mul_ps(_mm_sub_ps(one, m), huge));
+      _mm_storeu_ps(mn + j, _mm_min_ps(for_min, _mm_loadu_ps(mn + j)));
+      _mm_storeu_ps(mx + j, _mm_max_ps(_mm_mul_ps(d2, m), _mm_loadu_ps(mx + j)));
+      _mm_storeu_ps(count + j, _mm_add_ps(_mm_loadu_ps(count + j), m));
     }
-#endif
-    for (; j < n; ++j) {
-      const double dx = xi - xs[j], dy = yi - ys[j], dz = zi - zs[j];
-      const double d2 = dx * dx + dy * dy + dz * dz;
-      const double m = mask[j];
-      const double for_min = d2 + (1.0 - m) * kHuge, for_max = d2 * m;
+#else
+    for (int j = i + 1; j < n; ++j) {
+      const float dx = xi - xs[j], dy = yi - ys[j], dz = zi - zs[j];
+      const float d2 = dx * dx + dy * dy + dz * dz;
+      const float m = mask[j];
+      const float for_min = d2 + (1.0f - m) * kHuge, for_max = d2 * m;
       mn[j] = for_min < mn[j] ? for_min : mn[j];
       mx[j] = for_max > mx[j] ? for_max : mx[j];
       count[j] += m;
     }
+#endif
   }
 }
 

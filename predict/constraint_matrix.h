@@ -73,17 +73,23 @@ class ConstraintMatrix {
   };
   // Stored once per pair, in the upper triangle [i * n + j], i < j, as separate arrays so that Update's
   // inner loop runs over contiguous memory without branches (vectorised; issue 20: it was most of the
-  // causal fill's time per frame).
+  // causal fill's time per frame). Rows of `stride_`; Update also writes the row's entries j <= i of
+  // its first block and the padding past n_, which are never read. Float: four pairs per SSE
+  // instruction, half the memory; squared
+  // distances of a few metres keep ~7 digits (ranges to well under a micrometre), counts are exact
+  // to 2^24 frames (39 hours at 120 Hz).
   Pair At(int i, int j) const {
-    const size_t k = i < j ? static_cast<size_t>(i) * n_ + j : static_cast<size_t>(j) * n_ + i;
+    const size_t k = i < j ? static_cast<size_t>(i) * stride_ + j : static_cast<size_t>(j) * stride_ + i;
     return Pair{min2_[k], max2_[k], static_cast<int>(count_[k])};
   }
 
   int n_ = 0;
+  int stride_ = 0;  // n_ rounded up to a multiple of 4: every row's vector loop ends on a whole block
   ConstraintMatrixOptions options_;
-  std::vector<double> min2_, max2_;       // m^2, per pair
-  std::vector<double> count_;             // frames measured together, per pair (double: one vector loop)
-  std::vector<double> x_, y_, z_, mask_;  // scratch: this frame's coordinates (0 where not measured), 1/0
+  std::vector<float> min2_, max2_;       // m^2, per pair
+  std::vector<float> count_;             // frames measured together, per pair (float: one vector loop)
+  std::vector<float> x_, y_, z_, mask_;  // scratch: this frame's coordinates about the measured
+                                         // markers' mean (0 where not measured), 1/0
 };
 
 }  // namespace glint::predict

@@ -1,6 +1,8 @@
 #include "geometry/align.h"
 
 #include <Eigen/Geometry>
+#include <Eigen/SVD>
+#include <cmath>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -52,6 +54,77 @@ TEST(AlignPoints, DegenerateSetsAreRejected) {
       Eigen::Vector3d::Zero(), Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(2, 1e-4, 0)};
   EXPECT_TRUE(AlignPoints(thin, thin, false, {}, 1e-12));
   EXPECT_FALSE(AlignPoints(thin, thin, false, {}, 1e-3));
+}
+
+// Umeyama's solution straight from Eigen's SVD, the reference for the closed-form path; *cond is how
+// ill-determined the rotation is (d1 / (d2 ± d3), the smallest sum of singular values with the sign of
+// det R's correction) and *cov the weighted cross-covariance.
+Similarity3 ReferenceAlign(const std::vector<Eigen::Vector3d>& from,
+                           const std::vector<Eigen::Vector3d>& to,
+                           double* cond,
+                           Eigen::Matrix3d* cov_out) {
+  Eigen::Vector3d mf = Eigen::Vector3d::Zero(), mt = Eigen::Vector3d::Zero();
+  for (size_t i = 0; i < from.size(); ++i) {
+    mf += from[i] / from.size();
+    mt += to[i] / from.size();
+  }
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  double var = 0.0;
+  for (size_t i = 0; i < from.size(); ++i) {
+    cov += (to[i] - mt) * (from[i] - mf).transpose() / from.size();
+    var += (from[i] - mf).squaredNorm() / from.size();
+  }
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(cov, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d S = Eigen::Matrix3d::Identity();
+  if (svd.matrixU().determinant() * svd.matrixV().determinant() < 0) S(2, 2) = -1.0;
+  Similarity3 out;
+  out.R = svd.matrixU() * S * svd.matrixV().transpose();
+  out.scale = (svd.singularValues().asDiagonal() * S).trace() / var;
+  const Eigen::Vector3d d = svd.singularValues();
+  *cond = d[0] / (d[1] + S(2, 2) * d[2]);
+  *cov_out = cov;
+  out.t = mt - out.scale * out.R * mf;
+  return out;
+}
+
+// Every kind of set the callers give (3 to 8 points, planar triples, noisy and mirrored targets
+// whose best proper rotation needs Umeyama's sign, thin sets near the closed form's limit): the same
+// fit as the SVD (the objective tr(Rᵀ cov) to 1e-12 of d1), and the same transform to 1e-10 cond
+// (1e-9 to 1e-8) wherever the rotation is well determined (cond < 100; past that both are within
+// rounding of the optimum but not of each other).
+TEST(AlignPoints, AgreesWithTheSvdOnEveryKindOfSet) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::normal_distribution<double> noise(0.0, 1.0);
+  int well_determined = 0;
+  for (int trial = 0; trial < 2000; ++trial) {
+    const int n = 3 + trial % 6;
+    const Eigen::Matrix3d R = Eigen::Quaterniond::UnitRandom().toRotationMatrix();
+    const double thin = trial % 5 == 0 ? std::pow(10.0, -1.0 - trial % 7) : 1.0;  // 0.1 .. 1e-7 across
+    const double sigma = trial % 3 == 0 ? 0.3 : 1e-3;
+    const bool mirrored = trial % 4 == 1;
+    std::vector<Eigen::Vector3d> a, b;
+    for (int i = 0; i < n; ++i) {
+      a.emplace_back(u(rng), thin * u(rng), u(rng) * (trial % 2 ? 1.0 : 0.2));
+      Eigen::Vector3d p = 1.7 * (R * a.back()) + Eigen::Vector3d(0.2, 0.1, -0.4);
+      if (mirrored) p.x() = -p.x();
+      b.push_back(p + sigma * Eigen::Vector3d(noise(rng), noise(rng), noise(rng)));
+    }
+    double cond = 0.0;
+    Eigen::Matrix3d cov;
+    const Similarity3 ref = ReferenceAlign(a, b, &cond, &cov);
+    const auto got = AlignPoints(a, b, true, {}, 1e-12);
+    ASSERT_TRUE(got.has_value()) << "trial " << trial;
+    EXPECT_NEAR(got->R.determinant(), 1.0, 1e-12) << "trial " << trial;
+    const double d1 = cov.jacobiSvd().singularValues()[0];
+    EXPECT_NEAR(got->R.cwiseProduct(cov).sum(), ref.R.cwiseProduct(cov).sum(), 1e-12 * d1) << "trial " << trial;
+    if (cond >= 100.0) continue;
+    ++well_determined;
+    EXPECT_LT((got->R - ref.R).norm(), 1e-10 * std::max(10.0, cond)) << "trial " << trial << ", cond " << cond;
+    EXPECT_NEAR(got->scale, ref.scale, 1e-9 * std::abs(ref.scale)) << "trial " << trial;
+    EXPECT_LT((got->t - ref.t).norm(), 1e-8) << "trial " << trial;
+  }
+  EXPECT_GT(well_determined, 1800);
 }
 
 }  // namespace

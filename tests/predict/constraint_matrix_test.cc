@@ -19,8 +19,8 @@ TEST(ConstraintMatrix, StartsEmptyAndRecordsMinMaxSymmetrically) {
   cm.Update(p, {1, 1, 0});
   p[1].x() = 0.25;
   cm.Update(p, {1, 1, 1});
-  EXPECT_DOUBLE_EQ(cm.Min(0, 1), 0.2);
-  EXPECT_DOUBLE_EQ(cm.Max(1, 0), 0.25);
+  EXPECT_NEAR(cm.Min(0, 1), 0.2, 1e-7);  // squared distances are kept in float (~7 digits)
+  EXPECT_NEAR(cm.Max(1, 0), 0.25, 1e-7);
   EXPECT_EQ(cm.Count(0, 1), 2);
   EXPECT_EQ(cm.Count(0, 2), 1);
   EXPECT_TRUE(cm.Valid(0, 1));  // range 5 cm <= 10 cm
@@ -72,9 +72,10 @@ TEST(ConstraintMatrix, AdjustmentIsHalvedTowardsAPredictedReference) {
   cm.Update({Eigen::Vector3d::Zero(), Eigen::Vector3d(0.2, 0, 0)}, {1, 1});  // min = max = 0.2
   const Eigen::Vector3d estimate(0.4, 0.0, 0.0);
   const std::vector<Eigen::Vector3d> positions = {Eigen::Vector3d::Zero(), estimate};
-  EXPECT_NEAR(cm.Adjust(1, estimate, positions, {1, 1}, {1, 0}).x(), 0.2, 1e-12);  // measured reference
-  EXPECT_NEAR(cm.Adjust(1, estimate, positions, {1, 1}, {0, 0}).x(), 0.3, 1e-12);  // predicted: half way
-  EXPECT_EQ(cm.Adjust(1, estimate, positions, {0, 1}, {0, 0}), estimate);          // unavailable reference
+  EXPECT_NEAR(
+      cm.Adjust(1, estimate, positions, {1, 1}, {1, 0}).x(), 0.2, 1e-7);  // measured reference (bounds in float)
+  EXPECT_NEAR(cm.Adjust(1, estimate, positions, {1, 1}, {0, 0}).x(), 0.3, 1e-7);  // predicted: half way
+  EXPECT_EQ(cm.Adjust(1, estimate, positions, {0, 1}, {0, 0}), estimate);         // unavailable reference
 }
 
 TEST(ConstraintMatrix, CoincidentReferenceGivesNoNaN) {
@@ -120,6 +121,18 @@ TEST(ConstraintMatrixOptions, Check) {
   why = options.Check();
   EXPECT_FALSE(why.empty());
   EXPECT_NE(why.find("max_range"), std::string::npos);
+}
+
+// Far from the lab's origin (a volume 1 km away): float storage loses nothing, since the
+// coordinates are taken about the measured markers' mean.
+TEST(ConstraintMatrix, KeepsMicrometresFarFromTheOrigin) {
+  ConstraintMatrix cm(2);
+  const Eigen::Vector3d far(1000.0, -2000.0, 500.0);
+  cm.Update({far, far + Eigen::Vector3d(0.3, 0.0, 0.0)}, {1, 1});
+  cm.Update({far, far + Eigen::Vector3d(0.0, 0.3001, 0.0)}, {1, 1});
+  EXPECT_NEAR(cm.Min(0, 1), 0.3, 1e-6);
+  EXPECT_NEAR(cm.Max(0, 1), 0.3001, 1e-6);
+  EXPECT_NEAR(cm.Range(0, 1), 0.0001, 1e-6);
 }
 
 }  // namespace

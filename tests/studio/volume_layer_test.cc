@@ -18,7 +18,7 @@ TEST(VolumeLayer, TheMapOfARingFitsTheMessageAndMarksWhatIsNotTriangulable) {
   const nlohmann::json v = nlohmann::json::parse(*text);
   EXPECT_EQ(v["type"], "volume");
   const size_t n = v["nx"].get<size_t>() * v["ny"].get<size_t>() * v["nz"].get<size_t>();
-  EXPECT_LE(n, 20000u);                      // the ring's 8 x 8 x 2.5 m box at 0.2 m would be 21853 points
+  EXPECT_LE(n, 20000u);                        // the ring's 8 x 8 x 2.5 m box at 0.2 m would be 21853 points
   EXPECT_GT(v["spacing"].get<double>(), 0.2);  // so the spacing grew
   ASSERT_EQ(v["cameras"].size(), n);
   ASSERT_EQ(v["rms_mm"].size(), n);
