@@ -3,10 +3,13 @@
 
 #include <algorithm>
 #include <cctype>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
+#include <limits>
 #include <set>
 #include <sstream>
 
@@ -176,11 +179,37 @@ bool ParseNumber(const std::string& field, double* value) {
   return true;
 }
 
+namespace {
+
+// The value `text` reads back as (std::from_chars: exact and, unlike strtod on numbers near the
+// limits of double, fast); NaN when it does not read.
+double ReadBack(const char* text) {
+  double v = std::numeric_limits<double>::quiet_NaN();
+  std::from_chars(text, text + std::strlen(text), v);
+  return v;
+}
+
+// The fewest significant digits that read back as v (std::to_chars' shortest scientific form),
+// at least 6 and at most 17: where the search of "%.*g" starts.
+int ShortestDigits(double v) {
+  char sci[40];
+  const std::to_chars_result r = std::to_chars(sci, sci + sizeof(sci), v, std::chars_format::scientific);
+  if (r.ec != std::errc() || !std::isfinite(v)) return 6;
+  int digits = 0;
+  for (const char* c = sci; c < r.ptr && *c != 'e'; ++c) digits += std::isdigit(static_cast<unsigned char>(*c)) ? 1 : 0;
+  return std::clamp(digits, 6, 17);
+}
+
+}  // namespace
+
+// "%.*g" at the smallest precision (>= 6) that reads back exactly. The search starts at the
+// shortest round-trip digit count, which almost always is the answer (one format and one read
+// instead of up to twelve of each).
 std::string FormatShortest(double v) {
   char buf[40];
-  for (int precision = 6; precision <= 17; ++precision) {
+  for (int precision = ShortestDigits(v); precision <= 17; ++precision) {
     std::snprintf(buf, sizeof(buf), "%.*g", precision, v);
-    if (std::strtod(buf, nullptr) == v) break;
+    if (ReadBack(buf) == v) break;
   }
   return buf;
 }
@@ -188,9 +217,10 @@ std::string FormatShortest(double v) {
 std::string FormatScaled(double v, double multiplier) {
   char buf[40];
   const double scaled = v * multiplier;
+  // From 6: a shorter decimal than scaled's own shortest may still read back to v through the division.
   for (int precision = 6; precision <= 17; ++precision) {
     std::snprintf(buf, sizeof(buf), "%.*g", precision, scaled);
-    if (std::strtod(buf, nullptr) / multiplier == v) return buf;
+    if (ReadBack(buf) / multiplier == v) return buf;
   }
   // No decimal reads back exactly through the division: the closest is good to 1 ulp.
   std::snprintf(buf, sizeof(buf), "%.17g", scaled);
