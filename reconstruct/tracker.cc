@@ -1,6 +1,7 @@
 #include "reconstruct/tracker.h"
 
 #include <algorithm>
+#include <cmath>
 #include <numeric>
 #include <sstream>
 #include <tuple>
@@ -21,6 +22,12 @@ std::string TrackerOptions::Check() const {
     os << "velocity_gain must be in (0, 1] (got " << velocity_gain << "); ";
   if (!(reacquire_speed >= 0.0)) os << "reacquire_speed must be >= 0 m (got " << reacquire_speed << "); ";
   if (!(reacquire_max_gate >= 0.0)) os << "reacquire_max_gate must be >= 0 m (got " << reacquire_max_gate << "); ";
+  if (neighbours < 0) os << "neighbours must be >= 0 (got " << neighbours << "); ";
+  if (!(neighbour_max_relative_speed >= 0.0))
+    os << "neighbour_max_relative_speed must be >= 0 m (got " << neighbour_max_relative_speed << "); ";
+  if (!(neighbour_tolerance >= 0.0)) os << "neighbour_tolerance must be >= 0 m (got " << neighbour_tolerance << "); ";
+  if (!(neighbour_tolerance_growth >= 0.0))
+    os << "neighbour_tolerance_growth must be >= 0 m (got " << neighbour_tolerance_growth << "); ";
   if (!(coast_velocity_decay > 0.0 && coast_velocity_decay <= 1.0))
     os << "coast_velocity_decay must be in (0, 1] (got " << coast_velocity_decay << "); ";
   return os.str();
@@ -64,7 +71,8 @@ void Tracker::Associate(const std::vector<int>& tracks,
                         const std::vector<double>& gates,
                         const std::vector<Eigen::Vector3d>& measurements,
                         std::vector<int>* meas_of_track,
-                        std::vector<int>* track_of_meas) const {
+                        std::vector<int>* track_of_meas,
+                        const std::function<bool(int track, int meas)>& allowed) const {
   const int nt = static_cast<int>(tracks.size());
   const int nm = static_cast<int>(meas.size());
   struct Edge {
@@ -87,7 +95,7 @@ void Tracker::Associate(const std::vector<int>& tracks,
     for (; it != by_x.end() && it->first <= centre.x() + window; ++it) {
       const int m = it->second;
       const double d2 = (measurements[meas[m]] - centre).squaredNorm();
-      if (d2 > g * g) continue;
+      if (d2 > g * g || (allowed && !allowed(tracks[k], meas[m]))) continue;
       edges.push_back({0, k, m, d2});
       parent[Find(parent, k)] = Find(parent, nt + m);
     }
@@ -148,6 +156,40 @@ void Tracker::Associate(const std::vector<int>& tracks,
   }
 }
 
+// Track `lost` (just lost): its distances to the `neighbours` nearest tracks measured in the last
+// frame and in this one that moved with it (their last positions; the lost one's last measurement).
+void Tracker::RememberNeighbours(int lost, const std::vector<int>& meas_of_track, Track* track) const {
+  track->neighbours.clear();
+  if (options_.neighbours == 0) return;
+  std::vector<std::pair<double, int>> near;
+  for (size_t j = 0; j < tracks_.size(); ++j) {
+    if (static_cast<int>(j) == lost || tracks_[j].coasted > 0 || meas_of_track[j] < 0) continue;
+    if ((tracks_[j].velocity - tracks_[lost].velocity).norm() > options_.neighbour_max_relative_speed) continue;
+    near.emplace_back((tracks_[j].last_measured - tracks_[lost].last_measured).norm(), tracks_[j].id);
+  }
+  const size_t keep = std::min(near.size(), static_cast<size_t>(options_.neighbours));
+  std::partial_sort(near.begin(), near.begin() + keep, near.end());
+  for (size_t i = 0; i < keep; ++i) track->neighbours.emplace_back(near[i].second, near[i].first);
+}
+
+// Whether measurement z keeps some remembered neighbour's distance to a lost track (every
+// neighbour whose position `where` knows counts; none known: no evidence either way).
+bool Tracker::KeepsNeighbours(const Track& track,
+                              const Eigen::Vector3d& z,
+                              const std::vector<int>& index_of_id,
+                              const std::function<const Eigen::Vector3d*(int j)>& where) const {
+  const double tolerance = options_.neighbour_tolerance + options_.neighbour_tolerance_growth * track.coasted;
+  bool any = false;
+  for (const auto& [id, distance] : track.neighbours) {
+    const int j = id < static_cast<int>(index_of_id.size()) ? index_of_id[id] : -1;
+    const Eigen::Vector3d* p = j >= 0 ? where(j) : nullptr;
+    if (!p) continue;
+    any = true;
+    if (std::abs((*p - z).norm() - distance) <= tolerance) return true;
+  }
+  return !any;
+}
+
 std::vector<int> Tracker::Update(const std::vector<Eigen::Vector3d>& measurements) {
   const int nt = static_cast<int>(tracks_.size());
   const int nm = static_cast<int>(measurements.size());
@@ -161,7 +203,15 @@ std::vector<int> Tracker::Update(const std::vector<Eigen::Vector3d>& measurement
     if (measurements[m].allFinite()) valid_meas.push_back(m);
   std::vector<double> gates(nt);
   for (int k = 0; k < nt; ++k) gates[k] = Gate(tracks_[k]);
-  Associate(all_tracks, valid_meas, predicted, gates, measurements, &meas_of_track, &track_of_meas);
+  std::vector<int> index_of_id(next_id_, -1);
+  for (int k = 0; k < nt; ++k) index_of_id[tracks_[k].id] = k;
+  // A coasting track keeps its neighbours' distances, against where the measured ones are predicted.
+  Associate(all_tracks, valid_meas, predicted, gates, measurements, &meas_of_track, &track_of_meas, [&](int k, int m) {
+    return tracks_[k].coasted == 0 ||
+           KeepsNeighbours(tracks_[k], measurements[m], index_of_id, [&](int j) -> const Eigen::Vector3d* {
+             return tracks_[j].coasted == 0 ? &predicted[j] : nullptr;
+           });
+  });
 
   // Stage 2: re-acquisition. Coasting tracks that found nothing against the measurements left over,
   // around the midpoint of the last measurement and the prediction, with a gate that grows with the
@@ -179,8 +229,14 @@ std::vector<int> Tracker::Update(const std::vector<Eigen::Vector3d>& measurement
   }
   for (int m : valid_meas)
     if (track_of_meas[m] < 0) leftover.push_back(m);
-  if (!lost.empty() && !leftover.empty())
-    Associate(lost, leftover, centres, wide, measurements, &meas_of_track, &track_of_meas);
+  if (!lost.empty() && !leftover.empty()) {
+    const std::vector<int> measured_now = meas_of_track;  // stage 1's: the neighbours' positions now
+    Associate(lost, leftover, centres, wide, measurements, &meas_of_track, &track_of_meas, [&](int k, int m) {
+      return KeepsNeighbours(tracks_[k], measurements[m], index_of_id, [&](int j) -> const Eigen::Vector3d* {
+        return measured_now[j] >= 0 ? &measurements[measured_now[j]] : nullptr;
+      });
+    });
+  }
 
   // Update the tracks.
   std::vector<Track> next;
@@ -191,6 +247,7 @@ std::vector<int> Tracker::Update(const std::vector<Eigen::Vector3d>& measurement
     const int m = meas_of_track[k];
     if (m >= 0) {
       const Eigen::Vector3d& z = measurements[m];
+      t.neighbours.clear();
       if (t.measured_frames == 1 && t.coasted == 0) {
         t.velocity = z - t.position;
       } else if (t.coasted > 0) {
@@ -205,6 +262,7 @@ std::vector<int> Tracker::Update(const std::vector<Eigen::Vector3d>& measurement
       ids[m] = t.id;
       next.push_back(t);
     } else {
+      if (t.coasted == 0) RememberNeighbours(k, meas_of_track, &t);
       ++t.coasted;
       if (t.coasted > options_.max_coast_frames) continue;
       t.position = predicted[k];

@@ -16,7 +16,9 @@
 // metres per frame.
 
 #include <Eigen/Core>
+#include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace glint::reconstruct {
@@ -32,6 +34,16 @@ struct TrackerOptions {
   // per coasted frame around the last measured position (m per frame; 0.015 = 1.8 m/s at 120 Hz).
   double reacquire_speed = 0.015;
   double reacquire_max_gate = 0.6;  // m
+  // A coasting track must keep its distance to the markers that moved with it: when a track is lost,
+  // the distances to its `neighbours` nearest measured tracks whose velocity was within
+  // neighbour_max_relative_speed of its own (on the same body segment, most likely) are kept, and a
+  // measurement farther than neighbour_tolerance (+ neighbour_tolerance_growth per coasted frame)
+  // from every such distance, to those of them measured now (or, while associating, predicted),
+  // cannot take the track. No such neighbour: no such check. 0 neighbours: off.
+  int neighbours = 3;
+  double neighbour_max_relative_speed = 0.005;  // m per frame (0.6 m/s at 120 Hz)
+  double neighbour_tolerance = 0.03;            // m
+  double neighbour_tolerance_growth = 0.001;    // m per coasted frame
 
   // Empty if the options are usable, else what is wrong, in words.
   std::string Check() const;
@@ -44,6 +56,8 @@ struct Track {
   Eigen::Vector3d last_measured = Eigen::Vector3d::Zero();
   int coasted = 0;          // frames since the last measurement
   int measured_frames = 0;  // frames with a measurement so far
+  // While coasting: the nearest tracks measured when it was lost (IDs) and their distances then, m.
+  std::vector<std::pair<int, double>> neighbours;
 };
 
 class Tracker {
@@ -73,7 +87,14 @@ class Tracker {
                  const std::vector<double>& gates,
                  const std::vector<Eigen::Vector3d>& measurements,
                  std::vector<int>* meas_of_track,
-                 std::vector<int>* track_of_meas) const;
+                 std::vector<int>* track_of_meas,
+                 const std::function<bool(int track, int meas)>& allowed = nullptr) const;
+  void RememberNeighbours(int lost, const std::vector<int>& meas_of_track, Track* track) const;
+  // `where(j)`: track j's position now, or nullptr where unknown.
+  bool KeepsNeighbours(const Track& track,
+                       const Eigen::Vector3d& z,
+                       const std::vector<int>& index_of_id,
+                       const std::function<const Eigen::Vector3d*(int j)>& where) const;
 
   TrackerOptions options_;
   std::vector<Track> tracks_;

@@ -126,6 +126,37 @@ TEST(Tracker, OcclusionKeepsTheId) {
   EXPECT_EQ(tracker.NumIdsIssued(), 2);
 }
 
+// Markers A and B move together 10 cm apart; A is hidden for 20 frames while marker C crosses 6 cm
+// from where A is expected, on the side away from B. Nearest by distance, C would take A's track (and
+// its own track would coast); C's distance to B (16 cm, not A's 10 cm) says it is not A: every
+// marker keeps its ID, and A's comes back with A.
+TEST(Tracker, ACoastingTrackIsNotTakenByAMarkerThatBreaksItsNeighbourDistance) {
+  const auto run = [](int neighbours) {
+    TrackerOptions o;
+    o.neighbours = neighbours;
+    Tracker tracker(o);
+    const Vector3d v(0.005, 0.0, 0.0);  // m per frame, A and B
+    const auto a = [&](int f) -> Vector3d { return Vector3d(0.0, 0.0, 1.0) + static_cast<double>(f) * v; };
+    std::vector<int> id_a, id_b, id_c;
+    for (int f = 0; f < 60; ++f) {
+      const Vector3d c = a(30) + Vector3d(-0.06, 0.01 * (f - 30), 0.0);
+      std::vector<Vector3d> meas = {a(f) + Vector3d(0.1, 0.0, 0.0), c};
+      const bool hidden = f >= 20 && f < 40;
+      if (!hidden) meas.push_back(a(f));
+      const std::vector<int> ids = tracker.Update(meas);
+      id_b.push_back(ids[0]);
+      id_c.push_back(ids[1]);
+      if (!hidden) id_a.push_back(ids[2]);
+    }
+    const auto same = [](const std::vector<int>& ids) {
+      return std::all_of(ids.begin(), ids.end(), [&](int id) { return id == ids[0]; });
+    };
+    return same(id_a) && same(id_b) && same(id_c);
+  };
+  EXPECT_FALSE(run(0));  // without the check the IDs swap: the test can fail
+  EXPECT_TRUE(run(3));
+}
+
 TEST(Tracker, NewMarkersGetNewIdsAndLostTracksRetire) {
   TrackerOptions o;
   o.max_coast_frames = 5;
