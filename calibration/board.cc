@@ -68,12 +68,11 @@ void Refine(const BoardDetectionOptions& options, const cv::Mat& gray, std::vect
                    cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 30, 1e-4));
 }
 
-std::optional<BoardDetection> Detect(const BoardDetectionOptions& options,
-                                     const BoardSpec& board,
-                                     const CharucoObjects* charuco,
-                                     const cv::Mat& gray_in) {
-  cv::Mat gray = gray_in;
-  if (board.inverted) cv::bitwise_not(gray_in, gray);
+// One side: the board in `gray` as it is. Corners are in `gray`'s pixels.
+std::optional<BoardDetection> DetectSide(const BoardDetectionOptions& options,
+                                         const BoardSpec& board,
+                                         const CharucoObjects* charuco,
+                                         const cv::Mat& gray) {
   BoardDetection det;
   std::vector<cv::Point2f> corners;
   if (board.type == BoardSpec::Type::kChessboard) {
@@ -98,6 +97,62 @@ std::optional<BoardDetection> Detect(const BoardDetectionOptions& options,
   return det;
 }
 
+// Both sides (ChArUco with search_mirrored): the side in *mirrored_first first, then the other; the
+// mirrored side's corners mapped back (x -> width - 1 - x, the pixel-centre convention) and marked.
+std::optional<BoardDetection> Detect(const BoardDetectionOptions& options,
+                                     const BoardSpec& board,
+                                     const CharucoObjects* charuco,
+                                     const cv::Mat& gray_in,
+                                     bool* mirrored_first) {
+  // New buffers: gray_in may be the caller's (const) image.
+  cv::Mat gray = gray_in;
+  if (options.image_mirrored) {
+    cv::Mat flipped;
+    cv::flip(gray, flipped, 1);
+    gray = flipped;
+  }
+  if (board.inverted) {
+    cv::Mat inverted;
+    cv::bitwise_not(gray, inverted);
+    gray = inverted;
+  }
+  const bool both = options.search_mirrored && board.type == BoardSpec::Type::kCharuco;
+  const bool first = both && mirrored_first && *mirrored_first;
+  for (const bool mirrored : {first, !first}) {
+    if (mirrored && !both) break;
+    cv::Mat side = gray;
+    if (mirrored) {
+      side = cv::Mat();
+      cv::flip(gray, side, 1);
+    }
+    std::optional<BoardDetection> det = DetectSide(options, board, charuco, side);
+    if (!det) {
+      if (!both) break;
+      continue;
+    }
+    if (mirrored)
+      for (Eigen::Vector2d& p : det->image_points) p.x() = gray.cols - 1 - p.x();
+    det->mirrored = mirrored;
+    if (mirrored_first) *mirrored_first = mirrored;
+    return det;
+  }
+  return std::nullopt;
+}
+
+// What to check when a camera never finds the board: what was searched and the spec's likely mistakes.
+std::string NotFoundAdvice(const BoardDetectionOptions& options, const BoardSpec& board) {
+  const std::string size = std::to_string(board.cols) + "x" + std::to_string(board.rows);
+  if (board.type == BoardSpec::Type::kChessboard)
+    return "; a " + size + " chessboard was searched (COLSxROWS counts inner corners, not squares): check that count " +
+           "and that the whole board is in view and sharp";
+  return std::string("; a ") + size + " ChArUco board of " + board.dictionary + " markers was searched" +
+         (options.search_mirrored ? ", also mirrored (as seen from behind)," : "") +
+         " (COLSxROWS counts squares): check that count and the dictionary" +
+         (board.inverted
+              ? "; the colours were inverted (white on black), drop \":inverted\" if it is printed black on white"
+              : "; add \":inverted\" for a white-on-black print");
+}
+
 cv::Mat ToGray(const cv::Mat& image) {
   if (image.channels() == 1) return image;
   cv::Mat gray;
@@ -115,6 +170,8 @@ std::string BoardSpec::Check() const {
                        "x" + std::to_string(rows));
   if (!(square > 0.0) || !(square < 10.0))
     return std::string("board: square size must be in (0, 10) m, got " + std::to_string(square));
+  if (!(thickness >= 0.0) || !(thickness < 1.0))
+    return std::string("board: thickness must be in [0, 1) m, got " + std::to_string(thickness));
   if (type == Type::kCharuco) {
     if (!(marker_ratio > 0.0 && marker_ratio < 1.0))
       return std::string("board: ChArUco marker ratio must be in (0, 1), got " + std::to_string(marker_ratio));
@@ -125,6 +182,12 @@ std::string BoardSpec::Check() const {
 
 int BoardSpec::NumCorners() const { return type == Type::kChessboard ? cols * rows : (cols - 1) * (rows - 1); }
 
+Eigen::Vector3d BoardSpec::CornerOnFace(int id, bool back) const {
+  // z = x cross y points into the print (y runs down the print, as DrawBoard draws it), away from
+  // the camera that sees the front: the back face is at z = +thickness.
+  return back ? CornerInBoard(id) + Eigen::Vector3d(0.0, 0.0, thickness) : CornerInBoard(id);
+}
+
 Eigen::Vector3d BoardSpec::CornerInBoard(int id) const {
   GLINT_CHECK(id >= 0 && id < NumCorners());
   if (type == Type::kChessboard) return Eigen::Vector3d((id % cols) * square, (id / cols) * square, 0.0);
@@ -133,10 +196,22 @@ Eigen::Vector3d BoardSpec::CornerInBoard(int id) const {
 
 BoardSpec ParseBoardSpec(const std::string& text) {
   const std::string expected =
-      "expected \"chess:COLSxROWS:SQUARE_M\" or \"charuco:COLSxROWS:SQUARE_M[:MARKER_RATIO[:DICT[:inverted]]]\"";
-  const std::vector<std::string> f = Split(text, ':');
-  if (f.size() < 3) throw Error("board \"" + text + "\": " + expected);
+      "expected \"chess:COLSxROWS:SQUARE_M\" or \"charuco:COLSxROWS:SQUARE_M[:MARKER_RATIO[:DICT[:inverted]]]\", "
+      "either optionally followed by \":thickness=M\"";
+  std::vector<std::string> f = Split(text, ':');
   BoardSpec b;
+  if (f.size() > 3 && f.back().rfind("thickness=", 0) == 0) {
+    try {
+      size_t used = 0;
+      const std::string value = f.back().substr(10);
+      b.thickness = std::stod(value, &used);
+      if (used != value.size()) throw std::invalid_argument("thickness");
+    } catch (const std::exception&) {
+      throw Error("board \"" + text + "\": cannot read \"" + f.back() + "\"; expected thickness=METRES (e.g. 0.005)");
+    }
+    f.pop_back();
+  }
+  if (f.size() < 3) throw Error("board \"" + text + "\": " + expected);
   if (f[0] == "chess" || f[0] == "chessboard") {
     b.type = BoardSpec::Type::kChessboard;
     if (f.size() != 3) throw Error("board \"" + text + "\": " + expected);
@@ -175,14 +250,28 @@ std::string BoardDetectionOptions::Check() const {
 
 std::optional<BoardDetection> DetectBoard(const BoardDetectionOptions& options,
                                           const BoardSpec& board,
-                                          const ImageView8& image) {
+                                          const ImageView8& image,
+                                          bool* mirrored_first) {
   CheckOptions(options);
   CheckOptions(board);
   const cv::Mat gray(
       image.height, image.width, CV_8UC1, const_cast<uint8_t*>(image.data), static_cast<size_t>(image.stride_bytes));
   CharucoObjects charuco;
   if (board.type == BoardSpec::Type::kCharuco) charuco = MakeCharuco(board);
-  return Detect(options, board, &charuco, gray);
+  return Detect(options, board, &charuco, gray, mirrored_first);
+}
+
+Image8 DrawBoard(const BoardSpec& board, int pixels_per_square) {
+  CheckOptions(board);
+  GLINT_CHECK(board.type == BoardSpec::Type::kCharuco && pixels_per_square >= 4);
+  const CharucoObjects charuco = MakeCharuco(board);
+  const int w = (board.cols + 2) * pixels_per_square, h = (board.rows + 2) * pixels_per_square;
+  cv::Mat drawn;
+  charuco.board->draw(cv::Size(w, h), drawn, pixels_per_square, 1);
+  Image8 out(w, h);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) out.At(x, y) = drawn.at<uint8_t>(y, x);
+  return out;
 }
 
 BoardViews DetectBoardInImages(const BoardDetectionOptions& options,
@@ -194,6 +283,7 @@ BoardViews DetectBoardInImages(const BoardDetectionOptions& options,
   CharucoObjects charuco;
   if (board.type == BoardSpec::Type::kCharuco) charuco = MakeCharuco(board);
   BoardViews out;
+  bool mirrored_first = false;
   for (size_t i = 0; i < paths.size(); ++i) {
     cv::Mat image;
     try {
@@ -211,17 +301,16 @@ BoardViews DetectBoardInImages(const BoardDetectionOptions& options,
                   " like the first image (" + paths[0] + ")");
     }
     ++out.frames_read;
-    auto det = Detect(options, board, &charuco, image);
+    auto det = Detect(options, board, &charuco, image, &mirrored_first);
     if (!det) continue;
+    out.mirrored_views += det->mirrored;
     det->source = paths[i];
     det->frame = static_cast<int64_t>(i);
     out.views.push_back(std::move(*det));
   }
   if (out.views.empty())
     throw Error("board detection: the board was found in none of the " + std::to_string(paths.size()) +
-                " images (first: " + paths[0] +
-                "); check the board size (inner corners for a chessboard, "
-                "squares for ChArUco), dictionary and colours");
+                " images (first: " + paths[0] + ")" + NotFoundAdvice(options, board));
   return out;
 }
 
@@ -237,6 +326,7 @@ BoardViews DetectBoardInVideo(const BoardDetectionOptions& options,
   CharucoObjects charuco;
   if (board.type == BoardSpec::Type::kCharuco) charuco = MakeCharuco(board);
   BoardViews out;
+  bool mirrored_first = false;
   cv::Mat frame;
   for (int64_t index = 0; video.read(frame); ++index) {
     if (frame.empty()) break;
@@ -246,16 +336,17 @@ BoardViews DetectBoardInVideo(const BoardDetectionOptions& options,
     }
     ++out.frames_read;
     if (index % stride != 0) continue;
-    auto det = Detect(options, board, &charuco, ToGray(frame));
+    auto det = Detect(options, board, &charuco, ToGray(frame), &mirrored_first);
     if (!det) continue;
+    out.mirrored_views += det->mirrored;
     det->source = path;
     det->frame = index;
     out.views.push_back(std::move(*det));
   }
   if (out.frames_read == 0) throw Error(path + ": no frame could be decoded");
   if (out.views.empty())
-    throw Error(path + ": the board was found in none of the " + std::to_string(out.frames_read) +
-                " frames; check the board size, dictionary and colours (inverted?)");
+    throw Error(path + ": the board was found in none of the " + std::to_string(out.frames_read) + " frames" +
+                NotFoundAdvice(options, board));
   return out;
 }
 

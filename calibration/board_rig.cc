@@ -229,7 +229,7 @@ std::map<int64_t, int> AddBoardObservations(const BoardRigOptions& options,
         BundleProblem::Observation o;
         o.camera = c;
         o.object = object_of[instant];
-        o.local = board.CornerInBoard(det.ids[i]);
+        o.local = board.CornerOnFace(det.ids[i], det.mirrored);
         o.pixel = det.image_points[i];
         bp->observations.push_back(o);
         timing->detected.push_back(o.pixel);

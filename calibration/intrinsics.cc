@@ -12,10 +12,13 @@
 namespace glint::calibration {
 namespace {
 
-std::vector<cv::Point3f> ObjectPoints(const BoardSpec& board, const BoardDetection& view) {
+// The view's corners in the board frame; on the face they were seen on with `faces`, else all on the
+// front (z = 0: cv::calibrateCamera's planar initialisation; a view of the back face is a view of a
+// plane like the front, only its board pose differs).
+std::vector<cv::Point3f> ObjectPoints(const BoardSpec& board, const BoardDetection& view, bool faces) {
   std::vector<cv::Point3f> out;
   for (int id : view.ids) {
-    const Eigen::Vector3d p = board.CornerInBoard(id);
+    const Eigen::Vector3d p = board.CornerOnFace(id, faces && view.mirrored);
     out.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()));
   }
   return out;
@@ -85,7 +88,7 @@ IntrinsicsResult CalibrateIntrinsics(const IntrinsicsOptions& options,
     std::vector<std::vector<cv::Point3f>> object;
     std::vector<std::vector<cv::Point2f>> image;
     for (int i : used) {
-      object.push_back(ObjectPoints(board, views.views[i]));
+      object.push_back(ObjectPoints(board, views.views[i], false));
       image.push_back(ImagePoints(views.views[i]));
     }
     // With CALIB_FIX_ASPECT_RATIO, calibrateCamera keeps the fx/fy ratio of the initial matrix. After a
@@ -156,7 +159,7 @@ bool EstimateBoardPose(const CameraIntrinsics& in,
                        Pose* cam_from_board,
                        double* rms_px) {
   if (view.ids.size() < 4) return false;
-  const std::vector<cv::Point3f> object = ObjectPoints(board, view);
+  const std::vector<cv::Point3f> object = ObjectPoints(board, view, true);
   const std::vector<cv::Point2f> image = ImagePoints(view);
   const cv::Matx33d K(in.fx, 0, in.cx, 0, in.fy, in.cy, 0, 0, 1);
   const std::vector<double> D(in.dist.begin(), in.dist.end());

@@ -52,7 +52,8 @@ struct IntrinsicsResult {
 IntrinsicsResult CalibrateIntrinsics(const IntrinsicsOptions& options, const BoardSpec& board, const BoardViews& views);
 
 // The board pose in one view for known intrinsics (cv::solvePnP, iterative, from the planar
-// homography), and its RMS reprojection error in pixels. false if the pose cannot be found.
+// homography), and its RMS reprojection error in pixels. false if the pose cannot be found. A mirrored
+// view's corners are on the board's back face (BoardSpec::CornerOnFace).
 bool EstimateBoardPose(const CameraIntrinsics& intrinsics,
                        const BoardSpec& board,
                        const BoardDetection& view,
