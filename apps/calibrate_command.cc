@@ -380,17 +380,24 @@ void RunBoard(const BoardArgs& a) {
       const int k = known.FindCamera(cam.name);
       if (k < 0) throw Error(a.intrinsics + ": no camera named \"" + cam.name + "\" (--intrinsics needs every camera)");
       cam.intrinsics = known.cameras[k].intrinsics;
+      const auto mirrored = known.cameras[k].extra.find("mirrored");
+      cam.image_mirrored = mirrored != known.cameras[k].extra.end() && mirrored->second == "true";
     }
     progress.Say("detecting the board in " + a.inputs[i] + " (" + cam.name + ")");
-    const calibration::BoardDetectionOptions detect;
-    if (fs::is_directory(a.inputs[i])) {
-      std::vector<std::string> images;
-      for (const auto& e : fs::directory_iterator(a.inputs[i]))
-        if (e.is_regular_file()) images.push_back(e.path().string());
-      std::sort(images.begin(), images.end());
-      cam.views = calibration::DetectBoardInImages(detect, board, images);
-    } else {
-      cam.views = calibration::DetectBoardInVideo(detect, board, a.inputs[i], a.stride);
+    calibration::BoardDetectionOptions detect;
+    detect.image_mirrored = cam.image_mirrored;
+    try {
+      if (fs::is_directory(a.inputs[i])) {
+        std::vector<std::string> images;
+        for (const auto& e : fs::directory_iterator(a.inputs[i]))
+          if (e.is_regular_file()) images.push_back(e.path().string());
+        std::sort(images.begin(), images.end());
+        cam.views = calibration::DetectBoardInImages(detect, board, images);
+      } else {
+        cam.views = calibration::DetectBoardInVideo(detect, board, a.inputs[i], a.stride);
+      }
+    } catch (const Error& e) {
+      throw Error("camera \"" + cam.name + "\": " + e.what());
     }
     cam.views.camera = cam.name;
     const int offset = a.offsets.empty() ? 0 : a.offsets[i];
@@ -399,14 +406,19 @@ void RunBoard(const BoardArgs& a) {
     cam.instant_of_frame.resize(static_cast<size_t>(last_frame) + 1);
     for (int64_t k = 0; k <= last_frame; ++k) cam.instant_of_frame[k] = k + offset;
     progress.Say("  " + std::to_string(cam.views.views.size()) + " views of the board in " +
-                 std::to_string(cam.views.frames_read) + " frames");
+                 std::to_string(cam.views.frames_read) + " frames" +
+                 (cam.views.mirrored_views ? " (" + std::to_string(cam.views.mirrored_views) +
+                                                 " of its back, found mirrored)"
+                                           : std::string()));
     cameras.push_back(std::move(cam));
   }
   progress.Say("calibrating " + std::to_string(cameras.size()) + " cameras");
   calibration::BoardRigOptions rig_options;
   if (a.time_shift == "camera") rig_options.time_shift = calibration::BoardRigOptions::TimeShift::kPerCamera;
   if (a.time_shift == "view") rig_options.time_shift = calibration::BoardRigOptions::TimeShift::kPerView;
-  const calibration::BoardRigResult r = calibration::CalibrateBoardRig(rig_options, board, cameras);
+  calibration::BoardRigResult r = calibration::CalibrateBoardRig(rig_options, board, cameras);
+  for (size_t i = 0; i < cameras.size(); ++i)
+    if (cameras[i].image_mirrored) r.rig.cameras[i].extra["mirrored"] = "true";  // its intrinsics are the unmirrored image's
   WriteRig(a.out, r.rig);
   std::printf("board rig: %zu cameras, %d board poses, global RMS %.3f px (%.3f px before the bundle adjustment)\n",
               cameras.size(),
@@ -531,7 +543,8 @@ void AddCalibrateCommand(CLI::App& app) {
   auto ba = std::make_shared<BoardArgs>();
   CLI::App* bd = cal->add_subcommand("board", "The rig from one board filmed by every camera at once");
   bd->add_option("inputs", ba->inputs, "One video file or image folder per camera, in rig order")->required();
-  bd->add_option("--board", ba->board, "chess:COLSxROWS:SQUARE or charuco:COLSxROWS:SQUARE[:RATIO[:DICT[:inverted]]]")
+  bd->add_option("--board", ba->board, "chess:COLSxROWS:SQUARE or charuco:COLSxROWS:SQUARE[:RATIO[:DICT[:inverted]]], then optionally "
+                 ":thickness=M (the board's back face, M behind the front, for cameras that see it from behind)")
       ->required();
   bd->add_option("-o,--out", ba->out, "Rig file to write")->required();
   bd->add_option("--names", ba->names, "Camera names (default cam0, cam1, ...)")->delimiter(',');

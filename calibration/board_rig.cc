@@ -140,6 +140,59 @@ std::map<int64_t, ViewPose> BoardPosesOf(const BoardRigOptions& options,
   return poses;
 }
 
+// How much the relative pose of two cameras varies over their common instants (the median distance
+// of the candidates to the most central one); infinity with fewer than 3 common instants.
+double RelativePoseSpread(const std::map<int64_t, ViewPose>& a, const std::map<int64_t, ViewPose>& b) {
+  std::vector<Pose> candidates;
+  for (const auto& [instant, va] : a)
+    if (const auto vb = b.find(instant); vb != b.end())
+      candidates.push_back(vb->second.cam_from_board * va.cam_from_board.Inverse());
+  if (candidates.size() < 3) return std::numeric_limits<double>::infinity();
+  const Pose central = CentralPose(candidates);
+  std::vector<double> d;
+  for (const Pose& p : candidates) d.push_back(PoseDistance(central, p));
+  return geometry::Median(std::move(d));
+}
+
+// A camera that sees every board mirrored is either behind the board or mirrored by its driver. Its
+// views, taken as back views, place it consistently relative to the other cameras only in the first
+// case; as front views of a mirrored image (x -> width - 1 - x, the intrinsics mirrored: cx, p2) only
+// in the second. Throws naming a camera of the second kind.
+void CheckMirroredCameras(const BoardRigOptions& options,
+                          const BoardSpec& board,
+                          const std::vector<BoardRigCamera>& cameras,
+                          const std::vector<IntrinsicsResult>& intrinsics,
+                          const ViewPoses& poses) {
+  const int N = static_cast<int>(cameras.size());
+  for (int c = 0; c < N; ++c) {
+    const BoardViews& views = cameras[c].views;
+    if (cameras[c].image_mirrored || views.views.size() < 3 || views.mirrored_views < static_cast<int>(views.views.size()))
+      continue;
+    CameraIntrinsics flipped = intrinsics[c].intrinsics;
+    flipped.cx = flipped.width - 1 - flipped.cx;
+    flipped.dist[3] = -flipped.dist[3];
+    std::map<int64_t, ViewPose> unmirrored;
+    for (const auto& [instant, vp] : poses[c]) {
+      BoardDetection det = views.views[vp.view];
+      for (Eigen::Vector2d& p : det.image_points) p.x() = views.width - 1 - p.x();
+      det.mirrored = false;
+      ViewPose u = vp;
+      if (EstimateBoardPose(flipped, board, det, &u.cam_from_board, &u.rms) && u.rms <= options.max_view_rms_px)
+        unmirrored[instant] = u;
+    }
+    for (int a = 0; a < N; ++a) {
+      if (a == c || cameras[a].views.mirrored_views == static_cast<int>(cameras[a].views.views.size())) continue;
+      const double as_back = RelativePoseSpread(poses[a], poses[c]), as_mirror = RelativePoseSpread(poses[a], unmirrored);
+      if (!std::isfinite(as_mirror) || !(as_mirror < 0.25 * as_back)) continue;
+      throw Error("board rig: camera \"" + cameras[c].name + "\" sees the board mirrored in all its " +
+                  std::to_string(views.views.size()) + " views and agrees with camera \"" + cameras[a].name +
+                  "\" only as a mirrored picture: its driver flips the image; turn that off (V4L2: v4l2-ctl -d "
+                  "/dev/videoN -c horizontal_flip=0) and record again, or add \"mirrored\": true to its entry in "
+                  "the --intrinsics rig");
+    }
+  }
+}
+
 // Stage 3: pairwise relative poses from common instants, chained along the view graph's tree.
 // Throws naming a camera the tree does not reach.
 void ChainCameraPoses(const BoardRigOptions& options,
@@ -347,6 +400,7 @@ BoardRigResult CalibrateBoardRig(const BoardRigOptions& options,
     poses[c] = BoardPosesOf(options, board, cameras[c], cam.intrinsics, velocities[c], &st);
     result.cameras.push_back(st);
   }
+  CheckMirroredCameras(options, board, cameras, result.intrinsics, poses);
   int root = 0;
   ChainCameraPoses(options, cameras, poses, &bp, &result, &root);
   CornerTiming timing;

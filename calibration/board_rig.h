@@ -67,6 +67,9 @@ struct BoardRigCamera {
   // sparsely to pin down focal length and distortion. The bundle adjustment still refines them if
   // BoardRigOptions::refine_intrinsics is set.
   std::optional<CameraIntrinsics> intrinsics;
+  // Its driver mirrors its images and `views` were detected on them mirrored back
+  // (BoardDetectionOptions::image_mirrored; "mirrored": true in its rig entry).
+  bool image_mirrored = false;
 };
 
 struct BoardRigCameraStats {
@@ -94,7 +97,9 @@ struct BoardRigResult {
 };
 
 // Throws glint::Error naming the camera when its intrinsics cannot be calibrated or it never sees the
-// board together with a camera already placed.
+// board together with a camera already placed, and when a camera sees every board mirrored and its
+// views agree with another camera's only as a mirrored image (a driver that flips the picture; see
+// board.h), naming it with how to turn the flip off or to declare it.
 BoardRigResult CalibrateBoardRig(const BoardRigOptions& options,
                                  const BoardSpec& board,
                                  const std::vector<BoardRigCamera>& cameras);

@@ -3,6 +3,7 @@
 // calibrated with CalibrateBoardRig and compared with the truth and with the same session seen from
 // the front only.
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <thread>
@@ -61,6 +62,10 @@ Rig SessionRig(bool behind) {
   rig.cameras.push_back(LookAt("cam1", OnRing(-20, 1.9, 1.2), target));
   rig.cameras.push_back(LookAt("cam2", OnRing(behind ? 160 : 20, 1.9, 1.6), target));
   rig.cameras.push_back(LookAt("cam3", OnRing(behind ? 200 : -20, 1.9, 1.6), target));
+  // cam3 is mounted turned by 90 degrees about its optical axis (a portrait camera).
+  Pose& turned = rig.cameras[3].cam_from_world;
+  turned = Pose(Eigen::Quaterniond(Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ())), Eigen::Vector3d::Zero()) *
+           turned;
   return rig;
 }
 
@@ -96,7 +101,9 @@ struct Session {
 };
 
 // Renders and detects `instants` instants in every camera (two threads, one camera each at a time).
-Session RenderSession(const BoardSpec& board, bool behind, int instants) {
+// Camera `mirrored_camera` has a driver that mirrors its images; `declared`: its rig entry says so
+// (its images are mirrored back before detection).
+Session RenderSession(const BoardSpec& board, bool behind, int instants, int mirrored_camera = -1, bool declared = false) {
   Session s;
   s.truth = SessionRig(behind);
   const Image8 print = DrawBoard(board, kPixelsPerSquare);
@@ -112,11 +119,16 @@ Session RenderSession(const BoardSpec& board, bool behind, int instants) {
     bool mirrored_first = false;
     synthetic::SheetRenderOptions render;
     render.samples = 2;
+    BoardDetectionOptions detect;
+    detect.image_mirrored = cam.image_mirrored = c == mirrored_camera && declared;
     Image8 image;
     for (int k = 0; k < instants; ++k) {
       synthetic::RenderSheet(render, s.truth.cameras[c], c, k, BoardSheet(board, print, k), &image);
+      if (c == mirrored_camera)
+        for (int y = 0; y < image.height; ++y)
+          std::reverse(image.pixels.begin() + y * image.width, image.pixels.begin() + (y + 1) * image.width);
       ++cam.views.frames_read;
-      auto det = DetectBoard(BoardDetectionOptions(), board, image.View(), &mirrored_first);
+      auto det = DetectBoard(detect, board, image.View(), &mirrored_first);
       if (!det) continue;
       det->frame = k;
       cam.views.mirrored_views += det->mirrored;
@@ -219,6 +231,30 @@ TEST(BoardSides, CamerasBehindTheBoardAreCalibratedAsWellAsFromTheFront) {
     EXPECT_LT(a.rms_px, std::max(1.5 * front.rms_px, 0.1));
   }
   EXPECT_GT(thickness_ignored.max_centre_mm, 5.0);  // the back face's 20 mm matter
+}
+
+// A camera whose driver mirrors its picture (in front of the board) sees every board mirrored like
+// the cameras behind it, but only as a mirrored picture does it agree with the others: the calibration
+// names it and how to turn the flip off; declared mirrored, it is calibrated like the others.
+TEST(BoardSides, DriverMirroredCameraIsNamedOrAcceptedWhenDeclared) {
+  constexpr int kInstants = 12;
+  const BoardSpec thin = TestBoard(0.0);
+  try {
+    CalibrateBoardRig(GivenIntrinsics(), thin, RenderSession(thin, true, kInstants, 1).cameras);
+    ADD_FAILURE() << "the mirrored camera was not detected";
+  } catch (const Error& e) {
+    const std::string what = e.what();
+    std::printf("%s\n", what.c_str());
+    EXPECT_NE(what.find("camera \"cam1\""), std::string::npos);
+    EXPECT_NE(what.find("horizontal_flip=0"), std::string::npos);
+    EXPECT_NE(what.find("\"mirrored\": true"), std::string::npos);
+    EXPECT_EQ(what.find("cam2\" sees"), std::string::npos);  // the cameras behind the board are not named
+  }
+  const Session declared = RenderSession(thin, true, kInstants, 1, true);
+  EXPECT_EQ(declared.cameras[1].views.mirrored_views, 0);
+  const Accuracy a = Calibrate(thin, declared, "cam1 mirrored by its driver, declared");
+  EXPECT_LT(a.max_centre_mm, 3.0);
+  EXPECT_LT(a.rms_px, 0.15);
 }
 
 }  // namespace
