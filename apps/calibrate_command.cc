@@ -185,6 +185,7 @@ struct WandArgs {
   bool fixed_intrinsics = false;
   std::string scale_distance;  // CAM_A,CAM_B,METRES
   bool arbitrary_scale = false;
+  bool time_offsets = false;  // estimate a time offset per camera (no common trigger)
   bool quiet = false;
 };
 
@@ -255,6 +256,15 @@ void PrintCalibration(const calibration::RigCalibration& r) {
                 p.y(),
                 p.z());
   }
+  if (w.time_offset_rounds > 0) {
+    std::printf("  time offsets (exposure after %s's, from the wand's motion, %d rounds, frame period %.3f ms):",
+                r.rig.cameras[0].name.c_str(),
+                w.time_offset_rounds,
+                1000.0 * w.frame_period_s);
+    for (const calibration::CameraStats& s : w.cameras)
+      std::printf(" %s %+.3f ms", s.name.c_str(), 1000.0 * s.time_offset_s);
+    std::printf(" (each camera's \"time_offset_s\")\n");
+  }
   if (r.has_floor)
     std::printf("  floor: from the L-frame, fit residual %.2f mm (z up, origin at its corner)\n",
                 1000.0 * r.floor.rms_m);
@@ -290,6 +300,7 @@ void RunWand(const WandArgs& a) {
   calibration::RigCalibrationOptions options;
   if (!a.scale_distance.empty()) options.scale_distance = calibration::ParseScaleDistance(a.scale_distance);
   options.arbitrary_scale = a.arbitrary_scale;
+  options.wand.estimate_time_offsets = a.time_offsets;
   options.wand.bundle.refine_principal_point = a.refine_principal_point;
   if (a.fixed_intrinsics) options.wand.bundle.refine_focal = options.wand.bundle.refine_distortion = false;
   // Feedback before solving: what each camera has seen of the wand.
@@ -407,9 +418,9 @@ void RunBoard(const BoardArgs& a) {
     for (int64_t k = 0; k <= last_frame; ++k) cam.instant_of_frame[k] = k + offset;
     progress.Say("  " + std::to_string(cam.views.views.size()) + " views of the board in " +
                  std::to_string(cam.views.frames_read) + " frames" +
-                 (cam.views.mirrored_views ? " (" + std::to_string(cam.views.mirrored_views) +
-                                                 " of its back, found mirrored)"
-                                           : std::string()));
+                 (cam.views.mirrored_views
+                      ? " (" + std::to_string(cam.views.mirrored_views) + " of its back, found mirrored)"
+                      : std::string()));
     cameras.push_back(std::move(cam));
   }
   progress.Say("calibrating " + std::to_string(cameras.size()) + " cameras");
@@ -418,7 +429,8 @@ void RunBoard(const BoardArgs& a) {
   if (a.time_shift == "view") rig_options.time_shift = calibration::BoardRigOptions::TimeShift::kPerView;
   calibration::BoardRigResult r = calibration::CalibrateBoardRig(rig_options, board, cameras);
   for (size_t i = 0; i < cameras.size(); ++i)
-    if (cameras[i].image_mirrored) r.rig.cameras[i].extra["mirrored"] = "true";  // its intrinsics are the unmirrored image's
+    if (cameras[i].image_mirrored)
+      r.rig.cameras[i].extra["mirrored"] = "true";  // its intrinsics are the unmirrored image's
   WriteRig(a.out, r.rig);
   std::printf("board rig: %zu cameras, %d board poses, global RMS %.3f px (%.3f px before the bundle adjustment)\n",
               cameras.size(),
@@ -531,6 +543,10 @@ void AddCalibrateCommand(CLI::App& app) {
                wa->arbitrary_scale,
                "One-marker wand without an L-frame or --scale-distance: accept an arbitrary scale (said in the "
                "output and in the rig file's \"scale\" fields)");
+  wd->add_flag("--time-offsets",
+               wa->time_offsets,
+               "Cameras without a common trigger: estimate each camera's exposure offset from the wand's motion "
+               "(reported in ms, written as each camera's \"time_offset_s\")");
   wd->add_flag("-q,--quiet", wa->quiet, "No progress on stderr");
   wd->footer(
       "The starting intrinsics are a nominal focal length (--focal) or a rig file (--rig-guess); camera names and\n"
@@ -543,7 +559,9 @@ void AddCalibrateCommand(CLI::App& app) {
   auto ba = std::make_shared<BoardArgs>();
   CLI::App* bd = cal->add_subcommand("board", "The rig from one board filmed by every camera at once");
   bd->add_option("inputs", ba->inputs, "One video file or image folder per camera, in rig order")->required();
-  bd->add_option("--board", ba->board, "chess:COLSxROWS:SQUARE or charuco:COLSxROWS:SQUARE[:RATIO[:DICT[:inverted]]], then optionally "
+  bd->add_option("--board",
+                 ba->board,
+                 "chess:COLSxROWS:SQUARE or charuco:COLSxROWS:SQUARE[:RATIO[:DICT[:inverted]]], then optionally "
                  ":thickness=M (the board's back face, M behind the front, for cameras that see it from behind)")
       ->required();
   bd->add_option("-o,--out", ba->out, "Rig file to write")->required();

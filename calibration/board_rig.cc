@@ -166,7 +166,8 @@ void CheckMirroredCameras(const BoardRigOptions& options,
   const int N = static_cast<int>(cameras.size());
   for (int c = 0; c < N; ++c) {
     const BoardViews& views = cameras[c].views;
-    if (cameras[c].image_mirrored || views.views.size() < 3 || views.mirrored_views < static_cast<int>(views.views.size()))
+    if (cameras[c].image_mirrored || views.views.size() < 3 ||
+        views.mirrored_views < static_cast<int>(views.views.size()))
       continue;
     CameraIntrinsics flipped = intrinsics[c].intrinsics;
     flipped.cx = flipped.width - 1 - flipped.cx;
@@ -182,7 +183,8 @@ void CheckMirroredCameras(const BoardRigOptions& options,
     }
     for (int a = 0; a < N; ++a) {
       if (a == c || cameras[a].views.mirrored_views == static_cast<int>(cameras[a].views.views.size())) continue;
-      const double as_back = RelativePoseSpread(poses[a], poses[c]), as_mirror = RelativePoseSpread(poses[a], unmirrored);
+      const double as_back = RelativePoseSpread(poses[a], poses[c]),
+                   as_mirror = RelativePoseSpread(poses[a], unmirrored);
       if (!std::isfinite(as_mirror) || !(as_mirror < 0.25 * as_back)) continue;
       throw Error("board rig: camera \"" + cameras[c].name + "\" sees the board mirrored in all its " +
                   std::to_string(views.views.size()) + " views and agrees with camera \"" + cameras[a].name +

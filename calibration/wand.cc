@@ -3,11 +3,13 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <map>
 #include <sstream>
 
+#include "calibration/board_timing.h"
 #include "calibration/view_graph.h"
 #include "core/error.h"
 #include "core/options.h"
@@ -384,6 +386,9 @@ std::string WandOptions::Check() const {
   if (grid_cols < 1 || grid_rows < 1) return std::string("wand calibration: the coverage grid needs at least one cell");
   if (coarse_frames < 0) return std::string("wand calibration: coarse_frames must be >= 0 (0: all frames)");
   if (max_rounds < 1) return std::string("wand calibration: max_rounds must be >= 1");
+  if (time_offset_rounds < 1) return std::string("wand calibration: time_offset_rounds must be >= 1");
+  if (!(time_offset_tolerance >= 0.0)) return std::string("wand calibration: time_offset_tolerance must be >= 0");
+  if (!(max_time_offset > 0.0)) return std::string("wand calibration: max_time_offset must be > 0 (frames)");
   return {};
 }
 
@@ -429,6 +434,7 @@ struct WandProblem {
   int num_frames = 0;
   std::vector<int> samples;                      // usable camera-frames per camera
   std::vector<std::vector<Vector2d>> pixels_of;  // every observed marker per camera
+  std::vector<std::array<int, 2>> neighbours;    // per point: the same marker's point one frame before, after (-1)
 
   // At least two inlier observations.
   bool PointOk(int q) const {
@@ -470,6 +476,12 @@ WandProblem BuildWandProblem(const WandOptions& options,
         wp.pixels_of[o.camera].push_back(o.markers[m]);
       }
       ++wp.samples[o.camera];
+    }
+    wp.neighbours.resize(bp.points.size(), {-1, -1});
+    for (const auto& [key, q] : point_of) {
+      const auto before = point_of.find({key.first - 1, key.second}),
+                 after = point_of.find({key.first + 1, key.second});
+      wp.neighbours[q] = {before != point_of.end() ? before->second : -1, after != point_of.end() ? after->second : -1};
     }
     if (seq.wand.NumMarkers() == 3) {
       for (const auto& [key, p0] : point_of) {
@@ -694,6 +706,90 @@ void ProblemSize(const BundleOptions& ba, bool scale_known, const WandProblem& w
     if (wp.PointOk(q)) result->points.push_back(wp.bp.points[q]);
 }
 
+// The recordings' frame period: the median of timestamp steps per index step (0 without timestamps).
+double FramePeriod(const std::vector<WandSequence>& sequences) {
+  std::vector<double> steps;
+  for (const WandSequence& seq : sequences)
+    for (size_t k = 1; k < seq.frames.size(); ++k) {
+      const int64_t di = seq.frames[k].index - seq.frames[k - 1].index;
+      const double dt = seq.frames[k].timestamp - seq.frames[k - 1].timestamp;
+      if (di > 0 && dt > 0.0) steps.push_back(dt / static_cast<double>(di));
+    }
+  return steps.empty() ? 0.0 : geometry::Median(std::move(steps));
+}
+
+// Per observation: the blob's image velocity (pixels per frame) from the same camera's view of the
+// same marker in the neighbouring frames (central difference, else one-sided; zero without either).
+std::vector<Vector2d> BlobVelocities(const WandProblem& wp) {
+  const BundleProblem& bp = wp.bp;
+  std::vector<Vector2d> v(bp.observations.size(), Vector2d::Zero());
+  for (size_t k = 0; k < bp.observations.size(); ++k) {
+    const auto& o = bp.observations[k];
+    const auto at = [&](int q) { return q >= 0 ? wp.table.At(q, o.camera) : -1; };
+    const int before = at(wp.neighbours[o.point][0]), after = at(wp.neighbours[o.point][1]);
+    if (before >= 0 && after >= 0)
+      v[k] = 0.5 * (bp.observations[after].pixel - bp.observations[before].pixel);
+    else if (after >= 0)
+      v[k] = bp.observations[after].pixel - o.pixel;
+    else if (before >= 0)
+      v[k] = o.pixel - bp.observations[before].pixel;
+  }
+  return v;
+}
+
+// Stage 5 (WandOptions::estimate_time_offsets): each camera's time offset (frames, camera 0's held at
+// 0) fitted to the residuals of the detected blobs against the solved points, the blobs corrected to
+// detected - offset velocity, and the problem solved again, until no offset changes. A shift common
+// to every camera moves the points only, so every camera is fitted and camera 0's fit subtracted.
+// Returns the offsets in frames.
+std::vector<double> EstimateTimeOffsets(const WandOptions& options,
+                                        const BundleOptions& ba,
+                                        WandProblem* wp,
+                                        WandResult* result) {
+  BundleProblem& bp = wp->bp;
+  const int N = wp->table.num_cameras;
+  std::vector<double> offset(N, 0.0);
+  if (!options.estimate_time_offsets) return offset;
+  const std::vector<Vector2d> velocity = BlobVelocities(*wp);
+  std::vector<Vector2d> detected;
+  for (const auto& o : bp.observations) detected.push_back(o.pixel);
+  constexpr double kRidge = 4.0;  // (0.5 px noise / 0.25 frame prior)^2: an offset stays 0 without motion
+  for (int round = 0; round < options.time_offset_rounds; ++round) {
+    result->time_offset_rounds = round + 1;
+    std::vector<TimeShiftFit> fits(N);
+    for (size_t k = 0; k < bp.observations.size(); ++k) {
+      const auto& o = bp.observations[k];
+      Vector2d projected;
+      if (o.inlier && Project(bp.cameras[o.camera], bp.points[o.point], &projected))
+        fits[o.camera].Add(o.pixel - projected, velocity[k]);
+    }
+    const double reference = fits[0].Shift(kRidge, options.max_time_offset);
+    double change = 0.0;
+    for (int c = 0; c < N; ++c) {
+      const double step = fits[c].Shift(kRidge, options.max_time_offset) - reference;
+      const double next = std::clamp(offset[c] + step, -options.max_time_offset, options.max_time_offset);
+      change = std::max(change, std::abs(next - offset[c]));
+      offset[c] = next;
+    }
+    for (size_t k = 0; k < bp.observations.size(); ++k)
+      bp.observations[k].pixel = detected[k] - offset[bp.observations[k].camera] * velocity[k];
+    result->bundle = SolveWithOutlierRounds(options, ba, wp);
+    if (change <= options.time_offset_tolerance) break;
+  }
+  return offset;
+}
+
+// The offsets in seconds into the camera figures and the rig (each camera's "time_offset_s").
+void TimeOffsetResults(const std::vector<double>& offset_frames, double period, WandResult* result) {
+  for (size_t c = 0; c < offset_frames.size(); ++c) {
+    result->cameras[c].time_offset_s = offset_frames[c] * period;
+    std::ostringstream text;
+    text.precision(9);
+    text << result->cameras[c].time_offset_s;
+    result->rig.cameras[c].extra["time_offset_s"] = text.str();
+  }
+}
+
 }  // namespace
 
 WandResult CalibrateWand(const WandOptions& options, const Rig& initial, const std::vector<WandSequence>& sequences) {
@@ -736,9 +832,14 @@ WandResult CalibrateWand(const WandOptions& options, const Rig& initial, const s
   ba.scale_camera = spec ? -1 : gauge.scale_camera;
   SolveCoarse(ba, coarse, options.outlier_px, &wp);
   result.bundle = SolveWithOutlierRounds(options, ba, &wp);
+  result.frame_period_s = FramePeriod(sequences);
+  if (options.estimate_time_offsets && !(result.frame_period_s > 0.0))
+    throw Error("wand calibration: time offsets need the frames' timestamps (timestamps.csv), which are missing");
+  const std::vector<double> time_offsets = EstimateTimeOffsets(options, ba, &wp, &result);
   result.bundle_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - init_end).count();
 
   CameraResults(options, initial, wp, &result);
+  if (options.estimate_time_offsets) TimeOffsetResults(time_offsets, result.frame_period_s, &result);
   WandLengthResults(spec ? spec->Length() : 0.0, wp, &result);
   ProblemSize(ba, result.scale_known, wp, &result);
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

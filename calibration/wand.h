@@ -89,6 +89,16 @@ struct WandOptions {
   bool use_initial_poses = false;
   int coarse_frames = 500;  // the first solves use at most this many wand frames (0: all)
   int max_rounds = 4;       // solves of the whole problem, outliers rejected between
+  // Cameras without a common trigger (webcams) expose at different instants: a time offset per
+  // camera estimated from the wand's image motion (each blob's velocity from the same camera's
+  // neighbouring frames; the closed-form shift of board_timing.h fitted to the residuals), the blobs
+  // corrected by offset x velocity and the problem solved again, alternating (each solve lets the
+  // poses take up part of the offsets: the 4-camera test converges by ~0.55 per round, to 1e-3 frames
+  // in 9). Camera 0 is the reference.
+  bool estimate_time_offsets = false;
+  int time_offset_rounds = 15;          // estimate-correct-solve rounds at most
+  double time_offset_tolerance = 1e-3;  // frames: the rounds stop once no offset changes by more
+  double max_time_offset = 0.5;         // frames: |offset| is clamped to this
 
   [[nodiscard]] std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
@@ -106,10 +116,11 @@ std::vector<WandObservation> ExtractWandObservations(const WandOptions& options,
 
 struct CameraStats {
   std::string name;
-  int samples = 0;      // inlier observations (markers) in the final solution
-  int rejected = 0;     // observations rejected as outliers
-  double rms_px = 0.0;  // RMS reprojection error of the inliers, pixels
-  CoverageGrid grid;    // inlier samples over the image
+  int samples = 0;             // inlier observations (markers) in the final solution
+  int rejected = 0;            // observations rejected as outliers
+  double rms_px = 0.0;         // RMS reprojection error of the inliers, pixels
+  CoverageGrid grid;           // inlier samples over the image
+  double time_offset_s = 0.0;  // WandOptions::estimate_time_offsets: exposes this long after camera 0, s
 };
 
 struct WandResult {
@@ -128,6 +139,8 @@ struct WandResult {
   std::vector<std::pair<int, int>> tree;  // view-graph edges used to chain the poses (parent, child);
                                           // empty with use_initial_poses
   BundleSummary bundle;                   // the last solve
+  int time_offset_rounds = 0;             // estimate-correct-solve rounds run (estimate_time_offsets)
+  double frame_period_s = 0.0;            // the recordings' frame period (from their timestamps), s
   int inlier_observations = 0;            // marker observations in the last solve (2 residuals each)
   int free_parameters = 0;                // parameters refined in the last solve (points, poses, intrinsics)
   int distance_terms = 0;                 // wand-length terms in the last solve

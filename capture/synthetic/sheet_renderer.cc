@@ -81,8 +81,8 @@ void RenderSheet(const SheetRenderOptions& options,
   const uint64_t stream = (static_cast<uint64_t>(camera_index) << 40) ^ static_cast<uint64_t>(frame);
   // Distortion bends the sheet's edges outwards between its corners: the rectangle only where the
   // lens has none, else the whole image.
-  const std::array<int, 4> box = in.HasDistortion() ? std::array<int, 4>{0, 0, in.width, in.height}
-                                                     : SheetBounds(camera, sheet);
+  const std::array<int, 4> box =
+      in.HasDistortion() ? std::array<int, 4>{0, 0, in.width, in.height} : SheetBounds(camera, sheet);
   for (int y = 0; y < in.height; ++y)
     for (int x = 0; x < in.width; ++x) {
       double sum = 0.0;
@@ -96,7 +96,8 @@ void RenderSheet(const SheetRenderOptions& options,
           if (xy) texel = Trace(sheet, origin, R * Eigen::Vector3d(xy->x(), xy->y(), 1.0));
           sum += texel ? options.black + (options.white - options.black) * *texel / 255.0 : options.background;
         }
-      const double noise = options.read_noise * HashNormal(options.seed, stream, static_cast<uint64_t>(y) * in.width + x);
+      const double noise =
+          options.read_noise * HashNormal(options.seed, stream, static_cast<uint64_t>(y) * in.width + x);
       image->At(x, y) = static_cast<uint8_t>(std::clamp(std::lround(sum / (n * n) + noise), 0L, 255L));
     }
 }

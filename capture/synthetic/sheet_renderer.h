@@ -21,21 +21,21 @@
 namespace glint::synthetic {
 
 struct Sheet {
-  Image8 front;                    // the front face's texture
-  Image8 back;                     // the back face's texture, by the same (x, y) (empty: a blank grey back)
-  double texel_size = 0.001;       // m, side of one texel
-  double thickness = 0.0;          // m, front face to back face
-  Pose world_from_sheet;           // where the sheet is
-  uint8_t blank_back = 128;        // DN of a back without texture
+  Image8 front;               // the front face's texture
+  Image8 back;                // the back face's texture, by the same (x, y) (empty: a blank grey back)
+  double texel_size = 0.001;  // m, side of one texel
+  double thickness = 0.0;     // m, front face to back face
+  Pose world_from_sheet;      // where the sheet is
+  uint8_t blank_back = 128;   // DN of a back without texture
 };
 
 struct SheetRenderOptions {
-  int samples = 3;            // per pixel and axis (samples² rays per pixel)
-  double background = 60.0;   // DN where the ray misses the sheet
-  double black = 20.0;        // DN of a texel of 0 (ink under the scene's light)
-  double white = 230.0;       // DN of a texel of 255 (paper)
-  double read_noise = 1.0;    // DN, standard deviation of the per-pixel Gaussian noise
-  uint64_t seed = 1;          // the noise's seed (counter-based: HashNormal of renderer.h)
+  int samples = 3;           // per pixel and axis (samples² rays per pixel)
+  double background = 60.0;  // DN where the ray misses the sheet
+  double black = 20.0;       // DN of a texel of 0 (ink under the scene's light)
+  double white = 230.0;      // DN of a texel of 255 (paper)
+  double read_noise = 1.0;   // DN, standard deviation of the per-pixel Gaussian noise
+  uint64_t seed = 1;         // the noise's seed (counter-based: HashNormal of renderer.h)
 
   [[nodiscard]] std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };

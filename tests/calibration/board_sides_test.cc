@@ -64,8 +64,8 @@ Rig SessionRig(bool behind) {
   rig.cameras.push_back(LookAt("cam3", OnRing(behind ? 200 : -20, 1.9, 1.6), target));
   // cam3 is mounted turned by 90 degrees about its optical axis (a portrait camera).
   Pose& turned = rig.cameras[3].cam_from_world;
-  turned = Pose(Eigen::Quaterniond(Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ())), Eigen::Vector3d::Zero()) *
-           turned;
+  turned =
+      Pose(Eigen::Quaterniond(Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ())), Eigen::Vector3d::Zero()) * turned;
   return rig;
 }
 
@@ -83,13 +83,12 @@ synthetic::Sheet BoardSheet(const BoardSpec& board, const Image8& print, int k) 
   rest.col(1) = -Eigen::Vector3d::UnitZ();
   rest.col(2) = -Eigen::Vector3d::UnitX();
   const double yaw = 0.45 * std::sin(0.7 * k), pitch = 0.3 * std::sin(1.3 * k + 0.5), roll = 0.4 * std::cos(0.9 * k);
-  const Eigen::Matrix3d turn = (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
-                                Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()) *
-                                Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()))
-                                   .toRotationMatrix();
+  const Eigen::Matrix3d turn =
+      (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()) *
+       Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()))
+          .toRotationMatrix();
   const Eigen::Matrix3d R = turn * rest;
-  const Eigen::Vector3d centre =
-      Eigen::Vector3d(0.0, 0.15 * std::sin(0.5 * k), 1.1 + 0.1 * std::cos(0.8 * k));
+  const Eigen::Vector3d centre = Eigen::Vector3d(0.0, 0.15 * std::sin(0.5 * k), 1.1 + 0.1 * std::cos(0.8 * k));
   const Eigen::Vector3d half(0.5 * print.width * s.texel_size, 0.5 * print.height * s.texel_size, 0.0);
   s.world_from_sheet = Pose(R, centre - R * half);
   return s;
@@ -103,7 +102,8 @@ struct Session {
 // Renders and detects `instants` instants in every camera (two threads, one camera each at a time).
 // Camera `mirrored_camera` has a driver that mirrors its images; `declared`: its rig entry says so
 // (its images are mirrored back before detection).
-Session RenderSession(const BoardSpec& board, bool behind, int instants, int mirrored_camera = -1, bool declared = false) {
+Session RenderSession(
+    const BoardSpec& board, bool behind, int instants, int mirrored_camera = -1, bool declared = false) {
   Session s;
   s.truth = SessionRig(behind);
   const Image8 print = DrawBoard(board, kPixelsPerSquare);
@@ -202,11 +202,17 @@ Accuracy Calibrate(const BoardSpec& board, const Session& s, const char* label) 
   const BoardRigResult r = CalibrateBoardRig(GivenIntrinsics(), board, s.cameras);
   const RigComparison cmp = CompareRigs(s.truth, r.rig, false);
   Accuracy a{1000.0 * cmp.max_centre_error_m, cmp.max_rotation_error_rad * 180.0 / M_PI, r.rms_px};
-  std::printf("%s: RMS %.3f px, centres %.2f mm, rotations %.3f deg max;", label, a.rms_px, a.max_centre_mm,
+  std::printf("%s: RMS %.3f px, centres %.2f mm, rotations %.3f deg max;",
+              label,
+              a.rms_px,
+              a.max_centre_mm,
               a.max_rotation_deg);
   for (size_t c = 0; c < s.cameras.size(); ++c)
-    std::printf(" %s %d views (%d mirrored) %.2f mm", s.cameras[c].name.c_str(), r.cameras[c].views,
-                s.cameras[c].views.mirrored_views, 1000.0 * cmp.centre_error_m[c]);
+    std::printf(" %s %d views (%d mirrored) %.2f mm",
+                s.cameras[c].name.c_str(),
+                r.cameras[c].views,
+                s.cameras[c].views.mirrored_views,
+                1000.0 * cmp.centre_error_m[c]);
   std::printf("\n");
   for (const auto& c : r.cameras) EXPECT_GT(c.views, 10) << label << ": " << c.name;
   return a;
