@@ -194,6 +194,49 @@ TEST(DetectBoard, MirroredPrintIsFoundOnTheMirroredSide) {
   EXPECT_FALSE(unmirrored->mirrored);
 }
 
+TEST(BoardSpec, ThicknessIsReadAfterTheOtherFields) {
+  EXPECT_EQ(ParseBoardSpec("charuco:5x7:0.08:thickness=0.005").thickness, 0.005);
+  const BoardSpec b = ParseBoardSpec("charuco:5x7:0.08:0.7:DICT_5X5_100:inverted:thickness=0.01");
+  EXPECT_EQ(b.thickness, 0.01);
+  EXPECT_TRUE(b.inverted);
+  EXPECT_EQ(b.dictionary, "DICT_5X5_100");
+  EXPECT_EQ(b.CornerOnFace(0, true).z(), 0.01);
+  EXPECT_EQ(b.CornerOnFace(0, false).z(), 0.0);
+  for (const char* bad :
+       {"charuco:5x7:0.08:thickness=", "charuco:5x7:0.08:thickness=5mm", "charuco:5x7:0.08:thickness=-1"}) {
+    try {
+      ParseBoardSpec(bad);
+      ADD_FAILURE() << bad;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("thickness"), std::string::npos) << e.what();
+    }
+  }
+}
+
+// A camera that never finds the board: the message says what was searched (both sides) and what to
+// check, not "inverted?".
+TEST(DetectBoard, NotFoundSaysWhatWasSearched) {
+  const std::string path = ::testing::TempDir() + "board_sides_blank.pgm";
+  {
+    std::FILE* f = std::fopen(path.c_str(), "wb");
+    ASSERT_TRUE(f);
+    std::fprintf(f, "P5\n64 48\n255\n");
+    const std::vector<unsigned char> grey(64 * 48, 128);
+    std::fwrite(grey.data(), 1, grey.size(), f);
+    std::fclose(f);
+  }
+  try {
+    DetectBoardInImages(BoardDetectionOptions(), TestBoard(0.0), {path});
+    ADD_FAILURE() << "no refusal";
+  } catch (const Error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("also mirrored"), std::string::npos) << what;
+    EXPECT_NE(what.find("5x7 ChArUco board of DICT_4X4_50"), std::string::npos) << what;
+    EXPECT_NE(what.find("counts squares"), std::string::npos) << what;
+  }
+  std::remove(path.c_str());
+}
+
 struct Accuracy {
   double max_centre_mm = 0.0, max_rotation_deg = 0.0, rms_px = 0.0;
 };

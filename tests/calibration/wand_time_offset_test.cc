@@ -78,10 +78,16 @@ TEST(WandTimeOffsets, OffsetsOfZeroToEightMillisecondsAreRecovered) {
   const Outcome synced = Calibrate(truth, Recording(truth, {0, 0, 0, 0}, 900, 3), false);
   const Outcome ignored = Calibrate(truth, seq, false);
   const Outcome estimated = Calibrate(truth, seq, true);
-  std::printf("synchronised: RMS %.3f px, centres %.2f mm; offsets ignored: RMS %.3f px, %.2f mm; estimated (%d rounds): "
-              "RMS %.3f px, %.2f mm; offsets ms:",
-              synced.result.rms_px, synced.max_centre_mm, ignored.result.rms_px, ignored.max_centre_mm,
-              estimated.result.time_offset_rounds, estimated.result.rms_px, estimated.max_centre_mm);
+  std::printf(
+      "synchronised: RMS %.3f px, centres %.2f mm; offsets ignored: RMS %.3f px, %.2f mm; estimated (%d rounds): "
+      "RMS %.3f px, %.2f mm; offsets ms:",
+      synced.result.rms_px,
+      synced.max_centre_mm,
+      ignored.result.rms_px,
+      ignored.max_centre_mm,
+      estimated.result.time_offset_rounds,
+      estimated.result.rms_px,
+      estimated.max_centre_mm);
   for (size_t c = 0; c < offsets.size(); ++c) {
     const double ms = 1000.0 * estimated.result.cameras[c].time_offset_s;
     std::printf(" %.3f (truth %.1f)", ms, 1000.0 * offsets[c]);
