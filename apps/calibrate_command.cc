@@ -290,6 +290,11 @@ void RunWand(const WandArgs& a) {
     seq.wand = spec;
     seq.frames = capture::RecordingBlobs(
         blobs, initial, folder, &from_csv, staged("blobs " + fs::path(folder).filename().string()));
+    // The frames' nominal instants from the recording's rate (timestamps.csv), which --time-offsets
+    // needs to turn its offsets into seconds.
+    const double rate = capture::RecordingRateHz(ReadRecordingIndex(folder), initial.cameras[0].name);
+    if (rate > 0.0)
+      for (FrameSet& f : seq.frames) f.timestamp = static_cast<double>(f.index) / rate;
     progress.Say(folder + ": " + std::to_string(seq.frames.size()) + " frames, blobs " +
                  (from_csv ? "from blobs.csv" : "detected in the images"));
     sequences.push_back(std::move(seq));
