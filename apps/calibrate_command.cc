@@ -295,14 +295,9 @@ void RunWand(const WandArgs& a) {
   // Feedback before solving: what each camera has seen of the wand.
   for (const auto& seq : sequences) {
     const auto obs = calibration::ExtractWandObservations(options.wand, seq, initial.NumCameras());
-    std::vector<calibration::CoverageGrid> grids;
-    for (const Camera& cam : initial.cameras)
-      grids.emplace_back(options.wand.grid_cols, options.wand.grid_rows, cam.intrinsics.width, cam.intrinsics.height);
+    const std::vector<calibration::CoverageGrid> grids = calibration::WandCoverage(options.wand, initial, obs);
     std::vector<int> count(initial.NumCameras(), 0);
-    for (const auto& o : obs) {
-      ++count[o.camera];
-      for (const auto& px : o.markers) grids[o.camera].Add(px.x(), px.y());
-    }
+    for (const auto& o : obs) ++count[o.camera];
     std::string line = "usable wand samples (" + std::to_string(seq.wand.NumMarkers()) + "-marker):";
     for (int c = 0; c < initial.NumCameras(); ++c) {
       char buf[96];

@@ -274,7 +274,8 @@ RigCalibration CalibrateRig(const RigCalibrationOptions& options,
                             const Rig& initial,
                             const std::vector<WandSequence>& wand,
                             const std::vector<FrameSet>& lframe,
-                            const std::vector<Vector3d>& lframe_known) {
+                            const std::vector<Vector3d>& lframe_known,
+                            const Progress& progress) {
   CheckOptions(options);
   bool any_three = false;
   for (const WandSequence& seq : wand) any_three = any_three || seq.wand.NumMarkers() == 3;
@@ -292,7 +293,7 @@ RigCalibration CalibrateRig(const RigCalibrationOptions& options,
   RigCalibration out;
   WandOptions wand_options = options.wand;
   wand_options.allow_unknown_scale = wand_options.allow_unknown_scale || !any_three;
-  out.wand = CalibrateWand(wand_options, initial, wand);
+  out.wand = CalibrateWand(wand_options, initial, wand, progress);
   out.scale = out.wand.scale_known ? ScaleSource::kWand : ScaleSource::kArbitrary;
   if (!out.wand.scale_known) out.scale_unit = NormaliseArbitraryScale(&out.wand);
   if (have_distance) {

@@ -123,12 +123,13 @@ struct RigCalibration {
 // whose markers lie at `lframe_known` (floor frame, metres; Glint's L-frame: GlintLFrameMarkers() in
 // floor.h). Throws glint::Error as CalibrateWand does, when the scale is unknown and not allowed to be,
 // naming a scale camera that is not in the rig, and naming the L-frame when fewer markers than known
-// are found or the fit fails.
+// are found or the fit fails. `progress` (may be empty): CalibrateWand's steps.
 RigCalibration CalibrateRig(const RigCalibrationOptions& options,
                             const Rig& initial,
                             const std::vector<WandSequence>& wand,
                             const std::vector<FrameSet>& lframe,
-                            const std::vector<Eigen::Vector3d>& lframe_known);
+                            const std::vector<Eigen::Vector3d>& lframe_known,
+                            const Progress& progress = nullptr);
 
 // ---------------------------------------------------------------------------------------------
 // The synthetic session: a rig calibrated from rendered images, with nothing known of the truth but

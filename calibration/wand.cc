@@ -356,6 +356,18 @@ double CoverageGrid::Coverage() const {
   return static_cast<double>(filled) / counts.size();
 }
 
+std::vector<CoverageGrid> WandCoverage(const WandOptions& options,
+                                       const Rig& rig,
+                                       const std::vector<WandObservation>& observations) {
+  std::vector<CoverageGrid> grids;
+  for (const Camera& cam : rig.cameras)
+    grids.emplace_back(options.grid_cols, options.grid_rows, cam.intrinsics.width, cam.intrinsics.height);
+  for (const WandObservation& o : observations)
+    if (o.camera >= 0 && o.camera < rig.NumCameras())
+      for (const Vector2d& px : o.markers) grids[o.camera].Add(px.x(), px.y());
+  return grids;
+}
+
 BundleOptions WandBundleOptions() {
   BundleOptions o;
   o.refine_focal = true;
@@ -696,8 +708,14 @@ void ProblemSize(const BundleOptions& ba, bool scale_known, const WandProblem& w
 
 }  // namespace
 
-WandResult CalibrateWand(const WandOptions& options, const Rig& initial, const std::vector<WandSequence>& sequences) {
+WandResult CalibrateWand(const WandOptions& options,
+                         const Rig& initial,
+                         const std::vector<WandSequence>& sequences,
+                         const Progress& progress) {
   CheckOptions(options);
+  auto step = [&progress](int done) {
+    if (progress) progress("calibrate wand", done, 5);
+  };
   const auto start = std::chrono::steady_clock::now();
   const int N = initial.NumCameras();
   if (N < 2) throw Error("wand calibration: the rig needs at least two cameras, it has " + std::to_string(N));
@@ -708,10 +726,13 @@ WandResult CalibrateWand(const WandOptions& options, const Rig& initial, const s
         "wand calibration: no three-marker wand recording, so the scale is unknown; add a recording of "
         "the three-marker wand (or allow an arbitrary scale)");
 
+  step(0);
   WandProblem wp = BuildWandProblem(options, initial, sequences);
   CheckSamples(options, initial, wp);
+  step(1);
   WandResult result;
   const Gauge gauge = InitialisePoses(options, initial, &wp, &result);
+  step(2);
   const auto init_end = std::chrono::steady_clock::now();
   result.init_seconds = std::chrono::duration<double>(init_end - start).count();
 
@@ -735,13 +756,16 @@ WandResult CalibrateWand(const WandOptions& options, const Rig& initial, const s
   ba.refine_distortion = options.bundle.refine_distortion;
   ba.scale_camera = spec ? -1 : gauge.scale_camera;
   SolveCoarse(ba, coarse, options.outlier_px, &wp);
+  step(3);
   result.bundle = SolveWithOutlierRounds(options, ba, &wp);
+  step(4);
   result.bundle_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - init_end).count();
 
   CameraResults(options, initial, wp, &result);
   WandLengthResults(spec ? spec->Length() : 0.0, wp, &result);
   ProblemSize(ba, result.scale_known, wp, &result);
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  step(5);
   return result;
 }
 

@@ -24,6 +24,7 @@
 
 #include "calibration/bundle_adjustment.h"
 #include "core/frame_set.h"
+#include "core/progress.h"
 #include "core/rig.h"
 
 namespace glint::calibration {
@@ -104,6 +105,13 @@ std::vector<WandObservation> ExtractWandObservations(const WandOptions& options,
                                                      const WandSequence& sequence,
                                                      int num_cameras);
 
+// Where those observations fall in each camera's image: one grid (options.grid_cols x grid_rows)
+// per rig camera, a sample per marker. What `glint calibrate wand` reports before solving and what
+// `glint studio`'s wizard fills in live.
+std::vector<CoverageGrid> WandCoverage(const WandOptions& options,
+                                       const Rig& rig,
+                                       const std::vector<WandObservation>& observations);
+
 struct CameraStats {
   std::string name;
   int samples = 0;      // inlier observations (markers) in the final solution
@@ -139,7 +147,11 @@ struct WandResult {
 // Calibrates the rig. `initial` gives the cameras' names, image sizes and starting intrinsics (its
 // poses are ignored). Throws glint::Error naming the camera for a camera without enough samples or
 // not connected to the others, and for a degenerate wand path (all samples of a camera on a line, or in
-// one small spot: the wand held still).
-WandResult CalibrateWand(const WandOptions& options, const Rig& initial, const std::vector<WandSequence>& sequences);
+// one small spot: the wand held still). `progress` (may be empty) is told each step: stage
+// "calibrate wand", done 0..5 of 5 (samples, initial poses, coarse solves, outlier rounds, results).
+WandResult CalibrateWand(const WandOptions& options,
+                         const Rig& initial,
+                         const std::vector<WandSequence>& sequences,
+                         const Progress& progress = nullptr);
 
 }  // namespace glint::calibration

@@ -42,8 +42,11 @@ LiveViewer::~LiveViewer() {
   thread_.join();
 }
 
-void LiveViewer::Attach(live::LivePipeline& pipeline) {
-  pipeline.SetFrameTap([this](capture::Frame& f, const BlobList& b) { encoder_.Offer(f, b); });
+void LiveViewer::Attach(live::LivePipeline& pipeline, live::LiveFrameTap also) {
+  pipeline.SetFrameTap([this, also = std::move(also)](capture::Frame& f, const BlobList& b) {
+    if (also) also(f, b);
+    encoder_.Offer(f, b);
+  });
   pipeline.AddSink([this](const live::LiveFrame& f) {
     std::lock_guard<std::mutex> lock(frame_mutex_);
     frame_ = f;

@@ -36,7 +36,9 @@ class LiveViewer {
   LiveViewer& operator=(const LiveViewer&) = delete;
 
   // Before pipeline.Run: the frame tap, a sink and the status handler (replaces any other).
-  void Attach(live::LivePipeline& pipeline);
+  // `also` (may be empty) sees every frame and its blobs first, on the camera's thread; it must be
+  // quick and leave the frame as it is.
+  void Attach(live::LivePipeline& pipeline, live::LiveFrameTap also = nullptr);
 
   void SetFullView(int camera) { encoder_.SetFullView(camera); }  // rig index, -1: none
   // Camera `camera`'s last picture again, its blobs detected anew by `detector` (picture_encoder.h).

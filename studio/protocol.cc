@@ -7,6 +7,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "calibration/wand.h"
+
 namespace glint::studio {
 namespace {
 
@@ -176,6 +178,41 @@ bool OnlyFields(const json& j, const std::set<std::string>& allowed, std::string
   return true;
 }
 
+// The wizard's requests: an action and the fields it takes (protocol.h).
+bool ReadWizard(const json& j, ControlRequest* r, std::string* error) {
+  r->kind = ControlRequest::Kind::kWizard;
+  r->action = j.contains("action") && j["action"].is_string() ? j["action"].get<std::string>() : "";
+  const std::set<std::string> plain = {"type", "id", "action"};
+  if (r->action == "record_wand") {
+    if (!OnlyFields(j, {"type", "id", "action", "wand"}, error)) return false;
+    if (j.contains("wand")) {
+      if (!j["wand"].is_string() || j["wand"].get<std::string>().size() > 64) {
+        *error = "wand: expected \"3:A,B\" (three markers at 0, A and B metres) or \"1\" (one marker)";
+        return false;
+      }
+      r->wand = j["wand"].get<std::string>();
+      try {
+        calibration::ParseWandSpec(r->wand);
+      } catch (const std::exception& e) {
+        *error = e.what();
+        return false;
+      }
+    }
+    return true;
+  }
+  if (r->action == "calibrate") {
+    if (!OnlyFields(j, {"type", "id", "action", "focal"}, error)) return false;
+    return !j.contains("focal") || ReadNumber(j, "focal", 1.0, 100000.0, &r->number, error);
+  }
+  if (r->action == "lframe") {
+    if (!OnlyFields(j, {"type", "id", "action", "frames"}, error)) return false;
+    return !j.contains("frames") || ReadInteger(j, "frames", 1, 10000, &r->frame, error);
+  }
+  if (r->action == "stop_wand" || r->action == "save") return OnlyFields(j, plain, error);
+  *error = "action: expected \"record_wand\", \"stop_wand\", \"calibrate\", \"lframe\" or \"save\"";
+  return false;
+}
+
 }  // namespace
 
 std::optional<ControlRequest> ParseControl(
@@ -201,7 +238,7 @@ std::optional<ControlRequest> ParseControl(
   if (!j.contains("type") || !j["type"].is_string()) {
     *error =
         "type: missing or not a string; expected set_threshold, set_control, mask, view, review_frame, record, "
-        "list_cameras or make_rig";
+        "list_cameras, make_rig or wizard";
     return std::nullopt;
   }
   const std::string type = j["type"].get<std::string>();
@@ -274,10 +311,12 @@ std::optional<ControlRequest> ParseControl(
     r.on = action == "learn";
     r.frame = 30;
     if (j.contains("frames") && !ReadInteger(j, "frames", 1, 600, &r.frame, error)) return std::nullopt;
+  } else if (type == "wizard") {
+    if (!ReadWizard(j, &r, error)) return std::nullopt;
   } else {
-    *error =
-        "type \"" + type.substr(0, 64) +
-        "\": unknown; expected set_threshold, set_control, mask, view, review_frame, record, list_cameras or make_rig";
+    *error = "type \"" + type.substr(0, 64) +
+             "\": unknown; expected set_threshold, set_control, mask, view, review_frame, record, list_cameras, "
+             "make_rig or wizard";
     return std::nullopt;
   }
   return r;
@@ -298,30 +337,35 @@ std::string ErrorJson(const std::string& id_json, const std::string& message) {
   return j.dump();
 }
 
+std::string CameraViewJson(const Camera& cam, int index) {
+  const Eigen::Matrix3d R = cam.cam_from_world.RotationMatrix();
+  const Eigen::Vector3d centre = cam.CentreInWorld();
+  json r = json::array();
+  for (int i = 0; i < 3; ++i)
+    for (int k = 0; k < 3; ++k) r.push_back(Finite(R(i, k)));
+  return json({{"name", cam.name},
+               {"index", index},
+               {"width", cam.intrinsics.width},
+               {"height", cam.intrinsics.height},
+               {"fx", Finite(cam.intrinsics.fx)},
+               {"fy", Finite(cam.intrinsics.fy)},
+               {"cx", Finite(cam.intrinsics.cx)},
+               {"cy", Finite(cam.intrinsics.cy)},
+               {"R", r},
+               {"centre", {Finite(centre.x()), Finite(centre.y()), Finite(centre.z())}}})
+      .dump();
+}
+
 std::string HelloJson(const Rig& rig, const HelloInfo& info) {
   json cams = json::array();
   for (int c = 0; c < rig.NumCameras(); ++c) {
-    const Camera& cam = rig.cameras[c];
-    const Eigen::Matrix3d R = cam.cam_from_world.RotationMatrix();
-    const Eigen::Vector3d centre = cam.CentreInWorld();
-    json r = json::array();
-    for (int i = 0; i < 3; ++i)
-      for (int k = 0; k < 3; ++k) r.push_back(Finite(R(i, k)));
-    cams.push_back({{"name", cam.name},
-                    {"index", c},
-                    {"width", cam.intrinsics.width},
-                    {"height", cam.intrinsics.height},
-                    {"fx", Finite(cam.intrinsics.fx)},
-                    {"fy", Finite(cam.intrinsics.fy)},
-                    {"cx", Finite(cam.intrinsics.cx)},
-                    {"cy", Finite(cam.intrinsics.cy)},
-                    {"R", r},
-                    {"centre", {Finite(centre.x()), Finite(centre.y()), Finite(centre.z())}},
-                    {"threshold", c < static_cast<int>(info.thresholds.size()) ? info.thresholds[c] : 0},
-                    {"backend", c < static_cast<int>(info.backends.size()) ? info.backends[c] : ""},
-                    {"controls",
-                     c < static_cast<int>(info.controls.size()) ? json::parse(info.controls[c], nullptr, false)
-                                                                : json::object()}});
+    json cam = json::parse(CameraViewJson(rig.cameras[c], c));
+    cam.update({{"threshold", c < static_cast<int>(info.thresholds.size()) ? info.thresholds[c] : 0},
+                {"backend", c < static_cast<int>(info.backends.size()) ? info.backends[c] : ""},
+                {"controls",
+                 c < static_cast<int>(info.controls.size()) ? json::parse(info.controls[c], nullptr, false)
+                                                            : json::object()}});
+    cams.push_back(cam);
   }
   json j = {{"type", "hello"},
             {"mode", info.mode},

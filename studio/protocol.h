@@ -27,6 +27,10 @@
 //                   discovery broadcasts on every interface)
 //   "make_rig"      {"cameras": [{"name", "backend": "v4l2"|"aravis", "device", "width", "height",
 //                   "frame_rate" (optional)}, ...]}: writes the --rig file (setup mode only)
+//   "wizard"        {"action": "record_wand" ("wand": "3:A,B"|"1", optional: Glint's wand),
+//                   "stop_wand", "calibrate" ("focal": 1..100000 px, optional: the rig's intrinsics),
+//                   "lframe" ("frames": 1..10000, optional), "save"}: the calibration wizard
+//                   (calibration_wizard.h); its state comes as "wizard" messages
 // Everything is validated: unknown types or fields, wrong types, values out of range and unknown
 // camera names are answered with an error naming the field and what was expected.
 
@@ -46,7 +50,7 @@
 namespace glint::studio {
 
 struct ControlRequest {
-  enum class Kind { kSetThreshold, kView, kReviewFrame, kRecord, kSetControl, kMask, kListCameras, kMakeRig };
+  enum class Kind { kSetThreshold, kView, kReviewFrame, kRecord, kSetControl, kMask, kListCameras, kMakeRig, kWizard };
   struct NewCamera {  // make_rig: one camera of the rig to write
     std::string name, backend, device;
     int width = 0, height = 0;
@@ -61,6 +65,8 @@ struct ControlRequest {
   capture::CameraControl control = capture::CameraControl::kExposure;  // set_control
   double number = 0.0;                                                 // set_control: the value
   std::vector<NewCamera> new_cameras;                                  // make_rig
+  std::string action;                                                  // wizard: record_wand, stop_wand, ...
+  std::string wand = "3:0.2,0.5";                                      // wizard record_wand: the wand (ParseWandSpec)
 };
 
 // Parses and validates one message from a browser. nullopt with *error (what is wrong, naming the
@@ -85,6 +91,10 @@ struct HelloInfo {
   double rate_hz = 0.0;
 };
 std::string HelloJson(const Rig& rig, const HelloInfo& info);
+
+// One camera as the page draws it (hello's "cameras" and the wizard's results): name, index, size,
+// intrinsics, "R" (cam_from_world, row-major) and "centre" (world, metres).
+std::string CameraViewJson(const Camera& camera, int index);
 
 // Per camera fps, drops, blobs and state; latency per stage (ms); the clients' queues and drops;
 // the picture encoder's counts.

@@ -61,6 +61,7 @@ std::string StudioOptions::Check() const {
   if (realtime_priority < 0 || realtime_priority > 99) return "realtime_priority: expected 0..99";
   std::string why = server.Check();
   if (!why.empty()) return why;
+  if (why = wizard.Check(); !why.empty()) return why;
   return viewer.Check();
 }
 
@@ -73,6 +74,7 @@ struct Studio::Impl {
   std::unique_ptr<RecordingReview> review;
   std::unique_ptr<WebServer> server;
   std::unique_ptr<LiveViewer> viewer;
+  std::unique_ptr<CalibrationWizard> wizard;
   std::vector<std::unique_ptr<live::LiveStream>> streams;  // opened once; fed by every pipeline run
 
   std::mutex mutex;
@@ -172,7 +174,9 @@ struct Studio::Impl {
       o.record_folder = record_folder;
     }
     live::LivePipeline p(o, rig, std::move(sources));
-    viewer->Attach(p);
+    wizard->NewRun();
+    CalibrationWizard* w = wizard.get();
+    viewer->Attach(p, [w](capture::Frame& f, const BlobList& b) { w->Tap(f, b); });
     for (auto& s : streams) {
       live::LiveStream* stream = s.get();
       p.AddSink([stream](const live::LiveFrame& f) { stream->Send(f); });
@@ -232,6 +236,7 @@ struct Studio::Impl {
     server->Send(client, TextMessage(HelloText()));
     if (viewer) server->Send(client, TextMessage(viewer->StatusText()));
     server->Send(client, TextMessage(StreamsText()));
+    if (wizard) server->Send(client, TextMessage(wizard->StateJson()));
   }
 
   // Under mutex: the thresholds and device controls into the rig file's sources.
@@ -407,6 +412,47 @@ struct Studio::Impl {
            "; starting its cameras (calibrate it next)";
   }
 
+  // The wizard's calibration into the rig file (poses, intrinsics, the calibration's figures; the
+  // sources and thresholds as SaveRig keeps them); the studio then starts again on it.
+  std::string SaveCalibration() {
+    if (options.rig_path.empty())
+      throw Error(
+          "save: start glint studio with --rig RIG.json to save the calibration (it writes only the rig file named "
+          "on the command line)");
+    const Rig calibrated = wizard->Result();
+    std::string saved;
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      for (Camera& cam : rig_file.cameras) {
+        const int k = calibrated.FindCamera(cam.name);
+        if (k < 0) continue;
+        const Camera& from = calibrated.cameras[k];
+        cam.intrinsics = from.intrinsics;
+        cam.cam_from_world = from.cam_from_world;
+        for (const char* field : {"calibrated", "wand_rms_px", "scale", "scale_unit"}) {
+          const auto it = from.extra.find(field);
+          if (it != from.extra.end()) cam.extra[field] = it->second;
+        }
+      }
+      saved = SaveRig();
+    }
+    reload = true;
+    return "calibration " + saved + "; starting again on it";
+  }
+
+  std::string Wizard(const ControlRequest& r) {
+    if (!wizard) throw Error("wizard: no cameras run yet; write the rig file first");
+    std::string message;
+    if (r.action == "record_wand") message = wizard->RecordWand(calibration::ParseWandSpec(r.wand));
+    if (r.action == "stop_wand") message = wizard->StopWand();
+    if (r.action == "calibrate") message = wizard->Calibrate(r.number);
+    if (r.action == "lframe") message = wizard->RecordLFrame(static_cast<int>(r.frame));
+    if (r.action == "save") message = SaveCalibration();
+    server->Broadcast(TextMessage(wizard->StateJson()));
+    Say(message);
+    return message;
+  }
+
   // On the picture encoder's thread: a frame for a mask being learnt.
   void ObserveFrame(int c, const capture::Frame& frame) {
     std::unique_ptr<ReflectionMaskLearner> done;
@@ -506,6 +552,9 @@ struct Studio::Impl {
         case ControlRequest::Kind::kMask:
           server->Send(client, TextMessage(OkJson(r->id_json, Mask(r->camera, r->on, static_cast<int>(r->frame)))));
           break;
+        case ControlRequest::Kind::kWizard:
+          server->Send(client, TextMessage(OkJson(r->id_json, Wizard(*r))));
+          break;
         case ControlRequest::Kind::kReviewFrame: {
           {
             std::lock_guard<std::mutex> lock(review_mutex);
@@ -556,11 +605,12 @@ Studio::Studio(const StudioOptions& options) : impl_(std::make_unique<Impl>()) {
   m.setup = options.recording.empty() && !options.rig_path.empty() && !std::filesystem::exists(options.rig_path);
   if (m.setup) {
     // Nothing to run yet: the page lists the connected cameras and writes the rig (MakeRig).
-  } else if (!options.rig_path.empty()) {
+  } else if (!options.rig_path.empty() && (!m.recording || std::filesystem::exists(options.rig_path))) {
     m.rig_file = ReadRig(options.rig_path);
     m.rig = m.rig_file;
   } else if (m.recording->has_rig) {
     m.rig = m.recording->rig;
+    if (!options.rig_path.empty()) m.rig_file = m.rig;  // written on the first save
   } else {
     throw Error("glint studio: " + options.recording + " has no rig.json; give --rig RIG.json");
   }
@@ -609,12 +659,17 @@ Studio::Studio(const StudioOptions& options) : impl_(std::make_unique<Impl>()) {
   m.viewer = std::make_unique<LiveViewer>(options.viewer, m.rig, m.server.get());
   m.viewer->SetThresholds(m.thresholds);
   m.viewer->SetObserver([&m](int c, const capture::Frame& f) { m.ObserveFrame(c, f); });
+  if (!m.setup)
+    m.wizard = std::make_unique<CalibrationWizard>(options.wizard, m.rig, [&m](const std::string& message) {
+      if (m.serving) m.server->Broadcast(TextMessage(message));
+    });
   m.serving = true;
 }
 
 Studio::~Studio() {
   Impl& m = *impl_;
   m.serving = false;
+  m.wizard.reset();  // joins its thread (a calibration running is waited for)
   m.viewer.reset();  // no picture or status reaches the server after this
   m.server.reset();  // closes the connections, no handler runs after this
 }

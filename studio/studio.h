@@ -16,8 +16,13 @@
 // Setup mode: --rig names a file that does not exist (and no --recording): nothing runs; the page
 // lists the connected cameras (V4L2, Aravis) and writes the rig file from the ones chosen.
 //
+// Calibration: the wizard (calibration_wizard.h) records wand and L-frame takes from the running
+// pipeline and calibrates off the real-time path; "save" writes its rig (poses, intrinsics) into the
+// rig file and the studio starts again on it. With --recording and a --rig that does not exist yet,
+// the recording's rig is the one run, and the file is written on the first save.
+//
 // Files: only the rig file named by rig_path is written (thresholds, device controls, the rig made
-// in setup mode; reflection masks beside it: reflection_mask.h), only the recording folder
+// in setup mode, the calibration; reflection masks beside it: reflection_mask.h), only the recording folder
 // named by recording is read, takes are written only below record_root (a new takeNNN folder each);
 // nothing a browser sends names a path.
 
@@ -26,6 +31,7 @@
 #include <string>
 #include <vector>
 
+#include "studio/calibration_wizard.h"
 #include "studio/live_viewer.h"
 #include "studio/review.h"
 #include "studio/web_server.h"
@@ -40,6 +46,7 @@ struct StudioOptions {
   WebServerOptions server;           // bind, port, web_root, token
   LiveViewerOptions viewer;          // pictures, markers and status to the browsers
   ReviewOptions review;
+  WizardOptions wizard;       // the calibration wizard: coverage, "enough", the calibration's options
   double speed = 1.0;         // replay speed of the recording (1: its own rate)
   bool loop = true;           // replay the recording again when it ends
   int realtime_priority = 0;  // live cameras: SCHED_FIFO priority of the pipeline (0: normal)
@@ -64,7 +71,8 @@ class Studio {
   int port() const;
 
   // Runs the pipeline and serves until *stop becomes true (false), or until the page wrote the rig
-  // file in setup mode (true: make a Studio again with the same options to run its cameras).
+  // file in setup mode or saved a calibration (true: make a Studio again with the same options to
+  // run its cameras on it).
   bool Run(const std::atomic<bool>& stop);
 
  private:

@@ -1,0 +1,123 @@
+#pragma once
+// glint studio's calibration wizard: a wand take recorded from the running pipeline while each
+// camera's coverage of its image fills in, the wand calibration of `glint calibrate wand` run on it
+// off the real-time path with its progress, the floor from an L-frame take, and the result for the
+// studio to save into the rig file.
+//
+//   camera workers --Tap (short lock, a copy of the blobs, only while a take records)--> pending
+//   wizard thread (nice 10) --every poll_s: pending -> FrameSets; coverage (ExtractWandObservations +
+//       WandCoverage, calibration/wand.h, the same grid `glint calibrate wand` reports) --> state
+//       --on request: CalibrateRig (calibration/calibration_session.h) with its progress --> result
+//       --L-frame take full: MeasureStaticMarkers + FloorFromLFrame (calibration/floor.h) --> result
+//
+// Frames are grouped by camera frame id within one pipeline run (NewRun: a replay that starts
+// again numbers its frames again), as the frames of a recording made by the same pipeline are.
+// Every change of state is handed to `publish` as a "wizard" message (protocol.h).
+
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "calibration/calibration_session.h"
+#include "calibration/wand.h"
+#include "capture/camera_source.h"
+#include "core/blob.h"
+#include "core/frame_set.h"
+#include "core/rig.h"
+
+namespace glint::studio {
+
+struct WizardOptions {
+  calibration::RigCalibrationOptions calibration;  // as `glint calibrate wand`: observations, grid, bundle, floor fit
+  int enough_samples = 150;       // a camera has enough: at least this many usable wand observations ...
+  double enough_coverage = 0.25;  // ... covering at least this fraction of its coverage grid's cells
+  int max_frames = 36000;         // a wand take stops by itself after this many frame sets
+  int lframe_frames = 30;         // default length of an L-frame take, frame sets
+  double poll_s = 0.25;           // s between two coverage updates while a take records
+  int nice = 10;                  // nice of the wizard thread (and the solver threads it starts)
+
+  std::string Check() const;  // empty if usable, else what is wrong, in words
+};
+
+class CalibrationWizard {
+ public:
+  using Publish = std::function<void(const std::string& message)>;
+
+  // `rig`: the cameras run (names, image sizes; its intrinsics are the starting guess unless a focal
+  // length is given, its poses are the rig an L-frame take is measured with before any calibration).
+  CalibrationWizard(const WizardOptions& options, const Rig& rig, Publish publish);
+  ~CalibrationWizard();  // stops the thread (a calibration running is waited for)
+  CalibrationWizard(const CalibrationWizard&) = delete;
+  CalibrationWizard& operator=(const CalibrationWizard&) = delete;
+
+  // On a camera worker thread, for every frame: nothing unless a take records; then one copy of the
+  // blobs under a short lock.
+  void Tap(const capture::Frame& frame, const BlobList& blobs);
+  void NewRun();  // a pipeline run starts (its frame ids start again)
+
+  // Requests (the page's "wizard" messages). Each returns what was done, or throws glint::Error
+  // saying why not (a calibration running, no take, nothing to save).
+  std::string RecordWand(const calibration::WandSpec& wand);  // a new wand take (the previous one goes)
+  std::string StopWand();
+  std::string Calibrate(double focal_px);  // focal_px > 0: nominal intrinsics; 0: the rig's
+  std::string RecordLFrame(int frames);    // the floor from the next `frames` frame sets
+  // The calibrated rig to save (the wand calibration, with the floor when set) with each camera's
+  // "wand_rms_px", "scale", "calibrated"; throws when nothing was calibrated.
+  Rig Result() const;
+
+  std::string StateJson() const;  // the "wizard" message now
+
+ private:
+  enum class Phase { kIdle, kWand, kCalibrating, kLFrame };
+  struct Pending {
+    int64_t run = 0, frame_id = 0;
+    int camera = 0;
+    double timestamp = 0.0;
+    BlobList blobs;
+  };
+
+  void Loop();
+  void Drain();                                // under mutex_: pending_ into frames_
+  std::vector<FrameSet> TakeFrames() const;    // under mutex_: frames_ in order, indices 0..n-1
+  void UpdateCoverage();                       // under mutex_
+  void RunCalibration(double focal_px);        // on the wizard thread, mutex_ not held
+  void RunFloor();                             // on the wizard thread, mutex_ not held
+  void Send() const;                           // publishes StateJson()
+  std::string StateJsonLocked() const;         // under mutex_
+
+  const WizardOptions options_;
+  const Rig rig_;
+  const Publish publish_;
+  std::atomic<bool> taking_{false};  // a take records: Tap copies
+  std::atomic<int64_t> run_{0};
+
+  std::mutex pending_mutex_;
+  std::vector<Pending> pending_;  // under pending_mutex_
+
+  mutable std::mutex mutex_;
+  std::condition_variable wake_;
+  Phase phase_ = Phase::kIdle;
+  calibration::WandSpec wand_;
+  std::map<std::pair<int64_t, int64_t>, FrameSet> frames_;  // (run, frame id) -> the take's sets
+  int lframe_target_ = 0;
+  std::optional<double> calibrate_focal_;  // a calibration requested, not started yet
+  std::vector<int> samples_;               // per camera: usable wand observations of the take
+  std::vector<calibration::CoverageGrid> grids_;
+  std::string progress_stage_;
+  int progress_done_ = 0, progress_total_ = 0;
+  std::string error_;                  // the last failure, shown until the next request
+  std::string result_json_, floor_json_;  // the last results ("" : none)
+  std::optional<calibration::RigCalibration> calibrated_;
+  std::optional<Rig> floored_;  // the calibrated rig (or rig_) moved onto the floor
+  bool stop_ = false;
+  std::thread thread_;
+};
+
+}  // namespace glint::studio
