@@ -1,14 +1,13 @@
 #include "studio/calibration_wizard.h"
 
-#include <sys/resource.h>
-#include <sys/syscall.h>
-#include <unistd.h>
-
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 
 #include <nlohmann/json.hpp>
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
 
 #include "calibration/floor.h"
 #include "core/error.h"
@@ -97,7 +96,8 @@ void CalibrationWizard::Tap(const capture::Frame& frame, const BlobList& blobs) 
   if (frame.camera < 0 || frame.camera >= rig_.NumCameras()) return;
   std::lock_guard<std::mutex> lock(pending_mutex_);
   if (pending_.size() >= kMaxPending) return;
-  pending_.push_back({run_.load(std::memory_order_relaxed), frame.frame_id, frame.camera, frame.device_timestamp, blobs});
+  pending_.push_back(
+      {run_.load(std::memory_order_relaxed), frame.frame_id, frame.camera, frame.device_timestamp, blobs});
 }
 
 void CalibrationWizard::NewRun() { ++run_; }
@@ -136,9 +136,9 @@ std::string CalibrationWizard::Calibrate(double focal_px) {
   wake_.notify_all();
   char text[160];
   std::snprintf(text, sizeof(text), "calibrating from %zu frames of the wand take", frames_.size());
-  return std::string(text) + (focal_px > 0.0 ? " (nominal focal length " + std::to_string(std::lround(focal_px)) +
-                                                   " px)"
-                                             : " (the rig's intrinsics as the starting guess)");
+  return std::string(text) + (focal_px > 0.0
+                                  ? " (nominal focal length " + std::to_string(std::lround(focal_px)) + " px)"
+                                  : " (the rig's intrinsics as the starting guess)");
 }
 
 std::string CalibrationWizard::RecordLFrame(int frames) {
@@ -150,7 +150,8 @@ std::string CalibrationWizard::RecordLFrame(int frames) {
   phase_ = Phase::kLFrame;
   taking_ = true;
   wake_.notify_all();
-  return "recording the L-frame for " + std::to_string(lframe_target_) + " frames (keep it still, the wand out of view)";
+  return "recording the L-frame for " + std::to_string(lframe_target_) +
+         " frames (keep it still, the wand out of view)";
 }
 
 Rig CalibrationWizard::Result() const {

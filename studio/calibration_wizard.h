@@ -84,13 +84,13 @@ class CalibrationWizard {
   };
 
   void Loop();
-  void Drain();                                // under mutex_: pending_ into frames_
-  std::vector<FrameSet> TakeFrames() const;    // under mutex_: frames_ in order, indices 0..n-1
-  void UpdateCoverage();                       // under mutex_
-  void RunCalibration(double focal_px);        // on the wizard thread, mutex_ not held
-  void RunFloor();                             // on the wizard thread, mutex_ not held
-  void Send() const;                           // publishes StateJson()
-  std::string StateJsonLocked() const;         // under mutex_
+  void Drain();                              // under mutex_: pending_ into frames_
+  std::vector<FrameSet> TakeFrames() const;  // under mutex_: frames_ in order, indices 0..n-1
+  void UpdateCoverage();                     // under mutex_
+  void RunCalibration(double focal_px);      // on the wizard thread, mutex_ not held
+  void RunFloor();                           // on the wizard thread, mutex_ not held
+  void Send() const;                         // publishes StateJson()
+  std::string StateJsonLocked() const;       // under mutex_
 
   const WizardOptions options_;
   const Rig rig_;
@@ -112,7 +112,7 @@ class CalibrationWizard {
   std::vector<calibration::CoverageGrid> grids_;
   std::string progress_stage_;
   int progress_done_ = 0, progress_total_ = 0;
-  std::string error_;                  // the last failure, shown until the next request
+  std::string error_;                     // the last failure, shown until the next request
   std::string result_json_, floor_json_;  // the last results ("" : none)
   std::optional<calibration::RigCalibration> calibrated_;
   std::optional<Rig> floored_;  // the calibrated rig (or rig_) moved onto the floor

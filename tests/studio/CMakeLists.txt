@@ -12,6 +12,14 @@ add_test(NAME studio_browser
 set_tests_properties(studio_browser PROPERTIES TIMEOUT 180 RESOURCE_LOCK glint_realtime_replay
   ENVIRONMENT "GLINT_BIN=$<TARGET_FILE:glint>;GLINT_STUDIO_SCREENSHOT=${PROJECT_BINARY_DIR}/studio/studio.png")
 
+# The calibration wizard against `glint studio` replaying a rendered wand take and then an L-frame:
+# coverage, calibration, floor, save, compared with `glint calibrate wand` (studio/web/test/wizard.test.mjs).
+add_test(NAME studio_browser_wizard
+  COMMAND ${NODE_PROGRAM} --test --test-reporter=spec test/wizard.test.mjs
+  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/studio/web)
+set_tests_properties(studio_browser_wizard PROPERTIES TIMEOUT 120 RESOURCE_LOCK glint_realtime_replay
+  ENVIRONMENT "GLINT_BIN=$<TARGET_FILE:glint>;GLINT_STUDIO_WIZARD_SCREENSHOT=${PROJECT_BINARY_DIR}/studio/wizard.png")
+
 # One Aravis fake GigE camera on 127.0.0.1 (real GVCP/GVSP over loopback) for the device tests:
 # exposure, gain and frame rate set from the page and read back from the camera; the camera unplugged
 # and plugged in again while the page is open (studio/web/test/devices.test.mjs).

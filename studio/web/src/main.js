@@ -6,6 +6,7 @@ import { Connection } from './connection.js';
 import { Tiles, FullView } from './tiles.js';
 import { Scene3D } from './scene3d.js';
 import { Setup } from './setup.js';
+import { Wizard } from './wizard.js';
 
 const $ = (id) => document.getElementById(id);
 const token = new URLSearchParams(location.search).get('token');
@@ -23,6 +24,9 @@ const state = {
   reviewing: false,
   masks: {},              // camera name -> pixels masked (the last mask message)
   streams: [],            // the streams being sent (url, frames_sent, send_errors, clients)
+  wizard: null,           // the last wizard message (calibration: coverage, progress, result)
+  wizardRig: null,        // the calibrated cameras shown in the 3D view (null: the rig's)
+  wizardProgress: [],     // every calibration progress step seen ("stage done/total")
 };
 let tiles = null;
 const scene = new Scene3D($('view3d'));
@@ -62,6 +66,8 @@ function onHello(h) {
     },
   });
   scene.setCameras(h.cameras);
+  state.wizardRig = null;
+  $('wizard').hidden = h.mode === 'setup';
   $('review').hidden = !(h.review_frames > 0);
   $('record').hidden = !h.record_root;
   $('review-frame').max = Math.max(0, h.review_frames - 1);
@@ -123,6 +129,11 @@ const conn = new Connection(wsUrl, {
         break;
       case 'mask': state.masks[m.camera] = m.masked; tiles?.mask(m.camera, m.masked); break;
       case 'message': say(m.text); break;
+      case 'wizard':
+        state.wizard = m;
+        if (m.phase === 'calibrating') state.wizardProgress.push(`${m.progress.stage} ${m.progress.done}/${m.progress.total}`);
+        wizard.update(m);
+        break;
       default: break;
     }
   },
@@ -158,6 +169,12 @@ for (const [id, step] of [['review-prev', -1], ['review-next', 1]]) {
 }
 
 const setup = new Setup($('setup'), (body) => conn.request(body), say);
+// The calibrated cameras replace the rig's frusta (in green) until the studio starts again on the
+// saved rig.
+const wizard = new Wizard($('wizard'), (body) => conn.request(body), say, (cams) => {
+  state.wizardRig = cams;
+  scene.setCameras(cams, 0x35e06b);
+});
 
 window.__glintStudio = {
   setup: { add: (cam) => { setup.add(cam); }, scan: () => setup.scan(), write: () => setup.write(), chosen: () => setup.chosen() },

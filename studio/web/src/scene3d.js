@@ -127,13 +127,13 @@ export class Scene3D {
     };
   }
 
-  setCameras(cameras) {
+  setCameras(cameras, colour = 0x9aa4b5) {
     this.cameraList = cameras;
     this.framedMarkers = false;
     this.cameraGroup.clear();
     for (const cam of cameras) {
       const geometry = new THREE.BufferGeometry().setFromPoints(frustumPoints(cam, 0.4));
-      this.cameraGroup.add(new THREE.LineSegments(geometry, new THREE.LineBasicMaterial({ color: 0x9aa4b5 })));
+      this.cameraGroup.add(new THREE.LineSegments(geometry, new THREE.LineBasicMaterial({ color: colour })));
       const name = label(cam.name, '#c8d0dc', 0.12);
       name.position.set(cam.centre[0], cam.centre[1], cam.centre[2] + 0.15);
       this.cameraGroup.add(name);

@@ -1,0 +1,216 @@
+// The calibration wizard in a real browser (Debian's chromium through Playwright): `glint studio`
+// replays a rendered wand take of a 4-camera ring (640 x 512); the page records it while each
+// camera's coverage fills in, calibrates, shows the result and saves the rig; a second studio
+// replays a rendered L-frame on that rig and sets the floor. Both rigs are compared with the truth
+// and with what `glint calibrate wand` finds on the same recordings. The screenshot goes to
+// GLINT_STUDIO_WIZARD_SCREENSHOT (default: the test's temporary folder).
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { spawn, execFileSync } from 'node:child_process';
+import { mkdtempSync, readFileSync, writeFileSync, rmSync, existsSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import path from 'node:path';
+import { chromium } from 'playwright-core';
+
+const GLINT = process.env.GLINT_BIN ?? path.resolve('../../../build/apps/glint');
+const CHROMIUM = process.env.GLINT_CHROMIUM ?? '/usr/bin/chromium';
+const ARGS = ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
+  '--disable-background-networking', '--disable-component-update', '--disable-sync',
+  '--enable-unsafe-swiftshader'];
+const tmp = mkdtempSync(path.join(tmpdir(), 'glint-wizard-test-'));
+const wand = path.join(tmp, 'wand'), lframe = path.join(tmp, 'lframe');
+const rigPath = path.join(tmp, 'rig.json');
+const FOCAL = 560;  // the nominal focal length given to both (the true one is 550)
+let studio = null, context = null, page = null, truth = null, cli = null;
+
+function glint(args) {
+  return execFileSync(GLINT, args, { encoding: 'utf8', stdio: ['ignore', 'pipe', 'pipe'] });
+}
+
+function startStudio(args) {
+  return new Promise((resolve, reject) => {
+    const p = spawn(GLINT, ['studio', ...args], { stdio: ['ignore', 'pipe', 'pipe'] });
+    let out = '', err = '';
+    const timer = setTimeout(() => reject(new Error(`glint studio printed no URL: ${out} ${err}`)), 20000);
+    p.stdout.on('data', (d) => {
+      out += d;
+      const m = out.match(/open (http:\/\/\S+)/);
+      if (m) { clearTimeout(timer); resolve({ p, url: m[1] }); }
+    });
+    p.stderr.on('data', (d) => { err += d; });
+    p.on('exit', (code) => { clearTimeout(timer); reject(new Error(`glint studio exited (${code}): ${err}`)); });
+  });
+}
+
+function stopStudio(s) {
+  return new Promise((resolve) => {
+    if (!s || s.p.exitCode !== null) { resolve(); return; }
+    s.p.removeAllListeners('exit');
+    s.p.on('exit', () => resolve());
+    s.p.kill('SIGTERM');
+    setTimeout(() => { s.p.kill('SIGKILL'); resolve(); }, 5000);
+  });
+}
+
+const hook = (fn, arg) => page.evaluate(fn, arg);
+// The rig file once it exists and differs from `before` (the studio writes it atomically).
+async function savedRig(before, timeout = 10000) {
+  for (const start = Date.now(); Date.now() - start < timeout; await new Promise((r) => setTimeout(r, 50))) {
+    if (!existsSync(rigPath)) continue;
+    const text = readFileSync(rigPath, 'utf8');
+    if (text !== before) return JSON.parse(text);
+  }
+  throw new Error(`${rigPath}: not written within ${timeout} ms`);
+}
+async function waitFor(fn, arg, what, timeout = 20000) {
+  try {
+    await page.waitForFunction(fn, arg, { timeout, polling: 50 });
+  } catch (e) {
+    const w = await hook(() => JSON.stringify(window.__glintStudio?.state.wizard ?? null)).catch(() => '');
+    throw new Error(`timed out waiting for ${what}; wizard state: ${w.slice(0, 600)}`);
+  }
+}
+
+// Camera centres of a rig file (name -> [x, y, z]).
+// Rig files hold cam_from_world as "R" (row-major) and "t": the centre is -R^T t.
+const centres = (rig) => Object.fromEntries(rig.cameras.map((c) => {
+  const { R, t } = c;
+  return [c.name, [0, 1, 2].map((k) => -(R[k] * t[0] + R[3 + k] * t[1] + R[6 + k] * t[2]))];
+}));
+const dist = (a, b) => Math.hypot(a[0] - b[0], a[1] - b[1], a[2] - b[2]);
+// RMS error of every camera-to-camera distance against the truth (mm): independent of the world frame.
+function pairError(rig) {
+  const c = centres(rig), t = centres(truth), names = Object.keys(t);
+  let sum = 0, n = 0;
+  for (let i = 0; i < names.length; i++)
+    for (let j = i + 1; j < names.length; j++) {
+      const e = dist(c[names[i]], c[names[j]]) - dist(t[names[i]], t[names[j]]);
+      sum += e * e; n++;
+    }
+  return 1000 * Math.sqrt(sum / n);
+}
+// RMS camera-centre error against the truth in the world frame (mm): the floor's frame.
+function centreError(rig) {
+  const c = centres(rig), t = centres(truth);
+  const names = Object.keys(t);
+  return 1000 * Math.sqrt(names.reduce((a, k) => a + dist(c[k], t[k]) ** 2, 0) / names.length);
+}
+
+before(async () => {
+  glint(['synth', '--scene', 'walker', '--frames', '1', '-q', '--out', path.join(tmp, 'ring')]);
+  const ring = JSON.parse(readFileSync(path.join(tmp, 'ring', 'rig.json'), 'utf8'));
+  for (const c of ring.cameras) {
+    c.width /= 2; c.height /= 2; c.fx /= 2; c.fy /= 2;
+    c.cx = (c.cx + 0.5) / 2 - 0.5; c.cy = (c.cy + 0.5) / 2 - 0.5;
+  }
+  writeFileSync(path.join(tmp, 'small.json'), JSON.stringify(ring));
+  truth = ring;
+  glint(['synth', '--scene', 'wand', '--rig', path.join(tmp, 'small.json'), '--rate', '30', '--reflections', '1', '-q', '--out', wand]);
+  glint(['synth', '--scene', 'lframe', '--rig', path.join(tmp, 'small.json'), '--rate', '30', '-q', '--out', lframe]);
+  glint(['calibrate', 'wand', wand, '--focal', String(FOCAL), '--lframe', lframe, '-q', '--out', path.join(tmp, 'cli.json')]);
+  cli = JSON.parse(readFileSync(path.join(tmp, 'cli.json'), 'utf8'));
+  studio = await startStudio(['--recording', wand, '--rig', rigPath, '--port', '0', '--speed', '3']);
+  context = await chromium.launchPersistentContext(path.join(tmp, 'profile'), {
+    executablePath: CHROMIUM, headless: true, args: ARGS, viewport: { width: 1400, height: 1000 },
+  });
+  page = context.pages()[0] ?? await context.newPage();
+  await page.goto(studio.url);
+  await waitFor(() => window.__glintStudio?.state.hello && window.__glintStudio.state.wizard, null, 'hello and the wizard');
+});
+
+after(async () => {
+  await context?.close();
+  await stopStudio(studio);
+  rmSync(tmp, { recursive: true, force: true });
+});
+
+test('the wand take fills every camera\'s coverage live until each has enough', async () => {
+  assert.ok(!existsSync(rigPath), 'no rig file before anything is saved');
+  const error = (b) => hook((x) => window.__glintStudio.request(x).then(() => 'accepted', (e) => e.message), b);
+  assert.match(await error({ type: 'wizard', action: 'calibrate' }), /no wand take to calibrate from/);
+  assert.match(await error({ type: 'wizard', action: 'save' }), /nothing calibrated yet/);
+  assert.match(await error({ type: 'wizard', action: 'fly' }), /action: expected "record_wand"/);
+  assert.match(await error({ type: 'wizard', action: 'calibrate', focal: -3 }), /focal -3: out of range/);
+  assert.match(await error({ type: 'wizard', action: 'record_wand', wand: '2:a' }), /wand "2:a": expected/);
+  assert.match(await error({ type: 'wizard', action: 'lframe', frames: 0 }), /frames 0: out of range/);
+  assert.match(await error({ type: 'wizard', action: 'stop_wand', path: '/etc/passwd' }), /field "path": not expected/);
+
+  await page.click('#wizard-record');
+  await waitFor(() => window.__glintStudio.state.wizard.phase === 'wand' && window.__glintStudio.state.wizard.frames > 20,
+    null, 'the take recording');
+  await waitFor(() => window.__glintStudio.state.wizard.cameras.some((c) => c.samples > 0), null, 'the first samples');
+  const early = await hook(() => structuredClone(window.__glintStudio.state.wizard));
+  // One whole replay of the take (300 frames), every camera enough.
+  await waitFor(() => {
+    const w = window.__glintStudio.state.wizard;
+    return w.frames >= 320 && w.cameras.every((c) => c.enough);
+  }, null, 'every camera enough after a whole replay', 30000);
+  await page.click('#wizard-stop');
+  await waitFor(() => window.__glintStudio.state.wizard.phase === 'idle', null, 'the take stopped');
+  const w = await hook(() => structuredClone(window.__glintStudio.state.wizard));
+  for (const [k, c] of w.cameras.entries()) {
+    assert.ok(c.samples > early.cameras[k].samples, `${c.name}: ${c.samples} samples, ${early.cameras[k].samples} early on`);
+    assert.ok(c.samples >= w.enough_samples && c.coverage >= w.enough_coverage, `${c.name} enough`);
+    assert.equal(c.counts.length, w.grid.cols * w.grid.rows);
+    assert.equal(c.counts.filter((n) => n > 0).length / c.counts.length, c.coverage);
+    const label = await page.locator(`.wizard-cam[data-camera="${c.name}"] .wizard-label`).textContent();
+    assert.match(label, new RegExp(`${c.name}: ${c.samples} samples, \\d+% \u2714 enough`));
+  }
+});
+
+test('calibrating shows the progress and a rig as accurate as glint calibrate wand; saved to --rig only', async () => {
+  await page.fill('#wizard-focal', String(FOCAL));
+  await page.click('#wizard-calibrate');
+  await waitFor(() => window.__glintStudio.state.wizard.result && window.__glintStudio.state.wizard.phase === 'idle',
+    null, 'the calibration result', 30000);
+  const w = await hook(() => structuredClone(window.__glintStudio.state.wizard));
+  assert.equal(w.error, '');
+  const progress = await hook(() => window.__glintStudio.state.wizardProgress);
+  assert.ok(progress.includes('calibrate wand 5/5') && progress.length >= 3, `progress seen: ${progress.join(', ')}`);
+  const r = w.result;
+  assert.equal(r.scale, 'three-marker wand');
+  for (const c of r.cameras) assert.ok(c.rms_px > 0 && c.rms_px < 0.2, `${c.name}: RMS ${c.rms_px} px`);
+  assert.ok(Math.abs(r.wand_check_mean_mm) < 1 && r.wand_check_std_mm < 1, `wand length error ${r.wand_check_mean_mm} +- ${r.wand_check_std_mm} mm`);
+  // The calibrated frusta in the 3D view, and the result table in the page.
+  const shown = await hook(() => window.__glintStudio.state.wizardRig);
+  assert.equal(shown.length, 4);
+  assert.match(await page.locator('#wizard-result').textContent(), /wand length error/);
+  await page.locator('#wizard').screenshot({ path: process.env.GLINT_STUDIO_WIZARD_SCREENSHOT ?? path.join(tmp, 'wizard.png') });
+
+  await page.click('#wizard-save');
+  const saved = await savedRig(null);
+  assert.equal(saved.cameras.length, 4);
+  for (const c of saved.cameras) {
+    assert.equal(c.calibrated, true);
+    assert.ok(c.wand_rms_px > 0 && c.wand_rms_px < 0.2);
+    assert.equal(c.source.backend, 'playback');
+  }
+  const ours = pairError(saved), theirs = pairError(cli);
+  console.log(`camera distances against the truth: wizard ${ours.toFixed(2)} mm, glint calibrate wand ${theirs.toFixed(2)} mm (RMS)`);
+  assert.ok(ours <= 1.5 * theirs + 1.0, `wizard ${ours.toFixed(2)} mm, glint calibrate wand ${theirs.toFixed(2)} mm`);
+  for (const c of saved.cameras) {
+    const t = truth.cameras.find((x) => x.name === c.name);
+    assert.ok(Math.abs(c.fx - t.fx) < 3, `${c.name}: fx ${c.fx}, true ${t.fx}`);
+  }
+});
+
+test('the floor from an L-frame take puts the rig where glint calibrate wand --lframe does', async () => {
+  await context.pages()[0].close().catch(() => {});
+  await stopStudio(studio);
+  const before = readFileSync(rigPath, 'utf8');
+  studio = await startStudio(['--recording', lframe, '--rig', rigPath, '--port', '0', '--speed', '2']);
+  page = await context.newPage();
+  await page.goto(studio.url);
+  await waitFor(() => window.__glintStudio?.state.hello && window.__glintStudio.state.wizard, null, 'hello and the wizard');
+  await page.click('#wizard-lframe');
+  await waitFor(() => window.__glintStudio.state.wizard.floor || window.__glintStudio.state.wizard.error, null, 'the floor', 30000);
+  const w = await hook(() => structuredClone(window.__glintStudio.state.wizard));
+  assert.equal(w.error, '');
+  assert.equal(w.floor.markers_found, 4);
+  assert.ok(w.floor.rms_mm < 2, `floor fit ${w.floor.rms_mm} mm`);
+  await page.click('#wizard-save');
+  const saved = await savedRig(before);
+  const ours = centreError(saved), theirs = centreError(cli);
+  console.log(`camera centres against the truth after the floor: wizard ${ours.toFixed(2)} mm, glint calibrate wand --lframe ${theirs.toFixed(2)} mm (RMS)`);
+  assert.ok(ours <= 1.5 * theirs + 2.0, `wizard ${ours.toFixed(2)} mm, glint calibrate wand --lframe ${theirs.toFixed(2)} mm`);
+});
