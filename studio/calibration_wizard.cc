@@ -106,6 +106,7 @@ std::string CalibrationWizard::RecordWand(const calibration::WandSpec& wand) {
   std::lock_guard<std::mutex> lock(mutex_);
   if (phase_ == Phase::kCalibrating || calibrate_focal_) throw Error("wizard: a calibration is running; wait for it");
   wand_ = wand;
+  ++take_;
   frames_.clear();
   samples_.assign(rig_.NumCameras(), 0);
   grids_ = calibration::WandCoverage(options_.calibration.wand, rig_, {});
@@ -144,6 +145,7 @@ std::string CalibrationWizard::Calibrate(double focal_px) {
 std::string CalibrationWizard::RecordLFrame(int frames) {
   std::lock_guard<std::mutex> lock(mutex_);
   if (phase_ == Phase::kCalibrating || calibrate_focal_) throw Error("wizard: a calibration is running; wait for it");
+  ++take_;
   frames_.clear();
   lframe_target_ = frames > 0 ? frames : options_.lframe_frames;
   error_.clear();
@@ -212,14 +214,20 @@ std::vector<FrameSet> CalibrationWizard::TakeFrames() const {
   return out;
 }
 
-void CalibrationWizard::UpdateCoverage() {
+void CalibrationWizard::UpdateCoverage(std::unique_lock<std::mutex>& lock) {
   calibration::WandSequence seq;
   seq.wand = wand_;
   seq.frames = TakeFrames();
+  const int64_t take = take_;
+  lock.unlock();  // requests are answered while the coverage is computed
   const auto obs = calibration::ExtractWandObservations(options_.calibration.wand, seq, rig_.NumCameras());
-  grids_ = calibration::WandCoverage(options_.calibration.wand, rig_, obs);
-  samples_.assign(rig_.NumCameras(), 0);
-  for (const auto& o : obs) ++samples_[o.camera];
+  std::vector<calibration::CoverageGrid> grids = calibration::WandCoverage(options_.calibration.wand, rig_, obs);
+  std::vector<int> samples(rig_.NumCameras(), 0);
+  for (const auto& o : obs) ++samples[o.camera];
+  lock.lock();
+  if (phase_ != Phase::kWand || take_ != take) return;  // stopped or started again meanwhile
+  grids_ = std::move(grids);
+  samples_ = std::move(samples);
 }
 
 void CalibrationWizard::Loop() {
@@ -232,7 +240,7 @@ void CalibrationWizard::Loop() {
     const Phase before = phase_;
     Drain();
     if (phase_ == Phase::kWand) {
-      UpdateCoverage();
+      UpdateCoverage(lock);
       if (static_cast<int64_t>(frames_.size()) >= options_.max_frames) {
         taking_ = false;
         phase_ = Phase::kIdle;

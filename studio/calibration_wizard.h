@@ -84,13 +84,13 @@ class CalibrationWizard {
   };
 
   void Loop();
-  void Drain();                              // under mutex_: pending_ into frames_
-  std::vector<FrameSet> TakeFrames() const;  // under mutex_: frames_ in order, indices 0..n-1
-  void UpdateCoverage();                     // under mutex_
-  void RunCalibration(double focal_px);      // on the wizard thread, mutex_ not held
-  void RunFloor();                           // on the wizard thread, mutex_ not held
-  void Send() const;                         // publishes StateJson()
-  std::string StateJsonLocked() const;       // under mutex_
+  void Drain();                                             // under mutex_: pending_ into frames_
+  std::vector<FrameSet> TakeFrames() const;                 // under mutex_: frames_ in order, indices 0..n-1
+  void UpdateCoverage(std::unique_lock<std::mutex>& lock);  // lock holds mutex_ (released meanwhile)
+  void RunCalibration(double focal_px);                     // on the wizard thread, mutex_ not held
+  void RunFloor();                                          // on the wizard thread, mutex_ not held
+  void Send() const;                                        // publishes StateJson()
+  std::string StateJsonLocked() const;                      // under mutex_
 
   const WizardOptions options_;
   const Rig rig_;
@@ -107,6 +107,7 @@ class CalibrationWizard {
   calibration::WandSpec wand_;
   std::map<std::pair<int64_t, int64_t>, FrameSet> frames_;  // (run, frame id) -> the take's sets
   int lframe_target_ = 0;
+  int64_t take_ = 0;                       // takes started (a coverage computed for an earlier one is not shown)
   std::optional<double> calibrate_focal_;  // a calibration requested, not started yet
   std::vector<int> samples_;               // per camera: usable wand observations of the take
   std::vector<calibration::CoverageGrid> grids_;

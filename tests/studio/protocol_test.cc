@@ -159,5 +159,37 @@ TEST(ParseControl, SetControlAndMask) {
   EXPECT_EQ(Error(R"({"type":"mask","camera":"cam0"})"), "action: expected \"learn\" or \"clear\"");
 }
 
+TEST(ParseControl, WizardActionsAndTheirFields) {
+  std::string error, id;
+  auto r =
+      ParseControl(R"({"type":"wizard","action":"record_wand","wand":"3:0.25,0.6"})", TwoCameras(), 0, &error, &id);
+  ASSERT_TRUE(r.has_value()) << error;
+  EXPECT_EQ(r->kind, ControlRequest::Kind::kWizard);
+  EXPECT_EQ(r->action, "record_wand");
+  EXPECT_EQ(r->wand, "3:0.25,0.6");
+  r = ParseControl(R"({"type":"wizard","action":"calibrate","focal":1100})", TwoCameras(), 0, &error, &id);
+  ASSERT_TRUE(r.has_value()) << error;
+  EXPECT_EQ(r->number, 1100.0);
+  r = ParseControl(R"({"type":"wizard","action":"calibrate"})", TwoCameras(), 0, &error, &id);
+  ASSERT_TRUE(r.has_value()) << error;
+  EXPECT_EQ(r->number, 0.0);  // the rig's intrinsics
+  r = ParseControl(R"({"type":"wizard","action":"lframe","frames":60})", TwoCameras(), 0, &error, &id);
+  ASSERT_TRUE(r.has_value()) << error;
+  EXPECT_EQ(r->frame, 60);
+  EXPECT_TRUE(ParseControl(R"({"type":"wizard","action":"save"})", TwoCameras(), 0, &error, &id).has_value());
+  EXPECT_EQ(Error(R"({"type":"wizard","action":"fly"})"),
+            "action: expected \"record_wand\", \"stop_wand\", \"calibrate\", \"lframe\" or \"save\"");
+  EXPECT_EQ(Error(R"({"type":"wizard","action":"calibrate","focal":0})"),
+            "focal 0: out of range; expected 1.0..100000.0");
+  EXPECT_EQ(Error(R"({"type":"wizard","action":"calibrate","focal":"big"})").substr(0, 29),
+            "focal: expected a number in 1");
+  EXPECT_NE(Error(R"({"type":"wizard","action":"record_wand","wand":"2:1"})").find("wand \"2:1\": expected"),
+            std::string::npos);
+  EXPECT_EQ(Error(R"({"type":"wizard","action":"record_wand","wand":7})").substr(0, 17), "wand: expected \"3");
+  EXPECT_EQ(Error(R"({"type":"wizard","action":"lframe","frames":0})"), "frames 0: out of range; expected 1..10000");
+  EXPECT_EQ(Error(R"({"type":"wizard","action":"save","path":"/etc/passwd"})").substr(0, 32),
+            "field \"path\": not expected here;");
+}
+
 }  // namespace
 }  // namespace glint::studio

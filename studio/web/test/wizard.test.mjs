@@ -105,7 +105,7 @@ before(async () => {
   }
   writeFileSync(path.join(tmp, 'small.json'), JSON.stringify(ring));
   truth = ring;
-  glint(['synth', '--scene', 'wand', '--rig', path.join(tmp, 'small.json'), '--rate', '30', '--reflections', '1', '-q', '--out', wand]);
+  glint(['synth', '--scene', 'wand', '--rig', path.join(tmp, 'small.json'), '--rate', '20', '--reflections', '1', '-q', '--out', wand]);
   glint(['synth', '--scene', 'lframe', '--rig', path.join(tmp, 'small.json'), '--rate', '30', '-q', '--out', lframe]);
   glint(['calibrate', 'wand', wand, '--focal', String(FOCAL), '--lframe', lframe, '-q', '--out', path.join(tmp, 'cli.json')]);
   cli = JSON.parse(readFileSync(path.join(tmp, 'cli.json'), 'utf8'));
@@ -140,10 +140,10 @@ test('the wand take fills every camera\'s coverage live until each has enough', 
     null, 'the take recording');
   await waitFor(() => window.__glintStudio.state.wizard.cameras.some((c) => c.samples > 0), null, 'the first samples');
   const early = await hook(() => structuredClone(window.__glintStudio.state.wizard));
-  // One whole replay of the take (300 frames), every camera enough.
+  // One whole replay of the take (200 frames), every camera enough.
   await waitFor(() => {
     const w = window.__glintStudio.state.wizard;
-    return w.frames >= 320 && w.cameras.every((c) => c.enough);
+    return w.frames >= 210 && w.cameras.every((c) => c.enough);
   }, null, 'every camera enough after a whole replay', 30000);
   await page.click('#wizard-stop');
   await waitFor(() => window.__glintStudio.state.wizard.phase === 'idle', null, 'the take stopped');
@@ -168,6 +168,7 @@ test('calibrating shows the progress and a rig as accurate as glint calibrate wa
   const progress = await hook(() => window.__glintStudio.state.wizardProgress);
   assert.ok(progress.includes('calibrate wand 5/5') && progress.length >= 3, `progress seen: ${progress.join(', ')}`);
   const r = w.result;
+  console.log(`wizard calibration: ${r.frames} frames, ${r.seconds.toFixed(2)} s in the solver`);
   assert.equal(r.scale, 'three-marker wand');
   for (const c of r.cameras) assert.ok(c.rms_px > 0 && c.rms_px < 0.2, `${c.name}: RMS ${c.rms_px} px`);
   assert.ok(Math.abs(r.wand_check_mean_mm) < 1 && r.wand_check_std_mm < 1, `wand length error ${r.wand_check_mean_mm} +- ${r.wand_check_std_mm} mm`);
@@ -175,7 +176,9 @@ test('calibrating shows the progress and a rig as accurate as glint calibrate wa
   const shown = await hook(() => window.__glintStudio.state.wizardRig);
   assert.equal(shown.length, 4);
   assert.match(await page.locator('#wizard-result').textContent(), /wand length error/);
-  await page.locator('#wizard').screenshot({ path: process.env.GLINT_STUDIO_WIZARD_SCREENSHOT ?? path.join(tmp, 'wizard.png') });
+  const shot = process.env.GLINT_STUDIO_WIZARD_SCREENSHOT ?? path.join(tmp, 'wizard.png');
+  await page.locator('#wizard').screenshot({ path: shot });
+  await page.screenshot({ path: shot.replace(/\.png$/, '-page.png') });  // with the calibrated frusta
 
   await page.click('#wizard-save');
   const saved = await savedRig(null);

@@ -1,0 +1,133 @@
+#include "studio/calibration_wizard.h"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "calibration/wand_simulation.h"
+#include "capture/synthetic/rig_layouts.h"
+#include "core/error.h"
+
+namespace glint::studio {
+namespace {
+
+using nlohmann::json;
+
+// Collects the wizard's messages; waits for one that satisfies a predicate.
+struct Messages {
+  std::mutex mutex;
+  json last;
+  void Add(const std::string& m) {
+    std::lock_guard<std::mutex> lock(mutex);
+    last = json::parse(m);
+  }
+  template <typename Pred>
+  json WaitFor(Pred pred, double seconds = 30.0) {
+    for (auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+         std::chrono::steady_clock::now() < end;
+         std::this_thread::sleep_for(std::chrono::milliseconds(10))) {
+      std::lock_guard<std::mutex> lock(mutex);
+      if (!last.is_null() && pred(last)) return last;
+    }
+    std::lock_guard<std::mutex> lock(mutex);
+    ADD_FAILURE() << "no such wizard message; the last: " << last.dump().substr(0, 400);
+    return last;
+  }
+};
+
+// Every camera's blobs of a simulated wand sequence through the tap, as the workers hand them over.
+void TapAll(CalibrationWizard& wizard, const calibration::WandSequence& seq, size_t first, size_t last) {
+  for (size_t k = first; k < last && k < seq.frames.size(); ++k)
+    for (const CameraObservation& o : seq.frames[k].cameras) {
+      capture::Frame f;
+      f.camera = o.camera;
+      f.frame_id = static_cast<int64_t>(k);
+      f.device_timestamp = k / 60.0;
+      wizard.Tap(f, o.blobs);
+    }
+}
+
+TEST(CalibrationWizard, CoverageFillsInAndTheCalibrationMatchesTheTruth) {
+  const Rig truth = synthetic::MakeRingRig(synthetic::RingLayoutOptions());
+  calibration::WandSimulationOptions sim;
+  sim.frames = 400;
+  const calibration::WandSequence seq = calibration::SimulateWand(sim, truth);
+  Messages messages;
+  WizardOptions options;
+  options.poll_s = 0.02;
+  CalibrationWizard wizard(options, truth, [&messages](const std::string& m) { messages.Add(m); });
+  EXPECT_THROW(wizard.Calibrate(0.0), Error);  // no take
+  EXPECT_THROW(wizard.Result(), Error);        // nothing calibrated
+  TapAll(wizard, seq, 0, seq.frames.size());   // not recording: ignored
+  wizard.RecordWand(calibration::GlintWand());
+  TapAll(wizard, seq, 0, 40);
+  const json early = messages.WaitFor([](const json& m) { return m["frames"] == 40; });
+  for (const json& c : early["cameras"]) EXPECT_FALSE(c["enough"].get<bool>()) << c.dump();
+  TapAll(wizard, seq, 40, seq.frames.size());
+  const json full = messages.WaitFor([&](const json& m) { return m["frames"] == static_cast<int>(seq.frames.size()); });
+  // The same figures as ExtractWandObservations + WandCoverage on the whole sequence (glint calibrate wand's).
+  const auto obs = calibration::ExtractWandObservations(options.calibration.wand, seq, truth.NumCameras());
+  const auto grids = calibration::WandCoverage(options.calibration.wand, truth, obs);
+  for (int c = 0; c < truth.NumCameras(); ++c) {
+    int n = 0;
+    for (const auto& o : obs) n += o.camera == c ? 1 : 0;
+    EXPECT_EQ(full["cameras"][c]["samples"].get<int>(), n);
+    EXPECT_DOUBLE_EQ(full["cameras"][c]["coverage"].get<double>(), grids[c].Coverage());
+    EXPECT_GT(full["cameras"][c]["samples"].get<int>(), early["cameras"][c]["samples"].get<int>());
+    EXPECT_EQ(full["cameras"][c]["enough"].get<bool>(), n >= 150 && grids[c].Coverage() >= 0.25);
+  }
+  wizard.StopWand();
+  EXPECT_THROW(wizard.StopWand(), Error);
+  wizard.Calibrate(1.03 * truth.cameras[0].intrinsics.fx);
+  EXPECT_THROW(wizard.Calibrate(0.0), Error);  // one at a time
+  const json done = messages.WaitFor([](const json& m) { return m["phase"] == "idle" && !m["result"].is_null(); });
+  EXPECT_EQ(done["error"], "");
+  EXPECT_LT(done["result"]["rms_px"].get<double>(), 0.2);
+  EXPECT_LT(std::abs(done["result"]["wand_check_mean_mm"].get<double>()), 0.5);
+  const Rig rig = wizard.Result();
+  ASSERT_EQ(rig.NumCameras(), truth.NumCameras());
+  // Frame-free check: every camera-to-camera distance within 5 mm of the truth.
+  for (int a = 0; a < rig.NumCameras(); ++a)
+    for (int b = a + 1; b < rig.NumCameras(); ++b) {
+      const double d = (rig.cameras[a].CentreInWorld() - rig.cameras[b].CentreInWorld()).norm();
+      const double t = (truth.cameras[a].CentreInWorld() - truth.cameras[b].CentreInWorld()).norm();
+      EXPECT_NEAR(d, t, 0.005) << a << "-" << b;
+    }
+  EXPECT_EQ(rig.cameras[0].extra.at("calibrated"), "true");
+  EXPECT_EQ(rig.cameras[0].extra.at("scale"), "\"three-marker wand\"");
+}
+
+TEST(CalibrationWizard, AFailedCalibrationSaysWhyAndLeavesNothingToSave) {
+  const Rig truth = synthetic::MakeRingRig(synthetic::RingLayoutOptions());
+  calibration::WandSimulationOptions sim;
+  sim.frames = 10;  // far too few samples
+  const calibration::WandSequence seq = calibration::SimulateWand(sim, truth);
+  Messages messages;
+  WizardOptions options;
+  options.poll_s = 0.02;
+  CalibrationWizard wizard(options, truth, [&messages](const std::string& m) { messages.Add(m); });
+  wizard.RecordWand(calibration::GlintWand());
+  TapAll(wizard, seq, 0, seq.frames.size());
+  messages.WaitFor([](const json& m) { return m["frames"] == 10; });
+  wizard.Calibrate(0.0);
+  const json failed = messages.WaitFor([](const json& m) { return m["phase"] == "idle" && m["error"] != ""; });
+  EXPECT_NE(failed["error"].get<std::string>().find("calibration failed"), std::string::npos) << failed["error"];
+  EXPECT_TRUE(failed["result"].is_null());
+  EXPECT_THROW(wizard.Result(), Error);
+}
+
+TEST(WizardOptions, CheckNamesTheField) {
+  WizardOptions o;
+  EXPECT_EQ(o.Check(), "");
+  o.enough_coverage = 0.0;
+  EXPECT_NE(o.Check().find("enough_coverage"), std::string::npos);
+  o = WizardOptions();
+  o.enough_samples = 1;
+  EXPECT_NE(o.Check().find("enough_samples"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace glint::studio
