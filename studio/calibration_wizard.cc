@@ -106,6 +106,7 @@ std::string CalibrationWizard::RecordWand(const calibration::WandSpec& wand) {
   std::lock_guard<std::mutex> lock(mutex_);
   if (phase_ == Phase::kCalibrating || calibrate_focal_) throw Error("wizard: a calibration is running; wait for it");
   wand_ = wand;
+  wand_take_ = true;
   ++take_;
   frames_.clear();
   samples_.assign(rig_.NumCameras(), 0);
@@ -129,8 +130,7 @@ std::string CalibrationWizard::StopWand() {
 std::string CalibrationWizard::Calibrate(double focal_px) {
   std::lock_guard<std::mutex> lock(mutex_);
   if (phase_ == Phase::kCalibrating || calibrate_focal_) throw Error("wizard: a calibration is running already");
-  if (frames_.empty() || phase_ == Phase::kLFrame)
-    throw Error("wizard: no wand take to calibrate from; record one first");
+  if (frames_.empty() || !wand_take_) throw Error("wizard: no wand take to calibrate from; record one first");
   taking_ = false;
   phase_ = Phase::kIdle;
   calibrate_focal_ = focal_px;
@@ -146,6 +146,7 @@ std::string CalibrationWizard::RecordLFrame(int frames) {
   std::lock_guard<std::mutex> lock(mutex_);
   if (phase_ == Phase::kCalibrating || calibrate_focal_) throw Error("wizard: a calibration is running; wait for it");
   ++take_;
+  wand_take_ = false;
   frames_.clear();
   lframe_target_ = frames > 0 ? frames : options_.lframe_frames;
   error_.clear();

@@ -108,6 +108,7 @@ class CalibrationWizard {
   std::map<std::pair<int64_t, int64_t>, FrameSet> frames_;  // (run, frame id) -> the take's sets
   int lframe_target_ = 0;
   int64_t take_ = 0;                       // takes started (a coverage computed for an earlier one is not shown)
+  bool wand_take_ = false;                 // frames_ holds a wand take (not an L-frame take)
   std::optional<double> calibrate_focal_;  // a calibration requested, not started yet
   std::vector<int> samples_;               // per camera: usable wand observations of the take
   std::vector<calibration::CoverageGrid> grids_;

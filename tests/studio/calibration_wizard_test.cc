@@ -1,11 +1,11 @@
 #include "studio/calibration_wizard.h"
 
-#include <gtest/gtest.h>
-
 #include <chrono>
 #include <mutex>
-#include <nlohmann/json.hpp>
 #include <thread>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "calibration/wand_simulation.h"
 #include "capture/synthetic/rig_layouts.h"

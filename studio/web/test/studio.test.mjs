@@ -4,51 +4,16 @@
 // goes to GLINT_STUDIO_SCREENSHOT (default: the test's temporary folder).
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { spawn, execFileSync } from 'node:child_process';
 import { existsSync, mkdtempSync, readdirSync, readFileSync, writeFileSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import path from 'node:path';
 import { chromium } from 'playwright-core';
+import { CHROMIUM, ARGS, glint, startStudio, stopStudio, smallRing } from './common.mjs';
 
-const GLINT = process.env.GLINT_BIN ?? path.resolve('../../../build/apps/glint');
-const CHROMIUM = process.env.GLINT_CHROMIUM ?? '/usr/bin/chromium';
-const ARGS = ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
-  '--disable-background-networking', '--disable-component-update', '--disable-sync',
-  '--enable-unsafe-swiftshader'];
 const tmp = mkdtempSync(path.join(tmpdir(), 'glint-studio-test-'));
 const rec = path.join(tmp, 'rec');
 const rigPath = path.join(tmp, 'rig.json');
 let studio = null, url = null, context = null, page = null;
-
-function glint(args) {
-  return execFileSync(GLINT, args, { encoding: 'utf8', stdio: ['ignore', 'pipe', 'pipe'] });
-}
-
-// Starts `glint studio ARGS` and resolves with its process and the URL it prints.
-function startStudio(args) {
-  return new Promise((resolve, reject) => {
-    const p = spawn(GLINT, ['studio', ...args], { stdio: ['ignore', 'pipe', 'pipe'] });
-    let out = '', err = '';
-    const timer = setTimeout(() => reject(new Error(`glint studio printed no URL: ${out} ${err}`)), 20000);
-    p.stdout.on('data', (d) => {
-      out += d;
-      const m = out.match(/open (http:\/\/\S+)/);
-      if (m) { clearTimeout(timer); resolve({ p, url: m[1] }); }
-    });
-    p.stderr.on('data', (d) => { err += d; });
-    p.on('exit', (code) => { clearTimeout(timer); reject(new Error(`glint studio exited (${code}): ${err}`)); });
-  });
-}
-
-function stopStudio(s) {
-  return new Promise((resolve) => {
-    if (!s || s.p.exitCode !== null) { resolve(); return; }
-    s.p.removeAllListeners('exit');
-    s.p.on('exit', () => resolve());
-    s.p.kill('SIGTERM');
-    setTimeout(() => { s.p.kill('SIGKILL'); resolve(); }, 5000);
-  });
-}
 
 const hook = (fn, arg) => page.evaluate(fn, arg);
 async function waitFor(fn, arg, what, timeout = 20000) {
@@ -60,14 +25,7 @@ async function waitFor(fn, arg, what, timeout = 20000) {
 }
 
 before(async () => {
-  // A 640 x 512 version of the 4-camera ring (focal length and principal point halved).
-  glint(['synth', '--scene', 'walker', '--frames', '1', '-q', '--out', path.join(tmp, 'ring')]);
-  const ring = JSON.parse(readFileSync(path.join(tmp, 'ring', 'rig.json'), 'utf8'));
-  for (const c of ring.cameras) {
-    c.width /= 2; c.height /= 2; c.fx /= 2; c.fy /= 2;
-    c.cx = (c.cx + 0.5) / 2 - 0.5; c.cy = (c.cy + 0.5) / 2 - 0.5;
-  }
-  writeFileSync(path.join(tmp, 'small.json'), JSON.stringify(ring));
+  smallRing(tmp);
   glint(['synth', '--scene', 'walker', '--rig', path.join(tmp, 'small.json'), '--frames', '120', '--reflections', '1',
     '-q', '--out', rec]);
   writeFileSync(rigPath, readFileSync(path.join(rec, 'rig.json')));

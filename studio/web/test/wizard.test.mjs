@@ -6,51 +6,17 @@
 // GLINT_STUDIO_WIZARD_SCREENSHOT (default: the test's temporary folder).
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { spawn, execFileSync } from 'node:child_process';
-import { mkdtempSync, readFileSync, writeFileSync, rmSync, existsSync } from 'node:fs';
+import { mkdtempSync, readFileSync, rmSync, existsSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import path from 'node:path';
 import { chromium } from 'playwright-core';
+import { CHROMIUM, ARGS, glint, startStudio, stopStudio, smallRing } from './common.mjs';
 
-const GLINT = process.env.GLINT_BIN ?? path.resolve('../../../build/apps/glint');
-const CHROMIUM = process.env.GLINT_CHROMIUM ?? '/usr/bin/chromium';
-const ARGS = ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
-  '--disable-background-networking', '--disable-component-update', '--disable-sync',
-  '--enable-unsafe-swiftshader'];
 const tmp = mkdtempSync(path.join(tmpdir(), 'glint-wizard-test-'));
 const wand = path.join(tmp, 'wand'), lframe = path.join(tmp, 'lframe');
 const rigPath = path.join(tmp, 'rig.json');
 const FOCAL = 560;  // the nominal focal length given to both (the true one is 550)
 let studio = null, context = null, page = null, truth = null, cli = null;
-
-function glint(args) {
-  return execFileSync(GLINT, args, { encoding: 'utf8', stdio: ['ignore', 'pipe', 'pipe'] });
-}
-
-function startStudio(args) {
-  return new Promise((resolve, reject) => {
-    const p = spawn(GLINT, ['studio', ...args], { stdio: ['ignore', 'pipe', 'pipe'] });
-    let out = '', err = '';
-    const timer = setTimeout(() => reject(new Error(`glint studio printed no URL: ${out} ${err}`)), 20000);
-    p.stdout.on('data', (d) => {
-      out += d;
-      const m = out.match(/open (http:\/\/\S+)/);
-      if (m) { clearTimeout(timer); resolve({ p, url: m[1] }); }
-    });
-    p.stderr.on('data', (d) => { err += d; });
-    p.on('exit', (code) => { clearTimeout(timer); reject(new Error(`glint studio exited (${code}): ${err}`)); });
-  });
-}
-
-function stopStudio(s) {
-  return new Promise((resolve) => {
-    if (!s || s.p.exitCode !== null) { resolve(); return; }
-    s.p.removeAllListeners('exit');
-    s.p.on('exit', () => resolve());
-    s.p.kill('SIGTERM');
-    setTimeout(() => { s.p.kill('SIGKILL'); resolve(); }, 5000);
-  });
-}
 
 const hook = (fn, arg) => page.evaluate(fn, arg);
 // The rig file once it exists and differs from `before` (the studio writes it atomically).
@@ -97,14 +63,7 @@ function centreError(rig) {
 }
 
 before(async () => {
-  glint(['synth', '--scene', 'walker', '--frames', '1', '-q', '--out', path.join(tmp, 'ring')]);
-  const ring = JSON.parse(readFileSync(path.join(tmp, 'ring', 'rig.json'), 'utf8'));
-  for (const c of ring.cameras) {
-    c.width /= 2; c.height /= 2; c.fx /= 2; c.fy /= 2;
-    c.cx = (c.cx + 0.5) / 2 - 0.5; c.cy = (c.cy + 0.5) / 2 - 0.5;
-  }
-  writeFileSync(path.join(tmp, 'small.json'), JSON.stringify(ring));
-  truth = ring;
+  truth = smallRing(tmp);
   glint(['synth', '--scene', 'wand', '--rig', path.join(tmp, 'small.json'), '--rate', '20', '--reflections', '1', '-q', '--out', wand]);
   glint(['synth', '--scene', 'lframe', '--rig', path.join(tmp, 'small.json'), '--rate', '30', '-q', '--out', lframe]);
   glint(['calibrate', 'wand', wand, '--focal', String(FOCAL), '--lframe', lframe, '-q', '--out', path.join(tmp, 'cli.json')]);
