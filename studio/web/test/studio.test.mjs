@@ -70,6 +70,7 @@ test('the threshold set in the page changes the blobs the detector reports, and 
   const input = page.locator('.tile[data-camera="cam0"] input.threshold');
   await input.fill('256');
   await input.dispatchEvent('change');
+  await input.blur();  // the tile's input then follows the threshold the status reports
   // A status of a whole interval after the change: the detector's own count.
   await waitFor(() => {
     const s = window.__glintStudio.state.status;
