@@ -61,8 +61,10 @@ void AddStudioCommand(CLI::App& app) {
   auto args = std::make_shared<StudioArgs>();
   CLI::App* cmd =
       app.add_subcommand("studio", "Browser UI: watch the cameras, blobs and 3D markers live; review a recording");
-  cmd->add_option(
-      "--rig", args->rig, "Rig file (cameras with a \"source\"); thresholds set in the page are saved here");
+  cmd->add_option("--rig",
+                  args->rig,
+                  "Rig file (cameras with a \"source\"); thresholds and the page's calibration are saved here (with "
+                  "--recording it may not exist yet: written at the first save; alone, a new file: the page makes it)");
   cmd->add_option(
       "--recording", args->recording, "Recording folder: replayed live (looped) and reviewed frame by frame");
   cmd->add_option("--record-to", args->record_to, "Folder for takes recorded from the page (DIR/take001, ...)");
@@ -80,7 +82,8 @@ void AddStudioCommand(CLI::App& app) {
   cmd->add_option("--web", args->web, "Folder of the built web app (default: the build's studio/web)");
   cmd->footer(
       "Prints the URL to open. The page shows a tile per camera (live picture, blobs, fps, drops, threshold),\n"
-      "the markers in 3D by provenance, latency per stage, and with --recording a scrubber over its frames.\n"
+      "the markers in 3D by provenance, latency per stage, a calibration wizard (wand take with live coverage,\n"
+      "calibration, floor, save), and with --recording a scrubber over its frames.\n"
       "Example: glint studio --recording take1 --port 8080   (then open http://127.0.0.1:8080/)");
   cmd->callback([args] { RunStudio(*args); });
 }
