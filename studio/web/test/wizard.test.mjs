@@ -160,7 +160,7 @@ test('the floor from an L-frame take puts the rig where glint calibrate wand --l
   await context.pages()[0].close().catch(() => {});
   await stopStudio(studio);
   const before = readFileSync(rigPath, 'utf8');
-  studio = await startStudio(['--recording', lframe, '--rig', rigPath, '--port', '0', '--speed', '2']);
+  studio = await startStudio(['--recording', lframe, '--rig', rigPath, '--port', '0', '--speed', '4']);
   page = await context.newPage();
   await page.goto(studio.url);
   await waitFor(() => window.__glintStudio?.state.hello && window.__glintStudio.state.wizard, null, 'hello and the wizard');
