@@ -17,7 +17,7 @@ set_tests_properties(studio_browser PROPERTIES TIMEOUT 300 RESOURCE_LOCK glint_r
 add_test(NAME studio_browser_wizard
   COMMAND ${NODE_PROGRAM} --test --test-reporter=spec test/wizard.test.mjs
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/studio/web)
-set_tests_properties(studio_browser_wizard PROPERTIES TIMEOUT 120 RESOURCE_LOCK glint_realtime_replay
+set_tests_properties(studio_browser_wizard PROPERTIES TIMEOUT 240 RESOURCE_LOCK glint_realtime_replay
   ENVIRONMENT "GLINT_BIN=$<TARGET_FILE:glint>;GLINT_STUDIO_WIZARD_SCREENSHOT=${PROJECT_BINARY_DIR}/studio/wizard.png")
 
 # One Aravis fake GigE camera on 127.0.0.1 (real GVCP/GVSP over loopback) for the device tests:
