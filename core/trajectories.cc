@@ -1,5 +1,8 @@
 #include "core/trajectories.h"
 
+#include <Eigen/Cholesky>
+#include <cmath>
+
 namespace glint {
 
 const char* ProvenanceName(Provenance p) {
@@ -32,6 +35,7 @@ void Trajectories::SetMeasured(int frame, int marker, const Eigen::Vector3d& pos
   Sample& s = At(frame, marker);
   s.position = position;
   s.residual = residual;
+  s.covariance = PositionCovariance();
   s.provenance = Provenance::kMeasured;
   s.method = 0;
 }
@@ -60,6 +64,45 @@ int64_t Trajectories::Count(Provenance p) const {
   int64_t n = 0;
   for (const Sample& s : samples_) n += (s.provenance == p) ? 1 : 0;
   return n;
+}
+
+Eigen::Matrix3d PositionCovariance::Matrix() const {
+  const auto& u = upper;
+  Eigen::Matrix3d m;
+  m << u[0], u[1], u[2], u[1], u[3], u[4], u[2], u[4], u[5];
+  return m;
+}
+
+PositionCovariance PositionCovariance::From(const Eigen::Matrix3d& m) {
+  PositionCovariance c;
+  if (!m.allFinite()) return c;
+  const Eigen::Matrix3d s = 0.5 * (m + m.transpose());
+  c.upper = {static_cast<float>(s(0, 0)),
+             static_cast<float>(s(0, 1)),
+             static_cast<float>(s(0, 2)),
+             static_cast<float>(s(1, 1)),
+             static_cast<float>(s(1, 2)),
+             static_cast<float>(s(2, 2))};
+  return c;
+}
+
+PositionCovariance PositionCovariance::Isotropic(double sigma_m) {
+  PositionCovariance c;
+  const auto v = static_cast<float>(sigma_m * sigma_m);
+  c.upper = {v, 0.0f, 0.0f, v, 0.0f, v};
+  return c;
+}
+
+double PositionCovariance::RmsError() const {
+  if (!Known()) return -1.0;
+  return std::sqrt(static_cast<double>(upper[0]) + upper[3] + upper[5]);
+}
+
+double PositionCovariance::Mahalanobis2(const Eigen::Vector3d& error) const {
+  if (!Known()) return -1.0;
+  const Eigen::LDLT<Eigen::Matrix3d> ldlt(Matrix());
+  if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > 0.0)) return -1.0;
+  return error.dot(ldlt.solve(error));
 }
 
 bool Trajectories::operator==(const Trajectories& o) const {

@@ -4,6 +4,7 @@
 // predict/ fills.
 
 #include <Eigen/Core>
+#include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -29,8 +30,27 @@ inline constexpr double kMinRateHz = 1e-3;
 inline constexpr double kMaxRateHz = 1e5;
 inline bool RateInRange(double rate_hz) { return rate_hz == 0.0 || (rate_hz >= kMinRateHz && rate_hz <= kMaxRateHz); }
 
+// A sample's 3×3 position covariance (m², world axes), held as its upper triangle in single precision:
+// xx, xy, xz, yy, yz, zz. All zero where unknown (a file that does not carry it).
+struct PositionCovariance {
+  std::array<float, 6> upper{};
+
+  bool Known() const { return upper[0] > 0.0f && upper[3] > 0.0f && upper[5] > 0.0f; }
+  Eigen::Matrix3d Matrix() const;
+  // The upper triangle of `m` (symmetrised); unknown (zeros) if m is not finite.
+  static PositionCovariance From(const Eigen::Matrix3d& m);
+  // sigma_m² on the diagonal.
+  static PositionCovariance Isotropic(double sigma_m);
+  // The RMS 3D error it predicts, sqrt(trace), metres; negative where unknown. The one number a format
+  // with a single residual per sample carries (C3D, NatNet; docs/accuracy.md).
+  double RmsError() const;
+  // The squared Mahalanobis distance of an error (m) under it; negative where unknown or singular.
+  double Mahalanobis2(const Eigen::Vector3d& error) const;
+};
+
 struct Sample {
   Eigen::Vector3d position = Eigen::Vector3d::Zero();  // metres
+  PositionCovariance covariance;                       // of `position`; unknown (zeros) where not estimated
   float residual = -1.0f;                              // metres; negative where unknown or missing
   uint8_t camera_mask = 0;                             // bit i set: camera i (of the first 7) contributed, as in C3D
   Provenance provenance = Provenance::kMissing;

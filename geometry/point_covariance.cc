@@ -2,6 +2,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <cmath>
+#include <cstdlib>
 
 namespace glint::geometry {
 
@@ -16,10 +17,27 @@ std::optional<Eigen::Matrix3d> PointCovariance(const std::vector<const Camera*>&
     if (!(sigma_px[i] > 0.0) || !Project(*cameras[i], point, &pixel, &J)) return std::nullopt;
     information += J.transpose() * J / (sigma_px[i] * sigma_px[i]);
   }
+  return InvertInformation(information);
+}
+
+std::optional<Eigen::Matrix3d> InvertInformation(const Eigen::Matrix3d& information) {
+  if (!information.allFinite()) return std::nullopt;
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(information);
   const Eigen::Vector3d values = eigen.eigenvalues();  // ascending
   if (!(values(0) > 0.0) || values(2) / values(0) > 1e12) return std::nullopt;
   return eigen.eigenvectors() * values.cwiseInverse().asDiagonal() * eigen.eigenvectors().transpose();
+}
+
+std::vector<double> RigCentroidNoise(const Rig& rig, double fallback_px) {
+  std::vector<double> noise(rig.cameras.size(), fallback_px);
+  for (size_t c = 0; c < rig.cameras.size(); ++c) {
+    const auto it = rig.cameras[c].extra.find("wand_rms_px");
+    if (it == rig.cameras[c].extra.end()) continue;
+    char* end = nullptr;
+    const double rms = std::strtod(it->second.c_str(), &end);
+    if (end != it->second.c_str() && std::isfinite(rms) && rms > 0.0) noise[c] = rms / std::sqrt(2.0);
+  }
+  return noise;
 }
 
 }  // namespace glint::geometry

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "core/camera.h"
+#include "core/rig.h"
 
 namespace glint::geometry {
 
@@ -23,6 +24,15 @@ namespace glint::geometry {
 std::optional<Eigen::Matrix3d> PointCovariance(const std::vector<const Camera*>& cameras,
                                                const std::vector<double>& sigma_px,
                                                const Eigen::Vector3d& point);
+
+// Σ = information⁻¹ for the normal matrix of a point, Σ_i J_iᵀ J_i / σ_i² (what PointCovariance sums);
+// nullopt where it is not positive definite or its condition number is over 1e12.
+std::optional<Eigen::Matrix3d> InvertInformation(const Eigen::Matrix3d& information);
+
+// The centroid noise per axis (px) of each rig camera as its calibration measured it: the rig file's
+// "wand_rms_px" (the RMS reprojection error of the bundle adjustment, a 2D norm) / sqrt(2); cameras
+// without it (or with a value that is not a positive number) get `fallback_px`.
+std::vector<double> RigCentroidNoise(const Rig& rig, double fallback_px);
 
 // The RMS 3D error that Σ predicts: sqrt(trace Σ), metres.
 inline double RmsError(const Eigen::Matrix3d& covariance) { return std::sqrt(std::max(0.0, covariance.trace())); }

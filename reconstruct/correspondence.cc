@@ -11,6 +11,7 @@
 #include "core/camera.h"
 #include "core/error.h"
 #include "geometry/epipolar.h"
+#include "geometry/point_covariance.h"
 
 namespace glint::reconstruct {
 
@@ -34,6 +35,10 @@ std::string CorrespondenceOptions::Check() const {
     os << "occluder_min_ray_angle_deg must be in [0, 90) (got " << occluder_min_ray_angle_deg << "); ";
   if (!(image_margin_px >= 0.0)) os << "image_margin_px must be >= 0 px (got " << image_margin_px << "); ";
   if (!(min_depth > 0.0)) os << "min_depth must be > 0 m (got " << min_depth << "); ";
+  if (!(merged_noise_factor >= 1.0) || !std::isfinite(merged_noise_factor))
+    os << "merged_noise_factor must be >= 1 (got " << merged_noise_factor << "); ";
+  if (!(clipped_noise_factor >= 1.0) || !std::isfinite(clipped_noise_factor))
+    os << "clipped_noise_factor must be >= 1 (got " << clipped_noise_factor << "); ";
   os << refine.Check();
   return os.str();
 }
@@ -94,6 +99,7 @@ struct Reconstructor::Impl {
     Eigen::Vector2d pixel;
     Eigen::Vector2d ideal;
     Ray ray;
+    double noise_px = 0.0;  // centroid noise per axis (per_view_noise)
     bool ok = false;
   };
   struct CameraData {
@@ -135,12 +141,14 @@ struct Reconstructor::Impl {
   double cos_occluder_angle = 1.0;
   std::vector<Eigen::Vector3d> centres;      // camera centres, world
   std::vector<ProjectionCamera> projection;  // the rig's cameras prepared for projection
+  std::vector<double> camera_noise_px;       // centroid noise per axis of each camera
 
   Impl(const CorrespondenceOptions& o, const Rig& r) : options(o), rig(r), num_cameras(r.NumCameras()) {
     cos_min_angle = std::cos(options.min_ray_angle_deg * kPi / 180.0);
     cos_occluder_angle = std::cos(options.occluder_min_ray_angle_deg * kPi / 180.0);
     for (const Camera& cam : rig.cameras) centres.push_back(cam.CentreInWorld());
     projection = ProjectionCameras(rig);
+    camera_noise_px = geometry::RigCentroidNoise(rig, options.refine.pixel_sigma);
     for (int i = 0; i < num_cameras; ++i) {
       for (int j = i + 1; j < num_cameras; ++j) {
         Pair p;
@@ -216,6 +224,7 @@ struct Reconstructor::Impl {
     for (size_t b = 0; b < n; ++b) {
       BlobData& bd = cd.blobs[b];
       bd.pixel = Eigen::Vector2d(obs.blobs.blobs[b].x, obs.blobs.blobs[b].y);
+      bd.noise_px = BlobNoise(c, obs.blobs.blobs[b].flags);
       const auto xy = bd.pixel.allFinite() ? UndistortToNormalized(cam.intrinsics, bd.pixel) : std::nullopt;
       bd.ok = xy.has_value();
       if (!bd.ok) continue;
@@ -612,6 +621,30 @@ struct Reconstructor::Impl {
     return true;
   }
 
+  // The centroid noise of a blob of camera c with these Blob2D flags, px per axis.
+  double BlobNoise(int c, uint32_t flags) const {
+    double noise = camera_noise_px[c];
+    if (flags & Blob2D::kSplit) noise *= options.merged_noise_factor;
+    if (flags & Blob2D::kTouchesBorder) noise *= options.clipped_noise_factor;
+    return noise;
+  }
+
+  // (Σ_i J_iᵀ J_i / σ_i²)⁻¹ over the views of h at its position; the fit's (uniform σ) where the
+  // normal matrix cannot be inverted or per_view_noise is off.
+  Eigen::Matrix3d MarkerCovariance(const Hypothesis& h) const {
+    if (!options.per_view_noise) return h.fit.covariance;
+    Eigen::Matrix3d information = Eigen::Matrix3d::Zero();
+    for (int c = 0; c < num_cameras; ++c) {
+      if (h.blob_of_cam[c] < 0) continue;
+      Eigen::Vector2d uv;
+      Eigen::Matrix<double, 2, 3> J;
+      if (!projection[c].ProjectCamera(projection[c].ToCamera(h.fit.position), &uv, &J)) return h.fit.covariance;
+      const double noise = cams[c].blobs[h.blob_of_cam[c]].noise_px;
+      information.noalias() += J.transpose() * J / (noise * noise);
+    }
+    return geometry::InvertInformation(information).value_or(h.fit.covariance);
+  }
+
   // The output marker of an accepted hypothesis; marks its blobs taken by marker `index`.
   Marker3D Accept(Hypothesis* h, int index) {
     h->accepted = true;
@@ -619,7 +652,7 @@ struct Reconstructor::Impl {
     m.position = h->fit.position;
     m.residual_px = h->fit.residual_px;
     m.residual_m = h->fit.residual_m;
-    m.covariance = h->fit.covariance;
+    m.covariance = MarkerCovariance(*h);
     m.seeded = h->seeded;
     const int views = h->NumViews();
     // The fit's errors are the views' when no view was added after it (Build's last look may add).

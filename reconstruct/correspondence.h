@@ -28,7 +28,7 @@
 //     that hides it). Points seeded by a prediction (continuing a track) skip this test.
 //
 // Every output marker carries its residual (px and m), its cameras and blobs, and a 3×3 covariance
-// (σ² (JᵀJ)⁻¹ from pixel_sigma and the ray geometry). Units: metres, pixels.
+// ((Σ_i J_iᵀ J_i / σ_i²)⁻¹ with σ_i the centroid noise of view i: per_view_noise). Units: metres, pixels.
 
 #include <Eigen/Core>
 #include <cstdint>
@@ -68,6 +68,13 @@ struct CorrespondenceOptions {
   // a pair could only form a ghost that conflict resolution would reject).
   bool skip_explained_pairs = true;
   RefineOptions refine;  // Gauss–Newton and the centroid noise for the covariance
+  // Each output marker's covariance (Marker3D::covariance) from each view's own centroid noise
+  // (geometry/point_covariance.h): the camera's from the rig (wand_rms_px / sqrt 2, else
+  // refine.pixel_sigma), grown for blobs whose centroid is biased by a neighbour or the border.
+  // false: the fit's refine.pixel_sigma² (JᵀJ)⁻¹ for every view alike.
+  bool per_view_noise = true;
+  double merged_noise_factor = 2.0;   // × the noise of a blob split from touching markers (Blob2D::kSplit)
+  double clipped_noise_factor = 3.0;  // × the noise of a blob touching the image border (kTouchesBorder)
 
   // Empty if the options are usable, else what is wrong, in words.
   std::string Check() const;

@@ -104,6 +104,7 @@ const FrameResult& SequenceReconstructor::Push(const FrameSet& input) {
     Stored s;
     s.id = last_.ids[k];
     s.position = m.position;
+    s.covariance = PositionCovariance::From(m.covariance);
     s.residual_m = static_cast<float>(m.residual_m);
     s.residual_px = static_cast<float>(m.residual_px);
     s.camera_mask = static_cast<uint8_t>(m.camera_mask & 0x7f);  // C3D: the first 7 cameras
@@ -160,6 +161,7 @@ Trajectories SequenceReconstructor::Finish(double rate_hz, PipelineSummary* summ
       if (it == column.end()) continue;
       Sample& sample = out.At(static_cast<int>(f), it->second);
       sample.position = s.position;
+      sample.covariance = s.covariance;
       sample.residual = s.residual_m;
       sample.camera_mask = s.camera_mask;
       sample.provenance = Provenance::kMeasured;

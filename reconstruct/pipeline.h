@@ -107,6 +107,7 @@ class SequenceReconstructor {
   struct Stored {
     int id;
     Eigen::Vector3d position;
+    PositionCovariance covariance;
     float residual_m;
     float residual_px;
     uint8_t camera_mask;

@@ -27,19 +27,8 @@ std::string VolumeMapOptions::Check() const {
 }
 
 std::vector<double> CameraNoise(const Rig& rig, const VolumeMapOptions& options) {
-  std::vector<double> noise(rig.cameras.size(), options.default_noise_px);
-  for (size_t c = 0; c < rig.cameras.size(); ++c) {
-    if (options.noise_px > 0.0) {
-      noise[c] = options.noise_px;
-      continue;
-    }
-    const auto it = rig.cameras[c].extra.find("wand_rms_px");
-    if (it == rig.cameras[c].extra.end()) continue;
-    char* end = nullptr;
-    const double rms = std::strtod(it->second.c_str(), &end);
-    if (end != it->second.c_str() && std::isfinite(rms) && rms > 0.0) noise[c] = rms / std::sqrt(2.0);
-  }
-  return noise;
+  if (options.noise_px > 0.0) return std::vector<double>(rig.cameras.size(), options.noise_px);
+  return geometry::RigCentroidNoise(rig, options.default_noise_px);
 }
 
 std::vector<int> CamerasSeeing(const Rig& rig, const Eigen::Vector3d& point, const VolumeMapOptions& options) {

@@ -1,11 +1,17 @@
 #include "reconstruct/correspondence.h"
 
 #include <Eigen/Dense>
+#include <cstdio>
+#include <optional>
 #include <random>
 
 #include <gtest/gtest.h>
 
+#include "capture/blobs/blob_detector.h"
+#include "capture/synthetic/renderer.h"
+#include "capture/synthetic/rig_layouts.h"
 #include "core/error.h"
+#include "core/trajectories.h"
 #include "test_scene.h"
 
 namespace glint::reconstruct {
@@ -308,6 +314,139 @@ TEST(Correspondence, BadOptionsAndRigsAreErrors) {
   EXPECT_THROW(Reconstructor(o, testing::TestRig(4)), Error);
   EXPECT_THROW(Reconstructor(CorrespondenceOptions(), testing::TestRig(1)), Error);
 }
+
+// Per-marker uncertainty (issue 19, item 1) on rendered, detected markers: each camera's centroid
+// noise is measured against the renderer's truth on clean blobs (what a wand calibration's residuals
+// estimate, written as the rig's wand_rms_px), then markers of other frames are reconstructed and the
+// squared Mahalanobis distances of their errors under their covariances must follow χ² with 3 degrees
+// of freedom: 95 % inside the 95 % ellipsoid (7.815), within 93–97 %.
+namespace uncertainty {
+
+std::vector<std::optional<Eigen::Vector3d>> RandomMarkers(std::mt19937* rng, int count) {
+  std::uniform_real_distribution<double> xy(-1.4, 1.4), z(0.2, 1.8);
+  std::vector<std::optional<Eigen::Vector3d>> markers;
+  while (static_cast<int>(markers.size()) < count) {
+    const Eigen::Vector3d p(xy(*rng), xy(*rng), z(*rng));
+    bool apart = true;
+    for (const auto& q : markers) apart = apart && (*q - p).norm() > 0.2;
+    if (apart) markers.push_back(p);
+  }
+  return markers;
+}
+
+struct RenderedFrame {
+  FrameSet frame;
+  std::vector<std::optional<Eigen::Vector3d>> truth;
+  std::vector<std::vector<synthetic::MarkerTruth2D>> truth_2d;  // per camera, per marker
+};
+
+RenderedFrame Render(synthetic::FrameRenderer* renderer,
+                     capture::BlobDetector* detector,
+                     int64_t index,
+                     std::mt19937* rng) {
+  RenderedFrame out;
+  out.truth = RandomMarkers(rng, 6);
+  out.frame.index = index;
+  const int cameras = renderer->rig().NumCameras();
+  out.frame.cameras.resize(cameras);
+  out.truth_2d.resize(cameras);
+  Image8 image;
+  for (int c = 0; c < cameras; ++c) {
+    renderer->Render(c, index, out.truth, &image, &out.truth_2d[c]);
+    CameraObservation& o = out.frame.cameras[c];
+    o.camera = c;
+    o.frame_id = index;
+    o.present = true;
+    o.blobs = detector->Detect(image.View());
+  }
+  return out;
+}
+
+// Each camera's centroid noise per axis against the truth, over clean blobs matched within 1.5 px.
+std::vector<double> MeasuredNoise(const std::vector<RenderedFrame>& frames, int cameras) {
+  std::vector<double> sq(cameras, 0.0);
+  std::vector<int> n(cameras, 0);
+  for (const RenderedFrame& f : frames) {
+    for (int c = 0; c < cameras; ++c) {
+      for (const synthetic::MarkerTruth2D& t : f.truth_2d[c]) {
+        if (!t.Visible()) continue;
+        for (const Blob2D& b : f.frame.cameras[c].blobs.blobs) {
+          const Eigen::Vector2d e = Eigen::Vector2d(b.x, b.y) - t.pixel;
+          if (e.norm() > 1.5 || (b.flags & (Blob2D::kSplit | Blob2D::kTouchesBorder))) continue;
+          sq[c] += e.squaredNorm();
+          n[c] += 2;
+        }
+      }
+    }
+  }
+  std::vector<double> sigma(cameras, 0.0);
+  for (int c = 0; c < cameras; ++c) sigma[c] = n[c] > 0 ? std::sqrt(sq[c] / n[c]) : 0.0;
+  return sigma;
+}
+
+struct Coverage {
+  int markers = 0;
+  double inside = 0.0;   // share with d² below the 95 % quantile of χ²(3)
+  double mean_d2 = 0.0;  // 3 for a right covariance
+};
+
+Coverage Measure(const Rig& rig, const std::vector<RenderedFrame>& frames) {
+  Reconstructor reconstructor(CorrespondenceOptions(), rig);
+  Coverage out;
+  int inside = 0;
+  double sum = 0.0;
+  for (const RenderedFrame& f : frames) {
+    for (const Marker3D& m : reconstructor.Reconstruct(f.frame)) {
+      const Eigen::Vector3d* truth = nullptr;
+      for (const auto& t : f.truth)
+        if ((*t - m.position).norm() < 0.005) truth = &*t;
+      if (!truth) continue;
+      const double d2 = PositionCovariance::From(m.covariance).Mahalanobis2(m.position - *truth);
+      if (d2 < 0.0) continue;
+      ++out.markers;
+      inside += d2 < 7.8147 ? 1 : 0;
+      sum += d2;
+    }
+  }
+  out.inside = out.markers ? static_cast<double>(inside) / out.markers : 0.0;
+  out.mean_d2 = out.markers ? sum / out.markers : 0.0;
+  return out;
+}
+
+TEST(CorrespondenceUncertainty, RenderedMarkersFollowChiSquaredWithThreeDof) {
+  synthetic::RingLayoutOptions layout;
+  layout.num_cameras = 4;
+  Rig rig = synthetic::MakeRingRig(layout);
+  synthetic::RenderTruthOptions truth;
+  synthetic::RenderNoiseOptions sensor;
+  sensor.read_noise = 6.0;
+  synthetic::FrameRenderer renderer(truth, sensor, rig);
+  capture::BlobDetector detector{capture::BlobDetectorOptions()};
+  std::mt19937 rng(19);
+  std::vector<RenderedFrame> calibration, take;
+  for (int f = 0; f < 60; ++f) calibration.push_back(Render(&renderer, &detector, f, &rng));
+  for (int f = 0; f < 220; ++f) take.push_back(Render(&renderer, &detector, 1000 + f, &rng));
+  const std::vector<double> sigma = MeasuredNoise(calibration, rig.NumCameras());
+  for (int c = 0; c < rig.NumCameras(); ++c) {
+    ASSERT_GT(sigma[c], 0.0) << "camera " << c;
+    rig.cameras[c].extra["wand_rms_px"] = std::to_string(std::sqrt(2.0) * sigma[c]);
+  }
+  const Coverage right = Measure(rig, take);
+  std::printf("rendered: %d markers, %.1f %% inside the 95 %% ellipsoid, mean d² %.2f (3 expected); noise %.3f px\n",
+              right.markers,
+              100.0 * right.inside,
+              right.mean_d2,
+              sigma[0]);
+  ASSERT_GT(right.markers, 1000);
+  EXPECT_GE(right.inside, 0.93);
+  EXPECT_LE(right.inside, 0.97);
+  // The check has teeth: the noise stated twice too large puts nearly every error inside.
+  for (int c = 0; c < rig.NumCameras(); ++c)
+    rig.cameras[c].extra["wand_rms_px"] = std::to_string(2.0 * std::sqrt(2.0) * sigma[c]);
+  EXPECT_GT(Measure(rig, take).inside, 0.99);
+}
+
+}  // namespace uncertainty
 
 }  // namespace
 }  // namespace glint::reconstruct
