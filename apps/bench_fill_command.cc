@@ -19,6 +19,7 @@
 #include "core/options.h"
 #include "core/trc.h"
 #include "predict/evaluation.h"
+#include "predict/fill_uncertainty.h"
 
 namespace glint::apps {
 namespace {
@@ -34,8 +35,9 @@ struct BenchFillArgs {
   int trials = 25;
   int repeats = 3;
   uint64_t seed = predict::GapProtocolOptions().seed;
-  std::string plots;  // folder for PNG plots (empty: none)
-  int limb = 0;       // > 0: also the whole-limb condition with this many markers
+  std::string plots;         // folder for PNG plots (empty: none)
+  int limb = 0;              // > 0: also the whole-limb condition with this many markers
+  bool uncertainty = false;  // also the fill uncertainty: coverage of the 95 % ellipsoid, fitted model
 };
 
 // The complete files of mocap/ (data/README.md: no missing samples).
@@ -55,6 +57,25 @@ struct Row {
   predict::ErrorSummary summary;  // pooled over the files
   std::vector<predict::ErrorSummary> per_file;
 };
+
+// The single-marker errors of one method pooled over every file and gap length, for --uncertainty.
+struct Pooled {
+  std::vector<double> errors, horizons_s, mahalanobis2;
+};
+
+// Per method: the coverage of the 95 % ellipsoid by the table in predict/fill_uncertainty.cc, and the
+// table these errors give (horizon s: σ mm per axis from the 95th percentile; fill_uncertainty.h).
+void PrintUncertainty(const std::vector<predict::MethodInfo>& methods, const std::vector<Pooled>& pooled) {
+  std::printf("\nfill uncertainty, 1 marker, every gap length pooled (predict/fill_uncertainty.h):\n");
+  std::printf("%-14s %9s %9s | fitted: horizon s: sigma per axis mm\n", "method", "samples", "coverage");
+  for (size_t k = 0; k < methods.size(); ++k) {
+    const Pooled& p = pooled[k];
+    std::printf("%-14s %9zu %8.1f%% |", methods[k].name, p.errors.size(), 100.0 * predict::Coverage95(p.mahalanobis2));
+    for (const predict::FillErrorKnot& knot : predict::FitFillErrorModel(p.errors, p.horizons_s))
+      std::printf(" %.3g:%.2f", knot.horizon_s, 1e3 * knot.sigma_m);
+    std::printf("\n");
+  }
+}
 
 std::string BaseName(const std::string& path) { return std::filesystem::path(path).filename().string(); }
 
@@ -117,6 +138,7 @@ void RunBenchFill(const BenchFillArgs& a) {
   CheckOptions(protocol, "glint bench fill");
 
   std::vector<Row> rows;
+  std::vector<Pooled> for_uncertainty(methods.size());
   if (!a.json) {
     std::printf("pooled over %zu file(s):", files.size());
     for (const std::string& f : files) std::printf(" %s", BaseName(f).c_str());
@@ -142,13 +164,20 @@ void RunBenchFill(const BenchFillArgs& a) {
         trials.push_back(cluster == 2 ? predict::MakeLimbTrials(protocol, data[i], length, a.limb, seed)
                                       : predict::MakeGapTrials(protocol, data[i], length, cluster != 0, seed));
       }
-      for (const predict::MethodInfo& m : methods) {
+      for (size_t k = 0; k < methods.size(); ++k) {
+        const predict::MethodInfo& m = methods[k];
         predict::GapErrors pooled;
         Row row{m.name, m.causal, cluster == 1, length, cluster == 2 ? a.limb : 0, {}, {}};
         for (size_t i = 0; i < data.size(); ++i) {
           predict::GapErrors one;
           predict::EvaluateGaps(protocol, m.method, data[i], trials[i], &one);
           row.per_file.push_back(predict::Summarise(one));
+          if (cluster == 0) {
+            Pooled& u = for_uncertainty[k];
+            u.errors.insert(u.errors.end(), one.errors.begin(), one.errors.end());
+            u.horizons_s.insert(u.horizons_s.end(), one.horizons_s.begin(), one.horizons_s.end());
+            u.mahalanobis2.insert(u.mahalanobis2.end(), one.mahalanobis2.begin(), one.mahalanobis2.end());
+          }
           pooled.errors.insert(pooled.errors.end(), one.errors.begin(), one.errors.end());
           pooled.horizon_sum.resize(one.horizon_sum.size(), 0.0);
           pooled.horizon_count.resize(one.horizon_count.size(), 0);
@@ -166,6 +195,8 @@ void RunBenchFill(const BenchFillArgs& a) {
         rows.push_back(row);
       }
     }
+
+  if (a.uncertainty && !a.json) PrintUncertainty(methods, for_uncertainty);
 
   if (a.per_file && !a.json) {
     for (int cluster = 0; cluster < 2; ++cluster) {
@@ -302,6 +333,10 @@ void AddBenchFillCommand(CLI::App& bench) {
   cmd->add_option(
          "--limb", args->limb, "Also hide a whole limb: this many markers grown along the constraint matrix (e.g. 6)")
       ->check(CLI::Range(0, 64));
+  cmd->add_flag("--uncertainty",
+                args->uncertainty,
+                "Also the fill uncertainty: coverage of the 95 % ellipsoid per method and the error model fitted to "
+                "the errors (predict/fill_uncertainty.h)");
   cmd->add_option("--plots", args->plots, "Folder to write PNG plots to (error vs gap length, vs horizon)");
   cmd->footer(
       "Protocol: a gap at a random complete marker and onset (at least 2 s of history before it), alone or with\n"

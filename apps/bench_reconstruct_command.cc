@@ -155,10 +155,15 @@ std::vector<std::vector<std::optional<Eigen::Vector3d>>> SpeedFrames(int frames,
   return out;
 }
 
-double SpeedRun(
-    const Rig& rig, const std::vector<FrameSet>& frames, bool index, bool camera_check, int64_t* pair_tests) {
+double SpeedRun(const Rig& rig,
+                const std::vector<FrameSet>& frames,
+                bool index,
+                bool camera_check,
+                int64_t* pair_tests,
+                bool per_view_noise = true) {
   reconstruct::PipelineOptions o;
   o.correspondence.use_epipolar_index = index;
+  o.correspondence.per_view_noise = per_view_noise;
   o.camera_check.enabled = camera_check;
   reconstruct::SequenceReconstructor seq(o, rig);
   *pair_tests = 0;
@@ -202,10 +207,11 @@ void RunBench(const BenchReconstructArgs& a) {
     return;
   }
   // Each variant 3 times, interleaved, the fastest kept (the machine may be busy).
-  double us_index = 1e30, us_brute = 1e30, us_no_check = 1e30;
+  double us_index = 1e30, us_brute = 1e30, us_no_check = 1e30, us_uniform = 1e30;
   for (int rep = 0; rep < 3; ++rep) {
     int64_t unused = 0;
     us_index = std::min(us_index, SpeedRun(rig8, frames, true, true, &tests_index));
+    us_uniform = std::min(us_uniform, SpeedRun(rig8, frames, true, true, &unused, false));
     us_no_check = std::min(us_no_check, SpeedRun(rig8, frames, true, false, &unused));
     us_brute = std::min(us_brute, SpeedRun(rig8, frames, false, true, &tests_brute));
   }
@@ -229,6 +235,7 @@ void RunBench(const BenchReconstructArgs& a) {
                   {"us_per_frame_epipolar_index", us_index},
                   {"us_per_frame_brute_force", us_brute},
                   {"us_per_frame_index_without_camera_check", us_no_check},
+                  {"us_per_frame_index_uniform_noise_covariance", us_uniform},
                   {"pair_tests_per_frame_index", static_cast<double>(tests_index) / a.speed_frames},
                   {"pair_tests_per_frame_brute", static_cast<double>(tests_brute) / a.speed_frames}};
     for (const Accuracy& r : rows)
@@ -260,6 +267,10 @@ void RunBench(const BenchReconstructArgs& a) {
               us_index,
               static_cast<double>(tests_index) / a.speed_frames);
   std::printf("  index, no calibration check %8.1f us/frame (the check runs over the first 60 frames)\n", us_no_check);
+  std::printf(
+      "  index, one noise for every view %8.1f us/frame (per-marker covariance from each view's noise: %.3fx)\n",
+      us_uniform,
+      us_index / us_uniform);
   std::printf("  brute force     %8.1f us/frame  (%.0f pair tests per frame)\n",
               us_brute,
               static_cast<double>(tests_brute) / a.speed_frames);

@@ -16,10 +16,13 @@
 //
 // Writing: Intel float, mm, POINT:SCALE = -0.1 × ceil(max |coordinate| mm / 3200) (so the residual
 // byte has 0.1 mm steps in usual volumes), residuals and camera masks kept, missing samples with
-// residual word -1 and coordinates 0. Predicted and filled samples stay valid C3D points (residual
-// word >= 0, so other software sees them); their provenance is stored in POINT:GLINT_PROVENANCE
-// (continued in GLINT_PROVENANCE2, 3, ... after 255 runs): int16 [6, n], one column per run of
-// consecutive frames of one point with the same code:
+// residual word -1 and coordinates 0. Where a sample's position covariance is known, the residual
+// byte holds its RMS 3D uncertainty sqrt(trace Σ) (PositionCovariance::RmsError, mm) instead of
+// the triangulation residual: the one number of a sample that says how far off it may be, for
+// measured, predicted and filled samples alike (docs/accuracy.md). Predicted and filled samples stay valid C3D points
+// (residual word >= 0, so other software sees them); their provenance is stored in POINT:GLINT_PROVENANCE (continued in
+// GLINT_PROVENANCE2, 3, ... after 255 runs): int16 [6, n], one column per run of consecutive frames of one point with
+// the same code:
 //   point index (0-based), first frame index (low 16 bits, high 16 bits, 0-based from the first
 //   frame), run length (low, high), code = provenance (bits 0-2, see Provenance) | 8 if the
 //   residual is unknown (negative in memory) | method << 8.

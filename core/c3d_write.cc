@@ -317,8 +317,11 @@ std::string SerializeC3d(const Trajectories& t) {
         continue;
       }
       for (int a = 0; a < 3; ++a) out.F32(static_cast<float>(s.position[a] * 1000.0));
+      // The residual byte carries the sample's one-number uncertainty where it is known (c3d.h).
+      const double rms = s.covariance.RmsError();
+      const double residual = rms > 0.0 ? rms : s.residual;
       int low = 0;
-      if (s.residual > 0.0f) low = static_cast<int>(std::lround(s.residual * 1000.0 / abs_scale));
+      if (residual > 0.0) low = static_cast<int>(std::lround(residual * 1000.0 / abs_scale));
       low = std::clamp(low, 0, 255);
       const int word = ((s.camera_mask & 0x7f) << 8) | low;
       out.F32(static_cast<float>(word));

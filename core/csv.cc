@@ -1,5 +1,7 @@
 // Plain CSV trajectories: "frame,time,<label>_x,<label>_y,<label>_z,..." in metres, or headerless
-// x,y,z triplets.
+// x,y,z triplets. A marker's three columns may be followed by the six of its position covariance,
+// "<label>_cxx,_cxy,_cxz,_cyy,_cyz,_czz" (m², the upper triangle; blank where unknown): Glint writes
+// them when any sample of the file has one.
 
 #include <algorithm>
 #include <cmath>
@@ -45,6 +47,34 @@ std::pair<std::string, int> SplitAxis(const std::string& name) {
   return {name, -1};
 }
 
+constexpr const char* kCovarianceSuffix[6] = {"_cxx", "_cxy", "_cxz", "_cyy", "_cyz", "_czz"};
+
+// "hip_cyz" -> ("hip", 4): the covariance element of kCovarianceSuffix; -1 for another name.
+int CovarianceColumn(const std::string& name, std::string* label) {
+  if (name.size() < 5) return -1;
+  const std::string suffix = Lower(name.substr(name.size() - 4));
+  for (int k = 0; k < 6; ++k)
+    if (suffix == kCovarianceSuffix[k]) {
+      *label = name.substr(0, name.size() - 4);
+      return k;
+    }
+  return -1;
+}
+
+// The covariance of marker m from its six columns of `fields` (cov_col[6 m + k], -1: no column);
+// unknown where a field is missing, blank or not a finite number.
+PositionCovariance ReadCovariance(const std::vector<std::string>& fields, const std::vector<int>& cov_col, int m) {
+  PositionCovariance c;
+  if (cov_col.empty() || cov_col[6 * m] < 0) return c;
+  for (int k = 0; k < 6; ++k) {
+    const size_t col = static_cast<size_t>(cov_col[6 * m + k]);
+    double v;
+    if (col >= fields.size() || !ParseNumber(fields[col], &v) || !std::isfinite(v)) return PositionCovariance();
+    c.upper[k] = static_cast<float>(v);
+  }
+  return c;
+}
+
 // A rate from frame spacing: 6 significant digits when that is within 1e-9 (relative).
 double RateFromTimes(const std::vector<double>& times) {
   std::vector<double> dt;
@@ -84,6 +114,7 @@ Trajectories ParseCsv(const std::string& text, const std::string& source, TextFi
   std::vector<std::string> labels;
   int frame_col = -1, time_col = -1;
   std::vector<int> coord_col;  // column of marker m axis a at [3 m + a]
+  std::vector<int> cov_col;    // column of marker m covariance element k at [6 m + k], -1 where none
   std::string warnings;
   if (numeric) {
     if (first.size() % 3 != 0)
@@ -101,7 +132,22 @@ Trajectories ParseCsv(const std::string& text, const std::string& source, TextFi
         time_col = static_cast<int>(c);
         continue;
       }
+      std::string cov_label;
+      const int element = CovarianceColumn(first[c], &cov_label);
+      if (element >= 0) {
+        const size_t at = 6 * labels.size() - 6 + element;
+        if (labels.empty() || cov_label != labels.back() || coord_col.size() % 3 != 0 || cov_col.size() != at)
+          Fail(source,
+               i + 1,
+               "column " + std::to_string(c + 1) + " \"" + first[c] +
+                   "\": a covariance column follows its marker's _z column, in the order cxx, cxy, cxz, cyy, cyz, czz");
+        cov_col.push_back(static_cast<int>(c));
+        continue;
+      }
       const auto [label, axis] = SplitAxis(first[c]);
+      if (axis == 0 && cov_col.size() % 6 != 0)
+        Fail(source, i + 1, "column " + std::to_string(c + 1) + ": " + labels.back() + " lacks covariance columns");
+      if (axis == 0) cov_col.resize(6 * labels.size(), -1);
       const size_t expected = coord_col.size() % 3;
       if (axis < 0 || static_cast<size_t>(axis) != expected || (axis > 0 && label != labels.back()))
         Fail(source,
@@ -112,6 +158,8 @@ Trajectories ParseCsv(const std::string& text, const std::string& source, TextFi
       coord_col.push_back(static_cast<int>(c));
     }
     if (coord_col.size() % 3 != 0) Fail(source, i + 1, "the last marker lacks its _y or _z column");
+    if (cov_col.size() % 6 != 0) Fail(source, i + 1, "the last marker lacks covariance columns");
+    cov_col.resize(6 * labels.size(), -1);
     ++i;
   }
   const int repaired = io_internal::RepairLabels(&labels);
@@ -160,6 +208,7 @@ Trajectories ParseCsv(const std::string& text, const std::string& source, TextFi
       }
       if (!valid || (xyz[0] == 0.0 && xyz[1] == 0.0 && xyz[2] == 0.0)) continue;
       out.SetMeasured(static_cast<int>(r), m, Eigen::Vector3d(xyz[0], xyz[1], xyz[2]), -1.0f);
+      out.At(static_cast<int>(r), m).covariance = ReadCovariance(row.fields, cov_col, m);
     }
   }
   if (time_col >= 0) {
@@ -204,18 +253,31 @@ Trajectories ReadCsv(const std::string& path) { return ReadCsv(path, nullptr); }
 
 std::string SerializeCsv(const Trajectories& t) {
   io_internal::CheckRate(t.Rate(), "CSV", "the frame rate");
+  bool covariance = false;
+  for (int f = 0; f < t.NumFrames() && !covariance; ++f)
+    for (int m = 0; m < t.NumMarkers() && !covariance; ++m)
+      covariance = t.At(f, m).Valid() && t.At(f, m).covariance.Known();
   std::string s = "frame,time";
-  for (const std::string& l : t.Labels()) s += "," + l + "_x," + l + "_y," + l + "_z";
+  for (const std::string& l : t.Labels()) {
+    s += "," + l + "_x," + l + "_y," + l + "_z";
+    if (covariance)
+      for (const char* suffix : kCovarianceSuffix) s += "," + l + suffix;
+  }
   s += "\n";
   for (int f = 0; f < t.NumFrames(); ++f) {
     s += std::to_string(t.FirstFrame() + f) + "," + io_internal::FormatShortest(t.Rate() > 0 ? f / t.Rate() : 0.0);
     for (int m = 0; m < t.NumMarkers(); ++m) {
       const Sample& smp = t.At(f, m);
       if (!smp.Valid() || !smp.position.allFinite()) {
-        s += ",,,";
+        s += covariance ? ",,,,,,,,," : ",,,";
         continue;
       }
       for (int a = 0; a < 3; ++a) s += "," + io_internal::FormatShortest(smp.position[a]);
+      if (!covariance) continue;
+      const bool known = smp.covariance.Known() && std::all_of(smp.covariance.upper.begin(),
+                                                               smp.covariance.upper.end(),
+                                                               [](float v) { return std::isfinite(v); });
+      for (float v : smp.covariance.upper) s += known ? "," + io_internal::FormatShortest(v) : ",";
     }
     s += "\n";
   }

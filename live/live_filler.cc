@@ -4,6 +4,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "predict/fill_uncertainty.h"
 
 namespace glint::live {
 
@@ -31,12 +32,14 @@ LiveFiller::LiveFiller(const LiveFillerOptions& options) : options_(options) {
   }
   id_of_slot_.assign(options_.slots, -1);
   frame_.resize(options_.slots);
+  last_measured_.assign(options_.slots, Measurement());
 }
 
 void LiveFiller::ResetSlots(const std::vector<int>& keep_ids) {
   ++resets_;
   filler_->Reset(options_.slots, options_.rate_hz);
   slot_of_id_.clear();
+  last_measured_.assign(options_.slots, Measurement());
   id_of_slot_.assign(options_.slots, -1);
   next_slot_ = 0;
   for (int id : keep_ids) {
@@ -87,6 +90,7 @@ void LiveFiller::Push(const std::vector<LiveMarker>& measured,
     s.residual = m.residual_m;
     s.camera_mask = static_cast<uint8_t>(m.camera_mask & 0x7f);
     s.provenance = Provenance::kMeasured;
+    last_measured_[it->second] = Measurement{frames_, m.covariance};
   }
   filler_->Push(frame_, &filled_);
 
@@ -100,8 +104,14 @@ void LiveFiller::Push(const std::vector<LiveMarker>& measured,
     p.id = id;
     p.position = s.position;
     p.predicted = true;
+    // The filler's uncertainty since the slot's last measurement (predict/fill_uncertainty.h).
+    const Measurement& last = last_measured_[it->second];
+    if (last.frame >= 0)
+      p.covariance = predict::FillCovariance(
+          s.method, static_cast<double>(frames_ - last.frame) / options_.rate_hz, last.covariance);
     predicted->push_back(p);
   }
+  ++frames_;
 }
 
 }  // namespace glint::live

@@ -9,6 +9,8 @@
 // history is lost; a marker missing at that instant is not predicted until it is measured again).
 // Each reset is counted. A missing marker is predicted while the tracker still holds its ID
 // (reconstruct/tracker.h: up to max_coast_frames), so a predicted marker ends when its track does.
+// A predicted marker carries the filler's covariance (predict/fill_uncertainty.h), grown from that of
+// its last measurement.
 
 #include <cstdint>
 #include <memory>
@@ -54,6 +56,12 @@ class LiveFiller {
   int next_slot_ = 0;            // slots below this have been handed out since the last reset
   int64_t resets_ = 0;
   std::vector<Sample> frame_, filled_;  // scratch
+  struct Measurement {
+    int64_t frame = -1;  // Push count at the slot's last measurement (-1: none since the reset)
+    PositionCovariance covariance;
+  };
+  std::vector<Measurement> last_measured_;  // per slot, for the predicted markers' covariance
+  int64_t frames_ = 0;                      // Push calls so far
 };
 
 }  // namespace glint::live

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "core/pose.h"
+#include "core/trajectories.h"
 
 namespace glint::live {
 
@@ -19,6 +20,7 @@ struct LiveMarker {
   int cameras = 0;                                     // cameras that saw it; 0 when predicted
   uint64_t camera_mask = 0;                            // bit c: rig camera c saw it; 0 when predicted
   bool predicted = false;                              // true: estimated by the causal gap filler
+  PositionCovariance covariance;                       // m²: of the triangulation, or the filler's (unknown: zeros)
 };
 
 struct LiveRigidBody {

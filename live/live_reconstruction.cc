@@ -82,6 +82,7 @@ LiveFrame LiveReconstruction::Process(const FrameSet& set, LiveReconstructionTim
     m.residual_m = static_cast<float>(markers[k].residual_m);
     m.cameras = markers[k].NumViews();
     m.camera_mask = markers[k].camera_mask;
+    m.covariance = PositionCovariance::From(markers[k].covariance);
     out.markers.push_back(m);
   }
   held_.clear();

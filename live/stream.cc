@@ -60,6 +60,8 @@ void ParseQuery(const std::string& url, const std::string& query, LiveStreamOpti
       o->broadcast = ParseInt(url, "broadcast", value, 0, 1) == 1;
     } else if (key == "sndbuf") {
       o->send_buffer_bytes = ParseInt(url, "sndbuf", value, 0, 1 << 30);
+    } else if (key == "version" && o->protocol == StreamProtocol::kUdp) {
+      o->udp_version = ParseInt(url, "version", value, kUdpVersion, kUdpVersionCovariance);
     } else if (key == "dialect" && o->protocol == StreamProtocol::kOsc) {
       if (value == "glint") {
         o->osc_dialect = OscDialect::kGlint;
@@ -71,7 +73,7 @@ void ParseQuery(const std::string& url, const std::string& query, LiveStreamOpti
     } else {
       BadUrl(url,
              "unknown option '" + key + "' (expected mtu, ttl, loop, iface, broadcast, sndbuf" +
-                 (o->protocol == StreamProtocol::kOsc ? ", dialect)" : ")"));
+                 (o->protocol == StreamProtocol::kOsc ? ", dialect)" : ", version)"));
     }
   }
 }
@@ -108,7 +110,8 @@ class DatagramStream : public LiveStream {
     const double now = capture::MonotonicNow();
     size_t omitted = 0;
     if (options_.protocol == StreamProtocol::kUdp) {
-      omitted = EncodeUdpFrame(frame, sequence_++, now, limit_, &batch_).markers_omitted;
+      omitted = EncodeUdpFrame(frame, sequence_++, now, limit_, &batch_, static_cast<uint8_t>(options_.udp_version))
+                    .markers_omitted;
     } else {
       omitted = EncodeOscFrame(frame, options_.osc_dialect, now, limit_, &batch_).markers_omitted;
     }
@@ -177,6 +180,8 @@ std::string LiveStreamOptions::Check() const {
   if (multicast_ttl < 0 || multicast_ttl > 255)
     return "multicast_ttl " + std::to_string(multicast_ttl) + " is not in 0..255";
   if (send_buffer_bytes < 0) return "send_buffer_bytes " + std::to_string(send_buffer_bytes) + " is negative";
+  if (udp_version != kUdpVersion && udp_version != kUdpVersionCovariance)
+    return "udp_version " + std::to_string(udp_version) + " is not 1 or 2";
   return "";
 }
 
@@ -232,6 +237,8 @@ std::string LiveStreamUrl(const LiveStreamOptions& o) {
   if (o.broadcast != d.broadcast) add(std::string("broadcast=") + (o.broadcast ? "1" : "0"));
   if (o.send_buffer_bytes != d.send_buffer_bytes) add("sndbuf=" + std::to_string(o.send_buffer_bytes));
   if (o.protocol == StreamProtocol::kOsc && o.osc_dialect != d.osc_dialect) add("dialect=natnet");
+  if (o.protocol == StreamProtocol::kUdp && o.udp_version != d.udp_version)
+    add("version=" + std::to_string(o.udp_version));
   return url + query;
 }
 

@@ -42,6 +42,7 @@ struct LiveStreamOptions {
   std::string multicast_interface;  // multicast: send on this interface (name, or IPv4 address); empty: default
   OscDialect osc_dialect = OscDialect::kGlint;
   int send_buffer_bytes = 0;  // SO_SNDBUF to ask for; 0 keeps the system default
+  int udp_version = 1;        // udp: packet version, 1 or 2 (2 adds each marker's covariance; docs/streaming.md)
 
   // max_datagram_bytes with 0 resolved to the protocol's default.
   int DatagramLimit() const;
@@ -50,8 +51,8 @@ struct LiveStreamOptions {
 };
 
 // Parses "udp://HOST:PORT" or "osc://HOST:PORT" with optional query keys mtu (max_datagram_bytes), ttl,
-// loop (0/1), iface (multicast_interface), broadcast (0/1), sndbuf (bytes) and, for osc, dialect
-// (glint | natnet). An IPv6 address
+// loop (0/1), iface (multicast_interface), broadcast (0/1), sndbuf (bytes), for udp version (1 | 2)
+// and, for osc, dialect (glint | natnet). An IPv6 address
 // goes in brackets: "udp://[ff02::1]:9870". Throws glint::Error naming the URL and the part that is
 // wrong, and what was expected.
 LiveStreamOptions ParseLiveStreamUrl(const std::string& url);

@@ -233,7 +233,9 @@ class NatNetServerImpl : public NatNetServer {
       out.id = static_cast<uint32_t>(m.id) & 0xFFFF;  // model 0: not a marker of a body's model
       const Eigen::Vector3d p = options_.y_up ? YUpFromZUp(m.position) : m.position;
       for (int i = 0; i < 3; ++i) out.position[i] = static_cast<float>(p[i]);
-      out.residual = detail::FiniteF32(m.residual_m);
+      // NatNet has one residual per marker: the marker's RMS 3D uncertainty where known (docs/streaming.md).
+      const double rms = m.covariance.RmsError();
+      out.residual = detail::FiniteF32(rms > 0.0 ? static_cast<float>(rms) : m.residual_m);
       out.flags = m.predicted ? natnet::kMarkerOccluded | natnet::kMarkerModelSolved : natnet::kMarkerPointCloudSolved;
       f.labelled_markers.push_back(out);
     }

@@ -85,7 +85,7 @@ size_t Padded4(size_t n) { return (n + 3) & ~size_t{3}; }
 
 // Writes the frame payload into `p` (exactly `size` bytes, computed by the caller); returns the number
 // of markers written.
-uint32_t WritePayload(const LiveFrame& frame, double send_host_time, size_t marker_count, uint8_t* p) {
+uint32_t WritePayload(const LiveFrame& frame, double send_host_time, size_t marker_count, uint8_t version, uint8_t* p) {
   PutU64(p + 0, static_cast<uint64_t>(frame.frame_index));
   PutF64(p + 8, detail::FiniteF64(frame.timestamp));
   PutF64(p + 16, detail::FiniteF64(frame.capture_host_time));
@@ -124,6 +124,13 @@ uint32_t WritePayload(const LiveFrame& frame, double send_host_time, size_t mark
     std::memset(p + kUdpBodyFixedBytes + name_bytes, 0, padded - name_bytes);
     p += kUdpBodyFixedBytes + padded;
   }
+  if (version == kUdpVersionCovariance) {
+    for (const LiveMarker& m : frame.markers) {
+      if (!detail::MarkerSendable(m)) continue;
+      for (int i = 0; i < 6; ++i) PutF32(p + 4 * i, detail::FiniteF32(m.covariance.upper[i]));
+      p += kUdpCovarianceBytes;
+    }
+  }
   return static_cast<uint32_t>(marker_count);
 }
 
@@ -143,9 +150,14 @@ uint32_t Crc32(const uint8_t* data, size_t size, uint32_t crc) {
   return ~crc;
 }
 
-UdpEncodeResult EncodeUdpFrame(
-    const LiveFrame& frame, uint32_t sequence, double send_host_time, size_t max_datagram_bytes, DatagramBatch* out) {
+UdpEncodeResult EncodeUdpFrame(const LiveFrame& frame,
+                               uint32_t sequence,
+                               double send_host_time,
+                               size_t max_datagram_bytes,
+                               DatagramBatch* out,
+                               uint8_t version) {
   GLINT_CHECK(out != nullptr);
+  GLINT_CHECK_MSG(version == kUdpVersion || version == kUdpVersionCovariance, "UDP version " << int{version});
   GLINT_CHECK_MSG(max_datagram_bytes >= kUdpMinDatagramBytes && max_datagram_bytes <= kUdpMaxDatagramBytes,
                   "max_datagram_bytes " << max_datagram_bytes);
   UdpEncodeResult result;
@@ -153,6 +165,7 @@ UdpEncodeResult EncodeUdpFrame(
   for (const LiveMarker& m : frame.markers) marker_count += detail::MarkerSendable(m) ? 1 : 0;
   result.markers_omitted = frame.markers.size() - marker_count;
   size_t payload_bytes = kUdpFrameHeaderBytes + kUdpMarkerBytes * marker_count;
+  if (version == kUdpVersionCovariance) payload_bytes += kUdpCovarianceBytes * marker_count;
   for (const LiveRigidBody& b : frame.bodies)
     payload_bytes += kUdpBodyFixedBytes + Padded4(detail::NameBytes(b.name, kUdpMaxNameBytes));
   result.payload_bytes = payload_bytes;
@@ -164,11 +177,11 @@ UdpEncodeResult EncodeUdpFrame(
   if (fragments == 1) {
     // The common case: the payload is written in place behind the header, no copy.
     uint8_t* d = out->Append(kUdpDatagramHeaderBytes + payload_bytes);
-    WritePayload(frame, send_host_time, marker_count, d + kUdpDatagramHeaderBytes);
+    WritePayload(frame, send_host_time, marker_count, version, d + kUdpDatagramHeaderBytes);
   } else {
     thread_local std::vector<uint8_t> payload;
     payload.resize(payload_bytes);
-    WritePayload(frame, send_host_time, marker_count, payload.data());
+    WritePayload(frame, send_host_time, marker_count, version, payload.data());
     for (size_t i = 0; i < fragments; ++i) {
       const size_t offset = i * chunk;
       const size_t n = std::min(chunk, payload_bytes - offset);
@@ -180,7 +193,7 @@ UdpEncodeResult EncodeUdpFrame(
   for (size_t i = 0; i < fragments; ++i) {
     uint8_t* d = out->data(first + i);
     std::memcpy(d, kUdpMagic, 4);
-    d[8] = kUdpVersion;
+    d[8] = version;
     d[9] = kUdpTypeFrame;
     PutU16(d + 10, static_cast<uint16_t>(i));
     PutU16(d + 12, static_cast<uint16_t>(fragments));
@@ -199,8 +212,9 @@ UdpDatagramHeader ParseUdpDatagramHeader(const uint8_t* data, size_t size) {
            std::to_string(kUdpDatagramHeaderBytes));
   }
   if (std::memcmp(data, kUdpMagic, 4) != 0) Reject("not a Glint packet: the first 4 bytes are not \"GLNT\"");
-  if (data[8] != kUdpVersion) {
-    Reject("version " + std::to_string(data[8]) + ", this decoder reads version " + std::to_string(kUdpVersion));
+  if (data[8] != kUdpVersion && data[8] != kUdpVersionCovariance) {
+    Reject("version " + std::to_string(data[8]) + ", this decoder reads versions " + std::to_string(kUdpVersion) +
+           " and " + std::to_string(kUdpVersionCovariance));
   }
   const uint32_t crc = Crc32(data + 8, size - 8);
   if (crc != GetU32(data + 4)) {
@@ -240,7 +254,7 @@ UdpDatagramHeader ParseUdpDatagramHeader(const uint8_t* data, size_t size) {
 namespace {
 // Decodes a complete frame payload (the fragments' payloads put together). Throws glint::Error for a
 // payload whose size does not match its counts or whose fields are out of range.
-UdpFrame DecodeUdpFramePayload(const uint8_t* data, size_t size, uint32_t sequence) {
+UdpFrame DecodeUdpFramePayload(const uint8_t* data, size_t size, uint32_t sequence, uint8_t version) {
   if (size < kUdpFrameHeaderBytes) {
     Reject("frame payload truncated: " + std::to_string(size) + " bytes, its header needs " +
            std::to_string(kUdpFrameHeaderBytes));
@@ -258,7 +272,9 @@ UdpFrame DecodeUdpFramePayload(const uint8_t* data, size_t size, uint32_t sequen
   if (!std::isfinite(f.timestamp) || !std::isfinite(f.capture_host_time) || !std::isfinite(out.send_host_time)) {
     Reject("frame " + std::to_string(f.frame_index) + ": a time is not finite");
   }
-  const size_t fixed = kUdpFrameHeaderBytes + size_t{markers} * kUdpMarkerBytes + size_t{bodies} * kUdpBodyFixedBytes;
+  const size_t covariance_bytes = version == kUdpVersionCovariance ? size_t{markers} * kUdpCovarianceBytes : 0;
+  const size_t fixed =
+      kUdpFrameHeaderBytes + size_t{markers} * kUdpMarkerBytes + size_t{bodies} * kUdpBodyFixedBytes + covariance_bytes;
   if (fixed > size) {
     Reject("frame " + std::to_string(f.frame_index) + " says " + std::to_string(markers) + " markers and " +
            std::to_string(bodies) + " bodies, which need at least " + std::to_string(fixed) + " bytes; it has " +
@@ -300,6 +316,16 @@ UdpFrame DecodeUdpFramePayload(const uint8_t* data, size_t size, uint32_t sequen
     b.rms_m = v[7];
     b.name.assign(reinterpret_cast<const char*>(p + kUdpBodyFixedBytes), p[5]);
     p += record;
+  }
+  if (covariance_bytes > 0 && end - p >= static_cast<ptrdiff_t>(covariance_bytes)) {
+    for (uint32_t i = 0; i < markers; ++i, p += kUdpCovarianceBytes) {
+      PositionCovariance& c = f.markers[i].covariance;
+      for (int k = 0; k < 6; ++k) c.upper[k] = GetF32(p + 4 * k);
+      const bool finite = std::all_of(c.upper.begin(), c.upper.end(), [](float v) { return std::isfinite(v); });
+      if (!finite)
+        Reject("frame " + std::to_string(f.frame_index) + ", marker " + std::to_string(i) +
+               ": a covariance is not finite");
+    }
   }
   if (p != end) {
     Reject("frame " + std::to_string(f.frame_index) + ": " + std::to_string(end - p) +
@@ -353,7 +379,7 @@ std::optional<UdpFrame> UdpFrameAssembler::Add(const uint8_t* data, size_t size)
     Reject("the fragments of frame sequence " + std::to_string(h.sequence) + " hold " +
            std::to_string(bytes_received_) + " bytes, the frame has " + std::to_string(current_.frame_bytes));
   }
-  UdpFrame frame = DecodeUdpFramePayload(payload_.data(), current_.frame_bytes, current_.sequence);
+  UdpFrame frame = DecodeUdpFramePayload(payload_.data(), current_.frame_bytes, current_.sequence, current_.version);
   ++frames_completed_;
   return frame;
 }

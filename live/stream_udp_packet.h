@@ -1,12 +1,15 @@
 #pragma once
-// Glint's binary UDP packet, version 1: the encoder the udp:// stream uses and the decoder a receiving
-// tool (or a test) uses. Everything is little-endian; docs/streaming.md lays it out byte by byte.
+// Glint's binary UDP packet, versions 1 and 2: the encoder the udp:// stream uses and the decoder a
+// receiving tool (or a test) uses. Everything is little-endian; docs/streaming.md lays it out byte by
+// byte. Version 2 (udp://...?version=2) is version 1 followed by each marker's position covariance.
 //
 // A frame is encoded into one payload:
 //   frame header (48 bytes): frame index, timestamp, capture host time, send host time, counts, cameras;
 //   markers (24 bytes each): id, x, y, z (float32, m), residual (m), cameras, flags (bit 0: predicted);
 //   bodies (40 bytes + name, padded to 4): id, flags (bit 0: tracked), markers, quaternion x y z w,
-//   translation (m), rms (m), name (UTF-8).
+//   translation (m), rms (m), name (UTF-8);
+//   version 2 only, after the bodies: per marker (same order) 24 bytes, its 3×3 position covariance
+//   (float32 ×6, m², upper triangle xx xy xz yy yz zz; all 0 where unknown).
 // The payload travels in one or more datagrams (fragments), each with a 28-byte header: magic "GLNT",
 // a CRC-32 of the rest of the datagram, version, type, fragment index and count, the stream's frame
 // sequence number, the payload size and this fragment's offset in it.
@@ -22,7 +25,9 @@
 namespace glint::live {
 
 inline constexpr uint8_t kUdpMagic[4] = {'G', 'L', 'N', 'T'};
-inline constexpr uint8_t kUdpVersion = 1;
+inline constexpr uint8_t kUdpVersion = 1;            // what a stream sends unless asked for another
+inline constexpr uint8_t kUdpVersionCovariance = 2;  // version 1 + the markers' covariances
+inline constexpr size_t kUdpCovarianceBytes = 24;    // per marker, version 2
 inline constexpr uint8_t kUdpTypeFrame = 1;
 inline constexpr size_t kUdpDatagramHeaderBytes = 28;
 inline constexpr size_t kUdpFrameHeaderBytes = 48;
@@ -54,8 +59,13 @@ struct UdpEncodeResult {
 // sees a gap when frames are lost); `send_host_time` is CLOCK_MONOTONIC seconds at sending. Never
 // writes a non-finite number (see LiveStream::Send for what happens to them). A frame larger than
 // kUdpMaxFrameBytes (about 690 000 markers) is a bug of the caller (GLINT_CHECK).
-UdpEncodeResult EncodeUdpFrame(
-    const LiveFrame& frame, uint32_t sequence, double send_host_time, size_t max_datagram_bytes, DatagramBatch* out);
+// `version` is kUdpVersion or kUdpVersionCovariance.
+UdpEncodeResult EncodeUdpFrame(const LiveFrame& frame,
+                               uint32_t sequence,
+                               double send_host_time,
+                               size_t max_datagram_bytes,
+                               DatagramBatch* out,
+                               uint8_t version = kUdpVersion);
 
 // The header of one datagram.
 struct UdpDatagramHeader {

@@ -20,6 +20,7 @@ void TrajectoryCollector::Add(const LiveFrame& frame) {
     r.id = m.id;
     r.residual_m = m.residual_m;
     r.position = m.position;
+    r.covariance = m.covariance;
     r.camera_mask = static_cast<uint8_t>(m.camera_mask & 0x7f);  // C3D: the first 7 cameras
     r.predicted = m.predicted;
     records_.push_back(r);
@@ -49,6 +50,7 @@ Trajectories TrajectoryCollector::Finish(double rate_hz) const {
       if (it == column.end()) continue;
       Sample& s = out.At(row, it->second);
       s.position = r.position;
+      s.covariance = r.covariance;
       if (r.predicted) {
         s.residual = 0.0f;
         s.camera_mask = 0;

@@ -36,6 +36,7 @@ class TrajectoryCollector {
   struct Record {
     int32_t id;
     float residual_m;
+    PositionCovariance covariance;
     Eigen::Vector3d position;
     uint8_t camera_mask;
     bool predicted;

@@ -10,6 +10,7 @@
 #include "core/options.h"
 #include "predict/causal_filler.h"
 #include "predict/constraint_matrix.h"
+#include "predict/fill_uncertainty.h"
 #include "predict/offline.h"
 
 namespace glint::predict {
@@ -167,6 +168,7 @@ void EvaluateGaps(const GapProtocolOptions& options,
       best = std::min(best, seconds);
     }
     errors->seconds += best;
+    AttachFillUncertainty(input, &output);
     errors->missing_samples += static_cast<int64_t>(trial.length) * trial.markers.size();
 
     for (int k = 0; k < trial.length; ++k)
@@ -176,8 +178,14 @@ void EvaluateGaps(const GapProtocolOptions& options,
           ++errors->unfilled;
           continue;
         }
-        const double e = (s.position - complete.At(trial.onset + k, m).position).norm();
+        const Eigen::Vector3d error = s.position - complete.At(trial.onset + k, m).position;
+        const double e = error.norm();
         errors->errors.push_back(e);
+        // Causal: from the last frame before the gap; offline: from the nearer side (an edge gap has one).
+        const bool after = !info->causal && onset + trial.length < input.NumFrames();
+        const int frames = after ? std::min(k + 1, trial.length - k) : k + 1;
+        errors->horizons_s.push_back(frames / complete.Rate());
+        errors->mahalanobis2.push_back(s.covariance.Mahalanobis2(error));
         for (size_t h = 0; h < options.horizons.size(); ++h)
           if (k == static_cast<int>(std::lround(options.horizons[h] * complete.Rate()))) {
             errors->horizon_sum[h] += e;

@@ -53,8 +53,10 @@ std::vector<GapTrial> MakeLimbTrials(
 
 // Errors of one method over a set of trials, in metres.
 struct GapErrors {
-  std::vector<double> errors;       // one per missing sample (marker-frame) of every trial
-  std::vector<double> horizon_sum;  // per horizon: summed error over the trials reaching it
+  std::vector<double> errors;        // one per missing sample (marker-frame) of every trial
+  std::vector<double> horizons_s;    // per error: s from the measurement the method used (fill_uncertainty.h)
+  std::vector<double> mahalanobis2;  // per error: eᵀ Σ⁻¹ e under the sample's covariance; -1 where unknown
+  std::vector<double> horizon_sum;   // per horizon: summed error over the trials reaching it
   std::vector<int> horizon_count;
   double seconds = 0.0;         // time spent filling the gap frames
   int64_t missing_samples = 0;  // marker-frames filled (for the runtime per sample)

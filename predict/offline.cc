@@ -8,6 +8,7 @@
 #include "geometry/align.h"
 #include "predict/causal_filler.h"
 #include "predict/constraint_matrix.h"
+#include "predict/fill_uncertainty.h"
 #include "predict/pca_filler.h"
 
 namespace glint::predict {
@@ -287,9 +288,15 @@ Trajectories FillOffline(FillMethod method, const Trajectories& input) {
 Trajectories FillWithMethod(FillMethod method, const Trajectories& input) {
   const MethodInfo* info = FindMethod(method);
   GLINT_CHECK(info != nullptr);
-  if (!info->causal) return FillOffline(method, input);
-  std::unique_ptr<CausalFiller> filler = MakeCausalFiller(method);
-  return FillCausal(*filler, input);
+  Trajectories out;
+  if (info->causal) {
+    std::unique_ptr<CausalFiller> filler = MakeCausalFiller(method);
+    out = FillCausal(*filler, input);
+  } else {
+    out = FillOffline(method, input);
+  }
+  if (input.Rate() > 0.0) AttachFillUncertainty(input, &out);
+  return out;
 }
 
 }  // namespace glint::predict

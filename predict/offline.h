@@ -69,7 +69,8 @@ void SplineFillGap(const SplineFillOptions& options,
 // An offline method with its default options. GLINT_CHECK fails for a causal method.
 Trajectories FillOffline(FillMethod method, const Trajectories& input);
 
-// Any method with its default options: causal ones through FillCausal (input.Rate() must be > 0).
+// Any method with its default options: causal ones through FillCausal (input.Rate() must be > 0);
+// where the rate is known, each new sample carries its covariance (fill_uncertainty.h).
 Trajectories FillWithMethod(FillMethod method, const Trajectories& input);
 
 }  // namespace glint::predict

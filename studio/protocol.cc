@@ -1,5 +1,6 @@
 #include "studio/protocol.h"
 
+#include <Eigen/Eigenvalues>
 #include <cctype>
 #include <cmath>
 #include <cstring>
@@ -16,6 +17,20 @@ using nlohmann::json;
 double Finite(double v) { return std::isfinite(v) ? v : 0.0; }
 double Ms(const live::LatencyHistogram& h, double q) { return Finite(1e3 * h.Quantile(q)); }
 double Round(double v, double step) { return Finite(std::round(v / step) * step); }
+
+// The 95 % ellipsoid of a position covariance as the 3×3 matrix whose columns are its semi-axes (m,
+// row-major: [a0x, a1x, a2x, a0y, ...]): semi-axis i is sqrt(7.815 λ_i) along eigenvector i (χ² with
+// 3 degrees of freedom). Null where the covariance is unknown.
+json EllipsoidJson(const PositionCovariance& covariance) {
+  if (!covariance.Known()) return nullptr;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(covariance.Matrix());
+  if (eigen.info() != Eigen::Success || !(eigen.eigenvalues().minCoeff() >= 0.0)) return nullptr;
+  const Eigen::Matrix3d axes = eigen.eigenvectors() * (7.8147 * eigen.eigenvalues()).cwiseSqrt().asDiagonal();
+  json out = json::array();
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) out.push_back(Round(axes(r, c), 1e-6));
+  return out;
+}
 
 json LatencyJson(const live::LatencyHistogram& h) {
   return {{"count", h.count()}, {"median_ms", Ms(h, 0.5)}, {"p99_ms", Ms(h, 0.99)}, {"max_ms", Finite(1e3 * h.max())}};
@@ -388,7 +403,8 @@ std::string MarkersJson(const live::LiveFrame& f) {
     markers.push_back({{"id", m.id},
                        {"p", {Round(m.position.x(), 1e-5), Round(m.position.y(), 1e-5), Round(m.position.z(), 1e-5)}},
                        {"prov", m.predicted ? "predicted" : "measured"},
-                       {"cameras", m.cameras}});
+                       {"cameras", m.cameras},
+                       {"ell", EllipsoidJson(m.covariance)}});
   }
   json bodies = json::array();
   for (const live::LiveRigidBody& b : f.bodies) {
@@ -419,7 +435,8 @@ std::string ReviewJson(const Trajectories& t, int frame, int64_t recording_frame
       markers.push_back({{"id", m},
                          {"label", t.Label(m)},
                          {"p", {Round(s.position.x(), 1e-5), Round(s.position.y(), 1e-5), Round(s.position.z(), 1e-5)}},
-                         {"prov", ProvenanceName(s.provenance)}});
+                         {"prov", ProvenanceName(s.provenance)},
+                         {"ell", EllipsoidJson(s.covariance)}});
     }
   }
   json j = {{"type", "review"}, {"frame", frame}, {"recording_frame", recording_frame}, {"markers", markers}};

@@ -289,6 +289,27 @@ TEST(C3dRoundTrip, ReadsBackIdenticalWithMissingSamplesAndProvenance) {
   EXPECT_EQ(back.At(5, 3).method, t.At(5, 3).method);
 }
 
+// Where a sample's covariance is known, the residual word holds its RMS 3D uncertainty sqrt(trace Σ)
+// (0.1 mm steps), for a predicted sample too; the camera mask and provenance are kept.
+TEST(C3dRoundTrip, ResidualWordCarriesTheUncertainty) {
+  Trajectories t({"a", "b"}, 3, 100.0);
+  for (int f = 0; f < 3; ++f) {
+    t.SetMeasured(f, 0, Eigen::Vector3d(0.1, 0.2, 0.3 + f), 0.0004f);
+    t.At(f, 0).camera_mask = 0x15;
+    t.SetMeasured(f, 1, Eigen::Vector3d(0.5, 0.2, 0.3 + f), 0.0004f);
+  }
+  t.At(1, 0).covariance = PositionCovariance::Isotropic(0.001);  // sqrt(3) mm
+  t.At(2, 0).covariance = PositionCovariance::Isotropic(0.004);
+  t.At(2, 0).provenance = Provenance::kPredicted;
+  const Trajectories back = ParseC3d(C3dReadOptions(), SerializeC3d(t), "u");
+  EXPECT_NEAR(back.At(0, 0).residual, 0.0004, 1e-6);  // no covariance: the residual
+  EXPECT_NEAR(back.At(1, 0).residual, 0.0017, 1e-6);  // sqrt(3) mm in 0.1 mm steps
+  EXPECT_NEAR(back.At(2, 0).residual, 0.0069, 1e-6);
+  EXPECT_EQ(back.At(2, 0).provenance, Provenance::kPredicted);
+  EXPECT_EQ(back.At(1, 0).camera_mask, 0x15);
+  EXPECT_NEAR(back.At(1, 1).residual, 0.0004, 1e-6);
+}
+
 TEST(C3dRoundTrip, FileFollowsTheStandardLayout) {
   const Trajectories t = MakeTrajectories(3, 10, 2);
   const std::string bytes = SerializeC3d(t);

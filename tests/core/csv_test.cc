@@ -76,6 +76,32 @@ TEST(CsvRoundTrip, ReadsBackIdenticalWithMissingSamples) {
   }
 }
 
+// Covariance columns: written when a sample has a covariance, read back to float precision (blank
+// where unknown); a misplaced covariance column is an error naming it.
+TEST(CsvRoundTrip, CarriesThePositionCovariance) {
+  Trajectories t = MakeMeasured(2, 6, 3);
+  EXPECT_EQ(SerializeCsv(t).find("_cxx"), std::string::npos);  // none known: the plain layout
+  for (int f = 0; f < t.NumFrames(); ++f)
+    if (t.Valid(f, 1) && f % 2 == 0) t.At(f, 1).covariance.upper = {1e-8f, 2e-9f, -3e-9f, 4e-8f, 5e-10f, 6e-8f * f};
+  const std::string text = SerializeCsv(t);
+  EXPECT_NE(text.find(t.Label(1) + "_x," + t.Label(1) + "_y," + t.Label(1) + "_z," + t.Label(1) + "_cxx,"),
+            std::string::npos);
+  const Trajectories back = ParseCsv(text, "cov.csv");
+  EXPECT_TRUE(back == t);
+  for (int f = 0; f < t.NumFrames(); ++f)
+    for (int m = 0; m < 2; ++m)
+      if (t.Valid(f, m)) {
+        EXPECT_EQ(back.At(f, m).covariance.Known(), t.At(f, m).covariance.Known()) << f << " " << m;
+        if (t.At(f, m).covariance.Known()) EXPECT_EQ(back.At(f, m).covariance.upper, t.At(f, m).covariance.upper);
+      }
+  try {
+    ParseCsv("frame,time,a_x,a_cxx,a_y,a_z\n1,0,1,2,3,4\n", "bad.csv");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("\"a_cxx\""), std::string::npos) << e.what();
+  }
+}
+
 TEST(CsvParsing, HeaderVariants) {
   const Trajectories t = ParseCsv(
       "Frame;Time;a.X;a.Y;a.Z;b.X;b.Y;b.Z\n"

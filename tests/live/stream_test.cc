@@ -58,7 +58,8 @@ TEST(LiveStreamUrl, WritesWhatItReads) {
   for (const std::string url : {"udp://127.0.0.1:9870",
                                 "osc://[::1]:5000?mtu=1400&dialect=natnet",
                                 "udp://239.0.0.7:9000?ttl=3&loop=0&iface=lo",
-                                "udp://10.0.0.255:1?broadcast=1&sndbuf=4096"}) {
+                                "udp://10.0.0.255:1?broadcast=1&sndbuf=4096",
+                                "udp://127.0.0.1:9870?version=2"}) {
     EXPECT_EQ(LiveStreamUrl(ParseLiveStreamUrl(url)), url);
   }
 }
@@ -73,6 +74,8 @@ TEST(LiveStreamUrl, BadUrlsSayWhatIsWrong) {
   EXPECT_NE(UrlError("udp://h:1?mtu=20").find("max_datagram_bytes 20 is not 0 or in 512..65507"), std::string::npos);
   EXPECT_NE(UrlError("osc://h:1?mtu=100").find("512..65507 for osc"), std::string::npos);
   EXPECT_NE(UrlError("udp://h:1?colour=red").find("unknown option 'colour'"), std::string::npos);
+  EXPECT_NE(UrlError("udp://h:1?version=3").find("version"), std::string::npos);
+  EXPECT_NE(UrlError("osc://h:1?version=2").find("unknown option 'version'"), std::string::npos);
   EXPECT_NE(UrlError("udp://h:1?dialect=natnet").find("unknown option 'dialect'"), std::string::npos);
   EXPECT_NE(UrlError("osc://h:1?dialect=vicon").find("expected glint or natnet"), std::string::npos);
   EXPECT_NE(UrlError("udp://[::1:9000").find("[IPV6]:PORT"), std::string::npos);

@@ -213,6 +213,34 @@ std::vector<uint8_t> OneDatagram(const LiveFrame& frame) {
   return std::vector<uint8_t>(batch.data(0), batch.data(0) + batch.size(0));
 }
 
+// Version 2 is version 1 followed by each marker's covariance: the same bytes up to the bodies' end,
+// the covariances after them, read back exactly (unknown ones as zeros); version 1 leaves them out.
+TEST(UdpPacket, Version2CarriesEachMarkersCovariance) {
+  LiveFrame frame = MakeFrame(5, 2);
+  for (size_t i = 0; i < frame.markers.size(); ++i)
+    if (i != 2) frame.markers[i].covariance.upper = {1e-8f * (i + 1), 2e-9f, -3e-9f, 4e-8f, 5e-10f, 6e-8f};
+  DatagramBatch v1, v2;
+  EncodeUdpFrame(frame, 9, 1.0, 1400, &v1);
+  EncodeUdpFrame(frame, 9, 1.0, 1400, &v2, kUdpVersionCovariance);
+  ASSERT_EQ(v1.count(), 1u);
+  ASSERT_EQ(v2.count(), 1u);
+  EXPECT_EQ(v2.data(0)[8], 2);
+  EXPECT_EQ(v2.size(0), v1.size(0) + kUdpCovarianceBytes * frame.markers.size());
+  EXPECT_EQ(std::memcmp(v1.data(0) + 10, v2.data(0) + 10, 10), 0);               // fragment fields and sequence
+  EXPECT_EQ(std::memcmp(v1.data(0) + 24, v2.data(0) + 24, v1.size(0) - 24), 0);  // payload of version 1
+  const UdpFrame back = DecodeUdpFrame(v2);
+  ExpectSameFrame(frame, back.frame);
+  for (size_t i = 0; i < frame.markers.size(); ++i)
+    EXPECT_EQ(back.frame.markers[i].covariance.upper, frame.markers[i].covariance.upper) << "marker " << i;
+  EXPECT_FALSE(back.frame.markers[2].covariance.Known());
+  for (const LiveMarker& m : DecodeUdpFrame(v1).frame.markers) EXPECT_FALSE(m.covariance.Known());
+  // Fragmented, too.
+  DatagramBatch small;
+  EncodeUdpFrame(MakeFrame(60, 1), 10, 1.0, 512, &small, kUdpVersionCovariance);
+  EXPECT_GT(small.count(), 1u);
+  EXPECT_EQ(DecodeUdpFrame(small).frame.markers.size(), 60u);
+}
+
 TEST(UdpPacket, MalformedDatagramsAreRejectedWithAReason) {
   const std::vector<uint8_t> good = OneDatagram(MakeFrame(3, 1));
   EXPECT_EQ(DecodeError(good), "");
@@ -222,8 +250,8 @@ TEST(UdpPacket, MalformedDatagramsAreRejectedWithAReason) {
   d[0] = 'X';
   EXPECT_NE(DecodeError(d).find("not a Glint packet"), std::string::npos);
   d = good;
-  d[8] = 2;
-  EXPECT_NE(DecodeError(d).find("version 2"), std::string::npos);
+  d[8] = 3;
+  EXPECT_NE(DecodeError(d).find("version 3"), std::string::npos);
   d = good;
   d[9] = 7;
   Reseal(&d);

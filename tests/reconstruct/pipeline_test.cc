@@ -1,5 +1,7 @@
 #include "reconstruct/pipeline.h"
 
+#include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -8,6 +10,7 @@
 
 #include "capture/blobs/blob_detector.h"
 #include "capture/image_io.h"
+#include "capture/synthetic/observations.h"
 #include "capture/synthetic/recording_writer.h"
 #include "capture/synthetic/rig_layouts.h"
 #include "capture/synthetic/scenes.h"
@@ -17,7 +20,9 @@
 #include "core/trc.h"
 #include "predict/method.h"
 #include "predict/offline.h"
+#include "reconstruct/trajectory_comparison.h"
 #include "test_scene.h"
+#include "tests/test_data.h"
 
 namespace glint::reconstruct {
 namespace {
@@ -260,6 +265,96 @@ TEST_F(EndToEnd, MiscalibratedCameraIsExcludedFromEveryFrame) {
   EXPECT_GT(summary.per_camera[1].check.offset_px, 3.0);
   EXPECT_EQ(out.NumMarkers(), 7);
   EXPECT_LT(summary.mean_residual_px, 0.1);
+}
+
+// Per-sample uncertainty through the whole offline pipeline (issue 19, item 1): a real full-body
+// motion seen by an 8-camera ring with known centroid noise (blobs projected with Gaussian noise,
+// capture/synthetic/observations.h; the rig's wand_rms_px states it), markers hidden from every camera
+// for 0.1-0.5 s at random, reconstructed, tracked and filled (rigid-offline). Measured samples: the
+// squared Mahalanobis distances of the errors against the truth put 93-97 % inside the 95 %
+// ellipsoid, not counting gross ones (d² > 1000: a sample of another marker, a ghost or a swapped
+// identity, which no position covariance describes; fewer than 5 %). The filled samples of the
+// inserted gaps are measured and printed (docs/accuracy.md: under-covered here, not yet asserted).
+struct CoverageCount {
+  int64_t samples = 0, inside = 0, gross = 0;
+  // The share inside among the samples that are not gross.
+  double Share() const { return samples > gross ? static_cast<double>(inside) / (samples - gross) : 0.0; }
+  void Add(double d2) {
+    if (d2 < 0.0) return;
+    ++samples;
+    inside += d2 < 7.8147 ? 1 : 0;
+    gross += d2 > 1000.0 ? 1 : 0;
+  }
+};
+
+void TakeCoverage(const std::string& path, uint32_t seed, CoverageCount* measured, CoverageCount* filled) {
+  synthetic::MotionOptions mo;
+  mo.duration = 8.0;
+  const synthetic::Scene scene = synthetic::LoadMotionScene(path, mo);
+  const Trajectories truth = synthetic::ResampleTrajectories(scene.trajectories, 120.0, 960);
+  synthetic::RingLayoutOptions ring;
+  ring.num_cameras = 8;
+  Rig rig = synthetic::MakeRingRig(ring);
+  synthetic::ObservationOptions observe;
+  observe.noise_px = 0.15;
+  for (Camera& c : rig.cameras) c.extra["wand_rms_px"] = std::to_string(std::sqrt(2.0) * observe.noise_px);
+  std::mt19937 rng(seed);
+  std::vector<std::vector<char>> hidden(truth.NumFrames(), std::vector<char>(truth.NumMarkers(), 0));
+  std::uniform_int_distribution<int> marker(0, truth.NumMarkers() - 1), onset(120, truth.NumFrames() - 120),
+      length(12, 60);
+  for (int g = 0; g < 30; ++g) {
+    const int m = marker(rng), begin = onset(rng), n = length(rng);
+    for (int f = begin; f < begin + n; ++f) hidden[f][m] = 1;
+  }
+  SequenceReconstructor reconstructor(PipelineOptions(), rig);
+  for (int f = 0; f < truth.NumFrames(); ++f) {
+    std::vector<std::optional<Eigen::Vector3d>> points(truth.NumMarkers());
+    for (int m = 0; m < truth.NumMarkers(); ++m)
+      if (truth.Valid(f, m) && !hidden[f][m]) points[m] = truth.At(f, m).position;
+    std::vector<std::vector<int>> blob_point;
+    FrameSet set = synthetic::ProjectFrame(observe, rig, points, rng, &blob_point);
+    set.index = f;
+    reconstructor.Push(set);
+  }
+  PipelineSummary summary;
+  const Trajectories out = predict::FillWithMethod(predict::kBestOffline, reconstructor.Finish(120.0, &summary));
+  const TrajectoryComparison cmp = CompareTrajectories(out, truth);
+  for (int m = 0; m < out.NumMarkers(); ++m) {
+    const int t = cmp.truth_of_marker[m];
+    if (t < 0) continue;
+    for (int f = 0; f < out.NumFrames(); ++f) {
+      const Sample& s = out.At(f, m);
+      if (!s.Valid() || !truth.Valid(f, t)) continue;
+      if (s.provenance != Provenance::kMeasured && !hidden[f][t]) continue;  // a fill of the inserted gaps only
+      const double d2 = s.covariance.Mahalanobis2(s.position - truth.At(f, t).position);
+      (s.provenance == Provenance::kMeasured ? measured : filled)->Add(d2);
+    }
+  }
+}
+
+TEST(PipelineUncertainty, MeasuredSamplesFollowChiSquared) {
+  CoverageCount measured, filled;
+  int takes = 0;
+  for (const char* name : {"85_02.c3d", "HDM_bd_05-01_01_120.c3d"}) {
+    const std::string path = testdata::DataDir() + "/mocap_120hz/" + name;
+    if (!std::filesystem::exists(path)) continue;
+    TakeCoverage(path, 19 + takes, &measured, &filled);
+    ++takes;
+  }
+  if (takes == 0) GTEST_SKIP() << "no 120 Hz recordings in " << testdata::DataDir();
+  std::printf(
+      "measured: %.1f %% of %lld inside the 95 %% ellipsoid (%lld gross left out); filled in the inserted "
+      "gaps: %.1f %% of %lld (%lld gross left out)\n",
+      100.0 * measured.Share(),
+      static_cast<long long>(measured.samples),
+      static_cast<long long>(measured.gross),
+      100.0 * filled.Share(),
+      static_cast<long long>(filled.samples),
+      static_cast<long long>(filled.gross));
+  EXPECT_GT(measured.samples, 10000);
+  EXPECT_LT(measured.gross, measured.samples / 20);
+  EXPECT_GE(measured.Share(), 0.93);
+  EXPECT_LE(measured.Share(), 0.97);
 }
 
 }  // namespace

@@ -1,5 +1,9 @@
 #include "studio/protocol.h"
 
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -119,6 +123,25 @@ TEST(MarkersJson, NeverHoldsNaN) {
   const auto j = nlohmann::json::parse(MarkersJson(f));
   EXPECT_EQ(j["markers"][0]["p"][0], 0.0);
   EXPECT_EQ(j["markers"][0]["prov"], "predicted");
+  EXPECT_TRUE(j["markers"][0]["ell"].is_null());  // no covariance: no ellipsoid
+}
+
+// The 95 % ellipsoid's semi-axes: sqrt(7.815) σ along each principal axis of the covariance.
+TEST(MarkersJson, CarriesThe95PercentEllipsoid) {
+  live::LiveFrame f;
+  live::LiveMarker m;
+  m.position = Eigen::Vector3d(0.0, 1.0, 2.0);
+  const Eigen::Vector3d sigma(0.002, 0.01, 0.05);
+  m.covariance = PositionCovariance::From(sigma.cwiseProduct(sigma).asDiagonal());
+  f.markers.push_back(m);
+  const auto j = nlohmann::json::parse(MarkersJson(f));
+  const auto& e = j["markers"][0]["ell"];
+  ASSERT_EQ(e.size(), 9u);
+  std::vector<double> lengths;
+  for (int c = 0; c < 3; ++c)
+    lengths.push_back(std::hypot(e[c].get<double>(), e[3 + c].get<double>(), e[6 + c].get<double>()));
+  std::sort(lengths.begin(), lengths.end());
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(lengths[i], std::sqrt(7.8147) * sigma[i], 1e-5);
 }
 
 }  // namespace

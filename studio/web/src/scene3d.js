@@ -1,6 +1,7 @@
 // The live 3D view (three.js): the floor grid (world z up, metres), each rig camera as a frustum with
 // its name, the markers as spheres labelled with their IDs and coloured by provenance (measured,
-// predicted by the causal filler, filled offline), short trails, and rigid bodies as axes.
+// predicted by the causal filler, filled offline), short trails, each marker's 95 % uncertainty
+// ellipsoid where it is larger than the sphere, and rigid bodies as axes.
 import * as THREE from 'three';
 import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
 
@@ -57,8 +58,10 @@ export class Scene3D {
     this.markerGroup = new THREE.Group();
     this.bodyGroup = new THREE.Group();
     this.scene.add(this.cameraGroup, this.markerGroup, this.bodyGroup);
-    this.markers = new Map();  // id -> { mesh, label, trail, line, prov, p }
+    this.markers = new Map();  // id -> { mesh, label, trail, line, prov, p, ellipsoid }
     this.sphere = new THREE.SphereGeometry(0.03, 16, 12);
+    this.unitSphere = new THREE.SphereGeometry(1, 16, 12);
+    this.ellipsoidMaterial = new THREE.MeshBasicMaterial({ color: 0xffffff, wireframe: true, transparent: true, opacity: 0.35 });
     this.materials = {};
     for (const [k, c] of Object.entries(PROVENANCE_COLOURS)) this.materials[k] = new THREE.MeshBasicMaterial({ color: c });
     if (this.renderer) {
@@ -141,7 +144,24 @@ export class Scene3D {
     this.frameAll();
   }
 
-  // markers: [{id, p: [x, y, z], prov}]; bodies: [{name, tracked, q: [w, x, y, z], t}]
+  // A marker's 95 % uncertainty ellipsoid at true scale (ell: its semi-axes as the columns of a
+  // row-major 3x3 matrix, metres; null or absent: unknown), hidden where it is no larger than the sphere.
+  setEllipsoid(e, m) {
+    const a = m.ell;
+    if (!e.ellipsoid) {
+      e.ellipsoid = new THREE.Mesh(this.unitSphere, this.ellipsoidMaterial);
+      e.ellipsoid.matrixAutoUpdate = false;
+      this.markerGroup.add(e.ellipsoid);
+    }
+    const largest = a ? Math.max(...[0, 1, 2].map((c) => Math.hypot(a[c], a[3 + c], a[6 + c]))) : 0;
+    e.ellipsoid.visible = largest > 0.03;
+    e.size = largest;
+    if (!e.ellipsoid.visible) return;
+    e.ellipsoid.matrix.set(a[0], a[1], a[2], m.p[0], a[3], a[4], a[5], m.p[1], a[6], a[7], a[8], m.p[2], 0, 0, 0, 1);
+    e.ellipsoid.matrixWorldNeedsUpdate = true;
+  }
+
+  // markers: [{id, p: [x, y, z], prov, ell}]; bodies: [{name, tracked, q: [w, x, y, z], t}]
   update(markers, bodies = []) {
     const seen = new Set();
     for (const m of markers) {
@@ -160,6 +180,7 @@ export class Scene3D {
       e.mesh.material = this.materials[m.prov] ?? this.materials.measured;
       e.mesh.position.set(m.p[0], m.p[1], m.p[2]);
       e.label.position.set(m.p[0], m.p[1], m.p[2] + 0.06);
+      this.setEllipsoid(e, m);
       e.trail.push(new THREE.Vector3(m.p[0], m.p[1], m.p[2]));
       if (e.trail.length > TRAIL) e.trail.shift();
       const attr = e.line.geometry.getAttribute('position');
@@ -171,6 +192,7 @@ export class Scene3D {
     for (const [id, e] of this.markers) {
       if (seen.has(id)) continue;
       this.markerGroup.remove(e.mesh, e.label, e.line);
+      if (e.ellipsoid) this.markerGroup.remove(e.ellipsoid);
       e.line.geometry.dispose();
       this.markers.delete(id);
     }
@@ -196,6 +218,6 @@ export class Scene3D {
 
   // What the scene holds now (the page's state hook reads it).
   snapshot() {
-    return [...this.markers.entries()].map(([id, e]) => ({ id, prov: e.prov, p: e.p }));
+    return [...this.markers.entries()].map(([id, e]) => ({ id, prov: e.prov, p: e.p, ellipsoid: e.size ?? 0 }));
   }
 }

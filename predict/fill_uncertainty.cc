@@ -1,0 +1,159 @@
+#include "predict/fill_uncertainty.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include "core/error.h"
+
+namespace glint::predict {
+
+const std::vector<FillErrorKnot>& FillErrorModelOf(uint8_t method) {
+  // `glint bench fill --uncertainty` (25 trials per file and gap length of 0.1, 0.25, 0.5, 1 and 2 s,
+  // single markers, 85_02 and HDM_bd_05-01_01_120 pooled): (horizon s, σ m per axis).
+  static const std::vector<FillErrorKnot> kNone;
+  static const std::vector<FillErrorKnot> kHold = {{0.00833, 0.01151}, {0.025, 0.03029}, {0.05, 0.06556}, {0.0917, 0.13504}, {0.192, 0.29726}, {0.392, 0.41606}, {0.783, 0.43634}, {1.53, 0.55275}};
+  static const std::vector<FillErrorKnot> kVelocity = {{0.00833, 0.00430}, {0.025, 0.01036}, {0.05, 0.02796}, {0.0917, 0.08853}, {0.192, 0.27543}, {0.392, 0.55662}, {0.783, 1.09142}, {1.53, 1.71483}};
+  static const std::vector<FillErrorKnot> kKalman = {{0.00833, 0.00191}, {0.025, 0.00635}, {0.05, 0.02153}, {0.0917, 0.07725}, {0.192, 0.26611}, {0.392, 0.53795}, {0.783, 1.09990}, {1.53, 1.77641}};
+  static const std::vector<FillErrorKnot> kPiazza = {{0.00833, 0.00544}, {0.025, 0.01469}, {0.05, 0.03260}, {0.0917, 0.08779}, {0.192, 0.26743}, {0.392, 0.46033}, {0.783, 0.46594}, {1.53, 0.56486}};
+  static const std::vector<FillErrorKnot> kPiazzaCm = {{0.00833, 0.00452}, {0.025, 0.01092}, {0.05, 0.02005}, {0.0917, 0.03831}, {0.192, 0.05638}, {0.392, 0.06076}, {0.783, 0.06971}, {1.53, 0.07733}};
+  static const std::vector<FillErrorKnot> kRigid = {{0.00833, 0.00067}, {0.025, 0.00181}, {0.05, 0.00403}, {0.0917, 0.00665}, {0.192, 0.00871}, {0.392, 0.01143}, {0.783, 0.01262}, {1.53, 0.01588}};
+  static const std::vector<FillErrorKnot> kSpline = {{0.00833, 0.00081}, {0.025, 0.00414}, {0.0417, 0.01598}, {0.1, 0.05818}, {0.192, 0.19949}, {0.392, 0.33922}, {0.767, 0.54620}};
+  static const std::vector<FillErrorKnot> kRigidOffline = {{0.00833, 0.00073}, {0.025, 0.00165}, {0.0417, 0.00347}, {0.1, 0.00572}, {0.192, 0.00781}, {0.392, 0.01056}, {0.767, 0.01290}};
+  static const std::vector<FillErrorKnot> kPca = {{0.00833, 0.00130}, {0.025, 0.00299}, {0.0417, 0.00639}, {0.1, 0.01391}, {0.192, 0.02696}, {0.392, 0.04892}, {0.767, 0.06486}};
+  switch (static_cast<FillMethod>(method)) {
+    case FillMethod::kHoldLast:
+      return kHold;
+    case FillMethod::kConstantVelocity:
+      return kVelocity;
+    case FillMethod::kKalman:
+      return kKalman;
+    case FillMethod::kPiazza:
+      return kPiazza;
+    case FillMethod::kPiazzaConstraint:
+      return kPiazzaCm;
+    case FillMethod::kRigid:
+    case FillMethod::kSegment:  // equal to rigid where one marker is lost (docs/prediction.md)
+      return kRigid;
+    case FillMethod::kSpline:
+      return kSpline;
+    case FillMethod::kRigidOffline:
+      return kRigidOffline;
+    case FillMethod::kPca:
+      return kPca;
+    case FillMethod::kNone:
+      break;
+  }
+  return kNone;
+}
+
+double FillSigma(const std::vector<FillErrorKnot>& k, double horizon_s) {
+  if (k.empty() || !(horizon_s > 0.0)) return 0.0;
+  if (horizon_s <= k.front().horizon_s) return k.front().sigma_m * horizon_s / k.front().horizon_s;
+  size_t i = 1;
+  while (i + 1 < k.size() && horizon_s > k[i].horizon_s) ++i;
+  if (k.size() == 1) return k.front().sigma_m;
+  const double slope = std::log(k[i].sigma_m / k[i - 1].sigma_m) / std::log(k[i].horizon_s / k[i - 1].horizon_s);
+  if (horizon_s > k.back().horizon_s)
+    return k.back().sigma_m * std::pow(horizon_s / k.back().horizon_s, std::clamp(slope, 0.0, 1.0));
+  return k[i - 1].sigma_m * std::pow(horizon_s / k[i - 1].horizon_s, slope);
+}
+
+double FillSigma(uint8_t method, double horizon_s) { return FillSigma(FillErrorModelOf(method), horizon_s); }
+
+PositionCovariance FillCovariance(uint8_t method, double horizon_s, const PositionCovariance& from) {
+  const double sigma = FillSigma(method, horizon_s);
+  Eigen::Matrix3d m = sigma * sigma * Eigen::Matrix3d::Identity();
+  if (from.Known()) m += from.Matrix();
+  return PositionCovariance::From(m);
+}
+
+namespace {
+
+// For each frame, the nearest measured frame of `marker` at or before it (-1: none).
+std::vector<int> LastMeasured(const Trajectories& t, int marker) {
+  std::vector<int> last(t.NumFrames(), -1);
+  int seen = -1;
+  for (int f = 0; f < t.NumFrames(); ++f) {
+    if (t.At(f, marker).provenance == Provenance::kMeasured) seen = f;
+    last[f] = seen;
+  }
+  return last;
+}
+
+// The same after it (-1: none).
+std::vector<int> NextMeasured(const Trajectories& t, int marker) {
+  std::vector<int> next(t.NumFrames(), -1);
+  int seen = -1;
+  for (int f = t.NumFrames() - 1; f >= 0; --f) {
+    if (t.At(f, marker).provenance == Provenance::kMeasured) seen = f;
+    next[f] = seen;
+  }
+  return next;
+}
+
+}  // namespace
+
+void AttachFillUncertainty(const Trajectories& input, Trajectories* filled) {
+  GLINT_CHECK(filled->NumMarkers() == input.NumMarkers() && filled->NumFrames() == input.NumFrames());
+  GLINT_CHECK_MSG(input.Rate() > 0.0, "AttachFillUncertainty needs a frame rate > 0, got " << input.Rate());
+  const double dt = 1.0 / input.Rate();
+  for (int m = 0; m < input.NumMarkers(); ++m) {
+    std::vector<int> last, next;
+    for (int f = 0; f < input.NumFrames(); ++f) {
+      Sample& s = filled->At(f, m);
+      if (!s.Valid() || s.provenance == Provenance::kMeasured || input.At(f, m).Valid()) continue;
+      if (last.empty()) {
+        last = LastMeasured(input, m);
+        next = NextMeasured(input, m);
+      }
+      int from = last[f];
+      if (s.provenance == Provenance::kFilled && next[f] >= 0 && (from < 0 || next[f] - f < f - from)) from = next[f];
+      if (from < 0) {
+        s.covariance = PositionCovariance();
+        continue;
+      }
+      s.covariance = FillCovariance(s.method, std::abs(f - from) * dt, input.At(from, m).covariance);
+    }
+  }
+}
+
+std::vector<FillErrorKnot> FitFillErrorModel(const std::vector<double>& errors, const std::vector<double>& horizons_s) {
+  GLINT_CHECK(errors.size() == horizons_s.size());
+  std::vector<std::vector<double>> by_bin, horizons_by_bin;
+  for (size_t i = 0; i < errors.size(); ++i) {
+    if (!(horizons_s[i] > 0.0) || !std::isfinite(errors[i])) continue;
+    const int b = std::max(0, static_cast<int>(std::floor(std::log2(horizons_s[i] * 120.0 + 1e-9))));
+    if (b >= static_cast<int>(by_bin.size())) {
+      by_bin.resize(b + 1);
+      horizons_by_bin.resize(b + 1);
+    }
+    by_bin[b].push_back(errors[i]);
+    horizons_by_bin[b].push_back(horizons_s[i]);
+  }
+  std::vector<FillErrorKnot> knots;
+  for (size_t b = 0; b < by_bin.size(); ++b) {
+    std::vector<double>& e = by_bin[b];
+    std::vector<double>& h = horizons_by_bin[b];
+    if (e.size() < 20) continue;
+    const size_t q = static_cast<size_t>(0.95 * static_cast<double>(e.size() - 1));
+    std::nth_element(e.begin(), e.begin() + static_cast<long>(q), e.end());
+    std::nth_element(h.begin(), h.begin() + static_cast<long>(h.size() / 2), h.end());
+    const double sigma = e[q] / std::sqrt(kChi2Dof3Quantile95);
+    if (sigma > 0.0) knots.push_back({h[h.size() / 2], sigma});
+  }
+  return knots;
+}
+
+double Coverage95(const std::vector<double>& mahalanobis2) {
+  int64_t known = 0, inside = 0;
+  for (double d2 : mahalanobis2) {
+    if (d2 < 0.0) continue;
+    ++known;
+    inside += d2 < kChi2Dof3Quantile95 ? 1 : 0;
+  }
+  return known ? static_cast<double>(inside) / known : 0.0;
+}
+
+}  // namespace glint::predict

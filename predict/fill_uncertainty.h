@@ -1,0 +1,61 @@
+#pragma once
+// The uncertainty of a predicted or filled sample (issue 19, item 1): the position covariance of the
+// measurement it was carried from plus the filler's own error, isotropic and growing with the time h
+// from the nearest measurement of the marker the method could use (the last one for a causal method;
+// the nearer side of the gap offline):
+//
+//   Σ = Σ_measured + σ(h)² I   (σ in m per axis)
+//
+// σ(h) per method is a table of knots measured by `glint bench fill --uncertainty` on the 120 Hz
+// files: the horizons binned by octaves, in each bin the 95th percentile of the fill errors turned
+// into σ (an error e lies inside the 95 % ellipsoid of an isotropic 3D Gaussian when
+// |e| < sqrt(7.815) σ = 2.795 σ). Between knots σ is interpolated in log h / log σ; before the first
+// it falls in proportion to h, after the last it grows with the slope of the last segment (0 to 1).
+// Fill errors are not Gaussian (heavy tails, and they grow fast then level off), so the table is
+// fitted to the 95 % quantile, the number the coverage check reads, not to the mean.
+
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "core/trajectories.h"
+#include "predict/method.h"
+
+namespace glint::predict {
+
+struct FillErrorKnot {
+  double horizon_s = 0.0;  // s from the measurement
+  double sigma_m = 0.0;    // m per axis
+};
+
+// The table of `method` (FillMethod id as in Sample::method); empty for kNone or an unknown id.
+const std::vector<FillErrorKnot>& FillErrorModelOf(uint8_t method);
+
+// σ per axis (m) of a sample of `method` `horizon_s` seconds from the nearest measurement it used.
+double FillSigma(uint8_t method, double horizon_s);
+// The same for a given table (empty: 0).
+double FillSigma(const std::vector<FillErrorKnot>& knots, double horizon_s);
+
+// Σ of such a sample carried from a measurement whose covariance is `from` (unknown: the fill's alone).
+PositionCovariance FillCovariance(uint8_t method, double horizon_s, const PositionCovariance& from);
+
+// Sets the covariance of every predicted or filled sample of *filled that `input` (the trajectories
+// before filling, same shape) did not have: from the measured samples of `input` around it, the last
+// one before for a predicted sample (Provenance::kPredicted) and the nearer one for a filled sample.
+// input.Rate() > 0; samples with no measurement on the used side keep an unknown covariance.
+void AttachFillUncertainty(const Trajectories& input, Trajectories* filled);
+
+// The table that fits fill errors (m, Euclidean) at their horizons (s): the horizons binned by octaves
+// from 1/120 s, and per bin of 20 or more errors a knot at the median horizon with σ = the 95th
+// percentile of the errors / 2.795.
+std::vector<FillErrorKnot> FitFillErrorModel(const std::vector<double>& errors, const std::vector<double>& horizons_s);
+
+// The 95 % quantile of χ² with 3 degrees of freedom: an error e is inside a covariance Σ's 95 %
+// ellipsoid when eᵀ Σ⁻¹ e is below it.
+inline constexpr double kChi2Dof3Quantile95 = 7.8147;
+
+// The share of squared Mahalanobis distances (negative ones, unknown, are not counted) below
+// kChi2Dof3Quantile95; 0 when none is known.
+double Coverage95(const std::vector<double>& mahalanobis2);
+
+}  // namespace glint::predict

@@ -1,0 +1,114 @@
+// The uncertainty of predicted and filled samples (predict/fill_uncertainty.h): the model fit
+// recovers a known growth, the covariance grows with the gap from that of the measurement, and on a
+// real recordings with inserted gaps (the protocol of `glint bench fill`, other gaps than the bench's)
+// the errors of the best causal and the best offline fill fall inside their 95 % ellipsoids 93-97 %
+// of the time.
+#include "predict/fill_uncertainty.h"
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "core/c3d.h"
+#include "predict/evaluation.h"
+#include "tests/test_data.h"
+
+namespace glint::predict {
+namespace {
+
+TEST(FillUncertainty, FitRecoversAKnownGrowthAndItsCoverage) {
+  std::mt19937 rng(7);
+  std::normal_distribution<double> unit(0.0, 1.0);
+  std::uniform_int_distribution<int> frames(1, 240);
+  std::vector<double> errors, horizons, d2;
+  for (int i = 0; i < 20000; ++i) {
+    const double h = frames(rng) / 120.0;
+    const double sigma = 0.01 * std::pow(h, 0.8);
+    const Eigen::Vector3d e(sigma * unit(rng), sigma * unit(rng), sigma * unit(rng));
+    errors.push_back(e.norm());
+    horizons.push_back(h);
+    d2.push_back(PositionCovariance::Isotropic(sigma).Mahalanobis2(e));
+  }
+  const std::vector<FillErrorKnot> fit = FitFillErrorModel(errors, horizons);
+  ASSERT_GE(fit.size(), 6u);
+  for (const FillErrorKnot& k : fit) {
+    EXPECT_NEAR(k.sigma_m, 0.01 * std::pow(k.horizon_s, 0.8), 0.08 * 0.01 * std::pow(k.horizon_s, 0.8)) << k.horizon_s;
+    EXPECT_NEAR(FillSigma(fit, k.horizon_s), k.sigma_m, 1e-12);
+  }
+  EXPECT_NEAR(FillSigma(fit, 0.5 * fit[0].horizon_s), 0.5 * fit[0].sigma_m, 1e-12);
+  EXPECT_GE(FillSigma(fit, 10.0), fit.back().sigma_m);
+  EXPECT_NEAR(Coverage95(d2), 0.95, 0.01);
+  EXPECT_EQ(Coverage95({-1.0, -1.0}), 0.0);
+}
+
+TEST(FillUncertainty, GrowsWithTheGapFromTheMeasurement) {
+  const uint8_t rigid = static_cast<uint8_t>(FillMethod::kRigid);
+  EXPECT_EQ(FillSigma(rigid, 0.0), 0.0);
+  EXPECT_LT(FillSigma(rigid, 0.1), FillSigma(rigid, 0.5));
+  const PositionCovariance measured = PositionCovariance::Isotropic(0.001);
+  const PositionCovariance at = FillCovariance(rigid, 0.5, measured);
+  EXPECT_NEAR(at.RmsError(), std::sqrt(3.0 * (1e-6 + std::pow(FillSigma(rigid, 0.5), 2))), 1e-7);
+
+  // A predicted run after a measured one; a filled interior gap takes the nearer side.
+  Trajectories input({"a"}, 10, 100.0);
+  for (int f : {0, 1, 8, 9}) {
+    input.SetMeasured(f, 0, Eigen::Vector3d(0.1 * f, 0, 0));
+    input.At(f, 0).covariance = PositionCovariance::Isotropic(0.001 * (f + 1));
+  }
+  Trajectories filled = input;
+  for (int f = 2; f < 8; ++f) {
+    filled.At(f, 0).position = Eigen::Vector3d(0.1 * f, 0, 0);
+    filled.At(f, 0).provenance = Provenance::kFilled;
+    filled.At(f, 0).method = static_cast<uint8_t>(FillMethod::kRigidOffline);
+  }
+  AttachFillUncertainty(input, &filled);
+  const uint8_t offline = static_cast<uint8_t>(FillMethod::kRigidOffline);
+  EXPECT_NEAR(filled.At(2, 0).covariance.RmsError(),
+              FillCovariance(offline, 0.01, input.At(1, 0).covariance).RmsError(),
+              1e-9);
+  EXPECT_NEAR(filled.At(7, 0).covariance.RmsError(),
+              FillCovariance(offline, 0.01, input.At(8, 0).covariance).RmsError(),
+              1e-9);
+  EXPECT_GT(filled.At(4, 0).covariance.RmsError(), filled.At(2, 0).covariance.RmsError());
+}
+
+// The coverage of the 95 % ellipsoid for `method` on gaps of 0.1 to 1 s in the 120 Hz recordings the
+// tables were measured on, at other gaps (another seed) than those of the bench.
+double RealCoverage(FillMethod method, const std::vector<Trajectories>& files, int64_t* samples) {
+  GapProtocolOptions protocol;
+  protocol.trials = 25;
+  protocol.timing_repeats = 1;
+  GapErrors errors;
+  uint64_t seed = 190701;
+  for (const Trajectories& complete : files)
+    for (double length : {0.1, 0.25, 0.5, 1.0})
+      EvaluateGaps(protocol, method, complete, MakeGapTrials(protocol, complete, length, false, ++seed), &errors);
+  *samples = static_cast<int64_t>(errors.mahalanobis2.size());
+  return Coverage95(errors.mahalanobis2);
+}
+
+TEST(FillUncertainty, RealGapsFallInsideThe95PercentEllipsoid) {
+  std::vector<Trajectories> files;
+  for (const char* name : {"85_02.c3d", "HDM_bd_05-01_01_120.c3d"}) {
+    const std::string path = testdata::DataDir() + "/mocap_120hz/" + name;
+    if (!std::filesystem::exists(path)) GTEST_SKIP() << "no data file " << path;
+    files.push_back(ReadC3d(path));
+  }
+  for (FillMethod method : {kBestCausal, kBestOffline}) {
+    int64_t samples = 0;
+    const double coverage = RealCoverage(method, files, &samples);
+    std::printf("%s: %.1f %% of %lld filled samples inside the 95 %% ellipsoid\n",
+                FindMethod(method)->name,
+                100.0 * coverage,
+                static_cast<long long>(samples));
+    EXPECT_GT(samples, 1000);
+    EXPECT_GE(coverage, 0.93) << FindMethod(method)->name;
+    EXPECT_LE(coverage, 0.97) << FindMethod(method)->name;
+  }
+}
+
+}  // namespace
+}  // namespace glint::predict
