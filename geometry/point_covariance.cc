@@ -1,5 +1,6 @@
 #include "geometry/point_covariance.h"
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <cmath>
 #include <cstdlib>
@@ -22,10 +23,15 @@ std::optional<Eigen::Matrix3d> PointCovariance(const std::vector<const Camera*>&
 
 std::optional<Eigen::Matrix3d> InvertInformation(const Eigen::Matrix3d& information) {
   if (!information.allFinite()) return std::nullopt;
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(information);
+  // Closed-form eigenvalues for the condition check and a Cholesky solve for the inverse: this runs
+  // for every reconstructed marker of every frame (glint bench reconstruct measures it).
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen;
+  eigen.computeDirect(information, Eigen::EigenvaluesOnly);
   const Eigen::Vector3d values = eigen.eigenvalues();  // ascending
   if (!(values(0) > 0.0) || values(2) / values(0) > 1e12) return std::nullopt;
-  return eigen.eigenvectors() * values.cwiseInverse().asDiagonal() * eigen.eigenvectors().transpose();
+  const Eigen::LLT<Eigen::Matrix3d> llt(information);
+  if (llt.info() != Eigen::Success) return std::nullopt;
+  return llt.solve(Eigen::Matrix3d::Identity());
 }
 
 std::vector<double> RigCentroidNoise(const Rig& rig, double fallback_px) {

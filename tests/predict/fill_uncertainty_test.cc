@@ -66,12 +66,10 @@ TEST(FillUncertainty, GrowsWithTheGapFromTheMeasurement) {
   }
   AttachFillUncertainty(input, &filled);
   const uint8_t offline = static_cast<uint8_t>(FillMethod::kRigidOffline);
-  EXPECT_NEAR(filled.At(2, 0).covariance.RmsError(),
-              FillCovariance(offline, 0.01, input.At(1, 0).covariance).RmsError(),
-              1e-9);
-  EXPECT_NEAR(filled.At(7, 0).covariance.RmsError(),
-              FillCovariance(offline, 0.01, input.At(8, 0).covariance).RmsError(),
-              1e-9);
+  EXPECT_NEAR(
+      filled.At(2, 0).covariance.RmsError(), FillCovariance(offline, 0.01, input.At(1, 0).covariance).RmsError(), 1e-9);
+  EXPECT_NEAR(
+      filled.At(7, 0).covariance.RmsError(), FillCovariance(offline, 0.01, input.At(8, 0).covariance).RmsError(), 1e-9);
   EXPECT_GT(filled.At(4, 0).covariance.RmsError(), filled.At(2, 0).covariance.RmsError());
 }
 
