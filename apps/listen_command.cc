@@ -176,6 +176,13 @@ std::string FrameJson(const live::ReceivedFrame& r) {
     j.Open('{').Key("id").Number(m.id);
     for (int k = 0; k < 3; ++k) j.Key(k == 0 ? "x" : k == 1 ? "y" : "z").Number(static_cast<float>(m.position[k]));
     j.Key("residual").Number(m.residual_m).Key("cameras").Number(m.cameras).Key("predicted").Bool(m.predicted);
+    // Version 2 packets carry the covariance: its RMS 3D uncertainty (m), null where unknown.
+    const double rms = m.covariance.RmsError();
+    j.Key("uncertainty");
+    if (rms > 0.0)
+      j.Number(static_cast<float>(rms));
+    else
+      j.Null();
     j.Close('}');
   }
   j.Close(']').Key("bodies").Open('[');

@@ -60,7 +60,9 @@ def same_body(natnet_body, udp_body):
 def same_markers(natnet_markers, udp_markers):
     ours = sorted((m["marker_id"], m["model_id"], tuple(m["position"]), m["residual"], m["occluded"])
                   for m in natnet_markers)
-    theirs = sorted((m["id"], 0, tuple(f32(m[k]) for k in "xyz"), f32(m["residual"]), m["predicted"])
+    # NatNet's residual is the marker's RMS uncertainty where the UDP stream (version 2) has its covariance.
+    theirs = sorted((m["id"], 0, tuple(f32(m[k]) for k in "xyz"),
+                     f32(m["residual"] if m.get("uncertainty") is None else m["uncertainty"]), m["predicted"])
                     for m in udp_markers)
     return ours == theirs
 
@@ -189,7 +191,7 @@ def run(a, folder, check, multicast):
     unicast_port = glint_scene.free_port()
     listen = subprocess.Popen([a.glint, "listen", f"udp://127.0.0.1:{udp_port}", "--json", "--duration",
                                str(SECONDS + 30)], stdout=open(udp_json, "w"), stderr=subprocess.DEVNULL)
-    streams = ["--stream", f"udp://127.0.0.1:{udp_port}",
+    streams = ["--stream", f"udp://127.0.0.1:{udp_port}?version=2",
                "--stream", f"natnet://127.0.0.1:{unicast_port}?multicast=0&data={glint_scene.free_port()}"]
     if multicast:
         streams += ["--stream", "natnet://127.0.0.1"]
