@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include "core/error.h"
+#include "predict/fill_uncertainty.h"
 
 namespace glint::live {
 namespace {
@@ -49,6 +50,32 @@ TEST(LiveFiller, PredictsHeldTracksOnlyAndStopsWhenTheTrackEnds) {
     EXPECT_LT((predicted[0].position - PositionOf(1, f)).norm(), 1e-6) << "frame " << f;  // linear motion
   }
   EXPECT_EQ(filler.resets(), 0);
+}
+
+// A predicted marker's covariance is its last measurement's plus the filler's, growing with the gap
+// (predict/fill_uncertainty.h), frame by frame at the stream's rate.
+TEST(LiveFiller, PredictedMarkersCarryAGrowingCovariance) {
+  LiveFiller filler = MakeFiller(predict::FillMethod::kConstantVelocity, 8);
+  const PositionCovariance measured_cov = PositionCovariance::Isotropic(0.0002);
+  double last_rms = 0.0;
+  for (int f = 0; f < 20; ++f) {
+    std::vector<LiveMarker> measured;
+    if (f < 10) {
+      measured.push_back(Measured(0, PositionOf(0, f)));
+      measured.back().covariance = measured_cov;
+    }
+    std::vector<LiveMarker> predicted;
+    filler.Push(measured, {0}, &predicted);
+    if (f < 10) continue;
+    ASSERT_EQ(predicted.size(), 1u) << "frame " << f;
+    const double horizon = (f - 9) / 120.0;
+    const uint8_t method = static_cast<uint8_t>(predict::FillMethod::kConstantVelocity);
+    EXPECT_NEAR(
+        predicted[0].covariance.RmsError(), predict::FillCovariance(method, horizon, measured_cov).RmsError(), 1e-9)
+        << "frame " << f;
+    EXPECT_GT(predicted[0].covariance.RmsError(), last_rms);
+    last_rms = predicted[0].covariance.RmsError();
+  }
 }
 
 TEST(LiveFiller, NewIdsBeyondTheSlotsResetTheFillerAndNeverReuseASlot) {
