@@ -31,6 +31,7 @@
 #include <functional>
 #include <iostream>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -222,7 +223,17 @@ struct AravisRun {
   std::string why;
   live::LiveStats stats;
   int64_t incomplete = 0;
+  std::vector<capture::AravisFrameAccount> accounts;  // per camera, where its frames went
+  std::vector<int64_t> sent;                          // per camera, the fake's own count when the run ended
 };
+
+// One camera's frames: what it sent against what the source accounts for (capture/aravis_source.h).
+std::string FormatAccount(int camera, int64_t sent, const capture::AravisFrameAccount& a, int64_t queue_dropped) {
+  std::ostringstream os;
+  os << "  cam" << camera << ": sent " << sent << " = " << a.Format() << "; " << sent - a.Total()
+     << " unaccounted (on the wire at the stop); of those delivered, " << queue_dropped << " dropped by the queue\n";
+  return os.str();
+}
 
 AravisRun RunAravisFakes(const synthetic::Scene& scene, double duration, int priority) {
   AravisRun run;
@@ -252,6 +263,7 @@ AravisRun RunAravisFakes(const synthetic::Scene& scene, double duration, int pri
   try {
     capture::FakeGigECameras fakes(fo);
     std::vector<std::unique_ptr<capture::CameraSource>> sources;
+    std::vector<const capture::AravisSource*> aravis;  // owned by the pipeline, which outlives their use here
     for (int c = 0; c < 3; ++c) {
       capture::AravisSourceOptions ao;
       ao.camera = fakes.Address(c);
@@ -261,7 +273,9 @@ AravisRun RunAravisFakes(const synthetic::Scene& scene, double duration, int pri
       ao.packet_size = 32768;  // loopback MTU is 64 KiB
       ao.num_buffers = 32;
       ao.camera_index = c;
-      sources.push_back(std::make_unique<capture::AravisSource>(ao));
+      auto source = std::make_unique<capture::AravisSource>(ao);
+      aravis.push_back(source.get());
+      sources.push_back(std::move(source));
     }
     live::LivePipelineOptions o = PipelineOptions(rate, priority);
     o.grouper.mode = capture::FrameGrouperOptions::Mode::kTimestamp;  // free running, each on its own clock
@@ -270,6 +284,10 @@ AravisRun RunAravisFakes(const synthetic::Scene& scene, double duration, int pri
     std::vector<std::string> messages;
     pipeline.SetMessageHandler([&messages](const std::string& line) { messages.push_back(line); });
     run.stats = pipeline.Run();
+    for (int c = 0; c < 3; ++c) {  // the sources have stopped: the fakes' acquisition with them
+      run.sent.push_back(fakes.frames_served(c));
+      run.accounts.push_back(aravis[c]->Account());
+    }
     for (const std::string& m : messages) std::fprintf(stderr, "glint bench live (aravis): %s\n", m.c_str());
     run.ran = true;
   } catch (const Error& e) {
@@ -524,7 +542,27 @@ void PrintBenchLiveJson(const BenchLiveArgs& a, const BenchLiveResult& b) {
                                 {"frames_output", aravis.stats.frames_output},
                                 {"complete_sets", aravis.stats.grouper.complete_sets},
                                 {"drops", Drops(aravis.stats)},
-                                {"end_to_end", Ms(aravis.stats.end_to_end)}};
+                                {"grouping", Ms(aravis.stats.grouping)},
+                                {"end_to_end", Ms(aravis.stats.end_to_end)},
+                                {"slots_missing", aravis.stats.grouper.missing},
+                                {"slots_before_first", aravis.stats.grouper.before_first},
+                                {"slots_after_last", aravis.stats.grouper.after_last}};
+    nlohmann::json acc = nlohmann::json::array();
+    for (size_t c = 0; c < aravis.accounts.size(); ++c) {
+      const capture::AravisFrameAccount& x = aravis.accounts[c];
+      acc.push_back({{"sent", aravis.sent[c]},
+                     {"delivered", x.delivered},
+                     {"queue_dropped", aravis.stats.cameras[c].queue_dropped},
+                     {"missing_packets", x.missing_packets},
+                     {"timed_out", x.timed_out},
+                     {"damaged", x.damaged},
+                     {"underrun", x.underrun},
+                     {"unseen", x.unseen},
+                     {"before_first", x.before_first},
+                     {"after_last", x.after_last},
+                     {"unaccounted", aravis.sent[c] - x.Total()}});
+    }
+    j["aravis_fake_cameras"]["frames"] = acc;
   } else {
     j["aravis_fake_cameras"] = {{"run", false}, {"why", aravis.why}};
   }
@@ -588,6 +626,12 @@ void PrintBenchLiveTable(const BenchLiveArgs& a, const BenchLiveResult& b) {
     std::printf("Aravis fake GigE cameras (3 x 640x480 at 100 fps, timestamp grouping), %.1f s:\n",
                 b.aravis.stats.elapsed);
     std::printf("%s", live::FormatRunSummary(b.aravis.stats).c_str());
+    for (size_t c = 0; c < b.aravis.accounts.size(); ++c)
+      std::printf(
+          "%s",
+          FormatAccount(
+              static_cast<int>(c), b.aravis.sent[c], b.aravis.accounts[c], b.aravis.stats.cameras[c].queue_dropped)
+              .c_str());
   } else {
     std::printf("Aravis fake GigE cameras: not run: %s\n", b.aravis.why.c_str());
   }

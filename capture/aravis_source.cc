@@ -2,6 +2,7 @@
 
 #include "capture/aravis_source.h"
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -63,6 +64,14 @@ std::string AravisSourceOptions::Check() const {
   return "";
 }
 
+std::string AravisFrameAccount::Format() const {
+  std::ostringstream os;
+  os << "delivered " << delivered << " + lost " << Lost() << " (missing packets " << missing_packets << ", timed out "
+     << timed_out << ", damaged " << damaged << ", buffer underrun " << underrun << ", unseen " << unseen
+     << ") + before the first frame " << before_first << " + after the last " << after_last;
+  return os.str();
+}
+
 std::vector<AravisCameraInfo> ListAravisCameras() {
   std::vector<AravisCameraInfo> out;
   std::lock_guard<std::mutex> lock(g_open_mutex);
@@ -95,6 +104,7 @@ struct Connection {
   int width = 0, height = 0, packet = 0;
   double rate = 0.0;
   int bit_depth = 8;
+  guint payload = 0;           // bytes per frame
   bool graceful_close = true;  // false once the camera is gone: do not talk to it on the way out
 
   Connection() = default;
@@ -261,6 +271,7 @@ std::unique_ptr<Connection> Connect(const AravisSourceOptions& options, std::str
   }
   const guint payload = arv_camera_get_payload(camera, &e);
   if (!ok("payload size")) return nullptr;
+  conn->payload = payload;
   for (int i = 0; i < options.num_buffers; ++i) arv_stream_push_buffer(conn->stream, arv_buffer_new_allocate(payload));
   arv_camera_start_acquisition(camera, &e);
   if (!ok("start acquisition")) return nullptr;
@@ -320,6 +331,8 @@ struct AravisSource::Impl {
   int64_t unnumbered_incomplete = 0;  // damaged buffers without a frame id since the last numbered one
   double last_frame_host = 0.0;
   CameraSourceStats stats;
+  AravisFrameAccount account;   // all but delivered (Stats().frames)
+  int64_t underrun_frames = 0;  // this connection's frames counted as underruns
   int64_t wrong_size = 0;
   SourceState st = SourceState::kStopped;
   std::string error;
@@ -337,6 +350,7 @@ struct AravisSource::Impl {
     packet = conn->packet;
     rate = conn->rate;
     last_raw_id = -1;
+    underrun_frames = 0;
     last_frame_host = MonotonicNow();
     st = SourceState::kStreaming;
     error.clear();
@@ -355,6 +369,7 @@ struct AravisSource::Impl {
   }
 
   void Disconnected(const std::string& what) {
+    CloseAccount();
     error = Describe() + ": camera disappeared (" + what + ")";
     st = SourceState::kDisconnected;
     conn->graceful_close = false;
@@ -395,6 +410,9 @@ struct AravisSource::Impl {
     constexpr int64_t kWrapWindow = 4096;
     const int64_t id = static_cast<int64_t>(raw);
     if (last_raw_id < 0) {
+      // The ids before the first one seen were sent while the stream was starting (less the damaged
+      // buffers without an id, counted already); a GigE camera counts from 1 when acquisition starts.
+      if (id >= 1 && id < kWrapWindow) account.before_first += std::max<int64_t>(0, id - 1 - unnumbered_incomplete);
       // Damaged buffers without an id before the first numbered one take the ids before it.
       unwrapped_id += 1 + unnumbered_incomplete;
       unnumbered_incomplete = 0;
@@ -407,9 +425,12 @@ struct AravisSource::Impl {
     if (delta <= 0 && near_top && id < kWrapWindow)
       delta += 65535;  // wrapped past 65535 -> 1
     else if (delta > 0 && near_bottom && id > 65535 - kWrapWindow && id <= 65535)
-      delta -= 65535;                                       // late, pre-wrap
-    if (delta <= 0) {                                       // late (or repeated) buffer of an earlier frame
-      if (delta < 0 && stats.dropped > 0) --stats.dropped;  // its gap counted it as dropped: it came after all
+      delta -= 65535;                        // late, pre-wrap
+    if (delta <= 0) {                        // late (or repeated) buffer of an earlier frame
+      if (delta < 0 && stats.dropped > 0) {  // its gap counted it as dropped: it came after all
+        --stats.dropped;
+        --(account.unseen > 0 ? account.unseen : account.underrun);
+      }
       return unwrapped_id + delta;
     }
     // Frames of the gap that arrived damaged without a frame id are counted as incomplete already.
@@ -417,9 +438,71 @@ struct AravisSource::Impl {
     const int64_t unnumbered = std::min(gap, unnumbered_incomplete);
     unnumbered_incomplete = 0;
     stats.dropped += gap - unnumbered;
+    AttributeGap(gap - unnumbered);
     unwrapped_id += delta;
     last_raw_id = id;
     return unwrapped_id;
+  }
+
+  void CountDamage(ArvBufferStatus status) {
+    if (status == ARV_BUFFER_STATUS_MISSING_PACKETS) {
+      ++account.missing_packets;
+    } else if (status == ARV_BUFFER_STATUS_TIMEOUT) {
+      ++account.timed_out;
+    } else {
+      ++account.damaged;
+    }
+  }
+
+  // Frames missing from the ids: as many as Aravis's underruns explain had no free buffer in the
+  // stream, the others were not seen at all.
+  void AttributeGap(int64_t frames) {
+    if (frames <= 0) return;
+    const int64_t underrun = std::clamp<int64_t>(UnderrunFrames() - underrun_frames, 0, frames);
+    underrun_frames += underrun;
+    account.underrun += underrun;
+    account.unseen += frames - underrun;
+  }
+
+  // Frames the stream had no free buffer for on this connection, from Aravis's count of such packets
+  // (a GigE packet carries packet_size - 36 bytes of image: IP, UDP and GVSP headers; and each frame
+  // has a leader and a trailer packet).
+  int64_t UnderrunFrames() const {
+    const int64_t per_frame =
+        conn->is_gv && packet > 36 ? (static_cast<int64_t>(conn->payload) + packet - 37) / (packet - 36) + 2 : 1;
+    return std::llround(static_cast<double>(Underruns()) / static_cast<double>(per_frame));
+  }
+
+  // Aravis's count of packets its stream had no free buffer for, on the current connection.
+  int64_t Underruns() const {
+    if (conn == nullptr || conn->stream == nullptr) return 0;
+    guint64 completed = 0, failures = 0, underruns = 0;
+    arv_stream_get_statistics(conn->stream, &completed, &failures, &underruns);
+    return static_cast<int64_t>(underruns);
+  }
+
+  // Before the connection closes: its underruns, and the frames that came but were never grabbed.
+  // Underruns after the last frame seen leave no gap in the ids: what Aravis counted beyond the gaps.
+  void CloseAccount() {
+    if (conn == nullptr || conn->stream == nullptr) return;
+    while (ArvBuffer* buffer = arv_stream_try_pop_buffer(conn->stream)) {
+      const ArvBufferStatus status = arv_buffer_get_status(buffer);
+      const uint64_t raw = arv_buffer_get_frame_id(buffer);
+      if (raw != 0) Unwrap(raw);
+      if (status == ARV_BUFFER_STATUS_SUCCESS) {
+        ++account.after_last;
+      } else {
+        ++stats.incomplete;
+        CountDamage(status);
+      }
+      arv_stream_push_buffer(conn->stream, buffer);
+    }
+    const int64_t tail = UnderrunFrames() - underrun_frames;
+    if (tail > 0) {
+      account.underrun += tail;
+      stats.dropped += tail;
+      underrun_frames += tail;
+    }
   }
 
   bool ToFrame(ArvBuffer* buffer, Frame* frame) {
@@ -484,8 +567,9 @@ struct AravisSource::Impl {
       }
       const double host_now = MonotonicNow();
       last_frame_host = host_now;
-      if (arv_buffer_get_status(buffer) != ARV_BUFFER_STATUS_SUCCESS) {
+      if (const ArvBufferStatus status = arv_buffer_get_status(buffer); status != ARV_BUFFER_STATUS_SUCCESS) {
         ++stats.incomplete;
+        CountDamage(status);
         // The frame id still advances the counter, so the damaged frame is not also counted as dropped.
         const uint64_t raw = arv_buffer_get_frame_id(buffer);
         if (raw != 0)
@@ -509,6 +593,7 @@ struct AravisSource::Impl {
       arv_stream_push_buffer(conn->stream, buffer);
       if (!ok) {
         ++stats.incomplete;
+        ++account.damaged;
         if (MonotonicNow() >= deadline) return std::nullopt;
         continue;
       }
@@ -532,6 +617,7 @@ bool AravisSource::Start() {
   if (impl_->st == SourceState::kStreaming) return true;
   Stop();
   impl_->stats = CameraSourceStats{};
+  impl_->account = AravisFrameAccount{};
   impl_->wrong_size = 0;
   impl_->unwrapped_id = -1;
   std::string why;
@@ -547,6 +633,7 @@ bool AravisSource::Start() {
 
 void AravisSource::Stop() {
   impl_->CancelReconnection();
+  impl_->CloseAccount();
   impl_->conn.reset();
   if (impl_->st != SourceState::kFailed) impl_->st = SourceState::kStopped;
 }
@@ -573,5 +660,11 @@ int AravisSource::height() const { return impl_->height; }
 double AravisSource::frame_rate() const { return impl_->rate; }
 int AravisSource::packet_size() const { return impl_->packet; }
 int64_t AravisSource::wrong_size_frames() const { return impl_->wrong_size; }
+
+AravisFrameAccount AravisSource::Account() const {
+  AravisFrameAccount a = impl_->account;
+  a.delivered = impl_->stats.frames;
+  return a;
+}
 
 }  // namespace glint::capture

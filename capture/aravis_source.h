@@ -78,6 +78,26 @@ struct AravisCameraInfo {
   std::string protocol;  // "GigEVision", "USB3Vision", "Fake"
 };
 
+// Where the frames a camera sent went: each is delivered, lost for a reason, sent before the first
+// frame this source saw, or left unread when it stopped. Total() equals the camera's own count of
+// frames sent once the camera has stopped sending and the stream has been drained (the frames still
+// on the wire at Stop() are not known to the host). Counted per source across reconnections.
+struct AravisFrameAccount {
+  int64_t delivered = 0;        // whole frames Grab delivered (Stats().frames)
+  int64_t missing_packets = 0;  // lost: packets missing, resends not asked for or not answered in time
+  int64_t timed_out = 0;        // lost: still incomplete when the stream's frame timeout expired
+  int64_t damaged = 0;          // lost: any other buffer status, a wrong size or an undecodable payload
+  int64_t underrun = 0;         // lost: the stream had no free buffer for them (Aravis counted underruns)
+  int64_t unseen = 0;           // lost: gaps in the frame ids without underruns (nothing of them came)
+  int64_t before_first = 0;     // frame ids the camera used before the first frame seen per connection
+  int64_t after_last = 0;       // arrived whole but still in the stream's queue when the source stopped
+
+  int64_t Lost() const { return missing_packets + timed_out + damaged + underrun + unseen; }
+  int64_t Total() const { return delivered + Lost() + before_first + after_last; }
+  // "delivered D + lost L (missing packets ..., ...) + before the first frame B + after the last A".
+  std::string Format() const;
+};
+
 // Every camera Aravis finds (GigE discovery broadcasts on all interfaces, USB3 Vision on the bus).
 std::vector<AravisCameraInfo> ListAravisCameras();
 
@@ -110,6 +130,8 @@ class AravisSource : public CameraSource {
   int packet_size() const;  // GigE, 0 otherwise
   // Frames rejected because their size was not width() x height() (also counted as incomplete).
   int64_t wrong_size_frames() const;
+  // Every frame of the camera accounted for (since Start).
+  AravisFrameAccount Account() const;
 
  private:
   struct Impl;

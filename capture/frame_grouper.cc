@@ -102,7 +102,11 @@ struct FrameGrouper::Impl {
   // Per camera: newest_key when a set that waited max_delay_frames for it went out without it; sets
   // opened after that do not wait for it until it delivers (1e300: none).
   std::vector<double> timed_out_at;
-  std::vector<double> last_key;  // per camera, newest key pushed (-1e300: none yet)
+  std::vector<double> last_key;      // per camera, newest key pushed (-1e300: none yet)
+  std::vector<char> delivered;       // per camera, has pushed a frame
+  std::vector<double> first_key_of;  // per camera, the key of its first frame
+  // Per camera: its slots absent from emitted sets since its newest frame (stats.after_last).
+  std::vector<int64_t> pending_after_last;
   std::vector<FrameSet> ready;
   FrameGrouperStats stats;
 
@@ -119,18 +123,32 @@ struct FrameGrouper::Impl {
     if (options.inactive_after_frames <= 0.0 || !any_pushed) return true;
     return newest_key - std::max(last_key[c], first_key) <= options.inactive_after_frames;
   }
-  // Every active camera has delivered to the set, or has already delivered a frame of a later instant
-  // (frames of one camera come in order: its slot here stays empty), or a set before this one waited
-  // for it in vain while this one was not yet open; `*skipped_inactive` is set when a camera is
-  // absent for one of the last two reasons.
-  bool Complete(const OpenSet& o, bool* skipped_inactive) const {
+  bool Started(int c) const { return delivered[c] != 0; }
+  // How long (periods of newer data) a set waits for camera c: max_delay_frames, but for a camera
+  // that has not delivered its first frame yet when silence is inferred, only until a frame of the
+  // next instant arrives (a camera that starts late, or never, must not hold every set of its first
+  // periods for the whole wait: at most one period).
+  double WaitFor(int c) const {
+    if (Started(c) || options.inactive_after_frames <= 0.0) return options.max_delay_frames;
+    return std::min(0.5, options.max_delay_frames);
+  }
+  // How much longer than its key the set waits: -1 when every active camera has delivered to it, or
+  // has already delivered a frame of a later instant (frames of one camera come in order: its slot
+  // here stays empty), or a set before this one waited for it in vain while this one was not yet
+  // open; else the longest WaitFor of the cameras it still waits for. `*skipped_inactive` is set when
+  // a camera is absent for one of the last two reasons.
+  double Waiting(const OpenSet& o, bool* skipped_inactive) const {
     *skipped_inactive = false;
+    double wait = -1.0;
     for (int c = 0; c < options.num_cameras; ++c) {
       if (o.set.cameras[c].present || last_key[c] >= o.key + 0.5) continue;
-      if (Active(c) && o.key <= timed_out_at[c]) return false;
-      *skipped_inactive = true;
+      if (Active(c) && o.key <= timed_out_at[c]) {
+        wait = std::max(wait, WaitFor(c));
+      } else {
+        *skipped_inactive = true;
+      }
     }
-    return true;
+    return wait;
   }
 
   FrameSet NewSet() const {
@@ -156,7 +174,18 @@ struct FrameGrouper::Impl {
       o.set.timestamp = ref.present ? ref.timestamp : (n > 0 ? sum / n : 0.0);
     }
     const int present = o.set.NumPresent();
-    stats.missing += options.num_cameras - present;
+    // An absent camera that has not started is before its first frame; one that has is after its
+    // latest frame until it delivers again (then the slot was a gap in its stream: missing).
+    for (const auto& cam : o.set.cameras) {
+      if (cam.present) continue;
+      if (!Started(cam.camera) || o.key < first_key_of[cam.camera] - 0.5) {
+        ++stats.before_first;
+      } else if (last_key[cam.camera] >= o.key + 0.5) {
+        ++stats.missing;  // it has moved past this instant
+      } else {
+        ++pending_after_last[cam.camera];
+      }
+    }
     stats.complete_sets += present == options.num_cameras ? 1 : 0;
     ++stats.sets;
     any_emitted = true;
@@ -169,17 +198,20 @@ struct FrameGrouper::Impl {
     while (!open.empty()) {
       OpenSet& front = open.front();
       bool skipped_inactive = false;
-      const bool complete = Complete(front, &skipped_inactive);
+      const double wait = Waiting(front, &skipped_inactive);
+      const bool complete = wait < 0.0;
       // (1e-6 frames of slack: host-clock keys are sums of rounded times.)
-      if (!complete && newest_key <= front.key + options.max_delay_frames + 1e-6) break;
+      if (!complete && newest_key <= front.key + wait + 1e-6) break;
       stats.inactive_sets += complete && skipped_inactive ? 1 : 0;
       // A camera a set waited for in vain is, with silence inferred, not waited for by the sets opened
       // from now on until it delivers: in a gap of its frames they go out at once rather than each
       // after the wait. The sets already open keep their wait, so a camera that is only late loses
       // no more than this one frame.
+      // (A camera that has not started is waited for one period by every set until it is silent for
+      // inactive_after_frames, so that its first frame is not lost.)
       if (!complete && options.inactive_after_frames > 0.0)
         for (int c = 0; c < options.num_cameras; ++c)
-          if (!front.set.cameras[c].present && last_key[c] < front.key + 0.5)
+          if (!front.set.cameras[c].present && last_key[c] < front.key + 0.5 && Started(c))
             timed_out_at[c] = std::min(timed_out_at[c], newest_key);
       OpenSet o = std::move(front);
       open.pop_front();
@@ -200,6 +232,10 @@ struct FrameGrouper::Impl {
     if (!any_pushed) first_key = key;
     any_pushed = true;
     marked_active[c] = 1;  // it delivers: it has rejoined
+    if (!delivered[c]) first_key_of[c] = key;
+    delivered[c] = 1;
+    stats.missing += pending_after_last[c];  // the slots it left empty were a gap, not its end
+    pending_after_last[c] = 0;
     timed_out_at[c] = 1e300;
     last_key[c] = std::max(last_key[c], key);
     if (any_emitted && key < last_emitted_key + 0.5) {
@@ -259,6 +295,9 @@ FrameGrouper::FrameGrouper(const FrameGrouperOptions& options) : impl_(std::make
   impl_->marked_active.assign(options.num_cameras, 1);
   impl_->timed_out_at.assign(options.num_cameras, 1e300);
   impl_->last_key.assign(options.num_cameras, -1e300);
+  impl_->pending_after_last.assign(options.num_cameras, 0);
+  impl_->delivered.assign(options.num_cameras, 0);
+  impl_->first_key_of.assign(options.num_cameras, 0.0);
 }
 
 FrameGrouper::~FrameGrouper() = default;
@@ -298,7 +337,11 @@ std::vector<FrameSet> FrameGrouper::Flush() {
   return Pop();
 }
 
-FrameGrouperStats FrameGrouper::stats() const { return impl_->stats; }
+FrameGrouperStats FrameGrouper::stats() const {
+  FrameGrouperStats s = impl_->stats;
+  for (const int64_t n : impl_->pending_after_last) s.after_last += n;
+  return s;
+}
 
 ClockEstimate FrameGrouper::Clock(int camera) const {
   GLINT_CHECK(camera >= 0 && camera < impl_->options.num_cameras);

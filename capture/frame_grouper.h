@@ -17,7 +17,9 @@
 //
 // A set is emitted when every active camera has delivered to it or has moved on (delivered a frame of
 // a later instant: its frame of this one is lost), or when frames `max_delay_frames` periods newer
-// have arrived from any camera; cameras absent from an emitted set are counted as missing, and
+// have arrived from any camera (one period at most, with inactive_after_frames > 0, for a camera that
+// has not delivered its first frame yet); cameras absent from an emitted set are counted as missing
+// (or as before the camera's first frame, or after its newest: FrameGrouperStats), and
 // frames that arrive for a set already emitted are counted as late and discarded. Sets come out in
 // time order with consecutive indices (a gap in the indices means no camera saw that instant).
 //
@@ -60,7 +62,12 @@ struct FrameGrouperStats {
   int64_t frames = 0;         // frames pushed
   int64_t sets = 0;           // sets emitted
   int64_t complete_sets = 0;  // with every camera
-  int64_t missing = 0;        // camera slots absent from emitted sets
+  // Camera slots absent from emitted sets, in three kinds: between the camera's first and newest
+  // frames (missing: lost or late), before its first frame, and after its newest frame (it stopped,
+  // or has not delivered again yet: such slots become missing when it does).
+  int64_t missing = 0;
+  int64_t before_first = 0;
+  int64_t after_last = 0;
   int64_t late = 0;           // frames discarded because their set had been emitted
   int64_t duplicates = 0;     // frames discarded because their camera's slot was already filled
   int64_t inactive_sets = 0;  // sets emitted without waiting for a camera that was not active

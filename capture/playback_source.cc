@@ -68,7 +68,8 @@ struct PlaybackSource::Impl {
   std::vector<Frame> preloaded;
   size_t next = 0;
   double start_host = 0.0, first_t = 0.0;
-  Frame pending;  // read, not yet delivered, when has_pending
+  double start_at = 0.0;  // SetStartTime
+  Frame pending;          // read, not yet delivered, when has_pending
   bool has_pending = false;
   int width = 0, height = 0;  // the camera's frame size (options, else the first frame's)
   int64_t wrong_size = 0;
@@ -197,7 +198,7 @@ struct PlaybackSource::Impl {
     if (options.realtime) {
       // The clock starts with the first frame delivered, not at Start(): a slow first read or a
       // late first Grab must not make the following frames come out at once.
-      if (next == 0) start_host = MonotonicNow();
+      if (next == 0) start_host = start_at > 0.0 ? start_at : MonotonicNow();
       const double due = start_host + (TimeOf(frames[next]) - first_t) / options.speed;
       const double now = MonotonicNow();
       if (due - now > timeout_s) {
@@ -237,6 +238,7 @@ std::string PlaybackSource::Describe() const {
 
 bool PlaybackSource::Start() {
   impl_->stats = CameraSourceStats{};
+  impl_->start_at = 0.0;
   return impl_->Open();
 }
 
@@ -250,6 +252,7 @@ std::optional<Frame> PlaybackSource::Grab(double timeout_s) { return impl_->Grab
 CameraSourceStats PlaybackSource::Stats() const { return impl_->stats; }
 SourceState PlaybackSource::state() const { return impl_->st; }
 std::string PlaybackSource::last_error() const { return impl_->error; }
+void PlaybackSource::SetStartTime(double monotonic) { impl_->start_at = monotonic; }
 int64_t PlaybackSource::num_frames() const { return static_cast<int64_t>(impl_->frames.size()); }
 int64_t PlaybackSource::wrong_size_frames() const { return impl_->wrong_size; }
 

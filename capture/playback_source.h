@@ -51,6 +51,11 @@ class PlaybackSource : public CameraSource {
   SourceState state() const override;
   std::string last_error() const override;
 
+  // Realtime only: the first frame is due at `monotonic` (CLOCK_MONOTONIC, s) instead of when it is
+  // first delivered, and the others from it, so that replays started on several computers at one
+  // agreed instant run in step (capture nodes: nodes/node_server.h). 0: when first delivered. Call
+  // after Start and before the first Grab.
+  void SetStartTime(double monotonic);
   int64_t num_frames() const;         // valid after Start (videos: as OpenCV reports)
   int64_t wrong_size_frames() const;  // frames skipped because of their size (also in Stats().incomplete)
 

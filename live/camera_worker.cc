@@ -151,6 +151,12 @@ void CameraWorker::Run() {
   }
   source_->Stop();
   WatchState();
+  // Its stream has ended (or the run stops): every frame of it is queued, and the sets after them
+  // do not wait for it (a camera that stops first costs them nothing).
+  DetectedFrame gone;
+  gone.camera = camera_;
+  gone.set_active = false;
+  context_.queue->Push(std::move(gone));
   finished_ = true;
 }
 

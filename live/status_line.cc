@@ -74,12 +74,16 @@ std::string FormatRunSummary(const LiveStats& s) {
   std::snprintf(buf,
                 sizeof(buf),
                 "  sets:    %lld output, %lld dropped (reconstruction behind), %lld instants skipped, "
-                "%lld complete, %lld camera frames late\n",
+                "%lld complete, %lld camera frames late; camera slots empty: %lld missing, %lld before "
+                "the camera's first frame, %lld after its last\n",
                 static_cast<long long>(s.frames_output),
                 static_cast<long long>(s.sets_dropped),
                 static_cast<long long>(s.frames_skipped),
                 static_cast<long long>(s.grouper.complete_sets),
-                static_cast<long long>(s.grouper.late));
+                static_cast<long long>(s.grouper.late),
+                static_cast<long long>(s.grouper.missing),
+                static_cast<long long>(s.grouper.before_first),
+                static_cast<long long>(s.grouper.after_last));
   out += buf;
   LatencyHistogram detection;
   for (const LiveCameraStats& c : s.cameras) detection.Merge(c.detection);

@@ -190,6 +190,7 @@ std::vector<uint8_t> EncodeHello(const HelloMessage& m) {
   w.Uint(m.sequence, 4);
   w.F64(m.host_send);
   WriteClock(w, m.clock);
+  w.F64(m.start_at);
   return w.Take();
 }
 
@@ -202,6 +203,8 @@ bool DecodeHello(const uint8_t* data, size_t size, HelloMessage* out, std::strin
   m.sequence = static_cast<uint32_t>(r.Uint(4, "sequence"));
   m.host_send = r.F64("host_send");
   m.clock = ReadClock(r);
+  m.start_at = r.F64("start_at");
+  if (r.ok() && m.start_at < 0.0) r.Fail("start_at", "negative");
   if (!Finish(r, error)) return false;
   *out = std::move(m);
   return true;

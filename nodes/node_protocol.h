@@ -1,5 +1,5 @@
 #pragma once
-// The messages between a capture node (glint node) and the host that reconstructs, version 1
+// The messages between a capture node (glint node) and the host that reconstructs, version 2
 // (docs/nodes.md). Each message is one ZeroMQ frame of little-endian binary:
 //
 //   header    'G' 'N' version type        4 bytes
@@ -25,7 +25,7 @@
 
 namespace glint::nodes {
 
-constexpr uint8_t kProtocolVersion = 1;
+constexpr uint8_t kProtocolVersion = 2;    // 2: hello carries the replays' start instant
 constexpr int kMaxBlobsPerMessage = 8192;  // a frame with more blobs is cut (cap_hit set)
 constexpr size_t kMaxNameBytes = 255;      // camera names and tokens
 
@@ -40,6 +40,8 @@ struct ClockInfo {
   double reference = 0.0;    // s, node clock
   double uncertainty = 0.0;  // s, bound on the offset's error
   double ToHost(double node_time) const { return node_time - offset - drift * (node_time - reference); }
+  // The inverse of ToHost.
+  double ToNode(double host_time) const { return (host_time + offset - drift * reference) / (1.0 - drift); }
 };
 
 struct HelloMessage {
@@ -48,6 +50,9 @@ struct HelloMessage {
   uint32_t sequence = 0;   // of this probe
   double host_send = 0.0;  // t1, s, the host's CLOCK_MONOTONIC
   ClockInfo clock;         // the host's estimate of this node's clock
+  // s, host clock: the instant the node's replays (recorded footage) deliver their first frame, the
+  // same for every node of the host, so that they run in step as cameras on one trigger do (0: none)
+  double start_at = 0.0;
 };
 
 struct PongMessage {

@@ -8,6 +8,7 @@
 #include <random>
 #include <thread>
 
+#include "capture/playback_source.h"
 #include "core/error.h"
 #include "core/options.h"
 #include "nodes/node_protocol.h"
@@ -25,6 +26,7 @@ std::string NodeServerOptions::Check() const {
   if (!(subscription_timeout > 0.0)) return "NodeServerOptions.subscription_timeout must be positive";
   if (!(status_interval > 0.0)) return "NodeServerOptions.status_interval must be positive";
   if (!std::isfinite(clock_offset)) return "NodeServerOptions.clock_offset must be finite";
+  if (!(start_wait >= 0.0 && start_wait <= 60.0)) return "NodeServerOptions.start_wait must be in [0, 60] s";
   return detector.Check();
 }
 
@@ -37,7 +39,9 @@ struct NodeCamera {
   std::atomic<int> state{static_cast<int>(capture::SourceState::kStopped)};
   std::atomic<int64_t> frames{0}, sent{0}, node_dropped{0}, source_dropped{0}, rejected{0}, blobs{0};
   std::mutex clock_mutex;
-  ClockInfo clock;  // under clock_mutex: from the latest hello for this camera
+  ClockInfo clock;        // under clock_mutex: from the latest hello for this camera
+  double start_at = 0.0;  // under clock_mutex: the latest hello's start instant (host clock)
+  bool heard = false;     // under clock_mutex: a host has subscribed to it
   // Sender thread only:
   int last_sent_state = -1;
   double last_status = 0.0;
@@ -76,6 +80,7 @@ struct NodeServer::Impl {
   double Now() const { return capture::MonotonicNow() + o.clock_offset; }
   NodeCameraStatus Status(const NodeCamera& c) const;
   void Capture(NodeCamera& c);
+  void StartInStep(NodeCamera& c);
   void Publish(NodeCamera& c, const capture::Frame& frame, BlobList blobs, zmq::socket_t& push);
   void Receive();
   void Hello(const zmq::message_t& id, zmq::message_t& payload, double t2);
@@ -107,6 +112,7 @@ void NodeServer::Impl::Capture(NodeCamera& c) {
                  c.source->last_error().c_str());
     return;
   }
+  StartInStep(c);
   zmq::socket_t push(Context(), zmq::socket_type::push);
   push.set(zmq::sockopt::linger, 0);
   push.set(zmq::sockopt::sndhwm, o.queue);
@@ -139,6 +145,36 @@ void NodeServer::Impl::Capture(NodeCamera& c) {
   c.source->Stop();
   c.state =
       static_cast<int>(final_state == capture::SourceState::kStreaming ? capture::SourceState::kStopped : final_state);
+}
+
+// A replay (recorded footage, realtime) delivers its first frame at the host's start instant
+// (HelloMessage::start_at), put on this node's clock by the host's estimate, so that the replays of
+// several nodes run in step as the cameras of one trigger do; it waits for the first hello with a
+// valid clock estimate for at most `start_wait`. Live cameras stream as they come (their frames carry
+// their own timestamps), and an instant long past (this node restarted during the host's take)
+// starts the replay now.
+void NodeServer::Impl::StartInStep(NodeCamera& c) {
+  auto* replay = dynamic_cast<capture::PlaybackSource*>(c.source.get());
+  if (!replay) return;
+  const double give_up = capture::MonotonicNow() + o.start_wait;
+  while (!stopping.load() && capture::MonotonicNow() < give_up) {
+    ClockInfo clock;
+    double start_at = 0.0;
+    bool heard = false;
+    {
+      std::lock_guard<std::mutex> lock(c.clock_mutex);
+      clock = c.clock;
+      start_at = c.start_at;
+      heard = c.heard;
+    }
+    if (heard && start_at <= 0.0) return;
+    if (heard && clock.valid) {
+      const double local = clock.ToNode(start_at) - o.clock_offset;  // on this process's CLOCK_MONOTONIC
+      if (local > capture::MonotonicNow() - 0.1) replay->SetStartTime(local);
+      return;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
 }
 
 void NodeServer::Impl::Publish(NodeCamera& c, const capture::Frame& frame, BlobList blobs, zmq::socket_t& push) {
@@ -212,6 +248,8 @@ void NodeServer::Impl::Hello(const zmq::message_t& id, zmq::message_t& payload, 
   {
     std::lock_guard<std::mutex> lock(cameras[camera]->clock_mutex);
     cameras[camera]->clock = h.clock;
+    cameras[camera]->start_at = h.start_at;
+    cameras[camera]->heard = true;
   }
   if (h.clock.valid) {
     std::lock_guard<std::mutex> lock(mutex);

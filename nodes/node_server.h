@@ -9,7 +9,8 @@
 // frames to each subscribed host (`high_water_mark` messages per host; full: dropped and counted),
 // and sends each camera's status every `status_interval` and on a change. Only hellos with the
 // right token, for a camera this node runs, from `host` when it is set, subscribe; every other
-// message is ignored and counted. The cameras start with the first valid hello.
+// message is ignored and counted. The cameras start with the first valid hello; replays deliver their
+// first frame at the host's start instant (HelloMessage::start_at), so that nodes run them in step.
 
 #include <atomic>
 #include <cstdint>
@@ -33,6 +34,7 @@ struct NodeServerOptions {
   double subscription_timeout = 3.0;            // s without a hello before a host is forgotten
   double status_interval = 0.5;                 // s between status messages per camera
   double clock_offset = 0.0;  // s added to this node's clock (tests: a simulated offset between computers)
+  double start_wait = 3.0;    // s a replay waits for the host's start instant and clock estimate
   capture::BlobDetectorOptions detector;
 
   std::string Check() const;  // empty if usable, else what is wrong, naming the field

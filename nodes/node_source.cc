@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <mutex>
 #include <sstream>
 
 #include "core/options.h"
@@ -10,6 +11,19 @@
 #include "nodes/transport.h"
 
 namespace glint::nodes {
+namespace {
+
+// One start instant for the node cameras of this process that start within `delay` of the first:
+// the first sets it `delay` ahead, and once it has passed the next start sets a new one (a new take).
+double SharedStartInstant(double now, double delay) {
+  static std::mutex mutex;
+  static double instant = 0.0;
+  std::lock_guard<std::mutex> lock(mutex);
+  if (instant < now) instant = now + delay;
+  return instant;
+}
+
+}  // namespace
 
 std::string NodeConnectionOptions::Check() const {
   if (!(ping_interval >= 0.001 && ping_interval <= 10.0))
@@ -19,6 +33,8 @@ std::string NodeConnectionOptions::Check() const {
   if (receive_hwm < 1) return "NodeConnectionOptions.receive_hwm must be at least 1";
   if (receive_buffer < 1024) return "NodeConnectionOptions.receive_buffer must be at least 1024 bytes";
   if (!(max_age > 0.0)) return "NodeConnectionOptions.max_age must be positive";
+  if (!(replay_start_delay >= 0.0 && replay_start_delay <= 60.0))
+    return "NodeConnectionOptions.replay_start_delay must be in [0, 60] s";
   return clock.Check();
 }
 
@@ -51,6 +67,8 @@ bool NodeSource::Start() {
   last_error_.clear();
   last_message_ = capture::MonotonicNow();
   next_ping_ = 0.0;
+  start_at_ =
+      connection_.replay_start_delay > 0.0 ? SharedStartInstant(last_message_, connection_.replay_start_delay) : 0.0;
   return true;
 }
 
@@ -76,6 +94,7 @@ bool NodeSource::SendHello(double now) {
   h.sequence = ++sequence_;
   h.host_send = now;
   h.clock = clock_.Estimate();
+  h.start_at = start_at_;
   const std::vector<uint8_t> bytes = EncodeHello(h);
   // Not connected yet (ZMQ_IMMEDIATE) or the node is not reading: this probe is skipped.
   if (!socket_->send(zmq::buffer(bytes), zmq::send_flags::dontwait)) return false;

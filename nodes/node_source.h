@@ -38,6 +38,10 @@ struct NodeConnectionOptions {
   int receive_hwm = 64;          // frames ZeroMQ holds for this camera before dropping
   int receive_buffer = 65536;    // bytes of the kernel's TCP receive buffer (bounds what a slow host queues)
   double max_age = 0.5;          // s: a frame that reached the node longer ago than this is dropped (counted)
+  // s after the first node camera of this process starts: the host instant at which every node's
+  // replays deliver their first frame (HelloMessage::start_at; node cameras started together share
+  // it); 0: none (each node starts its replays when it hears from the host)
+  double replay_start_delay = 0.5;
   ClockFilterOptions clock;
 
   std::string Check() const;  // empty if usable, else what is wrong, naming the field
@@ -80,6 +84,7 @@ class NodeSource : public capture::CameraSource {
   std::deque<std::pair<uint32_t, double>> probes_;  // recent hellos: sequence, t1
   double next_ping_ = 0.0;
   double last_message_ = 0.0;  // CLOCK_MONOTONIC of the node's last message
+  double start_at_ = 0.0;      // HelloMessage::start_at
 };
 
 // Lets OpenCameraSource open sources of backend "node" (capture/camera_config.h). Idempotent.

@@ -338,7 +338,7 @@ TEST(LivePipeline, AStalledCameraIsReportedAndTheGrouperGoesOn) {
   EXPECT_TRUE(stats.cameras[1].stalled);
   EXPECT_EQ(stats.cameras[1].frames, 10);
   EXPECT_GE(outputs, 76);
-  EXPECT_GE(stats.grouper.missing, 66);
+  EXPECT_GE(stats.grouper.after_last, 66);  // it never delivered again
   EXPECT_LT(stats.elapsed, 2.5);
 }
 

@@ -160,10 +160,10 @@ TEST(NodeLink, MalformedAndForeignMessagesAreIgnoredAndCountedOnBothSides) {
   zmq::socket_t stranger(Context(), zmq::socket_type::dealer);
   stranger.set(zmq::sockopt::linger, 0);
   stranger.connect(node.endpoint());
-  std::vector<uint8_t> v2 = EncodeHello(HelloMessage{"", "cam3", 1, 1.0, {}});
-  v2[2] = 2;
+  std::vector<uint8_t> v1 = EncodeHello(HelloMessage{"", "cam3", 1, 1.0, {}});
+  v1[2] = 1;
   stranger.send(zmq::str_buffer("GET / HTTP/1.0\r\n\r\n"));
-  stranger.send(zmq::buffer(v2));
+  stranger.send(zmq::buffer(v1));
   stranger.send(zmq::buffer(EncodeFrame(FrameMessage{})));
   NodeSource source(HostSide(node.endpoint()));
   ASSERT_TRUE(source.Start());

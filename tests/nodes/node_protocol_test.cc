@@ -95,6 +95,7 @@ TEST(NodeProtocol, HelloPongAndStatusRoundTrip) {
   h.sequence = 77;
   h.host_send = 1000.000123;
   h.clock = {true, -3.25, 2e-6, 500.0, 4e-5};
+  h.start_at = 1001.5;
   const auto hb = EncodeHello(h);
   HelloMessage h2;
   ASSERT_TRUE(DecodeHello(hb.data(), hb.size(), &h2));
@@ -107,6 +108,14 @@ TEST(NodeProtocol, HelloPongAndStatusRoundTrip) {
   EXPECT_EQ(h2.clock.drift, 2e-6);
   EXPECT_EQ(h2.clock.uncertainty, 4e-5);
   EXPECT_DOUBLE_EQ(h2.clock.ToHost(503.25), 503.25 + 3.25 - 2e-6 * 3.25);
+  EXPECT_NEAR(h2.clock.ToHost(h2.clock.ToNode(1001.5)), 1001.5, 1e-9);
+  EXPECT_EQ(h2.start_at, 1001.5);
+  auto negative = h;
+  negative.start_at = -1.0;
+  const auto nb = EncodeHello(negative);
+  std::string why;
+  EXPECT_FALSE(DecodeHello(nb.data(), nb.size(), &h2, &why));
+  EXPECT_NE(why.find("start_at"), std::string::npos) << why;
 
   PongMessage p{42, 77, 1000.000123, 2000.5, 2000.5001};
   const auto pb = EncodePong(p);
@@ -150,10 +159,10 @@ TEST(NodeProtocol, ForeignVersionsTypesAndNumbersAreRefusedNamingTheField) {
   auto bytes = EncodeFrame(MakeFrame(1, 4));
   std::string error;
   FrameMessage out;
-  auto v2 = bytes;
-  v2[2] = 2;
-  EXPECT_FALSE(DecodeFrame(v2.data(), v2.size(), &out, &error));
-  EXPECT_NE(error.find("version 2"), std::string::npos) << error;
+  auto v1 = bytes;
+  v1[2] = 1;
+  EXPECT_FALSE(DecodeFrame(v1.data(), v1.size(), &out, &error));
+  EXPECT_NE(error.find("version 1"), std::string::npos) << error;
   auto foreign = bytes;
   foreign[0] = 'X';
   EXPECT_FALSE(PeekMessageType(foreign.data(), foreign.size(), &error));

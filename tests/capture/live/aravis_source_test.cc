@@ -6,9 +6,11 @@
 #include "capture/aravis_source.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <cstring>
 #include <memory>
+#include <thread>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -172,6 +174,46 @@ TEST(AravisSource, LostPacketsAreCountedAsIncompleteFrames) {
   const auto stats = source.Stats();
   EXPECT_GT(stats.incomplete, 5) << "frames " << stats.frames;
   EXPECT_EQ(source.state(), SourceState::kStreaming);
+}
+
+// Every frame the fake camera sent is delivered or accounted for with its reason (issue 20): 0.5 % of
+// its packets lost without resends (frames lost with missing packets or timed out), a pool of 3
+// buffers that a reader pausing now and then lets run dry (underruns), and frames left queued when
+// the camera stops sending and the source stops (after the last). Against the fake's own count.
+TEST(AravisSource, EveryFrameTheCameraSentIsAccountedFor) {
+  REQUIRE_PRIVATE_NETWORK();
+  auto fake = MakeFake();
+  fake->SetLostPacketRatio(0, 0.005);
+  auto options = FakeOptions(*fake);
+  options.packet_resend = false;
+  options.num_buffers = 3;
+  AravisSource source(options);
+  ASSERT_TRUE(source.Start()) << source.last_error();
+  const double t0 = MonotonicNow();
+  int64_t grabbed = 0;
+  while (MonotonicNow() - t0 < 1.5) {
+    if (!source.Grab(0.1)) continue;
+    if (++grabbed % 15 == 0) std::this_thread::sleep_for(std::chrono::milliseconds(80));  // the pool runs dry
+  }
+  // The reader stops: the pool fills (after the last) and runs dry (underruns); then the camera stops
+  // sending, and what was on the way lands.
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  fake->Stall(0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(400));
+  source.Stop();
+  const AravisFrameAccount a = source.Account();
+  const int64_t sent = fake->frames_served(0);
+  std::printf("sent %lld = %s\n", static_cast<long long>(sent), a.Format().c_str());
+  EXPECT_EQ(a.Total(), sent);
+  EXPECT_EQ(a.delivered, grabbed);
+  EXPECT_GT(a.missing_packets + a.timed_out, 0);
+  EXPECT_GT(a.underrun, 0);
+  EXPECT_GT(a.after_last, 0);
+  // (Loopback loses no whole frame, but the split of the gaps between underrun and unseen comes from
+  // Aravis's count of packets at the moment a gap is seen and can put a frame in the wrong one.)
+  EXPECT_LE(a.unseen, 2);
+  EXPECT_EQ(source.Stats().dropped, a.underrun + a.unseen);
+  EXPECT_EQ(source.Stats().incomplete, a.missing_packets + a.timed_out + a.damaged);
 }
 
 // Grab calls while the camera is away: none may block longer than its timeout (camera_source.h), even

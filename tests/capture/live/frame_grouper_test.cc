@@ -311,6 +311,72 @@ TEST(FrameGrouper, SetsOpenedAfterAWaitInVainDoNotWaitForTheSilentCamera) {
   EXPECT_EQ(run.stats.late, 0);
 }
 
+// Camera 2 starts 6 frames after the others (the Aravis bench's symptom: 30-40 ms grouping tails at
+// 100 fps, where every set of its first 8 periods waited the whole 3 for it) and camera 1 stops 20 frames before them,
+// its source saying so after its last frame (as the live camera worker does when a stream ends). Neither may cost any
+// set more than one period: the sets before camera 2's first frame wait for it at most one period, and the sets after
+// camera 1's last do not wait for it. Those slots are counted as before the first / after the last frame, not as
+// missing.
+TEST(FrameGrouper, ACameraStartingLateOrStoppingEarlyCostsAtMostOnePeriod) {
+  const double kRate = 100.0;
+  const int kFrames = 300, kStart = 6, kStop = 280;
+  auto drop = [&](int c, int64_t k) { return (c == 2 && k < kStart) || (c == 1 && k >= kStop); };
+  const auto frames = Streams(3, kFrames, kRate, {0.0, 4.0, -7.0}, {0.0, 0.0, 0.0}, 0.002, 0.0015, 9, drop);
+  for (const bool by_frame_id : {false, true}) {
+    FrameGrouperOptions o;
+    o.mode = by_frame_id ? FrameGrouperOptions::Mode::kFrameId : FrameGrouperOptions::Mode::kTimestamp;
+    o.num_cameras = 3;
+    o.frame_rate = kRate;  // max_delay_frames 3, inactive_after_frames 8: the live pipeline's defaults
+    FrameGrouper grouper(o);
+    std::vector<double> wait(kFrames, -1.0), last_arrival(kFrames, 0.0);
+    int64_t sets = 0;
+    for (const auto& f : frames) {
+      last_arrival[f.k] = std::max(last_arrival[f.k], f.host_t);
+      grouper.Push(f.camera, f.k, f.device_t, f.host_t, {});
+      if (f.camera == 1 && f.k == kStop - 1) grouper.SetActive(1, false);  // its stream ended
+      for (const FrameSet& s : grouper.Pop()) {
+        ASSERT_GE(s.index, 0);
+        ASSERT_LT(s.index, kFrames);
+        wait[s.index] = f.host_t - last_arrival[s.index];
+        ++sets;
+      }
+    }
+    const std::vector<FrameSet> rest = grouper.Flush();
+    EXPECT_LE(rest.size(), 1u);
+    sets += static_cast<int64_t>(rest.size());
+    EXPECT_EQ(sets, kFrames);
+    // Frames arrive up to 1.5 ms after their instant plus 2 ms: one period of newer data is 10 ms.
+    int worst = 0;
+    for (int k = 0; k + 1 < kFrames; ++k) worst = wait[k] > wait[worst] ? k : worst;
+    EXPECT_LE(wait[worst], 1.0 / kRate + 1.5e-3) << (by_frame_id ? "frame id" : "timestamp") << ", set " << worst;
+    const FrameGrouperStats st = grouper.stats();
+    EXPECT_EQ(st.late, 0);
+    EXPECT_EQ(st.complete_sets, kStop - kStart);
+    EXPECT_EQ(st.missing, 0);
+    EXPECT_EQ(st.before_first, kStart);
+    EXPECT_EQ(st.after_last, kFrames - kStop);
+  }
+}
+
+// A camera that drops frames in the middle of its stream: missing. Its slots after its newest frame
+// are after the last until it delivers again.
+TEST(FrameGrouper, SlotsAfterTheNewestFrameBecomeMissingWhenTheCameraDeliversAgain) {
+  FrameGrouperOptions o;
+  o.mode = FrameGrouperOptions::Mode::kFrameId;
+  o.num_cameras = 2;
+  o.frame_rate = 100.0;
+  FrameGrouper grouper(o);
+  grouper.Push(0, 0, 0.0, 0.0, {});
+  grouper.Push(1, 0, 0.0, 0.0, {});
+  for (int64_t k = 1; k < 10; ++k) grouper.Push(0, k, k / 100.0, k / 100.0, {});
+  (void)grouper.Pop();
+  EXPECT_GT(grouper.stats().after_last, 0);
+  EXPECT_EQ(grouper.stats().missing, 0);
+  grouper.Push(1, 10, 0.1, 0.1, {});
+  EXPECT_EQ(grouper.stats().after_last, 0);
+  EXPECT_GT(grouper.stats().missing, 0);
+}
+
 // A camera whose frames 100-103 come in a burst 4 periods late loses only frame 100 (its set waited
 // max_delay_frames and went); the sets already open keep waiting and get the other three.
 TEST(FrameGrouper, ACameraThatIsOnlyLateLosesOneFrame) {
