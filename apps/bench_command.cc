@@ -16,6 +16,7 @@ void AddBenchCommand(CLI::App& app) {
   AddBenchCalibrateCommand(*bench);
   AddBenchLiveCommand(*bench);
   AddBenchStreamsCommand(*bench);
+  AddBenchNodesCommand(*bench);
 }
 
 }  // namespace glint::apps

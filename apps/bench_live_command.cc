@@ -673,7 +673,8 @@ void RunBenchLive(const BenchLiveArgs& a) {
   if (!a.skip_fast) b.fast = RunReplay(rig, frames, a.rate, false, 0, 1);  // lossless: normal scheduling
   b.fast_fps = a.skip_fast || b.fast.elapsed <= 0.0 ? 0.0 : static_cast<double>(b.fast.frames_output) / b.fast.elapsed;
   if (a.viewers) b.viewer_runs = RunViewers(rig, frames, a);
-  b.aravis = a.skip_aravis ? AravisRun{false, "--no-aravis", {}, 0} : RunAravisFakes(scene, a.duration, a.priority);
+  b.aravis =
+      a.skip_aravis ? AravisRun{false, "--no-aravis", {}, 0, {}, {}} : RunAravisFakes(scene, a.duration, a.priority);
 
   const live::LiveStats& rt = b.realtime.rt;
   for (const auto& c : rt.cameras) b.detection.Merge(c.detection);

@@ -33,5 +33,6 @@ void AddBenchReconstructCommand(CLI::App& bench);
 void AddBenchCalibrateCommand(CLI::App& bench);
 void AddBenchLiveCommand(CLI::App& bench);
 void AddBenchStreamsCommand(CLI::App& bench);
+void AddBenchNodesCommand(CLI::App& bench);
 
 }  // namespace glint::apps

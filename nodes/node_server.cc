@@ -133,7 +133,11 @@ void NodeServer::Impl::Capture(NodeCamera& c) {
     }
     BlobList blobs;
     try {
-      blobs = frame->Is16Bit() ? detector.Detect(frame->image16().View()) : detector.Detect(frame->image8().View());
+      if (frame->blobs) {
+        blobs = *frame->blobs;  // detected upstream (a camera that sends blobs)
+      } else {
+        blobs = frame->Is16Bit() ? detector.Detect(frame->image16().View()) : detector.Detect(frame->image8().View());
+      }
     } catch (const std::exception&) {
       ++c.rejected;
       continue;
@@ -151,8 +155,8 @@ void NodeServer::Impl::Capture(NodeCamera& c) {
 // (HelloMessage::start_at), put on this node's clock by the host's estimate, so that the replays of
 // several nodes run in step as the cameras of one trigger do; it waits for the first hello with a
 // valid clock estimate for at most `start_wait`. Live cameras stream as they come (their frames carry
-// their own timestamps), and an instant long past (this node restarted during the host's take)
-// starts the replay now.
+// their own timestamps), and an instant more than a second past (this node restarted during the
+// host's take) starts the replay now.
 void NodeServer::Impl::StartInStep(NodeCamera& c) {
   auto* replay = dynamic_cast<capture::PlaybackSource*>(c.source.get());
   if (!replay) return;
@@ -170,7 +174,9 @@ void NodeServer::Impl::StartInStep(NodeCamera& c) {
     if (heard && start_at <= 0.0) return;
     if (heard && clock.valid) {
       const double local = clock.ToNode(start_at) - o.clock_offset;  // on this process's CLOCK_MONOTONIC
-      if (local > capture::MonotonicNow() - 0.1) replay->SetStartTime(local);
+      // (Past by less than a second, the instant still holds: the frames due meanwhile come at once and
+      // the rest in step with the other nodes.)
+      if (local > capture::MonotonicNow() - 1.0) replay->SetStartTime(local);
       return;
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(5));

@@ -67,8 +67,7 @@ bool NodeSource::Start() {
   last_error_.clear();
   last_message_ = capture::MonotonicNow();
   next_ping_ = 0.0;
-  start_at_ =
-      connection_.replay_start_delay > 0.0 ? SharedStartInstant(last_message_, connection_.replay_start_delay) : 0.0;
+  start_at_ = 0.0;  // set by the first hello
   return true;
 }
 
@@ -94,6 +93,10 @@ bool NodeSource::SendHello(double now) {
   h.sequence = ++sequence_;
   h.host_send = now;
   h.clock = clock_.Estimate();
+  // The replays' start instant, fixed by the first hello (the pipeline's cameras send theirs together,
+  // once they have all started), so that the lead covers only the exchange of hellos and clocks.
+  if (start_at_ == 0.0 && connection_.replay_start_delay > 0.0)
+    start_at_ = SharedStartInstant(now, connection_.replay_start_delay);
   h.start_at = start_at_;
   const std::vector<uint8_t> bytes = EncodeHello(h);
   // Not connected yet (ZMQ_IMMEDIATE) or the node is not reading: this probe is skipped.
@@ -163,7 +166,11 @@ std::optional<capture::Frame> NodeSource::HandleMessage(const uint8_t* data, siz
         std::find_if(probes_.begin(), probes_.end(), [&](const auto& s) { return s.first == p.sequence; });
     if (sent == probes_.end() || sent->second != p.host_send) return std::nullopt;  // not one of ours (any more)
     last_message_ = received;
+    const bool had_estimate = clock_.Estimate().valid;
     clock_.Add(p.host_send, p.node_receive, p.node_send, received);
+    // The node learns the first estimate with the next hello: at once, so that it can put the replays'
+    // start instant on its clock in time.
+    if (!had_estimate && clock_.Estimate().valid) next_ping_ = received;
     return std::nullopt;
   }
   if (type == MessageType::kStatus) {

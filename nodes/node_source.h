@@ -38,10 +38,11 @@ struct NodeConnectionOptions {
   int receive_hwm = 64;          // frames ZeroMQ holds for this camera before dropping
   int receive_buffer = 65536;    // bytes of the kernel's TCP receive buffer (bounds what a slow host queues)
   double max_age = 0.5;          // s: a frame that reached the node longer ago than this is dropped (counted)
-  // s after the first node camera of this process starts: the host instant at which every node's
-  // replays deliver their first frame (HelloMessage::start_at; node cameras started together share
-  // it); 0: none (each node starts its replays when it hears from the host)
-  double replay_start_delay = 0.5;
+  // s after the first hello of the first node camera of this process: the host instant at which every
+  // node's replays deliver their first frame (HelloMessage::start_at; node cameras that send their
+  // first hello within this time share it); 0: none (each node starts its replays when it hears from
+  // the host)
+  double replay_start_delay = 0.7;
   ClockFilterOptions clock;
 
   std::string Check() const;  // empty if usable, else what is wrong, naming the field

@@ -145,7 +145,9 @@ def run_inside(a, folder):
     local_csv = os.path.join(folder, "local.csv")
     subprocess.run([a.glint, "live", "--rig", live_rig, "--out", local_csv, "-q", "--priority", "0"], check=True,
                    stdout=subprocess.DEVNULL, timeout=60)
-    rig = node_rig(live_rig, folder, 0.5)
+    # At a quarter of the speed (15 frames/s): a node's first frame may be up to a period (67 ms) late
+    # on a loaded machine and still be grouped (the grouper waits that long for a camera's first frame).
+    rig = node_rig(live_rig, folder, 0.25)
     nodes = [Node(a.glint, 1, rig, "cam0,cam1", log), Node(a.glint, 2, rig, "cam2,cam3", log)]
     nodes_csv = os.path.join(folder, "nodes.csv")
     host = subprocess.run([a.glint, "live", "--rig", rig, "--sync", "frame-id", "--out", nodes_csv, "--priority", "0",
@@ -184,6 +186,7 @@ def run_inside(a, folder):
           f"the restarted node's frames reached the host ({summary})")
 
     # 3. A slow link: node 2's side limited to 20 kbit/s (its frames need about 60); netem delay and jitter where the kernel has it.
+    rig = node_rig(live_rig, folder, 0.5)
     nodes = [Node(a.glint, 1, rig, "cam0,cam1", log), Node(a.glint, 2, rig, "cam2,cam3", log)]
     time.sleep(0.3)
     tbf = nodes[1].nsenter("tc", "qdisc", "add", "dev", "vn2", "root", "tbf", "rate", "20kbit", "burst", "2kb",
