@@ -50,31 +50,34 @@ void PrintResult(const char* title, const nodes::NodeBenchOptions& o, const node
               o.blobs,
               o.seconds);
   std::printf("  bytes per frame per camera: %zu (one ZeroMQ frame)\n", r.frame_bytes);
-  std::printf("  latency (capture to the host's read), p50 / p99 / max ms: local %.3f / %.3f / %.3f, nodes %.3f / "
-              "%.3f / %.3f; added by the nodes p50 %.3f ms, p99 %.3f ms\n",
-              1e3 * r.local.p50,
-              1e3 * r.local.p99,
-              1e3 * r.local.max,
-              1e3 * r.node.p50,
-              1e3 * r.node.p99,
-              1e3 * r.node.max,
-              1e3 * (r.node.p50 - r.local.p50),
-              1e3 * (r.node.p99 - r.local.p99));
-  std::printf("  clock error against the injected offsets after %.1f s: p50 %.1f us, p99 %.1f us, max %.1f us (%lld "
-              "frames)\n",
-              o.settle,
-              1e6 * r.clock.p50,
-              1e6 * r.clock.p99,
-              1e6 * r.clock.max,
-              static_cast<long long>(r.clock.count));
-  std::printf("  frames: %lld produced by the node cameras, %lld received, %lld lost; host CPU %.1f us per frame "
-              "(%.1f us per set of %d)\n",
-              static_cast<long long>(r.produced),
-              static_cast<long long>(r.received),
-              static_cast<long long>(r.produced - r.received),
-              1e6 * r.host_cpu_per_frame,
-              1e6 * r.host_cpu_per_frame * r.node_cameras,
-              r.node_cameras);
+  std::printf(
+      "  latency (capture to the host's read), p50 / p99 / max ms: local %.3f / %.3f / %.3f, nodes %.3f / "
+      "%.3f / %.3f; added by the nodes p50 %.3f ms, p99 %.3f ms\n",
+      1e3 * r.local.p50,
+      1e3 * r.local.p99,
+      1e3 * r.local.max,
+      1e3 * r.node.p50,
+      1e3 * r.node.p99,
+      1e3 * r.node.max,
+      1e3 * (r.node.p50 - r.local.p50),
+      1e3 * (r.node.p99 - r.local.p99));
+  std::printf(
+      "  clock error against the injected offsets after %.1f s: p50 %.1f us, p99 %.1f us, max %.1f us (%lld "
+      "frames)\n",
+      o.settle,
+      1e6 * r.clock.p50,
+      1e6 * r.clock.p99,
+      1e6 * r.clock.max,
+      static_cast<long long>(r.clock.count));
+  std::printf(
+      "  frames: %lld produced by the node cameras, %lld received, %lld lost; host CPU %.1f us per frame "
+      "(%.1f us per set of %d)\n",
+      static_cast<long long>(r.produced),
+      static_cast<long long>(r.received),
+      static_cast<long long>(r.produced - r.received),
+      1e6 * r.host_cpu_per_frame,
+      1e6 * r.host_cpu_per_frame * r.node_cameras,
+      r.node_cameras);
 }
 
 }  // namespace
@@ -105,7 +108,7 @@ void AddBenchNodesCommand(CLI::App& bench) {
   cmd->add_flag("--no-large", args->no_large, "skip the second run");
   cmd->callback([args] {
     nodes::NodeBenchOptions first = args->options;
-    first.settle = std::min(first.settle, 0.8 * first.seconds);
+    first.settle = std::min(first.settle, first.seconds - 1.0);
     first.warm_up = std::min(first.warm_up, 0.5 * first.seconds);
     const nodes::NodeBenchResult r = nodes::RunNodeBench(first);
     nodes::NodeBenchOptions large = first;
@@ -116,7 +119,8 @@ void AddBenchNodesCommand(CLI::App& bench) {
     nodes::NodeBenchResult rl;
     if (!args->no_large) rl = nodes::RunNodeBench(large);
     if (args->json) {
-      nlohmann::json j = {{"benchmark", "nodes"}, {"transport", "ZeroMQ over TCP on loopback"}, {"run", ResultJson(first, r)}};
+      nlohmann::json j = {
+          {"benchmark", "nodes"}, {"transport", "ZeroMQ over TCP on loopback"}, {"run", ResultJson(first, r)}};
       if (!args->no_large) j["large"] = ResultJson(large, rl);
       std::printf("%s\n", j.dump(2).c_str());
       return;

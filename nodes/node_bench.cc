@@ -1,7 +1,5 @@
 #include "nodes/node_bench.h"
 
-#include <time.h>
-
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -10,6 +8,8 @@
 #include <mutex>
 #include <thread>
 #include <vector>
+
+#include <time.h>
 
 #include "core/options.h"
 #include "nodes/node_protocol.h"
@@ -38,7 +38,8 @@ namespace {
 // host compares with). Ends when `stop` is set.
 class BlobCamera : public capture::CameraSource {
  public:
-  BlobCamera(int index, double rate, int blobs, const std::atomic<bool>* stop) : index_(index), rate_(rate), stop_(stop) {
+  BlobCamera(int index, double rate, int blobs, const std::atomic<bool>* stop)
+      : index_(index), rate_(rate), stop_(stop) {
     auto list = std::make_shared<BlobList>();
     for (int b = 0; b < blobs; ++b) {
       Blob2D blob;
@@ -123,8 +124,12 @@ struct Samples {
 };
 
 // Reads `source` until `stop`: latency (and, for node cameras, clock error) of every frame.
-void ReadCamera(capture::CameraSource* source, bool is_node, double t0, const NodeBenchOptions& o,
-                const std::atomic<bool>& stop, Samples* out) {
+void ReadCamera(capture::CameraSource* source,
+                bool is_node,
+                double t0,
+                const NodeBenchOptions& o,
+                const std::atomic<bool>& stop,
+                Samples* out) {
   const double cpu0 = ThreadCpu();
   std::vector<double> latency, clock;
   int64_t frames = 0;
@@ -134,7 +139,8 @@ void ReadCamera(capture::CameraSource* source, bool is_node, double t0, const No
     const double now = capture::MonotonicNow();
     ++frames;
     if (f->device_timestamp - t0 >= o.warm_up) latency.push_back(now - f->device_timestamp);
-    if (is_node && f->device_timestamp - t0 >= o.settle) clock.push_back(std::abs(f->host_timestamp - f->device_timestamp));
+    if (is_node && f->device_timestamp - t0 >= o.settle)
+      clock.push_back(std::abs(f->host_timestamp - f->device_timestamp));
   }
   const double cpu = ThreadCpu() - cpu0;
   std::lock_guard<std::mutex> lock(out->mutex);

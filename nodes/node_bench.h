@@ -17,15 +17,15 @@
 namespace glint::nodes {
 
 struct NodeBenchOptions {
-  int nodes = 4;              // capture nodes, each a NodeServer with its own port and clock
-  int cameras_per_node = 2;   // synthetic blob cameras per node
-  int local_cameras = 2;      // the same cameras read locally (the baseline of the same run)
-  double rate_hz = 120.0;     // frames per second per camera
-  int blobs = 50;             // blobs per frame
-  double seconds = 6.0;       // s of streaming
-  double warm_up = 1.0;       // s at the start left out of the latency figures
-  double settle = 5.0;        // s after which the clock error is measured (the filter has settled)
-  double clock_spacing = 1.7; // s: node k's clock is offset by (k + 1) * clock_spacing
+  int nodes = 4;               // capture nodes, each a NodeServer with its own port and clock
+  int cameras_per_node = 2;    // synthetic blob cameras per node
+  int local_cameras = 2;       // the same cameras read locally (the baseline of the same run)
+  double rate_hz = 120.0;      // frames per second per camera
+  int blobs = 50;              // blobs per frame
+  double seconds = 6.0;        // s of streaming
+  double warm_up = 1.0;        // s at the start left out of the latency figures
+  double settle = 5.0;         // s after which the clock error is measured (the filter has settled)
+  double clock_spacing = 1.7;  // s: node k's clock is offset by (k + 1) * clock_spacing
 
   std::string Check() const;  // empty if usable, else what is wrong, naming the field
 };
@@ -38,13 +38,13 @@ struct NodeBenchQuantiles {
 
 struct NodeBenchResult {
   int nodes = 0, node_cameras = 0, local_cameras = 0;
-  size_t frame_bytes = 0;      // bytes of one frame message (its ZeroMQ frame) with `blobs` blobs
-  NodeBenchQuantiles local;    // latency of the local cameras
-  NodeBenchQuantiles node;     // latency of the node cameras
-  NodeBenchQuantiles clock;    // |clock error| of the node cameras' frames after `settle`
-  int64_t produced = 0;        // frames the node cameras produced
-  int64_t received = 0;        // of them, frames the host received
-  int64_t local_frames = 0;    // frames the local cameras delivered
+  size_t frame_bytes = 0;           // bytes of one frame message (its ZeroMQ frame) with `blobs` blobs
+  NodeBenchQuantiles local;         // latency of the local cameras
+  NodeBenchQuantiles node;          // latency of the node cameras
+  NodeBenchQuantiles clock;         // |clock error| of the node cameras' frames after `settle`
+  int64_t produced = 0;             // frames the node cameras produced
+  int64_t received = 0;             // of them, frames the host received
+  int64_t local_frames = 0;         // frames the local cameras delivered
   double host_cpu_per_frame = 0.0;  // s of the host's reading threads' CPU per frame received
 };
 
