@@ -148,12 +148,22 @@ def run_inside(a, folder):
     # At a quarter of the speed (15 frames/s): a node's first frame may be up to a period (67 ms) late
     # on a loaded machine and still be grouped (the grouper waits that long for a camera's first frame).
     rig = node_rig(live_rig, folder, 0.25)
-    nodes = [Node(a.glint, 1, rig, "cam0,cam1", log), Node(a.glint, 2, rig, "cam2,cam3", log)]
     nodes_csv = os.path.join(folder, "nodes.csv")
-    host = subprocess.run([a.glint, "live", "--rig", rig, "--sync", "frame-id", "--out", nodes_csv, "--priority", "0",
-                           "--duration", "30"], capture_output=True, text=True, timeout=60)
-    for n in nodes:
-        n.kill()
+    for attempt in range(2):
+        nodes = [Node(a.glint, 1, rig, "cam0,cam1", log), Node(a.glint, 2, rig, "cam2,cam3", log)]
+        host = subprocess.run([a.glint, "live", "--rig", rig, "--sync", "frame-id", "--out", nodes_csv, "--priority",
+                               "0", "--duration", "30"], capture_output=True, text=True, timeout=60)
+        for n in nodes:
+            n.kill()
+        # A host that could not keep up itself (its reconstruction dropped sets: the machine starved it)
+        # says nothing about the nodes: one more try. Frames late with no set dropped (how unsynchronised
+        # nodes fail) are not retried.
+        behind = re.search(r"sets: +\d+ output, (\d+) dropped \(reconstruction behind\), (\d+) instants skipped",
+                           host.stdout)
+        if attempt == 0 and host.returncode == 0 and behind and (int(behind.group(1)) or int(behind.group(2))):
+            print("NOTE: the host fell behind (" + behind.group(0) + "): once more", flush=True)
+            continue
+        break
     check(host.returncode == 0, "glint live over the nodes ran" + ("" if host.returncode == 0 else ": " + host.stderr[-2000:]))
     print(host.stdout, flush=True)
     if host.returncode == 0:
@@ -230,7 +240,7 @@ def main():
     with tempfile.TemporaryDirectory(prefix="glint_nodes_") as folder:
         glint_scene.render_car(a.glint, folder, seconds=1.5, rate=RATE)
         result = subprocess.run(["unshare", "-rn", sys.executable, os.path.abspath(__file__), "--glint", a.glint,
-                                 "--inside", folder], timeout=170)
+                                 "--inside", folder], timeout=260)
         return result.returncode
 
 
