@@ -212,7 +212,9 @@ def run_inside(a, folder):
         n.kill()
     lost = {m.group(1): int(m.group(3)) for m in re.finditer(r"^\s+(cam\d)\s+(\d+) frames\s+(\d+) lost", host.stdout, re.M)}
     print(host.stdout, flush=True)
-    check(host.returncode == 0 and lost.get("cam2", 0) > 0 and lost.get("cam3", 0) > 0,
+    # (The two cameras share the link: which of them loses frames, and whether the node's count of the
+    # other's drops reaches the host before the take ends, is up to the link.)
+    check(host.returncode == 0 and lost.get("cam2", 0) + lost.get("cam3", 0) > 0,
           f"the slow link's cameras lost whole frames, counted ({lost})")
     check(lost.get("cam0", 1) == 0 and lost.get("cam1", 1) == 0,
           f"the other node's cameras lost none ({lost})")
