@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstring>
 #include <map>
+#include <memory>
 #include <sstream>
 #include <thread>
 
@@ -66,6 +67,9 @@ struct PlaybackSource::Impl {
   std::vector<int64_t> frames;      // frame indices to deliver
   cv::VideoCapture video;
   std::vector<Frame> preloaded;
+  // A blob-only recording (RecordingIndex::blobs_only): each frame's blobs from blobs.csv, delivered
+  // as detected upstream (Frame::blobs, no image).
+  std::map<int64_t, std::shared_ptr<BlobList>> recorded_blobs;
   size_t next = 0;
   double start_host = 0.0, first_t = 0.0;
   double start_at = 0.0;  // SetStartTime
@@ -101,6 +105,11 @@ struct PlaybackSource::Impl {
     frame->camera = options.camera_index;
     frame->frame_id = id;
     frame->device_timestamp = TimeOf(id);
+    if (index.blobs_only) {
+      const auto it = recorded_blobs.find(id);
+      frame->blobs = it != recorded_blobs.end() ? it->second : std::make_shared<BlobList>();
+      return true;
+    }
     cv::Mat m;
     const std::string what = FrameName(i);
     if (!files.video.empty()) {
@@ -133,6 +142,19 @@ struct PlaybackSource::Impl {
     for (const auto& row : index.timestamps)
       if (row.camera == options.camera) times[row.frame] = row.t;
     frames = files.frames;
+    recorded_blobs.clear();
+    if (index.blobs_only) {
+      try {
+        for (BlobRow& row : ReadBlobsCsv(options.folder + "/" + kRecordingBlobsFile)) {
+          if (row.camera != options.camera) continue;
+          std::shared_ptr<BlobList>& list = recorded_blobs[row.frame];
+          if (!list) list = std::make_shared<BlobList>();
+          list->blobs.push_back(row.blob);
+        }
+      } catch (const Error& e) {
+        return Fail(e.what());
+      }
+    }
     if (!files.video.empty()) {
       if (!video.open(files.video)) return Fail(files.video + ": OpenCV cannot open the video");
       const auto n = static_cast<int64_t>(video.get(cv::CAP_PROP_FRAME_COUNT));
@@ -161,6 +183,7 @@ struct PlaybackSource::Impl {
 
   // False (counted, and said in `error`) if frame number `i` is not of the camera's size.
   bool HasExpectedSize(size_t i, const Frame& frame) {
+    if (frame.blobs) return true;  // blobs without an image: no size to check
     if (width == 0) {
       width = frame.width();
       height = frame.height();

@@ -3,7 +3,9 @@
 // image sequences, 8 or 16 bit, or a video file read with OpenCV and converted to gray), delivered at
 // the recorded rate (timestamps.csv, scaled by `speed`) or as fast as the caller grabs. Frame ids are
 // the recorded frame indices and device timestamps the recorded times, so every replay delivers
-// identical frames with identical ids and timestamps; only host_timestamp differs.
+// identical frames with identical ids and timestamps; only host_timestamp differs. A blob-only
+// recording (rig.json, timestamps.csv and blobs.csv, no images) delivers each frame's recorded blobs
+// as detected upstream (Frame::blobs) with no image.
 //
 // Frames of the wrong size (not width x height, or, with those 0, not the size of the first frame
 // delivered) are skipped here, as AravisSource does, rather than passed on for the pipeline to reject:

@@ -20,6 +20,7 @@
 #include "capture/recorder.h"
 #include "core/error.h"
 #include "core/recording.h"
+#include "core/rig.h"
 
 namespace glint::capture {
 namespace {
@@ -408,6 +409,52 @@ TEST(Playback, FramesOfTheWrongSizeAreSkippedCountedAndReported) {
   EXPECT_EQ(ids, (std::vector<int64_t>{2, 4}));
   po.width = 0;
   EXPECT_NE(po.Check().find("width/height"), std::string::npos);
+  fs::remove_all(folder);
+}
+
+// A blob-only recording (rig.json, timestamps.csv, blobs.csv; no images): every frame of the camera
+// is delivered with its recorded blobs as detected upstream and no image, also a frame without blobs
+// (its timestamps.csv row), and the rig's image size does not reject the image-less frames.
+TEST(Playback, ABlobOnlyRecordingDeliversItsRecordedBlobs) {
+  const fs::path folder = TempFolder("blob_only");
+  fs::create_directories(folder);
+  Rig rig;
+  for (const char* name : {"cam0", "cam1"}) {
+    Camera cam;
+    cam.name = name;
+    cam.intrinsics.width = 640;
+    cam.intrinsics.height = 480;
+    rig.cameras.push_back(cam);
+  }
+  WriteRig((folder / "rig.json").string(), rig);
+  std::ofstream(folder / "timestamps.csv") << "camera,frame,t\ncam0,0,0.0\ncam0,1,0.01\ncam0,2,0.02\ncam1,0,0.0\n";
+  std::ofstream(folder / "blobs.csv") << "camera,frame,x,y,area,peak\ncam0,0,10.5,20.25,7,200\ncam0,0,30,40,9,180\n"
+                                         "cam1,0,1,2,3,4\ncam0,2,50,60,5,150\n";
+  PlaybackSourceOptions po;
+  po.folder = folder.string();
+  po.camera = "cam0";
+  po.width = 640;
+  po.height = 480;
+  PlaybackSource source(po);
+  ASSERT_TRUE(source.Start()) << source.last_error();
+  std::vector<int64_t> ids;
+  std::vector<size_t> counts;
+  while (auto f = source.Grab(1.0)) {
+    ids.push_back(f->frame_id);
+    ASSERT_TRUE(f->blobs) << "frame " << f->frame_id;
+    EXPECT_EQ(f->width(), 0);  // no image
+    counts.push_back(f->blobs->blobs.size());
+    if (f->frame_id == 0) {
+      EXPECT_DOUBLE_EQ(f->blobs->blobs[0].x, 10.5);
+      EXPECT_DOUBLE_EQ(f->blobs->blobs[0].y, 20.25);
+      EXPECT_DOUBLE_EQ(f->device_timestamp, 0.0);
+    }
+    if (f->frame_id == 2) EXPECT_DOUBLE_EQ(f->device_timestamp, 0.02);
+  }
+  EXPECT_EQ(ids, (std::vector<int64_t>{0, 1, 2}));
+  EXPECT_EQ(counts, (std::vector<size_t>{2, 0, 1}));
+  EXPECT_EQ(source.state(), SourceState::kEnded);
+  EXPECT_EQ(source.Stats().incomplete, 0);
   fs::remove_all(folder);
 }
 
