@@ -153,8 +153,10 @@ test('the 3D view holds the reconstructed markers', async () => {
     // overshoot a little while the machine is loaded).
     const slack = m.prov === 'predicted' ? 0.3 : 0.05;
     assert.ok(Math.abs(m.p[0]) < 3 && Math.abs(m.p[1]) < 3 && m.p[2] > -slack && m.p[2] < 2.2, JSON.stringify(m));
-    // The 95 % ellipsoid's largest semi-axis, m: a measured marker's is a fraction of a millimetre.
-    assert.ok(m.ellipsoid >= 0 && (m.prov !== 'measured' || m.ellipsoid < 0.005), JSON.stringify(m));
+    // The 95 % ellipsoid's largest semi-axis, m: a measured marker's is well under the 3 cm sphere (a
+    // fraction of a millimetre where three or four cameras see it; several millimetres along the
+    // line of two facing cameras of this 4-camera ring).
+    assert.ok(m.ellipsoid >= 0 && (m.prov !== 'measured' || m.ellipsoid < 0.03), JSON.stringify(m));
   }
   // Each measured marker of the stream carries its ellipsoid: 9 finite numbers (semi-axes as columns).
   const sent = await hook(() => window.__glintStudio.state.markers.markers);
