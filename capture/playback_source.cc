@@ -13,6 +13,7 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "capture/pacing.h"
 #include "core/error.h"
 
 namespace glint::capture {
@@ -223,13 +224,7 @@ struct PlaybackSource::Impl {
       // late first Grab must not make the following frames come out at once.
       if (next == 0) start_host = start_at > 0.0 ? start_at : MonotonicNow();
       const double due = start_host + (TimeOf(frames[next]) - first_t) / options.speed;
-      const double now = MonotonicNow();
-      if (due - now > timeout_s) {
-        std::this_thread::sleep_for(std::chrono::duration<double>(std::max(0.0, timeout_s)));
-        ++stats.timeouts;
-        return std::nullopt;
-      }
-      if (due > now) std::this_thread::sleep_for(std::chrono::duration<double>(due - now));
+      if (!WaitUntilDue(due, timeout_s, &stats)) return std::nullopt;
     }
     Frame f;
     std::swap(f, pending);

@@ -4,6 +4,7 @@
 #include <string>
 #include <thread>
 
+#include "capture/pacing.h"
 #include "core/error.h"
 
 namespace glint::live {
@@ -58,13 +59,7 @@ std::optional<capture::Frame> MemorySource::Grab(double timeout_s) {
   if (options_.realtime) {
     if (start_ <= 0.0) start_ = capture::MonotonicNow();
     due = start_ + (device_timestamp - first);
-    const double wait = due - capture::MonotonicNow();
-    if (wait > timeout_s) {
-      std::this_thread::sleep_for(std::chrono::duration<double>(std::max(0.0, timeout_s)));
-      ++stats_.timeouts;
-      return std::nullopt;
-    }
-    if (wait > 0.0) std::this_thread::sleep_for(std::chrono::duration<double>(wait));
+    if (!capture::WaitUntilDue(due, timeout_s, &stats_)) return std::nullopt;
   }
   // The frame reached the host when it was due (a worker that grabs late does not hide its delay
   // from the latency figures), or now when not paced; the copy below counts as the pipeline's time.

@@ -11,6 +11,7 @@
 
 #include <time.h>
 
+#include "capture/pacing.h"
 #include "core/options.h"
 #include "nodes/node_protocol.h"
 #include "nodes/node_server.h"
@@ -63,13 +64,7 @@ class BlobCamera : public capture::CameraSource {
     if (stop_->load()) state_ = capture::SourceState::kEnded;
     if (state_ != capture::SourceState::kStreaming) return std::nullopt;
     const double due = start_ + static_cast<double>(next_) / rate_;
-    const double wait = due - capture::MonotonicNow();
-    if (wait > timeout_s) {
-      std::this_thread::sleep_for(std::chrono::duration<double>(std::max(0.0, timeout_s)));
-      ++stats_.timeouts;
-      return std::nullopt;
-    }
-    if (wait > 0.0) std::this_thread::sleep_for(std::chrono::duration<double>(wait));
+    if (!capture::WaitUntilDue(due, timeout_s, &stats_)) return std::nullopt;
     capture::Frame f;
     f.camera = index_;
     f.frame_id = next_++;
