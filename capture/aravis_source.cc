@@ -128,6 +128,30 @@ struct Connection {
   }
 };
 
+// Aravis's buffer states (arvbuffer.h), as the one-line reason of a damaged frame.
+const char* StatusName(ArvBufferStatus status) {
+  switch (status) {
+    case ARV_BUFFER_STATUS_SUCCESS:
+      return "complete";
+    case ARV_BUFFER_STATUS_CLEARED:
+      return "cleared";
+    case ARV_BUFFER_STATUS_TIMEOUT:
+      return "timed out before all packets arrived";
+    case ARV_BUFFER_STATUS_MISSING_PACKETS:
+      return "missing packets";
+    case ARV_BUFFER_STATUS_WRONG_PACKET_ID:
+      return "a packet of another frame";
+    case ARV_BUFFER_STATUS_SIZE_MISMATCH:
+      return "larger than the buffer";
+    case ARV_BUFFER_STATUS_FILLING:
+      return "still filling";
+    case ARV_BUFFER_STATUS_ABORTED:
+      return "aborted";
+    default:
+      return "unknown status";
+  }
+}
+
 std::string Who(const AravisSourceOptions& o) {
   return o.camera.empty() ? std::string("first Aravis camera") : o.camera;
 }
@@ -444,7 +468,10 @@ struct AravisSource::Impl {
     return unwrapped_id;
   }
 
+  // Counts a damaged buffer by its reason and keeps the reason as the last error (the live pipeline
+  // reports the first one).
   void CountDamage(ArvBufferStatus status) {
+    error = Describe() + ": a frame arrived damaged (" + StatusName(status) + ")";
     if (status == ARV_BUFFER_STATUS_MISSING_PACKETS) {
       ++account.missing_packets;
     } else if (status == ARV_BUFFER_STATUS_TIMEOUT) {
@@ -505,13 +532,18 @@ struct AravisSource::Impl {
     }
   }
 
+  // Fills the frame's image from the buffer, or says in `error` why the buffer holds none.
   bool ToFrame(ArvBuffer* buffer, Frame* frame) {
-    if (arv_buffer_get_payload_type(buffer) != ARV_BUFFER_PAYLOAD_TYPE_IMAGE) return false;
+    const auto no_image = [&](const char* why) {
+      error = Describe() + ": frame " + std::to_string(frame->frame_id) + " holds no image: " + why;
+      return false;
+    };
+    if (arv_buffer_get_payload_type(buffer) != ARV_BUFFER_PAYLOAD_TYPE_IMAGE) return no_image("not an image payload");
     size_t size = 0;
     const auto* data = static_cast<const uint8_t*>(arv_buffer_get_image_data(buffer, &size));
     const int w = arv_buffer_get_image_width(buffer), h = arv_buffer_get_image_height(buffer);
     const ArvPixelFormat pf = arv_buffer_get_image_pixel_format(buffer);
-    if (data == nullptr || w <= 0 || h <= 0) return false;
+    if (data == nullptr || w <= 0 || h <= 0) return no_image("empty");
     if (w != width || h != height) {
       ++wrong_size;
       std::ostringstream os;
@@ -522,19 +554,19 @@ struct AravisSource::Impl {
     }
     const size_t n = static_cast<size_t>(w) * h;
     if (pf == ARV_PIXEL_FORMAT_MONO_8) {
-      if (size < n) return false;
+      if (size < n) return no_image("shorter than its size");
       Image8 img(w, h);
       std::memcpy(img.pixels.data(), data, n);
       frame->image = std::move(img);
       frame->bit_depth = 8;
     } else if (pf == ARV_PIXEL_FORMAT_MONO_10 || pf == ARV_PIXEL_FORMAT_MONO_12 || pf == ARV_PIXEL_FORMAT_MONO_16) {
-      if (size < 2 * n) return false;
+      if (size < 2 * n) return no_image("shorter than its size");
       Image16 img(w, h);
       for (size_t i = 0; i < n; ++i) img.pixels[i] = static_cast<uint16_t>(data[2 * i] | (data[2 * i + 1] << 8));
       frame->image = std::move(img);
       frame->bit_depth = pf == ARV_PIXEL_FORMAT_MONO_10 ? 10 : pf == ARV_PIXEL_FORMAT_MONO_12 ? 12 : 16;
     } else {
-      return false;  // packed or colour formats are not requested by this backend
+      return no_image("a packed or colour pixel format (this backend asks for Mono8/10/12/16)");
     }
     return true;
   }

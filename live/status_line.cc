@@ -56,7 +56,7 @@ namespace glint::live {
 
 std::string FormatRunSummary(const LiveStats& s) {
   std::string out;
-  char buf[200];
+  char buf[400];  // the longest line (sets) is about 230 characters
   for (const LiveCameraStats& c : s.cameras) {
     std::snprintf(buf,
                   sizeof(buf),
