@@ -9,12 +9,14 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <CLI/CLI.hpp>
 
 #include "apps/commands.h"
 #include "apps/flag_checks.h"
+#include "capture/aravis_source.h"
 #include "capture/camera_config.h"
 #include "core/error.h"
 #include "core/rig.h"
@@ -157,6 +159,10 @@ void RunLive(const LiveArgs& a) {
   if (a.threshold > 0) o.detector.threshold = a.threshold;
   o.realtime_priority = a.priority >= 0 ? a.priority : o.lossless ? 0 : live::kDefaultRealtimePriority;
 
+  // The GigE/USB3 Vision cameras, whose every frame the summary accounts for (owned by the pipeline).
+  std::vector<std::pair<int, const capture::AravisSource*>> aravis;
+  for (size_t c = 0; c < sources.size(); ++c)
+    if (const auto* s = dynamic_cast<const capture::AravisSource*>(sources[c].get())) aravis.emplace_back(c, s);
   live::LivePipeline pipeline(o, rig, std::move(sources));
   for (int c = 0; c < rig.NumCameras() && a.threshold == 0; ++c) {
     capture::BlobDetectorOptions d = o.detector;
@@ -197,6 +203,8 @@ void RunLive(const LiveArgs& a) {
               o.lossless ? ", lossless replay" : "",
               g_stop ? ", stopped by the user" : "");
   std::printf("%s", live::FormatRunSummary(stats).c_str());
+  for (const auto& [c, source] : aravis)
+    std::printf("  %s frames: %s\n", rig.cameras[c].name.c_str(), source->Account().Format().c_str());
   for (const auto& s : streams) {
     const live::LiveStreamStats ss = s->Stats();
     std::printf("  stream %s: %llu frames sent, %llu send errors",

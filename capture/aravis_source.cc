@@ -56,7 +56,7 @@ std::string AravisSourceOptions::Check() const {
   if (trigger == AravisTrigger::kHardware && trigger_line.empty()) return "trigger_line: empty for a hardware trigger";
   if (packet_size < -1 || (packet_size > 0 && packet_size < 576))
     return "packet_size: -1 (negotiate), 0 (leave) or >= 576";
-  if (num_buffers < 2 || num_buffers > 256) return "num_buffers: must be in [2, 256]";
+  if (num_buffers != 0 && (num_buffers < 2 || num_buffers > 256)) return "num_buffers: 0 (automatic) or in [2, 256]";
   if (socket_buffer_bytes < 0) return "socket_buffer_bytes: must be >= 0";
   if (!(stall_timeout >= 0.0)) return "stall_timeout: must be >= 0";
   if (!(reconnect_interval > 0.0)) return "reconnect_interval: must be > 0";
@@ -296,7 +296,13 @@ std::unique_ptr<Connection> Connect(const AravisSourceOptions& options, std::str
   const guint payload = arv_camera_get_payload(camera, &e);
   if (!ok("payload size")) return nullptr;
   conn->payload = payload;
-  for (int i = 0; i < options.num_buffers; ++i) arv_stream_push_buffer(conn->stream, arv_buffer_new_allocate(payload));
+  // A worker that the machine starves for a moment must not leave the stream without buffers: with
+  // 8 (80 ms at 100 fps) glint live lost frames as underruns on a loaded machine where Aravis's own
+  // arv-camera-test lost none (tests/capture/aravis_standalone_test.py).
+  const double rate = std::isfinite(conn->rate) ? std::clamp(conn->rate, 0.0, 1000.0) : 0.0;
+  const int buffers =
+      options.num_buffers > 0 ? options.num_buffers : std::max(8, static_cast<int>(std::ceil(0.25 * rate)));
+  for (int i = 0; i < buffers; ++i) arv_stream_push_buffer(conn->stream, arv_buffer_new_allocate(payload));
   arv_camera_start_acquisition(camera, &e);
   if (!ok("start acquisition")) return nullptr;
   conn->acquiring = true;

@@ -57,7 +57,7 @@ struct AravisSourceOptions {
   AravisTrigger trigger = AravisTrigger::kFreeRunning;
   std::string trigger_line = "Line0";  // hardware trigger source
   int packet_size = 0;                 // GigE bytes per packet; 0 leaves the camera's; -1 negotiates
-  int num_buffers = 8;                 // buffers in the stream's pool
+  int num_buffers = 0;                 // buffers in the stream's pool; 0: 0.25 s of frames (at least 8)
   int socket_buffer_bytes = 4 << 20;   // GigE receive socket buffer (0: Aravis's automatic choice)
   bool use_packet_socket = false;      // GigE: Aravis's packet-socket receive path (root only, not on lo)
   bool packet_resend = true;           // GigE: ask the camera to resend missing packets
@@ -115,6 +115,7 @@ class AravisSource : public CameraSource {
   CameraSourceStats Stats() const override;
   SourceState state() const override;
   std::string last_error() const override;
+  bool free_running() const override { return true; }
 
   // GenICam exposure, gain, frame rate (capture/camera_controls.h), on the grabbing thread.
   CameraControlReading SetControl(CameraControl control, double value) override;

@@ -150,6 +150,7 @@ CameraSourceConfig ParseCameraSource(const Rig& rig, int index, const std::strin
     }
     if (f.Has("trigger_line")) o.trigger_line = f.String("trigger_line");
     if (f.Has("packet_size")) o.packet_size = f.Integer("packet_size");
+    if (f.Has("buffers")) o.num_buffers = f.Integer("buffers");
     const std::string why = o.Check();
     if (!why.empty()) throw Error(where + ".source: " + why);
   } else if (backend == "playback") {

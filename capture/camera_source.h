@@ -108,6 +108,11 @@ class CameraSource {
   virtual SourceState state() const = 0;
   virtual std::string last_error() const = 0;
 
+  // True for a live camera, whose frames come on its own clock once started whether or not they are
+  // grabbed (a stream that is not read fills its buffers and then loses frames); false for recorded
+  // footage, which waits to be read.
+  virtual bool free_running() const { return false; }
+
   // Sets a device control while streaming (capture/camera_controls.h: which, in what units) and
   // returns what the device reports afterwards. Called on the thread that calls Grab. Throws
   // glint::Error naming the camera and why (no device controls: recorded footage; not connected;

@@ -77,6 +77,7 @@ class V4l2Source : public CameraSource {
   CameraSourceStats Stats() const override;
   SourceState state() const override;
   std::string last_error() const override;
+  bool free_running() const override { return true; }
   // V4L2 exposure, gain, frame rate (capture/camera_controls.h), on the grabbing thread.
   CameraControlReading SetControl(CameraControl control, double value) override;
 

@@ -75,6 +75,14 @@ void CameraWorker::WatchState() {
   reported_ = st;
 }
 
+// A live camera streams from its Start(): while the other cameras start (opening a GigE camera takes
+// a few hundred ms), its frames are read and set aside, so that its stream never runs out of buffers
+// and the run begins with no frame lost (they came before the run; the source counts them delivered).
+void CameraWorker::DrainUntilAllStarted() {
+  context_.gate->Arrive();
+  while (!context_.gate->open() && !context_.stop->load()) (void)source_->Grab(0.005);
+}
+
 void CameraWorker::WarmUp() {
   // A frame of the rig's size with a grid of bright 3x3 spots through the detector: its scratch
   // grows to its working size and this thread's heap holds a frame-sized block, so that the page
@@ -126,7 +134,11 @@ void CameraWorker::Run() {
   const bool started = source_->Start();
   WatchState();
   if (started) WarmUp();
-  if (context_.gate) context_.gate->ArriveAndWait(*context_.stop);
+  if (context_.gate && started && source_->free_running()) {
+    DrainUntilAllStarted();
+  } else if (context_.gate) {
+    context_.gate->ArriveAndWait(*context_.stop);
+  }
   if (!started) {
     finished_ = true;
     return;

@@ -47,12 +47,17 @@ class StartGate {
   explicit StartGate(int workers) : remaining_(workers) {}
   // Called once per worker after its Start(); returns when every worker has called it or `stop` is set.
   void ArriveAndWait(const std::atomic<bool>& stop) {
+    Arrive();
     std::unique_lock<std::mutex> lock(mutex_);
+    while (remaining_ > 0 && !stop.load()) all_.wait_for(lock, std::chrono::milliseconds(20));
+  }
+  // Called once per worker after its Start(), which then polls open() itself.
+  void Arrive() {
+    std::lock_guard<std::mutex> lock(mutex_);
     if (--remaining_ == 0) {
       open_time_ = capture::MonotonicNow();
       all_.notify_all();
     }
-    while (remaining_ > 0 && !stop.load()) all_.wait_for(lock, std::chrono::milliseconds(20));
   }
   bool open() const {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -123,7 +128,8 @@ class CameraWorker {
   void Loop();  // Run, with every exception caught and reported
   void Run();
   void CountSourceRejects();
-  void WarmUp();  // before the start gate: first-touch costs of detection (camera_worker.cc)
+  void WarmUp();                // before the start gate: first-touch costs of detection (camera_worker.cc)
+  void DrainUntilAllStarted();  // a live camera's frames read and set aside until every camera started
   void Handle(capture::Frame& frame);
   void HandleDetected(capture::Frame& frame);
   void HandOver(capture::Frame& frame, DetectedFrame out, bool recorded);

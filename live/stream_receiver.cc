@@ -23,6 +23,7 @@
 
 #include "capture/camera_source.h"
 #include "core/error.h"
+#include "live/osc_args.h"
 #include "live/stream_udp_packet.h"
 
 namespace glint::live {
@@ -42,20 +43,11 @@ constexpr int64_t kMaxCountedGap = 1024;
 constexpr size_t kMaxOscMarkers = 65536;
 constexpr size_t kMaxOscBodies = 1024;
 
-// liblo's argument pointers point into the message, where OSC aligns every argument to 4 bytes, while
-// lo_arg is a union with 8-byte members: each value is read by copying its bytes, never through a
-// (possibly misaligned) lo_arg member (found by UBSan in fuzz_osc).
-template <typename T>
-T ArgAs(lo_arg* const* a, int k) {
-  T value;
-  std::memcpy(&value, reinterpret_cast<const unsigned char*>(a[k]), sizeof(value));
-  return value;
-}
-int32_t ArgI(lo_arg* const* a, int k) { return ArgAs<int32_t>(a, k); }
-float ArgF(lo_arg* const* a, int k) { return ArgAs<float>(a, k); }
-double ArgD(lo_arg* const* a, int k) { return ArgAs<double>(a, k); }
-int64_t ArgH(lo_arg* const* a, int k) { return ArgAs<int64_t>(a, k); }
-const char* ArgS(lo_arg* const* a, int k) { return reinterpret_cast<const char*>(a[k]); }
+int32_t ArgI(lo_arg* const* a, int k) { return OscArgAs<int32_t>(a, k); }
+float ArgF(lo_arg* const* a, int k) { return OscArgAs<float>(a, k); }
+double ArgD(lo_arg* const* a, int k) { return OscArgAs<double>(a, k); }
+int64_t ArgH(lo_arg* const* a, int k) { return OscArgAs<int64_t>(a, k); }
+const char* ArgS(lo_arg* const* a, int k) { return OscArgString(a, k); }
 
 std::string Endpoint(const StreamReceiverOptions& o) {
   const bool v6 = o.host.find(':') != std::string::npos;

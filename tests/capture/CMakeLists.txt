@@ -11,3 +11,11 @@ target_include_directories(capture_test PRIVATE ${V4L2_INCLUDE_DIR})
 add_glint_test(capture_aravis_test SOURCES ${GLINT_ARAVIS_TESTS}
   ${CMAKE_CURRENT_SOURCE_DIR}/live/private_network.cc
   DEPS glint_capture glint_core PkgConfig::ARAVIS)
+
+# Aravis's standalone fake camera (a separate process) against glint live and arv-camera-test, in a
+# network namespace of the test's own. Real-time: it holds the replay lock.
+find_program(GLINT_PYTHON3 NAMES python3 REQUIRED)
+add_test(NAME capture.aravis_standalone
+         COMMAND ${GLINT_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/aravis_standalone_test.py --glint $<TARGET_FILE:glint>)
+set_tests_properties(capture.aravis_standalone PROPERTIES TIMEOUT 120 SKIP_REGULAR_EXPRESSION "SKIPPED"
+                     RESOURCE_LOCK glint_realtime_replay)

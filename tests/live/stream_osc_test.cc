@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 #include <lo/lo.h>
 
+#include "live/osc_args.h"
 #include "live/stream.h"
 #include "live/stream_synthetic.h"
 
@@ -51,19 +52,19 @@ class OscReceiver {
     for (int i = 0; i < argc; ++i) {
       switch (types[i]) {
         case 'i':
-          r.numbers.push_back(argv[i]->i);
+          r.numbers.push_back(OscArgAs<int32_t>(argv, i));
           break;
         case 'h':
-          r.numbers.push_back(static_cast<double>(argv[i]->h));
+          r.numbers.push_back(static_cast<double>(OscArgAs<int64_t>(argv, i)));
           break;
         case 'f':
-          r.numbers.push_back(argv[i]->f);
+          r.numbers.push_back(OscArgAs<float>(argv, i));
           break;
         case 'd':
-          r.numbers.push_back(argv[i]->d);
+          r.numbers.push_back(OscArgAs<double>(argv, i));
           break;
         case 's':
-          r.strings.push_back(&argv[i]->s);
+          r.strings.push_back(OscArgString(argv, i));
           break;
         default:
           break;
