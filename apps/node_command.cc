@@ -81,6 +81,8 @@ void RunNode(const NodeArgs& a) {
                server.endpoint().c_str(),
                a.server.host.empty() ? "" : (", host " + a.server.host).c_str(),
                a.server.token.empty() ? "" : ", token required");
+  if (!a.server.record_folder.empty())
+    std::fprintf(stderr, "glint node: recording to %s\n", a.server.record_folder.c_str());
   g_node_stop = false;
   const auto old_int = std::signal(SIGINT, OnNodeInterrupt);
   const auto old_term = std::signal(SIGTERM, OnNodeInterrupt);
@@ -116,12 +118,22 @@ void AddNodeCommand(CLI::App& app) {
   cmd->add_option("--threshold", args->server.detector.threshold, "Blob detection threshold (pixel value)")
       ->capture_default_str()
       ->check(FiniteRange(0, 65535));
+  cmd->add_option("--record",
+                  args->server.record_folder,
+                  "Record the cameras' raw frames and blobs into this new folder (as glint live --record)");
+  cmd->add_option("--ptp",
+                  args->server.ptp.socket,
+                  "ptp4l's management socket, asked for this computer's PTP state (empty: no PTP)")
+      ->capture_default_str();
   cmd->add_option("--duration", args->duration, "Stop after this many seconds")->check(FiniteRange(0, 1e7));
   cmd->add_flag("-q,--quiet", args->quiet, "No status line on stderr");
   cmd->footer(
       "The cameras start when the first host subscribes. Once a second stderr shows per camera the frames\n"
       "detected, sent and dropped (queue or link full), the host connections, the foreign messages ignored and\n"
-      "the clock offset the host estimated. Messages and transport: docs/nodes.md.\n"
+      "the clock offset the host estimated. Pictures go to hosts that ask for them (glint studio). With --record\n"
+      "a disk that refuses (full, removed) stops the recording with one message; the blobs go on. Where\n"
+      "linuxptp's ptp4l answers at --ptp, the node's clock by PTP goes to the host with each status.\n"
+      "Messages and transport: docs/nodes.md.\n"
       "Example: glint node --rig rig.json --cameras cam3,cam4 --listen tcp://10.0.0.5:7300 --host 10.0.0.1");
   cmd->callback([args] { RunNode(*args); });
 }

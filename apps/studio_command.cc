@@ -1,6 +1,7 @@
 // glint studio: the browser UI (studio/): serves the web app and its WebSocket API, runs the rig's
 // cameras through the live pipeline or replays a recording, until Ctrl-C.
 
+#include <algorithm>
 #include <atomic>
 #include <csignal>
 #include <cstdio>
@@ -11,6 +12,7 @@
 #include <CLI/CLI.hpp>
 
 #include "apps/commands.h"
+#include "nodes/node_source.h"
 #include "studio/studio.h"
 #include "studio/web_server.h"
 
@@ -40,6 +42,11 @@ void RunStudio(const StudioArgs& a) {
   if (a.bind != "127.0.0.1") o.server.token = studio::RandomToken();
   o.speed = a.speed;
   o.loop = !a.no_loop;
+  // Node cameras have no image here: their nodes send pictures for the tiles (docs/nodes.md).
+  nodes::NodeConnectionOptions node_pictures;
+  node_pictures.picture_rate = std::min(o.viewer.pictures.rate_hz, nodes::kMaxPictureRate);
+  node_pictures.picture_width = o.viewer.pictures.tile_width;
+  nodes::RegisterNodeBackend(node_pictures);
   g_stop = false;
   const auto old_int = std::signal(SIGINT, OnStudioInterrupt);
   const auto old_term = std::signal(SIGTERM, OnStudioInterrupt);

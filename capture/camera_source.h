@@ -11,6 +11,7 @@
 #include <optional>
 #include <string>
 #include <variant>
+#include <vector>
 
 #include <time.h>
 
@@ -28,6 +29,15 @@ inline double MonotonicNow() {
   return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
+// A camera's picture made elsewhere for viewing (a capture node's downscaled JPEG, nodes/): shown as is.
+struct EncodedPicture {
+  std::vector<uint8_t> jpeg;  // JPEG bytes (grayscale)
+  int width = 0, height = 0;  // px, the camera image it was made from
+  int64_t frame_id = -1;      // of that image
+  double scale = 1.0;         // picture / camera image pixels
+  BlobList blobs;             // the blobs of that image
+};
+
 // One image from one camera. The image is owned: it stays valid after the next Grab.
 struct Frame {
   int camera = 0;                 // index of the camera in the rig (CameraSource options)
@@ -40,6 +50,8 @@ struct Frame {
   // Set when the blobs were detected upstream (a capture node, nodes/): the image is then empty and
   // the live pipeline neither checks its size nor detects.
   std::shared_ptr<BlobList> blobs;
+  // Set now and then with `blobs`: the camera's picture as the node made it (capture/picture.h).
+  std::shared_ptr<const EncodedPicture> picture;
 
   bool Is16Bit() const { return std::holds_alternative<Image16>(image); }
   const Image8& image8() const { return std::get<Image8>(image); }  // throws std::bad_variant_access if 16-bit
@@ -61,6 +73,12 @@ struct CameraSourceStats {
   bool clock_valid = false;        // the two fields below hold an estimate
   double clock_offset = 0.0;       // s, remote clock - host clock
   double clock_uncertainty = 0.0;  // s, bound on the offset's error
+  // Where the estimate comes from: 0 the message round trips (NTP-style), 1 PTP measuring the remote
+  // clock (linuxptp, not disciplined), 2 PTP disciplining it; with PTP, the round trips' estimate
+  // (the check) and whether it agrees within both uncertainties.
+  int clock_source = 0;
+  double clock_round_trip_offset = 0.0;  // s
+  bool clock_agrees = true;
 };
 
 enum class SourceState {

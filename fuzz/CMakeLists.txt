@@ -34,7 +34,7 @@ add_glint_fuzzer(fuzz_natnet_server SOURCES fuzz_natnet_server.cc ${GLINT_FUZZ_S
 add_glint_fuzzer(fuzz_vrpn_server SOURCES fuzz_vrpn_server.cc ${GLINT_FUZZ_STREAM_SOURCES} DEPS ${GLINT_FUZZ_STREAM_DEPS})
 
 # Not a fuzzer: writes seed inputs for the network harnesses with Glint's own encoders (scripts/fuzz).
-add_executable(fuzz_seeds fuzz_seeds.cc ${GLINT_FUZZ_STREAM_SOURCES})
+add_executable(fuzz_seeds fuzz_seeds.cc ${GLINT_FUZZ_STREAM_SOURCES} ${PROJECT_SOURCE_DIR}/nodes/node_protocol.cc)
 target_compile_options(fuzz_seeds PRIVATE ${GLINT_WARNINGS})
 target_link_libraries(fuzz_seeds PRIVATE ${GLINT_FUZZ_STREAM_DEPS})
 

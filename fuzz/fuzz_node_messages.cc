@@ -33,5 +33,6 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   RoundTrip<PongMessage>(data, size, DecodePong, EncodePong);
   RoundTrip<FrameMessage>(data, size, DecodeFrame, EncodeFrame);
   RoundTrip<NodeCameraStatus>(data, size, DecodeStatus, EncodeStatus);
+  RoundTrip<PictureMessage>(data, size, DecodePicture, EncodePicture);
   return 0;
 }

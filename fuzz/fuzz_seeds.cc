@@ -16,6 +16,7 @@
 #include "live/stream_synthetic.h"
 #include "live/stream_udp_packet.h"
 #include "live/vrpn_protocol.h"
+#include "nodes/node_protocol.h"
 
 namespace live = glint::live;
 namespace fs = std::filesystem;
@@ -124,6 +125,45 @@ void VrpnSeeds(const fs::path& dir) {
   Write(dir, "own-cookie", own);
 }
 
+// One message of each type of the capture nodes' protocol (version 3), with PTP and picture fields set.
+void NodeSeeds(const fs::path& dir) {
+  namespace n = glint::nodes;
+  n::HelloMessage hello;
+  hello.token = "seed";
+  hello.camera = "cam3";
+  hello.clock = {true, 1.5, 1e-6, 100.0, 2e-5};
+  hello.start_at = 12.5;
+  hello.picture_rate = 15;
+  hello.picture_width = 320;
+  hello.host_realtime = 1.7e9;
+  n::FrameMessage frame;
+  frame.status.camera = "cam3";
+  frame.frame_id = 42;
+  for (int i = 0; i < 3; ++i) {
+    glint::Blob2D b;
+    b.x = 10.5 + i;
+    b.y = 20.25;
+    b.area = 9;
+    frame.blobs.blobs.push_back(b);
+  }
+  n::NodeCameraStatus status = frame.status;
+  status.ptp_state = 1;
+  status.ptp_offset = 1000.123;
+  status.ptp_uncertainty = 2e-6;
+  n::PictureMessage picture;
+  picture.camera = "cam3";
+  picture.picture.width = 640;
+  picture.picture.height = 512;
+  picture.picture.scale = 0.5;
+  picture.picture.jpeg = {0xff, 0xd8, 0xff, 0xd9};
+  picture.picture.blobs = frame.blobs;
+  Write(dir, "hello", n::EncodeHello(hello));
+  Write(dir, "pong", n::EncodePong({7, 1, 2.0, 3.0, 3.5}));
+  Write(dir, "frame", n::EncodeFrame(frame));
+  Write(dir, "status", n::EncodeStatus(status));
+  Write(dir, "picture", n::EncodePicture(picture));
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -136,5 +176,6 @@ int main(int argc, char** argv) {
   UdpSeeds(out / "fuzz_udp_packet");
   NatNetSeeds(out / "fuzz_natnet", out / "fuzz_natnet_server");
   VrpnSeeds(out / "fuzz_vrpn_server");
+  NodeSeeds(out / "fuzz_node_messages");
   return 0;
 }

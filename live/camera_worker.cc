@@ -54,6 +54,8 @@ void CameraWorker::WatchState() {
     counters_.clock_valid = stats.clock_valid;
     counters_.clock_offset = stats.clock_offset;
     counters_.clock_uncertainty = stats.clock_uncertainty;
+    counters_.clock_source = stats.clock_source;
+    counters_.clock_agrees = stats.clock_agrees;
   }
   CountSourceRejects();
   if (st == reported_) return;

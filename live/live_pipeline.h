@@ -109,6 +109,8 @@ struct LiveCameraStats {
   bool clock_valid = false;
   double clock_offset = 0.0;       // s, node clock - host clock
   double clock_uncertainty = 0.0;  // s
+  int clock_source = 0;            // capture::CameraSourceStats::clock_source (0 round trips, 1-2 PTP)
+  bool clock_agrees = true;        // with PTP: the round trips' estimate agrees
 };
 
 struct LiveStats {

@@ -30,7 +30,13 @@ std::string FormatStatusLine(const LiveStats& s) {
       line += buf;
     }
     if (c.clock_valid) {  // a capture node's camera: the node's clock against the host's
-      std::snprintf(buf, sizeof(buf), "clock %+.3f ms ±%.3f ", 1e3 * c.clock_offset, 1e3 * c.clock_uncertainty);
+      // With PTP on the node (linuxptp): PTP's estimate, checked against the round trips'.
+      const char* source = c.clock_source == 2 ? (c.clock_agrees ? "(PTP) " : "(PTP disagrees: round trips) ")
+                           : c.clock_source == 1
+                               ? (c.clock_agrees ? "(PTP measured) " : "(PTP disagrees: round trips) ")
+                               : "";
+      std::snprintf(
+          buf, sizeof(buf), "clock %+.3f ms ±%.3f %s", 1e3 * c.clock_offset, 1e3 * c.clock_uncertainty, source);
       line += buf;
     }
   }

@@ -29,6 +29,21 @@ std::string NodeBenchOptions::Check() const {
   if (!(warm_up >= 0.0 && warm_up < seconds)) return "NodeBenchOptions.warm_up must be in [0, seconds)";
   if (!(settle >= 0.0 && settle < seconds)) return "NodeBenchOptions.settle must be in [0, seconds)";
   if (!(std::abs(clock_spacing) <= 1e6)) return "NodeBenchOptions.clock_spacing must be finite";
+  for (const NodeBenchRemote& r : remote) {
+    if (r.endpoint.rfind("tcp://", 0) != 0)
+      return "NodeBenchOptions.remote: endpoint \"" + r.endpoint + "\": expected tcp://ADDR:PORT";
+    if (!(std::abs(r.clock_offset) <= 1e7)) return "NodeBenchOptions.remote: clock_offset must be finite";
+  }
+  return "";
+}
+
+std::string NodeBenchNodeOptions::Check() const {
+  if (listen.rfind("tcp://", 0) != 0) return "NodeBenchNodeOptions.listen: expected tcp://ADDR:PORT";
+  if (node < 0 || node > 63) return "NodeBenchNodeOptions.node must be in [0, 63]";
+  if (cameras < 1 || cameras > 16) return "NodeBenchNodeOptions.cameras must be in [1, 16]";
+  if (!(rate_hz >= 1.0 && rate_hz <= 1000.0)) return "NodeBenchNodeOptions.rate_hz must be in [1, 1000]";
+  if (blobs < 0 || blobs > kMaxBlobsPerMessage) return "NodeBenchNodeOptions.blobs must be in [0, 8192]";
+  if (!(seconds > 0.0 && seconds <= 3600.0)) return "NodeBenchNodeOptions.seconds must be in (0, 3600]";
   return "";
 }
 
@@ -92,6 +107,8 @@ class BlobCamera : public capture::CameraSource {
   capture::SourceState state_ = capture::SourceState::kStopped;
 };
 
+std::string CameraName(int node, int camera) { return "n" + std::to_string(node) + "c" + std::to_string(camera); }
+
 double ThreadCpu() {
   timespec ts{};
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
@@ -115,27 +132,36 @@ struct Samples {
   std::mutex mutex;
   std::vector<double> local, node, clock;
   int64_t received = 0, local_frames = 0;
+  int64_t ids = 0;  // node cameras: frame ids up to the last received (last id + 1, summed)
+  int clock_source = 2;
+  bool clock_agrees = true;
+  double reported_error = 0.0, round_trip_error = 0.0;
   double cpu = 0.0;
 };
 
-// Reads `source` until `stop`: latency (and, for node cameras, clock error) of every frame.
+// Reads `source` until `stop`: latency (and, for node cameras, clock error) of every frame. A frame's
+// true capture instant on the host's clock is its device timestamp - `offset` (the node's clock's,
+// when its cameras stamp them); `truth` is the node's clock - the host's (its Stats' clock_offset).
 void ReadCamera(capture::CameraSource* source,
                 bool is_node,
+                double offset,
+                double truth,
                 double t0,
                 const NodeBenchOptions& o,
                 const std::atomic<bool>& stop,
                 Samples* out) {
   const double cpu0 = ThreadCpu();
   std::vector<double> latency, clock;
-  int64_t frames = 0;
+  int64_t frames = 0, last_id = -1;
   while (!stop.load()) {
     std::optional<capture::Frame> f = source->Grab(0.05);
     if (!f) continue;
     const double now = capture::MonotonicNow();
+    const double truth = f->device_timestamp - offset;
     ++frames;
-    if (f->device_timestamp - t0 >= o.warm_up) latency.push_back(now - f->device_timestamp);
-    if (is_node && f->device_timestamp - t0 >= o.settle)
-      clock.push_back(std::abs(f->host_timestamp - f->device_timestamp));
+    last_id = std::max(last_id, f->frame_id);
+    if (truth - t0 >= o.warm_up) latency.push_back(now - truth);
+    if (is_node && truth - t0 >= o.settle) clock.push_back(std::abs(f->host_timestamp - truth));
   }
   const double cpu = ThreadCpu() - cpu0;
   std::lock_guard<std::mutex> lock(out->mutex);
@@ -144,6 +170,15 @@ void ReadCamera(capture::CameraSource* source,
   out->clock.insert(out->clock.end(), clock.begin(), clock.end());
   (is_node ? out->received : out->local_frames) += frames;
   if (is_node) out->cpu += cpu;
+  if (is_node) {
+    out->ids += last_id + 1;
+    const capture::CameraSourceStats st = source->Stats();
+    out->clock_source = std::min(out->clock_source, st.clock_source);
+    out->clock_agrees = out->clock_agrees && st.clock_agrees;
+    const double round_trips = st.clock_source > 0 ? st.clock_round_trip_offset : st.clock_offset;
+    out->reported_error = std::max(out->reported_error, std::abs(st.clock_offset - truth));
+    out->round_trip_error = std::max(out->round_trip_error, std::abs(round_trips - truth));
+  }
 }
 
 }  // namespace
@@ -155,7 +190,7 @@ NodeBenchResult RunNodeBench(const NodeBenchOptions& o) {
   std::vector<BlobCamera*> node_cameras;
   std::vector<std::unique_ptr<NodeServer>> servers;
   std::vector<std::string> names;
-  for (int k = 0; k < o.nodes; ++k) {
+  for (int k = 0; k < (o.remote.empty() ? o.nodes : 0); ++k) {
     NodeServerOptions so;
     so.listen = "tcp://127.0.0.1:*";
     so.clock_offset = (k + 1) * o.clock_spacing;
@@ -165,7 +200,7 @@ NodeBenchResult RunNodeBench(const NodeBenchOptions& o) {
       auto cam = std::make_unique<BlobCamera>(k * o.cameras_per_node + j, o.rate_hz, o.blobs, &cameras_stop);
       node_cameras.push_back(cam.get());
       sources.push_back(std::move(cam));
-      node_names.push_back("n" + std::to_string(k) + "c" + std::to_string(j));
+      node_names.push_back(CameraName(k, j));
     }
     names.insert(names.end(), node_names.begin(), node_names.end());
     servers.push_back(std::make_unique<NodeServer>(so, node_names, std::move(sources)));
@@ -173,14 +208,20 @@ NodeBenchResult RunNodeBench(const NodeBenchOptions& o) {
   std::vector<std::thread> node_threads;
   for (auto& s : servers) node_threads.emplace_back([&s, &nodes_stop] { s->Run(nodes_stop); });
   // The host: a source per node camera, and the local cameras.
+  const bool remote = !o.remote.empty();
+  const int nodes = remote ? static_cast<int>(o.remote.size()) : o.nodes;
   std::vector<std::unique_ptr<capture::CameraSource>> host_sources;
-  for (int k = 0; k < o.nodes; ++k)
+  std::vector<double> offsets;  // of each host source's device timestamps' clock
+  std::vector<double> truths;   // of each node's clock against the host's
+  for (int k = 0; k < nodes; ++k)
     for (int j = 0; j < o.cameras_per_node; ++j) {
       capture::NodeSourceOptions no;
-      no.address = servers[k]->endpoint();
-      no.camera = names[k * o.cameras_per_node + j];
+      no.address = remote ? o.remote[k].endpoint : servers[k]->endpoint();
+      no.camera = CameraName(k, j);
       no.camera_index = static_cast<int>(host_sources.size());
       host_sources.push_back(std::make_unique<NodeSource>(no));
+      offsets.push_back(remote ? o.remote[k].clock_offset : 0.0);
+      truths.push_back(remote ? o.remote[k].clock_offset : (k + 1) * o.clock_spacing);
     }
   for (int j = 0; j < o.local_cameras; ++j)
     host_sources.push_back(std::make_unique<BlobCamera>(1000 + j, o.rate_hz, o.blobs, &cameras_stop));
@@ -190,8 +231,11 @@ NodeBenchResult RunNodeBench(const NodeBenchOptions& o) {
   for (size_t i = 0; i < host_sources.size(); ++i) {
     capture::CameraSource* source = host_sources[i].get();
     source->Start();
-    const bool is_node = static_cast<int>(i) < o.nodes * o.cameras_per_node;
-    host_threads.emplace_back([&, source, is_node] { ReadCamera(source, is_node, t0, o, host_stop, &samples); });
+    const bool is_node = i < offsets.size();
+    const double offset = is_node ? offsets[i] : 0.0, truth = is_node ? truths[i] : 0.0;
+    host_threads.emplace_back([&, source, is_node, offset, truth] {
+      ReadCamera(source, is_node, offset, truth, t0, o, host_stop, &samples);
+    });
   }
   std::this_thread::sleep_for(std::chrono::duration<double>(o.seconds));
   cameras_stop = true;  // the cameras end; what they sent has 0.5 s to arrive
@@ -203,21 +247,54 @@ NodeBenchResult RunNodeBench(const NodeBenchOptions& o) {
   for (auto& t : node_threads) t.join();
 
   NodeBenchResult r;
-  r.nodes = o.nodes;
-  r.node_cameras = o.nodes * o.cameras_per_node;
+  r.nodes = nodes;
+  r.node_cameras = nodes * o.cameras_per_node;
   r.local_cameras = o.local_cameras;
   FrameMessage m;
-  m.status.camera = names.front();
+  m.status.camera = CameraName(0, 0);
   m.blobs.blobs.resize(static_cast<size_t>(o.blobs));
   r.frame_bytes = EncodeFrame(m).size();
   r.local = Quantiles(samples.local);
   r.node = Quantiles(samples.node);
   r.clock = Quantiles(samples.clock);
   for (const BlobCamera* c : node_cameras) r.produced += c->produced.load();
+  if (remote) r.produced = samples.ids;  // the ids up to the last received: lost = those missing
+  r.clock_source = samples.clock_source;
+  r.clock_agrees = samples.clock_agrees;
+  r.reported_offset_error = samples.reported_error;
+  r.round_trip_offset_error = samples.round_trip_error;
   r.received = samples.received;
   r.local_frames = samples.local_frames;
   r.host_cpu_per_frame = samples.received > 0 ? samples.cpu / static_cast<double>(samples.received) : 0.0;
   return r;
+}
+
+int64_t RunNodeBenchNode(const NodeBenchNodeOptions& o, const std::atomic<bool>& stop) {
+  CheckOptions(o);
+  std::atomic<bool> cameras_stop{false};
+  std::vector<BlobCamera*> cameras;
+  std::vector<std::string> names;
+  std::vector<std::unique_ptr<capture::CameraSource>> sources;
+  for (int j = 0; j < o.cameras; ++j) {
+    auto cam = std::make_unique<BlobCamera>(j, o.rate_hz, o.blobs, &cameras_stop);
+    cameras.push_back(cam.get());
+    sources.push_back(std::move(cam));
+    names.push_back(CameraName(o.node, j));
+  }
+  NodeServerOptions so;
+  so.listen = o.listen;
+  so.ptp = o.ptp;
+  NodeServer server(so, names, std::move(sources));
+  std::atomic<bool> server_stop{false};
+  const double end = capture::MonotonicNow() + o.seconds;
+  std::thread serving([&] { server.Run(server_stop); });
+  while (!stop.load() && capture::MonotonicNow() < end) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  cameras_stop = true;
+  server_stop = true;
+  serving.join();
+  int64_t produced = 0;
+  for (const BlobCamera* c : cameras) produced += c->produced.load();
+  return produced;
 }
 
 }  // namespace glint::nodes

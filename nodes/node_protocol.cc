@@ -32,6 +32,7 @@ class Writer {
     U8(static_cast<uint8_t>(n));
     bytes_.insert(bytes_.end(), s.begin(), s.begin() + static_cast<std::ptrdiff_t>(n));
   }
+  void Bytes(const uint8_t* data, size_t n) { bytes_.insert(bytes_.end(), data, data + n); }
   std::vector<uint8_t> Take() { return std::move(bytes_); }
 
  private:
@@ -83,6 +84,16 @@ class Reader {
     std::string s(reinterpret_cast<const char*>(data_ + at_), n);
     at_ += n;
     return s;
+  }
+  std::vector<uint8_t> Bytes(size_t n, const char* field) {
+    if (!ok()) return {};
+    if (size_ - at_ < n) {
+      Fail(field, std::to_string(n) + " bytes run past the end");
+      return {};
+    }
+    std::vector<uint8_t> v(data_ + at_, data_ + at_ + n);
+    at_ += n;
+    return v;
   }
   size_t remaining() const { return size_ - at_; }
   bool End() {
@@ -167,6 +178,51 @@ uint32_t Fixed24(double v) {
 
 uint16_t Clamp16(double v) { return static_cast<uint16_t>(std::clamp(std::round(v), 0.0, 65535.0)); }
 
+// cap_hit, the count and 16 bytes per blob (docs/nodes.md).
+void WriteBlobs(Writer& w, const BlobList& blobs) {
+  const size_t n = std::min<size_t>(blobs.blobs.size(), kMaxBlobsPerMessage);
+  w.U8(blobs.cap_hit || n < blobs.blobs.size() ? 1 : 0);
+  w.Uint(n, 2);
+  for (size_t i = 0; i < n; ++i) {
+    const Blob2D& b = blobs.blobs[i];
+    w.Uint(Fixed24(b.x), 3);
+    w.Uint(Fixed24(b.y), 3);
+    w.Uint(Clamp16(b.area), 2);
+    w.Uint(Clamp16(b.peak), 2);
+    w.F32(static_cast<float>(std::clamp(b.sum, -3.0e38, 3.0e38)));
+    w.U8(static_cast<uint8_t>(std::clamp(std::round(b.roundness * 255.0), 0.0, 255.0)));
+    w.U8(static_cast<uint8_t>(b.flags & 0xff));
+  }
+}
+
+// The blobs of WriteBlobs, followed by exactly `after` more bytes of the message.
+BlobList ReadBlobs(Reader& r, size_t after) {
+  BlobList out;
+  const uint64_t cap = r.Uint(1, "cap_hit");
+  if (cap > 1) r.Fail("cap_hit", "expected 0 or 1");
+  out.cap_hit = cap == 1;
+  const size_t n = r.Uint(2, "blob_count");
+  if (r.ok() && n > static_cast<size_t>(kMaxBlobsPerMessage))
+    r.Fail("blob_count", std::to_string(n) + " is more than " + std::to_string(kMaxBlobsPerMessage));
+  if (r.ok() && r.remaining() != n * kBlobBytes + after)
+    r.Fail("blobs",
+           std::to_string(n) + " blobs need " + std::to_string(n * kBlobBytes) + " bytes, " +
+               std::to_string(r.remaining() - std::min(after, r.remaining())) + " follow");
+  if (r.ok()) out.blobs.resize(n);
+  for (size_t i = 0; i < n && r.ok(); ++i) {
+    Blob2D& b = out.blobs[i];
+    b.x = static_cast<double>(r.Uint(3, "blob.x")) / 256.0 - 0.5;
+    b.y = static_cast<double>(r.Uint(3, "blob.y")) / 256.0 - 0.5;
+    b.area = static_cast<double>(r.Uint(2, "blob.area"));
+    b.peak = static_cast<double>(r.Uint(2, "blob.peak"));
+    b.sum = r.F32("blob.sum");
+    b.roundness = static_cast<double>(r.Uint(1, "blob.roundness")) / 255.0;
+    b.flags = static_cast<uint32_t>(r.Uint(1, "blob.flags"));
+  }
+  if (!r.ok()) out.blobs.clear();
+  return out;
+}
+
 }  // namespace
 
 std::optional<MessageType> PeekMessageType(const uint8_t* data, size_t size, std::string* error) {
@@ -178,7 +234,7 @@ std::optional<MessageType> PeekMessageType(const uint8_t* data, size_t size, std
   if (data[0] != 'G' || data[1] != 'N') return fail("not a Glint node message (no \"GN\" magic)");
   if (data[2] != kProtocolVersion)
     return fail("protocol version " + std::to_string(data[2]) + ", expected " + std::to_string(kProtocolVersion));
-  if (data[3] < static_cast<uint8_t>(MessageType::kHello) || data[3] > static_cast<uint8_t>(MessageType::kStatus))
+  if (data[3] < static_cast<uint8_t>(MessageType::kHello) || data[3] > static_cast<uint8_t>(MessageType::kPicture))
     return fail("unknown message type " + std::to_string(data[3]));
   return static_cast<MessageType>(data[3]);
 }
@@ -191,6 +247,9 @@ std::vector<uint8_t> EncodeHello(const HelloMessage& m) {
   w.F64(m.host_send);
   WriteClock(w, m.clock);
   w.F64(m.start_at);
+  w.F32(static_cast<float>(m.picture_rate));
+  w.Uint(static_cast<uint64_t>(std::clamp(m.picture_width, 0, 65535)), 2);
+  w.F64(m.host_realtime);
   return w.Take();
 }
 
@@ -205,6 +264,13 @@ bool DecodeHello(const uint8_t* data, size_t size, HelloMessage* out, std::strin
   m.clock = ReadClock(r);
   m.start_at = r.F64("start_at");
   if (r.ok() && m.start_at < 0.0) r.Fail("start_at", "negative");
+  m.picture_rate = r.F32("picture_rate");
+  if (r.ok() && !(m.picture_rate >= 0.0 && m.picture_rate <= kMaxPictureRate))
+    r.Fail("picture_rate", "expected 0 to " + std::to_string(static_cast<int>(kMaxPictureRate)) + " Hz");
+  m.picture_width = static_cast<int>(r.Uint(2, "picture_width"));
+  if (r.ok() && m.picture_rate > 0.0 && (m.picture_width < 16 || m.picture_width > 4096))
+    r.Fail("picture_width", "expected 16 to 4096 px with a picture rate");
+  m.host_realtime = r.F64("host_realtime");
   if (!Finish(r, error)) return false;
   *out = std::move(m);
   return true;
@@ -238,6 +304,9 @@ bool DecodePong(const uint8_t* data, size_t size, PongMessage* out, std::string*
 std::vector<uint8_t> EncodeStatus(const NodeCameraStatus& m) {
   Writer w(MessageType::kStatus);
   WriteStatus(w, m);
+  w.U8(m.ptp_state);
+  w.F64(m.ptp_offset);
+  w.F64(m.ptp_uncertainty);
   return w.Take();
 }
 
@@ -245,6 +314,11 @@ bool DecodeStatus(const uint8_t* data, size_t size, NodeCameraStatus* out, std::
   if (!CheckHeader(data, size, MessageType::kStatus, error)) return false;
   Reader r(data, size);
   NodeCameraStatus m = ReadStatus(r);
+  m.ptp_state = static_cast<uint8_t>(r.Uint(1, "ptp_state"));
+  if (r.ok() && m.ptp_state > 2) r.Fail("ptp_state", "expected 0, 1 or 2");
+  m.ptp_offset = r.F64("ptp_offset");
+  m.ptp_uncertainty = r.F64("ptp_uncertainty");
+  if (r.ok() && m.ptp_uncertainty < 0.0) r.Fail("ptp_uncertainty", "negative");
   if (!Finish(r, error)) return false;
   *out = std::move(m);
   return true;
@@ -258,19 +332,7 @@ std::vector<uint8_t> EncodeFrame(const FrameMessage& m) {
   w.F64(m.node_timestamp);
   w.U8(m.host_estimate_valid ? 1 : 0);
   w.F64(m.host_timestamp);
-  const size_t n = std::min<size_t>(m.blobs.blobs.size(), kMaxBlobsPerMessage);
-  w.U8(m.blobs.cap_hit || n < m.blobs.blobs.size() ? 1 : 0);
-  w.Uint(n, 2);
-  for (size_t i = 0; i < n; ++i) {
-    const Blob2D& b = m.blobs.blobs[i];
-    w.Uint(Fixed24(b.x), 3);
-    w.Uint(Fixed24(b.y), 3);
-    w.Uint(Clamp16(b.area), 2);
-    w.Uint(Clamp16(b.peak), 2);
-    w.F32(static_cast<float>(std::clamp(b.sum, -3.0e38, 3.0e38)));
-    w.U8(static_cast<uint8_t>(std::clamp(std::round(b.roundness * 255.0), 0.0, 255.0)));
-    w.U8(static_cast<uint8_t>(b.flags & 0xff));
-  }
+  WriteBlobs(w, m.blobs);
   return w.Take();
 }
 
@@ -287,26 +349,51 @@ bool DecodeFrame(const uint8_t* data, size_t size, FrameMessage* out, std::strin
   if (valid > 1) r.Fail("host_estimate_valid", "expected 0 or 1");
   m.host_estimate_valid = valid == 1;
   m.host_timestamp = r.F64("host_timestamp");
-  const uint64_t cap = r.Uint(1, "cap_hit");
-  if (cap > 1) r.Fail("cap_hit", "expected 0 or 1");
-  m.blobs.cap_hit = cap == 1;
-  const size_t n = r.Uint(2, "blob_count");
-  if (r.ok() && n > static_cast<size_t>(kMaxBlobsPerMessage))
-    r.Fail("blob_count", std::to_string(n) + " is more than " + std::to_string(kMaxBlobsPerMessage));
-  if (r.ok() && r.remaining() != n * kBlobBytes)
-    r.Fail("blobs",
-           std::to_string(n) + " blobs need " + std::to_string(n * kBlobBytes) + " bytes, " +
-               std::to_string(r.remaining()) + " follow");
-  if (r.ok()) m.blobs.blobs.resize(n);
-  for (size_t i = 0; i < n && r.ok(); ++i) {
-    Blob2D& b = m.blobs.blobs[i];
-    b.x = static_cast<double>(r.Uint(3, "blob.x")) / 256.0 - 0.5;
-    b.y = static_cast<double>(r.Uint(3, "blob.y")) / 256.0 - 0.5;
-    b.area = static_cast<double>(r.Uint(2, "blob.area"));
-    b.peak = static_cast<double>(r.Uint(2, "blob.peak"));
-    b.sum = r.F32("blob.sum");
-    b.roundness = static_cast<double>(r.Uint(1, "blob.roundness")) / 255.0;
-    b.flags = static_cast<uint32_t>(r.Uint(1, "blob.flags"));
+  m.blobs = ReadBlobs(r, 0);
+  if (!Finish(r, error)) return false;
+  *out = std::move(m);
+  return true;
+}
+
+// The JPEG's length comes before the blobs and the JPEG after them, so that the blobs' count is
+// checked against the bytes left as in a frame.
+std::vector<uint8_t> EncodePicture(const PictureMessage& m) {
+  Writer w(MessageType::kPicture);
+  w.Uint(m.session, 8);
+  w.Str(m.camera);
+  const capture::EncodedPicture& p = m.picture;
+  w.Uint(static_cast<uint64_t>(std::max<int64_t>(p.frame_id, 0)), 8);
+  w.Uint(static_cast<uint64_t>(std::clamp(p.width, 0, 65535)), 2);
+  w.Uint(static_cast<uint64_t>(std::clamp(p.height, 0, 65535)), 2);
+  w.F32(static_cast<float>(p.scale));
+  const size_t jpeg = std::min<size_t>(p.jpeg.size(), kMaxPictureBytes);
+  w.Uint(jpeg, 4);
+  WriteBlobs(w, p.blobs);
+  w.Bytes(p.jpeg.data(), jpeg);
+  return w.Take();
+}
+
+bool DecodePicture(const uint8_t* data, size_t size, PictureMessage* out, std::string* error) {
+  if (!CheckHeader(data, size, MessageType::kPicture, error)) return false;
+  Reader r(data, size);
+  PictureMessage m;
+  capture::EncodedPicture& p = m.picture;
+  m.session = r.Uint(8, "session");
+  m.camera = r.Str("camera");
+  p.frame_id = static_cast<int64_t>(r.Uint(8, "frame_id"));
+  if (r.ok() && p.frame_id < 0) r.Fail("frame_id", "negative");
+  p.width = static_cast<int>(r.Uint(2, "width"));
+  p.height = static_cast<int>(r.Uint(2, "height"));
+  if (r.ok() && (p.width == 0 || p.height == 0)) r.Fail("width", "an empty image");
+  p.scale = r.F32("scale");
+  if (r.ok() && !(p.scale > 0.0 && p.scale <= 1.0)) r.Fail("scale", "expected (0, 1]");
+  const size_t jpeg = r.Uint(4, "jpeg_bytes");
+  if (r.ok() && (jpeg < 4 || jpeg > static_cast<size_t>(kMaxPictureBytes)))
+    r.Fail("jpeg_bytes", std::to_string(jpeg) + ", expected 4 to " + std::to_string(kMaxPictureBytes));
+  p.blobs = ReadBlobs(r, r.ok() ? jpeg : 0);
+  if (r.ok()) {
+    p.jpeg = r.Bytes(jpeg, "jpeg");
+    if (r.ok() && (p.jpeg[0] != 0xff || p.jpeg[1] != 0xd8)) r.Fail("jpeg", "no JPEG start-of-image marker");
   }
   if (!Finish(r, error)) return false;
   *out = std::move(m);

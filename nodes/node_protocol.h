@@ -1,5 +1,5 @@
 #pragma once
-// The messages between a capture node (glint node) and the host that reconstructs, version 2
+// The messages between a capture node (glint node) and the host that reconstructs, version 3
 // (docs/nodes.md). Each message is one ZeroMQ frame of little-endian binary:
 //
 //   header    'G' 'N' version type        4 bytes
@@ -9,6 +9,7 @@
 //   kPong     node -> host: the answer to a probe (t1 echoed, t2 received, t3 sent, node clock)
 //   kFrame    node -> host: one camera frame: ids, timestamps, counters, state, the blobs
 //   kStatus   node -> host: a camera's state and counters without a frame (ended, disconnected)
+//   kPicture  node -> host, at the rate a hello asked for: a downscaled JPEG of one frame with its blobs
 //
 // Blobs are 16 bytes each: x and y in 1/256 pixel (unsigned 24 bit, offset by 0.5 px, so
 // -0.5 <= x < 65535.5), area and peak clamped to 16 bits, the intensity sum as a float32, roundness
@@ -25,11 +26,13 @@
 
 namespace glint::nodes {
 
-constexpr uint8_t kProtocolVersion = 2;    // 2: hello carries the replays' start instant
+constexpr uint8_t kProtocolVersion = 3;    // 2: hello carries the replays' start instant; 3: pictures, PTP
+constexpr int kMaxPictureBytes = 1 << 20;  // a picture's JPEG
+constexpr double kMaxPictureRate = 30.0;   // Hz, pictures per camera a hello may ask for
 constexpr int kMaxBlobsPerMessage = 8192;  // a frame with more blobs is cut (cap_hit set)
 constexpr size_t kMaxNameBytes = 255;      // camera names and tokens
 
-enum class MessageType : uint8_t { kHello = 1, kPong = 2, kFrame = 3, kStatus = 4 };
+enum class MessageType : uint8_t { kHello = 1, kPong = 2, kFrame = 3, kStatus = 4, kPicture = 5 };
 
 // The host's estimate of a node's clock, sent back to the node in every kHello so that the node can
 // stamp its frames with host-clock times: host ≈ node - (offset + drift · (node - reference)).
@@ -53,6 +56,9 @@ struct HelloMessage {
   // s, host clock: the instant the node's replays (recorded footage) deliver their first frame, the
   // same for every node of the host, so that they run in step as cameras on one trigger do (0: none)
   double start_at = 0.0;
+  double picture_rate = 0.0;   // Hz, pictures of this camera wanted (0: none; at most kMaxPictureRate)
+  int picture_width = 0;       // px, their width at most (16..4096 when picture_rate > 0)
+  double host_realtime = 0.0;  // s, the host's CLOCK_REALTIME - CLOCK_MONOTONIC at t1 (for PTP; 0: unknown)
 };
 
 struct PongMessage {
@@ -71,6 +77,10 @@ struct NodeCameraStatus {
   uint32_t source_dropped = 0;  // lost before they reached the node (the source's count)
   uint32_t node_dropped = 0;    // dropped on the node: its send queue or the link was full
   uint32_t rejected = 0;        // frames the node's source or detector rejected
+  // Status messages only (frames carry 0): the node's clock by PTP (nodes/ptp_clock.h).
+  uint8_t ptp_state = 0;         // 0 none, 1 measured, 2 disciplined (PtpState)
+  double ptp_offset = 0.0;       // s, node clock - host clock by PTP
+  double ptp_uncertainty = 0.0;  // s
 };
 
 struct FrameMessage {
@@ -83,10 +93,18 @@ struct FrameMessage {
   BlobList blobs;
 };
 
+// A downscaled picture of one of a camera's frames and that frame's blobs (capture/picture.h).
+struct PictureMessage {
+  uint64_t session = 0;
+  std::string camera;
+  capture::EncodedPicture picture;  // jpeg: at most kMaxPictureBytes, starting with a JPEG SOI marker
+};
+
 std::vector<uint8_t> EncodeHello(const HelloMessage& m);
 std::vector<uint8_t> EncodePong(const PongMessage& m);
 std::vector<uint8_t> EncodeFrame(const FrameMessage& m);
 std::vector<uint8_t> EncodeStatus(const NodeCameraStatus& m);
+std::vector<uint8_t> EncodePicture(const PictureMessage& m);
 
 // The type of a message with a valid header of this version; nullopt (and `error` says why) otherwise.
 std::optional<MessageType> PeekMessageType(const uint8_t* data, size_t size, std::string* error = nullptr);
@@ -96,5 +114,6 @@ bool DecodeHello(const uint8_t* data, size_t size, HelloMessage* out, std::strin
 bool DecodePong(const uint8_t* data, size_t size, PongMessage* out, std::string* error = nullptr);
 bool DecodeFrame(const uint8_t* data, size_t size, FrameMessage* out, std::string* error = nullptr);
 bool DecodeStatus(const uint8_t* data, size_t size, NodeCameraStatus* out, std::string* error = nullptr);
+bool DecodePicture(const uint8_t* data, size_t size, PictureMessage* out, std::string* error = nullptr);
 
 }  // namespace glint::nodes

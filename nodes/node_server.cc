@@ -8,7 +8,9 @@
 #include <random>
 #include <thread>
 
+#include "capture/picture.h"
 #include "capture/playback_source.h"
+#include "capture/recorder.h"
 #include "core/error.h"
 #include "core/options.h"
 #include "nodes/node_protocol.h"
@@ -27,6 +29,8 @@ std::string NodeServerOptions::Check() const {
   if (!(status_interval > 0.0)) return "NodeServerOptions.status_interval must be positive";
   if (!std::isfinite(clock_offset)) return "NodeServerOptions.clock_offset must be finite";
   if (!(start_wait >= 0.0 && start_wait <= 60.0)) return "NodeServerOptions.start_wait must be in [0, 60] s";
+  if (picture_quality < 1 || picture_quality > 100) return "NodeServerOptions.picture_quality must be in 1..100";
+  if (const std::string why = ptp.Check(); !why.empty()) return "NodeServerOptions.ptp: " + why;
   return detector.Check();
 }
 
@@ -38,19 +42,27 @@ struct NodeCamera {
   std::thread thread;
   std::atomic<int> state{static_cast<int>(capture::SourceState::kStopped)};
   std::atomic<int64_t> frames{0}, sent{0}, node_dropped{0}, source_dropped{0}, rejected{0}, blobs{0};
+  std::atomic<int64_t> pictures{0}, recorded{0};
   std::mutex clock_mutex;
-  ClockInfo clock;        // under clock_mutex: from the latest hello for this camera
-  double start_at = 0.0;  // under clock_mutex: the latest hello's start instant (host clock)
-  bool heard = false;     // under clock_mutex: a host has subscribed to it
+  ClockInfo clock;            // under clock_mutex: from the latest hello for this camera
+  double start_at = 0.0;      // under clock_mutex: the latest hello's start instant (host clock)
+  bool heard = false;         // under clock_mutex: a host has subscribed to it
+  double picture_rate = 0.0;  // under clock_mutex: Hz, the latest hello's (0: no pictures)
+  int picture_width = 0;      // under clock_mutex
   // Sender thread only:
   int last_sent_state = -1;
   double last_status = 0.0;
+  // Capture thread only:
+  int index = 0;              // in this node's cameras (the recorder's camera index)
+  double next_picture = 0.0;  // CLOCK_MONOTONIC when a picture is due
+  capture::Frame picture_work;
 };
 
 struct Subscriber {
   std::string routing_id;
   int camera = 0;
   double last_hello = 0.0;
+  bool pictures = false;  // its hellos ask for pictures
 };
 
 uint64_t RandomSession() {
@@ -68,25 +80,41 @@ struct NodeServer::Impl {
   std::vector<std::unique_ptr<NodeCamera>> cameras;
   zmq::socket_t router{Context(), zmq::socket_type::router};
   zmq::socket_t pull{Context(), zmq::socket_type::pull};
+  zmq::socket_t picture_pull{Context(), zmq::socket_type::pull};
   std::string inproc;
+  std::unique_ptr<capture::Recorder> recorder;  // record_folder
+  std::atomic<bool> recording{false};
   std::atomic<bool> started{false}, stopping{false};
   std::atomic<int64_t> foreign{0};
   std::atomic<int> hosts{0};
   std::vector<Subscriber> subscribers;  // sender thread only
   mutable std::mutex mutex;
-  ClockInfo last_clock;  // under mutex
+  ClockInfo last_clock;         // under mutex
+  std::string recording_error;  // under mutex
+  PtpReading ptp;               // under mutex: ptp4l's latest answer
+  double host_realtime = 0.0;   // under mutex: the latest hello's (host realtime - monotonic)
+  std::thread ptp_thread;
   double start_time = 0.0;
 
   double Now() const { return capture::MonotonicNow() + o.clock_offset; }
+  std::vector<std::string> Names() const {
+    std::vector<std::string> n;
+    for (const auto& c : cameras) n.push_back(c->name);
+    return n;
+  }
   NodeCameraStatus Status(const NodeCamera& c) const;
   void Capture(NodeCamera& c);
   void StartInStep(NodeCamera& c);
   void Publish(NodeCamera& c, const capture::Frame& frame, BlobList blobs, zmq::socket_t& push);
+  void Picture(NodeCamera& c, const capture::Frame& frame, const BlobList& blobs, zmq::socket_t& push);
+  void Record(NodeCamera& c, const capture::Frame& frame, const BlobList& blobs);
   void Receive();
   void Hello(const zmq::message_t& id, zmq::message_t& payload, double t2);
-  void Forward();
+  void Forward(zmq::socket_t& from);
   void SendTo(const std::string& id, const std::vector<uint8_t>& bytes, NodeCamera* counted);
   void SendStatuses(double now);
+  void PollPtp(const std::atomic<bool>& stop);
+  void AddPtp(NodeCameraStatus* s) const;
 };
 
 NodeCameraStatus NodeServer::Impl::Status(const NodeCamera& c) const {
@@ -117,6 +145,10 @@ void NodeServer::Impl::Capture(NodeCamera& c) {
   push.set(zmq::sockopt::linger, 0);
   push.set(zmq::sockopt::sndhwm, o.queue);
   push.connect(inproc);
+  zmq::socket_t picture_push(Context(), zmq::socket_type::push);
+  picture_push.set(zmq::sockopt::linger, 0);
+  picture_push.set(zmq::sockopt::sndhwm, 2);
+  picture_push.connect(inproc + "-pictures");
   capture::BlobDetector detector(o.detector);
   while (!stopping.load()) {
     std::optional<capture::Frame> frame = c.source->Grab(0.05);
@@ -143,7 +175,13 @@ void NodeServer::Impl::Capture(NodeCamera& c) {
       continue;
     }
     ++c.frames;
+    frame->camera = c.index;  // this node's camera index (the recorder's)
+    const bool has_image = frame->width() > 0;
+    const BlobList kept = has_image ? blobs : BlobList();  // for the picture and the recording
     Publish(c, *frame, std::move(blobs), push);
+    if (!has_image) continue;
+    Picture(c, *frame, kept, picture_push);
+    Record(c, *frame, kept);
   }
   const capture::SourceState final_state = c.source->state();
   c.source->Stop();
@@ -204,6 +242,53 @@ void NodeServer::Impl::Publish(NodeCamera& c, const capture::Frame& frame, BlobL
   push.send(zmq::buffer(bytes), zmq::send_flags::none);
 }
 
+// A picture of `frame` when one is due at the rate the latest hello asked for (after the frame itself
+// was published: its latency is not the picture's); skipped when the sender has 2 waiting.
+void NodeServer::Impl::Picture(NodeCamera& c, const capture::Frame& frame, const BlobList& blobs, zmq::socket_t& push) {
+  double rate = 0.0;
+  int width = 0;
+  {
+    std::lock_guard<std::mutex> lock(c.clock_mutex);
+    rate = c.picture_rate;
+    width = c.picture_width;
+  }
+  const double now = capture::MonotonicNow();
+  if (!(rate > 0.0) || now < c.next_picture) return;
+  c.next_picture = std::max(c.next_picture + 1.0 / rate, now);  // paced, without catching up bursts
+  PictureMessage m;
+  m.session = session;
+  m.camera = c.name;
+  m.picture = capture::MakePicture(frame, width, o.picture_quality, &c.picture_work);
+  if (m.picture.jpeg.empty()) return;
+  m.picture.blobs = blobs;
+  const std::vector<uint8_t> bytes = EncodePicture(m);
+  if (!push.send(zmq::buffer(c.name), zmq::send_flags::sndmore | zmq::send_flags::dontwait)) return;
+  push.send(zmq::buffer(bytes), zmq::send_flags::none);
+  ++c.pictures;
+}
+
+// The frame into record_folder; the first refusal (disk full, folder removed) stops recording for
+// every camera with one message, and the blobs go on.
+void NodeServer::Impl::Record(NodeCamera& c, const capture::Frame& frame, const BlobList& blobs) {
+  if (!recording.load()) return;
+  try {
+    recorder->Write(frame, &blobs);  // Frame::camera is c.index here
+    ++c.recorded;
+  } catch (const Error& e) {
+    if (!recording.exchange(false)) return;
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      recording_error = e.what();
+    }
+    std::fprintf(stderr,
+                 "glint node: recording stopped: %s; the blobs go on; the %lld frames recorded before stay readable "
+                 "in %s\n",
+                 e.what(),
+                 static_cast<long long>(recorder->frames_written()),
+                 recorder->folder().c_str());
+  }
+}
+
 void NodeServer::Impl::SendTo(const std::string& id, const std::vector<uint8_t>& bytes, NodeCamera* counted) {
   try {
     if (!router.send(zmq::buffer(id), zmq::send_flags::sndmore | zmq::send_flags::dontwait) ||
@@ -248,18 +333,22 @@ void NodeServer::Impl::Hello(const zmq::message_t& id, zmq::message_t& payload, 
     if (s.routing_id == rid) {
       s.camera = camera;
       s.last_hello = now;
+      s.pictures = h.picture_rate > 0.0;
       known = true;
     }
-  if (!known) subscribers.push_back({rid, camera, now});
+  if (!known) subscribers.push_back({rid, camera, now, h.picture_rate > 0.0});
   {
     std::lock_guard<std::mutex> lock(cameras[camera]->clock_mutex);
     cameras[camera]->clock = h.clock;
     cameras[camera]->start_at = h.start_at;
     cameras[camera]->heard = true;
+    cameras[camera]->picture_rate = h.picture_rate;
+    cameras[camera]->picture_width = h.picture_width;
   }
-  if (h.clock.valid) {
+  {
     std::lock_guard<std::mutex> lock(mutex);
-    last_clock = h.clock;
+    if (h.clock.valid) last_clock = h.clock;
+    if (h.host_realtime != 0.0) host_realtime = h.host_realtime;
   }
   PongMessage p;
   p.session = session;
@@ -296,11 +385,14 @@ void NodeServer::Impl::Receive() {
   }
 }
 
-void NodeServer::Impl::Forward() {
+// Frames (from `pull`) to every host subscribed to their camera, pictures (from `picture_pull`) to
+// those that asked for pictures.
+void NodeServer::Impl::Forward(zmq::socket_t& from) {
+  const bool pictures = &from == &picture_pull;
   for (int n = 0; n < 256; ++n) {
     zmq::message_t name, payload;
-    if (!pull.recv(name, zmq::recv_flags::dontwait)) return;
-    if (!name.more() || !pull.recv(payload, zmq::recv_flags::dontwait)) continue;
+    if (!from.recv(name, zmq::recv_flags::dontwait)) return;
+    if (!name.more() || !from.recv(payload, zmq::recv_flags::dontwait)) continue;
     const std::string camera(static_cast<const char*>(name.data()), name.size());
     int c = -1;
     for (size_t i = 0; i < cameras.size(); ++i)
@@ -308,7 +400,8 @@ void NodeServer::Impl::Forward() {
     if (c < 0) continue;
     const std::vector<uint8_t> bytes(Bytes(payload), Bytes(payload) + payload.size());
     for (const Subscriber& s : subscribers)
-      if (s.camera == c) SendTo(s.routing_id, bytes, cameras[c].get());
+      if (s.camera == c && (!pictures || s.pictures))
+        SendTo(s.routing_id, bytes, pictures ? nullptr : cameras[c].get());
   }
 }
 
@@ -322,12 +415,39 @@ void NodeServer::Impl::SendStatuses(double now) {
     NodeCamera& cam = *cameras[c];
     const int state = cam.state.load();
     if (state == cam.last_sent_state && now - cam.last_status < o.status_interval) continue;
-    const std::vector<uint8_t> bytes = EncodeStatus(Status(cam));
+    NodeCameraStatus st = Status(cam);
+    AddPtp(&st);
+    const std::vector<uint8_t> bytes = EncodeStatus(st);
     for (const Subscriber& s : subscribers)
       if (s.camera == static_cast<int>(c)) SendTo(s.routing_id, bytes, nullptr);
     cam.last_sent_state = state;
     cam.last_status = now;
   }
+}
+
+// Asks ptp4l every `ptp.interval` while serving (nothing when its socket is absent: a stat per query).
+void NodeServer::Impl::PollPtp(const std::atomic<bool>& stop) {
+  double next = 0.0;
+  while (!stop.load() && !stopping.load()) {
+    if (capture::MonotonicNow() >= next) {
+      next = capture::MonotonicNow() + o.ptp.interval;
+      PtpReading r = QueryPtp(o.ptp);
+      std::lock_guard<std::mutex> lock(mutex);
+      ptp = std::move(r);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+}
+
+// The node's clock against the host's by PTP (nodes/ptp_clock.h), once a hello said the host's
+// realtime - monotonic difference.
+void NodeServer::Impl::AddPtp(NodeCameraStatus* s) const {
+  std::lock_guard<std::mutex> lock(mutex);
+  if (ptp.state == PtpState::kNone || host_realtime == 0.0) return;
+  const double node_realtime = RealtimeMinusMonotonic() - o.clock_offset;  // of this node's clock (Now())
+  s->ptp_state = static_cast<uint8_t>(ptp.state);
+  s->ptp_offset = ptp.master_offset - node_realtime + host_realtime;
+  s->ptp_uncertainty = ptp.Uncertainty();
 }
 
 NodeServer::NodeServer(const NodeServerOptions& options,
@@ -342,6 +462,7 @@ NodeServer::NodeServer(const NodeServerOptions& options,
     auto c = std::make_unique<NodeCamera>();
     c->name = names[i];
     c->source = std::move(sources[i]);
+    c->index = static_cast<int>(i);
     m.cameras.push_back(std::move(c));
   }
   char inproc[64];
@@ -352,11 +473,22 @@ NodeServer::NodeServer(const NodeServerOptions& options,
   m.router.set(zmq::sockopt::sndbuf, options.send_buffer);
   m.pull.set(zmq::sockopt::linger, 0);
   m.pull.set(zmq::sockopt::rcvhwm, 1);
+  m.picture_pull.set(zmq::sockopt::linger, 0);
+  m.picture_pull.set(zmq::sockopt::rcvhwm, 1);
   try {
     m.router.bind(options.listen);
     m.pull.bind(m.inproc);
+    m.picture_pull.bind(m.inproc + "-pictures");
   } catch (const zmq::error_t& e) {
     throw Error("--listen " + options.listen + ": cannot listen there: " + e.what());
+  }
+  if (!options.record_folder.empty()) {
+    capture::RecorderOptions ro;
+    ro.folder = options.record_folder;
+    ro.camera_names = m.Names();
+    ro.record_blobs = true;
+    m.recorder = std::make_unique<capture::Recorder>(ro);  // throws naming the folder
+    m.recording = true;
   }
 }
 
@@ -364,6 +496,7 @@ NodeServer::~NodeServer() {
   impl_->stopping = true;
   for (auto& c : impl_->cameras)
     if (c->thread.joinable()) c->thread.join();
+  if (impl_->ptp_thread.joinable()) impl_->ptp_thread.join();
 }
 
 std::string NodeServer::endpoint() const { return impl_->router.get(zmq::sockopt::last_endpoint); }
@@ -375,13 +508,16 @@ void NodeServer::Run(const std::atomic<bool>& stop, const std::function<void(con
     NodeCamera* cam = c.get();
     cam->thread = std::thread([&m, cam] { m.Capture(*cam); });
   }
+  if (!m.o.ptp.socket.empty()) m.ptp_thread = std::thread([&m, &stop] { m.PollPtp(stop); });
   double last_report = m.start_time;
   while (!stop.load()) {
     zmq::pollitem_t items[] = {{static_cast<void*>(m.router), 0, ZMQ_POLLIN, 0},
-                               {static_cast<void*>(m.pull), 0, ZMQ_POLLIN, 0}};
-    zmq::poll(items, 2, std::chrono::milliseconds(20));
+                               {static_cast<void*>(m.pull), 0, ZMQ_POLLIN, 0},
+                               {static_cast<void*>(m.picture_pull), 0, ZMQ_POLLIN, 0}};
+    zmq::poll(items, 3, std::chrono::milliseconds(20));
     if (items[0].revents & ZMQ_POLLIN) m.Receive();
-    if (items[1].revents & ZMQ_POLLIN) m.Forward();
+    if (items[1].revents & ZMQ_POLLIN) m.Forward(m.pull);
+    if (items[2].revents & ZMQ_POLLIN) m.Forward(m.picture_pull);
     const double now = capture::MonotonicNow();
     m.SendStatuses(now);
     if (status && now - last_report >= 1.0) {
@@ -392,6 +528,7 @@ void NodeServer::Run(const std::atomic<bool>& stop, const std::function<void(con
   m.stopping = true;
   for (auto& c : m.cameras)
     if (c->thread.joinable()) c->thread.join();
+  if (m.ptp_thread.joinable()) m.ptp_thread.join();
   m.SendStatuses(capture::MonotonicNow());
 }
 
@@ -409,6 +546,8 @@ NodeServerStats NodeServer::Stats() const {
     k.source_dropped = c->source_dropped;
     k.rejected = c->rejected;
     k.blobs = c->blobs;
+    k.pictures = c->pictures;
+    k.recorded = c->recorded;
     s.cameras.push_back(k);
   }
   s.foreign = m.foreign;
@@ -417,6 +556,9 @@ NodeServerStats NodeServer::Stats() const {
   s.clock_valid = m.last_clock.valid;
   s.clock_offset = m.last_clock.offset;
   s.clock_uncertainty = m.last_clock.uncertainty;
+  s.recording = m.recording.load();
+  s.ptp = m.ptp;
+  s.recording_error = m.recording_error;
   return s;
 }
 
@@ -435,6 +577,14 @@ std::string FormatNodeStatus(const NodeServerStats& s) {
                   static_cast<long long>(c.node_dropped + c.source_dropped),
                   capture::SourceStateName(c.state));
     line += buf;
+    if (c.pictures > 0 || c.recorded > 0) {
+      std::snprintf(buf,
+                    sizeof buf,
+                    "%lld pictures %lld recorded ",
+                    static_cast<long long>(c.pictures),
+                    static_cast<long long>(c.recorded));
+      line += buf;
+    }
   }
   std::snprintf(buf,
                 sizeof buf,
@@ -446,6 +596,16 @@ std::string FormatNodeStatus(const NodeServerStats& s) {
   if (s.clock_valid) {
     std::snprintf(
         buf, sizeof buf, " | clock %+.3f ms ±%.3f (host's estimate)", 1e3 * s.clock_offset, 1e3 * s.clock_uncertainty);
+    line += buf;
+  }
+  if (!s.recording_error.empty()) line += " | recording stopped: " + s.recording_error;
+  if (s.ptp.state != PtpState::kNone) {
+    std::snprintf(buf,
+                  sizeof buf,
+                  " | PTP %s, master offset %+.1f us, path delay %.1f us",
+                  s.ptp.state == PtpState::kDisciplined ? "disciplined" : "measuring",
+                  1e6 * s.ptp.master_offset,
+                  1e6 * s.ptp.mean_path_delay);
     line += buf;
   }
   return line;

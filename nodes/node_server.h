@@ -11,6 +11,15 @@
 // right token, for a camera this node runs, from `host` when it is set, subscribe; every other
 // message is ignored and counted. The cameras start with the first valid hello; replays deliver their
 // first frame at the host's start instant (HelloMessage::start_at), so that nodes run them in step.
+//
+// Pictures: when a host's hellos ask for them (HelloMessage::picture_rate), the capture thread makes
+// a downscaled JPEG of a frame at that rate after publishing the frame (capture/picture.h) and hands
+// it to the sender through a second queue of 2 pictures (full: the picture is skipped), so that
+// pictures never push frames out. Recording (`record_folder`): every frame with an image is written
+// there after it was published (capture/recorder.h, the folder format of glint live --record); when
+// the disk refuses (full, removed) recording stops with one message and the blobs go on. PTP: where
+// ptp4l answers at `ptp.socket`, a thread asks it every `ptp.interval` and the status messages carry
+// the node's clock against the host's by PTP (nodes/ptp_clock.h).
 
 #include <atomic>
 #include <cstdint>
@@ -21,6 +30,7 @@
 
 #include "capture/blobs/blob_detector.h"
 #include "capture/camera_source.h"
+#include "nodes/ptp_clock.h"
 
 namespace glint::nodes {
 
@@ -35,6 +45,9 @@ struct NodeServerOptions {
   double status_interval = 0.5;                 // s between status messages per camera
   double clock_offset = 0.0;  // s added to this node's clock (tests: a simulated offset between computers)
   double start_wait = 3.0;    // s a replay waits for the host's start instant and clock estimate
+  int picture_quality = 75;   // JPEG quality of the pictures hosts ask for (1..100)
+  std::string record_folder;  // non-empty: record the cameras' raw frames and blobs there (a new folder)
+  PtpOptions ptp;             // where linuxptp's ptp4l runs: its state, sent to the hosts (socket empty: off)
   capture::BlobDetectorOptions detector;
 
   std::string Check() const;  // empty if usable, else what is wrong, naming the field
@@ -49,6 +62,8 @@ struct NodeCameraCounters {
   int64_t source_dropped = 0;  // the source's count
   int64_t rejected = 0;        // frames the source or the detector refused
   int64_t blobs = 0;
+  int64_t pictures = 0;  // pictures handed to the sender
+  int64_t recorded = 0;  // frames written to record_folder
 };
 
 struct NodeServerStats {
@@ -59,12 +74,15 @@ struct NodeServerStats {
   bool clock_valid = false;        // a host has told this node its clock estimate
   double clock_offset = 0.0;       // s, this node's clock - the host's (the host's latest estimate)
   double clock_uncertainty = 0.0;  // s
+  PtpReading ptp;                  // the latest answer of ptp4l (state kNone: no PTP)
+  bool recording = false;          // record_folder is being written
+  std::string recording_error;     // why recording stopped (empty: it did not)
 };
 
 class NodeServer {
  public:
   // `names[i]` is the rig name of `sources[i]` (what hosts subscribe to). Throws glint::Error when
-  // the options are unusable or `listen` cannot be bound.
+  // the options are unusable, `listen` cannot be bound or `record_folder` cannot be made.
   NodeServer(const NodeServerOptions& options,
              std::vector<std::string> names,
              std::vector<std::unique_ptr<capture::CameraSource>> sources);

@@ -8,6 +8,7 @@
 
 #include "core/options.h"
 #include "nodes/node_protocol.h"
+#include "nodes/ptp_clock.h"
 #include "nodes/transport.h"
 
 namespace glint::nodes {
@@ -35,6 +36,10 @@ std::string NodeConnectionOptions::Check() const {
   if (!(max_age > 0.0)) return "NodeConnectionOptions.max_age must be positive";
   if (!(replay_start_delay >= 0.0 && replay_start_delay <= 60.0))
     return "NodeConnectionOptions.replay_start_delay must be in [0, 60] s";
+  if (!(picture_rate >= 0.0 && picture_rate <= kMaxPictureRate))
+    return "NodeConnectionOptions.picture_rate must be in [0, 30] Hz";
+  if (picture_width < 16 || picture_width > 4096) return "NodeConnectionOptions.picture_width must be in 16..4096 px";
+  if (!(ptp_tolerance >= 0.0 && ptp_tolerance <= 1.0)) return "NodeConnectionOptions.ptp_tolerance must be in [0, 1] s";
   return clock.Check();
 }
 
@@ -83,6 +88,16 @@ capture::CameraSourceStats NodeSource::Stats() const {
   s.clock_valid = c.valid;
   s.clock_offset = c.valid ? c.offset + c.drift * (capture::MonotonicNow() + c.offset - c.reference) : 0.0;
   s.clock_uncertainty = c.uncertainty;
+  if (ptp_.ptp_state != 0 && capture::MonotonicNow() - ptp_time_ < 3.0) {
+    s.clock_source = ptp_.ptp_state;
+    s.clock_round_trip_offset = s.clock_offset;
+    s.clock_agrees = PtpOffset(capture::MonotonicNow()).has_value();
+    if (s.clock_agrees) {
+      s.clock_valid = true;
+      s.clock_offset = ptp_.ptp_offset;
+      s.clock_uncertainty = ptp_.ptp_uncertainty;
+    }
+  }
   return s;
 }
 
@@ -98,6 +113,9 @@ bool NodeSource::SendHello(double now) {
   if (start_at_ == 0.0 && connection_.replay_start_delay > 0.0)
     start_at_ = SharedStartInstant(now, connection_.replay_start_delay);
   h.start_at = start_at_;
+  h.picture_rate = connection_.picture_rate;
+  h.picture_width = connection_.picture_width;
+  h.host_realtime = RealtimeMinusMonotonic();
   const std::vector<uint8_t> bytes = EncodeHello(h);
   // Not connected yet (ZMQ_IMMEDIATE) or the node is not reading: this probe is skipped.
   if (!socket_->send(zmq::buffer(bytes), zmq::send_flags::dontwait)) return false;
@@ -185,6 +203,10 @@ std::optional<capture::Frame> NodeSource::HandleMessage(const uint8_t* data, siz
     return std::nullopt;
   }
   if (type == MessageType::kFrame) return HandleFrame(data, size, received);
+  if (type == MessageType::kPicture) {
+    HandlePicture(data, size);
+    return std::nullopt;
+  }
   ++stats_.foreign;  // not ours, another version, or a hello sent the wrong way
   return std::nullopt;
 }
@@ -197,7 +219,22 @@ void NodeSource::CountDropped(const NodeCameraStatus& s) {
   stats_.dropped = dropped_before_ + std::max(observed_dropped_, reported_dropped_);
 }
 
+std::optional<double> NodeSource::PtpOffset(double now) const {
+  if (ptp_.ptp_state == 0 || now - ptp_time_ > 3.0) return std::nullopt;
+  const ClockInfo& c = clock_.Estimate();
+  if (c.valid) {
+    const double round_trips = c.offset + c.drift * (now + c.offset - c.reference);
+    if (std::abs(ptp_.ptp_offset - round_trips) > ptp_.ptp_uncertainty + c.uncertainty + connection_.ptp_tolerance)
+      return std::nullopt;
+  }
+  return ptp_.ptp_offset;
+}
+
 void NodeSource::HandleStatus(const NodeCameraStatus& s) {
+  if (s.ptp_state != 0) {
+    ptp_ = s;
+    ptp_time_ = capture::MonotonicNow();
+  }
   CountDropped(s);
   if (s.state == capture::SourceState::kEnded) {
     state_ = capture::SourceState::kEnded;
@@ -206,6 +243,15 @@ void NodeSource::HandleStatus(const NodeCameraStatus& s) {
       last_error_ = "the camera is " + std::string(capture::SourceStateName(s.state)) + " on the node";
     state_ = capture::SourceState::kDisconnected;
   }
+}
+
+void NodeSource::HandlePicture(const uint8_t* data, size_t size) {
+  PictureMessage m;
+  if (!DecodePicture(data, size, &m) || m.camera != options_.camera || (session_ != 0 && m.session != session_)) {
+    ++stats_.foreign;
+    return;
+  }
+  picture_ = std::make_shared<const capture::EncodedPicture>(std::move(m.picture));
 }
 
 std::optional<capture::Frame> NodeSource::HandleFrame(const uint8_t* data, size_t size, double received) {
@@ -225,7 +271,8 @@ std::optional<capture::Frame> NodeSource::HandleFrame(const uint8_t* data, size_
     state_ = capture::SourceState::kStreaming;
   }
   const ClockInfo& c = clock_.Estimate();
-  const double host_time = c.valid ? c.ToHost(m.node_timestamp) : received;
+  const std::optional<double> ptp = PtpOffset(received);
+  const double host_time = ptp ? m.node_timestamp - *ptp : c.valid ? c.ToHost(m.node_timestamp) : received;
   if (received - host_time > connection_.max_age) {
     ++observed_dropped_;  // queued too long behind a slow link: of no use to grouping any more
     CountDropped(m.status);
@@ -238,12 +285,15 @@ std::optional<capture::Frame> NodeSource::HandleFrame(const uint8_t* data, size_
   f.host_timestamp = host_time;
   f.image = Image8();
   f.blobs = std::make_shared<BlobList>(std::move(m.blobs));
+  f.picture = std::move(picture_);
   ++stats_.frames;
   return f;
 }
 
-void RegisterNodeBackend() {
-  capture::SetNodeSourceFactory([](const capture::NodeSourceOptions& o) { return std::make_unique<NodeSource>(o); });
+void RegisterNodeBackend(const NodeConnectionOptions& connection) {
+  CheckOptions(connection);
+  capture::SetNodeSourceFactory(
+      [connection](const capture::NodeSourceOptions& o) { return std::make_unique<NodeSource>(o, connection); });
 }
 
 }  // namespace glint::nodes

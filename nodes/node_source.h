@@ -13,7 +13,13 @@
 // restarted) restarts the clock estimate and the frame counter. Malformed, foreign and other
 // cameras' messages are ignored and counted (Stats().foreign). Frames lost on the way (gaps in the
 // frame ids of a session) and frames that arrive older than `max_age` (they queued in buffers behind
-// a slow link or a host that did not read) count as dropped.
+// a slow link or a host that did not read) count as dropped. With `picture_rate` the hellos ask the
+// node for downscaled pictures; each one that arrives rides on the next frame delivered
+// (Frame::picture, with the blobs of the frame it shows).
+//
+// PTP: when the node's status says PTP measures or disciplines its clock (nodes/ptp_clock.h), that
+// estimate is used (timestamps, Stats) as long as it agrees with the round trips' within both
+// uncertainties (plus `ptp_tolerance`); else the round trips' is used and Stats says they disagree.
 
 #include <cstdint>
 #include <deque>
@@ -25,6 +31,7 @@
 #include "capture/camera_config.h"
 #include "capture/camera_source.h"
 #include "nodes/clock_filter.h"
+#include "nodes/node_protocol.h"
 
 namespace zmq {
 class socket_t;
@@ -43,6 +50,9 @@ struct NodeConnectionOptions {
   // first hello within this time share it); 0: none (each node starts its replays when it hears from
   // the host)
   double replay_start_delay = 0.7;
+  double ptp_tolerance = 100e-6;  // s added to both uncertainties when PTP's offset is checked against the round trips'
+  double picture_rate = 0.0;      // Hz, pictures asked of the node (glint studio: its tiles); 0: none
+  int picture_width = 320;        // px, their width at most
   ClockFilterOptions clock;
 
   std::string Check() const;  // empty if usable, else what is wrong, naming the field
@@ -66,6 +76,9 @@ class NodeSource : public capture::CameraSource {
   std::optional<capture::Frame> HandleMessage(const uint8_t* data, size_t size, double received);
   std::optional<capture::Frame> HandleFrame(const uint8_t* data, size_t size, double received);
   void HandleStatus(const NodeCameraStatus& status);
+  void HandlePicture(const uint8_t* data, size_t size);
+  // The node's offset by PTP when it has one that agrees with the round trips' (else nullopt).
+  std::optional<double> PtpOffset(double now) const;
   void CountDropped(const NodeCameraStatus& status);
   bool SameSession(uint64_t session);
 
@@ -84,11 +97,15 @@ class NodeSource : public capture::CameraSource {
   uint32_t sequence_ = 0;
   std::deque<std::pair<uint32_t, double>> probes_;  // recent hellos: sequence, t1
   double next_ping_ = 0.0;
-  double last_message_ = 0.0;  // CLOCK_MONOTONIC of the node's last message
-  double start_at_ = 0.0;      // HelloMessage::start_at
+  double last_message_ = 0.0;                               // CLOCK_MONOTONIC of the node's last message
+  double start_at_ = 0.0;                                   // HelloMessage::start_at
+  std::shared_ptr<const capture::EncodedPicture> picture_;  // the latest picture, until the next frame
+  NodeCameraStatus ptp_;                                    // the node's latest status with its PTP fields
+  double ptp_time_ = 0.0;                                   // CLOCK_MONOTONIC when it came
 };
 
-// Lets OpenCameraSource open sources of backend "node" (capture/camera_config.h). Idempotent.
-void RegisterNodeBackend();
+// Lets OpenCameraSource open sources of backend "node" (capture/camera_config.h), with `connection`
+// (glint studio asks for pictures). Idempotent; a later call replaces the options of an earlier one.
+void RegisterNodeBackend(const NodeConnectionOptions& connection = {});
 
 }  // namespace glint::nodes

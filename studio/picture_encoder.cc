@@ -3,8 +3,6 @@
 #include <algorithm>
 #include <chrono>
 
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 #include <sys/resource.h>
 #include <sys/syscall.h>
 #include <unistd.h>
@@ -12,37 +10,6 @@
 #include "core/error.h"
 
 namespace glint::studio {
-namespace {
-
-// `from` reduced by `k` in each direction into `to`, each pixel the brightest of its k x k block
-// (markers of a pixel or two stay visible), reusing to's pixel buffer (no allocation once it has
-// grown). k = 1 copies. Reads the frame once and writes 1/k^2 of it.
-template <typename T>
-void ReduceImage(const Image<T>& from, int k, capture::Frame* to) {
-  if (!std::holds_alternative<Image<T>>(to->image)) to->image = Image<T>();
-  Image<T>& dst = std::get<Image<T>>(to->image);
-  if (k <= 1) {
-    dst.width = from.width;
-    dst.height = from.height;
-    dst.pixels.assign(from.pixels.begin(), from.pixels.end());
-    return;
-  }
-  dst.width = from.width / k;
-  dst.height = from.height / k;
-  dst.pixels.assign(static_cast<size_t>(dst.width) * dst.height, 0);
-  for (int y = 0; y < dst.height * k; ++y) {
-    const T* row = from.pixels.data() + static_cast<size_t>(y) * from.width;
-    T* out = dst.pixels.data() + static_cast<size_t>(y / k) * dst.width;
-    for (int x = 0; x < dst.width; ++x) {
-      T m = out[x];
-      for (int i = 0; i < k; ++i) m = std::max(m, row[x * k + i]);
-      out[x] = m;
-    }
-  }
-}
-
-}  // namespace
-
 std::string PictureEncoderOptions::Check() const {
   if (!(rate_hz > 0.0 && rate_hz <= 120.0)) return "rate_hz: expected (0, 120] pictures per second";
   if (tile_width < 32 || tile_width > 4096) return "tile_width: expected 32..4096 pixels";
@@ -50,30 +17,6 @@ std::string PictureEncoderOptions::Check() const {
   if (jpeg_quality < 1 || jpeg_quality > 100) return "jpeg_quality: expected 1..100";
   if (nice < 0 || nice > 19) return "nice: expected 0..19";
   return "";
-}
-
-std::vector<uint8_t> EncodePicture(const capture::Frame& frame, int max_width, int quality, double* scale) {
-  cv::Mat gray;
-  if (frame.Is16Bit()) {
-    const Image16& im = frame.image16();
-    const cv::Mat m16(im.height, im.width, CV_16UC1, const_cast<uint16_t*>(im.pixels.data()));
-    const int bits = frame.bit_depth > 8 && frame.bit_depth <= 16 ? frame.bit_depth : 16;
-    m16.convertTo(gray, CV_8UC1, 255.0 / static_cast<double>((1 << bits) - 1));
-  } else {
-    const Image8& im = frame.image8();
-    gray = cv::Mat(im.height, im.width, CV_8UC1, const_cast<uint8_t*>(im.pixels.data()));
-  }
-  *scale = 1.0;
-  cv::Mat out = gray;
-  if (gray.cols > max_width && gray.cols > 0) {
-    *scale = static_cast<double>(max_width) / gray.cols;
-    const int h = std::max(1, static_cast<int>(std::lround(gray.rows * *scale)));
-    cv::resize(gray, out, cv::Size(max_width, h), 0, 0, cv::INTER_AREA);
-  }
-  std::vector<uint8_t> jpeg;
-  if (out.empty()) return jpeg;
-  cv::imencode(".jpg", out, jpeg, {cv::IMWRITE_JPEG_QUALITY, quality});
-  return jpeg;
 }
 
 PictureEncoder::PictureEncoder(const PictureEncoderOptions& options,
@@ -100,7 +43,8 @@ void PictureEncoder::Offer(capture::Frame& frame, const BlobList& blobs) {
   if (frame.camera < 0 || frame.camera >= static_cast<int>(slots_.size())) return;
   Slot& s = *slots_[frame.camera];
   const double now = capture::MonotonicNow();
-  if (now < s.next_due.load(std::memory_order_relaxed)) return;
+  const bool made = frame.picture != nullptr;  // a node's picture, paced by the node
+  if (!made && (frame.width() == 0 || now < s.next_due.load(std::memory_order_relaxed))) return;
   std::unique_lock<std::mutex> lock(s.mutex, std::try_to_lock);
   if (!lock.owns_lock() || s.ready) {
     ++skipped_;
@@ -112,6 +56,7 @@ void PictureEncoder::Offer(capture::Frame& frame, const BlobList& blobs) {
   s.frame.device_timestamp = frame.device_timestamp;
   s.frame.host_timestamp = frame.host_timestamp;
   s.frame.bit_depth = frame.bit_depth;
+  s.frame.picture = std::move(frame.picture);
   s.blobs = blobs;
   s.ready = true;
   s.next_due = now + 1.0 / options_.rate_hz;
@@ -149,19 +94,28 @@ void PictureEncoder::Emit(int c, const capture::Frame& frame, const BlobList& bl
   h.height = frame.height();
   const capture::Frame* source = &frame;
   if (k > 1) {
-    reduced->bit_depth = frame.bit_depth;
-    if (frame.Is16Bit())
-      ReduceImage(frame.image16(), k, reduced);
-    else
-      ReduceImage(frame.image8(), k, reduced);
+    capture::ReduceBrightest(frame, k, reduced);
     source = reduced;
   }
-  const std::vector<uint8_t> jpeg = EncodePicture(*source, width, options_.jpeg_quality, &h.scale);
+  const std::vector<uint8_t> jpeg = capture::EncodePicture(*source, width, options_.jpeg_quality, &h.scale);
   h.scale /= k;  // picture pixels per camera image pixel
   std::string message = PictureMessage(h, blobs, jpeg);
   encode_seconds_ = encode_seconds_.load() + (capture::MonotonicNow() - start);
   ++encoded_;
   output_(std::move(message));
+}
+
+// A picture made elsewhere (a capture node's), sent as it came with the blobs of its image.
+void PictureEncoder::EmitMade(int c, const capture::EncodedPicture& picture) {
+  PictureHeader h;
+  h.camera = c;
+  h.name = names_[c];
+  h.frame = picture.frame_id;
+  h.width = picture.width;
+  h.height = picture.height;
+  h.scale = picture.scale;
+  ++encoded_;
+  output_(PictureMessage(h, picture.blobs, picture.jpeg));
 }
 
 void PictureEncoder::Loop() {
@@ -191,6 +145,12 @@ void PictureEncoder::Loop() {
           s.ready = false;
           ready = true;
         }
+      }
+      if (ready && frame.picture) {
+        worked = true;
+        EmitMade(static_cast<int>(c), *frame.picture);
+        frame.picture.reset();
+        ready = false;
       }
       if (ready) {
         worked = true;

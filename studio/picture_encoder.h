@@ -9,7 +9,9 @@
 // message (protocol.h) on. The encoder keeps each camera's last frame (by swapping buffers again, no
 // copy), so that a picture can be redrawn with blobs detected anew (a threshold or mask changed while
 // no new frame arrives: a stalled camera, a paused replay), and offers each frame it takes to an
-// observer (the reflection-mask learner), on its own thread.
+// observer (the reflection-mask learner), on its own thread. A frame that carries a picture made
+// elsewhere (Frame::picture: a capture node's camera, which has no image here) is shown as it came,
+// whenever it comes (the node paces its pictures).
 
 #include <atomic>
 #include <condition_variable>
@@ -22,6 +24,7 @@
 
 #include "capture/blobs/blob_detector.h"
 #include "capture/camera_source.h"
+#include "capture/picture.h"
 #include "core/blob.h"
 #include "studio/protocol.h"
 
@@ -36,10 +39,6 @@ struct PictureEncoderOptions {
 
   std::string Check() const;  // empty if usable, else what is wrong, in words
 };
-
-// Downscales an 8- or 16-bit image to at most `max_width` pixels wide (16-bit: scaled by its bit
-// depth to 8 bits) and encodes it as JPEG. *scale = picture / image pixels.
-std::vector<uint8_t> EncodePicture(const capture::Frame& frame, int max_width, int quality, double* scale);
 
 class PictureEncoder {
  public:
@@ -80,6 +79,7 @@ class PictureEncoder {
   };
   void Loop();
   void Emit(int camera, const capture::Frame& frame, const BlobList& blobs, capture::Frame* reduced);
+  void EmitMade(int camera, const capture::EncodedPicture& picture);
 
   const PictureEncoderOptions options_;
   const std::vector<std::string> names_;

@@ -90,7 +90,7 @@ std::vector<std::string> RecordingReview::Pictures(int64_t k, const std::vector<
     h.height = frame.height();
     h.review = true;
     const int width = c == full_view ? options_.full_width : options_.picture_width;
-    const std::vector<uint8_t> jpeg = EncodePicture(frame, width, options_.jpeg_quality, &h.scale);
+    const std::vector<uint8_t> jpeg = capture::EncodePicture(frame, width, options_.jpeg_quality, &h.scale);
     out.push_back(PictureMessage(h, blobs, jpeg));
   }
   return out;

@@ -1,15 +1,23 @@
 // A node and the host's source in one process, over TCP on loopback (an ephemeral port): frames,
-// clocks, tokens, foreign messages, a node that restarts, a host that stops reading.
+// clocks, tokens, foreign messages, a node that restarts, a host that stops reading, pictures for the
+// studio, recording on the node's disk.
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <memory>
 #include <thread>
 
 #include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+#include <unistd.h>
 #include <zmq.hpp>
 
+#include "capture/image_io.h"
 #include "core/error.h"
+#include "core/recording.h"
 #include "nodes/node_protocol.h"
 #include "nodes/node_server.h"
 #include "nodes/node_source.h"
@@ -254,6 +262,117 @@ TEST(NodeLink, AHostThatStopsReadingMakesTheNodeDropWholeFramesNotQueueThem) {
   // Frames delivered later are whole and in order.
   for (size_t i = 1; i < after.size(); ++i) EXPECT_GT(after[i].frame_id, after[i - 1].frame_id);
   for (const capture::Frame& f : after) EXPECT_EQ(f.blobs->blobs.size(), 3u);
+}
+
+}  // namespace
+}  // namespace glint::nodes
+
+namespace glint::nodes {
+namespace {
+
+TEST(NodeLink, AHostThatAsksForPicturesGetsDownscaledJpegsWithTheirFramesBlobs) {
+  FakeCameraScript script;
+  script.frames = 60;
+  script.rate_hz = 100;
+  RunningNode node(Loopback(), script);
+  NodeConnectionOptions pictures;
+  pictures.picture_rate = 20;
+  pictures.picture_width = 32;
+  NodeSource source(HostSide(node.endpoint()), pictures);
+  ASSERT_TRUE(source.Start());
+  const std::vector<capture::Frame> frames = GrabFrames(source, 60, 10.0);
+  ASSERT_EQ(frames.size(), 60u);
+  int with_picture = 0;
+  for (const capture::Frame& f : frames) {
+    if (!f.picture) continue;
+    ++with_picture;
+    const capture::EncodedPicture& p = *f.picture;
+    EXPECT_EQ(p.width, 64);
+    EXPECT_EQ(p.height, 64);
+    EXPECT_EQ(p.scale, 0.5);  // 64 px reduced 2x to 32
+    EXPECT_LE(p.frame_id, f.frame_id);
+    ASSERT_EQ(p.blobs.blobs.size(), 3u);
+    const cv::Mat m = cv::imdecode(p.jpeg, cv::IMREAD_GRAYSCALE);
+    ASSERT_EQ(m.cols, 32);
+    ASSERT_EQ(m.rows, 32);
+    // Every blob of the picture's frame is bright in the picture (its 3x3 square kept by the reduction).
+    for (const Blob2D& b : p.blobs.blobs) {
+      const int x = static_cast<int>(std::lround(b.x * p.scale)), y = static_cast<int>(std::lround(b.y * p.scale));
+      EXPECT_GT(m.at<uint8_t>(std::clamp(y, 0, 31), std::clamp(x, 0, 31)), 120) << b.x << "," << b.y;
+    }
+    EXPECT_LT(m.at<uint8_t>(31, 31), 40);  // the background stays dark
+  }
+  // 60 frames at 100 Hz over 0.6 s and pictures at 20 Hz: about 12 (the first hellos ask before any frame).
+  EXPECT_GE(with_picture, 6);
+  EXPECT_LE(with_picture, 14);
+  EXPECT_EQ(node.Stats().cameras[0].sent, 60);
+}
+
+TEST(NodeLink, NoPicturesUnlessAsked) {
+  FakeCameraScript script;
+  script.frames = 30;
+  script.rate_hz = 100;
+  RunningNode node(Loopback(), script);
+  NodeSource source(HostSide(node.endpoint()));
+  ASSERT_TRUE(source.Start());
+  const std::vector<capture::Frame> frames = GrabFrames(source, 30, 10.0);
+  ASSERT_EQ(frames.size(), 30u);
+  for (const capture::Frame& f : frames) EXPECT_FALSE(f.picture);
+  EXPECT_EQ(node.Stats().cameras[0].pictures, 0);
+}
+
+std::string TempFolder(const std::string& name) {
+  const std::string f =
+      (std::filesystem::temp_directory_path() / ("glint_node_" + name + "_" + std::to_string(::getpid()))).string();
+  std::filesystem::remove_all(f);
+  return f;
+}
+
+TEST(NodeLink, TheNodeRecordsRawFramesAndBlobsInTheRecordingFolderFormat) {
+  const std::string folder = TempFolder("record");
+  NodeServerOptions o = Loopback();
+  o.record_folder = folder;
+  FakeCameraScript script;
+  script.frames = 40;
+  script.rate_hz = 200;
+  {
+    RunningNode node(o, script);
+    NodeSource source(HostSide(node.endpoint()));
+    ASSERT_TRUE(source.Start());
+    EXPECT_EQ(GrabFrames(source, 40, 10.0).size(), 40u);
+    GrabFrames(source, 1, 2.0);  // the end of the footage
+    EXPECT_EQ(node.Stats().cameras[0].recorded, 40);
+    EXPECT_TRUE(node.Stats().recording);
+  }
+  const RecordingIndex index = ReadRecordingIndex(folder);
+  ASSERT_EQ(index.cameras.size(), 1u);
+  EXPECT_EQ(index.cameras[0].name, "cam3");
+  EXPECT_EQ(index.cameras[0].frames.size(), 40u);
+  ASSERT_TRUE(index.has_timestamps);
+  EXPECT_EQ(index.timestamps.size(), 40u);
+  EXPECT_TRUE(std::filesystem::exists(folder + "/blobs.csv"));
+  // Raw: frame 7's first blob pixel, as FakeCamera drew it (a 3x3 square of 200 at (8 + 7, 8)).
+  const capture::GrayImage f7 = capture::ReadGrayImage(FrameImagePath(folder, "cam3", 7, ".pgm"));
+  ASSERT_EQ(f7.Width(), 64);
+  EXPECT_EQ(f7.image8.pixels[8 * 64 + 15], 200);
+  EXPECT_EQ(f7.image8.pixels[0], 5);
+  std::filesystem::remove_all(folder);
+}
+
+TEST(NodeLink, ARecordingFolderThatCannotBeMadeIsAClearErrorNamingIt) {
+  const std::string file = TempFolder("file");
+  { std::ofstream(file) << "a file, not a folder"; }
+  NodeServerOptions o = Loopback();
+  o.record_folder = file + "/take";
+  std::vector<std::unique_ptr<capture::CameraSource>> sources;
+  sources.push_back(std::make_unique<FakeCamera>(FakeCameraScript{}));
+  try {
+    NodeServer server(o, {"cam3"}, std::move(sources));
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find(file), std::string::npos) << e.what();
+  }
+  std::filesystem::remove(file);
 }
 
 }  // namespace

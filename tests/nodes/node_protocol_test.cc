@@ -110,6 +110,27 @@ TEST(NodeProtocol, HelloPongAndStatusRoundTrip) {
   EXPECT_DOUBLE_EQ(h2.clock.ToHost(503.25), 503.25 + 3.25 - 2e-6 * 3.25);
   EXPECT_NEAR(h2.clock.ToHost(h2.clock.ToNode(1001.5)), 1001.5, 1e-9);
   EXPECT_EQ(h2.start_at, 1001.5);
+  EXPECT_EQ(h2.picture_rate, 0.0);
+  EXPECT_EQ(h2.host_realtime, 0.0);
+  auto pictures = h;
+  pictures.picture_rate = 12.5;
+  pictures.picture_width = 320;
+  pictures.host_realtime = 1.7e9 + 0.25;
+  const auto pib = EncodeHello(pictures);
+  ASSERT_TRUE(DecodeHello(pib.data(), pib.size(), &h2));
+  EXPECT_EQ(h2.picture_rate, 12.5);
+  EXPECT_EQ(h2.picture_width, 320);
+  EXPECT_EQ(h2.host_realtime, 1.7e9 + 0.25);
+  std::string error;
+  pictures.picture_rate = 31.0;
+  const auto fast = EncodeHello(pictures);
+  EXPECT_FALSE(DecodeHello(fast.data(), fast.size(), &h2, &error));
+  EXPECT_NE(error.find("picture_rate"), std::string::npos) << error;
+  pictures.picture_rate = 10.0;
+  pictures.picture_width = 8;
+  const auto narrow = EncodeHello(pictures);
+  EXPECT_FALSE(DecodeHello(narrow.data(), narrow.size(), &h2, &error));
+  EXPECT_NE(error.find("picture_width"), std::string::npos) << error;
   auto negative = h;
   negative.start_at = -1.0;
   const auto nb = EncodeHello(negative);
@@ -128,10 +149,20 @@ TEST(NodeProtocol, HelloPongAndStatusRoundTrip) {
   s.session = 9;
   s.camera = "cam3";
   s.state = capture::SourceState::kEnded;
+  s.ptp_state = 2;
+  s.ptp_offset = 1000.000123;
+  s.ptp_uncertainty = 2e-6;
   const auto sb = EncodeStatus(s);
   NodeCameraStatus s2;
   ASSERT_TRUE(DecodeStatus(sb.data(), sb.size(), &s2));
   EXPECT_EQ(s2.state, capture::SourceState::kEnded);
+  EXPECT_EQ(s2.ptp_state, 2);
+  EXPECT_EQ(s2.ptp_offset, 1000.000123);
+  EXPECT_EQ(s2.ptp_uncertainty, 2e-6);
+  auto bad_ptp = sb;
+  bad_ptp[sb.size() - 17] = 3;
+  EXPECT_FALSE(DecodeStatus(bad_ptp.data(), bad_ptp.size(), &s2, &why));
+  EXPECT_NE(why.find("ptp_state"), std::string::npos) << why;
   EXPECT_EQ(*PeekMessageType(sb.data(), sb.size()), MessageType::kStatus);
 }
 
@@ -180,6 +211,64 @@ TEST(NodeProtocol, ForeignVersionsTypesAndNumbersAreRefusedNamingTheField) {
   auto count = bytes;
   count[count.size() - 16 - 2] = 3;
   EXPECT_FALSE(DecodeFrame(count.data(), count.size(), &out, &error));
+  EXPECT_NE(error.find("blobs"), std::string::npos) << error;
+}
+
+PictureMessage MakePicture() {
+  PictureMessage m;
+  m.session = 77;
+  m.camera = "cam2";
+  m.picture.frame_id = 1234;
+  m.picture.width = 1280;
+  m.picture.height = 1024;
+  m.picture.scale = 0.25;
+  m.picture.jpeg = {0xff, 0xd8, 0xff, 0xe0, 1, 2, 3, 0xff, 0xd9};
+  m.picture.blobs = MakeFrame(4, 9).blobs;
+  return m;
+}
+
+TEST(NodeProtocol, PictureRoundTripAndItsSizesAreChecked) {
+  const PictureMessage m = MakePicture();
+  const auto bytes = EncodePicture(m);
+  EXPECT_EQ(bytes.size(), 4u + 8 + 5 + 8 + 2 + 2 + 4 + 4 + 3 + 4 * 16 + 9);
+  EXPECT_EQ(*PeekMessageType(bytes.data(), bytes.size()), MessageType::kPicture);
+  PictureMessage out;
+  ASSERT_TRUE(DecodePicture(bytes.data(), bytes.size(), &out));
+  EXPECT_EQ(out.session, 77u);
+  EXPECT_EQ(out.camera, "cam2");
+  EXPECT_EQ(out.picture.frame_id, 1234);
+  EXPECT_EQ(out.picture.width, 1280);
+  EXPECT_EQ(out.picture.height, 1024);
+  EXPECT_EQ(out.picture.scale, 0.25);
+  EXPECT_EQ(out.picture.jpeg, m.picture.jpeg);
+  ASSERT_EQ(out.picture.blobs.blobs.size(), 4u);
+  EXPECT_NEAR(out.picture.blobs.blobs[3].x, m.picture.blobs.blobs[3].x, 0.002);
+  EXPECT_EQ(EncodePicture(out), bytes);
+  std::string error;
+  for (size_t n = 0; n < bytes.size(); ++n) EXPECT_FALSE(DecodePicture(bytes.data(), n, &out, &error)) << n;
+  auto longer = bytes;
+  longer.push_back(0);
+  EXPECT_FALSE(DecodePicture(longer.data(), longer.size(), &out, &error));
+  // Not a JPEG, an impossible scale, an empty image: refused naming the field.
+  PictureMessage bad = MakePicture();
+  bad.picture.jpeg[0] = 0x89;
+  auto b = EncodePicture(bad);
+  EXPECT_FALSE(DecodePicture(b.data(), b.size(), &out, &error));
+  EXPECT_NE(error.find("jpeg"), std::string::npos) << error;
+  bad = MakePicture();
+  bad.picture.scale = 2.0;
+  b = EncodePicture(bad);
+  EXPECT_FALSE(DecodePicture(b.data(), b.size(), &out, &error));
+  EXPECT_NE(error.find("scale"), std::string::npos) << error;
+  bad = MakePicture();
+  bad.picture.width = 0;
+  b = EncodePicture(bad);
+  EXPECT_FALSE(DecodePicture(b.data(), b.size(), &out, &error));
+  EXPECT_NE(error.find("width"), std::string::npos) << error;
+  // A JPEG length that the bytes do not hold.
+  auto cut = bytes;
+  cut[4 + 8 + 5 + 8 + 2 + 2 + 4] = 200;
+  EXPECT_FALSE(DecodePicture(cut.data(), cut.size(), &out, &error));
   EXPECT_NE(error.find("blobs"), std::string::npos) << error;
 }
 
