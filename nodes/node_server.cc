@@ -514,7 +514,7 @@ void NodeServer::Run(const std::atomic<bool>& stop, const std::function<void(con
     zmq::pollitem_t items[] = {{static_cast<void*>(m.router), 0, ZMQ_POLLIN, 0},
                                {static_cast<void*>(m.pull), 0, ZMQ_POLLIN, 0},
                                {static_cast<void*>(m.picture_pull), 0, ZMQ_POLLIN, 0}};
-    zmq::poll(items, 3, std::chrono::milliseconds(20));
+    if (!Poll(items, 3, 20)) continue;  // a signal (SIGTERM: glint node stops at the next status)
     if (items[0].revents & ZMQ_POLLIN) m.Receive();
     if (items[1].revents & ZMQ_POLLIN) m.Forward(m.pull);
     if (items[2].revents & ZMQ_POLLIN) m.Forward(m.picture_pull);

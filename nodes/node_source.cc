@@ -142,7 +142,7 @@ std::optional<capture::Frame> NodeSource::Grab(double timeout_s) {
     }
     const double wait = std::min(deadline, next_ping_) - now;
     zmq::pollitem_t item{static_cast<void*>(*socket_), 0, ZMQ_POLLIN, 0};
-    zmq::poll(&item, 1, std::chrono::milliseconds(static_cast<int>(std::ceil(std::max(0.0, wait) * 1e3))));
+    Poll(&item, 1, static_cast<int>(std::ceil(std::max(0.0, wait) * 1e3)));  // false (a signal): as a timeout
     if (item.revents & ZMQ_POLLIN) {
       zmq::message_t msg;
       if (!socket_->recv(msg, zmq::recv_flags::dontwait)) continue;

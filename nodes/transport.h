@@ -16,6 +16,10 @@ zmq::context_t& Context();
 // heartbeats every 250 ms with a 1 s timeout (a link that went silent is noticed and re-dialled).
 void SetCommonOptions(zmq::socket_t& socket, int send_hwm, int receive_hwm);
 
+// zmq::poll for at most `timeout_ms`; false when a signal interrupted it (EINTR: glint node's SIGTERM,
+// glint live's Ctrl-C), which would otherwise throw out of the serving loop.
+bool Poll(zmq::pollitem_t* items, int count, int timeout_ms);
+
 // The payload of a message as bytes.
 inline const uint8_t* Bytes(const zmq::message_t& m) { return static_cast<const uint8_t*>(m.data()); }
 

@@ -194,8 +194,10 @@ def recording(a, folder, live_rig):
                          capture_output=True, text=True)
     rec = subprocess.run([a.glint, "detect", os.path.join(take, "cam0", "000010.pgm"), "--json"],
                          capture_output=True, text=True)
-    check(src.returncode == 0 and src.stdout == rec.stdout and len(json.loads(src.stdout or "[]")) > 0,
-          "the recorded frame gives exactly the blobs of the footage's frame")
+    same = src.returncode == 0 and rec.returncode == 0 and json.loads(src.stdout)["blobs"] == json.loads(
+        rec.stdout)["blobs"] and len(json.loads(src.stdout)["blobs"]) > 0
+    check(same, "the recorded frame gives exactly the blobs of the footage's frame" +
+          ("" if same else ": " + src.stdout[:300] + " / " + rec.stdout[:300] + rec.stderr[-300:]))
 
 
 def full_disk(a, folder, live_rig):
@@ -208,15 +210,16 @@ def full_disk(a, folder, live_rig):
     host = subprocess.run([a.glint, "live", "--rig", rig, "--duration", "6", "--priority", "0"],
                           capture_output=True, text=True, timeout=60)
     out, err = stop(node)
-    stopped = re.search(r"recording stopped: (.*)", err)
+    stopped = re.search(r"^glint node: recording stopped: (.*)", err, re.M)
     check(stopped is not None and "No space left on device" in stopped.group(1) and small in stopped.group(1),
           "a full disk stops the recording with one message naming the file and the cause: " +
           (stopped.group(1)[:300] if stopped else err[-800:]))
-    check(len(re.findall("recording stopped", err)) == 1, "said once")
+    check(len(re.findall("^glint node: recording stopped", err, re.M)) == 1, "said once")
     sent = [int(x) for x in re.findall(r"(\d+) sent", out)]
     frames = int(SECONDS * RATE)
     check(sent == [frames, frames], f"the node sent every frame of both cameras after its disk filled ({sent})")
-    print("host:", host.stdout[-1200:], flush=True)
+    got = [int(x) for x in re.findall(r"^  cam[01] +(\d+) frames", host.stdout, re.M)]
+    check(got == [frames, frames], f"the host received every frame of the node's cameras ({got})")
     check(host.returncode == 0, "the host ran to its end" + ("" if host.returncode == 0 else ": " + host.stderr[-800:]))
     subprocess.run(["umount", small])
     # A folder that cannot be made: below a regular file.
