@@ -31,11 +31,11 @@ import tempfile
 import time
 
 PTP_FAST = "logAnnounceInterval -2\nlogSyncInterval -3\nannounceReceiptTimeout 2\nlogMinDelayReqInterval -3\n"
-OFFSET_STEP = 1000.0  # s: node k's CLOCK_MONOTONIC is ahead of the host's by (k + 1) * OFFSET_STEP + 0.123
+OFFSET_STEP = 1000  # s: node k's CLOCK_MONOTONIC is ahead of the host's by (k + 1) * OFFSET_STEP + 37 k
 
 
 def offset(k):
-    return (k + 1) * OFFSET_STEP + 0.123
+    return (k + 1) * OFFSET_STEP + 37 * k  # whole seconds: unshare --monotonic takes no fraction
 
 
 def sh(*command):
@@ -75,7 +75,7 @@ def run_inside(a):
         sh("ip", "addr", "add", f"10.19.{k}.1/24", "dev", f"vbh{k}")
         sh("ip", "link", "set", f"vbh{k}", "up")
         child = [sys.executable, os.path.abspath(__file__), "--node-child", str(k)] + sys.argv[1:]
-        proc = subprocess.Popen(["unshare", "-n", "-T", "--monotonic", f"{offset(k):.3f}", "--fork", "--kill-child"]
+        proc = subprocess.Popen(["unshare", "-n", "-T", "--monotonic", str(offset(k)), "--fork", "--kill-child=SIGTERM"]
                                 + child, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         time.sleep(0.1)
         sh("ip", "link", "set", f"vbn{k}", "netns", str(proc.pid))
@@ -87,7 +87,7 @@ def run_inside(a):
         subprocess.Popen(["timeout", str(a.duration + 30), "ptp4l", "-f", cfg, "-S"] + interfaces,
                          stdout=open(os.path.join(a.folder, "ptp-master.log"), "w"), stderr=subprocess.STDOUT)
         time.sleep(3)  # the master's announce timeout, then the slaves' first syncs
-    remote = ",".join(f"tcp://10.19.{k}.2:7300@{offset(k):.3f}" for k in range(a.nodes))
+    remote = ",".join(f"tcp://10.19.{k}.2:7300@{offset(k)}" for k in range(a.nodes))
     host = subprocess.run([a.glint, "bench", "nodes", "--remote", remote, "--cameras", str(a.cameras), "--rate",
                            str(a.rate), "--blobs", str(a.blobs), "--duration", str(a.duration), "--json"],
                           capture_output=True, text=True, timeout=a.duration + 60)
