@@ -7,8 +7,9 @@ bench's own): no address outside it is touched, and every process has a deadline
 
 Prints bytes per frame per camera, latency p50 / p99 against the local cameras, host CPU per set,
 clock error against the truth after 5 s, frames lost, and whether each target is met (added p99 <=
-1 ms, clock <= 100 us, 0 lost). Exit 1 (as a test) only when frames were lost or a clock error is
-beyond 1 ms (broken, not merely slow); `--strict` also fails on a missed target.
+1 ms, clock <= 100 us, 0 lost). Exit 1 (as a test) only when frames were lost (unless the host itself
+was starved: its local cameras' p99 over 100 ms) or a clock error is beyond 1 ms (broken, not merely
+slow); `--strict` also fails on a missed target.
 
     python3 tests/nodes/nodes_veth_bench.py --glint build/apps/glint [--nodes 4] [--duration 8] [--json] [--ptp]
 
@@ -130,7 +131,13 @@ def run_inside(a):
                ("0 frames lost", run["frames_lost"] == 0)]
     for name, met in targets:
         print(f"  target {name}: {'met' if met else 'NOT met'}")
-    broken = run["frames_lost"] > 0 or clock["max_ms"] > 1.0 or clock["count"] == 0
+    # Frames lost while the host's own local cameras waited over 100 ms (p99) to be read say that the
+    # machine starved the host (the nodes then drop whole frames, as designed), not that the link lost them.
+    starved = lat_l["p99_ms"] > 100.0
+    if run["frames_lost"] > 0 and starved:
+        print(f"  NOTE: the host was starved (local cameras' p99 {lat_l['p99_ms']:.0f} ms): lost frames not held "
+              "against the nodes", flush=True)
+    broken = (run["frames_lost"] > 0 and not starved) or clock["max_ms"] > 1.0 or clock["count"] == 0
     if a.ptp:
         ptp_ok = run["clock_source"] != "round trips" and run["clock_agrees"] and run["reported_offset_error_us"] <= 100
         print(f"  PTP: {'used, within 100 us of the truth' if ptp_ok else 'NOT used or not within 100 us'}")

@@ -47,6 +47,55 @@ struct Pictures {
   }
 };
 
+// A capture node's camera (nodes/): no image here, a picture made on the node now and then. The
+// picture goes out as it came, with its own frame's blobs, whenever it comes; frames without one send
+// nothing (no empty tiles).
+TEST(PictureEncoder, ANodesPictureIsSentAsItCameWithItsBlobs) {
+  Pictures got;
+  std::mutex bytes_mutex;
+  std::string last;
+  PictureEncoder encoder(PictureEncoderOptions(), {"cam0", "cam1"}, [&](std::string m) {
+    {
+      std::lock_guard<std::mutex> lock(bytes_mutex);
+      last = m;
+    }
+    got.Add(m);
+  });
+  capture::Frame bare;
+  bare.camera = 1;
+  bare.frame_id = 40;
+  BlobList frame_blobs;
+  frame_blobs.blobs.resize(2);
+  encoder.Offer(bare, frame_blobs);  // no image, no picture: nothing
+  auto picture = std::make_shared<capture::EncodedPicture>();
+  picture->jpeg = {0xff, 0xd8, 0xff, 0xd9};
+  picture->width = 1280;
+  picture->height = 1024;
+  picture->frame_id = 41;
+  picture->scale = 0.25;
+  picture->blobs.blobs.resize(3);
+  picture->blobs.blobs[2].x = 640.5;
+  for (int i = 0; i < 2; ++i) {  // twice at once: a node's pictures are not held back by the tiles' rate
+    capture::Frame f;
+    f.camera = 1;
+    f.frame_id = 42 + i;
+    f.picture = picture;
+    encoder.Offer(f, frame_blobs);
+    const nlohmann::json h = got.WaitFor(1 + i);
+    ASSERT_FALSE(h.is_null());
+    EXPECT_EQ(h["name"], "cam1");
+    EXPECT_EQ(h["frame"], 41);
+    EXPECT_EQ(h["width"], 1280);
+    EXPECT_EQ(h["height"], 1024);
+    EXPECT_EQ(h["scale"], 0.25);
+    ASSERT_EQ(h["blobs"].size(), 3u);
+    EXPECT_EQ(h["blobs"][2][0], 640.5);
+    std::lock_guard<std::mutex> lock(bytes_mutex);
+    EXPECT_EQ(last.substr(last.size() - 4), std::string("\xff\xd8\xff\xd9"));
+  }
+  EXPECT_EQ(encoder.Stats().encoded, 2);
+}
+
 TEST(PictureEncoder, RedrawSendsTheLastFrameWithBlobsDetectedAgain) {
   Pictures got;
   PictureEncoder encoder(PictureEncoderOptions(), {"cam0"}, [&](std::string m) { got.Add(m); });
