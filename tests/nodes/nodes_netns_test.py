@@ -26,7 +26,9 @@ import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(HERE, "..", "interop"))
+sys.path.insert(0, HERE)
 import glint_scene  # noqa: E402
+from veth import join_veth, sh  # noqa: E402
 
 OFFSETS = {1: 1000, 2: 2500}  # s added to each node's CLOCK_MONOTONIC (time namespaces)
 TOKEN = "glint-test-token"
@@ -38,10 +40,6 @@ def check(ok, what):
     print(("ok   " if ok else "FAIL ") + what, flush=True)
     if not ok:
         failures.append(what)
-
-
-def sh(*command):
-    subprocess.run(list(command), check=True)
 
 
 class Node:
@@ -78,15 +76,8 @@ class Node:
 def node_child(a):
     """Inside the node's namespaces: wait for the veth, give it its address, run glint node."""
     k = int(a.node_child)
-    deadline = time.time() + 10
-    while subprocess.run(["ip", "link", "show", f"vn{k}"], capture_output=True).returncode != 0:
-        if time.time() > deadline:
-            print(f"node {k}: vn{k} never arrived", flush=True)
-            return 1
-        time.sleep(0.02)
-    sh("ip", "link", "set", "lo", "up")
-    sh("ip", "addr", "add", f"10.18.{k}.2/24", "dev", f"vn{k}")
-    sh("ip", "link", "set", f"vn{k}", "up")
+    if not join_veth(f"vn{k}", f"10.18.{k}.2/24"):
+        return 1
     os.execv(a.glint, [a.glint, "node", "--rig", a.rig, "--cameras", a.cameras, "--listen", f"tcp://10.18.{k}.2:7300",
                        "--host", f"10.18.{k}.1", "--token", TOKEN, "--duration", "60"])
 

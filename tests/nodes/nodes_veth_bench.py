@@ -31,6 +31,9 @@ import sys
 import tempfile
 import time
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from veth import join_veth, sh  # noqa: E402
+
 PTP_FAST = "logAnnounceInterval -2\nlogSyncInterval -3\nannounceReceiptTimeout 2\nlogMinDelayReqInterval -3\n"
 OFFSET_STEP = 1000  # s: node k's CLOCK_MONOTONIC is ahead of the host's by (k + 1) * OFFSET_STEP + 37 k
 
@@ -39,22 +42,11 @@ def offset(k):
     return (k + 1) * OFFSET_STEP + 37 * k  # whole seconds: unshare --monotonic takes no fraction
 
 
-def sh(*command):
-    subprocess.run(list(command), check=True)
-
-
 def node_child(a):
     """Inside node k's namespaces: wait for the veth, address it, become the bench's node k."""
     k = int(a.node_child)
-    deadline = time.time() + 10
-    while subprocess.run(["ip", "link", "show", f"vbn{k}"], capture_output=True).returncode != 0:
-        if time.time() > deadline:
-            print(f"node {k}: vbn{k} never arrived", flush=True)
-            return 1
-        time.sleep(0.02)
-    sh("ip", "link", "set", "lo", "up")
-    sh("ip", "addr", "add", f"10.19.{k}.2/24", "dev", f"vbn{k}")
-    sh("ip", "link", "set", f"vbn{k}", "up")
+    if not join_veth(f"vbn{k}", f"10.19.{k}.2/24"):
+        return 1
     ptp = []
     if a.ptp:
         cfg = os.path.join(a.folder, f"ptp-node{k}.cfg")
