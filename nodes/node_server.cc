@@ -254,7 +254,8 @@ void NodeServer::Impl::Picture(NodeCamera& c, const capture::Frame& frame, const
   }
   const double now = capture::MonotonicNow();
   if (!(rate > 0.0) || now < c.next_picture) return;
-  c.next_picture = std::max(c.next_picture + 1.0 / rate, now);  // paced, without catching up bursts
+  // Paced at the rate; after a gap (the first picture, a stall) from now on, without a burst to catch up.
+  c.next_picture = c.next_picture + 1.0 / rate < now ? now + 1.0 / rate : c.next_picture + 1.0 / rate;
   PictureMessage m;
   m.session = session;
   m.camera = c.name;
