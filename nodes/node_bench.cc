@@ -132,7 +132,7 @@ struct Samples {
   std::mutex mutex;
   std::vector<double> local, node, clock;
   int64_t received = 0, local_frames = 0;
-  int64_t ids = 0;  // node cameras: frame ids up to the last received (last id + 1, summed)
+  int64_t ids = 0;  // node cameras: frame ids from the first received to the last (summed)
   int clock_source = 2;
   bool clock_agrees = true;
   double reported_error = 0.0, round_trip_error = 0.0;
@@ -152,13 +152,14 @@ void ReadCamera(capture::CameraSource* source,
                 Samples* out) {
   const double cpu0 = ThreadCpu();
   std::vector<double> latency, clock;
-  int64_t frames = 0, last_id = -1;
+  int64_t frames = 0, first_id = -1, last_id = -1;
   while (!stop.load()) {
     std::optional<capture::Frame> f = source->Grab(0.05);
     if (!f) continue;
     const double now = capture::MonotonicNow();
     const double truth = f->device_timestamp - offset;
     ++frames;
+    if (first_id < 0) first_id = f->frame_id;
     last_id = std::max(last_id, f->frame_id);
     if (truth - t0 >= o.warm_up) latency.push_back(now - truth);
     if (is_node && truth - t0 >= o.settle) clock.push_back(std::abs(f->host_timestamp - truth));
@@ -171,7 +172,7 @@ void ReadCamera(capture::CameraSource* source,
   (is_node ? out->received : out->local_frames) += frames;
   if (is_node) out->cpu += cpu;
   if (is_node) {
-    out->ids += last_id + 1;
+    out->ids += first_id >= 0 ? last_id - first_id + 1 : 0;
     const capture::CameraSourceStats st = source->Stats();
     out->clock_source = std::min(out->clock_source, st.clock_source);
     out->clock_agrees = out->clock_agrees && st.clock_agrees;
@@ -258,7 +259,9 @@ NodeBenchResult RunNodeBench(const NodeBenchOptions& o) {
   r.node = Quantiles(samples.node);
   r.clock = Quantiles(samples.clock);
   for (const BlobCamera* c : node_cameras) r.produced += c->produced.load();
-  if (remote) r.produced = samples.ids;  // the ids up to the last received: lost = those missing
+  // The ids from each camera's first received to its last: lost = those missing (frames a node's camera
+  // made before this host's subscription to it reached the node were never asked for).
+  if (remote) r.produced = samples.ids;
   r.clock_source = samples.clock_source;
   r.clock_agrees = samples.clock_agrees;
   r.reported_offset_error = samples.reported_error;

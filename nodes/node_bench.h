@@ -13,7 +13,7 @@
 // Over real network stacks (tests/nodes/nodes_veth_bench.py): each node is a process of its own
 // (RunNodeBenchNode: `glint bench nodes --serve`) in its own network and time namespaces, reached over
 // a veth pair; the host (`--remote`) is told each node's endpoint and its injected clock offset (the
-// truth), and counts as lost the frame ids missing up to the last one it received.
+// truth), and counts as lost the frame ids missing between the first and the last it received.
 
 #include <atomic>
 #include <cstddef>

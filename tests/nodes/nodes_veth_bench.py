@@ -111,7 +111,7 @@ def run_inside(a):
           f"{run['added_p50_ms']:.3f} ms, p99 {run['added_p99_ms']:.3f} ms")
     print(f"  clock error against the time namespaces' offsets after 5 s: p50 {1e3 * clock['p50_ms']:.1f} us, p99 "
           f"{1e3 * clock['p99_ms']:.1f} us, max {1e3 * clock['max_ms']:.1f} us ({clock['count']} frames)")
-    print(f"  frames: {run['frames_received']} received of {run['frames_produced']} ids up to the last received, "
+    print(f"  frames: {run['frames_received']} received of {run['frames_produced']} ids from the first received to the last, "
           f"{run['frames_lost']} lost; host CPU {run['host_cpu_us_per_frame']:.1f} us per frame, "
           f"{run['host_cpu_us_per_set']:.1f} us per set")
     for line in node_lines:
