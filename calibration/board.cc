@@ -1,8 +1,13 @@
 #include "calibration/board.h"
 
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <iterator>
 #include <map>
 #include <sstream>
 
+#include <nlohmann/json.hpp>
 #include <opencv2/aruco/charuco.hpp>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -172,6 +177,16 @@ std::string BoardSpec::Check() const {
     return std::string("board: square size must be in (0, 10) m, got " + std::to_string(square));
   if (!(thickness >= 0.0) || !(thickness < 1.0))
     return std::string("board: thickness must be in [0, 1) m, got " + std::to_string(thickness));
+  // A chessboard seen through its sheet is, pixel for pixel, a front view of the board turned over
+  // (the same grid of corners, numbered by the detector as seen from the front): no view can say
+  // which side a camera sees (docs/calibration.md), so a back face cannot be assigned.
+  if (type == Type::kChessboard && thickness > 0.0)
+    return std::string(
+        "board: a chessboard cannot be used from behind (thickness=): seen through the sheet its corners form "
+        "the same grid as from the front, which the detector numbers as a front view of the board turned over, "
+        "so no view tells the sides apart and a camera behind would be placed in front of a turned board; print "
+        "a ChArUco board instead (its markers, read mirrored, say which side a camera sees): --board "
+        "charuco:COLSxROWS:SQUARE:RATIO:DICT:thickness=M; or drop thickness= if every camera sees the front");
   if (type == Type::kCharuco) {
     if (!(marker_ratio > 0.0 && marker_ratio < 1.0))
       return std::string("board: ChArUco marker ratio must be in (0, 1), got " + std::to_string(marker_ratio));
@@ -194,13 +209,80 @@ Eigen::Vector3d BoardSpec::CornerInBoard(int id) const {
   return Eigen::Vector3d((id % (cols - 1) + 1) * square, (id / (cols - 1) + 1) * square, 0.0);
 }
 
+namespace {
+
+// One field of a board file: absent (false), or of the JSON type `want` (else glint::Error naming it).
+bool BoardField(const nlohmann::json& j, const std::string& path, const char* name, nlohmann::json::value_t want) {
+  if (!j.contains(name)) return false;
+  const nlohmann::json& v = j[name];
+  const bool number = want == nlohmann::json::value_t::number_float;
+  const bool ok = number                                            ? v.is_number()
+                  : want == nlohmann::json::value_t::number_integer ? v.is_number_integer()
+                                                                    : v.type() == want;
+  if (!ok)
+    throw Error("board file " + path + ": \"" + name + "\" is " + v.dump() + "; expected " +
+                (number                                            ? "a number (metres or a ratio)"
+                 : want == nlohmann::json::value_t::number_integer ? "a whole number"
+                 : want == nlohmann::json::value_t::boolean        ? "true or false"
+                                                                   : "a string"));
+  return true;
+}
+
+}  // namespace
+
+BoardSpec ReadBoardFile(const std::string& path) {
+  using V = nlohmann::json::value_t;
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error("board file " + path + ": cannot open it");
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(in);
+  } catch (const std::exception& e) {
+    throw Error("board file " + path + ": not JSON (" + e.what() + ")");
+  }
+  if (!j.is_object()) throw Error("board file " + path + ": expected a JSON object with \"type\", \"cols\", ...");
+  for (const auto& [key, value] : j.items()) {
+    static const char* const kKnown[] = {
+        "format", "type", "cols", "rows", "square", "marker_ratio", "dictionary", "inverted", "thickness"};
+    if (std::find(std::begin(kKnown), std::end(kKnown), key) == std::end(kKnown))
+      throw Error("board file " + path + ": unknown field \"" + key +
+                  "\"; the fields are type, cols, rows, square, marker_ratio, dictionary, inverted, thickness");
+  }
+  BoardSpec b;
+  for (const char* required : {"type", "cols", "rows", "square"})
+    if (!j.contains(required)) throw Error("board file " + path + ": \"" + required + "\" is missing");
+  BoardField(j, path, "type", V::string);
+  const std::string type = j["type"];
+  if (type == "chess" || type == "chessboard") {
+    b.type = BoardSpec::Type::kChessboard;
+  } else if (type == "charuco") {
+    b.type = BoardSpec::Type::kCharuco;
+  } else {
+    throw Error("board file " + path + ": \"type\" is \"" + type + "\"; expected \"chess\" or \"charuco\"");
+  }
+  BoardField(j, path, "cols", V::number_integer);
+  BoardField(j, path, "rows", V::number_integer);
+  BoardField(j, path, "square", V::number_float);
+  b.cols = j["cols"];
+  b.rows = j["rows"];
+  b.square = j["square"];
+  if (BoardField(j, path, "marker_ratio", V::number_float)) b.marker_ratio = j["marker_ratio"];
+  if (BoardField(j, path, "dictionary", V::string)) b.dictionary = j["dictionary"];
+  if (BoardField(j, path, "inverted", V::boolean)) b.inverted = j["inverted"];
+  if (BoardField(j, path, "thickness", V::number_float)) b.thickness = j["thickness"];
+  const std::string why = b.Check();
+  if (!why.empty()) throw Error("board file " + path + ": " + why);
+  return b;
+}
+
 BoardSpec ParseBoardSpec(const std::string& text) {
   const std::string expected =
       "expected \"chess:COLSxROWS:SQUARE_M\" or \"charuco:COLSxROWS:SQUARE_M[:MARKER_RATIO[:DICT[:inverted]]]\", "
-      "either optionally followed by \":thickness=M\"";
+      "or a board file (BOARD.json), each optionally followed by \":thickness=M\"";
   std::vector<std::string> f = Split(text, ':');
   BoardSpec b;
-  if (f.size() > 3 && f.back().rfind("thickness=", 0) == 0) {
+  bool thickness_given = false;
+  if (f.size() > 1 && f.back().rfind("thickness=", 0) == 0) {
     try {
       size_t used = 0;
       const std::string value = f.back().substr(10);
@@ -210,6 +292,22 @@ BoardSpec ParseBoardSpec(const std::string& text) {
       throw Error("board \"" + text + "\": cannot read \"" + f.back() + "\"; expected thickness=METRES (e.g. 0.005)");
     }
     f.pop_back();
+    thickness_given = true;
+  }
+  // A board file: its own "thickness" and one on the command line must agree (neither silently wins).
+  const std::string rest = text.substr(0, text.size() - (thickness_given ? Split(text, ':').back().size() + 1 : 0));
+  if (rest.size() > 5 && rest.compare(rest.size() - 5, 5, ".json") == 0) {
+    const double given = b.thickness;
+    b = ReadBoardFile(rest);
+    if (thickness_given) {
+      if (b.thickness != 0.0 && std::abs(b.thickness - given) > 1e-9)
+        throw Error("board \"" + text + "\": the board file says \"thickness\": " + std::to_string(b.thickness) +
+                    " m and the command line thickness=" + std::to_string(given) +
+                    " m; give it in one place (or make them agree)");
+      b.thickness = given;
+      CheckOptions(b);
+    }
+    return b;
   }
   if (f.size() < 3) throw Error("board \"" + text + "\": " + expected);
   if (f[0] == "chess" || f[0] == "chessboard") {

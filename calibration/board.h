@@ -52,9 +52,17 @@ struct BoardSpec {
 
 // "chess:9x6:0.025" (inner corners, square in m) or
 // "charuco:4x5:0.054[:0.75[:DICT_4X4_1000[:inverted]]]" (squares, square in m, marker ratio,
-// dictionary, inverted colours), either followed by ":thickness=M" (metres, the back face's distance
-// behind the front). Throws glint::Error saying what was expected.
+// dictionary, inverted colours), or the path of a board file (ending in ".json", ReadBoardFile), each
+// optionally followed by ":thickness=M" (metres, the back face's distance behind the front). A board
+// file's "thickness" and a ":thickness=M" must agree when both are given (refused otherwise: neither
+// silently wins). Throws glint::Error saying what was expected.
 BoardSpec ParseBoardSpec(const std::string& text);
+
+// A board file: a JSON object {"type": "charuco" | "chess", "cols": 5, "rows": 7, "square": 0.08,
+// "marker_ratio": 0.75, "dictionary": "DICT_4X4_50", "inverted": false, "thickness": 0.01} (the fields
+// of BoardSpec, the first four required; metres). Throws glint::Error naming the file and the field
+// (missing, of the wrong type, unknown, out of range).
+BoardSpec ReadBoardFile(const std::string& path);
 
 // The corners found in one image.
 struct BoardDetection {

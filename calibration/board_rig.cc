@@ -157,7 +157,10 @@ double RelativePoseSpread(const std::map<int64_t, ViewPose>& a, const std::map<i
 // A camera that sees every board mirrored is either behind the board or mirrored by its driver. Its
 // views, taken as back views, place it consistently relative to the other cameras only in the first
 // case; as front views of a mirrored image (x -> width - 1 - x, the intrinsics mirrored: cx, p2) only
-// in the second. Throws naming a camera of the second kind.
+// in the second. Likewise a camera that sees every board directly is in front of it, or behind it with
+// its picture mirrored (by its driver, or a video flipped by hand to "unmirror" the board): taken as
+// back views of a mirrored picture its views agree with the others only in the second case. Throws
+// naming a camera whose picture is mirrored.
 void CheckMirroredCameras(const BoardRigOptions& options,
                           const BoardSpec& board,
                           const std::vector<BoardRigCamera>& cameras,
@@ -166,8 +169,11 @@ void CheckMirroredCameras(const BoardRigOptions& options,
   const int N = static_cast<int>(cameras.size());
   for (int c = 0; c < N; ++c) {
     const BoardViews& views = cameras[c].views;
-    if (cameras[c].image_mirrored || views.views.size() < 3 ||
-        views.mirrored_views < static_cast<int>(views.views.size()))
+    const int n = static_cast<int>(views.views.size());
+    const bool all_mirrored = views.mirrored_views == n;
+    // (A chessboard is found directly from either side: its direct views say nothing of the side.)
+    if (cameras[c].image_mirrored || n < 3 || (!all_mirrored && views.mirrored_views > 0) ||
+        (!all_mirrored && board.type != BoardSpec::Type::kCharuco))
       continue;
     CameraIntrinsics flipped = intrinsics[c].intrinsics;
     flipped.cx = flipped.width - 1 - flipped.cx;
@@ -176,21 +182,39 @@ void CheckMirroredCameras(const BoardRigOptions& options,
     for (const auto& [instant, vp] : poses[c]) {
       BoardDetection det = views.views[vp.view];
       for (Eigen::Vector2d& p : det.image_points) p.x() = views.width - 1 - p.x();
-      det.mirrored = false;
+      det.mirrored = !det.mirrored;
       ViewPose u = vp;
       if (EstimateBoardPose(flipped, board, det, &u.cam_from_board, &u.rms) && u.rms <= options.max_view_rms_px)
         unmirrored[instant] = u;
     }
-    for (int a = 0; a < N; ++a) {
-      if (a == c || cameras[a].views.mirrored_views == static_cast<int>(cameras[a].views.views.size())) continue;
-      const double as_back = RelativePoseSpread(poses[a], poses[c]),
-                   as_mirror = RelativePoseSpread(poses[a], unmirrored);
-      if (!std::isfinite(as_mirror) || !(as_mirror < 0.25 * as_back)) continue;
-      throw Error("board rig: camera \"" + cameras[c].name + "\" sees the board mirrored in all its " +
-                  std::to_string(views.views.size()) + " views and agrees with camera \"" + cameras[a].name +
-                  "\" only as a mirrored picture: its driver flips the image; turn that off (V4L2: v4l2-ctl -d "
-                  "/dev/videoN -c horizontal_flip=0) and record again, or add \"mirrored\": true to its entry in "
-                  "the --intrinsics rig");
+    // Each other camera votes for the reading it agrees with (4x more consistently); a camera whose
+    // picture is mirrored agrees with another mirrored one only as seen, so the majority decides.
+    int for_mirror = 0, for_seen = 0, a = -1;
+    for (int b = 0; b < N; ++b) {
+      if (b == c) continue;
+      const double as_seen = RelativePoseSpread(poses[b], poses[c]),
+                   as_mirror = RelativePoseSpread(poses[b], unmirrored);
+      if (std::isfinite(as_mirror) && as_mirror < 0.25 * as_seen) {
+        ++for_mirror;
+        if (a < 0) a = b;
+      } else if (std::isfinite(as_seen) && as_seen < 0.25 * as_mirror) {
+        ++for_seen;
+      }
+    }
+    if (for_mirror > for_seen) {
+      if (all_mirrored)
+        throw Error("board rig: camera \"" + cameras[c].name + "\" sees the board mirrored in all its " +
+                    std::to_string(n) + " views and agrees with camera \"" + cameras[a].name +
+                    "\" only as a mirrored picture: its driver flips the image; turn that off (V4L2: v4l2-ctl -d "
+                    "/dev/videoN -c horizontal_flip=0) and record again, or add \"mirrored\": true to its entry in "
+                    "the --intrinsics rig");
+      throw Error("board rig: camera \"" + cameras[c].name + "\" sees the board directly in all its " +
+                  std::to_string(n) + " views but agrees with camera \"" + cameras[a].name +
+                  "\" only as a mirrored picture seen from behind the board: its images are mirrored (flipped by "
+                  "its driver, or its video flipped by hand); give the original video (a camera behind the board "
+                  "is found in the mirrored image by itself), turn the driver's flip off (V4L2: v4l2-ctl -d "
+                  "/dev/videoN -c horizontal_flip=0), or add \"mirrored\": true to its entry in the --intrinsics "
+                  "rig");
     }
   }
 }

@@ -78,6 +78,11 @@ std::string FrameGrouperOptions::Check() const {
   if (fit_window < 2) return "fit_window: must be >= 2";
   if (!(min_fit_span >= 0.0)) return "min_fit_span: must be >= 0";
   if (!(inactive_after_frames >= 0.0)) return "inactive_after_frames: must be >= 0 (0: off)";
+  if (!exposure_offsets.empty() && static_cast<int>(exposure_offsets.size()) != num_cameras)
+    return "exposure_offsets: one per camera, or empty";
+  for (const double o : exposure_offsets)
+    if (!std::isfinite(o) || std::abs(o) >= 0.5 / frame_rate)
+      return "exposure_offsets: each must be finite and below half a frame period in magnitude";
   return "";
 }
 
@@ -117,6 +122,11 @@ struct FrameGrouper::Impl {
   }
   // Camera c's device time on the reference camera's clock.
   double ToReference(int c, double device_t) const { return ReferenceFromHost(fits[c].Predict(device_t)); }
+  // How long after the reference camera camera c exposes (FrameGrouperOptions::exposure_offsets), s.
+  double ExposureOffset(int c) const {
+    const auto& o = options.exposure_offsets;
+    return o.empty() ? 0.0 : o[c] - o[options.reference_camera];
+  }
 
   bool Active(int c) const {
     if (!marked_active[c]) return false;
@@ -162,7 +172,7 @@ struct FrameGrouper::Impl {
     o.set.index = o.index;
     // Each present camera's slot holds its device timestamp until now: onto the reference clock.
     for (auto& cam : o.set.cameras)
-      if (cam.present) cam.timestamp = ToReference(cam.camera, cam.timestamp);
+      if (cam.present) cam.timestamp = ToReference(cam.camera, cam.timestamp) - ExposureOffset(cam.camera);
     if (options.mode == FrameGrouperOptions::Mode::kTimestamp) {
       o.set.timestamp = ReferenceFromHost(o.key * period);
     } else {
@@ -227,7 +237,8 @@ struct FrameGrouper::Impl {
     if (options.mode == FrameGrouperOptions::Mode::kFrameId) {
       key = static_cast<double>(frame_id + (options.frame_id_offsets.empty() ? 0 : options.frame_id_offsets[c]));
     } else {
-      key = fits[c].Predict(device_t) / period;  // host clock: defined from the camera's first frame
+      // Host clock (defined from the camera's first frame), at the exposure instant it corresponds to.
+      key = (fits[c].Predict(device_t) - ExposureOffset(c)) / period;
     }
     if (!any_pushed) first_key = key;
     any_pushed = true;

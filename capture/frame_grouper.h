@@ -54,6 +54,13 @@ struct FrameGrouperOptions {
   // more than this loses its frames as late (as one lagging by more than max_delay_frames does), so
   // replays whose cameras run far apart in time (the live pipeline's lossless mode) set 0.
   double inactive_after_frames = 8.0;
+  // s per camera (empty: zeros): how long after the nominal instant camera c exposes (the rig's
+  // "time_offset_s", calibrated from a wand); taken relative to the reference camera's. kTimestamp
+  // groups each frame on its corrected exposure instant (host-clock estimate - offset: cameras whose
+  // frames arrive that much later by design line up instead of sitting up to half a period apart),
+  // and in both modes a set's per-camera timestamps are the corrected ones (the set's instant).
+  // Reconstruction moves the blobs by the offsets (reconstruct/time_alignment.h).
+  std::vector<double> exposure_offsets;
 
   std::string Check() const;  // empty if usable, else what is wrong, in words
 };

@@ -11,6 +11,7 @@
 #include <utility>
 
 #include "capture/image_io.h"
+#include "capture/mirrored_cameras.h"
 #include "core/error.h"
 #include "geometry/statistics.h"
 
@@ -98,6 +99,7 @@ std::vector<FrameSet> RecordingBlobs(const RecordingBlobsOptions& options,
   if (!why.empty()) throw Error("recording blobs: " + why);
   const RecordingIndex rec = ReadRecordingIndex(folder);
   CheckRigMatchesRecording(rig, rec);
+  const std::vector<char> mirrored = MirroredCameras(rig);
   const int nc = rig.NumCameras();
   std::vector<const RecordingIndex::CameraFiles*> files(nc);
   int64_t first = std::numeric_limits<int64_t>::max(), last = std::numeric_limits<int64_t>::min();
@@ -139,6 +141,7 @@ std::vector<FrameSet> RecordingBlobs(const RecordingBlobsOptions& options,
       o.blobs.blobs.push_back(r.blob);
     }
     if (progress) progress("read blobs", 1, 1);
+    for (FrameSet& fs : frames) UnmirrorBlobs(rig, mirrored, &fs);
     return frames;
   }
 
@@ -162,6 +165,7 @@ std::vector<FrameSet> RecordingBlobs(const RecordingBlobsOptions& options,
       }
     }
   });
+  for (FrameSet& fs : frames) UnmirrorBlobs(rig, mirrored, &fs);
   return frames;
 }
 

@@ -32,9 +32,10 @@ void CheckRigMatchesRecording(const Rig& rig, const RecordingIndex& recording);
 // index in the file names; a camera without that frame is not present; timestamps are left at 0).
 // From blobs.csv (rows of cameras the rig does not have are ignored) or detected in the images;
 // a blob-only recording (RecordingIndex::blobs_only) only from its blobs.csv (glint::Error without
-// options.use_recorded). *from_csv says which. Throws glint::Error naming the camera or file where
-// the rig does not match the recording (CheckRigMatchesRecording), an image cannot be read, or
-// blobs.csv has blobs for a frame without an image (blob-only: without a timestamps.csv row).
+// options.use_recorded). The blobs of a camera whose rig entry says "mirrored": true are unmirrored
+// (mirrored_cameras.h: x -> width - 1 - x, the rig's unmirrored picture). *from_csv says which. Throws glint::Error
+// naming the camera or file where the rig does not match the recording (CheckRigMatchesRecording), an image cannot be
+// read, or blobs.csv has blobs for a frame without an image (blob-only: without a timestamps.csv row).
 std::vector<FrameSet> RecordingBlobs(const RecordingBlobsOptions& options,
                                      const Rig& rig,
                                      const std::string& folder,

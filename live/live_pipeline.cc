@@ -2,18 +2,21 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <deque>
 #include <mutex>
 #include <sstream>
 #include <thread>
 
+#include "capture/mirrored_cameras.h"
 #include "core/error.h"
 #include "live/bounded_queue.h"
 #include "live/camera_worker.h"
 #include "live/live_reconstruction.h"
 #include "live/thread_priority.h"
 #include "live/trajectory_collector.h"
+#include "reconstruct/time_alignment.h"
 
 namespace glint::live {
 
@@ -22,7 +25,10 @@ std::string LivePipelineOptions::Check() const {
   const std::string d = detector.Check();
   if (!d.empty()) os << "detector: " << d;
   capture::FrameGrouperOptions g = grouper;  // the rig's camera count is checked by the pipeline
-  g.num_cameras = std::max({1, g.reference_camera + 1, static_cast<int>(g.frame_id_offsets.size())});
+  g.num_cameras = std::max({1,
+                            g.reference_camera + 1,
+                            static_cast<int>(g.frame_id_offsets.size()),
+                            static_cast<int>(g.exposure_offsets.size())});
   g.frame_rate = frame_rate > 0.0 ? frame_rate : 1.0;
   const std::string gw = g.Check();
   if (!gw.empty()) os << "grouper: " << gw;
@@ -51,10 +57,17 @@ std::string LivePipelineOptions::Check() const {
 
 namespace {
 
-// The grouper's options as the pipeline runs it.
-capture::FrameGrouperOptions GrouperOptions(const LivePipelineOptions& options, int num_cameras) {
+// The grouper's options as the pipeline runs it: the rig's camera count and, unless given, its time
+// offsets (reconstruct/time_alignment.h, when the reconstruction uses them).
+capture::FrameGrouperOptions GrouperOptions(const LivePipelineOptions& options, const Rig& rig) {
   capture::FrameGrouperOptions go = options.grouper;
-  go.num_cameras = num_cameras;
+  go.num_cameras = rig.NumCameras();
+  if (go.exposure_offsets.empty() && options.reconstruction.time_alignment.enabled) {
+    go.exposure_offsets = reconstruct::RigTimeOffsets(rig);
+    bool any = false;
+    for (const double o : go.exposure_offsets) any = any || o != 0.0;
+    if (!any) go.exposure_offsets.clear();
+  }
   go.frame_rate = options.frame_rate;
   if (options.lossless) {
     go.max_delay_frames = std::max(go.max_delay_frames, options.lossless_max_delay_frames);
@@ -164,8 +177,9 @@ struct LivePipeline::Impl {
 
 void LivePipeline::Impl::GroupLoop() {
   OnThreadStart();
-  capture::FrameGrouper grouper(GrouperOptions(options, rig.NumCameras()));
+  capture::FrameGrouper grouper(GrouperOptions(options, rig));
   FrameTimes times(rig.NumCameras());
+  const std::vector<char> mirrored = capture::MirroredCameras(rig);  // "mirrored": true (its driver flips)
   // wait_for_room: at the end of the stream nothing is dropped (the sets left are the last ones), nor
   // are the sets that had waited for a camera now given up (a one-off burst of at most
   // max_delay_frames sets that reconstruction works off).
@@ -202,6 +216,7 @@ void LivePipeline::Impl::GroupLoop() {
       continue;
     }
     times.Add(*f);
+    if (mirrored[f->camera]) capture::UnmirrorBlobs(rig.cameras[f->camera].intrinsics.width, &f->blobs);
     const int64_t inactive_before = grouper.stats().inactive_sets;
     grouper.Push(f->camera, f->frame_id, f->device_timestamp, f->host_timestamp, std::move(f->blobs));
     std::vector<FrameSet> ready = grouper.Pop();
@@ -339,7 +354,23 @@ LivePipeline::LivePipeline(const LivePipelineOptions& options,
   if (static_cast<int>(sources.size()) != rig.NumCameras())
     throw Error("live pipeline: " + std::to_string(sources.size()) + " camera sources for a rig of " +
                 std::to_string(rig.NumCameras()) + " cameras");
-  const std::string grouping = GrouperOptions(options, rig.NumCameras()).Check();
+  capture::MirroredCameras(rig);  // a bad "mirrored" field is refused before the take
+  const capture::FrameGrouperOptions go = GrouperOptions(options, rig);
+  for (size_t c = 0; c < go.exposure_offsets.size(); ++c) {
+    if (std::abs(go.exposure_offsets[c]) < 0.5 / options.frame_rate) continue;
+    char line[320];
+    std::snprintf(line,
+                  sizeof line,
+                  "rig camera \"%s\": \"time_offset_s\" %.6g s is half a frame period (%.3g ms) or more at %.6g Hz; "
+                  "check the frame rate (glint live --rate), or calibrate the offsets again at this rate "
+                  "(glint calibrate wand --time-offsets)",
+                  rig.cameras[c].name.c_str(),
+                  go.exposure_offsets[c],
+                  500.0 / options.frame_rate,
+                  options.frame_rate);
+    throw Error(line);
+  }
+  const std::string grouping = go.Check();
   if (!grouping.empty()) throw Error("live pipeline options: grouper: " + grouping);
   impl_ = std::make_unique<Impl>(options, rig);
   for (int c = 0; c < rig.NumCameras(); ++c) {

@@ -19,6 +19,7 @@ const LiveReconstructionOptions& Checked(const LiveReconstructionOptions& option
 LiveReconstruction::LiveReconstruction(const LiveReconstructionOptions& options, const Rig& rig)
     : options_(Checked(options)),
       rig_(rig),
+      aligner_(options.reconstruction.time_alignment, rig),
       reconstructor_(options.reconstruction.correspondence, rig),
       tracker_(options.reconstruction.tracker),
       filler_(options.fill),
@@ -81,8 +82,9 @@ void LiveReconstruction::Watch(const FrameSet& set, const std::vector<reconstruc
   if (reestimated) reconstructor_ = reconstruct::Reconstructor(options_.reconstruction.correspondence, drift_->rig());
 }
 
-LiveFrame LiveReconstruction::Process(const FrameSet& set, LiveReconstructionTiming* timing) {
+LiveFrame LiveReconstruction::Process(const FrameSet& seen, LiveReconstructionTiming* timing) {
   const double t0 = capture::MonotonicNow();
+  const FrameSet& set = aligner_.Align(seen);  // each camera's blobs at the set's instant
   std::vector<Eigen::Vector3d> seeds;
   if (options_.reconstruction.use_prediction) seeds = tracker_.Predict();
   const std::vector<reconstruct::Marker3D> markers = reconstructor_.Reconstruct(WithoutMovedCameras(set), seeds);

@@ -17,6 +17,7 @@
 #include "reconstruct/correspondence.h"
 #include "reconstruct/pipeline.h"
 #include "reconstruct/rigid_body.h"
+#include "reconstruct/time_alignment.h"
 #include "reconstruct/tracker.h"
 
 namespace glint::live {
@@ -64,6 +65,7 @@ class LiveReconstruction {
 
   LiveReconstructionOptions options_;
   Rig rig_;
+  reconstruct::TimeAligner aligner_;  // the rig's time offsets (reconstruct/time_alignment.h)
   reconstruct::Reconstructor reconstructor_;
   std::optional<reconstruct::CameraDriftMonitor> drift_;
   std::vector<reconstruct::DriftStatus> drift_status_;  // per camera, as of the last frame

@@ -18,6 +18,8 @@ std::string ReconstructionOptions::Check() const {
   if (!c.empty()) os << "correspondence: " << c;
   const std::string t = tracker.Check();
   if (!t.empty()) os << "tracker: " << t;
+  const std::string a = time_alignment.Check();
+  if (!a.empty()) os << "time_alignment: " << a;
   if (min_track_frames < 1) os << "min_track_frames must be >= 1 (got " << min_track_frames << "); ";
   return os.str();
 }
@@ -43,6 +45,7 @@ const PipelineOptions& Checked(const PipelineOptions& options) {
 
 SequenceReconstructor::SequenceReconstructor(const PipelineOptions& options, const Rig& rig)
     : options_(Checked(options)),
+      aligner_(options.time_alignment, rig),
       reconstructor_(options.correspondence, rig),
       tracker_(options.tracker),
       check_(options.camera_check, reconstructor_.rig()),
@@ -62,8 +65,9 @@ std::vector<CameraVerdict> SequenceReconstructor::CameraVerdicts() const {
   return check_decided_ ? verdicts_ : check_.Judge(excluded_);
 }
 
-const FrameResult& SequenceReconstructor::Push(const FrameSet& input) {
+const FrameResult& SequenceReconstructor::Push(const FrameSet& seen) {
   const Rig& rig = reconstructor_.rig();
+  const FrameSet& input = aligner_.Align(seen);
   // Excluded cameras: the frame without their blobs.
   FrameSet masked;
   const bool any_excluded = !exclusions_.empty();

@@ -24,6 +24,7 @@
 #include "core/trajectories.h"
 #include "reconstruct/camera_check.h"
 #include "reconstruct/correspondence.h"
+#include "reconstruct/time_alignment.h"
 #include "reconstruct/tracker.h"
 
 namespace glint::reconstruct {
@@ -35,6 +36,7 @@ struct ReconstructionOptions {
   TrackerOptions tracker;                // IDs
   bool use_prediction = true;            // seed each frame's matching with the tracks' predictions
   int min_track_frames = 5;              // tracks measured in fewer frames are left out of the output
+  TimeAlignmentOptions time_alignment;   // blobs moved to the set's instant by the rig's "time_offset_s"
 
   // Empty if the options are usable, else what is wrong, in words.
   std::string Check() const;
@@ -89,7 +91,8 @@ class SequenceReconstructor {
   // Throws glint::Error for bad options or a rig of fewer than 2 cameras.
   SequenceReconstructor(const PipelineOptions& options, const Rig& rig);
 
-  // Reconstructs and tracks the next frame (frames must come in order).
+  // Reconstructs and tracks the next frame (frames must come in order), its blobs first moved to its
+  // instant where the rig has time offsets (time_alignment.h).
   const FrameResult& Push(const FrameSet& frame);
 
   // Leaves rig camera `camera` out of every later frame; `message` says why (PipelineSummary::excluded).
@@ -114,6 +117,7 @@ class SequenceReconstructor {
     bool two_view;
   };
   PipelineOptions options_;
+  TimeAligner aligner_;
   Reconstructor reconstructor_;
   Tracker tracker_;
   FrameResult last_;

@@ -299,6 +299,17 @@ TEST(BoardSides, DriverMirroredCameraIsNamedOrAcceptedWhenDeclared) {
     EXPECT_NE(what.find("\"mirrored\": true"), std::string::npos);
     EXPECT_EQ(what.find("cam2\" sees"), std::string::npos);  // the cameras behind the board are not named
   }
+  // The issue's workaround: the video of a camera behind the board flipped by hand (cam2), so that it
+  // finds the board directly. Refused naming it, not placed kilometres away.
+  try {
+    CalibrateBoardRig(GivenIntrinsics(), thin, RenderSession(thin, true, kInstants, 2).cameras);
+    ADD_FAILURE() << "the flipped video was not detected";
+  } catch (const Error& e) {
+    const std::string what = e.what();
+    std::printf("%s\n", what.c_str());
+    EXPECT_NE(what.find("camera \"cam2\" sees the board directly"), std::string::npos) << what;
+    EXPECT_NE(what.find("give the original video"), std::string::npos) << what;
+  }
   const Session declared = RenderSession(thin, true, kInstants, 1, true);
   EXPECT_EQ(declared.cameras[1].views.mirrored_views, 0);
   const Accuracy a = Calibrate(thin, declared, "cam1 mirrored by its driver, declared");

@@ -1,6 +1,8 @@
 #include "capture/frame_grouper.h"
 
 #include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <functional>
 #include <random>
 
@@ -446,6 +448,67 @@ TEST(FrameGrouper, OptionsCheck) {
   o.reference_camera = 0;
   o.inactive_after_frames = -1.0;
   EXPECT_NE(o.Check().find("inactive_after_frames"), std::string::npos);
+}
+
+// Webcams without a common trigger, stamped by the host when their frames arrive (2 ms after the
+// exposure + up to 2 ms of USB jitter, so the stamps jitter too), camera 1 exposing 7.5 ms (0.45
+// periods at 60 Hz) after camera 0: its frames sit 0.33 to 0.57 periods from camera 0's, and some
+// start sets of their own. With the calibrated offset they are grouped on their exposure instant:
+// every set complete, and the set's per-camera timestamps are its instant.
+TEST(FrameGrouper, GroupsOnTheExposureInstantCorrectedByTheCalibratedOffsets) {
+  const double kRate = 60.0, kOffset = 0.0075;
+  for (const bool corrected : {false, true}) {
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<double> jitter(0.0, 0.002);
+    std::vector<TimedFrame> frames;
+    for (int64_t k = 0; k < 600; ++k)
+      for (int c = 0; c < 2; ++c) {
+        const double exposure = 10.0 + k / kRate + (c == 1 ? kOffset : 0.0);
+        const double arrival = exposure + 0.002 + jitter(rng);
+        frames.push_back({c, k, arrival, arrival + 1e-4});  // the stamp is the arrival
+      }
+    std::stable_sort(
+        frames.begin(), frames.end(), [](const TimedFrame& a, const TimedFrame& b) { return a.host_t < b.host_t; });
+    FrameGrouperOptions o;
+    o.num_cameras = 2;
+    o.frame_rate = kRate;
+    o.inactive_after_frames = 0.0;
+    if (corrected) o.exposure_offsets = {0.0, kOffset};
+    FrameGrouper grouper(o);
+    std::vector<FrameSet> sets;
+    for (const auto& f : frames) {
+      grouper.Push(f.camera, f.k, f.device_t, f.host_t, OneBlob(0.0));
+      for (auto& s : grouper.Pop()) sets.push_back(std::move(s));
+    }
+    for (auto& s : grouper.Flush()) sets.push_back(std::move(s));
+    int wrong = 0;
+    for (const FrameSet& s : sets)
+      wrong += s.NumPresent() != 2 || s.cameras[0].frame_id != s.cameras[1].frame_id ? 1 : 0;
+    std::printf(
+        "%s: %zu sets, %d incomplete or mixed\n", corrected ? "offsets corrected" : "uncorrected", sets.size(), wrong);
+    if (!corrected) {
+      EXPECT_GT(wrong, 20) << "the test no longer exercises the grouping margin";
+      continue;
+    }
+    EXPECT_EQ(sets.size(), 600u);
+    EXPECT_EQ(wrong, 0);
+    for (size_t i = 100; i < sets.size(); ++i)
+      EXPECT_NEAR(sets[i].cameras[1].timestamp, sets[i].cameras[0].timestamp, 2.5e-3) << "set " << i;
+  }
+}
+
+TEST(FrameGrouper, ExposureOffsetsAreChecked) {
+  FrameGrouperOptions o;
+  o.num_cameras = 2;
+  o.frame_rate = 60.0;
+  o.exposure_offsets = {0.0};
+  EXPECT_NE(o.Check().find("exposure_offsets: one per camera"), std::string::npos);
+  o.exposure_offsets = {0.0, 0.009};  // over half a period (8.3 ms)
+  EXPECT_NE(o.Check().find("half a frame period"), std::string::npos);
+  o.exposure_offsets = {0.0, std::nan("")};
+  EXPECT_NE(o.Check().find("finite"), std::string::npos);
+  o.exposure_offsets = {0.0, 0.008};
+  EXPECT_EQ(o.Check(), "");
 }
 
 }  // namespace
