@@ -3,6 +3,7 @@
 // filling and rigid bodies; live streams out, optionally a recording, and the trajectories written at
 // the end. Stops at Ctrl-C, at --duration / --frames, or at the end of recorded footage.
 
+#include <algorithm>
 #include <atomic>
 #include <csignal>
 #include <cstdio>
@@ -24,6 +25,7 @@
 #include "live/thread_priority.h"
 #include "predict/method.h"
 #include "reconstruct/rigid_body.h"
+#include "reconstruct/time_alignment.h"
 
 namespace glint::apps {
 namespace {
@@ -158,6 +160,19 @@ void RunLive(const LiveArgs& a) {
   o.realtime_priority = a.priority >= 0 ? a.priority : o.lossless ? 0 : live::kDefaultRealtimePriority;
 
   live::LivePipeline pipeline(o, rig, std::move(sources));
+  const std::vector<double> offsets = reconstruct::RigTimeOffsets(rig);
+  if (std::any_of(offsets.begin(), offsets.end(), [](double t) { return t != 0.0; })) {
+    std::string line;
+    for (int c = 0; c < rig.NumCameras(); ++c) {
+      char one[96];
+      std::snprintf(one, sizeof one, " %s %+.3f ms", rig.cameras[c].name.c_str(), 1000.0 * offsets[c]);
+      line += one;
+    }
+    std::fprintf(stderr,
+                 "glint live: time offsets from the rig:%s; each camera's blobs are moved to the set's instant%s\n",
+                 line.c_str(),
+                 frame_ids ? "" : " and frames grouped on their corrected exposure instants");
+  }
   for (int c = 0; c < rig.NumCameras() && a.threshold == 0; ++c) {
     capture::BlobDetectorOptions d = o.detector;
     d.threshold = capture::SourceThreshold(rig, c, a.rig);

@@ -161,6 +161,18 @@ void RunReconstruct(const ReconstructArgs& a) {
               static_cast<long long>(summary.two_view_samples));
   std::printf("  mean residual:    %.3f px, %.3f mm\n", summary.mean_residual_px, 1000.0 * summary.mean_residual_m);
   std::printf("  ghosts rejected:  %lld\n", static_cast<long long>(summary.ghosts_rejected));
+  if (!summary.time_offsets.empty()) {
+    const reconstruct::TimeAlignmentStats& t = summary.time_alignment;
+    std::printf("  time offsets:     ");
+    for (size_t c = 0; c < summary.time_offsets.size(); ++c)
+      std::printf("%s %+.3f ms  ", summary.per_camera[c].name.c_str(), 1000.0 * summary.time_offsets[c]);
+    std::printf(
+        "(the rig's \"time_offset_s\"): %lld blobs moved to their frame's instant (mean %.2f px), %lld "
+        "used as seen (no track in their camera yet)\n",
+        static_cast<long long>(t.moved),
+        t.mean_shift_px,
+        static_cast<long long>(t.unmatched));
+  }
   std::printf("  gaps filled:      %lld samples%s%s, %lld left missing\n",
               static_cast<long long>(filled),
               method ? " by " : "",

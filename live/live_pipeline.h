@@ -6,6 +6,10 @@
 //        │ bounded queue (camera_queue_capacity per camera): full -> the frame is dropped, counted
 //        ▼
 //   FrameGrouper (by frame id or by timestamp; goes on without a stalled camera)     one thread
+//        (blobs of a camera whose rig entry says "mirrored": true flipped back first, capture/
+//        mirrored_cameras.h; timestamp grouping on the exposure instants corrected by the rig's
+//        "time_offset_s", and the reconstruction moves each camera's blobs to the set's instant:
+//        reconstruct/time_alignment.h)
 //        │ bounded queue (set_queue_capacity): full -> the whole set is dropped, counted
 //        ▼
 //   Reconstructor + Tracker (reconstruct/), LiveFiller (causal, predict/), rigid bodies  one thread

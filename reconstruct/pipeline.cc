@@ -186,6 +186,8 @@ Trajectories SequenceReconstructor::Finish(double rate_hz, PipelineSummary* summ
     summary->mean_residual_px = measured ? sum_px / static_cast<double>(measured) : 0.0;
     summary->mean_residual_m = measured ? sum_m / static_cast<double>(measured) : 0.0;
     summary->ghosts_rejected = ghosts_;
+    summary->time_offsets = aligner_.active() ? aligner_.offsets() : std::vector<double>();
+    summary->time_alignment = aligner_.stats();
     summary->per_camera = cameras_;
     const std::vector<CameraVerdict> verdicts = CameraVerdicts();
     for (size_t c = 0; c < cameras_.size(); ++c) {

@@ -72,8 +72,10 @@ struct PipelineSummary {
   double mean_residual_px = 0.0;  // over the measured samples kept
   double mean_residual_m = 0.0;
   int64_t ghosts_rejected = 0;
-  double detect_seconds = 0.0;       // wall time of reading and detection
-  double reconstruct_seconds = 0.0;  // wall time of correspondence, triangulation and tracking
+  std::vector<double> time_offsets;   // per rig camera, its "time_offset_s" (s) when any is nonzero, else empty
+  TimeAlignmentStats time_alignment;  // the blobs moved to their frame's instant by those offsets
+  double detect_seconds = 0.0;        // wall time of reading and detection
+  double reconstruct_seconds = 0.0;   // wall time of correspondence, triangulation and tracking
   std::vector<CameraSummary> per_camera;
   std::vector<std::string> excluded;  // one line per camera excluded as miscalibrated
   std::vector<std::string> warnings;  // things the user should know (missing frames, a camera that fits badly)

@@ -47,9 +47,9 @@ struct TimeAlignmentOptions {
 std::vector<double> RigTimeOffsets(const Rig& rig);
 
 struct TimeAlignmentStats {
-  int64_t blobs = 0;       // blobs of cameras with a nonzero offset
-  int64_t moved = 0;       // of which moved to the set's instant
-  int64_t unmatched = 0;   // left as seen: no unambiguous match in the camera's previous frame
+  int64_t blobs = 0;           // blobs of cameras with a nonzero offset
+  int64_t moved = 0;           // of which moved to the set's instant
+  int64_t unmatched = 0;       // left as seen: no unambiguous match in the camera's previous frame
   double mean_shift_px = 0.0;  // mean distance the moved blobs were moved
 };
 

@@ -48,8 +48,8 @@ TEST(BoardFile, HoldsEveryFieldOfTheSpecWithTheThickness) {
   EXPECT_NE(clash.find("the board file says \"thickness\": 0.012"), std::string::npos) << clash;
   EXPECT_NE(clash.find("thickness=0.02"), std::string::npos) << clash;
   // A file without one (a thin sheet) takes the command line's.
-  const std::string thin = WriteBoardFile("board_file_thin.json",
-                                          R"({"type": "charuco", "cols": 5, "rows": 7, "square": 0.04})");
+  const std::string thin =
+      WriteBoardFile("board_file_thin.json", R"({"type": "charuco", "cols": 5, "rows": 7, "square": 0.04})");
   EXPECT_EQ(ParseBoardSpec(thin).thickness, 0.0);
   EXPECT_EQ(ParseBoardSpec(thin).dictionary, BoardSpec().dictionary);
   EXPECT_EQ(ParseBoardSpec(thin + ":thickness=0.004").thickness, 0.004);

@@ -33,7 +33,8 @@ Rig WithOffsets(Rig rig, const std::vector<double>& offsets) {
 // Marker m at time t: Lissajous curves through the volume at 1 to 2.5 m/s.
 Eigen::Vector3d Marker(int m, double t) {
   const double a = 0.7 + 0.13 * m, b = 1.1 + 0.07 * m, phase = 0.9 * m;
-  return Eigen::Vector3d(0.9 * std::sin(a * t + phase), 0.8 * std::sin(b * t + 2 * phase), 1.0 + 0.5 * std::sin(0.6 * t + m));
+  return Eigen::Vector3d(
+      0.9 * std::sin(a * t + phase), 0.8 * std::sin(b * t + 2 * phase), 1.0 + 0.5 * std::sin(0.6 * t + m));
 }
 
 struct Take {
@@ -119,21 +120,22 @@ Figures Reconstruct(const Rig& rig, const Take& take, const TimeAlignmentOptions
 }
 
 void Print(const char* what, const Figures& f) {
-  std::printf("%-34s RMSE %.3f mm, p95 %.3f, max %.3f mm (from frame 2: %.3f, %.3f), residual %.3f px, %d tracks "
-              "(%s), %lld samples; blobs moved %lld, left %lld, by %.2f px\n",
-              what,
-              1000 * f.cmp.measured_rmse_m,
-              f.p95_mm,
-              1000 * f.cmp.measured_max_m,
-              1000 * f.settled.measured_rmse_m,
-              1000 * f.settled.measured_max_m,
-              f.summary.mean_residual_px,
-              f.markers,
-              f.cmp.one_to_one ? "one per marker" : "split",
-              static_cast<long long>(f.cmp.measured),
-              static_cast<long long>(f.alignment.moved),
-              static_cast<long long>(f.alignment.unmatched),
-              f.alignment.mean_shift_px);
+  std::printf(
+      "%-34s RMSE %.3f mm, p95 %.3f, max %.3f mm (from frame 2: %.3f, %.3f), residual %.3f px, %d tracks "
+      "(%s), %lld samples; blobs moved %lld, left %lld, by %.2f px\n",
+      what,
+      1000 * f.cmp.measured_rmse_m,
+      f.p95_mm,
+      1000 * f.cmp.measured_max_m,
+      1000 * f.settled.measured_rmse_m,
+      1000 * f.settled.measured_max_m,
+      f.summary.mean_residual_px,
+      f.markers,
+      f.cmp.one_to_one ? "one per marker" : "split",
+      static_cast<long long>(f.cmp.measured),
+      static_cast<long long>(f.alignment.moved),
+      static_cast<long long>(f.alignment.unmatched),
+      f.alignment.mean_shift_px);
   if (f.large.empty() || f.large.size() > 12) return;
   std::printf("  off by over 2 mm:");
   for (const auto& [k, m] : f.large) std::printf(" frame %d marker %d;", k, m);
@@ -200,8 +202,8 @@ TEST(TimeAlignment, RenderedWalkerWithExposureOffsets) {
                                                      capture::BlobDetectorOptions(),
                                                      truth_rig,
                                                      scene.trajectories);
-    takes[offsets].truth = synthetic::ResampleTrajectories(
-        scene.trajectories, kRate, static_cast<int>(takes[offsets].frames.size()));
+    takes[offsets].truth =
+        synthetic::ResampleTrajectories(scene.trajectories, kRate, static_cast<int>(takes[offsets].frames.size()));
   }
   const Figures sync = Reconstruct(truth_rig, takes[0]);
   const Figures ignored = Reconstruct(truth_rig, takes[1]);
