@@ -24,6 +24,7 @@
 #include "core/trajectories.h"
 #include "reconstruct/camera_check.h"
 #include "reconstruct/correspondence.h"
+#include "reconstruct/time_alignment.h"
 #include "reconstruct/tracker.h"
 
 namespace glint::reconstruct {
@@ -35,6 +36,7 @@ struct ReconstructionOptions {
   TrackerOptions tracker;                // IDs
   bool use_prediction = true;            // seed each frame's matching with the tracks' predictions
   int min_track_frames = 5;              // tracks measured in fewer frames are left out of the output
+  TimeAlignmentOptions time_alignment;   // blobs moved to the set's instant by the rig's "time_offset_s"
 
   // Empty if the options are usable, else what is wrong, in words.
   std::string Check() const;
@@ -70,8 +72,10 @@ struct PipelineSummary {
   double mean_residual_px = 0.0;  // over the measured samples kept
   double mean_residual_m = 0.0;
   int64_t ghosts_rejected = 0;
-  double detect_seconds = 0.0;       // wall time of reading and detection
-  double reconstruct_seconds = 0.0;  // wall time of correspondence, triangulation and tracking
+  std::vector<double> time_offsets;   // per rig camera, its "time_offset_s" (s) when any is nonzero, else empty
+  TimeAlignmentStats time_alignment;  // the blobs moved to their frame's instant by those offsets
+  double detect_seconds = 0.0;        // wall time of reading and detection
+  double reconstruct_seconds = 0.0;   // wall time of correspondence, triangulation and tracking
   std::vector<CameraSummary> per_camera;
   std::vector<std::string> excluded;  // one line per camera excluded as miscalibrated
   std::vector<std::string> warnings;  // things the user should know (missing frames, a camera that fits badly)
@@ -89,7 +93,8 @@ class SequenceReconstructor {
   // Throws glint::Error for bad options or a rig of fewer than 2 cameras.
   SequenceReconstructor(const PipelineOptions& options, const Rig& rig);
 
-  // Reconstructs and tracks the next frame (frames must come in order).
+  // Reconstructs and tracks the next frame (frames must come in order), its blobs first moved to its
+  // instant where the rig has time offsets (time_alignment.h).
   const FrameResult& Push(const FrameSet& frame);
 
   // Leaves rig camera `camera` out of every later frame; `message` says why (PipelineSummary::excluded).
@@ -114,6 +119,7 @@ class SequenceReconstructor {
     bool two_view;
   };
   PipelineOptions options_;
+  TimeAligner aligner_;
   Reconstructor reconstructor_;
   Tracker tracker_;
   FrameResult last_;
