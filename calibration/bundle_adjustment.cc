@@ -1,4 +1,5 @@
 #include "calibration/bundle_adjustment.h"
+#include "calibration/bundle_problem.h"
 
 #include <algorithm>
 #include <chrono>
@@ -227,21 +228,8 @@ std::string BundleOptions::Check() const {
   return {};
 }
 
-namespace {
+namespace detail {
 
-// The Ceres parameter blocks of a problem: a 6-vector pose and the 9 intrinsics per camera, a pose per
-// object, and one block per cluster of points joined by distance terms (union-find).
-struct BundleParameters {
-  std::vector<Matrix<double, 6, 1>> poses, objects;
-  std::vector<Matrix<double, 9, 1>> intrinsics;
-  std::vector<int> cluster_of, slot_of;   // per point: its cluster and its place in it
-  std::vector<std::vector<int>> members;  // per cluster: its points
-  std::vector<std::vector<double>> clusters;
-  // What the residuals use.
-  std::vector<bool> camera_used, cluster_used, object_used, point_used;
-  int num_distances = 0;
-  bool any_object = false;
-};
 
 BundleParameters MakeParameters(const BundleProblem& bp) {
   BundleParameters p;
@@ -287,16 +275,25 @@ BundleParameters MakeParameters(const BundleProblem& bp) {
 }
 
 // A residual per inlier observation and per distance between two used points.
-void AddResiduals(const BundleOptions& options, const BundleProblem& bp, BundleParameters* p, ceres::Problem* problem) {
+void AddResiduals(const BundleOptions& options,
+                  const BundleProblem& bp,
+                  BundleParameters* p,
+                  ceres::Problem* problem,
+                  const std::vector<double>* camera_sigma_px) {
   for (const auto& o : bp.observations) {
     if (!o.inlier) continue;
     p->camera_used[o.camera] = true;
+    // The solve's robust loss, or (covariance) each camera's residuals in units of its noise.
+    ceres::LossFunction* loss =
+        camera_sigma_px ? new ceres::ScaledLoss(
+                              nullptr, 1.0 / ((*camera_sigma_px)[o.camera] * (*camera_sigma_px)[o.camera]), ceres::TAKE_OWNERSHIP)
+                        : MakeLoss(options);
     if (o.point >= 0) {
       const int k = p->cluster_of[o.point];
       p->cluster_used[k] = true;
       p->point_used[o.point] = true;
       problem->AddResidualBlock(new PointCost(o.pixel, static_cast<int>(p->members[k].size()), p->slot_of[o.point]),
-                                MakeLoss(options),
+                                loss,
                                 p->intrinsics[o.camera].data(),
                                 p->poses[o.camera].data(),
                                 p->clusters[k].data());
@@ -304,7 +301,7 @@ void AddResiduals(const BundleOptions& options, const BundleProblem& bp, BundleP
       p->object_used[o.object] = true;
       p->any_object = true;
       problem->AddResidualBlock(new ObjectPointCost(o.local, o.pixel),
-                                MakeLoss(options),
+                                loss,
                                 p->intrinsics[o.camera].data(),
                                 p->poses[o.camera].data(),
                                 p->objects[o.object].data());
@@ -351,6 +348,12 @@ void HoldParameters(const BundleOptions& options, BundleParameters* p, ceres::Pr
     }
   }
 }
+
+}  // namespace detail
+
+namespace {
+
+using detail::BundleParameters;
 
 // The linear solver and the Schur elimination order: points and objects first, then cameras.
 ceres::Solver::Options SolverOptions(const BundleOptions& options, BundleParameters* p) {
@@ -415,15 +418,15 @@ BundleSummary SolveBundle(const BundleOptions& options, BundleProblem* problem) 
     GLINT_CHECK(o.point < static_cast<int>(bp.points.size()) && o.object < static_cast<int>(bp.objects.size()));
     if (o.inlier && !std::isfinite(ObservationError(bp, o))) o.inlier = false;
   }
-  BundleParameters params = MakeParameters(bp);
+  BundleParameters params = detail::MakeParameters(bp);
   ceres::Problem ceres_problem;  // owns the cost and loss functions (one loss object per residual)
-  AddResiduals(options, bp, &params, &ceres_problem);
+  detail::AddResiduals(options, bp, &params, &ceres_problem);
   BundleSummary summary;
   if (ceres_problem.NumResidualBlocks() == 0) {
     summary.message = "no observations";
     return summary;
   }
-  HoldParameters(options, &params, &ceres_problem);
+  detail::HoldParameters(options, &params, &ceres_problem);
   const ceres::Solver::Options solver = SolverOptions(options, &params);
   ceres::Solver::Summary ceres_summary;
   ceres::Solve(solver, &ceres_problem, &ceres_summary);

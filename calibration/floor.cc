@@ -6,6 +6,7 @@
 #include <functional>
 #include <limits>
 
+#include "calibration/bundle_covariance.h"
 #include "core/error.h"
 #include "geometry/triangulation.h"
 
@@ -29,6 +30,8 @@ Rig TransformRig(const Rig& rig, const geometry::Similarity3& new_from_old) {
     const Vector3d t = new_from_old.scale * cam.cam_from_world.translation - R * new_from_old.t;
     cam.cam_from_world = Pose(R, t);
   }
+  // The calibration's covariance (bundle_covariance.h) follows the poses into the new frame.
+  MoveCalibrationCovariances(new_from_old.t, new_from_old.scale, &out);
   return out;
 }
 

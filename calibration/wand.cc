@@ -1,5 +1,6 @@
 #include "calibration/wand.h"
 
+#include "calibration/bundle_covariance.h"
 #include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 #include <algorithm>
@@ -10,6 +11,7 @@
 #include <sstream>
 
 #include "calibration/board_timing.h"
+#include "calibration/bundle_covariance.h"
 #include "calibration/view_graph.h"
 #include "core/error.h"
 #include "core/options.h"
@@ -862,6 +864,10 @@ WandResult CalibrateWand(const WandOptions& options,
   result.bundle_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - init_end).count();
 
   CameraResults(options, initial, wp, &result);
+  if (options.covariance) {  // the calibration's own uncertainty into the rig (bundle_covariance.h)
+    result.covariance = ComputeBundleCovariance(ba, wp.bp);
+    AttachCalibrationCovariance(result.covariance, &result.rig);
+  }
   if (options.estimate_time_offsets) TimeOffsetResults(time_offsets, result.frame_period_s, &result);
   WandLengthResults(spec ? spec->Length() : 0.0, wp, &result);
   ProblemSize(ba, result.scale_known, wp, &result);

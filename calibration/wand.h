@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "calibration/bundle_adjustment.h"
+#include "calibration/bundle_covariance.h"
 #include "core/frame_set.h"
 #include "core/progress.h"
 #include "core/rig.h"
@@ -100,6 +101,9 @@ struct WandOptions {
   int time_offset_rounds = 15;          // estimate-correct-solve rounds at most
   double time_offset_tolerance = 1e-3;  // frames: the rounds stop once no offset changes by more
   double max_time_offset = 0.5;         // frames: |offset| is clamped to this
+  // The calibration's own uncertainty: each camera's pose and refined intrinsics covariance from the
+  // last bundle adjustment (bundle_covariance.h), written into the rig ("calibration_covariance").
+  bool covariance = true;
 
   [[nodiscard]] std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
@@ -147,6 +151,7 @@ struct WandResult {
   std::vector<std::pair<int, int>> tree;  // view-graph edges used to chain the poses (parent, child);
                                           // empty with use_initial_poses
   BundleSummary bundle;                   // the last solve
+  BundleCovariance covariance;            // its covariance (WandOptions::covariance)
   int time_offset_rounds = 0;             // estimate-correct-solve rounds run (estimate_time_offsets)
   double frame_period_s = 0.0;            // the recordings' frame period (from their timestamps), s
   int inlier_observations = 0;            // marker observations in the last solve (2 residuals each)

@@ -1,11 +1,14 @@
 #include "core/rig.h"
+#include "core/rig_covariance.h"
 
 #include <array>
 #include <cmath>
 #include <fstream>
+#include <map>
 #include <set>
 #include <sstream>
 
+#include <Eigen/Eigenvalues>
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
@@ -60,7 +63,123 @@ constexpr double kMaxTranslationM = 1e4;
 
 const std::set<std::string> kKnownCameraKeys = {"name", "width", "height", "fx", "fy", "cx", "cy", "dist", "R", "t"};
 
+// The parameter names of a calibration covariance: the pose's six, then the intrinsics' nine in
+// CameraIntrinsics::Params order.
+const char* const kCovarianceNames[15] = {
+    "wx", "wy", "wz", "tx", "ty", "tz", "fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3"};
+
+// The "calibration_covariance" object, or what is wrong with it (`error` non-empty).
+std::optional<CalibrationCovariance> CovarianceFromJson(const json& v, std::string* error) {
+  auto fail = [&](const std::string& what) -> std::optional<CalibrationCovariance> {
+    *error = what;
+    return std::nullopt;
+  };
+  if (!v.is_object() || !v.contains("parameters") || !v.contains("upper"))
+    return fail("expected an object with \"parameters\" (names) and \"upper\" (numbers)");
+  const json& names = v["parameters"];
+  if (!names.is_array() || names.size() < 6 || names.size() > 15)
+    return fail("\"parameters\" must list wx, wy, wz, tx, ty, tz and then refined intrinsics");
+  CalibrationCovariance out;
+  int previous = 5;
+  for (size_t i = 0; i < names.size(); ++i) {
+    int index = -1;
+    for (int k = 0; k < 15; ++k)
+      if (names[i].is_string() && names[i].get<std::string>() == kCovarianceNames[k]) index = k;
+    if (i < 6 ? index != static_cast<int>(i) : index <= previous)
+      return fail("\"parameters\"[" + std::to_string(i) + "] is " + names[i].dump() +
+                  "; expected wx, wy, wz, tx, ty, tz, then intrinsics among fx, fy, cx, cy, k1, k2, p1, p2, k3 "
+                  "in that order");
+    if (i >= 6) out.intrinsics.push_back(index - 6);
+    previous = std::max(previous, index);
+  }
+  const int n = out.Size();
+  const json& upper = v["upper"];
+  if (!upper.is_array() || static_cast<int>(upper.size()) != n * (n + 1) / 2)
+    return fail("\"upper\" must hold the " + std::to_string(n * (n + 1) / 2) + " numbers of the upper triangle");
+  out.matrix.resize(n, n);
+  int k = 0;
+  for (int r = 0; r < n; ++r)
+    for (int c = r; c < n; ++c, ++k) {
+      if (!upper[k].is_number() || !std::isfinite(upper[k].get<double>()))
+        return fail("\"upper\"[" + std::to_string(k) + "]: expected a finite number, found " + upper[k].dump());
+      out.matrix(r, c) = out.matrix(c, r) = upper[k].get<double>();
+    }
+  const double scale = out.matrix.diagonal().cwiseAbs().maxCoeff();
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(out.matrix, Eigen::EigenvaluesOnly);
+  if (eig.eigenvalues().minCoeff() < -1e-9 * scale) return fail("not positive semi-definite");
+  if (!v.contains("cross")) return out;
+  const json& cross = v["cross"];
+  if (!cross.is_object()) return fail("\"cross\" must be an object of camera name: numbers (row-major)");
+  for (auto it = cross.begin(); it != cross.end(); ++it) {
+    const json& values = it.value();
+    if (!values.is_array() || values.empty() || values.size() % n != 0)
+      return fail("\"cross\".\"" + it.key() + "\" must hold " + std::to_string(n) + " rows of numbers");
+    Eigen::MatrixXd block(n, static_cast<int>(values.size()) / n);
+    for (size_t i = 0; i < values.size(); ++i) {
+      if (!values[i].is_number() || !std::isfinite(values[i].get<double>()))
+        return fail("\"cross\".\"" + it.key() + "\"[" + std::to_string(i) + "]: expected a finite number");
+      block(static_cast<int>(i) / block.cols(), static_cast<int>(i) % block.cols()) = values[i].get<double>();
+    }
+    out.cross[it.key()] = block;
+  }
+  return out;
+}
+
+// Each "cross" block names a later camera that has a covariance of the matching size.
+void CheckCovarianceCross(const Rig& rig, const std::string& source) {
+  for (int i = 0; i < rig.NumCameras(); ++i) {
+    const auto cov = GetCalibrationCovariance(rig.cameras[i]);
+    if (!cov) continue;
+    const std::string where = "cameras[" + std::to_string(i) + "] (\"" + rig.cameras[i].name + "\")." +
+                              kCalibrationCovarianceKey + ".cross";
+    for (const auto& [name, block] : cov->cross) {
+      const int j = rig.FindCamera(name);
+      if (j <= i) Fail(source, where, "\"" + name + "\" is not the name of a later camera");
+      const auto other = GetCalibrationCovariance(rig.cameras[j]);
+      if (!other || other->Size() != block.cols())
+        Fail(source,
+             where + "." + name,
+             "expected " + std::to_string(block.rows()) + " x " + std::to_string(other ? other->Size() : 0) +
+                 " numbers (that camera's calibration_covariance parameters)");
+    }
+  }
+}
+
 }  // namespace
+
+std::optional<CalibrationCovariance> GetCalibrationCovariance(const Camera& camera) {
+  const auto it = camera.extra.find(kCalibrationCovarianceKey);
+  if (it == camera.extra.end()) return std::nullopt;
+  std::string error;
+  auto out = CovarianceFromJson(json::parse(it->second, nullptr, false), &error);
+  return error.empty() ? out : std::nullopt;
+}
+
+void SetCalibrationCovariance(const CalibrationCovariance& covariance, Camera* camera) {
+  const int n = covariance.Size();
+  GLINT_CHECK(covariance.matrix.rows() == n && covariance.matrix.cols() == n);
+  json names = json::array(), upper = json::array();
+  for (int k = 0; k < 6; ++k) names.push_back(kCovarianceNames[k]);
+  for (int i : covariance.intrinsics) {
+    GLINT_CHECK(i >= 0 && i < 9);
+    names.push_back(kCovarianceNames[6 + i]);
+  }
+  for (int r = 0; r < n; ++r)
+    for (int c = r; c < n; ++c) upper.push_back(0.5 * (covariance.matrix(r, c) + covariance.matrix(c, r)));
+  json doc = {{"parameters", names}, {"upper", upper}};
+  if (!covariance.cross.empty()) {
+    json cross = json::object();
+    for (const auto& [name, block] : covariance.cross) {
+      GLINT_CHECK(block.rows() == n);
+      json values = json::array();
+      for (int r = 0; r < block.rows(); ++r)
+        for (int c = 0; c < block.cols(); ++c) values.push_back(block(r, c));
+      cross[name] = values;
+    }
+    doc["cross"] = cross;
+  }
+  camera->extra[kCalibrationCovarianceKey] = doc.dump();
+}
 
 int Rig::FindCamera(const std::string& name) const {
   for (int i = 0; i < NumCameras(); ++i)
@@ -133,12 +252,18 @@ Rig ParseRig(const std::string& text, const std::string& source) {
       if (std::fabs(t[k]) > kMaxTranslationM)
         Fail(source, where + ".t[" + std::to_string(k) + "]", "expected metres within +-1e4 (10 km)");
     cam.cam_from_world = Pose(Rm, Eigen::Vector3d(t[0], t[1], t[2]));
+    if (c.contains(kCalibrationCovarianceKey)) {
+      std::string error;
+      CovarianceFromJson(c[kCalibrationCovarianceKey], &error);
+      if (!error.empty()) Fail(source, where + "." + kCalibrationCovarianceKey, error);
+    }
     for (auto it = c.begin(); it != c.end(); ++it)
       if (!kKnownCameraKeys.count(it.key())) cam.extra[it.key()] = it.value().dump();
     // Keep R exactly as written: a round trip must not re-orthonormalise it.
     cam.extra["\x01R"] = c["R"].dump();
     rig.cameras.push_back(std::move(cam));
   }
+  CheckCovarianceCross(rig, source);
   return rig;
 }
 

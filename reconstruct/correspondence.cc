@@ -11,6 +11,7 @@
 #include "core/camera.h"
 #include "core/error.h"
 #include "geometry/epipolar.h"
+#include "geometry/calibration_noise.h"
 #include "geometry/point_covariance.h"
 
 namespace glint::reconstruct {
@@ -142,6 +143,11 @@ struct Reconstructor::Impl {
   std::vector<Eigen::Vector3d> centres;      // camera centres, world
   std::vector<ProjectionCamera> projection;  // the rig's cameras prepared for projection
   std::vector<double> camera_noise_px;       // centroid noise per axis of each camera
+  geometry::CalibrationNoise calibration_noise;  // the rig's calibration covariance (empty: none or not used)
+  // Scratch of MarkerCovariance: each view's camera, d(u,v)/dX and centroid noise.
+  std::vector<int> view_cameras;
+  std::vector<Eigen::Matrix<double, 2, 3>> view_jacobians;
+  std::vector<double> view_noise;
 
   Impl(const CorrespondenceOptions& o, const Rig& r) : options(o), rig(r), num_cameras(r.NumCameras()) {
     cos_min_angle = std::cos(options.min_ray_angle_deg * kPi / 180.0);
@@ -149,6 +155,7 @@ struct Reconstructor::Impl {
     for (const Camera& cam : rig.cameras) centres.push_back(cam.CentreInWorld());
     projection = ProjectionCameras(rig);
     camera_noise_px = geometry::RigCentroidNoise(rig, options.refine.pixel_sigma);
+    if (options.calibration_noise) calibration_noise = geometry::CalibrationNoise(rig);
     for (int i = 0; i < num_cameras; ++i) {
       for (int j = i + 1; j < num_cameras; ++j) {
         Pair p;
@@ -629,11 +636,15 @@ struct Reconstructor::Impl {
     return noise;
   }
 
-  // (Σ_i J_iᵀ J_i / σ_i²)⁻¹ over the views of h at its position; the fit's (uniform σ) where the
-  // normal matrix cannot be inverted or per_view_noise is off.
-  Eigen::Matrix3d MarkerCovariance(const Hypothesis& h) const {
+  // (Σ_i J_iᵀ J_i / σ_i²)⁻¹ over the views of h at its position, plus the rig's calibration term
+  // (geometry/calibration_noise.h); the fit's (uniform σ) where the normal matrix cannot be inverted
+  // or per_view_noise is off.
+  Eigen::Matrix3d MarkerCovariance(const Hypothesis& h) {
     if (!options.per_view_noise) return h.fit.covariance;
     Eigen::Matrix3d information = Eigen::Matrix3d::Zero();
+    view_cameras.clear();
+    view_jacobians.clear();
+    view_noise.clear();
     for (int c = 0; c < num_cameras; ++c) {
       if (h.blob_of_cam[c] < 0) continue;
       Eigen::Vector2d uv;
@@ -641,8 +652,15 @@ struct Reconstructor::Impl {
       if (!projection[c].ProjectCamera(projection[c].ToCamera(h.fit.position), &uv, &J)) return h.fit.covariance;
       const double noise = cams[c].blobs[h.blob_of_cam[c]].noise_px;
       information.noalias() += J.transpose() * J / (noise * noise);
+      view_cameras.push_back(c);
+      view_jacobians.push_back(J);
+      view_noise.push_back(noise);
     }
-    return geometry::InvertInformation(information).value_or(h.fit.covariance);
+    const auto centroid = geometry::InvertInformation(information);
+    if (!centroid) return h.fit.covariance;
+    if (calibration_noise.empty()) return *centroid;
+    return *centroid + calibration_noise.PointCovariance(
+                           rig, view_cameras, view_jacobians, view_noise, *centroid, h.fit.position);
   }
 
   // The output marker of an accepted hypothesis; marks its blobs taken by marker `index`.

@@ -28,7 +28,9 @@
 //     that hides it). Points seeded by a prediction (continuing a track) skip this test.
 //
 // Every output marker carries its residual (px and m), its cameras and blobs, and a 3×3 covariance
-// ((Σ_i J_iᵀ J_i / σ_i²)⁻¹ with σ_i the centroid noise of view i: per_view_noise). Units: metres, pixels.
+// ((Σ_i J_iᵀ J_i / σ_i²)⁻¹ with σ_i the centroid noise of view i (per_view_noise), plus the rig's
+// calibration uncertainty propagated to the point (calibration_noise, geometry/calibration_noise.h)).
+// Units: metres, pixels.
 
 #include <Eigen/Core>
 #include <cstdint>
@@ -75,6 +77,9 @@ struct CorrespondenceOptions {
   bool per_view_noise = true;
   double merged_noise_factor = 2.0;   // × the noise of a blob split from touching markers (Blob2D::kSplit)
   double clipped_noise_factor = 3.0;  // × the noise of a blob touching the image border (kTouchesBorder)
+  // With per_view_noise: add the calibration's own uncertainty (the rig's "calibration_covariance",
+  // with the cameras' cross blocks), propagated to first order (geometry/calibration_noise.h).
+  bool calibration_noise = true;
 
   // Empty if the options are usable, else what is wrong, in words.
   std::string Check() const;

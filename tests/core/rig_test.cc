@@ -2,10 +2,12 @@
 
 #include <cstdio>
 #include <fstream>
+#include <vector>
 
 #include <gtest/gtest.h>
 
 #include "core/error.h"
+#include "core/rig_covariance.h"
 #include "tests/core/written_back.h"
 
 namespace glint {
@@ -125,6 +127,61 @@ TEST(Rig, BadFilesNameTheFieldAndWhatWasExpected) {
   EXPECT_NE(replaced("\"width\": 1280", "\"width\": -3").find("width"), std::string::npos);
   EXPECT_NE(replaced("\"cx\": 639.5", "\"cx\": \"middle\"").find("cx"), std::string::npos);
   EXPECT_THROW(ReadRig("/nonexistent/rig.json"), Error);
+}
+
+// The optional calibration covariance (core/rig_covariance.h): read back identical, old rigs without
+// it load, a malformed one is an error naming the camera and the field.
+CalibrationCovariance SomeCovariance() {
+  CalibrationCovariance cov;
+  cov.intrinsics = {0, 1, 4, 5};  // fx, fy, k1, k2
+  Eigen::MatrixXd A = Eigen::MatrixXd::Random(10, 10) * 1e-3;
+  cov.matrix = A * A.transpose() + 1e-9 * Eigen::MatrixXd::Identity(10, 10);
+  cov.matrix(3, 3) += 1.0 / 3.0 * 1e-6;  // a number with a long decimal expansion
+  return cov;
+}
+
+TEST(Rig, CalibrationCovarianceReadsBackIdentical) {
+  Rig rig = TwoCameraRig();
+  EXPECT_FALSE(GetCalibrationCovariance(rig.cameras[0]).has_value());  // a rig without it
+  const CalibrationCovariance cov = SomeCovariance();
+  SetCalibrationCovariance(cov, &rig.cameras[1]);
+  const std::string text = SerializeRig(rig);
+  EXPECT_NE(text.find("\"calibration_covariance\": {\"parameters\":[\"wx\""), std::string::npos) << text;
+  const Rig back = ParseRig(text);
+  const auto read = GetCalibrationCovariance(back.cameras[1]);
+  ASSERT_TRUE(read.has_value());
+  EXPECT_EQ(read->intrinsics, cov.intrinsics);
+  const Eigen::MatrixXd symmetric = 0.5 * (cov.matrix + cov.matrix.transpose());
+  EXPECT_EQ(read->matrix, symmetric);  // bit-exact
+  EXPECT_FALSE(GetCalibrationCovariance(back.cameras[0]).has_value());
+  EXPECT_EQ(SerializeRig(back), text);
+  EXPECT_EQ(ParseRig(kDesignExample).NumCameras(), 1);  // old rigs still load
+}
+
+TEST(Rig, BadCalibrationCovarianceNamesTheCameraAndField) {
+  const std::string base = kDesignExample;
+  auto with = [&](const std::string& field) {
+    std::string s = base;
+    s.replace(s.find("\"t\": [0.0, 0.0, 0.0] }"), 22, "\"t\": [0.0, 0.0, 0.0], \"calibration_covariance\": " + field + " }");
+    return ErrorOf(s);
+  };
+  const std::string six = R"(["wx","wy","wz","tx","ty","tz"])";
+  std::string upper = "[";
+  for (int r = 0; r < 6; ++r)
+    for (int c = r; c < 6; ++c) upper += std::string(upper.size() > 1 ? "," : "") + (r == c ? "1e-6" : "0");
+  upper += "]";
+  EXPECT_EQ(with("{\"parameters\": " + six + ", \"upper\": " + upper + "}"), "");
+  for (const std::string& bad : std::vector<std::string>{std::string("3"),
+                                 "{\"parameters\": " + six + "}",
+                                 std::string("{\"parameters\": [\"wx\"], \"upper\": [1]}"),
+                                 R"({"parameters": ["wy","wx","wz","tx","ty","tz"], "upper": )" + upper + "}",
+                                 "{\"parameters\": " + six + ", \"upper\": [1, 2]}",
+                                 "{\"parameters\": " + six + ", \"upper\": " +
+                                     std::string(upper).replace(1, 4, "-1.0") + "}"}) {
+    const std::string error = with(bad);
+    EXPECT_NE(error.find("cam0"), std::string::npos) << bad << ": " << error;
+    EXPECT_NE(error.find("calibration_covariance"), std::string::npos) << bad << ": " << error;
+  }
 }
 
 TEST(Rig, DuplicateCameraNamesAreRejected) {

@@ -1,0 +1,89 @@
+#include "geometry/calibration_noise.h"
+
+#include "core/error.h"
+#include "geometry/so3.h"
+
+namespace glint::geometry {
+
+CalibrationNoise::CalibrationNoise(const Rig& rig) {
+  const int N = rig.NumCameras();
+  offset_.assign(N, 0);
+  size_.assign(N, 0);
+  intrinsics_.resize(N);
+  std::vector<std::optional<CalibrationCovariance>> cov(N);
+  int total = 0;
+  for (int c = 0; c < N; ++c) {
+    cov[c] = GetCalibrationCovariance(rig.cameras[c]);
+    if (!cov[c]) continue;
+    offset_[c] = total;
+    size_[c] = cov[c]->Size();
+    intrinsics_[c] = cov[c]->intrinsics;
+    total += size_[c];
+  }
+  if (total == 0) return;
+  joint_ = Eigen::MatrixXd::Zero(total, total);
+  for (int c = 0; c < N; ++c) {
+    if (!cov[c]) continue;
+    joint_.block(offset_[c], offset_[c], size_[c], size_[c]) = cov[c]->matrix;
+    for (const auto& [name, block] : cov[c]->cross) {
+      const int d = rig.FindCamera(name);
+      if (d < 0 || !cov[d] || block.rows() != size_[c] || block.cols() != size_[d]) continue;
+      joint_.block(offset_[c], offset_[d], size_[c], size_[d]) = block;
+      joint_.block(offset_[d], offset_[c], size_[d], size_[c]) = block.transpose();
+    }
+  }
+}
+
+CalibrationNoise::Jacobian CalibrationNoise::ViewJacobian(int c,
+                                                          const Camera& camera,
+                                                          const Eigen::Vector3d& p) const {
+  Jacobian K = Jacobian::Zero(2, size_[c]);
+  if (!(p.z() > 1e-9)) return K;
+  const double inv_z = 1.0 / p.z();
+  const Eigen::Vector2d xy(p.x() * inv_z, p.y() * inv_z);
+  Eigen::Matrix2d J_xy;
+  Eigen::Matrix<double, 2, 9> J_in;
+  DistortNormalized(camera.intrinsics, xy, &J_xy, intrinsics_[c].empty() ? nullptr : &J_in);
+  Eigen::Matrix<double, 2, 3> J_xy_cam;
+  J_xy_cam << inv_z, 0.0, -p.x() * inv_z * inv_z, 0.0, inv_z, -p.y() * inv_z * inv_z;
+  const Eigen::Matrix<double, 2, 3> J_cam = J_xy * J_xy_cam;  // d(u,v)/d(x_cam)
+  K.leftCols<3>() = -J_cam * Skew(p - camera.cam_from_world.translation);  // x_cam - t = R X
+  K.middleCols<3>(3) = J_cam;
+  for (size_t k = 0; k < intrinsics_[c].size(); ++k) K.col(6 + k) = J_in.col(intrinsics_[c][k]);
+  return K;
+}
+
+Eigen::Matrix3d CalibrationNoise::PointCovariance(const Rig& rig,
+                                                  const std::vector<int>& cameras,
+                                                  const std::vector<Eigen::Matrix<double, 2, 3>>& J,
+                                                  const std::vector<double>& sigma_px,
+                                                  const Eigen::Matrix3d& covariance,
+                                                  const Eigen::Vector3d& point) const {
+  GLINT_CHECK(cameras.size() == J.size() && cameras.size() == sigma_px.size());
+  using A = Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, kMaxParams>;
+  std::vector<A> a;
+  std::vector<int> cams;
+  a.reserve(cameras.size());
+  cams.reserve(cameras.size());
+  for (size_t v = 0; v < cameras.size(); ++v) {
+    const int c = cameras[v];
+    if (!Has(c)) continue;
+    const Camera& camera = rig.cameras[c];
+    const Eigen::Vector3d p = camera.cam_from_world * point;
+    const Eigen::Matrix<double, 3, 2> G = covariance * J[v].transpose() / (sigma_px[v] * sigma_px[v]);
+    a.push_back(G * ViewJacobian(c, camera, p));
+    cams.push_back(c);
+  }
+  Eigen::Matrix3d out = Eigen::Matrix3d::Zero();
+  for (size_t i = 0; i < a.size(); ++i) {
+    const A ai_sigma_ii = a[i] * Block(cams[i], cams[i]);
+    out.noalias() += ai_sigma_ii * a[i].transpose();
+    for (size_t j = i + 1; j < a.size(); ++j) {
+      const Eigen::Matrix3d cross = a[i] * Block(cams[i], cams[j]) * a[j].transpose();
+      out += cross + cross.transpose();
+    }
+  }
+  return 0.5 * (out + out.transpose());
+}
+
+}  // namespace glint::geometry

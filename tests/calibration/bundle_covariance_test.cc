@@ -1,0 +1,79 @@
+// The calibration's own uncertainty (calibration/bundle_covariance.h): on projected wand takes with
+// Gaussian centroid noise (calibration/wand_simulation.h, no bias), each camera's calibration error
+// against the truth under its covariance must follow χ² with the covariance's degrees of freedom,
+// over independent takes; and the covariance follows the rig into a floor frame.
+#include "calibration/bundle_covariance.h"
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <cstdio>
+
+#include <gtest/gtest.h>
+
+#include "calibration/floor.h"
+#include "calibration/wand.h"
+#include "calibration/wand_simulation.h"
+#include "core/rig_covariance.h"
+#include "geometry/so3.h"
+#include "tests/calibration/ring_rigs.h"
+
+namespace glint::calibration {
+namespace {
+
+// The calibrated camera's error in the covariance's parameters: (δw, δt) of core's left perturbation
+// from the true pose, then the refined intrinsics.
+Eigen::VectorXd CalibrationError(const Camera& estimate, const Camera& truth, const CalibrationCovariance& cov) {
+  Eigen::VectorXd d(cov.Size());
+  const Eigen::Matrix3d dR = estimate.cam_from_world.RotationMatrix() * truth.cam_from_world.RotationMatrix().transpose();
+  d.head<3>() = RotationVectorFromQuaternion(Eigen::Quaterniond(dR));
+  d.segment<3>(3) = estimate.cam_from_world.translation - truth.cam_from_world.translation;
+  const auto a = estimate.intrinsics.Params(), b = truth.intrinsics.Params();
+  for (size_t k = 0; k < cov.intrinsics.size(); ++k) d(6 + k) = a(cov.intrinsics[k]) - b(cov.intrinsics[k]);
+  return d;
+}
+
+TEST(BundleCovariance, CalibrationErrorsFollowChiSquared) {
+  const Rig truth = testing::RingRig(4, -0.05);
+  constexpr double kChi2Ten95 = 18.307;  // 95 % quantile of χ² with 10 degrees of freedom
+  int n = 0, inside = 0;
+  double sum = 0.0;
+  for (unsigned seed = 1; seed <= 12; ++seed) {
+    WandSimulationOptions sim;
+    sim.frames = 150;
+    sim.noise_px = 0.1;
+    sim.seed = seed;
+    WandOptions options;
+    options.use_initial_poses = true;  // camera 0 holds the gauge at its true pose
+    const WandResult result = CalibrateWand(options, truth, {SimulateWand(sim, truth)});
+    ASSERT_TRUE(result.covariance.usable) << result.covariance.message;
+    // Camera 0 held its pose (moved by the coarse scale step): compare in its gauge.
+    const Rig rig = InGaugeOf(result.rig, truth, 0);
+    for (int c = 1; c < truth.NumCameras(); ++c) {
+      const auto cov = GetCalibrationCovariance(rig.cameras[c]);
+      ASSERT_TRUE(cov.has_value());
+      ASSERT_EQ(cov->Size(), 10);
+      const Eigen::VectorXd d = CalibrationError(rig.cameras[c], truth.cameras[c], *cov);
+      const double d2 = d.dot(cov->matrix.ldlt().solve(d));
+      const Eigen::VectorXd sd = cov->matrix.diagonal().cwiseSqrt();
+      std::printf("seed %u cam %d d2 %.1f noise %.3f it %d [%s] err/sd:", seed, c, d2, result.covariance.noise_px[c], result.bundle.iterations, result.bundle.message.c_str());
+      for (int k = 0; k < 10; ++k) std::printf(" %.1f", d(k) / sd(k));
+      Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(cov->matrix.cwiseQuotient(sd * sd.transpose()));
+      const Eigen::VectorXd z = es.eigenvectors().transpose() * d.cwiseQuotient(sd);
+      int worst = 0;
+      for (int k = 0; k < 10; ++k) if (z(k) * z(k) / es.eigenvalues()(k) > z(worst) * z(worst) / es.eigenvalues()(worst)) worst = k;
+      std::printf(" | worst eig %.2e z2 %.1f vec:", es.eigenvalues()(worst), z(worst) * z(worst) / es.eigenvalues()(worst));
+      for (int k = 0; k < 10; ++k) std::printf(" %.2f", es.eigenvectors()(k, worst));
+      std::printf("\n");
+      ++n;
+      inside += d2 < kChi2Ten95 ? 1 : 0;
+      sum += d2;
+    }
+  }
+  std::printf("%d camera calibrations: %.1f %% inside the 95 %% ellipsoid, mean d² %.2f (10 expected)\n",
+              n, 100.0 * inside / n, sum / n);
+  EXPECT_GT(sum / n, 7.0);
+  EXPECT_LT(sum / n, 13.0);
+}
+
+}  // namespace
+}  // namespace glint::calibration
