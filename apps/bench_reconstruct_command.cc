@@ -27,6 +27,7 @@
 #include "capture/synthetic/sequence.h"
 #include "core/camera.h"
 #include "core/error.h"
+#include "core/rig_covariance.h"
 #include "reconstruct/body_occlusion.h"
 #include "reconstruct/pipeline.h"
 
@@ -155,6 +156,23 @@ std::vector<std::vector<std::optional<Eigen::Vector3d>>> SpeedFrames(int frames,
   return out;
 }
 
+// The rig with a calibration covariance on every camera (pose, fx, fy, k1, k2, and the cross blocks
+// between all cameras, as glint calibrate wand writes): what the calibration term of each marker's
+// covariance costs (the values do not change the work).
+Rig WithCalibrationCovariance(const Rig& rig) {
+  Rig out = rig;
+  for (int c = 0; c < out.NumCameras(); ++c) {
+    CalibrationCovariance cov;
+    cov.intrinsics = {0, 1, 4, 5};
+    Eigen::VectorXd sd(10);
+    sd << 1e-4, 1e-4, 1e-4, 1e-4, 1e-4, 1e-4, 0.1, 0.1, 1e-4, 1e-4;
+    cov.matrix = sd.cwiseAbs2().asDiagonal();
+    for (int d = c + 1; d < out.NumCameras(); ++d) cov.cross[out.cameras[d].name] = 0.1 * cov.matrix;
+    SetCalibrationCovariance(cov, &out.cameras[c]);
+  }
+  return out;
+}
+
 double SpeedRun(const Rig& rig,
                 const std::vector<FrameSet>& frames,
                 bool index,
@@ -207,11 +225,13 @@ void RunBench(const BenchReconstructArgs& a) {
     return;
   }
   // Each variant 3 times, interleaved, the fastest kept (the machine may be busy).
-  double us_index = 1e30, us_brute = 1e30, us_no_check = 1e30, us_uniform = 1e30;
+  double us_index = 1e30, us_brute = 1e30, us_no_check = 1e30, us_uniform = 1e30, us_calibration = 1e30;
+  const Rig rig8_covariance = WithCalibrationCovariance(rig8);
   for (int rep = 0; rep < 3; ++rep) {
     int64_t unused = 0;
     us_index = std::min(us_index, SpeedRun(rig8, frames, true, true, &tests_index));
     us_uniform = std::min(us_uniform, SpeedRun(rig8, frames, true, true, &unused, false));
+    us_calibration = std::min(us_calibration, SpeedRun(rig8_covariance, frames, true, true, &unused));
     us_no_check = std::min(us_no_check, SpeedRun(rig8, frames, true, false, &unused));
     us_brute = std::min(us_brute, SpeedRun(rig8, frames, false, true, &tests_brute));
   }
@@ -236,6 +256,7 @@ void RunBench(const BenchReconstructArgs& a) {
                   {"us_per_frame_brute_force", us_brute},
                   {"us_per_frame_index_without_camera_check", us_no_check},
                   {"us_per_frame_index_uniform_noise_covariance", us_uniform},
+                  {"us_per_frame_index_calibration_covariance", us_calibration},
                   {"pair_tests_per_frame_index", static_cast<double>(tests_index) / a.speed_frames},
                   {"pair_tests_per_frame_brute", static_cast<double>(tests_brute) / a.speed_frames}};
     for (const Accuracy& r : rows)
@@ -271,6 +292,10 @@ void RunBench(const BenchReconstructArgs& a) {
       "  index, one noise for every view %8.1f us/frame (per-marker covariance from each view's noise: %.3fx)\n",
       us_uniform,
       us_index / us_uniform);
+  std::printf(
+      "  index, rig with a calibration covariance %8.1f us/frame (the calibration term of the covariance: %.3fx)\n",
+      us_calibration,
+      us_calibration / us_index);
   std::printf("  brute force     %8.1f us/frame  (%.0f pair tests per frame)\n",
               us_brute,
               static_cast<double>(tests_brute) / a.speed_frames);

@@ -1,5 +1,4 @@
 #include "calibration/bundle_adjustment.h"
-#include "calibration/bundle_problem.h"
 
 #include <algorithm>
 #include <chrono>
@@ -10,6 +9,7 @@
 
 #include <ceres/ceres.h>
 
+#include "calibration/bundle_problem.h"
 #include "core/error.h"
 #include "core/options.h"
 #include "geometry/so3.h"
@@ -230,7 +230,6 @@ std::string BundleOptions::Check() const {
 
 namespace detail {
 
-
 BundleParameters MakeParameters(const BundleProblem& bp) {
   BundleParameters p;
   const int num_cameras = static_cast<int>(bp.cameras.size());
@@ -285,9 +284,10 @@ void AddResiduals(const BundleOptions& options,
     p->camera_used[o.camera] = true;
     // The solve's robust loss, or (covariance) each camera's residuals in units of its noise.
     ceres::LossFunction* loss =
-        camera_sigma_px ? new ceres::ScaledLoss(
-                              nullptr, 1.0 / ((*camera_sigma_px)[o.camera] * (*camera_sigma_px)[o.camera]), ceres::TAKE_OWNERSHIP)
-                        : MakeLoss(options);
+        camera_sigma_px
+            ? new ceres::ScaledLoss(
+                  nullptr, 1.0 / ((*camera_sigma_px)[o.camera] * (*camera_sigma_px)[o.camera]), ceres::TAKE_OWNERSHIP)
+            : MakeLoss(options);
     if (o.point >= 0) {
       const int k = p->cluster_of[o.point];
       p->cluster_used[k] = true;

@@ -70,11 +70,8 @@ std::vector<int> RefinedIntrinsics(const BundleOptions& options) {
 }
 
 // The 15 x 15 ambient block of (w, t, intrinsics9) of cameras a and b from Ceres.
-bool AmbientBlock(const ceres::Covariance& covariance,
-                  const detail::BundleParameters& p,
-                  int a,
-                  int b,
-                  Matrix<double, 15, 15>* out) {
+bool AmbientBlock(
+    const ceres::Covariance& covariance, const detail::BundleParameters& p, int a, int b, Matrix<double, 15, 15>* out) {
   const double* blocks_a[2] = {p.poses[a].data(), p.intrinsics[a].data()};
   const double* blocks_b[2] = {p.poses[b].data(), p.intrinsics[b].data()};
   const int size[2] = {6, 9}, offset[2] = {0, 6};
@@ -117,9 +114,8 @@ BundleCovariance ComputeBundleCovariance(const BundleOptions& options, const Bun
 
   ceres::Covariance::Options co;
   co.algorithm_type = ceres::SPARSE_QR;
-  co.sparse_linear_algebra_library_type = ceres::IsSparseLinearAlgebraLibraryTypeAvailable(ceres::SUITE_SPARSE)
-                                              ? ceres::SUITE_SPARSE
-                                              : ceres::EIGEN_SPARSE;
+  co.sparse_linear_algebra_library_type =
+      ceres::IsSparseLinearAlgebraLibraryTypeAvailable(ceres::SUITE_SPARSE) ? ceres::SUITE_SPARSE : ceres::EIGEN_SPARSE;
   co.num_threads = options.num_threads;
   co.apply_loss_function = true;  // the 1 / sigma² weights
   ceres::Covariance covariance(co);
@@ -167,7 +163,8 @@ BundleCovariance ComputeBundleCovariance(const BundleOptions& options, const Bun
   return out;
 }
 
-std::optional<CalibrationCovariance> BundleCovariance::CameraCovariance(int c, const std::vector<std::string>& names) const {
+std::optional<CalibrationCovariance> BundleCovariance::CameraCovariance(int c,
+                                                                        const std::vector<std::string>& names) const {
   if (!usable || c < 0 || c >= static_cast<int>(offset.size()) || offset[c] < 0) return std::nullopt;
   const int n = 6 + static_cast<int>(intrinsics.size());
   CalibrationCovariance out;

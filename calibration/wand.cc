@@ -1,6 +1,5 @@
 #include "calibration/wand.h"
 
-#include "calibration/bundle_covariance.h"
 #include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 #include <algorithm>

@@ -1,6 +1,6 @@
 #include "core/rig.h"
-#include "core/rig_covariance.h"
 
+#include <Eigen/Eigenvalues>
 #include <array>
 #include <cmath>
 #include <fstream>
@@ -8,10 +8,10 @@
 #include <set>
 #include <sstream>
 
-#include <Eigen/Eigenvalues>
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "core/rig_covariance.h"
 #include "core/text_input.h"
 
 namespace glint {
@@ -130,8 +130,8 @@ void CheckCovarianceCross(const Rig& rig, const std::string& source) {
   for (int i = 0; i < rig.NumCameras(); ++i) {
     const auto cov = GetCalibrationCovariance(rig.cameras[i]);
     if (!cov) continue;
-    const std::string where = "cameras[" + std::to_string(i) + "] (\"" + rig.cameras[i].name + "\")." +
-                              kCalibrationCovarianceKey + ".cross";
+    const std::string where =
+        "cameras[" + std::to_string(i) + "] (\"" + rig.cameras[i].name + "\")." + kCalibrationCovarianceKey + ".cross";
     for (const auto& [name, block] : cov->cross) {
       const int j = rig.FindCamera(name);
       if (j <= i) Fail(source, where, "\"" + name + "\" is not the name of a later camera");

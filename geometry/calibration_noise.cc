@@ -34,9 +34,7 @@ CalibrationNoise::CalibrationNoise(const Rig& rig) {
   }
 }
 
-CalibrationNoise::Jacobian CalibrationNoise::ViewJacobian(int c,
-                                                          const Camera& camera,
-                                                          const Eigen::Vector3d& p) const {
+CalibrationNoise::Jacobian CalibrationNoise::ViewJacobian(int c, const Camera& camera, const Eigen::Vector3d& p) const {
   Jacobian K = Jacobian::Zero(2, size_[c]);
   if (!(p.z() > 1e-9)) return K;
   const double inv_z = 1.0 / p.z();
@@ -46,7 +44,7 @@ CalibrationNoise::Jacobian CalibrationNoise::ViewJacobian(int c,
   DistortNormalized(camera.intrinsics, xy, &J_xy, intrinsics_[c].empty() ? nullptr : &J_in);
   Eigen::Matrix<double, 2, 3> J_xy_cam;
   J_xy_cam << inv_z, 0.0, -p.x() * inv_z * inv_z, 0.0, inv_z, -p.y() * inv_z * inv_z;
-  const Eigen::Matrix<double, 2, 3> J_cam = J_xy * J_xy_cam;  // d(u,v)/d(x_cam)
+  const Eigen::Matrix<double, 2, 3> J_cam = J_xy * J_xy_cam;               // d(u,v)/d(x_cam)
   K.leftCols<3>() = -J_cam * Skew(p - camera.cam_from_world.translation);  // x_cam - t = R X
   K.middleCols<3>(3) = J_cam;
   for (size_t k = 0; k < intrinsics_[c].size(); ++k) K.col(6 + k) = J_in.col(intrinsics_[c][k]);

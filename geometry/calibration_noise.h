@@ -56,7 +56,7 @@ class CalibrationNoise {
                                   const Eigen::Vector3d& point) const;
 
  private:
-  std::vector<int> offset_, size_;       // per rig camera (size 0: none)
+  std::vector<int> offset_, size_;            // per rig camera (size 0: none)
   std::vector<std::vector<int>> intrinsics_;  // per rig camera: its refined intrinsics
   Eigen::MatrixXd joint_;
 };

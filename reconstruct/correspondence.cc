@@ -10,8 +10,8 @@
 
 #include "core/camera.h"
 #include "core/error.h"
-#include "geometry/epipolar.h"
 #include "geometry/calibration_noise.h"
+#include "geometry/epipolar.h"
 #include "geometry/point_covariance.h"
 
 namespace glint::reconstruct {
@@ -140,9 +140,9 @@ struct Reconstructor::Impl {
 
   double cos_min_angle = 1.0;
   double cos_occluder_angle = 1.0;
-  std::vector<Eigen::Vector3d> centres;      // camera centres, world
-  std::vector<ProjectionCamera> projection;  // the rig's cameras prepared for projection
-  std::vector<double> camera_noise_px;       // centroid noise per axis of each camera
+  std::vector<Eigen::Vector3d> centres;          // camera centres, world
+  std::vector<ProjectionCamera> projection;      // the rig's cameras prepared for projection
+  std::vector<double> camera_noise_px;           // centroid noise per axis of each camera
   geometry::CalibrationNoise calibration_noise;  // the rig's calibration covariance (empty: none or not used)
   // Scratch of MarkerCovariance: each view's camera, d(u,v)/dX and centroid noise.
   std::vector<int> view_cameras;
@@ -659,8 +659,8 @@ struct Reconstructor::Impl {
     const auto centroid = geometry::InvertInformation(information);
     if (!centroid) return h.fit.covariance;
     if (calibration_noise.empty()) return *centroid;
-    return *centroid + calibration_noise.PointCovariance(
-                           rig, view_cameras, view_jacobians, view_noise, *centroid, h.fit.position);
+    return *centroid +
+           calibration_noise.PointCovariance(rig, view_cameras, view_jacobians, view_noise, *centroid, h.fit.position);
   }
 
   // The output marker of an accepted hypothesis; marks its blobs taken by marker `index`.

@@ -1,7 +1,7 @@
 // The calibration's own uncertainty (calibration/bundle_covariance.h): on projected wand takes with
 // Gaussian centroid noise (calibration/wand_simulation.h, no bias), each camera's calibration error
 // against the truth under its covariance must follow χ² with the covariance's degrees of freedom,
-// over independent takes; and the covariance follows the rig into a floor frame.
+// over independent takes.
 #include "calibration/bundle_covariance.h"
 
 #include <Eigen/Dense>
@@ -24,7 +24,8 @@ namespace {
 // from the true pose, then the refined intrinsics.
 Eigen::VectorXd CalibrationError(const Camera& estimate, const Camera& truth, const CalibrationCovariance& cov) {
   Eigen::VectorXd d(cov.Size());
-  const Eigen::Matrix3d dR = estimate.cam_from_world.RotationMatrix() * truth.cam_from_world.RotationMatrix().transpose();
+  const Eigen::Matrix3d dR =
+      estimate.cam_from_world.RotationMatrix() * truth.cam_from_world.RotationMatrix().transpose();
   d.head<3>() = RotationVectorFromQuaternion(Eigen::Quaterniond(dR));
   d.segment<3>(3) = estimate.cam_from_world.translation - truth.cam_from_world.translation;
   const auto a = estimate.intrinsics.Params(), b = truth.intrinsics.Params();
@@ -54,25 +55,18 @@ TEST(BundleCovariance, CalibrationErrorsFollowChiSquared) {
       ASSERT_EQ(cov->Size(), 10);
       const Eigen::VectorXd d = CalibrationError(rig.cameras[c], truth.cameras[c], *cov);
       const double d2 = d.dot(cov->matrix.ldlt().solve(d));
-      const Eigen::VectorXd sd = cov->matrix.diagonal().cwiseSqrt();
-      std::printf("seed %u cam %d d2 %.1f noise %.3f it %d [%s] err/sd:", seed, c, d2, result.covariance.noise_px[c], result.bundle.iterations, result.bundle.message.c_str());
-      for (int k = 0; k < 10; ++k) std::printf(" %.1f", d(k) / sd(k));
-      Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(cov->matrix.cwiseQuotient(sd * sd.transpose()));
-      const Eigen::VectorXd z = es.eigenvectors().transpose() * d.cwiseQuotient(sd);
-      int worst = 0;
-      for (int k = 0; k < 10; ++k) if (z(k) * z(k) / es.eigenvalues()(k) > z(worst) * z(worst) / es.eigenvalues()(worst)) worst = k;
-      std::printf(" | worst eig %.2e z2 %.1f vec:", es.eigenvalues()(worst), z(worst) * z(worst) / es.eigenvalues()(worst));
-      for (int k = 0; k < 10; ++k) std::printf(" %.2f", es.eigenvectors()(k, worst));
-      std::printf("\n");
       ++n;
       inside += d2 < kChi2Ten95 ? 1 : 0;
       sum += d2;
     }
   }
   std::printf("%d camera calibrations: %.1f %% inside the 95 %% ellipsoid, mean d² %.2f (10 expected)\n",
-              n, 100.0 * inside / n, sum / n);
-  EXPECT_GT(sum / n, 7.0);
-  EXPECT_LT(sum / n, 13.0);
+              n,
+              100.0 * inside / n,
+              sum / n);
+  EXPECT_GT(sum / n, 8.0);
+  EXPECT_LT(sum / n, 12.0);
+  EXPECT_GE(static_cast<double>(inside) / n, 0.85);
 }
 
 }  // namespace

@@ -162,7 +162,8 @@ TEST(Rig, BadCalibrationCovarianceNamesTheCameraAndField) {
   const std::string base = kDesignExample;
   auto with = [&](const std::string& field) {
     std::string s = base;
-    s.replace(s.find("\"t\": [0.0, 0.0, 0.0] }"), 22, "\"t\": [0.0, 0.0, 0.0], \"calibration_covariance\": " + field + " }");
+    s.replace(
+        s.find("\"t\": [0.0, 0.0, 0.0] }"), 22, "\"t\": [0.0, 0.0, 0.0], \"calibration_covariance\": " + field + " }");
     return ErrorOf(s);
   };
   const std::string six = R"(["wx","wy","wz","tx","ty","tz"])";
@@ -171,13 +172,13 @@ TEST(Rig, BadCalibrationCovarianceNamesTheCameraAndField) {
     for (int c = r; c < 6; ++c) upper += std::string(upper.size() > 1 ? "," : "") + (r == c ? "1e-6" : "0");
   upper += "]";
   EXPECT_EQ(with("{\"parameters\": " + six + ", \"upper\": " + upper + "}"), "");
-  for (const std::string& bad : std::vector<std::string>{std::string("3"),
-                                 "{\"parameters\": " + six + "}",
-                                 std::string("{\"parameters\": [\"wx\"], \"upper\": [1]}"),
-                                 R"({"parameters": ["wy","wx","wz","tx","ty","tz"], "upper": )" + upper + "}",
-                                 "{\"parameters\": " + six + ", \"upper\": [1, 2]}",
-                                 "{\"parameters\": " + six + ", \"upper\": " +
-                                     std::string(upper).replace(1, 4, "-1.0") + "}"}) {
+  for (const std::string& bad : std::vector<std::string>{
+           std::string("3"),
+           "{\"parameters\": " + six + "}",
+           std::string("{\"parameters\": [\"wx\"], \"upper\": [1]}"),
+           R"({"parameters": ["wy","wx","wz","tx","ty","tz"], "upper": )" + upper + "}",
+           "{\"parameters\": " + six + ", \"upper\": [1, 2]}",
+           "{\"parameters\": " + six + ", \"upper\": " + std::string(upper).replace(1, 4, "-1.0") + "}"}) {
     const std::string error = with(bad);
     EXPECT_NE(error.find("cam0"), std::string::npos) << bad << ": " << error;
     EXPECT_NE(error.find("calibration_covariance"), std::string::npos) << bad << ": " << error;
