@@ -32,6 +32,12 @@ CalibrationNoise::CalibrationNoise(const Rig& rig) {
       joint_.block(offset_[d], offset_[c], size_[d], size_[c]) = block.transpose();
     }
   }
+  blocks_.resize(N * N);
+  for (int c = 0; c < N; ++c)
+    for (int d = 0; d < N; ++d)
+      if (size_[c] > 0 && size_[d] > 0) blocks_[c * N + d] = joint_.block(offset_[c], offset_[d], size_[c], size_[d]);
+  a_.reserve(N);
+  a_cameras_.reserve(N);
 }
 
 CalibrationNoise::Jacobian CalibrationNoise::ViewJacobian(int c, const Camera& camera, const Eigen::Vector3d& p) const {
@@ -58,26 +64,26 @@ Eigen::Matrix3d CalibrationNoise::PointCovariance(const Rig& rig,
                                                   const Eigen::Matrix3d& covariance,
                                                   const Eigen::Vector3d& point) const {
   GLINT_CHECK(cameras.size() == J.size() && cameras.size() == sigma_px.size());
-  using A = Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, kMaxParams>;
-  std::vector<A> a;
-  std::vector<int> cams;
-  a.reserve(cameras.size());
-  cams.reserve(cameras.size());
+  a_.clear();
+  a_cameras_.clear();
   for (size_t v = 0; v < cameras.size(); ++v) {
     const int c = cameras[v];
     if (!Has(c)) continue;
     const Camera& camera = rig.cameras[c];
     const Eigen::Vector3d p = camera.cam_from_world * point;
     const Eigen::Matrix<double, 3, 2> G = covariance * J[v].transpose() / (sigma_px[v] * sigma_px[v]);
-    a.push_back(G * ViewJacobian(c, camera, p));
-    cams.push_back(c);
+    a_.emplace_back(G * ViewJacobian(c, camera, p));
+    a_cameras_.push_back(c);
   }
   Eigen::Matrix3d out = Eigen::Matrix3d::Zero();
-  for (size_t i = 0; i < a.size(); ++i) {
-    const A ai_sigma_ii = a[i] * Block(cams[i], cams[i]);
-    out.noalias() += ai_sigma_ii * a[i].transpose();
-    for (size_t j = i + 1; j < a.size(); ++j) {
-      const Eigen::Matrix3d cross = a[i] * Block(cams[i], cams[j]) * a[j].transpose();
+  A t;
+  for (size_t i = 0; i < a_.size(); ++i) {
+    t.noalias() = a_[i] * Between(a_cameras_[i], a_cameras_[i]);
+    out.noalias() += t * a_[i].transpose();
+    for (size_t j = i + 1; j < a_.size(); ++j) {
+      t.noalias() = a_[i] * Between(a_cameras_[i], a_cameras_[j]);
+      Eigen::Matrix3d cross;
+      cross.noalias() = t * a_[j].transpose();
       out += cross + cross.transpose();
     }
   }

@@ -39,15 +39,16 @@ class CalibrationNoise {
   bool empty() const { return joint_.size() == 0; }
   bool Has(int camera) const { return camera >= 0 && camera < static_cast<int>(size_.size()) && size_[camera] > 0; }
   int Size(int camera) const { return size_[camera]; }
+  using Block = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxParams, kMaxParams>;
   // Σ_cd, the covariance between cameras c's and d's parameters (both Has()).
-  auto Block(int c, int d) const { return joint_.block(offset_[c], offset_[d], size_[c], size_[d]); }
+  const Block& Between(int c, int d) const { return blocks_[c * size_.size() + d]; }
 
   // K of camera c (Has(c)) for a point at `point_in_camera` (= R X + t, z > 0): 2 × Size(c).
   Jacobian ViewJacobian(int c, const Camera& camera, const Eigen::Vector3d& point_in_camera) const;
 
   // Σ_cal (m²) of a point fitted with per-view weights 1 / σ_i²: `cameras` and `sigma_px` per view,
   // J the views' d(u,v)/dX, `covariance` the centroid term H⁻¹; views of cameras without a covariance
-  // contribute nothing.
+  // contribute nothing. Uses scratch space: one object per thread.
   Eigen::Matrix3d PointCovariance(const Rig& rig,
                                   const std::vector<int>& cameras,
                                   const std::vector<Eigen::Matrix<double, 2, 3>>& J,
@@ -59,6 +60,10 @@ class CalibrationNoise {
   std::vector<int> offset_, size_;            // per rig camera (size 0: none)
   std::vector<std::vector<int>> intrinsics_;  // per rig camera: its refined intrinsics
   Eigen::MatrixXd joint_;
+  using A = Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, kMaxParams>;
+  std::vector<Block> blocks_;  // Σ_cd per camera pair (c * cameras + d), fixed capacity (no allocation)
+  mutable std::vector<A> a_;   // scratch: A_i per view
+  mutable std::vector<int> a_cameras_;
 };
 
 }  // namespace glint::geometry
