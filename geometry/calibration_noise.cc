@@ -38,6 +38,12 @@ CalibrationNoise::CalibrationNoise(const Rig& rig) {
       if (size_[c] > 0 && size_[d] > 0) blocks_[c * N + d] = joint_.block(offset_[c], offset_[d], size_[c], size_[d]);
   a_.reserve(N);
   a_cameras_.reserve(N);
+  bool all10 = true;
+  for (int c = 0; c < N; ++c) all10 = all10 && (size_[c] == 0 || size_[c] == 10);
+  if (!all10) return;
+  blocks10_.assign(N * N, Eigen::Matrix<double, 10, 10>::Zero());
+  for (int k = 0; k < N * N; ++k)
+    if (blocks_[k].size() == 100) blocks10_[k] = blocks_[k];
 }
 
 CalibrationNoise::Jacobian CalibrationNoise::ViewJacobian(int c, const Camera& camera, const Eigen::Vector3d& p) const {
@@ -76,6 +82,20 @@ Eigen::Matrix3d CalibrationNoise::PointCovariance(const Rig& rig,
     a_cameras_.push_back(c);
   }
   Eigen::Matrix3d out = Eigen::Matrix3d::Zero();
+  if (!blocks10_.empty()) {  // every camera with pose + 4 intrinsics (the wand's): fixed-size products
+    const int N = static_cast<int>(size_.size());
+    for (size_t i = 0; i < a_.size(); ++i) {
+      const Eigen::Matrix<double, 3, 10> ai = a_[i];
+      Eigen::Matrix<double, 10, 3> sum = blocks10_[a_cameras_[i] * N + a_cameras_[i]] * ai.transpose() * 0.5;
+      for (size_t j = i + 1; j < a_.size(); ++j) {
+        const Eigen::Matrix<double, 3, 10> aj = a_[j];
+        sum.noalias() += blocks10_[a_cameras_[i] * N + a_cameras_[j]] * aj.transpose();
+      }
+      const Eigen::Matrix3d part = ai * sum;
+      out += part + part.transpose();
+    }
+    return 0.5 * (out + out.transpose());
+  }
   A t;
   for (size_t i = 0; i < a_.size(); ++i) {
     t.noalias() = a_[i] * Between(a_cameras_[i], a_cameras_[i]);

@@ -62,7 +62,9 @@ class CalibrationNoise {
   Eigen::MatrixXd joint_;
   using A = Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, kMaxParams>;
   std::vector<Block> blocks_;  // Σ_cd per camera pair (c * cameras + d), fixed capacity (no allocation)
-  mutable std::vector<A> a_;   // scratch: A_i per view
+  // The same as fixed 10 x 10 matrices when every camera has 10 parameters (pose, fx, fy, k1, k2).
+  std::vector<Eigen::Matrix<double, 10, 10>> blocks10_;
+  mutable std::vector<A> a_;  // scratch: A_i per view
   mutable std::vector<int> a_cameras_;
 };
 
