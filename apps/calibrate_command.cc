@@ -18,6 +18,7 @@
 #include "apps/commands.h"
 #include "calibration/board.h"
 #include "calibration/board_rig.h"
+#include "calibration/board_session.h"
 #include "calibration/calibration_session.h"
 #include "calibration/floor.h"
 #include "calibration/intrinsics.h"
@@ -383,10 +384,11 @@ void RunBoard(const BoardArgs& a) {
                 std::to_string(a.inputs.size()) + " cameras");
   Rig known;
   if (!a.intrinsics.empty()) known = ReadRig(a.intrinsics);
-  std::vector<calibration::BoardRigCamera> cameras;
+  std::vector<calibration::BoardCameraInput> cameras;
   for (size_t i = 0; i < a.inputs.size(); ++i) {
-    calibration::BoardRigCamera cam;
-    cam.name = a.names.empty() ? "cam" + std::to_string(i) : a.names[i];
+    calibration::BoardCameraInput cam =
+        calibration::BoardCameraFromPath(a.names.empty() ? "cam" + std::to_string(i) : a.names[i], a.inputs[i]);
+    cam.offset = a.offsets.empty() ? 0 : a.offsets[i];
     if (!a.intrinsics.empty()) {
       const int k = known.FindCamera(cam.name);
       if (k < 0) throw Error(a.intrinsics + ": no camera named \"" + cam.name + "\" (--intrinsics needs every camera)");
@@ -394,43 +396,17 @@ void RunBoard(const BoardArgs& a) {
       const auto mirrored = known.cameras[k].extra.find("mirrored");
       cam.image_mirrored = mirrored != known.cameras[k].extra.end() && mirrored->second == "true";
     }
-    progress.Say("detecting the board in " + a.inputs[i] + " (" + cam.name + ")");
-    calibration::BoardDetectionOptions detect;
-    detect.image_mirrored = cam.image_mirrored;
-    try {
-      if (fs::is_directory(a.inputs[i])) {
-        std::vector<std::string> images;
-        for (const auto& e : fs::directory_iterator(a.inputs[i]))
-          if (e.is_regular_file()) images.push_back(e.path().string());
-        std::sort(images.begin(), images.end());
-        cam.views = calibration::DetectBoardInImages(detect, board, images);
-      } else {
-        cam.views = calibration::DetectBoardInVideo(detect, board, a.inputs[i], a.stride);
-      }
-    } catch (const Error& e) {
-      throw Error("camera \"" + cam.name + "\": " + e.what());
-    }
-    cam.views.camera = cam.name;
-    const int offset = a.offsets.empty() ? 0 : a.offsets[i];
-    int64_t last_frame = 0;
-    for (const auto& v : cam.views.views) last_frame = std::max(last_frame, v.frame);
-    cam.instant_of_frame.resize(static_cast<size_t>(last_frame) + 1);
-    for (int64_t k = 0; k <= last_frame; ++k) cam.instant_of_frame[k] = k + offset;
-    progress.Say("  " + std::to_string(cam.views.views.size()) + " views of the board in " +
-                 std::to_string(cam.views.frames_read) + " frames" +
-                 (cam.views.mirrored_views
-                      ? " (" + std::to_string(cam.views.mirrored_views) + " of its back, found mirrored)"
-                      : std::string()));
     cameras.push_back(std::move(cam));
   }
-  progress.Say("calibrating " + std::to_string(cameras.size()) + " cameras");
-  calibration::BoardRigOptions rig_options;
-  if (a.time_shift == "camera") rig_options.time_shift = calibration::BoardRigOptions::TimeShift::kPerCamera;
-  if (a.time_shift == "view") rig_options.time_shift = calibration::BoardRigOptions::TimeShift::kPerView;
-  calibration::BoardRigResult r = calibration::CalibrateBoardRig(rig_options, board, cameras);
-  for (size_t i = 0; i < cameras.size(); ++i)
-    if (cameras[i].image_mirrored)
-      r.rig.cameras[i].extra["mirrored"] = "true";  // its intrinsics are the unmirrored image's
+  calibration::BoardSessionOptions options;
+  options.stride = a.stride;
+  if (a.time_shift == "camera") options.rig.time_shift = calibration::BoardRigOptions::TimeShift::kPerCamera;
+  if (a.time_shift == "view") options.rig.time_shift = calibration::BoardRigOptions::TimeShift::kPerView;
+  const calibration::BoardSessionResult session = calibration::CalibrateBoardSession(
+      options, board, cameras, [&progress](const calibration::BoardSessionProgress& p) {
+        if (!p.message.empty()) progress.Say(p.message);
+      });
+  const calibration::BoardRigResult& r = session.board;
   WriteRig(a.out, r.rig);
   std::printf("board rig: %zu cameras, %d board poses, global RMS %.3f px (%.3f px before the bundle adjustment)\n",
               cameras.size(),
@@ -451,7 +427,7 @@ void RunBoard(const BoardArgs& a) {
                 centre.y(),
                 centre.z());
   }
-  std::printf("rig written to %s (world frame: %s's)\n", a.out.c_str(), r.rig.cameras[0].name.c_str());
+  std::printf("rig written to %s (world frame: %s's)\n", a.out.c_str(), r.rig.cameras[session.root].name.c_str());
 }
 
 // ---------------------------------------------------------------------------------------------

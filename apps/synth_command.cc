@@ -1,5 +1,6 @@
 // glint synth: render a scene (built-in or from a motion file) with a rig into a recording folder.
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -13,6 +14,7 @@
 
 #include "apps/commands.h"
 #include "apps/flag_checks.h"
+#include "calibration/board.h"
 #include "calibration/floor.h"
 #include "calibration/wand.h"
 #include "capture/synthetic/recording_writer.h"
@@ -20,6 +22,7 @@
 #include "capture/synthetic/rig_layouts.h"
 #include "capture/synthetic/scenes.h"
 #include "capture/synthetic/sequence.h"
+#include "capture/synthetic/sheet_recording.h"
 #include "core/c3d.h"
 #include "core/error.h"
 #include "core/rig.h"
@@ -59,6 +62,7 @@ struct SynthArgs {
   bool force = false;
   bool quiet = false;
   std::string out;
+  std::string board = "charuco:5x7:0.15:0.75:DICT_4X4_50";  // --scene board: the board carried through the volume
 };
 
 // Progress on stderr: one updating line on a terminal, a line every 10% otherwise.
@@ -128,7 +132,48 @@ void ListSceneNames() {
   std::printf("Built-in scenes (glint synth --scene NAME):\n");
   for (const SceneInfo& s : ListScenes())
     std::printf("  %-8s %5.1f s  %s\n", s.name.c_str(), s.default_duration, s.description.c_str());
+  std::printf("  %-8s %5.1f s  %s\n",
+              "board",
+              SheetTakeOptions().frames / SheetTakeOptions().rate_hz,
+              "a ChArUco board (--board SPEC) carried through the volume, turned once about the vertical (images for "
+              "glint calibrate board)");
   std::printf("Or real motion: glint synth --motion FILE.c3d|.trc|.csv (placed in the volume, floor at z = 0).\n");
+}
+
+// --scene board: the board's print on a sheet (calibration/board.h's DrawBoard, 40 texels per square)
+// carried through the volume by capture/synthetic/sheet_recording.h.
+void RenderBoardTake(const SynthArgs& a, const Rig& rig) {
+  const calibration::BoardSpec board = calibration::ParseBoardSpec(a.board);
+  if (board.type != calibration::BoardSpec::Type::kCharuco)
+    throw Error("--board " + a.board + ": --scene board renders ChArUco boards only (charuco:COLSxROWS:SQUARE...)");
+  constexpr int kTexelsPerSquare = 40;
+  Sheet sheet;
+  sheet.front = calibration::DrawBoard(board, kTexelsPerSquare);
+  sheet.back = sheet.front;  // a thin sheet seen through from behind, or the mirror print on a thick board's back
+  sheet.texel_size = board.square / kTexelsPerSquare;
+  sheet.thickness = board.thickness;
+  SheetTakeOptions o;
+  if (a.frames > 0) o.frames = a.frames;
+  if (a.duration > 0) o.frames = std::max(1, static_cast<int>(std::lround(a.duration * a.rate)));
+  o.rate_hz = a.rate;
+  o.label = a.board;
+  o.render.read_noise = a.noise;
+  o.render.seed = a.seed;
+  o.threads = a.threads;
+  o.overwrite = a.force;
+  ProgressLine progress(a.quiet, rig.NumCameras());
+  const RecordingSummary s =
+      WriteSheetRecording(a.out, rig, sheet, o, [&](int done, int total) { progress(done, total); });
+  std::printf("rendered board %s: %d cameras x %d frames (%.2f s at %g Hz)\n",
+              a.board.c_str(),
+              s.cameras,
+              s.frames,
+              s.duration,
+              o.rate_hz);
+  std::printf("wrote %lld images, rig.json, timestamps.csv and truth/ (sheet_poses.csv) to %s (%.1f s)\n",
+              static_cast<long long>(s.images),
+              s.folder.c_str(),
+              s.render_seconds);
 }
 
 void RunSynth(const SynthArgs& a) {
@@ -151,6 +196,10 @@ void RunSynth(const SynthArgs& a) {
     layout.num_cameras = a.cameras;
     layout.k1 = a.k1;
     rig = MakeRingRig(layout);
+  }
+  if (a.scene == "board") {
+    RenderBoardTake(a, rig);
+    return;
   }
 
   Scene scene;
@@ -240,6 +289,7 @@ void AddSynthCommand(CLI::App& app) {
   cmd->footer(
       "Writes DIR/rig.json, DIR/cam<i>/NNNNNN.png, DIR/timestamps.csv and DIR/truth/ (truth.c3d, truth.csv,\n"
       "centroids_2d.csv, exposures.csv, scene.json). World frame: z up, origin on the floor at the volume centre.\n"
+      "--scene board writes truth/sheet_poses.csv (the board's sheet pose per frame) instead of markers.\n"
       "Example: glint synth --scene walker --cameras 6 --out /tmp/walk");
   cmd->add_flag("--list", args->list, "List the built-in scenes and exit");
   auto* scene = cmd->add_option("--scene", args->scene, "Built-in scene (see --list)");
@@ -284,6 +334,10 @@ void AddSynthCommand(CLI::App& app) {
   cmd->add_option("--threads", args->threads, "Worker threads (0: all cores)")->capture_default_str();
   cmd->add_flag("--force", args->force, "Overwrite an earlier recording in DIR");
   cmd->add_flag("-q,--quiet", args->quiet, "No progress output");
+  cmd->add_option("--board",
+                  args->board,
+                  "--scene board: the ChArUco board, charuco:COLSxROWS:SQUARE[:RATIO[:DICT]] (as glint calibrate board)")
+      ->capture_default_str();
   cmd->add_option("-o,--out", args->out, "Recording folder to write");
   cmd->callback([args] { RunSynth(*args); });
 }

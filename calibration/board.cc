@@ -1,5 +1,6 @@
 #include "calibration/board.h"
 
+#include <algorithm>
 #include <map>
 #include <sstream>
 
@@ -276,7 +277,8 @@ Image8 DrawBoard(const BoardSpec& board, int pixels_per_square) {
 
 BoardViews DetectBoardInImages(const BoardDetectionOptions& options,
                                const BoardSpec& board,
-                               const std::vector<std::string>& paths) {
+                               const std::vector<std::string>& paths,
+                               const BoardFrameCallback& each_frame) {
   CheckOptions(options);
   CheckOptions(board);
   if (paths.empty()) throw Error("board detection: no images given");
@@ -302,11 +304,13 @@ BoardViews DetectBoardInImages(const BoardDetectionOptions& options,
     }
     ++out.frames_read;
     auto det = Detect(options, board, &charuco, image, &mirrored_first);
-    if (!det) continue;
-    out.mirrored_views += det->mirrored;
-    det->source = paths[i];
-    det->frame = static_cast<int64_t>(i);
-    out.views.push_back(std::move(*det));
+    if (det) {
+      out.mirrored_views += det->mirrored;
+      det->source = paths[i];
+      det->frame = static_cast<int64_t>(i);
+      out.views.push_back(std::move(*det));
+    }
+    if (each_frame) each_frame(out, static_cast<int>(paths.size()));
   }
   if (out.views.empty())
     throw Error("board detection: the board was found in none of the " + std::to_string(paths.size()) +
@@ -317,7 +321,8 @@ BoardViews DetectBoardInImages(const BoardDetectionOptions& options,
 BoardViews DetectBoardInVideo(const BoardDetectionOptions& options,
                               const BoardSpec& board,
                               const std::string& path,
-                              int stride) {
+                              int stride,
+                              const BoardFrameCallback& each_frame) {
   CheckOptions(options);
   CheckOptions(board);
   if (stride < 1) throw Error("board detection: video frame stride must be >= 1");
@@ -327,6 +332,7 @@ BoardViews DetectBoardInVideo(const BoardDetectionOptions& options,
   if (board.type == BoardSpec::Type::kCharuco) charuco = MakeCharuco(board);
   BoardViews out;
   bool mirrored_first = false;
+  const int total = std::max(0, static_cast<int>(video.get(cv::CAP_PROP_FRAME_COUNT)));
   cv::Mat frame;
   for (int64_t index = 0; video.read(frame); ++index) {
     if (frame.empty()) break;
@@ -337,11 +343,13 @@ BoardViews DetectBoardInVideo(const BoardDetectionOptions& options,
     ++out.frames_read;
     if (index % stride != 0) continue;
     auto det = Detect(options, board, &charuco, ToGray(frame), &mirrored_first);
-    if (!det) continue;
-    out.mirrored_views += det->mirrored;
-    det->source = path;
-    det->frame = index;
-    out.views.push_back(std::move(*det));
+    if (det) {
+      out.mirrored_views += det->mirrored;
+      det->source = path;
+      det->frame = index;
+      out.views.push_back(std::move(*det));
+    }
+    if (each_frame) each_frame(out, total);
   }
   if (out.frames_read == 0) throw Error(path + ": no frame could be decoded");
   if (out.views.empty())

@@ -20,6 +20,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -99,17 +100,23 @@ struct BoardViews {
   std::vector<BoardDetection> views;
 };
 
+// Called after each image or video frame is looked at, with the detections so far and the number of
+// images or frames in all (0 when a video does not say).
+using BoardFrameCallback = std::function<void(const BoardViews& so_far, int total)>;
+
 // Reads the images (any format cv::imread reads; colour is converted to gray) and detects the board.
 // Throws glint::Error for an unreadable image, images of different sizes, or a board found in none.
 BoardViews DetectBoardInImages(const BoardDetectionOptions& options,
                                const BoardSpec& board,
-                               const std::vector<std::string>& paths);
+                               const std::vector<std::string>& paths,
+                               const BoardFrameCallback& each_frame = nullptr);
 
 // Reads every `stride`-th frame of a video file. Throws glint::Error if the file cannot be opened or
 // decoded, or the board is found in no frame.
 BoardViews DetectBoardInVideo(const BoardDetectionOptions& options,
                               const BoardSpec& board,
                               const std::string& path,
-                              int stride = 1);
+                              int stride = 1,
+                              const BoardFrameCallback& each_frame = nullptr);
 
 }  // namespace glint::calibration

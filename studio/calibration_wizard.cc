@@ -1,5 +1,6 @@
 #include "studio/calibration_wizard.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -11,6 +12,7 @@
 
 #include "calibration/floor.h"
 #include "core/error.h"
+#include "core/recording.h"
 #include "studio/protocol.h"
 
 namespace glint::studio {
@@ -23,7 +25,7 @@ constexpr size_t kMaxPending = 200000;  // camera frames waiting for the wizard 
 double Finite(double v) { return std::isfinite(v) ? v : 0.0; }
 
 const char* PhaseName(int phase) {
-  static const char* const kNames[] = {"idle", "wand", "calibrating", "lframe"};
+  static const char* const kNames[] = {"idle", "wand", "calibrating", "lframe", "board"};
   return kNames[phase];
 }
 
@@ -58,6 +60,42 @@ json CalibrationJson(const calibration::RigCalibration& r, size_t frames) {
           {"rig", RigCamerasJson(r.rig)}};
 }
 
+// The figures `glint calibrate board` prints, the cameras left out with why, for the page.
+json BoardResultJson(const calibration::BoardSessionResult& r, const std::string& board, double seconds) {
+  json cams = json::array(), failed = json::array();
+  int frames = 0;
+  for (size_t i = 0; i < r.board.cameras.size(); ++i) {
+    const calibration::BoardRigCameraStats& s = r.board.cameras[i];
+    const calibration::BoardSessionCamera& d = r.cameras[r.calibrated[i]];
+    const Eigen::Vector3d p = r.board.rig.cameras[i].CentreInWorld();
+    cams.push_back({{"name", s.name},
+                    {"frames", d.frames_read},
+                    {"found", d.views},
+                    {"mirrored", d.mirrored_views},
+                    {"coverage", Finite(d.coverage.Coverage())},
+                    {"views", s.views},
+                    {"corners", s.corners},
+                    {"rms_px", Finite(s.rms_px)},
+                    {"alone_rms_px", Finite(s.intrinsics_rms_px)},
+                    {"fx", Finite(r.board.rig.cameras[i].intrinsics.fx)},
+                    {"centre", {Finite(p.x()), Finite(p.y()), Finite(p.z())}}});
+  }
+  for (const calibration::BoardSessionCamera& d : r.cameras) {
+    frames = std::max(frames, d.frames_read);
+    if (!d.error.empty()) failed.push_back({{"name", d.name}, {"found", d.views}, {"error", d.error}});
+  }
+  return {{"board", board},
+          {"frames", frames},
+          {"board_poses", r.board.board_poses},
+          {"rms_px", Finite(r.board.rms_px)},
+          {"initial_rms_px", Finite(r.board.initial_rms_px)},
+          {"seconds", Finite(seconds)},
+          {"world", r.board.rig.cameras.empty() ? "" : r.board.rig.cameras[r.root].name},
+          {"cameras", cams},
+          {"failed", failed},
+          {"rig", RigCamerasJson(r.board.rig)}};
+}
+
 }  // namespace
 
 std::string WizardOptions::Check() const {
@@ -69,6 +107,7 @@ std::string WizardOptions::Check() const {
   if (lframe_frames < 1 || lframe_frames > 10000) return "wizard.lframe_frames: expected 1..10000";
   if (!(poll_s >= 0.01 && poll_s <= 10.0)) return "wizard.poll_s: expected 0.01..10 s";
   if (nice < 0 || nice > 19) return "wizard.nice: expected 0..19";
+  if (std::string why = board.Check(); !why.empty()) return "wizard.board: " + why;
   return {};
 }
 
@@ -104,7 +143,7 @@ void CalibrationWizard::NewRun() { ++run_; }
 
 std::string CalibrationWizard::RecordWand(const calibration::WandSpec& wand) {
   std::lock_guard<std::mutex> lock(mutex_);
-  if (phase_ == Phase::kCalibrating || calibrate_focal_) throw Error("wizard: a calibration is running; wait for it");
+  if (BusyLocked()) throw Error("wizard: a calibration is running; wait for it");
   wand_ = wand;
   wand_take_ = true;
   ++take_;
@@ -129,7 +168,7 @@ std::string CalibrationWizard::StopWand() {
 
 std::string CalibrationWizard::Calibrate(double focal_px) {
   std::lock_guard<std::mutex> lock(mutex_);
-  if (phase_ == Phase::kCalibrating || calibrate_focal_) throw Error("wizard: a calibration is running already");
+  if (BusyLocked()) throw Error("wizard: a calibration is running already");
   if (frames_.empty() || !wand_take_) throw Error("wizard: no wand take to calibrate from; record one first");
   taking_ = false;
   phase_ = Phase::kIdle;
@@ -144,7 +183,7 @@ std::string CalibrationWizard::Calibrate(double focal_px) {
 
 std::string CalibrationWizard::RecordLFrame(int frames) {
   std::lock_guard<std::mutex> lock(mutex_);
-  if (phase_ == Phase::kCalibrating || calibrate_focal_) throw Error("wizard: a calibration is running; wait for it");
+  if (BusyLocked()) throw Error("wizard: a calibration is running; wait for it");
   ++take_;
   wand_take_ = false;
   frames_.clear();
@@ -159,8 +198,12 @@ std::string CalibrationWizard::RecordLFrame(int frames) {
 
 Rig CalibrationWizard::Result() const {
   std::lock_guard<std::mutex> lock(mutex_);
-  if (!calibrated_ && !floored_) throw Error("wizard: nothing calibrated yet (calibrate from a wand take first)");
-  Rig rig = floored_ ? *floored_ : calibrated_->rig;
+  if (!board_failed_.empty())
+    throw Error("wizard: the board calibration left out " + board_failed_ +
+                "; nothing saved (record a board take that every camera sees well, and calibrate again)");
+  if (!calibrated_ && !floored_ && !board_rig_)
+    throw Error("wizard: nothing calibrated yet (calibrate from a wand take or a board take first)");
+  Rig rig = floored_ ? *floored_ : calibrated_ ? calibrated_->rig : *board_rig_;
   for (int c = 0; c < rig.NumCameras(); ++c) {
     auto& extra = rig.cameras[c].extra;
     extra["calibrated"] = "true";
@@ -236,7 +279,7 @@ void CalibrationWizard::Loop() {
   const auto poll = std::chrono::duration<double>(options_.poll_s);
   for (;;) {
     std::unique_lock<std::mutex> lock(mutex_);
-    wake_.wait_for(lock, poll, [this] { return stop_ || calibrate_focal_.has_value(); });
+    wake_.wait_for(lock, poll, [this] { return stop_ || calibrate_focal_.has_value() || board_request_.has_value(); });
     if (stop_) return;
     const Phase before = phase_;
     Drain();
@@ -257,6 +300,12 @@ void CalibrationWizard::Loop() {
       const double focal = *calibrate_focal_;
       lock.unlock();
       RunCalibration(focal);
+      continue;
+    }
+    if (board_request_) {
+      const BoardRequest request = *board_request_;
+      lock.unlock();
+      RunBoardCalibration(request);
       continue;
     }
     const bool changed = before != Phase::kIdle || phase_ != Phase::kIdle;
@@ -307,6 +356,9 @@ void CalibrationWizard::RunCalibration(double focal_px) {
       calibrated_ = std::move(r);
       floored_.reset();
       floor_json_.clear();
+      board_rig_.reset();  // the wand calibration is the one to save now
+      board_result_json_.clear();
+      board_failed_.clear();
     }
   }
   Send();
@@ -318,7 +370,7 @@ void CalibrationWizard::RunFloor() {
   {
     std::lock_guard<std::mutex> lock(mutex_);
     frames = TakeFrames();
-    base = calibrated_ ? calibrated_->rig : rig_;
+    base = calibrated_ ? calibrated_->rig : board_rig_ ? *board_rig_ : rig_;
   }
   std::string error;
   std::optional<calibration::FloorResult> floor;
@@ -352,6 +404,148 @@ void CalibrationWizard::RunFloor() {
   Send();
 }
 
+bool CalibrationWizard::BusyLocked() const {
+  return phase_ == Phase::kCalibrating || phase_ == Phase::kBoard || calibrate_focal_ || board_request_;
+}
+
+void CalibrationWizard::SetBoardTake(const std::string& folder) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    board_take_ = folder;
+  }
+  Send();
+}
+
+std::string CalibrationWizard::CalibrateBoard(const std::string& board, bool rig_intrinsics) {
+  calibration::ParseBoardSpec(board);  // throws saying what is wrong
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (BusyLocked()) throw Error("wizard: a calibration is running already");
+  if (board_take_.empty())
+    throw Error("wizard: no board take to calibrate from; record one (glint studio --record-to DIR) or replay one "
+                "(--recording DIR)");
+  if (phase_ != Phase::kIdle) {  // a wand or L-frame take that records stops
+    taking_ = false;
+    phase_ = Phase::kIdle;
+  }
+  board_request_ = BoardRequest{board, board_take_, rig_intrinsics};
+  wake_.notify_all();
+  return "calibrating from the board take " + board_take_ + " (board " + board + (rig_intrinsics ? ", the rig's intrinsics as known)" : ")");
+}
+
+void CalibrationWizard::OnBoardProgress(const calibration::BoardSessionProgress& p) {
+  const auto now = std::chrono::steady_clock::now();
+  bool send = false;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (p.camera >= 0 && p.camera < static_cast<int>(board_cameras_.size())) {
+      BoardCamera& c = board_cameras_[p.camera];
+      if (p.message.empty()) {
+        c.state = "detecting";
+        c.done = p.frames_done;
+        c.total = p.frames_total;
+        c.views = p.views;
+        c.mirrored = p.mirrored_views;
+        if (p.coverage) c.grid = *p.coverage;
+        progress_stage_ = "detect " + c.name;
+        progress_done_ = p.frames_done;
+        progress_total_ = std::max(p.frames_total, p.frames_done);
+      } else if (p.message.rfind("  left out: ", 0) == 0) {
+        c.state = "failed";
+        c.error = p.message.substr(12);
+      } else if (p.message.rfind("  ", 0) == 0) {
+        c.state = "done";
+      }
+    } else if (p.camera < 0) {
+      progress_stage_ = "calibrate board";
+      progress_done_ = 0;
+      progress_total_ = 1;
+    }
+    send = !p.message.empty() || p.frames_done == p.frames_total || now - board_sent_ > std::chrono::milliseconds(100);
+    if (send) board_sent_ = now;
+  }
+  if (send) Send();
+}
+
+void CalibrationWizard::RunBoardCalibration(const BoardRequest& request) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    board_request_.reset();
+    phase_ = Phase::kBoard;
+    board_spec_ = request.board;
+    board_cameras_.clear();
+    for (const Camera& cam : rig_.cameras) {
+      BoardCamera c;
+      c.name = cam.name;
+      board_cameras_.push_back(std::move(c));
+    }
+    board_result_json_.clear();
+    board_failed_.clear();
+    progress_stage_ = "read the board take";
+    progress_done_ = progress_total_ = 0;
+    error_.clear();
+  }
+  Send();
+  const auto start = std::chrono::steady_clock::now();
+  std::string error;
+  std::optional<calibration::BoardSessionResult> r;
+  try {
+    std::vector<calibration::BoardCameraInput> inputs =
+        calibration::BoardCamerasFromRecording(ReadRecordingIndex(request.folder), rig_);
+    for (size_t c = 0; c < inputs.size() && request.rig_intrinsics; ++c) {
+      inputs[c].intrinsics = rig_.cameras[c].intrinsics;
+      const auto it = rig_.cameras[c].extra.find("mirrored");
+      inputs[c].image_mirrored = it != rig_.cameras[c].extra.end() && it->second == "true";
+    }
+    r = calibration::CalibrateBoardSession(options_.board,
+                                           calibration::ParseBoardSpec(request.board),
+                                           inputs,
+                                           [this](const calibration::BoardSessionProgress& p) { OnBoardProgress(p); });
+  } catch (const std::exception& e) {
+    error = std::string("board calibration failed: ") + e.what();
+  }
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    phase_ = Phase::kIdle;
+    error_ = error;
+    progress_done_ = progress_total_;
+    if (r) {
+      board_result_json_ = BoardResultJson(*r, request.board, seconds).dump();
+      for (const calibration::BoardSessionCamera& d : r->cameras)
+        if (!d.error.empty()) board_failed_ += (board_failed_.empty() ? "" : ", ") + d.name + " (" + d.error + ")";
+      for (size_t i = 0; i < r->board.cameras.size(); ++i) {
+        char buf[32];
+        std::snprintf(buf, sizeof(buf), "%.6f", Finite(r->board.cameras[i].rms_px));
+        r->board.rig.cameras[i].extra["board_rms_px"] = buf;
+      }
+      board_rig_ = std::move(r->board.rig);
+      calibrated_.reset();  // the board calibration is the one to save now
+      result_json_.clear();
+      floored_.reset();
+      floor_json_.clear();
+    }
+  }
+  Send();
+}
+
+std::string CalibrationWizard::BoardJsonLocked() const {
+  json cams = json::array();
+  for (const BoardCamera& c : board_cameras_)
+    cams.push_back({{"name", c.name},
+                    {"state", c.state},
+                    {"frames_done", c.done},
+                    {"frames_total", c.total},
+                    {"found", c.views},
+                    {"mirrored", c.mirrored},
+                    {"coverage", Finite(c.grid.Coverage())},
+                    {"counts", c.grid.counts},
+                    {"error", c.error}});
+  return json({{"spec", board_spec_},
+               {"grid", {{"cols", options_.board.grid_cols}, {"rows", options_.board.grid_rows}}},
+               {"cameras", cams}})
+      .dump();
+}
+
 void CalibrationWizard::Send() const { publish_(StateJson()); }
 
 std::string CalibrationWizard::StateJson() const {
@@ -381,7 +575,10 @@ std::string CalibrationWizard::StateJsonLocked() const {
                {"progress", {{"stage", progress_stage_}, {"done", progress_done_}, {"total", progress_total_}}},
                {"error", error_},
                {"result", result_json_.empty() ? json() : json::parse(result_json_)},
-               {"floor", floor_json_.empty() ? json() : json::parse(floor_json_)}})
+               {"floor", floor_json_.empty() ? json() : json::parse(floor_json_)},
+               {"board_take", board_take_},
+               {"board", json::parse(BoardJsonLocked())},
+               {"board_result", board_result_json_.empty() ? json() : json::parse(board_result_json_)}})
       .dump();
 }
 

@@ -9,12 +9,16 @@
 //       WandCoverage, calibration/wand.h, the same grid `glint calibrate wand` reports) --> state
 //       --on request: CalibrateRig (calibration/calibration_session.h) with its progress --> result
 //       --L-frame take full: MeasureStaticMarkers + FloorFromLFrame (calibration/floor.h) --> result
+//       --on request: CalibrateBoardSession (calibration/board_session.h, what `glint calibrate board`
+//         runs) on a board take's images: per camera the frames the board was found in and its
+//         coverage while detecting, then the rig --> result (cameras that failed listed with why)
 //
 // Frames are grouped by camera frame id within one pipeline run (NewRun: a replay that starts
 // again numbers its frames again), as the frames of a recording made by the same pipeline are.
 // Every change of state is handed to `publish` as a "wizard" message (protocol.h).
 
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <functional>
@@ -25,6 +29,7 @@
 #include <thread>
 #include <vector>
 
+#include "calibration/board_session.h"
 #include "calibration/calibration_session.h"
 #include "calibration/wand.h"
 #include "capture/camera_source.h"
@@ -42,6 +47,12 @@ struct WizardOptions {
   int lframe_frames = 30;         // default length of an L-frame take, frame sets
   double poll_s = 0.25;           // s between two coverage updates while a take records
   int nice = 10;                  // nice of the wizard thread (and the solver threads it starts)
+  // Board calibrations (as `glint calibrate board`), but a camera that fails is left out and listed.
+  calibration::BoardSessionOptions board = [] {
+    calibration::BoardSessionOptions o;
+    o.skip_failed_cameras = true;
+    return o;
+  }();
 
   std::string Check() const;  // empty if usable, else what is wrong, in words
 };
@@ -68,14 +79,29 @@ class CalibrationWizard {
   std::string StopWand();
   std::string Calibrate(double focal_px);  // focal_px > 0: nominal intrinsics; 0: the rig's
   std::string RecordLFrame(int frames);    // the floor from the next `frames` frame sets
-  // The calibrated rig to save (the wand calibration, with the floor when set) with each camera's
-  // "wand_rms_px", "scale", "calibrated"; throws when nothing was calibrated.
+  // The recording folder a board calibration reads: the last take recorded, or the one replayed.
+  void SetBoardTake(const std::string& folder);
+  // A board calibration of that take's images with `board` (a ParseBoardSpec text); rig_intrinsics:
+  // the rig's intrinsics as known (`glint calibrate board --intrinsics`), else from the board views.
+  std::string CalibrateBoard(const std::string& board, bool rig_intrinsics);
+  // The calibrated rig to save (the last wand or board calibration, with the floor when set) with
+  // each camera's "calibrated" and "wand_rms_px", "scale" (wand) or "board_rms_px" (board); throws
+  // when nothing was calibrated, or the board calibration left a camera out.
   Rig Result() const;
 
   std::string StateJson() const;  // the "wizard" message now
 
  private:
-  enum class Phase { kIdle, kWand, kCalibrating, kLFrame };
+  enum class Phase { kIdle, kWand, kCalibrating, kLFrame, kBoard };
+  struct BoardRequest {
+    std::string board, folder;
+    bool rig_intrinsics = false;
+  };
+  struct BoardCamera {  // one camera while its board take is looked at
+    std::string name, state = "waiting", error;  // waiting, detecting, done, failed
+    int done = 0, total = 0, views = 0, mirrored = 0;
+    calibration::CoverageGrid grid;
+  };
   struct Pending {
     int64_t run = 0, frame_id = 0;
     int camera = 0;
@@ -89,6 +115,10 @@ class CalibrationWizard {
   void UpdateCoverage(std::unique_lock<std::mutex>& lock);  // lock holds mutex_ (released meanwhile)
   void RunCalibration(double focal_px);                     // on the wizard thread, mutex_ not held
   void RunFloor();                                          // on the wizard thread, mutex_ not held
+  void RunBoardCalibration(const BoardRequest& request);    // on the wizard thread, mutex_ not held
+  void OnBoardProgress(const calibration::BoardSessionProgress& p);  // its progress (mutex_ not held)
+  bool BusyLocked() const;                                  // under mutex_: a calibration runs or waits
+  std::string BoardJsonLocked() const;                      // under mutex_: the board take's state
   void Send() const;                                        // publishes StateJson()
   std::string StateJsonLocked() const;                      // under mutex_
 
@@ -118,6 +148,14 @@ class CalibrationWizard {
   std::string result_json_, floor_json_;  // the last results ("" : none)
   std::optional<calibration::RigCalibration> calibrated_;
   std::optional<Rig> floored_;  // the calibrated rig (or rig_) moved onto the floor
+  std::string board_take_;                    // the folder a board calibration reads ("" : none)
+  std::optional<BoardRequest> board_request_;  // a board calibration requested, not started yet
+  std::string board_spec_;                    // the board of the last board calibration
+  std::vector<BoardCamera> board_cameras_;    // its detection, per rig camera
+  std::string board_result_json_;             // its result ("" : none)
+  std::optional<Rig> board_rig_;              // its rig (calibrated cameras only), to save
+  std::string board_failed_;                  // cameras it left out, with why ("" : none)
+  std::chrono::steady_clock::time_point board_sent_{};  // the last progress published
   bool stop_ = false;
   std::thread thread_;
 };

@@ -8,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "calibration/board.h"
 #include "calibration/wand.h"
 
 namespace glint::studio {
@@ -223,8 +224,29 @@ bool ReadWizard(const json& j, ControlRequest* r, std::string* error) {
     if (!OnlyFields(j, {"type", "id", "action", "frames"}, error)) return false;
     return !j.contains("frames") || ReadInteger(j, "frames", 1, 10000, &r->frame, error);
   }
+  if (r->action == "calibrate_board") {
+    if (!OnlyFields(j, {"type", "id", "action", "board", "intrinsics"}, error)) return false;
+    if (!j.contains("board") || !j["board"].is_string() || j["board"].get<std::string>().size() > 128) {
+      *error = "board: expected the board as glint calibrate board takes it (\"charuco:COLSxROWS:SQUARE[:RATIO[:DICT]]\" "
+               "or \"chess:COLSxROWS:SQUARE\")";
+      return false;
+    }
+    r->board = j["board"].get<std::string>();
+    try {
+      calibration::ParseBoardSpec(r->board);
+    } catch (const std::exception& e) {
+      *error = e.what();
+      return false;
+    }
+    if (j.contains("intrinsics") && !j["intrinsics"].is_boolean()) {
+      *error = "intrinsics: expected true (the rig's intrinsics as known) or false (calibrated from the board views)";
+      return false;
+    }
+    r->on = j.contains("intrinsics") && j["intrinsics"].get<bool>();
+    return true;
+  }
   if (r->action == "stop_wand" || r->action == "save") return OnlyFields(j, plain, error);
-  *error = "action: expected \"record_wand\", \"stop_wand\", \"calibrate\", \"lframe\" or \"save\"";
+  *error = "action: expected \"record_wand\", \"stop_wand\", \"calibrate\", \"calibrate_board\", \"lframe\" or \"save\"";
   return false;
 }
 

@@ -29,6 +29,9 @@
 //                   "frame_rate" (optional)}, ...]}: writes the --rig file (setup mode only)
 //   "wizard"        {"action": "record_wand" ("wand": "3:A,B"|"1", optional: Glint's wand),
 //                   "stop_wand", "calibrate" ("focal": 1..100000 px, optional: the rig's intrinsics),
+//                   "calibrate_board" ("board": a board spec as glint calibrate board takes,
+//                   "intrinsics": true to hold the rig's intrinsics as known, optional; the board
+//                   take: the last take recorded from the page, else --recording),
 //                   "lframe" ("frames": 1..10000, optional), "save"}: the calibration wizard
 //                   (calibration_wizard.h); its state comes as "wizard" messages
 // Everything is validated: unknown types or fields, wrong types, values out of range and unknown
@@ -67,6 +70,7 @@ struct ControlRequest {
   std::vector<NewCamera> new_cameras;                                  // make_rig
   std::string action;                                                  // wizard: record_wand, stop_wand, ...
   std::string wand = "3:0.2,0.5";                                      // wizard record_wand: the wand (ParseWandSpec)
+  std::string board;  // wizard calibrate_board: the board (ParseBoardSpec); `on`: the rig's intrinsics as known
 };
 
 // Parses and validates one message from a browser. nullopt with *error (what is wrong, naming the

@@ -194,6 +194,7 @@ struct Studio::Impl {
       std::lock_guard<std::mutex> lock(mutex);
       pipeline = nullptr;
     }
+    if (!o.record_folder.empty()) wizard->SetBoardTake(o.record_folder);  // a take ended: the next board take
     // A replay that starts again keeps showing the last periodic figures (not "stopped" in between).
     if (!(recording && options.loop)) viewer->SetFinalStats(final_stats);
   }
@@ -432,9 +433,13 @@ struct Studio::Impl {
         const Camera& from = calibrated.cameras[k];
         cam.intrinsics = from.intrinsics;
         cam.cam_from_world = from.cam_from_world;
-        for (const char* field : {"calibrated", "wand_rms_px", "scale", "scale_unit"}) {
+        for (const char* field : {"calibrated", "wand_rms_px", "board_rms_px", "scale", "scale_unit", "mirrored"}) {
           const auto it = from.extra.find(field);
-          if (it != from.extra.end()) cam.extra[field] = it->second;
+          if (it != from.extra.end()) {
+            cam.extra[field] = it->second;
+          } else {
+            cam.extra.erase(field);  // an earlier calibration's figure, not this one's
+          }
         }
       }
       saved = SaveRig();
@@ -449,6 +454,7 @@ struct Studio::Impl {
     if (r.action == "record_wand") message = wizard->RecordWand(calibration::ParseWandSpec(r.wand));
     if (r.action == "stop_wand") message = wizard->StopWand();
     if (r.action == "calibrate") message = wizard->Calibrate(r.number);
+    if (r.action == "calibrate_board") message = wizard->CalibrateBoard(r.board, r.on);
     if (r.action == "lframe") message = wizard->RecordLFrame(static_cast<int>(r.frame));
     if (r.action == "save") message = SaveCalibration();
     server->Broadcast(TextMessage(wizard->StateJson()));
@@ -671,6 +677,7 @@ Studio::Studio(const StudioOptions& options) : impl_(std::make_unique<Impl>()) {
     m.wizard = std::make_unique<CalibrationWizard>(options.wizard, m.rig, [&m](const std::string& message) {
       if (m.serving) m.server->Broadcast(TextMessage(message));
     });
+  if (m.wizard && m.recording && !m.recording->blobs_only) m.wizard->SetBoardTake(options.recording);
   m.serving = true;
 }
 

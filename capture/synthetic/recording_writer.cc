@@ -97,6 +97,25 @@ nlohmann::json SceneJson(const Scene& scene,
 
 }  // namespace
 
+void PrepareRecordingFolder(const std::string& folder, const Rig& rig, bool overwrite) {
+  const fs::path root(folder);
+  std::error_code ec;
+  if (fs::exists(root, ec)) {
+    if (!fs::is_directory(root, ec)) throw Error(folder + ": exists and is not a folder");
+    if (!fs::is_empty(root, ec)) {
+      if (!overwrite)
+        throw Error(folder + ": the folder is not empty (choose a new folder, or overwrite the earlier recording)");
+      ClearEarlierRecording(root, rig);
+    }
+  }
+  fs::create_directories(root, ec);
+  if (ec) throw Error(folder + ": cannot create the folder (" + ec.message() + ")");
+  for (const Camera& c : rig.cameras) {
+    fs::create_directories(root / c.name, ec);
+    if (ec) throw Error((root / c.name).string() + ": cannot create the camera folder (" + ec.message() + ")");
+  }
+}
+
 Image8 ReadPng8(const std::string& path) {
   const cv::Mat mat = cv::imread(path, cv::IMREAD_GRAYSCALE);
   if (mat.empty()) throw Error(path + ": cannot read image (missing, or not an image)");
@@ -118,22 +137,9 @@ RecordingSummary WriteSyntheticRecording(const std::string& folder,
   CheckOptions(truth);
   CheckOptions(noise);
   if (rig.NumCameras() == 0) throw Error("WriteSyntheticRecording: the rig has no cameras");
+  PrepareRecordingFolder(folder, rig, writer.overwrite);
   const fs::path root(folder);
   std::error_code ec;
-  if (fs::exists(root, ec)) {
-    if (!fs::is_directory(root, ec)) throw Error(folder + ": exists and is not a folder");
-    if (!fs::is_empty(root, ec)) {
-      if (!writer.overwrite)
-        throw Error(folder + ": the folder is not empty (choose a new folder, or overwrite the earlier recording)");
-      ClearEarlierRecording(root, rig);
-    }
-  }
-  fs::create_directories(root, ec);
-  if (ec) throw Error(folder + ": cannot create the folder (" + ec.message() + ")");
-  for (const Camera& c : rig.cameras) {
-    fs::create_directories(root / c.name, ec);
-    if (ec) throw Error((root / c.name).string() + ": cannot create the camera folder (" + ec.message() + ")");
-  }
   WriteRig((root / kRecordingRigFile).string(), rig);
 
   const int frames = SequenceFrameCount(sequence, scene.trajectories);

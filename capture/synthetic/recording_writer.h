@@ -43,6 +43,11 @@ RecordingSummary WriteSyntheticRecording(const std::string& folder,
                                          const RecordingWriterOptions& writer = {},
                                          const ProgressCallback& progress = nullptr);
 
+// Makes `folder` (and a folder per rig camera) ready for a recording: new or empty, or, with
+// `overwrite`, cleared of an earlier recording's files (only what these writers create). Throws
+// glint::Error naming the folder.
+void PrepareRecordingFolder(const std::string& folder, const Rig& rig, bool overwrite);
+
 // Reads an 8-bit grayscale image (OpenCV; any PNG is converted to 8-bit gray). Throws glint::Error
 // naming the path. (Images are written with png_writer.h.)
 Image8 ReadPng8(const std::string& path);

@@ -20,6 +20,14 @@ add_test(NAME studio_browser_wizard
 set_tests_properties(studio_browser_wizard PROPERTIES TIMEOUT 240 RESOURCE_LOCK glint_realtime_replay
   ENVIRONMENT "GLINT_BIN=$<TARGET_FILE:glint>;GLINT_STUDIO_WIZARD_SCREENSHOT=${PROJECT_BINARY_DIR}/studio/wizard.png")
 
+# Board calibration through the page on a rendered board take (`glint synth --scene board`), compared
+# with `glint calibrate board` on the same take and with the truth (studio/web/test/board.test.mjs).
+add_test(NAME studio_browser_board
+  COMMAND ${NODE_PROGRAM} --test --test-reporter=spec test/board.test.mjs
+  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/studio/web)
+set_tests_properties(studio_browser_board PROPERTIES TIMEOUT 180 RESOURCE_LOCK glint_realtime_replay
+  ENVIRONMENT "GLINT_BIN=$<TARGET_FILE:glint>;GLINT_STUDIO_BOARD_SCREENSHOT=${PROJECT_BINARY_DIR}/studio/board.png")
+
 # One Aravis fake GigE camera on 127.0.0.1 (real GVCP/GVSP over loopback) for the device tests:
 # exposure, gain and frame rate set from the page and read back from the camera; the camera unplugged
 # and plugged in again while the page is open (studio/web/test/devices.test.mjs).

@@ -74,6 +74,7 @@ function onHello(h) {
   $('wizard').hidden = h.mode === 'setup';
   $('review').hidden = !(h.review_frames > 0);
   $('record').hidden = !h.record_root;
+  $('wizard-board-record').hidden = !h.record_root;
   $('review-frame').max = Math.max(0, h.review_frames - 1);
 }
 
@@ -93,6 +94,8 @@ function onStatus(s) {
   if (s.review) $('review-state').textContent = `reconstruction ${s.review}`;
   $('record').textContent = s.recording ? '\u25A0 stop recording' : '\u25CF record';
   $('record').classList.toggle('recording', s.recording);
+  $('wizard-board-record').textContent = s.recording ? '\u25A0 stop the board take' : '\u25CF record board take';
+  $('wizard-board-record').classList.toggle('recording', s.recording);
 }
 
 function onPicture({ header, jpeg }) {
@@ -136,7 +139,7 @@ const conn = new Connection(wsUrl, {
       case 'volume': onVolume(m); break;
       case 'wizard':
         state.wizard = m;
-        if (m.phase === 'calibrating') state.wizardProgress.push(`${m.progress.stage} ${m.progress.done}/${m.progress.total}`);
+        if (m.phase === 'calibrating' || m.phase === 'board') state.wizardProgress.push(`${m.progress.stage} ${m.progress.done}/${m.progress.total}`);
         wizard.update(m);
         break;
       default: break;
@@ -161,8 +164,12 @@ function showVolume(on) {
 }
 $('volume-on').addEventListener('change', (e) => showVolume(e.target.checked));
 
-$('record').addEventListener('click', () => {
+const toggleRecording = () => {
   conn.request({ type: 'record', on: !state.status?.recording }).then((r) => say(r.message), (e) => say(e.message));
+};
+$('wizard-board-record').addEventListener('click', toggleRecording);  // a board take is a take
+$('record').addEventListener('click', () => {
+  toggleRecording();
 });
 
 // Review: scrubbing sends the frame wanted; the server answers with every camera's picture of it.

@@ -1,7 +1,7 @@
 // What the browser tests share: the glint binary and Debian's chromium, glint studio started and
 // stopped, and the small 4-camera ring they render their recordings with.
 import { spawn, execFileSync } from 'node:child_process';
-import { readFileSync, writeFileSync } from 'node:fs';
+import { existsSync, readFileSync, writeFileSync } from 'node:fs';
 import path from 'node:path';
 
 export const GLINT = process.env.GLINT_BIN ?? path.resolve('../../../build/apps/glint');
@@ -51,4 +51,34 @@ export function smallRing(dir) {
   }
   writeFileSync(path.join(dir, 'small.json'), JSON.stringify(ring));
   return ring;
+}
+
+// The rig file at `file` once it exists and differs from `before` (the studio writes it atomically).
+export async function savedRig(file, before, timeout = 10000) {
+  for (const start = Date.now(); Date.now() - start < timeout; await new Promise((r) => setTimeout(r, 50))) {
+    if (!existsSync(file)) continue;
+    const text = readFileSync(file, 'utf8');
+    if (text !== before) return JSON.parse(text);
+  }
+  throw new Error(`${file}: not written within ${timeout} ms`);
+}
+
+// Camera centres of a rig (name -> [x, y, z]): a rig file's cameras hold cam_from_world as "R"
+// (row-major) and "t", the centre is -R^T t; the page's cameras (protocol.h) hold "centre".
+export const centres = (rig) => Object.fromEntries(rig.cameras.map((c) => {
+  if (c.centre) return [c.name, c.centre];
+  const { R, t } = c;
+  return [c.name, [0, 1, 2].map((k) => -(R[k] * t[0] + R[3 + k] * t[1] + R[6 + k] * t[2]))];
+}));
+export const dist = (a, b) => Math.hypot(a[0] - b[0], a[1] - b[1], a[2] - b[2]);
+// RMS error of every camera-to-camera distance against the truth's (mm): independent of the world frame.
+export function pairError(rig, truth) {
+  const c = centres(rig), t = centres(truth), names = Object.keys(t);
+  let sum = 0, n = 0;
+  for (let i = 0; i < names.length; i++)
+    for (let j = i + 1; j < names.length; j++) {
+      const e = dist(c[names[i]], c[names[j]]) - dist(t[names[i]], t[names[j]]);
+      sum += e * e; n++;
+    }
+  return 1000 * Math.sqrt(sum / n);
 }

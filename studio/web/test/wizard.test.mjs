@@ -10,7 +10,7 @@ import { mkdtempSync, readFileSync, rmSync, existsSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import path from 'node:path';
 import { chromium } from 'playwright-core';
-import { CHROMIUM, ARGS, glint, startStudio, stopStudio, smallRing } from './common.mjs';
+import { CHROMIUM, ARGS, glint, startStudio, stopStudio, smallRing, savedRig, centres, dist, pairError } from './common.mjs';
 
 const tmp = mkdtempSync(path.join(tmpdir(), 'glint-wizard-test-'));
 const wand = path.join(tmp, 'wand'), lframe = path.join(tmp, 'lframe');
@@ -19,15 +19,6 @@ const FOCAL = 560;  // the nominal focal length given to both (the true one is 5
 let studio = null, context = null, page = null, truth = null, cli = null;
 
 const hook = (fn, arg) => page.evaluate(fn, arg);
-// The rig file once it exists and differs from `before` (the studio writes it atomically).
-async function savedRig(before, timeout = 10000) {
-  for (const start = Date.now(); Date.now() - start < timeout; await new Promise((r) => setTimeout(r, 50))) {
-    if (!existsSync(rigPath)) continue;
-    const text = readFileSync(rigPath, 'utf8');
-    if (text !== before) return JSON.parse(text);
-  }
-  throw new Error(`${rigPath}: not written within ${timeout} ms`);
-}
 async function waitFor(fn, arg, what, timeout = 20000) {
   try {
     await page.waitForFunction(fn, arg, { timeout, polling: 50 });
@@ -37,24 +28,6 @@ async function waitFor(fn, arg, what, timeout = 20000) {
   }
 }
 
-// Camera centres of a rig file (name -> [x, y, z]).
-// Rig files hold cam_from_world as "R" (row-major) and "t": the centre is -R^T t.
-const centres = (rig) => Object.fromEntries(rig.cameras.map((c) => {
-  const { R, t } = c;
-  return [c.name, [0, 1, 2].map((k) => -(R[k] * t[0] + R[3 + k] * t[1] + R[6 + k] * t[2]))];
-}));
-const dist = (a, b) => Math.hypot(a[0] - b[0], a[1] - b[1], a[2] - b[2]);
-// RMS error of every camera-to-camera distance against the truth (mm): independent of the world frame.
-function pairError(rig) {
-  const c = centres(rig), t = centres(truth), names = Object.keys(t);
-  let sum = 0, n = 0;
-  for (let i = 0; i < names.length; i++)
-    for (let j = i + 1; j < names.length; j++) {
-      const e = dist(c[names[i]], c[names[j]]) - dist(t[names[i]], t[names[j]]);
-      sum += e * e; n++;
-    }
-  return 1000 * Math.sqrt(sum / n);
-}
 // RMS camera-centre error against the truth in the world frame (mm): the floor's frame.
 function centreError(rig) {
   const c = centres(rig), t = centres(truth);
@@ -140,14 +113,14 @@ test('calibrating shows the progress and a rig as accurate as glint calibrate wa
   await page.screenshot({ path: shot.replace(/\.png$/, '-page.png') });  // with the calibrated frusta
 
   await page.click('#wizard-save');
-  const saved = await savedRig(null);
+  const saved = await savedRig(rigPath, null);
   assert.equal(saved.cameras.length, 4);
   for (const c of saved.cameras) {
     assert.equal(c.calibrated, true);
     assert.ok(c.wand_rms_px > 0 && c.wand_rms_px < 0.2);
     assert.equal(c.source.backend, 'playback');
   }
-  const ours = pairError(saved), theirs = pairError(cli);
+  const ours = pairError(saved, truth), theirs = pairError(cli, truth);
   console.log(`camera distances against the truth: wizard ${ours.toFixed(2)} mm, glint calibrate wand ${theirs.toFixed(2)} mm (RMS)`);
   assert.ok(ours <= 1.5 * theirs + 1.0, `wizard ${ours.toFixed(2)} mm, glint calibrate wand ${theirs.toFixed(2)} mm`);
   for (const c of saved.cameras) {
@@ -171,7 +144,7 @@ test('the floor from an L-frame take puts the rig where glint calibrate wand --l
   assert.equal(w.floor.markers_found, 4);
   assert.ok(w.floor.rms_mm < 2, `floor fit ${w.floor.rms_mm} mm`);
   await page.click('#wizard-save');
-  const saved = await savedRig(before);
+  const saved = await savedRig(rigPath, before);
   const ours = centreError(saved), theirs = centreError(cli);
   console.log(`camera centres against the truth after the floor: wizard ${ours.toFixed(2)} mm, glint calibrate wand --lframe ${theirs.toFixed(2)} mm (RMS)`);
   assert.ok(ours <= 1.5 * theirs + 2.0, `wizard ${ours.toFixed(2)} mm, glint calibrate wand --lframe ${theirs.toFixed(2)} mm`);
