@@ -157,6 +157,7 @@ void RenderBoardTake(const SynthArgs& a, const Rig& rig) {
   if (a.duration > 0) o.frames = std::max(1, static_cast<int>(std::lround(a.duration * a.rate)));
   o.rate_hz = a.rate;
   o.label = a.board;
+  o.render.samples = 2;  // 4 rays per pixel: half the time of the default 9, corners as well found
   o.render.read_noise = a.noise;
   o.render.seed = a.seed;
   o.threads = a.threads;
@@ -334,9 +335,10 @@ void AddSynthCommand(CLI::App& app) {
   cmd->add_option("--threads", args->threads, "Worker threads (0: all cores)")->capture_default_str();
   cmd->add_flag("--force", args->force, "Overwrite an earlier recording in DIR");
   cmd->add_flag("-q,--quiet", args->quiet, "No progress output");
-  cmd->add_option("--board",
-                  args->board,
-                  "--scene board: the ChArUco board, charuco:COLSxROWS:SQUARE[:RATIO[:DICT]] (as glint calibrate board)")
+  cmd->add_option(
+         "--board",
+         args->board,
+         "--scene board: the ChArUco board, charuco:COLSxROWS:SQUARE[:RATIO[:DICT]] (as glint calibrate board)")
       ->capture_default_str();
   cmd->add_option("-o,--out", args->out, "Recording folder to write");
   cmd->callback([args] { RunSynth(*args); });

@@ -113,7 +113,8 @@ std::vector<BoardCameraInput> BoardCamerasFromRecording(const RecordingIndex& re
       in.source = in.video = files.video;
     } else {
       in.source = (fs::path(recording.folder) / cam.name).string();
-      for (int64_t f : files.frames) in.images.push_back(FrameImagePath(recording.folder, cam.name, f, files.extension));
+      for (int64_t f : files.frames)
+        in.images.push_back(FrameImagePath(recording.folder, cam.name, f, files.extension));
       in.image_frames = files.frames;
     }
     out.push_back(std::move(in));

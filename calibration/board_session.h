@@ -20,10 +20,10 @@
 namespace glint::calibration {
 
 struct BoardSessionOptions {
-  BoardDetectionOptions detection;  // per camera (image_mirrored comes from each BoardCameraInput)
-  BoardRigOptions rig;              // CalibrateBoardRig
-  int stride = 1;                   // videos: every stride-th frame is looked at
-  int min_views = 3;                // a camera whose board is found in fewer frames is named (the intrinsics' minimum)
+  BoardDetectionOptions detection;   // per camera (image_mirrored comes from each BoardCameraInput)
+  BoardRigOptions rig;               // CalibrateBoardRig
+  int stride = 1;                    // videos: every stride-th frame is looked at
+  int min_views = 3;                 // a camera whose board is found in fewer frames is named (the intrinsics' minimum)
   bool skip_failed_cameras = false;  // such a camera (or one whose detection fails) is left out and listed
                                      // in BoardSessionResult::failed (at least two must remain); else an error
   int grid_cols = 8, grid_rows = 6;  // the coverage grid over each image (as the wand calibration's)
@@ -34,11 +34,11 @@ struct BoardSessionOptions {
 // One camera's footage: a video file, or image files in time order.
 struct BoardCameraInput {
   std::string name;
-  std::string source;                  // what messages name: the video, or the folder of the images
-  std::string video;                   // a video file, or
-  std::vector<std::string> images;     // image files, in time order
-  std::vector<int64_t> image_frames;   // per image, its frame index (empty: its position in `images`)
-  int64_t offset = 0;                  // frame k is the common instant k + offset
+  std::string source;                          // what messages name: the video, or the folder of the images
+  std::string video;                           // a video file, or
+  std::vector<std::string> images;             // image files, in time order
+  std::vector<int64_t> image_frames;           // per image, its frame index (empty: its position in `images`)
+  int64_t offset = 0;                          // frame k is the common instant k + offset
   std::optional<CameraIntrinsics> intrinsics;  // known (BoardRigCamera::intrinsics)
   bool image_mirrored = false;                 // the driver mirrors its images (BoardRigCamera::image_mirrored)
 };
@@ -51,13 +51,13 @@ std::vector<BoardCameraInput> BoardCamerasFromRecording(const RecordingIndex& re
 
 // While one camera's footage is looked at (camera >= 0), and once before the calibration (camera -1).
 struct BoardSessionProgress {
-  int camera = -1;            // index into the inputs; -1: calibrating
-  int frames_done = 0;        // images or frames of this camera looked at
-  int frames_total = 0;       // of how many (0: a video that does not say)
-  int views = 0;              // frames the board was found in so far
-  int mirrored_views = 0;     // of those, seen from behind (BoardDetection::mirrored)
+  int camera = -1;                         // index into the inputs; -1: calibrating
+  int frames_done = 0;                     // images or frames of this camera looked at
+  int frames_total = 0;                    // of how many (0: a video that does not say)
+  int views = 0;                           // frames the board was found in so far
+  int mirrored_views = 0;                  // of those, seen from behind (BoardDetection::mirrored)
   const CoverageGrid* coverage = nullptr;  // the corners found so far over its image (camera >= 0)
-  std::string message;        // a line for the user ("" : none), as glint calibrate board prints it
+  std::string message;                     // a line for the user ("" : none), as glint calibrate board prints it
 };
 using BoardSessionCallback = std::function<void(const BoardSessionProgress&)>;
 

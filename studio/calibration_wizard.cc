@@ -421,15 +421,17 @@ std::string CalibrationWizard::CalibrateBoard(const std::string& board, bool rig
   std::lock_guard<std::mutex> lock(mutex_);
   if (BusyLocked()) throw Error("wizard: a calibration is running already");
   if (board_take_.empty())
-    throw Error("wizard: no board take to calibrate from; record one (glint studio --record-to DIR) or replay one "
-                "(--recording DIR)");
+    throw Error(
+        "wizard: no board take to calibrate from; record one (glint studio --record-to DIR) or replay one "
+        "(--recording DIR)");
   if (phase_ != Phase::kIdle) {  // a wand or L-frame take that records stops
     taking_ = false;
     phase_ = Phase::kIdle;
   }
   board_request_ = BoardRequest{board, board_take_, rig_intrinsics};
   wake_.notify_all();
-  return "calibrating from the board take " + board_take_ + " (board " + board + (rig_intrinsics ? ", the rig's intrinsics as known)" : ")");
+  return "calibrating from the board take " + board_take_ + " (board " + board +
+         (rig_intrinsics ? ", the rig's intrinsics as known)" : ")");
 }
 
 void CalibrationWizard::OnBoardProgress(const calibration::BoardSessionProgress& p) {
@@ -480,6 +482,7 @@ void CalibrationWizard::RunBoardCalibration(const BoardRequest& request) {
     }
     board_result_json_.clear();
     board_failed_.clear();
+    board_rig_.reset();  // a new board calibration replaces the last one, also when it fails
     progress_stage_ = "read the board take";
     progress_done_ = progress_total_ = 0;
     error_.clear();

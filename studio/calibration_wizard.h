@@ -97,7 +97,7 @@ class CalibrationWizard {
     std::string board, folder;
     bool rig_intrinsics = false;
   };
-  struct BoardCamera {  // one camera while its board take is looked at
+  struct BoardCamera {                           // one camera while its board take is looked at
     std::string name, state = "waiting", error;  // waiting, detecting, done, failed
     int done = 0, total = 0, views = 0, mirrored = 0;
     calibration::CoverageGrid grid;
@@ -110,17 +110,17 @@ class CalibrationWizard {
   };
 
   void Loop();
-  void Drain();                                             // under mutex_: pending_ into frames_
-  std::vector<FrameSet> TakeFrames() const;                 // under mutex_: frames_ in order, indices 0..n-1
-  void UpdateCoverage(std::unique_lock<std::mutex>& lock);  // lock holds mutex_ (released meanwhile)
-  void RunCalibration(double focal_px);                     // on the wizard thread, mutex_ not held
-  void RunFloor();                                          // on the wizard thread, mutex_ not held
-  void RunBoardCalibration(const BoardRequest& request);    // on the wizard thread, mutex_ not held
+  void Drain();                                                      // under mutex_: pending_ into frames_
+  std::vector<FrameSet> TakeFrames() const;                          // under mutex_: frames_ in order, indices 0..n-1
+  void UpdateCoverage(std::unique_lock<std::mutex>& lock);           // lock holds mutex_ (released meanwhile)
+  void RunCalibration(double focal_px);                              // on the wizard thread, mutex_ not held
+  void RunFloor();                                                   // on the wizard thread, mutex_ not held
+  void RunBoardCalibration(const BoardRequest& request);             // on the wizard thread, mutex_ not held
   void OnBoardProgress(const calibration::BoardSessionProgress& p);  // its progress (mutex_ not held)
-  bool BusyLocked() const;                                  // under mutex_: a calibration runs or waits
-  std::string BoardJsonLocked() const;                      // under mutex_: the board take's state
-  void Send() const;                                        // publishes StateJson()
-  std::string StateJsonLocked() const;                      // under mutex_
+  bool BusyLocked() const;                                           // under mutex_: a calibration runs or waits
+  std::string BoardJsonLocked() const;                               // under mutex_: the board take's state
+  void Send() const;                                                 // publishes StateJson()
+  std::string StateJsonLocked() const;                               // under mutex_
 
   const WizardOptions options_;
   const Rig rig_;
@@ -147,14 +147,14 @@ class CalibrationWizard {
   std::string error_;                     // the last failure, shown until the next request
   std::string result_json_, floor_json_;  // the last results ("" : none)
   std::optional<calibration::RigCalibration> calibrated_;
-  std::optional<Rig> floored_;  // the calibrated rig (or rig_) moved onto the floor
-  std::string board_take_;                    // the folder a board calibration reads ("" : none)
-  std::optional<BoardRequest> board_request_;  // a board calibration requested, not started yet
-  std::string board_spec_;                    // the board of the last board calibration
-  std::vector<BoardCamera> board_cameras_;    // its detection, per rig camera
-  std::string board_result_json_;             // its result ("" : none)
-  std::optional<Rig> board_rig_;              // its rig (calibrated cameras only), to save
-  std::string board_failed_;                  // cameras it left out, with why ("" : none)
+  std::optional<Rig> floored_;                          // the calibrated rig (or rig_) moved onto the floor
+  std::string board_take_;                              // the folder a board calibration reads ("" : none)
+  std::optional<BoardRequest> board_request_;           // a board calibration requested, not started yet
+  std::string board_spec_;                              // the board of the last board calibration
+  std::vector<BoardCamera> board_cameras_;              // its detection, per rig camera
+  std::string board_result_json_;                       // its result ("" : none)
+  std::optional<Rig> board_rig_;                        // its rig (calibrated cameras only), to save
+  std::string board_failed_;                            // cameras it left out, with why ("" : none)
   std::chrono::steady_clock::time_point board_sent_{};  // the last progress published
   bool stop_ = false;
   std::thread thread_;

@@ -227,8 +227,9 @@ bool ReadWizard(const json& j, ControlRequest* r, std::string* error) {
   if (r->action == "calibrate_board") {
     if (!OnlyFields(j, {"type", "id", "action", "board", "intrinsics"}, error)) return false;
     if (!j.contains("board") || !j["board"].is_string() || j["board"].get<std::string>().size() > 128) {
-      *error = "board: expected the board as glint calibrate board takes it (\"charuco:COLSxROWS:SQUARE[:RATIO[:DICT]]\" "
-               "or \"chess:COLSxROWS:SQUARE\")";
+      *error =
+          "board: expected the board as glint calibrate board takes it (\"charuco:COLSxROWS:SQUARE[:RATIO[:DICT]]\" "
+          "or \"chess:COLSxROWS:SQUARE\")";
       return false;
     }
     r->board = j["board"].get<std::string>();
@@ -246,7 +247,8 @@ bool ReadWizard(const json& j, ControlRequest* r, std::string* error) {
     return true;
   }
   if (r->action == "stop_wand" || r->action == "save") return OnlyFields(j, plain, error);
-  *error = "action: expected \"record_wand\", \"stop_wand\", \"calibrate\", \"calibrate_board\", \"lframe\" or \"save\"";
+  *error =
+      "action: expected \"record_wand\", \"stop_wand\", \"calibrate\", \"calibrate_board\", \"lframe\" or \"save\"";
   return false;
 }
 

@@ -1,5 +1,6 @@
 #include "capture/synthetic/sheet_recording.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -9,7 +10,6 @@
 #include <mutex>
 #include <thread>
 
-#include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
 
 #include "capture/synthetic/png_writer.h"
@@ -91,15 +91,16 @@ Pose SheetPoseAt(const SheetTakeOptions& o, const Sheet& sheet, int64_t frame) {
   rest.col(2) = -Eigen::Vector3d::UnitX();
   const double yaw = 2.0 * M_PI * o.turns * s;
   const double pitch = tilt * std::sin(2.0 * M_PI * 3.0 * s + 0.5), roll = tilt * std::sin(2.0 * M_PI * 2.0 * s);
-  const Eigen::Matrix3d R = (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
-                             Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()) *
-                             Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()))
-                                .toRotationMatrix() *
-                            rest;
+  const Eigen::Matrix3d R =
+      (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()) *
+       Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()))
+          .toRotationMatrix() *
+      rest;
   const Eigen::Vector3d mid = o.centre + Eigen::Vector3d(o.radius_m * std::sin(2.0 * M_PI * 2.0 * s),
                                                          o.radius_m * std::sin(2.0 * M_PI * 3.0 * s),
                                                          o.height_m * std::sin(2.0 * M_PI * 5.0 * s));
-  const Eigen::Vector3d half(0.5 * sheet.front.width * sheet.texel_size, 0.5 * sheet.front.height * sheet.texel_size, 0);
+  const Eigen::Vector3d half(
+      0.5 * sheet.front.width * sheet.texel_size, 0.5 * sheet.front.height * sheet.texel_size, 0);
   return Pose(R, mid - R * half);
 }
 

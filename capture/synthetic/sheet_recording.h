@@ -21,17 +21,17 @@
 namespace glint::synthetic {
 
 struct SheetTakeOptions {
-  int frames = 120;                                   // per camera
-  double rate_hz = 30.0;                              // frames per second
+  int frames = 120;                                     // per camera
+  double rate_hz = 30.0;                                // frames per second
   Eigen::Vector3d centre = Eigen::Vector3d(0, 0, 1.1);  // m, the middle of the sheet's path
-  double radius_m = 1.5;                              // m, horizontal extent of the path about centre
-  double height_m = 0.4;                              // m, vertical extent of the path about centre
-  double turns = 1.0;                                 // turns about the vertical over the take
-  double tilt_deg = 30.0;                             // degrees, largest tilt and roll
-  std::string label;                                  // what the sheet is (a board spec), in scene.json
-  SheetRenderOptions render;                          // samples, levels, noise
-  int threads = 0;                                    // render threads (0: all cores)
-  bool overwrite = false;                             // replace an earlier recording in the folder
+  double radius_m = 1.5;                                // m, horizontal extent of the path about centre
+  double height_m = 0.4;                                // m, vertical extent of the path about centre
+  double turns = 1.0;                                   // turns about the vertical over the take
+  double tilt_deg = 30.0;                               // degrees, largest tilt and roll
+  std::string label;                                    // what the sheet is (a board spec), in scene.json
+  SheetRenderOptions render;                            // samples, levels, noise
+  int threads = 0;                                      // render threads (0: all cores)
+  bool overwrite = false;                               // replace an earlier recording in the folder
 
   [[nodiscard]] std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };

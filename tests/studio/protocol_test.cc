@@ -211,17 +211,22 @@ TEST(ParseControl, WizardActionsAndTheirFields) {
   ASSERT_TRUE(r.has_value()) << error;
   EXPECT_EQ(r->board, "charuco:5x7:0.15:0.75:DICT_4X4_50");
   EXPECT_FALSE(r->on);
-  r = ParseControl(
-      R"({"type":"wizard","action":"calibrate_board","board":"chess:9x6:0.025","intrinsics":true})", TwoCameras(), 0, &error, &id);
+  r = ParseControl(R"({"type":"wizard","action":"calibrate_board","board":"chess:9x6:0.025","intrinsics":true})",
+                   TwoCameras(),
+                   0,
+                   &error,
+                   &id);
   ASSERT_TRUE(r.has_value()) << error;
   EXPECT_TRUE(r->on);
   EXPECT_EQ(Error(R"({"type":"wizard","action":"calibrate_board"})").substr(0, 25), "board: expected the board");
   EXPECT_NE(Error(R"({"type":"wizard","action":"calibrate_board","board":"charuco:5x7"})").find("charuco"),
             std::string::npos);
-  EXPECT_EQ(Error(R"({"type":"wizard","action":"calibrate_board","board":"chess:9x6:0.025","intrinsics":1})").substr(0, 22),
-            "intrinsics: expected t");
-  EXPECT_EQ(Error(R"({"type":"wizard","action":"calibrate_board","board":"chess:9x6:0.025","folder":"/etc"})").substr(0, 34),
-            "field \"folder\": not expected here;");
+  EXPECT_EQ(
+      Error(R"({"type":"wizard","action":"calibrate_board","board":"chess:9x6:0.025","intrinsics":1})").substr(0, 22),
+      "intrinsics: expected t");
+  EXPECT_EQ(
+      Error(R"({"type":"wizard","action":"calibrate_board","board":"chess:9x6:0.025","folder":"/etc"})").substr(0, 34),
+      "field \"folder\": not expected here;");
   EXPECT_EQ(Error(R"({"type":"wizard","action":"calibrate","focal":0})"),
             "focal 0: out of range; expected 1.0..100000.0");
   EXPECT_EQ(Error(R"({"type":"wizard","action":"calibrate","focal":"big"})").substr(0, 29),

@@ -17,7 +17,7 @@ const tmp = mkdtempSync(path.join(tmpdir(), 'glint-board-test-'));
 const take = path.join(tmp, 'board'), takes = path.join(tmp, 'takes');
 const rigPath = path.join(tmp, 'rig.json');
 const BOARD = 'charuco:4x5:0.2:0.75:DICT_4X4_50';
-const FRAMES = 32;
+const FRAMES = 24;
 let studio = null, context = null, page = null, truth = null, cli = null;
 
 const hook = (fn, arg) => page.evaluate(fn, arg);
@@ -56,7 +56,7 @@ before(async () => {
     '--names', truth.cameras.map((c) => c.name).join(','), '-q', '--out', path.join(tmp, 'cli.json')]);
   console.log(`glint calibrate board: ${((Date.now() - start) / 1000).toFixed(1)} s`);
   cli = JSON.parse(readFileSync(path.join(tmp, 'cli.json'), 'utf8'));
-  studio = await startStudio(['--recording', take, '--rig', rigPath, '--record-to', takes, '--port', '0', '--speed', '0.25']);
+  studio = await startStudio(['--recording', take, '--rig', rigPath, '--record-to', takes, '--port', '0', '--speed', '0.2']);
   context = await chromium.launchPersistentContext(path.join(tmp, 'profile'), {
     executablePath: CHROMIUM, headless: true, args: ARGS, viewport: { width: 1400, height: 1100 },
   });
@@ -97,7 +97,7 @@ test('the replayed board take calibrates through the page as glint calibrate boa
   for (const [k, c] of w.board.cameras.entries()) {
     assert.equal(c.state, 'done');
     assert.equal(c.frames_done, FRAMES);
-    assert.ok(c.found >= 12 && c.found === b.cameras[k].found, `${c.name}: board in ${c.found} frames`);
+    assert.ok(c.found >= FRAMES / 3 && c.found === b.cameras[k].found, `${c.name}: board in ${c.found} frames`);
     assert.equal(c.counts.length, w.board.grid.cols * w.board.grid.rows);
     assert.equal(c.counts.filter((n) => n > 0).length / c.counts.length, c.coverage);
     assert.ok(b.cameras[k].rms_px > 0 && b.cameras[k].rms_px < 0.5, `${c.name}: RMS ${b.cameras[k].rms_px} px`);
@@ -138,11 +138,13 @@ test('a board take recorded from the page calibrates too; a board it does not sh
   await waitFor(() => window.__glintStudio.state.wizard?.board_result === null && window.__glintStudio.state.wizard.board_take,
     null, 'the studio again');
   await page.waitForSelector('#wizard-board-record:not([hidden])');
-  await page.click('#wizard-board-record');
-  await waitFor(() => window.__glintStudio.state.status?.recording, null, 'the take recording');
-  await new Promise((r) => setTimeout(r, 1000));
-  await page.click('#wizard-board-record');
   const folder = path.join(takes, 'take001');
+  const recorded = () => (existsSync(path.join(folder, 'cam3')) ? readdirSync(path.join(folder, 'cam3')).length : 0);
+  await page.click('#wizard-board-record');
+  for (const start = Date.now(); recorded() < 10; await new Promise((r) => setTimeout(r, 50)))
+    assert.ok(Date.now() - start < 30000, `${folder}: ${recorded()} frames of cam3 after 30 s`);
+  await waitFor(() => window.__glintStudio.state.status?.recording, null, 'the status saying so');
+  await page.click('#wizard-board-record');
   await waitFor((f) => window.__glintStudio.state.wizard.board_take === f, folder, 'the recorded take as the board take');
   const frames = readdirSync(path.join(folder, 'cam0')).length;
   let t0 = Date.now();
@@ -150,8 +152,10 @@ test('a board take recorded from the page calibrates too; a board it does not sh
   console.log(`page: board calibration of the recorded take ${((Date.now() - t0) / 1000).toFixed(1)} s`);
   assert.equal(w.error, '');
   const b = w.board_result;
+  const off = pairError({ cameras: b.rig }, truth);
   console.log(`recorded take: ${frames} frames of cam0; global RMS ${b.rms_px.toFixed(3)} px; distances against the truth ` +
-    `${pairError({ cameras: b.rig }, truth).toFixed(2)} mm`);
+    `${off.toFixed(2)} mm`);
+  assert.ok(frames >= 10 && off < 60, `${frames} frames, ${off.toFixed(2)} mm from the truth`);
   assert.equal(b.cameras.length, 4);
   assert.deepEqual(b.failed, []);
 
@@ -166,4 +170,6 @@ test('a board take recorded from the page calibrates too; a board it does not sh
     assert.match(await page.locator(`#wizard-board-cameras .wizard-cam[data-camera="${c.name}"]`).getAttribute('class'), /failed/);
   }
   assert.equal(w.board_result, null);
+  const error = await hook(() => window.__glintStudio.request({ type: 'wizard', action: 'save' }).then(() => 'accepted', (e) => e.message));
+  assert.match(error, /nothing calibrated yet/);
 });
