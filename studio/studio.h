@@ -17,7 +17,8 @@
 // lists the connected cameras (V4L2, Aravis) and writes the rig file from the ones chosen.
 //
 // Calibration: the wizard (calibration_wizard.h) records wand and L-frame takes from the running
-// pipeline and calibrates off the real-time path; "save" writes its rig (poses, intrinsics) into the
+// pipeline and calibrates off the real-time path (also from a board take: the last take recorded
+// from the page, else the --recording replayed); "save" writes its rig (poses, intrinsics) into the
 // rig file and the studio starts again on it. With --recording and a --rig that does not exist yet,
 // the recording's rig is the one run, and the file is written on the first save.
 //
