@@ -119,6 +119,33 @@ TEST(CalibrationWizard, AFailedCalibrationSaysWhyAndLeavesNothingToSave) {
   EXPECT_THROW(wizard.Result(), Error);
 }
 
+TEST(CalibrationWizard, ABoardCalibrationNeedsATakeAndSaysWhyItFailed) {
+  const Rig truth = synthetic::MakeRingRig(synthetic::RingLayoutOptions());
+  Messages messages;
+  WizardOptions options;
+  options.poll_s = 0.02;
+  CalibrationWizard wizard(options, truth, [&messages](const std::string& m) { messages.Add(m); });
+  try {
+    wizard.CalibrateBoard("charuco:5x7:0.15", false);
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("no board take to calibrate from"), std::string::npos) << e.what();
+  }
+  wizard.SetBoardTake("/nonexistent/take007");
+  EXPECT_EQ(messages.WaitFor([](const json& m) { return m["board_take"] != ""; })["board_take"],
+            "/nonexistent/take007");
+  EXPECT_THROW(wizard.CalibrateBoard("charuco:5x7", false), Error);  // the spec is checked first
+  wizard.CalibrateBoard("charuco:5x7:0.15", false);
+  const json failed = messages.WaitFor([](const json& m) { return m["phase"] == "idle" && m["error"] != ""; });
+  EXPECT_NE(failed["error"].get<std::string>().find("board calibration failed: "), std::string::npos)
+      << failed["error"];
+  EXPECT_NE(failed["error"].get<std::string>().find("/nonexistent/take007"), std::string::npos) << failed["error"];
+  EXPECT_TRUE(failed["board_result"].is_null());
+  EXPECT_EQ(failed["board"]["cameras"].size(), 4u);
+  EXPECT_EQ(failed["board"]["spec"], "charuco:5x7:0.15");
+  EXPECT_THROW(wizard.Result(), Error);
+}
+
 TEST(WizardOptions, CheckNamesTheField) {
   WizardOptions o;
   EXPECT_EQ(o.Check(), "");
