@@ -10,8 +10,7 @@ import assert from 'node:assert/strict';
 import { mkdtempSync, readFileSync, rmSync, existsSync, readdirSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import path from 'node:path';
-import { chromium } from 'playwright-core';
-import { CHROMIUM, ARGS, glint, startStudio, stopStudio, smallRing, savedRig, centres, pairError } from './common.mjs';
+import { glint, openPage, startStudio, stopStudio, smallRing, savedRig, centres, pairError } from './common.mjs';
 
 const tmp = mkdtempSync(path.join(tmpdir(), 'glint-board-test-'));
 const take = path.join(tmp, 'board'), takes = path.join(tmp, 'takes');
@@ -57,11 +56,7 @@ before(async () => {
   console.log(`glint calibrate board: ${((Date.now() - start) / 1000).toFixed(1)} s`);
   cli = JSON.parse(readFileSync(path.join(tmp, 'cli.json'), 'utf8'));
   studio = await startStudio(['--recording', take, '--rig', rigPath, '--record-to', takes, '--port', '0', '--speed', '0.2']);
-  context = await chromium.launchPersistentContext(path.join(tmp, 'profile'), {
-    executablePath: CHROMIUM, headless: true, args: ARGS, viewport: { width: 1400, height: 1100 },
-  });
-  page = context.pages()[0] ?? await context.newPage();
-  await page.goto(studio.url);
+  ({ context, page } = await openPage(path.join(tmp, 'profile'), studio.url, { width: 1400, height: 1100 }));
   await waitFor(() => window.__glintStudio?.state.hello && window.__glintStudio.state.wizard, null, 'hello and the wizard');
 });
 

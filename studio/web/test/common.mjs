@@ -3,6 +3,7 @@
 import { spawn, execFileSync } from 'node:child_process';
 import { existsSync, readFileSync, writeFileSync } from 'node:fs';
 import path from 'node:path';
+import { chromium } from 'playwright-core';
 
 export const GLINT = process.env.GLINT_BIN ?? path.resolve('../../../build/apps/glint');
 export const CHROMIUM = process.env.GLINT_CHROMIUM ?? '/usr/bin/chromium';
@@ -81,4 +82,14 @@ export function pairError(rig, truth) {
       sum += e * e; n++;
     }
   return 1000 * Math.sqrt(sum / n);
+}
+
+// Debian's chromium, headless with a fresh profile in `profileDir`, on the page at `url`: {context, page}.
+export async function openPage(profileDir, url, viewport = { width: 1400, height: 1000 }) {
+  const context = await chromium.launchPersistentContext(profileDir, {
+    executablePath: CHROMIUM, headless: true, args: ARGS, viewport,
+  });
+  const page = context.pages()[0] ?? await context.newPage();
+  await page.goto(url);
+  return { context, page };
 }

@@ -9,8 +9,7 @@ import assert from 'node:assert/strict';
 import { mkdtempSync, readFileSync, rmSync, existsSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import path from 'node:path';
-import { chromium } from 'playwright-core';
-import { CHROMIUM, ARGS, glint, startStudio, stopStudio, smallRing, savedRig, centres, dist, pairError } from './common.mjs';
+import { glint, openPage, startStudio, stopStudio, smallRing, savedRig, centres, dist, pairError } from './common.mjs';
 
 const tmp = mkdtempSync(path.join(tmpdir(), 'glint-wizard-test-'));
 const wand = path.join(tmp, 'wand'), lframe = path.join(tmp, 'lframe');
@@ -42,11 +41,7 @@ before(async () => {
   glint(['calibrate', 'wand', wand, '--focal', String(FOCAL), '--lframe', lframe, '-q', '--out', path.join(tmp, 'cli.json')]);
   cli = JSON.parse(readFileSync(path.join(tmp, 'cli.json'), 'utf8'));
   studio = await startStudio(['--recording', wand, '--rig', rigPath, '--port', '0', '--speed', '3']);
-  context = await chromium.launchPersistentContext(path.join(tmp, 'profile'), {
-    executablePath: CHROMIUM, headless: true, args: ARGS, viewport: { width: 1400, height: 1000 },
-  });
-  page = context.pages()[0] ?? await context.newPage();
-  await page.goto(studio.url);
+  ({ context, page } = await openPage(path.join(tmp, 'profile'), studio.url));
   await waitFor(() => window.__glintStudio?.state.hello && window.__glintStudio.state.wizard, null, 'hello and the wizard');
 });
 
