@@ -66,11 +66,17 @@ BoardRigCamera DetectCamera(const BoardSessionOptions& options,
   return cam;
 }
 
-void Say(const BoardSessionCallback& progress, int camera, const std::string& line) {
+void Say(const BoardSessionCallback& progress,
+         int camera,
+         const std::string& line,
+         BoardSessionProgress::Camera state = BoardSessionProgress::Camera::kDetecting,
+         const std::string& error = {}) {
   if (!progress) return;
   BoardSessionProgress p;
   p.camera = camera;
   p.message = line;
+  p.state = state;
+  p.error = error;
   progress(p);
 }
 
@@ -144,13 +150,14 @@ BoardSessionResult CalibrateBoardSession(const BoardSessionOptions& options,
               std::to_string(cam.views.frames_read) + " frames" +
               (cam.views.mirrored_views
                    ? " (" + std::to_string(cam.views.mirrored_views) + " of its back, found mirrored)"
-                   : std::string()));
+                   : std::string()),
+          BoardSessionProgress::Camera::kDone);
       detected.push_back(std::move(cam));
       result.calibrated.push_back(index);
     } catch (const Error& e) {
       if (!options.skip_failed_cameras) throw;
       summary.error = e.what();
-      Say(progress, index, std::string("  left out: ") + e.what());
+      Say(progress, index, std::string("  left out: ") + e.what(), BoardSessionProgress::Camera::kFailed, e.what());
     }
     result.cameras.push_back(std::move(summary));
   }

@@ -58,6 +58,9 @@ struct BoardSessionProgress {
   int mirrored_views = 0;                  // of those, seen from behind (BoardDetection::mirrored)
   const CoverageGrid* coverage = nullptr;  // the corners found so far over its image (camera >= 0)
   std::string message;                     // a line for the user ("" : none), as glint calibrate board prints it
+  enum class Camera { kDetecting, kDone, kFailed };  // with a message: the camera's detection started, ended
+  Camera state = Camera::kDetecting;                 // (kDone), or it was left out (kFailed)
+  std::string error;                                 // kFailed: why
 };
 using BoardSessionCallback = std::function<void(const BoardSessionProgress&)>;
 

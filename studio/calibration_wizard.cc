@@ -451,10 +451,10 @@ void CalibrationWizard::OnBoardProgress(const calibration::BoardSessionProgress&
         progress_stage_ = "detect " + c.name;
         progress_done_ = p.frames_done;
         progress_total_ = std::max(p.frames_total, p.frames_done);
-      } else if (p.message.rfind("  left out: ", 0) == 0) {
+      } else if (p.state == calibration::BoardSessionProgress::Camera::kFailed) {
         c.state = "failed";
-        c.error = p.message.substr(12);
-      } else if (p.message.rfind("  ", 0) == 0) {
+        c.error = p.error;
+      } else if (p.state == calibration::BoardSessionProgress::Camera::kDone) {
         c.state = "done";
       }
     } else if (p.camera < 0) {

@@ -134,7 +134,17 @@ TEST(BoardSession, CameraWithTooFewBoardFramesIsNamedWithItsCount) {
   // Left out and listed instead: the other three are calibrated.
   BoardSessionOptions skip;
   skip.skip_failed_cameras = true;
-  const BoardSessionResult r = CalibrateBoardSession(skip, board, inputs);
+  std::vector<int> failed, done;
+  const BoardSessionResult r = CalibrateBoardSession(skip, board, inputs, [&](const BoardSessionProgress& p) {
+    if (p.message.empty()) return;
+    if (p.state == BoardSessionProgress::Camera::kFailed) {
+      failed.push_back(p.camera);
+      EXPECT_NE(p.error.find("camera \"cam2\": the board was found in "), std::string::npos) << p.error;
+    }
+    if (p.state == BoardSessionProgress::Camera::kDone) done.push_back(p.camera);
+  });
+  EXPECT_EQ(failed, (std::vector<int>{2}));
+  EXPECT_EQ(done, (std::vector<int>{0, 1, 3}));
   EXPECT_EQ(r.calibrated, (std::vector<int>{0, 1, 3}));
   ASSERT_EQ(r.board.rig.NumCameras(), 3);
   EXPECT_EQ(r.board.rig.cameras[2].name, "cam3");
