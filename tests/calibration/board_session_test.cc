@@ -167,15 +167,26 @@ TEST(BoardSession, CameraWithTooFewBoardFramesIsNamedWithItsCount) {
 }
 
 TEST(BoardSession, RecordingWithoutACamerasImagesIsNamed) {
-  const Take& take = RenderedTake();
-  Rig rig = take.truth;
-  rig.cameras[1].name = "side";
+  RecordingIndex index;  // what ReadRecordingIndex gives for a folder with cam0/ and cam1/ images
+  index.folder = "/data/take3";
+  index.cameras = {{"cam0", {0, 2, 5}, ".pgm", ""}, {"cam1", {0, 1}, ".pgm", ""}};
+  Rig rig;
+  rig.cameras.resize(3);
+  rig.cameras[0].name = "cam0";
+  rig.cameras[1].name = "cam1";
+  rig.cameras[2].name = "side";
   try {
-    BoardCamerasFromRecording(ReadRecordingIndex(take.folder), rig);
+    BoardCamerasFromRecording(index, rig);
     FAIL() << "expected an error";
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("no images of camera \"side\""), std::string::npos) << e.what();
+    EXPECT_STREQ(e.what(), "/data/take3: no images of camera \"side\" (a board calibration needs images)");
   }
+  rig.cameras.resize(2);
+  const std::vector<BoardCameraInput> inputs = BoardCamerasFromRecording(index, rig);
+  ASSERT_EQ(inputs.size(), 2u);
+  EXPECT_EQ(inputs[0].images.back(), "/data/take3/cam0/000005.pgm");
+  EXPECT_EQ(inputs[0].image_frames, (std::vector<int64_t>{0, 2, 5}));  // instants from the names
+  EXPECT_EQ(inputs[1].source, "/data/take3/cam1");
 }
 
 }  // namespace
