@@ -11,6 +11,7 @@
 #include <unistd.h>
 
 #include "calibration/floor.h"
+#include "capture/mirrored_cameras.h"
 #include "core/error.h"
 #include "core/recording.h"
 #include "studio/protocol.h"
@@ -112,7 +113,7 @@ std::string WizardOptions::Check() const {
 }
 
 CalibrationWizard::CalibrationWizard(const WizardOptions& options, const Rig& rig, Publish publish)
-    : options_(options), rig_(rig), publish_(std::move(publish)) {
+    : options_(options), rig_(rig), mirrored_(capture::MirroredCameras(rig)), publish_(std::move(publish)) {
   const std::string why = options.Check();
   if (!why.empty()) throw Error("calibration wizard: " + why);
   wand_ = calibration::GlintWand();
@@ -239,6 +240,9 @@ void CalibrationWizard::Drain() {
     o.present = true;
     o.frame_id = p.frame_id;
     o.timestamp = p.timestamp;
+    // The tap hands over blobs as the camera delivered them; the take's agree with the rig (as the
+    // live pipeline's and a recording's do: capture/mirrored_cameras.h).
+    if (mirrored_[p.camera]) capture::UnmirrorBlobs(rig_.cameras[p.camera].intrinsics.width, &p.blobs);
     o.blobs = std::move(p.blobs);
   }
 }

@@ -124,6 +124,7 @@ class CalibrationWizard {
 
   const WizardOptions options_;
   const Rig rig_;
+  const std::vector<char> mirrored_;  // per camera: "mirrored": true (its blobs are unmirrored for the take)
   const Publish publish_;
   std::atomic<bool> taking_{false};  // a take records: Tap copies
   std::atomic<int64_t> run_{0};

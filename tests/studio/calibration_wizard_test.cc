@@ -100,6 +100,38 @@ TEST(CalibrationWizard, CoverageFillsInAndTheCalibrationMatchesTheTruth) {
   EXPECT_EQ(rig.cameras[0].extra.at("scale"), "\"three-marker wand\"");
 }
 
+// A camera whose driver mirrors its picture ("mirrored": true): the tap hands over its blobs as it
+// delivered them, and the take unmirrors them, so the wand calibration agrees with the truth.
+TEST(CalibrationWizard, AMirroredCameraIsCalibratedFromItsUnmirroredBlobs) {
+  Rig truth = synthetic::MakeRingRig(synthetic::RingLayoutOptions());
+  truth.cameras[1].extra["mirrored"] = "true";
+  calibration::WandSimulationOptions sim;
+  sim.frames = 400;
+  calibration::WandSequence seq = calibration::SimulateWand(sim, truth);
+  const double w = truth.cameras[1].intrinsics.width;
+  for (FrameSet& fs : seq.frames)
+    for (Blob2D& b : fs.cameras[1].blobs.blobs) b.x = w - 1 - b.x;  // as that camera's driver delivers them
+  Messages messages;
+  WizardOptions options;
+  options.poll_s = 0.02;
+  CalibrationWizard wizard(options, truth, [&messages](const std::string& m) { messages.Add(m); });
+  wizard.RecordWand(calibration::GlintWand());
+  TapAll(wizard, seq, 0, seq.frames.size());
+  messages.WaitFor([&](const json& m) { return m["frames"] == static_cast<int>(seq.frames.size()); });
+  wizard.StopWand();
+  wizard.Calibrate(1.03 * truth.cameras[0].intrinsics.fx);
+  const json done =
+      messages.WaitFor([](const json& m) { return m["phase"] == "idle" && !m["result"].is_null(); }, 60.0);
+  EXPECT_LT(done["result"]["rms_px"].get<double>(), 0.2) << done.dump().substr(0, 400);
+  const Rig rig = wizard.Result();
+  for (int b = 0; b < rig.NumCameras(); ++b) {
+    if (b == 1) continue;
+    const double d = (rig.cameras[1].CentreInWorld() - rig.cameras[b].CentreInWorld()).norm();
+    const double t = (truth.cameras[1].CentreInWorld() - truth.cameras[b].CentreInWorld()).norm();
+    EXPECT_NEAR(d, t, 0.005) << "1-" << b;
+  }
+}
+
 TEST(CalibrationWizard, AFailedCalibrationSaysWhyAndLeavesNothingToSave) {
   const Rig truth = synthetic::MakeRingRig(synthetic::RingLayoutOptions());
   calibration::WandSimulationOptions sim;
