@@ -13,8 +13,9 @@ namespace glint::live::testing {
 
 struct FakeCameraScript {
   int width = 64, height = 64;
-  int frames = 60;       // then the source ends
-  double rate_hz = 0.0;  // > 0: pace frames at this rate (host clock); 0: as fast as grabbed
+  int frames = 60;           // then the source ends
+  double rate_hz = 0.0;      // > 0: pace frames at this rate (host clock); 0: as fast as grabbed
+  double first_after = 0.0;  // s from Start() to the first paced frame (with rate_hz)
   bool fail_start = false;
   int disconnect_after = -1;  // >= 0: kDisconnected after this many frames
   int stall_after = -1;       // >= 0: silent (still streaming) after this many frames
@@ -60,7 +61,7 @@ class FakeCamera : public capture::CameraSource {
       return std::nullopt;
     }
     if (script_.rate_hz > 0.0) {
-      const double due = start_ + next_ / script_.rate_hz;
+      const double due = start_ + script_.first_after + next_ / script_.rate_hz;
       const double wait = due - capture::MonotonicNow();
       if (wait > timeout_s) {
         std::this_thread::sleep_for(std::chrono::duration<double>(timeout_s));

@@ -86,6 +86,9 @@ TEST(NodeLink, FramesArriveWithTheNodesBlobsAndTheClockOffsetIsFound) {
   FakeCameraScript script;
   script.frames = 100;
   script.rate_hz = 200;
+  // A live camera's frames before the host has subscribed are sent to nobody (0.1-0.3 s on a loaded
+  // machine): the footage begins once the host is surely listening.
+  script.first_after = 1.0;
   RunningNode node(o, script);
   NodeSource source(HostSide(node.endpoint()));
   ASSERT_TRUE(source.Start());
