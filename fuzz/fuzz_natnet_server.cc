@@ -2,7 +2,7 @@
 // loopback. The input is a sequence of request datagrams, each prefixed by its 2-byte little-endian
 // size, sent to the server's command port; then an echo request whose answer says the server has
 // handled all of them (one socket, one server thread: loopback keeps the order). No answer within
-// 5 s while the server handles nothing and the kernel drops nothing is a hang (see WaitForEcho); a
+// 5 s while the server handles nothing and nothing is lost is a hang (see WaitForEcho); a
 // crash of the server thread is the process's.
 
 #include <algorithm>
@@ -110,22 +110,25 @@ bool EchoAnswered(const Loopback& l, uint64_t mine) {
 
 uint64_t Handled(const Loopback& l) {
   const glint::live::NatNetServerStats s = l.server->ServerStats();
-  return s.requests + s.bad_input;
+  return s.requests + s.bad_input + s.echoes;
 }
+
+// Datagrams lost on the way and counted: by the kernel (a full receive buffer) or by the server (an
+// answer its full send buffer did not take).
+long Lost(const Loopback& l) { return DropsOfBoth(l) + static_cast<long>(l.server->ServerStats().unsent); }
 
 // The server has handled everything sent before when it answers an echo. Two things delay the answer
 // without being the server's fault, and are told apart from a hang: a starved server thread (it runs
 // at nice 10 and a malformed request costs an exception: under ASan on a loaded machine an input takes
-// seconds) still counts what it handles; a datagram the kernel dropped (a full receive buffer) shows in
-// /proc/net/udp and is followed by a new echo. A server that handles nothing and drops nothing for 5 s
-// has hung.
+// seconds) still counts what it handles; a datagram lost and counted (Lost) is followed by a new echo.
+// A server that handles nothing and loses nothing for 5 s has hung.
 void WaitForEcho(const Loopback& l) {
-  long drops = DropsOfBoth(l);
+  long drops = Lost(l);
   uint64_t handled = Handled(l);
   uint64_t mine = SendEcho(l);
   for (int silent_turns = 0; silent_turns < 12; ++silent_turns) {
     if (EchoAnswered(l, mine)) return;
-    const long drops_now = DropsOfBoth(l);
+    const long drops_now = Lost(l);
     const uint64_t handled_now = Handled(l);
     if (handled_now != handled) silent_turns = 0;  // slow, not stuck
     if (drops_now != drops) mine = SendEcho(l);    // the echo or its answer may be the one dropped
@@ -135,7 +138,7 @@ void WaitForEcho(const Loopback& l) {
   }
   std::fprintf(stderr,
                "fuzz finding: the NatNet server did not answer an echo within 5 s and handled nothing "
-               "meanwhile (%llu handled, kernel drops %ld)\n",
+               "meanwhile (%llu handled, %ld lost)\n",
                static_cast<unsigned long long>(handled),
                drops);
   std::abort();

@@ -82,7 +82,7 @@ bool ParseVersion(const std::string& text, natnet::Version* out) {
 }
 
 struct Counters : ServerCounters {
-  std::atomic<uint64_t> requests{0}, flood{0}, connects{0}, echoes{0};
+  std::atomic<uint64_t> requests{0}, flood{0}, connects{0}, echoes{0}, unsent{0};
 };
 
 struct UnicastClient {
@@ -182,6 +182,7 @@ class NatNetServerImpl : public NatNetServer {
     s.flood_drops = counters_.flood.load();
     s.connects = counters_.connects.load();
     s.echoes = counters_.echoes.load();
+    s.unsent = counters_.unsent.load();
     s.clients = ClientCount();
     return s;
   }
@@ -345,6 +346,8 @@ class NatNetServerImpl : public NatNetServer {
                reinterpret_cast<const sockaddr*>(&to),
                sizeof(to)) >= 0) {
       Bump(counters_.requests);
+    } else {
+      Bump(counters_.unsent);  // the socket's send buffer was full (a flood of replies on a loaded machine)
     }
   }
 

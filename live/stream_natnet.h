@@ -59,7 +59,8 @@ struct NatNetServerStats {
   uint64_t flood_drops = 0;  // of those: requests over the rate limit
   uint64_t connects = 0;     // connect and discovery requests answered
   uint64_t echoes = 0;
-  int clients = 0;  // unicast clients now
+  uint64_t unsent = 0;  // answers the socket did not take (its send buffer full): lost, not retried
+  int clients = 0;      // unicast clients now
 };
 
 class NatNetServer : public LiveStream {
