@@ -44,7 +44,8 @@ struct BenchReconstructArgs {
   double duration = 3.0;
   int speed_frames = 300;
   uint64_t seed = 1;
-  bool profile = false;  // only the epipolar-index speed run, once (for a profiler)
+  bool profile = false;     // only the epipolar-index speed run, once (for a profiler)
+  bool list_swaps = false;  // print every ID swap of the accuracy runs (frame, ID, the two truth markers)
 };
 
 struct Accuracy {
@@ -57,6 +58,7 @@ struct Accuracy {
   int64_t views_in_image = 0, views_hidden = 0;  // marker-camera pairs inside the image, of which hidden
   double sq = 0.0;
   double us_per_frame = 0.0;
+  std::vector<std::string> swap_lines;  // one line per ID swap (--list-swaps)
 };
 
 Accuracy RunAccuracy(const Trajectories& motion,
@@ -76,7 +78,7 @@ Accuracy RunAccuracy(const Trajectories& motion,
   observe.noise_px = noise;
   Accuracy acc;
   acc.cameras = cameras;
-  std::map<int, int> truth_of_id;
+  std::map<int, int> truth_of_id, last_frame_of_id;
   double seconds = 0.0;
   for (int f = 0; f < motion.NumFrames(); ++f) {
     std::vector<std::optional<Eigen::Vector3d>> pts(motion.NumMarkers());
@@ -122,11 +124,30 @@ Accuracy RunAccuracy(const Trajectories& motion,
       acc.foreign_blobs += most < mk.NumViews() ? 1 : 0;
       claimed[point] = 1;
       acc.sq += e * e;
+      const int last_seen = last_frame_of_id.count(r.ids[i]) ? last_frame_of_id[r.ids[i]] : -1;
+      last_frame_of_id[r.ids[i]] = f;
       auto it = truth_of_id.find(r.ids[i]);
       if (it == truth_of_id.end()) {
         truth_of_id[r.ids[i]] = point;
       } else if (it->second != point) {
         ++acc.swaps;
+        const std::vector<std::string>& labels = motion.Labels();
+        const double apart = pts[it->second] ? (*pts[it->second] - *pts[point]).norm() : -1.0;
+        char line[256];
+        std::snprintf(
+            line,
+            sizeof(line),
+            "%d cameras, frame %d: ID %d (last seen frame %d) was %s, now %s (%d views; the two %.3f m apart; %s)",
+            cameras,
+            f,
+            r.ids[i],
+            last_seen,
+            labels[it->second].c_str(),
+            labels[point].c_str(),
+            mk.NumViews(),
+            apart,
+            pts[it->second] ? "the old marker is in the frame" : "the old marker is not in the frame");
+        acc.swap_lines.emplace_back(line);
         it->second = point;
       }
     }
@@ -246,6 +267,9 @@ void RunBench(const BenchReconstructArgs& a) {
   }
   std::vector<Accuracy> rows;
   for (int cams : {4, 6, 8}) rows.push_back(RunAccuracy(motion, body.get(), cams, a.noise, a.seed, a.max_unexplained));
+  if (a.list_swaps)
+    for (const Accuracy& r : rows)
+      for (const std::string& line : r.swap_lines) std::fprintf(stderr, "ID swap: %s\n", line.c_str());
 
   if (a.json) {
     nlohmann::json j;
@@ -350,6 +374,7 @@ void AddBenchReconstructCommand(CLI::App& bench) {
       ->capture_default_str();
   cmd->add_option("--speed-frames", args->speed_frames, "Frames of the speed run")->capture_default_str();
   cmd->add_option("--seed", args->seed, "Seed of the noise")->capture_default_str();
+  cmd->add_flag("--list-swaps", args->list_swaps, "Print every ID swap of the accuracy runs to stderr");
   cmd->add_flag("--profile", args->profile, "Only the epipolar-index speed run, once (to run under a profiler)");
   cmd->callback([args] { RunBench(*args); });
 }

@@ -128,7 +128,12 @@ void Tracker::Associate(const std::vector<int>& tracks,
     const int a = static_cast<int>(ts.size()), b = static_cast<int>(ms.size());
     const int n = a + b;
     // Square problem: tracks and "measurement left over" rows against measurements and "track left
-    // over" columns; leaving a track unassigned costs its gate squared, a measurement the base gate's.
+    // over" columns. Leaving a track or a measurement unassigned costs the same for every one of the
+    // component: the square of its widest gate (every gated pair costs less than leaving both out).
+    // A track's own gate must not be its price: a track coasting for long, with a wide gate, would
+    // pay more to stay unassigned than a measured one, and so take the measured track's marker
+    // whenever its prediction were within a gate's difference of it, however much nearer the measured
+    // track's prediction is (the IDs then alternate between the two, frame by frame).
     const double kBig = 1e6;
     std::vector<double> cost(static_cast<size_t>(n) * n, kBig);
     auto at = [&](int r, int c) -> double& { return cost[static_cast<size_t>(r) * n + c]; };
@@ -137,13 +142,10 @@ void Tracker::Associate(const std::vector<int>& tracks,
       const int c = static_cast<int>(std::lower_bound(ms.begin(), ms.end(), e.meas) - ms.begin());
       at(r, c) = e.d2;
     }
-    for (int r = 0; r < a; ++r) {
-      const double g = gates[tracks[ts[r]]];
-      at(r, b + r) = g * g;
-    }
-    double g_meas = 0.0;
-    for (int r = 0; r < a; ++r) g_meas = std::max(g_meas, gates[tracks[ts[r]]]);
-    for (int c = 0; c < b; ++c) at(a + c, c) = g_meas * g_meas;
+    double g_max = 0.0;
+    for (int r = 0; r < a; ++r) g_max = std::max(g_max, gates[tracks[ts[r]]]);
+    for (int r = 0; r < a; ++r) at(r, b + r) = g_max * g_max;
+    for (int c = 0; c < b; ++c) at(a + c, c) = g_max * g_max;
     for (int r = a; r < n; ++r)
       for (int c = b; c < n; ++c) at(r, c) = 0.0;
     const std::vector<int> col = SolveAssignment(cost, n, n);

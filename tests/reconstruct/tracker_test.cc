@@ -126,10 +126,10 @@ TEST(Tracker, OcclusionKeepsTheId) {
   EXPECT_EQ(tracker.NumIdsIssued(), 2);
 }
 
-// Markers A and B move together 10 cm apart; A is hidden for 20 frames while marker C crosses 6 cm
-// from where A is expected, on the side away from B. Nearest by distance, C would take A's track (and
-// its own track would coast); C's distance to B (16 cm, not A's 10 cm) says it is not A: every
-// marker keeps its ID, and A's comes back with A.
+// Markers A and B move together 10 cm apart; A is hidden for 20 frames and, 10 frames into that,
+// marker C appears 6 cm from where A is expected, on the side away from B. Nearest by distance, C
+// would take A's coasting track (and A, when back, a new ID); C's distance to B (16 cm, not A's
+// 10 cm) says it is not A: every marker keeps one ID, and A's comes back with A.
 TEST(Tracker, ACoastingTrackIsNotTakenByAMarkerThatBreaksItsNeighbourDistance) {
   const auto run = [](int neighbours) {
     TrackerOptions o;
@@ -139,22 +139,45 @@ TEST(Tracker, ACoastingTrackIsNotTakenByAMarkerThatBreaksItsNeighbourDistance) {
     const auto a = [&](int f) -> Vector3d { return Vector3d(0.0, 0.0, 1.0) + static_cast<double>(f) * v; };
     std::vector<int> id_a, id_b, id_c;
     for (int f = 0; f < 60; ++f) {
-      const Vector3d c = a(30) + Vector3d(-0.06, 0.01 * (f - 30), 0.0);
-      std::vector<Vector3d> meas = {a(f) + Vector3d(0.1, 0.0, 0.0), c};
-      const bool hidden = f >= 20 && f < 40;
+      std::vector<Vector3d> meas = {a(f) + Vector3d(0.1, 0.0, 0.0)};
+      const bool hidden = f >= 20 && f < 40, c_seen = f >= 30;
+      if (c_seen) meas.push_back(a(30) + Vector3d(-0.06, 0.01 * (f - 30), 0.0));
       if (!hidden) meas.push_back(a(f));
       const std::vector<int> ids = tracker.Update(meas);
       id_b.push_back(ids[0]);
-      id_c.push_back(ids[1]);
-      if (!hidden) id_a.push_back(ids[2]);
+      if (c_seen) id_c.push_back(ids[1]);
+      if (!hidden) id_a.push_back(ids.back());
     }
     const auto same = [](const std::vector<int>& ids) {
       return std::all_of(ids.begin(), ids.end(), [&](int id) { return id == ids[0]; });
     };
-    return same(id_a) && same(id_b) && same(id_c);
+    return same(id_a) && same(id_b) && same(id_c) && id_c[0] != id_a[0];
   };
-  EXPECT_FALSE(run(0));  // without the check the IDs swap: the test can fail
+  EXPECT_FALSE(run(0));  // without the check C takes A's ID: the test can fail
   EXPECT_TRUE(run(3));
+}
+
+// Markers A and B stand 9 cm apart; B is hidden for 40 frames. B's coasting track widens its gate
+// to 12 cm, so A's marker falls inside it, but A's own track predicts it exactly: A keeps its ID
+// in every frame (a track's price for staying unassigned must not grow with its gate, or the long
+// coasting track would take A's marker and the two IDs alternate), and B gets its own back.
+TEST(Tracker, ACoastingTrackWithAWideGateDoesNotTakeAMeasuredTracksMarker) {
+  TrackerOptions o;
+  o.neighbours = 0;  // the association's costs alone
+  Tracker tracker(o);
+  const Vector3d a(0.0, 0.0, 1.0), b(0.09, 0.0, 1.0);
+  std::vector<int> id_a, id_b;
+  for (int f = 0; f < 70; ++f) {
+    const bool hidden = f >= 10 && f < 50;
+    std::vector<Vector3d> meas = {a};
+    if (!hidden) meas.push_back(b);
+    const std::vector<int> ids = tracker.Update(meas);
+    id_a.push_back(ids[0]);
+    if (!hidden) id_b.push_back(ids[1]);
+  }
+  EXPECT_TRUE(std::all_of(id_a.begin(), id_a.end(), [&](int id) { return id == id_a[0]; }));
+  EXPECT_TRUE(std::all_of(id_b.begin(), id_b.end(), [&](int id) { return id == id_b[0]; }));
+  EXPECT_EQ(tracker.NumIdsIssued(), 2);
 }
 
 TEST(Tracker, NewMarkersGetNewIdsAndLostTracksRetire) {
