@@ -636,11 +636,32 @@ struct Reconstructor::Impl {
     return noise;
   }
 
+  // The centroid noise shared by every view of h when the fit is over exactly its views (no view
+  // added after it), else 0.
+  double UniformNoise(const Hypothesis& h) const {
+    if (static_cast<int>(h.fit.errors_px.size()) != h.NumViews()) return 0.0;
+    double noise = 0.0;
+    for (int c = 0; c < num_cameras; ++c) {
+      const int b = h.blob_of_cam[c];
+      if (b < 0) continue;
+      if (noise == 0.0) noise = cams[c].blobs[b].noise_px;
+      if (cams[c].blobs[b].noise_px != noise) return 0.0;
+    }
+    return noise;
+  }
+
   // (Σ_i J_iᵀ J_i / σ_i²)⁻¹ over the views of h at its position, plus the rig's calibration term
   // (geometry/calibration_noise.h); the fit's (uniform σ) where the normal matrix cannot be inverted
   // or per_view_noise is off.
   Eigen::Matrix3d MarkerCovariance(const Hypothesis& h) {
     if (!options.per_view_noise) return h.fit.covariance;
+    if (calibration_noise.empty()) {
+      const double noise = UniformNoise(h);
+      // Every view with one noise σ: Σ = σ² (JᵀJ)⁻¹, the fit's covariance rescaled (its normal
+      // matrix is the one at this position over these views), without projecting again.
+      if (noise > 0.0)
+        return (noise * noise / (options.refine.pixel_sigma * options.refine.pixel_sigma)) * h.fit.covariance;
+    }
     Eigen::Matrix3d information = Eigen::Matrix3d::Zero();
     view_cameras.clear();
     view_jacobians.clear();

@@ -8,6 +8,7 @@
 
 #include "core/camera.h"
 #include "core/error.h"
+#include "reconstruct/ldlt3.h"
 
 namespace glint::reconstruct {
 
@@ -58,10 +59,11 @@ namespace {
 // The midpoint from the normal equations A x = b, A = Σ (I - d dᵀ), b = Σ (I - d dᵀ) o, of n rays.
 std::optional<Eigen::Vector3d> SolveMidpoint(const Eigen::Matrix3d& A, const Eigen::Vector3d& b, int n) {
   // A is symmetric positive semi-definite; its smallest eigenvalue is ~ n sin²(angle between rays).
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
-  eig.computeDirect(A, Eigen::EigenvaluesOnly);
-  if (eig.eigenvalues()(0) < 1e-10 * static_cast<double>(n)) return std::nullopt;
-  const Eigen::Vector3d x = A.ldlt().solve(b);
+  // That eigenvalue is at least t exactly when A - t I is positive semi-definite, i.e. when every
+  // pivot of its LDLᵀ is >= 0 (Sylvester's criterion): no eigen-decomposition needed.
+  const double t = 1e-10 * static_cast<double>(n);
+  if (!(Ldlt3(A - t * Eigen::Matrix3d::Identity()).MinPivot() >= 0.0)) return std::nullopt;
+  const Eigen::Vector3d x = Ldlt3(A).Solve(b);
   if (!x.allFinite()) return std::nullopt;
   return x;
 }
@@ -154,9 +156,8 @@ std::optional<RefinedPoint> Finish(const RefineOptions& options,
                                    int iterations,
                                    const Linearisation& lin,
                                    std::vector<double>&& errors) {
-  const Eigen::LDLT<Eigen::Matrix3d> ldlt(lin.JtJ);
-  if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > 1e-12 * std::max(1.0, lin.JtJ.trace())))
-    return std::nullopt;
+  const Ldlt3 ldlt(lin.JtJ);
+  if (!ldlt.ok() || !(ldlt.MinPivot() > 1e-12 * std::max(1.0, lin.JtJ.trace()))) return std::nullopt;
   RefinedPoint out;
   out.position = point;
   out.iterations = iterations;
@@ -164,7 +165,7 @@ std::optional<RefinedPoint> Finish(const RefineOptions& options,
   out.residual_px = std::sqrt(lin.sum_sq / n);
   for (double e : errors) out.max_error_px = std::max(out.max_error_px, e);
   out.errors_px = std::move(errors);
-  out.covariance = options.pixel_sigma * options.pixel_sigma * ldlt.solve(Eigen::Matrix3d::Identity());
+  out.covariance = options.pixel_sigma * options.pixel_sigma * ldlt.Inverse();
   double ray_sq = 0.0;
   for (const Ray& ray : rays) {
     const double d = PointRayDistance(ray, point);
@@ -208,9 +209,9 @@ std::optional<RefinedPoint> RefinePoint(const RefineOptions& options,
   if (!Linearise(cameras, observations, x, &lin, &errors)) return std::nullopt;
   int it = 0;
   for (; it < options.max_iterations; ++it) {
-    const Eigen::LDLT<Eigen::Matrix3d> ldlt(lin.JtJ);
-    if (ldlt.info() != Eigen::Success) return std::nullopt;
-    const Eigen::Vector3d step = -ldlt.solve(lin.Jtr);
+    const Ldlt3 ldlt(lin.JtJ);
+    if (!ldlt.ok()) return std::nullopt;
+    const Eigen::Vector3d step = -ldlt.Solve(lin.Jtr);
     if (!step.allFinite()) return std::nullopt;
     // Converged: a step this short would not move the point measurably (and costs a linearisation).
     if (step.norm() < options.step_tolerance) break;

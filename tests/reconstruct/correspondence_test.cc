@@ -12,6 +12,7 @@
 #include "capture/synthetic/rig_layouts.h"
 #include "core/error.h"
 #include "core/trajectories.h"
+#include "geometry/point_covariance.h"
 #include "test_scene.h"
 
 namespace glint::reconstruct {
@@ -313,6 +314,36 @@ TEST(Correspondence, BadOptionsAndRigsAreErrors) {
   EXPECT_NE(occ.Check().find("occluder_radius_m"), std::string::npos);
   EXPECT_THROW(Reconstructor(o, testing::TestRig(4)), Error);
   EXPECT_THROW(Reconstructor(CorrespondenceOptions(), testing::TestRig(1)), Error);
+}
+
+// Each marker's covariance is (Σ_i J_iᵀ J_i / σ_i²)⁻¹ over its views at its position
+// (geometry::PointCovariance), both where every view has one noise (the fit's normal matrix
+// rescaled, no new projection) and where the cameras' noises differ (summed view by view), on a
+// distorted rig (k1 = -0.08).
+TEST(Correspondence, MarkerCovarianceIsThePointCovarianceOfItsViews) {
+  for (const bool same_noise : {true, false}) {
+    Rig rig = testing::TestRig(6, -0.08);
+    for (int c = 0; c < rig.NumCameras(); ++c)
+      rig.cameras[c].extra["wand_rms_px"] = std::to_string(same_noise ? 0.3 : 0.2 + 0.05 * c);
+    const std::vector<double> noise = geometry::RigCentroidNoise(rig, 0.1);
+    std::mt19937 rng(21);
+    std::vector<std::vector<int>> truth_blob;
+    const FrameSet fs = testing::ProjectFrame(rig, testing::RandomPoints(rng, 30, 0.1), 0.1, rng, &truth_blob);
+    Reconstructor reconstructor(CorrespondenceOptions(), rig);
+    const std::vector<Marker3D> markers = reconstructor.Reconstruct(fs);
+    ASSERT_GE(markers.size(), 25u);
+    for (const Marker3D& m : markers) {
+      std::vector<const Camera*> cameras;
+      std::vector<double> sigma;
+      for (const Observation& o : m.observations) {
+        cameras.push_back(&rig.cameras[o.camera]);
+        sigma.push_back(noise[o.camera]);
+      }
+      const auto expected = geometry::PointCovariance(cameras, sigma, m.position);
+      ASSERT_TRUE(expected);
+      EXPECT_LT((m.covariance - *expected).norm(), 1e-9 * expected->norm()) << same_noise;
+    }
+  }
 }
 
 // Per-marker uncertainty (issue 19, item 1) on rendered, detected markers: each camera's centroid

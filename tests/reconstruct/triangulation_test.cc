@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include "reconstruct/ldlt3.h"
 #include "test_scene.h"
 
 namespace glint::reconstruct {
@@ -124,6 +125,37 @@ TEST(Triangulation, TwoRayMidpointMatchesTheVectorForm) {
   Ray p, q;
   q.origin = Vector3d(1, 0, 0);
   EXPECT_FALSE(TriangulateMidpoint(p, q));  // parallel
+}
+
+// The closed-form pivoted LDLᵀ against Eigen's LDLT: the same pivots' smallest value, the same
+// solution and inverse, on well-conditioned, ill-conditioned, indefinite and singular matrices.
+TEST(Triangulation, Ldlt3MatchesEigensLdlt) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int trial = 0; trial < 200; ++trial) {
+    Eigen::Matrix3d g;
+    for (int i = 0; i < 9; ++i) g(i / 3, i % 3) = u(rng);
+    Eigen::Matrix3d a = g * g.transpose();
+    if (trial % 4 == 1) a += Eigen::Vector3d(1e3, 1e-3, 1.0).asDiagonal().toDenseMatrix();  // ill-conditioned
+    if (trial % 4 == 2) a = 0.5 * (g + g.transpose());                                      // indefinite
+    const Eigen::LDLT<Eigen::Matrix3d> eigen(a);
+    const Ldlt3 ours(a);
+    ASSERT_TRUE(ours.ok());
+    const double scale = a.cwiseAbs().maxCoeff();
+    EXPECT_NEAR(ours.MinPivot(), eigen.vectorD().minCoeff(), 1e-12 * scale) << a;
+    const Eigen::Vector3d b(u(rng), u(rng), u(rng));
+    const double cond = 1.0 / std::abs(eigen.vectorD().minCoeff() / eigen.vectorD().cwiseAbs().maxCoeff());
+    EXPECT_LT((ours.Solve(b) - eigen.solve(b)).norm(), 1e-12 * cond * (1.0 + eigen.solve(b).norm())) << a;
+    EXPECT_LT((ours.Inverse() * a - Eigen::Matrix3d::Identity()).norm(), 1e-12 * cond) << a;
+  }
+  // Singular (rank 1): a zero pivot, and its component of a solution set to 0 as Eigen's.
+  const Eigen::Vector3d v(1.0, 2.0, 3.0);
+  const Ldlt3 rank1(v * v.transpose());
+  EXPECT_NEAR(rank1.MinPivot(), 0.0, 1e-15);
+  EXPECT_TRUE(rank1.Solve(v).allFinite());
+  Eigen::Matrix3d bad = Eigen::Matrix3d::Identity();
+  bad(1, 1) = std::nan("");
+  EXPECT_FALSE(Ldlt3(bad).ok());
 }
 
 TEST(Triangulation, ParallelRaysAreAnExpectedFailure) {
