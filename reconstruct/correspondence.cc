@@ -54,6 +54,13 @@ Eigen::Matrix3d IntrinsicMatrix(const CameraIntrinsics& in) {
 
 constexpr double kPi = 3.14159265358979323846;
 
+// std::floor(v) clamped to [lo, hi], for lo of -1 or 0 (NaN: lo), without std::floor's cost.
+int FloorClamped(double v, int lo, int hi) {
+  if (!(v >= 0.0)) return lo;
+  if (v >= hi) return hi;
+  return static_cast<int>(v);
+}
+
 // Angle of an undirected line direction, in [0, π).
 double LineAngle(double dx, double dy) {
   double a = std::atan2(dy, dx);
@@ -111,6 +118,7 @@ struct Reconstructor::Impl {
     int cells_x = 0, cells_y = 0;
     double cell = 16.0;
     std::vector<std::pair<int, int>> cell_blobs;
+    std::vector<int> row_start;                  // cell_blobs[row_start[y], row_start[y + 1]) are grid row y's
     std::vector<std::vector<int>> hyps_of_blob;  // hypotheses holding each blob
     std::vector<int> taken;                      // accepted marker of each blob, -1 if free
     // Blob supports a hypothesis of 3 or more views (as registered; only read before conflict
@@ -136,7 +144,15 @@ struct Reconstructor::Impl {
       return n;
     }
   };
+  // hyps[0, num_hyps) are this frame's; the ones after are kept from earlier frames for their buffers.
   std::vector<Hypothesis> hyps;
+  int num_hyps = 0;
+
+  // The hypothesis to build next (hyps[num_hyps]); Register makes it this frame's.
+  Hypothesis& NextHypothesis() {
+    if (static_cast<int>(hyps.size()) == num_hyps) hyps.emplace_back();
+    return hyps[num_hyps];
+  }
 
   double cos_min_angle = 1.0;
   double cos_occluder_angle = 1.0;
@@ -193,16 +209,17 @@ struct Reconstructor::Impl {
   int Nearest(int c, const Eigen::Vector2d& uv, double gate) const {
     const CameraData& cd = cams[c];
     if (!cd.present || cd.cells_x == 0) return -1;
-    const int x0 = std::max(0, static_cast<int>(std::floor((uv.x() - gate) / cd.cell)));
-    const int x1 = std::min(cd.cells_x - 1, static_cast<int>(std::floor((uv.x() + gate) / cd.cell)));
-    const int y0 = std::max(0, static_cast<int>(std::floor((uv.y() - gate) / cd.cell)));
-    const int y1 = std::min(cd.cells_y - 1, static_cast<int>(std::floor((uv.y() + gate) / cd.cell)));
+    const int x0 = FloorClamped((uv.x() - gate) / cd.cell, 0, cd.cells_x);
+    const int x1 = FloorClamped((uv.x() + gate) / cd.cell, -1, cd.cells_x - 1);
+    const int y0 = FloorClamped((uv.y() - gate) / cd.cell, 0, cd.cells_y);
+    const int y1 = FloorClamped((uv.y() + gate) / cd.cell, -1, cd.cells_y - 1);
     int best = -1;
     double best_d2 = gate * gate;
     for (int cy = y0; cy <= y1; ++cy) {
       const int first = cy * cd.cells_x + x0, last = cy * cd.cells_x + x1;
-      auto it = std::lower_bound(cd.cell_blobs.begin(), cd.cell_blobs.end(), std::make_pair(first, -1));
-      for (; it != cd.cell_blobs.end() && it->first <= last; ++it) {
+      const auto end = cd.cell_blobs.begin() + cd.row_start[cy + 1];
+      for (auto it = cd.cell_blobs.begin() + cd.row_start[cy]; it != end && it->first <= last; ++it) {
+        if (it->first < first) continue;
         const int b = it->second;
         const double d2 = (cd.blobs[b].pixel - uv).squaredNorm();
         if (d2 <= best_d2) {
@@ -254,6 +271,9 @@ struct Reconstructor::Impl {
       cd.cell_blobs.emplace_back(cy * cd.cells_x + cx, static_cast<int>(b));
     }
     std::sort(cd.cell_blobs.begin(), cd.cell_blobs.end());
+    cd.row_start.assign(cd.cells_y + 1, 0);
+    for (const auto& [cell, blob] : cd.cell_blobs) ++cd.row_start[cell / cd.cells_x + 1];
+    for (int y = 0; y < cd.cells_y; ++y) cd.row_start[y + 1] += cd.row_start[y];
   }
 
   // The line parameter of blob b of camera j in pair p: its angle about the epipole, or its offset
@@ -347,14 +367,16 @@ struct Reconstructor::Impl {
   // Forms the support of a point from an initial assignment, refines it and drops outlying views.
   // Returns false if fewer than two views remain or the point cannot be refined.
   bool Build(const Eigen::Vector3d& initial,
-             std::vector<int> blob_of_cam,
+             const std::vector<int>& assign,
              bool seeded,
              Hypothesis* out,
              std::vector<Observation>* obs_scratch,
              std::vector<Ray>* ray_scratch) {
     Eigen::Vector3d X = initial;
     const double gate = options.reprojection_gate_px;
-    std::vector<int> unexplained_cams;
+    std::vector<int>& blob_of_cam = out->blob_of_cam;  // worked on in place (its buffer is reused)
+    blob_of_cam = assign;
+    std::vector<int>& unexplained_cams = out->unexplained_cams;
     auto collect = [&](const Eigen::Vector3d& point, int* unexplained) {
       int added = 0;
       *unexplained = 0;
@@ -422,10 +444,8 @@ struct Reconstructor::Impl {
       if (!fit) return false;
       collect(fit->position, &unexplained);
     }
-    out->blob_of_cam = std::move(blob_of_cam);
     out->fit = std::move(*fit);
     out->unexplained = unexplained;
-    out->unexplained_cams = std::move(unexplained_cams);
     out->seeded = seeded;
     out->version = 0;
     out->accepted = false;
@@ -492,8 +512,10 @@ struct Reconstructor::Impl {
     return false;
   }
 
-  void Register(Hypothesis&& h) {
-    const int id = static_cast<int>(hyps.size());
+  // Makes hyps[num_hyps] (NextHypothesis, built) one of this frame's.
+  void Register() {
+    const int id = num_hyps;
+    const Hypothesis& h = hyps[id];
     const bool explains = h.NumViews() >= 3;
     for (int c = 0; c < num_cameras; ++c) {
       const int b = h.blob_of_cam[c];
@@ -505,7 +527,7 @@ struct Reconstructor::Impl {
         if (h.seeded) cams[c].explained_by_seed[b] = 1;
       }
     }
-    hyps.push_back(std::move(h));
+    ++num_hyps;
   }
 
   bool Explained(int c, int b) const { return cams[c].explained[b] != 0; }
@@ -542,10 +564,10 @@ struct Reconstructor::Impl {
       if (rays.size() < 2) continue;
       const auto X0 = TriangulateMidpoint(rays);
       if (!X0) continue;
-      Hypothesis h;
+      Hypothesis& h = NextHypothesis();
       if (!Build(*X0, assign, true, &h, &obs_scratch, &ray_scratch)) continue;
       if (SameSupportExists(h)) continue;
-      Register(std::move(h));
+      Register();
       ++st->seeded;
     }
   }
@@ -589,10 +611,10 @@ struct Reconstructor::Impl {
       std::fill(assign->begin(), assign->end(), -1);
       (*assign)[p.i] = a;
       (*assign)[p.j] = b;
-      Hypothesis h;
+      Hypothesis& h = NextHypothesis();
       if (!Build(*X0, *assign, false, &h, &obs_scratch, &ray_scratch)) return;
       if (SameSupportExists(h)) return;
-      Register(std::move(h));
+      Register();
     });
   }
 
@@ -713,10 +735,9 @@ struct Reconstructor::Impl {
   std::vector<Marker3D> ResolveConflicts(CorrespondenceStats* st) {
     using Key = std::tuple<int, double, int, int>;  // (-views, residual, id, version)
     std::priority_queue<Key, std::vector<Key>, std::greater<Key>> queue;
-    for (size_t id = 0; id < hyps.size(); ++id)
-      queue.emplace(-hyps[id].NumViews(), hyps[id].fit.residual_px, static_cast<int>(id), 0);
+    for (int id = 0; id < num_hyps; ++id) queue.emplace(-hyps[id].NumViews(), hyps[id].fit.residual_px, id, 0);
     std::vector<Marker3D> markers;
-    markers.reserve(hyps.size());
+    markers.reserve(num_hyps);
     while (!queue.empty()) {
       const auto [neg_views, residual, id, version] = queue.top();
       queue.pop();
@@ -750,7 +771,8 @@ struct Reconstructor::Impl {
   // Step 6's count: rejected hypotheses that are not a part of one accepted marker.
   int CountGhosts() const {
     int ghosts = 0;
-    for (const Hypothesis& h : hyps) {
+    for (int id = 0; id < num_hyps; ++id) {
+      const Hypothesis& h = hyps[id];
       if (h.accepted) continue;
       int best_shared = 0;
       for (size_t k = 0; k < h.original.size(); ++k) {
@@ -772,10 +794,10 @@ struct Reconstructor::Impl {
                     "frame set has " << frame.cameras.size() << " cameras, the rig " << num_cameras);
     CorrespondenceStats st;
     for (int c = 0; c < num_cameras; ++c) PrepareCamera(c, frame.cameras[c]);
-    hyps.clear();
+    num_hyps = 0;
     SeedFromPredictions(predicted, &st);
     MatchPairs(&st);
-    st.hypotheses = static_cast<int>(hyps.size());
+    st.hypotheses = num_hyps;
     std::vector<Marker3D> markers = ResolveConflicts(&st);
     st.ghosts_rejected = CountGhosts();
     if (stats) *stats = st;

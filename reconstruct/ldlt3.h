@@ -1,9 +1,9 @@
 #pragma once
 // LDLᵀ of a symmetric 3×3 matrix in closed form, with symmetric pivoting (Golub & Van Loan, "Matrix
 // Computations", 4th ed., section 4.2.9) chosen as Eigen's LDLT chooses it: at each step the
-// remaining row whose diagonal entry of the matrix as given is largest in magnitude. For the normal equations of triangulation, which are solved several times for every
-// marker of every frame: Eigen's generic LDLT costs several times this on 3×3 (glint bench
-// reconstruct under callgrind).
+// remaining row whose diagonal entry of the matrix as given is largest in magnitude. For the normal equations of
+// triangulation, which are solved several times for every marker of every frame: Eigen's generic LDLT costs several
+// times this on 3×3 (glint bench reconstruct under callgrind).
 
 #include <Eigen/Core>
 #include <algorithm>
@@ -74,9 +74,7 @@ class Ldlt3 {
   }
 
  private:
-  static double Divide(double y, double d) {
-    return std::abs(d) > std::numeric_limits<double>::min() ? y / d : 0.0;
-  }
+  static double Divide(double y, double d) { return std::abs(d) > std::numeric_limits<double>::min() ? y / d : 0.0; }
 
   int perm_[3] = {0, 1, 2};  // row k of the factor is row perm_[k] of A
   double l10_ = 0.0, l20_ = 0.0, l21_ = 0.0;
