@@ -43,6 +43,7 @@ struct BenchReconstructArgs {
   double noise = 0.1;
   double duration = 3.0;
   int speed_frames = 300;
+  double speed_k1 = 0.0;  // radial distortion of the speed run's rig (0: pinhole cameras)
   uint64_t seed = 1;
   bool profile = false;     // only the epipolar-index speed run, once (for a profiler)
   bool list_swaps = false;  // print every ID swap of the accuracy runs (frame, ID, the two truth markers)
@@ -230,6 +231,7 @@ void RunBench(const BenchReconstructArgs& a) {
   // Speed.
   synthetic::RingLayoutOptions ring;
   ring.num_cameras = 8;
+  ring.k1 = a.speed_k1;
   const Rig rig8 = synthetic::MakeRingRig(ring);
   std::mt19937 rng(static_cast<uint32_t>(a.seed));
   synthetic::ObservationOptions observe;
@@ -373,6 +375,8 @@ void AddBenchReconstructCommand(CLI::App& bench) {
                   "Two-view ghost test: cameras that should see a two-view point and have no blob there, at most")
       ->capture_default_str();
   cmd->add_option("--speed-frames", args->speed_frames, "Frames of the speed run")->capture_default_str();
+  cmd->add_option("--speed-k1", args->speed_k1, "Radial distortion k1 of the speed run's cameras (e.g. -0.08)")
+      ->capture_default_str();
   cmd->add_option("--seed", args->seed, "Seed of the noise")->capture_default_str();
   cmd->add_flag("--list-swaps", args->list_swaps, "Print every ID swap of the accuracy runs to stderr");
   cmd->add_flag("--profile", args->profile, "Only the epipolar-index speed run, once (to run under a profiler)");

@@ -15,7 +15,8 @@ namespace glint::reconstruct {
 ProjectionCamera::ProjectionCamera(const Camera& camera)
     : rotation(camera.cam_from_world.RotationMatrix()),
       translation(camera.cam_from_world.translation),
-      intrinsics(camera.intrinsics) {}
+      intrinsics(camera.intrinsics),
+      distorted(camera.intrinsics.HasDistortion()) {}
 
 bool ProjectionCamera::ProjectCamera(const Eigen::Vector3d& p,
                                      Eigen::Vector2d* pixel,
@@ -23,12 +24,20 @@ bool ProjectionCamera::ProjectCamera(const Eigen::Vector3d& p,
   if (!(p.z() > 1e-9)) return false;
   const double inv_z = 1.0 / p.z();
   const Eigen::Vector2d xy(p.x() * inv_z, p.y() * inv_z);
+  const auto pinhole = [&] {
+    return Eigen::Vector2d(intrinsics.fx * xy.x() + intrinsics.cx, intrinsics.fy * xy.y() + intrinsics.cy);
+  };
   if (!J_point) {
-    *pixel = DistortNormalized(intrinsics, xy);
+    *pixel = distorted ? DistortNormalized(intrinsics, xy) : pinhole();
     return true;
   }
   Eigen::Matrix2d J_xy;
-  *pixel = DistortNormalized(intrinsics, xy, &J_xy);
+  if (distorted) {
+    *pixel = DistortNormalized(intrinsics, xy, &J_xy);
+  } else {
+    *pixel = pinhole();
+    J_xy << intrinsics.fx, 0.0, 0.0, intrinsics.fy;
+  }
   Eigen::Matrix<double, 2, 3> J_xy_cam;
   J_xy_cam << inv_z, 0.0, -p.x() * inv_z * inv_z, 0.0, inv_z, -p.y() * inv_z * inv_z;
   const Eigen::Matrix<double, 2, 3> J_cam = J_xy * J_xy_cam;  // d(u,v)/d(x_cam)

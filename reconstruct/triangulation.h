@@ -31,11 +31,14 @@ struct Ray {
 
 // A rig camera prepared for repeated projection: core's Project (the same model and arithmetic
 // order) with the rotation held as a matrix (Project rotates by the quaternion and converts it to a
-// matrix for every Jacobian). For the inner loops of refinement and support search.
+// matrix for every Jacobian), and a camera without distortion coefficients projected as the pinhole
+// it is (what core's DistortNormalized computes with zero coefficients, without evaluating them).
+// For the inner loops of refinement and support search.
 struct ProjectionCamera {
   Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();  // cam_from_world
   Eigen::Vector3d translation = Eigen::Vector3d::Zero();   // cam_from_world, metres
   CameraIntrinsics intrinsics;
+  bool distorted = false;  // intrinsics.HasDistortion()
 
   ProjectionCamera() = default;
   explicit ProjectionCamera(const Camera& camera);
@@ -66,7 +69,7 @@ std::optional<Eigen::Vector3d> TriangulateMidpoint(const Ray& ray_a, const Ray& 
 
 struct RefineOptions {
   int max_iterations = 10;       // Gauss–Newton iterations at most
-  double step_tolerance = 1e-9;  // m: stop when the update is shorter than this
+  double step_tolerance = 1e-8;  // m: stop when the update is shorter than this (10 nm)
   double pixel_sigma = 0.1;      // px, standard deviation of a centroid per axis (for the covariance)
 
   // Empty if the options are usable, else what is wrong, in words.

@@ -50,14 +50,32 @@ TEST(Triangulation, ExactWithoutNoiseWithDistortion) {
 // The prepared cameras of the inner loops are core's Project: same pixel, same d(pixel)/d(point), and
 // RefinePoint over them gives the rig overload's point.
 TEST(Triangulation, ProjectionCameraMatchesCoreProject) {
+  // Without distortion (projected as a pinhole): the same pixel and Jacobian as core's Project.
+  const Rig pinhole = testing::TestRig(4);
+  const std::vector<ProjectionCamera> pinholes = ProjectionCameras(pinhole);
+  std::mt19937 rng(13);
+  for (const Vector3d& X : testing::RandomPoints(rng, 20)) {
+    for (int c = 0; c < pinhole.NumCameras(); ++c) {
+      Vector2d uv_core, uv, uv_only;
+      Eigen::Matrix<double, 2, 3> J_core, J;
+      ASSERT_FALSE(pinholes[c].distorted);
+      const bool in_front = Project(pinhole.cameras[c], X, &uv_core, &J_core);
+      ASSERT_EQ(pinholes[c].ProjectCamera(pinholes[c].ToCamera(X), &uv, &J), in_front);
+      if (!in_front) continue;
+      ASSERT_TRUE(pinholes[c].ProjectCamera(pinholes[c].ToCamera(X), &uv_only));
+      EXPECT_LT((uv - uv_core).norm(), 1e-9);
+      EXPECT_EQ(uv, uv_only);
+      EXPECT_LT((J - J_core).norm(), 1e-9 * (1.0 + J_core.norm()));
+    }
+  }
   const Rig rig = testing::TestRig(4, -0.08);
   const std::vector<ProjectionCamera> cameras = ProjectionCameras(rig);
   ASSERT_EQ(cameras.size(), 4u);
-  std::mt19937 rng(13);
   for (const Vector3d& X : testing::RandomPoints(rng, 20)) {
     for (int c = 0; c < rig.NumCameras(); ++c) {
       Vector2d uv_core, uv;
       Eigen::Matrix<double, 2, 3> J_core, J;
+      ASSERT_TRUE(cameras[c].distorted);
       const bool in_front = Project(rig.cameras[c], X, &uv_core, &J_core);
       ASSERT_EQ(cameras[c].ProjectCamera(cameras[c].ToCamera(X), &uv, &J), in_front);
       if (!in_front) continue;
