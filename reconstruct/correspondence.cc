@@ -266,8 +266,8 @@ struct Reconstructor::Impl {
     for (size_t b = 0; b < n; ++b) {
       const Eigen::Vector2d& p = cd.blobs[b].pixel;
       if (!cd.blobs[b].ok) continue;
-      const int cx = std::clamp(static_cast<int>(std::floor(p.x() / cd.cell)), 0, cd.cells_x - 1);
-      const int cy = std::clamp(static_cast<int>(std::floor(p.y() / cd.cell)), 0, cd.cells_y - 1);
+      const int cx = FloorClamped(p.x() / cd.cell, 0, cd.cells_x - 1);
+      const int cy = FloorClamped(p.y() / cd.cell, 0, cd.cells_y - 1);
       cd.cell_blobs.emplace_back(cy * cd.cells_x + cx, static_cast<int>(b));
     }
     std::sort(cd.cell_blobs.begin(), cd.cell_blobs.end());

@@ -77,10 +77,18 @@ std::optional<Eigen::Vector3d> SolveMidpoint(const Eigen::Matrix3d& A, const Eig
   return x;
 }
 
+// P = I - d dᵀ added to A and P o = o - d (d·o) to b, entry by entry (P is symmetric).
 void AddRay(const Ray& ray, Eigen::Matrix3d* A, Eigen::Vector3d* b) {
-  const Eigen::Matrix3d P = Eigen::Matrix3d::Identity() - ray.direction * ray.direction.transpose();
-  *A += P;
-  *b += P * ray.origin;
+  const Eigen::Vector3d& d = ray.direction;
+  for (int i = 0; i < 3; ++i) {
+    (*A)(i, i) += 1.0 - d(i) * d(i);
+    for (int j = i + 1; j < 3; ++j) {
+      const double p = -d(i) * d(j);
+      (*A)(i, j) += p;
+      (*A)(j, i) += p;
+    }
+  }
+  *b += ray.origin - d * d.dot(ray.origin);
 }
 
 }  // namespace
@@ -148,12 +156,18 @@ bool Linearise(const std::vector<ProjectionCamera>& cameras,
     const ProjectionCamera& camera = cameras[o.camera];
     if (!camera.ProjectCamera(camera.ToCamera(point), &uv, &J)) return false;
     const Eigen::Vector2d r = uv - o.pixel;
-    lin->JtJ.noalias() += J.transpose() * J;
-    lin->Jtr.noalias() += J.transpose() * r;
+    // JᵀJ is symmetric: its upper triangle here, the lower one mirrored once all views are in.
+    for (int a = 0; a < 3; ++a) {
+      for (int b = a; b < 3; ++b) lin->JtJ(a, b) += J(0, a) * J(0, b) + J(1, a) * J(1, b);
+      lin->Jtr(a) += J(0, a) * r(0) + J(1, a) * r(1);
+    }
     const double r2 = r.squaredNorm();
     if (errors) (*errors)[i] = std::sqrt(r2);
     lin->sum_sq += r2;
   }
+  lin->JtJ(1, 0) = lin->JtJ(0, 1);
+  lin->JtJ(2, 0) = lin->JtJ(0, 2);
+  lin->JtJ(2, 1) = lin->JtJ(1, 2);
   return true;
 }
 
