@@ -7,13 +7,13 @@
 // squared distances to the predictions (assignment.h, Kuhn–Munkres), solved separately on each
 // connected component of the gating graph (most components are one track and one measurement). A
 // pair farther apart than the track's gate is never associated; leaving a track or a measurement
-// unassigned costs the square of the gate. A track without a measurement coasts on its prediction
-// (velocity decaying) for up to max_coast_frames with a gate that grows per coasted frame, so that
-// the ID comes back when the marker does; after that the ID is retired (never reused). Measurements
-// left over are then offered to the coasting tracks once more with a re-acquisition gate that grows
-// with the time coasted (a marker's motion during an occlusion is not a straight line), again by a
-// global assignment. A measurement still left over starts a track with a new ID. Positions in metres, velocities in
-// metres per frame.
+// unassigned costs the same for all of a component, the square of its widest gate (a coasting track's
+// wide gate must not make it dearer to leave out, or it takes a measured track's marker). A track without a measurement
+// coasts on its prediction (velocity decaying) for up to max_coast_frames with a gate that grows per coasted frame, so
+// that the ID comes back when the marker does; after that the ID is retired (never reused). Measurements left over are
+// then offered to the coasting tracks once more with a re-acquisition gate that grows with the time coasted (a marker's
+// motion during an occlusion is not a straight line), again by a global assignment. A measurement still left over
+// starts a track with a new ID. Positions in metres, velocities in metres per frame.
 
 #include <Eigen/Core>
 #include <functional>
