@@ -8,13 +8,15 @@
 
 #include "core/camera.h"
 #include "core/error.h"
+#include "reconstruct/ldlt3.h"
 
 namespace glint::reconstruct {
 
 ProjectionCamera::ProjectionCamera(const Camera& camera)
     : rotation(camera.cam_from_world.RotationMatrix()),
       translation(camera.cam_from_world.translation),
-      intrinsics(camera.intrinsics) {}
+      intrinsics(camera.intrinsics),
+      distorted(camera.intrinsics.HasDistortion()) {}
 
 bool ProjectionCamera::ProjectCamera(const Eigen::Vector3d& p,
                                      Eigen::Vector2d* pixel,
@@ -22,12 +24,20 @@ bool ProjectionCamera::ProjectCamera(const Eigen::Vector3d& p,
   if (!(p.z() > 1e-9)) return false;
   const double inv_z = 1.0 / p.z();
   const Eigen::Vector2d xy(p.x() * inv_z, p.y() * inv_z);
+  const auto pinhole = [&] {
+    return Eigen::Vector2d(intrinsics.fx * xy.x() + intrinsics.cx, intrinsics.fy * xy.y() + intrinsics.cy);
+  };
   if (!J_point) {
-    *pixel = DistortNormalized(intrinsics, xy);
+    *pixel = distorted ? DistortNormalized(intrinsics, xy) : pinhole();
     return true;
   }
   Eigen::Matrix2d J_xy;
-  *pixel = DistortNormalized(intrinsics, xy, &J_xy);
+  if (distorted) {
+    *pixel = DistortNormalized(intrinsics, xy, &J_xy);
+  } else {
+    *pixel = pinhole();
+    J_xy << intrinsics.fx, 0.0, 0.0, intrinsics.fy;
+  }
   Eigen::Matrix<double, 2, 3> J_xy_cam;
   J_xy_cam << inv_z, 0.0, -p.x() * inv_z * inv_z, 0.0, inv_z, -p.y() * inv_z * inv_z;
   const Eigen::Matrix<double, 2, 3> J_cam = J_xy * J_xy_cam;  // d(u,v)/d(x_cam)
@@ -58,18 +68,27 @@ namespace {
 // The midpoint from the normal equations A x = b, A = Σ (I - d dᵀ), b = Σ (I - d dᵀ) o, of n rays.
 std::optional<Eigen::Vector3d> SolveMidpoint(const Eigen::Matrix3d& A, const Eigen::Vector3d& b, int n) {
   // A is symmetric positive semi-definite; its smallest eigenvalue is ~ n sin²(angle between rays).
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
-  eig.computeDirect(A, Eigen::EigenvaluesOnly);
-  if (eig.eigenvalues()(0) < 1e-10 * static_cast<double>(n)) return std::nullopt;
-  const Eigen::Vector3d x = A.ldlt().solve(b);
+  // That eigenvalue is at least t exactly when A - t I is positive semi-definite, i.e. when every
+  // pivot of its LDLᵀ is >= 0 (Sylvester's criterion): no eigen-decomposition needed.
+  const double t = 1e-10 * static_cast<double>(n);
+  if (!(Ldlt3(A - t * Eigen::Matrix3d::Identity()).MinPivot() >= 0.0)) return std::nullopt;
+  const Eigen::Vector3d x = Ldlt3(A).Solve(b);
   if (!x.allFinite()) return std::nullopt;
   return x;
 }
 
+// P = I - d dᵀ added to A and P o = o - d (d·o) to b, entry by entry (P is symmetric).
 void AddRay(const Ray& ray, Eigen::Matrix3d* A, Eigen::Vector3d* b) {
-  const Eigen::Matrix3d P = Eigen::Matrix3d::Identity() - ray.direction * ray.direction.transpose();
-  *A += P;
-  *b += P * ray.origin;
+  const Eigen::Vector3d& d = ray.direction;
+  for (int i = 0; i < 3; ++i) {
+    (*A)(i, i) += 1.0 - d(i) * d(i);
+    for (int j = i + 1; j < 3; ++j) {
+      const double p = -d(i) * d(j);
+      (*A)(i, j) += p;
+      (*A)(j, i) += p;
+    }
+  }
+  *b += ray.origin - d * d.dot(ray.origin);
 }
 
 }  // namespace
@@ -137,12 +156,18 @@ bool Linearise(const std::vector<ProjectionCamera>& cameras,
     const ProjectionCamera& camera = cameras[o.camera];
     if (!camera.ProjectCamera(camera.ToCamera(point), &uv, &J)) return false;
     const Eigen::Vector2d r = uv - o.pixel;
-    lin->JtJ.noalias() += J.transpose() * J;
-    lin->Jtr.noalias() += J.transpose() * r;
+    // JᵀJ is symmetric: its upper triangle here, the lower one mirrored once all views are in.
+    for (int a = 0; a < 3; ++a) {
+      for (int b = a; b < 3; ++b) lin->JtJ(a, b) += J(0, a) * J(0, b) + J(1, a) * J(1, b);
+      lin->Jtr(a) += J(0, a) * r(0) + J(1, a) * r(1);
+    }
     const double r2 = r.squaredNorm();
     if (errors) (*errors)[i] = std::sqrt(r2);
     lin->sum_sq += r2;
   }
+  lin->JtJ(1, 0) = lin->JtJ(0, 1);
+  lin->JtJ(2, 0) = lin->JtJ(0, 2);
+  lin->JtJ(2, 1) = lin->JtJ(1, 2);
   return true;
 }
 
@@ -154,9 +179,8 @@ std::optional<RefinedPoint> Finish(const RefineOptions& options,
                                    int iterations,
                                    const Linearisation& lin,
                                    std::vector<double>&& errors) {
-  const Eigen::LDLT<Eigen::Matrix3d> ldlt(lin.JtJ);
-  if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > 1e-12 * std::max(1.0, lin.JtJ.trace())))
-    return std::nullopt;
+  const Ldlt3 ldlt(lin.JtJ);
+  if (!ldlt.ok() || !(ldlt.MinPivot() > 1e-12 * std::max(1.0, lin.JtJ.trace()))) return std::nullopt;
   RefinedPoint out;
   out.position = point;
   out.iterations = iterations;
@@ -164,7 +188,7 @@ std::optional<RefinedPoint> Finish(const RefineOptions& options,
   out.residual_px = std::sqrt(lin.sum_sq / n);
   for (double e : errors) out.max_error_px = std::max(out.max_error_px, e);
   out.errors_px = std::move(errors);
-  out.covariance = options.pixel_sigma * options.pixel_sigma * ldlt.solve(Eigen::Matrix3d::Identity());
+  out.covariance = options.pixel_sigma * options.pixel_sigma * ldlt.Inverse();
   double ray_sq = 0.0;
   for (const Ray& ray : rays) {
     const double d = PointRayDistance(ray, point);
@@ -208,9 +232,9 @@ std::optional<RefinedPoint> RefinePoint(const RefineOptions& options,
   if (!Linearise(cameras, observations, x, &lin, &errors)) return std::nullopt;
   int it = 0;
   for (; it < options.max_iterations; ++it) {
-    const Eigen::LDLT<Eigen::Matrix3d> ldlt(lin.JtJ);
-    if (ldlt.info() != Eigen::Success) return std::nullopt;
-    const Eigen::Vector3d step = -ldlt.solve(lin.Jtr);
+    const Ldlt3 ldlt(lin.JtJ);
+    if (!ldlt.ok()) return std::nullopt;
+    const Eigen::Vector3d step = -ldlt.Solve(lin.Jtr);
     if (!step.allFinite()) return std::nullopt;
     // Converged: a step this short would not move the point measurably (and costs a linearisation).
     if (step.norm() < options.step_tolerance) break;
