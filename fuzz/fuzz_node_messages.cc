@@ -34,5 +34,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   RoundTrip<FrameMessage>(data, size, DecodeFrame, EncodeFrame);
   RoundTrip<NodeCameraStatus>(data, size, DecodeStatus, EncodeStatus);
   RoundTrip<PictureMessage>(data, size, DecodePicture, EncodePicture);
+  RoundTrip<ControlMessage>(data, size, DecodeControl, EncodeControl);
+  RoundTrip<ReplyMessage>(data, size, DecodeReply, EncodeReply);
   return 0;
 }

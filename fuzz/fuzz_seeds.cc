@@ -125,7 +125,8 @@ void VrpnSeeds(const fs::path& dir) {
   Write(dir, "own-cookie", own);
 }
 
-// One message of each type of the capture nodes' protocol (version 3), with PTP and picture fields set.
+// One message of each type of the capture nodes' protocol (version 4), with PTP and picture fields
+// set, and a control of each kind (the detector's with a mask).
 void NodeSeeds(const fs::path& dir) {
   namespace n = glint::nodes;
   n::HelloMessage hello;
@@ -162,6 +163,33 @@ void NodeSeeds(const fs::path& dir) {
   Write(dir, "frame", n::EncodeFrame(frame));
   Write(dir, "status", n::EncodeStatus(status));
   Write(dir, "picture", n::EncodePicture(picture));
+  n::ControlMessage control;
+  control.token = "seed";
+  control.camera = "cam3";
+  control.request = 1;
+  control.kind = n::ControlKind::kRecord;
+  control.record_on = true;
+  control.take = "take001";
+  Write(dir, "control-record", n::EncodeControl(control));
+  control.kind = n::ControlKind::kDevice;
+  control.value = 120.0;
+  Write(dir, "control-device", n::EncodeControl(control));
+  control.kind = n::ControlKind::kDetector;
+  control.threshold = 150;
+  control.mask.width = 8;
+  control.mask.height = 4;
+  control.mask.pixels.assign(32, 0);
+  control.mask.pixels[9] = control.mask.pixels[10] = 255;
+  Write(dir, "control-detector", n::EncodeControl(control));
+  n::ReplyMessage reply;
+  reply.session = 7;
+  reply.camera = "cam3";
+  reply.request = 1;
+  reply.ok = true;
+  reply.recording = true;
+  reply.frames = 90;
+  reply.text = "/srv/takes/take001";
+  Write(dir, "reply", n::EncodeReply(reply));
 }
 
 }  // namespace

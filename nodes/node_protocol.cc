@@ -32,6 +32,11 @@ class Writer {
     U8(static_cast<uint8_t>(n));
     bytes_.insert(bytes_.end(), s.begin(), s.begin() + static_cast<std::ptrdiff_t>(n));
   }
+  void Text(const std::string& s) {  // u16 length, at most kMaxTextBytes
+    const size_t n = std::min(s.size(), kMaxTextBytes);
+    Uint(n, 2);
+    bytes_.insert(bytes_.end(), s.begin(), s.begin() + static_cast<std::ptrdiff_t>(n));
+  }
   void Bytes(const uint8_t* data, size_t n) { bytes_.insert(bytes_.end(), data, data + n); }
   std::vector<uint8_t> Take() { return std::move(bytes_); }
 
@@ -79,6 +84,19 @@ class Reader {
     if (!ok()) return {};
     if (size_ - at_ < n) {
       Fail(field, "string of " + std::to_string(n) + " bytes runs past the end");
+      return {};
+    }
+    std::string s(reinterpret_cast<const char*>(data_ + at_), n);
+    at_ += n;
+    return s;
+  }
+  std::string Text(const char* field) {
+    const size_t n = Uint(2, field);
+    if (ok() && n > kMaxTextBytes)
+      Fail(field, std::to_string(n) + " bytes, more than " + std::to_string(kMaxTextBytes));
+    if (!ok()) return {};
+    if (size_ - at_ < n) {
+      Fail(field, "text of " + std::to_string(n) + " bytes runs past the end");
       return {};
     }
     std::string s(reinterpret_cast<const char*>(data_ + at_), n);
@@ -223,6 +241,63 @@ BlobList ReadBlobs(Reader& r, size_t after) {
   return out;
 }
 
+// A mask as run lengths (docs/nodes.md): alternating unmasked / masked runs from an unmasked one.
+void WriteMask(Writer& w, const Image8& mask) {
+  const bool any = !mask.pixels.empty() && mask.width > 0 && mask.height > 0;
+  w.Uint(any ? static_cast<uint64_t>(mask.width) : 0, 2);
+  w.Uint(any ? static_cast<uint64_t>(mask.height) : 0, 2);
+  std::vector<uint32_t> runs;
+  if (any) {
+    bool masked = false;
+    uint32_t run = 0;
+    for (const uint8_t p : mask.pixels) {
+      if ((p != 0) != masked) {
+        runs.push_back(run);
+        masked = !masked;
+        run = 0;
+      }
+      ++run;
+    }
+    runs.push_back(run);
+  }
+  w.Uint(runs.size(), 4);
+  for (const uint32_t r : runs) w.Uint(r, 4);
+}
+
+Image8 ReadMask(Reader& r) {
+  Image8 mask;
+  const int width = static_cast<int>(r.Uint(2, "mask_width"));
+  const int height = static_cast<int>(r.Uint(2, "mask_height"));
+  const size_t runs = r.Uint(4, "mask_runs");
+  if (!r.ok()) return mask;
+  if ((width == 0) != (height == 0) || width > kMaxMaskSide || height > kMaxMaskSide) {
+    r.Fail("mask_width", "expected both 0 (no mask) or 1 to " + std::to_string(kMaxMaskSide) + " px");
+    return mask;
+  }
+  const size_t pixels = static_cast<size_t>(width) * static_cast<size_t>(height);
+  if (pixels == 0 ? runs != 0 : (runs == 0 || runs > pixels + 1)) {
+    r.Fail("mask_runs", std::to_string(runs) + " runs for " + std::to_string(pixels) + " pixels");
+    return mask;
+  }
+  if (r.remaining() < runs * 4) {
+    r.Fail("mask_runs", std::to_string(runs) + " runs need " + std::to_string(runs * 4) + " bytes");
+    return mask;
+  }
+  if (pixels == 0) return mask;
+  mask.width = width;
+  mask.height = height;
+  mask.pixels.reserve(pixels);
+  for (size_t i = 0; i < runs && r.ok(); ++i) {
+    const size_t n = r.Uint(4, "mask_run");
+    if (n > pixels - mask.pixels.size()) r.Fail("mask_run", "the runs add up to more than the mask's pixels");
+    if (n == 0 && i > 0) r.Fail("mask_run", "an empty run after the first");
+    if (r.ok()) mask.pixels.insert(mask.pixels.end(), n, i % 2 == 1 ? 255 : 0);
+  }
+  if (r.ok() && mask.pixels.size() != pixels) r.Fail("mask_run", "the runs add up to fewer than the mask's pixels");
+  if (!r.ok()) mask = Image8();
+  return mask;
+}
+
 }  // namespace
 
 std::optional<MessageType> PeekMessageType(const uint8_t* data, size_t size, std::string* error) {
@@ -234,7 +309,7 @@ std::optional<MessageType> PeekMessageType(const uint8_t* data, size_t size, std
   if (data[0] != 'G' || data[1] != 'N') return fail("not a Glint node message (no \"GN\" magic)");
   if (data[2] != kProtocolVersion)
     return fail("protocol version " + std::to_string(data[2]) + ", expected " + std::to_string(kProtocolVersion));
-  if (data[3] < static_cast<uint8_t>(MessageType::kHello) || data[3] > static_cast<uint8_t>(MessageType::kPicture))
+  if (data[3] < static_cast<uint8_t>(MessageType::kHello) || data[3] > static_cast<uint8_t>(MessageType::kReply))
     return fail("unknown message type " + std::to_string(data[3]));
   return static_cast<MessageType>(data[3]);
 }
@@ -395,6 +470,117 @@ bool DecodePicture(const uint8_t* data, size_t size, PictureMessage* out, std::s
     p.jpeg = r.Bytes(jpeg, "jpeg");
     if (r.ok() && (p.jpeg[0] != 0xff || p.jpeg[1] != 0xd8)) r.Fail("jpeg", "no JPEG start-of-image marker");
   }
+  if (!Finish(r, error)) return false;
+  *out = std::move(m);
+  return true;
+}
+
+std::string CheckTakeName(const std::string& take) {
+  if (take.empty()) return "an empty take name";
+  if (take.size() > kMaxNameBytes) return "a take name of more than 255 bytes";
+  if (take == "." || take == "..") return "take \"" + take + "\": not a folder name";
+  for (const char ch : take)
+    if (ch == '/' || ch == '\\' || static_cast<unsigned char>(ch) < 0x20)
+      return "take \"" + take + "\": a folder name without '/', '\\' or control characters is expected";
+  return {};
+}
+
+std::vector<uint8_t> EncodeControl(const ControlMessage& m) {
+  Writer w(MessageType::kControl);
+  w.Str(m.token);
+  w.Str(m.camera);
+  w.Uint(m.request, 4);
+  w.U8(static_cast<uint8_t>(m.kind));
+  switch (m.kind) {
+    case ControlKind::kRecord:
+      w.U8(m.record_on ? 1 : 0);
+      w.Str(m.take);
+      break;
+    case ControlKind::kDevice:
+      w.U8(static_cast<uint8_t>(m.control));
+      w.F64(m.value);
+      break;
+    case ControlKind::kDetector:
+      w.Uint(static_cast<uint64_t>(std::clamp(m.threshold, 0, 65535)), 2);
+      WriteMask(w, m.mask);
+      break;
+  }
+  return w.Take();
+}
+
+bool DecodeControl(const uint8_t* data, size_t size, ControlMessage* out, std::string* error) {
+  if (!CheckHeader(data, size, MessageType::kControl, error)) return false;
+  Reader r(data, size);
+  ControlMessage m;
+  m.token = r.Str("token");
+  m.camera = r.Str("camera");
+  m.request = static_cast<uint32_t>(r.Uint(4, "request"));
+  if (r.ok() && m.request == 0) r.Fail("request", "0 is not a request number");
+  const uint64_t kind = r.Uint(1, "kind");
+  if (r.ok() && (kind < 1 || kind > 3)) r.Fail("kind", "unknown control " + std::to_string(kind));
+  m.kind = static_cast<ControlKind>(kind);
+  if (r.ok() && m.kind == ControlKind::kRecord) {
+    const uint64_t on = r.Uint(1, "record_on");
+    if (on > 1) r.Fail("record_on", "expected 0 or 1");
+    m.record_on = on == 1;
+    m.take = r.Str("take");
+    if (r.ok() && (m.record_on || !m.take.empty()) && !CheckTakeName(m.take).empty())
+      r.Fail("take", CheckTakeName(m.take));
+  } else if (r.ok() && m.kind == ControlKind::kDevice) {
+    const uint64_t control = r.Uint(1, "control");
+    if (control > static_cast<uint64_t>(capture::CameraControl::kFrameRate))
+      r.Fail("control", "unknown device control " + std::to_string(control));
+    m.control = static_cast<capture::CameraControl>(control);
+    m.value = r.F64("value");
+  } else if (r.ok()) {
+    m.threshold = static_cast<int>(r.Uint(2, "threshold"));
+    if (r.ok() && m.threshold < 1) r.Fail("threshold", "expected 1 to 65535");
+    m.mask = ReadMask(r);
+  }
+  if (!Finish(r, error)) return false;
+  *out = std::move(m);
+  return true;
+}
+
+std::vector<uint8_t> EncodeReply(const ReplyMessage& m) {
+  Writer w(MessageType::kReply);
+  w.Uint(m.session, 8);
+  w.Str(m.camera);
+  w.Uint(m.request, 4);
+  w.U8(static_cast<uint8_t>(m.kind));
+  w.U8(m.ok ? 1 : 0);
+  w.U8(m.recording ? 1 : 0);
+  w.Uint(static_cast<uint64_t>(std::max<int64_t>(m.frames, 0)), 8);
+  w.F64(m.value);
+  w.F64(m.min);
+  w.F64(m.max);
+  w.Text(m.text);
+  return w.Take();
+}
+
+bool DecodeReply(const uint8_t* data, size_t size, ReplyMessage* out, std::string* error) {
+  if (!CheckHeader(data, size, MessageType::kReply, error)) return false;
+  Reader r(data, size);
+  ReplyMessage m;
+  m.session = r.Uint(8, "session");
+  m.camera = r.Str("camera");
+  m.request = static_cast<uint32_t>(r.Uint(4, "request"));
+  if (r.ok() && m.request == 0) r.Fail("request", "0 is not a request number");
+  const uint64_t kind = r.Uint(1, "kind");
+  if (r.ok() && (kind < 1 || kind > 3)) r.Fail("kind", "unknown control " + std::to_string(kind));
+  m.kind = static_cast<ControlKind>(kind);
+  const uint64_t ok = r.Uint(1, "ok");
+  if (ok > 1) r.Fail("ok", "expected 0 or 1");
+  m.ok = ok == 1;
+  const uint64_t recording = r.Uint(1, "recording");
+  if (recording > 1) r.Fail("recording", "expected 0 or 1");
+  m.recording = recording == 1;
+  m.frames = static_cast<int64_t>(r.Uint(8, "frames"));
+  if (r.ok() && m.frames < 0) r.Fail("frames", "negative");
+  m.value = r.F64("value");
+  m.min = r.F64("min");
+  m.max = r.F64("max");
+  m.text = r.Text("text");
   if (!Finish(r, error)) return false;
   *out = std::move(m);
   return true;

@@ -1,5 +1,5 @@
 #pragma once
-// The messages between a capture node (glint node) and the host that reconstructs, version 3
+// The messages between a capture node (glint node) and the host that reconstructs, version 4
 // (docs/nodes.md). Each message is one ZeroMQ frame of little-endian binary:
 //
 //   header    'G' 'N' version type        4 bytes
@@ -10,6 +10,9 @@
 //   kFrame    node -> host: one camera frame: ids, timestamps, counters, state, the blobs
 //   kStatus   node -> host: a camera's state and counters without a frame (ended, disconnected)
 //   kPicture  node -> host, at the rate a hello asked for: a downscaled JPEG of one frame with its blobs
+//   kControl  host -> node: a request about one camera (recording on the node's disk, a device
+//             control, the detector's threshold and mask), with the token like a hello
+//   kReply    node -> host: the answer to a control (what was applied, or why not)
 //
 // Blobs are 16 bytes each: x and y in 1/256 pixel (unsigned 24 bit, offset by 0.5 px, so
 // -0.5 <= x < 65535.5), area and peak clamped to 16 bits, the intensity sum as a float32, roundness
@@ -21,18 +24,31 @@
 #include <string>
 #include <vector>
 
+#include "capture/camera_controls.h"
 #include "capture/camera_source.h"
 #include "core/blob.h"
+#include "core/image.h"
 
 namespace glint::nodes {
 
-constexpr uint8_t kProtocolVersion = 3;    // 2: hello carries the replays' start instant; 3: pictures, PTP
+// 2: hello carries the replays' start instant; 3: pictures, PTP; 4: control requests and replies
+constexpr uint8_t kProtocolVersion = 4;
 constexpr int kMaxPictureBytes = 1 << 20;  // a picture's JPEG
 constexpr double kMaxPictureRate = 30.0;   // Hz, pictures per camera a hello may ask for
 constexpr int kMaxBlobsPerMessage = 8192;  // a frame with more blobs is cut (cap_hit set)
 constexpr size_t kMaxNameBytes = 255;      // camera names and tokens
+constexpr size_t kMaxTextBytes = 4096;     // a reply's text (an error, a folder)
+constexpr int kMaxMaskSide = 8192;         // px, a detector mask's width and height
 
-enum class MessageType : uint8_t { kHello = 1, kPong = 2, kFrame = 3, kStatus = 4, kPicture = 5 };
+enum class MessageType : uint8_t {
+  kHello = 1,
+  kPong = 2,
+  kFrame = 3,
+  kStatus = 4,
+  kPicture = 5,
+  kControl = 6,
+  kReply = 7
+};
 
 // The host's estimate of a node's clock, sent back to the node in every kHello so that the node can
 // stamp its frames with host-clock times: host ≈ node - (offset + drift · (node - reference)).
@@ -100,11 +116,56 @@ struct PictureMessage {
   capture::EncodedPicture picture;  // jpeg: at most kMaxPictureBytes, starting with a JPEG SOI marker
 };
 
+// What a control asks of one of the node's cameras.
+enum class ControlKind : uint8_t {
+  kRecord = 1,    // start (record_on) or stop recording raw frames into the node's record root / take
+  kDevice = 2,    // set a device control (capture/camera_controls.h) to `value`, in the node source's units
+  kDetector = 3,  // the blob detector's threshold and static-reflection mask
+};
+
+// Host -> node: a request about `camera`, answered by a ReplyMessage with the same `request`. The
+// host sends it again (same request) until it is answered, so a node applies each request once per
+// (connection, request) and answers repeats with the same reply.
+struct ControlMessage {
+  std::string token;     // as in HelloMessage
+  std::string camera;    // the camera it is about
+  uint32_t request = 0;  // the host's counter (nonzero)
+  ControlKind kind = ControlKind::kRecord;
+  // kRecord: on or off, and the take: a folder name (no '/', not "." or "..", at most 255 bytes)
+  // under the node's record root (glint node --record-to); a host never names a path on the node.
+  bool record_on = false;
+  std::string take;
+  // kDevice
+  capture::CameraControl control = capture::CameraControl::kExposure;
+  double value = 0.0;
+  // kDetector: threshold 1..65535; mask 255 = masked, 0 = not, of the camera's size (empty: none).
+  // Sent run-length encoded: u16 width, u16 height, u32 runs, u32 lengths alternating unmasked /
+  // masked from an unmasked run, summing to width x height.
+  int threshold = 0;
+  Image8 mask;
+};
+
+// Node -> host: the answer to a ControlMessage.
+struct ReplyMessage {
+  uint64_t session = 0;  // the node's
+  std::string camera;
+  uint32_t request = 0;  // the control's
+  ControlKind kind = ControlKind::kRecord;
+  bool ok = false;
+  std::string text;             // !ok: why (naming the camera and the cause); kRecord: the node's folder
+  bool recording = false;       // kRecord: the camera is being recorded now
+  int64_t frames = 0;           // kRecord: frames of this camera recorded into the take so far (>= 0)
+  double value = 0.0;           // kDevice: what the device reads back; kDetector: the threshold applied
+  double min = 0.0, max = 0.0;  // kDevice: the device's range; kDetector: min = masked pixels
+};
+
 std::vector<uint8_t> EncodeHello(const HelloMessage& m);
 std::vector<uint8_t> EncodePong(const PongMessage& m);
 std::vector<uint8_t> EncodeFrame(const FrameMessage& m);
 std::vector<uint8_t> EncodeStatus(const NodeCameraStatus& m);
 std::vector<uint8_t> EncodePicture(const PictureMessage& m);
+std::vector<uint8_t> EncodeControl(const ControlMessage& m);
+std::vector<uint8_t> EncodeReply(const ReplyMessage& m);
 
 // The type of a message with a valid header of this version; nullopt (and `error` says why) otherwise.
 std::optional<MessageType> PeekMessageType(const uint8_t* data, size_t size, std::string* error = nullptr);
@@ -115,5 +176,10 @@ bool DecodePong(const uint8_t* data, size_t size, PongMessage* out, std::string*
 bool DecodeFrame(const uint8_t* data, size_t size, FrameMessage* out, std::string* error = nullptr);
 bool DecodeStatus(const uint8_t* data, size_t size, NodeCameraStatus* out, std::string* error = nullptr);
 bool DecodePicture(const uint8_t* data, size_t size, PictureMessage* out, std::string* error = nullptr);
+bool DecodeControl(const uint8_t* data, size_t size, ControlMessage* out, std::string* error = nullptr);
+bool DecodeReply(const uint8_t* data, size_t size, ReplyMessage* out, std::string* error = nullptr);
+
+// A take name a host may ask a node to record into: empty if it is one, else why not.
+std::string CheckTakeName(const std::string& take);
 
 }  // namespace glint::nodes

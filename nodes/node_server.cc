@@ -4,16 +4,19 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <mutex>
 #include <random>
 #include <thread>
 
+#include "capture/blobs/detector_mask.h"
 #include "capture/picture.h"
 #include "capture/playback_source.h"
 #include "capture/recorder.h"
 #include "core/error.h"
 #include "core/options.h"
 #include "nodes/node_protocol.h"
+#include "nodes/node_takes.h"
 #include "nodes/transport.h"
 
 namespace glint::nodes {
@@ -30,6 +33,8 @@ std::string NodeServerOptions::Check() const {
   if (!std::isfinite(clock_offset)) return "NodeServerOptions.clock_offset must be finite";
   if (!(start_wait >= 0.0 && start_wait <= 60.0)) return "NodeServerOptions.start_wait must be in [0, 60] s";
   if (picture_quality < 1 || picture_quality > 100) return "NodeServerOptions.picture_quality must be in 1..100";
+  if (!record_folder.empty() && !record_root.empty())
+    return "NodeServerOptions: record_folder (--record) and record_root (--record-to) exclude each other";
   if (const std::string why = ptp.Check(); !why.empty()) return "NodeServerOptions.ptp: " + why;
   return detector.Check();
 }
@@ -52,8 +57,16 @@ struct NodeCamera {
   // Sender thread only:
   int last_sent_state = -1;
   double last_status = 0.0;
+  // Controls for the capture thread and its replies for the sender (under control_mutex).
+  std::mutex control_mutex;
+  std::vector<std::pair<std::string, ControlMessage>> controls;  // routing id, request
+  std::vector<std::pair<std::string, ReplyMessage>> replies;     // routing id, answer
+  std::atomic<bool> finished{false};                             // the capture thread has ended
+  std::atomic<int64_t> controls_applied{0}, masked{0};
+  std::atomic<int> threshold{0};
   // Capture thread only:
   int index = 0;              // in this node's cameras (the recorder's camera index)
+  int width = 0, height = 0;  // of its latest frame
   double next_picture = 0.0;  // CLOCK_MONOTONIC when a picture is due
   capture::Frame picture_work;
 };
@@ -63,6 +76,9 @@ struct Subscriber {
   int camera = 0;
   double last_hello = 0.0;
   bool pictures = false;  // its hellos ask for pictures
+  // Its latest control request and the answer (nullopt while the capture thread applies it).
+  uint32_t last_request = 0;
+  std::optional<ReplyMessage> last_reply;
 };
 
 uint64_t RandomSession() {
@@ -83,6 +99,7 @@ struct NodeServer::Impl {
   zmq::socket_t picture_pull{Context(), zmq::socket_type::pull};
   std::string inproc;
   std::unique_ptr<capture::Recorder> recorder;  // record_folder
+  std::unique_ptr<NodeTakes> takes;             // record_root: the takes hosts ask for
   std::atomic<bool> recording{false};
   std::atomic<bool> started{false}, stopping{false};
   std::atomic<int64_t> foreign{0};
@@ -109,7 +126,14 @@ struct NodeServer::Impl {
   void Picture(NodeCamera& c, const capture::Frame& frame, const BlobList& blobs, zmq::socket_t& push);
   void Record(NodeCamera& c, const capture::Frame& frame, const BlobList& blobs);
   void Receive();
+  bool FromHost(zmq::message_t& payload) const;
+  int CameraIndex(const std::string& name) const;
   void Hello(const zmq::message_t& id, zmq::message_t& payload, double t2);
+  void Control(const std::string& rid, const zmq::message_t& payload);
+  void ApplyControls(NodeCamera& c, capture::BlobDetector* detector);
+  ReplyMessage ApplyControl(NodeCamera& c, const ControlMessage& m, capture::BlobDetector* detector);
+  void Answer(const std::string& rid, ReplyMessage reply);
+  void SendReplies();
   void Forward(zmq::socket_t& from);
   void SendTo(const std::string& id, const std::vector<uint8_t>& bytes, NodeCamera* counted);
   void SendStatuses(double now);
@@ -150,7 +174,9 @@ void NodeServer::Impl::Capture(NodeCamera& c) {
   picture_push.set(zmq::sockopt::sndhwm, 2);
   picture_push.connect(inproc + "-pictures");
   capture::BlobDetector detector(o.detector);
+  c.threshold = o.detector.threshold;
   while (!stopping.load()) {
+    ApplyControls(c, &detector);
     std::optional<capture::Frame> frame = c.source->Grab(0.05);
     const capture::CameraSourceStats st = c.source->Stats();
     c.source_dropped = st.dropped;
@@ -177,13 +203,23 @@ void NodeServer::Impl::Capture(NodeCamera& c) {
     ++c.frames;
     frame->camera = c.index;  // this node's camera index (the recorder's)
     const bool has_image = frame->width() > 0;
+    if (has_image) {
+      c.width = frame->width();
+      c.height = frame->height();
+    }
     const BlobList kept = has_image ? blobs : BlobList();  // for the picture and the recording
     Publish(c, *frame, std::move(blobs), push);
     if (!has_image) continue;
     Picture(c, *frame, kept, picture_push);
     Record(c, *frame, kept);
+    if (takes) takes->Write(c.index, *frame, kept);
   }
   const capture::SourceState final_state = c.source->state();
+  {
+    std::lock_guard<std::mutex> lock(c.control_mutex);
+    c.finished = true;
+  }
+  ApplyControls(c, &detector);  // requests that came meanwhile are answered (the camera has ended)
   c.source->Stop();
   c.state =
       static_cast<int>(final_state == capture::SourceState::kStreaming ? capture::SourceState::kStopped : final_state);
@@ -303,26 +339,30 @@ void NodeServer::Impl::SendTo(const std::string& id, const std::vector<uint8_t>&
   }
 }
 
-void NodeServer::Impl::Hello(const zmq::message_t& id, zmq::message_t& payload, double t2) {
-  if (!o.host.empty()) {
-    const char* peer = nullptr;
-    try {
-      peer = payload.gets("Peer-Address");
-    } catch (const zmq::error_t&) {
-    }
-    if (!peer || o.host != peer) {
-      ++foreign;
-      return;
-    }
+// From the --host address, when one is given (ZeroMQ's Peer-Address of the message).
+bool NodeServer::Impl::FromHost(zmq::message_t& payload) const {
+  if (o.host.empty()) return true;
+  const char* peer = nullptr;
+  try {
+    peer = payload.gets("Peer-Address");
+  } catch (const zmq::error_t&) {
   }
+  return peer && o.host == peer;
+}
+
+int NodeServer::Impl::CameraIndex(const std::string& name) const {
+  for (size_t i = 0; i < cameras.size(); ++i)
+    if (cameras[i]->name == name) return static_cast<int>(i);
+  return -1;
+}
+
+void NodeServer::Impl::Hello(const zmq::message_t& id, zmq::message_t& payload, double t2) {
   HelloMessage h;
-  if (!DecodeHello(Bytes(payload), payload.size(), &h) || h.token != o.token) {
+  if (!FromHost(payload) || !DecodeHello(Bytes(payload), payload.size(), &h) || h.token != o.token) {
     ++foreign;
     return;
   }
-  int camera = -1;
-  for (size_t i = 0; i < cameras.size(); ++i)
-    if (cameras[i]->name == h.camera) camera = static_cast<int>(i);
+  const int camera = CameraIndex(h.camera);
   if (camera < 0) {
     ++foreign;
     return;
@@ -337,7 +377,14 @@ void NodeServer::Impl::Hello(const zmq::message_t& id, zmq::message_t& payload, 
       s.pictures = h.picture_rate > 0.0;
       known = true;
     }
-  if (!known) subscribers.push_back({rid, camera, now, h.picture_rate > 0.0});
+  if (!known) {
+    Subscriber s;
+    s.routing_id = rid;
+    s.camera = camera;
+    s.last_hello = now;
+    s.pictures = h.picture_rate > 0.0;
+    subscribers.push_back(std::move(s));
+  }
   {
     std::lock_guard<std::mutex> lock(cameras[camera]->clock_mutex);
     cameras[camera]->clock = h.clock;
@@ -362,6 +409,140 @@ void NodeServer::Impl::Hello(const zmq::message_t& id, zmq::message_t& payload, 
   started = true;
 }
 
+// A control from a host (checked like a hello: token, camera, the --host address). A repeat of a
+// connection's latest request gets the same answer (or none while it is being applied); recording
+// is answered here, device controls and detectors by the camera's capture thread.
+void NodeServer::Impl::Control(const std::string& rid, const zmq::message_t& payload) {
+  ControlMessage m;
+  if (!DecodeControl(Bytes(payload), payload.size(), &m) || m.token != o.token) {
+    ++foreign;
+    return;
+  }
+  const int camera = CameraIndex(m.camera);
+  if (camera < 0) {
+    ++foreign;
+    return;
+  }
+  Subscriber* sub = nullptr;
+  for (Subscriber& s : subscribers)
+    if (s.routing_id == rid) sub = &s;
+  if (sub && sub->last_request == m.request) {
+    if (sub->last_reply) SendTo(rid, EncodeReply(*sub->last_reply), nullptr);
+    return;
+  }
+  if (sub) {
+    sub->last_request = m.request;
+    sub->last_reply.reset();
+  }
+  NodeCamera& c = *cameras[camera];
+  if (m.kind == ControlKind::kRecord) {
+    ReplyMessage r;
+    if (takes) {
+      r = m.record_on ? takes->Start(camera, m.take) : takes->Stop(camera);
+    } else {
+      r.camera = c.name;
+      r.text = "node camera " + c.name + ": " +
+               (recording.load() || recorder ? "recording from the node's command line (--record) already"
+                                             : "this node records on request only with glint node --record-to DIR");
+    }
+    r.request = m.request;
+    r.kind = ControlKind::kRecord;
+    ++c.controls_applied;
+    Answer(rid, std::move(r));
+    return;
+  }
+  {
+    std::lock_guard<std::mutex> lock(c.control_mutex);
+    if (!c.finished.load()) {
+      c.controls.emplace_back(rid, std::move(m));
+      return;
+    }
+  }
+  ReplyMessage r;
+  r.camera = c.name;
+  r.request = m.request;
+  r.kind = m.kind;
+  r.text = "node camera " + c.name + " (" + c.source->Describe() + ") is not running (" +
+           capture::SourceStateName(static_cast<capture::SourceState>(c.state.load())) + ")";
+  Answer(rid, std::move(r));
+}
+
+// On the capture thread, between two grabs: the controls that came for this camera.
+void NodeServer::Impl::ApplyControls(NodeCamera& c, capture::BlobDetector* detector) {
+  std::vector<std::pair<std::string, ControlMessage>> todo;
+  {
+    std::lock_guard<std::mutex> lock(c.control_mutex);
+    todo.swap(c.controls);
+  }
+  if (todo.empty()) return;
+  std::vector<std::pair<std::string, ReplyMessage>> done;
+  for (auto& [rid, m] : todo) {
+    ReplyMessage r = ApplyControl(c, m, detector);
+    r.session = session;
+    r.camera = c.name;
+    r.request = m.request;
+    r.kind = m.kind;
+    done.emplace_back(rid, std::move(r));
+  }
+  std::lock_guard<std::mutex> lock(c.control_mutex);
+  for (auto& d : done) c.replies.push_back(std::move(d));
+}
+
+ReplyMessage NodeServer::Impl::ApplyControl(NodeCamera& c, const ControlMessage& m, capture::BlobDetector* detector) {
+  ReplyMessage r;
+  const std::string who = "node camera " + c.name;
+  if (c.finished.load()) {
+    r.text = who + " (" + c.source->Describe() + ") is not running (" +
+             capture::SourceStateName(static_cast<capture::SourceState>(c.state.load())) + ")";
+    return r;
+  }
+  try {
+    if (m.kind == ControlKind::kDevice) {
+      const capture::CameraControlReading reading = c.source->SetControl(m.control, m.value);
+      r.value = reading.value;
+      r.min = reading.min;
+      r.max = reading.max;
+    } else {
+      capture::BlobDetectorOptions d = o.detector;
+      d.threshold = m.threshold;
+      if (const std::string why = d.Check(); !why.empty())
+        throw Error(who + ": threshold " + std::to_string(m.threshold) + ": " + why);
+      if (!m.mask.pixels.empty() && c.width > 0 && (m.mask.width != c.width || m.mask.height != c.height))
+        throw Error(who + ": a mask of " + std::to_string(m.mask.width) + "x" + std::to_string(m.mask.height) +
+                    " px for frames of " + std::to_string(c.width) + "x" + std::to_string(c.height));
+      *detector = capture::DetectorWithMask(d, m.mask);
+      c.threshold = m.threshold;
+      c.masked = detector->MaskedPixels();
+      r.value = m.threshold;
+      r.min = static_cast<double>(c.masked.load());
+    }
+    r.ok = true;
+    ++c.controls_applied;
+  } catch (const std::exception& e) {
+    r.text = e.what();
+  }
+  return r;
+}
+
+// A reply to its host, kept as that connection's latest answer (for a repeated request).
+void NodeServer::Impl::Answer(const std::string& rid, ReplyMessage reply) {
+  reply.session = session;
+  for (Subscriber& s : subscribers)
+    if (s.routing_id == rid && s.last_request == reply.request) s.last_reply = reply;
+  SendTo(rid, EncodeReply(reply), nullptr);
+}
+
+void NodeServer::Impl::SendReplies() {
+  for (auto& c : cameras) {
+    std::vector<std::pair<std::string, ReplyMessage>> replies;
+    {
+      std::lock_guard<std::mutex> lock(c->control_mutex);
+      replies.swap(c->replies);
+    }
+    for (auto& [rid, r] : replies) Answer(rid, std::move(r));
+  }
+}
+
 void NodeServer::Impl::Receive() {
   for (int n = 0; n < 256; ++n) {
     zmq::message_t id, payload;
@@ -380,6 +561,13 @@ void NodeServer::Impl::Receive() {
     }
     if (extra) {
       ++foreign;
+      continue;
+    }
+    if (PeekMessageType(Bytes(payload), payload.size()) == MessageType::kControl) {
+      if (FromHost(payload))
+        Control(std::string(static_cast<const char*>(id.data()), id.size()), payload);
+      else
+        ++foreign;
       continue;
     }
     Hello(id, payload, t2);
@@ -491,6 +679,13 @@ NodeServer::NodeServer(const NodeServerOptions& options,
     m.recorder = std::make_unique<capture::Recorder>(ro);  // throws naming the folder
     m.recording = true;
   }
+  if (!options.record_root.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(options.record_root, ec);
+    if (ec || !std::filesystem::is_directory(options.record_root))
+      throw Error("--record-to " + options.record_root + ": cannot make the folder" + (ec ? ": " + ec.message() : ""));
+    m.takes = std::make_unique<NodeTakes>(options.record_root, m.Names());
+  }
 }
 
 NodeServer::~NodeServer() {
@@ -519,6 +714,7 @@ void NodeServer::Run(const std::atomic<bool>& stop, const std::function<void(con
     if (items[0].revents & ZMQ_POLLIN) m.Receive();
     if (items[1].revents & ZMQ_POLLIN) m.Forward(m.pull);
     if (items[2].revents & ZMQ_POLLIN) m.Forward(m.picture_pull);
+    m.SendReplies();
     const double now = capture::MonotonicNow();
     m.SendStatuses(now);
     if (status && now - last_report >= 1.0) {
@@ -530,6 +726,7 @@ void NodeServer::Run(const std::atomic<bool>& stop, const std::function<void(con
   for (auto& c : m.cameras)
     if (c->thread.joinable()) c->thread.join();
   if (m.ptp_thread.joinable()) m.ptp_thread.join();
+  m.SendReplies();
   m.SendStatuses(capture::MonotonicNow());
 }
 
@@ -549,6 +746,13 @@ NodeServerStats NodeServer::Stats() const {
     k.blobs = c->blobs;
     k.pictures = c->pictures;
     k.recorded = c->recorded;
+    if (m.takes) {
+      k.take = m.takes->recording(c->index);
+      k.take_frames = m.takes->frames(c->index);
+    }
+    k.controls = c->controls_applied;
+    k.threshold = c->threshold;
+    k.masked = c->masked;
     s.cameras.push_back(k);
   }
   s.foreign = m.foreign;
@@ -560,6 +764,7 @@ NodeServerStats NodeServer::Stats() const {
   s.recording = m.recording.load();
   s.ptp = m.ptp;
   s.recording_error = m.recording_error;
+  if (m.takes && s.recording_error.empty()) s.recording_error = m.takes->error();
   return s;
 }
 
@@ -578,6 +783,14 @@ std::string FormatNodeStatus(const NodeServerStats& s) {
                   static_cast<long long>(c.node_dropped + c.source_dropped),
                   capture::SourceStateName(c.state));
     line += buf;
+    if (c.take || c.take_frames > 0) {
+      std::snprintf(buf,
+                    sizeof buf,
+                    "take %s %lld frames ",
+                    c.take ? "recording" : "stopped",
+                    static_cast<long long>(c.take_frames));
+      line += buf;
+    }
     if (c.pictures > 0 || c.recorded > 0) {
       std::snprintf(buf,
                     sizeof buf,

@@ -15,7 +15,12 @@
 // Pictures: when a host's hellos ask for them (HelloMessage::picture_rate), the capture thread makes
 // a downscaled JPEG of a frame at that rate after publishing the frame (capture/picture.h) and hands
 // it to the sender through a second queue of 2 pictures (full: the picture is skipped), so that
-// pictures never push frames out. Recording (`record_folder`): every frame with an image is written
+// pictures never push frames out. Controls (ControlMessage, with the token and from `host` like a
+// hello): a device control or a new detector (threshold, mask) is applied by the camera's capture
+// thread between two grabs and answered from there; recording a take is started and stopped by the
+// sender (nodes/node_takes.h, under `record_root`); each is answered with a ReplyMessage, and a
+// repeated request (the host resends until answered) gets the same answer without being applied
+// again. Recording (`record_folder`): every frame with an image is written
 // there after it was published (capture/recorder.h, the folder format of glint live --record); when
 // the disk refuses (full, removed) recording stops with one message and the blobs go on. PTP: where
 // ptp4l answers at `ptp.socket`, a thread asks it every `ptp.interval` and the status messages carry
@@ -47,6 +52,7 @@ struct NodeServerOptions {
   double start_wait = 3.0;    // s a replay waits for the host's start instant and clock estimate
   int picture_quality = 75;   // JPEG quality of the pictures hosts ask for (1..100)
   std::string record_folder;  // non-empty: record the cameras' raw frames and blobs there (a new folder)
+  std::string record_root;    // non-empty: record the takes hosts ask for (ControlKind::kRecord) under it
   PtpOptions ptp;             // where linuxptp's ptp4l runs: its state, sent to the hosts (socket empty: off)
   capture::BlobDetectorOptions detector;
 
@@ -62,8 +68,13 @@ struct NodeCameraCounters {
   int64_t source_dropped = 0;  // the source's count
   int64_t rejected = 0;        // frames the source or the detector refused
   int64_t blobs = 0;
-  int64_t pictures = 0;  // pictures handed to the sender
-  int64_t recorded = 0;  // frames written to record_folder
+  int64_t pictures = 0;     // pictures handed to the sender
+  int64_t recorded = 0;     // frames written to record_folder
+  bool take = false;        // recording a take a host asked for (record_root)
+  int64_t take_frames = 0;  // frames of it recorded so far
+  int64_t controls = 0;     // control requests applied (device controls, detectors, recording)
+  int threshold = 0;        // the detector's threshold now
+  int64_t masked = 0;       // pixels of its static-reflection mask (0: none)
 };
 
 struct NodeServerStats {

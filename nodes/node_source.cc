@@ -6,6 +6,7 @@
 #include <mutex>
 #include <sstream>
 
+#include "core/error.h"
 #include "core/options.h"
 #include "nodes/node_protocol.h"
 #include "nodes/ptp_clock.h"
@@ -40,11 +41,17 @@ std::string NodeConnectionOptions::Check() const {
     return "NodeConnectionOptions.picture_rate must be in [0, 30] Hz";
   if (picture_width < 16 || picture_width > 4096) return "NodeConnectionOptions.picture_width must be in 16..4096 px";
   if (!(ptp_tolerance >= 0.0 && ptp_tolerance <= 1.0)) return "NodeConnectionOptions.ptp_tolerance must be in [0, 1] s";
+  if (!(control_timeout > 0.0 && control_timeout <= 60.0))
+    return "NodeConnectionOptions.control_timeout must be in (0, 60] s";
+  if (!(control_resend >= 0.01 && control_resend <= control_timeout))
+    return "NodeConnectionOptions.control_resend must be in [0.01 s, control_timeout]";
   return clock.Check();
 }
 
-NodeSource::NodeSource(const capture::NodeSourceOptions& options, const NodeConnectionOptions& connection)
-    : options_(options), connection_(connection), clock_(connection.clock) {
+NodeSource::NodeSource(const capture::NodeSourceOptions& options,
+                       const NodeConnectionOptions& connection,
+                       std::shared_ptr<NodeHub> hub)
+    : options_(options), connection_(connection), clock_(connection.clock), hub_(std::move(hub)) {
   CheckOptions(options_);
   CheckOptions(connection_);
 }
@@ -73,11 +80,16 @@ bool NodeSource::Start() {
   last_message_ = capture::MonotonicNow();
   next_ping_ = 0.0;
   start_at_ = 0.0;  // set by the first hello
+  record_ = detector_ = InFlight();
+  record_done_ = detector_done_ = 0;
+  node_recording_ = false;
   return true;
 }
 
 void NodeSource::Stop() {
+  if (socket_) StopNodeRecording();
   socket_.reset();
+  pending_.clear();
   if (state_ != capture::SourceState::kEnded && state_ != capture::SourceState::kFailed)
     state_ = capture::SourceState::kStopped;
 }
@@ -125,6 +137,15 @@ bool NodeSource::SendHello(double now) {
 }
 
 std::optional<capture::Frame> NodeSource::Grab(double timeout_s) {
+  if (!pending_.empty()) {
+    std::optional<capture::Frame> f(std::move(pending_.front()));
+    pending_.pop_front();
+    return f;
+  }
+  return Receive(timeout_s);
+}
+
+std::optional<capture::Frame> NodeSource::Receive(double timeout_s) {
   if (!socket_ || state_ == capture::SourceState::kEnded) return std::nullopt;
   const double deadline = capture::MonotonicNow() + std::max(0.0, timeout_s);
   for (;;) {
@@ -134,13 +155,16 @@ std::optional<capture::Frame> NodeSource::Grab(double timeout_s) {
       // nodes started by the same host begin within milliseconds of each other.
       next_ping_ = now + (SendHello(now) ? connection_.ping_interval : 0.002);
     }
+    SyncControls(now);
     if (state_ == capture::SourceState::kStreaming && now - last_message_ > connection_.silence_timeout) {
       state_ = capture::SourceState::kDisconnected;
       std::ostringstream os;
       os << "no message from the node at " << options_.address << " for " << connection_.silence_timeout << " s";
       last_error_ = os.str();
     }
-    const double wait = std::min(deadline, next_ping_) - now;
+    double wait = std::min(deadline, next_ping_) - now;
+    if (record_.active) wait = std::min(wait, record_.next_send - now);
+    if (detector_.active) wait = std::min(wait, detector_.next_send - now);
     zmq::pollitem_t item{static_cast<void*>(*socket_), 0, ZMQ_POLLIN, 0};
     Poll(&item, 1, static_cast<int>(std::ceil(std::max(0.0, wait) * 1e3)));  // false (a signal): as a timeout
     if (item.revents & ZMQ_POLLIN) {
@@ -169,6 +193,10 @@ bool NodeSource::SameSession(uint64_t session) {
   clock_.Reset();
   probes_.clear();
   last_frame_id_ = -1;
+  // A node that restarted has forgotten the controls: sent again.
+  record_ = detector_ = InFlight();
+  record_done_ = detector_done_ = 0;
+  node_recording_ = false;
   return true;
 }
 
@@ -203,6 +231,16 @@ std::optional<capture::Frame> NodeSource::HandleMessage(const uint8_t* data, siz
     return std::nullopt;
   }
   if (type == MessageType::kFrame) return HandleFrame(data, size, received);
+  if (type == MessageType::kReply) {
+    ReplyMessage r;
+    if (!DecodeReply(data, size, &r) || r.camera != options_.camera || r.session != session_) {
+      ++stats_.foreign;
+      return std::nullopt;
+    }
+    last_message_ = received;
+    HandleReply(r);
+    return std::nullopt;
+  }
   if (type == MessageType::kPicture) {
     HandlePicture(data, size);
     return std::nullopt;
@@ -290,10 +328,157 @@ std::optional<capture::Frame> NodeSource::HandleFrame(const uint8_t* data, size_
   return f;
 }
 
-void RegisterNodeBackend(const NodeConnectionOptions& connection) {
+ControlMessage NodeSource::NewControl(ControlKind kind) {
+  ControlMessage m;
+  m.token = options_.token;
+  m.camera = options_.camera;
+  if (++request_ == 0) ++request_;  // 0 is no request
+  m.request = request_;
+  m.kind = kind;
+  return m;
+}
+
+bool NodeSource::SendControl(const ControlMessage& m) {
+  const std::vector<uint8_t> bytes = EncodeControl(m);
+  return socket_->send(zmq::buffer(bytes), zmq::send_flags::dontwait).has_value();
+}
+
+bool NodeSource::WaitFor(double deadline, const std::function<bool()>& done, const ControlMessage* resend) {
+  double next_send = 0.0;
+  for (;;) {
+    if (done()) return true;
+    const double now = capture::MonotonicNow();
+    if (now >= deadline || !socket_) return false;
+    if (resend && now >= next_send) {
+      SendControl(*resend);  // not connected (ZMQ_IMMEDIATE): tried again at the next sending
+      next_send = now + connection_.control_resend;
+    }
+    zmq::pollitem_t item{static_cast<void*>(*socket_), 0, ZMQ_POLLIN, 0};
+    Poll(&item, 1, static_cast<int>(std::ceil(std::max(0.0, std::min(deadline, next_send) - now) * 1e3)));
+    if (!(item.revents & ZMQ_POLLIN)) continue;
+    zmq::message_t msg;
+    if (!socket_->recv(msg, zmq::recv_flags::dontwait)) continue;
+    std::optional<capture::Frame> frame = HandleMessage(Bytes(msg), msg.size(), capture::MonotonicNow());
+    if (!frame) continue;
+    pending_.push_back(std::move(*frame));
+    if (pending_.size() > static_cast<size_t>(connection_.receive_hwm)) {
+      pending_.pop_front();  // a wait longer than the frames it can hold: the oldest is lost, counted
+      ++dropped_before_;
+      ++stats_.dropped;
+    }
+  }
+}
+
+capture::CameraControlReading NodeSource::SetControl(capture::CameraControl control, double value) {
+  const std::string who = Describe() + ": " + capture::CameraControlName(control);
+  if (!socket_) throw Error(who + ": the camera is not started");
+  if (session_ == 0) throw Error(who + ": the node has not answered yet; try again in a second");
+  ControlMessage m = NewControl(ControlKind::kDevice);
+  m.control = control;
+  m.value = value;
+  awaited_ = m.request;
+  awaited_reply_.reset();
+  const bool answered = WaitFor(
+      capture::MonotonicNow() + connection_.control_timeout, [this] { return awaited_reply_.has_value(); }, &m);
+  awaited_ = 0;
+  if (!answered) {
+    std::ostringstream os;
+    os << who << ": no answer from the node within " << connection_.control_timeout << " s";
+    throw Error(os.str());
+  }
+  if (!awaited_reply_->ok) throw Error(awaited_reply_->text);
+  capture::CameraControlReading r;
+  r.value = awaited_reply_->value;
+  r.min = awaited_reply_->min;
+  r.max = awaited_reply_->max;
+  return r;
+}
+
+// The hub's wishes to the node once it has answered a hello (its session is known): each change is
+// one request, sent until answered.
+void NodeSource::SyncControls(double now) {
+  if (!hub_ || session_ == 0) return;
+  const NodeHub::Wanted w = hub_->Get(options_.camera_index);
+  if (w.record_version != record_done_ && !(record_.active && record_.version == w.record_version)) {
+    if (w.take.empty() && !node_recording_) {
+      record_done_ = w.record_version;  // nothing to stop
+    } else {
+      record_.message = NewControl(ControlKind::kRecord);
+      record_.message.record_on = !w.take.empty();
+      record_.message.take = w.take.empty() ? report_.take : w.take;
+      record_.version = w.record_version;
+      record_.active = true;
+      record_.next_send = now;
+    }
+  }
+  if (w.detector_version != 0 && w.detector_version != detector_done_ &&
+      !(detector_.active && detector_.version == w.detector_version)) {
+    detector_.message = NewControl(ControlKind::kDetector);
+    detector_.message.threshold = w.threshold;
+    if (w.mask) detector_.message.mask = *w.mask;
+    detector_.version = w.detector_version;
+    detector_.active = true;
+    detector_.next_send = now;
+  }
+  for (InFlight* f : {&record_, &detector_})
+    if (f->active && now >= f->next_send) {
+      SendControl(f->message);
+      f->next_send = now + connection_.control_resend;
+    }
+}
+
+void NodeSource::HandleReply(const ReplyMessage& r) {
+  if (awaited_ != 0 && r.request == awaited_) {
+    awaited_reply_ = r;
+    return;
+  }
+  if (detector_.active && r.request == detector_.message.request) {
+    detector_.active = false;
+    detector_done_ = detector_.version;
+    if (!r.ok && hub_) hub_->Say(r.text);
+    return;
+  }
+  if (!(record_.active && r.request == record_.message.request)) return;  // an answer to an older request
+  record_.active = false;
+  record_done_ = record_.version;
+  node_recording_ = r.recording;
+  report_.camera = options_.camera;
+  report_.address = options_.address;
+  report_.take = record_.message.take;
+  if (r.ok) report_.folder = r.text;
+  report_.frames = r.frames;
+  report_.recording = r.recording;
+  report_.error = r.ok ? "" : r.text;
+  if (hub_) {
+    hub_->Report(report_);
+    if (!r.ok) hub_->Say(r.text);
+  }
+}
+
+// The source stops: so does the node's recording of this camera, and the hub hears how many frames
+// it recorded (waiting at most control_timeout for the answer).
+void NodeSource::StopNodeRecording() {
+  if (!hub_ || session_ == 0 || !(node_recording_ || (record_.active && record_.message.record_on))) return;
+  record_.message = NewControl(ControlKind::kRecord);
+  record_.message.record_on = false;
+  record_.message.take = report_.take.empty() ? record_.message.take : report_.take;
+  record_.version = record_done_;
+  record_.active = true;
+  const ControlMessage m = record_.message;
+  if (!WaitFor(
+          capture::MonotonicNow() + connection_.control_timeout, [this] { return !record_.active; }, &m)) {
+    report_.error = "the node did not answer the end of the recording within " +
+                    std::to_string(connection_.control_timeout).substr(0, 3) + " s";
+    report_.recording = false;
+    hub_->Report(report_);
+  }
+}
+
+void RegisterNodeBackend(const NodeConnectionOptions& connection, std::shared_ptr<NodeHub> hub) {
   CheckOptions(connection);
-  capture::SetNodeSourceFactory(
-      [connection](const capture::NodeSourceOptions& o) { return std::make_unique<NodeSource>(o, connection); });
+  capture::SetNodeSourceFactory([connection, hub](const capture::NodeSourceOptions& o) {
+    return std::make_unique<NodeSource>(o, connection, hub);
+  });
 }
 
 }  // namespace glint::nodes

@@ -17,12 +17,19 @@
 // node for downscaled pictures; each one that arrives rides on the next frame delivered
 // (Frame::picture, with the blobs of the frame it shows).
 //
+// Controls (ControlMessage): SetControl sends a device control to the node and waits for its answer;
+// with a NodeHub, the host's wishes for recording on the node and for the camera's detector
+// (threshold, mask) are sent once the node is connected, again every `control_resend` until
+// answered, and again to a node that restarted; the answers go back to the hub. Stop stops a
+// recording the node runs for this camera and reports how many frames it recorded.
+//
 // PTP: when the node's status says PTP measures or disciplines its clock (nodes/ptp_clock.h), that
 // estimate is used (timestamps, Stats) as long as it agrees with the round trips' within both
 // uncertainties (plus `ptp_tolerance`); else the round trips' is used and Stats says they disagree.
 
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -31,6 +38,7 @@
 #include "capture/camera_config.h"
 #include "capture/camera_source.h"
 #include "nodes/clock_filter.h"
+#include "nodes/node_hub.h"
 #include "nodes/node_protocol.h"
 
 namespace zmq {
@@ -53,6 +61,8 @@ struct NodeConnectionOptions {
   double ptp_tolerance = 100e-6;  // s added to both uncertainties when PTP's offset is checked against the round trips'
   double picture_rate = 0.0;      // Hz, pictures asked of the node (glint studio: its tiles); 0: none
   int picture_width = 320;        // px, their width at most
+  double control_timeout = 1.5;   // s SetControl (and Stop's end of a recording) waits for the node's answer
+  double control_resend = 0.25;   // s between sendings of a control not answered yet
   ClockFilterOptions clock;
 
   std::string Check() const;  // empty if usable, else what is wrong, naming the field
@@ -60,7 +70,10 @@ struct NodeConnectionOptions {
 
 class NodeSource : public capture::CameraSource {
  public:
-  explicit NodeSource(const capture::NodeSourceOptions& options, const NodeConnectionOptions& connection = {});
+  // `hub` (may be null): what the host wants of the node besides frames (recording, detector).
+  explicit NodeSource(const capture::NodeSourceOptions& options,
+                      const NodeConnectionOptions& connection = {},
+                      std::shared_ptr<NodeHub> hub = nullptr);
   ~NodeSource() override;
 
   std::string Describe() const override;
@@ -70,13 +83,33 @@ class NodeSource : public capture::CameraSource {
   capture::CameraSourceStats Stats() const override;
   capture::SourceState state() const override { return state_; }
   std::string last_error() const override { return last_error_; }
+  // Sets the control on the node's camera (in the units of the node's source) and returns what the
+  // device reads back there. Throws glint::Error with the node's reason, or when it did not answer
+  // within control_timeout.
+  capture::CameraControlReading SetControl(capture::CameraControl control, double value) override;
 
  private:
+  // A control sent until answered (the hub's wishes).
+  struct InFlight {
+    bool active = false;
+    ControlMessage message;
+    uint64_t version = 0;  // the hub's, that it carries out
+    double next_send = 0.0;
+  };
+  std::optional<capture::Frame> Receive(double timeout_s);
+  bool SendControl(const ControlMessage& m);
+  // Handles messages until `done` or `deadline`, sending `resend` again every control_resend;
+  // frames that come meanwhile are kept for the next Grabs.
+  bool WaitFor(double deadline, const std::function<bool()>& done, const ControlMessage* resend);
+  void SyncControls(double now);
+  void HandleReply(const ReplyMessage& r);
+  void StopNodeRecording();
   bool SendHello(double now);  // false: the connection is not up yet
   std::optional<capture::Frame> HandleMessage(const uint8_t* data, size_t size, double received);
   std::optional<capture::Frame> HandleFrame(const uint8_t* data, size_t size, double received);
   void HandleStatus(const NodeCameraStatus& status);
   void HandlePicture(const uint8_t* data, size_t size);
+  ControlMessage NewControl(ControlKind kind);
   // The node's offset by PTP when it has one that agrees with the round trips' (else nullopt).
   std::optional<double> PtpOffset(double now) const;
   void CountDropped(const NodeCameraStatus& status);
@@ -102,10 +135,20 @@ class NodeSource : public capture::CameraSource {
   std::shared_ptr<const capture::EncodedPicture> picture_;  // the latest picture, until the next frame
   NodeCameraStatus ptp_;                                    // the node's latest status with its PTP fields
   double ptp_time_ = 0.0;                                   // CLOCK_MONOTONIC when it came
+  std::shared_ptr<NodeHub> hub_;
+  std::deque<capture::Frame> pending_;  // frames that came while a control was awaited
+  uint32_t request_ = 0;                // the latest control's number
+  uint32_t awaited_ = 0;                // SetControl's request
+  std::optional<ReplyMessage> awaited_reply_;
+  InFlight record_, detector_;
+  uint64_t record_done_ = 0, detector_done_ = 0;  // the hub's versions the node has answered
+  bool node_recording_ = false;                   // the node's latest answer: it records this camera
+  NodeRecording report_;                          // of the node's recording of this camera
 };
 
 // Lets OpenCameraSource open sources of backend "node" (capture/camera_config.h), with `connection`
 // (glint studio asks for pictures). Idempotent; a later call replaces the options of an earlier one.
-void RegisterNodeBackend(const NodeConnectionOptions& connection = {});
+// With `hub`, the sources carry out what it is told (recording on the nodes, detectors).
+void RegisterNodeBackend(const NodeConnectionOptions& connection = {}, std::shared_ptr<NodeHub> hub = nullptr);
 
 }  // namespace glint::nodes

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "capture/blobs/blob_detector.h"
+#include "capture/blobs/detector_mask.h"
 #include "capture/camera_source.h"
 #include "core/image.h"
 
@@ -43,7 +44,7 @@ class ReflectionMaskLearner {
 // Pixels of a mask that are masked.
 int64_t MaskedPixels(const Image8& mask);
 // A detector with `options` that drops blobs overlapping `mask` (255 = masked); no mask if empty.
-capture::BlobDetector DetectorWithMask(const capture::BlobDetectorOptions& options, const Image8& mask);
+using capture::DetectorWithMask;  // capture/blobs/detector_mask.h (capture nodes use it too)
 
 // The mask file of camera `camera` beside `rig_path` ("rig.json" -> "rig.mask.cam0.pgm").
 std::string MaskPath(const std::string& rig_path, const std::string& camera);

@@ -23,62 +23,18 @@
 #include "nodes/node_source.h"
 #include "nodes/transport.h"
 #include "tests/live/fake_camera.h"
+#include "tests/nodes/running_node.h"
 
 namespace glint::nodes {
 namespace {
 
 using live::testing::FakeCamera;
 using live::testing::FakeCameraScript;
-
-// A node serving one fake camera on its own thread until destroyed.
-class RunningNode {
- public:
-  RunningNode(const NodeServerOptions& options, const FakeCameraScript& script, const std::string& name = "cam3") {
-    std::vector<std::unique_ptr<capture::CameraSource>> sources;
-    sources.push_back(std::make_unique<FakeCamera>(script));
-    server_ = std::make_unique<NodeServer>(options, std::vector<std::string>{name}, std::move(sources));
-    thread_ = std::thread([this] { server_->Run(stop_); });
-  }
-  ~RunningNode() {
-    stop_ = true;
-    thread_.join();
-  }
-  std::string endpoint() const { return server_->endpoint(); }
-  NodeServerStats Stats() const { return server_->Stats(); }
-
- private:
-  std::unique_ptr<NodeServer> server_;
-  std::atomic<bool> stop_{false};
-  std::thread thread_;
-};
-
-NodeServerOptions Loopback() {
-  NodeServerOptions o;
-  o.listen = "tcp://127.0.0.1:*";
-  o.detector.threshold = 100;
-  return o;
-}
-
-capture::NodeSourceOptions HostSide(const std::string& address, const std::string& token = "") {
-  capture::NodeSourceOptions o;
-  o.address = address;
-  o.camera = "cam3";
-  o.token = token;
-  o.camera_index = 2;
-  return o;
-}
-
-// Grabs until `n` frames came or `seconds` passed.
-std::vector<capture::Frame> GrabFrames(NodeSource& source, int n, double seconds) {
-  std::vector<capture::Frame> frames;
-  const double end = capture::MonotonicNow() + seconds;
-  while (static_cast<int>(frames.size()) < n && capture::MonotonicNow() < end) {
-    std::optional<capture::Frame> f = source.Grab(0.05);
-    if (f) frames.push_back(std::move(*f));
-    if (source.state() == capture::SourceState::kEnded) break;
-  }
-  return frames;
-}
+using testing::GrabFrames;
+using testing::HostSide;
+using testing::Loopback;
+using testing::RunningNode;
+using testing::TempFolder;
 
 TEST(NodeLink, FramesArriveWithTheNodesBlobsAndTheClockOffsetIsFound) {
   NodeServerOptions o = Loopback();
@@ -322,13 +278,6 @@ TEST(NodeLink, NoPicturesUnlessAsked) {
   ASSERT_EQ(frames.size(), 30u);
   for (const capture::Frame& f : frames) EXPECT_FALSE(f.picture);
   EXPECT_EQ(node.Stats().cameras[0].pictures, 0);
-}
-
-std::string TempFolder(const std::string& name) {
-  const std::string f =
-      (std::filesystem::temp_directory_path() / ("glint_node_" + name + "_" + std::to_string(::getpid()))).string();
-  std::filesystem::remove_all(f);
-  return f;
 }
 
 TEST(NodeLink, TheNodeRecordsRawFramesAndBlobsInTheRecordingFolderFormat) {
