@@ -25,12 +25,21 @@
 #include "live/live_pipeline.h"
 #include "live/stream.h"
 #include "live/thread_priority.h"
+#include "nodes/node_hub.h"
+#include "nodes/node_source.h"
 #include "predict/method.h"
 #include "reconstruct/rigid_body.h"
 #include "reconstruct/time_alignment.h"
 
 namespace glint::apps {
 namespace {
+
+// The take a node records for `glint live --record DIR`: DIR's last name.
+std::string NodeTakeName(const std::string& record) {
+  std::filesystem::path p = std::filesystem::path(record).lexically_normal();
+  if (p.filename().empty()) p = p.parent_path();
+  return p.filename().string();
+}
 
 struct LiveArgs {
   std::string rig;
@@ -144,6 +153,11 @@ void RunLive(const LiveArgs& a) {
   std::vector<std::unique_ptr<live::LiveStream>> streams;
   for (const std::string& url : a.streams) streams.push_back(live::OpenLiveStream(url));
 
+  // Node cameras record the take on their nodes (under each node's --record-to), and take --threshold.
+  auto hub = std::make_shared<nodes::NodeHub>();
+  nodes::RegisterNodeBackend({}, hub);
+  if (!a.record.empty()) hub->SetRecording(NodeTakeName(a.record));
+  for (int c = 0; c < rig.NumCameras() && a.threshold > 0; ++c) hub->SetDetector(c, a.threshold, Image8());
   double rate = a.rate;
   bool all_playback = false, all_paced = false, all_triggered = false;
   auto sources = OpenSources(rig, a.rig, &rate, &all_playback, &all_paced, &all_triggered);
@@ -189,7 +203,8 @@ void RunLive(const LiveArgs& a) {
     pipeline.AddSink([stream](const live::LiveFrame& f) { stream->Send(f); });
   }
   const live::LivePipeline* running = &pipeline;
-  pipeline.SetStatusHandler([&a, running](const live::LiveStats& s) {
+  pipeline.SetStatusHandler([&a, running, hub](const live::LiveStats& s) {
+    for (const std::string& m : hub->TakeMessages()) std::fprintf(stderr, "glint live: %s\n", m.c_str());
     if (g_write_rig.exchange(false) && !a.refined_rig.empty()) {
       try {
         WriteRefinedRig(*running, a.refined_rig);
@@ -241,6 +256,7 @@ void RunLive(const LiveArgs& a) {
                 static_cast<long long>(recorded),
                 stats.recording_error.empty() ? "" : ", stopped: ",
                 stats.recording_error.c_str());
+    for (const std::string& line : hub->RecordingLines()) std::printf("  %s\n", line.c_str());
   }
   if (!a.refined_rig.empty()) WriteRefinedRig(pipeline, a.refined_rig);
   if (!a.out.empty()) {
@@ -262,7 +278,10 @@ void AddLiveCommand(CLI::App& app) {
   CLI::App* cmd =
       app.add_subcommand("live", "Run the rig live: cameras to tracked, gap-filled 3D markers in real time");
   cmd->add_option("--rig", args->rig, "Rig file whose cameras have a \"source\" object")->required();
-  cmd->add_option("--record", args->record, "Record every frame (PGM) and its blobs into this new folder");
+  cmd->add_option("--record",
+                  args->record,
+                  "Record every frame (PGM) and its blobs into this new folder; node cameras record it on their "
+                  "nodes (glint node --record-to ROOT: ROOT/<this folder's name>)");
   cmd->add_option("--stream",
                   args->streams,
                   "Live output (repeatable): udp://HOST:PORT, osc://HOST:PORT, or a server: "

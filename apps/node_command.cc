@@ -83,6 +83,8 @@ void RunNode(const NodeArgs& a) {
                a.server.token.empty() ? "" : ", token required");
   if (!a.server.record_folder.empty())
     std::fprintf(stderr, "glint node: recording to %s\n", a.server.record_folder.c_str());
+  if (!a.server.record_root.empty())
+    std::fprintf(stderr, "glint node: recording the hosts' takes into %s/TAKE\n", a.server.record_root.c_str());
   g_node_stop = false;
   const auto old_int = std::signal(SIGINT, OnNodeInterrupt);
   const auto old_term = std::signal(SIGTERM, OnNodeInterrupt);
@@ -121,6 +123,10 @@ void AddNodeCommand(CLI::App& app) {
   cmd->add_option("--record",
                   args->server.record_folder,
                   "Record the cameras' raw frames and blobs into this new folder (as glint live --record)");
+  cmd->add_option("--record-to",
+                  args->server.record_root,
+                  "Record the takes the host asks for (glint live --record, the studio's record button) into "
+                  "DIR/TAKE, as --record does");
   cmd->add_option("--ptp",
                   args->server.ptp.socket,
                   "ptp4l's management socket, asked for this computer's PTP state (empty: no PTP)")
@@ -131,7 +137,9 @@ void AddNodeCommand(CLI::App& app) {
       "The cameras start when the first host subscribes. Once a second stderr shows per camera the frames\n"
       "detected, sent and dropped (queue or link full), the host connections, the foreign messages ignored and\n"
       "the clock offset the host estimated. Pictures go to hosts that ask for them (glint studio). With --record\n"
-      "a disk that refuses (full, removed) stops the recording with one message; the blobs go on. Where\n"
+      "a disk that refuses (full, removed) stops the recording with one message; the blobs go on. With\n"
+      "--record-to the host starts and stops takes (DIR/TAKE) and hears how many frames were recorded; its\n"
+      "studio sets the cameras' device controls and detectors (threshold, mask) here. Where\n"
       "linuxptp's ptp4l answers at --ptp, the node's clock by PTP goes to the host with each status.\n"
       "Messages and transport: docs/nodes.md.\n"
       "Example: glint node --rig rig.json --cameras cam3,cam4 --listen tcp://10.0.0.5:7300 --host 10.0.0.1");

@@ -46,7 +46,9 @@ void RunStudio(const StudioArgs& a) {
   nodes::NodeConnectionOptions node_pictures;
   node_pictures.picture_rate = std::min(o.viewer.pictures.rate_hz, nodes::kMaxPictureRate);
   node_pictures.picture_width = o.viewer.pictures.tile_width;
-  nodes::RegisterNodeBackend(node_pictures);
+  // Takes, thresholds and masks reach the node cameras through the hub (docs/nodes.md).
+  o.nodes = std::make_shared<nodes::NodeHub>();
+  nodes::RegisterNodeBackend(node_pictures, o.nodes);
   g_stop = false;
   const auto old_int = std::signal(SIGINT, OnStudioInterrupt);
   const auto old_term = std::signal(SIGTERM, OnStudioInterrupt);

@@ -386,7 +386,7 @@ capture::CameraControlReading NodeSource::SetControl(capture::CameraControl cont
     os << who << ": no answer from the node within " << connection_.control_timeout << " s";
     throw Error(os.str());
   }
-  if (!awaited_reply_->ok) throw Error(awaited_reply_->text);
+  if (!awaited_reply_->ok) throw Error(Describe() + ": " + awaited_reply_->text);  // the node's reason
   capture::CameraControlReading r;
   r.value = awaited_reply_->value;
   r.min = awaited_reply_->min;

@@ -4,7 +4,7 @@
 file(GLOB GLINT_STUDIO_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
 add_glint_library(glint_studio
   SOURCES ${GLINT_STUDIO_SOURCES}
-  DEPS glint_live glint_predict glint_reconstruct glint_calibration glint_capture glint_core Threads::Threads
+  DEPS glint_live glint_predict glint_reconstruct glint_calibration glint_nodes glint_capture glint_core Threads::Threads
   PRIVATE_DEPS civetweb::civetweb nlohmann_json::nlohmann_json ${OpenCV_LIBS})
 
 # The web app (studio/web/: vite + three.js), built into the build folder and served from there by

@@ -21,6 +21,7 @@
 #include "core/recording.h"
 #include "live/live_pipeline.h"
 #include "live/stream.h"
+#include "nodes/node_hub.h"
 #include "studio/protocol.h"
 #include "studio/reflection_mask.h"
 #include "studio/volume_layer.h"
@@ -79,10 +80,11 @@ struct Studio::Impl {
   std::vector<std::unique_ptr<live::LiveStream>> streams;  // opened once; fed by every pipeline run
 
   std::mutex mutex;
-  std::vector<int> thresholds;        // under mutex, per rig camera
-  std::vector<Image8> masks;          // under mutex, per rig camera: static reflections (empty: none)
-  std::vector<std::string> backends;  // per rig camera: the source's backend ("" : none)
-  std::vector<json> controls;         // under mutex, per rig camera: device controls set, by source field
+  std::vector<int> thresholds;              // under mutex, per rig camera
+  std::vector<Image8> masks;                // under mutex, per rig camera: static reflections (empty: none)
+  std::vector<std::string> backends;        // per rig camera: the source's backend ("" : none)
+  std::vector<std::string> local_backends;  // per rig camera of backend "node": its node's source's ("" : unknown)
+  std::vector<json> controls;               // under mutex, per rig camera: device controls set, by source field
   std::mutex learn_mutex;
   std::vector<std::unique_ptr<ReflectionMaskLearner>> learners;  // under learn_mutex: masks being learnt
   live::LivePipeline* pipeline = nullptr;                        // under mutex, while one runs
@@ -123,6 +125,7 @@ struct Studio::Impl {
   void ApplyDetector(int c) {
     const capture::BlobDetector d = DetectorWithMask(DetectorFor(c), masks[c]);
     if (pipeline) pipeline->SetDetector(c, d);
+    if (options.nodes && backends[c] == "node") options.nodes->SetDetector(c, thresholds[c], masks[c]);
     viewer->Redraw(c, d);  // the tile shows the new blobs at once, also when no new frame comes
   }
 
@@ -175,6 +178,9 @@ struct Studio::Impl {
       std::lock_guard<std::mutex> lock(mutex);
       o.record_folder = record_folder;
     }
+    // Node cameras record the take on their nodes, under each node's --record-to (docs/nodes.md):
+    // asked of this run's sources (the last run's have stopped theirs).
+    if (options.nodes) options.nodes->SetRecording(std::filesystem::path(o.record_folder).filename().string());
     live::LivePipeline p(o, rig, std::move(sources));
     wizard->NewRun();
     CalibrationWizard* w = wizard.get();
@@ -186,7 +192,10 @@ struct Studio::Impl {
     p.SetMessageHandler([this](const std::string& line) { Say(line); });
     {
       std::lock_guard<std::mutex> lock(mutex);
-      for (int c = 0; c < rig.NumCameras(); ++c) p.SetDetector(c, DetectorWithMask(DetectorFor(c), masks[c]));
+      for (int c = 0; c < rig.NumCameras(); ++c) {
+        p.SetDetector(c, DetectorWithMask(DetectorFor(c), masks[c]));
+        if (options.nodes && backends[c] == "node") options.nodes->SetDetector(c, thresholds[c], masks[c]);
+      }
       pipeline = &p;
     }
     const live::LiveStats final_stats = p.Run(&run_stop);
@@ -195,6 +204,8 @@ struct Studio::Impl {
       pipeline = nullptr;
     }
     if (!o.record_folder.empty()) wizard->SetBoardTake(o.record_folder);  // a take ended: the next board take
+    if (!o.record_folder.empty() && options.nodes)
+      for (const std::string& line : options.nodes->RecordingLines()) Say(line);
     // A replay that starts again keeps showing the last periodic figures (not "stopped" in between).
     if (!(recording && options.loop)) viewer->SetFinalStats(final_stats);
   }
@@ -226,6 +237,8 @@ struct Studio::Impl {
     info.review_frames = review ? review->NumFrames() : 0;
     info.rate_hz = rate_hz;
     info.backends = backends;
+    for (size_t c = 0; c < backends.size(); ++c)  // a node camera's controls are in its node's source's units
+      if (!local_backends[c].empty()) info.backends[c] = local_backends[c];
     {
       std::lock_guard<std::mutex> lock(mutex);
       info.thresholds = thresholds;
@@ -259,7 +272,9 @@ struct Studio::Impl {
                {"folder", std::filesystem::absolute(options.recording).string()},
                {"realtime", true}};
       src["threshold"] = thresholds[k];
-      for (const auto& [field, value] : controls[k].items()) src[field] = value;
+      // A node camera's device controls belong to the source its node opens ("local").
+      json& target = backends[k] == "node" && src.contains("local") && src["local"].is_object() ? src["local"] : src;
+      for (const auto& [field, value] : controls[k].items()) target[field] = value;
       extra["source"] = src.dump();
     }
     WriteFileAtomically(options.rig_path, SerializeRig(rig_file));
@@ -282,16 +297,20 @@ struct Studio::Impl {
   // A device control on camera c while it runs: the value read back is saved into its source.
   std::string SetControl(int c, capture::CameraControl control, double value, std::string* data) {
     std::lock_guard<std::mutex> lock(mutex);
-    if (backends[c] != "v4l2" && backends[c] != "aravis")
+    // A node camera's control goes to its node (nodes/node_source.h), in the units of its node's source.
+    const bool node = backends[c] == "node";
+    const std::string units = node ? local_backends[c] : backends[c];
+    if (!node && units != "v4l2" && units != "aravis")
       throw Error(rig.cameras[c].name + ": " + capture::CameraControlName(control) + ": " +
                   (backends[c].empty() ? "no source" : backends[c] + " source") +
                   ": recorded footage has no device controls");
     if (!pipeline) throw Error("set_control: the cameras are not running (yet); try again in a second");
     const capture::CameraControlReading r = pipeline->SetCameraControl(c, control, value);
-    const std::string field = capture::CameraControlSourceField(control, backends[c]);
+    const bool known = units == "v4l2" || units == "aravis";  // else not saved: the node's source is not in this rig
+    const std::string field = known ? capture::CameraControlSourceField(control, units) : "";
     const bool integer =
-        backends[c] == "v4l2" && control != capture::CameraControl::kFrameRate;  // V4L2 controls are integers
-    controls[c][field] = integer ? json(std::lround(r.value)) : json(r.value);
+        units == "v4l2" && control != capture::CameraControl::kFrameRate;  // V4L2 controls are integers
+    if (known) controls[c][field] = integer ? json(std::lround(r.value)) : json(r.value);
     *data = json({{"camera", rig.cameras[c].name},
                   {"control", capture::CameraControlName(control)},
                   {"field", field},
@@ -307,7 +326,7 @@ struct Studio::Impl {
                   rig.cameras[c].name.c_str(),
                   value,
                   r.value);
-    return text + SaveRig();
+    return text + (known ? SaveRig() : "not saved (the rig does not say which source the node opens)");
   }
 
   // Learning: every camera's next `frames` frames (as the picture encoder takes them) are counted;
@@ -317,6 +336,11 @@ struct Studio::Impl {
     for (int c = 0; c < rig.NumCameras(); ++c) {
       if (camera >= 0 && c != camera) continue;
       who += (who.empty() ? "" : ", ") + rig.cameras[c].name;
+      if (learn && backends[c] == "node")
+        throw Error(rig.cameras[c].name +
+                    ": a node camera's mask is not learnt here (its frames stay on the node); a mask file beside "
+                    "the rig (" +
+                    MaskPath(options.rig_path, rig.cameras[c].name) + ") is sent to its node");
       if (learn) {
         ReflectionMaskOptions mo;
         mo.frames = frames;
@@ -642,8 +666,13 @@ Studio::Studio(const StudioOptions& options) : impl_(std::make_unique<Impl>()) {
                               : (m.recording ? "playback" : "");
     if (m.recording) backend = "playback";  // --recording replays every camera
     m.backends.push_back(backend);
+    const bool has_local = backend == "node" && src.contains("local") && src["local"].is_object() &&
+                           src["local"].contains("backend") && src["local"]["backend"].is_string();
+    m.local_backends.push_back(has_local ? src["local"]["backend"].get<std::string>() : "");
+    const json& saved = has_local ? src["local"] : src;  // a node camera's controls: in its node's source
     for (const char* field : {"exposure", "exposure_us", "gain", "frame_rate"})
-      if (src.is_object() && src.contains(field) && src[field].is_number()) m.controls.back()[field] = src[field];
+      if (saved.is_object() && saved.contains(field) && saved[field].is_number())
+        m.controls.back()[field] = saved[field];
   }
   if (!m.setup) {
     std::string why;
@@ -708,6 +737,8 @@ bool Studio::Run(const std::atomic<bool>& stop) {
   if (m.review) review = std::thread([&m] { m.ReviewLoop(); });
   for (int tick = 0; !stop.load() && !m.reload.load(); ++tick) {
     if (m.review) m.viewer->SetReviewState(m.review->State());
+    if (m.options.nodes)
+      for (const std::string& message : m.options.nodes->TakeMessages()) m.Say(message);
     if (tick % 20 == 0) m.server->Broadcast(TextMessage(m.StreamsText(), true));  // once a second
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }

@@ -37,6 +37,10 @@
 #include "studio/review.h"
 #include "studio/web_server.h"
 
+namespace glint::nodes {
+class NodeHub;
+}
+
 namespace glint::studio {
 
 struct StudioOptions {
@@ -51,6 +55,9 @@ struct StudioOptions {
   double speed = 1.0;         // replay speed of the recording (1: its own rate)
   bool loop = true;           // replay the recording again when it ends
   int realtime_priority = 0;  // live cameras: SCHED_FIFO priority of the pipeline (0: normal)
+  // Capture nodes (docs/nodes.md): where takes, thresholds and masks reach the node cameras (the hub
+  // the node backend was registered with; null: node cameras record nothing and keep their detector)
+  std::shared_ptr<nodes::NodeHub> nodes;
 
   std::string Check() const;  // empty if usable, else what is wrong, in words
 };

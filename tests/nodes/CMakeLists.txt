@@ -26,3 +26,11 @@ add_test(NAME nodes.ptp
                  --ptp --nodes 2 --duration 8)
 set_tests_properties(nodes.veth_bench nodes.ptp PROPERTIES TIMEOUT 180 SKIP_REGULAR_EXPRESSION "SKIPPED"
                      RESOURCE_LOCK glint_realtime_replay)
+
+# The host's controls to its nodes (protocol v4) with real processes in a network namespace of the
+# test's own: glint live --record and the studio's record button record on the nodes' disks (the
+# frames counted back), the studio's threshold, mask and device controls reach the node. About 30 s.
+add_test(NAME nodes.control
+         COMMAND ${GLINT_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/nodes_control_test.py --glint $<TARGET_FILE:glint>)
+set_tests_properties(nodes.control PROPERTIES TIMEOUT 300 SKIP_REGULAR_EXPRESSION "SKIPPED"
+                     RESOURCE_LOCK glint_realtime_replay)
