@@ -22,6 +22,13 @@ void NodeHub::SetDetector(int camera, int threshold, const Image8& mask) {
   d.mask = mask.pixels.empty() ? nullptr : std::make_shared<const Image8>(mask);
 }
 
+void NodeHub::SetPictureWidth(int camera, int width) {
+  if (camera < 0) return;
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (static_cast<size_t>(camera) >= detectors_.size()) detectors_.resize(camera + 1);
+  detectors_[camera].picture_width = width;
+}
+
 NodeHub::Wanted NodeHub::Get(int camera) const {
   std::lock_guard<std::mutex> lock(mutex_);
   Wanted w;
@@ -32,6 +39,7 @@ NodeHub::Wanted NodeHub::Get(int camera) const {
     w.detector_version = d.version;
     w.threshold = d.threshold;
     w.mask = d.mask;
+    w.picture_width = d.picture_width;
   }
   return w;
 }

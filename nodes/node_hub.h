@@ -34,6 +34,9 @@ class NodeHub {
   void SetRecording(const std::string& take);
   // Camera `camera` (rig index)'s detector on its node: threshold and mask (255 = masked; empty: none).
   void SetDetector(int camera, int threshold, const Image8& mask);
+  // The width of camera `camera`'s pictures from its node (the studio's full-size view); 0: the
+  // width the node backend was registered with (the tiles').
+  void SetPictureWidth(int camera, int width);
   // The latest answer about each node camera's recording of the current or last take.
   std::vector<NodeRecording> Recordings() const;
   // One line per node camera: where it recorded the take and how many frames (or why not).
@@ -48,6 +51,7 @@ class NodeHub {
     uint64_t detector_version = 0;  // 0: never set (the node's own detector applies)
     int threshold = 0;
     std::shared_ptr<const Image8> mask;
+    int picture_width = 0;  // px (0: the connection's own)
   };
   Wanted Get(int camera) const;
   void Report(const NodeRecording& recording);
@@ -58,6 +62,7 @@ class NodeHub {
     uint64_t version = 0;
     int threshold = 0;
     std::shared_ptr<const Image8> mask;
+    int picture_width = 0;
   };
   mutable std::mutex mutex_;
   uint64_t version_ = 0;  // of every change

@@ -127,6 +127,10 @@ bool NodeSource::SendHello(double now) {
   h.start_at = start_at_;
   h.picture_rate = connection_.picture_rate;
   h.picture_width = connection_.picture_width;
+  if (hub_ && h.picture_rate > 0.0) {  // the studio's full-size view of this camera asks for wider ones
+    const int wide = hub_->Get(options_.camera_index).picture_width;
+    if (wide >= 16 && wide <= 4096) h.picture_width = wide;
+  }
   h.host_realtime = RealtimeMinusMonotonic();
   const std::vector<uint8_t> bytes = EncodeHello(h);
   // Not connected yet (ZMQ_IMMEDIATE) or the node is not reading: this probe is skipped.

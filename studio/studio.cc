@@ -560,6 +560,9 @@ struct Studio::Impl {
         case ControlRequest::Kind::kView:
           full_view = r->camera;
           viewer->SetFullView(r->camera);
+          for (int c = 0; c < rig.NumCameras() && options.nodes; ++c)  // a node camera's node sends it that wide
+            if (backends[c] == "node")
+              options.nodes->SetPictureWidth(c, c == r->camera ? options.viewer.pictures.full_width : 0);
           server->Send(client,
                        TextMessage(OkJson(
                            r->id_json,

@@ -197,6 +197,31 @@ TEST(NodeControlLink, TheStudiosThresholdAndMaskReachTheNodesDetector) {
   EXPECT_EQ(node.Stats().cameras[0].threshold, 100);  // the last detector applied stays
 }
 
+TEST(NodeControlLink, TheFullSizeViewAsksTheNodeForWiderPictures) {
+  RunningNode node(Loopback(), Paced(2000, 200));
+  auto hub = std::make_shared<NodeHub>();
+  NodeConnectionOptions pictures;
+  pictures.picture_rate = 30;
+  pictures.picture_width = 32;  // the tiles'
+  NodeSource source(HostSide(node.endpoint()), pictures, hub);
+  ASSERT_TRUE(source.Start());
+  auto next_picture_scale = [&] {
+    for (int i = 0; i < 400; ++i) {
+      const std::optional<capture::Frame> f = source.Grab(0.05);
+      if (f && f->picture) return f->picture->scale;
+    }
+    return 0.0;
+  };
+  EXPECT_EQ(next_picture_scale(), 0.5);  // 64 px reduced to 32
+  hub->SetPictureWidth(2, 1280);         // the full-size view: at most the camera's own width
+  double scale = 0.0;
+  for (int i = 0; i < 20 && scale != 1.0; ++i) scale = next_picture_scale();
+  EXPECT_EQ(scale, 1.0);
+  hub->SetPictureWidth(2, 0);  // back to the tile
+  for (int i = 0; i < 20 && scale != 0.5; ++i) scale = next_picture_scale();
+  EXPECT_EQ(scale, 0.5);
+}
+
 TEST(NodeControlLink, TheHostStartsAndStopsARecordingOnTheNodesDiskAndHearsWhatWasRecorded) {
   const std::string root = TempFolder("takes");
   NodeServerOptions o = Loopback();

@@ -10,7 +10,8 @@ process with a deadline:
      blobs, have none above the markers' brightness); the other node camera's reflection mask (a file
      beside the rig: the columns from 440 on) reaches its node, whose blobs are the footage's off the
      mask (glint detect on the same frames); a device
-     control on a node camera is answered by the node (its replay has none, and says so); the record
+     control on a node camera is answered by the node (its replay has none, and says so); the full-size
+     view of a node camera gets its pictures at the view's width from the node; the record
      button starts and stops a take on the node and the studio says how many frames it recorded.
 """
 
@@ -107,7 +108,7 @@ def studio_controls(a, folder, live_rig):
     studio = subprocess.Popen([a.glint, "studio", "--rig", rig, "--port", "8322", "--record-to",
                                os.path.join(folder, "studio_takes")], stdout=subprocess.PIPE,
                               stderr=subprocess.PIPE, text=True)
-    replies, texts, pictures = {}, [], {}
+    replies, texts, pictures, scales = {}, [], {}, {}
 
     def sink(opcode, payload):
         if opcode == 1:
@@ -121,6 +122,7 @@ def studio_controls(a, folder, live_rig):
             h = json.loads(payload[4:4 + n])
             if h.get("type") == "picture":
                 pictures.setdefault(h["name"], []).append((time.time(), h["blobs"], h["frame"]))
+                scales.setdefault(h["name"], []).append(h["scale"])
 
     try:
         ws = None
@@ -144,6 +146,16 @@ def studio_controls(a, folder, live_rig):
         check(r.get("type") == "error" and "node cam0 @tcp://127.0.0.1:7322" in r.get("message", "") and
               "this source has no device controls" in r.get("message", ""),
               f"a device control on a node camera is answered by the node: {r}")
+        # The full-size view of a node camera: its node sends pictures at the view's width (the
+        # camera's own 640 px, scale 1), and back to the tile's 320 px (scale 0.5) after.
+        ws.send_text({"type": "view", "id": 5, "camera": "cam1"})
+        ws.read_until(lambda: 1.0 in scales.get("cam1", [])[-3:], 5, sink)
+        check(1.0 in scales.get("cam1", []), f"the full-size view gets the node camera's full width "
+              f"(scales {sorted(set(scales.get('cam1', [])))})")
+        ws.send_text({"type": "view", "id": 6, "camera": None})
+        n = len(scales.get("cam1", []))
+        ws.read_until(lambda: 0.5 in scales.get("cam1", [])[n:], 5, sink)
+        check(0.5 in scales.get("cam1", [])[n:], "and the tile's width again after")
         ws.send_text({"type": "record", "id": 3, "on": True})
         ws.read_until(lambda: 3 in replies, 5, sink)
         check(replies.get(3, {}).get("type") == "ok", f"record on: {replies.get(3)}")
