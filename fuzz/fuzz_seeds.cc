@@ -176,10 +176,12 @@ void NodeSeeds(const fs::path& dir) {
   Write(dir, "control-device", n::EncodeControl(control));
   control.kind = n::ControlKind::kDetector;
   control.threshold = 150;
-  control.mask.width = 8;
-  control.mask.height = 4;
-  control.mask.pixels.assign(32, 0);
-  control.mask.pixels[9] = control.mask.pixels[10] = 255;
+  glint::Image8 mask;
+  mask.width = 8;
+  mask.height = 4;
+  mask.pixels.assign(32, 0);
+  mask.pixels[9] = mask.pixels[10] = 255;
+  control.mask = n::RunLengthMask::FromImage(mask);
   Write(dir, "control-detector", n::EncodeControl(control));
   n::ReplyMessage reply;
   reply.session = 7;

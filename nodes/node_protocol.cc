@@ -241,61 +241,43 @@ BlobList ReadBlobs(Reader& r, size_t after) {
   return out;
 }
 
-// A mask as run lengths (docs/nodes.md): alternating unmasked / masked runs from an unmasked one.
-void WriteMask(Writer& w, const Image8& mask) {
-  const bool any = !mask.pixels.empty() && mask.width > 0 && mask.height > 0;
-  w.Uint(any ? static_cast<uint64_t>(mask.width) : 0, 2);
-  w.Uint(any ? static_cast<uint64_t>(mask.height) : 0, 2);
-  std::vector<uint32_t> runs;
-  if (any) {
-    bool masked = false;
-    uint32_t run = 0;
-    for (const uint8_t p : mask.pixels) {
-      if ((p != 0) != masked) {
-        runs.push_back(run);
-        masked = !masked;
-        run = 0;
-      }
-      ++run;
-    }
-    runs.push_back(run);
-  }
-  w.Uint(runs.size(), 4);
-  for (const uint32_t r : runs) w.Uint(r, 4);
+void WriteMask(Writer& w, const RunLengthMask& mask) {
+  w.Uint(static_cast<uint64_t>(std::clamp(mask.width, 0, 65535)), 2);
+  w.Uint(static_cast<uint64_t>(std::clamp(mask.height, 0, 65535)), 2);
+  w.Uint(mask.runs.size(), 4);
+  for (const uint32_t r : mask.runs) w.Uint(r, 4);
 }
 
-Image8 ReadMask(Reader& r) {
-  Image8 mask;
-  const int width = static_cast<int>(r.Uint(2, "mask_width"));
-  const int height = static_cast<int>(r.Uint(2, "mask_height"));
+// The runs are checked against the size without making the image.
+RunLengthMask ReadMask(Reader& r) {
+  RunLengthMask mask;
+  mask.width = static_cast<int>(r.Uint(2, "mask_width"));
+  mask.height = static_cast<int>(r.Uint(2, "mask_height"));
   const size_t runs = r.Uint(4, "mask_runs");
-  if (!r.ok()) return mask;
-  if ((width == 0) != (height == 0) || width > kMaxMaskSide || height > kMaxMaskSide) {
+  if (!r.ok()) return {};
+  if ((mask.width == 0) != (mask.height == 0) || mask.width > kMaxMaskSide || mask.height > kMaxMaskSide) {
     r.Fail("mask_width", "expected both 0 (no mask) or 1 to " + std::to_string(kMaxMaskSide) + " px");
-    return mask;
+    return {};
   }
-  const size_t pixels = static_cast<size_t>(width) * static_cast<size_t>(height);
+  const uint64_t pixels = static_cast<uint64_t>(mask.width) * static_cast<uint64_t>(mask.height);
   if (pixels == 0 ? runs != 0 : (runs == 0 || runs > pixels + 1)) {
     r.Fail("mask_runs", std::to_string(runs) + " runs for " + std::to_string(pixels) + " pixels");
-    return mask;
+    return {};
   }
   if (r.remaining() < runs * 4) {
     r.Fail("mask_runs", std::to_string(runs) + " runs need " + std::to_string(runs * 4) + " bytes");
-    return mask;
+    return {};
   }
-  if (pixels == 0) return mask;
-  mask.width = width;
-  mask.height = height;
-  mask.pixels.reserve(pixels);
+  uint64_t sum = 0;
+  mask.runs.resize(runs);
   for (size_t i = 0; i < runs && r.ok(); ++i) {
-    const size_t n = r.Uint(4, "mask_run");
-    if (n > pixels - mask.pixels.size()) r.Fail("mask_run", "the runs add up to more than the mask's pixels");
-    if (n == 0 && i > 0) r.Fail("mask_run", "an empty run after the first");
-    if (r.ok()) mask.pixels.insert(mask.pixels.end(), n, i % 2 == 1 ? 255 : 0);
+    mask.runs[i] = static_cast<uint32_t>(r.Uint(4, "mask_run"));
+    sum += mask.runs[i];
+    if (mask.runs[i] == 0 && i > 0) r.Fail("mask_run", "an empty run after the first");
+    if (r.ok() && sum > pixels) r.Fail("mask_run", "the runs add up to more than the mask's pixels");
   }
-  if (r.ok() && mask.pixels.size() != pixels) r.Fail("mask_run", "the runs add up to fewer than the mask's pixels");
-  if (!r.ok()) mask = Image8();
-  return mask;
+  if (r.ok() && sum != pixels) r.Fail("mask_run", "the runs add up to fewer than the mask's pixels");
+  return r.ok() ? mask : RunLengthMask();
 }
 
 }  // namespace
@@ -473,6 +455,36 @@ bool DecodePicture(const uint8_t* data, size_t size, PictureMessage* out, std::s
   if (!Finish(r, error)) return false;
   *out = std::move(m);
   return true;
+}
+
+RunLengthMask RunLengthMask::FromImage(const Image8& mask) {
+  RunLengthMask m;
+  if (mask.pixels.empty() || mask.width <= 0 || mask.height <= 0) return m;
+  m.width = mask.width;
+  m.height = mask.height;
+  bool masked = false;
+  uint32_t run = 0;
+  for (const uint8_t p : mask.pixels) {
+    if ((p != 0) != masked) {
+      m.runs.push_back(run);
+      masked = !masked;
+      run = 0;
+    }
+    ++run;
+  }
+  m.runs.push_back(run);
+  return m;
+}
+
+Image8 RunLengthMask::ToImage() const {
+  Image8 image;
+  if (runs.empty()) return image;
+  image.width = width;
+  image.height = height;
+  image.pixels.reserve(static_cast<size_t>(width) * static_cast<size_t>(height));
+  for (size_t i = 0; i < runs.size(); ++i) image.pixels.insert(image.pixels.end(), runs[i], i % 2 == 1 ? 255 : 0);
+  image.pixels.resize(static_cast<size_t>(width) * static_cast<size_t>(height), 0);  // runs that do not add up
+  return image;
 }
 
 std::string CheckTakeName(const std::string& take) {

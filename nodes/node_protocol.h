@@ -116,6 +116,19 @@ struct PictureMessage {
   capture::EncodedPicture picture;  // jpeg: at most kMaxPictureBytes, starting with a JPEG SOI marker
 };
 
+// A static-reflection mask (255 = masked, 0 = not) as run lengths: `runs` alternate unmasked and
+// masked pixels in row order from an unmasked run (which may be empty) and add up to width x height;
+// 0 x 0 without runs: no mask. Kept as runs in the message, so that a short message never makes a
+// large image before the node has checked who sent it and the camera's size.
+struct RunLengthMask {
+  int width = 0, height = 0;
+  std::vector<uint32_t> runs;
+
+  static RunLengthMask FromImage(const Image8& mask);
+  Image8 ToImage() const;
+  bool empty() const { return runs.empty(); }
+};
+
 // What a control asks of one of the node's cameras.
 enum class ControlKind : uint8_t {
   kRecord = 1,    // start (record_on) or stop recording raw frames into the node's record root / take
@@ -138,11 +151,10 @@ struct ControlMessage {
   // kDevice
   capture::CameraControl control = capture::CameraControl::kExposure;
   double value = 0.0;
-  // kDetector: threshold 1..65535; mask 255 = masked, 0 = not, of the camera's size (empty: none).
-  // Sent run-length encoded: u16 width, u16 height, u32 runs, u32 lengths alternating unmasked /
-  // masked from an unmasked run, summing to width x height.
+  // kDetector: threshold 1..65535 and the mask, of the camera's size (empty: none); on the wire
+  // u16 width, u16 height, u32 number of runs, u32 each run.
   int threshold = 0;
-  Image8 mask;
+  RunLengthMask mask;
 };
 
 // Node -> host: the answer to a ControlMessage.

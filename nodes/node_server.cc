@@ -476,7 +476,13 @@ void NodeServer::Impl::ApplyControls(NodeCamera& c, capture::BlobDetector* detec
   }
   if (todo.empty()) return;
   std::vector<std::pair<std::string, ReplyMessage>> done;
+  std::vector<std::pair<std::string, ControlMessage>> later;
   for (auto& [rid, m] : todo) {
+    // A mask is checked against the camera's frame size (and only then made): it waits for a frame.
+    if (m.kind == ControlKind::kDetector && !m.mask.empty() && c.width == 0 && !c.finished.load()) {
+      later.emplace_back(rid, std::move(m));
+      continue;
+    }
     ReplyMessage r = ApplyControl(c, m, detector);
     r.session = session;
     r.camera = c.name;
@@ -486,6 +492,7 @@ void NodeServer::Impl::ApplyControls(NodeCamera& c, capture::BlobDetector* detec
   }
   std::lock_guard<std::mutex> lock(c.control_mutex);
   for (auto& d : done) c.replies.push_back(std::move(d));
+  for (auto& l : later) c.controls.push_back(std::move(l));
 }
 
 ReplyMessage NodeServer::Impl::ApplyControl(NodeCamera& c, const ControlMessage& m, capture::BlobDetector* detector) {
@@ -507,10 +514,10 @@ ReplyMessage NodeServer::Impl::ApplyControl(NodeCamera& c, const ControlMessage&
       d.threshold = m.threshold;
       if (const std::string why = d.Check(); !why.empty())
         throw Error(who + ": threshold " + std::to_string(m.threshold) + ": " + why);
-      if (!m.mask.pixels.empty() && c.width > 0 && (m.mask.width != c.width || m.mask.height != c.height))
+      if (!m.mask.empty() && (m.mask.width != c.width || m.mask.height != c.height))
         throw Error(who + ": a mask of " + std::to_string(m.mask.width) + "x" + std::to_string(m.mask.height) +
                     " px for frames of " + std::to_string(c.width) + "x" + std::to_string(c.height));
-      *detector = capture::DetectorWithMask(d, m.mask);
+      *detector = capture::DetectorWithMask(d, m.mask.ToImage());
       c.threshold = m.threshold;
       c.masked = detector->MaskedPixels();
       r.value = m.threshold;

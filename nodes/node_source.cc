@@ -419,7 +419,7 @@ void NodeSource::SyncControls(double now) {
       !(detector_.active && detector_.version == w.detector_version)) {
     detector_.message = NewControl(ControlKind::kDetector);
     detector_.message.threshold = w.threshold;
-    if (w.mask) detector_.message.mask = *w.mask;
+    if (w.mask) detector_.message.mask = RunLengthMask::FromImage(*w.mask);
     detector_.version = w.detector_version;
     detector_.active = true;
     detector_.next_send = now;

@@ -30,7 +30,7 @@ ControlMessage Detector() {
   m.request = 7;
   m.kind = ControlKind::kDetector;
   m.threshold = 140;
-  m.mask = MakeMask(64, 48);
+  m.mask = RunLengthMask::FromImage(MakeMask(64, 48));
   return m;
 }
 
@@ -66,17 +66,21 @@ TEST(NodeControlProtocol, EachControlKindRoundTrips) {
     }
     EXPECT_EQ(out.threshold, m.threshold);
     EXPECT_EQ(out.mask.width, m.mask.width);
-    EXPECT_EQ(out.mask.pixels, m.mask.pixels);
+    EXPECT_EQ(out.mask.runs, m.mask.runs);
+    EXPECT_EQ(out.mask.ToImage().pixels, m.mask.ToImage().pixels);
     EXPECT_EQ(EncodeControl(out), bytes);
   }
   // The mask goes as run lengths: 12 runs of 4 bytes for 64 x 48 px (3072 bytes raw): 79 bytes in all.
   EXPECT_EQ(EncodeControl(Detector()).size(), 79u);
   ControlMessage none = Detector();
-  none.mask = Image8();
+  none.mask = RunLengthMask();
   const auto nb = EncodeControl(none);
   ControlMessage out;
   ASSERT_TRUE(DecodeControl(nb.data(), nb.size(), &out));
-  EXPECT_TRUE(out.mask.pixels.empty());
+  EXPECT_TRUE(out.mask.empty());
+  EXPECT_TRUE(out.mask.ToImage().pixels.empty());
+  // The image comes back pixel for pixel.
+  EXPECT_EQ(RunLengthMask::FromImage(MakeMask(64, 48)).ToImage().pixels, MakeMask(64, 48).pixels);
 }
 
 TEST(NodeControlProtocol, ReplyRoundTrips) {
@@ -181,9 +185,27 @@ TEST(NodeControlProtocol, RandomBytesNeverDecodeIntoAMaskOfTheWrongSize) {
     ControlMessage out;
     if (!DecodeControl(bytes.data(), bytes.size(), &out)) continue;
     ++decoded;
-    EXPECT_EQ(out.mask.pixels.size(), static_cast<size_t>(out.mask.width) * out.mask.height);
+    uint64_t sum = 0;
+    for (uint32_t r : out.mask.runs) sum += r;
+    EXPECT_EQ(sum, static_cast<uint64_t>(out.mask.width) * out.mask.height);
   }
   EXPECT_GT(decoded, 0);
+}
+
+TEST(NodeControlProtocol, AHugeMaskInAShortMessageIsOnlyItsRuns) {
+  ControlMessage m = Detector();
+  m.mask.width = m.mask.height = kMaxMaskSide;
+  m.mask.runs = {static_cast<uint32_t>(kMaxMaskSide) * kMaxMaskSide};
+  const auto bytes = EncodeControl(m);
+  EXPECT_LT(bytes.size(), 40u);
+  ControlMessage out;
+  ASSERT_TRUE(DecodeControl(bytes.data(), bytes.size(), &out));
+  EXPECT_EQ(out.mask.runs.size(), 1u);  // no 64 MB image: the node checks the size before making it
+  m.mask.width = kMaxMaskSide + 1;
+  const auto wide = EncodeControl(m);
+  std::string why;
+  EXPECT_FALSE(DecodeControl(wide.data(), wide.size(), &out, &why));
+  EXPECT_NE(why.find("mask_width"), std::string::npos) << why;
 }
 
 TEST(NodeControlProtocol, TakeNames) {
