@@ -24,7 +24,13 @@ add_test(NAME nodes.veth_bench
 add_test(NAME nodes.ptp
          COMMAND ${GLINT_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/nodes_veth_bench.py --glint $<TARGET_FILE:glint>
                  --ptp --nodes 2 --duration 8)
-set_tests_properties(nodes.veth_bench nodes.ptp PROPERTIES TIMEOUT 180 SKIP_REGULAR_EXPRESSION "SKIPPED"
+# The same with 2 % of the packets on the node links dropped both ways by nftables (numgen random:
+# tc netem is not in every kernel, and tc eBPF needs the real root): the clock stays within 100 us
+# and every frame not delivered is counted.
+add_test(NAME nodes.loss
+         COMMAND ${GLINT_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/nodes_veth_bench.py --glint $<TARGET_FILE:glint>
+                 --loss 2 --nodes 2 --duration 8)
+set_tests_properties(nodes.veth_bench nodes.ptp nodes.loss PROPERTIES TIMEOUT 180 SKIP_REGULAR_EXPRESSION "SKIPPED"
                      RESOURCE_LOCK glint_realtime_replay)
 
 # The host's controls to its nodes (protocol v4) with real processes in a network namespace of the

@@ -25,6 +25,7 @@ unless every node camera's clock came from PTP, agreeing with the round trips, w
 import argparse
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -60,6 +61,26 @@ def node_child(a):
                        str(a.duration + 20)] + ptp)
 
 
+def inject_loss(percent):
+    """Packet loss on every node link, both ways, in the host's namespace: nftables' random number
+    generator (`numgen random`, in this kernel, usable by an unprivileged user namespace, unlike tc
+    netem, which this kernel lacks, and tc eBPF, which needs the real root) drops that share of the
+    packets arriving from and leaving to the nodes' veth pairs, counted."""
+    n = int(round(percent * 100))
+    rules = (f"add table inet glint_loss\n"
+             f"add chain inet glint_loss in {{ type filter hook input priority 0 ; }}\n"
+             f"add chain inet glint_loss out {{ type filter hook output priority 0 ; }}\n"
+             f"add rule inet glint_loss in iifname \"vbh*\" numgen random mod 10000 < {n} counter drop\n"
+             f"add rule inet glint_loss out oifname \"vbh*\" numgen random mod 10000 < {n} counter drop\n")
+    subprocess.run(["nft", "-f", "-"], input=rules, text=True, check=True)
+
+
+def lost_packets():
+    """Packets the loss rules dropped, and the packets that went through the node links (the rules' counters)."""
+    out = subprocess.run(["nft", "list", "table", "inet", "glint_loss"], capture_output=True, text=True).stdout
+    return sum(int(x) for x in re.findall(r"counter packets (\d+)", out))
+
+
 def run_inside(a):
     sh("ip", "link", "set", "lo", "up")
     nodes = []
@@ -73,6 +94,8 @@ def run_inside(a):
         time.sleep(0.1)
         sh("ip", "link", "set", f"vbn{k}", "netns", str(proc.pid))
         nodes.append(proc)
+    if a.loss > 0:
+        inject_loss(a.loss)
     if a.ptp:
         cfg = os.path.join(a.folder, "ptp-master.cfg")
         open(cfg, "w").write(f"[global]\nuds_address {os.path.join(a.folder, 'ptp-master')}\npriority1 10\n{PTP_FAST}")
@@ -123,6 +146,17 @@ def run_inside(a):
                ("0 frames lost", run["frames_lost"] == 0)]
     for name, met in targets:
         print(f"  target {name}: {'met' if met else 'NOT met'}")
+    if a.loss > 0:
+        dropped = lost_packets()
+        print(f"  injected loss: {a.loss}% of the packets on the node links both ways, {dropped} packets dropped; "
+              f"frames lost (stale behind TCP's retransmissions, counted): {run['frames_lost']}; "
+              f"node cameras' latency p99 {lat_n['p99_ms']:.1f} ms; clock error p99 {1e3 * clock['p99_ms']:.1f} us",
+              flush=True)
+        # Lost packets cost time (TCP retransmits), not frames silently: every frame not delivered is
+        # counted, and the clock filter's shortest round trips keep the estimate within 100 us.
+        ok = dropped > 0 and clock["count"] > 0 and clock["p99_ms"] <= 0.1 and run["frames_received"] > 0
+        print(f"  under loss: {'clock within 100 us, frames counted' if ok else 'NOT within 100 us or no loss'}")
+        return 0 if ok else 1
     # Frames lost while the host's own local cameras waited over 100 ms (p99) to be read say that the
     # machine starved the host (the nodes then drop whole frames, as designed), not that the link lost them.
     starved = lat_l["p99_ms"] > 100.0
@@ -150,6 +184,8 @@ def main():
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--strict", action="store_true", help="fail on a missed target too")
     parser.add_argument("--ptp", action="store_true", help="run linuxptp's ptp4l (-S) on the veth pairs")
+    parser.add_argument("--loss", type=float, default=0.0,
+                        help="percent of the packets dropped on the node links both ways (nftables numgen)")
     parser.add_argument("--folder", help="(internal) the bench's temporary folder")
     parser.add_argument("--inside", action="store_true", help="(internal) inside the bench's namespace")
     parser.add_argument("--node-child", help="(internal) run one node inside its namespaces")
@@ -164,6 +200,9 @@ def main():
         return 0
     if a.ptp and not shutil.which("ptp4l"):
         print("SKIPPED: linuxptp's ptp4l is not installed (scripts/install-deps installs it)")
+        return 0
+    if a.loss > 0 and not shutil.which("nft"):
+        print("SKIPPED: nftables' nft is not installed (scripts/install-deps installs it)")
         return 0
     with tempfile.TemporaryDirectory(prefix="glint_veth_bench_") as folder:
         return subprocess.run(["unshare", "-rn", sys.executable, os.path.abspath(__file__), "--inside", "--folder",
