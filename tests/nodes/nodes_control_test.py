@@ -174,9 +174,11 @@ def studio_controls(a, folder, live_rig):
           ("" if cam0 else ": studio said " + studio_out[1][-1200:] + "; node said " + node_out[1][-600:]))
     # cam1's node detector has the studio's mask: a picture's blobs (the node's) are the footage's
     # frame's blobs off the mask; those on it are dropped.
-    cam1 = pictures.get("cam1", [])
+    # (From a second after the threshold's answer on, as for cam0: a node's first frames, before its
+    # host's detector reached it, are detected with the node's own.)
+    cam1 = [p for p in pictures.get("cam1", []) if p[0] > t_threshold + 1.0]
     sample = cam1[:: max(1, len(cam1) // 8)]
-    masked_seen, agree = 0, []
+    masked_seen, agree, differ = 0, [], []
     for _, blobs, frame in sample:
         png = os.path.join(folder, "car", "cam1", f"{frame:06d}.png")
         d = subprocess.run([a.glint, "detect", png, "--json"], capture_output=True, text=True)
@@ -185,9 +187,11 @@ def studio_controls(a, folder, live_rig):
         masked_seen += sum(1 for x in truth if x > MASK_FROM + 6)
         agree.append(all(any(abs(x - g) < 0.5 for g in got) for x in truth if x < MASK_FROM - 6) and
                      not any(g > MASK_FROM + 6 for g in got))
+        if not agree[-1]:
+            differ.append(f"frame {frame}: footage {[round(x, 1) for x in truth]}, node {[round(g, 1) for g in got]}")
     check(len(sample) >= 3 and all(agree) and masked_seen > 0,
           f"cam1's node drops the blobs on its mask and keeps the others ({sum(agree)} of {len(sample)} pictures "
-          f"agree with the footage; {masked_seen} blobs of it on the mask)")
+          f"agree with the footage; {masked_seen} blobs of it on the mask{'; ' + '; '.join(differ) if differ else ''})")
     for cam in ("cam0", "cam1"):
         m = next((re.search(r"recorded (\d+) frames into (\S+) on the node", t) for t in texts
                   if t.startswith(f"node camera {cam} ")), None)
