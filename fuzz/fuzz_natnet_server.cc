@@ -6,6 +6,7 @@
 // crash of the server thread is the process's.
 
 #include <algorithm>
+#include <cerrno>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -91,11 +92,15 @@ uint64_t SendEcho(const Loopback& l) {
 }
 
 // Reads answers until the echo response carrying `mine` comes back (true), or 5 s pass without any.
+// poll is resumed after a signal: libFuzzer's -timeout timer sends SIGALRM about every 31 s, and an
+// interrupted wait is not a silent server (it was this harness's first "hang", 2026-12-21).
 bool EchoAnswered(const Loopback& l, uint64_t mine) {
   std::vector<uint8_t> buffer(natnet::kMaxPacketBytes);
   for (;;) {
     pollfd p{l.fd, POLLIN, 0};
-    if (poll(&p, 1, 5000) != 1) return false;
+    const int ready = poll(&p, 1, 5000);
+    if (ready < 0 && errno == EINTR) continue;
+    if (ready != 1) return false;
     const ssize_t n = recv(l.fd, buffer.data(), buffer.size(), 0);
     if (n < 0) continue;
     try {
@@ -117,11 +122,12 @@ uint64_t Handled(const Loopback& l) {
 // answer its full send buffer did not take).
 long Lost(const Loopback& l) { return DropsOfBoth(l) + static_cast<long>(l.server->ServerStats().unsent); }
 
-// The server has handled everything sent before when it answers an echo. Two things delay the answer
-// without being the server's fault, and are told apart from a hang: a starved server thread (it runs
-// at nice 10 and a malformed request costs an exception: under ASan on a loaded machine an input takes
-// seconds) still counts what it handles; a datagram lost and counted (Lost) is followed by a new echo.
-// A server that handles nothing and loses nothing for 5 s has hung.
+// The server has handled everything sent before when it answers an echo. Two things delay or lose the
+// answer without being the server's fault, and are told apart from a hang: a slow server thread (it
+// runs at nice 10, and a malformed request costs a thrown exception) still counts what it handles; a
+// datagram lost and counted (Lost: a flood of 40,000 requests in one input overflows the server's
+// receive buffer) is followed by a new echo. A server that handles nothing and loses nothing for 5 s
+// has hung.
 void WaitForEcho(const Loopback& l) {
   long drops = Lost(l);
   uint64_t handled = Handled(l);

@@ -4,6 +4,7 @@
 // our side; the server must close the connection (bad input, or our end of stream) within 5 s. A
 // crash of the server thread is the process's.
 
+#include <cerrno>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -44,7 +45,8 @@ glint::live::VrpnServer& Server() {
 bool SendAll(int fd, const uint8_t* data, size_t size) {
   while (size > 0) {
     const ssize_t n = send(fd, data, size, MSG_NOSIGNAL);
-    if (n <= 0) return false;  // the server closed on us: fine
+    if (n < 0 && errno == EINTR) continue;  // libFuzzer's -timeout timer (SIGALRM)
+    if (n <= 0) return false;               // the server closed on us: fine
     data += n;
     size -= static_cast<size_t>(n);
   }
@@ -56,11 +58,14 @@ void WaitForClose(int fd) {
   uint8_t buffer[4096];
   for (;;) {
     pollfd p{fd, POLLIN, 0};
-    if (poll(&p, 1, 5000) != 1) {
+    const int ready = poll(&p, 1, 5000);
+    if (ready < 0 && errno == EINTR) continue;  // libFuzzer's -timeout timer (SIGALRM), not a silence
+    if (ready != 1) {
       std::fprintf(stderr, "fuzz finding: the VRPN server kept a finished connection open for 5 s\n");
       std::abort();
     }
     const ssize_t n = recv(fd, buffer, sizeof(buffer), 0);
+    if (n < 0 && errno == EINTR) continue;
     if (n <= 0) return;
   }
 }
