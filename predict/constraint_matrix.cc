@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
@@ -28,14 +29,14 @@ ConstraintMatrix::ConstraintMatrix(int num_markers, const ConstraintMatrixOption
   min2_.assign(pairs, std::numeric_limits<float>::infinity());
   max2_.assign(pairs, 0.0f);
   count_.assign(pairs, 0.0f);
+  x_.assign(stride_, 0.0f);  // the padding past n_ stays 0, unmeasured; Update writes [0, n_)
+  y_.assign(stride_, 0.0f);
+  z_.assign(stride_, 0.0f);
+  mask_.assign(stride_, 0.0f);
 }
 
 void ConstraintMatrix::Update(const std::vector<Eigen::Vector3d>& positions, const std::vector<uint8_t>& measured) {
   GLINT_CHECK(static_cast<int>(positions.size()) == n_ && static_cast<int>(measured.size()) == n_);
-  x_.assign(stride_, 0.0f);  // the padding past n_ stays 0, unmeasured
-  y_.assign(stride_, 0.0f);
-  z_.assign(stride_, 0.0f);
-  mask_.assign(stride_, 0.0f);
   // Coordinates relative to the measured markers' mean, in float: a lab origin far from the volume
   // costs no precision (float keeps ~7 digits of a few metres: well under a micrometre).
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
@@ -151,10 +152,17 @@ Eigen::Vector3d ConstraintMatrix::Adjust(int target,
 std::vector<int> ConstraintMatrix::RigidNeighbours(int i) const { return RigidNeighbours(i, options_.max_range); }
 
 std::vector<int> ConstraintMatrix::RigidNeighbours(int i, double max_range) const {
+  // Each range once (two square roots), not in every comparison of the sort.
+  std::vector<std::pair<double, int>> ranked;
+  for (int j = 0; j < n_; ++j) {
+    if (j == i || At(i, j).count < options_.min_frames) continue;
+    const double range = Range(i, j);
+    if (range <= max_range) ranked.emplace_back(range, j);
+  }
+  std::stable_sort(ranked.begin(), ranked.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
   std::vector<int> out;
-  for (int j = 0; j < n_; ++j)
-    if (j != i && At(i, j).count >= options_.min_frames && Range(i, j) <= max_range) out.push_back(j);
-  std::stable_sort(out.begin(), out.end(), [&](int a, int b) { return Range(i, a) < Range(i, b); });
+  out.reserve(ranked.size());
+  for (const auto& [range, j] : ranked) out.push_back(j);
   return out;
 }
 

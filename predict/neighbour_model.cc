@@ -2,6 +2,7 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <cmath>
 
 #include "core/error.h"
 #include "core/options.h"
@@ -57,18 +58,52 @@ bool NeighbourModel::AddSample(const std::vector<Eigen::Vector3d>& neighbours, c
   return true;
 }
 
+namespace {
+// Solves A B = Y for B, A symmetric positive definite given by its lower triangle in *a, which is
+// overwritten by its Cholesky factor L (A = L Lᵀ). False where A is not positive definite.
+bool CholeskySolveInPlace(Eigen::MatrixXd* a, const Eigen::MatrixXd& y, Eigen::MatrixXd* b) {
+  Eigen::MatrixXd& l = *a;
+  const int d = static_cast<int>(l.rows());
+  for (int j = 0; j < d; ++j) {
+    double diagonal = l(j, j);
+    for (int k = 0; k < j; ++k) diagonal -= l(j, k) * l(j, k);
+    if (!(diagonal > 0.0)) return false;
+    l(j, j) = std::sqrt(diagonal);
+    for (int i = j + 1; i < d; ++i) {
+      double v = l(i, j);
+      for (int k = 0; k < j; ++k) v -= l(i, k) * l(j, k);
+      l(i, j) = v / l(j, j);
+    }
+  }
+  *b = y;
+  for (int c = 0; c < static_cast<int>(y.cols()); ++c) {
+    for (int i = 0; i < d; ++i) {  // L z = y
+      double v = (*b)(i, c);
+      for (int k = 0; k < i; ++k) v -= l(i, k) * (*b)(k, c);
+      (*b)(i, c) = v / l(i, i);
+    }
+    for (int i = d - 1; i >= 0; --i) {  // Lᵀ b = z
+      double v = (*b)(i, c);
+      for (int k = i + 1; k < d; ++k) v -= l(k, i) * (*b)(k, c);
+      (*b)(i, c) = v / l(i, i);
+    }
+  }
+  return true;
+}
+}  // namespace
+
 void NeighbourModel::Solve() {
   const int d = 3 * NumNeighbours();
   b_.setZero(d, 3);
   if (!options_.regression || samples_ == 0 || d == 0) return;
-  Eigen::MatrixXd a = xtx_.selfadjointView<Eigen::Lower>();
-  const double lambda = options_.ridge * a.trace() / d;
+  const double lambda = options_.ridge * xtx_.trace() / d;
   if (!(lambda > 0.0)) return;  // no deformation seen: plain rigid
-  a.diagonal().array() += lambda;
-  const Eigen::LDLT<Eigen::MatrixXd> ldlt(a);
-  if (ldlt.info() != Eigen::Success) return;
-  Eigen::MatrixXd b = ldlt.solve(xty_);
-  if (b.allFinite()) b_ = b;
+  // XᵀX + λI is positive definite (λ > 0): Cholesky by hand on the lower triangle that AddSample
+  // fills (issue 20: Eigen's pivoting LDLT of the 15x15 system, with its blocked kernels, was a
+  // tenth of a short gap's fill time).
+  l_ = xtx_;
+  l_.diagonal().array() += lambda;
+  if (!CholeskySolveInPlace(&l_, xty_, &b_) || !b_.allFinite()) b_.setZero(d, 3);
 }
 
 bool NeighbourModel::Predict(const std::vector<Eigen::Vector3d>& neighbours, Eigen::Vector3d* target) const {

@@ -72,6 +72,7 @@ class NeighbourModel {
   Eigen::MatrixXd xtx_;  // 3K x 3K
   Eigen::MatrixXd xty_;  // 3K x 3
   Eigen::MatrixXd b_;    // 3K x 3 (zero: plain rigid)
+  Eigen::MatrixXd l_;    // scratch of Solve: the Cholesky factor
   int samples_ = 0;
   double max_residual_ = 0.0;  // largest |y| among the samples, m
   mutable Eigen::VectorXd x_;  // scratch

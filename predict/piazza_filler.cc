@@ -1,5 +1,8 @@
 #include "predict/piazza_filler.h"
 
+#include <algorithm>
+#include <cmath>
+
 #include "core/error.h"
 #include "core/options.h"
 
@@ -7,6 +10,7 @@ namespace glint::predict {
 
 std::string PiazzaFillerOptions::Check() const {
   if (std::string problem = predictor.Check(); !problem.empty()) return problem;
+  if (!(constraint_rate >= 0.0)) return "PiazzaFillerOptions.constraint_rate must be >= 0 Hz";
   return constraints.Check();
 }
 
@@ -17,6 +21,10 @@ void PiazzaFiller::Reset(int num_markers, double rate_hz) {
   rate_hz_ = rate_hz;
   backlogs_.assign(num_markers, Backlog(options_.predictor.backlog_frames));
   constraints_ = ConstraintMatrix(options_.use_constraint_matrix ? num_markers : 0, options_.constraints);
+  update_every_ = options_.constraint_rate > 0.0
+                      ? std::max(1, static_cast<int>(std::lround(rate_hz / options_.constraint_rate)))
+                      : 1;
+  frames_ = 0;
   positions_.assign(num_markers, Eigen::Vector3d::Zero());
   measured_.assign(num_markers, 0);
   available_.assign(num_markers, 0);
@@ -50,7 +58,7 @@ void PiazzaFiller::Estimate(const std::vector<Sample>& frame,
     (*filled)[i] = PredictedSample(*p, Method());
   }
   if (!options_.use_constraint_matrix) return;
-  constraints_.Update(positions_, measured_);
+  if (frames_++ % update_every_ == 0) constraints_.Update(positions_, measured_);
   if (!any_predicted) return;
   for (int i = 0; i < n; ++i) {
     if (measured_[i] || !available_[i]) continue;

@@ -19,6 +19,10 @@ struct PiazzaFillerOptions {
   PiazzaOptions predictor;              // eqs. (2)-(21)
   bool use_constraint_matrix = false;   // WM (true) or WOM (false)
   ConstraintMatrixOptions constraints;  // WM only
+  // Hz at which the constraint matrix learns (every k-th frame, k = round(rate / this), at least 1;
+  // 0: every frame). Issue 20: the pair update is most of a causal fill's time per frame; missing a
+  // distance extreme between two updates narrows [min, max] by the motion of 1/this s at most.
+  double constraint_rate = 0.0;
 
   std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
@@ -51,6 +55,7 @@ class PiazzaFiller : public CausalFiller {
   double rate_hz_ = 0.0;
   std::vector<Backlog> backlogs_;
   ConstraintMatrix constraints_;
+  int update_every_ = 1, frames_ = 0;  // the constraint matrix learns when frames_ % update_every_ == 0
   // Scratch, kept to avoid allocations per frame.
   std::vector<Eigen::Vector3d> scratch_backlog_, positions_;
   std::vector<uint8_t> measured_, available_;

@@ -9,8 +9,9 @@
 namespace glint::predict {
 
 namespace {
-PiazzaFillerOptions WithConstraints(PiazzaFillerOptions o) {
+PiazzaFillerOptions WithConstraints(PiazzaFillerOptions o, double constraint_rate) {
   o.use_constraint_matrix = true;
+  o.constraint_rate = constraint_rate;
   return o;
 }
 bool IsMeasured(const Sample& s) { return s.provenance == Provenance::kMeasured; }
@@ -26,11 +27,12 @@ std::string RigidFillerOptions::Check() const {
   if (!(train_window >= 0.0 && train_window <= 60.0)) return "RigidFillerOptions.train_window must be in [0, 60] s";
   if (!(train_stride > 0.0)) return "RigidFillerOptions.train_stride must be > 0 s";
   if (!(blend_time >= 0.0)) return "RigidFillerOptions.blend_time must be >= 0 s";
+  if (!(constraint_rate >= 0.0)) return "RigidFillerOptions.constraint_rate must be >= 0 Hz";
   return {};
 }
 
 RigidFiller::RigidFiller(const RigidFillerOptions& options)
-    : options_(options), fallback_(WithConstraints(options.fallback)) {
+    : options_(options), fallback_(WithConstraints(options.fallback, options.constraint_rate)) {
   CheckOptions(options);
 }
 
@@ -147,17 +149,16 @@ void RigidFiller::Push(const std::vector<Sample>& frame, std::vector<Sample>* fi
     gap.raw_ok = CarryAlong(i, gap.next, frame, changed, &gap.raw);
     wanted_[i] = !gap.raw_ok || (changed && !gap.used.empty() && !gap.old_ok);
   }
-  fallback_.Estimate(frame, &estimates_, &wanted_);
-  filled->assign(estimates_.begin(), estimates_.end());
+  fallback_.Estimate(frame, filled, &wanted_);  // the fallback's estimates, replaced below
   // Pass 2: blend and write.
   for (int i = 0; i < n_; ++i) {
     Gap& gap = gaps_[i];
     if (IsMeasured(frame[i]) || fallback_.History(i).Size() == 0) continue;
     if (!gap.raw_ok) {
       gap.next.clear();
-      gap.raw = estimates_[i].position;
+      gap.raw = (*filled)[i].position;
     }
-    if (!gap.old_ok) gap.old = estimates_[i].position;
+    if (!gap.old_ok) gap.old = (*filled)[i].position;
     if (gap.next != gap.used) {
       if (gap.next.empty()) {
         gap.offset.setZero();  // the fallback continues from the last output by itself

@@ -42,6 +42,9 @@ struct RigidFillerOptions {
   double train_stride = 1.0 / 15.0;  // s between training frames
   bool translate_with_few = true;    // 1 or 2 usable neighbours: translate with them (else fallback)
   double blend_time = 0.2;           // s; decay time of the offset after a change of neighbours
+  // Hz at which the constraint matrix (the neighbours' ranking) learns; it replaces fallback's
+  // constraint_rate (0: every frame). Measured on `glint bench fill` (docs/prediction.md).
+  double constraint_rate = 60.0;
 
   std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
@@ -94,7 +97,6 @@ class RigidFiller : public CausalFiller {
   int history_frames_ = 0, history_size_ = 0, history_head_ = 0, stride_ = 1;
   std::vector<Eigen::Vector3d> history_positions_;
   std::vector<uint8_t> history_measured_;
-  std::vector<Sample> estimates_;
   std::vector<uint8_t> wanted_;  // markers that need the fallback's estimate this frame
   std::vector<Eigen::Vector3d> from_, to_;
   std::vector<double> weights_;

@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include "predict/piazza_filler.h"
+
 namespace glint::predict {
 namespace {
 
@@ -133,6 +135,36 @@ TEST(ConstraintMatrix, KeepsMicrometresFarFromTheOrigin) {
   EXPECT_NEAR(cm.Min(0, 1), 0.3, 1e-6);
   EXPECT_NEAR(cm.Max(0, 1), 0.3001, 1e-6);
   EXPECT_NEAR(cm.Range(0, 1), 0.0001, 1e-6);
+}
+
+// PiazzaFillerOptions.constraint_rate (issue 20): the matrix learns from every k-th frame only,
+// k = round(rate / constraint_rate), starting with the first.
+TEST(PiazzaFillerConstraintRate, LearnsFromEveryKthFrame) {
+  for (const double constraint_rate : {0.0, 60.0, 40.0}) {
+    PiazzaFillerOptions options;
+    options.use_constraint_matrix = true;
+    options.constraint_rate = constraint_rate;
+    PiazzaFiller filler(options);
+    filler.Reset(2, 120.0);
+    std::vector<Sample> frame(2), filled;
+    for (int f = 0; f < 6; ++f) {
+      for (int m = 0; m < 2; ++m) {
+        frame[m] = Sample();
+        frame[m].provenance = Provenance::kMeasured;
+      }
+      frame[0].position = Eigen::Vector3d::Zero();
+      frame[1].position = Eigen::Vector3d(1.0 + 0.1 * f, 0.0, 0.0);  // distances 1.0 .. 1.5
+      filler.Push(frame, &filled);
+    }
+    const ConstraintMatrix& cm = filler.Constraints();
+    const int k = constraint_rate > 0.0 ? static_cast<int>(std::lround(120.0 / constraint_rate)) : 1;
+    EXPECT_EQ(cm.Count(0, 1), (5 / k) + 1) << constraint_rate;
+    EXPECT_NEAR(cm.Min(0, 1), 1.0, 1e-6) << constraint_rate;
+    EXPECT_NEAR(cm.Max(0, 1), 1.0 + 0.1 * (5 / k * k), 1e-6) << constraint_rate;
+  }
+  PiazzaFillerOptions bad;
+  bad.constraint_rate = -1.0;
+  EXPECT_NE(bad.Check().find("constraint_rate"), std::string::npos);
 }
 
 }  // namespace
