@@ -14,6 +14,12 @@ namespace {
 bool IsMeasured(const Sample& s) { return s.provenance == Provenance::kMeasured; }
 }  // namespace
 
+bool SegmentFiller::AnyPartnerLost(const Gap& gap, const std::vector<Sample>& filled) {
+  for (int j : gap.partners)
+    if (!IsMeasured(filled[j])) return true;
+  return false;
+}
+
 std::string SegmentFillerOptions::Check() const {
   if (std::string problem = rigid.Check(); !problem.empty()) return problem;
   if (!(segment_range > 0.0)) return "SegmentFillerOptions.segment_range must be > 0 m";
@@ -25,6 +31,9 @@ std::string SegmentFillerOptions::Check() const {
   if (!(prior_sigma > 0.0) || !(prior_sigma_rate >= 0.0))
     return "SegmentFillerOptions.prior_sigma must be > 0 m and prior_sigma_rate >= 0 m/s";
   if (!(min_sigma > 0.0)) return "SegmentFillerOptions.min_sigma must be > 0 m";
+  if (!(distance_range >= 0.0)) return "SegmentFillerOptions.distance_range must be >= 0 m";
+  if (!(distance_sigma_ratio > 0.0)) return "SegmentFillerOptions.distance_sigma_ratio must be > 0";
+  if (distance_iterations < 0) return "SegmentFillerOptions.distance_iterations must be >= 0";
   return {};
 }
 
@@ -50,6 +59,14 @@ void SegmentFiller::StartGap(int i) {
   const uint8_t* previous_measured = rigid_.HistoryMeasured(1);
   const Eigen::Vector3d* previous = rigid_.HistoryPositions(1);
   const ConstraintMatrix& cm = rigid_.Constraints();
+  if (options_.distance_range > 0.0)
+    for (int j : cm.RigidNeighbours(i, options_.distance_range)) {
+      const double d = previous_measured[j] ? (previous[j] - previous[i]).norm() : 0.5 * (cm.Min(i, j) + cm.Max(i, j));
+      const double sigma = std::max(options_.min_sigma, options_.distance_sigma_ratio * cm.Range(i, j));
+      gap.partners.push_back(j);
+      gap.partner_distance.push_back(d);
+      gap.partner_weight.push_back(1.0 / (sigma * sigma));
+    }
   gap.member_ref.push_back(previous[i]);
   for (int j : cm.RigidNeighbours(i, options_.rigid.max_neighbour_range)) {
     if (!previous_measured[j]) continue;
@@ -196,9 +213,51 @@ void SegmentFiller::Push(const std::vector<Sample>& frame, std::vector<Sample>* 
     if (!prior_[i].Valid()) continue;  // never seen: stays missing
     if (!gap.active) StartGap(i);
     Eigen::Vector3d p = prior_[i].position;
-    FitSegment(i, frame, prior_, &p);
+    gap.segment_fit = FitSegment(i, frame, prior_, &p);
     (*filled)[i] = PredictedSample(p, Method());
     ++gap.frames;
+  }
+  if (options_.distance_range > 0.0) RefineDistances(filled);
+}
+
+// min over p_i of w_prior |p_i - e_i|^2 + sum_j w_ij (|p_i - q_j| - d_ij)^2 for every estimated i,
+// e_i its estimate, q_j the partner's measurement or current estimate: Gauss-Newton, one 3x3 system
+// per marker and sweep, the other markers held at the previous sweep (Jacobi).
+void SegmentFiller::RefineDistances(std::vector<Sample>* filled) {
+  missing_.clear();
+  for (int i = 0; i < n_; ++i)
+    if ((*filled)[i].provenance == Provenance::kPredicted && gaps_[i].active && !gaps_[i].partners.empty() &&
+        (options_.distance_single || gaps_[i].segment_fit || AnyPartnerLost(gaps_[i], *filled)))
+      missing_.push_back(i);
+  if (missing_.empty()) return;
+  refined_.resize(missing_.size());
+  start_.resize(missing_.size());
+  for (size_t m = 0; m < missing_.size(); ++m) start_[m] = (*filled)[missing_[m]].position;
+  for (int sweep = 0; sweep < options_.distance_iterations; ++sweep) {
+    for (size_t m = 0; m < missing_.size(); ++m) {
+      const int i = missing_[m];
+      const Gap& gap = gaps_[i];
+      const double t = (gap.frames - 1) / rate_;
+      const double sp = options_.prior_sigma + options_.prior_sigma_rate * t;
+      const double w_prior = 1.0 / (sp * sp);
+      const Eigen::Vector3d p = (*filled)[i].position, e = start_[m];
+      Eigen::Matrix3d a = w_prior * Eigen::Matrix3d::Identity();
+      Eigen::Vector3d b = -w_prior * (p - e);
+      for (size_t k = 0; k < gap.partners.size(); ++k) {
+        const Sample& q = (*filled)[gap.partners[k]];
+        if (!q.Valid()) continue;
+        const Eigen::Vector3d offset = p - q.position;
+        const double d = offset.norm();
+        if (d < 1e-9) continue;
+        const Eigen::Vector3d u = offset / d;
+        const double w = gap.partner_weight[k];
+        a += w * u * u.transpose();
+        b -= w * (d - gap.partner_distance[k]) * u;
+      }
+      const Eigen::Vector3d step = a.ldlt().solve(b);
+      refined_[m] = step.allFinite() ? Eigen::Vector3d(p + step) : p;
+    }
+    for (size_t m = 0; m < missing_.size(); ++m) (*filled)[missing_[m]].position = refined_[m];
   }
 }
 

@@ -47,6 +47,16 @@ struct SegmentFillerOptions {
   double prior_sigma = 0.001;       // m; uncertainty of the prior at the gap onset
   double prior_sigma_rate = 0.005;  // m/s; its growth with the time into the gap
   double min_sigma = 0.001;         // m; floor of every standard deviation
+  // Distance refinement, after the segment fit, of every estimate whose segment was fitted or one of
+  // whose partners is lost too: its partners (markers, measured or estimated, whose distance range to
+  // it is <= distance_range) hold their distance at the reference frame with a standard deviation of
+  // distance_sigma_ratio * range (at least min_sigma), against the estimate with the prior's
+  // (prior_sigma + prior_sigma_rate t). 0: off. Measured (docs/prediction.md): 3-marker gaps 0.1-0.9
+  // mm better at 0.1-2 s; single-marker gaps refined too got worse, so they are not.
+  double distance_range = 0.05;  // m
+  double distance_sigma_ratio = 0.5;
+  int distance_iterations = 3;   // Gauss-Newton sweeps over the estimated markers (Jacobi)
+  bool distance_single = false;  // also a lone lost marker whose partners are all measured
 
   std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
@@ -70,7 +80,13 @@ class SegmentFiller : public CausalFiller {
     bool joint_ok = false;
     Eigen::Vector3d joint_segment = Eigen::Vector3d::Zero(), joint_parent = Eigen::Vector3d::Zero();
     double joint_rms = 0.0, segment_rms = 0.0;  // m
+    bool segment_fit = false;                   // this frame's estimate came from FitSegment
+    // The distance refinement's partners: marker, distance at the reference frame, weight (1/m^2).
+    std::vector<int> partners;
+    std::vector<double> partner_distance, partner_weight;
   };
+  void RefineDistances(std::vector<Sample>* filled);
+  static bool AnyPartnerLost(const Gap& gap, const std::vector<Sample>& filled);
   void StartGap(int i);
   void FitJoint(int i);  // gaps_[i]'s joint from the history
   // i's estimate in this frame from its segment; false to keep the prior.
@@ -85,6 +101,8 @@ class SegmentFiller : public CausalFiller {
   std::vector<Sample> prior_;
   std::vector<Eigen::Vector3d> from_, to_, from2_, to2_;
   std::vector<double> weights_;
+  std::vector<int> missing_;                      // this frame's estimated markers
+  std::vector<Eigen::Vector3d> refined_, start_;  // scratch of RefineDistances
 };
 
 }  // namespace glint::predict

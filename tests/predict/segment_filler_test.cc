@@ -54,7 +54,12 @@ TEST(SegmentFiller, LostSegmentFollowsItsJointBetterThanTheRigidFill) {
   const int from = 360, to = 420;  // 0.5 s, the whole child segment
   for (int f = from; f < to; ++f)
     for (int m = 4; m < 7; ++m) input.SetMissing(f, m);
-  SegmentFiller segment;
+  // The joint term alone: the distance refinement moves the three estimates (each from its own
+  // weighted fit) towards one another's distances, and so slightly off the sphere here (0.81 of the
+  // rigid fill's distance from it with it, measured); it is tested below.
+  SegmentFillerOptions options;
+  options.distance_range = 0.0;
+  SegmentFiller segment(options);
   RigidFiller rigid;
   const Trajectories out = FillCausal(segment, input);
   const Trajectories prior = FillCausal(rigid, input);
@@ -86,6 +91,32 @@ TEST(SegmentFiller, SingleLostMarkerKeepsTheRigidFill) {
   for (int f = 300; f < 360; ++f) EXPECT_EQ(a.At(f, 5).position, b.At(f, 5).position) << f;
 }
 
+// A segment lost whole with no usable joint keeps the rigid estimates, each carried by its own
+// neighbours; the distance refinement makes them hold the distances they had with one another.
+TEST(SegmentFiller, DistanceRefinementHoldsTheLostMarkersDistances) {
+  const Trajectories truth = ArticulatedPair();
+  Trajectories input = truth;
+  const int from = 360, to = 420;
+  for (int f = from; f < to; ++f)
+    for (int m = 4; m < 7; ++m) input.SetMissing(f, m);
+  SegmentFillerOptions refined;
+  refined.max_joint_rms = 1e-9;  // no joint: FitSegment keeps the rigid estimates
+  SegmentFillerOptions plain = refined;
+  plain.distance_range = 0.0;
+  SegmentFiller a(refined), b(plain);
+  const Trajectories out = FillCausal(a, input), prior = FillCausal(b, input);
+  double off_refined = 0.0, off_plain = 0.0;  // |error| of the three pair distances in the child
+  for (int f = from; f < to; ++f)
+    for (int m = 4; m < 7; ++m) {
+      const int n = m == 6 ? 4 : m + 1;
+      ASSERT_TRUE(out.At(f, m).position.allFinite());
+      const double want = (truth.At(f, m).position - truth.At(f, n).position).norm();
+      off_refined += std::abs((out.At(f, m).position - out.At(f, n).position).norm() - want);
+      off_plain += std::abs((prior.At(f, m).position - prior.At(f, n).position).norm() - want);
+    }
+  EXPECT_LT(off_refined, 0.5 * off_plain) << "refined " << off_refined << ", plain " << off_plain;
+}
+
 TEST(SegmentFiller, OptionsAreChecked) {
   SegmentFillerOptions o;
   EXPECT_EQ(o.Check(), "");
@@ -94,6 +125,9 @@ TEST(SegmentFiller, OptionsAreChecked) {
   o = SegmentFillerOptions();
   o.segment_range = 0.0;
   EXPECT_NE(o.Check().find("segment_range"), std::string::npos);
+  o = SegmentFillerOptions();
+  o.distance_sigma_ratio = 0.0;
+  EXPECT_NE(o.Check().find("distance_sigma_ratio"), std::string::npos);
 }
 
 }  // namespace
