@@ -106,14 +106,26 @@ void NeighbourModel::Solve() {
   if (!CholeskySolveInPlace(&l_, xty_, &b_) || !b_.allFinite()) b_.setZero(d, 3);
 }
 
-bool NeighbourModel::Predict(const std::vector<Eigen::Vector3d>& neighbours, Eigen::Vector3d* target) const {
+bool NeighbourModel::Residual(const std::vector<Eigen::Vector3d>& neighbours,
+                              const Eigen::Vector3d& target,
+                              Eigen::Vector3d* residual) const {
+  geometry::Similarity3 t;
+  if (!Features(neighbours, &t, &x_)) return false;
+  const Eigen::Vector3d y = t.R.transpose() * (target - t.t) - reference_target_;
+  *residual = y - b_.transpose() * x_;
+  return residual->allFinite();
+}
+
+bool NeighbourModel::Predict(const std::vector<Eigen::Vector3d>& neighbours,
+                             Eigen::Vector3d* target,
+                             const Eigen::Vector3d& local_offset) const {
   geometry::Similarity3 t;
   if (!Features(neighbours, &t, &x_)) return false;
   Eigen::Vector3d correction = b_.transpose() * x_;
   const double limit = options_.max_correction * max_residual_;
   const double length = correction.norm();
   if (length > limit) correction *= length > 0.0 ? limit / length : 0.0;
-  const Eigen::Vector3d local = reference_target_ + correction;
+  const Eigen::Vector3d local = reference_target_ + correction + local_offset;
   const Eigen::Vector3d p = t * local;
   if (!p.allFinite()) return false;
   *target = p;

@@ -57,7 +57,16 @@ class NeighbourModel {
 
   // The target's estimate from the neighbours' current positions. False when their rigid transform
   // is degenerate (fewer than 3, or collinear); *target is then unchanged.
-  bool Predict(const std::vector<Eigen::Vector3d>& neighbours, Eigen::Vector3d* target) const;
+  // `local_offset` (metres, in the reference frame) is added to the corrected position before the
+  // rigid transform (the filler's motion model of the residual, predict/rigid_filler.h).
+  bool Predict(const std::vector<Eigen::Vector3d>& neighbours,
+               Eigen::Vector3d* target,
+               const Eigen::Vector3d& local_offset = Eigen::Vector3d::Zero()) const;
+  // The target's residual in the reference frame that the model leaves at a measured frame,
+  // y - Bᵀx (uncapped). False when the neighbours' rigid transform is degenerate.
+  bool Residual(const std::vector<Eigen::Vector3d>& neighbours,
+                const Eigen::Vector3d& target,
+                Eigen::Vector3d* residual) const;
 
  private:
   // now_from_reference and the neighbour residuals x (3K) for the given positions.

@@ -28,6 +28,8 @@ std::string RigidFillerOptions::Check() const {
   if (!(train_stride > 0.0)) return "RigidFillerOptions.train_stride must be > 0 s";
   if (!(blend_time >= 0.0)) return "RigidFillerOptions.blend_time must be >= 0 s";
   if (!(constraint_rate >= 0.0)) return "RigidFillerOptions.constraint_rate must be >= 0 Hz";
+  if (!(drift_time >= 0.0) || !(drift_window > 0.0))
+    return "RigidFillerOptions.drift_time must be >= 0 s and drift_window > 0 s";
   return {};
 }
 
@@ -40,6 +42,7 @@ void RigidFiller::Reset(int num_markers, double rate_hz) {
   GLINT_CHECK(num_markers >= 0 && rate_hz > 0.0);
   fallback_.Reset(num_markers, rate_hz);
   n_ = num_markers;
+  rate_ = rate_hz;
   decay_ = options_.blend_time > 0.0 ? std::exp(-1.0 / (rate_hz * options_.blend_time)) : 0.0;
   Gap empty;
   empty.model = NeighbourModel(options_.model);
@@ -47,7 +50,7 @@ void RigidFiller::Reset(int num_markers, double rate_hz) {
   reference_.assign(n_, std::vector<Eigen::Vector3d>());
   previous_.assign(n_, Eigen::Vector3d::Zero());
   previous_measured_.assign(n_, 0);
-  history_frames_ = static_cast<int>(std::ceil(options_.train_window * rate_hz)) + 1;
+  history_frames_ = static_cast<int>(std::ceil(std::max(options_.train_window, options_.drift_window) * rate_hz)) + 1;
   history_size_ = history_head_ = 0;
   stride_ = std::max(1, static_cast<int>(std::lround(options_.train_stride * rate_hz)));
   history_positions_.assign(static_cast<size_t>(history_frames_) * n_, Eigen::Vector3d::Zero());
@@ -66,7 +69,8 @@ void RigidFiller::BuildModel(int i, const std::vector<int>& set) {
   gap.model.Reset(from_, reference_[i][i], weights_);
   // Training frames: the recent history (before the gap, since i is missing in the gap), newest
   // first, every stride_ frames, where i and every neighbour were measured.
-  for (int k = stride_; k < history_size_ && options_.train_window > 0.0; k += stride_) {
+  const int train_frames = std::min(history_size_, static_cast<int>(std::ceil(options_.train_window * rate_)) + 1);
+  for (int k = stride_; k < train_frames; k += stride_) {
     const uint8_t* measured = HistoryMeasured(k);
     const Eigen::Vector3d* positions = HistoryPositions(k);
     if (!measured[i]) continue;
@@ -79,6 +83,35 @@ void RigidFiller::BuildModel(int i, const std::vector<int>& set) {
   }
   gap.model.Solve();
   gap.model_valid = true;
+  FitDrift(i, set);
+}
+
+void RigidFiller::FitDrift(int i, const std::vector<int>& set) {
+  Gap& gap = gaps_[i];
+  gap.drift_velocity.setZero();
+  if (!(options_.drift_time > 0.0)) return;
+  // The reference frame is history frame k0 = gap.frames (the last where i was measured); the
+  // residual there is 0 by construction. Slope through the origin of r(-k dt), k = 1..m.
+  const int k0 = gap.frames, m = std::max(1, static_cast<int>(std::lround(options_.drift_window * rate_)));
+  if (k0 + m >= history_size_) return;
+  Eigen::Vector3d sum_rt = Eigen::Vector3d::Zero();
+  double sum_tt = 0.0;
+  for (int k = k0 + 1; k <= k0 + m; ++k) {
+    const uint8_t* measured = HistoryMeasured(k);
+    const Eigen::Vector3d* positions = HistoryPositions(k);
+    if (!measured[i]) return;
+    to_.clear();
+    for (int j : set) {
+      if (!measured[j]) return;
+      to_.push_back(positions[j]);
+    }
+    Eigen::Vector3d r;
+    if (!gap.model.Residual(to_, positions[i], &r)) return;
+    const double t = -(k - k0) / rate_;
+    sum_rt += t * r;
+    sum_tt += t * t;
+  }
+  gap.drift_velocity = sum_rt / sum_tt;
 }
 
 bool RigidFiller::CarryAlong(
@@ -89,7 +122,12 @@ bool RigidFiller::CarryAlong(
     if (build) BuildModel(i, set);
     to_.clear();
     for (int j : set) to_.push_back(frame[j].position);
-    if (gap.model_valid && gap.model.NumNeighbours() == static_cast<int>(set.size()) && gap.model.Predict(to_, out))
+    const double t = (gap.frames + 1) / rate_;  // s since the reference frame
+    const Eigen::Vector3d drift = options_.drift_time > 0.0
+                                      ? Eigen::Vector3d(gap.drift_velocity * t * std::exp(-t / options_.drift_time))
+                                      : Eigen::Vector3d::Zero();
+    if (gap.model_valid && gap.model.NumNeighbours() == static_cast<int>(set.size()) &&
+        gap.model.Predict(to_, out, drift))
       return true;
   }
   if (!options_.translate_with_few) return false;
@@ -125,6 +163,7 @@ void RigidFiller::Push(const std::vector<Sample>& frame, std::vector<Sample>* fi
       gap.used.clear();
       gap.model_valid = false;
       gap.offset.setZero();
+      gap.frames = 0;
       gap.candidates.clear();
       if (previous_measured_[i]) {  // the reference frame is the last one, where i was measured
         reference_[i] = previous_;
@@ -170,6 +209,7 @@ void RigidFiller::Push(const std::vector<Sample>& frame, std::vector<Sample>* fi
     }
     (*filled)[i] = PredictedSample(gap.raw + gap.offset, Method());
     gap.offset *= decay_;
+    ++gap.frames;
   }
   fallback_.Commit(*filled);
   for (int i = 0; i < n_; ++i) {

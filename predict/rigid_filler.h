@@ -45,6 +45,14 @@ struct RigidFillerOptions {
   // Hz at which the constraint matrix (the neighbours' ranking) learns; it replaces fallback's
   // constraint_rate (0: every frame). Measured on `glint bench fill` (docs/prediction.md).
   double constraint_rate = 60.0;
+  // Motion model for the first frames (issue 21): what the regression leaves unexplained, the
+  // marker's residual in the reference frame, has a velocity v at the gap onset (least squares over
+  // the last `drift_window` s, through the reference frame's zero); the estimate adds v t e^(-t/T),
+  // T = drift_time: the measured motion continues, then hands back to the model (peak v T / e at
+  // t = T). Measured on `glint bench fill` (docs/prediction.md): a saturating v T (1 - e^(-t/T))
+  // made 0.5-2 s gaps worse; this shape is better or equal in every cell. 0: off.
+  double drift_time = 0.05;     // s
+  double drift_window = 0.035;  // s (4 frames at 120 Hz)
 
   std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
@@ -71,6 +79,8 @@ class RigidFiller : public CausalFiller {
     bool model_valid = false;     // `model` is built for `used`
     NeighbourModel model;
     Eigen::Vector3d offset = Eigen::Vector3d::Zero();
+    int frames = 0;                                            // gap frames before this one
+    Eigen::Vector3d drift_velocity = Eigen::Vector3d::Zero();  // m/s, reference frame
     // This frame's work between the two passes of Push.
     std::vector<int> next;  // neighbours usable now
     bool raw_ok = false, old_ok = false;
@@ -81,6 +91,8 @@ class RigidFiller : public CausalFiller {
   bool CarryAlong(
       int i, const std::vector<int>& set, const std::vector<Sample>& frame, bool build, Eigen::Vector3d* out);
   void BuildModel(int i, const std::vector<int>& set);
+  // gap.drift_velocity from the model's residuals on the frames before the gap.
+  void FitDrift(int i, const std::vector<int>& set);
   size_t HistorySlot(int k) const {
     return static_cast<size_t>(((history_head_ - 1 - k) % history_frames_ + history_frames_) % history_frames_);
   }
@@ -88,6 +100,7 @@ class RigidFiller : public CausalFiller {
   RigidFillerOptions options_;
   PiazzaFiller fallback_;
   double decay_ = 0.0;  // offset factor per frame
+  double rate_ = 0.0;
   int n_ = 0;
   std::vector<Gap> gaps_;
   std::vector<std::vector<Eigen::Vector3d>> reference_;  // [i]: positions of the reference frame

@@ -131,6 +131,42 @@ TEST(RigidFiller, DeformationModelBeatsThePlainRigidFill) {
   EXPECT_LT(eb, 0.5 * ea) << "plain " << ea << " m, with the model " << eb << " m";
 }
 
+// A marker sliding at 0.1 m/s across a rigid body: the motion model (drift_time) continues its
+// measured velocity relative to the body for the first frames of a gap, where the rigid fill alone
+// holds it still in the body's frame.
+TEST(RigidFiller, DriftContinuesTheMotionRelativeToTheNeighbours) {
+  const int frames = 480;
+  const double rate = 120.0;
+  Trajectories truth({"A", "B", "C", "D", "E", "S"}, frames, rate);
+  for (int f = 0; f < frames; ++f) {
+    const double s = f / rate;
+    const Eigen::Matrix3d world_from_body = Eigen::AngleAxisd(0.5 * s, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    const Eigen::Vector3d origin(0.2 * s, 0.0, 1.0);
+    const Eigen::Vector3d body[6] = {{0, 0, 0},
+                                     {0.1, 0.08, 0},
+                                     {0.05, -0.07, 0.05},
+                                     {-0.05, 0.0, 0.1},
+                                     {0.0, 0.1, -0.05},
+                                     {0.1 * s - 0.2, 0.05, 0.05}};
+    for (int m = 0; m < 6; ++m) truth.SetMeasured(f, m, origin + world_from_body * body[m]);
+  }
+  Trajectories input = truth;
+  for (int f = 300; f < 312; ++f) input.SetMissing(f, 5);  // 0.1 s
+  RigidFillerOptions with_drift;
+  with_drift.train_window = 0.0;  // the plain rigid fill underneath, to see the drift alone
+  RigidFillerOptions without = with_drift;
+  without.drift_time = 0.0;
+  RigidFiller a(with_drift), b(without);
+  const Trajectories out = FillCausal(a, input), plain = FillCausal(b, input);
+  double e_drift = 0.0, e_plain = 0.0;
+  for (int f = 300; f < 306; ++f) {  // the first 50 ms
+    e_drift += (out.At(f, 5).position - truth.At(f, 5).position).norm();
+    e_plain += (plain.At(f, 5).position - truth.At(f, 5).position).norm();
+  }
+  EXPECT_GT(e_plain, 6 * 1e-3) << "the sliding must matter";
+  EXPECT_LT(e_drift, 0.7 * e_plain) << "drift " << e_drift << ", plain " << e_plain;
+}
+
 TEST(RigidFillerOptions, Check) {
   RigidFillerOptions options;
   EXPECT_TRUE(options.Check().empty());
@@ -139,6 +175,9 @@ TEST(RigidFillerOptions, Check) {
   why = options.Check();
   EXPECT_FALSE(why.empty());
   EXPECT_NE(why.find("min_neighbours"), std::string::npos);
+  options = RigidFillerOptions();
+  options.drift_window = 0.0;
+  EXPECT_NE(options.Check().find("drift_window"), std::string::npos);
 }
 
 }  // namespace
