@@ -37,7 +37,10 @@ struct RigidFillerOptions {
   int min_neighbours = 3;            // fewer usable rigid neighbours: fallback
   int max_neighbours = 5;            // most rigid ones used per missing marker
   double max_neighbour_range = 1.0;  // m; pairs with a larger max - min are not rigid neighbours
-  double weight_power = 2.0;         // Kabsch weight of a neighbour: (range + 1 mm)^-weight_power
+  // Kabsch weight of a neighbour: (range + 1 mm)^-weight_power. CHOICE (measured on bench fill,
+  // docs/prediction.md): 2.5 rather than the inverse variance's 2; 3-4 helped single markers more
+  // and clusters less; choosing the power per gap by the recent past (2, 3, 4) was no better than 2.5.
+  double weight_power = 2.5;
   double train_window = 2.0;         // s of history the regression learns from (0: plain rigid)
   double train_stride = 1.0 / 15.0;  // s between training frames
   bool translate_with_few = true;    // 1 or 2 usable neighbours: translate with them (else fallback)
