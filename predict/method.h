@@ -21,9 +21,10 @@ enum class FillMethod : uint8_t {
   kRigid = 6,             // rigid-neighbour fill (Kabsch), Piazza WM as fallback
   kSegment = 7,           // lost-segment fill: joint centre + visible members + the rigid fill as prior
   // Offline (both sides of the gap); they mark samples Provenance::kFilled.
-  kSpline = 16,        // cubic spline through the samples on both sides
-  kRigidOffline = 17,  // two-sided rigid-neighbour fill, blended across the gap
-  kPca = 18,           // PCA over marker intercorrelations (Gløersen & Federolf 2016)
+  kSpline = 16,          // cubic spline through the samples on both sides
+  kRigidOffline = 17,    // two-sided rigid-neighbour fill, blended across the gap
+  kPca = 18,             // PCA over marker intercorrelations (Gløersen & Federolf 2016)
+  kSegmentOffline = 19,  // the segment filler forward and backward, blended, with the two-sided rigid fill
 };
 
 struct MethodInfo {

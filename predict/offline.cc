@@ -10,6 +10,7 @@
 #include "predict/constraint_matrix.h"
 #include "predict/fill_uncertainty.h"
 #include "predict/pca_filler.h"
+#include "predict/segment_offline.h"
 
 namespace glint::predict {
 
@@ -278,6 +279,8 @@ Trajectories FillOffline(FillMethod method, const Trajectories& input) {
       return FillRigidOffline(RigidOfflineOptions(), input);
     case FillMethod::kPca:
       return FillPca(PcaFillOptions(), input);
+    case FillMethod::kSegmentOffline:
+      return FillSegmentOffline(SegmentOfflineOptions(), input);
     default:
       break;
   }
