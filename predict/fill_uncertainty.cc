@@ -99,6 +99,7 @@ const std::vector<FillErrorKnot>& FillErrorModelOf(uint8_t method) {
     case FillMethod::kSpline:
       return kSpline;
     case FillMethod::kRigidOffline:
+    case FillMethod::kSegmentOffline:  // single markers within 0.1 mm of rigid-offline (docs/prediction.md)
       return kRigidOffline;
     case FillMethod::kPca:
       return kPca;

@@ -22,7 +22,7 @@ TEST(SegmentOffline, FillsInteriorAndEdgeGapsMarkedAsItsOwn) {
   const Trajectories truth = synthetic::MakeRigidBodyTrajectories(motion, 600, 120.0);
   Trajectories input = truth;
   for (int f = 300; f < 360; ++f)
-    for (int m : {0, 1}) input.SetMissing(f, m);  // two markers, 0.5 s, interior
+    for (int m : {0, 1}) input.SetMissing(f, m);        // two markers, 0.5 s, interior
   for (int f = 0; f < 20; ++f) input.SetMissing(f, 4);  // an edge gap: the backward side only
   const Trajectories out = FillSegmentOffline(SegmentOfflineOptions(), input);
   for (int m : {0, 1})
