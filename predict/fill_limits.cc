@@ -23,7 +23,8 @@ std::string FillLimitsOptions::Check() const {
 FillLimitsOptions DefaultFillLimits(FillMethod method) {
   FillLimitsOptions o;
   o.neighbours_count = method == FillMethod::kRigid || method == FillMethod::kSegment ||
-                       method == FillMethod::kRigidOffline || method == FillMethod::kPca;
+                       method == FillMethod::kRigidOffline || method == FillMethod::kSegmentOffline ||
+                       method == FillMethod::kPca;
   return o;
 }
 

@@ -67,5 +67,16 @@ TEST(FillLimits, CausalFillsCountFromThePastOnlyAndCanBeDisabled) {
   EXPECT_NE(o.Check().find("max_edge"), std::string::npos);
 }
 
+TEST(FillLimits, NeighbourMethodsCountTheirNeighbours) {
+  for (const FillMethod m : {FillMethod::kRigid,
+                             FillMethod::kSegment,
+                             FillMethod::kRigidOffline,
+                             FillMethod::kSegmentOffline,
+                             FillMethod::kPca})
+    EXPECT_TRUE(DefaultFillLimits(m).neighbours_count) << MethodName(static_cast<uint8_t>(m));
+  for (const FillMethod m : {FillMethod::kHoldLast, FillMethod::kKalman, FillMethod::kPiazza, FillMethod::kSpline})
+    EXPECT_FALSE(DefaultFillLimits(m).neighbours_count) << MethodName(static_cast<uint8_t>(m));
+}
+
 }  // namespace
 }  // namespace glint::predict
