@@ -37,11 +37,25 @@ struct RigidFillerOptions {
   int min_neighbours = 3;            // fewer usable rigid neighbours: fallback
   int max_neighbours = 5;            // most rigid ones used per missing marker
   double max_neighbour_range = 1.0;  // m; pairs with a larger max - min are not rigid neighbours
-  double weight_power = 2.0;         // Kabsch weight of a neighbour: (range + 1 mm)^-weight_power
+  // Kabsch weight of a neighbour: (range + 1 mm)^-weight_power. CHOICE (measured on bench fill,
+  // docs/prediction.md): 2.5 rather than the inverse variance's 2; 3-4 helped single markers more
+  // and clusters less; choosing the power per gap by the recent past (2, 3, 4) was no better than 2.5.
+  double weight_power = 2.5;
   double train_window = 2.0;         // s of history the regression learns from (0: plain rigid)
   double train_stride = 1.0 / 15.0;  // s between training frames
   bool translate_with_few = true;    // 1 or 2 usable neighbours: translate with them (else fallback)
   double blend_time = 0.2;           // s; decay time of the offset after a change of neighbours
+  // Hz at which the constraint matrix (the neighbours' ranking) learns; it replaces fallback's
+  // constraint_rate (0: every frame). Measured on `glint bench fill` (docs/prediction.md).
+  double constraint_rate = 60.0;
+  // Motion model for the first frames (issue 21): what the regression leaves unexplained, the
+  // marker's residual in the reference frame, has a velocity v at the gap onset (least squares over
+  // the last `drift_window` s, through the reference frame's zero); the estimate adds v t e^(-t/T),
+  // T = drift_time: the measured motion continues, then hands back to the model (peak v T / e at
+  // t = T). Measured on `glint bench fill` (docs/prediction.md): a saturating v T (1 - e^(-t/T))
+  // made 0.5-2 s gaps worse; this shape is better or equal in every cell. 0: off.
+  double drift_time = 0.05;     // s
+  double drift_window = 0.035;  // s (4 frames at 120 Hz)
 
   std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
@@ -68,6 +82,8 @@ class RigidFiller : public CausalFiller {
     bool model_valid = false;     // `model` is built for `used`
     NeighbourModel model;
     Eigen::Vector3d offset = Eigen::Vector3d::Zero();
+    int frames = 0;                                            // gap frames before this one
+    Eigen::Vector3d drift_velocity = Eigen::Vector3d::Zero();  // m/s, reference frame
     // This frame's work between the two passes of Push.
     std::vector<int> next;  // neighbours usable now
     bool raw_ok = false, old_ok = false;
@@ -78,6 +94,8 @@ class RigidFiller : public CausalFiller {
   bool CarryAlong(
       int i, const std::vector<int>& set, const std::vector<Sample>& frame, bool build, Eigen::Vector3d* out);
   void BuildModel(int i, const std::vector<int>& set);
+  // gap.drift_velocity from the model's residuals on the frames before the gap.
+  void FitDrift(int i, const std::vector<int>& set);
   size_t HistorySlot(int k) const {
     return static_cast<size_t>(((history_head_ - 1 - k) % history_frames_ + history_frames_) % history_frames_);
   }
@@ -85,6 +103,7 @@ class RigidFiller : public CausalFiller {
   RigidFillerOptions options_;
   PiazzaFiller fallback_;
   double decay_ = 0.0;  // offset factor per frame
+  double rate_ = 0.0;
   int n_ = 0;
   std::vector<Gap> gaps_;
   std::vector<std::vector<Eigen::Vector3d>> reference_;  // [i]: positions of the reference frame
@@ -94,7 +113,6 @@ class RigidFiller : public CausalFiller {
   int history_frames_ = 0, history_size_ = 0, history_head_ = 0, stride_ = 1;
   std::vector<Eigen::Vector3d> history_positions_;
   std::vector<uint8_t> history_measured_;
-  std::vector<Sample> estimates_;
   std::vector<uint8_t> wanted_;  // markers that need the fallback's estimate this frame
   std::vector<Eigen::Vector3d> from_, to_;
   std::vector<double> weights_;
