@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <utility>
 
 #include <ceres/ceres.h>
@@ -21,7 +22,10 @@ constexpr int kRowMajor = Eigen::RowMajor;
 
 // Each camera's reprojection sigma per axis from its inlier residuals, corrected for the degrees of
 // freedom the fit used (see the header); cameras without inliers get the mean of the others.
-std::vector<double> ResidualNoise(const BundleProblem& bp, int free_parameters, int distances) {
+std::vector<double> ResidualNoise(const BundleProblem& bp,
+                                  int free_parameters,
+                                  int distances,
+                                  std::vector<int>* residuals_per_camera) {
   const int N = static_cast<int>(bp.cameras.size());
   std::vector<double> sum(N, 0.0);
   std::vector<int> n(N, 0);
@@ -36,6 +40,7 @@ std::vector<double> ResidualNoise(const BundleProblem& bp, int free_parameters, 
     total += 2;
     total_sum += errors[k] * errors[k];
   }
+  *residuals_per_camera = n;
   const double residuals = total;
   const double used = std::max(0, free_parameters - distances);
   const double dof = residuals > used ? residuals / (residuals - used) : 1.0;
@@ -107,7 +112,7 @@ BundleCovariance ComputeBundleCovariance(const BundleOptions& options, const Bun
     free_parameters = FreeParameters(count);
     distances = q.num_distances;
   }
-  out.noise_px = ResidualNoise(bp, free_parameters, distances);
+  out.noise_px = ResidualNoise(bp, free_parameters, distances, &out.noise_residuals);
   ceres::Problem problem;
   detail::AddResiduals(options, bp, &p, &problem, &out.noise_px);
   detail::HoldParameters(options, &p, &problem);
@@ -183,6 +188,18 @@ void AttachCalibrationCovariance(const BundleCovariance& covariance, Rig* rig) {
   for (const auto& cam : rig->cameras) names.push_back(cam.name);
   for (int c = 0; c < rig->NumCameras(); ++c)
     if (const auto cov = covariance.CameraCovariance(c, names)) SetCalibrationCovariance(*cov, &rig->cameras[c]);
+}
+
+void AttachWandNoise(const BundleCovariance& covariance, Rig* rig) {
+  GLINT_CHECK(rig != nullptr);
+  for (int c = 0; c < rig->NumCameras() && c < static_cast<int>(covariance.noise_px.size()); ++c) {
+    const double sigma = covariance.noise_px[c];
+    const bool measured = c < static_cast<int>(covariance.noise_residuals.size()) && covariance.noise_residuals[c] > 0;
+    if (!measured || !(std::isfinite(sigma) && sigma > 0.0)) continue;  // not the others' mean as its own
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.6f", sigma);
+    rig->cameras[c].extra[kWandNoiseKey] = buf;
+  }
 }
 
 void MoveCalibrationCovariances(const Eigen::Vector3d& new_from_old_t, double scale, Rig* rig) {

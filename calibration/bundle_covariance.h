@@ -36,7 +36,8 @@ struct BundleCovariance {
   std::vector<int> intrinsics;
   std::vector<int> offset;
   Eigen::MatrixXd joint;
-  std::vector<double> noise_px;  // per camera: the sigma per axis used (see above), px
+  std::vector<double> noise_px;      // per camera: the sigma per axis used (see above), px
+  std::vector<int> noise_residuals;  // per camera: the residuals noise_px is from (0: the others' mean)
   double seconds = 0.0;
 
   // Camera c's covariance with its cross blocks to the later cameras, named by `names` (rig order).
@@ -50,6 +51,11 @@ BundleCovariance ComputeBundleCovariance(const BundleOptions& options, const Bun
 // Writes each camera's covariance into rig->cameras (same order as the problem's; cameras without
 // one are left as they are).
 void AttachCalibrationCovariance(const BundleCovariance& covariance, Rig* rig);
+
+// Writes each camera's corrected noise (noise_px, per axis) as its rig field "wand_noise_px"
+// (core/rig_covariance.h), the centroid noise the reconstruction reads; for wand calibrations, whose
+// residuals are the markers' own blob centroids (a board's corners are not).
+void AttachWandNoise(const BundleCovariance& covariance, Rig* rig);
 
 // The rig's covariances after its world frame moved (floor.h's TransformRig, called with the cameras'
 // new poses in *rig): x_new = s R x_old + t. With R' a camera's new rotation, from

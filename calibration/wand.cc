@@ -866,6 +866,7 @@ WandResult CalibrateWand(const WandOptions& options,
   if (options.covariance) {  // the calibration's own uncertainty into the rig (bundle_covariance.h)
     result.covariance = ComputeBundleCovariance(ba, wp.bp);
     AttachCalibrationCovariance(result.covariance, &result.rig);
+    AttachWandNoise(result.covariance, &result.rig);
   }
   if (options.estimate_time_offsets) TimeOffsetResults(time_offsets, result.frame_period_s, &result);
   WandLengthResults(spec ? spec->Length() : 0.0, wp, &result);

@@ -257,6 +257,9 @@ Rig ParseRig(const std::string& text, const std::string& source) {
       CovarianceFromJson(c[kCalibrationCovarianceKey], &error);
       if (!error.empty()) Fail(source, where + "." + kCalibrationCovarianceKey, error);
     }
+    if (c.contains(kWandNoiseKey) && !(c[kWandNoiseKey].is_number() && std::isfinite(c[kWandNoiseKey].get<double>()) &&
+                                       c[kWandNoiseKey].get<double>() > 0.0))
+      Fail(source, where + "." + kWandNoiseKey, "expected a positive number (pixels per axis)");
     for (auto it = c.begin(); it != c.end(); ++it)
       if (!kKnownCameraKeys.count(it.key())) cam.extra[it.key()] = it.value().dump();
     // Keep R exactly as written: a round trip must not re-orthonormalise it.

@@ -35,6 +35,13 @@ struct CalibrationCovariance {
 // The field's key in the rig file and its parameter names, in the order above.
 inline constexpr const char* kCalibrationCovarianceKey = "calibration_covariance";
 
+// The field of a camera's centroid noise as its wand calibration measured it (optional, written by
+// calibration/wand.h): the per-axis sigma of its reprojection residuals in pixels, corrected for the
+// degrees of freedom the bundle adjustment used (BundleCovariance::noise_px: the raw RMS is biased low
+// by sqrt(1 - p_eff / m)). The reconstruction reads it before "wand_rms_px" (the raw 2D RMS, / sqrt 2;
+// geometry/point_covariance.h's RigCentroidNoise). ParseRig checks it is a positive number.
+inline constexpr const char* kWandNoiseKey = "wand_noise_px";
+
 // The camera's calibration covariance (nullopt when the rig file has none). The field is checked by
 // ParseRig, so this does not throw for a rig that was read.
 std::optional<CalibrationCovariance> GetCalibrationCovariance(const Camera& camera);

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <cstdlib>
 
+#include "core/rig_covariance.h"
+
 namespace glint::geometry {
 
 std::optional<Eigen::Matrix3d> PointCovariance(const std::vector<const Camera*>& cameras,
@@ -36,12 +38,19 @@ std::optional<Eigen::Matrix3d> InvertInformation(const Eigen::Matrix3d& informat
 
 std::vector<double> RigCentroidNoise(const Rig& rig, double fallback_px) {
   std::vector<double> noise(rig.cameras.size(), fallback_px);
-  for (size_t c = 0; c < rig.cameras.size(); ++c) {
-    const auto it = rig.cameras[c].extra.find("wand_rms_px");
-    if (it == rig.cameras[c].extra.end()) continue;
+  // A positive number in the camera's rig field `key`, else 0.
+  const auto field = [&rig](size_t c, const char* key) {
+    const auto it = rig.cameras[c].extra.find(key);
+    if (it == rig.cameras[c].extra.end()) return 0.0;
     char* end = nullptr;
-    const double rms = std::strtod(it->second.c_str(), &end);
-    if (end != it->second.c_str() && std::isfinite(rms) && rms > 0.0) noise[c] = rms / std::sqrt(2.0);
+    const double value = std::strtod(it->second.c_str(), &end);
+    return end != it->second.c_str() && std::isfinite(value) && value > 0.0 ? value : 0.0;
+  };
+  for (size_t c = 0; c < rig.cameras.size(); ++c) {
+    if (const double corrected = field(c, kWandNoiseKey); corrected > 0.0)
+      noise[c] = corrected;  // per axis, corrected for the fit's degrees of freedom
+    else if (const double rms = field(c, "wand_rms_px"); rms > 0.0)
+      noise[c] = rms / std::sqrt(2.0);  // older rigs: the raw 2D RMS
   }
   return noise;
 }

@@ -30,8 +30,9 @@ std::optional<Eigen::Matrix3d> PointCovariance(const std::vector<const Camera*>&
 std::optional<Eigen::Matrix3d> InvertInformation(const Eigen::Matrix3d& information);
 
 // The centroid noise per axis (px) of each rig camera as its calibration measured it: the rig file's
-// "wand_rms_px" (the RMS reprojection error of the bundle adjustment, a 2D norm) / sqrt(2); cameras
-// without it (or with a value that is not a positive number) get `fallback_px`.
+// "wand_noise_px" (per axis, corrected for the fit's degrees of freedom; core/rig_covariance.h), else
+// its "wand_rms_px" (the raw RMS reprojection error of the bundle adjustment, a 2D norm) / sqrt(2);
+// cameras with neither (or with a value that is not a positive number) get `fallback_px`.
 std::vector<double> RigCentroidNoise(const Rig& rig, double fallback_px);
 
 // The RMS 3D error that Σ predicts: sqrt(trace Σ), metres.

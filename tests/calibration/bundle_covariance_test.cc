@@ -14,6 +14,7 @@
 #include "calibration/wand.h"
 #include "calibration/wand_simulation.h"
 #include "core/rig_covariance.h"
+#include "geometry/point_covariance.h"
 #include "geometry/so3.h"
 #include "tests/calibration/ring_rigs.h"
 
@@ -67,6 +68,44 @@ TEST(BundleCovariance, CalibrationErrorsFollowChiSquared) {
   EXPECT_GT(sum / n, 8.0);
   EXPECT_LT(sum / n, 12.0);
   EXPECT_GE(static_cast<double>(inside) / n, 0.85);
+}
+
+// The corrected noise (BundleCovariance::noise_px) goes into the rig as wand_noise_px, which the
+// reconstruction's centroid noise reads before the raw wand_rms_px; it is nearer the true 0.1 px than
+// the raw RMS (biased low by the degrees of freedom the fit used). Rigs without it read as before.
+TEST(BundleCovariance, CorrectedNoiseIsWrittenAndReadAsTheCentroidNoise) {
+  const Rig truth = testing::RingRig(4, -0.05);
+  constexpr double kTrue = 0.1;
+  double raw = 0.0, corrected = 0.0;
+  int n = 0;
+  for (unsigned seed = 1; seed <= 4; ++seed) {
+    WandSimulationOptions sim;
+    sim.frames = 60;
+    sim.noise_px = kTrue;
+    sim.seed = seed;
+    const WandResult result = CalibrateWand(WandOptions(), truth, {SimulateWand(sim, truth)});
+    ASSERT_EQ(result.covariance.noise_px.size(), 4u);
+    Rig with_raw = result.rig;
+    for (int c = 0; c < 4; ++c) {
+      const auto it = result.rig.cameras[c].extra.find(kWandNoiseKey);
+      ASSERT_NE(it, result.rig.cameras[c].extra.end()) << "camera " << c << " has no " << kWandNoiseKey;
+      EXPECT_NEAR(std::stod(it->second), result.covariance.noise_px[c], 1e-6);
+      with_raw.cameras[c].extra["wand_rms_px"] = std::to_string(result.cameras[c].rms_px);
+      raw += result.cameras[c].rms_px / std::sqrt(2.0);
+      corrected += result.covariance.noise_px[c];
+      ++n;
+    }
+    const std::vector<double> read = geometry::RigCentroidNoise(with_raw, 0.5);
+    for (int c = 0; c < 4; ++c) EXPECT_NEAR(read[c], result.covariance.noise_px[c], 1e-6);
+    for (Camera& cam : with_raw.cameras) cam.extra.erase(kWandNoiseKey);
+    const std::vector<double> old = geometry::RigCentroidNoise(with_raw, 0.5);
+    for (int c = 0; c < 4; ++c) EXPECT_NEAR(old[c], result.cameras[c].rms_px / std::sqrt(2.0), 1e-5);
+  }
+  raw /= n;
+  corrected /= n;
+  std::printf("per-axis noise, true %.3f px: raw RMS / sqrt 2 %.4f px, corrected %.4f px\n", kTrue, raw, corrected);
+  EXPECT_LT(std::abs(corrected - kTrue), std::abs(raw - kTrue));
+  EXPECT_NEAR(corrected, kTrue, 0.05 * kTrue);
 }
 
 }  // namespace

@@ -185,6 +185,23 @@ TEST(Rig, BadCalibrationCovarianceNamesTheCameraAndField) {
   }
 }
 
+// The corrected wand noise (core/rig_covariance.h's kWandNoiseKey): a positive number, else an
+// error naming the camera and the field.
+TEST(Rig, BadWandNoiseNamesTheCameraAndField) {
+  const std::string base = kDesignExample;
+  auto with = [&](const std::string& value) {
+    std::string s = base;
+    s.replace(s.find("\"t\": [0.0, 0.0, 0.0] }"), 22, "\"t\": [0.0, 0.0, 0.0], \"wand_noise_px\": " + value + " }");
+    return ErrorOf(s);
+  };
+  EXPECT_EQ(with("0.083"), "");
+  for (const std::string bad : {"0", "-0.1", "\"small\"", "[0.1]"}) {
+    const std::string error = with(bad);
+    EXPECT_NE(error.find("cam0"), std::string::npos) << bad << ": " << error;
+    EXPECT_NE(error.find("wand_noise_px"), std::string::npos) << bad << ": " << error;
+  }
+}
+
 TEST(Rig, DuplicateCameraNamesAreRejected) {
   std::string two = kDesignExample;
   const size_t start = two.find("{ \"name\"");
