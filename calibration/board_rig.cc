@@ -453,6 +453,10 @@ BoardRigResult CalibrateBoardRig(const BoardRigOptions& options,
                   shifts,
                   options.time_shift != BoardRigOptions::TimeShift::kNone && options.time_shift_rounds > 0,
                   &result);
+  if (options.covariance) {  // the calibration's own uncertainty into the rig (bundle_covariance.h)
+    result.covariance = ComputeBundleCovariance(ba, bp);
+    AttachCalibrationCovariance(result.covariance, &result.rig);
+  }
   return result;
 }
 

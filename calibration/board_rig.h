@@ -11,7 +11,8 @@
 //  5. optionally, for cameras that were not exposed together, a time shift per camera or per view
 //     (the board seen a fraction of an instant early or late) estimated from the residuals and the
 //     corners' image velocity, the corners corrected, and the adjustment solved again
-//     (calibration/board_timing.h).
+//     (calibration/board_timing.h);
+//  6. optionally, the covariance of the solution (calibration/bundle_covariance.h) into the rig.
 // World frame of the result: the root camera's frame (see floor.h to change it). Metres.
 
 #include <optional>
@@ -20,6 +21,7 @@
 
 #include "calibration/board.h"
 #include "calibration/bundle_adjustment.h"
+#include "calibration/bundle_covariance.h"
 #include "calibration/intrinsics.h"
 #include "core/rig.h"
 
@@ -53,6 +55,9 @@ struct BoardRigOptions {
   // no board pose (a fast board magnifies timing errors and blurs); 0: no limit. Intrinsics still use
   // every view.
   double max_board_speed_px = 0.0;
+  // The calibration's own uncertainty: each camera's pose and refined intrinsics covariance from the
+  // last bundle adjustment (bundle_covariance.h), written into the rig ("calibration_covariance").
+  bool covariance = true;
 
   [[nodiscard]] std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
@@ -94,6 +99,7 @@ struct BoardRigResult {
   double initial_rms_px = 0.0;            // before the bundle adjustment
   int time_shift_rounds = 0;              // estimate-correct-solve rounds run (BoardRigOptions::time_shift)
   BundleSummary bundle;
+  BundleCovariance covariance;  // its covariance (BoardRigOptions::covariance); gauge: the root camera held
 };
 
 // Throws glint::Error naming the camera when its intrinsics cannot be calibrated or it never sees the
