@@ -75,8 +75,9 @@ struct CorrespondenceOptions {
   // refine.pixel_sigma), grown for blobs whose centroid is biased by a neighbour or the border.
   // false: the fit's refine.pixel_sigma² (JᵀJ)⁻¹ for every view alike.
   bool per_view_noise = true;
-  double merged_noise_factor = 2.0;   // × the noise of a blob split from touching markers (Blob2D::kSplit)
-  double clipped_noise_factor = 3.0;  // × the noise of a blob touching the image border (kTouchesBorder)
+  // Measured on rendered blobs at 6 DN sensor noise (tests/calibration/blob_flag_noise_test.cc).
+  double merged_noise_factor = 2.9;   // × the noise of a blob split from touching markers (Blob2D::kSplit)
+  double clipped_noise_factor = 5.6;  // × the noise of a blob touching the image border (kTouchesBorder)
   // With per_view_noise: add the calibration's own uncertainty (the rig's "calibration_covariance",
   // with the cameras' cross blocks), propagated to first order (geometry/calibration_noise.h).
   bool calibration_noise = true;
