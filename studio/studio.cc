@@ -19,6 +19,7 @@
 #include "capture/v4l2_source.h"
 #include "core/error.h"
 #include "core/recording.h"
+#include "core/rig_covariance.h"
 #include "live/live_pipeline.h"
 #include "live/stream.h"
 #include "studio/protocol.h"
@@ -427,13 +428,27 @@ struct Studio::Impl {
     std::string saved;
     {
       std::lock_guard<std::mutex> lock(mutex);
+      // The calibration's covariance names later cameras in its cross blocks: kept only when the rig
+      // file holds the calibrated cameras in the same order (core/rig_covariance.h).
+      bool same_cameras = rig_file.NumCameras() == calibrated.NumCameras();
+      for (int c = 0; same_cameras && c < rig_file.NumCameras(); ++c)
+        same_cameras = rig_file.cameras[c].name == calibrated.cameras[c].name;
       for (Camera& cam : rig_file.cameras) {
         const int k = calibrated.FindCamera(cam.name);
         if (k < 0) continue;
         const Camera& from = calibrated.cameras[k];
         cam.intrinsics = from.intrinsics;
         cam.cam_from_world = from.cam_from_world;
-        for (const char* field : {"calibrated", "wand_rms_px", "board_rms_px", "scale", "scale_unit", "mirrored"}) {
+        if (!same_cameras) cam.extra.erase(kCalibrationCovarianceKey);
+        for (const char* field : {"calibrated",
+                                  "wand_rms_px",
+                                  kWandNoiseKey,
+                                  "board_rms_px",
+                                  "scale",
+                                  "scale_unit",
+                                  "mirrored",
+                                  same_cameras ? kCalibrationCovarianceKey : ""}) {
+          if (!*field) continue;
           const auto it = from.extra.find(field);
           if (it != from.extra.end()) {
             cam.extra[field] = it->second;

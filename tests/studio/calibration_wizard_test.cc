@@ -10,6 +10,7 @@
 #include "calibration/wand_simulation.h"
 #include "capture/synthetic/rig_layouts.h"
 #include "core/error.h"
+#include "core/rig_covariance.h"
 
 namespace glint::studio {
 namespace {
@@ -98,6 +99,11 @@ TEST(CalibrationWizard, CoverageFillsInAndTheCalibrationMatchesTheTruth) {
     }
   EXPECT_EQ(rig.cameras[0].extra.at("calibrated"), "true");
   EXPECT_EQ(rig.cameras[0].extra.at("scale"), "\"three-marker wand\"");
+  // The calibration's own uncertainty and its corrected noise (issue 19) are in the rig it saves.
+  for (const Camera& cam : rig.cameras) {
+    EXPECT_TRUE(cam.extra.count(kWandNoiseKey)) << cam.name;
+    EXPECT_TRUE(GetCalibrationCovariance(cam).has_value()) << cam.name;
+  }
 }
 
 // A camera whose driver mirrors its picture ("mirrored": true): the tap hands over its blobs as it
