@@ -20,22 +20,12 @@
 #include "capture/synthetic/sheet_recording.h"
 #include "capture/synthetic/sheet_renderer.h"
 #include "core/rig_covariance.h"
+#include "tests/calibration/calibration_error.h"
 
 namespace glint::calibration {
 namespace {
 
-// The calibrated camera's error in the covariance's parameters: (δw, δt) of core's left perturbation
-// from the true pose, then the refined intrinsics.
-Eigen::VectorXd CalibrationError(const Camera& estimate, const Camera& truth, const CalibrationCovariance& cov) {
-  Eigen::VectorXd d(cov.Size());
-  const Eigen::Matrix3d dR =
-      estimate.cam_from_world.RotationMatrix() * truth.cam_from_world.RotationMatrix().transpose();
-  d.head<3>() = RotationVectorFromQuaternion(Eigen::Quaterniond(dR));
-  d.segment<3>(3) = estimate.cam_from_world.translation - truth.cam_from_world.translation;
-  const auto a = estimate.intrinsics.Params(), b = truth.intrinsics.Params();
-  for (size_t k = 0; k < cov.intrinsics.size(); ++k) d(6 + k) = a(cov.intrinsics[k]) - b(cov.intrinsics[k]);
-  return d;
-}
+using testing::CalibrationError;
 
 // The camera whose frame is the world frame (held by the bundle adjustment): no tree edge reaches it.
 int RootOf(const BoardRigResult& r) {

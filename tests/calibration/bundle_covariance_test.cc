@@ -16,23 +16,13 @@
 #include "core/rig_covariance.h"
 #include "geometry/point_covariance.h"
 #include "geometry/so3.h"
+#include "tests/calibration/calibration_error.h"
 #include "tests/calibration/ring_rigs.h"
 
 namespace glint::calibration {
 namespace {
 
-// The calibrated camera's error in the covariance's parameters: (δw, δt) of core's left perturbation
-// from the true pose, then the refined intrinsics.
-Eigen::VectorXd CalibrationError(const Camera& estimate, const Camera& truth, const CalibrationCovariance& cov) {
-  Eigen::VectorXd d(cov.Size());
-  const Eigen::Matrix3d dR =
-      estimate.cam_from_world.RotationMatrix() * truth.cam_from_world.RotationMatrix().transpose();
-  d.head<3>() = RotationVectorFromQuaternion(Eigen::Quaterniond(dR));
-  d.segment<3>(3) = estimate.cam_from_world.translation - truth.cam_from_world.translation;
-  const auto a = estimate.intrinsics.Params(), b = truth.intrinsics.Params();
-  for (size_t k = 0; k < cov.intrinsics.size(); ++k) d(6 + k) = a(cov.intrinsics[k]) - b(cov.intrinsics[k]);
-  return d;
-}
+using testing::CalibrationError;
 
 TEST(BundleCovariance, CalibrationErrorsFollowChiSquared) {
   const Rig truth = testing::RingRig(4, -0.05);

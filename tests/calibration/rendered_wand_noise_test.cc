@@ -25,6 +25,7 @@
 #include "core/rig_covariance.h"
 #include "core/trajectories.h"
 #include "reconstruct/correspondence.h"
+#include "tests/calibration/calibration_error.h"
 
 namespace glint::calibration {
 namespace {
@@ -186,13 +187,7 @@ struct Whitened {
       const auto cov = GetCalibrationCovariance(rig.cameras[c]);
       ASSERT_TRUE(cov.has_value());
       ASSERT_EQ(cov->Size(), 10);
-      Eigen::VectorXd d(cov->Size());
-      const Eigen::Matrix3d dR =
-          rig.cameras[c].cam_from_world.RotationMatrix() * truth.cameras[c].cam_from_world.RotationMatrix().transpose();
-      d.head<3>() = RotationVectorFromQuaternion(Eigen::Quaterniond(dR));
-      d.segment<3>(3) = rig.cameras[c].cam_from_world.translation - truth.cameras[c].cam_from_world.translation;
-      const auto a = rig.cameras[c].intrinsics.Params(), b = truth.cameras[c].intrinsics.Params();
-      for (size_t k = 0; k < cov->intrinsics.size(); ++k) d(6 + k) = a(cov->intrinsics[k]) - b(cov->intrinsics[k]);
+      const Eigen::VectorXd d = testing::CalibrationError(rig.cameras[c], truth.cameras[c], *cov);
       joint_d.segment(10 * c, 10) = d;
       joint.block(10 * c, 10 * c, 10, 10) = cov->matrix;
       for (int e = c + 1; e < N; ++e) {
