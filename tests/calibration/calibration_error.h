@@ -12,9 +12,7 @@
 
 namespace glint::calibration::testing {
 
-inline Eigen::VectorXd CalibrationError(const Camera& estimate,
-                                        const Camera& truth,
-                                        const CalibrationCovariance& cov) {
+inline Eigen::VectorXd CalibrationError(const Camera& estimate, const Camera& truth, const CalibrationCovariance& cov) {
   Eigen::VectorXd d(cov.Size());
   const Eigen::Matrix3d dR =
       estimate.cam_from_world.RotationMatrix() * truth.cam_from_world.RotationMatrix().transpose();
