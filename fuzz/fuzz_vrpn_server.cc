@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <memory>
 #include <vector>
 
@@ -70,6 +71,20 @@ void WaitForClose(int fd) {
   }
 }
 
+// connect, finished in the background when libFuzzer's -timeout timer (SIGALRM) interrupts it.
+bool Connected(int fd, const sockaddr_in& to) {
+  if (connect(fd, reinterpret_cast<const sockaddr*>(&to), sizeof(to)) == 0) return true;
+  if (errno != EINTR) return false;
+  pollfd p{fd, POLLOUT, 0};
+  while (poll(&p, 1, 5000) < 0 && errno == EINTR) {
+  }
+  int error = 0;
+  socklen_t length = sizeof(error);
+  if (getsockopt(fd, SOL_SOCKET, SO_ERROR, &error, &length) != 0) return false;
+  errno = error;
+  return error == 0 && (p.revents & POLLOUT) != 0;
+}
+
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
@@ -79,8 +94,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   to.sin_family = AF_INET;
   to.sin_port = htons(static_cast<uint16_t>(server.port()));
   to.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  if (connect(fd, reinterpret_cast<const sockaddr*>(&to), sizeof(to)) != 0) {
-    std::fprintf(stderr, "fuzz: cannot connect to the VRPN server on loopback\n");
+  if (!Connected(fd, to)) {
+    std::fprintf(stderr, "fuzz: cannot connect to the VRPN server on loopback: %s\n", std::strerror(errno));
     std::abort();
   }
   const bool own_cookie = size > 0 && (data[0] & 1);
