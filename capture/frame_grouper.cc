@@ -66,6 +66,22 @@ class RunningLineFit {
   int64_t n_total_ = 0;
 };
 
+// The largest of the last `window` values pushed (a monotonic queue: O(1) per value).
+class WindowMax {
+ public:
+  void Add(double v, int window) {
+    while (!values_.empty() && values_.back().second <= v) values_.pop_back();
+    values_.emplace_back(count_++, v);
+    while (values_.front().first <= count_ - 1 - window) values_.pop_front();
+  }
+  int64_t count() const { return count_; }
+  double max() const { return values_.front().second; }  // count() > 0
+
+ private:
+  std::deque<std::pair<int64_t, double>> values_;  // (index, value), values decreasing
+  int64_t count_ = 0;
+};
+
 }  // namespace
 
 std::string FrameGrouperOptions::Check() const {
@@ -78,6 +94,8 @@ std::string FrameGrouperOptions::Check() const {
   if (fit_window < 2) return "fit_window: must be >= 2";
   if (!(min_fit_span >= 0.0)) return "min_fit_span: must be >= 0";
   if (!(inactive_after_frames >= 0.0)) return "inactive_after_frames: must be >= 0 (0: off)";
+  if (lag_window < 0) return "lag_window: must be >= 0 (0: off)";
+  if (!(lag_margin_frames > 0.0)) return "lag_margin_frames: must be > 0";
   if (!exposure_offsets.empty() && static_cast<int>(exposure_offsets.size()) != num_cameras)
     return "exposure_offsets: one per camera, or empty";
   for (const double o : exposure_offsets)
@@ -112,6 +130,8 @@ struct FrameGrouper::Impl {
   std::vector<double> first_key_of;  // per camera, the key of its first frame
   // Per camera: its slots absent from emitted sets since its newest frame (stats.after_last).
   std::vector<int64_t> pending_after_last;
+  // Per camera: how far behind the newest data its frames came (lag_window).
+  std::vector<WindowMax> lag;
   std::vector<FrameSet> ready;
   FrameGrouperStats stats;
 
@@ -139,8 +159,10 @@ struct FrameGrouper::Impl {
   // next instant arrives (a camera that starts late, or never, must not hold every set of its first
   // periods for the whole wait: at most one period).
   double WaitFor(int c) const {
-    if (Started(c) || options.inactive_after_frames <= 0.0) return options.max_delay_frames;
-    return std::min(0.5, options.max_delay_frames);
+    if (!Started(c) && options.inactive_after_frames > 0.0) return std::min(0.5, options.max_delay_frames);
+    if (options.lag_window > 0 && lag[c].count() > 0)
+      return std::min(options.max_delay_frames, lag[c].max() + options.lag_margin_frames);
+    return options.max_delay_frames;
   }
   // How much longer than its key the set waits: -1 when every active camera has delivered to it, or
   // has already delivered a frame of a later instant (frames of one camera come in order: its slot
@@ -248,6 +270,7 @@ struct FrameGrouper::Impl {
     stats.missing += pending_after_last[c];  // the slots it left empty were a gap, not its end
     pending_after_last[c] = 0;
     timed_out_at[c] = 1e300;
+    if (options.lag_window > 0) lag[c].Add(std::max(0.0, newest_key - key), options.lag_window);
     last_key[c] = std::max(last_key[c], key);
     if (any_emitted && key < last_emitted_key + 0.5) {
       ++stats.late;
@@ -309,6 +332,7 @@ FrameGrouper::FrameGrouper(const FrameGrouperOptions& options) : impl_(std::make
   impl_->pending_after_last.assign(options.num_cameras, 0);
   impl_->delivered.assign(options.num_cameras, 0);
   impl_->first_key_of.assign(options.num_cameras, 0.0);
+  impl_->lag.resize(options.num_cameras);
 }
 
 FrameGrouper::~FrameGrouper() = default;

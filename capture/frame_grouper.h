@@ -17,8 +17,9 @@
 //
 // A set is emitted when every active camera has delivered to it or has moved on (delivered a frame of
 // a later instant: its frame of this one is lost), or when frames `max_delay_frames` periods newer
-// have arrived from any camera (one period at most, with inactive_after_frames > 0, for a camera that
-// has not delivered its first frame yet); cameras absent from an emitted set are counted as missing
+// have arrived from any camera (less for a camera whose frames have lately come with the others:
+// lag_window; one period at most, with inactive_after_frames > 0, for a camera that has not
+// delivered its first frame yet); cameras absent from an emitted set are counted as missing
 // (or as before the camera's first frame, or after its newest: FrameGrouperStats), and
 // frames that arrive for a set already emitted are counted as late and discarded. Sets come out in
 // time order with consecutive indices (a gap in the indices means no camera saw that instant).
@@ -54,6 +55,16 @@ struct FrameGrouperOptions {
   // more than this loses its frames as late (as one lagging by more than max_delay_frames does), so
   // replays whose cameras run far apart in time (the live pipeline's lossless mode) set 0.
   double inactive_after_frames = 8.0;
+  // The wait adapted to each camera (lag_window > 0): a set waits for camera c no longer than c's
+  // frames have lately been seen to lag (the largest lag of its last lag_window frames, in periods
+  // of newer data already in from other cameras when its frame came) plus lag_margin_frames, capped
+  // by max_delay_frames (from c's first frame on: a camera that falls silent just after it started,
+  // as an Aravis fake camera does, must not hold the first sets max_delay_frames each). For
+  // cameras that deliver together a missing frame then costs one period, not max_delay_frames (an
+  // Aravis fake camera's 100 ms silences cost the bench's sets 3 periods each). A frame later than
+  // its camera has been before is lost as late once, and raises the wait from then on. 0: off.
+  int lag_window = 240;
+  double lag_margin_frames = 0.5;
   // s per camera (empty: zeros): how long after the nominal instant camera c exposes (the rig's
   // "time_offset_s", calibrated from a wand); taken relative to the reference camera's. kTimestamp
   // groups each frame on its corrected exposure instant (host-clock estimate - offset: cameras whose

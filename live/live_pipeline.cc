@@ -73,6 +73,7 @@ capture::FrameGrouperOptions GrouperOptions(const LivePipelineOptions& options, 
     go.max_delay_frames = std::max(go.max_delay_frames, options.lossless_max_delay_frames);
     // A replay as fast as possible has cameras far apart in time: none is given up for silence there.
     go.inactive_after_frames = 0.0;
+    go.lag_window = 0;  // nor is the wait shortened for a camera that has kept up so far
   }
   return go;
 }

@@ -120,6 +120,7 @@ TEST(FrameGrouper, LateFramesAreCountedAndDiscarded) {
   o.frame_rate = 100.0;
   o.max_delay_frames = 2.0;
   o.inactive_after_frames = 0.0;  // grouping alone, no camera inferred inactive
+  o.lag_window = 0;               // and the fixed wait
   FrameGrouper grouper(o);
   // Both cameras run normally for 20 frames; then camera 1's frame 20 is held back in a queue until
   // camera 0 is 3 frames ahead (its set has been emitted by then: max_delay_frames = 2).
@@ -249,6 +250,7 @@ FrameGrouperOptions ThreeCameras() {
   o.num_cameras = 3;
   o.frame_rate = 120.0;
   o.inactive_after_frames = 0.0;  // no camera inferred inactive unless a test says so
+  o.lag_window = 0;               // and every set waits max_delay_frames (the wait is not adapted)
   return o;
 }
 
@@ -311,6 +313,26 @@ TEST(FrameGrouper, SetsOpenedAfterAWaitInVainDoNotWaitForTheSilentCamera) {
   for (int64_t k = 600; k < 900; ++k) EXPECT_TRUE(run.sets[k].cameras[2].present) << "rejoined, set " << k;
   EXPECT_EQ(run.stats.complete_sets, 900 - 300);
   EXPECT_EQ(run.stats.late, 0);
+}
+
+// The wait adapted to the cameras (lag_window, the default): camera 2's frames have come with the
+// others', so the first set of its silence waits one period for it, not max_delay_frames (the Aravis
+// bench's 30-40 ms tails: a fake camera's 100 ms silences cost each 3 periods).
+TEST(FrameGrouper, AMissingFrameOfACameraThatKeepsUpCostsOnePeriod) {
+  FrameGrouperOptions o = ThreeCameras();
+  o.inactive_after_frames = 8.0;
+  o.lag_window = FrameGrouperOptions().lag_window;
+  const GoneRun run = RunWithCameraGone(o, 300, 600, false);
+  ASSERT_EQ(run.sets.size(), 900u);
+  // Frames come up to 2 + 1.5 ms after their instant: the next instant's first frame releases the set.
+  for (int64_t k = 0; k < 899; ++k) EXPECT_LT(run.wait[k], 1.0 / 120.0 + 3.5e-3) << k;
+  EXPECT_GT(run.wait[300], 0.5 / 120.0);  // it did wait (for the next instant's frames)
+  for (int64_t k = 600; k < 900; ++k) EXPECT_TRUE(run.sets[k].cameras[2].present) << "rejoined, set " << k;
+  EXPECT_EQ(run.stats.complete_sets, 900 - 300);
+  EXPECT_EQ(run.stats.late, 0);
+  // The same run with the fixed wait: the first set of the gap waits max_delay_frames.
+  o.lag_window = 0;
+  EXPECT_GT(RunWithCameraGone(o, 300, 600, false).wait[300], 2.0 / 120.0);
 }
 
 // Camera 2 starts 6 frames after the others (the Aravis bench's symptom: 30-40 ms grouping tails at
@@ -406,6 +428,37 @@ TEST(FrameGrouper, ACameraThatIsOnlyLateLosesOneFrame) {
   for (int k = 101; k <= 103; ++k) EXPECT_TRUE(sets[k].cameras[2].present) << k;
 }
 
+// With the wait adapted (lag_window), a camera that has kept up is waited for one period: its first
+// late burst (frames 100-103, 4 periods late, before its frame 104) loses all five (the sets opened
+// after a wait in vain do not wait for it), and raises its wait; the next burst (300-303, within
+// lag_window frames) loses one, as with the fixed wait.
+TEST(FrameGrouper, ALateBurstRaisesTheAdaptedWait) {
+  FrameGrouperOptions o = ThreeCameras();
+  o.mode = FrameGrouperOptions::Mode::kFrameId;
+  o.inactive_after_frames = 8.0;
+  o.lag_window = 240;
+  FrameGrouper grouper(o);
+  std::vector<FrameSet> sets;
+  const auto push = [&](int c, int64_t k) {
+    grouper.Push(c, k, k / 120.0, 1.0 + k / 120.0, {});
+    for (auto& s : grouper.Pop()) sets.push_back(std::move(s));
+  };
+  for (int64_t k = 0; k < 400; ++k) {
+    push(0, k);
+    push(1, k);
+    for (const int64_t burst : {100, 300})
+      if (k == burst + 4)
+        for (int64_t late = burst; late < burst + 4; ++late) push(2, late);
+    if ((k < 100 || k > 103) && (k < 300 || k > 303)) push(2, k);
+  }
+  for (auto& s : grouper.Flush()) sets.push_back(std::move(s));
+  ASSERT_EQ(sets.size(), 400u);
+  for (int k = 100; k <= 104; ++k) EXPECT_FALSE(sets[k].cameras[2].present) << k;
+  EXPECT_FALSE(sets[300].cameras[2].present);
+  for (int k = 301; k <= 304; ++k) EXPECT_TRUE(sets[k].cameras[2].present) << k;
+  EXPECT_EQ(grouper.stats().late, 6);
+}
+
 // A frame lost by one camera: its set goes out as soon as that camera delivers its next frame (it
 // cannot fill the slot any more), not max_delay_frames periods later. By frame id and by timestamp.
 TEST(FrameGrouper, ASetDoesNotWaitForAFrameItsCameraHasMovedPast) {
@@ -416,6 +469,7 @@ TEST(FrameGrouper, ASetDoesNotWaitForAFrameItsCameraHasMovedPast) {
     o.frame_rate = 100.0;
     o.max_delay_frames = 3.0;
     o.inactive_after_frames = 0.0;  // grouping alone, no camera inferred inactive
+    o.lag_window = 0;               // and the fixed wait
     FrameGrouper grouper(o);
     const auto push = [&](int c, int64_t k) {
       const double t = 50.0 + k / 100.0;
@@ -448,6 +502,12 @@ TEST(FrameGrouper, OptionsCheck) {
   o.reference_camera = 0;
   o.inactive_after_frames = -1.0;
   EXPECT_NE(o.Check().find("inactive_after_frames"), std::string::npos);
+  o.inactive_after_frames = 8.0;
+  o.lag_window = -1;
+  EXPECT_NE(o.Check().find("lag_window"), std::string::npos);
+  o.lag_window = 240;
+  o.lag_margin_frames = 0.0;
+  EXPECT_NE(o.Check().find("lag_margin_frames"), std::string::npos);
 }
 
 // Webcams without a common trigger, stamped by the host when their frames arrive (2 ms after the
