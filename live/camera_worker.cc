@@ -133,9 +133,12 @@ void CameraWorker::Loop() {
 
 void CameraWorker::Run() {
   if (context_.on_thread_start) context_.on_thread_start();
+  // The detector warms up before the source starts: a live camera streams from its Start(), and its
+  // first frames would wait in the stream's buffers for the warm-up (100 ms at start measured against
+  // arv-fake-gv-camera, tests/capture/aravis_standalone_test.py).
+  WarmUp();
   const bool started = source_->Start();
   WatchState();
-  if (started) WarmUp();
   if (context_.gate && started && source_->free_running()) {
     DrainUntilAllStarted();
   } else if (context_.gate) {
