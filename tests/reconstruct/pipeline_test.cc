@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -12,6 +13,7 @@
 #include "capture/image_io.h"
 #include "capture/synthetic/observations.h"
 #include "capture/synthetic/recording_writer.h"
+#include "capture/synthetic/renderer.h"
 #include "capture/synthetic/rig_layouts.h"
 #include "capture/synthetic/scenes.h"
 #include "capture/synthetic/sequence.h"
@@ -270,7 +272,7 @@ TEST_F(EndToEnd, MiscalibratedCameraIsExcludedFromEveryFrame) {
 // Per-sample uncertainty through the whole offline pipeline (issue 19, item 1): a real full-body
 // motion seen by an 8-camera ring with known centroid noise (blobs projected with Gaussian noise,
 // capture/synthetic/observations.h; the rig's wand_rms_px states it), markers hidden from every camera
-// for 0.1-0.5 s at random, reconstructed, tracked and filled (rigid-offline). Measured samples: the
+// for 0.1-0.5 s at random, reconstructed, tracked and filled (the best offline method). Measured samples: the
 // squared Mahalanobis distances of the errors against the truth put 93-97 % inside the 95 %
 // ellipsoid, not counting gross ones (d² > 1000: a sample of another marker, a ghost or a swapped
 // identity, which no position covariance describes; fewer than 5 %). The filled samples of the
@@ -287,35 +289,31 @@ struct CoverageCount {
   }
 };
 
-void TakeCoverage(const std::string& path, uint32_t seed, CoverageCount* measured, CoverageCount* filled) {
+// What a take's cameras see of the truth with markers hidden: its frame sets, and the rig (with the
+// centroid noise it states) to reconstruct them with.
+using ObserveFn = std::function<Rig(
+    const Trajectories& truth, const std::vector<std::vector<char>>& hidden, std::vector<FrameSet>* sets)>;
+
+// A take of `path`'s motion (8 s at 120 Hz) with 90 markers hidden for 0.1-0.5 s at random, seen
+// through `observe`, reconstructed, filled (the best offline method), counted against the truth.
+void TakeCoverage(
+    const std::string& path, uint32_t seed, const ObserveFn& observe, CoverageCount* measured, CoverageCount* filled) {
   synthetic::MotionOptions mo;
   mo.duration = 8.0;
   const synthetic::Scene scene = synthetic::LoadMotionScene(path, mo);
   const Trajectories truth = synthetic::ResampleTrajectories(scene.trajectories, 120.0, 960);
-  synthetic::RingLayoutOptions ring;
-  ring.num_cameras = 8;
-  Rig rig = synthetic::MakeRingRig(ring);
-  synthetic::ObservationOptions observe;
-  observe.noise_px = 0.15;
-  for (Camera& c : rig.cameras) c.extra["wand_rms_px"] = std::to_string(std::sqrt(2.0) * observe.noise_px);
   std::mt19937 rng(seed);
   std::vector<std::vector<char>> hidden(truth.NumFrames(), std::vector<char>(truth.NumMarkers(), 0));
   std::uniform_int_distribution<int> marker(0, truth.NumMarkers() - 1), onset(120, truth.NumFrames() - 120),
       length(12, 60);
-  for (int g = 0; g < 30; ++g) {
+  for (int g = 0; g < 90; ++g) {
     const int m = marker(rng), begin = onset(rng), n = length(rng);
     for (int f = begin; f < begin + n; ++f) hidden[f][m] = 1;
   }
+  std::vector<FrameSet> sets;
+  const Rig rig = observe(truth, hidden, &sets);
   SequenceReconstructor reconstructor(PipelineOptions(), rig);
-  for (int f = 0; f < truth.NumFrames(); ++f) {
-    std::vector<std::optional<Eigen::Vector3d>> points(truth.NumMarkers());
-    for (int m = 0; m < truth.NumMarkers(); ++m)
-      if (truth.Valid(f, m) && !hidden[f][m]) points[m] = truth.At(f, m).position;
-    std::vector<std::vector<int>> blob_point;
-    FrameSet set = synthetic::ProjectFrame(observe, rig, points, rng, &blob_point);
-    set.index = f;
-    reconstructor.Push(set);
-  }
+  for (const FrameSet& set : sets) reconstructor.Push(set);
   PipelineSummary summary;
   const Trajectories out = predict::FillWithMethod(predict::kBestOffline, reconstructor.Finish(120.0, &summary));
   const TrajectoryComparison cmp = CompareTrajectories(out, truth);
@@ -332,29 +330,144 @@ void TakeCoverage(const std::string& path, uint32_t seed, CoverageCount* measure
   }
 }
 
-TEST(PipelineUncertainty, MeasuredSamplesFollowChiSquared) {
-  CoverageCount measured, filled;
-  int takes = 0;
-  for (const char* name : {"85_02.c3d", "HDM_bd_05-01_01_120.c3d"}) {
-    const std::string path = testdata::DataDir() + "/mocap_120hz/" + name;
-    if (!std::filesystem::exists(path)) continue;
-    TakeCoverage(path, 19 + takes, &measured, &filled);
-    ++takes;
+std::vector<std::optional<Eigen::Vector3d>> VisiblePoints(const Trajectories& truth,
+                                                          const std::vector<std::vector<char>>& hidden,
+                                                          int f) {
+  std::vector<std::optional<Eigen::Vector3d>> points(truth.NumMarkers());
+  for (int m = 0; m < truth.NumMarkers(); ++m)
+    if (truth.Valid(f, m) && !hidden[f][m]) points[m] = truth.At(f, m).position;
+  return points;
+}
+
+// An 8-camera ring seeing the points as projections with 0.15 px Gaussian noise (the rig says so).
+Rig ProjectedTake(uint32_t seed,
+                  const Trajectories& truth,
+                  const std::vector<std::vector<char>>& hidden,
+                  std::vector<FrameSet>* sets) {
+  synthetic::RingLayoutOptions ring;
+  ring.num_cameras = 8;
+  Rig rig = synthetic::MakeRingRig(ring);
+  synthetic::ObservationOptions observe;
+  observe.noise_px = 0.15;
+  for (Camera& c : rig.cameras) c.extra["wand_rms_px"] = std::to_string(std::sqrt(2.0) * observe.noise_px);
+  std::mt19937 rng(seed);
+  for (int f = 0; f < truth.NumFrames(); ++f) {
+    std::vector<std::vector<int>> blob_point;
+    FrameSet set = synthetic::ProjectFrame(observe, rig, VisiblePoints(truth, hidden, f), rng, &blob_point);
+    set.index = f;
+    sets->push_back(std::move(set));
   }
-  if (takes == 0) GTEST_SKIP() << "no 120 Hz recordings in " << testdata::DataDir();
+  return rig;
+}
+
+// A 6-camera 640x480 ring seeing the points in rendered images (6 DN read noise), found by the blob
+// detector; each camera's centroid noise measured against the renderer's 2D truth (clean blobs
+// matched within 1.5 px) and stated in the rig.
+Rig RenderedTake(const Trajectories& truth, const std::vector<std::vector<char>>& hidden, std::vector<FrameSet>* sets) {
+  synthetic::RingLayoutOptions ring;
+  ring.num_cameras = 6;
+  ring.width = 960;
+  ring.height = 768;
+  ring.focal_length = 825.0;
+  Rig rig = synthetic::MakeRingRig(ring);
+  synthetic::RenderNoiseOptions sensor;
+  sensor.read_noise = 6.0;
+  synthetic::FrameRenderer renderer(synthetic::RenderTruthOptions(), sensor, rig);
+  capture::BlobDetector detector{capture::BlobDetectorOptions()};
+  std::vector<double> sq(rig.NumCameras(), 0.0);
+  std::vector<int64_t> n(rig.NumCameras(), 0);
+  Image8 image;
+  std::vector<synthetic::MarkerTruth2D> truth_2d;
+  for (int f = 0; f < truth.NumFrames(); ++f) {
+    const auto points = VisiblePoints(truth, hidden, f);
+    FrameSet set;
+    set.index = f;
+    set.cameras.resize(rig.NumCameras());
+    for (int c = 0; c < rig.NumCameras(); ++c) {
+      renderer.Render(c, f, points, &image, &truth_2d);
+      CameraObservation& o = set.cameras[c];
+      o.camera = c;
+      o.frame_id = f;
+      o.present = true;
+      o.blobs = detector.Detect(image.View());
+      for (const synthetic::MarkerTruth2D& t : truth_2d) {
+        if (!t.Visible()) continue;
+        for (const Blob2D& b : o.blobs.blobs) {
+          const Eigen::Vector2d e = Eigen::Vector2d(b.x, b.y) - t.pixel;
+          if (e.norm() > 1.5 || (b.flags & (Blob2D::kSplit | Blob2D::kTouchesBorder))) continue;
+          sq[c] += e.squaredNorm();
+          n[c] += 2;
+        }
+      }
+    }
+    sets->push_back(std::move(set));
+  }
+  for (int c = 0; c < rig.NumCameras(); ++c)
+    if (n[c] > 0) rig.cameras[c].extra["wand_rms_px"] = std::to_string(std::sqrt(2.0 * sq[c] / n[c]));
+  return rig;
+}
+
+void PrintCoverage(const char* what, const CoverageCount& measured, const CoverageCount& filled) {
   std::printf(
-      "measured: %.1f %% of %lld inside the 95 %% ellipsoid (%lld gross left out); filled in the inserted "
+      "%s: measured %.1f %% of %lld inside the 95 %% ellipsoid (%lld gross left out); filled in the inserted "
       "gaps: %.1f %% of %lld (%lld gross left out)\n",
+      what,
       100.0 * measured.Share(),
       static_cast<long long>(measured.samples),
       static_cast<long long>(measured.gross),
       100.0 * filled.Share(),
       static_cast<long long>(filled.samples),
       static_cast<long long>(filled.gross));
+}
+
+TEST(PipelineUncertainty, MeasuredSamplesFollowChiSquared) {
+  CoverageCount measured, filled;
+  int takes = 0;
+  for (const char* name : {"85_02.c3d", "HDM_bd_05-01_01_120.c3d"}) {
+    const std::string path = testdata::DataDir() + "/mocap_120hz/" + name;
+    if (!std::filesystem::exists(path)) continue;
+    const uint32_t seed = 19 + takes;
+    TakeCoverage(
+        path,
+        seed,
+        [seed](const Trajectories& truth, const std::vector<std::vector<char>>& hidden, std::vector<FrameSet>* sets) {
+          return ProjectedTake(seed, truth, hidden, sets);
+        },
+        &measured,
+        &filled);
+    ++takes;
+  }
+  if (takes == 0) GTEST_SKIP() << "no 120 Hz recordings in " << testdata::DataDir();
+  PrintCoverage("projected", measured, filled);
   EXPECT_GT(measured.samples, 10000);
   EXPECT_LT(measured.gross, measured.samples / 20);
   EXPECT_GE(measured.Share(), 0.93);
   EXPECT_LE(measured.Share(), 0.97);
+  // Filled samples: measured and printed, not asserted (under-covered where several markers are
+  // hidden at once: docs/accuracy.md).
+  EXPECT_GT(filled.samples, 1000);
+}
+
+// The same through rendered images and the blob detector (issue 19 item 1: "on rendered recordings
+// with known noise"), 6 cameras at 960x768.
+TEST(PipelineUncertainty, RenderedMeasuredSamplesFollowChiSquared) {
+  CoverageCount measured, filled;
+  int takes = 0;
+  for (const char* name : {"85_02.c3d", "HDM_bd_05-01_01_120.c3d"}) {
+    const std::string path = testdata::DataDir() + "/mocap_120hz/" + name;
+    if (!std::filesystem::exists(path)) continue;
+    TakeCoverage(path, 29 + takes, RenderedTake, &measured, &filled);
+    ++takes;
+  }
+  if (takes == 0) GTEST_SKIP() << "no 120 Hz recordings in " << testdata::DataDir();
+  PrintCoverage("rendered", measured, filled);
+  EXPECT_GT(measured.samples, 10000);
+  EXPECT_LT(measured.gross, measured.samples / 20);
+  EXPECT_GE(measured.Share(), 0.93);
+  EXPECT_LE(measured.Share(), 0.97);
+  // Filled samples: measured and printed, not asserted (under-covered where several markers are
+  // hidden at once: docs/accuracy.md).
+  EXPECT_GT(filled.samples, 1000);
 }
 
 }  // namespace
