@@ -63,16 +63,22 @@ struct Pooled {
   std::vector<double> errors, horizons_s, mahalanobis2;
 };
 
-// Per method: the coverage of the 95 % ellipsoid by the table in predict/fill_uncertainty.cc, and the
-// table these errors give (horizon s: σ mm per axis from the 95th percentile; fill_uncertainty.h).
-void PrintUncertainty(const std::vector<predict::MethodInfo>& methods, const std::vector<Pooled>& pooled) {
-  std::printf("\nfill uncertainty, 1 marker, every gap length pooled (predict/fill_uncertainty.h):\n");
-  std::printf("%-14s %9s %9s | fitted: horizon s: sigma per axis mm\n", "method", "samples", "coverage");
+// Per method: the coverage of the 95 % ellipsoid by the table in predict/fill_uncertainty.cc, and
+// (for `fit`, the single-marker condition the tables are of) the table these errors give (horizon s:
+// σ mm per axis from the 95th percentile; fill_uncertainty.h).
+void PrintUncertainty(const char* condition,
+                      bool fit,
+                      const std::vector<predict::MethodInfo>& methods,
+                      const std::vector<Pooled>& pooled) {
+  std::printf("\nfill uncertainty, %s, every gap length pooled (predict/fill_uncertainty.h):\n", condition);
+  std::printf(
+      "%-14s %9s %9s |%s\n", "method", "samples", "coverage", fit ? " fitted: horizon s: sigma per axis mm" : "");
   for (size_t k = 0; k < methods.size(); ++k) {
     const Pooled& p = pooled[k];
     std::printf("%-14s %9zu %8.1f%% |", methods[k].name, p.errors.size(), 100.0 * predict::Coverage95(p.mahalanobis2));
-    for (const predict::FillErrorKnot& knot : predict::FitFillErrorModel(p.errors, p.horizons_s))
-      std::printf(" %.3g:%.2f", knot.horizon_s, 1e3 * knot.sigma_m);
+    if (fit)
+      for (const predict::FillErrorKnot& knot : predict::FitFillErrorModel(p.errors, p.horizons_s))
+        std::printf(" %.3g:%.2f", knot.horizon_s, 1e3 * knot.sigma_m);
     std::printf("\n");
   }
 }
@@ -138,7 +144,8 @@ void RunBenchFill(const BenchFillArgs& a) {
   CheckOptions(protocol, "glint bench fill");
 
   std::vector<Row> rows;
-  std::vector<Pooled> for_uncertainty(methods.size());
+  // Per condition (1 marker, 3 markers, limb), per method.
+  std::vector<std::vector<Pooled>> for_uncertainty(3, std::vector<Pooled>(methods.size()));
   if (!a.json) {
     std::printf("pooled over %zu file(s):", files.size());
     for (const std::string& f : files) std::printf(" %s", BaseName(f).c_str());
@@ -172,8 +179,8 @@ void RunBenchFill(const BenchFillArgs& a) {
           predict::GapErrors one;
           predict::EvaluateGaps(protocol, m.method, data[i], trials[i], &one);
           row.per_file.push_back(predict::Summarise(one));
-          if (cluster == 0) {
-            Pooled& u = for_uncertainty[k];
+          {
+            Pooled& u = for_uncertainty[cluster][k];
             u.errors.insert(u.errors.end(), one.errors.begin(), one.errors.end());
             u.horizons_s.insert(u.horizons_s.end(), one.horizons_s.begin(), one.horizons_s.end());
             u.mahalanobis2.insert(u.mahalanobis2.end(), one.mahalanobis2.begin(), one.mahalanobis2.end());
@@ -196,7 +203,11 @@ void RunBenchFill(const BenchFillArgs& a) {
       }
     }
 
-  if (a.uncertainty && !a.json) PrintUncertainty(methods, for_uncertainty);
+  if (a.uncertainty && !a.json) {
+    PrintUncertainty("1 marker", true, methods, for_uncertainty[0]);
+    PrintUncertainty("3 markers", false, methods, for_uncertainty[1]);
+    if (a.limb > 0) PrintUncertainty(limb_label, false, methods, for_uncertainty[2]);
+  }
 
   if (a.per_file && !a.json) {
     for (int cluster = 0; cluster < 2; ++cluster) {

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "predict/constraint_matrix.h"
 
 namespace glint::predict {
 
@@ -123,8 +124,27 @@ double FillSigma(const std::vector<FillErrorKnot>& k, double horizon_s) {
 
 double FillSigma(uint8_t method, double horizon_s) { return FillSigma(FillErrorModelOf(method), horizon_s); }
 
-PositionCovariance FillCovariance(uint8_t method, double horizon_s, const PositionCovariance& from) {
-  const double sigma = FillSigma(method, horizon_s);
+double NeighbourGrowth(uint8_t method, int missing) {
+  static constexpr double kCausal[kSupportNeighbours + 1] = {1.0, 2.0, 3.0, 13.5};
+  static constexpr double kOffline[kSupportNeighbours + 1] = {1.0, 1.8, 2.6, 11.8};
+  const int k = std::clamp(missing, 0, kSupportNeighbours);
+  switch (static_cast<FillMethod>(method)) {
+    case FillMethod::kRigid:
+    case FillMethod::kSegment:
+      return kCausal[k];
+    case FillMethod::kRigidOffline:
+    case FillMethod::kSegmentOffline:
+      return kOffline[k];
+    default:
+      return 1.0;
+  }
+}
+
+PositionCovariance FillCovariance(uint8_t method,
+                                  double horizon_s,
+                                  const PositionCovariance& from,
+                                  int missing_neighbours) {
+  const double sigma = FillSigma(method, horizon_s) * NeighbourGrowth(method, missing_neighbours);
   Eigen::Matrix3d m = sigma * sigma * Eigen::Matrix3d::Identity();
   if (from.Known()) m += from.Matrix();
   return PositionCovariance::From(m);
@@ -154,12 +174,39 @@ std::vector<int> NextMeasured(const Trajectories& t, int marker) {
   return next;
 }
 
+bool Measured(const Trajectories& t, int f, int m) {
+  return t.At(f, m).Valid() && t.At(f, m).provenance == Provenance::kMeasured;
+}
+
+// Each marker's kSupportNeighbours most rigid neighbours over `t`'s measured frames (fewer where it
+// has fewer).
+std::vector<std::vector<int>> SupportNeighbours(const Trajectories& t) {
+  const int n = t.NumMarkers();
+  ConstraintMatrix cm(n);
+  std::vector<Eigen::Vector3d> positions(n);
+  std::vector<uint8_t> measured(n);
+  for (int f = 0; f < t.NumFrames(); ++f) {
+    for (int m = 0; m < n; ++m) {
+      measured[m] = Measured(t, f, m) ? 1 : 0;
+      positions[m] = t.At(f, m).position;
+    }
+    cm.Update(positions, measured);
+  }
+  std::vector<std::vector<int>> out(n);
+  for (int m = 0; m < n; ++m) {
+    out[m] = cm.RigidNeighbours(m);
+    if (out[m].size() > kSupportNeighbours) out[m].resize(kSupportNeighbours);
+  }
+  return out;
+}
+
 }  // namespace
 
 void AttachFillUncertainty(const Trajectories& input, Trajectories* filled) {
   GLINT_CHECK(filled->NumMarkers() == input.NumMarkers() && filled->NumFrames() == input.NumFrames());
   GLINT_CHECK_MSG(input.Rate() > 0.0, "AttachFillUncertainty needs a frame rate > 0, got " << input.Rate());
   const double dt = 1.0 / input.Rate();
+  std::vector<std::vector<int>> support;  // built when a sample of a neighbour method needs it
   for (int m = 0; m < input.NumMarkers(); ++m) {
     std::vector<int> last, next;
     for (int f = 0; f < input.NumFrames(); ++f) {
@@ -175,7 +222,13 @@ void AttachFillUncertainty(const Trajectories& input, Trajectories* filled) {
         s.covariance = PositionCovariance();
         continue;
       }
-      s.covariance = FillCovariance(s.method, std::abs(f - from) * dt, input.At(from, m).covariance);
+      int missing = 0;
+      if (NeighbourGrowth(s.method, kSupportNeighbours) > 1.0) {
+        if (support.empty()) support = SupportNeighbours(input);
+        missing = kSupportNeighbours - static_cast<int>(support[m].size());
+        for (const int j : support[m]) missing += Measured(input, f, j) ? 0 : 1;
+      }
+      s.covariance = FillCovariance(s.method, std::abs(f - from) * dt, input.At(from, m).covariance, missing);
     }
   }
 }

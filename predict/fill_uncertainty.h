@@ -36,12 +36,30 @@ double FillSigma(uint8_t method, double horizon_s);
 // The same for a given table (empty: 0).
 double FillSigma(const std::vector<FillErrorKnot>& knots, double horizon_s);
 
-// Σ of such a sample carried from a measurement whose covariance is `from` (unknown: the fill's alone).
-PositionCovariance FillCovariance(uint8_t method, double horizon_s, const PositionCovariance& from);
+// How many times σ grows for a sample with `missing` (0-3) of the marker's three most rigid
+// neighbours not measured at its frame, for the methods that carry a marker with its neighbours (1
+// for the others). The tables are of single markers with their neighbours measured; a fill whose
+// neighbours are missing too is worse. From `glint bench fill --limb 6` (the 120 Hz files, gaps of
+// 0.1-2 s), the ratio of 95th-percentile errors to those of "1 marker" at the same gap length, mean
+// over the lengths: "3 markers" (the marker and its two most rigid neighbours hidden: 2 missing)
+// rigid 3.0 (2.3-3.5), rigid-offline 2.6 (2.1-3.4); "limb 6" (a whole limb hidden: 3 missing) rigid
+// 13.5 (11.7-15.1), rigid-offline 11.8 (7.4-16.7). One missing: halfway to two.
+double NeighbourGrowth(uint8_t method, int missing);
+inline constexpr int kSupportNeighbours = 3;  // the most rigid neighbours counted for NeighbourGrowth
+
+// Σ of such a sample carried from a measurement whose covariance is `from` (unknown: the fill's
+// alone), with `missing_neighbours` of its kSupportNeighbours most rigid neighbours not measured
+// (NeighbourGrowth).
+PositionCovariance FillCovariance(uint8_t method,
+                                  double horizon_s,
+                                  const PositionCovariance& from,
+                                  int missing_neighbours = 0);
 
 // Sets the covariance of every predicted or filled sample of *filled that `input` (the trajectories
 // before filling, same shape) did not have: from the measured samples of `input` around it, the last
-// one before for a predicted sample (Provenance::kPredicted) and the nearer one for a filled sample.
+// one before for a predicted sample (Provenance::kPredicted) and the nearer one for a filled sample,
+// grown for the marker's most rigid neighbours missing at that frame (NeighbourGrowth; the
+// neighbours ranked by a constraint matrix of `input`'s measured frames).
 // input.Rate() > 0; samples with no measurement on the used side keep an unknown covariance.
 void AttachFillUncertainty(const Trajectories& input, Trajectories* filled);
 

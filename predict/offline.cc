@@ -255,7 +255,10 @@ Trajectories FillRigidOffline(const RigidOfflineOptions& options, const Trajecto
         Eigen::Vector3d pa, pb;
         const bool ok_a = g.has_before && before.Estimate(candidates, f, &pa);
         const bool ok_b = g.has_after && after.Estimate(candidates, f, &pb);
+        // Where neither side has its neighbours the spline fills alone, and the sample says so (its
+        // uncertainty is the spline's, predict/fill_uncertainty.h).
         Eigen::Vector3d p = spline_values[f - g.begin];
+        const FillMethod used = ok_a || ok_b ? FillMethod::kRigidOffline : FillMethod::kSpline;
         if (ok_a && ok_b) {
           const double w = static_cast<double>(f - a) / (b - a);
           p = (1.0 - w) * pa + w * pb;
@@ -264,7 +267,7 @@ Trajectories FillRigidOffline(const RigidOfflineOptions& options, const Trajecto
         } else if (ok_b) {
           p = pb;
         }
-        out.At(f, i) = FilledSample(p, FillMethod::kRigidOffline);
+        out.At(f, i) = FilledSample(p, used);
       }
     }
   }

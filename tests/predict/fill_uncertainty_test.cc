@@ -66,11 +66,44 @@ TEST(FillUncertainty, GrowsWithTheGapFromTheMeasurement) {
   }
   AttachFillUncertainty(input, &filled);
   const uint8_t offline = static_cast<uint8_t>(FillMethod::kRigidOffline);
-  EXPECT_NEAR(
-      filled.At(2, 0).covariance.RmsError(), FillCovariance(offline, 0.01, input.At(1, 0).covariance).RmsError(), 1e-9);
-  EXPECT_NEAR(
-      filled.At(7, 0).covariance.RmsError(), FillCovariance(offline, 0.01, input.At(8, 0).covariance).RmsError(), 1e-9);
+  // A lone marker has none of its rigid neighbours.
+  const int none = kSupportNeighbours;
+  EXPECT_NEAR(filled.At(2, 0).covariance.RmsError(),
+              FillCovariance(offline, 0.01, input.At(1, 0).covariance, none).RmsError(),
+              1e-9);
+  EXPECT_NEAR(filled.At(7, 0).covariance.RmsError(),
+              FillCovariance(offline, 0.01, input.At(8, 0).covariance, none).RmsError(),
+              1e-9);
   EXPECT_GT(filled.At(4, 0).covariance.RmsError(), filled.At(2, 0).covariance.RmsError());
+}
+
+// A fill whose rigid neighbours are missing too is less certain: four markers of one rigid body, the
+// first filled over frames 10-19; its neighbour b is missing over 15-19.
+TEST(FillUncertainty, GrowsForEachMissingRigidNeighbour) {
+  Trajectories input({"a", "b", "c", "d"}, 30, 100.0);
+  const std::vector<Eigen::Vector3d> body = {{0, 0, 0}, {0.1, 0, 0}, {0, 0.1, 0}, {0, 0, 0.1}};
+  for (int f = 0; f < 30; ++f)
+    for (int m = 0; m < 4; ++m)
+      if (!(m == 0 && f >= 10 && f < 20) && !(m == 1 && f >= 15 && f < 20))
+        input.SetMeasured(f, m, body[m] + Eigen::Vector3d(0.01 * f, 0, 0));
+  Trajectories filled = input;
+  for (int f = 10; f < 20; ++f) {
+    filled.At(f, 0).position = body[0] + Eigen::Vector3d(0.01 * f, 0, 0);
+    filled.At(f, 0).provenance = Provenance::kFilled;
+    filled.At(f, 0).method = static_cast<uint8_t>(FillMethod::kRigidOffline);
+  }
+  AttachFillUncertainty(input, &filled);
+  const uint8_t offline = static_cast<uint8_t>(FillMethod::kRigidOffline);
+  const PositionCovariance unknown;
+  // Frame 12: all three neighbours measured, 0.03 s from the last measurement; frame 17: b missing,
+  // 0.03 s from the next one.
+  EXPECT_NEAR(filled.At(12, 0).covariance.RmsError(), FillCovariance(offline, 0.03, unknown, 0).RmsError(), 1e-9);
+  EXPECT_NEAR(filled.At(17, 0).covariance.RmsError(), FillCovariance(offline, 0.03, unknown, 1).RmsError(), 1e-9);
+  EXPECT_NEAR(filled.At(17, 0).covariance.RmsError() / filled.At(12, 0).covariance.RmsError(),
+              NeighbourGrowth(offline, 1),
+              1e-6);  // (covariances are kept in float)
+  EXPECT_GT(NeighbourGrowth(offline, 1), 1.0);
+  EXPECT_EQ(NeighbourGrowth(static_cast<uint8_t>(FillMethod::kKalman), 3), 1.0);  // no neighbours used
 }
 
 // The coverage of the 95 % ellipsoid for `method` on gaps of 0.1 to 1 s in the 120 Hz recordings the
