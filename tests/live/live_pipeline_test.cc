@@ -322,6 +322,7 @@ TEST(LivePipeline, AStalledCameraIsReportedAndTheGrouperGoesOn) {
   LivePipelineOptions o = FakeOptions();
   o.lossless = false;
   o.grouper.max_delay_frames = 20;  // 0.1 s: scheduling delays on a busy machine do not split sets
+  o.grouper.lag_window = 0;         // (every set waits that long: the wait is not adapted)
   o.stall_timeout = 0.1;
   o.duration = 3.0;  // a stalled camera keeps streaming: the run ends at the duration
   LivePipeline pipeline(o, SmallRig(3), Fakes({s, stall, s}));
@@ -354,6 +355,7 @@ void ExpectNoWaitingForAStalledCamera(double inactive_after_frames) {
   LivePipelineOptions o = FakeOptions();
   o.lossless = false;
   o.grouper.max_delay_frames = 20;  // 0.1 s: a set that waited for the missing camera would show it
+  o.grouper.lag_window = 0;         // and scheduling delays on a busy machine do not split sets
   o.stall_timeout = 0.1;
   o.grouper.inactive_after_frames = inactive_after_frames;
   // Room for the sets released at once when the camera is given up and for a starved output thread
