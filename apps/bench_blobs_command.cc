@@ -8,6 +8,7 @@
 
 #include "apps/commands.h"
 #include "capture/blobs/blob_bench.h"
+#include "capture/blobs/run_scan.h"
 #include "core/error.h"
 
 namespace glint::apps {
@@ -19,6 +20,10 @@ void AddBenchBlobsCommand(CLI::App& bench) {
     bool quick = false;
     int reps = 60;
     uint64_t seed = 1;
+    std::vector<std::string> sizes;
+    std::vector<int> markers;
+    std::string profile;
+    bool no_avx2 = false;
   };
   auto args = std::make_shared<Args>();
   cmd->add_flag("--json", args->json, "print one JSON object instead of a table");
@@ -26,17 +31,46 @@ void AddBenchBlobsCommand(CLI::App& bench) {
   cmd->add_option("--reps", args->reps, "timed repetitions per method and frame (median reported)")
       ->check(CLI::Range(1, 100000));
   cmd->add_option("--seed", args->seed, "seed of the rendered frames");
+  cmd->add_option("--size", args->sizes, "frame size WxH (repeatable; default 640x480, 1280x1024, 2048x1536)");
+  cmd->add_option("--markers", args->markers, "markers per frame (repeatable; default 20, 60, 200)")
+      ->check(CLI::Range(1, 100000));
+  cmd->add_flag("--no-avx2", args->no_avx2, "the SSE2 scan (and SSE2 floor) even where the CPU has AVX2");
+  cmd->add_option("--profile",
+                  args->profile,
+                  "warm|cold: only the detector, --reps times on the first size and marker count (for a profiler)")
+      ->check(CLI::IsMember({"warm", "cold"}));
   cmd->callback([args] {
     blobs::BlobBenchOptions o;
     o.repetitions = args->reps;
     o.seed = args->seed;
+    o.allow_avx2 = !args->no_avx2;
     if (args->quick) {
       o.sizes = {{640, 480}};
       o.marker_counts = {60};
       o.repetitions = std::min(o.repetitions, 20);
     }
+    if (!args->sizes.empty()) o.sizes.clear();
+    for (const std::string& size : args->sizes) {
+      int w = 0, h = 0;
+      char tail = 0;
+      if (std::sscanf(size.c_str(), "%dx%d%c", &w, &h, &tail) != 2)
+        throw Error("bench blobs: --size must be WxH, e.g. 1280x1024, is \"" + size + "\"");
+      o.sizes.emplace_back(w, h);
+    }
+    if (!args->markers.empty()) o.marker_counts = args->markers;
     const std::string why = o.Check();
     if (!why.empty()) throw Error("bench blobs: " + why);
+    if (!args->profile.empty()) {
+      const size_t found = blobs::ProfileBlobDetector(o, args->profile == "cold");
+      std::printf("%d detections of %dx%d, %d markers (%s): %zu blobs in the last\n",
+                  o.repetitions,
+                  o.sizes[0].first,
+                  o.sizes[0].second,
+                  o.marker_counts[0],
+                  args->profile.c_str(),
+                  found);
+      return;
+    }
     const auto rows =
         blobs::RunBlobBench(o, [](const std::string& msg) { std::fprintf(stderr, "bench blobs: %s\n", msg.c_str()); });
     if (args->json) {
@@ -44,6 +78,7 @@ void AddBenchBlobsCommand(CLI::App& bench) {
       out["benchmark"] = "blobs";
       out["threshold"] = o.threshold;
       out["repetitions"] = o.repetitions;
+      out["simd"] = blobs::ScanPathName(blobs::ChooseScanPath(o.allow_avx2));
       nlohmann::json list = nlohmann::json::array();
       for (const auto& r : rows)
         list.push_back({{"width", r.width},
@@ -124,11 +159,14 @@ void AddBenchBlobsCommand(CLI::App& bench) {
     const auto targets = blobs::EvaluateBlobTargets(rows);
     if (targets.empty()) return;
     std::printf(
-        "\ntargets (issue 3, 60 markers): glint <= %.0fx the read floor, >= %.0fx faster than the fastest OpenCV "
-        "pipeline.\nHeadline: the %s floor (a live frame arrives by DMA and is first read from memory; the warm "
-        "floor sums a frame\nalready in the CPU caches, which no live frame is). Warm rows are shown beside it.\n",
-        blobs::kFloorTarget,
+        "\ntargets (60 markers): glint <= %.2fx the read floor cold and <= %.0fx warm (issue 20), >= %.0fx faster "
+        "than the fastest OpenCV pipeline (issue 3).\nScan and floor: %s. Headline: the %s floor (a live frame "
+        "arrives by DMA and is first read from memory; the warm floor sums a frame\nalready in the CPU caches, "
+        "which no live frame is). Warm rows are shown beside it.\n",
+        blobs::kColdFloorTarget,
+        blobs::kWarmFloorTarget,
         blobs::kOpenCvTarget,
+        blobs::ScanPathName(blobs::ChooseScanPath(o.allow_avx2)),
         blobs::kHeadlineCache);
     std::printf("%-11s %-5s %-8s %9s %9s %8s %-7s %-14s %9s %8s %-7s\n",
                 "frame",

@@ -123,7 +123,42 @@ BlobBenchRow Score(const std::string& method,
   return row;
 }
 
+// The rendered frame of one configuration.
+BlobFieldOptions FieldOptions(const BlobBenchOptions& o, int width, int height, int count) {
+  BlobFieldOptions fo;
+  fo.width = width;
+  fo.height = height;
+  fo.num_blobs = count;
+  fo.min_sigma = o.min_sigma;
+  fo.max_sigma = o.max_sigma;
+  fo.peak = o.peak;
+  fo.read_noise = o.read_noise;
+  fo.seed = o.seed;
+  // 200 markers do not fit 12 sigma apart in a small frame: place them closer there.
+  fo.min_separation = std::min(12.0, std::sqrt(static_cast<double>(width) * height / (2.0 * count)) / o.max_sigma);
+  return fo;
+}
+
+// Copies of a frame spread over `bytes` (at least 2) for the cold condition.
+std::vector<Image8> ColdCopies(const Image8& frame, size_t bytes) {
+  const size_t frame_bytes = frame.pixels.size();
+  return std::vector<Image8>(std::clamp<size_t>(bytes / frame_bytes, 2, 4096), frame);
+}
+
 }  // namespace
+
+size_t ProfileBlobDetector(const BlobBenchOptions& o, bool cold) {
+  const auto [width, height] = o.sizes.at(0);
+  const BlobField field = RenderBlobField(FieldOptions(o, width, height, o.marker_counts.at(0)));
+  const std::vector<Image8> frames = cold ? ColdCopies(field.image, o.cold_bytes) : std::vector<Image8>{field.image};
+  capture::BlobDetectorOptions detector_options;
+  detector_options.threshold = o.threshold;
+  detector_options.allow_avx2 = o.allow_avx2;
+  capture::BlobDetector detector(detector_options);
+  BlobList blobs;
+  for (int i = 0; i < o.repetitions; ++i) blobs = detector.Detect(frames[i % frames.size()].View());
+  return blobs.blobs.size();
+}
 
 std::string BlobBenchOptions::Check() const {
   if (sizes.empty() || marker_counts.empty()) return "need at least one frame size and one marker count";
@@ -139,28 +174,19 @@ std::vector<BlobBenchRow> RunBlobBench(const BlobBenchOptions& o,
   std::vector<BlobBenchRow> rows;
   capture::BlobDetectorOptions detector_options;
   detector_options.threshold = o.threshold;
+  detector_options.allow_avx2 = o.allow_avx2;
   capture::BlobDetector detector(detector_options);
+  // The floor reads with the SIMD width of the detector's scan.
+  const ScanPath path = ChooseScanPath(detector_options.allow_avx2);
   const auto simple = BrightBlobDetector(o.threshold);
   for (const auto& [width, height] : o.sizes) {
     for (int count : o.marker_counts) {
-      BlobFieldOptions fo;
-      fo.width = width;
-      fo.height = height;
-      fo.num_blobs = count;
-      fo.min_sigma = o.min_sigma;
-      fo.max_sigma = o.max_sigma;
-      fo.peak = o.peak;
-      fo.read_noise = o.read_noise;
-      fo.seed = o.seed;
-      // 200 markers do not fit 12 sigma apart in a small frame: place them closer there.
-      fo.min_separation = std::min(12.0, std::sqrt(static_cast<double>(width) * height / (2.0 * count)) / o.max_sigma);
-      const BlobField field = RenderBlobField(fo);
+      const BlobField field = RenderBlobField(FieldOptions(o, width, height, count));
       const cv::Mat mat(height, width, CV_8UC1, const_cast<uint8_t*>(field.image.pixels.data()));
 
       // Copies of the frame for the cold condition; copy 0 is the warm frame.
-      const size_t frame_bytes = field.image.pixels.size();
-      const int copies = o.cold ? static_cast<int>(std::clamp<size_t>(o.cold_bytes / frame_bytes, 2, 4096)) : 1;
-      std::vector<Image8> frames(copies, field.image);
+      std::vector<Image8> frames = o.cold ? ColdCopies(field.image, o.cold_bytes) : std::vector<Image8>{field.image};
+      const int copies = static_cast<int>(frames.size());
       std::vector<cv::Mat> mats;
       for (const Image8& f : frames) mats.emplace_back(height, width, CV_8UC1, const_cast<uint8_t*>(f.pixels.data()));
 
@@ -179,7 +205,7 @@ std::vector<BlobBenchRow> RunBlobBench(const BlobBenchOptions& o,
             o.repetitions,
             {[&] {
                const Image8& f = frames[pick()];
-               sink = sink + SumPixels(f.pixels.data(), width, height, width);
+               sink = sink + SumPixels(f.pixels.data(), width, height, width, path);
              },
              [&] { glint_blobs = detector.Detect(frames[pick()].View()); },
              [&] { contours = ContoursWeighted(mats[pick()], o.threshold); },
@@ -188,7 +214,7 @@ std::vector<BlobBenchRow> RunBlobBench(const BlobBenchOptions& o,
               // Warm: the frame back into the caches. Cold: a read of another cold copy, so that every
               // method starts with the memory streaming reads and with no write-back of the previous
               // method's buffers still in flight (which slowed the floor by half, after cv_components).
-              sink = sink + SumPixels(frames[cold ? pick() : 0].pixels.data(), width, height, width);
+              sink = sink + SumPixels(frames[cold ? pick() : 0].pixels.data(), width, height, width, path);
             });
         const double floor_us = us[0], glint_us = us[1], contours_us = us[2], components_us = us[3];
         BlobBenchRow floor_row = Score("read_floor", field, {}, floor_us);
@@ -236,7 +262,7 @@ std::vector<BlobBenchTarget> EvaluateBlobTargets(const std::vector<BlobBenchRow>
       }
     }
     t.speedup = t.glint_us > 0 ? t.opencv_us / t.glint_us : 0.0;
-    t.floor_met = t.ratio_to_floor > 0 && t.ratio_to_floor <= kFloorTarget;
+    t.floor_met = t.ratio_to_floor > 0 && t.ratio_to_floor <= FloorTarget(t.cache);
     t.opencv_met = t.speedup >= kOpenCvTarget;
     out.push_back(t);
   }

@@ -37,6 +37,7 @@ struct BlobBenchOptions {
   double read_noise = 3.0;  // DN
   int threshold = 48;       // DN, the same for every method
   uint64_t seed = 1;
+  bool allow_avx2 = true;                // the detector's AVX2 scan (and the floor's AVX2 read) where the CPU has it
   bool cold = true;                      // also measure the cold-cache condition
   size_t cold_bytes = size_t{96} << 20;  // memory spanned by the frame copies of the cold condition
 
@@ -54,23 +55,32 @@ struct BlobBenchRow {
   int false_positives = 0;
 };
 
-// Issue 3's targets for one frame size and cache condition: the detector within 2x of the read floor
-// and at least 4x faster than the fastest OpenCV pipeline, both measured in the same run.
+// The targets for one frame size and cache condition: the detector within 1.25x of the read floor
+// cold and 2x warm (issue 20; issue 3 asked 2x for both) and at least 4x faster than the fastest
+// OpenCV pipeline (issue 3), all measured in the same run. The floor reads with the SIMD width of
+// the detector's scan (AVX2 where it uses AVX2).
 struct BlobBenchTarget {
   int width = 0, height = 0, markers = 0;
   std::string cache;  // "warm" or "cold"
   double glint_us = 0.0, floor_us = 0.0;
-  double ratio_to_floor = 0.0;  // glint_us / floor_us; target <= 2
+  double ratio_to_floor = 0.0;  // glint_us / floor_us; target <= FloorTarget(cache)
   std::string best_opencv;      // the fastest OpenCV method in the same condition
   double opencv_us = 0.0;
   double speedup = 0.0;  // opencv_us / glint_us; target >= 4
   bool floor_met = false, opencv_met = false;
 };
-inline constexpr double kFloorTarget = 2.0, kOpenCvTarget = 4.0;
+inline constexpr double kColdFloorTarget = 1.25, kWarmFloorTarget = 2.0, kOpenCvTarget = 4.0;
+inline double FloorTarget(const std::string& cache) { return cache == "cold" ? kColdFloorTarget : kWarmFloorTarget; }
 inline constexpr const char* kHeadlineCache = "cold";  // see the comment at the top
 
 // One entry per frame size and cache condition with `markers` markers, in the order of `rows`.
 std::vector<BlobBenchTarget> EvaluateBlobTargets(const std::vector<BlobBenchRow>& rows, int markers = 60);
+
+// For a profiler: renders the first size with the first marker count of `options` and runs only the
+// detector on it `options.repetitions` times, on the same frame (cold = false) or cycling through
+// copies spread over options.cold_bytes (cold = true). Returns the blobs of the last run, so that
+// nothing is optimised away.
+size_t ProfileBlobDetector(const BlobBenchOptions& options, bool cold);
 
 // Runs every method on every frame. `progress` (optional) is told each finished frame configuration.
 std::vector<BlobBenchRow> RunBlobBench(const BlobBenchOptions& options,

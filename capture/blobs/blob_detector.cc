@@ -161,6 +161,7 @@ struct BlobDetector::Impl::Frame {
   const Rect roi;
   const bool relative;
   const int tile;
+  const blobs::ScanPath path;  // the SIMD width of the 8-bit scan
   int tiles_x = 1;
   bool use_mask = false;
   blobs::Run* out = nullptr;      // the next run of the buffer
@@ -175,7 +176,8 @@ struct BlobDetector::Impl::Frame {
         max_value(sizeof(T) == 1 ? 255 : (1 << detector.options_.bit_depth) - 1),
         roi(ClipRoi(detector.options_, img.width, img.height)),
         relative(detector.options_.relative_threshold > 0),
-        tile(detector.options_.background_tile) {
+        tile(detector.options_.background_tile),
+        path(blobs::ChooseScanPath(detector.options_.allow_avx2)) {
     if (relative) {
       TileThresholds(image, roi, tile, d.options_.relative_threshold, max_value, &d.thresholds_, &tiles_x);
     } else {
@@ -297,6 +299,7 @@ struct BlobDetector::Impl::Frame {
   // in the dark; runs are cut at row ends. False if the run buffer reached max_runs.
   bool ScanWhole(int band_rows) {
     const int W = image.width, thr = d.thresholds_[0];
+    const blobs::Divider row_of(W);
     bool complete = true;
     for (int y0 = 0; y0 < image.height && complete && thr <= std::numeric_limits<T>::max(); y0 += band_rows) {
       const int y1 = std::min(y0 + band_rows, image.height);
@@ -304,16 +307,22 @@ struct BlobDetector::Impl::Frame {
         // The row of a run by division, not by stepping over the rows in between: one unpredictable
         // loop exit less per run. A run that wraps past a row end is cut there.
         int resume = -1;  // the first pixel of the piece that found the buffer full
-        const bool done = blobs::ForEachRun<T>(image.data, begin, y1 * W, static_cast<T>(thr), [&](int a, int b) {
-          for (int y = a / W, row_start = y * W; a < b; a = row_start += W, ++y) {
-            if (out == out_end) {
-              resume = a;
-              return false;
-            }
-            *out++ = {y, a - row_start, std::min(b - row_start, W)};
-          }
-          return true;
-        });
+        const bool done = blobs::ForEachRun<T>(
+            image.data,
+            begin,
+            y1 * W,
+            static_cast<T>(thr),
+            [&](int a, int b) {
+              for (int y = row_of(a), row_start = y * W; a < b; a = row_start += W, ++y) {
+                if (out == out_end) {
+                  resume = a;
+                  return false;
+                }
+                *out++ = {y, a - row_start, std::min(b - row_start, W)};
+              }
+              return true;
+            },
+            path);
         if (done) break;
         if (!Grow(1)) {
           complete = false;
@@ -339,11 +348,17 @@ struct BlobDetector::Impl::Frame {
         if (thr > std::numeric_limits<T>::max()) continue;
         const size_t most = static_cast<size_t>(x1 - x0 + 1) / 2;   // runs of the segment, at most
         if (static_cast<size_t>(out_end - out) < most) Grow(most);  // else the callback stops at the cap
-        complete = blobs::ForEachRun<T>(row, x0, x1, static_cast<T>(thr), [&](int rx0, int rx1) {
-          if (out == out_end) return false;
-          *out++ = {y, rx0, rx1};
-          return true;
-        });
+        complete = blobs::ForEachRun<T>(
+            row,
+            x0,
+            x1,
+            static_cast<T>(thr),
+            [&](int rx0, int rx1) {
+              if (out == out_end) return false;
+              *out++ = {y, rx0, rx1};
+              return true;
+            },
+            path);
       }
       if ((y + 1 - roi.y0) % band_rows == 0) Flush(y + 1);
     }

@@ -54,6 +54,10 @@ struct BlobDetectorOptions {
   int max_blobs = 1000;   // hard cap per frame; BlobList::cap_hit says when it was reached
   int max_runs = 200000;  // bound on the work for flooded frames (also sets cap_hit)
 
+  // The first pass of the 8-bit scan in AVX2 where the CPU has it (asked at run time); false: SSE2,
+  // the x86-64 baseline, everywhere. Both give the same blobs.
+  bool allow_avx2 = true;
+
   // Empty if the options are usable, else what is wrong, in words.
   std::string Check() const;
 };

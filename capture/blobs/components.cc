@@ -15,8 +15,10 @@ struct Rows {  // the two kept rows; each holds a row's runs and ends with a sen
   int cur_count;
 };
 
-// Folds the later of components a and b into the earlier one and returns the survivor.
-int Merge(int a, int b, Component* comps, int* next, const Rows& rows) {
+// Folds the later of components a and b into the earlier one and returns the survivor. Out of line:
+// merges are rare (none in a frame of round markers), and inlined it made Label keep its state on
+// the stack.
+[[gnu::noinline]] int Merge(int a, int b, Component* comps, int* next, const Rows& rows) {
   if (b < a) std::swap(a, b);
   Component& keep = comps[a];
   Component& gone = comps[b];

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <climits>
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -437,7 +438,7 @@ std::vector<blobs::Run> ReferenceRuns(const std::vector<T>& row, int begin, int 
 }
 
 template <typename T>
-void ExpectScanMatchesReference(uint32_t seed) {
+void ExpectScanMatchesReference(uint32_t seed, blobs::ScanPath path = blobs::ScanPath::kSse2) {
   std::mt19937 rng(seed);
   for (int trial = 0; trial < 300; ++trial) {
     const int width = 1 + static_cast<int>(rng() % 300);
@@ -449,7 +450,7 @@ void ExpectScanMatchesReference(uint32_t seed) {
     const int begin = static_cast<int>(rng() % width);
     const int end = begin + static_cast<int>(rng() % (width - begin + 1));
     std::vector<blobs::Run> runs;
-    ASSERT_TRUE(blobs::ScanRow<T>(row.data(), 0, begin, end, 50, 1 << 20, &runs));
+    ASSERT_TRUE(blobs::ScanRow<T>(row.data(), 0, begin, end, 50, 1 << 20, &runs, path));
     const auto expected = ReferenceRuns<T>(row, begin, end, 50);
     ASSERT_EQ(runs.size(), expected.size()) << "width " << width << " begin " << begin << " end " << end;
     for (size_t i = 0; i < runs.size(); ++i) {
@@ -458,7 +459,7 @@ void ExpectScanMatchesReference(uint32_t seed) {
     }
     if (expected.size() > 1) {
       std::vector<blobs::Run> capped;
-      EXPECT_FALSE(blobs::ScanRow<T>(row.data(), 0, begin, end, 50, 1, &capped));
+      EXPECT_FALSE(blobs::ScanRow<T>(row.data(), 0, begin, end, 50, 1, &capped, path));
       EXPECT_EQ(capped.size(), 1u);
     }
   }
@@ -467,6 +468,52 @@ void ExpectScanMatchesReference(uint32_t seed) {
 TEST(RunScan, ScanRowMatchesScalarReference) {
   ExpectScanMatchesReference<uint8_t>(1);
   ExpectScanMatchesReference<uint16_t>(2);
+}
+
+// The AVX2 first pass, where this CPU has it, on the same rows (and on long rows of many pieces).
+TEST(RunScan, Avx2ScanMatchesScalarReference) {
+  if (!blobs::CpuHasAvx2()) GTEST_SKIP() << "this CPU has no AVX2";
+  ASSERT_EQ(blobs::ChooseScanPath(true), blobs::ScanPath::kAvx2);
+  ExpectScanMatchesReference<uint8_t>(1, blobs::ScanPath::kAvx2);
+  ExpectScanMatchesReference<uint8_t>(3, blobs::ScanPath::kAvx2);
+  std::mt19937 rng(4);
+  for (int trial = 0; trial < 40; ++trial) {
+    // 1-40 pieces of kPieceBlocks blocks; bright runs sparse, crossing block and piece edges.
+    const int width = 1 + static_cast<int>(rng() % (40 * 128 * blobs::kPieceBlocks));
+    std::vector<uint8_t> row(width, 10);
+    for (int k = 0; k < 50; ++k) {
+      const int x0 = static_cast<int>(rng() % width), len = 1 + static_cast<int>(rng() % 300);
+      for (int x = x0; x < std::min(width, x0 + len); ++x) row[x] = static_cast<uint8_t>(50 + rng() % 200);
+    }
+    for (const blobs::ScanPath path : {blobs::ScanPath::kSse2, blobs::ScanPath::kAvx2}) {
+      std::vector<blobs::Run> runs;
+      ASSERT_TRUE(blobs::ScanRow<uint8_t>(row.data(), 0, 0, width, 50, 1 << 20, &runs, path));
+      const auto expected = ReferenceRuns<uint8_t>(row, 0, width, 50);
+      ASSERT_EQ(runs.size(), expected.size()) << blobs::ScanPathName(path) << " width " << width;
+      for (size_t i = 0; i < runs.size(); ++i) {
+        EXPECT_EQ(runs[i].x0, expected[i].x0);
+        EXPECT_EQ(runs[i].x1, expected[i].x1);
+      }
+    }
+  }
+}
+
+TEST(RunScan, DividerMatchesDivision) {
+  std::mt19937 rng(6);
+  std::vector<int> divisors = {1, 2, 3, 7, 64, 639, 640, 641, 1280, 2047, 2048, 2049, 8191, 65535, 1 << 30, INT_MAX};
+  for (int k = 0; k < 200; ++k) divisors.push_back(1 + static_cast<int>(rng() % 100000));
+  for (const int d : divisors) {
+    const blobs::Divider div(d);
+    std::vector<int> values = {0, 1, d - 1, d, d + 1, INT_MAX, INT_MAX - 1};
+    for (int m : {1, 2, 1000, 1 << 20})
+      if (static_cast<int64_t>(d) * m <= INT_MAX) {
+        values.push_back(d * m);
+        values.push_back(d * m - 1);
+      }
+    for (int k = 0; k < 200; ++k) values.push_back(static_cast<int>(rng() & 0x7FFFFFFF));
+    for (const int a : values)
+      if (a >= 0) ASSERT_EQ(div(a), a / d) << a << " / " << d;
+  }
 }
 
 TEST(RunScan, RunsAcrossChunkBoundariesAndRowEnds) {
@@ -518,6 +565,66 @@ TEST(RunScan, SumPixelsMatchesScalarSum) {
   for (int y = 0; y < 17; ++y)
     for (int x = 0; x < 301; ++x) expected += buf[y * 333 + x];
   EXPECT_EQ(blobs::SumPixels(buf.data(), 301, 17, 333), expected);
+  if (blobs::CpuHasAvx2()) EXPECT_EQ(blobs::SumPixels(buf.data(), 301, 17, 333, blobs::ScanPath::kAvx2), expected);
+}
+
+void ExpectSameBlobs(const BlobList& a, const BlobList& b, const std::string& what) {
+  ASSERT_EQ(a.blobs.size(), b.blobs.size()) << what;
+  EXPECT_EQ(a.cap_hit, b.cap_hit) << what;
+  for (size_t i = 0; i < a.blobs.size(); ++i) {
+    const Blob2D &p = a.blobs[i], &q = b.blobs[i];
+    EXPECT_TRUE(p.x == q.x && p.y == q.y && p.area == q.area && p.peak == q.peak && p.sum == q.sum &&
+                p.roundness == q.roundness && p.flags == q.flags)
+        << what << ", blob " << i << ": (" << p.x << ", " << p.y << ") against (" << q.x << ", " << q.y << ")";
+  }
+}
+
+// The detector with the AVX2 scan and with the SSE2 one on the same frames: blob for blob, bit for
+// bit. Frame widths that are and are not multiples of a block, frames of many pieces, crowded
+// frames, a region of interest, a stride, a flooded frame that hits max_runs.
+TEST(BlobDetector, Avx2AndSse2ScansGiveTheSameBlobs) {
+  if (!blobs::CpuHasAvx2()) GTEST_SKIP() << "this CPU has no AVX2";
+  BlobDetectorOptions o;
+  o.allow_avx2 = false;
+  BlobDetector sse2(o);
+  o.allow_avx2 = true;
+  BlobDetector avx2(o);
+  int compared = 0;
+  for (const auto& [w, h, n] : std::vector<std::array<int, 3>>{
+           {640, 480, 60}, {1280, 1024, 200}, {2048, 1536, 60}, {333, 211, 40}, {129, 97, 10}, {64, 64, 3}}) {
+    for (uint64_t seed = 1; seed <= 2; ++seed) {
+      const BlobField scene = IsolatedBlobs(w, h, n, seed);
+      const std::string what = std::to_string(w) + "x" + std::to_string(h) + " seed " + std::to_string(seed);
+      const BlobList a = sse2.Detect(scene.image.View()), b = avx2.Detect(scene.image.View());
+      EXPECT_GE(a.blobs.size(), static_cast<size_t>(n) / 2) << what;
+      ExpectSameBlobs(a, b, what);
+      compared += static_cast<int>(a.blobs.size());
+      // A region of interest and a stride (rows of the frame seen inside a wider buffer).
+      BlobDetectorOptions roi = o;
+      roi.roi_x = 37;
+      roi.roi_y = 11;
+      roi.roi_width = w / 2;
+      roi.roi_height = h / 2;
+      BlobDetector roi_avx2(roi);
+      roi.allow_avx2 = false;
+      BlobDetector roi_sse2(roi);
+      ExpectSameBlobs(roi_sse2.Detect(scene.image.View()), roi_avx2.Detect(scene.image.View()), what + " roi");
+      const ImageView8 strided(scene.image.pixels.data(), w / 2, h, w);
+      ExpectSameBlobs(sse2.Detect(strided), avx2.Detect(strided), what + " stride");
+    }
+  }
+  EXPECT_GT(compared, 500);
+  Image8 flooded(700, 300, 0);
+  std::mt19937 rng(8);
+  for (auto& v : flooded.pixels) v = static_cast<uint8_t>(rng() % 2 ? 200 : 0);
+  BlobDetectorOptions few = o;
+  few.max_runs = 5000;
+  BlobDetector few_avx2(few);
+  few.allow_avx2 = false;
+  BlobDetector few_sse2(few);
+  const BlobList a = few_sse2.Detect(flooded.View()), b = few_avx2.Detect(flooded.View());
+  EXPECT_TRUE(a.cap_hit);
+  ExpectSameBlobs(a, b, "flooded");
 }
 
 }  // namespace
