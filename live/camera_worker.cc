@@ -3,6 +3,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "live/memory_source.h"
 
 namespace glint::live {
 
@@ -17,6 +18,7 @@ CameraWorker::CameraWorker(int camera,
       source_(std::move(source)),
       detector_(detector) {
   GLINT_CHECK(source_ != nullptr);
+  memory_source_ = dynamic_cast<MemorySource*>(source_.get());
   counters_.name = name_;
 }
 
@@ -162,6 +164,7 @@ void CameraWorker::Run() {
       last_watch_ = now;
     }
     Handle(*frame);
+    if (memory_source_) memory_source_->Recycle(std::move(*frame));  // its image for a later frame
   }
   source_->Stop();
   WatchState();

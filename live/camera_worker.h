@@ -28,6 +28,8 @@
 
 namespace glint::live {
 
+class MemorySource;
+
 // What a camera worker hands to the grouper: a frame's blobs, or (set_active) news that the camera
 // is gone or back, in order with its frames.
 struct DetectedFrame {
@@ -140,6 +142,7 @@ class CameraWorker {
   const std::string name_;
   const int width_, height_;
   std::unique_ptr<capture::CameraSource> source_;
+  MemorySource* memory_source_ = nullptr;  // source_ if it is a replay from memory: frames go back to it
   capture::BlobDetector detector_;
   std::atomic<bool> options_pending_{false};
   capture::BlobDetectorOptions pending_options_;             // under mutex_ while options_pending_

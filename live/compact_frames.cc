@@ -36,14 +36,33 @@ CompactFrame MakeCompactFrame(const capture::Frame& frame, const CompactFrames& 
   return c;
 }
 
+namespace {
+
+// Frame k's kept runs into `image` (frames.width x frames.height, the rest already the fill value).
+void CopyRuns(const CompactFrames& frames, size_t k, Image8* image) {
+  for (const CompactFrame::Run& r : frames.frames.at(k).runs)
+    std::memcpy(
+        image->pixels.data() + static_cast<size_t>(r.y) * frames.width + r.x0, r.pixels.data(), r.pixels.size());
+}
+
+}  // namespace
+
 void ExpandPixels(const CompactFrames& frames, size_t k, Image8* image) {
   if (image->width != frames.width || image->height != frames.height)
     throw Error("compact frames: an image of " + std::to_string(image->width) + "x" + std::to_string(image->height) +
                 " for frames of " + std::to_string(frames.width) + "x" + std::to_string(frames.height));
   std::fill(image->pixels.begin(), image->pixels.end(), frames.fill);
-  for (const CompactFrame::Run& r : frames.frames.at(k).runs)
-    std::memcpy(
-        image->pixels.data() + static_cast<size_t>(r.y) * frames.width + r.x0, r.pixels.data(), r.pixels.size());
+  CopyRuns(frames, k, image);
+}
+
+void ReplacePixels(const CompactFrames& frames, size_t from, size_t k, Image8* image) {
+  if (image->width != frames.width || image->height != frames.height ||
+      image->pixels.size() != static_cast<size_t>(frames.width) * frames.height)
+    throw Error("compact frames: an image of " + std::to_string(image->width) + "x" + std::to_string(image->height) +
+                " for frames of " + std::to_string(frames.width) + "x" + std::to_string(frames.height));
+  for (const CompactFrame::Run& r : frames.frames.at(from).runs)
+    std::memset(image->pixels.data() + static_cast<size_t>(r.y) * frames.width + r.x0, frames.fill, r.pixels.size());
+  CopyRuns(frames, k, image);
 }
 
 void ExpandFrame(const CompactFrames& frames, size_t k, capture::Frame* out) {
@@ -52,8 +71,10 @@ void ExpandFrame(const CompactFrames& frames, size_t k, capture::Frame* out) {
   out->frame_id = c.frame_id;
   out->device_timestamp = c.device_timestamp;
   out->bit_depth = c.bit_depth;
-  Image8 image(frames.width, frames.height);
-  ExpandPixels(frames, k, &image);
+  // Allocated with the fill value: the frame is written once, then its runs (zeroing it first and
+  // filling it after wrote every pixel twice, in the replay's detection stage).
+  Image8 image(frames.width, frames.height, frames.fill);
+  CopyRuns(frames, k, &image);
   out->image = std::move(image);
 }
 

@@ -42,5 +42,10 @@ CompactFrame MakeCompactFrame(const capture::Frame& frame, const CompactFrames& 
 void ExpandFrame(const CompactFrames& frames, size_t k, capture::Frame* out);
 // Frame k's pixels into `image`, which must be frames.width x frames.height (else glint::Error).
 void ExpandPixels(const CompactFrames& frames, size_t k, Image8* image);
+// `image` holds frame `from` expanded (unchanged since); makes it frame k by writing only the two
+// frames' kept runs (frame from's back to the fill value, then frame k's): a replay that reuses its
+// images writes the few bright pixels of a frame instead of all of them. glint::Error for an image
+// of another size.
+void ReplacePixels(const CompactFrames& frames, size_t from, size_t k, Image8* image);
 
 }  // namespace glint::live

@@ -1,5 +1,6 @@
 #include "live/memory_source.h"
 
+#include <algorithm>
 #include <chrono>
 #include <string>
 #include <thread>
@@ -75,7 +76,7 @@ std::optional<capture::Frame> MemorySource::Grab(double timeout_s) {
     else
       out->image.emplace<Image8>(src.image8());
   } else {
-    ExpandFrame(*compact_, k, &*out);
+    ExpandInto(k, &*out);
   }
   out->frame_id += static_cast<int64_t>(loop) * (FrameId(n - 1) - FrameId(0) + 1);
   out->device_timestamp = device_timestamp;
@@ -84,6 +85,45 @@ std::optional<capture::Frame> MemorySource::Grab(double timeout_s) {
   out->host_timestamp = options_.realtime ? due : now;
   if (options_.realtime) last_lateness_ = now - due;
   return out;
+}
+
+namespace {
+constexpr size_t kMaxLent = 8, kMaxSpares = 2;  // images remembered / kept for reuse per source
+}  // namespace
+
+void MemorySource::ExpandInto(size_t k, capture::Frame* out) {
+  if (spares_.empty()) {
+    ExpandFrame(*compact_, k, out);
+  } else {
+    Spare spare = std::move(spares_.back());
+    spares_.pop_back();
+    ReplacePixels(*compact_, spare.k, k, &spare.image);
+    const CompactFrame& c = compact_->frames[k];
+    out->camera = c.camera;
+    out->frame_id = c.frame_id;
+    out->device_timestamp = c.device_timestamp;
+    out->bit_depth = c.bit_depth;
+    out->image = std::move(spare.image);
+  }
+  // An image freed by its taker may have left its address to this one: the newer entry counts.
+  const uint8_t* data = out->image8().pixels.data();
+  lent_.erase(std::remove_if(lent_.begin(), lent_.end(), [&](const Lent& l) { return l.data == data; }), lent_.end());
+  if (lent_.size() == kMaxLent) lent_.erase(lent_.begin());
+  lent_.push_back({data, k});
+}
+
+void MemorySource::Recycle(capture::Frame&& frame) {
+  if (!compact_ || frame.Is16Bit() || spares_.size() >= kMaxSpares) return;
+  Image8& image = std::get<Image8>(frame.image);
+  if (image.width != compact_->width || image.height != compact_->height ||
+      image.pixels.size() != static_cast<size_t>(image.width) * image.height)
+    return;
+  for (size_t i = 0; i < lent_.size(); ++i) {
+    if (lent_[i].data != image.pixels.data()) continue;
+    spares_.push_back({std::move(image), lent_[i].k});
+    lent_.erase(lent_.begin() + static_cast<std::ptrdiff_t>(i));
+    return;
+  }
 }
 
 }  // namespace glint::live

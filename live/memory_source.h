@@ -46,6 +46,13 @@ class MemorySource : public capture::CameraSource {
   // s, how late the latest frame was handed over against its due time (realtime only).
   double last_lateness() const { return last_lateness_; }
 
+  // Takes back a frame of compact footage this source handed over, once the caller is done with it
+  // (the camera worker, after detection): its image is reused for a later frame, which then costs
+  // writing the two frames' kept runs instead of every pixel (1.3 MB at 1280x1024, more than
+  // detecting it; a camera's DMA costs the CPU nothing). Other frames, and images taken by the
+  // caller, are ignored. Call on the thread that grabs.
+  void Recycle(capture::Frame&& frame);
+
  private:
   MemorySourceOptions options_;
   void CheckLoops() const;  // throws glint::Error
@@ -55,6 +62,8 @@ class MemorySource : public capture::CameraSource {
     return frames_ ? (*frames_)[k].device_timestamp : compact_->frames[k].device_timestamp;
   }
 
+  void ExpandInto(size_t k, capture::Frame* out);  // frame k of compact_, in a spare image if there is one
+
   std::shared_ptr<const std::vector<capture::Frame>> frames_;  // one of these two is set
   std::shared_ptr<const CompactFrames> compact_;
   capture::SourceState state_ = capture::SourceState::kStopped;
@@ -62,6 +71,16 @@ class MemorySource : public capture::CameraSource {
   size_t next_ = 0;  // frames handed over, all loops counted
   double start_ = 0.0;
   double last_lateness_ = 0.0;
+  struct Lent {  // an image of compact footage handed over: its pixels and the frame it holds
+    const uint8_t* data = nullptr;
+    size_t k = 0;
+  };
+  std::vector<Lent> lent_;  // the latest few
+  struct Spare {
+    Image8 image;
+    size_t k = 0;
+  };
+  std::vector<Spare> spares_;  // recycled images, each holding frame k expanded
 };
 
 }  // namespace glint::live

@@ -1,5 +1,8 @@
 #include "live/compact_frames.h"
 
+#include <utility>
+#include <vector>
+
 #include <gtest/gtest.h>
 
 #include "capture/blobs/blob_detector.h"
@@ -56,6 +59,24 @@ TEST(CompactFrames, DetectionAtOrAboveKeepAboveSeesTheOriginalFrame) {
       EXPECT_EQ(want.blobs[i].area, got.blobs[i].area);
     }
   }
+}
+
+TEST(CompactFrames, ReplacingOneExpandedFrameByAnotherGivesTheOther) {
+  CompactFrames frames;
+  frames.width = 640;
+  frames.height = 480;
+  frames.keep_above = 16;
+  frames.fill = 8;
+  for (uint64_t seed = 1; seed <= 3; ++seed) frames.frames.push_back(MakeCompactFrame(FieldFrame(seed), frames));
+  Image8 image(640, 480), want(640, 480);
+  ExpandPixels(frames, 0, &image);
+  for (const auto& [from, to] : std::vector<std::pair<size_t, size_t>>{{0, 1}, {1, 2}, {2, 2}, {2, 0}}) {
+    ReplacePixels(frames, from, to, &image);
+    ExpandPixels(frames, to, &want);
+    ASSERT_EQ(image.pixels, want.pixels) << from << " -> " << to;
+  }
+  Image8 small(64, 48);
+  EXPECT_THROW(ReplacePixels(frames, 0, 1, &small), Error);
 }
 
 TEST(CompactFrames, RejectsSixteenBitAndOtherSizes) {

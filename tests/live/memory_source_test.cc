@@ -22,6 +22,59 @@ std::shared_ptr<const std::vector<capture::Frame>> Frames(int n, double rate) {
   return v;
 }
 
+// Compact footage whose frame k has a bright square at (10 k, 5) on a fill of 3.
+std::shared_ptr<const CompactFrames> Compact(int n) {
+  auto c = std::make_shared<CompactFrames>();
+  c->width = 64;
+  c->height = 16;
+  c->keep_above = 20;
+  c->fill = 3;
+  for (int k = 0; k < n; ++k) {
+    capture::Frame f;
+    f.frame_id = k;
+    f.device_timestamp = k / 100.0;
+    Image8 image(64, 16, 3);
+    for (int y = 5; y < 9; ++y)
+      for (int x = 10 * (k % 5); x < 10 * (k % 5) + 4; ++x) image.At(x, y) = static_cast<uint8_t>(100 + k);
+    f.image = image;
+    c->frames.push_back(MakeCompactFrame(f, *c));
+  }
+  return c;
+}
+
+TEST(MemorySource, RecycledImagesGiveTheSameFramesAsFreshOnes) {
+  const auto compact = Compact(7);
+  MemorySourceOptions o;
+  o.realtime = false;
+  o.loops = 2;
+  MemorySource source(o, compact);
+  ASSERT_TRUE(source.Start());
+  const uint8_t* recycled = nullptr;  // the image given back after the previous frame
+  int reused = 0;
+  for (int i = 0; i < 14; ++i) {
+    std::optional<capture::Frame> f = source.Grab(0.1);
+    ASSERT_TRUE(f.has_value());
+    Image8 want(64, 16);
+    ExpandPixels(*compact, static_cast<size_t>(i % 7), &want);
+    ASSERT_EQ(f->image8().pixels, want.pixels) << "frame " << i;
+    reused += f->image8().pixels.data() == recycled ? 1 : 0;
+    recycled = f->image8().pixels.data();
+    if (i == 3) {
+      capture::Frame taken = std::move(*f);  // a caller that keeps the image: nothing comes back
+      source.Recycle(std::move(f.value()));
+      recycled = nullptr;
+    } else if (i == 6) {
+      capture::Frame other;  // not one of the source's: ignored
+      other.image = Image8(64, 16, 3);
+      source.Recycle(std::move(other));
+      source.Recycle(std::move(*f));
+    } else {
+      source.Recycle(std::move(*f));
+    }
+  }
+  EXPECT_EQ(reused, 12);  // every frame but the first and the one after the taken image
+}
+
 TEST(MemorySource, PacesFramesAtTheirTimestampsFromACommonStart) {
   MemorySourceOptions o;
   o.realtime = true;
