@@ -23,7 +23,7 @@ void AddBenchBlobsCommand(CLI::App& bench) {
     std::vector<std::string> sizes;
     std::vector<int> markers;
     std::string profile;
-    bool no_avx2 = false;
+    bool avx2 = false;
   };
   auto args = std::make_shared<Args>();
   cmd->add_flag("--json", args->json, "print one JSON object instead of a table");
@@ -34,7 +34,9 @@ void AddBenchBlobsCommand(CLI::App& bench) {
   cmd->add_option("--size", args->sizes, "frame size WxH (repeatable; default 640x480, 1280x1024, 2048x1536)");
   cmd->add_option("--markers", args->markers, "markers per frame (repeatable; default 20, 60, 200)")
       ->check(CLI::Range(1, 100000));
-  cmd->add_flag("--no-avx2", args->no_avx2, "the SSE2 scan (and SSE2 floor) even where the CPU has AVX2");
+  cmd->add_flag("--avx2",
+                args->avx2,
+                "the detector's AVX2 scan and an AVX2 floor where the CPU has AVX2, the SSE2 scan timed beside it");
   cmd->add_option("--profile",
                   args->profile,
                   "warm|cold: only the detector, --reps times on the first size and marker count (for a profiler)")
@@ -43,7 +45,7 @@ void AddBenchBlobsCommand(CLI::App& bench) {
     blobs::BlobBenchOptions o;
     o.repetitions = args->reps;
     o.seed = args->seed;
-    o.allow_avx2 = !args->no_avx2;
+    o.allow_avx2 = args->avx2;
     if (args->quick) {
       o.sizes = {{640, 480}};
       o.marker_counts = {60};

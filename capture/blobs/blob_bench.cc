@@ -176,8 +176,11 @@ std::vector<BlobBenchRow> RunBlobBench(const BlobBenchOptions& o,
   detector_options.threshold = o.threshold;
   detector_options.allow_avx2 = o.allow_avx2;
   capture::BlobDetector detector(detector_options);
-  // The floor reads with the SIMD width of the detector's scan.
+  // The floor reads with the SIMD width of the detector's scan. With AVX2, the SSE2 scan is timed
+  // beside it ("glint_sse2", against the same floor).
   const ScanPath path = ChooseScanPath(detector_options.allow_avx2);
+  detector_options.allow_avx2 = false;
+  capture::BlobDetector sse2_detector(detector_options);
   const auto simple = BrightBlobDetector(o.threshold);
   for (const auto& [width, height] : o.sizes) {
     for (int count : o.marker_counts) {
@@ -197,7 +200,7 @@ std::vector<BlobBenchRow> RunBlobBench(const BlobBenchOptions& o,
         // The frame a repetition works on: always the first (warm) or the next copy (cold).
         const auto pick = [&] { return cold ? (next = (next + 1) % copies) : 0; };
         volatile uint64_t sink = 0;
-        BlobList glint_blobs;
+        BlobList glint_blobs, sse2_blobs;
         std::vector<Eigen::Vector2d> contours;
         cv::Mat binary, labels, stats, centroids;
         std::vector<Eigen::Vector2d> components;
@@ -208,6 +211,9 @@ std::vector<BlobBenchRow> RunBlobBench(const BlobBenchOptions& o,
                sink = sink + SumPixels(f.pixels.data(), width, height, width, path);
              },
              [&] { glint_blobs = detector.Detect(frames[pick()].View()); },
+             [&] {
+               if (path == ScanPath::kAvx2) sse2_blobs = sse2_detector.Detect(frames[pick()].View());
+             },
              [&] { contours = ContoursWeighted(mats[pick()], o.threshold); },
              [&] { components = Components(mats[pick()], o.threshold, binary, labels, stats, centroids); }},
             [&] {
@@ -216,7 +222,7 @@ std::vector<BlobBenchRow> RunBlobBench(const BlobBenchOptions& o,
               // method's buffers still in flight (which slowed the floor by half, after cv_components).
               sink = sink + SumPixels(frames[cold ? pick() : 0].pixels.data(), width, height, width, path);
             });
-        const double floor_us = us[0], glint_us = us[1], contours_us = us[2], components_us = us[3];
+        const double floor_us = us[0], glint_us = us[1], sse2_us = us[2], contours_us = us[3], components_us = us[4];
         BlobBenchRow floor_row = Score("read_floor", field, {}, floor_us);
         floor_row.recall = 0;
         std::vector<cv::KeyPoint> keypoints;
@@ -225,11 +231,13 @@ std::vector<BlobBenchRow> RunBlobBench(const BlobBenchOptions& o,
         std::vector<Eigen::Vector2d> simple_points;
         for (const auto& k : keypoints) simple_points.emplace_back(k.pt.x, k.pt.y);
 
-        for (BlobBenchRow row : {floor_row,
-                                 Score("glint", field, Centroids(glint_blobs), glint_us),
-                                 Score("cv_contours", field, contours, contours_us),
+        std::vector<BlobBenchRow> scored = {floor_row, Score("glint", field, Centroids(glint_blobs), glint_us)};
+        if (path == ScanPath::kAvx2) scored.push_back(Score("glint_sse2", field, Centroids(sse2_blobs), sse2_us));
+        for (BlobBenchRow row : {Score("cv_contours", field, contours, contours_us),
                                  Score("cv_components", field, components, components_us),
-                                 Score("cv_simpleblob", field, simple_points, simple_us)}) {
+                                 Score("cv_simpleblob", field, simple_points, simple_us)})
+          scored.push_back(row);
+        for (BlobBenchRow row : scored) {
           row.cache = cache;
           row.ratio_to_floor = floor_us > 0 ? row.time_us / floor_us : 0.0;
           rows.push_back(row);

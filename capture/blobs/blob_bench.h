@@ -2,7 +2,7 @@
 // The blob-detection benchmark (`glint bench blobs`): on rendered frames of several sizes and marker
 // counts, in one process on the same frames, the time per frame and the accuracy of
 //  - "read floor": a plain SIMD sum over the frame (how fast the memory can be read at all);
-//  - "glint": BlobDetector;
+//  - "glint": BlobDetector; "glint_sse2": the same with its SSE2 scan, where "glint" uses AVX2;
 //  - "cv_contours": cv::threshold + cv::findContours + an intensity-weighted centroid per contour;
 //  - "cv_components": cv::threshold + cv::connectedComponentsWithStats (binary centroids);
 //  - "cv_simpleblob": cv::SimpleBlobDetector tuned for bright blobs.
@@ -37,7 +37,7 @@ struct BlobBenchOptions {
   double read_noise = 3.0;  // DN
   int threshold = 48;       // DN, the same for every method
   uint64_t seed = 1;
-  bool allow_avx2 = true;                // the detector's AVX2 scan (and the floor's AVX2 read) where the CPU has it
+  bool allow_avx2 = false;               // the detector's AVX2 scan (and the floor's AVX2 read) where the CPU has it
   bool cold = true;                      // also measure the cold-cache condition
   size_t cold_bytes = size_t{96} << 20;  // memory spanned by the frame copies of the cold condition
 

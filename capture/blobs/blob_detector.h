@@ -54,9 +54,9 @@ struct BlobDetectorOptions {
   int max_blobs = 1000;   // hard cap per frame; BlobList::cap_hit says when it was reached
   int max_runs = 200000;  // bound on the work for flooded frames (also sets cap_hit)
 
-  // The first pass of the 8-bit scan in AVX2 where the CPU has it (asked at run time); false: SSE2,
-  // the x86-64 baseline, everywhere. Both give the same blobs.
-  bool allow_avx2 = true;
+  // The 8-bit scan in AVX2 (two passes) where the CPU has it (asked at run time); false: the SSE2
+  // one-pass scan, the x86-64 baseline. Both give the same blobs; AVX2 measured no faster (run_scan.h).
+  bool allow_avx2 = false;
 
   // Empty if the options are usable, else what is wrong, in words.
   std::string Check() const;

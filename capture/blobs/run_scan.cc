@@ -24,60 +24,6 @@ inline void PrefetchNextPiece(const uint8_t* block) {
   _mm_prefetch(reinterpret_cast<const char*>(block + 8192 + 64), _MM_HINT_T1);
 }
 
-int BrightBlocksSse2(const uint8_t* row, int x, int count, uint8_t threshold, int* blocks, uint64_t* bits) {
-  const __m128i tm1 = _mm_set1_epi8(static_cast<char>(threshold - 1));
-  const __m128i zero = _mm_setzero_si128();
-  const auto load = [row](int at) { return _mm_loadu_si128(reinterpret_cast<const __m128i*>(row + at)); };
-  int n = 0;
-  for (int k = 0; k < count; ++k, x += 128) {
-    PrefetchNextPiece(row + x);
-    const __m128i m =
-        _mm_max_epu8(_mm_max_epu8(_mm_max_epu8(load(x), load(x + 16)), _mm_max_epu8(load(x + 32), load(x + 48))),
-                     _mm_max_epu8(_mm_max_epu8(load(x + 64), load(x + 80)), _mm_max_epu8(load(x + 96), load(x + 112))));
-    // v >= t  <=>  saturating (v - (t - 1)) != 0.
-    blocks[n] = x;
-    n += _mm_movemask_epi8(_mm_cmpeq_epi8(_mm_subs_epu8(m, tm1), zero)) != 0xFFFF;
-  }
-  for (int i = 0; i < n; ++i) {
-    bits[2 * i] = BrightBits64(row + blocks[i], tm1);
-    bits[2 * i + 1] = BrightBits64(row + blocks[i] + 64, tm1);
-  }
-  return n;
-}
-
-// The AVX2 functions: compiled for AVX2 (lambdas included), called only where CpuHasAvx2().
-#pragma GCC push_options
-#pragma GCC target("avx2")
-
-// Bit i set: p[i] >= threshold for i < 64, with tm1 = threshold - 1 in every byte (AVX2).
-inline uint64_t BrightBits64Avx2(const uint8_t* p, __m256i tm1) {
-  const __m256i zero = _mm256_setzero_si256();
-  const auto dark = [&](int at) {
-    const __m256i v = _mm256_subs_epu8(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + at)), tm1);
-    return static_cast<uint64_t>(static_cast<uint32_t>(_mm256_movemask_epi8(_mm256_cmpeq_epi8(v, zero))));
-  };
-  return ~(dark(0) | dark(32) << 32);
-}
-
-int BrightBlocksAvx2(const uint8_t* row, int x, int count, uint8_t threshold, int* blocks, uint64_t* bits) {
-  const __m256i tm1 = _mm256_set1_epi8(static_cast<char>(threshold - 1));
-  const __m256i zero = _mm256_setzero_si256();
-  const auto load = [row](int at) { return _mm256_loadu_si256(reinterpret_cast<const __m256i*>(row + at)); };
-  int n = 0;
-  for (int k = 0; k < count; ++k, x += 128) {
-    PrefetchNextPiece(row + x);
-    const __m256i m =
-        _mm256_max_epu8(_mm256_max_epu8(load(x), load(x + 32)), _mm256_max_epu8(load(x + 64), load(x + 96)));
-    blocks[n] = x;
-    n += _mm256_movemask_epi8(_mm256_cmpeq_epi8(_mm256_subs_epu8(m, tm1), zero)) != -1;
-  }
-  for (int i = 0; i < n; ++i) {
-    bits[2 * i] = BrightBits64Avx2(row + blocks[i], tm1);
-    bits[2 * i + 1] = BrightBits64Avx2(row + blocks[i] + 64, tm1);
-  }
-  return n;
-}
-
 uint64_t SumPixelsSse2(const uint8_t* data, int width, int height, std::ptrdiff_t stride_bytes) {
   uint64_t total = 0;
   const __m128i zero = _mm_setzero_si128();
@@ -102,6 +48,24 @@ uint64_t SumPixelsSse2(const uint8_t* data, int width, int height, std::ptrdiff_
   return total;
 }
 
+}  // namespace
+
+// The AVX2 functions: compiled for AVX2 (lambdas included), called only where CpuHasAvx2().
+#pragma GCC push_options
+#pragma GCC target("avx2")
+
+namespace {
+
+// Bit i set: p[i] >= threshold for i < 64, with tm1 = threshold - 1 in every byte (AVX2).
+inline uint64_t BrightBits64Avx2(const uint8_t* p, __m256i tm1) {
+  const __m256i zero = _mm256_setzero_si256();
+  const auto dark = [&](int at) {
+    const __m256i v = _mm256_subs_epu8(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + at)), tm1);
+    return static_cast<uint64_t>(static_cast<uint32_t>(_mm256_movemask_epi8(_mm256_cmpeq_epi8(v, zero))));
+  };
+  return ~(dark(0) | dark(32) << 32);
+}
+
 uint64_t SumPixelsAvx2(const uint8_t* data, int width, int height, std::ptrdiff_t stride_bytes) {
   uint64_t total = 0;
   const __m256i zero = _mm256_setzero_si256();
@@ -124,14 +88,28 @@ uint64_t SumPixelsAvx2(const uint8_t* data, int width, int height, std::ptrdiff_
   return total;
 }
 
-#pragma GCC pop_options
-
 }  // namespace
 
-int BrightBlocks(ScanPath path, const uint8_t* row, int x, int count, uint8_t threshold, int* blocks, uint64_t* bits) {
-  return path == ScanPath::kAvx2 ? BrightBlocksAvx2(row, x, count, threshold, blocks, bits)
-                                 : BrightBlocksSse2(row, x, count, threshold, blocks, bits);
+int BrightBlocksAvx2(const uint8_t* row, int x, int count, uint8_t threshold, int* blocks, uint64_t* bits) {
+  const __m256i tm1 = _mm256_set1_epi8(static_cast<char>(threshold - 1));
+  const __m256i zero = _mm256_setzero_si256();
+  const auto load = [row](int at) { return _mm256_loadu_si256(reinterpret_cast<const __m256i*>(row + at)); };
+  int n = 0;
+  for (int k = 0; k < count; ++k, x += 128) {
+    PrefetchNextPiece(row + x);
+    const __m256i m =
+        _mm256_max_epu8(_mm256_max_epu8(load(x), load(x + 32)), _mm256_max_epu8(load(x + 64), load(x + 96)));
+    blocks[n] = x;
+    n += _mm256_movemask_epi8(_mm256_cmpeq_epi8(_mm256_subs_epu8(m, tm1), zero)) != -1;
+  }
+  for (int i = 0; i < n; ++i) {
+    bits[2 * i] = BrightBits64Avx2(row + blocks[i], tm1);
+    bits[2 * i + 1] = BrightBits64Avx2(row + blocks[i] + 64, tm1);
+  }
+  return n;
 }
+
+#pragma GCC pop_options
 
 uint64_t BrightMask64(const uint8_t* row, int x, int end, uint8_t threshold) {
   if (end - x < 64) {

@@ -38,8 +38,11 @@ inline uint64_t BrightBits64(const uint8_t* p, __m128i tm1) {
 uint64_t BrightMask64(const uint8_t* row, int x, int end, uint8_t threshold);
 uint64_t BrightMask64(const uint16_t* row, int x, int end, uint16_t threshold);
 
-// The SIMD width of the 8-bit scan: SSE2 (the x86-64 baseline, always there) or AVX2, which is
-// used only where the CPU says it has it (checked at run time), so the binary runs on any x86-64.
+// The SIMD width of the 8-bit scan: SSE2 (the x86-64 baseline, always there, one pass) or AVX2 (two
+// passes), which is used only where the CPU says it has it (checked at run time), so the binary runs
+// on any x86-64. Measured in one process on the same frames (glint bench blobs --avx2), the AVX2
+// scan was no faster (0.9-1.0x the speed of the SSE2 one): the blobs' work, not the read, is what
+// stands above the floor.
 enum class ScanPath { kSse2, kAvx2 };
 bool CpuHasAvx2();
 // kAvx2 if allowed and the CPU has it, else kSse2.
@@ -50,12 +53,35 @@ const char* ScanPathName(ScanPath path);
 // are still in L1 when the second pass reads them).
 inline constexpr int kPieceBlocks = 64;
 
-// The first pass of the 8-bit scan over the `count` <= kPieceBlocks whole 128-pixel blocks from x:
-// writes the start of each block holding a pixel >= threshold to blocks[] and its bright mask to
-// bits[2i] (pixels 0-63, bit i = pixel i) and bits[2i + 1] (64-127); returns how many. No branch
-// depends on the pixels: a dark-skip loop that stopped at every bright block paid a mispredicted
-// exit per marker row.
-int BrightBlocks(ScanPath path, const uint8_t* row, int x, int count, uint8_t threshold, int* blocks, uint64_t* bits);
+// The first pass of the two-pass 8-bit scan (the AVX2 path; requires CpuHasAvx2()) over the
+// `count` <= kPieceBlocks whole 128-pixel blocks from x: writes the start of each block holding a
+// pixel >= threshold to blocks[] and its bright mask to bits[2i] (pixels 0-63, bit i = pixel i) and
+// bits[2i + 1] (64-127); returns how many. No branch depends on the pixels (the one-pass scan leaves
+// its dark-skip loop, a mispredicted branch, at every bright block).
+int BrightBlocksAvx2(const uint8_t* row, int x, int count, uint8_t threshold, int* blocks, uint64_t* bits);
+
+// The hot loop of 8-bit frames: advances x by whole 128-pixel blocks while they hold no pixel >=
+// threshold (the maximum of the block is tested with one compare and one branch), and returns the
+// first x whose block has one, or the first x with fewer than 128 pixels left.
+inline int SkipDarkBlocks(const uint8_t* row, int x, int end, uint8_t threshold) {
+  const __m128i tm1 = _mm_set1_epi8(static_cast<char>(threshold - 1));
+  const __m128i zero = _mm_setzero_si128();
+  const auto load = [row](int at) { return _mm_loadu_si128(reinterpret_cast<const __m128i*>(row + at)); };
+  for (; x + 128 <= end; x += 128) {
+    // Ask for memory ahead, into L1 and, much further, into L2: the hardware prefetcher stops when
+    // the scan pauses on the blob work of a batch, and these keep the frame streaming in
+    // meanwhile (8 KB ahead into L2: cold 640x480 frames 0.80x the time without, in one process).
+    _mm_prefetch(reinterpret_cast<const char*>(row + x + 1024), _MM_HINT_T0);
+    _mm_prefetch(reinterpret_cast<const char*>(row + x + 8192), _MM_HINT_T1);
+    _mm_prefetch(reinterpret_cast<const char*>(row + x + 8192 + 64), _MM_HINT_T1);
+    const __m128i m =
+        _mm_max_epu8(_mm_max_epu8(_mm_max_epu8(load(x), load(x + 16)), _mm_max_epu8(load(x + 32), load(x + 48))),
+                     _mm_max_epu8(_mm_max_epu8(load(x + 64), load(x + 80)), _mm_max_epu8(load(x + 96), load(x + 112))));
+    // v >= t  <=>  saturating (v - (t - 1)) != 0.
+    if (_mm_movemask_epi8(_mm_cmpeq_epi8(_mm_subs_epu8(m, tm1), zero)) != 0xFFFF) break;
+  }
+  return x;
+}
 
 // The hot loop of 16-bit frames: advances x by whole 64-pixel chunks while they hold no pixel >=
 // threshold, and returns the first x whose chunk has one (or the first x with fewer than 64 pixels
@@ -101,32 +127,59 @@ inline bool ChunkRuns(uint64_t bits, int x, int n, int* open, OnRun& on_run) {
 // 8-bit rows go by pieces of kPieceBlocks 128-pixel blocks: BrightBlocks lists a piece's bright
 // blocks with their masks, then the runs are read off those masks; `path` is the SIMD width of the
 // first pass (16-bit rows are SSE2 only).
+// The runs of an 8-bit row in two passes per piece of kPieceBlocks blocks: BrightBlocks lists the
+// piece's bright blocks with their masks, then the runs are read off the masks. Returns the first x
+// not scanned (fewer than 128 pixels before end) and the run still open there in *open.
+template <typename OnRun>
+bool PieceRuns8(const uint8_t* row, int* x_io, int end, uint8_t threshold, int* open, OnRun& on_run) {
+  int x = *x_io;
+  int last_end = x;  // the end of the last bright block: an open run ends there if the next is not adjacent
+  int blocks[kPieceBlocks];
+  uint64_t bits[2 * kPieceBlocks];
+  for (; end - x >= 128;) {
+    const int count = (end - x) / 128 < kPieceBlocks ? (end - x) / 128 : kPieceBlocks;
+    const int n = BrightBlocksAvx2(row, x, count, threshold, blocks, bits);
+    for (int i = 0; i < n; ++i) {
+      const int bx = blocks[i];
+      if (*open >= 0 && bx != last_end) {
+        if (!on_run(*open, last_end)) return false;
+        *open = -1;
+      }
+      if (!ChunkRuns(bits[2 * i], bx, 64, open, on_run) || !ChunkRuns(bits[2 * i + 1], bx + 64, 64, open, on_run))
+        return false;
+      last_end = bx + 128;
+    }
+    x += 128 * count;
+  }
+  if (*open >= 0 && x != last_end) {
+    if (!on_run(*open, last_end)) return false;
+    *open = -1;
+  }
+  *x_io = x;
+  return true;
+}
+
+// Calls on_run(x0, x1) for each run of row in [begin, end), in order of x; stops early (returning
+// false) when on_run returns false. `row` may be a whole contiguous frame seen as one long row.
+// 8-bit rows go by 128-pixel blocks: with SSE2 in one pass (dark blocks skipped by SkipDarkBlocks, a
+// bright block's two 64-bit masks read off at once, the scan goes on at the next block); with AVX2
+// in two passes per piece (PieceRuns8). 16-bit rows are SSE2 only.
 template <typename T, typename OnRun>
 bool ForEachRun(const T* row, int begin, int end, T threshold, OnRun&& on_run, ScanPath path = ScanPath::kSse2) {
   int open = -1;  // start of a run that continues past the current chunk
   int x = begin;
   if constexpr (sizeof(T) == 1) {
-    int last_end = begin;  // the end of the last bright block: an open run ends there if the next is not adjacent
-    int blocks[kPieceBlocks];
-    uint64_t bits[2 * kPieceBlocks];
-    for (; end - x >= 128;) {
-      const int count = (end - x) / 128 < kPieceBlocks ? (end - x) / 128 : kPieceBlocks;
-      const int n = BrightBlocks(path, row, x, count, threshold, blocks, bits);
-      for (int i = 0; i < n; ++i) {
-        const int bx = blocks[i];
-        if (open >= 0 && bx != last_end) {
-          if (!on_run(open, last_end)) return false;
-          open = -1;
-        }
-        if (!ChunkRuns(bits[2 * i], bx, 64, &open, on_run) || !ChunkRuns(bits[2 * i + 1], bx + 64, 64, &open, on_run))
-          return false;
-        last_end = bx + 128;
+    if (path == ScanPath::kAvx2) {
+      if (!PieceRuns8(row, &x, end, threshold, &open, on_run)) return false;
+    } else {
+      while (true) {
+        if (open < 0) x = SkipDarkBlocks(row, x, end, threshold);
+        if (x + 128 > end) break;
+        const __m128i tm1 = _mm_set1_epi8(static_cast<char>(threshold - 1));
+        const uint64_t half[2] = {BrightBits64(row + x, tm1), BrightBits64(row + x + 64, tm1)};
+        if (!ChunkRuns(half[0], x, 64, &open, on_run) || !ChunkRuns(half[1], x + 64, 64, &open, on_run)) return false;
+        x += 128;
       }
-      x += 128 * count;
-    }
-    if (open >= 0 && x != last_end) {
-      if (!on_run(open, last_end)) return false;
-      open = -1;
     }
     for (; x < end; x += 64)  // the last < 128 pixels
       if (!ChunkRuns(BrightMask64(row, x, end, threshold), x, end - x < 64 ? end - x : 64, &open, on_run)) return false;
