@@ -38,6 +38,28 @@ inline uint64_t BrightBits64(const uint8_t* p, __m128i tm1) {
 uint64_t BrightMask64(const uint8_t* row, int x, int end, uint8_t threshold);
 uint64_t BrightMask64(const uint16_t* row, int x, int end, uint16_t threshold);
 
+// The SIMD width of the 8-bit scan: SSE2 (the x86-64 baseline, always there, one pass) or AVX2 (two
+// passes), which is used only where the CPU says it has it (checked at run time), so the binary runs
+// on any x86-64. Measured in one process on the same frames (glint bench blobs --avx2), the AVX2
+// scan was no faster (0.9-1.0x the speed of the SSE2 one): the blobs' work, not the read, is what
+// stands above the floor.
+enum class ScanPath { kSse2, kAvx2 };
+bool CpuHasAvx2();
+// kAvx2 if allowed and the CPU has it, else kSse2.
+ScanPath ChooseScanPath(bool allow_avx2);
+const char* ScanPathName(ScanPath path);
+
+// 128-pixel blocks per piece of the first pass of an 8-bit scan (8 KB: the piece's bright blocks
+// are still in L1 when the second pass reads them).
+inline constexpr int kPieceBlocks = 64;
+
+// The first pass of the two-pass 8-bit scan (the AVX2 path; requires CpuHasAvx2()) over the
+// `count` <= kPieceBlocks whole 128-pixel blocks from x: writes the start of each block holding a
+// pixel >= threshold to blocks[] and its bright mask to bits[2i] (pixels 0-63, bit i = pixel i) and
+// bits[2i + 1] (64-127); returns how many. No branch depends on the pixels (the one-pass scan leaves
+// its dark-skip loop, a mispredicted branch, at every bright block).
+int BrightBlocksAvx2(const uint8_t* row, int x, int count, uint8_t threshold, int* blocks, uint64_t* bits);
+
 // The hot loop of 8-bit frames: advances x by whole 128-pixel blocks while they hold no pixel >=
 // threshold (the maximum of the block is tested with one compare and one branch), and returns the
 // first x whose block has one, or the first x with fewer than 128 pixels left.
@@ -102,20 +124,62 @@ inline bool ChunkRuns(uint64_t bits, int x, int n, int* open, OnRun& on_run) {
 
 // Calls on_run(x0, x1) for each run of row in [begin, end), in order of x; stops early (returning
 // false) when on_run returns false. `row` may be a whole contiguous frame seen as one long row.
-// 8-bit rows go by 128-pixel blocks: dark ones are skipped by SkipDarkBlocks, a bright block's two
-// 64-bit masks are read off at once, and the scan goes on at the next block.
+// 8-bit rows go by pieces of kPieceBlocks 128-pixel blocks: BrightBlocks lists a piece's bright
+// blocks with their masks, then the runs are read off those masks; `path` is the SIMD width of the
+// first pass (16-bit rows are SSE2 only).
+// The runs of an 8-bit row in two passes per piece of kPieceBlocks blocks: BrightBlocks lists the
+// piece's bright blocks with their masks, then the runs are read off the masks. Returns the first x
+// not scanned (fewer than 128 pixels before end) and the run still open there in *open.
+template <typename OnRun>
+bool PieceRuns8(const uint8_t* row, int* x_io, int end, uint8_t threshold, int* open, OnRun& on_run) {
+  int x = *x_io;
+  int last_end = x;  // the end of the last bright block: an open run ends there if the next is not adjacent
+  int blocks[kPieceBlocks];
+  uint64_t bits[2 * kPieceBlocks];
+  for (; end - x >= 128;) {
+    const int count = (end - x) / 128 < kPieceBlocks ? (end - x) / 128 : kPieceBlocks;
+    const int n = BrightBlocksAvx2(row, x, count, threshold, blocks, bits);
+    for (int i = 0; i < n; ++i) {
+      const int bx = blocks[i];
+      if (*open >= 0 && bx != last_end) {
+        if (!on_run(*open, last_end)) return false;
+        *open = -1;
+      }
+      if (!ChunkRuns(bits[2 * i], bx, 64, open, on_run) || !ChunkRuns(bits[2 * i + 1], bx + 64, 64, open, on_run))
+        return false;
+      last_end = bx + 128;
+    }
+    x += 128 * count;
+  }
+  if (*open >= 0 && x != last_end) {
+    if (!on_run(*open, last_end)) return false;
+    *open = -1;
+  }
+  *x_io = x;
+  return true;
+}
+
+// Calls on_run(x0, x1) for each run of row in [begin, end), in order of x; stops early (returning
+// false) when on_run returns false. `row` may be a whole contiguous frame seen as one long row.
+// 8-bit rows go by 128-pixel blocks: with SSE2 in one pass (dark blocks skipped by SkipDarkBlocks, a
+// bright block's two 64-bit masks read off at once, the scan goes on at the next block); with AVX2
+// in two passes per piece (PieceRuns8). 16-bit rows are SSE2 only.
 template <typename T, typename OnRun>
-bool ForEachRun(const T* row, int begin, int end, T threshold, OnRun&& on_run) {
+bool ForEachRun(const T* row, int begin, int end, T threshold, OnRun&& on_run, ScanPath path = ScanPath::kSse2) {
   int open = -1;  // start of a run that continues past the current chunk
   int x = begin;
   if constexpr (sizeof(T) == 1) {
-    while (true) {
-      if (open < 0) x = SkipDarkBlocks(row, x, end, threshold);
-      if (x + 128 > end) break;
-      const __m128i tm1 = _mm_set1_epi8(static_cast<char>(threshold - 1));
-      const uint64_t half[2] = {BrightBits64(row + x, tm1), BrightBits64(row + x + 64, tm1)};
-      if (!ChunkRuns(half[0], x, 64, &open, on_run) || !ChunkRuns(half[1], x + 64, 64, &open, on_run)) return false;
-      x += 128;
+    if (path == ScanPath::kAvx2) {
+      if (!PieceRuns8(row, &x, end, threshold, &open, on_run)) return false;
+    } else {
+      while (true) {
+        if (open < 0) x = SkipDarkBlocks(row, x, end, threshold);
+        if (x + 128 > end) break;
+        const __m128i tm1 = _mm_set1_epi8(static_cast<char>(threshold - 1));
+        const uint64_t half[2] = {BrightBits64(row + x, tm1), BrightBits64(row + x + 64, tm1)};
+        if (!ChunkRuns(half[0], x, 64, &open, on_run) || !ChunkRuns(half[1], x + 64, 64, &open, on_run)) return false;
+        x += 128;
+      }
     }
     for (; x < end; x += 64)  // the last < 128 pixels
       if (!ChunkRuns(BrightMask64(row, x, end, threshold), x, end - x < 64 ? end - x : 64, &open, on_run)) return false;
@@ -136,15 +200,45 @@ bool ForEachRun(const T* row, int begin, int end, T threshold, OnRun&& on_run) {
   return true;
 }
 
+// floor(a / d) for 0 <= a < 2^31 and a fixed 1 <= d < 2^31 by a multiply and a shift (the row of a
+// pixel of a frame seen as one long row; a division per run cost more than the run's scan).
+// Granlund & Montgomery, "Division by invariant integers using multiplication", PLDI 1994, Thm 4.2:
+// with 2^l >= d and m = ceil(2^(31+l) / d), floor(a / d) = floor(m a / 2^(31+l)) for all a < 2^31.
+class Divider {
+ public:
+  explicit Divider(int d) {
+    while ((int64_t{1} << l_) < d) ++l_;
+    m_ = ((uint64_t{1} << (31 + l_)) + static_cast<uint64_t>(d) - 1) / static_cast<uint64_t>(d);
+  }
+  int operator()(int a) const { return static_cast<int>((static_cast<uint64_t>(a) * m_) >> (31 + l_)); }
+
+ private:
+  int l_ = 0;
+  uint64_t m_ = 0;
+};
+
 // Appends the runs of row y in [begin, end) to `runs`, stopping before `runs` would exceed
 // `max_runs` entries. Returns false if it stopped early.
 template <typename T>
-bool ScanRow(const T* row, int y, int begin, int end, T threshold, int max_runs, std::vector<Run>* runs) {
-  return ForEachRun(row, begin, end, threshold, [&](int x0, int x1) {
-    if (static_cast<int>(runs->size()) >= max_runs) return false;
-    runs->push_back({y, x0, x1});
-    return true;
-  });
+bool ScanRow(const T* row,
+             int y,
+             int begin,
+             int end,
+             T threshold,
+             int max_runs,
+             std::vector<Run>* runs,
+             ScanPath path = ScanPath::kSse2) {
+  return ForEachRun(
+      row,
+      begin,
+      end,
+      threshold,
+      [&](int x0, int x1) {
+        if (static_cast<int>(runs->size()) >= max_runs) return false;
+        runs->push_back({y, x0, x1});
+        return true;
+      },
+      path);
 }
 
 // Σw, Σw·dx, Σw·dx² over one run, with dx = x - x0, and its brightest pixel.
@@ -218,8 +312,9 @@ inline RunSums RunMoments8(const uint8_t* row, int x0, int x1, int readable_end,
   return s;
 }
 
-// Sum of all pixels of a frame with the same SIMD width: the memory-read floor the detector is
-// measured against.
-uint64_t SumPixels(const uint8_t* data, int width, int height, std::ptrdiff_t stride_bytes);
+// Sum of all pixels of a frame with the SIMD width of `path`: the memory-read floor the detector is
+// measured against (with the width its scan uses).
+uint64_t SumPixels(
+    const uint8_t* data, int width, int height, std::ptrdiff_t stride_bytes, ScanPath path = ScanPath::kSse2);
 
 }  // namespace glint::blobs
