@@ -45,8 +45,9 @@ struct BenchReconstructArgs {
   int speed_frames = 300;
   double speed_k1 = 0.0;  // radial distortion of the speed run's rig (0: pinhole cameras)
   uint64_t seed = 1;
-  bool profile = false;     // only the epipolar-index speed run, once (for a profiler)
-  bool list_swaps = false;  // print every ID swap of the accuracy runs (frame, ID, the two truth markers)
+  bool profile = false;              // only the epipolar-index speed run, once (for a profiler)
+  bool profile_calibration = false;  // with profile: the rig with a calibration covariance
+  bool list_swaps = false;           // print every ID swap of the accuracy runs (frame, ID, the two truth markers)
 };
 
 struct Accuracy {
@@ -243,7 +244,8 @@ void RunBench(const BenchReconstructArgs& a) {
   }
   int64_t tests_index = 0, tests_brute = 0;
   if (a.profile) {
-    const double us = SpeedRun(rig8, frames, true, true, &tests_index);
+    const double us =
+        SpeedRun(a.profile_calibration ? WithCalibrationCovariance(rig8) : rig8, frames, true, true, &tests_index);
     std::printf("epipolar index %.1f us/frame (one run, for a profiler)\n", us);
     return;
   }
@@ -380,6 +382,9 @@ void AddBenchReconstructCommand(CLI::App& bench) {
   cmd->add_option("--seed", args->seed, "Seed of the noise")->capture_default_str();
   cmd->add_flag("--list-swaps", args->list_swaps, "Print every ID swap of the accuracy runs to stderr");
   cmd->add_flag("--profile", args->profile, "Only the epipolar-index speed run, once (to run under a profiler)");
+  cmd->add_flag("--profile-calibration",
+                args->profile_calibration,
+                "With --profile: the speed run's rig with a calibration covariance (the calibration term's cost)");
   cmd->callback([args] { RunBench(*args); });
 }
 

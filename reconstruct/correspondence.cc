@@ -396,7 +396,8 @@ struct Reconstructor::Impl {
       }
       return added;
     };
-    auto refine = [&](const Eigen::Vector3d& start) -> std::optional<RefinedPoint> {
+    // Refines the support from `start` into out->fit (its buffers reused).
+    auto refine = [&](const Eigen::Vector3d& start) {
       obs_scratch->clear();
       ray_scratch->clear();
       for (int c = 0; c < num_cameras; ++c) {
@@ -405,26 +406,29 @@ struct Reconstructor::Impl {
         obs_scratch->push_back(Observation{c, bd.pixel});
         ray_scratch->push_back(bd.ray);
       }
-      if (obs_scratch->size() < 2) return std::nullopt;
-      return RefinePoint(options.refine, projection, *obs_scratch, start, ray_scratch);
+      if (obs_scratch->size() < 2) return false;
+      return RefinePoint(options.refine, projection, *obs_scratch, start, *ray_scratch, &out->fit);
     };
     // Drops the worst view while any exceeds the gate.
-    auto prune = [&](std::optional<RefinedPoint>& fit) {
-      while (fit && fit->max_error_px > gate) {
+    auto prune = [&](bool ok) {
+      RefinedPoint& fit = out->fit;
+      while (ok && fit.max_error_px > gate) {
         int worst = -1;
         double worst_e = -1.0;
         int k = 0;
         for (int c = 0; c < num_cameras; ++c) {
           if (blob_of_cam[c] < 0) continue;
-          if (fit->errors_px[k] > worst_e) {
-            worst_e = fit->errors_px[k];
+          if (fit.errors_px[k] > worst_e) {
+            worst_e = fit.errors_px[k];
             worst = c;
           }
           ++k;
         }
         blob_of_cam[worst] = -1;
-        fit = refine(fit->position);
+        const Eigen::Vector3d start = fit.position;
+        ok = refine(start);
       }
+      return ok;
     };
     int unexplained = 0;
     collect(X, &unexplained);
@@ -434,17 +438,13 @@ struct Reconstructor::Impl {
     // might block the unexplained views are known (conflict resolution, TwoViewAcceptable).
     if (views == 2 && !seeded && !OccluderReasoning() && unexplained > options.max_unexplained_views_two_view)
       return false;
-    std::optional<RefinedPoint> fit = refine(X);
-    prune(fit);
-    if (!fit) return false;
+    if (!prune(refine(X))) return false;
     // A second look from the refined point finds views the rough start missed.
-    if (collect(fit->position, &unexplained) > 0) {
-      fit = refine(fit->position);
-      prune(fit);
-      if (!fit) return false;
-      collect(fit->position, &unexplained);
+    if (collect(out->fit.position, &unexplained) > 0) {
+      const Eigen::Vector3d start = out->fit.position;
+      if (!prune(refine(start))) return false;
+      collect(out->fit.position, &unexplained);
     }
-    out->fit = std::move(*fit);
     out->unexplained = unexplained;
     out->seeded = seeded;
     out->version = 0;
@@ -460,7 +460,7 @@ struct Reconstructor::Impl {
   // True if an accepted marker that camera c sees lies between c and X, close to the line of sight
   // (something in front plausibly blocks c's view of X: on a body the markers sit on the surface
   // that occludes).
-  bool PlausiblyBlocked(int c, const Eigen::Vector3d& X, const std::vector<Marker3D>& accepted) const {
+  bool PlausiblyBlocked(int c, const Eigen::Vector3d& X, const std::vector<Marker3D>& markers, int accepted) const {
     if (c >= 64) return false;
     const Eigen::Vector3d& C = centres[c];
     const Eigen::Vector3d d = X - C;
@@ -469,7 +469,8 @@ struct Reconstructor::Impl {
     const Eigen::Vector3d u = d / range;
     const double r2 = options.occluder_radius_m * options.occluder_radius_m;
     const double near2 = options.occluder_max_distance_m * options.occluder_max_distance_m;
-    for (const Marker3D& m : accepted) {
+    for (int k = 0; k < accepted; ++k) {
+      const Marker3D& m = markers[k];
       if (((m.camera_mask >> c) & 1u) == 0) continue;
       if ((m.position - X).squaredNorm() > near2) continue;
       const Eigen::Vector3d v = m.position - C;
@@ -480,8 +481,9 @@ struct Reconstructor::Impl {
     return false;
   }
 
-  // True if hypothesis h (two views) is acceptable as a marker, given the markers accepted so far.
-  bool TwoViewAcceptable(const Hypothesis& h, const std::vector<Marker3D>& accepted) const {
+  // True if hypothesis h (two views) is acceptable as a marker, given the markers accepted so far
+  // (markers[0, accepted)).
+  bool TwoViewAcceptable(const Hypothesis& h, const std::vector<Marker3D>& markers, int accepted) const {
     int c0 = -1, c1 = -1;
     for (int c = 0; c < num_cameras; ++c) {
       if (h.blob_of_cam[c] < 0) continue;
@@ -496,7 +498,7 @@ struct Reconstructor::Impl {
     if (cos_angle > cos_occluder_angle) return false;
     int unexplained = 0;
     for (int c : h.unexplained_cams) {
-      if (PlausiblyBlocked(c, h.fit.position, accepted)) continue;
+      if (PlausiblyBlocked(c, h.fit.position, markers, accepted)) continue;
       if (++unexplained > options.max_unexplained_views_two_view) return false;
     }
     return true;
@@ -644,10 +646,10 @@ struct Reconstructor::Impl {
       obs_scratch.push_back(Observation{c, cams[c].blobs[h->blob_of_cam[c]].pixel});
       ray_scratch.push_back(cams[c].blobs[h->blob_of_cam[c]].ray);
     }
-    auto fit = RefinePoint(options.refine, projection, obs_scratch, h->fit.position, &ray_scratch);
-    if (!fit || fit->max_error_px > options.reprojection_gate_px) return false;
-    h->fit = std::move(*fit);
-    return true;
+    // On failure h is dropped, so its fit may be overwritten.
+    const Eigen::Vector3d start = h->fit.position;
+    return RefinePoint(options.refine, projection, obs_scratch, start, ray_scratch, &h->fit) &&
+           h->fit.max_error_px <= options.reprojection_gate_px;
   }
 
   // The centroid noise of a blob of camera c with these Blob2D flags, px per axis.
@@ -706,10 +708,11 @@ struct Reconstructor::Impl {
            calibration_noise.PointCovariance(rig, view_cameras, view_jacobians, view_noise, *centroid, h.fit.position);
   }
 
-  // The output marker of an accepted hypothesis; marks its blobs taken by marker `index`.
-  Marker3D Accept(Hypothesis* h, int index) {
+  // The output marker of an accepted hypothesis, into m (its buffers reused); marks its blobs taken
+  // by marker `index`.
+  void Accept(Hypothesis* h, int index, Marker3D* out) {
     h->accepted = true;
-    Marker3D m;
+    Marker3D& m = *out;
     m.position = h->fit.position;
     m.residual_px = h->fit.residual_px;
     m.residual_m = h->fit.residual_m;
@@ -717,9 +720,11 @@ struct Reconstructor::Impl {
     m.seeded = h->seeded;
     const int views = h->NumViews();
     // The fit's errors are the views' when no view was added after it (Build's last look may add).
+    m.errors_px.clear();
     if (static_cast<int>(h->fit.errors_px.size()) == views) m.errors_px = h->fit.errors_px;
-    m.observations.reserve(views);
-    m.blobs.reserve(views);
+    m.observations.clear();
+    m.blobs.clear();
+    m.camera_mask = 0;
     for (int c = 0; c < num_cameras; ++c) {
       const int b = h->blob_of_cam[c];
       if (b < 0) continue;
@@ -728,16 +733,15 @@ struct Reconstructor::Impl {
       m.blobs.push_back(b);
       if (c < 64) m.camera_mask |= uint64_t{1} << c;
     }
-    return m;
   }
 
-  // Step 5: greedy conflict resolution, most views first, then smallest residual.
-  std::vector<Marker3D> ResolveConflicts(CorrespondenceStats* st) {
+  // Step 5: greedy conflict resolution, most views first, then smallest residual; the markers into
+  // *markers (its elements reused).
+  void ResolveConflicts(CorrespondenceStats* st, std::vector<Marker3D>* markers) {
     using Key = std::tuple<int, double, int, int>;  // (-views, residual, id, version)
     std::priority_queue<Key, std::vector<Key>, std::greater<Key>> queue;
     for (int id = 0; id < num_hyps; ++id) queue.emplace(-hyps[id].NumViews(), hyps[id].fit.residual_px, id, 0);
-    std::vector<Marker3D> markers;
-    markers.reserve(num_hyps);
+    int accepted = 0;
     while (!queue.empty()) {
       const auto [neg_views, residual, id, version] = queue.top();
       queue.pop();
@@ -760,12 +764,14 @@ struct Reconstructor::Impl {
       }
       const int views = h.NumViews();
       if (views < options.min_views) continue;
-      if (views == 2 && !TwoViewAcceptable(h, markers)) continue;
+      if (views == 2 && !TwoViewAcceptable(h, *markers, accepted)) continue;
       if (views == 2) ++st->two_view;
-      markers.push_back(Accept(&h, static_cast<int>(markers.size())));
+      if (static_cast<int>(markers->size()) == accepted) markers->emplace_back();
+      Accept(&h, accepted, &(*markers)[accepted]);
+      ++accepted;
     }
-    st->accepted = static_cast<int>(markers.size());
-    return markers;
+    markers->resize(accepted);
+    st->accepted = accepted;
   }
 
   // Step 6's count: rejected hypotheses that are not a part of one accepted marker.
@@ -787,9 +793,10 @@ struct Reconstructor::Impl {
     return ghosts;
   }
 
-  std::vector<Marker3D> Run(const FrameSet& frame,
-                            const std::vector<Eigen::Vector3d>& predicted,
-                            CorrespondenceStats* stats) {
+  void Run(const FrameSet& frame,
+           const std::vector<Eigen::Vector3d>& predicted,
+           CorrespondenceStats* stats,
+           std::vector<Marker3D>* markers) {
     GLINT_CHECK_MSG(static_cast<int>(frame.cameras.size()) == num_cameras,
                     "frame set has " << frame.cameras.size() << " cameras, the rig " << num_cameras);
     CorrespondenceStats st;
@@ -798,10 +805,9 @@ struct Reconstructor::Impl {
     SeedFromPredictions(predicted, &st);
     MatchPairs(&st);
     st.hypotheses = num_hyps;
-    std::vector<Marker3D> markers = ResolveConflicts(&st);
+    ResolveConflicts(&st, markers);
     st.ghosts_rejected = CountGhosts();
     if (stats) *stats = st;
-    return markers;
   }
 
   std::vector<Observation> obs_scratch;  // per Build / refit
@@ -826,7 +832,17 @@ const Rig& Reconstructor::rig() const { return impl_->rig; }
 std::vector<Marker3D> Reconstructor::Reconstruct(const FrameSet& frame,
                                                  const std::vector<Eigen::Vector3d>& predicted,
                                                  CorrespondenceStats* stats) {
-  return impl_->Run(frame, predicted, stats);
+  std::vector<Marker3D> markers;
+  impl_->Run(frame, predicted, stats, &markers);
+  return markers;
+}
+
+void Reconstructor::Reconstruct(const FrameSet& frame,
+                                const std::vector<Eigen::Vector3d>& predicted,
+                                CorrespondenceStats* stats,
+                                std::vector<Marker3D>* markers) {
+  GLINT_CHECK(markers != nullptr);
+  impl_->Run(frame, predicted, stats, markers);
 }
 
 }  // namespace glint::reconstruct

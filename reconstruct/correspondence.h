@@ -135,6 +135,13 @@ class Reconstructor {
                                     const std::vector<Eigen::Vector3d>& predicted = {},
                                     CorrespondenceStats* stats = nullptr);
 
+  // The same into *markers, whose elements' buffers are reused (no allocation per marker for a
+  // caller that keeps the vector from frame to frame).
+  void Reconstruct(const FrameSet& frame,
+                   const std::vector<Eigen::Vector3d>& predicted,
+                   CorrespondenceStats* stats,
+                   std::vector<Marker3D>* markers);
+
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;

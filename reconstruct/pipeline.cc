@@ -82,7 +82,7 @@ const FrameResult& SequenceReconstructor::Push(const FrameSet& seen) {
   const FrameSet& frame = any_excluded ? masked : input;
   std::vector<Eigen::Vector3d> predicted;
   if (options_.use_prediction) predicted = tracker_.Predict();
-  last_.markers = reconstructor_.Reconstruct(frame, predicted, &last_.stats);
+  reconstructor_.Reconstruct(frame, predicted, &last_.stats, &last_.markers);
   if (options_.camera_check.enabled && !check_decided_) {
     check_.Add(frame, last_.markers, excluded_);
     if (check_.Complete()) {

@@ -18,30 +18,53 @@ ProjectionCamera::ProjectionCamera(const Camera& camera)
       intrinsics(camera.intrinsics),
       distorted(camera.intrinsics.HasDistortion()) {}
 
+namespace {
+
+// The distorted pixel of p (camera coordinates, z > 1e-9) and the two rows of d(pixel)/d(world point),
+// J = J_xy · d(xy)/d(x_cam) · R with d(xy)/d(x_cam) · R = [(R₀ − x R₂) / z; (R₁ − y R₂) / z] (Rₖ the
+// rows of R, (x, y) = p.xy / z), so no 2×3 intermediate is formed. The same values as core's Project
+// (up to the order of the sums).
+inline void ProjectRows(const ProjectionCamera& camera,
+                        const Eigen::Vector3d& p,
+                        Eigen::Vector2d* pixel,
+                        Eigen::Vector3d* du,
+                        Eigen::Vector3d* dv) {
+  const double inv_z = 1.0 / p.z();
+  const double x = p.x() * inv_z, y = p.y() * inv_z;
+  const Eigen::Matrix3d& R = camera.rotation;
+  const Eigen::Vector3d mx = inv_z * (R.row(0).transpose() - x * R.row(2).transpose());
+  const Eigen::Vector3d my = inv_z * (R.row(1).transpose() - y * R.row(2).transpose());
+  const CameraIntrinsics& in = camera.intrinsics;
+  if (!camera.distorted) {
+    *pixel = Eigen::Vector2d(in.fx * x + in.cx, in.fy * y + in.cy);
+    *du = in.fx * mx;
+    *dv = in.fy * my;
+    return;
+  }
+  Eigen::Matrix2d J_xy;
+  *pixel = DistortNormalized(in, Eigen::Vector2d(x, y), &J_xy);
+  *du = J_xy(0, 0) * mx + J_xy(0, 1) * my;
+  *dv = J_xy(1, 0) * mx + J_xy(1, 1) * my;
+}
+
+}  // namespace
+
 bool ProjectionCamera::ProjectCamera(const Eigen::Vector3d& p,
                                      Eigen::Vector2d* pixel,
                                      Eigen::Matrix<double, 2, 3>* J_point) const {
   if (!(p.z() > 1e-9)) return false;
-  const double inv_z = 1.0 / p.z();
-  const Eigen::Vector2d xy(p.x() * inv_z, p.y() * inv_z);
-  const auto pinhole = [&] {
-    return Eigen::Vector2d(intrinsics.fx * xy.x() + intrinsics.cx, intrinsics.fy * xy.y() + intrinsics.cy);
-  };
   if (!J_point) {
-    *pixel = distorted ? DistortNormalized(intrinsics, xy) : pinhole();
+    const double inv_z = 1.0 / p.z();
+    const Eigen::Vector2d xy(p.x() * inv_z, p.y() * inv_z);
+    *pixel = distorted
+                 ? DistortNormalized(intrinsics, xy)
+                 : Eigen::Vector2d(intrinsics.fx * xy.x() + intrinsics.cx, intrinsics.fy * xy.y() + intrinsics.cy);
     return true;
   }
-  Eigen::Matrix2d J_xy;
-  if (distorted) {
-    *pixel = DistortNormalized(intrinsics, xy, &J_xy);
-  } else {
-    *pixel = pinhole();
-    J_xy << intrinsics.fx, 0.0, 0.0, intrinsics.fy;
-  }
-  Eigen::Matrix<double, 2, 3> J_xy_cam;
-  J_xy_cam << inv_z, 0.0, -p.x() * inv_z * inv_z, 0.0, inv_z, -p.y() * inv_z * inv_z;
-  const Eigen::Matrix<double, 2, 3> J_cam = J_xy * J_xy_cam;  // d(u,v)/d(x_cam)
-  J_point->noalias() = J_cam * rotation;
+  Eigen::Vector3d du, dv;
+  ProjectRows(*this, p, pixel, &du, &dv);
+  J_point->row(0) = du.transpose();
+  J_point->row(1) = dv.transpose();
   return true;
 }
 
@@ -77,36 +100,43 @@ std::optional<Eigen::Vector3d> SolveMidpoint(const Eigen::Matrix3d& A, const Eig
   return x;
 }
 
-// P = I - d dᵀ added to A and P o = o - d (d·o) to b, entry by entry (P is symmetric).
-void AddRay(const Ray& ray, Eigen::Matrix3d* A, Eigen::Vector3d* b) {
-  const Eigen::Vector3d& d = ray.direction;
-  for (int i = 0; i < 3; ++i) {
-    (*A)(i, i) += 1.0 - d(i) * d(i);
-    for (int j = i + 1; j < 3; ++j) {
-      const double p = -d(i) * d(j);
-      (*A)(i, j) += p;
-      (*A)(j, i) += p;
-    }
+// The midpoint's normal equations, A = Σ (I - d dᵀ) (its upper triangle) and b = Σ (o - d (d·o)),
+// summed in locals (no stores through a pointer that might alias the ray).
+struct MidpointSums {
+  double a00 = 0.0, a01 = 0.0, a02 = 0.0, a11 = 0.0, a12 = 0.0, a22 = 0.0;
+  Eigen::Vector3d b = Eigen::Vector3d::Zero();
+
+  void Add(const Ray& ray) {
+    const Eigen::Vector3d& d = ray.direction;
+    a00 += 1.0 - d.x() * d.x();
+    a01 -= d.x() * d.y();
+    a02 -= d.x() * d.z();
+    a11 += 1.0 - d.y() * d.y();
+    a12 -= d.y() * d.z();
+    a22 += 1.0 - d.z() * d.z();
+    b += ray.origin - d * d.dot(ray.origin);
   }
-  *b += ray.origin - d * d.dot(ray.origin);
-}
+  Eigen::Matrix3d A() const {
+    Eigen::Matrix3d out;
+    out << a00, a01, a02, a01, a11, a12, a02, a12, a22;
+    return out;
+  }
+};
 
 }  // namespace
 
 std::optional<Eigen::Vector3d> TriangulateMidpoint(const std::vector<Ray>& rays) {
   if (rays.size() < 2) return std::nullopt;
-  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
-  Eigen::Vector3d b = Eigen::Vector3d::Zero();
-  for (const Ray& ray : rays) AddRay(ray, &A, &b);
-  return SolveMidpoint(A, b, static_cast<int>(rays.size()));
+  MidpointSums sums;
+  for (const Ray& ray : rays) sums.Add(ray);
+  return SolveMidpoint(sums.A(), sums.b, static_cast<int>(rays.size()));
 }
 
 std::optional<Eigen::Vector3d> TriangulateMidpoint(const Ray& ray_a, const Ray& ray_b) {
-  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
-  Eigen::Vector3d b = Eigen::Vector3d::Zero();
-  AddRay(ray_a, &A, &b);
-  AddRay(ray_b, &A, &b);
-  return SolveMidpoint(A, b, 2);
+  MidpointSums sums;
+  sums.Add(ray_a);
+  sums.Add(ray_b);
+  return SolveMidpoint(sums.A(), sums.b, 2);
 }
 
 namespace {
@@ -138,65 +168,69 @@ struct Linearisation {
   double sum_sq = 0.0;  // px²
 };
 
-// Residuals, normal matrix and gradient at `point`; errors (px per observation) are written when
-// given. False if the point is behind a camera.
+// Residuals, normal matrix and gradient at `point`; errors (px per observation, room for every
+// observation) are written when given. False if the point is behind a camera.
 bool Linearise(const std::vector<ProjectionCamera>& cameras,
                const std::vector<Observation>& observations,
                const Eigen::Vector3d& point,
                Linearisation* lin,
-               std::vector<double>* errors) {
-  lin->JtJ.setZero();
-  lin->Jtr.setZero();
-  lin->sum_sq = 0.0;
-  if (errors) errors->resize(observations.size());
+               double* errors) {
+  // Sums in locals (JᵀJ's upper triangle, Jᵀr, |r|²): the compiler keeps them in registers.
+  double s00 = 0.0, s01 = 0.0, s02 = 0.0, s11 = 0.0, s12 = 0.0, s22 = 0.0, sum_sq = 0.0;
+  Eigen::Vector3d g = Eigen::Vector3d::Zero();
   for (size_t i = 0; i < observations.size(); ++i) {
     const Observation& o = observations[i];
-    Eigen::Vector2d uv;
-    Eigen::Matrix<double, 2, 3> J;
     const ProjectionCamera& camera = cameras[o.camera];
-    if (!camera.ProjectCamera(camera.ToCamera(point), &uv, &J)) return false;
-    const Eigen::Vector2d r = uv - o.pixel;
-    // JᵀJ is symmetric: its upper triangle here, the lower one mirrored once all views are in.
-    for (int a = 0; a < 3; ++a) {
-      for (int b = a; b < 3; ++b) lin->JtJ(a, b) += J(0, a) * J(0, b) + J(1, a) * J(1, b);
-      lin->Jtr(a) += J(0, a) * r(0) + J(1, a) * r(1);
-    }
-    const double r2 = r.squaredNorm();
-    if (errors) (*errors)[i] = std::sqrt(r2);
-    lin->sum_sq += r2;
+    const Eigen::Vector3d p = camera.ToCamera(point);
+    if (!(p.z() > 1e-9)) return false;
+    Eigen::Vector2d uv;
+    Eigen::Vector3d du, dv;  // the rows of J = d(u, v)/d(point)
+    ProjectRows(camera, p, &uv, &du, &dv);
+    const double ru = uv.x() - o.pixel.x(), rv = uv.y() - o.pixel.y();
+    s00 += du.x() * du.x() + dv.x() * dv.x();
+    s01 += du.x() * du.y() + dv.x() * dv.y();
+    s02 += du.x() * du.z() + dv.x() * dv.z();
+    s11 += du.y() * du.y() + dv.y() * dv.y();
+    s12 += du.y() * du.z() + dv.y() * dv.z();
+    s22 += du.z() * du.z() + dv.z() * dv.z();
+    g += ru * du + rv * dv;
+    const double r2 = ru * ru + rv * rv;
+    if (errors) errors[i] = std::sqrt(r2);
+    sum_sq += r2;
   }
-  lin->JtJ(1, 0) = lin->JtJ(0, 1);
-  lin->JtJ(2, 0) = lin->JtJ(0, 2);
-  lin->JtJ(2, 1) = lin->JtJ(1, 2);
+  lin->JtJ << s00, s01, s02, s01, s11, s12, s02, s12, s22;
+  lin->Jtr = g;
+  lin->sum_sq = sum_sq;
   return true;
 }
 
-// The quality figures of `point`, whose linearisation `lin` and per-view errors are already known.
-std::optional<RefinedPoint> Finish(const RefineOptions& options,
-                                   const std::vector<Observation>& observations,
-                                   const Eigen::Vector3d& point,
-                                   const std::vector<Ray>& rays,
-                                   int iterations,
-                                   const Linearisation& lin,
-                                   std::vector<double>&& errors) {
+// The quality figures of `point`, whose linearisation `lin` and per-view errors are already known,
+// into *out; false where the normal matrix is (nearly) singular or a figure is not finite.
+bool Finish(const RefineOptions& options,
+            const std::vector<Observation>& observations,
+            const Eigen::Vector3d& point,
+            const std::vector<Ray>& rays,
+            int iterations,
+            const Linearisation& lin,
+            const double* errors,
+            RefinedPoint* out) {
   const Ldlt3 ldlt(lin.JtJ);
-  if (!ldlt.ok() || !(ldlt.MinPivot() > 1e-12 * std::max(1.0, lin.JtJ.trace()))) return std::nullopt;
-  RefinedPoint out;
-  out.position = point;
-  out.iterations = iterations;
-  const double n = static_cast<double>(observations.size());
-  out.residual_px = std::sqrt(lin.sum_sq / n);
-  for (double e : errors) out.max_error_px = std::max(out.max_error_px, e);
-  out.errors_px = std::move(errors);
-  out.covariance = options.pixel_sigma * options.pixel_sigma * ldlt.Inverse();
+  if (!ldlt.ok() || !(ldlt.MinPivot() > 1e-12 * std::max(1.0, lin.JtJ.trace()))) return false;
+  out->position = point;
+  out->iterations = iterations;
+  const size_t n = observations.size();
+  out->residual_px = std::sqrt(lin.sum_sq / static_cast<double>(n));
+  out->errors_px.assign(errors, errors + n);
+  out->max_error_px = 0.0;
+  for (double e : out->errors_px) out->max_error_px = std::max(out->max_error_px, e);
+  out->covariance = options.pixel_sigma * options.pixel_sigma * ldlt.Inverse();
   double ray_sq = 0.0;
   for (const Ray& ray : rays) {
     const double d = PointRayDistance(ray, point);
     ray_sq += d * d;
   }
-  out.residual_m = std::sqrt(ray_sq / n);
-  if (!out.position.allFinite() || !out.covariance.allFinite() || !std::isfinite(out.residual_px)) return std::nullopt;
-  return out;
+  out->residual_m = std::sqrt(ray_sq / static_cast<double>(n));
+  return out->position.allFinite() && out->covariance.allFinite() && std::isfinite(out->residual_px);
 }
 
 }  // namespace
@@ -226,16 +260,36 @@ std::optional<RefinedPoint> RefinePoint(const RefineOptions& options,
                                         const std::vector<Ray>* rays) {
   if (observations.size() < 2 || !initial.allFinite()) return std::nullopt;
   GLINT_CHECK_MSG(rays && rays->size() == observations.size(), "RefinePoint over prepared cameras needs every ray");
+  RefinedPoint out;
+  if (!RefinePoint(options, cameras, observations, initial, *rays, &out)) return std::nullopt;
+  return out;
+}
+
+bool RefinePoint(const RefineOptions& options,
+                 const std::vector<ProjectionCamera>& cameras,
+                 const std::vector<Observation>& observations,
+                 const Eigen::Vector3d& initial,
+                 const std::vector<Ray>& rays,
+                 RefinedPoint* out) {
+  if (observations.size() < 2 || !initial.allFinite()) return false;
+  GLINT_CHECK_MSG(rays.size() == observations.size(), "RefinePoint: one ray per observation");
+  // The per-view errors at the current point and at a candidate: on the stack for up to 32 views.
+  const size_t n = observations.size();
+  constexpr size_t kStack = 32;
+  double stack[2 * kStack];
+  std::vector<double> heap;
+  if (n > kStack) heap.resize(2 * n);
+  double* errors = n > kStack ? heap.data() : stack;
+  double* errors_c = errors + (n > kStack ? n : kStack);
   Eigen::Vector3d x = initial;
   Linearisation lin, lin_c;
-  std::vector<double> errors, errors_c;
-  if (!Linearise(cameras, observations, x, &lin, &errors)) return std::nullopt;
+  if (!Linearise(cameras, observations, x, &lin, errors)) return false;
   int it = 0;
   for (; it < options.max_iterations; ++it) {
     const Ldlt3 ldlt(lin.JtJ);
-    if (!ldlt.ok()) return std::nullopt;
+    if (!ldlt.ok()) return false;
     const Eigen::Vector3d step = -ldlt.Solve(lin.Jtr);
-    if (!step.allFinite()) return std::nullopt;
+    if (!step.allFinite()) return false;
     // Converged: a step this short would not move the point measurably (and costs a linearisation).
     if (step.norm() < options.step_tolerance) break;
     // Gauss–Newton with step halving: the reprojection error is not quadratic far from the optimum.
@@ -244,7 +298,7 @@ std::optional<RefinedPoint> RefinePoint(const RefineOptions& options,
     Eigen::Vector3d candidate;
     for (int halving = 0; halving < 6; ++halving, scale *= 0.5) {
       candidate = x + scale * step;
-      if (Linearise(cameras, observations, candidate, &lin_c, &errors_c) && lin_c.sum_sq <= lin.sum_sq) {
+      if (Linearise(cameras, observations, candidate, &lin_c, errors_c) && lin_c.sum_sq <= lin.sum_sq) {
         improved = true;
         break;
       }
@@ -259,7 +313,7 @@ std::optional<RefinedPoint> RefinePoint(const RefineOptions& options,
     }
   }
   // The linearisation at x is the last accepted one: Finish does not need to repeat it.
-  return Finish(options, observations, x, *rays, it, lin, std::move(errors));
+  return Finish(options, observations, x, rays, it, lin, errors, out);
 }
 
 }  // namespace glint::reconstruct

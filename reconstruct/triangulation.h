@@ -105,4 +105,13 @@ std::optional<RefinedPoint> RefinePoint(const RefineOptions& options,
                                         const Eigen::Vector3d& initial,
                                         const std::vector<Ray>* rays = nullptr);
 
+// The same, written into *out (false where the others return nullopt; *out is then unspecified):
+// out->errors_px's buffer is reused, so a caller that keeps its RefinedPoint allocates nothing.
+bool RefinePoint(const RefineOptions& options,
+                 const std::vector<ProjectionCamera>& cameras,
+                 const std::vector<Observation>& observations,
+                 const Eigen::Vector3d& initial,
+                 const std::vector<Ray>& rays,
+                 RefinedPoint* out);
+
 }  // namespace glint::reconstruct
