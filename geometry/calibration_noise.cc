@@ -36,8 +36,10 @@ CalibrationNoise::CalibrationNoise(const Rig& rig) {
   for (int c = 0; c < N; ++c)
     for (int d = 0; d < N; ++d)
       if (size_[c] > 0 && size_[d] > 0) blocks_[c * N + d] = joint_.block(offset_[c], offset_[d], size_[c], size_[d]);
-  a_.reserve(N);
-  a_cameras_.reserve(N);
+  v_cameras_.reserve(N);
+  g_.reserve(N);
+  k_.reserve(N);
+  c_.reserve(static_cast<size_t>(N) * N);
   bool all10 = true;
   for (int c = 0; c < N; ++c) all10 = all10 && (size_[c] == 0 || size_[c] == 10);
   if (!all10) return;
@@ -70,42 +72,49 @@ Eigen::Matrix3d CalibrationNoise::PointCovariance(const Rig& rig,
                                                   const Eigen::Matrix3d& covariance,
                                                   const Eigen::Vector3d& point) const {
   GLINT_CHECK(cameras.size() == J.size() && cameras.size() == sigma_px.size());
-  a_.clear();
-  a_cameras_.clear();
+  v_cameras_.clear();
+  g_.clear();
+  k_.clear();
   for (size_t v = 0; v < cameras.size(); ++v) {
     const int c = cameras[v];
     if (!Has(c)) continue;
     const Camera& camera = rig.cameras[c];
-    const Eigen::Vector3d p = camera.cam_from_world * point;
-    const Eigen::Matrix<double, 3, 2> G = covariance * J[v].transpose() / (sigma_px[v] * sigma_px[v]);
-    a_.emplace_back(G * ViewJacobian(c, camera, p));
-    a_cameras_.push_back(c);
+    g_.emplace_back(covariance * J[v].transpose() / (sigma_px[v] * sigma_px[v]));
+    k_.push_back(ViewJacobian(c, camera, camera.cam_from_world * point));
+    v_cameras_.push_back(c);
   }
-  Eigen::Matrix3d out = Eigen::Matrix3d::Zero();
+  const int V = static_cast<int>(v_cameras_.size());
+  const int N = static_cast<int>(size_.size());
+  c_.resize(static_cast<size_t>(V) * V);
   if (!blocks10_.empty()) {  // every camera with pose + 4 intrinsics (the wand's): fixed-size products
-    const int N = static_cast<int>(size_.size());
-    for (size_t i = 0; i < a_.size(); ++i) {
-      const Eigen::Matrix<double, 3, 10> ai = a_[i];
-      Eigen::Matrix<double, 10, 3> sum = blocks10_[a_cameras_[i] * N + a_cameras_[i]] * ai.transpose() * 0.5;
-      for (size_t j = i + 1; j < a_.size(); ++j) {
-        const Eigen::Matrix<double, 3, 10> aj = a_[j];
-        sum.noalias() += blocks10_[a_cameras_[i] * N + a_cameras_[j]] * aj.transpose();
+    for (int i = 0; i < V; ++i) {
+      const Eigen::Matrix<double, 2, 10> ki = k_[i];
+      for (int j = i; j < V; ++j) {
+        const Eigen::Matrix<double, 2, 10> kj = k_[j];
+        const Eigen::Matrix<double, 2, 10> y = ki.lazyProduct(blocks10_[v_cameras_[i] * N + v_cameras_[j]]);
+        c_[i * V + j] = y.lazyProduct(kj.transpose());
       }
-      const Eigen::Matrix3d part = ai * sum;
-      out += part + part.transpose();
     }
-    return 0.5 * (out + out.transpose());
+  } else {
+    Jacobian y;
+    for (int i = 0; i < V; ++i) {
+      for (int j = i; j < V; ++j) {
+        y.noalias() = k_[i].lazyProduct(Between(v_cameras_[i], v_cameras_[j]));
+        c_[i * V + j].noalias() = y.lazyProduct(k_[j].transpose());
+      }
+    }
   }
-  A t;
-  for (size_t i = 0; i < a_.size(); ++i) {
-    t.noalias() = a_[i] * Between(a_cameras_[i], a_cameras_[i]);
-    out.noalias() += t * a_[i].transpose();
-    for (size_t j = i + 1; j < a_.size(); ++j) {
-      t.noalias() = a_[i] * Between(a_cameras_[i], a_cameras_[j]);
-      Eigen::Matrix3d cross;
-      cross.noalias() = t * a_[j].transpose();
-      out += cross + cross.transpose();
-    }
+  return SumPixelTerms();
+}
+
+Eigen::Matrix3d CalibrationNoise::SumPixelTerms() const {
+  const int V = static_cast<int>(g_.size());
+  Eigen::Matrix3d out = Eigen::Matrix3d::Zero();
+  for (int i = 0; i < V; ++i) {
+    Eigen::Matrix<double, 2, 3> d = Eigen::Matrix<double, 2, 3>::Zero();  // Σ_j C_ij G_jᵀ
+    for (int j = 0; j < i; ++j) d.noalias() += c_[j * V + i].transpose() * g_[j].transpose();
+    for (int j = i; j < V; ++j) d.noalias() += c_[i * V + j] * g_[j].transpose();
+    out.noalias() += g_[i] * d;
   }
   return 0.5 * (out + out.transpose());
 }

@@ -49,6 +49,10 @@ class CalibrationNoise {
   // Σ_cal (m²) of a point fitted with per-view weights 1 / σ_i²: `cameras` and `sigma_px` per view,
   // J the views' d(u,v)/dX, `covariance` the centroid term H⁻¹; views of cameras without a covariance
   // contribute nothing. Uses scratch space: one object per thread.
+  //
+  // Computed in pixel space: K_i has rank 2, so with G_i = H⁻¹ J_iᵀ W_i (A_i = G_i K_i)
+  //   Σ_cal = Σ_i Σ_j G_i C_ij G_jᵀ,   C_ij = K_i Σ_ij K_jᵀ (2 × 2, C_ji = C_ijᵀ),
+  // the same sum regrouped: per camera pair 2·10·10 + 2·10·2 products instead of 3·10·10 + 3·10·3.
   Eigen::Matrix3d PointCovariance(const Rig& rig,
                                   const std::vector<int>& cameras,
                                   const std::vector<Eigen::Matrix<double, 2, 3>>& J,
@@ -60,12 +64,17 @@ class CalibrationNoise {
   std::vector<int> offset_, size_;            // per rig camera (size 0: none)
   std::vector<std::vector<int>> intrinsics_;  // per rig camera: its refined intrinsics
   Eigen::MatrixXd joint_;
-  using A = Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, kMaxParams>;
   std::vector<Block> blocks_;  // Σ_cd per camera pair (c * cameras + d), fixed capacity (no allocation)
   // The same as fixed 10 x 10 matrices when every camera has 10 parameters (pose, fx, fy, k1, k2).
   std::vector<Eigen::Matrix<double, 10, 10>> blocks10_;
-  mutable std::vector<A> a_;  // scratch: A_i per view
-  mutable std::vector<int> a_cameras_;
+  // Scratch per view of a camera with a covariance: its camera, G_i, K_i; and C_ij (i <= j, i * V + j).
+  mutable std::vector<int> v_cameras_;
+  mutable std::vector<Eigen::Matrix<double, 3, 2>> g_;
+  mutable std::vector<Jacobian> k_;
+  mutable std::vector<Eigen::Matrix2d> c_;
+
+  // Σ_i G_i Σ_j C_ij G_jᵀ from g_ and c_ (symmetrised).
+  Eigen::Matrix3d SumPixelTerms() const;
 };
 
 }  // namespace glint::geometry

@@ -679,13 +679,11 @@ struct Reconstructor::Impl {
   // or per_view_noise is off.
   Eigen::Matrix3d MarkerCovariance(const Hypothesis& h) {
     if (!options.per_view_noise) return h.fit.covariance;
-    if (calibration_noise.empty()) {
-      const double noise = UniformNoise(h);
-      // Every view with one noise σ: Σ = σ² (JᵀJ)⁻¹, the fit's covariance rescaled (its normal
-      // matrix is the one at this position over these views), without projecting again.
-      if (noise > 0.0)
-        return (noise * noise / (options.refine.pixel_sigma * options.refine.pixel_sigma)) * h.fit.covariance;
-    }
+    // Every view with one noise σ: Σ = σ² (JᵀJ)⁻¹, the fit's covariance rescaled (its normal matrix
+    // is the one at this position over these views), without inverting again.
+    const double noise = UniformNoise(h);
+    const double fit_sigma2 = options.refine.pixel_sigma * options.refine.pixel_sigma;
+    if (noise > 0.0 && calibration_noise.empty()) return (noise * noise / fit_sigma2) * h.fit.covariance;
     Eigen::Matrix3d information = Eigen::Matrix3d::Zero();
     view_cameras.clear();
     view_jacobians.clear();
@@ -695,13 +693,14 @@ struct Reconstructor::Impl {
       Eigen::Vector2d uv;
       Eigen::Matrix<double, 2, 3> J;
       if (!projection[c].ProjectCamera(projection[c].ToCamera(h.fit.position), &uv, &J)) return h.fit.covariance;
-      const double noise = cams[c].blobs[h.blob_of_cam[c]].noise_px;
-      information.noalias() += J.transpose() * J / (noise * noise);
+      const double sigma = cams[c].blobs[h.blob_of_cam[c]].noise_px;
+      if (noise == 0.0) information.noalias() += J.transpose() * J / (sigma * sigma);
       view_cameras.push_back(c);
       view_jacobians.push_back(J);
-      view_noise.push_back(noise);
+      view_noise.push_back(sigma);
     }
-    const auto centroid = geometry::InvertInformation(information);
+    const auto centroid = noise > 0.0 ? std::optional<Eigen::Matrix3d>((noise * noise / fit_sigma2) * h.fit.covariance)
+                                      : geometry::InvertInformation(information);
     if (!centroid) return h.fit.covariance;
     if (calibration_noise.empty()) return *centroid;
     return *centroid +
