@@ -119,6 +119,7 @@ struct Reconstructor::Impl {
     double cell = 16.0;
     std::vector<std::pair<int, int>> cell_blobs;
     std::vector<int> row_start;                  // cell_blobs[row_start[y], row_start[y + 1]) are grid row y's
+    std::vector<int> blob_cell, row_fill;        // scratch of the grid's sort: each blob's cell, each row's next slot
     std::vector<std::vector<int>> hyps_of_blob;  // hypotheses holding each blob
     std::vector<int> taken;                      // accepted marker of each blob, -1 if free
     // Blob supports a hypothesis of 3 or more views (as registered; only read before conflict
@@ -262,18 +263,29 @@ struct Reconstructor::Impl {
     cd.cell = std::max(16.0, 2.0 * std::max(options.reprojection_gate_px, options.seed_gate_px));
     cd.cells_x = std::max(1, static_cast<int>(std::ceil(cam.intrinsics.width / cd.cell)));
     cd.cells_y = std::max(1, static_cast<int>(std::ceil(cam.intrinsics.height / cd.cell)));
-    cd.cell_blobs.clear();
+    // Sorted by (cell, blob) without a comparison sort: a counting sort by grid row (blobs in
+    // ascending order, so stable), then an insertion sort by cell within each row (a row holds few).
+    cd.blob_cell.assign(n, -1);
+    cd.row_start.assign(cd.cells_y + 1, 0);
     for (size_t b = 0; b < n; ++b) {
       const Eigen::Vector2d& p = cd.blobs[b].pixel;
       if (!cd.blobs[b].ok) continue;
       const int cx = FloorClamped(p.x() / cd.cell, 0, cd.cells_x - 1);
       const int cy = FloorClamped(p.y() / cd.cell, 0, cd.cells_y - 1);
-      cd.cell_blobs.emplace_back(cy * cd.cells_x + cx, static_cast<int>(b));
+      cd.blob_cell[b] = cy * cd.cells_x + cx;
+      ++cd.row_start[cy + 1];
     }
-    std::sort(cd.cell_blobs.begin(), cd.cell_blobs.end());
-    cd.row_start.assign(cd.cells_y + 1, 0);
-    for (const auto& [cell, blob] : cd.cell_blobs) ++cd.row_start[cell / cd.cells_x + 1];
     for (int y = 0; y < cd.cells_y; ++y) cd.row_start[y + 1] += cd.row_start[y];
+    cd.cell_blobs.resize(cd.row_start[cd.cells_y]);
+    cd.row_fill.assign(cd.row_start.begin(), cd.row_start.end() - 1);
+    for (size_t b = 0; b < n; ++b)
+      if (cd.blob_cell[b] >= 0)
+        cd.cell_blobs[cd.row_fill[cd.blob_cell[b] / cd.cells_x]++] = {cd.blob_cell[b], static_cast<int>(b)};
+    for (int y = 0; y < cd.cells_y; ++y) {
+      const auto first = cd.cell_blobs.begin() + cd.row_start[y], last = cd.cell_blobs.begin() + cd.row_start[y + 1];
+      for (auto it = first; it != last; ++it)  // stable: equal cells keep their ascending blobs
+        for (auto j = it; j != first && (j - 1)->first > j->first; --j) std::iter_swap(j - 1, j);
+    }
   }
 
   // The line parameter of blob b of camera j in pair p: its angle about the epipole, or its offset

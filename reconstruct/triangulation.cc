@@ -185,7 +185,19 @@ bool Linearise(const std::vector<ProjectionCamera>& cameras,
     if (!(p.z() > 1e-9)) return false;
     Eigen::Vector2d uv;
     Eigen::Vector3d du, dv;  // the rows of J = d(u, v)/d(point)
-    ProjectRows(camera, p, &uv, &du, &dv);
+    if (camera.distorted) {
+      ProjectRows(camera, p, &uv, &du, &dv);
+    } else {
+      // ProjectRows' pinhole case in scalars, f/z folded into one factor per row.
+      const Eigen::Matrix3d& R = camera.rotation;
+      const CameraIntrinsics& in = camera.intrinsics;
+      const double inv_z = 1.0 / p.z();
+      const double x = p.x() * inv_z, y = p.y() * inv_z;
+      const double fu = in.fx * inv_z, fv = in.fy * inv_z;
+      uv = Eigen::Vector2d(in.fx * x + in.cx, in.fy * y + in.cy);
+      du = Eigen::Vector3d(fu * (R(0, 0) - x * R(2, 0)), fu * (R(0, 1) - x * R(2, 1)), fu * (R(0, 2) - x * R(2, 2)));
+      dv = Eigen::Vector3d(fv * (R(1, 0) - y * R(2, 0)), fv * (R(1, 1) - y * R(2, 1)), fv * (R(1, 2) - y * R(2, 2)));
+    }
     const double ru = uv.x() - o.pixel.x(), rv = uv.y() - o.pixel.y();
     s00 += du.x() * du.x() + dv.x() * dv.x();
     s01 += du.x() * du.y() + dv.x() * dv.y();
@@ -204,17 +216,17 @@ bool Linearise(const std::vector<ProjectionCamera>& cameras,
   return true;
 }
 
-// The quality figures of `point`, whose linearisation `lin` and per-view errors are already known,
-// into *out; false where the normal matrix is (nearly) singular or a figure is not finite.
+// The quality figures of `point`, whose linearisation `lin` (with the LDLᵀ of its JᵀJ) and per-view
+// errors are already known, into *out; false where the normal matrix is (nearly) singular or a figure is not finite.
 bool Finish(const RefineOptions& options,
             const std::vector<Observation>& observations,
             const Eigen::Vector3d& point,
             const std::vector<Ray>& rays,
             int iterations,
             const Linearisation& lin,
+            const Ldlt3& ldlt,
             const double* errors,
             RefinedPoint* out) {
-  const Ldlt3 ldlt(lin.JtJ);
   if (!ldlt.ok() || !(ldlt.MinPivot() > 1e-12 * std::max(1.0, lin.JtJ.trace()))) return false;
   out->position = point;
   out->iterations = iterations;
@@ -284,9 +296,9 @@ bool RefinePoint(const RefineOptions& options,
   Eigen::Vector3d x = initial;
   Linearisation lin, lin_c;
   if (!Linearise(cameras, observations, x, &lin, errors)) return false;
+  Ldlt3 ldlt(lin.JtJ);  // always of lin.JtJ (Finish needs it too)
   int it = 0;
   for (; it < options.max_iterations; ++it) {
-    const Ldlt3 ldlt(lin.JtJ);
     if (!ldlt.ok()) return false;
     const Eigen::Vector3d step = -ldlt.Solve(lin.Jtr);
     if (!step.allFinite()) return false;
@@ -306,6 +318,7 @@ bool RefinePoint(const RefineOptions& options,
     if (!improved) break;
     x = candidate;
     lin = lin_c;
+    ldlt = Ldlt3(lin.JtJ);
     std::swap(errors, errors_c);
     if ((scale * step).norm() < options.step_tolerance) {
       ++it;
@@ -313,7 +326,7 @@ bool RefinePoint(const RefineOptions& options,
     }
   }
   // The linearisation at x is the last accepted one: Finish does not need to repeat it.
-  return Finish(options, observations, x, rays, it, lin, errors, out);
+  return Finish(options, observations, x, rays, it, lin, ldlt, errors, out);
 }
 
 }  // namespace glint::reconstruct
