@@ -38,6 +38,8 @@ void CameraCheck::Add(const FrameSet& frame, const std::vector<Marker3D>& marker
   ++frames_;
   const int nc = rig_->NumCameras();
   const double margin = 2.0;
+  // Rotations as matrices once per frame (core's Project converts the quaternion for every point).
+  const std::vector<ProjectionCamera> projection = ProjectionCameras(*rig_);
   for (const Marker3D& m : markers) {
     for (int c = 0; c < nc && c < static_cast<int>(frame.cameras.size()); ++c) {
       if (!frame.cameras[c].present || (!excluded.empty() && excluded[c])) continue;
@@ -45,10 +47,10 @@ void CameraCheck::Add(const FrameSet& frame, const std::vector<Marker3D>& marker
       for (int v = 0; v < m.NumViews(); ++v)
         if (m.observations[v].camera == c) view = v;
       if (m.NumViews() - (view >= 0 ? 1 : 0) < 2) continue;  // too few other cameras to vouch for it
-      const Camera& cam = rig_->cameras[c];
-      const Eigen::Vector3d in_cam = cam.cam_from_world * m.position;
+      const ProjectionCamera& cam = projection[c];
+      const Eigen::Vector3d in_cam = cam.ToCamera(m.position);
       Eigen::Vector2d uv;
-      if (in_cam.z() < 0.05 || !Project(cam, m.position, &uv)) continue;
+      if (in_cam.z() < 0.05 || !cam.ProjectCamera(in_cam, &uv)) continue;
       const auto& in = cam.intrinsics;
       if (uv.x() < margin || uv.y() < margin || uv.x() > in.width - 1 - margin || uv.y() > in.height - 1 - margin)
         continue;
