@@ -139,11 +139,8 @@ struct Reconstructor::Impl {
     bool seeded = false;
     int version = 0;
     bool accepted = false;
-    int NumViews() const {
-      int n = 0;
-      for (int b : blob_of_cam) n += b >= 0 ? 1 : 0;
-      return n;
-    }
+    int views = 0;  // cameras with a blob in blob_of_cam (set by Build, kept by ResolveConflicts)
+    int NumViews() const { return views; }
   };
   // hyps[0, num_hyps) are this frame's; the ones after are kept from earlier frames for their buffers.
   std::vector<Hypothesis> hyps;
@@ -200,7 +197,13 @@ struct Reconstructor::Impl {
     const ProjectionCamera& cam = projection[c];
     const Eigen::Vector3d xc = cam.ToCamera(X);
     if (xc.z() < options.min_depth) return false;
-    if (!cam.ProjectCamera(xc, uv)) return false;
+    if (!cam.distorted && xc.z() > 1e-9) {  // ProjectCamera's pinhole case, inline (the same arithmetic)
+      const double inv_z = 1.0 / xc.z();
+      *uv = Eigen::Vector2d(cam.intrinsics.fx * (xc.x() * inv_z) + cam.intrinsics.cx,
+                            cam.intrinsics.fy * (xc.y() * inv_z) + cam.intrinsics.cy);
+    } else if (!cam.ProjectCamera(xc, uv)) {
+      return false;
+    }
     const double m = options.image_margin_px;
     return uv->x() >= m && uv->y() >= m && uv->x() <= cam.intrinsics.width - 1 - m &&
            uv->y() <= cam.intrinsics.height - 1 - m;
@@ -250,7 +253,13 @@ struct Reconstructor::Impl {
       BlobData& bd = cd.blobs[b];
       bd.pixel = Eigen::Vector2d(obs.blobs.blobs[b].x, obs.blobs.blobs[b].y);
       bd.noise_px = BlobNoise(c, obs.blobs.blobs[b].flags);
-      const auto xy = bd.pixel.allFinite() ? UndistortToNormalized(cam.intrinsics, bd.pixel) : std::nullopt;
+      // A pinhole camera's normalised point inline (what UndistortToNormalized returns for it).
+      const auto xy =
+          !bd.pixel.allFinite() ? std::nullopt
+          : projection[c].distorted
+              ? UndistortToNormalized(cam.intrinsics, bd.pixel)
+              : std::optional<Eigen::Vector2d>(Eigen::Vector2d((bd.pixel.x() - cam.intrinsics.cx) / cam.intrinsics.fx,
+                                                               (bd.pixel.y() - cam.intrinsics.cy) / cam.intrinsics.fy));
       bd.ok = xy.has_value();
       if (!bd.ok) continue;
       ++cd.unexplained_usable;
@@ -464,6 +473,7 @@ struct Reconstructor::Impl {
     out->original.clear();
     for (int c = 0; c < num_cameras; ++c)
       if (out->blob_of_cam[c] >= 0) out->original.emplace_back(c, out->blob_of_cam[c]);
+    out->views = static_cast<int>(out->original.size());
     return true;
   }
 
@@ -764,6 +774,7 @@ struct Reconstructor::Impl {
       for (int c = 0; c < num_cameras; ++c) {
         if (h.blob_of_cam[c] >= 0 && cams[c].taken[h.blob_of_cam[c]] >= 0) {
           h.blob_of_cam[c] = -1;
+          --h.views;
           conflict = true;
         }
       }
