@@ -119,6 +119,7 @@ struct Reconstructor::Impl {
     double cell = 16.0;
     std::vector<std::pair<int, int>> cell_blobs;
     std::vector<int> row_start;                  // cell_blobs[row_start[y], row_start[y + 1]) are grid row y's
+    std::vector<int> blob_cell, row_fill;        // scratch of the grid's sort: each blob's cell, each row's next slot
     std::vector<std::vector<int>> hyps_of_blob;  // hypotheses holding each blob
     std::vector<int> taken;                      // accepted marker of each blob, -1 if free
     // Blob supports a hypothesis of 3 or more views (as registered; only read before conflict
@@ -138,11 +139,8 @@ struct Reconstructor::Impl {
     bool seeded = false;
     int version = 0;
     bool accepted = false;
-    int NumViews() const {
-      int n = 0;
-      for (int b : blob_of_cam) n += b >= 0 ? 1 : 0;
-      return n;
-    }
+    int views = 0;  // cameras with a blob in blob_of_cam (set by Build, kept by ResolveConflicts)
+    int NumViews() const { return views; }
   };
   // hyps[0, num_hyps) are this frame's; the ones after are kept from earlier frames for their buffers.
   std::vector<Hypothesis> hyps;
@@ -199,7 +197,13 @@ struct Reconstructor::Impl {
     const ProjectionCamera& cam = projection[c];
     const Eigen::Vector3d xc = cam.ToCamera(X);
     if (xc.z() < options.min_depth) return false;
-    if (!cam.ProjectCamera(xc, uv)) return false;
+    if (!cam.distorted && xc.z() > 1e-9) {  // ProjectCamera's pinhole case, inline (the same arithmetic)
+      const double inv_z = 1.0 / xc.z();
+      *uv = Eigen::Vector2d(cam.intrinsics.fx * (xc.x() * inv_z) + cam.intrinsics.cx,
+                            cam.intrinsics.fy * (xc.y() * inv_z) + cam.intrinsics.cy);
+    } else if (!cam.ProjectCamera(xc, uv)) {
+      return false;
+    }
     const double m = options.image_margin_px;
     return uv->x() >= m && uv->y() >= m && uv->x() <= cam.intrinsics.width - 1 - m &&
            uv->y() <= cam.intrinsics.height - 1 - m;
@@ -249,7 +253,13 @@ struct Reconstructor::Impl {
       BlobData& bd = cd.blobs[b];
       bd.pixel = Eigen::Vector2d(obs.blobs.blobs[b].x, obs.blobs.blobs[b].y);
       bd.noise_px = BlobNoise(c, obs.blobs.blobs[b].flags);
-      const auto xy = bd.pixel.allFinite() ? UndistortToNormalized(cam.intrinsics, bd.pixel) : std::nullopt;
+      // A pinhole camera's normalised point inline (what UndistortToNormalized returns for it).
+      const auto xy =
+          !bd.pixel.allFinite() ? std::nullopt
+          : projection[c].distorted
+              ? UndistortToNormalized(cam.intrinsics, bd.pixel)
+              : std::optional<Eigen::Vector2d>(Eigen::Vector2d((bd.pixel.x() - cam.intrinsics.cx) / cam.intrinsics.fx,
+                                                               (bd.pixel.y() - cam.intrinsics.cy) / cam.intrinsics.fy));
       bd.ok = xy.has_value();
       if (!bd.ok) continue;
       ++cd.unexplained_usable;
@@ -262,18 +272,29 @@ struct Reconstructor::Impl {
     cd.cell = std::max(16.0, 2.0 * std::max(options.reprojection_gate_px, options.seed_gate_px));
     cd.cells_x = std::max(1, static_cast<int>(std::ceil(cam.intrinsics.width / cd.cell)));
     cd.cells_y = std::max(1, static_cast<int>(std::ceil(cam.intrinsics.height / cd.cell)));
-    cd.cell_blobs.clear();
+    // Sorted by (cell, blob) without a comparison sort: a counting sort by grid row (blobs in
+    // ascending order, so stable), then an insertion sort by cell within each row (a row holds few).
+    cd.blob_cell.assign(n, -1);
+    cd.row_start.assign(cd.cells_y + 1, 0);
     for (size_t b = 0; b < n; ++b) {
       const Eigen::Vector2d& p = cd.blobs[b].pixel;
       if (!cd.blobs[b].ok) continue;
       const int cx = FloorClamped(p.x() / cd.cell, 0, cd.cells_x - 1);
       const int cy = FloorClamped(p.y() / cd.cell, 0, cd.cells_y - 1);
-      cd.cell_blobs.emplace_back(cy * cd.cells_x + cx, static_cast<int>(b));
+      cd.blob_cell[b] = cy * cd.cells_x + cx;
+      ++cd.row_start[cy + 1];
     }
-    std::sort(cd.cell_blobs.begin(), cd.cell_blobs.end());
-    cd.row_start.assign(cd.cells_y + 1, 0);
-    for (const auto& [cell, blob] : cd.cell_blobs) ++cd.row_start[cell / cd.cells_x + 1];
     for (int y = 0; y < cd.cells_y; ++y) cd.row_start[y + 1] += cd.row_start[y];
+    cd.cell_blobs.resize(cd.row_start[cd.cells_y]);
+    cd.row_fill.assign(cd.row_start.begin(), cd.row_start.end() - 1);
+    for (size_t b = 0; b < n; ++b)
+      if (cd.blob_cell[b] >= 0)
+        cd.cell_blobs[cd.row_fill[cd.blob_cell[b] / cd.cells_x]++] = {cd.blob_cell[b], static_cast<int>(b)};
+    for (int y = 0; y < cd.cells_y; ++y) {
+      const auto first = cd.cell_blobs.begin() + cd.row_start[y], last = cd.cell_blobs.begin() + cd.row_start[y + 1];
+      for (auto it = first; it != last; ++it)  // stable: equal cells keep their ascending blobs
+        for (auto j = it; j != first && (j - 1)->first > j->first; --j) std::iter_swap(j - 1, j);
+    }
   }
 
   // The line parameter of blob b of camera j in pair p: its angle about the epipole, or its offset
@@ -396,7 +417,8 @@ struct Reconstructor::Impl {
       }
       return added;
     };
-    auto refine = [&](const Eigen::Vector3d& start) -> std::optional<RefinedPoint> {
+    // Refines the support from `start` into out->fit (its buffers reused).
+    auto refine = [&](const Eigen::Vector3d& start) {
       obs_scratch->clear();
       ray_scratch->clear();
       for (int c = 0; c < num_cameras; ++c) {
@@ -405,26 +427,29 @@ struct Reconstructor::Impl {
         obs_scratch->push_back(Observation{c, bd.pixel});
         ray_scratch->push_back(bd.ray);
       }
-      if (obs_scratch->size() < 2) return std::nullopt;
-      return RefinePoint(options.refine, projection, *obs_scratch, start, ray_scratch);
+      if (obs_scratch->size() < 2) return false;
+      return RefinePoint(options.refine, projection, *obs_scratch, start, *ray_scratch, &out->fit);
     };
     // Drops the worst view while any exceeds the gate.
-    auto prune = [&](std::optional<RefinedPoint>& fit) {
-      while (fit && fit->max_error_px > gate) {
+    auto prune = [&](bool ok) {
+      RefinedPoint& fit = out->fit;
+      while (ok && fit.max_error_px > gate) {
         int worst = -1;
         double worst_e = -1.0;
         int k = 0;
         for (int c = 0; c < num_cameras; ++c) {
           if (blob_of_cam[c] < 0) continue;
-          if (fit->errors_px[k] > worst_e) {
-            worst_e = fit->errors_px[k];
+          if (fit.errors_px[k] > worst_e) {
+            worst_e = fit.errors_px[k];
             worst = c;
           }
           ++k;
         }
         blob_of_cam[worst] = -1;
-        fit = refine(fit->position);
+        const Eigen::Vector3d start = fit.position;
+        ok = refine(start);
       }
+      return ok;
     };
     int unexplained = 0;
     collect(X, &unexplained);
@@ -434,17 +459,13 @@ struct Reconstructor::Impl {
     // might block the unexplained views are known (conflict resolution, TwoViewAcceptable).
     if (views == 2 && !seeded && !OccluderReasoning() && unexplained > options.max_unexplained_views_two_view)
       return false;
-    std::optional<RefinedPoint> fit = refine(X);
-    prune(fit);
-    if (!fit) return false;
+    if (!prune(refine(X))) return false;
     // A second look from the refined point finds views the rough start missed.
-    if (collect(fit->position, &unexplained) > 0) {
-      fit = refine(fit->position);
-      prune(fit);
-      if (!fit) return false;
-      collect(fit->position, &unexplained);
+    if (collect(out->fit.position, &unexplained) > 0) {
+      const Eigen::Vector3d start = out->fit.position;
+      if (!prune(refine(start))) return false;
+      collect(out->fit.position, &unexplained);
     }
-    out->fit = std::move(*fit);
     out->unexplained = unexplained;
     out->seeded = seeded;
     out->version = 0;
@@ -452,6 +473,7 @@ struct Reconstructor::Impl {
     out->original.clear();
     for (int c = 0; c < num_cameras; ++c)
       if (out->blob_of_cam[c] >= 0) out->original.emplace_back(c, out->blob_of_cam[c]);
+    out->views = static_cast<int>(out->original.size());
     return true;
   }
 
@@ -460,7 +482,7 @@ struct Reconstructor::Impl {
   // True if an accepted marker that camera c sees lies between c and X, close to the line of sight
   // (something in front plausibly blocks c's view of X: on a body the markers sit on the surface
   // that occludes).
-  bool PlausiblyBlocked(int c, const Eigen::Vector3d& X, const std::vector<Marker3D>& accepted) const {
+  bool PlausiblyBlocked(int c, const Eigen::Vector3d& X, const std::vector<Marker3D>& markers, int accepted) const {
     if (c >= 64) return false;
     const Eigen::Vector3d& C = centres[c];
     const Eigen::Vector3d d = X - C;
@@ -469,7 +491,8 @@ struct Reconstructor::Impl {
     const Eigen::Vector3d u = d / range;
     const double r2 = options.occluder_radius_m * options.occluder_radius_m;
     const double near2 = options.occluder_max_distance_m * options.occluder_max_distance_m;
-    for (const Marker3D& m : accepted) {
+    for (int k = 0; k < accepted; ++k) {
+      const Marker3D& m = markers[k];
       if (((m.camera_mask >> c) & 1u) == 0) continue;
       if ((m.position - X).squaredNorm() > near2) continue;
       const Eigen::Vector3d v = m.position - C;
@@ -480,8 +503,9 @@ struct Reconstructor::Impl {
     return false;
   }
 
-  // True if hypothesis h (two views) is acceptable as a marker, given the markers accepted so far.
-  bool TwoViewAcceptable(const Hypothesis& h, const std::vector<Marker3D>& accepted) const {
+  // True if hypothesis h (two views) is acceptable as a marker, given the markers accepted so far
+  // (markers[0, accepted)).
+  bool TwoViewAcceptable(const Hypothesis& h, const std::vector<Marker3D>& markers, int accepted) const {
     int c0 = -1, c1 = -1;
     for (int c = 0; c < num_cameras; ++c) {
       if (h.blob_of_cam[c] < 0) continue;
@@ -496,7 +520,7 @@ struct Reconstructor::Impl {
     if (cos_angle > cos_occluder_angle) return false;
     int unexplained = 0;
     for (int c : h.unexplained_cams) {
-      if (PlausiblyBlocked(c, h.fit.position, accepted)) continue;
+      if (PlausiblyBlocked(c, h.fit.position, markers, accepted)) continue;
       if (++unexplained > options.max_unexplained_views_two_view) return false;
     }
     return true;
@@ -644,10 +668,10 @@ struct Reconstructor::Impl {
       obs_scratch.push_back(Observation{c, cams[c].blobs[h->blob_of_cam[c]].pixel});
       ray_scratch.push_back(cams[c].blobs[h->blob_of_cam[c]].ray);
     }
-    auto fit = RefinePoint(options.refine, projection, obs_scratch, h->fit.position, &ray_scratch);
-    if (!fit || fit->max_error_px > options.reprojection_gate_px) return false;
-    h->fit = std::move(*fit);
-    return true;
+    // On failure h is dropped, so its fit may be overwritten.
+    const Eigen::Vector3d start = h->fit.position;
+    return RefinePoint(options.refine, projection, obs_scratch, start, ray_scratch, &h->fit) &&
+           h->fit.max_error_px <= options.reprojection_gate_px;
   }
 
   // The centroid noise of a blob of camera c with these Blob2D flags, px per axis.
@@ -677,13 +701,11 @@ struct Reconstructor::Impl {
   // or per_view_noise is off.
   Eigen::Matrix3d MarkerCovariance(const Hypothesis& h) {
     if (!options.per_view_noise) return h.fit.covariance;
-    if (calibration_noise.empty()) {
-      const double noise = UniformNoise(h);
-      // Every view with one noise σ: Σ = σ² (JᵀJ)⁻¹, the fit's covariance rescaled (its normal
-      // matrix is the one at this position over these views), without projecting again.
-      if (noise > 0.0)
-        return (noise * noise / (options.refine.pixel_sigma * options.refine.pixel_sigma)) * h.fit.covariance;
-    }
+    // Every view with one noise σ: Σ = σ² (JᵀJ)⁻¹, the fit's covariance rescaled (its normal matrix
+    // is the one at this position over these views), without inverting again.
+    const double noise = UniformNoise(h);
+    const double fit_sigma2 = options.refine.pixel_sigma * options.refine.pixel_sigma;
+    if (noise > 0.0 && calibration_noise.empty()) return (noise * noise / fit_sigma2) * h.fit.covariance;
     Eigen::Matrix3d information = Eigen::Matrix3d::Zero();
     view_cameras.clear();
     view_jacobians.clear();
@@ -693,23 +715,25 @@ struct Reconstructor::Impl {
       Eigen::Vector2d uv;
       Eigen::Matrix<double, 2, 3> J;
       if (!projection[c].ProjectCamera(projection[c].ToCamera(h.fit.position), &uv, &J)) return h.fit.covariance;
-      const double noise = cams[c].blobs[h.blob_of_cam[c]].noise_px;
-      information.noalias() += J.transpose() * J / (noise * noise);
+      const double sigma = cams[c].blobs[h.blob_of_cam[c]].noise_px;
+      if (noise == 0.0) information.noalias() += J.transpose() * J / (sigma * sigma);
       view_cameras.push_back(c);
       view_jacobians.push_back(J);
-      view_noise.push_back(noise);
+      view_noise.push_back(sigma);
     }
-    const auto centroid = geometry::InvertInformation(information);
+    const auto centroid = noise > 0.0 ? std::optional<Eigen::Matrix3d>((noise * noise / fit_sigma2) * h.fit.covariance)
+                                      : geometry::InvertInformation(information);
     if (!centroid) return h.fit.covariance;
     if (calibration_noise.empty()) return *centroid;
     return *centroid +
            calibration_noise.PointCovariance(rig, view_cameras, view_jacobians, view_noise, *centroid, h.fit.position);
   }
 
-  // The output marker of an accepted hypothesis; marks its blobs taken by marker `index`.
-  Marker3D Accept(Hypothesis* h, int index) {
+  // The output marker of an accepted hypothesis, into m (its buffers reused); marks its blobs taken
+  // by marker `index`.
+  void Accept(Hypothesis* h, int index, Marker3D* out) {
     h->accepted = true;
-    Marker3D m;
+    Marker3D& m = *out;
     m.position = h->fit.position;
     m.residual_px = h->fit.residual_px;
     m.residual_m = h->fit.residual_m;
@@ -717,9 +741,11 @@ struct Reconstructor::Impl {
     m.seeded = h->seeded;
     const int views = h->NumViews();
     // The fit's errors are the views' when no view was added after it (Build's last look may add).
+    m.errors_px.clear();
     if (static_cast<int>(h->fit.errors_px.size()) == views) m.errors_px = h->fit.errors_px;
-    m.observations.reserve(views);
-    m.blobs.reserve(views);
+    m.observations.clear();
+    m.blobs.clear();
+    m.camera_mask = 0;
     for (int c = 0; c < num_cameras; ++c) {
       const int b = h->blob_of_cam[c];
       if (b < 0) continue;
@@ -728,16 +754,15 @@ struct Reconstructor::Impl {
       m.blobs.push_back(b);
       if (c < 64) m.camera_mask |= uint64_t{1} << c;
     }
-    return m;
   }
 
-  // Step 5: greedy conflict resolution, most views first, then smallest residual.
-  std::vector<Marker3D> ResolveConflicts(CorrespondenceStats* st) {
+  // Step 5: greedy conflict resolution, most views first, then smallest residual; the markers into
+  // *markers (its elements reused).
+  void ResolveConflicts(CorrespondenceStats* st, std::vector<Marker3D>* markers) {
     using Key = std::tuple<int, double, int, int>;  // (-views, residual, id, version)
     std::priority_queue<Key, std::vector<Key>, std::greater<Key>> queue;
     for (int id = 0; id < num_hyps; ++id) queue.emplace(-hyps[id].NumViews(), hyps[id].fit.residual_px, id, 0);
-    std::vector<Marker3D> markers;
-    markers.reserve(num_hyps);
+    int accepted = 0;
     while (!queue.empty()) {
       const auto [neg_views, residual, id, version] = queue.top();
       queue.pop();
@@ -749,6 +774,7 @@ struct Reconstructor::Impl {
       for (int c = 0; c < num_cameras; ++c) {
         if (h.blob_of_cam[c] >= 0 && cams[c].taken[h.blob_of_cam[c]] >= 0) {
           h.blob_of_cam[c] = -1;
+          --h.views;
           conflict = true;
         }
       }
@@ -760,12 +786,14 @@ struct Reconstructor::Impl {
       }
       const int views = h.NumViews();
       if (views < options.min_views) continue;
-      if (views == 2 && !TwoViewAcceptable(h, markers)) continue;
+      if (views == 2 && !TwoViewAcceptable(h, *markers, accepted)) continue;
       if (views == 2) ++st->two_view;
-      markers.push_back(Accept(&h, static_cast<int>(markers.size())));
+      if (static_cast<int>(markers->size()) == accepted) markers->emplace_back();
+      Accept(&h, accepted, &(*markers)[accepted]);
+      ++accepted;
     }
-    st->accepted = static_cast<int>(markers.size());
-    return markers;
+    markers->resize(accepted);
+    st->accepted = accepted;
   }
 
   // Step 6's count: rejected hypotheses that are not a part of one accepted marker.
@@ -787,9 +815,10 @@ struct Reconstructor::Impl {
     return ghosts;
   }
 
-  std::vector<Marker3D> Run(const FrameSet& frame,
-                            const std::vector<Eigen::Vector3d>& predicted,
-                            CorrespondenceStats* stats) {
+  void Run(const FrameSet& frame,
+           const std::vector<Eigen::Vector3d>& predicted,
+           CorrespondenceStats* stats,
+           std::vector<Marker3D>* markers) {
     GLINT_CHECK_MSG(static_cast<int>(frame.cameras.size()) == num_cameras,
                     "frame set has " << frame.cameras.size() << " cameras, the rig " << num_cameras);
     CorrespondenceStats st;
@@ -798,10 +827,9 @@ struct Reconstructor::Impl {
     SeedFromPredictions(predicted, &st);
     MatchPairs(&st);
     st.hypotheses = num_hyps;
-    std::vector<Marker3D> markers = ResolveConflicts(&st);
+    ResolveConflicts(&st, markers);
     st.ghosts_rejected = CountGhosts();
     if (stats) *stats = st;
-    return markers;
   }
 
   std::vector<Observation> obs_scratch;  // per Build / refit
@@ -826,7 +854,17 @@ const Rig& Reconstructor::rig() const { return impl_->rig; }
 std::vector<Marker3D> Reconstructor::Reconstruct(const FrameSet& frame,
                                                  const std::vector<Eigen::Vector3d>& predicted,
                                                  CorrespondenceStats* stats) {
-  return impl_->Run(frame, predicted, stats);
+  std::vector<Marker3D> markers;
+  impl_->Run(frame, predicted, stats, &markers);
+  return markers;
+}
+
+void Reconstructor::Reconstruct(const FrameSet& frame,
+                                const std::vector<Eigen::Vector3d>& predicted,
+                                CorrespondenceStats* stats,
+                                std::vector<Marker3D>* markers) {
+  GLINT_CHECK(markers != nullptr);
+  impl_->Run(frame, predicted, stats, markers);
 }
 
 }  // namespace glint::reconstruct
