@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <string>
 #include <vector>
@@ -38,6 +39,7 @@ struct BenchFillArgs {
   std::string plots;         // folder for PNG plots (empty: none)
   int limb = 0;              // > 0: also the whole-limb condition with this many markers
   bool uncertainty = false;  // also the fill uncertainty: coverage of the 95 % ellipsoid, fitted model
+  std::string trials_out;    // CSV of every trial's mean error (empty: none)
 };
 
 // The complete files of mocap/ (data/README.md: no missing samples).
@@ -78,6 +80,32 @@ void PrintUncertainty(const std::vector<predict::MethodInfo>& methods, const std
 }
 
 std::string BaseName(const std::string& path) { return std::filesystem::path(path).filename().string(); }
+
+// One CSV line per trial: where the gap was, which markers, and the method's mean error over it.
+void WriteTrials(std::ostream& out,
+                 const std::string& file,
+                 const Trajectories& data,
+                 const char* condition,
+                 double length,
+                 const char* method,
+                 const std::vector<predict::GapTrial>& trials,
+                 const predict::GapErrors& errors) {
+  for (size_t k = 0; k < trials.size() && k < errors.trial_mean.size(); ++k) {
+    std::string labels;
+    for (int m : trials[k].markers) labels += (labels.empty() ? "" : "+") + data.Label(m);
+    char line[160];
+    std::snprintf(line,
+                  sizeof(line),
+                  ",%s,%.2f,%s,%zu,%d,%.2f\n",
+                  condition,
+                  length,
+                  method,
+                  k,
+                  trials[k].onset,
+                  1e3 * errors.trial_mean[k]);
+    out << file << "," << labels << line;
+  }
+}
 
 void PrintRow(const predict::GapProtocolOptions& protocol,
               const std::string& method,
@@ -139,6 +167,12 @@ void RunBenchFill(const BenchFillArgs& a) {
 
   std::vector<Row> rows;
   std::vector<Pooled> for_uncertainty(methods.size());
+  std::ofstream trials_out;
+  if (!a.trials_out.empty()) {
+    trials_out.open(a.trials_out);
+    if (!trials_out) throw Error("--trials-out: cannot write " + a.trials_out);
+    trials_out << "file,markers,condition,gap_s,method,trial,onset_frame,mean_mm\n";
+  }
   if (!a.json) {
     std::printf("pooled over %zu file(s):", files.size());
     for (const std::string& f : files) std::printf(" %s", BaseName(f).c_str());
@@ -172,6 +206,15 @@ void RunBenchFill(const BenchFillArgs& a) {
           predict::GapErrors one;
           predict::EvaluateGaps(protocol, m.method, data[i], trials[i], &one);
           row.per_file.push_back(predict::Summarise(one));
+          if (trials_out.is_open())
+            WriteTrials(trials_out,
+                        BaseName(files[i]),
+                        data[i],
+                        cluster == 2 ? limb_label : (cluster ? "3 markers" : "1 marker"),
+                        length,
+                        m.name,
+                        trials[i],
+                        one);
           if (cluster == 0) {
             Pooled& u = for_uncertainty[k];
             u.errors.insert(u.errors.end(), one.errors.begin(), one.errors.end());
@@ -337,6 +380,9 @@ void AddBenchFillCommand(CLI::App& bench) {
                 args->uncertainty,
                 "Also the fill uncertainty: coverage of the 95 % ellipsoid per method and the error model fitted to "
                 "the errors (predict/fill_uncertainty.h)");
+  cmd->add_option("--trials-out",
+                  args->trials_out,
+                  "Write every trial (file, markers, condition, gap, method, onset frame, mean error mm) to this CSV");
   cmd->add_option("--plots", args->plots, "Folder to write PNG plots to (error vs gap length, vs horizon)");
   cmd->footer(
       "Protocol: a gap at a random complete marker and onset (at least 2 s of history before it), alone or with\n"

@@ -171,6 +171,8 @@ void EvaluateGaps(const GapProtocolOptions& options,
     AttachFillUncertainty(input, &output);
     errors->missing_samples += static_cast<int64_t>(trial.length) * trial.markers.size();
 
+    double trial_sum = 0.0;
+    int trial_count = 0;
     for (int k = 0; k < trial.length; ++k)
       for (int m : trial.markers) {
         const Sample& s = output.At(onset + k, m);
@@ -181,6 +183,8 @@ void EvaluateGaps(const GapProtocolOptions& options,
         const Eigen::Vector3d error = s.position - complete.At(trial.onset + k, m).position;
         const double e = error.norm();
         errors->errors.push_back(e);
+        trial_sum += e;
+        ++trial_count;
         // Causal: from the last frame before the gap; offline: from the nearer side (an edge gap has one).
         const bool after = !info->causal && onset + trial.length < input.NumFrames();
         const int frames = after ? std::min(k + 1, trial.length - k) : k + 1;
@@ -192,6 +196,7 @@ void EvaluateGaps(const GapProtocolOptions& options,
             ++errors->horizon_count[h];
           }
       }
+    errors->trial_mean.push_back(trial_count > 0 ? trial_sum / trial_count : 0.0);
   }
 }
 

@@ -58,9 +58,10 @@ struct GapErrors {
   std::vector<double> mahalanobis2;  // per error: eᵀ Σ⁻¹ e under the sample's covariance; -1 where unknown
   std::vector<double> horizon_sum;   // per horizon: summed error over the trials reaching it
   std::vector<int> horizon_count;
-  double seconds = 0.0;         // time spent filling the gap frames
-  int64_t missing_samples = 0;  // marker-frames filled (for the runtime per sample)
-  int64_t unfilled = 0;         // gap samples the method left missing (counted, not scored)
+  std::vector<double> trial_mean;  // per trial: the mean error over its scored samples (0 if none)
+  double seconds = 0.0;            // time spent filling the gap frames
+  int64_t missing_samples = 0;     // marker-frames filled (for the runtime per sample)
+  int64_t unfilled = 0;            // gap samples the method left missing (counted, not scored)
 };
 
 // Fills every trial with `method` and appends to *errors. For a causal method the time is that of

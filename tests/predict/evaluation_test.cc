@@ -72,6 +72,14 @@ TEST(GapProtocol, RigidFillIsExactOnARigidBodyAndHoldIsNot) {
   ASSERT_EQ(h.horizon_mean.size(), options.horizons.size());
   EXPECT_EQ(h.horizon_mean.back(), 0.0);  // 500 ms is not inside a 0.5 s gap (frames 0..59)
   EXPECT_GT(h.horizon_mean[0], 0.0);
+  // One mean per trial; equal-length single-marker trials average to the pooled mean.
+  ASSERT_EQ(hold.trial_mean.size(), trials.size());
+  double sum = 0.0;
+  for (double m : hold.trial_mean) {
+    EXPECT_GT(m, 0.0);
+    sum += m;
+  }
+  EXPECT_NEAR(sum / trials.size(), h.mean, 1e-12);
 }
 
 TEST(GapProtocol, TimingRepeatsGiveTheSameErrors) {
