@@ -48,14 +48,28 @@ bool NeighbourModel::Features(const std::vector<Eigen::Vector3d>& neighbours,
 }
 
 bool NeighbourModel::AddSample(const std::vector<Eigen::Vector3d>& neighbours, const Eigen::Vector3d& target) {
+  Eigen::Vector3d y;
+  if (!SampleFeatures(neighbours, target, &sample_x_, &y)) return false;
+  AddFeatures(sample_x_, y);
+  return true;
+}
+
+bool NeighbourModel::SampleFeatures(const std::vector<Eigen::Vector3d>& neighbours,
+                                    const Eigen::Vector3d& target,
+                                    Eigen::VectorXd* x,
+                                    Eigen::Vector3d* y) const {
   geometry::Similarity3 t;
-  if (!Features(neighbours, &t, &x_)) return false;
-  const Eigen::Vector3d y = t.R.transpose() * (target - t.t) - reference_target_;
-  xtx_.selfadjointView<Eigen::Lower>().rankUpdate(x_);
-  xty_.noalias() += x_ * y.transpose();
+  if (!Features(neighbours, &t, x)) return false;
+  *y = t.R.transpose() * (target - t.t) - reference_target_;
+  return true;
+}
+
+void NeighbourModel::AddFeatures(const Eigen::VectorXd& x, const Eigen::Vector3d& y) {
+  GLINT_CHECK(x.size() == 3 * NumNeighbours());
+  xtx_.selfadjointView<Eigen::Lower>().rankUpdate(x);
+  xty_.noalias() += x * y.transpose();
   ++samples_;
   max_residual_ = std::max(max_residual_, y.norm());
-  return true;
 }
 
 namespace {

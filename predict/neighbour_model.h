@@ -51,6 +51,13 @@ class NeighbourModel {
   // Adds a frame where the neighbours and the target were measured. False (sample not used) when
   // the neighbours' rigid transform is degenerate.
   bool AddSample(const std::vector<Eigen::Vector3d>& neighbours, const Eigen::Vector3d& target);
+  // The same in two steps, so that models with the same reference and weights share the Kabsch fit:
+  // the sample's features (false when degenerate), then adding them.
+  bool SampleFeatures(const std::vector<Eigen::Vector3d>& neighbours,
+                      const Eigen::Vector3d& target,
+                      Eigen::VectorXd* x,
+                      Eigen::Vector3d* y) const;
+  void AddFeatures(const Eigen::VectorXd& x, const Eigen::Vector3d& y);
   int NumSamples() const { return samples_; }
   // Solves the ridge regression from the samples added so far (B = 0 without any).
   void Solve();
@@ -85,6 +92,7 @@ class NeighbourModel {
   int samples_ = 0;
   double max_residual_ = 0.0;  // largest |y| among the samples, m
   mutable Eigen::VectorXd x_;  // scratch
+  Eigen::VectorXd sample_x_;   // scratch of AddSample
 };
 
 }  // namespace glint::predict

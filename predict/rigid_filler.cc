@@ -30,6 +30,11 @@ std::string RigidFillerOptions::Check() const {
   if (!(constraint_rate >= 0.0)) return "RigidFillerOptions.constraint_rate must be >= 0 Hz";
   if (!(drift_time >= 0.0) || !(drift_window > 0.0))
     return "RigidFillerOptions.drift_time must be >= 0 s and drift_window > 0 s";
+  if (!(second_window >= 0.0 && second_window <= 60.0)) return "RigidFillerOptions.second_window must be in [0, 60] s";
+  if (!(second_weight >= 0.0 && second_weight <= 1.0)) return "RigidFillerOptions.second_weight must be in [0, 1]";
+  if (!(validation >= 0.0 && validation <= 10.0)) return "RigidFillerOptions.validation must be in [0, 10] s";
+  if (!(second_delay >= 0.0 && second_delay <= 10.0)) return "RigidFillerOptions.second_delay must be in [0, 10] s";
+  if (!(second_ramp > 0.0)) return "RigidFillerOptions.second_ramp must be > 0 s";
   return {};
 }
 
@@ -46,11 +51,16 @@ void RigidFiller::Reset(int num_markers, double rate_hz) {
   decay_ = options_.blend_time > 0.0 ? std::exp(-1.0 / (rate_hz * options_.blend_time)) : 0.0;
   Gap empty;
   empty.model = NeighbourModel(options_.model);
+  empty.model2 = NeighbourModel(options_.model);
+  validation_[0] = validation_[1] = NeighbourModel(options_.model);
   gaps_.assign(n_, empty);
   reference_.assign(n_, std::vector<Eigen::Vector3d>());
   previous_.assign(n_, Eigen::Vector3d::Zero());
   previous_measured_.assign(n_, 0);
-  history_frames_ = static_cast<int>(std::ceil(std::max(options_.train_window, options_.drift_window) * rate_hz)) + 1;
+  const double second =
+      options_.second_window > 0.0 ? options_.second_window + options_.validation + options_.second_delay : 0.0;
+  history_frames_ =
+      static_cast<int>(std::ceil(std::max({options_.train_window, second, options_.drift_window}) * rate_hz)) + 1;
   history_size_ = history_head_ = 0;
   stride_ = std::max(1, static_cast<int>(std::lround(options_.train_stride * rate_hz)));
   history_positions_.assign(static_cast<size_t>(history_frames_) * n_, Eigen::Vector3d::Zero());
@@ -58,19 +68,54 @@ void RigidFiller::Reset(int num_markers, double rate_hz) {
 }
 
 void RigidFiller::BuildModel(int i, const std::vector<int>& set) {
-  const ConstraintMatrix& cm = fallback_.Constraints();
   Gap& gap = gaps_[i];
+  // CHOICE (kept from session 6): the window counts from the newest frame, also when a change of
+  // neighbours rebuilds the model later in the gap (whose frames, i missing, are skipped).
+  TrainModels(i, set, 0, {options_.train_window, 1, &gap.model}, {}, reference_[i].data());
+  gap.model_valid = true;
+  gap.model2_valid = false;
+  FitDrift(i, set);
+}
+
+void RigidFiller::BuildSecondModel(int i, const std::vector<int>& set) {
+  Gap& gap = gaps_[i];
+  TrainModels(i, set, gap.frames, {options_.second_window, 1, &gap.model2}, {}, reference_[i].data());
+  gap.weight2 = options_.second_weight;
+  // Inverse mean squared errors of the pseudo-gap as the weights: w2 = e1 / (e1 + e2).
+  double e1 = 0.0, e2 = 0.0;
+  constexpr double kFloor = 1e-10;  // m^2: two exact models share equally
+  if (options_.validation > 0.0 && ValidationErrors(i, set, &e1, &e2))
+    gap.weight2 = (e1 + kFloor) / (e1 + e2 + 2.0 * kFloor);
+  gap.model2_valid = true;
+  gap.model2_frame = gap.frames;
+}
+
+void RigidFiller::TrainModels(int i,
+                              const std::vector<int>& set,
+                              int k_ref,
+                              const Training& a,
+                              const Training& b,
+                              const Eigen::Vector3d* reference) {
+  const ConstraintMatrix& cm = fallback_.Constraints();
+  const Eigen::Vector3d* ref = reference ? reference : HistoryPositions(k_ref);
   from_.clear();
   weights_.clear();
   for (int j : set) {
-    from_.push_back(reference_[i][j]);
+    from_.push_back(ref[j]);
     weights_.push_back(std::pow(cm.Range(i, j) + 1e-3, -options_.weight_power));
   }
-  gap.model.Reset(from_, reference_[i][i], weights_);
-  // Training frames: the recent history (before the gap, since i is missing in the gap), newest
-  // first, every stride_ frames, where i and every neighbour were measured.
-  const int train_frames = std::min(history_size_, static_cast<int>(std::ceil(options_.train_window * rate_)) + 1);
-  for (int k = stride_; k < train_frames; k += stride_) {
+  a.model->Reset(from_, ref[i], weights_);
+  if (b.model) b.model->Reset(from_, ref[i], weights_);
+  // Training frames: the recent history before the reference (before the gap, since i is missing in
+  // the gap), newest first, every `every` * stride_ frames, where i and every neighbour were
+  // measured. A frame computed for one model goes into the other too where it is in its window.
+  const int k0 = k_ref;
+  const auto frames = [&](double window) { return k0 + static_cast<int>(std::ceil(window * rate_)) + 1; };
+  const int end_a = frames(a.window), end_b = b.model ? frames(b.window) : 0;
+  const int end = std::min(history_size_, std::max(end_a, end_b));
+  for (int k = k0 + stride_, step = 1; k < end; k += stride_, ++step) {
+    const bool in_a = k < end_a, in_b = k < end_b;
+    if (!(in_a && step % a.every == 0) && !(in_b && step % b.every == 0)) continue;
     const uint8_t* measured = HistoryMeasured(k);
     const Eigen::Vector3d* positions = HistoryPositions(k);
     if (!measured[i]) continue;
@@ -79,11 +124,48 @@ void RigidFiller::BuildModel(int i, const std::vector<int>& set) {
     if (!all) continue;
     to_.clear();
     for (int j : set) to_.push_back(positions[j]);
-    gap.model.AddSample(to_, positions[i]);
+    if (!a.model->SampleFeatures(to_, positions[i], &x_, &y_)) continue;
+    if (in_a) a.model->AddFeatures(x_, y_);
+    if (in_b) b.model->AddFeatures(x_, y_);
   }
-  gap.model.Solve();
-  gap.model_valid = true;
-  FitDrift(i, set);
+  a.model->Solve();
+  if (b.model) b.model->Solve();
+}
+
+bool RigidFiller::ValidationErrors(int i, const std::vector<int>& set, double* e1, double* e2) {
+  const int k0 = gaps_[i].frames, k_ref = k0 + static_cast<int>(std::lround(options_.validation * rate_));
+  if (k_ref + stride_ * 4 >= history_size_) return false;
+  const uint8_t* measured = HistoryMeasured(k_ref);
+  if (!measured[i]) return false;
+  for (int j : set)
+    if (!measured[j]) return false;
+  TrainModels(i,
+              set,
+              k_ref,
+              {options_.train_window, 2, &validation_[0]},
+              {options_.second_window, 2, &validation_[1]},
+              nullptr);
+  double sum[2] = {0.0, 0.0};
+  int count = 0;
+  for (int k = k_ref - stride_; k >= k0; k -= stride_) {
+    const uint8_t* m = HistoryMeasured(k);
+    const Eigen::Vector3d* positions = HistoryPositions(k);
+    if (!m[i]) continue;
+    to_.clear();
+    bool all = true;
+    for (int j : set) {
+      all = all && m[j];
+      to_.push_back(positions[j]);
+    }
+    Eigen::Vector3d p[2];
+    if (!all || !validation_[0].Predict(to_, &p[0]) || !validation_[1].Predict(to_, &p[1])) continue;
+    for (int v = 0; v < 2; ++v) sum[v] += (p[v] - positions[i]).squaredNorm();
+    ++count;
+  }
+  if (count == 0) return false;
+  *e1 = sum[0] / count;
+  *e2 = sum[1] / count;
+  return true;
 }
 
 void RigidFiller::FitDrift(int i, const std::vector<int>& set) {
@@ -120,6 +202,9 @@ bool RigidFiller::CarryAlong(
   Gap& gap = gaps_[i];
   if (static_cast<int>(set.size()) >= options_.min_neighbours) {
     if (build) BuildModel(i, set);
+    const bool second = options_.second_window > 0.0;
+    const int delay = static_cast<int>(std::lround(options_.second_delay * rate_));
+    if (second && gap.model_valid && !gap.model2_valid && gap.frames >= delay) BuildSecondModel(i, set);
     to_.clear();
     for (int j : set) to_.push_back(frame[j].position);
     const double t = (gap.frames + 1) / rate_;  // s since the reference frame
@@ -127,8 +212,16 @@ bool RigidFiller::CarryAlong(
                                       ? Eigen::Vector3d(gap.drift_velocity * t * std::exp(-t / options_.drift_time))
                                       : Eigen::Vector3d::Zero();
     if (gap.model_valid && gap.model.NumNeighbours() == static_cast<int>(set.size()) &&
-        gap.model.Predict(to_, out, drift))
+        gap.model.Predict(to_, out, drift)) {
+      Eigen::Vector3d p2;
+      if (second && gap.model2_valid && gap.model2.NumNeighbours() == static_cast<int>(set.size()) &&
+          gap.model2.Predict(to_, &p2, drift)) {
+        const double ramp = std::min(1.0, (gap.frames - gap.model2_frame + 1) / (options_.second_ramp * rate_));
+        const double w = gap.weight2 * ramp;
+        *out = (1.0 - w) * *out + w * p2;
+      }
       return true;
+    }
   }
   if (!options_.translate_with_few) return false;
   // Too few (or collinear) neighbours: follow their weighted mean displacement.

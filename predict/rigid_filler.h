@@ -56,6 +56,20 @@ struct RigidFillerOptions {
   // made 0.5-2 s gaps worse; this shape is better or equal in every cell. 0: off.
   double drift_time = 0.05;     // s
   double drift_window = 0.035;  // s (4 frames at 120 Hz)
+  // Two models, weighted by the recent past (issue 21 item 1; `segment` uses it, `rigid` not, to stay
+  // fast): a second regression learnt on the last `second_window` s (0: none) is built `second_delay`
+  // s into the gap (short gaps, the common case, never pay for it; the first frames are the drift's
+  // and the short model's anyway) and blended in over `second_ramp` s with weight w2. w2 =
+  // second_weight, or with `validation` > 0 the recent past's skill: both models are trained again
+  // before a pseudo-gap of `validation` s that ends at the reference frame and predict i over it
+  // (the frames where i was measured); w2 = e1 / (e1 + e2) of their mean squared errors (inverse-MSE
+  // weights). Ours (measured on `glint bench fill`, docs/prediction.md); the windows' choice is the
+  // intercorrelation idea of Gloersen & Federolf 2016 learnt on two time scales.
+  double second_window = 0.0;  // s
+  double second_weight = 0.5;  // w2 without validation
+  double validation = 0.0;     // s
+  double second_delay = 0.1;   // s
+  double second_ramp = 0.1;    // s
 
   std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
@@ -80,7 +94,10 @@ class RigidFiller : public CausalFiller {
     std::vector<int> candidates;  // rigid neighbours measured in the reference frame, best first
     std::vector<int> used;        // neighbours used in the last frame (empty: fallback)
     bool model_valid = false;     // `model` is built for `used`
-    NeighbourModel model;
+    NeighbourModel model, model2;
+    double weight2 = 0.5;
+    bool model2_valid = false;
+    int model2_frame = 0;
     Eigen::Vector3d offset = Eigen::Vector3d::Zero();
     int frames = 0;                                            // gap frames before this one
     Eigen::Vector3d drift_velocity = Eigen::Vector3d::Zero();  // m/s, reference frame
@@ -94,6 +111,27 @@ class RigidFiller : public CausalFiller {
   bool CarryAlong(
       int i, const std::vector<int>& set, const std::vector<Sample>& frame, bool build, Eigen::Vector3d* out);
   void BuildModel(int i, const std::vector<int>& set);
+  // One model to train: its window (s before the reference frame), every how many strides a frame
+  // is taken, and the model (null: none).
+  struct Training {
+    double window = 0.0;
+    int every = 1;
+    NeighbourModel* model = nullptr;
+  };
+  // Trains a (and b) for i carried by `set` on the frames before history frame k_ref, with the
+  // reference configuration `reference` (n_ positions; null: history frame k_ref's); one Kabsch fit
+  // per frame for both.
+  void TrainModels(int i,
+                   const std::vector<int>& set,
+                   int k_ref,
+                   const Training& a,
+                   const Training& b,
+                   const Eigen::Vector3d* reference);
+  void BuildSecondModel(int i, const std::vector<int>& set);
+  // The recent past's skill (item 1 of issue 21): a pseudo-gap `validation` s before the reference
+  // frame, both windows' models trained before it and their mean squared errors *e1, *e2 predicting
+  // i over it. False without enough history.
+  bool ValidationErrors(int i, const std::vector<int>& set, double* e1, double* e2);
   // gap.drift_velocity from the model's residuals on the frames before the gap.
   void FitDrift(int i, const std::vector<int>& set);
   size_t HistorySlot(int k) const {
@@ -106,6 +144,9 @@ class RigidFiller : public CausalFiller {
   double rate_ = 0.0;
   int n_ = 0;
   std::vector<Gap> gaps_;
+  NeighbourModel validation_[2];  // the two models of the pseudo-gap (ValidationErrors)
+  Eigen::VectorXd x_;             // scratch of TrainModels
+  Eigen::Vector3d y_;
   std::vector<std::vector<Eigen::Vector3d>> reference_;  // [i]: positions of the reference frame
   std::vector<Eigen::Vector3d> previous_;                // last frame's measured positions
   std::vector<uint8_t> previous_measured_;

@@ -37,7 +37,14 @@
 namespace glint::predict {
 
 struct SegmentFillerOptions {
-  RigidFillerOptions rigid;         // the prior, and the fill where no segment applies
+  // The prior, and the fill where no segment applies: `rigid` with a second, 5 s model weighted by a
+  // 0.5 s pseudo-gap (predict/rigid_filler.h; measured in docs/prediction.md, session 10).
+  RigidFillerOptions rigid = [] {
+    RigidFillerOptions o;
+    o.second_window = 5.0;
+    o.validation = 0.5;
+    return o;
+  }();
   double segment_range = 0.05;      // m; markers within this distance range of i share its segment
   int max_members = 4;              // markers of a segment (with i), most rigid first
   int parent_size = 4;              // markers of the parent frame (most rigid non-members)

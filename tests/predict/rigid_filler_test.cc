@@ -167,6 +167,39 @@ TEST(RigidFiller, DriftContinuesTheMotionRelativeToTheNeighbours) {
   EXPECT_LT(e_drift, 0.7 * e_plain) << "drift " << e_drift << ", plain " << e_plain;
 }
 
+// The hinged body, but marker F's hinge bent the other way until 2.2 s: a model learnt on
+// the last 5 s mixes both; the one on the last 2 s knows only the present. The pseudo-gap before the
+// reference (validation) finds that and weights the 2 s model, where a fixed 50/50 blend does not.
+TEST(RigidFiller, SecondModelIsWeightedByTheRecentPast) {
+  const int frames = 720;
+  const double rate = 120.0;
+  Trajectories truth = HingedBody(frames, rate);
+  for (int f = 0; f < 264; ++f) {  // before 2.2 s: F on a hinge bending the other way
+    const double s = f / rate;
+    const Eigen::Matrix3d world_from_body = Eigen::AngleAxisd(0.5 * s, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    const Eigen::Vector3d origin(0.2 * s, 0.0, 1.0);
+    const Eigen::Matrix3d hinge =
+        Eigen::AngleAxisd(-0.5 * std::sin(2.0 * s), Eigen::Vector3d::UnitY()).toRotationMatrix();
+    const Eigen::Vector3d f_body = Eigen::Vector3d(0.15, 0.0, 0.0) + hinge * Eigen::Vector3d(0.2, -0.02, 0.03);
+    truth.SetMeasured(f, 5, origin + world_from_body * f_body);
+  }
+  Trajectories input = truth;
+  for (int f = 600; f < 660; ++f) input.SetMissing(f, 5);  // 0.5 s at 5 s
+  RigidFillerOptions one, fixed, validated;
+  fixed.second_window = validated.second_window = 5.0;
+  validated.validation = 0.5;
+  double e[3] = {0.0, 0.0, 0.0};
+  const RigidFillerOptions* options[3] = {&one, &fixed, &validated};
+  for (int k = 0; k < 3; ++k) {
+    RigidFiller filler(*options[k]);
+    const Trajectories out = FillCausal(filler, input);
+    for (int f = 600; f < 660; ++f) e[k] += (out.At(f, 5).position - truth.At(f, 5).position).norm() / 60;
+  }
+  EXPECT_GT(e[1], 1.3 * e[0]) << "the old frames must mislead the 5 s model: " << e[0] << " / " << e[1] << " m";
+  EXPECT_LT(e[2], 0.7 * e[1]) << "validated " << e[2] << " m, fixed blend " << e[1] << " m";
+  EXPECT_LT(e[2], 1.2 * e[0]) << "validated " << e[2] << " m, one model " << e[0] << " m";
+}
+
 TEST(RigidFillerOptions, Check) {
   RigidFillerOptions options;
   EXPECT_TRUE(options.Check().empty());
@@ -178,6 +211,12 @@ TEST(RigidFillerOptions, Check) {
   options = RigidFillerOptions();
   options.drift_window = 0.0;
   EXPECT_NE(options.Check().find("drift_window"), std::string::npos);
+  options = RigidFillerOptions();
+  options.second_weight = 1.5;
+  EXPECT_NE(options.Check().find("second_weight"), std::string::npos);
+  options = RigidFillerOptions();
+  options.second_ramp = 0.0;
+  EXPECT_NE(options.Check().find("second_ramp"), std::string::npos);
 }
 
 }  // namespace

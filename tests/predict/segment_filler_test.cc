@@ -60,7 +60,7 @@ TEST(SegmentFiller, LostSegmentFollowsItsJointBetterThanTheRigidFill) {
   SegmentFillerOptions options;
   options.distance_range = 0.0;
   SegmentFiller segment(options);
-  RigidFiller rigid;
+  RigidFiller rigid(SegmentFillerOptions().rigid);  // the segment filler's prior
   const Trajectories out = FillCausal(segment, input);
   const Trajectories prior = FillCausal(rigid, input);
   // How far each fill strays from the joint's sphere (the marker's true distance to the joint centre).
@@ -86,7 +86,7 @@ TEST(SegmentFiller, SingleLostMarkerKeepsTheRigidFill) {
   Trajectories input = truth;
   for (int f = 300; f < 360; ++f) input.SetMissing(f, 5);
   SegmentFiller segment;
-  RigidFiller rigid;
+  RigidFiller rigid(SegmentFillerOptions().rigid);  // the segment filler's prior
   const Trajectories a = FillCausal(segment, input), b = FillCausal(rigid, input);
   for (int f = 300; f < 360; ++f) EXPECT_EQ(a.At(f, 5).position, b.At(f, 5).position) << f;
 }
