@@ -89,4 +89,57 @@ std::optional<Similarity3> AlignPoints(const std::vector<Eigen::Vector3d>& from,
   return sim;
 }
 
+bool RigidAligner::Reset(const std::vector<Eigen::Vector3d>& from,
+                         const std::vector<double>& weights,
+                         double min_sv_ratio) {
+  GLINT_CHECK(weights.empty() || weights.size() == from.size());
+  min_sv_ratio_ = min_sv_ratio;
+  centred_.clear();
+  weights_.clear();
+  ok_ = false;
+  if (from.size() < 3) return false;
+  double wsum = 0.0;
+  mean_.setZero();
+  for (size_t i = 0; i < from.size(); ++i) {
+    const double w = weights.empty() ? 1.0 : weights[i];
+    if (!(w >= 0.0)) return false;
+    wsum += w;
+    mean_ += w * from[i];
+  }
+  if (!(wsum > 0.0)) return false;
+  mean_ /= wsum;
+  double var_from = 0.0;
+  for (size_t i = 0; i < from.size(); ++i) {
+    const double w = (weights.empty() ? 1.0 : weights[i]) / wsum;
+    weights_.push_back(w);
+    centred_.push_back(from[i] - mean_);
+    var_from += w * centred_.back().squaredNorm();
+  }
+  ok_ = var_from > 0.0;
+  return ok_;
+}
+
+bool RigidAligner::Fit(const Eigen::Vector3d* to, Similarity3* out) const {
+  if (!ok_) return false;
+  // About to[0] (any point would do, Σ w (from - mf) being 0): no cancellation far from the origin.
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d shift = Eigen::Vector3d::Zero();
+  for (size_t i = 0; i < centred_.size(); ++i) {
+    const Eigen::Vector3d wt = weights_[i] * (to[i] - to[0]);
+    shift += wt;
+    cov.noalias() += wt * centred_[i].transpose();
+  }
+  const Eigen::Vector3d mt = to[0] + shift;
+  double trace_ds = 0.0;
+  Eigen::Matrix3d R;
+  if (!RotationFromEigen(cov, min_sv_ratio_, &R, &trace_ds) && !RotationFromSvd(cov, min_sv_ratio_, &R, &trace_ds))
+    return false;
+  const Eigen::Vector3d t = mt - R * mean_;
+  if (!R.allFinite() || !t.allFinite()) return false;
+  out->scale = 1.0;
+  out->R = R;
+  out->t = t;
+  return true;
+}
+
 }  // namespace glint::geometry

@@ -30,4 +30,25 @@ std::optional<Similarity3> AlignPoints(const std::vector<Eigen::Vector3d>& from,
                                        const std::vector<double>& weights = {},
                                        double min_sv_ratio = 1e-9);
 
+// The same rigid fit (no scale) of one fixed `from` set, weighted, onto many `to` sets (issue 20: the
+// causal fill fits the same reference configuration to dozens of frames per gap). The reference is
+// centred once; since Σ w (from - mf) = 0, the cross-covariance needs no centring of `to`:
+// cov = Σ w (to - to_0) (from - mf)ᵀ / Σ w, t = mt - R mf. Same rotation and rejections as AlignPoints (equal
+// to rounding).
+class RigidAligner {
+ public:
+  // False (and Fit always false) for fewer than 3 points, a negative weight or no positive total.
+  bool Reset(const std::vector<Eigen::Vector3d>& from, const std::vector<double>& weights, double min_sv_ratio);
+  int Size() const { return static_cast<int>(centred_.size()); }
+  // to: Size() points. False where AlignPoints would return nullopt.
+  bool Fit(const Eigen::Vector3d* to, Similarity3* out) const;
+
+ private:
+  std::vector<Eigen::Vector3d> centred_;  // from - mf
+  std::vector<double> weights_;           // w / Σ w
+  Eigen::Vector3d mean_ = Eigen::Vector3d::Zero();
+  double min_sv_ratio_ = 1e-9;
+  bool ok_ = false;
+};
+
 }  // namespace glint::geometry

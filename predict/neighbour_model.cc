@@ -24,7 +24,7 @@ void NeighbourModel::Reset(const std::vector<Eigen::Vector3d>& reference_neighbo
   GLINT_CHECK(weights.size() == reference_neighbours.size());
   reference_ = reference_neighbours;
   reference_target_ = reference_target;
-  weights_ = weights;
+  aligner_.Reset(reference_, weights, options_.min_sv_ratio);
   const int d = 3 * NumNeighbours();
   xtx_.setZero(d, d);
   xty_.setZero(d, 3);
@@ -37,9 +37,7 @@ bool NeighbourModel::Features(const std::vector<Eigen::Vector3d>& neighbours,
                               geometry::Similarity3* now_from_reference,
                               Eigen::VectorXd* x) const {
   GLINT_CHECK(neighbours.size() == reference_.size());
-  const auto fit = geometry::AlignPoints(reference_, neighbours, /*with_scale=*/false, weights_, options_.min_sv_ratio);
-  if (!fit) return false;
-  *now_from_reference = *fit;
+  if (!aligner_.Fit(neighbours.data(), now_from_reference)) return false;
   const Eigen::Matrix3d rt = now_from_reference->R.transpose();
   x->resize(3 * NumNeighbours());
   for (int k = 0; k < NumNeighbours(); ++k)

@@ -84,11 +84,11 @@ class NeighbourModel {
   NeighbourModelOptions options_;
   std::vector<Eigen::Vector3d> reference_;
   Eigen::Vector3d reference_target_ = Eigen::Vector3d::Zero();
-  std::vector<double> weights_;
-  Eigen::MatrixXd xtx_;  // 3K x 3K
-  Eigen::MatrixXd xty_;  // 3K x 3
-  Eigen::MatrixXd b_;    // 3K x 3 (zero: plain rigid)
-  Eigen::MatrixXd l_;    // scratch of Solve: the Cholesky factor
+  geometry::RigidAligner aligner_;  // reference_ with the Kabsch weights, centred once
+  Eigen::MatrixXd xtx_;             // 3K x 3K
+  Eigen::MatrixXd xty_;             // 3K x 3
+  Eigen::MatrixXd b_;               // 3K x 3 (zero: plain rigid)
+  Eigen::MatrixXd l_;               // scratch of Solve: the Cholesky factor
   int samples_ = 0;
   double max_residual_ = 0.0;  // largest |y| among the samples, m
   mutable Eigen::VectorXd x_;  // scratch

@@ -127,5 +127,53 @@ TEST(AlignPoints, AgreesWithTheSvdOnEveryKindOfSet) {
   EXPECT_GT(well_determined, 1800);
 }
 
+// The pre-centred aligner agrees with AlignPoints (no scale) on random weighted sets, noisy and
+// exact, and rejects what it rejects.
+TEST(RigidAligner, AgreesWithAlignPoints) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  int compared = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    const int n = 3 + trial % 6;
+    const Eigen::Matrix3d R =
+        Eigen::AngleAxisd(3.0 * u(rng), Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized()).toRotationMatrix();
+    const Eigen::Vector3d t(u(rng), u(rng), 1000.0 * u(rng));  // far from the origin too
+    std::vector<Eigen::Vector3d> a, b;
+    std::vector<double> w;
+    for (int i = 0; i < n; ++i) {
+      a.emplace_back(u(rng), u(rng), u(rng));
+      b.push_back(R * a.back() + t + 0.01 * Eigen::Vector3d(u(rng), u(rng), u(rng)));
+      w.push_back(0.1 + std::abs(u(rng)));
+    }
+    // Thin sets (second singular value near the threshold) decide by rounding: not compared here.
+    if (!AlignPoints(a, b, false, w, 0.05)) continue;
+    ++compared;
+    RigidAligner aligner;
+    ASSERT_TRUE(aligner.Reset(a, w, 1e-3));
+    EXPECT_EQ(aligner.Size(), n);
+    Similarity3 fit;
+    ASSERT_TRUE(aligner.Fit(b.data(), &fit)) << trial;
+    const auto want = AlignPoints(a, b, false, w, 1e-3);
+    ASSERT_TRUE(want.has_value());
+    EXPECT_LT((fit.R - want->R).norm(), 1e-9) << trial;
+    EXPECT_LT((fit.t - want->t).norm(), 1e-8) << trial;
+    EXPECT_EQ(fit.scale, 1.0);
+  }
+  EXPECT_GT(compared, 150);
+  // Rejections: too few points, a negative weight, no weight, collinear targets.
+  RigidAligner aligner;
+  const std::vector<Eigen::Vector3d> two = {{0, 0, 0}, {1, 0, 0}};
+  EXPECT_FALSE(aligner.Reset(two, {}, 1e-3));
+  const std::vector<Eigen::Vector3d> three = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+  EXPECT_FALSE(aligner.Reset(three, {1.0, -1.0, 1.0}, 1e-3));
+  EXPECT_FALSE(aligner.Reset(three, {0.0, 0.0, 0.0}, 1e-3));
+  Similarity3 fit;
+  EXPECT_FALSE(aligner.Fit(three.data(), &fit));  // after a failed Reset
+  ASSERT_TRUE(aligner.Reset(three, {}, 1e-3));
+  const std::vector<Eigen::Vector3d> line = {{0, 0, 0}, {1, 0, 0}, {2, 0, 0}};
+  EXPECT_FALSE(aligner.Fit(line.data(), &fit));
+  EXPECT_FALSE(AlignPoints(three, line, false, {}, 1e-3).has_value());
+}
+
 }  // namespace
 }  // namespace glint::geometry
