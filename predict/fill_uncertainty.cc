@@ -53,14 +53,24 @@ const std::vector<FillErrorKnot>& FillErrorModelOf(uint8_t method) {
                                                        {0.392, 0.06076},
                                                        {0.783, 0.06971},
                                                        {1.53, 0.07733}};
-  static const std::vector<FillErrorKnot> kRigid = {{0.00833, 0.00067},
-                                                    {0.025, 0.00181},
-                                                    {0.05, 0.00403},
-                                                    {0.0917, 0.00665},
-                                                    {0.192, 0.00871},
-                                                    {0.392, 0.01143},
-                                                    {0.783, 0.01262},
-                                                    {1.53, 0.01588}};
+  static const std::vector<FillErrorKnot> kRigid = {{0.00833, 0.00042},
+                                                    {0.025, 0.00135},
+                                                    {0.05, 0.00361},
+                                                    {0.0917, 0.00625},
+                                                    {0.192, 0.00847},
+                                                    {0.392, 0.01099},
+                                                    {0.783, 0.01242},
+                                                    {1.53, 0.01596}};
+  // Session 10: segment's second model (predict/rigid_filler.h) makes its single-marker errors
+  // differ from rigid's beyond 0.1 s, so it has its own table.
+  static const std::vector<FillErrorKnot> kSegment = {{0.00833, 0.00042},
+                                                      {0.025, 0.00135},
+                                                      {0.05, 0.00361},
+                                                      {0.0917, 0.00615},
+                                                      {0.192, 0.00809},
+                                                      {0.392, 0.01055},
+                                                      {0.783, 0.01188},
+                                                      {1.53, 0.01544}};
   static const std::vector<FillErrorKnot> kSpline = {{0.00833, 0.00081},
                                                      {0.025, 0.00414},
                                                      {0.0417, 0.01598},
@@ -75,6 +85,13 @@ const std::vector<FillErrorKnot>& FillErrorModelOf(uint8_t method) {
                                                            {0.192, 0.00781},
                                                            {0.392, 0.01056},
                                                            {0.767, 0.01290}};
+  static const std::vector<FillErrorKnot> kSegmentOffline = {{0.00833, 0.00056},
+                                                             {0.025, 0.00144},
+                                                             {0.0417, 0.00319},
+                                                             {0.1, 0.00542},
+                                                             {0.192, 0.00790},
+                                                             {0.392, 0.00991},
+                                                             {0.767, 0.01283}};
   static const std::vector<FillErrorKnot> kPca = {{0.00833, 0.00130},
                                                   {0.025, 0.00299},
                                                   {0.0417, 0.00639},
@@ -94,13 +111,15 @@ const std::vector<FillErrorKnot>& FillErrorModelOf(uint8_t method) {
     case FillMethod::kPiazzaConstraint:
       return kPiazzaCm;
     case FillMethod::kRigid:
-    case FillMethod::kSegment:  // equal to rigid where one marker is lost (docs/prediction.md)
       return kRigid;
+    case FillMethod::kSegment:
+      return kSegment;
     case FillMethod::kSpline:
       return kSpline;
     case FillMethod::kRigidOffline:
-    case FillMethod::kSegmentOffline:  // single markers within 0.1 mm of rigid-offline (docs/prediction.md)
       return kRigidOffline;
+    case FillMethod::kSegmentOffline:
+      return kSegmentOffline;
     case FillMethod::kPca:
       return kPca;
     case FillMethod::kNone:
