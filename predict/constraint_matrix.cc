@@ -6,6 +6,10 @@
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
+#if defined(__x86_64__) && defined(__GNUC__)
+#include <immintrin.h>
+#define GLINT_CM_AVX 1
+#endif
 
 #include "core/error.h"
 #include "core/options.h"
@@ -22,7 +26,7 @@ std::string ConstraintMatrixOptions::Check() const {
 }
 
 ConstraintMatrix::ConstraintMatrix(int num_markers, const ConstraintMatrixOptions& options)
-    : n_(num_markers), stride_((num_markers + 3) / 4 * 4), options_(options) {
+    : n_(num_markers), stride_((num_markers + 7) / 8 * 8), options_(options) {
   CheckOptions(options);
   GLINT_CHECK(num_markers >= 0);
   const size_t pairs = static_cast<size_t>(n_) * stride_;
@@ -34,6 +38,43 @@ ConstraintMatrix::ConstraintMatrix(int num_markers, const ConstraintMatrixOption
   z_.assign(stride_, 0.0f);
   mask_.assign(stride_, 0.0f);
 }
+
+namespace {
+#if defined(GLINT_CM_AVX)
+// One row of Update, eight pairs per instruction (AVX, dispatched at run time; issue 20). The same
+// operations in the same order as the SSE2 loop (no FMA), so the results are equal bit for bit.
+__attribute__((target("avx"))) void UpdateRowAvx(int begin,
+                                                 int stride,
+                                                 float xi,
+                                                 float yi,
+                                                 float zi,
+                                                 const float* __restrict xs,
+                                                 const float* __restrict ys,
+                                                 const float* __restrict zs,
+                                                 const float* __restrict mask,
+                                                 float* __restrict mn,
+                                                 float* __restrict mx,
+                                                 float* __restrict count,
+                                                 float huge_value) {
+  const __m256 vx = _mm256_set1_ps(xi), vy = _mm256_set1_ps(yi), vz = _mm256_set1_ps(zi);
+  const __m256 one = _mm256_set1_ps(1.0f), huge = _mm256_set1_ps(huge_value);
+  for (int j = begin; j < stride; j += 8) {
+    const __m256 dx = _mm256_sub_ps(vx, _mm256_loadu_ps(xs + j)), dy = _mm256_sub_ps(vy, _mm256_loadu_ps(ys + j)),
+                 dz = _mm256_sub_ps(vz, _mm256_loadu_ps(zs + j));
+    const __m256 d2 = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)), _mm256_mul_ps(dz, dz));
+    const __m256 m = _mm256_loadu_ps(mask + j);
+    const __m256 for_min = _mm256_add_ps(d2, _mm256_mul_ps(_mm256_sub_ps(one, m), huge));
+    _mm256_storeu_ps(mn + j, _mm256_min_ps(for_min, _mm256_loadu_ps(mn + j)));
+    _mm256_storeu_ps(mx + j, _mm256_max_ps(_mm256_mul_ps(d2, m), _mm256_loadu_ps(mx + j)));
+    _mm256_storeu_ps(count + j, _mm256_add_ps(_mm256_loadu_ps(count + j), m));
+  }
+}
+bool CpuHasAvx() {
+  static const bool has = __builtin_cpu_supports("avx");
+  return has;
+}
+#endif
+}  // namespace
 
 void ConstraintMatrix::Update(const std::vector<Eigen::Vector3d>& positions, const std::vector<uint8_t>& measured) {
   GLINT_CHECK(static_cast<int>(positions.size()) == n_ && static_cast<int>(measured.size()) == n_);
@@ -59,6 +100,9 @@ void ConstraintMatrix::Update(const std::vector<Eigen::Vector3d>& positions, con
   // +huge for the minimum and 0 for the maximum, so that it changes nothing, without a branch.
   constexpr float kHuge = 1e30f;
   const int n = n_, stride = stride_;  // locals: the stores below could otherwise alias the members
+#if defined(GLINT_CM_AVX)
+  const bool avx = options_.allow_avx && CpuHasAvx();
+#endif
   for (int i = 0; i < n; ++i) {
     if (!measured[i]) continue;
     const float xi = x_[i], yi = y_[i], zi = z_[i];
@@ -71,6 +115,12 @@ void ConstraintMatrix::Update(const std::vector<Eigen::Vector3d>& positions, con
     const float* __restrict mask = mask_.data();
     // From the block holding j = i + 1 to the end of the row, four pairs at a time (SSE, the x86-64
     // baseline): the entries before i + 1 in that block and the padding get values never read.
+#if defined(GLINT_CM_AVX)
+    if (avx) {  // from the block of eight holding j = i + 1 (stride is a multiple of 8)
+      UpdateRowAvx((i + 1) / 8 * 8, stride, xi, yi, zi, xs, ys, zs, mask, mn, mx, count, kHuge);
+      continue;
+    }
+#endif
 #if defined(__SSE2__)
     const __m128 vx = _mm_set1_ps(xi), vy = _mm_set1_ps(yi), vz = _mm_set1_ps(zi);
     const __m128 one = _mm_set1_ps(1.0f), huge = _mm_set1_ps(kHuge);

@@ -29,6 +29,7 @@ struct ConstraintMatrixOptions {
   int min_frames = 1;             // frames measured together before a pair can be valid
   int iterations = 1;             // correction sweeps per Adjust call
   double predicted_weight = 0.5;  // weight of a correction towards a predicted reference
+  bool allow_avx = true;          // Update's AVX path where the CPU has it (false: SSE2; same results)
 
   std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
@@ -84,7 +85,7 @@ class ConstraintMatrix {
   }
 
   int n_ = 0;
-  int stride_ = 0;  // n_ rounded up to a multiple of 4: every row's vector loop ends on a whole block
+  int stride_ = 0;  // n_ rounded up to a multiple of 8: every row's vector loop ends on a whole block
   ConstraintMatrixOptions options_;
   std::vector<float> min2_, max2_;       // m^2, per pair
   std::vector<float> count_;             // frames measured together, per pair (float: one vector loop)

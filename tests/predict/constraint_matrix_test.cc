@@ -167,5 +167,36 @@ TEST(PiazzaFillerConstraintRate, LearnsFromEveryKthFrame) {
   EXPECT_NE(bad.Check().find("constraint_rate"), std::string::npos);
 }
 
+// Update's AVX path (where the CPU has it) and the SSE2 path give the same matrix bit for bit, for
+// sizes around the blocks of 4 and 8 and with markers coming and going.
+TEST(ConstraintMatrix, AvxAndSse2UpdatesAgree) {
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-2.0, 2.0);
+  std::bernoulli_distribution seen(0.8);
+  for (int n : {1, 3, 4, 7, 8, 9, 17, 41}) {
+    ConstraintMatrixOptions sse2;
+    sse2.allow_avx = false;
+    ConstraintMatrix a(n), b(n, sse2);
+    std::vector<Eigen::Vector3d> p(n);
+    std::vector<uint8_t> measured(n);
+    for (int frame = 0; frame < 50; ++frame) {
+      for (int i = 0; i < n; ++i) {
+        p[i] = Eigen::Vector3d(u(rng), u(rng), u(rng));
+        measured[i] = seen(rng);
+      }
+      a.Update(p, measured);
+      b.Update(p, measured);
+    }
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j) {
+        if (i == j) continue;
+        EXPECT_EQ(a.Count(i, j), b.Count(i, j)) << n << " " << i << " " << j;
+        EXPECT_EQ(a.Min(i, j), b.Min(i, j)) << n << " " << i << " " << j;
+        EXPECT_EQ(a.Max(i, j), b.Max(i, j)) << n << " " << i << " " << j;
+        EXPECT_GT(a.Count(i, j), 0);
+      }
+  }
+}
+
 }  // namespace
 }  // namespace glint::predict
