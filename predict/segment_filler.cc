@@ -26,6 +26,7 @@ std::string SegmentFillerOptions::Check() const {
   if (max_members < 3) return "SegmentFillerOptions.max_members must be >= 3 (a segment frame needs 3 markers)";
   if (parent_size < 3) return "SegmentFillerOptions.parent_size must be >= 3 (a parent frame needs 3 markers)";
   if (!(stride > 0.0)) return "SegmentFillerOptions.stride must be > 0 s";
+  if (!(joint_window > 0.0)) return "SegmentFillerOptions.joint_window must be > 0 s";
   if (min_fit_frames < 2) return "SegmentFillerOptions.min_fit_frames must be >= 2";
   if (!(max_joint_rms > 0.0)) return "SegmentFillerOptions.max_joint_rms must be > 0 m";
   if (!(prior_sigma > 0.0) || !(prior_sigma_rate >= 0.0))
@@ -91,7 +92,10 @@ void SegmentFiller::FitJoint(int i) {
   Eigen::Matrix<double, 6, 1> atb = Eigen::Matrix<double, 6, 1>::Zero();
   double btb = 0.0, segment_ss = 0.0;
   int frames = 0, segment_points = 0;
-  for (int k = 1; k < rigid_.HistorySize(); k += stride_) {  // k = 0 is this frame, where i is missing
+  // The last rigid.train_window s (the ring holds more for the second model, rigid_filler.h).
+  const int history =
+      std::min(rigid_.HistorySize(), static_cast<int>(std::ceil(options_.rigid.train_window * rate_)) + 1);
+  for (int k = 1; k < history; k += stride_) {  // k = 0 is this frame, where i is missing
     const uint8_t* measured = rigid_.HistoryMeasured(k);
     const Eigen::Vector3d* positions = rigid_.HistoryPositions(k);
     bool all = measured[i];

@@ -45,10 +45,14 @@ struct SegmentFillerOptions {
     o.validation = 0.5;
     return o;
   }();
-  double segment_range = 0.05;      // m; markers within this distance range of i share its segment
-  int max_members = 4;              // markers of a segment (with i), most rigid first
-  int parent_size = 4;              // markers of the parent frame (most rigid non-members)
-  double stride = 1.0 / 15.0;       // s between the history frames used for the fit
+  double segment_range = 0.05;  // m; markers within this distance range of i share its segment
+  int max_members = 4;          // markers of a segment (with i), most rigid first
+  int parent_size = 4;          // markers of the parent frame (most rigid non-members)
+  double stride = 1.0 / 15.0;   // s between the history frames used for the fit
+  // s of history the joint is fitted on (at most what the rigid filler keeps). CHOICE (measured,
+  // session 10): 5 s made 3-marker 2 s gaps 0.5 mm better than 2 s but costs 2.5x the Kabsch fits at
+  // the gap onset, too much for 0.1 s gaps of a whole limb (issue 21 item 3: <= 10 µs).
+  double joint_window = 2.0;
   int min_fit_frames = 10;          // fewer usable history frames: no joint
   double max_joint_rms = 0.02;      // m; a joint whose SCoRE residual is larger is not used
   double prior_sigma = 0.001;       // m; uncertainty of the prior at the gap onset

@@ -128,6 +128,9 @@ TEST(SegmentFiller, OptionsAreChecked) {
   o = SegmentFillerOptions();
   o.distance_sigma_ratio = 0.0;
   EXPECT_NE(o.Check().find("distance_sigma_ratio"), std::string::npos);
+  o = SegmentFillerOptions();
+  o.joint_window = 0.0;
+  EXPECT_NE(o.Check().find("joint_window"), std::string::npos);
 }
 
 }  // namespace
