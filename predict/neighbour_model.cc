@@ -24,7 +24,7 @@ void NeighbourModel::Reset(const std::vector<Eigen::Vector3d>& reference_neighbo
   GLINT_CHECK(weights.size() == reference_neighbours.size());
   reference_ = reference_neighbours;
   reference_target_ = reference_target;
-  weights_ = weights;
+  aligner_.Reset(reference_, weights, options_.min_sv_ratio);
   const int d = 3 * NumNeighbours();
   xtx_.setZero(d, d);
   xty_.setZero(d, 3);
@@ -37,9 +37,7 @@ bool NeighbourModel::Features(const std::vector<Eigen::Vector3d>& neighbours,
                               geometry::Similarity3* now_from_reference,
                               Eigen::VectorXd* x) const {
   GLINT_CHECK(neighbours.size() == reference_.size());
-  const auto fit = geometry::AlignPoints(reference_, neighbours, /*with_scale=*/false, weights_, options_.min_sv_ratio);
-  if (!fit) return false;
-  *now_from_reference = *fit;
+  if (!aligner_.Fit(neighbours.data(), now_from_reference)) return false;
   const Eigen::Matrix3d rt = now_from_reference->R.transpose();
   x->resize(3 * NumNeighbours());
   for (int k = 0; k < NumNeighbours(); ++k)
@@ -48,14 +46,28 @@ bool NeighbourModel::Features(const std::vector<Eigen::Vector3d>& neighbours,
 }
 
 bool NeighbourModel::AddSample(const std::vector<Eigen::Vector3d>& neighbours, const Eigen::Vector3d& target) {
+  Eigen::Vector3d y;
+  if (!SampleFeatures(neighbours, target, &sample_x_, &y)) return false;
+  AddFeatures(sample_x_, y);
+  return true;
+}
+
+bool NeighbourModel::SampleFeatures(const std::vector<Eigen::Vector3d>& neighbours,
+                                    const Eigen::Vector3d& target,
+                                    Eigen::VectorXd* x,
+                                    Eigen::Vector3d* y) const {
   geometry::Similarity3 t;
-  if (!Features(neighbours, &t, &x_)) return false;
-  const Eigen::Vector3d y = t.R.transpose() * (target - t.t) - reference_target_;
-  xtx_.selfadjointView<Eigen::Lower>().rankUpdate(x_);
-  xty_.noalias() += x_ * y.transpose();
+  if (!Features(neighbours, &t, x)) return false;
+  *y = t.R.transpose() * (target - t.t) - reference_target_;
+  return true;
+}
+
+void NeighbourModel::AddFeatures(const Eigen::VectorXd& x, const Eigen::Vector3d& y) {
+  GLINT_CHECK(x.size() == 3 * NumNeighbours());
+  xtx_.selfadjointView<Eigen::Lower>().rankUpdate(x);
+  xty_.noalias() += x * y.transpose();
   ++samples_;
   max_residual_ = std::max(max_residual_, y.norm());
-  return true;
 }
 
 namespace {
