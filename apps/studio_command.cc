@@ -23,7 +23,7 @@ std::atomic<bool> g_stop{false};
 extern "C" void OnStudioInterrupt(int) { g_stop = true; }
 
 struct StudioArgs {
-  std::string rig, recording, record_to, bind = "127.0.0.1", web;
+  std::string rig, recording, record_to, bind = "127.0.0.1", web, refined_rig;
   std::vector<std::string> streams;
   int port = 8080;
   double speed = 1.0;
@@ -35,6 +35,7 @@ void RunStudio(const StudioArgs& a) {
   o.rig_path = a.rig;
   o.recording = a.recording;
   o.record_root = a.record_to;
+  o.refined_rig_path = a.refined_rig;
   o.streams = a.streams;
   o.server.bind = a.bind;
   o.server.port = a.port;
@@ -76,6 +77,11 @@ void AddStudioCommand(CLI::App& app) {
                   "--recording it may not exist yet: written at the first save; alone, a new file: the page makes it)");
   cmd->add_option(
       "--recording", args->recording, "Recording folder: replayed live (looped) and reviewed frame by frame");
+  cmd->add_option(
+      "--refined-rig",
+      args->refined_rig,
+      "Where the page's 'save refined rig' writes the rig with the re-estimated pose of a camera that moved "
+      "(default: beside the rig file, NAME.refined.json)");
   cmd->add_option("--record-to", args->record_to, "Folder for takes recorded from the page (DIR/take001, ...)");
   cmd->add_option("--stream",
                   args->streams,

@@ -50,6 +50,7 @@ struct SynthArgs {
   int reflections = 0;
   std::vector<std::string> occluders;
   std::vector<std::string> hide;
+  std::vector<std::string> bumps;  // CAMERA:SECONDS:DEGREES
   bool no_scene_gaps = false;
   double diameter = 0.0;
   double blur = RenderTruthOptions().lens_blur;
@@ -97,6 +98,31 @@ class ProgressLine {
 
 // "CAM:MARKER:FIRST:LAST": CAM a camera index or name or '*' (all), MARKER an index or a label,
 // frames inclusive.
+// --bump CAMERA:SECONDS:DEGREES: the camera turned by DEGREES about its centre from SECONDS on (the
+// turn's axis (1, 0.2, -0.4) in the camera's frame: mostly a tilt, some pan and roll).
+CameraBump ParseBump(const std::string& text, const Rig& rig, double rate_hz) {
+  const size_t a = text.find(':'), b = a == std::string::npos ? a : text.find(':', a + 1);
+  if (b == std::string::npos)
+    throw Error("--bump \"" + text + "\": expected CAMERA:SECONDS:DEGREES (e.g. cam1:5.3:0.5)");
+  CameraBump bump;
+  bump.camera = rig.FindCamera(text.substr(0, a));
+  if (bump.camera < 0) throw Error("--bump \"" + text + "\": no camera \"" + text.substr(0, a) + "\" in the rig");
+  double seconds = 0.0, degrees = 0.0;
+  try {
+    size_t used = 0;
+    seconds = std::stod(text.substr(a + 1, b - a - 1), &used);
+    degrees = std::stod(text.substr(b + 1), &used);
+  } catch (const std::exception&) {
+    throw Error("--bump \"" + text + "\": SECONDS and DEGREES must be numbers");
+  }
+  if (!(seconds >= 0.0) || !std::isfinite(degrees) || std::abs(degrees) > 90.0)
+    throw Error("--bump \"" + text + "\": expected SECONDS >= 0 and |DEGREES| <= 90");
+  bump.first_frame = static_cast<int64_t>(std::ceil(seconds * rate_hz - 1e-9));
+  bump.cam_from_world =
+      TurnedAboutCentre(rig.cameras[bump.camera].cam_from_world, Eigen::Vector3d(1.0, 0.2, -0.4), degrees);
+  return bump;
+}
+
 ScriptedOcclusion ParseHide(const std::string& text, const Rig& rig, const Trajectories& traj) {
   std::vector<std::string> parts;
   std::stringstream ss(text);
@@ -242,6 +268,12 @@ void RunSynth(const SynthArgs& a) {
     }
   }
 
+  Rig bumped = rig;
+  for (const std::string& text : a.bumps) {
+    seq.bumps.push_back(ParseBump(text, rig, seq.rate_hz));
+    bumped.cameras[seq.bumps.back().camera].cam_from_world = seq.bumps.back().cam_from_world;
+  }
+
   RenderTruthOptions base;
   base.lens_blur = a.blur;
   base.marker_peak = a.peak;
@@ -268,6 +300,13 @@ void RunSynth(const SynthArgs& a) {
   ProgressLine progress(a.quiet, rig.NumCameras());
   const RecordingSummary s = WriteSyntheticRecording(
       a.out, scene, rig, seq, truth, noise, writer, [&](int done, int total) { progress(done, total); });
+  if (!seq.bumps.empty()) {  // the truth after the bump, beside the calibrated rig.json
+    WriteRig((std::filesystem::path(a.out) / "truth" / "rig_bumped.json").string(), bumped);
+    for (const CameraBump& b : seq.bumps)
+      std::printf("%s bumped from frame %lld on (truth/rig_bumped.json)\n",
+                  rig.cameras[b.camera].name.c_str(),
+                  static_cast<long long>(b.first_frame));
+  }
   std::printf("rendered %s: %d cameras x %d frames (%.2f s at %g Hz), %d markers, %.1f%% of marker views visible\n",
               scene.name.c_str(),
               s.cameras,
@@ -322,6 +361,10 @@ void AddSynthCommand(CLI::App& app) {
                   args->occluders,
                   "Occluder (repeatable): sphere:X,Y,Z,R | box:X0,Y0,Z0,X1,Y1,Z1 | cylinder:X,Y,R,Z0,Z1 (metres)");
   cmd->add_option("--hide", args->hide, "Scripted gap (repeatable): CAMERA:MARKER:FIRST:LAST (CAMERA '*' = all)");
+  cmd->add_option("--bump",
+                  args->bumps,
+                  "A camera bumped during the take (repeatable): CAMERA:SECONDS:DEGREES, turned about its centre from "
+                  "SECONDS on; rig.json stays the calibrated rig, truth/rig_bumped.json holds the bumped one");
   cmd->add_flag("--no-scene-gaps", args->no_scene_gaps, "Leave out the scene's own scripted gaps (the walker's ankle)");
   cmd->add_option("--diameter", args->diameter, "Marker diameter, m (0: the scene's)")->capture_default_str();
   cmd->add_option("--blur", args->blur, "Lens blur sigma, pixels")->capture_default_str();

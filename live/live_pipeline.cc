@@ -274,14 +274,15 @@ void LivePipeline::Impl::ReconstructLoop() {
     LiveReconstructionTiming timing;
     LiveFrame lf = stage.Process(g->set, &timing);
     const std::vector<std::string> events = stage.TakeMessages();
-    for (const std::string& line : events) Message(line);
     if (!events.empty()) {
       std::vector<std::string> refined_now;
       Rig refined_rig_now = stage.RefinedRig(&refined_now);
       std::lock_guard<std::mutex> lock(stats_mutex);
       refined_rig = std::move(refined_rig_now);
       refined = std::move(refined_now);
+      stats.watched = stage.watched();
     }
+    for (const std::string& line : events) Message(line);  // after the state that made them
     lf.capture_host_time = g->capture_host_time;
     const double handed = capture::MonotonicNow();
     for (size_t s = 0; s < sinks.size(); ++s) {
@@ -304,6 +305,7 @@ void LivePipeline::Impl::ReconstructLoop() {
     stats.markers = static_cast<int>(lf.markers.size());
     stats.predicted = predicted;
     stats.filler_resets = stage.filler_resets();
+    stats.watched = stage.watched();  // a few cameras' figures; the vector keeps its storage
     ++stats.frames_output;
     if (collector) collector->Add(lf);
     if (options.max_frames > 0 && stats.frames_output >= options.max_frames) output_full = true;
@@ -531,6 +533,11 @@ Trajectories LivePipeline::Collected() const {
   std::lock_guard<std::mutex> lock(impl_->stats_mutex);
   if (!impl_->collector) return Trajectories();
   return impl_->collector->Finish(impl_->options.frame_rate);
+}
+
+std::vector<reconstruct::CameraDriftState> LivePipeline::WatchedCameras() const {
+  std::lock_guard<std::mutex> lock(impl_->stats_mutex);
+  return impl_->stats.watched;
 }
 
 Rig LivePipeline::RefinedRig(std::vector<std::string>* refined) const {

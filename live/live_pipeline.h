@@ -51,6 +51,7 @@
 #include "live/latency_histogram.h"
 #include "live/live_filler.h"
 #include "live/live_frame.h"
+#include "reconstruct/camera_drift.h"
 #include "reconstruct/pipeline.h"
 #include "reconstruct/rigid_body.h"
 
@@ -133,6 +134,9 @@ struct LiveStats {
   std::string recording_error;  // why recording stopped (empty while it runs or if none)
   LatencyHistogram grouping, reconstruction, fill, end_to_end;  // s, the whole run
   LatencyHistogram end_to_end_recent;                           // s, since the previous status callback
+  // Per rig camera, the live camera monitor's state (reconstruct/camera_drift.h): learning, ok,
+  // moved (left out, re-estimating), re-estimated (used again); empty when cameras are not watched.
+  std::vector<reconstruct::CameraDriftState> watched;
 };
 
 using LiveSink = std::function<void(const LiveFrame&)>;
@@ -187,6 +191,9 @@ class LivePipeline {
   // re-estimated after it moved (live_reconstruction.h; the calibrated rig if none was), and in
   // `refined` (optional) one line per such camera.
   Rig RefinedRig(std::vector<std::string>* refined = nullptr) const;
+  // Thread-safe, also during Run: LiveStats::watched now. A message handler called for the monitor's
+  // lines sees the state that made them.
+  std::vector<reconstruct::CameraDriftState> WatchedCameras() const;
 
   // After Run: the output collected (trajectory_collector.h), at frame_rate.
   glint::Trajectories Collected() const;

@@ -35,6 +35,11 @@ std::vector<std::string> LiveReconstruction::TakeMessages() {
   return drift_ ? drift_->TakeMessages() : std::vector<std::string>();
 }
 
+const std::vector<reconstruct::CameraDriftState>& LiveReconstruction::watched() const {
+  static const std::vector<reconstruct::CameraDriftState> kNone;
+  return drift_ ? drift_->cameras() : kNone;
+}
+
 Rig LiveReconstruction::RefinedRig(std::vector<std::string>* refined) const {
   Rig out = rig_;
   if (refined) refined->clear();

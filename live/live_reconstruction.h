@@ -52,6 +52,8 @@ class LiveReconstruction {
   // The camera monitor's event lines since the last call (one line per camera that moved or was
   // re-estimated); empty when cameras are not watched.
   std::vector<std::string> TakeMessages();
+  // Per rig camera, the camera monitor's state as of the last frame (empty when cameras are not watched).
+  const std::vector<reconstruct::CameraDriftState>& watched() const;
   // The rig with the poses of the cameras re-estimated so far (the calibrated rig if none was).
   const Rig& rig() const { return drift_ ? drift_->rig() : rig_; }
   // The calibrated rig with the final pose of every camera the monitor re-estimated and found back

@@ -4,10 +4,12 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 
 #include "core/camera.h"
 #include "core/error.h"
 #include "core/options.h"
+#include "geometry/so3.h"
 #include "reconstruct/triangulation.h"
 
 namespace glint::reconstruct {
@@ -43,7 +45,8 @@ const char* DriftStatusName(DriftStatus status) {
   return "?";
 }
 
-CameraDriftMonitor::CameraDriftMonitor(const DriftOptions& options, const Rig& rig) : options_(options), rig_(rig) {
+CameraDriftMonitor::CameraDriftMonitor(const DriftOptions& options, const Rig& rig)
+    : options_(options), rig_(rig), calibrated_(rig) {
   CheckOptions(options);
   if (rig.NumCameras() < 3) throw Error("camera drift: a rig of 3 or more cameras is needed (the others judge one)");
   state_.resize(rig.cameras.size());
@@ -134,8 +137,9 @@ void CameraDriftMonitor::Match(int c, const FrameSet& frame, const std::vector<E
 bool CameraDriftMonitor::CloseWindow(int c, double now_s) {
   const Window w = windows_[c];
   windows_[c] = Window{0.0, 0};
-  if (w.pairs < options_.min_pairs_per_window) return false;
   CameraDriftState& s = state_[c];
+  s.window_pairs = w.pairs;
+  if (w.pairs < options_.min_pairs_per_window) return false;
   const double mean_sq = w.sum_sq / w.pairs;
   if (s.status == DriftStatus::kLearning) {
     s.baseline_px = std::sqrt(mean_sq);
@@ -150,14 +154,17 @@ bool CameraDriftMonitor::CloseWindow(int c, double now_s) {
   }
   // Residuals normal against the re-estimated pose: its matches are clean; collect them until there
   // are enough for the final pose. Otherwise solve from this window's pairs and match anew with that.
-  if (s.moved_mm + s.turned_deg > 0.0 && s.excess_px < options_.recovered_px) {
-    if (static_cast<int>(pairs_[c].size()) < options_.min_pose_pairs) return false;
+  s.confirming = s.reestimated && s.excess_px < options_.recovered_px;
+  s.pose_pairs = s.confirming ? static_cast<int>(pairs_[c].size()) : 0;
+  if (s.confirming) {
+    if (s.pose_pairs < options_.min_pose_pairs) return false;
     Reestimate(c);
   } else {
     Reestimate(c);
     pairs_[c].clear();
     return false;
   }
+  s.confirming = false;
   s.status = DriftStatus::kRecovered;
   s.since_s = now_s;
   s.windows_over = 0;
@@ -186,6 +193,7 @@ void CameraDriftMonitor::CloseWindows(double now_s) {
   CameraDriftState& s = state_[worst];
   s.status = DriftStatus::kDrifted;
   s.since_s = now_s;
+  s.reestimated = false;
   for (CameraDriftState& other : state_) other.windows_over = std::min(other.windows_over, 1);
   char line[256];
   std::snprintf(line,
@@ -198,6 +206,27 @@ void CameraDriftMonitor::CloseWindows(double now_s) {
   messages_.push_back(line);
 }
 
+namespace {
+// Mean |r|² of the pairs' blobs against their points' projections by `camera` (px²), over the pairs
+// within `inlier_px` (pairs matched against an older pose hold some wrong blobs).
+double InlierMeanSquare(const Camera& camera,
+                        const std::vector<Eigen::Vector3d>& points,
+                        const std::vector<Eigen::Vector2d>& blobs,
+                        double inlier_px) {
+  double sum = 0.0;
+  int n = 0;
+  for (size_t i = 0; i < points.size(); ++i) {
+    Eigen::Vector2d uv;
+    if (!Project(camera, points[i], &uv)) continue;
+    const double r2 = (blobs[i] - uv).squaredNorm();
+    if (r2 > inlier_px * inlier_px) continue;
+    sum += r2;
+    ++n;
+  }
+  return n > 0 ? sum / n : std::numeric_limits<double>::infinity();
+}
+}  // namespace
+
 void CameraDriftMonitor::Reestimate(int c) {
   const std::vector<Pair>& kept = pairs_[c];
   if (kept.size() < 6) return;
@@ -209,11 +238,19 @@ void CameraDriftMonitor::Reestimate(int c) {
   }
   Camera& camera = rig_.cameras[c];
   const Pose before = camera.cam_from_world;
-  camera.cam_from_world = SolveCameraPose(camera, before, points, blobs, options_.huber_px);
-  CameraDriftState& s = state_[c];
-  s.moved_mm += 1e3 * (camera.CentreInWorld() - before.SourceOriginInTarget()).norm();
-  s.turned_deg +=
-      Eigen::AngleAxisd(camera.cam_from_world.rotation * before.rotation.conjugate()).angle() * 180.0 / M_PI;
+  const Pose& calibrated = calibrated_.cameras[c].cam_from_world;
+  // A turn about the calibrated centre, from the current rotation.
+  const Pose turn_from(before.rotation, -(before.rotation * calibrated.SourceOriginInTarget()));
+  camera.cam_from_world = SolveCameraPose(camera, turn_from, points, blobs, options_.huber_px, nullptr, true);
+  const double baseline = state_[c].baseline_px;
+  if (!options_.prefer_turn || InlierMeanSquare(camera, points, blobs, 3 * options_.huber_px) - baseline * baseline >=
+                                   options_.recovered_px * options_.recovered_px)
+    camera.cam_from_world = SolveCameraPose(camera, before, points, blobs, options_.huber_px);
+  CameraDriftState& s = state_[c];  // how far from the calibrated pose
+  s.moved_mm = 1e3 * (camera.CentreInWorld() - calibrated.SourceOriginInTarget()).norm();
+  s.turned_deg =
+      Eigen::AngleAxisd(camera.cam_from_world.rotation * calibrated.rotation.conjugate()).angle() * 180.0 / M_PI;
+  s.reestimated = true;
 }
 
 Pose SolveCameraPose(const Camera& camera,
@@ -221,17 +258,25 @@ Pose SolveCameraPose(const Camera& camera,
                      const std::vector<Eigen::Vector3d>& points,
                      const std::vector<Eigen::Vector2d>& blobs,
                      double huber_px,
-                     int* inliers) {
+                     int* inliers,
+                     bool keep_centre) {
   Camera current = camera;
   current.cam_from_world = initial;
+  const Eigen::Vector3d centre = initial.SourceOriginInTarget();
   for (int iteration = 0; iteration < 15; ++iteration) {
     Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
     Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
+    // A turn w about the centre moves t = -R C by w × t (first order): its Jacobian is J_w - J_t [t]×.
+    const Eigen::Matrix3d turn_t = -geometry::Skew(current.cam_from_world.translation);
     int count = 0;
     for (size_t i = 0; i < points.size(); ++i) {
       Eigen::Vector2d uv;
       Eigen::Matrix<double, 2, 6> J;
       if (!Project(current, points[i], &uv, nullptr, &J)) continue;
+      if (keep_centre) {
+        J.leftCols<3>() += J.rightCols<3>() * turn_t;
+        J.rightCols<3>().setZero();
+      }
       const Eigen::Vector2d r = blobs[i] - uv;
       const double norm = r.norm();
       const double w = norm <= huber_px ? 1.0 : huber_px / norm;  // Huber's weight
@@ -240,11 +285,13 @@ Pose SolveCameraPose(const Camera& camera,
       count += norm <= 3 * huber_px;
     }
     if (inliers) *inliers = count;
+    if (keep_centre) H.bottomRightCorner<3, 3>().setIdentity();  // the centre's parameters held (g is 0 there)
     const Eigen::Matrix<double, 6, 1> step = H.ldlt().solve(g);
     if (!step.allFinite()) break;
     const Eigen::Quaterniond turn = QuaternionFromRotationVector(step.head<3>());
-    current.cam_from_world =
-        Pose(turn * current.cam_from_world.rotation, current.cam_from_world.translation + step.tail<3>());
+    const Eigen::Quaterniond rotation = turn * current.cam_from_world.rotation;
+    current.cam_from_world = keep_centre ? Pose(rotation, -(rotation * centre))
+                                         : Pose(rotation, current.cam_from_world.translation + step.tail<3>());
     if (step.norm() < 1e-12) break;
   }
   return current.cam_from_world;

@@ -44,6 +44,11 @@ struct DriftOptions {
   int min_pose_pairs = 1500;      // clean pairs (against a re-estimated pose) the final pose is solved from
   int max_pairs = 20000;          // pairs kept for a pose re-estimation (the most recent)
   double huber_px = 1.0;          // px, Huber threshold of the pose re-estimation
+  // A bumped camera turns on its mount: its pose is re-estimated as a turn about its centre first, and
+  // as a full pose (centre too) only where the turn leaves residuals recovered_px or more above normal.
+  // (A compact cloud of markers, such as one person, hardly tells a small shift of the centre from a
+  // turn: the full pose then strays by millimetres.) false: always the full pose.
+  bool prefer_turn = true;
 
   [[nodiscard]] std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
@@ -55,10 +60,16 @@ struct CameraDriftState {
   DriftStatus status = DriftStatus::kLearning;
   double baseline_px = 0.0;  // RMS residual while normal
   double excess_px = 0.0;    // of the last judged window
+  int window_pairs = 0;      // marker / blob pairs of the last window (judged when >= min_pairs_per_window)
   double since_s = 0.0;      // time of the last status change
   int windows_over = 0;      // consecutive windows with excess >= alarm_px
-  double moved_mm = 0.0;     // re-estimated: how far the camera centre moved
-  double turned_deg = 0.0;   // re-estimated: how far it turned
+  bool reestimated = false;  // its pose was re-estimated at least once since it moved
+  double moved_mm = 0.0;     // re-estimated: how far the camera centre is from the calibrated one
+  double turned_deg = 0.0;   // re-estimated: how far it is turned from the calibrated rotation
+  // Drifted, with residuals normal against the re-estimated pose: clean pairs are being collected
+  // for the final pose (pose_pairs of min_pose_pairs).
+  bool confirming = false;
+  int pose_pairs = 0;
 };
 
 class CameraDriftMonitor {
@@ -95,6 +106,7 @@ class CameraDriftMonitor {
 
   DriftOptions options_;
   Rig rig_;
+  Rig calibrated_;  // as given: the centre a turn is about, and what moved_mm / turned_deg are against
   std::vector<CameraDriftState> state_;
   std::vector<Window> windows_;
   std::vector<std::vector<Pair>> pairs_;  // per camera, collected while drifted
@@ -108,12 +120,14 @@ class CameraDriftMonitor {
 
 // The pose of `camera` that best explains the pairs' blobs (pixels) as projections of their points,
 // from `initial`: Gauss-Newton with Huber weights (threshold huber_px). Returns the number of pairs
-// within 3 huber_px at the end in *inliers (optional).
+// within 3 huber_px at the end in *inliers (optional). keep_centre: only a turn about initial's
+// camera centre (3 parameters: the rotation; t = -R C).
 Pose SolveCameraPose(const Camera& camera,
                      const Pose& initial,
                      const std::vector<Eigen::Vector3d>& points,
                      const std::vector<Eigen::Vector2d>& blobs,
                      double huber_px,
-                     int* inliers = nullptr);
+                     int* inliers = nullptr,
+                     bool keep_centre = false);
 
 }  // namespace glint::reconstruct

@@ -35,6 +35,29 @@ json EllipsoidJson(const PositionCovariance& covariance) {
   return out;
 }
 
+// One camera's camera-monitor state: "moved" while it is left out and its pose re-estimated,
+// "confirming" once its residuals are normal against the re-estimated pose (clean pairs collected
+// for the final one), "re-estimated" when it is used again with that pose.
+json WatchEntry(const std::string& name, const reconstruct::CameraDriftState& w) {
+  const bool moved = w.status == reconstruct::DriftStatus::kDrifted;
+  return {{"name", name},
+          {"state", moved && w.confirming ? "confirming" : reconstruct::DriftStatusName(w.status)},
+          {"left_out", moved},
+          {"excess_px", Round(w.excess_px, 0.001)},
+          {"baseline_px", Round(w.baseline_px, 0.001)},
+          {"since_s", Round(w.since_s, 0.01)},
+          {"moved_mm", Round(w.moved_mm, 0.001)},
+          {"turned_deg", Round(w.turned_deg, 0.0001)},
+          {"pose_pairs", w.pose_pairs},
+          {"window_pairs", w.window_pairs}};
+}
+
+json WatchArray(const std::vector<std::string>& names, const std::vector<reconstruct::CameraDriftState>& watched) {
+  json out = json::array();
+  for (size_t c = 0; c < watched.size() && c < names.size(); ++c) out.push_back(WatchEntry(names[c], watched[c]));
+  return out;
+}
+
 json LatencyJson(const live::LatencyHistogram& h) {
   return {{"count", h.count()}, {"median_ms", Ms(h, 0.5)}, {"p99_ms", Ms(h, 0.99)}, {"max_ms", Finite(1e3 * h.max())}};
 }
@@ -277,7 +300,7 @@ std::optional<ControlRequest> ParseControl(
   if (!j.contains("type") || !j["type"].is_string()) {
     *error =
         "type: missing or not a string; expected set_threshold, set_control, mask, view, review_frame, record, "
-        "list_cameras, make_rig or wizard";
+        "list_cameras, make_rig, wizard or save_refined_rig";
     return std::nullopt;
   }
   const std::string type = j["type"].get<std::string>();
@@ -352,10 +375,13 @@ std::optional<ControlRequest> ParseControl(
     if (j.contains("frames") && !ReadInteger(j, "frames", 1, 600, &r.frame, error)) return std::nullopt;
   } else if (type == "wizard") {
     if (!ReadWizard(j, &r, error)) return std::nullopt;
+  } else if (type == "save_refined_rig") {
+    r.kind = ControlRequest::Kind::kSaveRefinedRig;
+    if (!OnlyFields(j, {"type", "id"}, error)) return std::nullopt;
   } else {
     *error = "type \"" + type.substr(0, 64) +
              "\": unknown; expected set_threshold, set_control, mask, view, review_frame, record, list_cameras, "
-             "make_rig or wizard";
+             "make_rig, wizard or save_refined_rig";
     return std::nullopt;
   }
   return r;
@@ -462,7 +488,16 @@ std::string StatusJson(const live::LiveStats& s,
        {{"encoded", pictures.encoded}, {"skipped", pictures.skipped}, {"encode_ms", Round(pictures.encode_ms, 0.01)}}},
       {"review", review_state},
       {"runs", pipeline_runs}};
+  std::vector<std::string> names;
+  for (const live::LiveCameraStats& k : s.cameras) names.push_back(k.name);
+  j["watch"] = WatchArray(names, s.watched);
   return j.dump();
+}
+
+std::string WatchJson(const Rig& rig, const std::vector<reconstruct::CameraDriftState>& watched) {
+  std::vector<std::string> names;
+  for (const Camera& c : rig.cameras) names.push_back(c.name);
+  return json({{"type", "watch"}, {"cameras", WatchArray(names, watched)}}).dump();
 }
 
 std::string MarkersJson(const live::LiveFrame& f) {

@@ -7,7 +7,8 @@
 // drops, blobs, state; per stage latency; the clients' send queues), "markers" (one LiveFrame:
 // markers with id, position in metres and provenance, rigid bodies), "review" (one frame of the
 // recorded footage: the reconstructed markers with their provenance), "ok" / "error" (the answer to
-// a request, with its "id").
+// a request, with its "id"), "watch" (the live camera monitor's state per camera, at once when a
+// camera is found moved or used again; the same array as a status's "watch").
 //
 // Server to browser (binary): a picture: uint32 little-endian n, then n bytes of JSON header
 // {"type": "picture", "camera", "name", "frame", "width", "height" (of the camera image), "scale"
@@ -34,6 +35,8 @@
 //                   take: the last take recorded from the page, else --recording),
 //                   "lframe" ("frames": 1..10000, optional), "save"}: the calibration wizard
 //                   (calibration_wizard.h); its state comes as "wizard" messages
+//   "save_refined_rig" {}: the rig with the poses the live camera monitor re-estimated for cameras
+//                   that moved, written to the refined rig file (never the --rig file unless named so)
 // Everything is validated: unknown types or fields, wrong types, values out of range and unknown
 // camera names are answered with an error naming the field and what was expected.
 
@@ -53,7 +56,18 @@
 namespace glint::studio {
 
 struct ControlRequest {
-  enum class Kind { kSetThreshold, kView, kReviewFrame, kRecord, kSetControl, kMask, kListCameras, kMakeRig, kWizard };
+  enum class Kind {
+    kSetThreshold,
+    kView,
+    kReviewFrame,
+    kRecord,
+    kSetControl,
+    kMask,
+    kListCameras,
+    kMakeRig,
+    kWizard,
+    kSaveRefinedRig
+  };
   struct NewCamera {  // make_rig: one camera of the rig to write
     std::string name, backend, device;
     int width = 0, height = 0;
@@ -113,6 +127,15 @@ std::string StatusJson(const live::LiveStats& stats,
                        const PictureStats& pictures,
                        const std::string& review_state,
                        int64_t pipeline_runs);
+
+// The live camera monitor's state per rig camera (live::LiveStats::watched; reconstruct/camera_drift.h):
+// {"type": "watch", "cameras": [{"name", "state": "learning"|"ok"|"moved"|"confirming"|"re-estimated",
+// "left_out", "excess_px" (residual level above its normal, px, of the last 2 s window),
+// "baseline_px" (its normal), "since_s" (take time of the last change), "moved_mm", "turned_deg"
+// (re-estimated so far), "pose_pairs" (confirming: clean pairs collected for the final pose),
+// "window_pairs" (marker / blob matches of the last window)}]};
+// a status carries the same array as "watch" (empty when cameras are not watched).
+std::string WatchJson(const Rig& rig, const std::vector<reconstruct::CameraDriftState>& watched);
 
 std::string MarkersJson(const live::LiveFrame& frame);
 

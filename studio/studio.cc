@@ -9,6 +9,8 @@
 #include <mutex>
 #include <optional>
 #include <thread>
+#include <tuple>
+#include <utility>
 
 #include <nlohmann/json.hpp>
 
@@ -89,6 +91,8 @@ struct Studio::Impl {
   std::mutex learn_mutex;
   std::vector<std::unique_ptr<ReflectionMaskLearner>> learners;  // under learn_mutex: masks being learnt
   live::LivePipeline* pipeline = nullptr;                        // under mutex, while one runs
+  // Under mutex: the last run's refined rig and its cameras (LivePipeline::RefinedRig), when it had any.
+  std::optional<std::pair<Rig, std::vector<std::string>>> last_refined;
 
   std::atomic<bool> stop_pipeline{false};
   std::atomic<bool> run_stop{false};  // ends the current run (stop, or a restart to start/stop a take)
@@ -190,7 +194,11 @@ struct Studio::Impl {
       live::LiveStream* stream = s.get();
       p.AddSink([stream](const live::LiveFrame& f) { stream->Send(f); });
     }
-    p.SetMessageHandler([this](const std::string& line) { Say(line); });
+    // The camera monitor's lines (a camera moved, used again) come with its state at once.
+    p.SetMessageHandler([this, &p](const std::string& line) {
+      Say(line);
+      if (server) server->Broadcast(TextMessage(WatchJson(rig, p.WatchedCameras())));
+    });
     {
       std::lock_guard<std::mutex> lock(mutex);
       for (int c = 0; c < rig.NumCameras(); ++c) {
@@ -203,6 +211,9 @@ struct Studio::Impl {
     {
       std::lock_guard<std::mutex> lock(mutex);
       pipeline = nullptr;
+      std::vector<std::string> refined;
+      Rig r = p.RefinedRig(&refined);
+      if (!refined.empty()) last_refined = {std::move(r), std::move(refined)};  // kept over the replay's loops
     }
     if (!o.record_folder.empty()) wizard->SetBoardTake(o.record_folder);  // a take ended: the next board take
     if (!o.record_folder.empty() && options.nodes)
@@ -487,6 +498,45 @@ struct Studio::Impl {
     return "calibration " + saved + "; starting again on it";
   }
 
+  std::string RefinedRigPath() const {
+    if (!options.refined_rig_path.empty()) return options.refined_rig_path;
+    const std::filesystem::path rig_file = options.rig_path.empty()
+                                               ? std::filesystem::path(options.recording) / "rig.json"
+                                               : std::filesystem::path(options.rig_path);
+    return (rig_file.parent_path() / (rig_file.stem().string() + ".refined.json")).string();
+  }
+
+  // The rig file (else the rig run) with the poses the camera monitor re-estimated, to RefinedRigPath.
+  std::string SaveRefinedRig(std::string* data) {
+    std::lock_guard<std::mutex> lock(mutex);
+    std::vector<std::string> refined;
+    Rig from;
+    if (pipeline) from = pipeline->RefinedRig(&refined);
+    if (refined.empty() && last_refined) std::tie(from, refined) = *last_refined;
+    if (refined.empty())
+      throw Error(
+          "save_refined_rig: no camera has been re-estimated yet (a camera found moved is used again, with its new "
+          "pose, once its residuals are back to normal)");
+    Rig out = options.rig_path.empty() ? rig : rig_file;
+    json cameras = json::array();
+    for (Camera& cam : out.cameras) {
+      const int k = from.FindCamera(cam.name), r = rig.FindCamera(cam.name);
+      if (k < 0 || r < 0) continue;
+      const Pose& now = from.cameras[k].cam_from_world;
+      if (now.rotation.coeffs() == rig.cameras[r].cam_from_world.rotation.coeffs() &&
+          now.translation == rig.cameras[r].cam_from_world.translation)
+        continue;
+      cam.cam_from_world = now;
+      cameras.push_back(cam.name);
+    }
+    const std::string path = RefinedRigPath();
+    WriteFileAtomically(path, SerializeRig(out));
+    std::string names;
+    for (const std::string& line : refined) names += (names.empty() ? "" : ", ") + line;
+    *data = json({{"file", std::filesystem::absolute(path).string()}, {"cameras", cameras}}).dump();
+    return "refined rig written to " + path + ": " + names;
+  }
+
   std::string Wizard(const ControlRequest& r) {
     if (!wizard) throw Error("wizard: no cameras run yet; write the rig file first");
     std::string message;
@@ -606,6 +656,13 @@ struct Studio::Impl {
         case ControlRequest::Kind::kWizard:
           server->Send(client, TextMessage(OkJson(r->id_json, Wizard(*r))));
           break;
+        case ControlRequest::Kind::kSaveRefinedRig: {
+          std::string data;
+          const std::string message = SaveRefinedRig(&data);
+          Say(message);
+          server->Send(client, TextMessage(OkJson(r->id_json, message, data)));
+          break;
+        }
         case ControlRequest::Kind::kReviewFrame: {
           {
             std::lock_guard<std::mutex> lock(review_mutex);

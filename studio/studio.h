@@ -23,7 +23,8 @@
 // the recording's rig is the one run, and the file is written on the first save.
 //
 // Files: only the rig file named by rig_path is written (thresholds, device controls, the rig made
-// in setup mode, the calibration; reflection masks beside it: reflection_mask.h), only the recording folder
+// in setup mode, the calibration; reflection masks beside it: reflection_mask.h; the refined rig of
+// a camera that moved, on request, to refined_rig_path, never rig_path unless named so), only the recording folder
 // named by recording is read, takes are written only below record_root (a new takeNNN folder each);
 // nothing a browser sends names a path.
 
@@ -48,8 +49,12 @@ struct StudioOptions {
   std::string recording;             // --recording: replayed live (looped) and reviewed frame by frame
   std::string record_root;           // --record-to: takes started from the page go to DIR/take001, take002, ...
   std::vector<std::string> streams;  // --stream URL: every live frame sent there (live/stream.h), listed in the page
-  WebServerOptions server;           // bind, port, web_root, token
-  LiveViewerOptions viewer;          // pictures, markers and status to the browsers
+  // --refined-rig: where "save_refined_rig" writes the rig with the poses the live camera monitor
+  // re-estimated; "" : beside the rig file as NAME.refined.json (without --rig: the recording's
+  // rig.refined.json, beside it in the recording folder)
+  std::string refined_rig_path;
+  WebServerOptions server;   // bind, port, web_root, token
+  LiveViewerOptions viewer;  // pictures, markers and status to the browsers
   ReviewOptions review;
   WizardOptions wizard;       // the calibration wizard: coverage, "enough", the calibration's options
   double speed = 1.0;         // replay speed of the recording (1: its own rate)

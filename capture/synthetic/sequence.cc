@@ -4,7 +4,9 @@
 #include <atomic>
 #include <cmath>
 #include <exception>
+#include <limits>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include "core/error.h"
@@ -32,8 +34,22 @@ void SequenceOptions::Check(int num_cameras) const {
   for (const CameraTiming& t : timing)
     if (!std::isfinite(t.phase_offset) || !std::isfinite(t.clock_offset) || std::abs(t.phase_offset) > 10)
       throw Error("SequenceOptions.timing: expected finite offsets (phase within 10 s)");
+  std::vector<char> bumped(num_cameras, 0);
+  for (const CameraBump& b : bumps) {
+    if (b.camera < 0 || b.camera >= num_cameras)
+      throw Error("SequenceOptions.bumps: camera " + std::to_string(b.camera) + ": no such rig camera");
+    if (b.first_frame < 0) throw Error("SequenceOptions.bumps: first_frame must be >= 0");
+    if (bumped[b.camera]++) throw Error("SequenceOptions.bumps: at most one bump per camera");
+  }
   if (threads < 0 || threads > 256)
     throw Error("SequenceOptions.threads: expected 0 to 256, found " + std::to_string(threads));
+}
+
+Pose TurnedAboutCentre(const Pose& cam_from_world, const Eigen::Vector3d& axis_in_camera, double degrees) {
+  const Eigen::Quaterniond turn(Eigen::AngleAxisd(degrees * M_PI / 180.0, axis_in_camera.normalized()));
+  const Eigen::Vector3d centre = cam_from_world.SourceOriginInTarget();
+  const Eigen::Quaterniond rotation = turn * cam_from_world.rotation;
+  return Pose(rotation, -(rotation * centre));
 }
 
 int SequenceFrameCount(const SequenceOptions& options, const Trajectories& trajectories) {
@@ -111,6 +127,12 @@ void RenderSequence(const SequenceOptions& options,
                                     : std::min(8, std::max(1, static_cast<int>(std::thread::hardware_concurrency())));
   threads = static_cast<int>(std::min<int64_t>(threads, jobs));
 
+  Rig bumped_rig = rig;
+  std::vector<int64_t> first_bumped(cams, std::numeric_limits<int64_t>::max());
+  for (const CameraBump& b : options.bumps) {
+    bumped_rig.cameras[b.camera].cam_from_world = b.cam_from_world;
+    first_bumped[b.camera] = b.first_frame;
+  }
   std::atomic<int64_t> next{0};
   std::atomic<int64_t> done{0};
   std::atomic<bool> failed{false};
@@ -120,6 +142,8 @@ void RenderSequence(const SequenceOptions& options,
   auto work = [&](bool report) {
     try {
       FrameRenderer renderer(truth, noise, rig);
+      std::optional<FrameRenderer> moved;  // the rig with every bumped camera's new pose
+      if (!options.bumps.empty()) moved.emplace(truth, noise, bumped_rig);
       Image8 image;
       std::vector<MarkerTruth2D> t2d;
       while (!failed.load()) {
@@ -130,7 +154,8 @@ void RenderSequence(const SequenceOptions& options,
         f.camera = static_cast<int>(job % cams);
         f.exposure_time = ExposureTime(options, noise, f.camera, f.frame);
         f.clock_time = ClockTime(options, noise, f.camera, f.frame);
-        renderer.Render(f.camera, f.frame, InterpolateMarkers(trajectories, f.exposure_time), &image, &t2d);
+        FrameRenderer& r = f.frame >= first_bumped[f.camera] ? *moved : renderer;
+        r.Render(f.camera, f.frame, InterpolateMarkers(trajectories, f.exposure_time), &image, &t2d);
         f.image = &image;
         f.truth = &t2d;
         sink(f);

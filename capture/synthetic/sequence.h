@@ -15,6 +15,7 @@
 #include "capture/synthetic/renderer.h"
 #include "capture/synthetic/scenes.h"
 #include "core/image.h"
+#include "core/pose.h"
 #include "core/rig.h"
 #include "core/trajectories.h"
 
@@ -25,10 +26,23 @@ struct CameraTiming {
   double clock_offset = 0.0;  // s, this camera's clock reads true time + clock_offset
 };
 
+// A camera that moves during the take (someone bumps it): from its frame first_frame on, rig camera
+// `camera` is rendered with cam_from_world instead of the rig's pose (intrinsics unchanged).
+struct CameraBump {
+  int camera = 0;
+  int64_t first_frame = 0;
+  Pose cam_from_world;
+};
+
+// `pose` (cam_from_world) turned by `degrees` about an axis through the camera's centre, the axis
+// given in the camera's own frame (the centre stays where it is).
+Pose TurnedAboutCentre(const Pose& cam_from_world, const Eigen::Vector3d& axis_in_camera, double degrees);
+
 struct SequenceOptions {
   double rate_hz = 120.0;            // nominal frame rate of every camera
   int num_frames = 0;                // frames per camera; 0: as many as the trajectories last at rate_hz
   std::vector<CameraTiming> timing;  // one per rig camera, or empty for all zeros
+  std::vector<CameraBump> bumps;     // cameras that move during the take (at most one bump per camera)
   int threads = 0;                   // worker threads; 0: the hardware's (at most 8)
 
   void Check(int num_cameras) const;  // throws glint::Error naming the field

@@ -41,12 +41,20 @@ Pose Turned(const Pose& cam_from_world, const Eigen::Vector3d& axis, double degr
   return Pose(rotation, -(rotation * centre));
 }
 
-// A take of `seconds` at `rate` Hz; from `bump_s` on, camera `bumped` is turned by `degrees` about `axis`.
-Outcome RunTake(
-    double seconds, double bump_s, int bumped, double degrees, const Eigen::Vector3d& axis, double rate = 60.0) {
+// A take of `seconds` at `rate` Hz; from `bump_s` on, camera `bumped` is turned by `degrees` about `axis`
+// (and its centre moved by `shift`, world, metres).
+Outcome RunTake(double seconds,
+                double bump_s,
+                int bumped,
+                double degrees,
+                const Eigen::Vector3d& axis,
+                double rate = 60.0,
+                const Eigen::Vector3d& shift = Eigen::Vector3d::Zero()) {
   const Rig calibrated = testing::TestRig(6);
   Rig truth = calibrated;
-  truth.cameras[bumped].cam_from_world = Turned(calibrated.cameras[bumped].cam_from_world, axis, degrees);
+  const Pose turned = Turned(calibrated.cameras[bumped].cam_from_world, axis, degrees);
+  truth.cameras[bumped].cam_from_world =
+      Pose(turned.rotation, -(turned.rotation * (turned.SourceOriginInTarget() + shift)));
   CameraDriftMonitor monitor(DriftOptions(), calibrated);
   auto reconstructor = std::make_unique<Reconstructor>(CorrespondenceOptions(), calibrated);
   std::mt19937 rng(11);
@@ -108,6 +116,51 @@ TEST_P(Bumped, IsDetectedWithin5sAndItsPoseReestimated) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Degrees, Bumped, ::testing::Values(0.05, 0.2, 1.0));
+
+// The re-estimation tries a turn about the centre first; a camera whose centre moved too (a mount that
+// slipped) gets its full pose, since the turn alone leaves its residuals above normal.
+TEST(CameraDrift, ACameraThatAlsoMovedGetsItsFullPose) {
+  const double bump_s = 10.3;
+  const Outcome o =
+      RunTake(26.0, bump_s, 2, 0.2, Eigen::Vector3d(0.3, 1.0, 0.2), 60.0, Eigen::Vector3d(0.02, 0.0, 0.01));
+  ASSERT_TRUE(o.detected_s.has_value());
+  EXPECT_LE(*o.detected_s - bump_s, 5.0);
+  EXPECT_EQ(o.false_alarms, 0);
+  ASSERT_TRUE(o.recovered_s.has_value());
+  std::printf("0.2 deg and 22 mm: recovered after %.2f s; pose off by %.4f mm, %.5f deg\n",
+              *o.recovered_s - bump_s,
+              o.centre_error_mm,
+              o.rotation_error_deg);
+  EXPECT_LT(o.centre_error_mm, 0.2);
+  EXPECT_LT(o.rotation_error_deg, 0.01);
+}
+
+// A compact cloud (half a metre across) hardly tells a shift of the centre from a turn: the
+// turn about the centre recovers a pure turn exactly where the full pose strays.
+TEST(SolveCameraPose, KeepCentreSolvesATurnAboutTheCentre) {
+  const Rig rig = testing::TestRig(6);
+  const Camera& cam = rig.cameras[1];
+  Camera truth = cam;
+  truth.cam_from_world = Turned(cam.cam_from_world, Eigen::Vector3d(1.0, 0.2, -0.4), 0.3);
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0.0, 0.3);
+  std::uniform_real_distribution<double> box(-0.25, 0.25);
+  std::vector<Eigen::Vector3d> points;
+  std::vector<Eigen::Vector2d> blobs;
+  while (points.size() < 1500) {
+    const Eigen::Vector3d p(box(rng), box(rng), 1.0 + 2 * box(rng));
+    Eigen::Vector2d uv;
+    if (!Project(truth, p, &uv)) continue;
+    points.push_back(p);
+    blobs.push_back(uv + Eigen::Vector2d(noise(rng), noise(rng)));
+  }
+  const Pose turn = SolveCameraPose(cam, cam.cam_from_world, points, blobs, 1.0, nullptr, true);
+  EXPECT_NEAR((turn.SourceOriginInTarget() - cam.CentreInWorld()).norm(), 0.0, 1e-9);
+  EXPECT_LT(Eigen::AngleAxisd(turn.rotation * truth.cam_from_world.rotation.conjugate()).angle() * 180 / M_PI, 0.005);
+  const Pose full = SolveCameraPose(cam, cam.cam_from_world, points, blobs, 1.0);
+  std::printf("compact cloud: full pose centre off by %.2f mm\n",
+              1e3 * (full.SourceOriginInTarget() - cam.CentreInWorld()).norm());
+}
 
 // What one judged frame costs (printed, not asserted: the machine's load decides the figure), against
 // the reconstruction of the same frame as the baseline.

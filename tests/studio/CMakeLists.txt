@@ -28,6 +28,14 @@ add_test(NAME studio_browser_board
 set_tests_properties(studio_browser_board PROPERTIES TIMEOUT 180 RESOURCE_LOCK glint_realtime_replay
   ENVIRONMENT "GLINT_BIN=$<TARGET_FILE:glint>;GLINT_STUDIO_BOARD_SCREENSHOT=${PROJECT_BINARY_DIR}/studio/board.png")
 
+# A camera bumped mid-take (glint synth --bump): the page shows
+# it moved within 5 s, back in use, and saves the refined rig (studio/web/test/drift.test.mjs).
+add_test(NAME studio_browser_drift
+  COMMAND ${NODE_PROGRAM} --test --test-reporter=spec test/drift.test.mjs
+  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/studio/web)
+set_tests_properties(studio_browser_drift PROPERTIES TIMEOUT 240 RESOURCE_LOCK glint_realtime_replay
+  ENVIRONMENT "GLINT_BIN=$<TARGET_FILE:glint>;GLINT_STUDIO_DRIFT_SCREENSHOTS=${PROJECT_BINARY_DIR}/studio")
+
 # One Aravis fake GigE camera on 127.0.0.1 (real GVCP/GVSP over loopback) for the device tests:
 # exposure, gain and frame rate set from the page and read back from the camera; the camera unplugged
 # and plugged in again while the page is open (studio/web/test/devices.test.mjs).

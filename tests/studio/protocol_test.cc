@@ -239,5 +239,47 @@ TEST(ParseControl, WizardActionsAndTheirFields) {
             "field \"path\": not expected here;");
 }
 
+TEST(ParseControl, SaveRefinedRigTakesNoFields) {
+  std::string error, id;
+  const auto r = ParseControl(R"({"type": "save_refined_rig", "id": 4})", TwoCameras(), 0, &error, &id);
+  ASSERT_TRUE(r.has_value()) << error;
+  EXPECT_EQ(r->kind, ControlRequest::Kind::kSaveRefinedRig);
+  EXPECT_EQ(r->id_json, "4");
+  EXPECT_NE(Error(R"({"type": "save_refined_rig", "path": "/etc/passwd"})").find("field \"path\": not expected"),
+            std::string::npos);
+}
+
+TEST(WatchJson, SaysWhichCameraMovedAndHowFar) {
+  std::vector<reconstruct::CameraDriftState> watched(2);
+  watched[0].status = reconstruct::DriftStatus::kOk;
+  watched[0].excess_px = 0.0312;
+  watched[1].status = reconstruct::DriftStatus::kDrifted;
+  watched[1].excess_px = 1.85;
+  watched[1].window_pairs = 147;
+  const nlohmann::json moved = nlohmann::json::parse(WatchJson(TwoCameras(), watched));
+  EXPECT_EQ(moved["type"], "watch");
+  ASSERT_EQ(moved["cameras"].size(), 2u);
+  EXPECT_EQ(moved["cameras"][0]["name"], "cam0");
+  EXPECT_EQ(moved["cameras"][0]["state"], "ok");
+  EXPECT_EQ(moved["cameras"][0]["left_out"], false);
+  EXPECT_NEAR(moved["cameras"][0]["excess_px"].get<double>(), 0.031, 1e-9);
+  EXPECT_EQ(moved["cameras"][1]["state"], "moved");
+  EXPECT_EQ(moved["cameras"][1]["left_out"], true);
+  EXPECT_EQ(moved["cameras"][1]["window_pairs"], 147);
+  watched[1].confirming = true;
+  watched[1].pose_pairs = 600;
+  EXPECT_EQ(nlohmann::json::parse(WatchJson(TwoCameras(), watched))["cameras"][1]["state"], "confirming");
+  watched[1] = reconstruct::CameraDriftState();
+  watched[1].status = reconstruct::DriftStatus::kRecovered;
+  watched[1].moved_mm = 0.0004;
+  watched[1].turned_deg = 0.2013;
+  const nlohmann::json back = nlohmann::json::parse(WatchJson(TwoCameras(), watched));
+  EXPECT_EQ(back["cameras"][1]["state"], "re-estimated");
+  EXPECT_EQ(back["cameras"][1]["left_out"], false);
+  EXPECT_NEAR(back["cameras"][1]["turned_deg"].get<double>(), 0.2013, 1e-9);
+  // Not watched (a rig of 2 cameras): no entries.
+  EXPECT_TRUE(nlohmann::json::parse(WatchJson(TwoCameras(), {}))["cameras"].empty());
+}
+
 }  // namespace
 }  // namespace glint::studio

@@ -30,8 +30,11 @@ const state = {
   wizard: null,           // the last wizard message (calibration: coverage, progress, result)
   wizardRig: null,        // the calibrated cameras shown in the 3D view (null: the rig's)
   wizardProgress: [],     // every calibration progress step seen ("stage done/total")
+  watch: [],              // the live camera monitor's state per camera (status "watch" and "watch" messages)
+  refinedRig: null,       // the answer to the last save_refined_rig (file, cameras)
 };
 let volumeLayer = null;
+let watchMessageAt = -1e9;  // performance.now() of the last "watch" message
 let tiles = null;
 const scene = new Scene3D($('view3d'));
 const full = new FullView($('full'), () => conn.request({ type: 'view', camera: null }).catch(() => {}));
@@ -62,6 +65,12 @@ function onHello(h) {
       say(r.message);
       return r;
     },
+    saveRefinedRig: async () => {
+      const r = await conn.request({ type: 'save_refined_rig' });
+      state.refinedRig = r.data;
+      say(r.message);
+      return r;
+    },
     view: (name) => {
       const cam = h.cameras.find((c) => c.name === name);
       full.open(cam);
@@ -81,6 +90,8 @@ function onHello(h) {
 function onStatus(s) {
   state.status = s;
   tiles?.status(s.cameras);
+  // A status is of a snapshot up to a second old: it does not undo a "watch" message just received.
+  if (performance.now() - watchMessageAt > 1500) onWatch(s.watch);
   const rows = ['grouping', 'reconstruction', 'fill', 'end_to_end'].map((k) => {
     const l = s.latency[k];
     return `<tr><td>${k.replace(/_/g, ' ')}</td><td>${l.median_ms.toFixed(2)}</td><td>${l.p99_ms.toFixed(2)}</td><td>${l.count}</td></tr>`;
@@ -96,6 +107,12 @@ function onStatus(s) {
   $('record').classList.toggle('recording', s.recording);
   $('wizard-board-record').textContent = s.recording ? '\u25A0 stop the board take' : '\u25CF record board take';
   $('wizard-board-record').classList.toggle('recording', s.recording);
+}
+
+function onWatch(entries) {
+  if (!entries) return;
+  state.watch = entries;
+  tiles?.watch(entries);
 }
 
 function onPicture({ header, jpeg }) {
@@ -137,6 +154,7 @@ const conn = new Connection(wsUrl, {
       case 'mask': state.masks[m.camera] = m.masked; tiles?.mask(m.camera, m.masked); break;
       case 'message': say(m.text); break;
       case 'volume': onVolume(m); break;
+      case 'watch': watchMessageAt = performance.now(); onWatch(m.cameras); break;
       case 'wizard':
         state.wizard = m;
         if (m.phase === 'calibrating' || m.phase === 'board') state.wizardProgress.push(`${m.progress.stage} ${m.progress.done}/${m.progress.total}`);

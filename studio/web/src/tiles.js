@@ -1,6 +1,7 @@
 // One tile per camera: its latest picture with the detected blobs drawn over it (centroid cross and
 // a circle of the blob's area; flagged blobs - saturated, at the border, split, masked - in orange),
-// fps, drops, blob count and the detector threshold. A click opens the camera at full size, where
+// fps, drops, blob count and the detector threshold, and what the live camera monitor says of it
+// (learning, in use, moved: left out and re-estimating, back in use with its new pose). A click opens the camera at full size, where
 // the wheel zooms and dragging pans.
 
 const FLAG_NAMES = ['saturated', 'border', 'split', 'refined', 'masked'];
@@ -40,6 +41,21 @@ export function drawPicture(canvas, bitmap, header, view) {
   }
 }
 
+// One line for a camera's monitor state; the residual level is the last 2 s window's excess over
+// the camera's own normal level.
+export function watchText(w) {
+  const above = `residuals ${w.excess_px.toFixed(2)} px above normal`;
+  const turned = `moved ${w.moved_mm.toFixed(2)} mm, turned ${w.turned_deg.toFixed(3)} deg`;
+  switch (w.state) {
+    case 'learning': return 'watch: learning its normal residuals';
+    case 'ok': return `in use: ${above}`;
+    case 'moved': return `MOVED at ${w.since_s.toFixed(1)} s: left out, re-estimating its pose (${above})`;
+    case 'confirming': return `MOVED: left out, pose re-estimated (${turned}), confirming it: ${w.pose_pairs} clean matches (${above})`;
+    case 're-estimated': return `back in use since ${w.since_s.toFixed(1)} s with its re-estimated pose (${turned}; ${above})`;
+    default: return `watch: ${w.state}`;
+  }
+}
+
 export class Tiles {
   constructor(root, cameras, actions) {
     this.root = root;
@@ -66,6 +82,8 @@ export class Tiles {
         <button class="mask-clear">clear mask</button>
         <span class="mask-state">no mask</span>
       </div>
+      <div class="tile-watch"><span class="watch">watch: -</span>
+        <button class="save-refined" hidden title="write the rig with this camera's re-estimated pose to the refined rig file (not the rig file)">save refined rig</button></div>
       <div class="tile-error"></div>`;
     // Device controls (a camera, not recorded footage): applied while it runs, saved in the rig.
     const units = cam.backend === 'aravis' ? { exposure: 'us', gain: '', frame_rate: 'fps' } : { exposure: 'x100 us', gain: '', frame_rate: 'fps' };
@@ -116,6 +134,15 @@ export class Tiles {
       }
     });
     canvas.addEventListener('click', () => this.actions.view(cam.name));
+    el.querySelector('.save-refined').addEventListener('click', async () => {
+      const err = el.querySelector('.tile-error');
+      err.textContent = '';
+      try {
+        await this.actions.saveRefinedRig();
+      } catch (e) {
+        err.textContent = e.message;
+      }
+    });
     this.root.appendChild(el);
     this.tiles.set(cam.name, { el, canvas, cam, bitmap: null, header: null });
   }
@@ -134,6 +161,18 @@ export class Tiles {
   mask(name, masked) {
     const t = this.tiles.get(name);
     if (t) t.el.querySelector('.mask-state').textContent = masked > 0 ? `mask: ${masked} px` : 'no mask';
+  }
+
+  // The camera monitor's state per camera (protocol.h "watch").
+  watch(entries) {
+    for (const w of entries ?? []) {
+      const t = this.tiles.get(w.name);
+      if (!t) continue;
+      t.el.querySelector('.watch').textContent = watchText(w);
+      t.el.classList.toggle('moved', w.left_out);
+      t.el.classList.toggle('reestimated', w.state === 're-estimated');
+      t.el.querySelector('.save-refined').hidden = w.state !== 're-estimated';
+    }
   }
 
   status(cameras) {

@@ -93,6 +93,32 @@ TEST(Sequence, MarkersAreRenderedAtEachCamerasExposureInstant) {
   EXPECT_EQ(calls, 24);
 }
 
+TEST(Sequence, ABumpedCameraIsRenderedWithItsNewPoseFromItsFirstFrameOn) {
+  const Rig rig = SmallRing(2);
+  const Scene scene = MakeScene("circle");
+  SequenceOptions seq;
+  seq.num_frames = 12;
+  const Pose turned = TurnedAboutCentre(rig.cameras[1].cam_from_world, Vector3d(1.0, 0.2, -0.4), 0.5);
+  EXPECT_NEAR((turned.SourceOriginInTarget() - rig.cameras[1].CentreInWorld()).norm(), 0.0, 1e-12);
+  EXPECT_NEAR(Eigen::AngleAxisd(turned.rotation * rig.cameras[1].cam_from_world.rotation.conjugate()).angle(),
+              0.5 * M_PI / 180.0,
+              1e-12);
+  seq.bumps = {{1, 5, turned}};
+  Rig bumped = rig;
+  bumped.cameras[1].cam_from_world = turned;
+  RenderSequence(seq, RenderTruthOptions(), RenderNoiseOptions(), rig, scene.trajectories, [&](const RenderedFrame& f) {
+    const auto p = InterpolateMarkers(scene.trajectories, f.exposure_time);
+    Vector2d px;
+    const Rig& truth = f.camera == 1 && f.frame >= 5 ? bumped : rig;
+    ASSERT_TRUE(Project(truth.cameras[f.camera], *p[0], &px));
+    EXPECT_NEAR(((*f.truth)[0].pixel - px).norm(), 0.0, 1e-9) << f.camera << " " << f.frame;
+  });
+  seq.bumps = {{1, 5, turned}, {1, 7, turned}};
+  EXPECT_THROW(seq.Check(2), Error);
+  seq.bumps = {{2, 5, turned}};
+  EXPECT_THROW(seq.Check(2), Error);
+}
+
 TEST(Sequence, OutputDoesNotDependOnTheNumberOfThreads) {
   const Rig rig = SmallRing(3);
   const Scene scene = MakeScene("walker");
