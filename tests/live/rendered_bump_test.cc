@@ -91,7 +91,8 @@ Outcome RunRenderedTake(double seconds, double bump_s, int bumped, double degree
       set.cameras.push_back(std::move(obs));
     }
     stage.Process(set);
-    for (const std::string& line : stage.TakeMessages()) std::printf("  t = %6.2f s: %s\n", set.timestamp, line.c_str());
+    for (const std::string& line : stage.TakeMessages())
+      std::printf("  t = %6.2f s: %s\n", set.timestamp, line.c_str());
     const std::vector<reconstruct::CameraDriftState>& w = stage.watched();
     for (int c = 0; c < rig.NumCameras(); ++c)
       if (c != bumped && w[c].status == reconstruct::DriftStatus::kDrifted) ++out.false_alarms;
@@ -112,14 +113,16 @@ TEST_P(RenderedBump, IsFoundWithin5sAndItsPoseReestimatedFromTheDetectedBlobs) {
   const double degrees = GetParam(), bump_s = 4.3;
   const Outcome o = RunRenderedTake(19.0, bump_s, 2, degrees);
   ASSERT_TRUE(o.detected_s.has_value()) << degrees << " deg";
-  std::printf("%.2f deg rendered: found %.2f s after the bump, used again after %.2f s (-1: not); pose off by %.4f mm, %.5f deg "
-              "(rendering and detection %.1f s)\n",
-              degrees,
-              *o.detected_s - bump_s,
-              o.recovered_s ? *o.recovered_s - bump_s : -1.0,
-              o.centre_mm,
-              o.rotation_deg,
-              o.render_s);
+  std::printf(
+      "%.2f deg rendered: found %.2f s after the bump, used again after %.2f s (-1: not); pose off by %.4f mm, %.5f "
+      "deg "
+      "(rendering and detection %.1f s)\n",
+      degrees,
+      *o.detected_s - bump_s,
+      o.recovered_s ? *o.recovered_s - bump_s : -1.0,
+      o.centre_mm,
+      o.rotation_deg,
+      o.render_s);
   EXPECT_GE(*o.detected_s, bump_s);
   EXPECT_LE(*o.detected_s - bump_s, 5.0);
   EXPECT_EQ(o.false_alarms, 0);

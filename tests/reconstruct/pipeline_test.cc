@@ -291,8 +291,10 @@ struct CoverageCount {
 
 // What a take's cameras see of the truth with markers hidden: its frame sets, and the rig (with the
 // centroid noise it states) to reconstruct them with.
-using ObserveFn = std::function<Rig(
-    const Trajectories& truth, const std::vector<std::vector<char>>& hidden, std::vector<FrameSet>* sets)>;
+using ObserveFn = std::function<Rig(uint32_t seed,
+                                    const Trajectories& truth,
+                                    const std::vector<std::vector<char>>& hidden,
+                                    std::vector<FrameSet>* sets)>;
 
 // A take of `path`'s motion (8 s at 120 Hz) with 90 markers hidden for 0.1-0.5 s at random, seen
 // through `observe`, reconstructed, filled (the best offline method), counted against the truth.
@@ -311,7 +313,7 @@ void TakeCoverage(
     for (int f = begin; f < begin + n; ++f) hidden[f][m] = 1;
   }
   std::vector<FrameSet> sets;
-  const Rig rig = observe(truth, hidden, &sets);
+  const Rig rig = observe(seed, truth, hidden, &sets);
   SequenceReconstructor reconstructor(PipelineOptions(), rig);
   for (const FrameSet& set : sets) reconstructor.Push(set);
   PipelineSummary summary;
@@ -363,7 +365,10 @@ Rig ProjectedTake(uint32_t seed,
 // A 6-camera 640x480 ring seeing the points in rendered images (6 DN read noise), found by the blob
 // detector; each camera's centroid noise measured against the renderer's 2D truth (clean blobs
 // matched within 1.5 px) and stated in the rig.
-Rig RenderedTake(const Trajectories& truth, const std::vector<std::vector<char>>& hidden, std::vector<FrameSet>* sets) {
+Rig RenderedTake(uint32_t seed,
+                 const Trajectories& truth,
+                 const std::vector<std::vector<char>>& hidden,
+                 std::vector<FrameSet>* sets) {
   synthetic::RingLayoutOptions ring;
   ring.num_cameras = 6;
   ring.width = 960;
@@ -372,6 +377,7 @@ Rig RenderedTake(const Trajectories& truth, const std::vector<std::vector<char>>
   Rig rig = synthetic::MakeRingRig(ring);
   synthetic::RenderNoiseOptions sensor;
   sensor.read_noise = 6.0;
+  sensor.seed = seed;
   synthetic::FrameRenderer renderer(synthetic::RenderTruthOptions(), sensor, rig);
   capture::BlobDetector detector{capture::BlobDetectorOptions()};
   std::vector<double> sq(rig.NumCameras(), 0.0);
@@ -420,25 +426,19 @@ void PrintCoverage(const char* what, const CoverageCount& measured, const Covera
       static_cast<long long>(filled.gross));
 }
 
-TEST(PipelineUncertainty, MeasuredSamplesFollowChiSquared) {
+// Both 120 Hz motions through `observe` (seeds from first_seed): the measured samples' coverage
+// asserted, the filled ones' printed.
+void ExpectMeasuredCoverage(const char* what, uint32_t first_seed, const ObserveFn& observe) {
   CoverageCount measured, filled;
   int takes = 0;
   for (const char* name : {"85_02.c3d", "HDM_bd_05-01_01_120.c3d"}) {
     const std::string path = testdata::DataDir() + "/mocap_120hz/" + name;
     if (!std::filesystem::exists(path)) continue;
-    const uint32_t seed = 19 + takes;
-    TakeCoverage(
-        path,
-        seed,
-        [seed](const Trajectories& truth, const std::vector<std::vector<char>>& hidden, std::vector<FrameSet>* sets) {
-          return ProjectedTake(seed, truth, hidden, sets);
-        },
-        &measured,
-        &filled);
+    TakeCoverage(path, first_seed + takes, observe, &measured, &filled);
     ++takes;
   }
   if (takes == 0) GTEST_SKIP() << "no 120 Hz recordings in " << testdata::DataDir();
-  PrintCoverage("projected", measured, filled);
+  PrintCoverage(what, measured, filled);
   EXPECT_GT(measured.samples, 10000);
   EXPECT_LT(measured.gross, measured.samples / 20);
   EXPECT_GE(measured.Share(), 0.93);
@@ -448,26 +448,12 @@ TEST(PipelineUncertainty, MeasuredSamplesFollowChiSquared) {
   EXPECT_GT(filled.samples, 1000);
 }
 
+TEST(PipelineUncertainty, MeasuredSamplesFollowChiSquared) { ExpectMeasuredCoverage("projected", 19, ProjectedTake); }
+
 // The same through rendered images and the blob detector (issue 19 item 1: "on rendered recordings
 // with known noise"), 6 cameras at 960x768.
 TEST(PipelineUncertainty, RenderedMeasuredSamplesFollowChiSquared) {
-  CoverageCount measured, filled;
-  int takes = 0;
-  for (const char* name : {"85_02.c3d", "HDM_bd_05-01_01_120.c3d"}) {
-    const std::string path = testdata::DataDir() + "/mocap_120hz/" + name;
-    if (!std::filesystem::exists(path)) continue;
-    TakeCoverage(path, 29 + takes, RenderedTake, &measured, &filled);
-    ++takes;
-  }
-  if (takes == 0) GTEST_SKIP() << "no 120 Hz recordings in " << testdata::DataDir();
-  PrintCoverage("rendered", measured, filled);
-  EXPECT_GT(measured.samples, 10000);
-  EXPECT_LT(measured.gross, measured.samples / 20);
-  EXPECT_GE(measured.Share(), 0.93);
-  EXPECT_LE(measured.Share(), 0.97);
-  // Filled samples: measured and printed, not asserted (under-covered where several markers are
-  // hidden at once: docs/accuracy.md).
-  EXPECT_GT(filled.samples, 1000);
+  ExpectMeasuredCoverage("rendered", 29, RenderedTake);
 }
 
 }  // namespace
