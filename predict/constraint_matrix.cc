@@ -216,4 +216,19 @@ std::vector<int> ConstraintMatrix::RigidNeighbours(int i, double max_range) cons
   return out;
 }
 
+ConstraintMatrix MeasuredConstraints(const Trajectories& t, const ConstraintMatrixOptions& options) {
+  const int n = t.NumMarkers();
+  ConstraintMatrix cm(n, options);
+  std::vector<Eigen::Vector3d> positions(n);
+  std::vector<uint8_t> measured(n);
+  for (int f = 0; f < t.NumFrames(); ++f) {
+    for (int m = 0; m < n; ++m) {
+      measured[m] = t.At(f, m).provenance == Provenance::kMeasured ? 1 : 0;
+      positions[m] = t.At(f, m).position;
+    }
+    cm.Update(positions, measured);
+  }
+  return cm;
+}
+
 }  // namespace glint::predict

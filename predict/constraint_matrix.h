@@ -22,6 +22,8 @@
 #include <string>
 #include <vector>
 
+#include "core/trajectories.h"
+
 namespace glint::predict {
 
 struct ConstraintMatrixOptions {
@@ -92,5 +94,8 @@ class ConstraintMatrix {
   std::vector<float> x_, y_, z_, mask_;  // scratch: this frame's coordinates about the measured
                                          // markers' mean (0 where not measured), 1/0
 };
+
+// The constraint matrix of `t`'s measured samples (Provenance::kMeasured), every frame in order.
+ConstraintMatrix MeasuredConstraints(const Trajectories& t, const ConstraintMatrixOptions& options = {});
 
 }  // namespace glint::predict

@@ -40,16 +40,7 @@ FillLimitCounts ApplyFillLimits(const FillLimitsOptions& options,
   const int n = input.NumMarkers(), frames = input.NumFrames();
   ConstraintMatrixOptions cm_options;
   cm_options.max_range = options.neighbour_range;
-  ConstraintMatrix cm(n, cm_options);
-  std::vector<Eigen::Vector3d> positions(n);
-  std::vector<uint8_t> measured(n);
-  for (int f = 0; f < frames; ++f) {
-    for (int m = 0; m < n; ++m) {
-      measured[m] = IsMeasured(input.At(f, m));
-      positions[m] = input.At(f, m).position;
-    }
-    cm.Update(positions, measured);
-  }
+  const ConstraintMatrix cm = MeasuredConstraints(input, cm_options);
   const double rate = input.Rate();
   std::vector<int> next(frames);
   for (int i = 0; i < n; ++i) {

@@ -201,16 +201,7 @@ bool Measured(const Trajectories& t, int f, int m) {
 // has fewer).
 std::vector<std::vector<int>> SupportNeighbours(const Trajectories& t) {
   const int n = t.NumMarkers();
-  ConstraintMatrix cm(n);
-  std::vector<Eigen::Vector3d> positions(n);
-  std::vector<uint8_t> measured(n);
-  for (int f = 0; f < t.NumFrames(); ++f) {
-    for (int m = 0; m < n; ++m) {
-      measured[m] = Measured(t, f, m) ? 1 : 0;
-      positions[m] = t.At(f, m).position;
-    }
-    cm.Update(positions, measured);
-  }
+  const ConstraintMatrix cm = MeasuredConstraints(t);
   std::vector<std::vector<int>> out(n);
   for (int m = 0; m < n; ++m) {
     out[m] = cm.RigidNeighbours(m);

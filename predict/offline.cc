@@ -221,18 +221,7 @@ Trajectories FillRigidOffline(const RigidOfflineOptions& options, const Trajecto
   const int n = input.NumMarkers();
   ConstraintMatrixOptions cm_options;
   cm_options.max_range = options.max_neighbour_range;
-  ConstraintMatrix cm(n, cm_options);
-  {
-    std::vector<Eigen::Vector3d> positions(n);
-    std::vector<uint8_t> measured(n);
-    for (int f = 0; f < input.NumFrames(); ++f) {
-      for (int m = 0; m < n; ++m) {
-        measured[m] = IsMeasured(input, f, m);
-        positions[m] = input.At(f, m).position;
-      }
-      cm.Update(positions, measured);
-    }
-  }
+  const ConstraintMatrix cm = MeasuredConstraints(input, cm_options);
   // Without a rate, windows in frames as if at 100 Hz.
   const double rate = input.Rate() > 0.0 ? input.Rate() : 100.0;
   const int window = options.train_window > 0.0 ? static_cast<int>(std::lround(options.train_window * rate)) : 0;
