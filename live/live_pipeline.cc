@@ -139,6 +139,7 @@ struct LivePipeline::Impl {
   // Under stats_mutex.
   mutable std::mutex stats_mutex;
   LiveStats stats;
+  double first_output_host = 0.0;  // monotonic s when the first set was handed to the sinks (stats_mutex)
   std::string recording_error;
   std::unique_ptr<TrajectoryCollector> collector;
   Rig refined_rig;                   // LiveReconstruction::RefinedRig as of its last event
@@ -301,6 +302,11 @@ void LivePipeline::Impl::ReconstructLoop() {
     const double latency = handed - lf.capture_host_time;
     stats.end_to_end.Add(latency);
     stats.end_to_end_recent.Add(latency);
+    if (stats.frames_output == 0) {
+      first_output_host = handed;
+      stats.first_latency = latency;
+    }
+    if (handed - first_output_host < 1.0) stats.end_to_end_first_second.Add(latency);
     stats.reconstruction.Add(timing.reconstruction);
     stats.fill.Add(timing.fill);
     stats.markers = static_cast<int>(lf.markers.size());
@@ -327,6 +333,7 @@ LiveStats LivePipeline::Impl::Snapshot(std::vector<int64_t>* last_frames,
     out = stats;
     stats.end_to_end_recent.Clear();
     out.recording_error = recording_error;
+    if (out.frames_output > 0) out.first_output_after = std::max(0.0, first_output_host - start);
   }
   out.elapsed = now - start;
   out.frames_waiting_max = static_cast<int64_t>(frame_queue.high_water());

@@ -134,6 +134,9 @@ struct LiveStats {
   std::string recording_error;  // why recording stopped (empty while it runs or if none)
   LatencyHistogram grouping, reconstruction, fill, end_to_end;  // s, the whole run
   LatencyHistogram end_to_end_recent;                           // s, since the previous status callback
+  LatencyHistogram end_to_end_first_second;  // s, the sets output in the first second after the first
+  double first_output_after = -1.0;  // s from the run's start (every source started) to the first output; -1: none yet
+  double first_latency = -1.0;       // s, end to end of the first output set; -1: none yet
   // Per rig camera, the live camera monitor's state (reconstruct/camera_drift.h): learning, ok,
   // moved (left out, re-estimating), re-estimated (used again); empty when cameras are not watched.
   std::vector<reconstruct::CameraDriftState> watched;

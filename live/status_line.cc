@@ -109,6 +109,17 @@ std::string FormatRunSummary(const LiveStats& s) {
                   1e3 * h->max());
     out += buf;
   }
+  if (s.first_output_after >= 0.0) {
+    std::snprintf(buf,
+                  sizeof(buf),
+                  "  first output %.3f s after every source started; its latency %.3f ms; the first second's "
+                  "p99 %.3f ms, max %.3f ms\n",
+                  s.first_output_after,
+                  1e3 * s.first_latency,
+                  1e3 * s.end_to_end_first_second.Quantile(0.99),
+                  1e3 * s.end_to_end_first_second.max());
+    out += buf;
+  }
   return out;
 }
 

@@ -182,6 +182,14 @@ TEST_F(LiveReplay, RealTimeReplayKeepsUpAndRecordsWhatItSaw) {
   EXPECT_GT(stats.frames_output, frames / 2);
   EXPECT_GE(statuses, 2);  // 1 s of footage
   EXPECT_TRUE(stats.recording);
+  // The first output is reported: when it came and its latency, one of the run's.
+  EXPECT_GE(stats.first_output_after, 0.0);
+  EXPECT_LT(stats.first_output_after, 1.0);
+  EXPECT_GT(stats.first_latency, 0.0);
+  EXPECT_LE(stats.first_latency, stats.end_to_end.max());
+  EXPECT_GT(stats.end_to_end_first_second.count(), 0);
+  EXPECT_LE(stats.end_to_end_first_second.count(), stats.end_to_end.count());
+  EXPECT_NE(FormatRunSummary(stats).find("first output "), std::string::npos);
   // The recording reads back with every frame and its blobs.
   const RecordingIndex index = ReadRecordingIndex(rec);
   ASSERT_EQ(index.cameras.size(), 4u);
