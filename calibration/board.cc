@@ -73,6 +73,36 @@ void Refine(const BoardDetectionOptions& options, const cv::Mat& gray, std::vect
                    cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 30, 1e-4));
 }
 
+// The offset (px, both axes) of OpenCV's ChArUco corners from the saddle points, measured once on a
+// drawn board whose corners lie on known pixel boundaries. interpolateCornersCharuco refines with
+// cornerSubPix, but OpenCV 4.6 to 4.12 shift the corners by -0.5 px before and +0.5 px after
+// (opencv_contrib PR 3024), which leaves each 0.5 px right of and below the saddle (opencv issue 25539,
+// removed by PR 28380). Measured, not assumed from the version: 0.5 where the shift is, else 0.
+double CharucoCornerOffset() {
+  static const double offset = [] {
+    constexpr int kCols = 5, kRows = 4, kPixels = 40;  // 40 px squares, one square of margin
+    const auto dictionary = cv::aruco::getPredefinedDictionary(cv::aruco::DICT_4X4_50);
+    const auto board = cv::aruco::CharucoBoard::create(kCols, kRows, 1.0f, 0.75f, dictionary);
+    cv::Mat drawn;
+    board->draw(cv::Size((kCols + 2) * kPixels, (kRows + 2) * kPixels), drawn, kPixels, 1);
+    std::vector<std::vector<cv::Point2f>> marker_corners;
+    std::vector<int> marker_ids, ids;
+    std::vector<cv::Point2f> corners;
+    cv::aruco::detectMarkers(drawn, dictionary, marker_corners, marker_ids);
+    if (marker_ids.empty()) return 0.0;
+    cv::aruco::interpolateCornersCharuco(marker_corners, marker_ids, drawn, board, corners, ids);
+    double sum = 0.0;
+    for (size_t i = 0; i < ids.size(); ++i) {
+      // Corner (c, r) of the board is where pixels kPixels * (c + 2) - 1 and kPixels * (c + 2) meet.
+      const int c = ids[i] % (kCols - 1), r = ids[i] / (kCols - 1);
+      sum += corners[i].x - (kPixels * (c + 2) - 0.5) + corners[i].y - (kPixels * (r + 2) - 0.5);
+    }
+    const double mean = ids.empty() ? 0.0 : sum / (2.0 * static_cast<double>(ids.size()));
+    return std::abs(mean - 0.5) < 0.2 ? 0.5 : 0.0;
+  }();
+  return offset;
+}
+
 // One side: the board in `gray` as it is. Corners are in `gray`'s pixels.
 std::optional<BoardDetection> DetectSide(const BoardDetectionOptions& options,
                                          const BoardSpec& board,
@@ -93,9 +123,11 @@ std::optional<BoardDetection> DetectSide(const BoardDetectionOptions& options,
     if (marker_ids.empty()) return std::nullopt;
     std::vector<int> ids;
     // interpolateCornersCharuco refines the interpolated corners with cornerSubPix itself
-    // (OpenCV 4.6 aruco/charuco.cpp, _selectAndRefineChessboardCorners).
+    // (OpenCV 4.6 aruco/charuco.cpp, _selectAndRefineChessboardCorners), with its offset.
     cv::aruco::interpolateCornersCharuco(marker_corners, marker_ids, gray, charuco->board, corners, ids);
     if (static_cast<int>(ids.size()) < options.min_charuco_corners) return std::nullopt;
+    const float offset = static_cast<float>(CharucoCornerOffset());
+    for (cv::Point2f& p : corners) p -= cv::Point2f(offset, offset);
     det.ids = ids;
   }
   for (const cv::Point2f& p : corners) det.image_points.emplace_back(p.x, p.y);

@@ -150,7 +150,8 @@ BoardRigOptions GivenIntrinsics() {
 }
 
 // Boards in the print at the texels DrawBoard says (board x + square = (u + 0.5) s in the
-// pixel-centre convention, to the sharp print's cornerSubPix bias of ~0.5 px).
+// pixel-centre convention), within 0.1 px: OpenCV 4.6's ChArUco corners sit 0.5 px right of and below
+// the saddle, and DetectBoard takes that off (calibration/board.cc, CharucoCornerOffset).
 TEST(DrawBoard, ItsOwnImageIsDetectedWhereTheTextureMappingSays) {
   const BoardSpec board = TestBoard(0.0);
   const Image8 print = DrawBoard(board, kPixelsPerSquare);
@@ -162,7 +163,7 @@ TEST(DrawBoard, ItsOwnImageIsDetectedWhereTheTextureMappingSays) {
   for (size_t i = 0; i < det->ids.size(); ++i) {
     const Eigen::Vector3d p = board.CornerInBoard(det->ids[i]);
     const Eigen::Vector2d expected((p.x() + board.square) / s - 0.5, (p.y() + board.square) / s - 0.5);
-    EXPECT_LT((det->image_points[i] - expected).norm(), 0.8) << "corner " << det->ids[i];
+    EXPECT_LT((det->image_points[i] - expected).norm(), 0.1) << "corner " << det->ids[i];
   }
 }
 
