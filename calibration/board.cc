@@ -75,9 +75,10 @@ void Refine(const BoardDetectionOptions& options, const cv::Mat& gray, std::vect
 
 // The offset (px, both axes) of OpenCV's ChArUco corners from the saddle points, measured once on a
 // drawn board whose corners lie on known pixel boundaries. interpolateCornersCharuco refines with
-// cornerSubPix, but OpenCV 4.6 to 4.12 shift the corners by -0.5 px before and +0.5 px after
-// (opencv_contrib PR 3024), which leaves each 0.5 px right of and below the saddle (opencv issue 25539,
-// removed by PR 28380). Measured, not assumed from the version: 0.5 where the shift is, else 0.
+// cornerSubPix, but the versions with opencv_contrib PR 3024 (Debian 12's 4.6 among them) shift the
+// corners by -0.5 px before it and +0.5 px after, which leaves each 0.5 px right of and below the
+// saddle (opencv issue 25539, removed by PR 28380). Measured, not assumed from the version: 0.5 where
+// the shift is, else 0.
 double CharucoCornerOffset() {
   static const double offset = [] {
     constexpr int kCols = 5, kRows = 4, kPixels = 40;  // 40 px squares, one square of margin
