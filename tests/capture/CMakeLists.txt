@@ -19,3 +19,9 @@ add_test(NAME capture.aravis_standalone
          COMMAND ${GLINT_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/aravis_standalone_test.py --glint $<TARGET_FILE:glint>)
 set_tests_properties(capture.aravis_standalone PROPERTIES TIMEOUT 120 SKIP_REGULAR_EXPRESSION "SKIPPED"
                      RESOURCE_LOCK glint_realtime_replay)
+# The same with 3 cameras, each in a network namespace of its own behind a veth pair.
+add_test(NAME capture.aravis_standalone_netns
+         COMMAND ${GLINT_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/aravis_standalone_test.py --glint $<TARGET_FILE:glint>
+                 --netns 3)
+set_tests_properties(capture.aravis_standalone_netns PROPERTIES TIMEOUT 120 SKIP_REGULAR_EXPRESSION "SKIPPED"
+                     RESOURCE_LOCK glint_realtime_replay)

@@ -1,8 +1,11 @@
 """Aravis's own standalone fake GigE Vision camera (`arv-fake-gv-camera-0.8`, a separate process, as a
 real camera is) against `glint live`, beside Aravis's own `arv-camera-test-0.8` on the same camera
 (issue 20 item 3). Everything runs inside `unshare -rn` (a user and network namespace of the test's
-own: the cameras listen on 127.0.0.1 and 127.0.0.2 of its loopback only), and every process has a
-deadline.
+own), and every process has a deadline. Two set-ups:
+  - loopback (default): two cameras on 127.0.0.1 and 127.0.0.2 of the namespace's loopback;
+  - `--netns N`: N cameras, each in a network namespace of its own at 10.19.k.2, joined to the test's
+    namespace (10.19.k.1) by a veth pair, as cameras on their own links are: found by Aravis's
+    discovery, streaming over a real network device (MTU 1500).
 
 Checks: both cameras deliver frames; the frames lost by glint's source are at most a few percent of
 those the camera sent (the figure once was 40 %), and not many more than Aravis's own test program
@@ -20,6 +23,9 @@ import sys
 import tempfile
 import time
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "nodes"))
+from veth import join_veth, sh  # noqa: E402
+
 FAKE = "arv-fake-gv-camera-0.8"
 ARV_TEST = "arv-camera-test-0.8"
 RATE = 100  # Hz asked of each camera
@@ -33,16 +39,16 @@ def check(ok, what):
         failures.append(what)
 
 
-def rig_file(folder):
-    """Two 512x512 cameras (the fake's image) on the fakes at 127.0.0.1 and 127.0.0.2."""
+def rig_file(folder, addresses):
+    """512x512 cameras (the fake's image) on the fakes at `addresses`, facing each other in pairs."""
     cameras = []
-    for i in range(2):
+    for i, address in enumerate(addresses):
         cameras.append({"name": f"cam{i}", "width": 512, "height": 512, "fx": 500.0, "fy": 500.0, "cx": 255.5,
                         "cy": 255.5, "dist": [0.0] * 5,
-                        "R": [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0] if i == 0 else
+                        "R": [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0] if i % 2 == 0 else
                              [-1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, -1.0],
                         "t": [0.0, 0.0, 3.0],
-                        "source": {"backend": "aravis", "camera": f"127.0.0.{i + 1}", "pixel_format": "Mono8",
+                        "source": {"backend": "aravis", "camera": address, "pixel_format": "Mono8",
                                    "exposure_us": 800, "frame_rate": RATE}})
     path = os.path.join(folder, "rig.json")
     json.dump({"format": "glint-rig", "version": 1, "units": "m", "cameras": cameras}, open(path, "w"))
@@ -51,6 +57,28 @@ def rig_file(folder):
 
 def start_fake(address, serial):
     return subprocess.Popen([FAKE, "-i", address, "-s", serial], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def start_fake_in_netns(k, serial):
+    """Camera k's fake in a network namespace of its own on veth vc<k> (10.19.k.2), the test's end va<k>
+    (10.19.k.1). --kill-child: the fake dies with the namespace's process."""
+    subprocess.run(["ip", "link", "del", f"va{k}"], stderr=subprocess.DEVNULL)
+    sh("ip", "link", "add", f"va{k}", "type", "veth", "peer", "name", f"vc{k}")
+    sh("ip", "addr", "add", f"10.19.{k}.1/24", "dev", f"va{k}")
+    sh("ip", "link", "set", f"va{k}", "up")
+    child = [sys.executable, os.path.abspath(__file__), "--camera-child", str(k), "--serial", serial]
+    proc = subprocess.Popen(["unshare", "-n", "--fork", "--kill-child"] + child, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    time.sleep(0.1)
+    sh("ip", "link", "set", f"vc{k}", "netns", str(proc.pid))
+    return proc
+
+
+def camera_child(k, serial):
+    """Inside camera k's namespace: wait for the veth, give it its address, become the fake camera."""
+    if not join_veth(f"vc{k}", f"10.19.{k}.2/24"):
+        return 1
+    os.execvp(FAKE, [FAKE, "-i", f"10.19.{k}.2", "-s", serial])
 
 
 def aravis_own_test(serials):
@@ -76,24 +104,30 @@ def aravis_own_test(serials):
     return max(shares), done
 
 
-def run_inside(glint):
+def run_inside(glint, netns):
     subprocess.run(["ip", "link", "set", "lo", "up"], check=True)
-    subprocess.run(["ip", "addr", "add", "127.0.0.2/8", "dev", "lo"], stderr=subprocess.DEVNULL)
     folder = tempfile.mkdtemp(prefix="glint_arv_standalone_")
-    fakes = [start_fake("127.0.0.1", "GV01"), start_fake("127.0.0.2", "GV02")]
+    if netns:
+        serials = [f"GV{k:02d}" for k in range(1, netns + 1)]
+        addresses = [f"10.19.{k}.2" for k in range(1, netns + 1)]
+        fakes = [start_fake_in_netns(k, serials[k - 1]) for k in range(1, netns + 1)]
+    else:
+        subprocess.run(["ip", "addr", "add", "127.0.0.2/8", "dev", "lo"], stderr=subprocess.DEVNULL)
+        serials, addresses = ["GV01", "GV02"], ["127.0.0.1", "127.0.0.2"]
+        fakes = [start_fake(a, s) for a, s in zip(addresses, serials)]
     try:
         time.sleep(1.0)
-        own, done = aravis_own_test(["GV01", "GV02"])
-        check(min(done) > 0, f"arv-camera-test on both cameras at once: {done} frames completed, at most "
+        own, done = aravis_own_test(serials)
+        check(min(done) > 0, f"arv-camera-test on all {len(serials)} cameras at once: {done} frames completed, at most "
                              f"{100 * own:.1f} % failed, timed out or missing in {SECONDS} s")
-        live = subprocess.run([glint, "live", "--rig", rig_file(folder), "--duration", str(SECONDS)],
+        live = subprocess.run([glint, "live", "--rig", rig_file(folder, addresses), "--duration", str(SECONDS)],
                               capture_output=True, text=True, timeout=60)
         text = live.stdout + live.stderr
         print(text, flush=True)
         check(live.returncode == 0, f"glint live exits 0 (got {live.returncode})")
         rows = re.findall(r"^\s+(cam\d)\s+(\d+) frames\s+(\d+) lost by the source\s+(\d+) dropped \(queue full\)\s+"
                           r"(\d+) wrong size", text, re.M)
-        check(len(rows) == 2, "the summary lists both cameras")
+        check(len(rows) == len(addresses), f"the summary lists all {len(addresses)} cameras")
         for name, frames, lost, dropped, rejected in rows:
             frames, lost, rejected = int(frames), int(lost), int(rejected)
             sent = frames + lost + rejected
@@ -120,11 +154,18 @@ def run_inside(glint):
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--glint", required=True)
+    ap.add_argument("--glint", default="", help="the glint binary (required but for --camera-child)")
     ap.add_argument("--inside", action="store_true")
+    ap.add_argument("--netns", type=int, default=0, help="cameras, each in a network namespace of its own (0: loopback)")
+    ap.add_argument("--camera-child", type=int, default=0, help=argparse.SUPPRESS)
+    ap.add_argument("--serial", default="", help=argparse.SUPPRESS)
     a = ap.parse_args()
+    if a.camera_child:
+        return camera_child(a.camera_child, a.serial)
+    if not a.glint:
+        ap.error("--glint is required")
     if a.inside:
-        return run_inside(a.glint)
+        return run_inside(a.glint, a.netns)
     if shutil.which(FAKE) is None or shutil.which(ARV_TEST) is None:
         print(f"SKIPPED: {FAKE} or {ARV_TEST} is not installed (Debian's aravis-tools)")
         return 0
@@ -132,8 +173,8 @@ def main():
     if probe.returncode != 0:
         print("SKIPPED: user and network namespaces are not allowed here (" + probe.stderr.strip() + ")")
         return 0
-    result = subprocess.run(["unshare", "-rn", sys.executable, os.path.abspath(__file__), "--glint", a.glint, "--inside"],
-                            timeout=120)
+    result = subprocess.run(["unshare", "-rn", sys.executable, os.path.abspath(__file__), "--glint", a.glint, "--inside",
+                             "--netns", str(a.netns)], timeout=120)
     return result.returncode
 
 
