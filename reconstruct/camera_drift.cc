@@ -28,6 +28,7 @@ std::string DriftOptions::Check() const {
   if (min_pose_pairs < 6) return "DriftOptions.min_pose_pairs must be at least 6";
   if (max_pairs < min_pose_pairs) return "DriftOptions.max_pairs must be at least min_pose_pairs";
   if (!(huber_px > 0.0) || !std::isfinite(huber_px)) return "DriftOptions.huber_px must be positive";
+  if (!(kept_share > 0.0 && kept_share <= 1.0)) return "DriftOptions.kept_share must be in (0, 1]";
   return {};
 }
 
@@ -110,6 +111,9 @@ void CameraDriftMonitor::Match(int c, const FrameSet& frame, const std::vector<E
   for (const Eigen::Vector3d& p : points) {
     Eigen::Vector2d uv;
     if (!Project(rig_.cameras[c], p, &uv)) continue;
+    const CameraIntrinsics& in = rig_.cameras[c].intrinsics;
+    if (!(uv.x() >= 0.0 && uv.y() >= 0.0 && uv.x() < in.width && uv.y() < in.height)) continue;
+    ++windows_[c].tried;
     double best = radius_sq, second = std::numeric_limits<double>::infinity();
     int nearest = -1;
     for (size_t b = 0; b < blobs.size(); ++b) {
@@ -123,8 +127,7 @@ void CameraDriftMonitor::Match(int c, const FrameSet& frame, const std::vector<E
       }
     }
     if (nearest < 0 || second < ratio_sq * best) continue;
-    windows_[c].sum_sq += best;
-    ++windows_[c].pairs;
+    windows_[c].sq.push_back(best);
     if (state_[c].status == DriftStatus::kDrifted) {
       std::vector<Pair>& kept = pairs_[c];
       if (static_cast<int>(kept.size()) >= options_.max_pairs) kept.erase(kept.begin(), kept.begin() + kept.size() / 4);
@@ -133,14 +136,26 @@ void CameraDriftMonitor::Match(int c, const FrameSet& frame, const std::vector<E
   }
 }
 
+namespace {
+// The mean of the smallest `share` of the values (at least one), reordering them.
+double TrimmedMeanSquare(std::vector<double>* sq, double share) {
+  const size_t keep = std::max<size_t>(1, static_cast<size_t>(std::ceil(share * static_cast<double>(sq->size()))));
+  if (keep < sq->size()) std::nth_element(sq->begin(), sq->begin() + (keep - 1), sq->end());
+  double sum = 0.0;
+  for (size_t i = 0; i < keep; ++i) sum += (*sq)[i];
+  return sum / static_cast<double>(keep);
+}
+}  // namespace
+
 // Judges camera c's window; true if it is a candidate for "moved" (over the alarm twice in a row).
 bool CameraDriftMonitor::CloseWindow(int c, double now_s) {
-  const Window w = windows_[c];
-  windows_[c] = Window{0.0, 0};
+  Window w = std::move(windows_[c]);
+  windows_[c] = Window{};
+  windows_[c].sq.reserve(w.sq.size());
   CameraDriftState& s = state_[c];
-  s.window_pairs = w.pairs;
-  if (w.pairs < options_.min_pairs_per_window) return false;
-  const double mean_sq = w.sum_sq / w.pairs;
+  s.window_pairs = static_cast<int>(w.sq.size());
+  if (s.window_pairs < options_.min_pairs_per_window) return false;
+  const double mean_sq = TrimmedMeanSquare(&w.sq, options_.kept_share);
   if (s.status == DriftStatus::kLearning) {
     s.baseline_px = std::sqrt(mean_sq);
     s.status = DriftStatus::kOk;
@@ -207,23 +222,19 @@ void CameraDriftMonitor::CloseWindows(double now_s) {
 }
 
 namespace {
-// Mean |r|² of the pairs' blobs against their points' projections by `camera` (px²), over the pairs
-// within `inlier_px` (pairs matched against an older pose hold some wrong blobs).
-double InlierMeanSquare(const Camera& camera,
-                        const std::vector<Eigen::Vector3d>& points,
-                        const std::vector<Eigen::Vector2d>& blobs,
-                        double inlier_px) {
-  double sum = 0.0;
-  int n = 0;
+// The residual level of the pairs' blobs against their points' projections by `camera` (px²): as a
+// window's (TrimmedMeanSquare of the better `share`), so that it compares with the camera's baseline.
+double PairsMeanSquare(const Camera& camera,
+                       const std::vector<Eigen::Vector3d>& points,
+                       const std::vector<Eigen::Vector2d>& blobs,
+                       double share) {
+  std::vector<double> sq;
+  sq.reserve(points.size());
   for (size_t i = 0; i < points.size(); ++i) {
     Eigen::Vector2d uv;
-    if (!Project(camera, points[i], &uv)) continue;
-    const double r2 = (blobs[i] - uv).squaredNorm();
-    if (r2 > inlier_px * inlier_px) continue;
-    sum += r2;
-    ++n;
+    if (Project(camera, points[i], &uv)) sq.push_back((blobs[i] - uv).squaredNorm());
   }
-  return n > 0 ? sum / n : std::numeric_limits<double>::infinity();
+  return sq.empty() ? std::numeric_limits<double>::infinity() : TrimmedMeanSquare(&sq, share);
 }
 }  // namespace
 
@@ -243,7 +254,7 @@ void CameraDriftMonitor::Reestimate(int c) {
   const Pose turn_from(before.rotation, -(before.rotation * calibrated.SourceOriginInTarget()));
   camera.cam_from_world = SolveCameraPose(camera, turn_from, points, blobs, options_.huber_px, nullptr, true);
   const double baseline = state_[c].baseline_px;
-  if (!options_.prefer_turn || InlierMeanSquare(camera, points, blobs, 3 * options_.huber_px) - baseline * baseline >=
+  if (!options_.prefer_turn || PairsMeanSquare(camera, points, blobs, options_.kept_share) - baseline * baseline >=
                                    options_.recovered_px * options_.recovered_px)
     camera.cam_from_world = SolveCameraPose(camera, before, points, blobs, options_.huber_px);
   CameraDriftState& s = state_[c];  // how far from the calibrated pose

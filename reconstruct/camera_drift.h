@@ -4,9 +4,11 @@
 // cameras agree on: every reconstructed marker that at least min_other_views other cameras see is
 // re-triangulated from them alone, projected into the camera, and matched to its nearest blob there.
 //
-//   - excess: sqrt(max(0, mean |r|² - baseline²)) over the last window_s, where the baseline is the
-//     camera's own residual level learnt while it was normal (noise of its centroids and of the
-//     others' triangulation); a shift of the whole image by s px gives an excess of about s;
+//   - excess: sqrt(max(0, level² - baseline²)) over the last window_s, where the level is the mean
+//     |r|² of the window's better kept_share of pairs (a few wrong matches do not move it; a shift
+//     moves every pair) and the baseline is the camera's own level learnt while it was normal (noise
+//     of its centroids and of the others' triangulation); a shift of the whole image by s px gives an
+//     excess of about s;
 //   - drifted: excess >= alarm_px in two windows in a row (window_s apart: the shift was sustained);
 //     of several such cameras only the worst (a moved camera spoils the markers the others are judged
 //     against until it is left out). The caller then leaves it out of the reconstruction (Excluded());
@@ -44,6 +46,10 @@ struct DriftOptions {
   int min_pose_pairs = 1500;      // clean pairs (against a re-estimated pose) the final pose is solved from
   int max_pairs = 20000;          // pairs kept for a pose re-estimation (the most recent)
   double huber_px = 1.0;          // px, Huber threshold of the pose re-estimation
+  // A window's residual level is the mean |r|² of its pairs' smallest `kept_share`: a few wrong
+  // matches (a marker hidden in the camera and another's blob near its projection, merged blobs) must
+  // not look like a shift, which moves every pair.
+  double kept_share = 0.5;
   // A bumped camera turns on its mount: its pose is re-estimated as a turn about its centre first, and
   // as a full pose (centre too) only where the turn leaves residuals recovered_px or more above normal.
   // (A compact cloud of markers, such as one person, hardly tells a small shift of the centre from a
@@ -58,7 +64,7 @@ const char* DriftStatusName(DriftStatus status);
 
 struct CameraDriftState {
   DriftStatus status = DriftStatus::kLearning;
-  double baseline_px = 0.0;  // RMS residual while normal
+  double baseline_px = 0.0;  // residual level while normal (root of the better kept_share's mean |r|²)
   double excess_px = 0.0;    // of the last judged window
   int window_pairs = 0;      // marker / blob pairs of the last window (judged when >= min_pairs_per_window)
   double since_s = 0.0;      // time of the last status change
@@ -95,8 +101,8 @@ class CameraDriftMonitor {
     Eigen::Vector2d blob;   // the matched blob, pixels
   };
   struct Window {
-    double sum_sq = 0.0;
-    int pairs = 0;
+    std::vector<double> sq;  // |r|² of each marker / blob pair, px²
+    int tried = 0;           // markers projected into the image (sq: those matched to a blob)
   };
   void Judge(int camera, const FrameSet& frame, const std::vector<Marker3D>& markers);
   void Match(int camera, const FrameSet& frame, const std::vector<Eigen::Vector3d>& points);

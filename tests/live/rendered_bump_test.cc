@@ -3,11 +3,13 @@
 // its centre mid-take (SequenceOptions::bumps, as `glint synth --bump` renders it); the images go
 // through the blob detector and the live reconstruction stage (LiveReconstruction), which must find
 // the camera within 5 s, leave it out, and re-estimate its pose to within 0.2 mm and 0.01 degrees of
-// the bumped truth.
+// the bumped truth. The same on one person's recorded motion (41 markers, a compact crowd in the
+// image) at 640 x 512, where every other camera's residuals move with the body's pose.
 
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <optional>
 #include <vector>
 
@@ -16,7 +18,9 @@
 #include "capture/blobs/blob_detector.h"
 #include "capture/synthetic/rig_layouts.h"
 #include "capture/synthetic/sequence.h"
+#include "core/trc.h"
 #include "live/live_reconstruction.h"
+#include "tests/test_data.h"
 
 namespace glint::live {
 namespace {
@@ -49,10 +53,10 @@ struct Outcome {
   double render_s = 0.0;  // wall time of rendering and detection
 };
 
-// Renders the take, detects every image's blobs, and runs the frames through LiveReconstruction.
-Outcome RunRenderedTake(double seconds, double bump_s, int bumped, double degrees) {
-  synthetic::RingLayoutOptions ring;
-  const Rig rig = synthetic::MakeRingRig(ring);
+// Renders `motion` for `seconds` with camera `bumped` turned by `degrees` from bump_s on, detects
+// every image's blobs, and runs the frames through LiveReconstruction.
+Outcome RunRenderedTake(
+    const Rig& rig, const Trajectories& motion, double seconds, double bump_s, int bumped, double degrees) {
   synthetic::SequenceOptions seq;
   seq.rate_hz = kRate;
   seq.num_frames = static_cast<int>(seconds * kRate);
@@ -65,7 +69,7 @@ Outcome RunRenderedTake(double seconds, double bump_s, int bumped, double degree
   noise.seed = 7;
   std::vector<BlobList> blobs(static_cast<size_t>(seq.num_frames) * rig.NumCameras());
   const auto start = std::chrono::steady_clock::now();
-  synthetic::RenderSequence(seq, truth, noise, rig, Cloud(seconds), [&](const synthetic::RenderedFrame& f) {
+  synthetic::RenderSequence(seq, truth, noise, rig, motion, [&](const synthetic::RenderedFrame& f) {
     thread_local std::optional<capture::BlobDetector> detector;
     if (!detector) detector.emplace(capture::BlobDetectorOptions());
     blobs[static_cast<size_t>(f.frame) * rig.NumCameras() + f.camera] = detector->Detect(f.image->View());
@@ -107,21 +111,18 @@ Outcome RunRenderedTake(double seconds, double bump_s, int bumped, double degree
   return out;
 }
 
-class RenderedBump : public ::testing::TestWithParam<double> {};
-
-TEST_P(RenderedBump, IsFoundWithin5sAndItsPoseReestimatedFromTheDetectedBlobs) {
-  const double degrees = GetParam(), bump_s = 4.3;
-  const Outcome o = RunRenderedTake(19.0, bump_s, 2, degrees);
-  ASSERT_TRUE(o.detected_s.has_value()) << degrees << " deg";
+void ExpectFoundAndReestimated(const char* what, const Outcome& o, double bump_s, double degrees) {
+  ASSERT_TRUE(o.detected_s.has_value()) << what << ", " << degrees << " deg";
   std::printf(
-      "%.2f deg rendered: found %.2f s after the bump, used again after %.2f s (-1: not); pose off by %.4f mm, %.5f "
-      "deg "
-      "(rendering and detection %.1f s)\n",
+      "%s, %.2f deg: found %.2f s after the bump, used again after %.2f s (-1: not); pose off by %.4f mm, %.5f deg; "
+      "%d frames with another camera left out (rendering and detection %.1f s)\n",
+      what,
       degrees,
       *o.detected_s - bump_s,
       o.recovered_s ? *o.recovered_s - bump_s : -1.0,
       o.centre_mm,
       o.rotation_deg,
+      o.false_alarms,
       o.render_s);
   EXPECT_GE(*o.detected_s, bump_s);
   EXPECT_LE(*o.detected_s - bump_s, 5.0);
@@ -129,6 +130,33 @@ TEST_P(RenderedBump, IsFoundWithin5sAndItsPoseReestimatedFromTheDetectedBlobs) {
   ASSERT_TRUE(o.recovered_s.has_value());
   EXPECT_LT(o.centre_mm, 0.2);
   EXPECT_LT(o.rotation_deg, 0.01);
+}
+
+class RenderedBump : public ::testing::TestWithParam<double> {};
+
+TEST_P(RenderedBump, IsFoundWithin5sAndItsPoseReestimatedFromTheDetectedBlobs) {
+  const double degrees = GetParam(), bump_s = 4.3;
+  const Rig rig = synthetic::MakeRingRig(synthetic::RingLayoutOptions());
+  ExpectFoundAndReestimated(
+      "30 markers rendered", RunRenderedTake(rig, Cloud(19.0), 19.0, bump_s, 2, degrees), bump_s, degrees);
+}
+
+// One person at 640 x 512: markers 5-15 px apart, so a turned camera's blobs are matched ambiguously
+// and the others' residual level moves with the pose (a few wrong matches each window). Judged on the
+// window's better half of pairs, only the turned camera is found (it once was a false alarm on cam3).
+TEST(RenderedBumpOnePerson, At640x512IsFoundWithoutAFalseAlarm) {
+  const std::string path = testdata::DataPath("mocap_120hz/HDM_bd_05-01_01_120.c3d");
+  if (!std::filesystem::exists(path)) GTEST_SKIP() << "no " << path;
+  synthetic::RingLayoutOptions ring;
+  ring.width = 640;
+  ring.height = 512;
+  ring.focal_length = 550.0;
+  const double bump_s = 4.3, degrees = 0.5;
+  ExpectFoundAndReestimated(
+      "one person rendered at 640x512",
+      RunRenderedTake(synthetic::MakeRingRig(ring), ReadTrajectories(path), 17.0, bump_s, 1, degrees),
+      bump_s,
+      degrees);
 }
 
 INSTANTIATE_TEST_SUITE_P(Degrees, RenderedBump, ::testing::Values(0.05, 1.0));
