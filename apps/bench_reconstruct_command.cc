@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <iostream>
 #include <map>
 #include <memory>
@@ -196,21 +197,33 @@ Rig WithCalibrationCovariance(const Rig& rig) {
   return out;
 }
 
+// CPU time of the calling thread, seconds (excludes the time it waits for a core on a busy machine).
+double ThreadCpuSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+// Wall time per frame of SequenceReconstructor::Push over `frames`, µs (only Push is timed: the
+// frames' blobs and noise are made beforehand); *cpu_us, when given, the thread's CPU time per frame.
 double SpeedRun(const Rig& rig,
                 const std::vector<FrameSet>& frames,
                 bool index,
                 bool camera_check,
                 int64_t* pair_tests,
-                bool per_view_noise = true) {
+                bool per_view_noise = true,
+                double* cpu_us = nullptr) {
   reconstruct::PipelineOptions o;
   o.correspondence.use_epipolar_index = index;
   o.correspondence.per_view_noise = per_view_noise;
   o.camera_check.enabled = camera_check;
   reconstruct::SequenceReconstructor seq(o, rig);
   *pair_tests = 0;
+  const double c0 = ThreadCpuSeconds();
   const auto t0 = std::chrono::steady_clock::now();
   for (const FrameSet& fs : frames) *pair_tests += seq.Push(fs).stats.pair_tests;
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (cpu_us) *cpu_us = 1e6 * (ThreadCpuSeconds() - c0) / frames.size();
   return 1e6 * s / frames.size();
 }
 
@@ -244,21 +257,32 @@ void RunBench(const BenchReconstructArgs& a) {
   }
   int64_t tests_index = 0, tests_brute = 0;
   if (a.profile) {
-    const double us =
-        SpeedRun(a.profile_calibration ? WithCalibrationCovariance(rig8) : rig8, frames, true, true, &tests_index);
-    std::printf("epipolar index %.1f us/frame (one run, for a profiler)\n", us);
+    double cpu_us = 0.0;
+    const double us = SpeedRun(a.profile_calibration ? WithCalibrationCovariance(rig8) : rig8,
+                               frames,
+                               true,
+                               true,
+                               &tests_index,
+                               true,
+                               &cpu_us);
+    std::printf(
+        "epipolar index %.1f us/frame, %.1f us/frame of thread CPU time (one run, for a profiler)\n", us, cpu_us);
     return;
   }
   // Each variant 3 times, interleaved, the fastest kept (the machine may be busy).
   double us_index = 1e30, us_brute = 1e30, us_no_check = 1e30, us_uniform = 1e30, us_calibration = 1e30;
+  double cpu_index = 1e30, cpu_brute = 1e30;  // the same runs' thread CPU time, the least of 3
   const Rig rig8_covariance = WithCalibrationCovariance(rig8);
   for (int rep = 0; rep < 3; ++rep) {
     int64_t unused = 0;
-    us_index = std::min(us_index, SpeedRun(rig8, frames, true, true, &tests_index));
+    double cpu = 0.0;
+    us_index = std::min(us_index, SpeedRun(rig8, frames, true, true, &tests_index, true, &cpu));
+    cpu_index = std::min(cpu_index, cpu);
     us_uniform = std::min(us_uniform, SpeedRun(rig8, frames, true, true, &unused, false));
     us_calibration = std::min(us_calibration, SpeedRun(rig8_covariance, frames, true, true, &unused));
     us_no_check = std::min(us_no_check, SpeedRun(rig8, frames, true, false, &unused));
-    us_brute = std::min(us_brute, SpeedRun(rig8, frames, false, true, &tests_brute));
+    us_brute = std::min(us_brute, SpeedRun(rig8, frames, false, true, &tests_brute, true, &cpu));
+    cpu_brute = std::min(cpu_brute, cpu);
   }
 
   std::unique_ptr<reconstruct::BodyOcclusion> body;
@@ -282,6 +306,8 @@ void RunBench(const BenchReconstructArgs& a) {
                   {"frames", a.speed_frames},
                   {"us_per_frame_epipolar_index", us_index},
                   {"us_per_frame_brute_force", us_brute},
+                  {"cpu_us_per_frame_epipolar_index", cpu_index},
+                  {"cpu_us_per_frame_brute_force", cpu_brute},
                   {"us_per_frame_index_without_camera_check", us_no_check},
                   {"us_per_frame_index_uniform_noise_covariance", us_uniform},
                   {"us_per_frame_index_calibration_covariance", us_calibration},
@@ -312,9 +338,10 @@ void RunBench(const BenchReconstructArgs& a) {
   std::printf("Speed, 8 cameras x 50 markers, %d frames, %.2g px noise (correspondence + triangulation + tracking):\n",
               a.speed_frames,
               a.noise);
-  std::printf("  epipolar index  %8.1f us/frame  (%.0f pair tests per frame)\n",
+  std::printf("  epipolar index  %8.1f us/frame  (%.0f pair tests per frame; thread CPU time %.1f us/frame)\n",
               us_index,
-              static_cast<double>(tests_index) / a.speed_frames);
+              static_cast<double>(tests_index) / a.speed_frames,
+              cpu_index);
   std::printf("  index, no calibration check %8.1f us/frame (the check runs over the first 60 frames)\n", us_no_check);
   std::printf(
       "  index, one noise for every view %8.1f us/frame (per-marker covariance from each view's noise: %.3fx)\n",
@@ -324,9 +351,10 @@ void RunBench(const BenchReconstructArgs& a) {
       "  index, rig with a calibration covariance %8.1f us/frame (the calibration term of the covariance: %.3fx)\n",
       us_calibration,
       us_calibration / us_index);
-  std::printf("  brute force     %8.1f us/frame  (%.0f pair tests per frame)\n",
+  std::printf("  brute force     %8.1f us/frame  (%.0f pair tests per frame; thread CPU time %.1f us/frame)\n",
               us_brute,
-              static_cast<double>(tests_brute) / a.speed_frames);
+              static_cast<double>(tests_brute) / a.speed_frames,
+              cpu_brute);
   std::printf("\nAccuracy, %s: %d markers, %d frames at 120 Hz, %.2g px noise, ring rigs, occlusion: %s:\n",
               path.c_str(),
               motion.NumMarkers(),
