@@ -110,18 +110,25 @@ struct Reconstructor::Impl {
     double noise_px = 0.0;  // centroid noise per axis (per_view_noise)
     bool ok = false;
   };
+  // A usable blob in the nearest-blob grid, with its pixel (read in place, not through the blob).
+  struct GridEntry {
+    double x = 0.0, y = 0.0;  // pixel
+    int cell = 0;             // row-major cell index
+    int blob = 0;
+  };
   struct CameraData {
     bool present = false;
     std::vector<BlobData> blobs;
-    // Uniform grid for nearest-blob queries, stored sparsely: the (cell, blob) pairs of the usable
-    // blobs sorted by cell (row-major), so the cells of one grid row form one contiguous range.
+    // Uniform grid for nearest-blob queries, stored sparsely: the usable blobs sorted by (cell, blob)
+    // (cells row-major), so the cells of one grid row form one contiguous range.
     int cells_x = 0, cells_y = 0;
     double cell = 16.0;
-    std::vector<std::pair<int, int>> cell_blobs;
-    std::vector<int> row_start;                  // cell_blobs[row_start[y], row_start[y + 1]) are grid row y's
-    std::vector<int> blob_cell, row_fill;        // scratch of the grid's sort: each blob's cell, each row's next slot
-    std::vector<std::vector<int>> hyps_of_blob;  // hypotheses holding each blob
-    std::vector<int> taken;                      // accepted marker of each blob, -1 if free
+    std::vector<GridEntry> grid;
+    std::vector<int> row_start;  // grid[row_start[y], row_start[y + 1]) are grid row y's
+    // Scratch of the grid's sort: each blob's column and row, the blobs by column, the next slots.
+    std::vector<int> blob_col, blob_row, by_col, fill;
+    std::vector<int> first_link;  // per blob: its first entry in hyp_links (hypotheses holding it), -1: none
+    std::vector<int> taken;       // accepted marker of each blob, -1 if free
     // Blob supports a hypothesis of 3 or more views (as registered; only read before conflict
     // resolution), and one grown from a predicted point.
     std::vector<char> explained, explained_by_seed;
@@ -143,6 +150,13 @@ struct Reconstructor::Impl {
     int NumViews() const { return views; }
   };
   // hyps[0, num_hyps) are this frame's; the ones after are kept from earlier frames for their buffers.
+  // Which hypotheses hold each blob: singly linked lists (CameraData::first_link) in one pool, newest
+  // first (only ever searched for a match, so the order does not matter).
+  struct HypLink {
+    int hypothesis;
+    int next;  // the next entry of the same blob's list, -1 at the end
+  };
+  std::vector<HypLink> hyp_links;
   std::vector<Hypothesis> hyps;
   int num_hyps = 0;
 
@@ -209,7 +223,10 @@ struct Reconstructor::Impl {
            uv->y() <= cam.intrinsics.height - 1 - m;
   }
 
-  // Nearest blob of camera c within `gate` px of uv; -1 if none.
+  // Nearest blob of camera c within `gate` px of uv; -1 if none (of equally near ones, the last in
+  // (cell, blob) order). In each grid row of the window the first cell is found by a binary search
+  // without branches (skipping the row's blobs left of the window one by one mispredicted the loop's
+  // branches, most of this query's time).
   int Nearest(int c, const Eigen::Vector2d& uv, double gate) const {
     const CameraData& cd = cams[c];
     if (!cd.present || cd.cells_x == 0) return -1;
@@ -221,18 +238,33 @@ struct Reconstructor::Impl {
     double best_d2 = gate * gate;
     for (int cy = y0; cy <= y1; ++cy) {
       const int first = cy * cd.cells_x + x0, last = cy * cd.cells_x + x1;
-      const auto end = cd.cell_blobs.begin() + cd.row_start[cy + 1];
-      for (auto it = cd.cell_blobs.begin() + cd.row_start[cy]; it != end && it->first <= last; ++it) {
-        if (it->first < first) continue;
-        const int b = it->second;
-        const double d2 = (cd.blobs[b].pixel - uv).squaredNorm();
+      const GridEntry* const end = cd.grid.data() + cd.row_start[cy + 1];
+      for (const GridEntry* e = FirstAtLeast(cd.grid.data() + cd.row_start[cy], end, first);
+           e != end && e->cell <= last;
+           ++e) {
+        const double dx = e->x - uv.x(), dy = e->y - uv.y();
+        const double d2 = dx * dx + dy * dy;
         if (d2 <= best_d2) {
           best_d2 = d2;
-          best = b;
+          best = e->blob;
         }
       }
     }
     return best;
+  }
+
+  // The first entry of [begin, end) (sorted by cell) whose cell is >= cell, end if none: a binary
+  // search whose steps are conditional moves, not branches.
+  static const GridEntry* FirstAtLeast(const GridEntry* begin, const GridEntry* end, int cell) {
+    ptrdiff_t n = end - begin;
+    if (n == 0) return end;
+    const GridEntry* base = begin;
+    while (n > 1) {
+      const ptrdiff_t half = n / 2;
+      base = base[half].cell < cell ? base + half : base;
+      n -= half;
+    }
+    return base + (base->cell < cell ? 1 : 0);
   }
 
   void PrepareCamera(int c, const CameraObservation& obs) {
@@ -240,8 +272,7 @@ struct Reconstructor::Impl {
     cd.present = obs.present;
     const size_t n = obs.present ? obs.blobs.blobs.size() : 0;
     cd.blobs.resize(n);
-    if (cd.hyps_of_blob.size() < n) cd.hyps_of_blob.resize(n);
-    for (size_t b = 0; b < n; ++b) cd.hyps_of_blob[b].clear();
+    cd.first_link.assign(n, -1);
     cd.taken.assign(n, -1);
     cd.explained.assign(n, 0);
     cd.explained_by_seed.assign(n, 0);
@@ -272,28 +303,41 @@ struct Reconstructor::Impl {
     cd.cell = std::max(16.0, 2.0 * std::max(options.reprojection_gate_px, options.seed_gate_px));
     cd.cells_x = std::max(1, static_cast<int>(std::ceil(cam.intrinsics.width / cd.cell)));
     cd.cells_y = std::max(1, static_cast<int>(std::ceil(cam.intrinsics.height / cd.cell)));
-    // Sorted by (cell, blob) without a comparison sort: a counting sort by grid row (blobs in
-    // ascending order, so stable), then an insertion sort by cell within each row (a row holds few).
-    cd.blob_cell.assign(n, -1);
-    cd.row_start.assign(cd.cells_y + 1, 0);
+    SortGrid(&cd, n);
+  }
+
+  // cd->grid: the usable blobs sorted by (cell, blob) without a comparison sort, by two counting
+  // sorts (a radix sort): by column (blobs ascending), then, stably, by row.
+  static void SortGrid(CameraData* cd, size_t n) {
+    cd->blob_col.assign(n, -1);
+    cd->blob_row.resize(n);
+    cd->row_start.assign(cd->cells_y + 1, 0);
+    cd->fill.assign(cd->cells_x + 1, 0);
+    int usable = 0;
     for (size_t b = 0; b < n; ++b) {
-      const Eigen::Vector2d& p = cd.blobs[b].pixel;
-      if (!cd.blobs[b].ok) continue;
-      const int cx = FloorClamped(p.x() / cd.cell, 0, cd.cells_x - 1);
-      const int cy = FloorClamped(p.y() / cd.cell, 0, cd.cells_y - 1);
-      cd.blob_cell[b] = cy * cd.cells_x + cx;
-      ++cd.row_start[cy + 1];
+      const Eigen::Vector2d& p = cd->blobs[b].pixel;
+      if (!cd->blobs[b].ok) continue;
+      const int cx = FloorClamped(p.x() / cd->cell, 0, cd->cells_x - 1);
+      const int cy = FloorClamped(p.y() / cd->cell, 0, cd->cells_y - 1);
+      cd->blob_col[b] = cx;
+      cd->blob_row[b] = cy;
+      ++cd->fill[cx + 1];
+      ++cd->row_start[cy + 1];
+      ++usable;
     }
-    for (int y = 0; y < cd.cells_y; ++y) cd.row_start[y + 1] += cd.row_start[y];
-    cd.cell_blobs.resize(cd.row_start[cd.cells_y]);
-    cd.row_fill.assign(cd.row_start.begin(), cd.row_start.end() - 1);
+    for (int x = 0; x < cd->cells_x; ++x) cd->fill[x + 1] += cd->fill[x];
+    cd->by_col.resize(usable);
     for (size_t b = 0; b < n; ++b)
-      if (cd.blob_cell[b] >= 0)
-        cd.cell_blobs[cd.row_fill[cd.blob_cell[b] / cd.cells_x]++] = {cd.blob_cell[b], static_cast<int>(b)};
-    for (int y = 0; y < cd.cells_y; ++y) {
-      const auto first = cd.cell_blobs.begin() + cd.row_start[y], last = cd.cell_blobs.begin() + cd.row_start[y + 1];
-      for (auto it = first; it != last; ++it)  // stable: equal cells keep their ascending blobs
-        for (auto j = it; j != first && (j - 1)->first > j->first; --j) std::iter_swap(j - 1, j);
+      if (cd->blob_col[b] >= 0) cd->by_col[cd->fill[cd->blob_col[b]]++] = static_cast<int>(b);
+    for (int y = 0; y < cd->cells_y; ++y) cd->row_start[y + 1] += cd->row_start[y];
+    cd->fill.assign(cd->row_start.begin(), cd->row_start.end() - 1);
+    cd->grid.resize(usable);
+    for (const int b : cd->by_col) {
+      GridEntry& e = cd->grid[cd->fill[cd->blob_row[b]]++];
+      e.x = cd->blobs[b].pixel.x();
+      e.y = cd->blobs[b].pixel.y();
+      e.cell = cd->blob_row[b] * cd->cells_x + cd->blob_col[b];
+      e.blob = b;
     }
   }
 
@@ -529,8 +573,8 @@ struct Reconstructor::Impl {
   bool SameSupportExists(const Hypothesis& h) const {
     for (int c = 0; c < num_cameras; ++c) {
       if (h.blob_of_cam[c] < 0) continue;
-      for (int other : cams[c].hyps_of_blob[h.blob_of_cam[c]])
-        if (hyps[other].blob_of_cam == h.blob_of_cam) return true;
+      for (int k = cams[c].first_link[h.blob_of_cam[c]]; k >= 0; k = hyp_links[k].next)
+        if (hyps[hyp_links[k].hypothesis].blob_of_cam == h.blob_of_cam) return true;
       return false;
     }
     return false;
@@ -544,7 +588,8 @@ struct Reconstructor::Impl {
     for (int c = 0; c < num_cameras; ++c) {
       const int b = h.blob_of_cam[c];
       if (b < 0) continue;
-      cams[c].hyps_of_blob[b].push_back(id);
+      hyp_links.push_back({id, cams[c].first_link[b]});
+      cams[c].first_link[b] = static_cast<int>(hyp_links.size()) - 1;
       if (explains) {
         if (!cams[c].explained[b]) --cams[c].unexplained_usable;
         cams[c].explained[b] = 1;
@@ -563,8 +608,8 @@ struct Reconstructor::Impl {
   bool ExplainedBySeed(int c, int b) const { return cams[c].explained_by_seed[b] != 0; }
 
   bool InSameHypothesis(int ci, int bi, int cj, int bj) const {
-    for (int id : cams[ci].hyps_of_blob[bi])
-      if (hyps[id].blob_of_cam[cj] == bj) return true;
+    for (int k = cams[ci].first_link[bi]; k >= 0; k = hyp_links[k].next)
+      if (hyps[hyp_links[k].hypothesis].blob_of_cam[cj] == bj) return true;
     return false;
   }
 
@@ -824,6 +869,7 @@ struct Reconstructor::Impl {
     CorrespondenceStats st;
     for (int c = 0; c < num_cameras; ++c) PrepareCamera(c, frame.cameras[c]);
     num_hyps = 0;
+    hyp_links.clear();
     SeedFromPredictions(predicted, &st);
     MatchPairs(&st);
     st.hypotheses = num_hyps;
