@@ -80,8 +80,9 @@ const FrameResult& SequenceReconstructor::Push(const FrameSet& seen) {
       }
   }
   const FrameSet& frame = any_excluded ? masked : input;
-  std::vector<Eigen::Vector3d> predicted;
-  if (options_.use_prediction) predicted = tracker_.Predict();
+  std::vector<Eigen::Vector3d>& predicted = predicted_;
+  predicted.clear();
+  if (options_.use_prediction) tracker_.Predict(&predicted);
   reconstructor_.Reconstruct(frame, predicted, &last_.stats, &last_.markers);
   if (options_.camera_check.enabled && !check_decided_) {
     check_.Add(frame, last_.markers, excluded_);
@@ -96,10 +97,10 @@ const FrameResult& SequenceReconstructor::Push(const FrameSet& seen) {
       }
     }
   }
-  std::vector<Eigen::Vector3d> positions;
-  positions.reserve(last_.markers.size());
+  std::vector<Eigen::Vector3d>& positions = positions_;
+  positions.clear();
   for (const Marker3D& m : last_.markers) positions.push_back(m.position);
-  last_.ids = tracker_.Update(positions);
+  tracker_.Update(positions, &last_.ids);
   ghosts_ += last_.stats.ghosts_rejected;
   std::vector<Stored> stored;
   stored.reserve(last_.markers.size());

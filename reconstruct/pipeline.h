@@ -123,6 +123,7 @@ class SequenceReconstructor {
   Reconstructor reconstructor_;
   Tracker tracker_;
   FrameResult last_;
+  std::vector<Eigen::Vector3d> predicted_, positions_;  // scratch of Push (the tracker's predictions, the markers)
   std::vector<std::vector<Stored>> frames_;
   int64_t ghosts_ = 0;
   std::vector<CameraSummary> cameras_;

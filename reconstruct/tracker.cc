@@ -49,9 +49,14 @@ double Tracker::Gate(const Track& t) const {
 
 std::vector<Eigen::Vector3d> Tracker::Predict() const {
   std::vector<Eigen::Vector3d> out;
-  out.reserve(tracks_.size());
-  for (const Track& t : tracks_) out.push_back(t.position + t.velocity);
+  Predict(&out);
   return out;
+}
+
+void Tracker::Predict(std::vector<Eigen::Vector3d>* out) const {
+  out->clear();
+  out->reserve(tracks_.size());
+  for (const Track& t : tracks_) out->push_back(t.position + t.velocity);
 }
 
 namespace {
@@ -61,10 +66,26 @@ int Find(std::vector<int>& parent, int x) {
   return x;
 }
 
+// The first of `sorted` (ascending by .first) whose .first is not below x (std::lower_bound with
+// (x, -1) over pairs of indices >= 0), by a binary search whose steps are conditional moves: the
+// branches of std::lower_bound on this data are mispredicted about every other step.
+size_t FirstNotBelow(const std::vector<std::pair<double, int>>& sorted, double x) {
+  size_t n = sorted.size();
+  if (n == 0) return 0;
+  const std::pair<double, int>* base = sorted.data();
+  while (n > 1) {
+    const size_t half = n / 2;
+    base = base[half].first < x ? base + half : base;
+    n -= half;
+  }
+  return static_cast<size_t>(base - sorted.data()) + (base->first < x ? 1 : 0);
+}
+
 }  // namespace
 
 // Minimum-cost association of tracks with measurements within per-track gates, solved per connected
 // component of the gating graph. `tracks` and `meas` select the candidates; results go to the maps.
+template <typename Allowed>
 void Tracker::Associate(const std::vector<int>& tracks,
                         const std::vector<int>& meas,
                         const std::vector<Eigen::Vector3d>& centres,
@@ -72,30 +93,29 @@ void Tracker::Associate(const std::vector<int>& tracks,
                         const std::vector<Eigen::Vector3d>& measurements,
                         std::vector<int>* meas_of_track,
                         std::vector<int>* track_of_meas,
-                        const std::function<bool(int track, int meas)>& allowed) const {
+                        const Allowed& allowed) {
   const int nt = static_cast<int>(tracks.size());
   const int nm = static_cast<int>(meas.size());
-  struct Edge {
-    int root;         // the component (union-find root) once known
-    int track, meas;  // indices into tracks / meas
-    double d2;
-  };
-  std::vector<Edge> edges;
-  std::vector<int> parent(nt + nm);
+  std::vector<Edge>& edges = scratch_.edges;
+  edges.clear();
+  std::vector<int>& parent = scratch_.parent;
+  parent.resize(nt + nm);
   std::iota(parent.begin(), parent.end(), 0);
   // The measurements sorted by x: a track visits only those within its gate in x.
-  std::vector<std::pair<double, int>> by_x(nm);
+  std::vector<std::pair<double, int>>& by_x = scratch_.by_x;
+  by_x.resize(nm);
   for (int m = 0; m < nm; ++m) by_x[m] = {measurements[meas[m]].x(), m};
   std::sort(by_x.begin(), by_x.end());
   for (int k = 0; k < nt; ++k) {
     const double g = gates[tracks[k]];
     const Eigen::Vector3d& centre = centres[tracks[k]];
     const double window = g * (1.0 + 1e-9) + 1e-12;  // |dx| <= g for every pair within the gate
-    auto it = std::lower_bound(by_x.begin(), by_x.end(), std::make_pair(centre.x() - window, -1));
-    for (; it != by_x.end() && it->first <= centre.x() + window; ++it) {
+    for (auto it = by_x.begin() + FirstNotBelow(by_x, centre.x() - window);
+         it != by_x.end() && it->first <= centre.x() + window;
+         ++it) {
       const int m = it->second;
       const double d2 = (measurements[meas[m]] - centre).squaredNorm();
-      if (d2 > g * g || (allowed && !allowed(tracks[k], meas[m]))) continue;
+      if (d2 > g * g || !allowed(tracks[k], meas[m])) continue;
       edges.push_back({0, k, m, d2});
       parent[Find(parent, k)] = Find(parent, nt + m);
     }
@@ -105,21 +125,24 @@ void Tracker::Associate(const std::vector<int>& tracks,
   std::sort(edges.begin(), edges.end(), [](const Edge& x, const Edge& y) {
     return std::tie(x.root, x.track, x.meas) < std::tie(y.root, y.track, y.meas);
   });
-  std::vector<Edge> ce;
-  for (size_t first = 0; first < edges.size();) {
-    size_t last = first;
-    while (last < edges.size() && edges[last].root == edges[first].root) ++last;
-    ce.assign(edges.begin() + first, edges.begin() + last);
-    first = last;
-    if (ce.size() == 1) {
+  for (size_t begin = 0; begin < edges.size();) {
+    size_t end = begin;
+    while (end < edges.size() && edges[end].root == edges[begin].root) ++end;
+    const Edge* const ce = edges.data() + begin;
+    const size_t ce_size = end - begin;
+    begin = end;
+    if (ce_size == 1) {
       (*meas_of_track)[tracks[ce[0].track]] = meas[ce[0].meas];
       (*track_of_meas)[meas[ce[0].meas]] = tracks[ce[0].track];
       continue;
     }
-    std::vector<int> ts, ms;
-    for (const Edge& e : ce) {
-      ts.push_back(e.track);
-      ms.push_back(e.meas);
+    std::vector<int>& ts = scratch_.ts;
+    std::vector<int>& ms = scratch_.ms;
+    ts.clear();
+    ms.clear();
+    for (size_t i = 0; i < ce_size; ++i) {
+      ts.push_back(ce[i].track);
+      ms.push_back(ce[i].meas);
     }
     std::sort(ts.begin(), ts.end());
     ts.erase(std::unique(ts.begin(), ts.end()), ts.end());
@@ -135,9 +158,11 @@ void Tracker::Associate(const std::vector<int>& tracks,
     // whenever its prediction were within a gate's difference of it, however much nearer the measured
     // track's prediction is (the IDs then alternate between the two, frame by frame).
     const double kBig = 1e6;
-    std::vector<double> cost(static_cast<size_t>(n) * n, kBig);
+    std::vector<double>& cost = scratch_.cost;
+    cost.assign(static_cast<size_t>(n) * n, kBig);
     auto at = [&](int r, int c) -> double& { return cost[static_cast<size_t>(r) * n + c]; };
-    for (const Edge& e : ce) {
+    for (size_t i = 0; i < ce_size; ++i) {
+      const Edge& e = ce[i];
       const int r = static_cast<int>(std::lower_bound(ts.begin(), ts.end(), e.track) - ts.begin());
       const int c = static_cast<int>(std::lower_bound(ms.begin(), ms.end(), e.meas) - ms.begin());
       at(r, c) = e.d2;
@@ -176,10 +201,11 @@ void Tracker::RememberNeighbours(int lost, const std::vector<int>& meas_of_track
 
 // Whether measurement z keeps some remembered neighbour's distance to a lost track (every
 // neighbour whose position `where` knows counts; none known: no evidence either way).
+template <typename Where>
 bool Tracker::KeepsNeighbours(const Track& track,
                               const Eigen::Vector3d& z,
                               const std::vector<int>& index_of_id,
-                              const std::function<const Eigen::Vector3d*(int j)>& where) const {
+                              const Where& where) const {
   const double tolerance = options_.neighbour_tolerance + options_.neighbour_tolerance_growth * track.coasted;
   bool any = false;
   for (const auto& [id, distance] : track.neighbours) {
@@ -193,61 +219,80 @@ bool Tracker::KeepsNeighbours(const Track& track,
 }
 
 std::vector<int> Tracker::Update(const std::vector<Eigen::Vector3d>& measurements) {
+  std::vector<int> ids;
+  Update(measurements, &ids);
+  return ids;
+}
+
+void Tracker::Update(const std::vector<Eigen::Vector3d>& measurements, std::vector<int>* ids_out) {
   const int nt = static_cast<int>(tracks_.size());
   const int nm = static_cast<int>(measurements.size());
-  const std::vector<Eigen::Vector3d> predicted = Predict();
-  std::vector<int> meas_of_track(nt, -1), track_of_meas(nm, -1);
+  Scratch& s = scratch_;
+  Predict(&s.predicted);
+  const std::vector<Eigen::Vector3d>& predicted = s.predicted;
+  std::vector<int>& meas_of_track = s.meas_of_track;
+  std::vector<int>& track_of_meas = s.track_of_meas;
+  meas_of_track.assign(nt, -1);
+  track_of_meas.assign(nm, -1);
 
   // Stage 1: every track against every measurement, gated around the predictions.
-  std::vector<int> all_tracks(nt), valid_meas;
-  std::iota(all_tracks.begin(), all_tracks.end(), 0);
+  s.all_tracks.resize(nt);
+  std::iota(s.all_tracks.begin(), s.all_tracks.end(), 0);
+  s.valid_meas.clear();
   for (int m = 0; m < nm; ++m)
-    if (measurements[m].allFinite()) valid_meas.push_back(m);
-  std::vector<double> gates(nt);
-  for (int k = 0; k < nt; ++k) gates[k] = Gate(tracks_[k]);
-  std::vector<int> index_of_id(next_id_, -1);
+    if (measurements[m].allFinite()) s.valid_meas.push_back(m);
+  s.gates.resize(nt);
+  for (int k = 0; k < nt; ++k) s.gates[k] = Gate(tracks_[k]);
+  std::vector<int>& index_of_id = s.index_of_id;
+  index_of_id.assign(next_id_, -1);
   for (int k = 0; k < nt; ++k) index_of_id[tracks_[k].id] = k;
   // A coasting track keeps its neighbours' distances, against where the measured ones are predicted.
-  Associate(all_tracks, valid_meas, predicted, gates, measurements, &meas_of_track, &track_of_meas, [&](int k, int m) {
-    return tracks_[k].coasted == 0 ||
-           KeepsNeighbours(tracks_[k], measurements[m], index_of_id, [&](int j) -> const Eigen::Vector3d* {
-             return tracks_[j].coasted == 0 ? &predicted[j] : nullptr;
-           });
-  });
+  Associate(
+      s.all_tracks, s.valid_meas, predicted, s.gates, measurements, &meas_of_track, &track_of_meas, [&](int k, int m) {
+        return tracks_[k].coasted == 0 ||
+               KeepsNeighbours(tracks_[k], measurements[m], index_of_id, [&](int j) -> const Eigen::Vector3d* {
+                 return tracks_[j].coasted == 0 ? &predicted[j] : nullptr;
+               });
+      });
 
   // Stage 2: re-acquisition. Coasting tracks that found nothing against the measurements left over,
   // around the midpoint of the last measurement and the prediction, with a gate that grows with the
   // time coasted at up to reacquire_speed (a marker cannot have gone farther).
-  std::vector<int> lost, leftover;
-  std::vector<Eigen::Vector3d> centres(nt);
-  std::vector<double> wide(nt, 0.0);
+  s.lost.clear();
+  s.leftover.clear();
+  s.centres.resize(nt);
+  s.wide.assign(nt, 0.0);
   for (int k = 0; k < nt; ++k) {
     if (meas_of_track[k] >= 0 || tracks_[k].coasted == 0) continue;
-    lost.push_back(k);
-    centres[k] = 0.5 * (tracks_[k].last_measured + predicted[k]);
-    wide[k] = std::min(options_.reacquire_max_gate,
-                       options_.gate + 0.5 * (predicted[k] - tracks_[k].last_measured).norm() +
-                           options_.reacquire_speed * (tracks_[k].coasted + 1));
+    s.lost.push_back(k);
+    s.centres[k] = 0.5 * (tracks_[k].last_measured + predicted[k]);
+    s.wide[k] = std::min(options_.reacquire_max_gate,
+                         options_.gate + 0.5 * (predicted[k] - tracks_[k].last_measured).norm() +
+                             options_.reacquire_speed * (tracks_[k].coasted + 1));
   }
-  for (int m : valid_meas)
-    if (track_of_meas[m] < 0) leftover.push_back(m);
-  if (!lost.empty() && !leftover.empty()) {
-    const std::vector<int> measured_now = meas_of_track;  // stage 1's: the neighbours' positions now
-    Associate(lost, leftover, centres, wide, measurements, &meas_of_track, &track_of_meas, [&](int k, int m) {
+  for (int m : s.valid_meas)
+    if (track_of_meas[m] < 0) s.leftover.push_back(m);
+  if (!s.lost.empty() && !s.leftover.empty()) {
+    s.measured_now = meas_of_track;  // stage 1's: the neighbours' positions now
+    const std::vector<int>& measured_now = s.measured_now;
+    Associate(s.lost, s.leftover, s.centres, s.wide, measurements, &meas_of_track, &track_of_meas, [&](int k, int m) {
       return KeepsNeighbours(tracks_[k], measurements[m], index_of_id, [&](int j) -> const Eigen::Vector3d* {
         return measured_now[j] >= 0 ? &measurements[measured_now[j]] : nullptr;
       });
     });
   }
 
-  // Update the tracks.
-  std::vector<Track> next;
+  // Update the tracks (each moved into the next list: its neighbours' buffer travels with it; only
+  // the plain fields of tracks_ are read after a move, by RememberNeighbours).
+  std::vector<Track>& next = s.next;
+  next.clear();
   next.reserve(nt + nm);
-  std::vector<int> ids(nm, -1);
+  std::vector<int>& ids = *ids_out;
+  ids.assign(nm, -1);
   for (int k = 0; k < nt; ++k) {
-    Track t = tracks_[k];
     const int m = meas_of_track[k];
     if (m >= 0) {
+      Track& t = next.emplace_back(std::move(tracks_[k]));
       const Eigen::Vector3d& z = measurements[m];
       t.neighbours.clear();
       if (t.measured_frames == 1 && t.coasted == 0) {
@@ -262,28 +307,25 @@ std::vector<int> Tracker::Update(const std::vector<Eigen::Vector3d>& measurement
       t.coasted = 0;
       ++t.measured_frames;
       ids[m] = t.id;
-      next.push_back(t);
     } else {
+      if (tracks_[k].coasted + 1 > options_.max_coast_frames) continue;  // retired
+      Track& t = next.emplace_back(std::move(tracks_[k]));
       if (t.coasted == 0) RememberNeighbours(k, meas_of_track, &t);
       ++t.coasted;
-      if (t.coasted > options_.max_coast_frames) continue;
       t.position = predicted[k];
       t.velocity *= options_.coast_velocity_decay;
-      next.push_back(t);
     }
   }
   for (int m = 0; m < nm; ++m) {
     if (track_of_meas[m] >= 0 || !measurements[m].allFinite()) continue;
-    Track t;
+    Track& t = next.emplace_back();
     t.id = next_id_++;
     t.position = measurements[m];
     t.last_measured = measurements[m];
     t.measured_frames = 1;
     ids[m] = t.id;
-    next.push_back(t);
   }
-  tracks_ = std::move(next);
-  return ids;
+  tracks_.swap(next);
 }
 
 }  // namespace glint::reconstruct

@@ -70,9 +70,14 @@ class Tracker {
 
   // Where every live track expects its marker in the next frame (same order as tracks()).
   std::vector<Eigen::Vector3d> Predict() const;
+  // The same into *out (its buffer reused).
+  void Predict(std::vector<Eigen::Vector3d>* out) const;
 
   // Consumes the measurements of the next frame; returns the track ID of each measurement.
   std::vector<int> Update(const std::vector<Eigen::Vector3d>& measurements);
+  // The same into *ids (its buffer reused; with the tracker's own scratch, nothing is allocated per
+  // frame once the buffers have grown).
+  void Update(const std::vector<Eigen::Vector3d>& measurements, std::vector<int>* ids);
 
   // The live tracks (measured this frame or coasting).
   const std::vector<Track>& tracks() const { return tracks_; }
@@ -81,6 +86,8 @@ class Tracker {
 
  private:
   double Gate(const Track& t) const;
+  // `allowed(track, meas)`: whether the pair may be associated at all.
+  template <typename Allowed>
   void Associate(const std::vector<int>& tracks,
                  const std::vector<int>& meas,
                  const std::vector<Eigen::Vector3d>& centres,
@@ -88,17 +95,36 @@ class Tracker {
                  const std::vector<Eigen::Vector3d>& measurements,
                  std::vector<int>* meas_of_track,
                  std::vector<int>* track_of_meas,
-                 const std::function<bool(int track, int meas)>& allowed = nullptr) const;
+                 const Allowed& allowed);
   void RememberNeighbours(int lost, const std::vector<int>& meas_of_track, Track* track) const;
-  // `where(j)`: track j's position now, or nullptr where unknown.
+  // `where(j)`: track j's position now (a const Eigen::Vector3d*), or nullptr where unknown.
+  template <typename Where>
   bool KeepsNeighbours(const Track& track,
                        const Eigen::Vector3d& z,
                        const std::vector<int>& index_of_id,
-                       const std::function<const Eigen::Vector3d*(int j)>& where) const;
+                       const Where& where) const;
 
   TrackerOptions options_;
   std::vector<Track> tracks_;
   int next_id_ = 0;
+
+  // Scratch of Update and Associate, kept for the buffers.
+  struct Edge {
+    int root;         // the component (union-find root) once known
+    int track, meas;  // indices into the candidate tracks / measurements
+    double d2;
+  };
+  struct Scratch {
+    std::vector<Eigen::Vector3d> predicted, centres;
+    std::vector<int> meas_of_track, track_of_meas, all_tracks, valid_meas, index_of_id, lost, leftover, measured_now;
+    std::vector<double> gates, wide;
+    std::vector<Track> next;
+    std::vector<Edge> edges;
+    std::vector<int> parent, ts, ms;
+    std::vector<std::pair<double, int>> by_x;
+    std::vector<double> cost;
+  };
+  Scratch scratch_;
 };
 
 }  // namespace glint::reconstruct
