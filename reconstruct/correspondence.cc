@@ -103,11 +103,12 @@ struct Reconstructor::Impl {
   std::vector<Pair> pairs;
 
   // Per frame, per camera.
+  // (A blob's ray starts at the camera centre, centres[c], not repeated per blob.)
   struct BlobData {
     Eigen::Vector2d pixel;
     Eigen::Vector2d ideal;
-    Ray ray;
-    double noise_px = 0.0;  // centroid noise per axis (per_view_noise)
+    Eigen::Vector3d direction;  // unit world direction of the blob's ray
+    double noise_px = 0.0;      // centroid noise per axis (per_view_noise)
     bool ok = false;
   };
   // A usable blob in the nearest-blob grid, with its pixel (read in place, not through the blob).
@@ -133,7 +134,7 @@ struct Reconstructor::Impl {
     // resolution), and one grown from a predicted point.
     std::vector<char> explained, explained_by_seed;
     int unexplained_usable = 0;  // usable blobs not (yet) explained
-    int open_usable = 0;         // usable blobs not explained by a seed (set once seeding is done)
+    int open_usable = 0;         // usable blobs not explained by a seed
   };
   std::vector<CameraData> cams;
 
@@ -278,7 +279,6 @@ struct Reconstructor::Impl {
     cd.explained_by_seed.assign(n, 0);
     cd.unexplained_usable = 0;
     const Camera& cam = rig.cameras[c];
-    const Eigen::Vector3d centre = cam.CentreInWorld();
     const Eigen::Matrix3d world_from_cam = cam.cam_from_world.RotationMatrix().transpose();
     for (size_t b = 0; b < n; ++b) {
       BlobData& bd = cd.blobs[b];
@@ -296,13 +296,13 @@ struct Reconstructor::Impl {
       ++cd.unexplained_usable;
       bd.ideal = Eigen::Vector2d(cam.intrinsics.fx * xy->x() + cam.intrinsics.cx,
                                  cam.intrinsics.fy * xy->y() + cam.intrinsics.cy);
-      bd.ray.origin = centre;
-      bd.ray.direction = (world_from_cam * Eigen::Vector3d(xy->x(), xy->y(), 1.0)).normalized();
+      bd.direction = (world_from_cam * Eigen::Vector3d(xy->x(), xy->y(), 1.0)).normalized();
     }
     // Grid over the image (blobs outside it are clamped into the border cells).
     cd.cell = std::max(16.0, 2.0 * std::max(options.reprojection_gate_px, options.seed_gate_px));
     cd.cells_x = std::max(1, static_cast<int>(std::ceil(cam.intrinsics.width / cd.cell)));
     cd.cells_y = std::max(1, static_cast<int>(std::ceil(cam.intrinsics.height / cd.cell)));
+    cd.open_usable = cd.unexplained_usable;
     SortGrid(&cd, n);
   }
 
@@ -469,7 +469,7 @@ struct Reconstructor::Impl {
         if (blob_of_cam[c] < 0) continue;
         const BlobData& bd = cams[c].blobs[blob_of_cam[c]];
         obs_scratch->push_back(Observation{c, bd.pixel});
-        ray_scratch->push_back(bd.ray);
+        ray_scratch->push_back(Ray{centres[c], bd.direction});
       }
       if (obs_scratch->size() < 2) return false;
       return RefinePoint(options.refine, projection, *obs_scratch, start, *ray_scratch, &out->fit);
@@ -555,8 +555,8 @@ struct Reconstructor::Impl {
       if (h.blob_of_cam[c] < 0) continue;
       (c0 < 0 ? c0 : c1) = c;
     }
-    const Eigen::Vector3d& d0 = cams[c0].blobs[h.blob_of_cam[c0]].ray.direction;
-    const Eigen::Vector3d& d1 = cams[c1].blobs[h.blob_of_cam[c1]].ray.direction;
+    const Eigen::Vector3d& d0 = cams[c0].blobs[h.blob_of_cam[c0]].direction;
+    const Eigen::Vector3d& d1 = cams[c1].blobs[h.blob_of_cam[c1]].direction;
     const double cos_angle = std::abs(d0.dot(d1));
     if (cos_angle > cos_min_angle) return false;
     if (h.seeded || h.unexplained <= options.max_unexplained_views_two_view) return true;
@@ -593,7 +593,10 @@ struct Reconstructor::Impl {
       if (explains) {
         if (!cams[c].explained[b]) --cams[c].unexplained_usable;
         cams[c].explained[b] = 1;
-        if (h.seeded) cams[c].explained_by_seed[b] = 1;
+        if (h.seeded && !cams[c].explained_by_seed[b]) {
+          cams[c].explained_by_seed[b] = 1;
+          --cams[c].open_usable;  // a hypothesis's blobs are usable ones
+        }
       }
     }
     ++num_hyps;
@@ -615,8 +618,9 @@ struct Reconstructor::Impl {
 
   // Step 2: a hypothesis from each predicted point and the nearest blobs around its projections.
   void SeedFromPredictions(const std::vector<Eigen::Vector3d>& predicted, CorrespondenceStats* st) {
-    std::vector<int> assign(num_cameras, -1);
-    std::vector<Ray> rays;
+    std::vector<int>& assign = assign_scratch;
+    assign.assign(num_cameras, -1);
+    std::vector<Ray>& rays = seed_rays;
     for (const Eigen::Vector3d& X : predicted) {
       if (!X.allFinite()) continue;
       std::fill(assign.begin(), assign.end(), -1);
@@ -628,7 +632,7 @@ struct Reconstructor::Impl {
         const int b = Nearest(c, uv, options.seed_gate_px);
         if (b < 0) continue;
         assign[c] = b;
-        rays.push_back(cams[c].blobs[b].ray);
+        rays.push_back(Ray{centres[c], cams[c].blobs[b].direction});
       }
       if (rays.size() < 2) continue;
       const auto X0 = TriangulateMidpoint(rays);
@@ -672,11 +676,11 @@ struct Reconstructor::Impl {
         ++st->pairs_explained;
         return;
       }
-      if (std::abs(ba.ray.direction.dot(bb.ray.direction)) > cos_min_angle) return;
-      const auto X0 = TriangulateMidpoint(ba.ray, bb.ray);
+      if (std::abs(ba.direction.dot(bb.direction)) > cos_min_angle) return;
+      const Ray ray_a{centres[p.i], ba.direction}, ray_b{centres[p.j], bb.direction};
+      const auto X0 = TriangulateMidpoint(ray_a, ray_b);
       if (!X0) return;
-      if ((*X0 - ba.ray.origin).dot(ba.ray.direction) <= 0.0 || (*X0 - bb.ray.origin).dot(bb.ray.direction) <= 0.0)
-        return;
+      if ((*X0 - ray_a.origin).dot(ray_a.direction) <= 0.0 || (*X0 - ray_b.origin).dot(ray_b.direction) <= 0.0) return;
       std::fill(assign->begin(), assign->end(), -1);
       (*assign)[p.i] = a;
       (*assign)[p.j] = b;
@@ -689,11 +693,8 @@ struct Reconstructor::Impl {
 
   // Steps 3 and 4: pairs by epipolar gating, each candidate grown into a hypothesis.
   void MatchPairs(CorrespondenceStats* st) {
-    std::vector<int> assign(num_cameras, -1);
-    for (CameraData& cd : cams) {
-      cd.open_usable = 0;
-      for (size_t b = 0; b < cd.blobs.size(); ++b) cd.open_usable += cd.blobs[b].ok && !cd.explained_by_seed[b] ? 1 : 0;
-    }
+    std::vector<int>& assign = assign_scratch;
+    assign.assign(num_cameras, -1);
     for (Pair& p : pairs) {
       if (!cams[p.i].present || !cams[p.j].present) continue;
       if (cams[p.i].blobs.empty() || cams[p.j].blobs.empty()) continue;
@@ -711,7 +712,7 @@ struct Reconstructor::Impl {
     for (int c = 0; c < num_cameras; ++c) {
       if (h->blob_of_cam[c] < 0) continue;
       obs_scratch.push_back(Observation{c, cams[c].blobs[h->blob_of_cam[c]].pixel});
-      ray_scratch.push_back(cams[c].blobs[h->blob_of_cam[c]].ray);
+      ray_scratch.push_back(Ray{centres[c], cams[c].blobs[h->blob_of_cam[c]].direction});
     }
     // On failure h is dropped, so its fit may be overwritten.
     const Eigen::Vector3d start = h->fit.position;
@@ -880,6 +881,8 @@ struct Reconstructor::Impl {
 
   std::vector<Observation> obs_scratch;  // per Build / refit
   std::vector<Ray> ray_scratch;
+  std::vector<int> assign_scratch;  // per seed or pair: the blob of each camera
+  std::vector<Ray> seed_rays;       // per seed: the rays of its nearest blobs
 };
 
 Reconstructor::Reconstructor(const CorrespondenceOptions& options, const Rig& rig) {
