@@ -273,6 +273,17 @@ void PrintCalibration(const calibration::RigCalibration& r) {
     std::printf("  floor: none given (world frame: camera %s's)\n", r.rig.cameras[0].name.c_str());
 }
 
+// Frames of a trajectory with at least one valid sample.
+int CountFrames(const Trajectories& t) {
+  int n = 0;
+  for (int f = 0; f < t.NumFrames(); ++f) {
+    bool any = false;
+    for (int m = 0; m < t.NumMarkers() && !any; ++m) any = t.Valid(f, m);
+    n += any ? 1 : 0;
+  }
+  return n;
+}
+
 void RunWand(const WandArgs& a) {
   if (a.out.empty()) throw Error("glint calibrate wand: give --out RIG");
   Progress progress(a.quiet);
@@ -347,11 +358,13 @@ void RunWand(const WandArgs& a) {
       rig.cameras[c].extra["scale_unit"] = nlohmann::json(r.scale_unit).dump();
   }
   WriteRig(a.out, rig);
+  // Where the wand was seen, beside the rig (glint rig-map --samples and glint studio draw it).
+  const std::string wand_path = calibration::WriteWandPath(a.out, r.wand_path);
   if (!a.report_json.empty()) calibration::WriteReportJson(a.report_json, r.report);
   if (!a.report_png.empty()) calibration::WriteReportPng(a.report_png, r.report);
 
   PrintCalibration(r);
-  std::printf("  -> %s", a.out.c_str());
+  std::printf("  -> %s, %s (%d wand frames)", a.out.c_str(), wand_path.c_str(), CountFrames(r.wand_path));
   if (!a.report_png.empty()) std::printf(", %s", a.report_png.c_str());
   if (!a.report_json.empty()) std::printf(", %s", a.report_json.c_str());
   std::printf("\n");

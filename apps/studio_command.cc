@@ -23,7 +23,7 @@ std::atomic<bool> g_stop{false};
 extern "C" void OnStudioInterrupt(int) { g_stop = true; }
 
 struct StudioArgs {
-  std::string rig, recording, record_to, bind = "127.0.0.1", web, refined_rig;
+  std::string rig, recording, record_to, bind = "127.0.0.1", web, refined_rig, samples;
   std::vector<std::string> streams;
   int port = 8080;
   double speed = 1.0;
@@ -36,6 +36,7 @@ void RunStudio(const StudioArgs& a) {
   o.recording = a.recording;
   o.record_root = a.record_to;
   o.refined_rig_path = a.refined_rig;
+  o.wand_samples_path = a.samples;
   o.streams = a.streams;
   o.server.bind = a.bind;
   o.server.port = a.port;
@@ -57,8 +58,9 @@ void RunStudio(const StudioArgs& a) {
     auto s = std::make_unique<studio::Studio>(o);
     std::printf("glint studio: open %s\n", s->Url().c_str());
     std::fflush(stdout);
-    again = s->Run(g_stop);     // true: the page wrote the rig (setup mode): start again on it
-    o.server.port = s->port();  // the page reconnects to the same address
+    again = s->Run(g_stop);  // true: the page wrote the rig (setup mode): start again on it
+    if (const auto saved = s->SavedWandPath()) o.wand_samples_path = *saved;  // a calibration's own samples now
+    o.server.port = s->port();                                                // the page reconnects to the same address
   }
   std::signal(SIGINT, old_int);
   std::signal(SIGTERM, old_term);
@@ -82,6 +84,11 @@ void AddStudioCommand(CLI::App& app) {
       args->refined_rig,
       "Where the page's 'save refined rig' writes the rig with the re-estimated pose of a camera that moved "
       "(default: beside the rig file, NAME.refined.json)");
+  cmd->add_option("--samples",
+                  args->samples,
+                  "Trajectory file (.trc, .c3d, .csv) drawn in the volume layer as where the wand was seen (default: "
+                  "the rig's RIG.wand.trc, written by glint calibrate wand and the page's calibration)")
+      ->check(CLI::ExistingFile);
   cmd->add_option("--record-to", args->record_to, "Folder for takes recorded from the page (DIR/take001, ...)");
   cmd->add_option("--stream",
                   args->streams,

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <filesystem>
 #include <limits>
 #include <map>
 #include <memory>
@@ -14,6 +15,7 @@
 #include "capture/synthetic/scenes.h"
 #include "core/error.h"
 #include "core/options.h"
+#include "core/trc.h"
 #include "geometry/triangulation.h"
 
 namespace glint::calibration {
@@ -240,10 +242,19 @@ const char* ScaleSourceName(ScaleSource source) {
 
 namespace {
 
+// Every valid sample of `path` moved to move(position).
+template <typename Move>
+void MoveWandPath(const Move& move, Trajectories* path) {
+  for (int f = 0; f < path->NumFrames(); ++f)
+    for (int m = 0; m < path->NumMarkers(); ++m)
+      if (path->Valid(f, m)) path->At(f, m).position = move(path->At(f, m).position);
+}
+
 // Multiplies every length of a wand calibration (camera positions, points) by s.
 void ScaleWandResult(double s, WandResult* w) {
   for (Camera& cam : w->rig.cameras) cam.cam_from_world.translation *= s;
   for (Vector3d& p : w->points) p *= s;
+  MoveWandPath([s](const Vector3d& p) { return Vector3d(s * p); }, &w->wand_path);
 }
 
 // The camera of that name in the rig, else glint::Error listing the rig's cameras.
@@ -305,6 +316,7 @@ RigCalibration CalibrateRig(const RigCalibrationOptions& options,
     out.scale_unit.clear();
   }
   out.rig = out.wand.rig;
+  out.wand_path = out.wand.wand_path;
   for (const WandSequence& seq : wand)
     if (seq.wand.NumMarkers() == 3 && out.wand_check_samples == 0)
       CheckWandLength(
@@ -334,9 +346,22 @@ RigCalibration CalibrateRig(const RigCalibrationOptions& options,
     out.rig = out.floor.rig;
     moved.rig = out.rig;
     for (Vector3d& p : moved.points) p = out.floor.floor_from_rig * p;
+    const geometry::Similarity3 floor_from_rig = out.floor.floor_from_rig;
+    MoveWandPath([&floor_from_rig](const Vector3d& p) { return floor_from_rig * p; }, &out.wand_path);
   }
   out.report = MakeReport(moved);
   return out;
+}
+
+std::string WandPathFile(const std::string& rig_path) {
+  const std::filesystem::path rig(rig_path);
+  return (rig.parent_path() / (rig.stem().string() + ".wand.trc")).string();
+}
+
+std::string WriteWandPath(const std::string& rig_path, const Trajectories& path) {
+  const std::string file = WandPathFile(rig_path);
+  WriteTrc(file, path);
+  return file;
 }
 
 std::string SyntheticCalibrationOptions::Check() const {

@@ -116,6 +116,9 @@ struct RigCalibration {
   double wand_check_mean_mm = 0.0, wand_check_std_mm = 0.0;
   CalibrationReport report;  // of `rig` (sample points moved to its frame; the wand
                              // length error is the re-triangulated wand_check_*)
+  // Where the wand was seen (WandResult::wand_path) in the frame of `rig` (metres): what
+  // WriteWandPath saves beside the rig file and `glint rig-map --samples`, `glint studio` draw.
+  Trajectories wand_path;
 };
 
 // Wand calibration (CalibrateWand from `initial`'s names, sizes and intrinsics), the scale (see
@@ -130,6 +133,14 @@ RigCalibration CalibrateRig(const RigCalibrationOptions& options,
                             const std::vector<FrameSet>& lframe,
                             const std::vector<Eigen::Vector3d>& lframe_known,
                             const Progress& progress = nullptr);
+
+// The wand samples' file of a rig file: RIG.wand.trc beside it (DIR/NAME.json -> DIR/NAME.wand.trc), a
+// TRC file (core/trc.h, millimetres) that `glint rig-map --samples`, `glint info` and other tools read.
+std::string WandPathFile(const std::string& rig_path);
+
+// Writes `path` (a RigCalibration's wand_path) to WandPathFile(rig_path) with core's TRC writer;
+// returns the file written. Throws glint::Error naming the file when it cannot be written.
+std::string WriteWandPath(const std::string& rig_path, const Trajectories& path);
 
 // ---------------------------------------------------------------------------------------------
 // The synthetic session: a rig calibrated from rendered images, with nothing known of the truth but

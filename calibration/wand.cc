@@ -6,6 +6,8 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <map>
 #include <sstream>
 
@@ -448,6 +450,10 @@ struct WandProblem {
   std::vector<int> samples;                      // usable camera-frames per camera
   std::vector<std::vector<Vector2d>> pixels_of;  // every observed marker per camera
   std::vector<std::array<int, 2>> neighbours;    // per point: the same marker's point one frame before, after (-1)
+  std::vector<int64_t> row_of_point;             // per point: its row of WandResult::wand_path
+  std::vector<int> marker_of_point;              // per point: its wand marker (WandSpec order)
+  int path_rows = 0, path_markers = 0;           // WandResult::wand_path's size
+  int64_t path_first_frame = 0;                  // the first sequence's first FrameSet::index
 
   // At least two inlier observations.
   bool PointOk(int q) const {
@@ -468,8 +474,16 @@ WandProblem BuildWandProblem(const WandOptions& options,
   wp.samples.assign(N, 0);
   wp.pixels_of.resize(N);
   BundleProblem& bp = wp.bp;
-  for (const WandSequence& seq : sequences) {
+  for (size_t s = 0; s < sequences.size(); ++s) {
+    const WandSequence& seq = sequences[s];
     const std::vector<WandObservation> obs = ExtractWandObservations(options, seq, N);
+    int64_t first = 0, last = -1;  // the sequence's rows of wand_path: FrameSet indices first..last
+    for (size_t f = 0; f < seq.frames.size(); ++f) {
+      first = f == 0 ? seq.frames[f].index : std::min(first, seq.frames[f].index);
+      last = f == 0 ? seq.frames[f].index : std::max(last, seq.frames[f].index);
+    }
+    if (s == 0) wp.path_first_frame = first;
+    wp.path_markers = std::max(wp.path_markers, seq.wand.NumMarkers());
     std::map<std::pair<int64_t, int>, int> point_of;  // (frame, marker) -> point
     std::map<int64_t, int> frame_index;
     for (const WandObservation& o : obs) {
@@ -480,6 +494,8 @@ WandProblem BuildWandProblem(const WandOptions& options,
         if (added) {
           bp.points.push_back(Vector3d::Zero());
           wp.frame_of_point.push_back(frame);
+          wp.row_of_point.push_back(wp.path_rows + (o.frame - first));
+          wp.marker_of_point.push_back(m);
         }
         BundleProblem::Observation bo;
         bo.camera = o.camera;
@@ -504,6 +520,7 @@ WandProblem BuildWandProblem(const WandOptions& options,
       }
     }
     wp.num_frames += static_cast<int>(frame_index.size());
+    wp.path_rows += static_cast<int>(last - first + 1);
   }
   wp.table.num_cameras = N;
   wp.table.index.assign(bp.points.size() * N, -1);
@@ -719,6 +736,23 @@ void ProblemSize(const BundleOptions& ba, bool scale_known, const WandProblem& w
     if (wp.PointOk(q)) result->points.push_back(wp.bp.points[q]);
 }
 
+// The triangulated points as trajectories (WandResult::wand_path).
+void WandPathResult(const WandProblem& wp, WandResult* result) {
+  std::vector<std::string> labels;
+  for (int m = 0; m < wp.path_markers; ++m) labels.push_back("wand" + std::to_string(m));
+  const double period = result->frame_period_s;
+  double rate = period > 0.0 && RateInRange(1.0 / period) ? 1.0 / period : 0.0;
+  char digits[32];  // 9 significant digits: 120, not the 120.00000000000043 of timestamps' rounding
+  std::snprintf(digits, sizeof digits, "%.9g", rate);
+  rate = std::strtod(digits, nullptr);
+  Trajectories path(labels, wp.path_rows, rate);
+  path.SetFirstFrame(static_cast<int>(wp.path_first_frame));
+  for (int q = 0; q < static_cast<int>(wp.bp.points.size()); ++q)
+    if (wp.PointOk(q) && wp.bp.points[q].allFinite())
+      path.SetMeasured(static_cast<int>(wp.row_of_point[q]), wp.marker_of_point[q], wp.bp.points[q], -1.0f);
+  result->wand_path = std::move(path);
+}
+
 // The recordings' frame period: the median of timestamp steps per index step (0 without timestamps).
 double FramePeriod(const std::vector<WandSequence>& sequences) {
   std::vector<double> steps;
@@ -871,6 +905,7 @@ WandResult CalibrateWand(const WandOptions& options,
   if (options.estimate_time_offsets) TimeOffsetResults(time_offsets, result.frame_period_s, &result);
   WandLengthResults(spec ? spec->Length() : 0.0, wp, &result);
   ProblemSize(ba, result.scale_known, wp, &result);
+  WandPathResult(wp, &result);
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   step(5);
   return result;

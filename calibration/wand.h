@@ -27,6 +27,7 @@
 #include "core/frame_set.h"
 #include "core/progress.h"
 #include "core/rig.h"
+#include "core/trajectories.h"
 
 namespace glint::calibration {
 
@@ -147,7 +148,14 @@ struct WandResult {
   // observations) with the final rig and no length terms: how well the rig measures a known length. Millimetres.
   int wand_check_samples = 0;
   double wand_check_mean_mm = 0.0, wand_check_std_mm = 0.0;
-  std::vector<Eigen::Vector3d> points;    // the triangulated marker positions (world, metres)
+  std::vector<Eigen::Vector3d> points;  // the triangulated marker positions (world, metres)
+  // Where the wand was seen: the same positions as trajectories, a marker per wand marker ("wand0",
+  // "wand1", "wand2" in WandSpec order) and a row per frame of each sequence (FrameSet::index from
+  // the sequence's first to its last, the sequences one after another; FirstFrame: the first
+  // sequence's first index; rate: 1 / frame_period_s, 0 where unknown). A marker is missing where it
+  // was not triangulated (no usable observation in two cameras, or rejected as an outlier), so the
+  // rows with all three markers of a three-marker wand are the wand_samples.
+  Trajectories wand_path;
   std::vector<std::pair<int, int>> tree;  // view-graph edges used to chain the poses (parent, child);
                                           // empty with use_initial_poses
   BundleSummary bundle;                   // the last solve

@@ -54,6 +54,7 @@ json CalibrationJson(const calibration::RigCalibration& r, size_t frames) {
           {"rms_px", Finite(r.wand.rms_px)},
           {"scale", calibration::ScaleSourceName(r.scale)},
           {"seconds", Finite(r.wand.seconds)},
+          {"wand_samples", r.wand.wand_samples},  // three-marker frames triangulated (the saved wand path's)
           {"wand_check_samples", r.wand_check_samples},
           {"wand_check_mean_mm", Finite(r.wand_check_mean_mm)},
           {"wand_check_std_mm", Finite(r.wand_check_std_mm)},
@@ -219,6 +220,17 @@ Rig CalibrationWizard::Result() const {
   return rig;
 }
 
+std::optional<Trajectories> CalibrationWizard::WandPath() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (!calibrated_ || (floored_ && !wand_to_floor_)) return std::nullopt;
+  Trajectories path = calibrated_->wand_path;
+  if (!floored_) return path;
+  for (int f = 0; f < path.NumFrames(); ++f)
+    for (int m = 0; m < path.NumMarkers(); ++m)
+      if (path.Valid(f, m)) path.At(f, m).position = *wand_to_floor_ * path.At(f, m).position;
+  return path;
+}
+
 void CalibrationWizard::Drain() {
   std::vector<Pending> batch;
   {
@@ -371,9 +383,11 @@ void CalibrationWizard::RunCalibration(double focal_px) {
 void CalibrationWizard::RunFloor() {
   std::vector<FrameSet> frames;
   Rig base;
+  bool wand_base = false;  // the floor moves the wand calibration's rig (and its wand path)
   {
     std::lock_guard<std::mutex> lock(mutex_);
     frames = TakeFrames();
+    wand_base = calibrated_.has_value();
     base = calibrated_ ? calibrated_->rig : board_rig_ ? *board_rig_ : rig_;
   }
   std::string error;
@@ -403,6 +417,8 @@ void CalibrationWizard::RunFloor() {
                           {"rig", RigCamerasJson(floor->rig)}})
                         .dump();
       floored_ = floor->rig;
+      wand_to_floor_.reset();
+      if (wand_base) wand_to_floor_ = floor->floor_from_rig;
     }
   }
   Send();

@@ -36,6 +36,8 @@
 #include "core/blob.h"
 #include "core/frame_set.h"
 #include "core/rig.h"
+#include "core/trajectories.h"
+#include "geometry/align.h"
 
 namespace glint::studio {
 
@@ -88,6 +90,9 @@ class CalibrationWizard {
   // each camera's "calibrated" and "wand_rms_px", "scale" (wand) or "board_rms_px" (board); throws
   // when nothing was calibrated, or the board calibration left a camera out.
   Rig Result() const;
+  // Where the wand of the last wand calibration was seen (RigCalibration::wand_path, metres) in the
+  // frame of Result() (moved onto the floor with it); nullopt when Result() is not a wand calibration's.
+  std::optional<Trajectories> WandPath() const;
 
   std::string StateJson() const;  // the "wizard" message now
 
@@ -149,6 +154,7 @@ class CalibrationWizard {
   std::string result_json_, floor_json_;  // the last results ("" : none)
   std::optional<calibration::RigCalibration> calibrated_;
   std::optional<Rig> floored_;                          // the calibrated rig (or rig_) moved onto the floor
+  std::optional<geometry::Similarity3> wand_to_floor_;  // floored_'s move when it was calibrated_'s rig
   std::string board_take_;                              // the folder a board calibration reads ("" : none)
   std::optional<BoardRequest> board_request_;           // a board calibration requested, not started yet
   std::string board_spec_;                              // the board of the last board calibration

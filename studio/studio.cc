@@ -14,6 +14,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "calibration/calibration_session.h"
 #include "capture/camera_config.h"
 #include "capture/playback_source.h"
 #include "capture/recording_blobs.h"
@@ -22,6 +23,7 @@
 #include "core/error.h"
 #include "core/recording.h"
 #include "core/rig_covariance.h"
+#include "core/trc.h"
 #include "live/live_pipeline.h"
 #include "live/stream.h"
 #include "nodes/node_hub.h"
@@ -100,9 +102,11 @@ struct Studio::Impl {
   std::string record_folder;          // under mutex: the take the next run records ("": none)
   std::atomic<bool> serving{false};   // server and viewer both exist: handlers may run
   std::atomic<int> full_view{-1};
-  bool setup = false;               // --rig names a file that does not exist yet: the page makes it
-  std::string volume_text;          // the map of the volume for the 3D view (volume_layer.h); "" : none
-  std::atomic<bool> reload{false};  // the page wrote the rig: Run returns to start again on it
+  bool setup = false;                          // --rig names a file that does not exist yet: the page makes it
+  std::string volume_text;                     // the map of the volume for the 3D view (volume_layer.h); "" : none
+  std::string wand_text;                       // where the calibration's wand was seen (volume_layer.h); "" : none
+  std::optional<std::string> saved_wand_path;  // under mutex: Studio::SavedWandPath
+  std::atomic<bool> reload{false};             // the page wrote the rig: Run returns to start again on it
 
   struct ReviewJob {
     int client = 0;
@@ -265,6 +269,7 @@ struct Studio::Impl {
     if (viewer) server->Send(client, TextMessage(viewer->StatusText()));
     server->Send(client, TextMessage(StreamsText()));
     if (!volume_text.empty()) server->Send(client, TextMessage(volume_text));
+    if (!wand_text.empty()) server->Send(client, TextMessage(wand_text));
     if (wizard) server->Send(client, TextMessage(wizard->StateJson()));
   }
 
@@ -493,9 +498,44 @@ struct Studio::Impl {
         }
       }
       saved = SaveRig();
+      saved += SaveWandPath();
     }
     reload = true;
     return "calibration " + saved + "; starting again on it";
+  }
+
+  // Under mutex, after SaveRig: the wizard's wand samples beside the rig file; an earlier
+  // calibration's file there is removed when this one has none (a board calibration).
+  std::string SaveWandPath() {
+    const std::optional<Trajectories> path = wizard->WandPath();
+    const std::string file = calibration::WandPathFile(options.rig_path);
+    saved_wand_path = "";
+    if (path) {
+      try {
+        saved_wand_path = calibration::WriteWandPath(options.rig_path, *path);
+      } catch (const Error& e) {
+        return std::string(", the wand samples not saved: ") + e.what();
+      }
+      return ", wand samples to " + file;
+    }
+    std::error_code error;
+    if (std::filesystem::remove(file, error)) return ", " + file + " (an earlier wand calibration's) removed";
+    return "";
+  }
+
+  // The "wand_samples" message (volume_layer.h) of options.wand_samples_path, else of the file beside
+  // the rig file run; "" when there is none. A --samples file that cannot be read is an error; one
+  // beside the rig is said and left out.
+  void LoadWandSamples(const std::string& rig_file) {
+    const bool given = !options.wand_samples_path.empty();
+    const std::string file = given ? options.wand_samples_path : calibration::WandPathFile(rig_file);
+    if (!given && (rig_file.empty() || !std::filesystem::exists(file))) return;
+    try {
+      wand_text = WandSamplesJson(ReadTrajectories(file), file, VolumeLayerOptions());
+    } catch (const Error& e) {
+      if (given) throw Error(std::string("glint studio: --samples: ") + e.what());
+      std::fprintf(stderr, "glint studio: the wand samples are not drawn: %s\n", e.what());
+    }
   }
 
   std::string RefinedRigPath() const {
@@ -753,6 +793,10 @@ Studio::Studio(const StudioOptions& options) : impl_(std::make_unique<Impl>()) {
     std::string why;
     m.volume_text = VolumeLayerJson(m.rig, VolumeLayerOptions(), &why).value_or("");
     if (m.volume_text.empty()) std::fprintf(stderr, "glint studio: no map of the volume: %s\n", why.c_str());
+    const bool from_rig_file = !options.rig_path.empty() && std::filesystem::exists(options.rig_path);
+    m.LoadWandSamples(from_rig_file ? options.rig_path
+                      : m.recording ? (std::filesystem::path(options.recording) / "rig.json").string()
+                                    : "");
   }
   if (m.recording) {
     capture::CheckRigMatchesRecording(m.rig, *m.recording);
@@ -794,6 +838,11 @@ Studio::~Studio() {
 }
 
 int Studio::port() const { return impl_->server->port(); }
+
+std::optional<std::string> Studio::SavedWandPath() const {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  return impl_->saved_wand_path;
+}
 
 std::string Studio::Url() const {
   const Impl& m = *impl_;

@@ -24,12 +24,14 @@
 //
 // Files: only the rig file named by rig_path is written (thresholds, device controls, the rig made
 // in setup mode, the calibration; reflection masks beside it: reflection_mask.h; the refined rig of
-// a camera that moved, on request, to refined_rig_path, never rig_path unless named so), only the recording folder
+// a camera that moved, on request, to refined_rig_path, never rig_path unless named so; a saved wand
+// calibration's wand samples to RIG.wand.trc beside it), only the recording folder
 // named by recording is read, takes are written only below record_root (a new takeNNN folder each);
 // nothing a browser sends names a path.
 
 #include <atomic>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -53,6 +55,10 @@ struct StudioOptions {
   // re-estimated; "" : beside the rig file as NAME.refined.json (without --rig: the recording's
   // rig.refined.json, beside it in the recording folder)
   std::string refined_rig_path;
+  // --samples: a trajectory file (.trc, .c3d, .csv) whose samples the volume layer draws as where the
+  // wand was seen; "" : the rig file's RIG.wand.trc beside it when it exists (calibration_session.h
+  // WandPathFile; without --rig: the recording's rig.wand.trc)
+  std::string wand_samples_path;
   WebServerOptions server;   // bind, port, web_root, token
   LiveViewerOptions viewer;  // pictures, markers and status to the browsers
   ReviewOptions review;
@@ -87,6 +93,10 @@ class Studio {
   // file in setup mode or saved a calibration (true: make a Studio again with the same options to
   // run its cameras on it).
   bool Run(const std::atomic<bool>& stop);
+
+  // After Run: the wand samples file the page's saved calibration wrote beside the rig file ("" when
+  // it wrote none: a board calibration); nullopt when no calibration was saved.
+  std::optional<std::string> SavedWandPath() const;
 
  private:
   struct Impl;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -15,6 +16,7 @@ using nlohmann::json;
 std::string VolumeLayerOptions::Check() const {
   if (!(spacing > 0.0) || !std::isfinite(spacing)) return "VolumeLayerOptions.spacing must be a positive length (m)";
   if (max_points < 8) return "VolumeLayerOptions.max_points must be at least 8";
+  if (max_wand_points < 1) return "VolumeLayerOptions.max_wand_points must be at least 1";
   return {};
 }
 
@@ -36,6 +38,34 @@ std::string VolumeJson(const reconstruct::VolumeMap& map) {
                {"cameras", map.cameras},
                {"rms_mm", rms},
                {"noise_px", map.camera_noise_px}})
+      .dump();
+}
+
+std::string WandSamplesJson(const Trajectories& samples, const std::string& file, const VolumeLayerOptions& options) {
+  CheckOptions(options);
+  std::vector<Eigen::Vector3d> all;
+  int frames = 0;
+  for (int f = 0; f < samples.NumFrames(); ++f) {
+    bool any = false;
+    for (int m = 0; m < samples.NumMarkers(); ++m) {
+      const Sample& s = samples.At(f, m);
+      if (!s.Valid() || !s.position.allFinite()) continue;
+      all.push_back(s.position);
+      any = true;
+    }
+    frames += any ? 1 : 0;
+  }
+  json positions = json::array();
+  const size_t sent = std::min(all.size(), static_cast<size_t>(options.max_wand_points));
+  for (size_t k = 0; k < sent; ++k) {
+    const Eigen::Vector3d& p = all[k * all.size() / sent];  // evenly through the take
+    for (int a = 0; a < 3; ++a) positions.push_back(std::round(1e4 * p(a)) / 1e4);
+  }
+  return json({{"type", "wand_samples"},
+               {"file", file},
+               {"count", all.size()},
+               {"frames", frames},
+               {"positions", positions}})
       .dump();
 }
 

@@ -7,6 +7,7 @@
 
 #include "calibration/calibration_session.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -24,6 +25,7 @@
 #include "core/error.h"
 #include "core/point_import.h"
 #include "core/recording.h"
+#include "core/trc.h"
 #include "ring_rigs.h"
 
 namespace glint::calibration {
@@ -96,10 +98,70 @@ void ExpectAccurate(const RigCalibration& r, const char* name) {
   EXPECT_GT(expected, 0.08);
 }
 
+// The true markers of the session's one-marker recording: simulated again as MakeWandScenario does
+// (checked against its blobs).
+WandTruth OneMarkerTruth() {
+  WandSimulationOptions sim;
+  sim.offsets = {0.0};
+  sim.frames = 2000;
+  sim.noise_px = kNoisePx;
+  sim.seed = 6;
+  WandTruth markers;
+  const WandSequence again = SimulateWand(sim, Session().scenario.truth, &markers);
+  const WandSequence& used = Session().one_marker.front();
+  EXPECT_EQ(again.frames.size(), used.frames.size());
+  EXPECT_EQ(again.frames[7].cameras[2].blobs.blobs.size(), used.frames[7].cameras[2].blobs.blobs.size());
+  if (!used.frames[7].cameras[2].blobs.blobs.empty())
+    EXPECT_EQ(again.frames[7].cameras[2].blobs.blobs[0].x, used.frames[7].cameras[2].blobs.blobs[0].x);
+  return markers;
+}
+
+// The wand path of a calibrated rig is in its frame: on the true path once the rig is aligned to the
+// truth (`with_scale`: a similarity), within tol_mm; and the file WriteWandPath saves reads back. (A
+// one-marker wand alone leaves a depth-dependent error of a few mm here: 3-8 mm, largest far below
+// the cameras, the rig's own error; a path left in the wand calibration's frame or scale would be
+// metres off.)
+void ExpectWandPathInRigFrame(const RigCalibration& r, bool with_scale, double tol_mm, const char* name) {
+  static const WandTruth markers = OneMarkerTruth();
+  const geometry::Similarity3 to_truth =
+      CompareRigs(Session().scenario.truth, r.rig, with_scale).reference_from_estimate;
+  ASSERT_EQ(r.wand_path.NumFrames(), static_cast<int>(markers.size()));
+  double worst_mm = 0.0, sum2 = 0.0;
+  int valid = 0;
+  for (int f = 0; f < r.wand_path.NumFrames(); ++f) {
+    if (!r.wand_path.Valid(f, 0)) continue;
+    ++valid;
+    const double e = 1000.0 * (to_truth * r.wand_path.At(f, 0).position - markers[f][0]).norm();
+    worst_mm = std::max(worst_mm, e);
+    sum2 += e * e;
+  }
+  std::printf("  %s: wand path %d samples, %.3f mm RMS, worst %.3f mm from the true path\n",
+              name,
+              valid,
+              std::sqrt(sum2 / valid),
+              worst_mm);
+  EXPECT_GT(valid, 1800);
+  EXPECT_LT(worst_mm, tol_mm);
+
+  const std::string dir = ::testing::TempDir() + "/wand_path_" + std::to_string(getpid());
+  std::filesystem::create_directories(dir);
+  const std::string file = WriteWandPath(dir + "/rig.json", r.wand_path);
+  EXPECT_EQ(file, dir + "/rig.wand.trc");
+  const Trajectories back = ReadTrajectories(file);
+  ASSERT_EQ(back.NumFrames(), r.wand_path.NumFrames());
+  ASSERT_EQ(back.NumMarkers(), r.wand_path.NumMarkers());
+  for (int f = 0; f < back.NumFrames(); ++f) {
+    ASSERT_EQ(back.Valid(f, 0), r.wand_path.Valid(f, 0)) << f;
+    if (back.Valid(f, 0)) EXPECT_LT((back.At(f, 0).position - r.wand_path.At(f, 0).position).norm(), 1e-12) << f;
+  }
+  std::filesystem::remove_all(dir);
+}
+
 TEST(OneMarkerWand, ScaleFromTheLFrame) {
   const Rig& truth = Session().scenario.truth;
   const RigCalibration r = CalibrateRig(
       Options(), Session().scenario.rough, Session().one_marker, ProjectedLFrame(truth, 30, 7), GlintLFrameMarkers());
+  ExpectWandPathInRigFrame(r, false, 15.0, "one-marker wand + L-frame");
   EXPECT_FALSE(r.wand.scale_known);
   EXPECT_EQ(r.scale, ScaleSource::kLFrame);
   EXPECT_TRUE(r.has_floor);
@@ -124,6 +186,7 @@ TEST(OneMarkerWand, ScaleFromACameraDistanceOrArbitrary) {
   EXPECT_EQ(r.scale, ScaleSource::kDistance);
   EXPECT_TRUE(r.scale_unit.empty());
   ExpectAccurate(r, "one-marker wand + camera distance");
+  ExpectWandPathInRigFrame(r, false, 12.0, "one-marker wand + camera distance");
   EXPECT_NEAR(CompareRigs(truth, r.rig, true).reference_from_estimate.scale, 1.0, 1e-3);
 
   options = Options();

@@ -1,5 +1,6 @@
 #include "calibration/wand.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -98,6 +99,60 @@ TEST(Wand, ThreeMarkerWandRecoversRingRigWithOutliers) {
     EXPECT_GT(r.cameras[c].samples, 500);
     EXPECT_GT(r.cameras[c].grid.Coverage(), 0.3);
   }
+}
+
+// Where the wand was seen (WandResult::wand_path): a row per frame of each sequence, the triangulated
+// markers on the true wand's path (after the rigid alignment of the rig to the truth), and as many
+// complete three-marker rows as wand_samples; the one-marker sequence's rows follow.
+TEST(Wand, TheResultSaysWhereTheWandWasSeen) {
+  const Rig truth = TruthRig();
+  WandSimulationOptions sim;
+  sim.frames = 300;
+  sim.seed = 21;
+  WandTruth three, one;
+  std::vector<WandSequence> seqs = {SimulateWand(sim, truth, &three)};
+  sim.offsets = {0.0};
+  sim.frames = 200;
+  sim.seed = 22;
+  seqs.push_back(SimulateWand(sim, truth, &one));
+  const WandResult r = CalibrateWand(WandOptions(), RoughRig(truth), seqs);
+  const Trajectories& path = r.wand_path;
+  ASSERT_EQ(path.NumFrames(), 500);
+  ASSERT_EQ(path.NumMarkers(), 3);
+  EXPECT_EQ(path.Label(0), "wand0");
+  EXPECT_EQ(path.FirstFrame(), 0);
+  const geometry::Similarity3 truth_from_estimate = CompareRigs(truth, r.rig, false).reference_from_estimate;
+  int complete = 0, valid = 0;
+  double worst_mm = 0.0, sum2 = 0.0;
+  for (int f = 0; f < path.NumFrames(); ++f) {
+    int in_row = 0;
+    for (int m = 0; m < 3; ++m) {
+      if (!path.Valid(f, m)) continue;
+      ASSERT_TRUE(f < 300 || m == 0) << "a one-marker frame has one marker";
+      const Vector3d& true_marker = f < 300 ? three[f][m] : one[f - 300][0];
+      const double e = 1000.0 * (truth_from_estimate * path.At(f, m).position - true_marker).norm();
+      worst_mm = std::max(worst_mm, e);
+      sum2 += e * e;
+      ++valid;
+      ++in_row;
+    }
+    complete += f < 300 && in_row == 3;
+  }
+  std::printf(
+      "wand path: %d samples, %d complete wand frames (wand_samples %d), %d of %zu points; error %.3f mm RMS, "
+      "%.3f mm worst\n",
+      valid,
+      complete,
+      r.wand_samples,
+      valid,
+      r.points.size(),
+      std::sqrt(sum2 / valid),
+      worst_mm);
+  EXPECT_EQ(complete, r.wand_samples);
+  EXPECT_GT(r.wand_samples, 250);
+  EXPECT_EQ(valid, static_cast<int>(r.points.size()));
+  EXPECT_GT(valid, 3 * 250 + 150);
+  EXPECT_LT(worst_mm, 3.0);
 }
 
 // The coarse solves on a subsample of the frames only save time: the answer is the one of the whole

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "calibration/rig_comparison.h"
 #include "calibration/wand_simulation.h"
 #include "capture/synthetic/rig_layouts.h"
 #include "core/error.h"
@@ -55,11 +56,13 @@ TEST(CalibrationWizard, CoverageFillsInAndTheCalibrationMatchesTheTruth) {
   const Rig truth = synthetic::MakeRingRig(synthetic::RingLayoutOptions());
   calibration::WandSimulationOptions sim;
   sim.frames = 400;
-  const calibration::WandSequence seq = calibration::SimulateWand(sim, truth);
+  calibration::WandTruth markers;
+  const calibration::WandSequence seq = calibration::SimulateWand(sim, truth, &markers);
   Messages messages;
   WizardOptions options;
   options.poll_s = 0.02;
   CalibrationWizard wizard(options, truth, [&messages](const std::string& m) { messages.Add(m); });
+  EXPECT_FALSE(wizard.WandPath());             // nothing calibrated
   EXPECT_THROW(wizard.Calibrate(0.0), Error);  // no take
   EXPECT_THROW(wizard.Result(), Error);        // nothing calibrated
   TapAll(wizard, seq, 0, seq.frames.size());   // not recording: ignored
@@ -99,6 +102,23 @@ TEST(CalibrationWizard, CoverageFillsInAndTheCalibrationMatchesTheTruth) {
     }
   EXPECT_EQ(rig.cameras[0].extra.at("calibrated"), "true");
   EXPECT_EQ(rig.cameras[0].extra.at("scale"), "\"three-marker wand\"");
+  // Where the wand was seen, in the frame of the rig to save: a row per frame set of the take, on the
+  // true wand's path once that rig is aligned to the truth.
+  const std::optional<Trajectories> path = wizard.WandPath();
+  ASSERT_TRUE(path);
+  ASSERT_EQ(path->NumFrames(), static_cast<int>(seq.frames.size()));
+  const geometry::Similarity3 to_truth = calibration::CompareRigs(truth, rig, false).reference_from_estimate;
+  int complete = 0;
+  for (int f = 0; f < path->NumFrames(); ++f) {
+    int in_row = 0;
+    for (int m = 0; m < 3; ++m) {
+      if (!path->Valid(f, m)) continue;
+      ++in_row;
+      EXPECT_LT((to_truth * path->At(f, m).position - markers[f][m]).norm(), 0.005) << f << " " << m;
+    }
+    complete += in_row == 3;
+  }
+  EXPECT_EQ(complete, done["result"]["wand_samples"].get<int>());
   // The calibration's own uncertainty and its corrected noise (issue 19) are in the rig it saves.
   for (const Camera& cam : rig.cameras) {
     EXPECT_TRUE(cam.extra.count(kWandNoiseKey)) << cam.name;

@@ -1,5 +1,7 @@
 #include "studio/volume_layer.h"
 
+#include <cmath>
+
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -44,6 +46,38 @@ TEST(VolumeLayer, ARigWhoseCamerasShareOneCentreHasNoMap) {
   std::string why;
   EXPECT_FALSE(VolumeLayerJson(rig, VolumeLayerOptions(), &why));
   EXPECT_NE(why.find("the volume is empty"), std::string::npos) << why;
+}
+
+// The "wand_samples" message: every valid finite sample (missing and non-finite ones left out), the
+// frames with any, positions in metres to 0.1 mm; beyond max_wand_points an even subsample, the count
+// still every sample's.
+TEST(WandSamples, TheMessageCarriesEverySampleOfTheFile) {
+  Trajectories t({"wand0", "wand1", "wand2"}, 4, 30.0);
+  t.SetMeasured(0, 0, Eigen::Vector3d(0.123456, -1.0, 2.5));
+  t.SetMeasured(0, 2, Eigen::Vector3d(0.5, 0.25, 1.0));
+  t.SetMeasured(2, 1, Eigen::Vector3d(-0.3, 0.0, 0.75));
+  t.SetMeasured(3, 0, Eigen::Vector3d(std::nan(""), 0.0, 1.0));  // not finite: left out
+  const nlohmann::json w = nlohmann::json::parse(WandSamplesJson(t, "/take/rig.wand.trc", VolumeLayerOptions()));
+  EXPECT_EQ(w["type"], "wand_samples");
+  EXPECT_EQ(w["file"], "/take/rig.wand.trc");
+  EXPECT_EQ(w["count"], 3);
+  EXPECT_EQ(w["frames"], 2);
+  ASSERT_EQ(w["positions"].size(), 9u);
+  EXPECT_DOUBLE_EQ(w["positions"][0].get<double>(), 0.1235);
+  EXPECT_DOUBLE_EQ(w["positions"][1].get<double>(), -1.0);
+  EXPECT_DOUBLE_EQ(w["positions"][5].get<double>(), 1.0);
+  EXPECT_DOUBLE_EQ(w["positions"][6].get<double>(), -0.3);
+
+  Trajectories many({"wand0"}, 1000, 0.0);
+  for (int f = 0; f < 1000; ++f) many.SetMeasured(f, 0, Eigen::Vector3d(0.001 * f, 0.0, 1.0));
+  VolumeLayerOptions few;
+  few.max_wand_points = 100;
+  const nlohmann::json s = nlohmann::json::parse(WandSamplesJson(many, "m.trc", few));
+  EXPECT_EQ(s["count"], 1000);
+  ASSERT_EQ(s["positions"].size(), 300u);
+  EXPECT_DOUBLE_EQ(s["positions"][3].get<double>(), 0.01);  // every 10th: evenly through the take
+  few.max_wand_points = 0;
+  EXPECT_NE(few.Check().find("max_wand_points"), std::string::npos);
 }
 
 }  // namespace

@@ -6,7 +6,7 @@ import { Connection } from './connection.js';
 import { Tiles, FullView } from './tiles.js';
 import { Scene3D } from './scene3d.js';
 import { Setup } from './setup.js';
-import { makeVolumeLayer } from './volume_layer.js';
+import { makeVolumeLayer, makeWandLayer } from './volume_layer.js';
 import { Wizard } from './wizard.js';
 
 const $ = (id) => document.getElementById(id);
@@ -27,6 +27,8 @@ const state = {
   streams: [],            // the streams being sent (url, frames_sent, send_errors, clients)
   volume: null,           // the map of the volume's summary (volume_layer.js), shown: state.volumeShown
   volumeShown: false,
+  wandSamples: null,      // the calibration's wand samples' summary (volume_layer.js), shown: state.wandShown
+  wandShown: false,
   wizard: null,           // the last wizard message (calibration: coverage, progress, result)
   wizardRig: null,        // the calibrated cameras shown in the 3D view (null: the rig's)
   wizardProgress: [],     // every calibration progress step seen ("stage done/total")
@@ -34,6 +36,7 @@ const state = {
   refinedRig: null,       // the answer to the last save_refined_rig (file, cameras)
 };
 let volumeLayer = null;
+let volumeMessage = null, wandMessage = null, wandLayer = null;
 let watchMessageAt = -1e9;  // performance.now() of the last "watch" message
 let tiles = null;
 const scene = new Scene3D($('view3d'));
@@ -154,6 +157,7 @@ const conn = new Connection(wsUrl, {
       case 'mask': state.masks[m.camera] = m.masked; tiles?.mask(m.camera, m.masked); break;
       case 'message': say(m.text); break;
       case 'volume': onVolume(m); break;
+      case 'wand_samples': wandMessage = m; onWandSamples(); break;
       case 'watch': watchMessageAt = performance.now(); onWatch(m.cameras); break;
       case 'wizard':
         state.wizard = m;
@@ -166,6 +170,8 @@ const conn = new Connection(wsUrl, {
 });
 
 function onVolume(v) {
+  volumeMessage = v;
+  if (wandMessage) onWandSamples();  // its cells without samples
   if (volumeLayer) scene.scene.remove(volumeLayer.object);
   volumeLayer = makeVolumeLayer(v);
   volumeLayer.object.visible = state.volumeShown;
@@ -181,6 +187,23 @@ function showVolume(on) {
   if (volumeLayer) volumeLayer.object.visible = on;
 }
 $('volume-on').addEventListener('change', (e) => showVolume(e.target.checked));
+
+// Where the calibration's wand was seen: points in the volume, and the map's cells it missed.
+function onWandSamples() {
+  if (wandLayer) scene.scene.remove(wandLayer.object);
+  wandLayer = makeWandLayer(wandMessage, volumeMessage);
+  wandLayer.object.visible = state.wandShown;
+  scene.scene.add(wandLayer.object);
+  const s = wandLayer.summary;
+  state.wandSamples = s;
+  $('wand-label').textContent = `${s.count} wand samples from ${s.file}` +
+    (s.cells !== null ? `; ${s.cells_without} of ${s.cells} cells seen by 2+ cameras have none (wave there)` : '');
+}
+function showWand(on) {
+  state.wandShown = on;
+  if (wandLayer) wandLayer.object.visible = on;
+}
+$('wand-on').addEventListener('change', (e) => showWand(e.target.checked));
 
 const toggleRecording = () => {
   conn.request({ type: 'record', on: !state.status?.recording }).then((r) => say(r.message), (e) => say(e.message));
@@ -232,4 +255,5 @@ window.__glintStudio = {
   setReviewing: (on) => { $('review-on').checked = on; $('review-on').dispatchEvent(new Event('change')); },
   setReviewFrame: (k) => { $('review-frame').value = k; requestReview(); },
   showVolume: (on) => { $('volume-on').checked = on; showVolume(on); },
+  showWand: (on) => { $('wand-on').checked = on; showWand(on); },
 };

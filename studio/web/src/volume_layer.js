@@ -1,7 +1,8 @@
 // The map of the volume in the 3D view (the server's "volume" message, studio/volume_layer.h): a dot
 // at every grid point that two or more cameras see, coloured by the 3D precision the rig reaches
 // there, from green (the best of this volume) through yellow to red (its worst; log scale): what
-// `glint rig-map` draws as slices. The legend gives the range in mm.
+// `glint rig-map` draws as slices. The legend gives the range in mm. And the wand samples of the
+// rig's calibration as points (makeWandLayer).
 import * as THREE from 'three';
 
 // Green -> yellow -> red for rms from best to worst (log scale).
@@ -46,5 +47,41 @@ export function makeVolumeLayer(v) {
     worst_mm: seen2 ? worst : null,
     mean_mm: seen2 ? sum / seen2 : null,
   };
+  return { object, summary };
+}
+
+// Where the wand of the rig's calibration was seen (the server's "wand_samples" message,
+// studio/volume_layer.h): a cyan point per sample. With the map of the volume `v` (may be null) the
+// summary also counts the map's points seen by 2+ cameras that no wand sample is nearest to: where
+// to wave more.
+export function makeWandLayer(w, v) {
+  const geometry = new THREE.BufferGeometry();
+  geometry.setAttribute('position', new THREE.Float32BufferAttribute(w.positions, 3));
+  const material = new THREE.PointsMaterial({ color: 0x4fd8ff, size: 0.03, transparent: true, opacity: 0.9, depthWrite: false });
+  const object = new THREE.Points(geometry, material);
+  object.visible = false;
+  const box = [Infinity, Infinity, Infinity, -Infinity, -Infinity, -Infinity];  // of the drawn samples, m
+  for (let k = 0; k + 2 < w.positions.length; k += 3)
+    for (let a = 0; a < 3; ++a) {
+      box[a] = Math.min(box[a], w.positions[k + a]);
+      box[a + 3] = Math.max(box[a + 3], w.positions[k + a]);
+    }
+  const summary = { file: w.file, count: w.count, frames: w.frames, drawn: w.positions.length / 3, box, cells: null, cells_without: null };
+  if (v) {
+    const counts = new Uint32Array(v.cameras.length);
+    for (let k = 0; k + 2 < w.positions.length; k += 3) {
+      const ix = Math.round((w.positions[k] - v.origin[0]) / v.spacing);
+      const iy = Math.round((w.positions[k + 1] - v.origin[1]) / v.spacing);
+      const iz = Math.round((w.positions[k + 2] - v.origin[2]) / v.spacing);
+      if (ix >= 0 && ix < v.nx && iy >= 0 && iy < v.ny && iz >= 0 && iz < v.nz) ++counts[(iz * v.ny + iy) * v.nx + ix];
+    }
+    summary.cells = 0;
+    summary.cells_without = 0;
+    v.cameras.forEach((n, i) => {
+      if (n < 2 || v.rms_mm[i] === null) return;
+      ++summary.cells;
+      if (counts[i] === 0) ++summary.cells_without;
+    });
+  }
   return { object, summary };
 }

@@ -13,7 +13,7 @@ import { glint, openPage, startStudio, stopStudio, smallRing, savedRig, centres,
 
 const tmp = mkdtempSync(path.join(tmpdir(), 'glint-wizard-test-'));
 const wand = path.join(tmp, 'wand'), lframe = path.join(tmp, 'lframe');
-const rigPath = path.join(tmp, 'rig.json');
+const rigPath = path.join(tmp, 'rig.json'), wandPath = path.join(tmp, 'rig.wand.trc');
 const FOCAL = 560;  // the nominal focal length given to both (the true one is 550)
 let studio = null, context = null, page = null, truth = null, cli = null;
 
@@ -25,6 +25,28 @@ async function waitFor(fn, arg, what, timeout = 20000) {
     const w = await hook(() => JSON.stringify(window.__glintStudio?.state.wizard ?? null)).catch(() => '');
     throw new Error(`timed out waiting for ${what}; wizard state: ${w.slice(0, 600)}`);
   }
+}
+
+// The valid samples of a TRC file Glint wrote (after its 5 header lines; a sample is 3 non-empty
+// fields), metres.
+function trcSamples(file) {
+  const out = [];
+  for (const line of readFileSync(file, 'utf8').split('\n').slice(5)) {
+    const f = line.split('\t');
+    for (let k = 2; k + 2 < f.length; k += 3) if (f[k] !== '') out.push([+f[k] / 1000, +f[k + 1] / 1000, +f[k + 2] / 1000]);
+  }
+  return out;
+}
+
+// The box of every marker of the wand take's truth (truth/truth.csv, metres): [min x, y, z, max x, y, z].
+function truthBox() {
+  const box = [Infinity, Infinity, Infinity, -Infinity, -Infinity, -Infinity];
+  for (const line of readFileSync(path.join(wand, 'truth', 'truth.csv'), 'utf8').trim().split('\n').slice(1)) {
+    const f = line.split(',').map(Number);
+    for (let k = 2; k + 2 < f.length; k += 3)
+      for (let a = 0; a < 3; ++a) { box[a] = Math.min(box[a], f[k + a]); box[a + 3] = Math.max(box[a + 3], f[k + a]); }
+  }
+  return box;
 }
 
 // RMS camera-centre error against the truth in the world frame (mm): the floor's frame.
@@ -115,6 +137,11 @@ test('calibrating shows the progress and a rig as accurate as glint calibrate wa
     assert.ok(c.wand_rms_px > 0 && c.wand_rms_px < 0.2);
     assert.equal(c.source.backend, 'playback');
   }
+  // Where the wand was seen, beside the rig: as many complete wand frames as the calibration had.
+  for (let k = 0; k < 100 && !existsSync(wandPath); ++k) await new Promise((res) => setTimeout(res, 50));
+  const samples = trcSamples(wandPath);
+  assert.ok(samples.length >= 3 * r.wand_samples && r.wand_samples > 150, `${samples.length} samples, ${r.wand_samples} wand frames`);
+  assert.ok(existsSync(path.join(tmp, 'cli.wand.trc')), 'glint calibrate wand writes its wand samples too');
   const ours = pairError(saved, truth), theirs = pairError(cli, truth);
   console.log(`camera distances against the truth: wizard ${ours.toFixed(2)} mm, glint calibrate wand ${theirs.toFixed(2)} mm (RMS)`);
   assert.ok(ours <= 1.5 * theirs + 1.0, `wizard ${ours.toFixed(2)} mm, glint calibrate wand ${theirs.toFixed(2)} mm`);
@@ -132,14 +159,44 @@ test('the floor from an L-frame take puts the rig where glint calibrate wand --l
   page = await context.newPage();
   await page.goto(studio.url);
   await waitFor(() => window.__glintStudio?.state.hello && window.__glintStudio.state.wizard, null, 'hello and the wizard');
+  // The wand samples of the rig's calibration in the volume layer, their count and file in the legend.
+  const inFile = trcSamples(wandPath).length;
+  await waitFor(() => window.__glintStudio.state.wandSamples && window.__glintStudio.state.volume, null, 'the wand samples');
+  const ws = await hook(() => window.__glintStudio.state.wandSamples);
+  assert.equal(ws.count, inFile);
+  assert.equal(ws.file, wandPath);
+  assert.ok(ws.cells > 0 && ws.cells_without >= 0 && ws.cells_without < ws.cells, `${ws.cells_without} of ${ws.cells} cells without`);
+  const legend = await page.locator('#wand-label').textContent();
+  assert.ok(legend.startsWith(`${inFile} wand samples from ${wandPath}`), legend);
+  await hook(() => { window.__glintStudio.showWand(true); window.__glintStudio.showVolume(true); });
+  assert.equal(await hook(() => window.__glintStudio.state.wandShown), true);
+  const shot = process.env.GLINT_STUDIO_WIZARD_SCREENSHOT ?? path.join(tmp, 'wizard.png');
+  await new Promise((res) => setTimeout(res, 300));
+  await page.screenshot({ path: shot.replace(/\.png$/, '-wand.png') });
+  console.log(`wand samples in the studio: ${legend}`);
   await page.click('#wizard-lframe');
   await waitFor(() => window.__glintStudio.state.wizard.floor || window.__glintStudio.state.wizard.error, null, 'the floor', 30000);
   const w = await hook(() => structuredClone(window.__glintStudio.state.wizard));
   assert.equal(w.error, '');
   assert.equal(w.floor.markers_found, 4);
   assert.ok(w.floor.rms_mm < 2, `floor fit ${w.floor.rms_mm} mm`);
+  const wandBefore = readFileSync(wandPath, 'utf8');
   await page.click('#wizard-save');
   const saved = await savedRig(rigPath, before);
+  // The wand samples moved onto the floor with the rig, and the restarted studio draws them: inside
+  // the box of the wand's true markers (the floor frame is the truth's world frame).
+  const box = truthBox();
+  const inside = (b, t) => [0, 1, 2].every((a) => b[a] > t[a] - 0.03 && b[a + 3] < t[a + 3] + 0.03);
+  assert.ok(!inside(ws.box, box), `before the floor (the root camera's frame) ${ws.box}`);
+  await waitFor((t) => {
+    const b = window.__glintStudio.state.wandSamples?.box;
+    return b && [0, 1, 2].every((a) => b[a] > t[a] - 0.03 && b[a + 3] < t[a + 3] + 0.03);
+  }, box, 'the restarted studio drawing the samples on the floor', 30000);
+  assert.notEqual(readFileSync(wandPath, 'utf8'), wandBefore);
+  const moved = trcSamples(wandPath);
+  for (const p of moved) assert.ok(inside([...p, ...p], box), `sample ${p} outside the true box ${box}`);
+  assert.equal(moved.length, inFile);
+  console.log(`wand samples on the floor: box ${(await hook(() => window.__glintStudio.state.wandSamples.box)).map((x) => x.toFixed(3))}, the truth's ${box.map((x) => x.toFixed(3))}`);
   const ours = centreError(saved), theirs = centreError(cli);
   console.log(`camera centres against the truth after the floor: wizard ${ours.toFixed(2)} mm, glint calibrate wand --lframe ${theirs.toFixed(2)} mm (RMS)`);
   assert.ok(ours <= 1.5 * theirs + 2.0, `wizard ${ours.toFixed(2)} mm, glint calibrate wand --lframe ${theirs.toFixed(2)} mm`);
