@@ -222,13 +222,14 @@ Rig CalibrationWizard::Result() const {
 
 std::optional<Trajectories> CalibrationWizard::WandPath() const {
   std::lock_guard<std::mutex> lock(mutex_);
-  if (!calibrated_ || (floored_ && !wand_to_floor_)) return std::nullopt;
-  Trajectories path = calibrated_->wand_path;
-  if (!floored_) return path;
-  for (int f = 0; f < path.NumFrames(); ++f)
-    for (int m = 0; m < path.NumMarkers(); ++m)
-      if (path.Valid(f, m)) path.At(f, m).position = *wand_to_floor_ * path.At(f, m).position;
-  return path;
+  if (floored_) return floored_path_;
+  if (calibrated_) return calibrated_->wand_path;
+  return std::nullopt;
+}
+
+void CalibrationWizard::SetRigWandPath(const Trajectories& path) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  rig_path_ = path;
 }
 
 void CalibrationWizard::Drain() {
@@ -383,12 +384,13 @@ void CalibrationWizard::RunCalibration(double focal_px) {
 void CalibrationWizard::RunFloor() {
   std::vector<FrameSet> frames;
   Rig base;
-  bool wand_base = false;  // the floor moves the wand calibration's rig (and its wand path)
+  std::optional<Trajectories> path;  // the wand path of `base` (none for a board calibration's)
   {
     std::lock_guard<std::mutex> lock(mutex_);
     frames = TakeFrames();
-    wand_base = calibrated_.has_value();
     base = calibrated_ ? calibrated_->rig : board_rig_ ? *board_rig_ : rig_;
+    if (calibrated_) path = calibrated_->wand_path;
+    if (!calibrated_ && !board_rig_) path = rig_path_;
   }
   std::string error;
   std::optional<calibration::FloorResult> floor;
@@ -417,8 +419,11 @@ void CalibrationWizard::RunFloor() {
                           {"rig", RigCamerasJson(floor->rig)}})
                         .dump();
       floored_ = floor->rig;
-      wand_to_floor_.reset();
-      if (wand_base) wand_to_floor_ = floor->floor_from_rig;
+      if (path)
+        for (int f = 0; f < path->NumFrames(); ++f)
+          for (int m = 0; m < path->NumMarkers(); ++m)
+            if (path->Valid(f, m)) path->At(f, m).position = floor->floor_from_rig * path->At(f, m).position;
+      floored_path_ = std::move(path);
     }
   }
   Send();

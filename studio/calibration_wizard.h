@@ -37,7 +37,6 @@
 #include "core/frame_set.h"
 #include "core/rig.h"
 #include "core/trajectories.h"
-#include "geometry/align.h"
 
 namespace glint::studio {
 
@@ -91,8 +90,11 @@ class CalibrationWizard {
   // when nothing was calibrated, or the board calibration left a camera out.
   Rig Result() const;
   // Where the wand of the last wand calibration was seen (RigCalibration::wand_path, metres) in the
-  // frame of Result() (moved onto the floor with it); nullopt when Result() is not a wand calibration's.
+  // frame of Result() (moved onto the floor with it); for a floor set on the rig as given, its own
+  // wand samples (SetRigWandPath) moved with it; nullopt when there are none (a board calibration).
   std::optional<Trajectories> WandPath() const;
+  // Where the wand of the calibration of the rig given was seen (its RIG.wand.trc), world metres.
+  void SetRigWandPath(const Trajectories& path);
 
   std::string StateJson() const;  // the "wizard" message now
 
@@ -154,7 +156,8 @@ class CalibrationWizard {
   std::string result_json_, floor_json_;  // the last results ("" : none)
   std::optional<calibration::RigCalibration> calibrated_;
   std::optional<Rig> floored_;                          // the calibrated rig (or rig_) moved onto the floor
-  std::optional<geometry::Similarity3> wand_to_floor_;  // floored_'s move when it was calibrated_'s rig
+  std::optional<Trajectories> rig_path_;                // SetRigWandPath's
+  std::optional<Trajectories> floored_path_;            // the wand path moved with floored_ (nullopt: none)
   std::string board_take_;                              // the folder a board calibration reads ("" : none)
   std::optional<BoardRequest> board_request_;           // a board calibration requested, not started yet
   std::string board_spec_;                              // the board of the last board calibration

@@ -105,6 +105,7 @@ struct Studio::Impl {
   bool setup = false;                          // --rig names a file that does not exist yet: the page makes it
   std::string volume_text;                     // the map of the volume for the 3D view (volume_layer.h); "" : none
   std::string wand_text;                       // where the calibration's wand was seen (volume_layer.h); "" : none
+  std::optional<Trajectories> wand_samples;    // ... as read (world metres)
   std::optional<std::string> saved_wand_path;  // under mutex: Studio::SavedWandPath
   std::atomic<bool> reload{false};             // the page wrote the rig: Run returns to start again on it
 
@@ -531,7 +532,8 @@ struct Studio::Impl {
     const std::string file = given ? options.wand_samples_path : calibration::WandPathFile(rig_file);
     if (!given && (rig_file.empty() || !std::filesystem::exists(file))) return;
     try {
-      wand_text = WandSamplesJson(ReadTrajectories(file), file, VolumeLayerOptions());
+      wand_samples = ReadTrajectories(file);
+      wand_text = WandSamplesJson(*wand_samples, file, VolumeLayerOptions());
     } catch (const Error& e) {
       if (given) throw Error(std::string("glint studio: --samples: ") + e.what());
       std::fprintf(stderr, "glint studio: the wand samples are not drawn: %s\n", e.what());
@@ -826,6 +828,7 @@ Studio::Studio(const StudioOptions& options) : impl_(std::make_unique<Impl>()) {
       if (m.serving) m.server->Broadcast(TextMessage(message));
     });
   if (m.wizard && m.recording && !m.recording->blobs_only) m.wizard->SetBoardTake(options.recording);
+  if (m.wizard && m.wand_samples) m.wizard->SetRigWandPath(*m.wand_samples);  // a floor set moves them too
   m.serving = true;
 }
 

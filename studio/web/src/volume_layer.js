@@ -51,13 +51,13 @@ export function makeVolumeLayer(v) {
 }
 
 // Where the wand of the rig's calibration was seen (the server's "wand_samples" message,
-// studio/volume_layer.h): a cyan point per sample. With the map of the volume `v` (may be null) the
+// studio/volume_layer.h): a magenta point per sample. With the map of the volume `v` (may be null) the
 // summary also counts the map's points seen by 2+ cameras that no wand sample is nearest to: where
 // to wave more.
 export function makeWandLayer(w, v) {
   const geometry = new THREE.BufferGeometry();
   geometry.setAttribute('position', new THREE.Float32BufferAttribute(w.positions, 3));
-  const material = new THREE.PointsMaterial({ color: 0x4fd8ff, size: 0.03, transparent: true, opacity: 0.9, depthWrite: false });
+  const material = new THREE.PointsMaterial({ color: 0xff4fd8, size: 0.06, depthWrite: false });
   const object = new THREE.Points(geometry, material);
   object.visible = false;
   const box = [Infinity, Infinity, Infinity, -Infinity, -Infinity, -Infinity];  // of the drawn samples, m

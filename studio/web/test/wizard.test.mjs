@@ -170,9 +170,6 @@ test('the floor from an L-frame take puts the rig where glint calibrate wand --l
   assert.ok(legend.startsWith(`${inFile} wand samples from ${wandPath}`), legend);
   await hook(() => { window.__glintStudio.showWand(true); window.__glintStudio.showVolume(true); });
   assert.equal(await hook(() => window.__glintStudio.state.wandShown), true);
-  const shot = process.env.GLINT_STUDIO_WIZARD_SCREENSHOT ?? path.join(tmp, 'wizard.png');
-  await new Promise((res) => setTimeout(res, 300));
-  await page.screenshot({ path: shot.replace(/\.png$/, '-wand.png') });
   console.log(`wand samples in the studio: ${legend}`);
   await page.click('#wizard-lframe');
   await waitFor(() => window.__glintStudio.state.wizard.floor || window.__glintStudio.state.wizard.error, null, 'the floor', 30000);
@@ -188,10 +185,16 @@ test('the floor from an L-frame take puts the rig where glint calibrate wand --l
   const box = truthBox();
   const inside = (b, t) => [0, 1, 2].every((a) => b[a] > t[a] - 0.03 && b[a + 3] < t[a + 3] + 0.03);
   assert.ok(!inside(ws.box, box), `before the floor (the root camera's frame) ${ws.box}`);
-  await waitFor((t) => {
+  await waitFor((old) => {
     const b = window.__glintStudio.state.wandSamples?.box;
-    return b && [0, 1, 2].every((a) => b[a] > t[a] - 0.03 && b[a + 3] < t[a + 3] + 0.03);
-  }, box, 'the restarted studio drawing the samples on the floor', 30000);
+    return b && b.some((x, k) => x !== old[k]);
+  }, ws.box, 'the restarted studio drawing the samples on the floor', 30000);
+  const after = await hook(() => window.__glintStudio.state.wandSamples);
+  assert.ok(inside(after.box, box), `the page's samples on the floor ${after.box}, the truth's box ${box}`);
+  assert.equal(after.count, inFile);
+  const shot = process.env.GLINT_STUDIO_WIZARD_SCREENSHOT ?? path.join(tmp, 'wizard.png');
+  await new Promise((res) => setTimeout(res, 300));
+  await page.screenshot({ path: shot.replace(/\.png$/, '-wand.png') });  // the samples on the floor, with the map
   assert.notEqual(readFileSync(wandPath, 'utf8'), wandBefore);
   const moved = trcSamples(wandPath);
   for (const p of moved) assert.ok(inside([...p, ...p], box), `sample ${p} outside the true box ${box}`);
