@@ -242,19 +242,13 @@ const char* ScaleSourceName(ScaleSource source) {
 
 namespace {
 
-// Every valid sample of `path` moved to move(position).
-template <typename Move>
-void MoveWandPath(const Move& move, Trajectories* path) {
-  for (int f = 0; f < path->NumFrames(); ++f)
-    for (int m = 0; m < path->NumMarkers(); ++m)
-      if (path->Valid(f, m)) path->At(f, m).position = move(path->At(f, m).position);
-}
-
 // Multiplies every length of a wand calibration (camera positions, points) by s.
 void ScaleWandResult(double s, WandResult* w) {
   for (Camera& cam : w->rig.cameras) cam.cam_from_world.translation *= s;
   for (Vector3d& p : w->points) p *= s;
-  MoveWandPath([s](const Vector3d& p) { return Vector3d(s * p); }, &w->wand_path);
+  geometry::Similarity3 scaled;
+  scaled.scale = s;
+  MoveWandPath(scaled, &w->wand_path);
 }
 
 // The camera of that name in the rig, else glint::Error listing the rig's cameras.
@@ -346,11 +340,16 @@ RigCalibration CalibrateRig(const RigCalibrationOptions& options,
     out.rig = out.floor.rig;
     moved.rig = out.rig;
     for (Vector3d& p : moved.points) p = out.floor.floor_from_rig * p;
-    const geometry::Similarity3 floor_from_rig = out.floor.floor_from_rig;
-    MoveWandPath([&floor_from_rig](const Vector3d& p) { return floor_from_rig * p; }, &out.wand_path);
+    MoveWandPath(out.floor.floor_from_rig, &out.wand_path);
   }
   out.report = MakeReport(moved);
   return out;
+}
+
+void MoveWandPath(const geometry::Similarity3& to_from_path, Trajectories* path) {
+  for (int f = 0; f < path->NumFrames(); ++f)
+    for (int m = 0; m < path->NumMarkers(); ++m)
+      if (path->Valid(f, m)) path->At(f, m).position = to_from_path * path->At(f, m).position;
 }
 
 std::string WandPathFile(const std::string& rig_path) {

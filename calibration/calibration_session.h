@@ -134,6 +134,10 @@ RigCalibration CalibrateRig(const RigCalibrationOptions& options,
                             const std::vector<Eigen::Vector3d>& lframe_known,
                             const Progress& progress = nullptr);
 
+// Every valid sample of a wand path (RigCalibration::wand_path) moved by `to_from_path` (a rig's
+// rescaling, its floor_from_rig).
+void MoveWandPath(const geometry::Similarity3& to_from_path, Trajectories* path);
+
 // The wand samples' file of a rig file: RIG.wand.trc beside it (DIR/NAME.json -> DIR/NAME.wand.trc), a
 // TRC file (core/trc.h, millimetres) that `glint rig-map --samples`, `glint info` and other tools read.
 std::string WandPathFile(const std::string& rig_path);

@@ -419,10 +419,7 @@ void CalibrationWizard::RunFloor() {
                           {"rig", RigCamerasJson(floor->rig)}})
                         .dump();
       floored_ = floor->rig;
-      if (path)
-        for (int f = 0; f < path->NumFrames(); ++f)
-          for (int m = 0; m < path->NumMarkers(); ++m)
-            if (path->Valid(f, m)) path->At(f, m).position = floor->floor_from_rig * path->At(f, m).position;
+      if (path) calibration::MoveWandPath(floor->floor_from_rig, &*path);
       floored_path_ = std::move(path);
     }
   }
