@@ -54,6 +54,7 @@ json CalibrationJson(const calibration::RigCalibration& r, size_t frames) {
           {"rms_px", Finite(r.wand.rms_px)},
           {"scale", calibration::ScaleSourceName(r.scale)},
           {"seconds", Finite(r.wand.seconds)},
+          {"wand_samples", r.wand.wand_samples},  // three-marker frames triangulated (the saved wand path's)
           {"wand_check_samples", r.wand_check_samples},
           {"wand_check_mean_mm", Finite(r.wand_check_mean_mm)},
           {"wand_check_std_mm", Finite(r.wand_check_std_mm)},
@@ -219,6 +220,18 @@ Rig CalibrationWizard::Result() const {
   return rig;
 }
 
+std::optional<Trajectories> CalibrationWizard::WandPath() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (floored_) return floored_path_;
+  if (calibrated_) return calibrated_->wand_path;
+  return std::nullopt;
+}
+
+void CalibrationWizard::SetRigWandPath(const Trajectories& path) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  rig_path_ = path;
+}
+
 void CalibrationWizard::Drain() {
   std::vector<Pending> batch;
   {
@@ -371,10 +384,13 @@ void CalibrationWizard::RunCalibration(double focal_px) {
 void CalibrationWizard::RunFloor() {
   std::vector<FrameSet> frames;
   Rig base;
+  std::optional<Trajectories> path;  // the wand path of `base` (none for a board calibration's)
   {
     std::lock_guard<std::mutex> lock(mutex_);
     frames = TakeFrames();
     base = calibrated_ ? calibrated_->rig : board_rig_ ? *board_rig_ : rig_;
+    if (calibrated_) path = calibrated_->wand_path;
+    if (!calibrated_ && !board_rig_) path = rig_path_;
   }
   std::string error;
   std::optional<calibration::FloorResult> floor;
@@ -403,6 +419,8 @@ void CalibrationWizard::RunFloor() {
                           {"rig", RigCamerasJson(floor->rig)}})
                         .dump();
       floored_ = floor->rig;
+      if (path) calibration::MoveWandPath(floor->floor_from_rig, &*path);
+      floored_path_ = std::move(path);
     }
   }
   Send();

@@ -36,6 +36,7 @@
 #include "core/blob.h"
 #include "core/frame_set.h"
 #include "core/rig.h"
+#include "core/trajectories.h"
 
 namespace glint::studio {
 
@@ -88,6 +89,12 @@ class CalibrationWizard {
   // each camera's "calibrated" and "wand_rms_px", "scale" (wand) or "board_rms_px" (board); throws
   // when nothing was calibrated, or the board calibration left a camera out.
   Rig Result() const;
+  // Where the wand of the last wand calibration was seen (RigCalibration::wand_path, metres) in the
+  // frame of Result() (moved onto the floor with it); for a floor set on the rig as given, its own
+  // wand samples (SetRigWandPath) moved with it; nullopt when there are none (a board calibration).
+  std::optional<Trajectories> WandPath() const;
+  // Where the wand of the calibration of the rig given was seen (its RIG.wand.trc), world metres.
+  void SetRigWandPath(const Trajectories& path);
 
   std::string StateJson() const;  // the "wizard" message now
 
@@ -149,6 +156,8 @@ class CalibrationWizard {
   std::string result_json_, floor_json_;  // the last results ("" : none)
   std::optional<calibration::RigCalibration> calibrated_;
   std::optional<Rig> floored_;                          // the calibrated rig (or rig_) moved onto the floor
+  std::optional<Trajectories> rig_path_;                // SetRigWandPath's
+  std::optional<Trajectories> floored_path_;            // the wand path moved with floored_ (nullopt: none)
   std::string board_take_;                              // the folder a board calibration reads ("" : none)
   std::optional<BoardRequest> board_request_;           // a board calibration requested, not started yet
   std::string board_spec_;                              // the board of the last board calibration
