@@ -33,6 +33,11 @@ LiveFiller::LiveFiller(const LiveFillerOptions& options) : options_(options) {
   id_of_slot_.assign(options_.slots, -1);
   frame_.resize(options_.slots);
   last_measured_.assign(options_.slots, Measurement());
+  const uint8_t method = static_cast<uint8_t>(options_.method);
+  neighbour_growth_ = predict::NeighbourGrowth(method, predict::kSupportNeighbours) > 1.0;
+  if (neighbour_growth_) support_ = predict::ConstraintMatrix(options_.slots);
+  positions_.resize(options_.slots);
+  measured_.resize(options_.slots);
 }
 
 void LiveFiller::ResetSlots(const std::vector<int>& keep_ids) {
@@ -40,6 +45,7 @@ void LiveFiller::ResetSlots(const std::vector<int>& keep_ids) {
   filler_->Reset(options_.slots, options_.rate_hz);
   slot_of_id_.clear();
   last_measured_.assign(options_.slots, Measurement());
+  if (neighbour_growth_) support_ = predict::ConstraintMatrix(options_.slots);
   id_of_slot_.assign(options_.slots, -1);
   next_slot_ = 0;
   for (int id : keep_ids) {
@@ -93,6 +99,13 @@ void LiveFiller::Push(const std::vector<LiveMarker>& measured,
     last_measured_[it->second] = Measurement{frames_, m.covariance};
   }
   filler_->Push(frame_, &filled_);
+  if (neighbour_growth_) {
+    for (int k = 0; k < options_.slots; ++k) {
+      measured_[k] = frame_[k].provenance == Provenance::kMeasured ? 1 : 0;
+      positions_[k] = frame_[k].position;
+    }
+    support_.Update(positions_, measured_);
+  }
 
   for (int id : held_ids) {
     const auto it = slot_of_id_.find(id);
@@ -104,11 +117,13 @@ void LiveFiller::Push(const std::vector<LiveMarker>& measured,
     p.id = id;
     p.position = s.position;
     p.predicted = true;
-    // The filler's uncertainty since the slot's last measurement (predict/fill_uncertainty.h).
+    // The filler's uncertainty since the slot's last measurement, grown for the missing neighbours
+    // (predict/fill_uncertainty.h).
     const Measurement& last = last_measured_[it->second];
+    const int missing = neighbour_growth_ ? predict::MissingSupport(support_, it->second, measured_) : 0;
     if (last.frame >= 0)
       p.covariance = predict::FillCovariance(
-          s.method, static_cast<double>(frames_ - last.frame) / options_.rate_hz, last.covariance);
+          s.method, static_cast<double>(frames_ - last.frame) / options_.rate_hz, last.covariance, missing);
     predicted->push_back(p);
   }
   ++frames_;

@@ -159,6 +159,19 @@ double NeighbourGrowth(uint8_t method, int missing) {
   }
 }
 
+uint8_t EdgeGapMethod(uint8_t method) {
+  switch (static_cast<FillMethod>(method)) {
+    case FillMethod::kRigidOffline:
+      return static_cast<uint8_t>(FillMethod::kRigid);
+    case FillMethod::kSegmentOffline:
+      return static_cast<uint8_t>(FillMethod::kSegment);
+    case FillMethod::kSpline:
+      return static_cast<uint8_t>(FillMethod::kHoldLast);
+    default:
+      return method;
+  }
+}
+
 PositionCovariance FillCovariance(uint8_t method,
                                   double horizon_s,
                                   const PositionCovariance& from,
@@ -197,26 +210,22 @@ bool Measured(const Trajectories& t, int f, int m) {
   return t.At(f, m).Valid() && t.At(f, m).provenance == Provenance::kMeasured;
 }
 
-// Each marker's kSupportNeighbours most rigid neighbours over `t`'s measured frames (fewer where it
-// has fewer).
-std::vector<std::vector<int>> SupportNeighbours(const Trajectories& t) {
-  const int n = t.NumMarkers();
-  const ConstraintMatrix cm = MeasuredConstraints(t);
-  std::vector<std::vector<int>> out(n);
-  for (int m = 0; m < n; ++m) {
-    out[m] = cm.RigidNeighbours(m);
-    if (out[m].size() > kSupportNeighbours) out[m].resize(kSupportNeighbours);
-  }
-  return out;
-}
-
 }  // namespace
+
+int MissingSupport(const ConstraintMatrix& cm, int marker, const std::vector<uint8_t>& measured) {
+  const std::vector<int> neighbours = cm.RigidNeighbours(marker);
+  const int used = std::min(static_cast<int>(neighbours.size()), kSupportNeighbours);
+  int missing = kSupportNeighbours - used;
+  for (int k = 0; k < used; ++k) missing += measured[neighbours[k]] ? 0 : 1;
+  return missing;
+}
 
 void AttachFillUncertainty(const Trajectories& input, Trajectories* filled) {
   GLINT_CHECK(filled->NumMarkers() == input.NumMarkers() && filled->NumFrames() == input.NumFrames());
   GLINT_CHECK_MSG(input.Rate() > 0.0, "AttachFillUncertainty needs a frame rate > 0, got " << input.Rate());
   const double dt = 1.0 / input.Rate();
-  std::vector<std::vector<int>> support;  // built when a sample of a neighbour method needs it
+  ConstraintMatrix support;  // built when a sample of a neighbour method needs it
+  std::vector<uint8_t> measured(input.NumMarkers());
   for (int m = 0; m < input.NumMarkers(); ++m) {
     std::vector<int> last, next;
     for (int f = 0; f < input.NumFrames(); ++f) {
@@ -232,13 +241,15 @@ void AttachFillUncertainty(const Trajectories& input, Trajectories* filled) {
         s.covariance = PositionCovariance();
         continue;
       }
+      const bool edge = s.provenance == Provenance::kFilled && (last[f] < 0 || next[f] < 0);
+      const uint8_t method = edge ? EdgeGapMethod(s.method) : s.method;
       int missing = 0;
-      if (NeighbourGrowth(s.method, kSupportNeighbours) > 1.0) {
-        if (support.empty()) support = SupportNeighbours(input);
-        missing = kSupportNeighbours - static_cast<int>(support[m].size());
-        for (const int j : support[m]) missing += Measured(input, f, j) ? 0 : 1;
+      if (NeighbourGrowth(method, kSupportNeighbours) > 1.0) {
+        if (support.NumMarkers() == 0) support = MeasuredConstraints(input);
+        for (int j = 0; j < input.NumMarkers(); ++j) measured[j] = Measured(input, f, j) ? 1 : 0;
+        missing = MissingSupport(support, m, measured);
       }
-      s.covariance = FillCovariance(s.method, std::abs(f - from) * dt, input.At(from, m).covariance, missing);
+      s.covariance = FillCovariance(method, std::abs(f - from) * dt, input.At(from, m).covariance, missing);
     }
   }
 }

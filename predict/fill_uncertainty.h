@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "core/trajectories.h"
+#include "predict/constraint_matrix.h"
 #include "predict/method.h"
 
 namespace glint::predict {
@@ -47,6 +48,12 @@ double FillSigma(const std::vector<FillErrorKnot>& knots, double horizon_s);
 double NeighbourGrowth(uint8_t method, int missing);
 inline constexpr int kSupportNeighbours = 3;  // the most rigid neighbours counted for NeighbourGrowth
 
+// How many of `marker`'s kSupportNeighbours most rigid neighbours in `cm` (its valid constraints,
+// predict/constraint_matrix.h; the ones it lacks count as missing) are not measured now
+// (measured[j] == 0): the `missing` of NeighbourGrowth. Offline `cm` is that of the whole input's
+// measured frames (AttachFillUncertainty), live that of the frames measured so far (live/live_filler.h).
+int MissingSupport(const ConstraintMatrix& cm, int marker, const std::vector<uint8_t>& measured);
+
 // Σ of such a sample carried from a measurement whose covariance is `from` (unknown: the fill's
 // alone), with `missing_neighbours` of its kSupportNeighbours most rigid neighbours not measured
 // (NeighbourGrowth).
@@ -54,6 +61,15 @@ PositionCovariance FillCovariance(uint8_t method,
                                   double horizon_s,
                                   const PositionCovariance& from,
                                   int missing_neighbours = 0);
+
+// The method whose tables describe a sample that `method` filled in an edge gap (a gap that reaches
+// the first or last frame, so only one side was measured): an offline method fills it from that side
+// alone, as a causal one extrapolates, not between two measurements as its own tables were measured.
+// rigid-offline: rigid; segment-offline: segment; spline: hold-last (it holds the nearest sample,
+// predict/offline.h); the others: `method` itself. Measured on the pipeline's fills
+// (tests/reconstruct/pipeline_test.cc, session 11): edge-gap samples judged by the two-sided tables
+// fell 73-90 % inside their 95 % ellipsoid while the interior ones fell 99 %.
+uint8_t EdgeGapMethod(uint8_t method);
 
 // Sets the covariance of every predicted or filled sample of *filled that `input` (the trajectories
 // before filling, same shape) did not have: from the measured samples of `input` around it, the last

@@ -1,11 +1,16 @@
 #include "live/live_filler.h"
 
+#include <Eigen/Geometry>
+#include <cmath>
+#include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
 
 #include "core/error.h"
+#include "predict/constraint_matrix.h"
 #include "predict/fill_uncertainty.h"
+#include "predict/offline.h"
 
 namespace glint::live {
 namespace {
@@ -76,6 +81,89 @@ TEST(LiveFiller, PredictedMarkersCarryAGrowingCovariance) {
     EXPECT_GT(predicted[0].covariance.RmsError(), last_rms);
     last_rms = predicted[0].covariance.RmsError();
   }
+}
+
+// Two rigid bodies of 6 markers, turning and moving, each marker also swaying by its own few mm
+// with a period of 60 frames (so that every pair's distance range, the neighbours' ranking, is the
+// same after the first 60 frames as over the whole take).
+Eigen::Vector3d BodyMarker(int m, int f) {
+  const int body = m / 6, k = m % 6;
+  const double t = f / 120.0, a = 0.8 * t + body;
+  const Eigen::Vector3d local(0.1 * std::cos(1.1 * k), 0.1 * std::sin(1.1 * k), 0.03 * k);
+  const Eigen::Vector3d sway = 0.001 * (1 + m) * std::sin(2.0 * M_PI * f / 60.0 + m) * Eigen::Vector3d(0.3, 1, 0.5);
+  return Eigen::Vector3d(0.5 * body + 0.2 * t, 0.3 * std::sin(t), 1.0) +
+         Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ()).toRotationMatrix() * local + sway;
+}
+
+// The live filler's covariance of a predicted marker grows with its rigid neighbours that are
+// missing too (predict::NeighbourGrowth), and is the offline one (AttachFillUncertainty through
+// FillWithMethod) for the same causal method: marker 0 hidden over frames 240-299 alone, then with
+// its two most rigid neighbours over 480-539.
+TEST(LiveFiller, PredictedCovarianceGrowsWithMissingNeighboursAsOffline) {
+  const predict::FillMethod method = predict::kBestCausal;
+  const int markers = 12, frames = 600;
+  const PositionCovariance measured_cov = PositionCovariance::Isotropic(0.0003);
+  Trajectories input(std::vector<std::string>(markers, "m"), frames, 120.0);
+  for (int m = 0; m < markers; ++m) input.SetLabel(m, "m" + std::to_string(m));
+  // Marker 0's two most rigid neighbours over the whole take (the ones hidden with it).
+  std::vector<int> neighbours;
+  {
+    Trajectories complete = input;
+    for (int f = 0; f < frames; ++f)
+      for (int m = 0; m < markers; ++m) complete.SetMeasured(f, m, BodyMarker(m, f));
+    neighbours = predict::MeasuredConstraints(complete).RigidNeighbours(0);
+    ASSERT_GE(neighbours.size(), 3u);
+    neighbours.resize(2);
+  }
+  auto hidden = [&](int f, int m) {
+    if (f >= 240 && f < 300) return m == 0;
+    return f >= 480 && f < 540 && (m == 0 || m == neighbours[0] || m == neighbours[1]);
+  };
+  LiveFillerOptions o;
+  o.method = method;
+  o.slots = 16;
+  LiveFiller filler(o);
+  std::vector<int> held(markers);
+  for (int m = 0; m < markers; ++m) held[m] = m;
+  std::vector<std::vector<double>> live_rms(frames, std::vector<double>(markers, -1.0));
+  for (int f = 0; f < frames; ++f) {
+    std::vector<LiveMarker> measured;
+    for (int m = 0; m < markers; ++m) {
+      if (hidden(f, m)) continue;
+      input.SetMeasured(f, m, BodyMarker(m, f));
+      input.At(f, m).covariance = measured_cov;
+      measured.push_back(Measured(m, BodyMarker(m, f)));
+      measured.back().covariance = measured_cov;
+    }
+    std::vector<LiveMarker> predicted;
+    filler.Push(measured, held, &predicted);
+    for (const LiveMarker& p : predicted) live_rms[f][p.id] = p.covariance.RmsError();
+  }
+  const Trajectories offline = predict::FillWithMethod(method, input);
+  int compared = 0;
+  for (int f = 0; f < frames; ++f)
+    for (int m = 0; m < markers; ++m) {
+      if (!hidden(f, m)) continue;
+      ASSERT_GT(live_rms[f][m], 0.0) << "frame " << f << " marker " << m;
+      const Sample& s = offline.At(f, m);
+      ASSERT_EQ(s.provenance, Provenance::kPredicted);
+      EXPECT_NEAR(live_rms[f][m], s.covariance.RmsError(), 1e-6 * s.covariance.RmsError() + 1e-9)
+          << "frame " << f << " marker " << m;
+      ++compared;
+    }
+  EXPECT_EQ(compared, 60 + 3 * 60);
+  // The same horizon alone and with both neighbours missing: σ grows by NeighbourGrowth(2) (plus the
+  // measurement's covariance, the same in both).
+  const uint8_t id = static_cast<uint8_t>(offline.At(250, 0).method);
+  ASSERT_EQ(offline.At(490, 0).method, id);
+  for (int k : {0, 10, 30, 59}) {
+    const double alone = live_rms[240 + k][0], with = live_rms[480 + k][0];
+    const double h = (k + 1) / 120.0;
+    EXPECT_NEAR(alone, predict::FillCovariance(id, h, measured_cov, 0).RmsError(), 1e-6 * alone) << k;
+    EXPECT_NEAR(with, predict::FillCovariance(id, h, measured_cov, 2).RmsError(), 1e-6 * with) << k;
+    EXPECT_GT(with, 1.5 * alone) << k;
+  }
+  EXPECT_GT(predict::NeighbourGrowth(id, 2), 1.0);
 }
 
 TEST(LiveFiller, NewIdsBeyondTheSlotsResetTheFillerAndNeverReuseASlot) {

@@ -106,6 +106,34 @@ TEST(FillUncertainty, GrowsForEachMissingRigidNeighbour) {
   EXPECT_EQ(NeighbourGrowth(static_cast<uint8_t>(FillMethod::kKalman), 3), 1.0);  // no neighbours used
 }
 
+// A filled sample of an edge gap (one side measured) is judged by the one-sided tables of
+// EdgeGapMethod; an interior one by its own method's.
+TEST(FillUncertainty, AnEdgeGapTakesTheOneSidedTables) {
+  const uint8_t offline = static_cast<uint8_t>(FillMethod::kRigidOffline);
+  EXPECT_EQ(EdgeGapMethod(offline), static_cast<uint8_t>(FillMethod::kRigid));
+  EXPECT_EQ(EdgeGapMethod(static_cast<uint8_t>(FillMethod::kSegmentOffline)),
+            static_cast<uint8_t>(FillMethod::kSegment));
+  EXPECT_EQ(EdgeGapMethod(static_cast<uint8_t>(FillMethod::kSpline)), static_cast<uint8_t>(FillMethod::kHoldLast));
+  EXPECT_EQ(EdgeGapMethod(static_cast<uint8_t>(FillMethod::kKalman)), static_cast<uint8_t>(FillMethod::kKalman));
+  Trajectories input({"a"}, 20, 100.0);
+  for (int f : {0, 1, 2, 3, 10, 11}) input.SetMeasured(f, 0, Eigen::Vector3d(0.1 * f, 0, 0));
+  Trajectories filled = input;
+  for (int f : {4, 5, 6, 7, 8, 9, 12, 13, 14, 15, 16, 17, 18, 19}) {
+    filled.At(f, 0).position = Eigen::Vector3d(0.1 * f, 0, 0);
+    filled.At(f, 0).provenance = Provenance::kFilled;
+    filled.At(f, 0).method = offline;
+  }
+  AttachFillUncertainty(input, &filled);
+  const PositionCovariance unknown;
+  const int none = kSupportNeighbours;  // a lone marker
+  // Frame 5: interior, 0.02 s from frame 3; frame 13: edge, 0.02 s from frame 11.
+  EXPECT_NEAR(filled.At(5, 0).covariance.RmsError(), FillCovariance(offline, 0.02, unknown, none).RmsError(), 1e-9);
+  EXPECT_NEAR(filled.At(13, 0).covariance.RmsError(),
+              FillCovariance(EdgeGapMethod(offline), 0.02, unknown, none).RmsError(),
+              1e-9);
+  EXPECT_NE(filled.At(13, 0).covariance.RmsError(), filled.At(5, 0).covariance.RmsError());
+}
+
 // The coverage of the 95 % ellipsoid for `method` on gaps of 0.1 to 1 s in the 120 Hz recordings the
 // tables were measured on, at other gaps (another seed) than those of the bench.
 double RealCoverage(FillMethod method, const std::vector<Trajectories>& files, int64_t* samples) {

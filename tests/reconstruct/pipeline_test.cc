@@ -275,8 +275,17 @@ TEST_F(EndToEnd, MiscalibratedCameraIsExcludedFromEveryFrame) {
 // for 0.1-0.5 s at random, reconstructed, tracked and filled (the best offline method). Measured samples: the
 // squared Mahalanobis distances of the errors against the truth put 93-97 % inside the 95 %
 // ellipsoid, not counting gross ones (d² > 1000: a sample of another marker, a ghost or a swapped
-// identity, which no position covariance describes; fewer than 5 %). The filled samples of the
-// inserted gaps are measured and printed (docs/accuracy.md: under-covered here, not yet asserted).
+// identity, which no position covariance describes; fewer than 5 %).
+// Filled samples are split by the gap of the reconstructed trajectory they are in (session 11,
+// docs/accuracy.md):
+//  - interior: measured on both sides, neither side gross: a fill of a gap. Those of the inserted gaps
+//    are asserted to be covered at least 93 % (they are 98-99.5 % here: over-covered, see the note);
+//  - edge: the gap reaches the take's first or last frame: the tracker began the trajectory late or
+//    ended it early (a track break; 98 % of the pipeline's own edge-gap samples have their marker
+//    measured by another trajectory at that frame), and the fill extrapolates it from one side for up
+//    to seconds. Printed, not asserted (75-90 % covered);
+//  - identity: a side of the gap is a gross measured sample: the trajectory follows another marker
+//    there, so the fill's error is not a fill error. Counted, left out.
 struct CoverageCount {
   int64_t samples = 0, inside = 0, gross = 0;
   // The share inside among the samples that are not gross.
@@ -289,6 +298,13 @@ struct CoverageCount {
   }
 };
 
+// The filled samples of a take by the gap they are in (above), of the inserted gaps and of the
+// pipeline's own.
+struct FilledCoverage {
+  CoverageCount interior, edge;
+  int64_t identity = 0;
+};
+
 // What a take's cameras see of the truth with markers hidden: its frame sets, and the rig (with the
 // centroid noise it states) to reconstruct them with.
 using ObserveFn = std::function<Rig(uint32_t seed,
@@ -296,10 +312,52 @@ using ObserveFn = std::function<Rig(uint32_t seed,
                                     const std::vector<std::vector<char>>& hidden,
                                     std::vector<FrameSet>* sets)>;
 
+// True where a side of gap `g` of marker `m` is a gross measured sample against truth marker `t`.
+bool GrossSide(const Trajectories& input, const Trajectories& truth, int m, int t, const predict::GapRun& g) {
+  for (int f : {g.begin - 1, g.end}) {
+    if (f < 0 || f >= input.NumFrames() || !truth.Valid(f, t)) continue;
+    const Sample& s = input.At(f, m);
+    if (s.covariance.Mahalanobis2(s.position - truth.At(f, t).position) > 1000.0) return true;
+  }
+  return false;
+}
+
+// The filled samples of `out` (the fill of `input`) against the truth, split by gap class into
+// *inserted (the truth marker hidden at that frame) and *own.
+void CountFilled(const Trajectories& input,
+                 const Trajectories& out,
+                 const Trajectories& truth,
+                 const std::vector<int>& truth_of_marker,
+                 const std::vector<std::vector<char>>& hidden,
+                 FilledCoverage* inserted,
+                 FilledCoverage* own) {
+  for (int m = 0; m < out.NumMarkers(); ++m) {
+    const int t = truth_of_marker[m];
+    if (t < 0) continue;
+    for (const predict::GapRun& g : predict::FindGaps(input, m)) {
+      const bool identity = GrossSide(input, truth, m, t, g), edge = !(g.has_before && g.has_after);
+      for (int f = g.begin; f < g.end; ++f) {
+        const Sample& s = out.At(f, m);
+        if (!s.Valid() || !truth.Valid(f, t)) continue;
+        FilledCoverage* c = hidden[f][t] ? inserted : own;
+        if (identity) {
+          ++c->identity;
+          continue;
+        }
+        (edge ? c->edge : c->interior).Add(s.covariance.Mahalanobis2(s.position - truth.At(f, t).position));
+      }
+    }
+  }
+}
+
 // A take of `path`'s motion (8 s at 120 Hz) with 90 markers hidden for 0.1-0.5 s at random, seen
 // through `observe`, reconstructed, filled (the best offline method), counted against the truth.
-void TakeCoverage(
-    const std::string& path, uint32_t seed, const ObserveFn& observe, CoverageCount* measured, CoverageCount* filled) {
+void TakeCoverage(const std::string& path,
+                  uint32_t seed,
+                  const ObserveFn& observe,
+                  CoverageCount* measured,
+                  FilledCoverage* inserted,
+                  FilledCoverage* own) {
   synthetic::MotionOptions mo;
   mo.duration = 8.0;
   const synthetic::Scene scene = synthetic::LoadMotionScene(path, mo);
@@ -317,19 +375,19 @@ void TakeCoverage(
   SequenceReconstructor reconstructor(PipelineOptions(), rig);
   for (const FrameSet& set : sets) reconstructor.Push(set);
   PipelineSummary summary;
-  const Trajectories out = predict::FillWithMethod(predict::kBestOffline, reconstructor.Finish(120.0, &summary));
+  const Trajectories input = reconstructor.Finish(120.0, &summary);
+  const Trajectories out = predict::FillWithMethod(predict::kBestOffline, input);
   const TrajectoryComparison cmp = CompareTrajectories(out, truth);
   for (int m = 0; m < out.NumMarkers(); ++m) {
     const int t = cmp.truth_of_marker[m];
     if (t < 0) continue;
     for (int f = 0; f < out.NumFrames(); ++f) {
       const Sample& s = out.At(f, m);
-      if (!s.Valid() || !truth.Valid(f, t)) continue;
-      if (s.provenance != Provenance::kMeasured && !hidden[f][t]) continue;  // a fill of the inserted gaps only
-      const double d2 = s.covariance.Mahalanobis2(s.position - truth.At(f, t).position);
-      (s.provenance == Provenance::kMeasured ? measured : filled)->Add(d2);
+      if (s.Valid() && s.provenance == Provenance::kMeasured && truth.Valid(f, t))
+        measured->Add(s.covariance.Mahalanobis2(s.position - truth.At(f, t).position));
     }
   }
+  CountFilled(input, out, truth, cmp.truth_of_marker, hidden, inserted, own);
 }
 
 std::vector<std::optional<Eigen::Vector3d>> VisiblePoints(const Trajectories& truth,
@@ -413,48 +471,53 @@ Rig RenderedTake(uint32_t seed,
   return rig;
 }
 
-void PrintCoverage(const char* what, const CoverageCount& measured, const CoverageCount& filled) {
+void PrintFilled(const char* what, const FilledCoverage& c) {
   std::printf(
-      "%s: measured %.1f %% of %lld inside the 95 %% ellipsoid (%lld gross left out); filled in the inserted "
-      "gaps: %.1f %% of %lld (%lld gross left out)\n",
+      "  filled, %s gaps: interior %.1f %% of %lld, edge (track breaks) %.1f %% of %lld, %lld left out "
+      "(a side gross: identity)\n",
       what,
-      100.0 * measured.Share(),
-      static_cast<long long>(measured.samples),
-      static_cast<long long>(measured.gross),
-      100.0 * filled.Share(),
-      static_cast<long long>(filled.samples),
-      static_cast<long long>(filled.gross));
+      100.0 * c.interior.Share(),
+      static_cast<long long>(c.interior.samples),
+      100.0 * c.edge.Share(),
+      static_cast<long long>(c.edge.samples),
+      static_cast<long long>(c.identity));
 }
 
 // Both 120 Hz motions through `observe` (seeds from first_seed): the measured samples' coverage
-// asserted, the filled ones' printed.
-void ExpectMeasuredCoverage(const char* what, uint32_t first_seed, const ObserveFn& observe) {
-  CoverageCount measured, filled;
+// and the inserted gaps' interior fills asserted, the rest printed.
+void ExpectCoverage(const char* what, uint32_t first_seed, const ObserveFn& observe) {
+  CoverageCount measured;
+  FilledCoverage inserted, own;
   int takes = 0;
   for (const char* name : {"85_02.c3d", "HDM_bd_05-01_01_120.c3d"}) {
     const std::string path = testdata::DataDir() + "/mocap_120hz/" + name;
     if (!std::filesystem::exists(path)) continue;
-    TakeCoverage(path, first_seed + takes, observe, &measured, &filled);
+    TakeCoverage(path, first_seed + takes, observe, &measured, &inserted, &own);
     ++takes;
   }
   if (takes == 0) GTEST_SKIP() << "no 120 Hz recordings in " << testdata::DataDir();
-  PrintCoverage(what, measured, filled);
+  std::printf("%s: measured %.1f %% of %lld inside the 95 %% ellipsoid (%lld gross left out)\n",
+              what,
+              100.0 * measured.Share(),
+              static_cast<long long>(measured.samples),
+              static_cast<long long>(measured.gross));
+  PrintFilled("inserted", inserted);
+  PrintFilled("own", own);
   EXPECT_GT(measured.samples, 10000);
   EXPECT_LT(measured.gross, measured.samples / 20);
   EXPECT_GE(measured.Share(), 0.93);
   EXPECT_LE(measured.Share(), 0.97);
-  // Filled samples: measured and printed, not asserted (under-covered where several markers are
-  // hidden at once: docs/accuracy.md).
-  EXPECT_GT(filled.samples, 1000);
+  EXPECT_GT(inserted.interior.samples, 1000);
+  EXPECT_LT(inserted.interior.gross, inserted.interior.samples / 100);
+  EXPECT_GE(inserted.interior.Share(), 0.93);
+  EXPECT_GT(inserted.edge.samples, 0);
 }
 
-TEST(PipelineUncertainty, MeasuredSamplesFollowChiSquared) { ExpectMeasuredCoverage("projected", 19, ProjectedTake); }
+TEST(PipelineUncertainty, MeasuredSamplesFollowChiSquared) { ExpectCoverage("projected", 19, ProjectedTake); }
 
 // The same through rendered images and the blob detector (issue 19 item 1: "on rendered recordings
 // with known noise"), 6 cameras at 960x768.
-TEST(PipelineUncertainty, RenderedMeasuredSamplesFollowChiSquared) {
-  ExpectMeasuredCoverage("rendered", 29, RenderedTake);
-}
+TEST(PipelineUncertainty, RenderedMeasuredSamplesFollowChiSquared) { ExpectCoverage("rendered", 29, RenderedTake); }
 
 }  // namespace
 }  // namespace glint::reconstruct
