@@ -144,8 +144,8 @@ double FillSigma(const std::vector<FillErrorKnot>& k, double horizon_s) {
 double FillSigma(uint8_t method, double horizon_s) { return FillSigma(FillErrorModelOf(method), horizon_s); }
 
 double NeighbourGrowth(uint8_t method, int missing) {
-  static constexpr double kCausal[kSupportNeighbours + 1] = {1.0, 2.0, 3.0, 13.5};
-  static constexpr double kOffline[kSupportNeighbours + 1] = {1.0, 1.8, 2.6, 11.8};
+  static constexpr double kCausal[kSupportNeighbours + 1] = {1.0, 2.1, 3.2, 27.0};
+  static constexpr double kOffline[kSupportNeighbours + 1] = {1.0, 1.85, 2.7, 23.0};
   const int k = std::clamp(missing, 0, kSupportNeighbours);
   switch (static_cast<FillMethod>(method)) {
     case FillMethod::kRigid:

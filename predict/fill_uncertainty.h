@@ -40,11 +40,14 @@ double FillSigma(const std::vector<FillErrorKnot>& knots, double horizon_s);
 // How many times σ grows for a sample with `missing` (0-3) of the marker's three most rigid
 // neighbours not measured at its frame, for the methods that carry a marker with its neighbours (1
 // for the others). The tables are of single markers with their neighbours measured; a fill whose
-// neighbours are missing too is worse. From `glint bench fill --limb 6` (the 120 Hz files, gaps of
-// 0.1-2 s), the ratio of 95th-percentile errors to those of "1 marker" at the same gap length, mean
-// over the lengths: "3 markers" (the marker and its two most rigid neighbours hidden: 2 missing)
-// rigid 3.0 (2.3-3.5), rigid-offline 2.6 (2.1-3.4); "limb 6" (a whole limb hidden: 3 missing) rigid
-// 13.5 (11.7-15.1), rigid-offline 11.8 (7.4-16.7). One missing: halfway to two.
+// neighbours are missing too is worse. Fitted, as the tables are, to the 95 % coverage of `glint
+// bench fill --limb 6 --uncertainty` (the 120 Hz files, gaps of 0.1-2 s, pooled): two missing from
+// the "3 markers" condition (the marker and its two most rigid neighbours hidden), three from "limb 6"
+// (a whole limb hidden), one halfway to two. Session 11: rigid/segment ×2.1/3.2/27, offline
+// ×1.85/2.7/23 put 3 markers at 94.5-95.3 % and limb 6 at 94.8-95.4 % (another seed, 777: 94.5-95.9 %);
+// session 10's ×2.0/3.0/13.5 and ×1.8/2.6/11.8, the mean ratios of 95th-percentile errors to
+// "1 marker", left the limb at 90 % (91.7-92.0 % at seed 777): the ratio varies with the gap length and
+// the coverage of the pooled errors is set by the worst lengths.
 double NeighbourGrowth(uint8_t method, int missing);
 inline constexpr int kSupportNeighbours = 3;  // the most rigid neighbours counted for NeighbourGrowth
 
