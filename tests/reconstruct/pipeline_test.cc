@@ -281,7 +281,7 @@ TEST_F(EndToEnd, MiscalibratedCameraIsExcludedFromEveryFrame) {
 //  - interior: measured on both sides, neither side gross: a fill of a gap. Those of the inserted gaps
 //    are asserted to be covered at least 93 % (they are 98-99.5 % here: over-covered, see the note);
 //  - edge: the gap reaches the take's first or last frame: the tracker began the trajectory late or
-//    ended it early (a track break; 98 % of the pipeline's own edge-gap samples have their marker
+//    ended it early (a track break; 99 % of the pipeline's own edge-gap samples have their marker
 //    measured by another trajectory at that frame), and the fill extrapolates it from one side for up
 //    to seconds. Printed, not asserted (75-90 % covered);
 //  - identity: a side of the gap is a gross measured sample: the trajectory follows another marker
