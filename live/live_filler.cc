@@ -120,7 +120,9 @@ void LiveFiller::Push(const std::vector<LiveMarker>& measured,
     // The filler's uncertainty since the slot's last measurement, grown for the missing neighbours
     // (predict/fill_uncertainty.h).
     const Measurement& last = last_measured_[it->second];
-    const int missing = neighbour_growth_ ? predict::MissingSupport(support_, it->second, measured_) : 0;
+    const int missing = neighbour_growth_ ? predict::MissingSupport(predict::SupportNeighbours(support_, it->second),
+                                                                    [&](int j) { return measured_[j] != 0; })
+                                          : 0;
     if (last.frame >= 0)
       p.covariance = predict::FillCovariance(
           s.method, static_cast<double>(frames_ - last.frame) / options_.rate_hz, last.covariance, missing);

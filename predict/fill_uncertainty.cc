@@ -212,22 +212,20 @@ bool Measured(const Trajectories& t, int f, int m) {
 
 }  // namespace
 
-int MissingSupport(const ConstraintMatrix& cm, int marker, const std::vector<uint8_t>& measured) {
-  const std::vector<int> neighbours = cm.RigidNeighbours(marker);
-  const int used = std::min(static_cast<int>(neighbours.size()), kSupportNeighbours);
-  int missing = kSupportNeighbours - used;
-  for (int k = 0; k < used; ++k) missing += measured[neighbours[k]] ? 0 : 1;
-  return missing;
+std::vector<int> SupportNeighbours(const ConstraintMatrix& cm, int marker) {
+  std::vector<int> out = cm.RigidNeighbours(marker);
+  if (out.size() > kSupportNeighbours) out.resize(kSupportNeighbours);
+  return out;
 }
 
 void AttachFillUncertainty(const Trajectories& input, Trajectories* filled) {
   GLINT_CHECK(filled->NumMarkers() == input.NumMarkers() && filled->NumFrames() == input.NumFrames());
   GLINT_CHECK_MSG(input.Rate() > 0.0, "AttachFillUncertainty needs a frame rate > 0, got " << input.Rate());
   const double dt = 1.0 / input.Rate();
-  ConstraintMatrix support;  // built when a sample of a neighbour method needs it
-  std::vector<uint8_t> measured(input.NumMarkers());
+  ConstraintMatrix cm;  // built when a sample of a neighbour method needs it
   for (int m = 0; m < input.NumMarkers(); ++m) {
-    std::vector<int> last, next;
+    std::vector<int> last, next, support;
+    bool support_known = false;
     for (int f = 0; f < input.NumFrames(); ++f) {
       Sample& s = filled->At(f, m);
       if (!s.Valid() || s.provenance == Provenance::kMeasured || input.At(f, m).Valid()) continue;
@@ -245,9 +243,10 @@ void AttachFillUncertainty(const Trajectories& input, Trajectories* filled) {
       const uint8_t method = edge ? EdgeGapMethod(s.method) : s.method;
       int missing = 0;
       if (NeighbourGrowth(method, kSupportNeighbours) > 1.0) {
-        if (support.NumMarkers() == 0) support = MeasuredConstraints(input);
-        for (int j = 0; j < input.NumMarkers(); ++j) measured[j] = Measured(input, f, j) ? 1 : 0;
-        missing = MissingSupport(support, m, measured);
+        if (cm.NumMarkers() == 0) cm = MeasuredConstraints(input);
+        if (!support_known) support = SupportNeighbours(cm, m);
+        support_known = true;
+        missing = MissingSupport(support, [&](int j) { return Measured(input, f, j); });
       }
       s.covariance = FillCovariance(method, std::abs(f - from) * dt, input.At(from, m).covariance, missing);
     }

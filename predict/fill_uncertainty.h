@@ -51,11 +51,19 @@ double FillSigma(const std::vector<FillErrorKnot>& knots, double horizon_s);
 double NeighbourGrowth(uint8_t method, int missing);
 inline constexpr int kSupportNeighbours = 3;  // the most rigid neighbours counted for NeighbourGrowth
 
-// How many of `marker`'s kSupportNeighbours most rigid neighbours in `cm` (its valid constraints,
-// predict/constraint_matrix.h; the ones it lacks count as missing) are not measured now
-// (measured[j] == 0): the `missing` of NeighbourGrowth. Offline `cm` is that of the whole input's
-// measured frames (AttachFillUncertainty), live that of the frames measured so far (live/live_filler.h).
-int MissingSupport(const ConstraintMatrix& cm, int marker, const std::vector<uint8_t>& measured);
+// The kSupportNeighbours most rigid neighbours of `marker` in `cm` (its valid constraints,
+// predict/constraint_matrix.h; fewer where it has fewer): the ones NeighbourGrowth counts. Offline `cm`
+// is that of the whole input's measured frames (AttachFillUncertainty), live that of the frames
+// measured so far (live/live_filler.h).
+std::vector<int> SupportNeighbours(const ConstraintMatrix& cm, int marker);
+// How many of `support` (SupportNeighbours) are not measured now (is_measured(j) false), counting
+// the ones it lacks: the `missing` of NeighbourGrowth.
+template <class IsMeasured>
+int MissingSupport(const std::vector<int>& support, const IsMeasured& is_measured) {
+  int missing = kSupportNeighbours - static_cast<int>(support.size());
+  for (const int j : support) missing += is_measured(j) ? 0 : 1;
+  return missing;
+}
 
 // Σ of such a sample carried from a measurement whose covariance is `from` (unknown: the fill's
 // alone), with `missing_neighbours` of its kSupportNeighbours most rigid neighbours not measured
