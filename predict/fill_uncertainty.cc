@@ -144,8 +144,8 @@ double FillSigma(const std::vector<FillErrorKnot>& k, double horizon_s) {
 double FillSigma(uint8_t method, double horizon_s) { return FillSigma(FillErrorModelOf(method), horizon_s); }
 
 double NeighbourGrowth(uint8_t method, int missing) {
-  static constexpr double kCausal[kSupportNeighbours + 1] = {1.0, 2.0, 3.0, 13.5};
-  static constexpr double kOffline[kSupportNeighbours + 1] = {1.0, 1.8, 2.6, 11.8};
+  static constexpr double kCausal[kSupportNeighbours + 1] = {1.0, 2.1, 3.2, 27.0};
+  static constexpr double kOffline[kSupportNeighbours + 1] = {1.0, 1.85, 2.7, 23.0};
   const int k = std::clamp(missing, 0, kSupportNeighbours);
   switch (static_cast<FillMethod>(method)) {
     case FillMethod::kRigid:
@@ -156,6 +156,19 @@ double NeighbourGrowth(uint8_t method, int missing) {
       return kOffline[k];
     default:
       return 1.0;
+  }
+}
+
+uint8_t EdgeGapMethod(uint8_t method) {
+  switch (static_cast<FillMethod>(method)) {
+    case FillMethod::kRigidOffline:
+      return static_cast<uint8_t>(FillMethod::kRigid);
+    case FillMethod::kSegmentOffline:
+      return static_cast<uint8_t>(FillMethod::kSegment);
+    case FillMethod::kSpline:
+      return static_cast<uint8_t>(FillMethod::kHoldLast);
+    default:
+      return method;
   }
 }
 
@@ -197,28 +210,22 @@ bool Measured(const Trajectories& t, int f, int m) {
   return t.At(f, m).Valid() && t.At(f, m).provenance == Provenance::kMeasured;
 }
 
-// Each marker's kSupportNeighbours most rigid neighbours over `t`'s measured frames (fewer where it
-// has fewer).
-std::vector<std::vector<int>> SupportNeighbours(const Trajectories& t) {
-  const int n = t.NumMarkers();
-  const ConstraintMatrix cm = MeasuredConstraints(t);
-  std::vector<std::vector<int>> out(n);
-  for (int m = 0; m < n; ++m) {
-    out[m] = cm.RigidNeighbours(m);
-    if (out[m].size() > kSupportNeighbours) out[m].resize(kSupportNeighbours);
-  }
+}  // namespace
+
+std::vector<int> SupportNeighbours(const ConstraintMatrix& cm, int marker) {
+  std::vector<int> out = cm.RigidNeighbours(marker);
+  if (out.size() > kSupportNeighbours) out.resize(kSupportNeighbours);
   return out;
 }
-
-}  // namespace
 
 void AttachFillUncertainty(const Trajectories& input, Trajectories* filled) {
   GLINT_CHECK(filled->NumMarkers() == input.NumMarkers() && filled->NumFrames() == input.NumFrames());
   GLINT_CHECK_MSG(input.Rate() > 0.0, "AttachFillUncertainty needs a frame rate > 0, got " << input.Rate());
   const double dt = 1.0 / input.Rate();
-  std::vector<std::vector<int>> support;  // built when a sample of a neighbour method needs it
+  ConstraintMatrix cm;  // built when a sample of a neighbour method needs it
   for (int m = 0; m < input.NumMarkers(); ++m) {
-    std::vector<int> last, next;
+    std::vector<int> last, next, support;
+    bool support_known = false;
     for (int f = 0; f < input.NumFrames(); ++f) {
       Sample& s = filled->At(f, m);
       if (!s.Valid() || s.provenance == Provenance::kMeasured || input.At(f, m).Valid()) continue;
@@ -232,13 +239,16 @@ void AttachFillUncertainty(const Trajectories& input, Trajectories* filled) {
         s.covariance = PositionCovariance();
         continue;
       }
+      const bool edge = s.provenance == Provenance::kFilled && (last[f] < 0 || next[f] < 0);
+      const uint8_t method = edge ? EdgeGapMethod(s.method) : s.method;
       int missing = 0;
-      if (NeighbourGrowth(s.method, kSupportNeighbours) > 1.0) {
-        if (support.empty()) support = SupportNeighbours(input);
-        missing = kSupportNeighbours - static_cast<int>(support[m].size());
-        for (const int j : support[m]) missing += Measured(input, f, j) ? 0 : 1;
+      if (NeighbourGrowth(method, kSupportNeighbours) > 1.0) {
+        if (cm.NumMarkers() == 0) cm = MeasuredConstraints(input);
+        if (!support_known) support = SupportNeighbours(cm, m);
+        support_known = true;
+        missing = MissingSupport(support, [&](int j) { return Measured(input, f, j); });
       }
-      s.covariance = FillCovariance(s.method, std::abs(f - from) * dt, input.At(from, m).covariance, missing);
+      s.covariance = FillCovariance(method, std::abs(f - from) * dt, input.At(from, m).covariance, missing);
     }
   }
 }

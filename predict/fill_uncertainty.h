@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "core/trajectories.h"
+#include "predict/constraint_matrix.h"
 #include "predict/method.h"
 
 namespace glint::predict {
@@ -39,13 +40,30 @@ double FillSigma(const std::vector<FillErrorKnot>& knots, double horizon_s);
 // How many times σ grows for a sample with `missing` (0-3) of the marker's three most rigid
 // neighbours not measured at its frame, for the methods that carry a marker with its neighbours (1
 // for the others). The tables are of single markers with their neighbours measured; a fill whose
-// neighbours are missing too is worse. From `glint bench fill --limb 6` (the 120 Hz files, gaps of
-// 0.1-2 s), the ratio of 95th-percentile errors to those of "1 marker" at the same gap length, mean
-// over the lengths: "3 markers" (the marker and its two most rigid neighbours hidden: 2 missing)
-// rigid 3.0 (2.3-3.5), rigid-offline 2.6 (2.1-3.4); "limb 6" (a whole limb hidden: 3 missing) rigid
-// 13.5 (11.7-15.1), rigid-offline 11.8 (7.4-16.7). One missing: halfway to two.
+// neighbours are missing too is worse. Fitted, as the tables are, to the 95 % coverage of `glint
+// bench fill --limb 6 --uncertainty` (the 120 Hz files, gaps of 0.1-2 s, pooled): two missing from
+// the "3 markers" condition (the marker and its two most rigid neighbours hidden), three from "limb 6"
+// (a whole limb hidden), one halfway to two. Session 11: rigid/segment ×2.1/3.2/27, offline
+// ×1.85/2.7/23 put 3 markers at 94.5-95.3 % and limb 6 at 94.8-95.4 % (another seed, 777: 94.5-95.9 %);
+// session 10's ×2.0/3.0/13.5 and ×1.8/2.6/11.8, the mean ratios of 95th-percentile errors to
+// "1 marker", left the limb at 90 % (91.7-92.0 % at seed 777): the ratio varies with the gap length and
+// the coverage of the pooled errors is set by the worst lengths.
 double NeighbourGrowth(uint8_t method, int missing);
 inline constexpr int kSupportNeighbours = 3;  // the most rigid neighbours counted for NeighbourGrowth
+
+// The kSupportNeighbours most rigid neighbours of `marker` in `cm` (its valid constraints,
+// predict/constraint_matrix.h; fewer where it has fewer): the ones NeighbourGrowth counts. Offline `cm`
+// is that of the whole input's measured frames (AttachFillUncertainty), live that of the frames
+// measured so far (live/live_filler.h).
+std::vector<int> SupportNeighbours(const ConstraintMatrix& cm, int marker);
+// How many of `support` (SupportNeighbours) are not measured now (is_measured(j) false), counting
+// the ones it lacks: the `missing` of NeighbourGrowth.
+template <class IsMeasured>
+int MissingSupport(const std::vector<int>& support, const IsMeasured& is_measured) {
+  int missing = kSupportNeighbours - static_cast<int>(support.size());
+  for (const int j : support) missing += is_measured(j) ? 0 : 1;
+  return missing;
+}
 
 // Σ of such a sample carried from a measurement whose covariance is `from` (unknown: the fill's
 // alone), with `missing_neighbours` of its kSupportNeighbours most rigid neighbours not measured
@@ -54,6 +72,15 @@ PositionCovariance FillCovariance(uint8_t method,
                                   double horizon_s,
                                   const PositionCovariance& from,
                                   int missing_neighbours = 0);
+
+// The method whose tables describe a sample that `method` filled in an edge gap (a gap that reaches
+// the first or last frame, so only one side was measured): an offline method fills it from that side
+// alone, as a causal one extrapolates, not between two measurements as its own tables were measured.
+// rigid-offline: rigid; segment-offline: segment; spline: hold-last (it holds the nearest sample,
+// predict/offline.h); the others: `method` itself. Measured on the pipeline's fills
+// (tests/reconstruct/pipeline_test.cc, session 11): edge-gap samples judged by the two-sided tables
+// fell 73-90 % inside their 95 % ellipsoid while the interior ones fell 99 %.
+uint8_t EdgeGapMethod(uint8_t method);
 
 // Sets the covariance of every predicted or filled sample of *filled that `input` (the trajectories
 // before filling, same shape) did not have: from the measured samples of `input` around it, the last
