@@ -4,6 +4,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "predict/constraint_matrix.h"
 #include "predict/fill_uncertainty.h"
 
 namespace glint::live {
@@ -33,11 +34,6 @@ LiveFiller::LiveFiller(const LiveFillerOptions& options) : options_(options) {
   id_of_slot_.assign(options_.slots, -1);
   frame_.resize(options_.slots);
   last_measured_.assign(options_.slots, Measurement());
-  const uint8_t method = static_cast<uint8_t>(options_.method);
-  neighbour_growth_ = predict::NeighbourGrowth(method, predict::kSupportNeighbours) > 1.0;
-  if (neighbour_growth_) support_ = predict::ConstraintMatrix(options_.slots);
-  positions_.resize(options_.slots);
-  measured_.resize(options_.slots);
 }
 
 void LiveFiller::ResetSlots(const std::vector<int>& keep_ids) {
@@ -45,7 +41,6 @@ void LiveFiller::ResetSlots(const std::vector<int>& keep_ids) {
   filler_->Reset(options_.slots, options_.rate_hz);
   slot_of_id_.clear();
   last_measured_.assign(options_.slots, Measurement());
-  if (neighbour_growth_) support_ = predict::ConstraintMatrix(options_.slots);
   id_of_slot_.assign(options_.slots, -1);
   next_slot_ = 0;
   for (int id : keep_ids) {
@@ -99,13 +94,10 @@ void LiveFiller::Push(const std::vector<LiveMarker>& measured,
     last_measured_[it->second] = Measurement{frames_, m.covariance};
   }
   filler_->Push(frame_, &filled_);
-  if (neighbour_growth_) {
-    for (int k = 0; k < options_.slots; ++k) {
-      measured_[k] = frame_[k].provenance == Provenance::kMeasured ? 1 : 0;
-      positions_[k] = frame_[k].position;
-    }
-    support_.Update(positions_, measured_);
-  }
+  // The filler's own ranking of the neighbours (rigid, segment), as offline for the same method.
+  const predict::ConstraintMatrix* ranking = filler_->NeighbourRanking();
+  const bool grows = ranking != nullptr &&
+                     predict::NeighbourGrowth(static_cast<uint8_t>(options_.method), predict::kSupportNeighbours) > 1.0;
 
   for (int id : held_ids) {
     const auto it = slot_of_id_.find(id);
@@ -120,9 +112,10 @@ void LiveFiller::Push(const std::vector<LiveMarker>& measured,
     // The filler's uncertainty since the slot's last measurement, grown for the missing neighbours
     // (predict/fill_uncertainty.h).
     const Measurement& last = last_measured_[it->second];
-    const int missing = neighbour_growth_ ? predict::MissingSupport(predict::SupportNeighbours(support_, it->second),
-                                                                    [&](int j) { return measured_[j] != 0; })
-                                          : 0;
+    const int missing =
+        grows ? predict::MissingSupport(predict::SupportNeighbours(*ranking, it->second),
+                                        [&](int j) { return frame_[j].provenance == Provenance::kMeasured; })
+              : 0;
     if (last.frame >= 0)
       p.covariance = predict::FillCovariance(
           s.method, static_cast<double>(frames_ - last.frame) / options_.rate_hz, last.covariance, missing);

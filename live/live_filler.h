@@ -11,9 +11,10 @@
 // (reconstruct/tracker.h: up to max_coast_frames), so a predicted marker ends when its track does.
 // A predicted marker carries the filler's covariance (predict/fill_uncertainty.h), grown from that of
 // its last measurement and, for the methods that carry a marker with its neighbours, for each of its
-// three most rigid neighbours not measured now (NeighbourGrowth), ranked by a constraint matrix of the
-// slots' measured frames since the last reset: as offline (AttachFillUncertainty) for the same causal
-// method, with the ranking of the past instead of the whole take.
+// three most rigid neighbours not measured now (NeighbourGrowth), ranked by the filler's own
+// constraint matrix of the slots' measured frames since the last reset (CausalFiller::NeighbourRanking):
+// as offline (AttachFillUncertainty) for the same causal method, with the ranking of the past instead
+// of the whole take.
 
 #include <cstdint>
 #include <memory>
@@ -23,7 +24,6 @@
 
 #include "live/live_frame.h"
 #include "predict/causal_filler.h"
-#include "predict/constraint_matrix.h"
 #include "predict/method.h"
 
 namespace glint::live {
@@ -65,10 +65,6 @@ class LiveFiller {
     PositionCovariance covariance;
   };
   std::vector<Measurement> last_measured_;  // per slot, for the predicted markers' covariance
-  bool neighbour_growth_ = false;           // the method's σ grows with missing neighbours
-  predict::ConstraintMatrix support_;       // the slots' measured frames since the reset (NeighbourGrowth)
-  std::vector<Eigen::Vector3d> positions_;  // this instant per slot (scratch for support_)
-  std::vector<uint8_t> measured_;           // this instant per slot: measured
   int64_t frames_ = 0;                      // Push calls so far
 };
 

@@ -21,6 +21,8 @@
 
 namespace glint::predict {
 
+class ConstraintMatrix;
+
 class CausalFiller {
  public:
   virtual ~CausalFiller() = default;
@@ -30,6 +32,9 @@ class CausalFiller {
   virtual void Reset(int num_markers, double rate_hz) = 0;
   // Consumes the next instant: frame.size() == num_markers. Writes the filled frame to *filled.
   virtual void Push(const std::vector<Sample>& frame, std::vector<Sample>* filled) = 0;
+  // The constraint matrix of the frames pushed so far by which the filler ranks a marker's neighbours
+  // (predict/constraint_matrix.h), for the fillers that keep one; nullptr for the others.
+  virtual const ConstraintMatrix* NeighbourRanking() const { return nullptr; }
 };
 
 // A new filler for a causal method; nullptr for an offline or unknown method.

@@ -82,6 +82,7 @@ class RigidFiller : public CausalFiller {
   void Push(const std::vector<Sample>& frame, std::vector<Sample>* filled) override;
   // The constraint matrix of every frame pushed so far (the neighbours' rigidity ranking).
   const ConstraintMatrix& Constraints() const { return fallback_.Constraints(); }
+  const ConstraintMatrix* NeighbourRanking() const override { return &fallback_.Constraints(); }
   // The last frames pushed (train_window of them), k = 0 the newest, k < HistorySize(): every marker's
   // position and whether it was measured.
   int HistorySize() const { return history_size_; }

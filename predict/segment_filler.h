@@ -78,6 +78,7 @@ class SegmentFiller : public CausalFiller {
   FillMethod Method() const override { return FillMethod::kSegment; }
   void Reset(int num_markers, double rate_hz) override;
   void Push(const std::vector<Sample>& frame, std::vector<Sample>* filled) override;
+  const ConstraintMatrix* NeighbourRanking() const override { return rigid_.NeighbourRanking(); }
 
  private:
   struct Gap {
