@@ -39,8 +39,16 @@ async function calibrateBoard(board, intrinsics = false) {
   await page.fill('#wizard-board', board);
   await page.setChecked('#wizard-board-intrinsics', intrinsics);
   await page.click('#wizard-board-calibrate');
-  await waitFor(() => window.__glintStudio.state.wizard.phase === 'board', null, 'the board calibration to start');
-  await waitFor(() => window.__glintStudio.state.wizard.phase === 'idle', null, 'the board calibration to end', 90000);
+  // Started: a board-phase message seen, or already over for this board (a short take can start and
+  // end between two polls). No call here repeats the board of the one before on the same wizard.
+  const over = (b) => {
+    const w = window.__glintStudio.state.wizard;
+    return w.phase === 'idle' && w.board.spec === b && (w.error !== '' ||
+      (w.board.cameras.length > 0 && w.board.cameras.every((c) => c.state === 'done' || c.state === 'failed')));
+  };
+  await waitFor(`(${over})(${JSON.stringify(board)}) || window.__glintStudio.state.wizardProgress.length > 0`, null,
+    'the board calibration to start');
+  await waitFor(`(${over})(${JSON.stringify(board)})`, null, 'the board calibration to end', 90000);
   return wizard();
 }
 
