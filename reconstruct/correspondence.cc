@@ -124,6 +124,7 @@ struct Reconstructor::Impl {
     // (cells row-major), so the cells of one grid row form one contiguous range.
     int cells_x = 0, cells_y = 0;
     double cell = 16.0;
+    double inv_cell = 1.0 / 16.0;  // 1 / cell: the cell of a coordinate by a multiply (monotonic, as the division)
     std::vector<GridEntry> grid;
     std::vector<int> row_start;  // grid[row_start[y], row_start[y + 1]) are grid row y's
     // Scratch of the grid's sort: each blob's column and row, the blobs by column, the next slots.
@@ -231,10 +232,10 @@ struct Reconstructor::Impl {
   int Nearest(int c, const Eigen::Vector2d& uv, double gate) const {
     const CameraData& cd = cams[c];
     if (!cd.present || cd.cells_x == 0) return -1;
-    const int x0 = FloorClamped((uv.x() - gate) / cd.cell, 0, cd.cells_x);
-    const int x1 = FloorClamped((uv.x() + gate) / cd.cell, -1, cd.cells_x - 1);
-    const int y0 = FloorClamped((uv.y() - gate) / cd.cell, 0, cd.cells_y);
-    const int y1 = FloorClamped((uv.y() + gate) / cd.cell, -1, cd.cells_y - 1);
+    const int x0 = FloorClamped((uv.x() - gate) * cd.inv_cell, 0, cd.cells_x);
+    const int x1 = FloorClamped((uv.x() + gate) * cd.inv_cell, -1, cd.cells_x - 1);
+    const int y0 = FloorClamped((uv.y() - gate) * cd.inv_cell, 0, cd.cells_y);
+    const int y1 = FloorClamped((uv.y() + gate) * cd.inv_cell, -1, cd.cells_y - 1);
     int best = -1;
     double best_d2 = gate * gate;
     for (int cy = y0; cy <= y1; ++cy) {
@@ -300,6 +301,7 @@ struct Reconstructor::Impl {
     }
     // Grid over the image (blobs outside it are clamped into the border cells).
     cd.cell = std::max(16.0, 2.0 * std::max(options.reprojection_gate_px, options.seed_gate_px));
+    cd.inv_cell = 1.0 / cd.cell;
     cd.cells_x = std::max(1, static_cast<int>(std::ceil(cam.intrinsics.width / cd.cell)));
     cd.cells_y = std::max(1, static_cast<int>(std::ceil(cam.intrinsics.height / cd.cell)));
     cd.open_usable = cd.unexplained_usable;
@@ -317,8 +319,8 @@ struct Reconstructor::Impl {
     for (size_t b = 0; b < n; ++b) {
       const Eigen::Vector2d& p = cd->blobs[b].pixel;
       if (!cd->blobs[b].ok) continue;
-      const int cx = FloorClamped(p.x() / cd->cell, 0, cd->cells_x - 1);
-      const int cy = FloorClamped(p.y() / cd->cell, 0, cd->cells_y - 1);
+      const int cx = FloorClamped(p.x() * cd->inv_cell, 0, cd->cells_x - 1);
+      const int cy = FloorClamped(p.y() * cd->inv_cell, 0, cd->cells_y - 1);
       cd->blob_col[b] = cx;
       cd->blob_row[b] = cy;
       ++cd->fill[cx + 1];

@@ -16,33 +16,32 @@ namespace glint::reconstruct {
 class Ldlt3 {
  public:
   explicit Ldlt3(const Eigen::Matrix3d& a) {
-    double m[3][3], given[3];
-    for (int i = 0; i < 3; ++i) {
-      given[i] = std::abs(a(i, i));
-      for (int j = 0; j < 3; ++j) m[i][j] = a(i, j);
-    }
-    for (int k = 0; k < 3; ++k) {
-      int best = k;
-      for (int i = k + 1; i < 3; ++i)
-        if (given[i] > given[best]) best = i;
-      if (best != k) {  // rows carry the factor's columns before k, columns the trailing block
-        for (int j = 0; j < 3; ++j) std::swap(m[k][j], m[best][j]);
-        for (int i = 0; i < 3; ++i) std::swap(m[i][k], m[i][best]);
-        std::swap(given[k], given[best]);
-        std::swap(perm_[k], perm_[best]);
-      }
-      d_[k] = m[k][k];
-      double t[3] = {0.0, 0.0, 0.0};
-      for (int i = k + 1; i < 3; ++i) {
-        t[i] = m[i][k];
-        m[i][k] = d_[k] != 0.0 ? t[i] / d_[k] : 0.0;
-      }
-      for (int i = k + 1; i < 3; ++i)
-        for (int j = k + 1; j < 3; ++j) m[i][j] -= m[i][k] * t[j];
-    }
-    l10_ = m[1][0];
-    l20_ = m[2][0];
-    l21_ = m[2][1];
+    // The pivot order depends only on the diagonal as given, so it is found first (by selects, not
+    // branches): step 0 takes the first row of largest |a_ii|, step 1 the larger of the two left in
+    // the order step 0's swap left them. Then the elimination of P A Pᵀ without pivoting, in the
+    // same operations as pivoting row by row (so the same values to the last bit).
+    const double g[3] = {std::abs(a(0, 0)), std::abs(a(1, 1)), std::abs(a(2, 2))};
+    const bool first_is_1 = g[1] > g[0];
+    const bool first_is_2 = g[2] > (first_is_1 ? g[1] : g[0]);
+    int q0 = first_is_2 ? 2 : (first_is_1 ? 1 : 0);
+    int q1 = first_is_2 ? 1 : (first_is_1 ? 0 : 1);
+    int q2 = first_is_2 ? 0 : 2;
+    if (g[q2] > g[q1]) std::swap(q1, q2);
+    perm_[0] = q0;
+    perm_[1] = q1;
+    perm_[2] = q2;
+    const double* m = a.data();  // column-major: a(i, j) = m[i + 3 j]
+    d_[0] = m[q0 + 3 * q0];
+    const double t1 = m[q1 + 3 * q0], t2 = m[q2 + 3 * q0];
+    l10_ = d_[0] != 0.0 ? t1 / d_[0] : 0.0;
+    l20_ = d_[0] != 0.0 ? t2 / d_[0] : 0.0;
+    const double m11 = m[q1 + 3 * q1] - l10_ * t1;
+    const double m21 = m[q2 + 3 * q1] - l20_ * t1;
+    double m22 = m[q2 + 3 * q2] - l20_ * t2;
+    d_[1] = m11;
+    l21_ = d_[1] != 0.0 ? m21 / d_[1] : 0.0;
+    m22 -= l21_ * m21;
+    d_[2] = m22;
   }
 
   // False if the matrix had a NaN or an infinity.

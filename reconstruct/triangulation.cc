@@ -168,13 +168,30 @@ struct Linearisation {
   double sum_sq = 0.0;  // px²
 };
 
-// Residuals, normal matrix and gradient at `point`; errors (px per observation, room for every
-// observation) are written when given. False if the point is behind a camera.
-bool Linearise(const std::vector<ProjectionCamera>& cameras,
-               const std::vector<Observation>& observations,
-               const Eigen::Vector3d& point,
-               Linearisation* lin,
-               double* errors) {
+// ProjectRows' pinhole case in scalars, f/z folded into one factor per row (the same values).
+inline void PinholeRows(const ProjectionCamera& camera,
+                        const Eigen::Vector3d& p,
+                        Eigen::Vector2d* uv,
+                        Eigen::Vector3d* du,
+                        Eigen::Vector3d* dv) {
+  const Eigen::Matrix3d& R = camera.rotation;
+  const CameraIntrinsics& in = camera.intrinsics;
+  const double inv_z = 1.0 / p.z();
+  const double x = p.x() * inv_z, y = p.y() * inv_z;
+  const double fu = in.fx * inv_z, fv = in.fy * inv_z;
+  *uv = Eigen::Vector2d(in.fx * x + in.cx, in.fy * y + in.cy);
+  *du = Eigen::Vector3d(fu * (R(0, 0) - x * R(2, 0)), fu * (R(0, 1) - x * R(2, 1)), fu * (R(0, 2) - x * R(2, 2)));
+  *dv = Eigen::Vector3d(fv * (R(1, 0) - y * R(2, 0)), fv * (R(1, 1) - y * R(2, 1)), fv * (R(1, 2) - y * R(2, 2)));
+}
+
+// Linearise's loop; kPinholeOnly: every observation's camera is a pinhole, so the loop calls no
+// function (the distorted case's call would make the compiler keep the sums on the stack).
+template <bool kPinholeOnly>
+bool LineariseViews(const std::vector<ProjectionCamera>& cameras,
+                    const std::vector<Observation>& observations,
+                    const Eigen::Vector3d& point,
+                    Linearisation* lin,
+                    double* errors) {
   // Sums in locals (JᵀJ's upper triangle, Jᵀr, |r|²): the compiler keeps them in registers.
   double s00 = 0.0, s01 = 0.0, s02 = 0.0, s11 = 0.0, s12 = 0.0, s22 = 0.0, sum_sq = 0.0;
   Eigen::Vector3d g = Eigen::Vector3d::Zero();
@@ -185,18 +202,10 @@ bool Linearise(const std::vector<ProjectionCamera>& cameras,
     if (!(p.z() > 1e-9)) return false;
     Eigen::Vector2d uv;
     Eigen::Vector3d du, dv;  // the rows of J = d(u, v)/d(point)
-    if (camera.distorted) {
+    if (!kPinholeOnly && camera.distorted) {
       ProjectRows(camera, p, &uv, &du, &dv);
     } else {
-      // ProjectRows' pinhole case in scalars, f/z folded into one factor per row.
-      const Eigen::Matrix3d& R = camera.rotation;
-      const CameraIntrinsics& in = camera.intrinsics;
-      const double inv_z = 1.0 / p.z();
-      const double x = p.x() * inv_z, y = p.y() * inv_z;
-      const double fu = in.fx * inv_z, fv = in.fy * inv_z;
-      uv = Eigen::Vector2d(in.fx * x + in.cx, in.fy * y + in.cy);
-      du = Eigen::Vector3d(fu * (R(0, 0) - x * R(2, 0)), fu * (R(0, 1) - x * R(2, 1)), fu * (R(0, 2) - x * R(2, 2)));
-      dv = Eigen::Vector3d(fv * (R(1, 0) - y * R(2, 0)), fv * (R(1, 1) - y * R(2, 1)), fv * (R(1, 2) - y * R(2, 2)));
+      PinholeRows(camera, p, &uv, &du, &dv);
     }
     const double ru = uv.x() - o.pixel.x(), rv = uv.y() - o.pixel.y();
     s00 += du.x() * du.x() + dv.x() * dv.x();
@@ -214,6 +223,19 @@ bool Linearise(const std::vector<ProjectionCamera>& cameras,
   lin->Jtr = g;
   lin->sum_sq = sum_sq;
   return true;
+}
+
+// Residuals, normal matrix and gradient at `point`; errors (px per observation, room for every
+// observation) are written when given. False if the point is behind a camera.
+bool Linearise(const std::vector<ProjectionCamera>& cameras,
+               const std::vector<Observation>& observations,
+               const Eigen::Vector3d& point,
+               Linearisation* lin,
+               double* errors) {
+  bool pinhole_only = true;
+  for (const Observation& o : observations) pinhole_only = pinhole_only && !cameras[o.camera].distorted;
+  return pinhole_only ? LineariseViews<true>(cameras, observations, point, lin, errors)
+                      : LineariseViews<false>(cameras, observations, point, lin, errors);
 }
 
 // The quality figures of `point`, whose linearisation `lin` (with the LDLᵀ of its JᵀJ) and per-view

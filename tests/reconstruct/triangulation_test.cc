@@ -1,8 +1,12 @@
 #include "reconstruct/triangulation.h"
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <limits>
 #include <random>
+#include <utility>
 
 #include <gtest/gtest.h>
 
@@ -174,6 +178,85 @@ TEST(Triangulation, Ldlt3MatchesEigensLdlt) {
   Eigen::Matrix3d bad = Eigen::Matrix3d::Identity();
   bad(1, 1) = std::nan("");
   EXPECT_FALSE(Ldlt3(bad).ok());
+}
+
+namespace {
+
+// The pivoted LDLᵀ row by row (the swap at each step as it comes, Golub & Van Loan 4.2.9), as Ldlt3
+// computed it before it chose its pivots first: its solution of a x = b and its smallest pivot.
+std::pair<Eigen::Vector3d, double> RowByRowLdltSolve(const Eigen::Matrix3d& a, const Eigen::Vector3d& b) {
+  double m[3][3], given[3], d[3];
+  int perm[3] = {0, 1, 2};
+  for (int i = 0; i < 3; ++i) {
+    given[i] = std::abs(a(i, i));
+    for (int j = 0; j < 3; ++j) m[i][j] = a(i, j);
+  }
+  for (int k = 0; k < 3; ++k) {
+    int best = k;
+    for (int i = k + 1; i < 3; ++i)
+      if (given[i] > given[best]) best = i;
+    if (best != k) {
+      for (int j = 0; j < 3; ++j) std::swap(m[k][j], m[best][j]);
+      for (int i = 0; i < 3; ++i) std::swap(m[i][k], m[i][best]);
+      std::swap(given[k], given[best]);
+      std::swap(perm[k], perm[best]);
+    }
+    d[k] = m[k][k];
+    double t[3] = {0.0, 0.0, 0.0};
+    for (int i = k + 1; i < 3; ++i) {
+      t[i] = m[i][k];
+      m[i][k] = d[k] != 0.0 ? t[i] / d[k] : 0.0;
+    }
+    for (int i = k + 1; i < 3; ++i)
+      for (int j = k + 1; j < 3; ++j) m[i][j] -= m[i][k] * t[j];
+  }
+  auto divide = [](double y, double p) { return std::abs(p) > std::numeric_limits<double>::min() ? y / p : 0.0; };
+  double y0 = b(perm[0]), y1 = b(perm[1]), y2 = b(perm[2]);
+  y1 -= m[1][0] * y0;
+  y2 -= m[2][0] * y0 + m[2][1] * y1;
+  y0 = divide(y0, d[0]);
+  y1 = divide(y1, d[1]);
+  y2 = divide(y2, d[2]);
+  y1 -= m[2][1] * y2;
+  y0 -= m[1][0] * y1 + m[2][0] * y2;
+  Eigen::Vector3d x;
+  x(perm[0]) = y0;
+  x(perm[1]) = y1;
+  x(perm[2]) = y2;
+  return {x, std::min({d[0], d[1], d[2]})};
+}
+
+}  // namespace
+
+// Ldlt3 chooses its pivots before eliminating: the same solutions and pivots, bit for bit, as
+// pivoting row by row, including diagonals whose magnitudes tie (the order of ties decides).
+TEST(Triangulation, Ldlt3EqualsRowByRowPivotingBitForBit) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::uniform_int_distribution<int> pick(0, 3);
+  for (int trial = 0; trial < 2000; ++trial) {
+    Eigen::Matrix3d g;
+    for (int i = 0; i < 9; ++i) g(i / 3, i % 3) = u(rng);
+    Eigen::Matrix3d a =
+        trial % 2 == 0 ? Eigen::Matrix3d(g * g.transpose()) : Eigen::Matrix3d(0.5 * (g + g.transpose()));
+    // Ties of |a_ii| (equal or opposite values) in every pattern, and zero pivots.
+    const double tie = u(rng);
+    for (int i = 0; i < 3; ++i) {
+      const int k = pick(rng);
+      if (k == 1) a(i, i) = tie;
+      if (k == 2) a(i, i) = -tie;
+      if (k == 3 && trial % 7 == 0) a(i, i) = 0.0;
+    }
+    const Ldlt3 ours(a);
+    for (int r = 0; r < 3; ++r) {
+      const Eigen::Vector3d b(u(rng), u(rng), u(rng));
+      const auto [x, min_pivot] = RowByRowLdltSolve(a, b);
+      const Eigen::Vector3d y = ours.Solve(b);
+      for (int i = 0; i < 3; ++i)
+        ASSERT_EQ(std::memcmp(&x(i), &y(i), sizeof(double)), 0) << a << "\n" << x << " vs " << y;
+      ASSERT_TRUE(min_pivot == ours.MinPivot() || (std::isnan(min_pivot) && std::isnan(ours.MinPivot()))) << a;
+    }
+  }
 }
 
 TEST(Triangulation, ParallelRaysAreAnExpectedFailure) {
