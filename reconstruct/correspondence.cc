@@ -172,6 +172,7 @@ struct Reconstructor::Impl {
   double cos_occluder_angle = 1.0;
   std::vector<Eigen::Vector3d> centres;          // camera centres, world
   std::vector<ProjectionCamera> projection;      // the rig's cameras prepared for projection
+  std::vector<Eigen::Vector2d> image_max;        // per camera: (width, height) - 1 - image_margin_px, px
   std::vector<double> camera_noise_px;           // centroid noise per axis of each camera
   geometry::CalibrationNoise calibration_noise;  // the rig's calibration covariance (empty: none or not used)
   // Scratch of MarkerCovariance: each view's camera, d(u,v)/dX and centroid noise.
@@ -184,6 +185,9 @@ struct Reconstructor::Impl {
     cos_occluder_angle = std::cos(options.occluder_min_ray_angle_deg * kPi / 180.0);
     for (const Camera& cam : rig.cameras) centres.push_back(cam.CentreInWorld());
     projection = ProjectionCameras(rig);
+    for (const Camera& cam : rig.cameras)
+      image_max.emplace_back(cam.intrinsics.width - 1 - options.image_margin_px,
+                             cam.intrinsics.height - 1 - options.image_margin_px);
     camera_noise_px = geometry::RigCentroidNoise(rig, options.refine.pixel_sigma);
     if (options.calibration_noise) calibration_noise = geometry::CalibrationNoise(rig);
     for (int i = 0; i < num_cameras; ++i) {
@@ -221,8 +225,7 @@ struct Reconstructor::Impl {
       return false;
     }
     const double m = options.image_margin_px;
-    return uv->x() >= m && uv->y() >= m && uv->x() <= cam.intrinsics.width - 1 - m &&
-           uv->y() <= cam.intrinsics.height - 1 - m;
+    return uv->x() >= m && uv->y() >= m && uv->x() <= image_max[c].x() && uv->y() <= image_max[c].y();
   }
 
   // Nearest blob of camera c within `gate` px of uv; -1 if none (of equally near ones, the last in
@@ -807,13 +810,24 @@ struct Reconstructor::Impl {
   // Step 5: greedy conflict resolution, most views first, then smallest residual; the markers into
   // *markers (its elements reused).
   void ResolveConflicts(CorrespondenceStats* st, std::vector<Marker3D>* markers) {
-    using Key = std::tuple<int, double, int, int>;  // (-views, residual, id, version)
-    std::priority_queue<Key, std::vector<Key>, std::greater<Key>> queue;
-    for (int id = 0; id < num_hyps; ++id) queue.emplace(-hyps[id].NumViews(), hyps[id].fit.residual_px, id, 0);
+    // The queue is this frame's hypotheses sorted once, merged with a heap of the refitted ones
+    // (the same order as one heap of all: keys are unique by (id, version)).
+    using Key = ConflictKey;
+    std::vector<Key>& sorted = conflict_keys;
+    sorted.clear();
+    for (int id = 0; id < num_hyps; ++id) sorted.emplace_back(-hyps[id].NumViews(), hyps[id].fit.residual_px, id, 0);
+    std::sort(sorted.begin(), sorted.end());
+    std::priority_queue<Key, std::vector<Key>, std::greater<Key>> refitted;
+    size_t next = 0;
     int accepted = 0;
-    while (!queue.empty()) {
-      const auto [neg_views, residual, id, version] = queue.top();
-      queue.pop();
+    while (next < sorted.size() || !refitted.empty()) {
+      const bool from_sorted = refitted.empty() || (next < sorted.size() && sorted[next] < refitted.top());
+      const auto [neg_views, residual, id, version] = from_sorted ? sorted[next] : refitted.top();
+      if (from_sorted) {
+        ++next;
+      } else {
+        refitted.pop();
+      }
       (void)neg_views;
       (void)residual;
       Hypothesis& h = hyps[id];
@@ -829,7 +843,7 @@ struct Reconstructor::Impl {
       if (conflict) {
         if (h.NumViews() < options.min_views || !Refit(&h)) continue;
         ++h.version;
-        queue.emplace(-h.NumViews(), h.fit.residual_px, id, h.version);
+        refitted.emplace(-h.NumViews(), h.fit.residual_px, id, h.version);
         continue;
       }
       const int views = h.NumViews();
@@ -881,7 +895,9 @@ struct Reconstructor::Impl {
     if (stats) *stats = st;
   }
 
-  std::vector<Observation> obs_scratch;  // per Build / refit
+  using ConflictKey = std::tuple<int, double, int, int>;  // (-views, residual, id, version)
+  std::vector<ConflictKey> conflict_keys;                 // per frame: the hypotheses in conflict order
+  std::vector<Observation> obs_scratch;                   // per Build / refit
   std::vector<Ray> ray_scratch;
   std::vector<int> assign_scratch;  // per seed or pair: the blob of each camera
   std::vector<Ray> seed_rays;       // per seed: the rays of its nearest blobs

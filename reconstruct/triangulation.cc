@@ -317,7 +317,9 @@ bool RefinePoint(const RefineOptions& options,
   double* errors_c = errors + (n > kStack ? n : kStack);
   Eigen::Vector3d x = initial;
   Linearisation lin, lin_c;
-  if (!Linearise(cameras, observations, x, &lin, errors)) return false;
+  // The start's per-view errors are only needed if the point stays there (rare): not taken now.
+  if (!Linearise(cameras, observations, x, &lin, nullptr)) return false;
+  bool have_errors = false;
   Ldlt3 ldlt(lin.JtJ);  // always of lin.JtJ (Finish needs it too)
   int it = 0;
   for (; it < options.max_iterations; ++it) {
@@ -342,12 +344,15 @@ bool RefinePoint(const RefineOptions& options,
     lin = lin_c;
     ldlt = Ldlt3(lin.JtJ);
     std::swap(errors, errors_c);
+    have_errors = true;
     if ((scale * step).norm() < options.step_tolerance) {
       ++it;
       break;
     }
   }
-  // The linearisation at x is the last accepted one: Finish does not need to repeat it.
+  // The linearisation at x is the last accepted one: Finish does not need to repeat it (only the
+  // start's errors, the same linearisation again).
+  if (!have_errors && !Linearise(cameras, observations, x, &lin, errors)) return false;
   return Finish(options, observations, x, rays, it, lin, ldlt, errors, out);
 }
 
