@@ -225,15 +225,22 @@ bool LineariseViews(const std::vector<ProjectionCamera>& cameras,
   return true;
 }
 
+// True if every observation's camera is a pinhole (no distortion coefficients).
+bool PinholeOnly(const std::vector<ProjectionCamera>& cameras, const std::vector<Observation>& observations) {
+  bool pinhole_only = true;
+  for (const Observation& o : observations) pinhole_only = pinhole_only && !cameras[o.camera].distorted;
+  return pinhole_only;
+}
+
 // Residuals, normal matrix and gradient at `point`; errors (px per observation, room for every
-// observation) are written when given. False if the point is behind a camera.
+// observation) are written when given. False if the point is behind a camera. pinhole_only:
+// PinholeOnly(cameras, observations).
 bool Linearise(const std::vector<ProjectionCamera>& cameras,
                const std::vector<Observation>& observations,
+               bool pinhole_only,
                const Eigen::Vector3d& point,
                Linearisation* lin,
                double* errors) {
-  bool pinhole_only = true;
-  for (const Observation& o : observations) pinhole_only = pinhole_only && !cameras[o.camera].distorted;
   return pinhole_only ? LineariseViews<true>(cameras, observations, point, lin, errors)
                       : LineariseViews<false>(cameras, observations, point, lin, errors);
 }
@@ -316,9 +323,10 @@ bool RefinePoint(const RefineOptions& options,
   double* errors = n > kStack ? heap.data() : stack;
   double* errors_c = errors + (n > kStack ? n : kStack);
   Eigen::Vector3d x = initial;
+  const bool pinhole_only = PinholeOnly(cameras, observations);
   Linearisation lin, lin_c;
   // The start's per-view errors are only needed if the point stays there (rare): not taken now.
-  if (!Linearise(cameras, observations, x, &lin, nullptr)) return false;
+  if (!Linearise(cameras, observations, pinhole_only, x, &lin, nullptr)) return false;
   bool have_errors = false;
   Ldlt3 ldlt(lin.JtJ);  // always of lin.JtJ (Finish needs it too)
   int it = 0;
@@ -334,7 +342,7 @@ bool RefinePoint(const RefineOptions& options,
     Eigen::Vector3d candidate;
     for (int halving = 0; halving < 6; ++halving, scale *= 0.5) {
       candidate = x + scale * step;
-      if (Linearise(cameras, observations, candidate, &lin_c, errors_c) && lin_c.sum_sq <= lin.sum_sq) {
+      if (Linearise(cameras, observations, pinhole_only, candidate, &lin_c, errors_c) && lin_c.sum_sq <= lin.sum_sq) {
         improved = true;
         break;
       }
@@ -352,7 +360,7 @@ bool RefinePoint(const RefineOptions& options,
   }
   // The linearisation at x is the last accepted one: Finish does not need to repeat it (only the
   // start's errors, the same linearisation again).
-  if (!have_errors && !Linearise(cameras, observations, x, &lin, errors)) return false;
+  if (!have_errors && !Linearise(cameras, observations, pinhole_only, x, &lin, errors)) return false;
   return Finish(options, observations, x, rays, it, lin, ldlt, errors, out);
 }
 
