@@ -311,6 +311,16 @@ struct Reconstructor::Impl {
     SortGrid(&cd, n);
   }
 
+  // Each entry of *v becomes the sum of it and the entries before it (the running sum in a register:
+  // adding each entry to the one just stored waited for the store every step).
+  static void PrefixSums(std::vector<int>* v) {
+    int sum = 0;
+    for (int& x : *v) {
+      sum += x;
+      x = sum;
+    }
+  }
+
   // cd->grid: the usable blobs sorted by (cell, blob) without a comparison sort, by two counting
   // sorts (a radix sort): by column (blobs ascending), then, stably, by row.
   static void SortGrid(CameraData* cd, size_t n) {
@@ -330,11 +340,11 @@ struct Reconstructor::Impl {
       ++cd->row_start[cy + 1];
       ++usable;
     }
-    for (int x = 0; x < cd->cells_x; ++x) cd->fill[x + 1] += cd->fill[x];
+    PrefixSums(&cd->fill);
     cd->by_col.resize(usable);
     for (size_t b = 0; b < n; ++b)
       if (cd->blob_col[b] >= 0) cd->by_col[cd->fill[cd->blob_col[b]]++] = static_cast<int>(b);
-    for (int y = 0; y < cd->cells_y; ++y) cd->row_start[y + 1] += cd->row_start[y];
+    PrefixSums(&cd->row_start);
     cd->fill.assign(cd->row_start.begin(), cd->row_start.end() - 1);
     cd->grid.resize(usable);
     for (const int b : cd->by_col) {
