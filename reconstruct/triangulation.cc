@@ -184,9 +184,7 @@ inline void PinholeRows(const ProjectionCamera& camera,
   *dv = Eigen::Vector3d(fv * (R(1, 0) - y * R(2, 0)), fv * (R(1, 1) - y * R(2, 1)), fv * (R(1, 2) - y * R(2, 2)));
 }
 
-// Linearise's loop; kPinholeOnly: every observation's camera is a pinhole, so the loop calls no
-// function (the distorted case's call would make the compiler keep the sums on the stack).
-template <bool kPinholeOnly>
+// Linearise's loop over cameras of any model.
 bool LineariseViews(const std::vector<ProjectionCamera>& cameras,
                     const std::vector<Observation>& observations,
                     const Eigen::Vector3d& point,
@@ -202,7 +200,7 @@ bool LineariseViews(const std::vector<ProjectionCamera>& cameras,
     if (!(p.z() > 1e-9)) return false;
     Eigen::Vector2d uv;
     Eigen::Vector3d du, dv;  // the rows of J = d(u, v)/d(point)
-    if (!kPinholeOnly && camera.distorted) {
+    if (camera.distorted) {
       ProjectRows(camera, p, &uv, &du, &dv);
     } else {
       PinholeRows(camera, p, &uv, &du, &dv);
@@ -225,6 +223,53 @@ bool LineariseViews(const std::vector<ProjectionCamera>& cameras,
   return true;
 }
 
+// Linearise's loop where every camera is a pinhole: the same operations as LineariseViews', each
+// pair of them for u and v done as one two-lane operation (Eigen's SSE2 packets): a column of J is
+// (du/dX_c, dv/dX_c) = (f_u, f_v) ((R_0c, R_1c) - (x, y) R_2c), and each sum of a u and a v term
+// the sum of the two lanes (addition commutes, so the values are the same to the last bit). No call
+// in the loop, so the sums stay in registers.
+bool LinearisePinholeViews(const std::vector<ProjectionCamera>& cameras,
+                           const std::vector<Observation>& observations,
+                           const Eigen::Vector3d& point,
+                           Linearisation* lin,
+                           double* errors) {
+  double s00 = 0.0, s01 = 0.0, s02 = 0.0, s11 = 0.0, s12 = 0.0, s22 = 0.0, sum_sq = 0.0;
+  double g0 = 0.0, g1 = 0.0, g2 = 0.0;
+  for (size_t i = 0; i < observations.size(); ++i) {
+    const Observation& o = observations[i];
+    const ProjectionCamera& camera = cameras[o.camera];
+    const Eigen::Vector3d p = camera.ToCamera(point);
+    if (!(p.z() > 1e-9)) return false;
+    const Eigen::Matrix3d& R = camera.rotation;
+    const CameraIntrinsics& in = camera.intrinsics;
+    const double inv_z = 1.0 / p.z();
+    const Eigen::Array2d xy = p.head<2>().array() * inv_z;  // (x, y)
+    const Eigen::Array2d focal(in.fx, in.fy);
+    const Eigen::Array2d f = focal * inv_z;                                                // (f_u, f_v) = (fx, fy) / z
+    const Eigen::Array2d r = focal * xy + Eigen::Array2d(in.cx, in.cy) - o.pixel.array();  // (ru, rv)
+    // Column-major R: (R_0c, R_1c) are adjacent.
+    const Eigen::Array2d c0 = f * (R.col(0).head<2>().array() - xy * R(2, 0));
+    const Eigen::Array2d c1 = f * (R.col(1).head<2>().array() - xy * R(2, 1));
+    const Eigen::Array2d c2 = f * (R.col(2).head<2>().array() - xy * R(2, 2));
+    s00 += (c0 * c0).sum();
+    s01 += (c0 * c1).sum();
+    s02 += (c0 * c2).sum();
+    s11 += (c1 * c1).sum();
+    s12 += (c1 * c2).sum();
+    s22 += (c2 * c2).sum();
+    g0 += (r * c0).sum();
+    g1 += (r * c1).sum();
+    g2 += (r * c2).sum();
+    const double r2 = (r * r).sum();
+    if (errors) errors[i] = std::sqrt(r2);
+    sum_sq += r2;
+  }
+  lin->JtJ << s00, s01, s02, s01, s11, s12, s02, s12, s22;
+  lin->Jtr = Eigen::Vector3d(g0, g1, g2);
+  lin->sum_sq = sum_sq;
+  return true;
+}
+
 // True if every observation's camera is a pinhole (no distortion coefficients).
 bool PinholeOnly(const std::vector<ProjectionCamera>& cameras, const std::vector<Observation>& observations) {
   bool pinhole_only = true;
@@ -241,8 +286,8 @@ bool Linearise(const std::vector<ProjectionCamera>& cameras,
                const Eigen::Vector3d& point,
                Linearisation* lin,
                double* errors) {
-  return pinhole_only ? LineariseViews<true>(cameras, observations, point, lin, errors)
-                      : LineariseViews<false>(cameras, observations, point, lin, errors);
+  return pinhole_only ? LinearisePinholeViews(cameras, observations, point, lin, errors)
+                      : LineariseViews(cameras, observations, point, lin, errors);
 }
 
 // The quality figures of `point`, whose linearisation `lin` (with the LDLᵀ of its JᵀJ) and per-view
