@@ -29,10 +29,17 @@ std::string SegmentFillerOptions::Check() const {
   if (!(joint_window > 0.0)) return "SegmentFillerOptions.joint_window must be > 0 s";
   if (min_fit_frames < 2) return "SegmentFillerOptions.min_fit_frames must be >= 2";
   if (!(max_joint_rms > 0.0)) return "SegmentFillerOptions.max_joint_rms must be > 0 m";
+  if (std::string problem = segmentation.Check(); !problem.empty()) return problem;
+  if (!(segmentation_interval >= 0.0)) return "SegmentFillerOptions.segmentation_interval must be >= 0 s";
+  if (!(joint_validation >= 0.0)) return "SegmentFillerOptions.joint_validation must be >= 0 s";
+  if (!(max_link > 0.0)) return "SegmentFillerOptions.max_link must be > 0 m";
+  if (max_joints < 0) return "SegmentFillerOptions.max_joints must be >= 0";
+  if (!(chained_weight >= 0.0)) return "SegmentFillerOptions.chained_weight must be >= 0";
   if (!(prior_sigma > 0.0) || !(prior_sigma_rate >= 0.0))
     return "SegmentFillerOptions.prior_sigma must be > 0 m and prior_sigma_rate >= 0 m/s";
   if (!(min_sigma > 0.0)) return "SegmentFillerOptions.min_sigma must be > 0 m";
   if (!(distance_range >= 0.0)) return "SegmentFillerOptions.distance_range must be >= 0 m";
+  if (!(distance_prior_rate >= 0.0)) return "SegmentFillerOptions.distance_prior_rate must be >= 0 m/s";
   if (!(distance_sigma_ratio > 0.0)) return "SegmentFillerOptions.distance_sigma_ratio must be > 0";
   if (distance_iterations < 0) return "SegmentFillerOptions.distance_iterations must be >= 0";
   return {};
@@ -48,7 +55,42 @@ void SegmentFiller::Reset(int num_markers, double rate_hz) {
   rate_ = rate_hz;
   n_ = num_markers;
   gaps_.assign(n_, Gap());
+  frame_ = 0;
+  cliques_frame_ = -1;
   stride_ = std::max(1, static_cast<int>(std::lround(options_.stride * rate_hz)));
+}
+
+bool SegmentFiller::CliqueSegment(int i, const uint8_t* measured, const Eigen::Vector3d* positions) {
+  const ConstraintMatrix& cm = rigid_.Constraints();
+  if (cliques_frame_ < 0 || frame_ - cliques_frame_ >= std::lround(options_.segmentation_interval * rate_)) {
+    cliques_ = FindSegments(cm, options_.segmentation);
+    cliques_frame_ = frame_;
+  }
+  const int own = cliques_.segment_of[i];
+  if (own < 0) return false;
+  // The clique's measured markers, most rigid to `to` first, at most `cap`.
+  const auto ranked = [&](int segment, int to, int cap) {
+    std::vector<int> out;
+    for (int j : cliques_.segments[segment])
+      if (j != to && measured[j]) out.push_back(j);
+    std::sort(out.begin(), out.end(), [&](int a, int b) { return cm.Range(to, a) < cm.Range(to, b); });
+    if (static_cast<int>(out.size()) > cap) out.resize(cap);
+    return out;
+  };
+  const std::vector<int> members = ranked(own, i, options_.max_members - 1);
+  if (members.size() < 2) return false;
+  Gap& gap = gaps_[i];
+  gap.members = members;
+  for (int j : members) gap.member_ref.push_back(positions[j]);
+  for (int other : NeighbourSegments(cm, cliques_, own, options_.max_link)) {
+    if (static_cast<int>(gap.joints.size()) >= options_.max_joints) break;
+    Joint joint;
+    joint.parents = ranked(other, i, options_.parent_size);
+    if (joint.parents.size() < 3) continue;
+    for (int j : joint.parents) joint.parent_ref.push_back(positions[j]);
+    gap.joints.push_back(std::move(joint));
+  }
+  return true;
 }
 
 void SegmentFiller::StartGap(int i) {
@@ -69,107 +111,142 @@ void SegmentFiller::StartGap(int i) {
       gap.partner_weight.push_back(1.0 / (sigma * sigma));
     }
   gap.member_ref.push_back(previous[i]);
+  if (options_.use_cliques && CliqueSegment(i, previous_measured, previous)) {
+    gap.clique = true;
+    return;
+  }
+  Joint joint;
   for (int j : cm.RigidNeighbours(i, options_.rigid.max_neighbour_range)) {
     if (!previous_measured[j]) continue;
     if (cm.Range(i, j) <= options_.segment_range && static_cast<int>(gap.members.size()) + 1 < options_.max_members) {
       gap.members.push_back(j);
       gap.member_ref.push_back(previous[j]);
-    } else if (cm.Range(i, j) > options_.segment_range && static_cast<int>(gap.parents.size()) < options_.parent_size) {
-      gap.parents.push_back(j);
-      gap.parent_ref.push_back(previous[j]);
+    } else if (cm.Range(i, j) > options_.segment_range &&
+               static_cast<int>(joint.parents.size()) < options_.parent_size) {
+      joint.parents.push_back(j);
+      joint.parent_ref.push_back(previous[j]);
     }
   }
+  gap.joints.push_back(std::move(joint));
 }
 
-void SegmentFiller::FitJoint(int i) {
-  Gap* gap = &gaps_[i];
-  // SCoRE (Ehrig et al. 2006) on the history before the gap: A x = b per frame with
-  // A = [R_s, -R_p], x = [c_s; c_p], b = t_p - t_s; normal equations, a small ridge towards the midpoint
-  // of the two reference centroids where the relative rotation does not determine the centre.
-  const int fit_parents = static_cast<int>(gap->parents.size());
-  if (fit_parents < 3) return;
+namespace {
+// The SCoRE normal equations of a set of frames.
+struct ScoreSystem {
   Eigen::Matrix<double, 6, 6> ata = Eigen::Matrix<double, 6, 6>::Zero();
   Eigen::Matrix<double, 6, 1> atb = Eigen::Matrix<double, 6, 1>::Zero();
-  double btb = 0.0, segment_ss = 0.0;
-  int frames = 0, segment_points = 0;
-  // The last rigid.train_window s (the ring holds more for the second model, rigid_filler.h).
-  const int history =
-      std::min(rigid_.HistorySize(), static_cast<int>(std::ceil(options_.rigid.train_window * rate_)) + 1);
+  double btb = 0.0;
+  int frames = 0;
+  void Add(const Eigen::Matrix<double, 3, 6>& a, const Eigen::Vector3d& b) {
+    ata += a.transpose() * a;
+    atb += a.transpose() * b;
+    btb += b.squaredNorm();
+    ++frames;
+  }
+  // x = [c_s; c_p], a small ridge towards `mid` where the relative rotation does not determine it.
+  Eigen::Matrix<double, 6, 1> Solve(const Eigen::Vector3d& mid) const {
+    const double lambda = 1e-3 * ata.trace() / 6.0;
+    Eigen::Matrix<double, 6, 6> reg = ata;
+    reg.diagonal().array() += lambda;
+    Eigen::Matrix<double, 6, 1> rhs = atb;
+    rhs.head<3>() += lambda * mid;
+    rhs.tail<3>() += lambda * mid;
+    return reg.ldlt().solve(rhs);
+  }
+  // Root mean square of |A x - b| over the frames.
+  double Rms(const Eigen::Matrix<double, 6, 1>& x) const {
+    const double ss = std::max(0.0, static_cast<double>(x.dot(ata * x) - 2.0 * x.dot(atb) + btb));
+    return std::sqrt(ss / std::max(1, frames));
+  }
+};
+}  // namespace
+
+void SegmentFiller::FitJoint(int i, Joint* joint) {
+  Gap* gap = &gaps_[i];
+  // SCoRE (Ehrig et al. 2006) on the history before the gap: A x = b per frame with
+  // A = [R_s, -R_p], x = [c_s; c_p], b = t_p - t_s. The joint's skill on the recent past: SCoRE fitted
+  // on the frames older than joint_validation s predicts the newer ones (held out), and that residual,
+  // not the fit's own, weights the joint (a joint fitted while the limb barely turned fits its frames
+  // well and predicts the next motion badly).
+  if (joint->parents.size() < 3) return;
+  ScoreSystem all, older, recent;
+  double segment_ss = 0.0;
+  int segment_points = 0;
+  const int holdout = static_cast<int>(std::lround(options_.joint_validation * rate_));
+  // The last joint_window s (the ring holds more for the second model, rigid_filler.h).
+  const int history = std::min(rigid_.HistorySize(), static_cast<int>(std::ceil(options_.joint_window * rate_)) + 1);
   for (int k = 1; k < history; k += stride_) {  // k = 0 is this frame, where i is missing
     const uint8_t* measured = rigid_.HistoryMeasured(k);
     const Eigen::Vector3d* positions = rigid_.HistoryPositions(k);
-    bool all = measured[i];
-    for (int j : gap->members) all = all && measured[j];
-    for (int j : gap->parents) all = all && measured[j];
-    if (!all) continue;
+    bool every = measured[i];
+    for (int j : gap->members) every = every && measured[j];
+    for (int j : joint->parents) every = every && measured[j];
+    if (!every) continue;
     to_.assign(1, positions[i]);
     for (int j : gap->members) to_.push_back(positions[j]);
     to2_.clear();
-    for (int j : gap->parents) to2_.push_back(positions[j]);
+    for (int j : joint->parents) to2_.push_back(positions[j]);
     const auto s = geometry::AlignPoints(gap->member_ref, to_, false, {}, options_.rigid.model.min_sv_ratio);
-    const auto p = geometry::AlignPoints(gap->parent_ref, to2_, false, {}, options_.rigid.model.min_sv_ratio);
+    const auto p = geometry::AlignPoints(joint->parent_ref, to2_, false, {}, options_.rigid.model.min_sv_ratio);
     if (!s || !p) continue;
     Eigen::Matrix<double, 3, 6> a;
     a << s->R, -p->R;
     const Eigen::Vector3d b = p->t - s->t;
-    ata += a.transpose() * a;
-    atb += a.transpose() * b;
-    btb += b.squaredNorm();
+    all.Add(a, b);
+    (k <= holdout ? recent : older).Add(a, b);
     for (size_t m = 0; m < to_.size(); ++m) segment_ss += ((*s) * gap->member_ref[m] - to_[m]).squaredNorm();
     segment_points += static_cast<int>(to_.size());
-    ++frames;
   }
-  if (frames < options_.min_fit_frames) return;
+  if (all.frames < options_.min_fit_frames) return;
   Eigen::Vector3d cs = Eigen::Vector3d::Zero(), cp = Eigen::Vector3d::Zero();
   for (const Eigen::Vector3d& q : gap->member_ref) cs += q;
-  for (const Eigen::Vector3d& q : gap->parent_ref) cp += q;
-  const Eigen::Vector3d mid = 0.5 * (cs / gap->member_ref.size() + cp / gap->parent_ref.size());
-  const double lambda = 1e-3 * ata.trace() / 6.0;
-  Eigen::Matrix<double, 6, 6> reg = ata;
-  reg.diagonal().array() += lambda;
-  Eigen::Matrix<double, 6, 1> rhs = atb;
-  rhs.head<3>() += lambda * mid;
-  rhs.tail<3>() += lambda * mid;
-  const Eigen::Matrix<double, 6, 1> x = reg.ldlt().solve(rhs);
+  for (const Eigen::Vector3d& q : joint->parent_ref) cp += q;
+  const Eigen::Vector3d mid = 0.5 * (cs / gap->member_ref.size() + cp / joint->parent_ref.size());
+  const Eigen::Matrix<double, 6, 1> x = all.Solve(mid);
   if (!x.allFinite()) return;
-  const double residual = std::max(0.0, static_cast<double>(x.dot(ata * x) - 2.0 * x.dot(atb) + btb));
-  gap->joint_rms = std::sqrt(residual / frames);
-  gap->segment_rms = std::sqrt(segment_ss / std::max(1, segment_points));
-  gap->joint_segment = x.head<3>();
-  gap->joint_parent = x.tail<3>();
-  gap->joint_ok = gap->joint_rms <= options_.max_joint_rms;
+  joint->rms = all.Rms(x);
+  joint->skill_rms = joint->rms;
+  if (holdout > 0 && older.frames >= options_.min_fit_frames && recent.frames > 0) {
+    const Eigen::Matrix<double, 6, 1> y = older.Solve(mid);
+    if (y.allFinite()) joint->skill_rms = std::max(joint->rms, recent.Rms(y));
+  }
+  // The segment's own residual: from its first fitted joint (the frames where i's members were seen).
+  if (gap->segment_rms == 0.0) gap->segment_rms = std::sqrt(segment_ss / std::max(1, segment_points));
+  joint->in_segment = x.head<3>();
+  joint->in_parent = x.tail<3>();
+  joint->ok = joint->rms <= options_.max_joint_rms;
 }
 
 bool SegmentFiller::FitSegment(int i,
                                const std::vector<Sample>& frame,
-                               const std::vector<Sample>& prior,
+                               const std::vector<Sample>& current,
                                Eigen::Vector3d* out) {
   Gap& gap = gaps_[i];
-  if (gap.members.size() < 2 || !prior[i].Valid()) return false;
+  if (gap.members.size() < 2 || !prior_[i].Valid()) return false;
   // A segment that lost only i keeps the rigid fill, which its visible members already carry.
   bool any_lost = false;
   for (int j : gap.members) any_lost = any_lost || !IsMeasured(frame[j]);
   if (!any_lost) return false;
   if (!gap.joint_fitted) {
     gap.joint_fitted = true;
-    FitJoint(i);
+    for (Joint& joint : gap.joints) FitJoint(i, &joint);
   }
   const double t = gap.frames / rate_;
   const double sp = options_.prior_sigma + options_.prior_sigma_rate * t;
   const double ss = std::max(options_.min_sigma, gap.segment_rms);
   const double w_prior = 1.0 / (sp * sp), w_visible = 1.0 / (ss * ss);
   from_.assign(1, gap.member_ref[0]);
-  to_.assign(1, prior[i].position);
+  to_.assign(1, prior_[i].position);
   weights_.assign(1, w_prior);
-  int anchors = 0, lost = 0;  // visible members and the joint; missing members
+  int anchors = 0, lost = 0;  // visible members and the joints; missing members
   for (size_t m = 0; m < gap.members.size(); ++m) {
     const int j = gap.members[m];
     if (IsMeasured(frame[j])) {
       to_.push_back(frame[j].position);
       weights_.push_back(w_visible);
       ++anchors;
-    } else if (prior[j].Valid()) {
-      to_.push_back(prior[j].position);
+    } else if (prior_[j].Valid()) {
+      to_.push_back(prior_[j].position);
       weights_.push_back(w_prior);
       ++lost;
     } else {
@@ -177,23 +254,24 @@ bool SegmentFiller::FitSegment(int i,
     }
     from_.push_back(gap.member_ref[m + 1]);
   }
-  if (gap.joint_ok) {
-    bool parents_visible = true;
+  for (const Joint& joint : gap.joints) {
+    if (!joint.ok) continue;
+    // The parent's markers as they stand: measured, or this frame's fill of the parent (the chain).
+    bool parents_valid = true, parents_measured = true;
     to2_.clear();
-    for (int j : gap.parents) {
-      parents_visible = parents_visible && IsMeasured(frame[j]);
-      to2_.push_back(frame[j].position);
+    for (int j : joint.parents) {
+      parents_valid = parents_valid && current[j].Valid();
+      parents_measured = parents_measured && IsMeasured(frame[j]);
+      to2_.push_back(current[j].position);
     }
-    const auto p = parents_visible
-                       ? geometry::AlignPoints(gap.parent_ref, to2_, false, {}, options_.rigid.model.min_sv_ratio)
-                       : std::nullopt;
-    if (p) {
-      from_.push_back(gap.joint_segment);
-      to_.push_back((*p) * gap.joint_parent);
-      const double sj = std::max(options_.min_sigma, std::hypot(gap.joint_rms, gap.segment_rms));
-      weights_.push_back(1.0 / (sj * sj));
-      ++anchors;
-    }
+    if (!parents_valid || (!parents_measured && !gap.clique)) continue;
+    const auto p = geometry::AlignPoints(joint.parent_ref, to2_, false, {}, options_.rigid.model.min_sv_ratio);
+    if (!p) continue;
+    from_.push_back(joint.in_segment);
+    to_.push_back((*p) * joint.in_parent);
+    const double sj = std::max(options_.min_sigma, std::hypot(joint.skill_rms, gap.segment_rms));
+    weights_.push_back((parents_measured ? 1.0 : options_.chained_weight) / (sj * sj));
+    ++anchors;
   }
   if (anchors == 0 || lost == 0) return false;
   const auto s = geometry::AlignPoints(from_, to_, false, weights_, options_.rigid.model.min_sv_ratio);
@@ -204,10 +282,21 @@ bool SegmentFiller::FitSegment(int i,
   return true;
 }
 
+// Whether every marker of i's joints' parents is measured or already filled in this frame.
+bool SegmentFiller::ParentsReady(int i, const std::vector<uint8_t>& done) const {
+  for (const Joint& joint : gaps_[i].joints)
+    for (int j : joint.parents)
+      if (!done[j]) return false;
+  return true;
+}
+
 void SegmentFiller::Push(const std::vector<Sample>& frame, std::vector<Sample>* filled) {
   GLINT_CHECK(static_cast<int>(frame.size()) == n_);
   rigid_.Push(frame, &prior_);
+  ++frame_;
   filled->assign(prior_.begin(), prior_.end());
+  missing_.clear();
+  done_.assign(n_, 1);
   for (int i = 0; i < n_; ++i) {
     Gap& gap = gaps_[i];
     if (IsMeasured(frame[i])) {
@@ -216,11 +305,22 @@ void SegmentFiller::Push(const std::vector<Sample>& frame, std::vector<Sample>* 
     }
     if (!prior_[i].Valid()) continue;  // never seen: stays missing
     if (!gap.active) StartGap(i);
-    Eigen::Vector3d p = prior_[i].position;
-    gap.segment_fit = FitSegment(i, frame, prior_, &p);
-    (*filled)[i] = PredictedSample(p, Method());
-    ++gap.frames;
+    missing_.push_back(i);
+    done_[i] = 0;
   }
+  // The chain: a segment whose parents are measured or filled goes first, so that a child lost with
+  // its parent is placed through the parent's fill; after kPasses the rest with the parents' priors.
+  constexpr int kPasses = 3;
+  for (int pass = 0; pass <= kPasses; ++pass)
+    for (int i : missing_) {
+      if (done_[i] || (pass < kPasses && !ParentsReady(i, done_))) continue;
+      Gap& gap = gaps_[i];
+      Eigen::Vector3d p = prior_[i].position;
+      gap.segment_fit = FitSegment(i, frame, *filled, &p);
+      (*filled)[i] = PredictedSample(p, Method());
+      ++gap.frames;
+      done_[i] = 1;
+    }
   if (options_.distance_range > 0.0) RefineDistances(filled);
 }
 
@@ -242,7 +342,7 @@ void SegmentFiller::RefineDistances(std::vector<Sample>* filled) {
       const int i = missing_[m];
       const Gap& gap = gaps_[i];
       const double t = (gap.frames - 1) / rate_;
-      const double sp = options_.prior_sigma + options_.prior_sigma_rate * t;
+      const double sp = options_.prior_sigma + options_.distance_prior_rate * t;
       const double w_prior = 1.0 / (sp * sp);
       const Eigen::Vector3d p = (*filled)[i].position, e = start_[m];
       Eigen::Matrix3d a = w_prior * Eigen::Matrix3d::Identity();
