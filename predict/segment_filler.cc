@@ -256,11 +256,12 @@ bool SegmentFiller::FitSegment(int i,
   }
   for (const Joint& joint : gap.joints) {
     if (!joint.ok) continue;
-    // The parent's markers as they stand: measured, or this frame's fill of the parent (the chain).
+    // The parent's markers as they stand: measured, or this frame's fill of the parent (the chain;
+    // a parent not filled yet in this frame has no joint).
     bool parents_valid = true, parents_measured = true;
     to2_.clear();
     for (int j : joint.parents) {
-      parents_valid = parents_valid && current[j].Valid();
+      parents_valid = parents_valid && current[j].Valid() && done_[j];
       parents_measured = parents_measured && IsMeasured(frame[j]);
       to2_.push_back(current[j].position);
     }
@@ -282,12 +283,16 @@ bool SegmentFiller::FitSegment(int i,
   return true;
 }
 
-// Whether every marker of i's joints' parents is measured or already filled in this frame.
+// Whether i can go now: it has no joint, or one of its joints' parents are all measured or filled
+// already in this frame.
 bool SegmentFiller::ParentsReady(int i, const std::vector<uint8_t>& done) const {
-  for (const Joint& joint : gaps_[i].joints)
-    for (int j : joint.parents)
-      if (!done[j]) return false;
-  return true;
+  if (gaps_[i].joints.empty()) return true;
+  for (const Joint& joint : gaps_[i].joints) {
+    bool all = true;
+    for (int j : joint.parents) all = all && done[j];
+    if (all) return true;
+  }
+  return false;
 }
 
 void SegmentFiller::Push(const std::vector<Sample>& frame, std::vector<Sample>* filled) {

@@ -134,7 +134,7 @@ class SegmentFiller : public CausalFiller {
   void FitJoint(int i, Joint* joint);  // one of gaps_[i]'s joints from the history
   bool ParentsReady(int i, const std::vector<uint8_t>& done) const;
   // i's estimate in this frame from its segment (parents' markers from `current`, this frame's
-  // measurements and fills so far); false to keep the prior.
+  // measurements and fills so far, where done_); false to keep the prior.
   bool FitSegment(int i, const std::vector<Sample>& frame, const std::vector<Sample>& current, Eigen::Vector3d* out);
 
   SegmentFillerOptions options_;

@@ -117,6 +117,75 @@ TEST(SegmentFiller, DistanceRefinementHoldsTheLostMarkersDistances) {
   EXPECT_LT(off_refined, 0.5 * off_plain) << "refined " << off_refined << ", plain " << off_plain;
 }
 
+// A leg: pelvis (markers 0-3, walking forward and turning), thigh (4-6) about the hip, shank (7-9)
+// about the knee, foot (10-12) about the ankle, each segment rigid (0.5 mm noise). Metres, 120 Hz.
+Trajectories Leg() {
+  const std::vector<Eigen::Vector3d> pelvis = {
+      {0.12, 0.05, 0}, {-0.12, 0.05, 0}, {0.1, -0.1, 0.03}, {-0.1, -0.1, 0.03}};
+  const std::vector<Eigen::Vector3d> thigh = {{0.05, 0.0, -0.12}, {-0.04, 0.05, -0.25}, {0.01, -0.05, -0.36}};
+  const std::vector<Eigen::Vector3d> shank = {{0.05, 0.02, -0.08}, {-0.05, 0.01, -0.2}, {0.02, -0.05, -0.32}};
+  const std::vector<Eigen::Vector3d> foot = {{0.04, 0.06, -0.05}, {-0.03, 0.14, -0.06}, {0.0, -0.05, -0.07}};
+  const Eigen::Vector3d hip(0.09, 0, -0.08), knee(0, 0, -0.42), ankle(0, 0, -0.4);
+  std::vector<std::string> labels;
+  for (int m = 0; m < 13; ++m) labels.push_back("M" + std::to_string(m));
+  Trajectories t(labels, kFrames, kRate);
+  std::mt19937 rng(11);
+  std::normal_distribution<double> noise(0.0, 0.0005);
+  const auto n = [&] { return Eigen::Vector3d(noise(rng), noise(rng), noise(rng)); };
+  for (int f = 0; f < kFrames; ++f) {
+    const double time = f / kRate;
+    Eigen::Isometry3d p = Eigen::Isometry3d::Identity();
+    p.rotate(Eigen::AngleAxisd(0.3 * std::sin(0.7 * time), Eigen::Vector3d::UnitZ()));
+    p.pretranslate(Eigen::Vector3d(0.5 * time, 0.05 * std::sin(1.1 * time), 0.9));
+    const Eigen::Matrix3d rt =
+        p.linear() * (Eigen::AngleAxisd(0.6 * std::sin(2.3 * time), Eigen::Vector3d::UnitX()) *
+                      Eigen::AngleAxisd(0.25 * std::sin(1.4 * time + 0.3), Eigen::Vector3d::UnitY()))
+                         .toRotationMatrix();
+    const Eigen::Matrix3d rs =
+        rt * Eigen::AngleAxisd(-0.7 - 0.5 * std::sin(2.3 * time + 1.2), Eigen::Vector3d::UnitX());
+    const Eigen::Matrix3d rf = rs * Eigen::AngleAxisd(0.35 * std::sin(3.1 * time), Eigen::Vector3d::UnitX());
+    const Eigen::Vector3d h = p * hip, k = h + rt * knee, a = k + rs * ankle;
+    for (int m = 0; m < 4; ++m) t.SetMeasured(f, m, p * pelvis[m] + n());
+    for (int m = 0; m < 3; ++m) {
+      t.SetMeasured(f, 4 + m, h + rt * thigh[m] + n());
+      t.SetMeasured(f, 7 + m, k + rs * shank[m] + n());
+      t.SetMeasured(f, 10 + m, a + rf * foot[m] + n());
+    }
+  }
+  return t;
+}
+
+// The joint chain (session 12): shank and foot lost together for 0.5 s; their cliques are found from the
+// constraint matrix, the shank is placed through the knee from the measured thigh, the foot through the
+// ankle from the shank's fill. Against the same filler with session 6's range segments (the knee and
+// the ankle unused: its segment of a shank marker mixes in thigh and foot markers).
+TEST(SegmentFiller, HiddenShankAndFootArePlacedThroughTheKneeAndAnkle) {
+  const Trajectories truth = Leg();
+  Trajectories input = truth;
+  const int from = 480, to = 540;
+  for (int f = from; f < to; ++f)
+    for (int m = 7; m < 13; ++m) input.SetMissing(f, m);
+  SegmentFillerOptions ranges, unchained;
+  ranges.use_cliques = false;
+  unchained.chained_weight = 0.0;  // the foot's ankle unused: its parent, the shank, is lost too
+  SegmentFiller chain, plain(ranges), alone(unchained);
+  const Trajectories out[3] = {FillCausal(chain, input), FillCausal(plain, input), FillCausal(alone, input)};
+  double error[3][2] = {};  // filler, then shank / foot: mean error (m)
+  for (int k = 0; k < 3; ++k)
+    for (int f = from; f < to; ++f)
+      for (int m = 7; m < 13; ++m) {
+        ASSERT_EQ(out[k].At(f, m).provenance, Provenance::kPredicted);
+        ASSERT_TRUE(out[k].At(f, m).position.allFinite());
+        error[k][m / 10] += (out[k].At(f, m).position - truth.At(f, m).position).norm() / (3.0 * (to - from));
+      }
+  // Measured: shank 11.1 mm (range segments 16.6), foot 27.9 mm (36.6; without the chain 35.8). The
+  // rotation of a lost segment about its joint is still the prior's, hence the foot's larger error.
+  EXPECT_LT(error[0][0], 0.015);
+  EXPECT_LT(error[0][0], 0.75 * error[1][0]) << "chain " << error[0][0] << ", ranges " << error[1][0];
+  EXPECT_LT(error[0][1], 0.85 * error[1][1]) << "chain " << error[0][1] << ", ranges " << error[1][1];
+  EXPECT_LT(error[0][1], 0.85 * error[2][1]) << "chain " << error[0][1] << ", unchained " << error[2][1];
+}
+
 TEST(SegmentFiller, OptionsAreChecked) {
   SegmentFillerOptions o;
   EXPECT_EQ(o.Check(), "");
@@ -131,6 +200,15 @@ TEST(SegmentFiller, OptionsAreChecked) {
   o = SegmentFillerOptions();
   o.joint_window = 0.0;
   EXPECT_NE(o.Check().find("joint_window"), std::string::npos);
+  o = SegmentFillerOptions();
+  o.max_link = 0.0;
+  EXPECT_NE(o.Check().find("max_link"), std::string::npos);
+  o = SegmentFillerOptions();
+  o.joint_validation = -1.0;
+  EXPECT_NE(o.Check().find("joint_validation"), std::string::npos);
+  o = SegmentFillerOptions();
+  o.segmentation.max_range = 0.0;
+  EXPECT_NE(o.Check().find("SegmentationOptions.max_range"), std::string::npos);
 }
 
 }  // namespace
