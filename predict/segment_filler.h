@@ -72,8 +72,10 @@ struct SegmentFillerOptions {
   int min_fit_frames = 10;  // fewer usable history frames: no joint
   // s of the joint's history held out to measure its skill (0: the fit's own residual weights it)
   double joint_validation = 0.5;
-  double max_joint_rms = 0.02;  // m; a joint whose SCoRE residual is larger is not used
-  double prior_sigma = 0.001;   // m; uncertainty of the prior at the gap onset
+  // m; a joint whose SCoRE residual is larger is not used. CHOICE (measured, session 12): 0.05 (was
+  // 0.02) now that the held-out skill weights the joint: 3-marker 2 s gaps 28.5 -> 27.9 mm, no cell worse.
+  double max_joint_rms = 0.05;
+  double prior_sigma = 0.001;  // m; uncertainty of the prior at the gap onset
   // m/s; its growth with the time into the gap. CHOICE (measured, session 12, `glint bench fill`):
   // 0.02 against 0.005, 3-marker gaps 0.1-0.5 mm better at 0.1-1 s, 0.3 mm worse at 2 s.
   double prior_sigma_rate = 0.02;

@@ -178,7 +178,7 @@ TEST(SegmentFiller, HiddenShankAndFootArePlacedThroughTheKneeAndAnkle) {
         ASSERT_TRUE(out[k].At(f, m).position.allFinite());
         error[k][m / 10] += (out[k].At(f, m).position - truth.At(f, m).position).norm() / (3.0 * (to - from));
       }
-  // Measured: shank 11.1 mm (range segments 16.6), foot 27.9 mm (36.6; without the chain 35.8). The
+  // Measured: shank 11.1 mm (range segments 16.6), foot 27.9 mm (36.0; without the chain 35.8). The
   // rotation of a lost segment about its joint is still the prior's, hence the foot's larger error.
   EXPECT_LT(error[0][0], 0.015);
   EXPECT_LT(error[0][0], 0.75 * error[1][0]) << "chain " << error[0][0] << ", ranges " << error[1][0];
