@@ -435,18 +435,23 @@ TEST(UdpAssemblerForged, AlternatingHugeAndTinyFramesCostNoReallocation) {
   }
   // The same work without the assembler's buffer: checking the two datagrams (their CRCs dominate).
   auto start = std::chrono::steady_clock::now();
-  for (const std::vector<uint8_t>& d : datagrams) ParseUdpDatagramHeader(d.data(), d.size());
+  for (size_t i = 2; i < datagrams.size(); ++i) ParseUdpDatagramHeader(datagrams[i].data(), datagrams[i].size());
   const double check = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  // The first round, untimed, grows the buffer to the huge frame's size once: its first touch of 14 MB
+  // costs 3,500 page faults (40 ms on a virtual machine whose faults are slow), the rounds after none.
   UdpFrameAssembler assembler;
+  assembler.Add(datagrams[0].data(), datagrams[0].size());
+  ASSERT_TRUE(assembler.Add(datagrams[1].data(), datagrams[1].size()));
   start = std::chrono::steady_clock::now();
-  for (int k = 0; k < kRounds; ++k) {
+  for (int k = 1; k < kRounds; ++k) {
     assembler.Add(datagrams[2 * k].data(), datagrams[2 * k].size());
     ASSERT_TRUE(assembler.Add(datagrams[2 * k + 1].data(), datagrams[2 * k + 1].size())) << k;
   }
   const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  // Measured against the datagram checks in the same run: a 14 MB clear per round would be tens of
-  // times their cost; copying the 64 kB fragment is about one CRC.
-  EXPECT_LT(total, 4.0 * check + 0.01) << "checks " << check << " s, assembling " << total << " s";
+  // Measured against the datagram checks in the same run: a 14 MB clear per round (147 us) would add
+  // 44 ms, 4.4x their cost; copying the 64 kB fragment is about one CRC (measured: 1.0x the checks,
+  // 10 ms).
+  EXPECT_LT(total, 2.5 * check + 0.005) << "checks " << check << " s, assembling " << total << " s";
 }
 
 }  // namespace
