@@ -32,6 +32,8 @@ std::string PipelineOptions::Check() const {
   if (!(rate_hz >= 0.0)) os << "rate_hz must be >= 0 (got " << rate_hz << "); ";
   const std::string k = camera_check.Check();
   if (!k.empty()) os << "camera_check: " << k;
+  const std::string j = track_join.Check();
+  if (!j.empty()) os << "track_join: " << j;
   return os.str();
 }
 
@@ -140,9 +142,15 @@ const FrameResult& SequenceReconstructor::Push(const FrameSet& seen) {
 }
 
 Trajectories SequenceReconstructor::Finish(double rate_hz, PipelineSummary* summary) const {
+  std::vector<std::vector<TrackSample>> samples(frames_.size());
+  for (size_t f = 0; f < frames_.size(); ++f)
+    for (const Stored& s : frames_[f]) samples[f].push_back({s.id, s.position});
+  TrackJoinStats joined;
+  const std::vector<int> joined_id = JoinTracks(options_.track_join, samples, &joined);
+  samples = {};
   std::map<int, int> count;
   for (const auto& f : frames_)
-    for (const Stored& s : f) ++count[s.id];
+    for (const Stored& s : f) ++count[joined_id[s.id]];
   std::map<int, int> column;
   std::vector<std::string> labels;
   int dropped = 0;
@@ -162,7 +170,7 @@ Trajectories SequenceReconstructor::Finish(double rate_hz, PipelineSummary* summ
   double sum_px = 0.0, sum_m = 0.0;
   for (size_t f = 0; f < frames_.size(); ++f) {
     for (const Stored& s : frames_[f]) {
-      const auto it = column.find(s.id);
+      const auto it = column.find(joined_id[s.id]);
       if (it == column.end()) continue;
       Sample& sample = out.At(static_cast<int>(f), it->second);
       sample.position = s.position;
@@ -182,6 +190,7 @@ Trajectories SequenceReconstructor::Finish(double rate_hz, PipelineSummary* summ
     summary->cameras = reconstructor_.rig().NumCameras();
     summary->markers = static_cast<int>(labels.size());
     summary->tracks_dropped = dropped;
+    summary->tracks_joined = joined.joins;
     summary->measured_samples = measured;
     summary->two_view_samples = two_view;
     summary->mean_residual_px = measured ? sum_px / static_cast<double>(measured) : 0.0;

@@ -25,6 +25,7 @@
 #include "reconstruct/camera_check.h"
 #include "reconstruct/correspondence.h"
 #include "reconstruct/time_alignment.h"
+#include "reconstruct/track_join.h"
 #include "reconstruct/tracker.h"
 
 namespace glint::reconstruct {
@@ -48,6 +49,7 @@ struct PipelineOptions : ReconstructionOptions {
   capture::RecordingBlobsOptions blobs;  // blobs.csv or detection (recordings only)
   double rate_hz = 0.0;                  // frames per second; 0: from timestamps.csv, else 120
   CameraCheckOptions camera_check;       // exclusion of miscalibrated cameras
+  TrackJoinOptions track_join;           // broken tracks joined at the end (Finish; the whole take known)
 
   // Empty if the options are usable, else what is wrong, in words.
   std::string Check() const;
@@ -67,6 +69,7 @@ struct PipelineSummary {
   int cameras = 0;
   int markers = 0;         // output trajectories (tracks kept)
   int tracks_dropped = 0;  // tracks shorter than min_track_frames
+  int tracks_joined = 0;   // tracks continued by a later one (track_join.h)
   int64_t measured_samples = 0;
   int64_t two_view_samples = 0;
   double mean_residual_px = 0.0;  // over the measured samples kept
@@ -106,6 +109,7 @@ class SequenceReconstructor {
 
   // The labelled trajectories of everything pushed so far, at rate_hz, and the summary figures
   // (frames, markers, residuals, ghosts, per-camera fit; detection fields are left as they are).
+  // Broken tracks are joined first (options.track_join): a joined trajectory has its first piece's ID.
   Trajectories Finish(double rate_hz, PipelineSummary* summary) const;
 
  private:

@@ -17,6 +17,10 @@ std::string TrackerOptions::Check() const {
   if (!(gate > 0.0)) os << "gate must be > 0 m (got " << gate << "); ";
   if (!(gate_growth >= 0.0)) os << "gate_growth must be >= 0 m (got " << gate_growth << "); ";
   if (!(max_gate >= gate)) os << "max_gate must be >= gate (got " << max_gate << "); ";
+  if (!(new_track_gate >= 0.0)) os << "new_track_gate must be >= 0 m (got " << new_track_gate << "); ";
+  if (reacquire_max_coast_frames < 0)
+    os << "reacquire_max_coast_frames must be >= 0 (got " << reacquire_max_coast_frames << "); ";
+  if (min_frames_to_coast < 1) os << "min_frames_to_coast must be >= 1 (got " << min_frames_to_coast << "); ";
   if (max_coast_frames < 0) os << "max_coast_frames must be >= 0 (got " << max_coast_frames << "); ";
   if (!(velocity_gain > 0.0 && velocity_gain <= 1.0))
     os << "velocity_gain must be in (0, 1] (got " << velocity_gain << "); ";
@@ -44,6 +48,7 @@ void Tracker::Reset() {
 }
 
 double Tracker::Gate(const Track& t) const {
+  if (t.measured_frames == 1 && t.coasted == 0) return std::max(options_.gate, options_.new_track_gate);
   return std::min(options_.max_gate, options_.gate + options_.gate_growth * t.coasted);
 }
 
@@ -205,7 +210,8 @@ template <typename Where>
 bool Tracker::KeepsNeighbours(const Track& track,
                               const Eigen::Vector3d& z,
                               const std::vector<int>& index_of_id,
-                              const Where& where) const {
+                              const Where& where,
+                              bool need_evidence) const {
   const double tolerance = options_.neighbour_tolerance + options_.neighbour_tolerance_growth * track.coasted;
   bool any = false;
   for (const auto& [id, distance] : track.neighbours) {
@@ -215,7 +221,7 @@ bool Tracker::KeepsNeighbours(const Track& track,
     any = true;
     if (std::abs((*p - z).norm() - distance) <= tolerance) return true;
   }
-  return !any;
+  return !any && !need_evidence;
 }
 
 std::vector<int> Tracker::Update(const std::vector<Eigen::Vector3d>& measurements) {
@@ -276,9 +282,14 @@ void Tracker::Update(const std::vector<Eigen::Vector3d>& measurements, std::vect
     s.measured_now = meas_of_track;  // stage 1's: the neighbours' positions now
     const std::vector<int>& measured_now = s.measured_now;
     Associate(s.lost, s.leftover, s.centres, s.wide, measurements, &meas_of_track, &track_of_meas, [&](int k, int m) {
-      return KeepsNeighbours(tracks_[k], measurements[m], index_of_id, [&](int j) -> const Eigen::Vector3d* {
-        return measured_now[j] >= 0 ? &measurements[measured_now[j]] : nullptr;
-      });
+      return KeepsNeighbours(
+          tracks_[k],
+          measurements[m],
+          index_of_id,
+          [&](int j) -> const Eigen::Vector3d* {
+            return measured_now[j] >= 0 ? &measurements[measured_now[j]] : nullptr;
+          },
+          tracks_[k].coasted >= options_.reacquire_max_coast_frames);
     });
   }
 
@@ -309,6 +320,7 @@ void Tracker::Update(const std::vector<Eigen::Vector3d>& measurements, std::vect
       ids[m] = t.id;
     } else {
       if (tracks_[k].coasted + 1 > options_.max_coast_frames) continue;  // retired
+      if (tracks_[k].measured_frames < options_.min_frames_to_coast) continue;
       Track& t = next.emplace_back(std::move(tracks_[k]));
       if (t.coasted == 0) RememberNeighbours(k, meas_of_track, &t);
       ++t.coasted;

@@ -6,6 +6,7 @@
 // measurements of a frame are associated with the tracks by a global minimum-cost assignment of the
 // squared distances to the predictions (assignment.h, Kuhn–Munkres), solved separately on each
 // connected component of the gating graph (most components are one track and one measurement). A
+// track measured in a single frame (no velocity yet) has the wider new_track_gate. A
 // pair farther apart than the track's gate is never associated; leaving a track or a measurement
 // unassigned costs the same for all of a component, the square of its widest gate (a coasting track's
 // wide gate must not make it dearer to leave out, or it takes a measured track's marker). A track without a measurement
@@ -24,9 +25,16 @@
 namespace glint::reconstruct {
 
 struct TrackerOptions {
-  double gate = 0.04;                  // m, largest distance from a measured track's prediction
-  double gate_growth = 0.004;          // m added to the gate per coasted frame
-  double max_gate = 0.12;              // m, the gate never exceeds this
+  double gate = 0.04;          // m, largest distance from a measured track's prediction
+  double gate_growth = 0.004;  // m added to the gate per coasted frame
+  double max_gate = 0.12;      // m, the gate never exceeds this
+  // A track measured in one frame only has no velocity yet: its gate is at least this (m; a foot or a
+  // hand moves up to 6 m/s, 5 cm per frame at 120 Hz, and would otherwise start a new track every frame).
+  double new_track_gate = 0.08;
+  // A track measured in fewer frames than this is retired when it finds no measurement instead of
+  // coasting (a ghost's track, or one frame of a marker, must not re-acquire another marker up to
+  // reacquire_max_gate away later). 1: every track coasts.
+  int min_frames_to_coast = 3;
   int max_coast_frames = 120;          // frames a track survives without a measurement
   double velocity_gain = 0.6;          // (0, 1], how much of a prediction error goes into the velocity
   double coast_velocity_decay = 0.97;  // (0, 1], velocity factor per coasted frame
@@ -34,6 +42,10 @@ struct TrackerOptions {
   // per coasted frame around the last measured position (m per frame; 0.015 = 1.8 m/s at 120 Hz).
   double reacquire_speed = 0.015;
   double reacquire_max_gate = 0.6;  // m
+  // A track coasted this many frames or more is re-acquired so only where some remembered neighbour
+  // is measured and keeps its distance (else the marker that comes back starts a new track: the
+  // offline join, track_join.h, decides with the whole take known).
+  int reacquire_max_coast_frames = 60;
   // A coasting track must keep its distance to the markers that moved with it: when a track is lost,
   // the distances to its `neighbours` nearest measured tracks whose velocity was within
   // neighbour_max_relative_speed of its own (on the same body segment, most likely) are kept, and a
@@ -102,7 +114,8 @@ class Tracker {
   bool KeepsNeighbours(const Track& track,
                        const Eigen::Vector3d& z,
                        const std::vector<int>& index_of_id,
-                       const Where& where) const;
+                       const Where& where,
+                       bool need_evidence = false) const;
 
   TrackerOptions options_;
   std::vector<Track> tracks_;
