@@ -3,7 +3,8 @@
 // truth (precision, recall, ghost rate, ID swaps, RMSE) for ring rigs of 4, 6 and 8 cameras with real
 // human motion (CMU 85_02 by default, 120 Hz) projected (synthetic::ProjectFrame) with 0.1 px centroid noise,
 // each marker hidden from the cameras whose view of it the body blocks (reconstruct/body_occlusion.h:
-// torso, head and limb capsules built from the motion's own markers in every frame).
+// torso, head and limb capsules built from the motion's own markers in every frame); and, of the offline
+// trajectories (SequenceReconstructor::Finish, broken tracks joined), the track breaks and ID swaps.
 
 #include <algorithm>
 #include <chrono>
@@ -28,6 +29,7 @@
 #include "capture/synthetic/sequence.h"
 #include "core/camera.h"
 #include "core/error.h"
+#include "core/options.h"
 #include "core/rig_covariance.h"
 #include "reconstruct/body_occlusion.h"
 #include "reconstruct/pipeline.h"
@@ -49,6 +51,10 @@ struct BenchReconstructArgs {
   bool profile = false;              // only the epipolar-index speed run, once (for a profiler)
   bool profile_calibration = false;  // with profile: the rig with a calibration covariance
   bool list_swaps = false;           // print every ID swap of the accuracy runs (frame, ID, the two truth markers)
+  bool no_join = false;              // the offline trajectories without joining broken tracks
+  int min_frames_to_coast = reconstruct::TrackerOptions().min_frames_to_coast;
+  int reacquire_max_coast_frames = reconstruct::TrackerOptions().reacquire_max_coast_frames;
+  double new_track_gate = reconstruct::TrackerOptions().new_track_gate;
 };
 
 struct Accuracy {
@@ -62,19 +68,23 @@ struct Accuracy {
   double sq = 0.0;
   double us_per_frame = 0.0;
   std::vector<std::string> swap_lines;  // one line per ID swap (--list-swaps)
+  // The offline trajectories (SequenceReconstructor::Finish: tracks joined, short ones dropped), each
+  // measured sample matched to the nearest truth marker within 5 mm.
+  int trajectories = 0;       // output trajectories
+  int breaks = 0;             // trajectories beyond the first of each truth marker (by their majority marker)
+  int64_t offline_swaps = 0;  // changes of the matched truth marker along a trajectory
+  int joined = 0;             // tracks joined (PipelineSummary::tracks_joined)
 };
 
-Accuracy RunAccuracy(const Trajectories& motion,
+Accuracy RunAccuracy(const reconstruct::PipelineOptions& options,
+                     const Trajectories& motion,
                      const reconstruct::BodyOcclusion* body,
                      int cameras,
                      double noise,
-                     uint64_t seed,
-                     int max_unexplained) {
+                     uint64_t seed) {
   synthetic::RingLayoutOptions ring;
   ring.num_cameras = cameras;
   const Rig rig = synthetic::MakeRingRig(ring);
-  reconstruct::PipelineOptions options;
-  options.correspondence.max_unexplained_views_two_view = max_unexplained;
   reconstruct::SequenceReconstructor seq(options, rig);
   std::mt19937 rng(static_cast<uint32_t>(seed + cameras));
   synthetic::ObservationOptions observe;
@@ -157,6 +167,35 @@ Accuracy RunAccuracy(const Trajectories& motion,
   }
   acc.us_per_frame = 1e6 * seconds / motion.NumFrames();
   for (const auto& v : seq.CameraVerdicts()) acc.excluded += v.excluded ? 1 : 0;
+
+  reconstruct::PipelineSummary summary;
+  const Trajectories out = seq.Finish(120.0, &summary);
+  acc.trajectories = out.NumMarkers();
+  acc.joined = summary.tracks_joined;
+  std::vector<int> columns_of_truth(motion.NumMarkers(), 0);
+  for (int c = 0; c < out.NumMarkers(); ++c) {
+    std::map<int, int> votes;
+    int previous = -1;
+    for (int f = 0; f < out.NumFrames() && f < motion.NumFrames(); ++f) {
+      if (!out.Valid(f, c)) continue;
+      int point = -1;
+      double nearest = 0.005;
+      for (int m = 0; m < motion.NumMarkers(); ++m) {
+        if (!motion.Valid(f, m)) continue;
+        const double e = (out.At(f, c).position - motion.At(f, m).position).norm();
+        if (e < nearest) nearest = e, point = m;
+      }
+      if (point < 0) continue;
+      ++votes[point];
+      acc.offline_swaps += previous >= 0 && point != previous ? 1 : 0;
+      previous = point;
+    }
+    int point = -1, most = 0;
+    for (const auto& [k, n] : votes)
+      if (n > most) point = k, most = n;
+    if (point >= 0) ++columns_of_truth[point];
+  }
+  for (int n : columns_of_truth) acc.breaks += std::max(0, n - 1);
   return acc;
 }
 
@@ -293,8 +332,15 @@ void RunBench(const BenchReconstructArgs& a) {
                   ": no marker has a Plug-in Gait name (LFWT, C7, LKNE, ...): the body cannot occlude; "
                   "use --occlusion none");
   }
+  reconstruct::PipelineOptions options;
+  options.correspondence.max_unexplained_views_two_view = a.max_unexplained;
+  options.track_join.enabled = !a.no_join;
+  options.tracker.min_frames_to_coast = a.min_frames_to_coast;
+  options.tracker.reacquire_max_coast_frames = a.reacquire_max_coast_frames;
+  options.tracker.new_track_gate = a.new_track_gate;
+  CheckOptions(options, "glint bench reconstruct");
   std::vector<Accuracy> rows;
-  for (int cams : {4, 6, 8}) rows.push_back(RunAccuracy(motion, body.get(), cams, a.noise, a.seed, a.max_unexplained));
+  for (int cams : {4, 6, 8}) rows.push_back(RunAccuracy(options, motion, body.get(), cams, a.noise, a.seed));
   if (a.list_swaps)
     for (const Accuracy& r : rows)
       for (const std::string& line : r.swap_lines) std::fprintf(stderr, "ID swap: %s\n", line.c_str());
@@ -331,7 +377,11 @@ void RunBench(const BenchReconstructArgs& a) {
            {"views_hidden_by_body", r.views_in_image ? static_cast<double>(r.views_hidden) / r.views_in_image : 0.0},
            {"shared_blob_rate", r.correct ? static_cast<double>(r.foreign_blobs) / r.correct : 0.0},
            {"rmse_mm", r.correct ? 1000.0 * std::sqrt(r.sq / r.correct) : 0.0},
-           {"us_per_frame", r.us_per_frame}});
+           {"us_per_frame", r.us_per_frame},
+           {"offline_trajectories", r.trajectories},
+           {"offline_track_breaks", r.breaks},
+           {"offline_id_swaps", r.offline_swaps},
+           {"offline_tracks_joined", r.joined}});
     std::cout << j.dump(2) << "\n";
     return;
   }
@@ -377,6 +427,16 @@ void RunBench(const BenchReconstructArgs& a) {
                 r.correct ? 1000.0 * std::sqrt(r.sq / r.correct) : 0.0,
                 r.correct ? 100.0 * r.foreign_blobs / r.correct : 0.0,
                 r.us_per_frame);
+  std::printf("Offline trajectories (SequenceReconstructor::Finish, broken tracks %s):\n",
+              a.no_join ? "not joined (--no-join)" : "joined");
+  std::printf("  cameras  trajectories  breaks  ID swaps  joined\n");
+  for (const Accuracy& r : rows)
+    std::printf("  %7d  %12d  %6d  %8lld  %6d\n",
+                r.cameras,
+                r.trajectories,
+                r.breaks,
+                static_cast<long long>(r.offline_swaps),
+                r.joined);
   int excluded = 0;
   for (const Accuracy& r : rows) excluded += r.excluded;
   std::printf("(cameras excluded by the calibration check, all rigs being right: %d)\n", excluded);
@@ -385,7 +445,10 @@ void RunBench(const BenchReconstructArgs& a) {
       " seen by >= 2 cameras; recall counts those (the reconstructible ones), recall(all) every marker\n"
       " sample of the motion; an output marker is true when most of its blobs are one\n"
       " marker's, within 5 mm of it, that marker not yet claimed in the frame; ghost rate: the others;\n"
-      " shared: true markers that also use a blob of another marker, e.g. of one in front of it.)\n");
+      " shared: true markers that also use a blob of another marker, e.g. of one in front of it;\n"
+      " offline: each measured sample of a trajectory matched to the nearest truth marker within 5 mm;\n"
+      " breaks: trajectories beyond one per truth marker (by the marker most of their samples are);\n"
+      " ID swaps: changes of the matched marker along a trajectory.)\n");
 }
 
 }  // namespace
@@ -409,6 +472,19 @@ void AddBenchReconstructCommand(CLI::App& bench) {
       ->capture_default_str();
   cmd->add_option("--seed", args->seed, "Seed of the noise")->capture_default_str();
   cmd->add_flag("--list-swaps", args->list_swaps, "Print every ID swap of the accuracy runs to stderr");
+  cmd->add_flag("--no-join", args->no_join, "Offline trajectories without joining broken tracks (track_join.h)");
+  cmd->add_option("--min-frames-to-coast",
+                  args->min_frames_to_coast,
+                  "Tracker: a track measured in fewer frames retires instead of coasting (1: every track coasts)")
+      ->capture_default_str();
+  cmd->add_option("--reacquire-max-coast-frames",
+                  args->reacquire_max_coast_frames,
+                  "Tracker: a track coasted this long is re-acquired only with neighbour evidence (121: never needed)")
+      ->capture_default_str();
+  cmd->add_option("--new-track-gate",
+                  args->new_track_gate,
+                  "Tracker: gate of a track measured in one frame, m (0: the ordinary gate)")
+      ->capture_default_str();
   cmd->add_flag("--profile", args->profile, "Only the epipolar-index speed run, once (to run under a profiler)");
   cmd->add_flag("--profile-calibration",
                 args->profile_calibration,

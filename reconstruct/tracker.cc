@@ -205,7 +205,8 @@ void Tracker::RememberNeighbours(int lost, const std::vector<int>& meas_of_track
 }
 
 // Whether measurement z keeps some remembered neighbour's distance to a lost track (every
-// neighbour whose position `where` knows counts; none known: no evidence either way).
+// neighbour whose position `where` knows counts; none known: no evidence either way). With
+// need_evidence, some neighbour must be known and every known one must keep its distance.
 template <typename Where>
 bool Tracker::KeepsNeighbours(const Track& track,
                               const Eigen::Vector3d& z,
@@ -213,15 +214,16 @@ bool Tracker::KeepsNeighbours(const Track& track,
                               const Where& where,
                               bool need_evidence) const {
   const double tolerance = options_.neighbour_tolerance + options_.neighbour_tolerance_growth * track.coasted;
-  bool any = false;
+  bool any = false, kept = false, broken = false;
   for (const auto& [id, distance] : track.neighbours) {
     const int j = id < static_cast<int>(index_of_id.size()) ? index_of_id[id] : -1;
     const Eigen::Vector3d* p = j >= 0 ? where(j) : nullptr;
     if (!p) continue;
     any = true;
-    if (std::abs((*p - z).norm() - distance) <= tolerance) return true;
+    (std::abs((*p - z).norm() - distance) <= tolerance ? kept : broken) = true;
   }
-  return !any && !need_evidence;
+  if (need_evidence) return kept && !broken;
+  return kept || !any;
 }
 
 std::vector<int> Tracker::Update(const std::vector<Eigen::Vector3d>& measurements) {

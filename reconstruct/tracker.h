@@ -42,10 +42,12 @@ struct TrackerOptions {
   // per coasted frame around the last measured position (m per frame; 0.015 = 1.8 m/s at 120 Hz).
   double reacquire_speed = 0.015;
   double reacquire_max_gate = 0.6;  // m
-  // A track coasted this many frames or more is re-acquired so only where some remembered neighbour
-  // is measured and keeps its distance (else the marker that comes back starts a new track: the
-  // offline join, track_join.h, decides with the whole take known).
-  int reacquire_max_coast_frames = 60;
+  // A track coasted this many frames or more is re-acquired only where some remembered neighbour is
+  // measured and every one measured keeps its distance (else the marker that comes back starts a new
+  // track: the offline join, track_join.h, decides with the whole take known). 20 frames: the
+  // neighbour tolerance has grown to 5 cm, and a marker hidden that long that comes back with no
+  // neighbour in view was re-acquired by the wrong track (glint bench reconstruct, 4 cameras).
+  int reacquire_max_coast_frames = 20;
   // A coasting track must keep its distance to the markers that moved with it: when a track is lost,
   // the distances to its `neighbours` nearest measured tracks whose velocity was within
   // neighbour_max_relative_speed of its own (on the same body segment, most likely) are kept, and a

@@ -31,8 +31,13 @@ namespace {
 
 using Eigen::Vector3d;
 
+// The markers move together (one translation, up to 1.2 m/s): the one hidden for 30 frames, longer
+// than TrackerOptions::reacquire_max_coast_frames, is re-acquired where its neighbours' distances put
+// it. (Markers that each move their own way give no such evidence; one hidden that long comes back
+// under a new ID.)
 TEST(Pipeline, SequenceKeepsIdsThroughAnOcclusion) {
   const Rig rig = testing::TestRig(6);
+  ASSERT_LT(PipelineOptions().tracker.reacquire_max_coast_frames, 30);
   SequenceReconstructor seq(PipelineOptions(), rig);
   std::mt19937 rng(51);
   const auto base = testing::RandomPoints(rng, 30, 0.08);
@@ -40,7 +45,7 @@ TEST(Pipeline, SequenceKeepsIdsThroughAnOcclusion) {
   for (int f = 0; f < frames; ++f) {
     std::vector<Vector3d> pts;
     for (size_t k = 0; k < base.size(); ++k)
-      pts.push_back(base[k] + 0.2 * Vector3d(std::sin(0.05 * f + k), std::cos(0.04 * f + 2.0 * k), 0.0));
+      pts.push_back(base[k] + 0.2 * Vector3d(std::sin(0.05 * f), std::cos(0.04 * f), 0.0));
     std::vector<std::vector<int>> tb;
     // Marker 3 is hidden from every camera for frames 40..69.
     const FrameSet fs =
