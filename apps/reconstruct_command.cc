@@ -155,7 +155,10 @@ void RunReconstruct(const ReconstructArgs& a) {
   for (const std::string& w : summary.warnings) std::fprintf(stderr, "glint: warning: %s\n", w.c_str());
   std::printf(
       "%s: %d cameras, %d frames at %.6g Hz\n", a.recording.c_str(), summary.cameras, summary.frames, traj.Rate());
-  std::printf("  markers:          %d tracked (%d short tracks dropped)\n", summary.markers, summary.tracks_dropped);
+  std::printf("  markers:          %d tracked (%d broken tracks joined, %d short tracks dropped)\n",
+              summary.markers,
+              summary.tracks_joined,
+              summary.tracks_dropped);
   std::printf("  measured samples: %lld (%lld seen by two cameras only)\n",
               static_cast<long long>(summary.measured_samples),
               static_cast<long long>(summary.two_view_samples));

@@ -1,5 +1,6 @@
 #include "reconstruct/pipeline.h"
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -68,6 +69,45 @@ TEST(Pipeline, SequenceKeepsIdsThroughAnOcclusion) {
   EXPECT_EQ(with_gap, 1);
   EXPECT_GT(summary.mean_residual_px, 0.0);
   EXPECT_LT(summary.mean_residual_px, 0.3);
+}
+
+// A marker moving with the others and hidden for 150 frames, longer than the tracker coasts, comes
+// back under a new ID; Finish joins the two pieces (one trajectory, the gap missing), or, with the join
+// off, leaves two.
+TEST(Pipeline, FinishJoinsTheTrackOfAMarkerHiddenLongerThanTheTrackerCoasts) {
+  const Rig rig = testing::TestRig(6);
+  const int frames = 400, begin = 150, end = 300;
+  ASSERT_GT(end - begin, PipelineOptions().tracker.max_coast_frames);
+  for (const bool join : {true, false}) {
+    PipelineOptions options;
+    options.track_join.enabled = join;
+    SequenceReconstructor seq(options, rig);
+    std::mt19937 rng(53);
+    const auto base = testing::RandomPoints(rng, 12, 0.08);
+    Vector3d mean = Vector3d::Zero();
+    for (const Vector3d& p : base) mean += p / static_cast<double>(base.size());
+    for (int f = 0; f < frames; ++f) {
+      // One rigid body: turning about z by up to 0.8 rad and drifting.
+      const Eigen::Matrix3d turn = Eigen::AngleAxisd(0.002 * f, Vector3d::UnitZ()).toRotationMatrix();
+      std::vector<Vector3d> pts;
+      for (const Vector3d& p : base)
+        pts.push_back(mean + turn * (p - mean) + 0.1 * Vector3d(std::sin(0.01 * f), std::cos(0.013 * f) - 1.0, 0.0));
+      std::vector<std::vector<int>> tb;
+      seq.Push(
+          testing::ProjectFrame(rig, pts, 0.1, rng, &tb, [&](int, int k) { return k == 3 && f >= begin && f < end; }));
+    }
+    PipelineSummary summary;
+    const Trajectories t = seq.Finish(120.0, &summary);
+    EXPECT_EQ(t.NumMarkers(), join ? 12 : 13) << (join ? "joined" : "not joined");
+    EXPECT_EQ(summary.tracks_joined, join ? 1 : 0);
+    int with_gap = 0;
+    for (int m = 0; m < t.NumMarkers(); ++m) {
+      int missing = 0;
+      for (int f = 0; f < frames; ++f) missing += t.Valid(f, m) ? 0 : 1;
+      with_gap += missing == end - begin ? 1 : 0;
+    }
+    EXPECT_EQ(with_gap, join ? 1 : 0);
+  }
 }
 
 // Truth trajectory index for each output column: the truth marker nearest on average.

@@ -194,6 +194,57 @@ TEST(Tracker, NewMarkersGetNewIdsAndLostTracksRetire) {
   EXPECT_THROW(Tracker(TrackerOptions{-1.0}), Error);
 }
 
+// Markers A and B on a circle (radius 0.3 m, one turn per second at 120 Hz), B 6 cm behind; A is hidden
+// for `hidden` frames and comes back a quarter turn on (0.3 m from its constant-velocity prediction,
+// outside every coasting gate: only re-acquisition can give it its ID). Returns whether it did.
+bool ReacquiredAfter(int hidden, bool neighbour_in_view, const TrackerOptions& options) {
+  Tracker tracker(options);
+  int id = -1;
+  for (int f = 0; f < 60 + hidden + 5; ++f) {
+    const double t = f / 120.0;
+    const auto on_circle = [&](double phase) {
+      return Vector3d(0.3 * std::cos(2 * M_PI * t + phase), 0.3 * std::sin(2 * M_PI * t + phase), 1.0);
+    };
+    const bool a_hidden = f >= 60 && f < 60 + hidden;
+    const bool b_hidden = !neighbour_in_view && f >= 60 && f < 60 + hidden + 5;
+    std::vector<Vector3d> meas = {Vector3d(1.0, 1.0, 1.0)};  // a still marker
+    if (!b_hidden) meas.push_back(on_circle(-0.2));          // B trails A
+    if (!a_hidden) meas.push_back(on_circle(0.0));
+    const std::vector<int> ids = tracker.Update(meas);
+    if (a_hidden) continue;
+    if (f == 0) id = ids.back();
+    if (f == 60 + hidden) return ids.back() == id;
+  }
+  return false;
+}
+
+// A track coasted reacquire_max_coast_frames or more is re-acquired only where a remembered neighbour
+// is measured and keeps its distance; before that, or with the rule off, on the re-acquisition gate.
+TEST(Tracker, ALongCoastedTrackIsReacquiredOnlyWithANeighbourInView) {
+  const TrackerOptions o;
+  ASSERT_EQ(o.reacquire_max_coast_frames, 20);
+  EXPECT_TRUE(ReacquiredAfter(30, true, o));
+  EXPECT_FALSE(ReacquiredAfter(30, false, o));
+  EXPECT_TRUE(ReacquiredAfter(15, false, o));
+  TrackerOptions off;
+  off.reacquire_max_coast_frames = off.max_coast_frames + 1;
+  EXPECT_TRUE(ReacquiredAfter(30, false, off));
+}
+
+// A track measured in fewer than min_frames_to_coast frames retires at once instead of coasting.
+TEST(Tracker, ATrackMeasuredInOneFrameDoesNotCoast) {
+  for (const int min_frames : {1, 3}) {
+    TrackerOptions o;
+    o.min_frames_to_coast = min_frames;
+    Tracker tracker(o);
+    tracker.Update({Vector3d(0, 0, 1), Vector3d(1, 0, 1)});
+    for (int f = 1; f < 10; ++f) tracker.Update({Vector3d(0, 0, 1)});
+    tracker.Update({Vector3d(0, 0, 1), Vector3d(1, 0, 1)});  // back after 9 frames
+    const std::vector<int> ids = tracker.Update({Vector3d(0, 0, 1), Vector3d(1, 0, 1)});
+    EXPECT_EQ(ids[1], min_frames == 1 ? 1 : 2) << "min_frames_to_coast " << min_frames;
+  }
+}
+
 TEST(Tracker, PredictionFollowsConstantVelocity) {
   Tracker tracker;
   for (int f = 0; f < 10; ++f) tracker.Update({Vector3d(0.01 * f, 0, 1)});
