@@ -143,8 +143,11 @@ test('a board take recorded from the page calibrates too; a board it does not sh
   await page.waitForSelector('#wizard-board-record:not([hidden])');
   const folder = path.join(takes, 'take001');
   const recorded = () => (existsSync(path.join(folder, 'cam3')) ? readdirSync(path.join(folder, 'cam3')).length : 0);
+  // A whole loop of the replayed take (FRAMES frames at 6 fps): every board pose once, wherever the
+  // replay was when the recording began: measured 18.71 mm from the truth, as the whole take. With 10
+  // frames (a third of the poses, which third by chance) one run was 66 mm off.
   await page.click('#wizard-board-record');
-  for (const start = Date.now(); recorded() < 10; await new Promise((r) => setTimeout(r, 50)))
+  for (const start = Date.now(); recorded() < FRAMES; await new Promise((r) => setTimeout(r, 50)))
     assert.ok(Date.now() - start < 30000, `${folder}: ${recorded()} frames of cam3 after 30 s`);
   await waitFor(() => window.__glintStudio.state.status?.recording, null, 'the status saying so');
   await page.click('#wizard-board-record');
@@ -158,7 +161,7 @@ test('a board take recorded from the page calibrates too; a board it does not sh
   const off = pairError({ cameras: b.rig }, truth);
   console.log(`recorded take: ${frames} frames of cam0; global RMS ${b.rms_px.toFixed(3)} px; distances against the truth ` +
     `${off.toFixed(2)} mm`);
-  assert.ok(frames >= 10 && off < 60, `${frames} frames, ${off.toFixed(2)} mm from the truth`);
+  assert.ok(frames >= FRAMES && off < 30, `${frames} frames, ${off.toFixed(2)} mm from the truth`);
   assert.equal(b.cameras.length, 4);
   assert.deepEqual(b.failed, []);
 
