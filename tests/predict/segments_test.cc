@@ -60,7 +60,9 @@ TEST(Segments, CliquesAreTheLimbsSegmentsAndAJointMarkerJoinsOnlyOne) {
   for (const auto& segment : s.segments)
     for (int i : segment)
       for (int j : segment)
-        if (i != j) EXPECT_LE(cm.Range(i, j), SegmentationOptions().max_range) << i << " " << j;
+        if (i != j) {
+          EXPECT_LE(cm.Range(i, j), SegmentationOptions().max_range) << i << " " << j;
+        }
   // The range fallback would put thigh and shank markers into one segment through the knee marker.
   EXPECT_LE(cm.Range(9, 0), 0.01);
   EXPECT_LE(cm.Range(9, 3), 0.01);
