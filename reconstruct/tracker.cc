@@ -192,6 +192,11 @@ void Tracker::Associate(const std::vector<int>& tracks,
 // frame and in this one that moved with it (their last positions; the lost one's last measurement).
 void Tracker::RememberNeighbours(int lost, const std::vector<int>& meas_of_track, Track* track) const {
   track->neighbours.clear();
+  track->alone = true;
+  for (size_t j = 0; j < tracks_.size() && track->alone; ++j)
+    if (static_cast<int>(j) != lost &&
+        (tracks_[j].position - tracks_[lost].last_measured).norm() <= options_.reacquire_max_gate)
+      track->alone = false;
   if (options_.neighbours == 0) return;
   std::vector<std::pair<double, int>> near;
   for (size_t j = 0; j < tracks_.size(); ++j) {
@@ -206,7 +211,8 @@ void Tracker::RememberNeighbours(int lost, const std::vector<int>& meas_of_track
 
 // Whether measurement z keeps some remembered neighbour's distance to a lost track (every
 // neighbour whose position `where` knows counts; none known: no evidence either way). With
-// need_evidence, some neighbour must be known and every known one must keep its distance.
+// need_evidence, some neighbour must be known and every known one must keep its distance (unless the
+// track was alone when lost: re-acquired on the gate, as without it).
 template <typename Where>
 bool Tracker::KeepsNeighbours(const Track& track,
                               const Eigen::Vector3d& z,
@@ -222,7 +228,7 @@ bool Tracker::KeepsNeighbours(const Track& track,
     any = true;
     (std::abs((*p - z).norm() - distance) <= tolerance ? kept : broken) = true;
   }
-  if (need_evidence) return kept && !broken;
+  if (need_evidence && !track.alone) return kept && !broken;
   return kept || !any;
 }
 

@@ -44,7 +44,9 @@ struct TrackerOptions {
   double reacquire_max_gate = 0.6;  // m
   // A track coasted this many frames or more is re-acquired only where some remembered neighbour is
   // measured and every one measured keeps its distance (else the marker that comes back starts a new
-  // track: the offline join, track_join.h, decides with the whole take known). 20 frames: the
+  // track: the offline join, track_join.h, decides with the whole take known). A track lost with no
+  // other track within reacquire_max_gate (a lone marker: a wand's LED, a drone far from the others)
+  // is re-acquired on that gate alone, live too, where nothing joins later. 20 frames: the
   // neighbour tolerance has grown to 5 cm, and a marker hidden that long that comes back with no
   // neighbour in view was re-acquired by the wrong track (glint bench reconstruct, 4 cameras).
   int reacquire_max_coast_frames = 20;
@@ -72,6 +74,7 @@ struct Track {
   int measured_frames = 0;  // frames with a measurement so far
   // While coasting: the nearest tracks measured when it was lost (IDs) and their distances then, m.
   std::vector<std::pair<int, double>> neighbours;
+  bool alone = false;  // when lost, no other track within reacquire_max_gate of its last measurement
 };
 
 class Tracker {

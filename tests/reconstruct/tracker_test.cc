@@ -197,7 +197,8 @@ TEST(Tracker, NewMarkersGetNewIdsAndLostTracksRetire) {
 // Markers A and B on a circle (radius 0.3 m, one turn per second at 120 Hz), B 6 cm behind; A is hidden
 // for `hidden` frames and comes back a quarter turn on (0.3 m from its constant-velocity prediction,
 // outside every coasting gate: only re-acquisition can give it its ID). Returns whether it did.
-bool ReacquiredAfter(int hidden, bool neighbour_in_view, const TrackerOptions& options) {
+// `lone`: no B at all (no other track within reacquire_max_gate of A when it is lost).
+bool ReacquiredAfter(int hidden, bool neighbour_in_view, const TrackerOptions& options, bool lone = false) {
   Tracker tracker(options);
   int id = -1;
   for (int f = 0; f < 60 + hidden + 5; ++f) {
@@ -207,8 +208,8 @@ bool ReacquiredAfter(int hidden, bool neighbour_in_view, const TrackerOptions& o
     };
     const bool a_hidden = f >= 60 && f < 60 + hidden;
     const bool b_hidden = !neighbour_in_view && f >= 60 && f < 60 + hidden + 5;
-    std::vector<Vector3d> meas = {Vector3d(1.0, 1.0, 1.0)};  // a still marker
-    if (!b_hidden) meas.push_back(on_circle(-0.2));          // B trails A
+    std::vector<Vector3d> meas = {Vector3d(1.0, 1.0, 1.0)};   // a still marker
+    if (!b_hidden && !lone) meas.push_back(on_circle(-0.2));  // B trails A
     if (!a_hidden) meas.push_back(on_circle(0.0));
     const std::vector<int> ids = tracker.Update(meas);
     if (a_hidden) continue;
@@ -219,13 +220,17 @@ bool ReacquiredAfter(int hidden, bool neighbour_in_view, const TrackerOptions& o
 }
 
 // A track coasted reacquire_max_coast_frames or more is re-acquired only where a remembered neighbour
-// is measured and keeps its distance; before that, or with the rule off, on the re-acquisition gate.
+// is measured and keeps its distance; before that, with the rule off, or for a track lost with no
+// other track near it, on the re-acquisition gate.
 TEST(Tracker, ALongCoastedTrackIsReacquiredOnlyWithANeighbourInView) {
   const TrackerOptions o;
   ASSERT_EQ(o.reacquire_max_coast_frames, 20);
   EXPECT_TRUE(ReacquiredAfter(30, true, o));
   EXPECT_FALSE(ReacquiredAfter(30, false, o));
   EXPECT_TRUE(ReacquiredAfter(15, false, o));
+  // A lone marker has nothing to be confused with: re-acquired on the gate after any coasting time.
+  EXPECT_TRUE(ReacquiredAfter(30, false, o, true));
+  EXPECT_TRUE(ReacquiredAfter(45, false, o, true));
   TrackerOptions off;
   off.reacquire_max_coast_frames = off.max_coast_frames + 1;
   EXPECT_TRUE(ReacquiredAfter(30, false, off));
