@@ -76,6 +76,36 @@ struct Accuracy {
   int joined = 0;             // tracks joined (PipelineSummary::tracks_joined)
 };
 
+// The offline trajectories (Finish's) counted against the truth, breaks and ID swaps: each measured sample
+// matched to the nearest truth marker within 5 mm, each trajectory counted for its majority marker.
+void ScoreTrajectories(const Trajectories& out, const Trajectories& motion, Accuracy* acc) {
+  acc->trajectories = out.NumMarkers();
+  std::vector<int> columns_of_truth(motion.NumMarkers(), 0);
+  for (int c = 0; c < out.NumMarkers(); ++c) {
+    std::map<int, int> votes;
+    int previous = -1;
+    for (int f = 0; f < out.NumFrames() && f < motion.NumFrames(); ++f) {
+      if (!out.Valid(f, c)) continue;
+      int point = -1;
+      double nearest = 0.005;
+      for (int m = 0; m < motion.NumMarkers(); ++m) {
+        if (!motion.Valid(f, m)) continue;
+        const double e = (out.At(f, c).position - motion.At(f, m).position).norm();
+        if (e < nearest) nearest = e, point = m;
+      }
+      if (point < 0) continue;
+      ++votes[point];
+      acc->offline_swaps += previous >= 0 && point != previous ? 1 : 0;
+      previous = point;
+    }
+    int point = -1, most = 0;
+    for (const auto& [k, n] : votes)
+      if (n > most) point = k, most = n;
+    if (point >= 0) ++columns_of_truth[point];
+  }
+  for (int n : columns_of_truth) acc->breaks += std::max(0, n - 1);
+}
+
 Accuracy RunAccuracy(const reconstruct::PipelineOptions& options,
                      const Trajectories& motion,
                      const reconstruct::BodyOcclusion* body,
@@ -170,32 +200,8 @@ Accuracy RunAccuracy(const reconstruct::PipelineOptions& options,
 
   reconstruct::PipelineSummary summary;
   const Trajectories out = seq.Finish(120.0, &summary);
-  acc.trajectories = out.NumMarkers();
   acc.joined = summary.tracks_joined;
-  std::vector<int> columns_of_truth(motion.NumMarkers(), 0);
-  for (int c = 0; c < out.NumMarkers(); ++c) {
-    std::map<int, int> votes;
-    int previous = -1;
-    for (int f = 0; f < out.NumFrames() && f < motion.NumFrames(); ++f) {
-      if (!out.Valid(f, c)) continue;
-      int point = -1;
-      double nearest = 0.005;
-      for (int m = 0; m < motion.NumMarkers(); ++m) {
-        if (!motion.Valid(f, m)) continue;
-        const double e = (out.At(f, c).position - motion.At(f, m).position).norm();
-        if (e < nearest) nearest = e, point = m;
-      }
-      if (point < 0) continue;
-      ++votes[point];
-      acc.offline_swaps += previous >= 0 && point != previous ? 1 : 0;
-      previous = point;
-    }
-    int point = -1, most = 0;
-    for (const auto& [k, n] : votes)
-      if (n > most) point = k, most = n;
-    if (point >= 0) ++columns_of_truth[point];
-  }
-  for (int n : columns_of_truth) acc.breaks += std::max(0, n - 1);
+  ScoreTrajectories(out, motion, &acc);
   return acc;
 }
 
