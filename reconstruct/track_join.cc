@@ -197,10 +197,10 @@ bool KeepsMost(const TrackJoinOptions& o,
   return broken <= kept / 2 || broken == 0;
 }
 
-// Whether the piece ending at `end` may continue as the one starting at `start`.
+// Whether the piece ending at `end` may continue as the one starting at `start` (which begins after
+// it, at most max_gap_frames later: JoinRound's candidates).
 bool Fits(const TrackJoinOptions& o, const std::vector<Piece>& pieces, const Side& end, const Side& start) {
   const int frames = start.frame - end.frame, gap = frames - 1;
-  if (gap < 0 || gap > o.max_gap_frames) return false;
   if ((start.position - end.position).norm() > o.gate + o.max_speed * frames) return false;
   int checked = 0;
   if (!KeepsMost(o, pieces, end, start, gap, &checked) || !KeepsMost(o, pieces, start, end, gap, &checked))
