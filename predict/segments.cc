@@ -47,6 +47,7 @@ Segmentation FindSegments(const ConstraintMatrix& cm, const SegmentationOptions&
       if (group[i] == best_b) group[i] = best_a;
   }
   Segmentation s;
+  s.min_frames = options.min_frames;
   s.segment_of.assign(n, -1);
   std::vector<int> index(n, -1);  // group -> segment
   for (int i = 0; i < n; ++i) {
@@ -66,7 +67,8 @@ Segmentation FindSegments(const ConstraintMatrix& cm, const SegmentationOptions&
 double SegmentLink(const ConstraintMatrix& cm, const Segmentation& s, int a, int b) {
   double link = kInf;
   for (int i : s.segments[a])
-    for (int j : s.segments[b]) link = std::min(link, cm.Range(i, j));
+    for (int j : s.segments[b])
+      if (cm.Count(i, j) >= s.min_frames) link = std::min(link, cm.Range(i, j));
   return link;
 }
 

@@ -29,13 +29,14 @@ struct SegmentationOptions {
 struct Segmentation {
   std::vector<std::vector<int>> segments;  // markers of each segment of >= 2 markers, ascending
   std::vector<int> segment_of;             // per marker: its segment's index, -1 when alone
+  int min_frames = 0;                      // the options' min_frames (SegmentLink counts those pairs only)
 };
 
 // The segments of the markers of `cm` (every marker, measured now or not).
 Segmentation FindSegments(const ConstraintMatrix& cm, const SegmentationOptions& options = {});
 
 // The link between segments a and b of `s`: the smallest range between a marker of a and one of b
-// (+inf when none was seen with the other).
+// seen together in s.min_frames frames or more (+inf when no pair was).
 double SegmentLink(const ConstraintMatrix& cm, const Segmentation& s, int a, int b);
 
 // The segments other than a whose link to a is <= max_link, most tightly linked first.

@@ -3,6 +3,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -74,6 +75,28 @@ TEST(Segments, CliquesAreTheLimbsSegmentsAndAJointMarkerJoinsOnlyOne) {
   ASSERT_EQ(next.size(), 2u);
   EXPECT_TRUE((next[0] == thigh || next[0] == foot) && (next[1] == thigh || next[1] == foot));
   EXPECT_LT(SegmentLink(cm, s, shank, foot), SegmentLink(cm, s, thigh, foot));
+}
+
+// Two segments never measured together but for one frame: that pair's range (0 after one frame)
+// is no evidence of a joint, so the segments are not linked.
+TEST(Segments, APairSeenTogetherInFewerThanMinFramesDoesNotLink) {
+  ConstraintMatrix cm(4);
+  const auto at = [](int m, int f) { return Eigen::Vector3d(0.01 * f + 0.1 * m, 0.0, 1.0); };
+  std::vector<Eigen::Vector3d> p(4);
+  for (int f = 0; f < 121; ++f) {
+    std::vector<uint8_t> measured(4, 0);
+    for (int m = 0; m < 4; ++m) {
+      const bool a = m < 2 ? f < 60 : f >= 60 && f < 120;  // 0-1 first, then 2-3
+      measured[m] = a || (f == 120 && (m == 1 || m == 2)) ? 1 : 0;
+      p[m] = at(m, f);
+    }
+    cm.Update(p, measured);
+  }
+  const Segmentation s = FindSegments(cm);
+  ASSERT_EQ(s.segments.size(), 2u);
+  ASSERT_EQ(cm.Count(1, 2), 1);
+  EXPECT_EQ(SegmentLink(cm, s, 0, 1), std::numeric_limits<double>::infinity());
+  EXPECT_TRUE(NeighbourSegments(cm, s, 0, 1.0).empty());
 }
 
 TEST(Segments, UnseenPairsAndOptions) {
