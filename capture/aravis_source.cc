@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
+#include <cstdlib>
 #include <cstring>
 #include <mutex>
 #include <sstream>
@@ -14,6 +15,9 @@
 
 #include <arpa/inet.h>
 #include <arv.h>
+#include <dirent.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
 
 #include "core/error.h"
 
@@ -40,6 +44,34 @@ double RealtimeNow() {
 }
 
 std::string Str(const char* s) { return s ? s : ""; }
+
+// Sets the receive buffer of this process's UDP socket bound to local `port` (a GigE stream's) to
+// `bytes`; false if no such socket is found. Aravis's stream thread enlarges its socket only when it
+// processes the first packet of the first frame; by then a camera that sends a frame as one burst
+// (arv-fake-gv-camera: 195 packets of 1400 bytes in about 1 ms) has overflowed the default buffer
+// (net.core.rmem_default, 208 KB: about 93 such packets), and that frame is lost and holds every
+// frame behind it in the stream for Aravis's frame retention (100 ms). Done before acquisition
+// starts, the first frame fits as well as the others.
+bool SetStreamReceiveBuffer(uint16_t port, int bytes) {
+  DIR* dir = opendir("/proc/self/fd");
+  if (dir == nullptr) return false;
+  bool found = false;
+  while (const dirent* entry = readdir(dir)) {
+    char* end = nullptr;
+    const long fd = std::strtol(entry->d_name, &end, 10);
+    if (end == entry->d_name || *end != '\0' || fd == dirfd(dir)) continue;
+    sockaddr_storage address{};
+    socklen_t length = sizeof address;
+    int type = 0;
+    socklen_t type_length = sizeof type;
+    if (getsockname(static_cast<int>(fd), reinterpret_cast<sockaddr*>(&address), &length) != 0) continue;
+    if (address.ss_family != AF_INET || ntohs(reinterpret_cast<const sockaddr_in*>(&address)->sin_port) != port) continue;
+    if (getsockopt(static_cast<int>(fd), SOL_SOCKET, SO_TYPE, &type, &type_length) != 0 || type != SOCK_DGRAM) continue;
+    found = setsockopt(static_cast<int>(fd), SOL_SOCKET, SO_RCVBUF, &bytes, sizeof bytes) == 0 || found;
+  }
+  closedir(dir);
+  return found;
+}
 
 // Aravis keeps one process-wide list of interfaces and devices; listing and opening (which may run a
 // discovery) are serialised so that several sources, and their reconnection threads, never race on it.
@@ -303,6 +335,11 @@ std::unique_ptr<Connection> Connect(const AravisSourceOptions& options, std::str
   const int buffers =
       options.num_buffers > 0 ? options.num_buffers : std::max(8, static_cast<int>(std::ceil(0.25 * rate)));
   for (int i = 0; i < buffers; ++i) arv_stream_push_buffer(conn->stream, arv_buffer_new_allocate(payload));
+  if (conn->is_gv && ARV_IS_GV_STREAM(conn->stream)) {
+    // What Aravis sets at the first frame (its automatic size is the frame's), set before it comes.
+    const int bytes = options.socket_buffer_bytes > 0 ? options.socket_buffer_bytes : static_cast<int>(payload);
+    (void)SetStreamReceiveBuffer(arv_gv_stream_get_port(ARV_GV_STREAM(conn->stream)), bytes);
+  }
   arv_camera_start_acquisition(camera, &e);
   if (!ok("start acquisition")) return nullptr;
   conn->acquiring = true;
