@@ -79,12 +79,27 @@ void CameraWorker::WatchState() {
   reported_ = st;
 }
 
-// A live camera streams from its Start(): while the other cameras start (opening a GigE camera takes
-// a few hundred ms), its frames are read and set aside, so that its stream never runs out of buffers
-// and the run begins with no frame lost (they came before the run; the source counts them delivered).
+// A live camera streams from its Start(), and may begin sending well after it (Aravis's fake camera
+// polls for commands every 100 ms): it arrives at the gate with its first frame (or after
+// first_frame_timeout), so that the run begins with every camera sending and no set waits for a
+// camera that has not begun. Until every camera has, its frames are read and set aside, so that its
+// stream never runs out of buffers (opening a GigE camera takes a few hundred ms); they came before
+// the run (LiveCameraStats::before_run; the source counts them delivered).
 void CameraWorker::DrainUntilAllStarted() {
-  context_.gate->Arrive();
-  while (!context_.gate->open() && !context_.stop->load()) (void)source_->Grab(0.005);
+  const double give_up = capture::MonotonicNow() + context_.first_frame_timeout;
+  bool arrived = false;
+  while (!context_.gate->open() && !context_.stop->load()) {
+    const bool got = source_->Grab(0.005).has_value();
+    if (got) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      ++counters_.before_run;
+    }
+    if (!arrived && (got || capture::MonotonicNow() >= give_up)) {
+      context_.gate->Arrive();
+      arrived = true;
+    }
+  }
+  if (!arrived) context_.gate->Arrive();  // stopped before: the others must not wait for it
 }
 
 void CameraWorker::WarmUp() {

@@ -89,6 +89,9 @@ struct CameraWorkerContext {
   std::function<void(const std::string&)> recording_failed;  // called once, with the error
   const std::atomic<bool>* stop = nullptr;
   StartGate* gate = nullptr;              // null: grab at once
+  // s a free-running camera waits at the gate for its first frame before it counts as started (a
+  // camera may begin sending well after its acquisition started: Aravis's fake, up to 100 ms).
+  double first_frame_timeout = 1.0;
   std::function<void()> on_thread_start;  // called first on the worker's thread (may be empty)
   // Called on the worker's thread with every frame and its blobs once they are queued for the
   // grouper (may be empty); must be quick and never block; may take the frame's image (the worker

@@ -441,6 +441,7 @@ LiveStats LivePipeline::Run(const std::atomic<bool>* stop) {
   ctx.queue = &m.frame_queue;
   ctx.lossless = o.lossless;
   ctx.grab_timeout = o.grab_timeout;
+  ctx.first_frame_timeout = o.stall_timeout;
   ctx.recorder = m.recorder.get();
   ctx.recording = &m.recording;
   ctx.stop = &m.stop_workers;

@@ -80,7 +80,9 @@ struct LivePipelineOptions {
 
   double duration = 0.0;         // s of running; 0: until stopped or every source has ended
   int64_t max_frames = 0;        // LiveFrames to output; 0: no limit
-  double stall_timeout = 1.0;    // s without a frame from a streaming camera before it is reported stalled
+  // s without a frame from a streaming camera before it is reported stalled; also the longest the run's
+  // start waits for a started camera's first frame
+  double stall_timeout = 1.0;
   double status_interval = 1.0;  // s between status callbacks
   double grab_timeout = 0.05;    // s, a worker's longest wait in Grab (also how fast it sees a stop)
 
@@ -100,6 +102,7 @@ struct LiveCameraStats {
   std::string name;
   capture::SourceState state = capture::SourceState::kStopped;
   int64_t frames = 0;            // frames grabbed
+  int64_t before_run = 0;        // grabbed and set aside while other cameras were starting
   int64_t source_dropped = 0;    // lost before they reached the host (the source's count)
   int64_t wrong_size = 0;        // rejected: image size differs from the rig's
   int64_t queue_dropped = 0;     // dropped: the grouping queue was full

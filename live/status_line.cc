@@ -67,12 +67,13 @@ std::string FormatRunSummary(const LiveStats& s) {
     std::snprintf(buf,
                   sizeof(buf),
                   "  %-8s %7lld frames  %4lld lost by the source  %4lld dropped (queue full)  %4lld wrong size  "
-                  "%5.1f blobs/frame  %s\n",
+                  "%4lld before the run  %5.1f blobs/frame  %s\n",
                   c.name.c_str(),
                   static_cast<long long>(c.frames),
                   static_cast<long long>(c.source_dropped),
                   static_cast<long long>(c.queue_dropped),
                   static_cast<long long>(c.wrong_size),
+                  static_cast<long long>(c.before_run),
                   c.frames > 0 ? static_cast<double>(c.blobs) / static_cast<double>(c.frames) : 0.0,
                   capture::SourceStateName(c.state));
     out += buf;

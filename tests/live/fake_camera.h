@@ -23,12 +23,14 @@ struct FakeCameraScript {
   int wrong_size_from = -1;   // frames [from, to) are delivered at half the size
   int wrong_size_to = -1;
   int throw_at = -1;  // >= 0: Grab throws std::runtime_error at this frame (as OpenCV may)
+  bool free_running = false;  // streams from Start() on, as a live camera does (CameraSource::free_running)
 };
 
 class FakeCamera : public capture::CameraSource {
  public:
   explicit FakeCamera(const FakeCameraScript& script) : script_(script) {}
   std::string Describe() const override { return "fake"; }
+  bool free_running() const override { return script_.free_running; }
   bool Start() override {
     if (script_.fail_start) {
       state_ = capture::SourceState::kFailed;

@@ -415,6 +415,30 @@ TEST(LivePipeline, ACameraThatFailsToStartIsReported) {
   EXPECT_EQ(stats.frames_output, 30);
 }
 
+// A live camera may begin sending well after its acquisition started (Aravis's fake camera: up to
+// 100 ms). The run begins once every camera has sent its first frame: no set goes out before a
+// camera's first frame (each would have waited for it), and the frames of the cameras that were
+// sending meanwhile are set aside, counted as before the run.
+TEST(LivePipeline, TheRunBeginsWhenEveryLiveCameraHasSentItsFirstFrame) {
+  FakeCameraScript s;
+  s.frames = 80;
+  s.rate_hz = 200;
+  s.free_running = true;
+  FakeCameraScript late = s;
+  late.first_after = 0.1;  // 20 periods
+  LivePipelineOptions o = FakeOptions();
+  o.lossless = false;
+  o.frame_rate = 200;
+  o.grouper.mode = capture::FrameGrouperOptions::Mode::kTimestamp;
+  LivePipeline pipeline(o, SmallRig(2), Fakes({s, late}));
+  const LiveStats stats = pipeline.Run();
+  // (A frame of the other camera may come just before the late one's first, less than a period apart.)
+  EXPECT_LE(stats.grouper.before_first, 1);
+  EXPECT_GE(stats.cameras[0].before_run, 10);
+  EXPECT_LE(stats.cameras[1].before_run, 1);
+  for (const LiveCameraStats& c : stats.cameras) EXPECT_EQ(c.frames + c.before_run, 80) << c.name;
+}
+
 TEST(LivePipeline, ARecorderThatThrowsStopsRecordingAndKeepsWhatWasRecorded) {
   const std::string rec = TempFolder("full");
   FakeCameraScript s;
