@@ -13,10 +13,10 @@ namespace {
 // sample for conditioning.
 class RunningLineFit {
  public:
-  // Samples further than `reject` from an established line (10 or more samples) are outliers (a frame
-  // that sat in a queue): they are not fitted.
+  // Samples further than `reject` from an established line (kClockSettledFrames or more samples) are
+  // outliers (a frame that sat in a queue): they are not fitted.
   void Add(double x, double y, int window, double min_span, double reject) {
-    if (samples_.size() >= 10 && std::abs(y - Predict(x)) > reject) return;
+    if (size() >= kClockSettledFrames && std::abs(y - Predict(x)) > reject) return;
     if (samples_.empty() && n_total_ == 0) {
       x0_ = x;
       y0_ = y;
@@ -376,6 +376,16 @@ FrameGrouperStats FrameGrouper::stats() const {
   FrameGrouperStats s = impl_->stats;
   for (const int64_t n : impl_->pending_after_last) s.after_last += n;
   return s;
+}
+
+bool FrameGrouper::ClockSettled() const {
+  bool any = false;
+  for (const auto& fit : impl_->fits) {
+    if (fit.empty()) continue;
+    if (fit.size() < kClockSettledFrames) return false;
+    any = true;
+  }
+  return any;
 }
 
 ClockEstimate FrameGrouper::Clock(int camera) const {

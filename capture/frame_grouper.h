@@ -91,6 +91,10 @@ struct FrameGrouperStats {
   int64_t inactive_sets = 0;  // sets emitted without waiting for a camera that was not active
 };
 
+// Frames in a camera's clock fit from which the fit rejects arrivals off its line (kTimestamp) and
+// the camera's clock model counts as settled.
+constexpr int kClockSettledFrames = 10;
+
 // Camera c's clock against the reference camera's: t_ref ≈ offset + (1 + drift) · t_c.
 struct ClockEstimate {
   double offset = 0.0;  // s
@@ -122,6 +126,9 @@ class FrameGrouper {
 
   FrameGrouperStats stats() const;
   ClockEstimate Clock(int camera) const;
+  // True once some camera has delivered and every camera that has holds kClockSettledFrames frames
+  // in its clock fit (the sets grouped from then on are on settled clocks).
+  bool ClockSettled() const;
 
  private:
   struct Impl;

@@ -82,6 +82,7 @@ capture::FrameGrouperOptions GrouperOptions(const LivePipelineOptions& options, 
 struct GroupedSet {
   FrameSet set;
   double capture_host_time = 0.0;  // earliest host arrival of its images
+  bool clock_settled = false;      // grouped on settled clock models (FrameGrouper::ClockSettled)
 };
 
 // Host arrival and detection-done times of the frames waiting in the grouper, per camera in frame
@@ -140,6 +141,7 @@ struct LivePipeline::Impl {
   mutable std::mutex stats_mutex;
   LiveStats stats;
   double first_output_host = 0.0;  // monotonic s when the first set was handed to the sinks (stats_mutex)
+  double first_settled_host = 0.0;  // ... the first set grouped on settled clocks (stats_mutex)
   std::string recording_error;
   std::unique_ptr<TrajectoryCollector> collector;
   Rig refined_rig;                   // LiveReconstruction::RefinedRig as of its last event
@@ -187,8 +189,10 @@ void LivePipeline::Impl::GroupLoop() {
   // max_delay_frames sets that reconstruction works off).
   auto send = [&](std::vector<FrameSet>&& sets, bool wait_for_room) {
     const double now = capture::MonotonicNow();
+    const bool settled = grouper.ClockSettled();
     for (FrameSet& s : sets) {
       GroupedSet g;
+      g.clock_settled = settled;
       double earliest_host = 1e300, earliest_detected = 1e300;
       for (const CameraObservation& o : s.cameras) {
         double host = 0.0, detected = 0.0;
@@ -307,6 +311,11 @@ void LivePipeline::Impl::ReconstructLoop() {
       stats.first_latency = latency;
     }
     if (handed - first_output_host < 1.0) stats.end_to_end_first_second.Add(latency);
+    if (g->clock_settled && stats.first_settled_latency < 0.0) {
+      first_settled_host = handed;
+      stats.first_settled_latency = latency;
+    }
+    if (g->clock_settled && handed - first_settled_host < 1.0) stats.end_to_end_settled_second.Add(latency);
     stats.reconstruction.Add(timing.reconstruction);
     stats.fill.Add(timing.fill);
     stats.markers = static_cast<int>(lf.markers.size());
@@ -334,8 +343,10 @@ LiveStats LivePipeline::Impl::Snapshot(std::vector<int64_t>* last_frames,
     stats.end_to_end_recent.Clear();
     out.recording_error = recording_error;
     if (out.frames_output > 0) out.first_output_after = std::max(0.0, first_output_host - start);
+    if (out.first_settled_latency >= 0.0) out.settled_after = std::max(0.0, first_settled_host - start);
   }
   out.elapsed = now - start;
+  out.frame_period = 1.0 / options.frame_rate;
   out.frames_waiting_max = static_cast<int64_t>(frame_queue.high_water());
   out.sets_waiting_max = static_cast<int64_t>(set_queue.high_water());
   out.recording = recorder != nullptr && recording.load();

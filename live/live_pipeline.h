@@ -138,8 +138,15 @@ struct LiveStats {
   LatencyHistogram grouping, reconstruction, fill, end_to_end;  // s, the whole run
   LatencyHistogram end_to_end_recent;                           // s, since the previous status callback
   LatencyHistogram end_to_end_first_second;  // s, the sets output in the first second after the first
-  double first_output_after = -1.0;  // s from the run's start (every source started) to the first output; -1: none yet
+  double first_output_after = -1.0;  // s from the run's start (every source sending) to the first output; -1: none yet
   double first_latency = -1.0;       // s, end to end of the first output set; -1: none yet
+  // The first sets grouped once every camera's clock model had settled (capture::kClockSettledFrames
+  // frames in its fit): when the first came (s from the run's start; -1: none yet), its latency, and
+  // the latency of those output in the second after it.
+  double settled_after = -1.0;
+  double first_settled_latency = -1.0;
+  LatencyHistogram end_to_end_settled_second;
+  double frame_period = 0.0;  // s, 1 / LivePipelineOptions::frame_rate
   // Per rig camera, the live camera monitor's state (reconstruct/camera_drift.h): learning, ok,
   // moved (left out, re-estimating), re-estimated (used again); empty when cameras are not watched.
   std::vector<reconstruct::CameraDriftState> watched;

@@ -190,6 +190,13 @@ TEST_F(LiveReplay, RealTimeReplayKeepsUpAndRecordsWhatItSaw) {
   EXPECT_GT(stats.end_to_end_first_second.count(), 0);
   EXPECT_LE(stats.end_to_end_first_second.count(), stats.end_to_end.count());
   EXPECT_NE(FormatRunSummary(stats).find("first output "), std::string::npos);
+  // And the first sets once every camera's clock model had settled, a few frames later.
+  EXPECT_GE(stats.settled_after, stats.first_output_after);
+  EXPECT_LT(stats.settled_after, 1.0);
+  EXPECT_GT(stats.first_settled_latency, 0.0);
+  EXPECT_GT(stats.end_to_end_settled_second.count(), 0);
+  EXPECT_NEAR(stats.frame_period, 1.0 / 120.0, 1e-12);
+  EXPECT_NE(FormatRunSummary(stats).find("clock models settled (10 frames per camera)"), std::string::npos);
   // The recording reads back with every frame and its blobs.
   const RecordingIndex index = ReadRecordingIndex(rec);
   ASSERT_EQ(index.cameras.size(), 4u);

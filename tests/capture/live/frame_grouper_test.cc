@@ -146,6 +146,22 @@ TEST(FrameGrouper, LateFramesAreCountedAndDiscarded) {
   EXPECT_EQ(grouper.stats().missing, 1);
 }
 
+TEST(FrameGrouper, TheClocksHaveSettledOnceEveryCameraThatDeliveredHasTenFrames) {
+  FrameGrouperOptions o;
+  o.num_cameras = 3;  // camera 2 never delivers
+  o.frame_rate = 100.0;
+  FrameGrouper grouper(o);
+  EXPECT_FALSE(grouper.ClockSettled());  // nothing yet
+  for (int k = 0; k < kClockSettledFrames; ++k) {
+    grouper.Push(0, k, k * 0.01, k * 0.01 + 0.001, {});
+    EXPECT_EQ(grouper.ClockSettled(), k + 1 == kClockSettledFrames) << k;
+  }
+  grouper.Push(1, 0, 5.0, 0.1002, {});  // camera 1 begins: its clock has one frame
+  EXPECT_FALSE(grouper.ClockSettled());
+  for (int k = 1; k < kClockSettledFrames; ++k) grouper.Push(1, k, 5.0 + k * 0.01, 0.1002 + k * 0.01, {});
+  EXPECT_TRUE(grouper.ClockSettled());
+}
+
 TEST(FrameGrouper, GroupsByFrameIdForHardwareSyncedCameras) {
   FrameGrouperOptions o;
   o.mode = FrameGrouperOptions::Mode::kFrameId;
