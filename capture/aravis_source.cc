@@ -131,6 +131,7 @@ struct Connection {
   gulong control_lost_handler = 0;
   std::atomic<bool> control_lost{false};  // set by Aravis's heartbeat thread
   bool acquiring = false;
+  double acquisition_started = 0.0;  // CLOCK_MONOTONIC s just before acquisition was started
   bool is_gv = false;
   std::string serial, model;
   int width = 0, height = 0, packet = 0;
@@ -340,6 +341,7 @@ std::unique_ptr<Connection> Connect(const AravisSourceOptions& options, std::str
     const int bytes = options.socket_buffer_bytes > 0 ? options.socket_buffer_bytes : static_cast<int>(payload);
     (void)SetStreamReceiveBuffer(arv_gv_stream_get_port(ARV_GV_STREAM(conn->stream)), bytes);
   }
+  conn->acquisition_started = MonotonicNow();
   arv_camera_start_acquisition(camera, &e);
   if (!ok("start acquisition")) return nullptr;
   conn->acquiring = true;
@@ -473,13 +475,20 @@ struct AravisSource::Impl {
   // the counter. Only a step from near 65535 to near 1 is a wrap, and a step from near 1 back to
   // near 65535 is a late buffer from before the wrap. After a reconnection the camera counts anew:
   // the counter goes on from where it was (the frames missed meanwhile are not known, so not counted).
-  int64_t Unwrap(uint64_t raw) {
+  // `host`: CLOCK_MONOTONIC s when the buffer arrived.
+  int64_t Unwrap(uint64_t raw, double host) {
     constexpr int64_t kWrapWindow = 4096;
     const int64_t id = static_cast<int64_t>(raw);
     if (last_raw_id < 0) {
       // The ids before the first one seen were sent while the stream was starting (less the damaged
-      // buffers without an id, counted already); a GigE camera counts from 1 when acquisition starts.
-      if (id >= 1 && id < kWrapWindow) account.before_first += std::max<int64_t>(0, id - 1 - unnumbered_incomplete);
+      // buffers without an id, counted already), if the camera counts from 1 when acquisition starts,
+      // as GigE cameras do. One whose counter goes on from an earlier acquisition (Aravis's fake
+      // camera, after another client) has used more ids than it could have sent since our start: the
+      // frames before its first are not known from the ids, and none is counted.
+      const int64_t before = id - 1 - unnumbered_incomplete;
+      const double since = host - conn->acquisition_started;
+      const bool counted_from_start = !(rate > 0.0) || before <= std::floor(since * rate) + 1;
+      if (id >= 1 && id < kWrapWindow && counted_from_start) account.before_first += std::max<int64_t>(0, before);
       // Damaged buffers without an id before the first numbered one take the ids before it.
       unwrapped_id += 1 + unnumbered_incomplete;
       unnumbered_incomplete = 0;
@@ -553,12 +562,20 @@ struct AravisSource::Impl {
 
   // Before the connection closes: its underruns, and the frames that came but were never grabbed.
   // Underruns after the last frame seen leave no gap in the ids: what Aravis counted beyond the gaps.
-  void CloseAccount() {
+  // `quiet` > 0: the camera has stopped sending; the frames still on their way are waited for until
+  // none has come for `quiet` s (at most kMaxTailWait), so that the account holds every frame sent.
+  void CloseAccount(double quiet = 0.0) {
     if (conn == nullptr || conn->stream == nullptr) return;
-    while (ArvBuffer* buffer = arv_stream_try_pop_buffer(conn->stream)) {
+    constexpr double kMaxTailWait = 0.25;  // s
+    const double give_up = MonotonicNow() + kMaxTailWait;
+    for (;;) {
+      const double wait = std::min(quiet, give_up - MonotonicNow());
+      ArvBuffer* buffer = wait > 0.0 ? arv_stream_timeout_pop_buffer(conn->stream, static_cast<guint64>(wait * 1e6))
+                                     : arv_stream_try_pop_buffer(conn->stream);
+      if (buffer == nullptr) break;
       const ArvBufferStatus status = arv_buffer_get_status(buffer);
       const uint64_t raw = arv_buffer_get_frame_id(buffer);
-      if (raw != 0) Unwrap(raw);
+      if (raw != 0) Unwrap(raw, MonotonicNow());
       if (status == ARV_BUFFER_STATUS_SUCCESS) {
         ++account.after_last;
       } else {
@@ -573,6 +590,20 @@ struct AravisSource::Impl {
       stats.dropped += tail;
       underrun_frames += tail;
     }
+  }
+
+  // Stops the camera's acquisition, then accounts for the frames it sent until then: those on their
+  // way arrive within a few frame periods (at least 20 ms).
+  void StopAcquisition() {
+    if (conn == nullptr || conn->camera == nullptr || !conn->acquiring || !conn->graceful_close) {
+      CloseAccount();
+      return;
+    }
+    GError* e = nullptr;
+    arv_camera_stop_acquisition(conn->camera, &e);
+    g_clear_error(&e);
+    conn->acquiring = false;
+    CloseAccount(std::max(0.02, rate > 0.0 ? 2.0 / rate : 0.0));
   }
 
   // Fills the frame's image from the buffer, or says in `error` why the buffer holds none.
@@ -648,7 +679,7 @@ struct AravisSource::Impl {
         // The frame id still advances the counter, so the damaged frame is not also counted as dropped.
         const uint64_t raw = arv_buffer_get_frame_id(buffer);
         if (raw != 0)
-          Unwrap(raw);
+          Unwrap(raw, host_now);
         else
           ++unnumbered_incomplete;
         arv_stream_push_buffer(conn->stream, buffer);
@@ -657,7 +688,7 @@ struct AravisSource::Impl {
       }
       Frame frame;
       frame.camera = options.camera_index;
-      frame.frame_id = Unwrap(arv_buffer_get_frame_id(buffer));
+      frame.frame_id = Unwrap(arv_buffer_get_frame_id(buffer), host_now);
       frame.device_timestamp = 1e-9 * static_cast<double>(arv_buffer_get_timestamp(buffer));
       // The system timestamp is CLOCK_REALTIME at arrival; express it on CLOCK_MONOTONIC.
       const uint64_t sys = arv_buffer_get_system_timestamp(buffer);
@@ -708,7 +739,7 @@ bool AravisSource::Start() {
 
 void AravisSource::Stop() {
   impl_->CancelReconnection();
-  impl_->CloseAccount();
+  impl_->StopAcquisition();
   impl_->conn.reset();
   if (impl_->st != SourceState::kFailed) impl_->st = SourceState::kStopped;
 }

@@ -79,9 +79,10 @@ struct AravisCameraInfo {
 };
 
 // Where the frames a camera sent went: each is delivered, lost for a reason, sent before the first
-// frame this source saw, or left unread when it stopped. Total() equals the camera's own count of
-// frames sent once the camera has stopped sending and the stream has been drained (the frames still
-// on the wire at Stop() are not known to the host). Counted per source across reconnections.
+// frame this source saw, or left unread when it stopped. Stop() stops the camera's acquisition and
+// then takes in the frames still on their way, so that after it Total() equals the camera's own count
+// of frames sent (checked against arv-fake-gv-camera's log: tests/capture/aravis_standalone_test.py;
+// but for the frames on the wire when a camera disappeared). Counted per source across reconnections.
 struct AravisFrameAccount {
   int64_t delivered = 0;        // whole frames Grab delivered (Stats().frames)
   int64_t missing_packets = 0;  // lost: packets missing, resends not asked for or not answered in time
@@ -89,8 +90,10 @@ struct AravisFrameAccount {
   int64_t damaged = 0;          // lost: any other buffer status, a wrong size or an undecodable payload
   int64_t underrun = 0;         // lost: the stream had no free buffer for them (Aravis counted underruns)
   int64_t unseen = 0;           // lost: gaps in the frame ids without underruns (nothing of them came)
-  int64_t before_first = 0;     // frame ids the camera used before the first frame seen per connection
-  int64_t after_last = 0;       // arrived whole but still in the stream's queue when the source stopped
+  // Frame ids the camera used before the first frame seen per connection (a camera that counts from 1
+  // when acquisition starts; 0 for one whose counter goes on from an earlier acquisition).
+  int64_t before_first = 0;
+  int64_t after_last = 0;  // arrived whole after the last Grab, up to the end of the acquisition (Stop)
 
   int64_t Lost() const { return missing_packets + timed_out + damaged + underrun + unseen; }
   int64_t Total() const { return delivered + Lost() + before_first + after_last; }

@@ -9,7 +9,14 @@ own), and every process has a deadline. Two set-ups:
 
 Checks: both cameras deliver frames; the frames lost by glint's source are at most a few percent of
 those the camera sent (the figure once was 40 %), and not many more than Aravis's own test program
-loses on the same cameras just before; every damaged frame is reported with its reason.
+loses on the same cameras just before; every damaged frame is reported with its reason; every frame
+a camera sent is accounted for: glint's account of it (delivered + lost + before the first frame +
+after the last) equals the fake's own count of frames sent to glint's stream (its log, `-d
+stream-thread:3`: one "Send frame" line per frame between "Start stream" and "Stop stream"), and the
+summary's frames grabbed + set aside before the run + lost + damaged equal it too; the first output
+comes within a frame period (it once took 2.4 s, then 10-35 ms at 100 Hz), so does the first set
+grouped once the clock models have settled, and the p99 of the second after it (unless the fakes
+skipped frames: a set waits a period for a frame that never comes).
 """
 
 import argparse
@@ -55,11 +62,28 @@ def rig_file(folder, addresses):
     return path
 
 
-def start_fake(address, serial):
-    return subprocess.Popen([FAKE, "-i", address, "-s", serial], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+def fake_log(folder, serial):
+    return os.path.join(folder, f"fake_{serial}.log")
 
 
-def start_fake_in_netns(k, serial):
+def start_fake(address, serial, log):
+    """The fake logs every frame it sends (its stream thread at debug level) to `log`."""
+    return subprocess.Popen([FAKE, "-i", address, "-s", serial, "-d", "stream-thread:3"], stdout=subprocess.DEVNULL,
+                            stderr=open(log, "w"))
+
+
+def frames_sent(log):
+    """The frames the fake sent in its last stream session (glint's), from its log; None if none."""
+    text = open(log, errors="replace").read()
+    start = text.rfind("Start stream")
+    if start < 0:
+        return None
+    session = text[start:]
+    stop = session.find("Stop stream")
+    return (session if stop < 0 else session[:stop]).count("Send frame")
+
+
+def start_fake_in_netns(k, serial, log):
     """Camera k's fake in a network namespace of its own on veth vc<k> (10.19.k.2), the test's end va<k>
     (10.19.k.1). --kill-child: the fake dies with the namespace's process."""
     subprocess.run(["ip", "link", "del", f"va{k}"], stderr=subprocess.DEVNULL)
@@ -68,7 +92,7 @@ def start_fake_in_netns(k, serial):
     sh("ip", "link", "set", f"va{k}", "up")
     child = [sys.executable, os.path.abspath(__file__), "--camera-child", str(k), "--serial", serial]
     proc = subprocess.Popen(["unshare", "-n", "--fork", "--kill-child"] + child, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
+                            stderr=open(log, "w"))
     time.sleep(0.1)
     sh("ip", "link", "set", f"vc{k}", "netns", str(proc.pid))
     return proc
@@ -78,7 +102,7 @@ def camera_child(k, serial):
     """Inside camera k's namespace: wait for the veth, give it its address, become the fake camera."""
     if not join_veth(f"vc{k}", f"10.19.{k}.2/24"):
         return 1
-    os.execvp(FAKE, [FAKE, "-i", f"10.19.{k}.2", "-s", serial])
+    os.execvp(FAKE, [FAKE, "-i", f"10.19.{k}.2", "-s", serial, "-d", "stream-thread:3"])
 
 
 def aravis_own_test(serials):
@@ -110,11 +134,11 @@ def run_inside(glint, netns):
     if netns:
         serials = [f"GV{k:02d}" for k in range(1, netns + 1)]
         addresses = [f"10.19.{k}.2" for k in range(1, netns + 1)]
-        fakes = [start_fake_in_netns(k, serials[k - 1]) for k in range(1, netns + 1)]
+        fakes = [start_fake_in_netns(k, serials[k - 1], fake_log(folder, serials[k - 1])) for k in range(1, netns + 1)]
     else:
         subprocess.run(["ip", "addr", "add", "127.0.0.2/8", "dev", "lo"], stderr=subprocess.DEVNULL)
         serials, addresses = ["GV01", "GV02"], ["127.0.0.1", "127.0.0.2"]
-        fakes = [start_fake(a, s) for a, s in zip(addresses, serials)]
+        fakes = [start_fake(a, s, fake_log(folder, s)) for a, s in zip(addresses, serials)]
     try:
         time.sleep(1.0)
         own, done = aravis_own_test(serials)
@@ -126,10 +150,22 @@ def run_inside(glint, netns):
         print(text, flush=True)
         check(live.returncode == 0, f"glint live exits 0 (got {live.returncode})")
         rows = re.findall(r"^\s+(cam\d)\s+(\d+) frames\s+(\d+) lost by the source\s+(\d+) dropped \(queue full\)\s+"
-                          r"(\d+) wrong size", text, re.M)
+                          r"(\d+) wrong size\s+(\d+) before the run", text, re.M)
         check(len(rows) == len(addresses), f"the summary lists all {len(addresses)} cameras")
-        for name, frames, lost, dropped, rejected in rows:
-            frames, lost, rejected = int(frames), int(lost), int(rejected)
+        accounts = {m[0]: [int(v) for v in m[1:]] for m in re.findall(
+            r"^\s+(cam\d) frames: delivered (\d+) \+ lost (\d+) \(.*\) \+ before the first frame (\d+) \+ after the last "
+            r"(\d+)$", text, re.M)}
+        time.sleep(0.2)  # the fakes' last log lines
+        for name, frames, lost, dropped, rejected, before_run in rows:
+            frames, lost, rejected, before_run = int(frames), int(lost), int(rejected), int(before_run)
+            told = frames_sent(fake_log(folder, serials[int(name[3:])]))
+            delivered, account_lost, before_first, after_last = accounts.get(name, [-1, -1, -1, -1])
+            check(told is not None and delivered + account_lost + before_first + after_last == told,
+                  f"{name}: the fake sent {told} frames to glint's stream; glint's account: delivered {delivered} + lost "
+                  f"{account_lost} + before the first frame {before_first} + after the last {after_last}")
+            check(frames + before_run == delivered and lost + rejected == account_lost,
+                  f"{name}: the summary's {frames} grabbed ({dropped} of them dropped) + {before_run} before the run = "
+                  f"{delivered} delivered, {lost} lost + {rejected} damaged = {account_lost} lost")
             sent = frames + lost + rejected
             check(frames > 0.25 * RATE * SECONDS, f"{name}: {frames} frames delivered in {SECONDS} s")
             share = (lost + rejected) / max(1, sent)
@@ -138,6 +174,26 @@ def run_inside(glint, netns):
             check(share <= 0.10 and share <= own + 0.03,
                   f"{name}: {lost} lost + {rejected} damaged of {sent} sent ({100 * share:.1f} %; "
                   f"arv-camera-test lost {100 * own:.1f} %; at most 10 % and 3 points above it)")
+        settled = re.search(r"clock models settled \(\d+ frames per camera\) ([\d.]+) s after the start; end to end of the "
+                            r"first set after it ([\d.]+) ms, of the second after it p99 ([\d.]+) ms, max ([\d.]+) ms "
+                            r"\(frame period ([\d.]+) ms\)", text)
+        check(settled is not None, "the summary says when the clock models settled and the latency of the sets then")
+        first_output = re.search(r"first output [\d.]+ s after the start \(every camera sending\); its latency ([\d.]+) ms",
+                                 text)
+        skipped = re.search(r"camera slots empty: (\d+) missing", text)
+        if settled and first_output and skipped:
+            after, first, p99, worst, period = (float(v) for v in settled.groups())
+            check(float(first_output.group(1)) < period,
+                  f"the first output's latency {first_output.group(1)} ms is under the frame period {period:.3f} ms")
+            check(first < period, f"once the clocks settled ({after:.3f} s after the start): the first set's latency "
+                                  f"{first:.3f} ms is under the frame period")
+            # A frame the camera never sent costs its set a period's wait (the grouper waits for newer
+            # data): the fakes skip frames on a loaded machine (3 cameras in namespaces of their own often).
+            missing = int(skipped.group(1))
+            check(p99 < period or missing > 0,
+                  f"the second after that: p99 {p99:.3f} ms, max {worst:.3f} ms, "
+                  + (f"under the frame period" if p99 < period else
+                     f"over the frame period with {missing} camera frames missing from sets (skipped by the fakes or lost; not a failure)"))
         for m in re.finditer(r"frame rejected by the source: (.*)", text):
             check(m.group(1).split(" (counted")[0].strip().endswith(")"), f"a rejected frame says why: {m.group(1)}")
     finally:
