@@ -14,9 +14,10 @@ a camera sent is accounted for: glint's account of it (delivered + lost + before
 after the last) equals the fake's own count of frames sent to glint's stream (its log, `-d
 stream-thread:3`: one "Send frame" line per frame between "Start stream" and "Stop stream"), and the
 summary's frames grabbed + set aside before the run + lost + damaged equal it too; the first output
-comes within a frame period (it once took 2.4 s, then 10-35 ms at 100 Hz), so does the first set
-grouped once the clock models have settled, and the p99 of the second after it (unless the fakes
-skipped frames: a set waits a period for a frame that never comes).
+comes within two frame periods (it waits for the other cameras' first frames of the run; it once took
+2.4 s, then 10-35 ms at 100 Hz), the first set grouped once the clock models have settled within a
+period, and so does the p99 of the second after it (unless the fakes skipped frames: a set waits a
+period for a frame that never comes).
 """
 
 import argparse
@@ -183,8 +184,10 @@ def run_inside(glint, netns):
         skipped = re.search(r"camera slots empty: (\d+) missing", text)
         if settled and first_output and skipped:
             after, first, p99, worst, period = (float(v) for v in settled.groups())
-            check(float(first_output.group(1)) < period,
-                  f"the first output's latency {first_output.group(1)} ms is under the frame period {period:.3f} ms")
+            # The first set may wait for the other cameras' first frames of the run, up to a period later
+            # (free-running cameras out of phase): under two periods, where it was 1-3.5 before.
+            check(float(first_output.group(1)) < 2.0 * period,
+                  f"the first output's latency {first_output.group(1)} ms is under two frame periods ({period:.3f} ms)")
             check(first < period, f"once the clocks settled ({after:.3f} s after the start): the first set's latency "
                                   f"{first:.3f} ms is under the frame period")
             # A frame the camera never sent costs its set a period's wait (the grouper waits for newer
