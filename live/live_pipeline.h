@@ -80,7 +80,9 @@ struct LivePipelineOptions {
 
   double duration = 0.0;         // s of running; 0: until stopped or every source has ended
   int64_t max_frames = 0;        // LiveFrames to output; 0: no limit
-  double stall_timeout = 1.0;    // s without a frame from a streaming camera before it is reported stalled
+  // s without a frame from a streaming camera before it is reported stalled; also the longest the run's
+  // start waits for a started camera's first frame
+  double stall_timeout = 1.0;
   double status_interval = 1.0;  // s between status callbacks
   double grab_timeout = 0.05;    // s, a worker's longest wait in Grab (also how fast it sees a stop)
 
@@ -100,6 +102,7 @@ struct LiveCameraStats {
   std::string name;
   capture::SourceState state = capture::SourceState::kStopped;
   int64_t frames = 0;            // frames grabbed
+  int64_t before_run = 0;        // grabbed and set aside while other cameras were starting
   int64_t source_dropped = 0;    // lost before they reached the host (the source's count)
   int64_t wrong_size = 0;        // rejected: image size differs from the rig's
   int64_t queue_dropped = 0;     // dropped: the grouping queue was full
@@ -135,8 +138,15 @@ struct LiveStats {
   LatencyHistogram grouping, reconstruction, fill, end_to_end;  // s, the whole run
   LatencyHistogram end_to_end_recent;                           // s, since the previous status callback
   LatencyHistogram end_to_end_first_second;  // s, the sets output in the first second after the first
-  double first_output_after = -1.0;  // s from the run's start (every source started) to the first output; -1: none yet
+  double first_output_after = -1.0;  // s from the run's start (every source sending) to the first output; -1: none yet
   double first_latency = -1.0;       // s, end to end of the first output set; -1: none yet
+  // The first sets grouped once every camera's clock model had settled (capture::kClockSettledFrames
+  // frames in its fit): when the first came (s from the run's start; -1: none yet), its latency, and
+  // the latency of those output in the second after it.
+  double settled_after = -1.0;
+  double first_settled_latency = -1.0;
+  LatencyHistogram end_to_end_settled_second;
+  double frame_period = 0.0;  // s, 1 / LivePipelineOptions::frame_rate
   // Per rig camera, the live camera monitor's state (reconstruct/camera_drift.h): learning, ok,
   // moved (left out, re-estimating), re-estimated (used again); empty when cameras are not watched.
   std::vector<reconstruct::CameraDriftState> watched;
