@@ -54,6 +54,8 @@ SequenceReconstructor::SequenceReconstructor(const PipelineOptions& options, con
       excluded_(rig.NumCameras(), 0) {
   cameras_.resize(rig.NumCameras());
   for (int c = 0; c < rig.NumCameras(); ++c) cameras_[c].name = rig.cameras[c].name;
+  // One huge page's worth from the start (about 600 frames of 50 markers), doubling after.
+  stored_.reserve(HugePageAllocator<Stored>::kHugePage / sizeof(Stored));
 }
 
 void SequenceReconstructor::ExcludeCamera(int camera, const std::string& message) {
@@ -104,8 +106,6 @@ const FrameResult& SequenceReconstructor::Push(const FrameSet& seen) {
   for (const Marker3D& m : last_.markers) positions.push_back(m.position);
   tracker_.Update(positions, &last_.ids);
   ghosts_ += last_.stats.ghosts_rejected;
-  std::vector<Stored> stored;
-  stored.reserve(last_.markers.size());
   for (size_t k = 0; k < last_.markers.size(); ++k) {
     const Marker3D& m = last_.markers[k];
     Stored s;
@@ -116,7 +116,7 @@ const FrameResult& SequenceReconstructor::Push(const FrameSet& seen) {
     s.residual_px = static_cast<float>(m.residual_px);
     s.camera_mask = static_cast<uint8_t>(m.camera_mask & 0x7f);  // C3D: the first 7 cameras
     s.two_view = m.NumViews() == 2;
-    stored.push_back(s);
+    stored_.push_back(s);
     // The refinement's errors at this position when the marker carries them, else projected here.
     const bool have_errors = m.errors_px.size() == m.observations.size();
     for (size_t v = 0; v < m.observations.size(); ++v) {
@@ -137,20 +137,20 @@ const FrameResult& SequenceReconstructor::Push(const FrameSet& seen) {
     if (!input.cameras[c].present) ++cameras_[c].frames_missing;
     cameras_[c].blobs += static_cast<int64_t>(input.cameras[c].blobs.blobs.size());
   }
-  frames_.push_back(std::move(stored));
+  frame_end_.push_back(stored_.size());
   return last_;
 }
 
 Trajectories SequenceReconstructor::Finish(double rate_hz, PipelineSummary* summary) const {
-  std::vector<std::vector<TrackSample>> samples(frames_.size());
-  for (size_t f = 0; f < frames_.size(); ++f)
-    for (const Stored& s : frames_[f]) samples[f].push_back({s.id, s.position});
+  const size_t num_frames = frame_end_.size();
+  std::vector<std::vector<TrackSample>> samples(num_frames);
+  for (size_t f = 0; f < num_frames; ++f)
+    for (size_t k = FrameBegin(f); k < frame_end_[f]; ++k) samples[f].push_back({stored_[k].id, stored_[k].position});
   TrackJoinStats joined;
   const std::vector<int> joined_id = JoinTracks(options_.track_join, samples, &joined);
   samples = {};
   std::map<int, int> count;
-  for (const auto& f : frames_)
-    for (const Stored& s : f) ++count[joined_id[s.id]];
+  for (const Stored& s : stored_) ++count[joined_id[s.id]];
   std::map<int, int> column;
   std::vector<std::string> labels;
   int dropped = 0;
@@ -164,12 +164,13 @@ Trajectories SequenceReconstructor::Finish(double rate_hz, PipelineSummary* summ
     std::snprintf(name, sizeof(name), "M%03d", static_cast<int>(labels.size()));
     labels.emplace_back(name);
   }
-  Trajectories out(labels, static_cast<int>(frames_.size()), rate_hz);
+  Trajectories out(labels, static_cast<int>(num_frames), rate_hz);
   out.SetFirstFrame(1);
   int64_t measured = 0, two_view = 0;
   double sum_px = 0.0, sum_m = 0.0;
-  for (size_t f = 0; f < frames_.size(); ++f) {
-    for (const Stored& s : frames_[f]) {
+  for (size_t f = 0; f < num_frames; ++f) {
+    for (size_t k = FrameBegin(f); k < frame_end_[f]; ++k) {
+      const Stored& s = stored_[k];
       const auto it = column.find(joined_id[s.id]);
       if (it == column.end()) continue;
       Sample& sample = out.At(static_cast<int>(f), it->second);
@@ -186,7 +187,7 @@ Trajectories SequenceReconstructor::Finish(double rate_hz, PipelineSummary* summ
     }
   }
   if (summary) {
-    summary->frames = static_cast<int>(frames_.size());
+    summary->frames = static_cast<int>(num_frames);
     summary->cameras = reconstructor_.rig().NumCameras();
     summary->markers = static_cast<int>(labels.size());
     summary->tracks_dropped = dropped;

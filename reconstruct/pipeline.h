@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "capture/recording_blobs.h"
+#include "core/huge_page_allocator.h"
 #include "core/frame_set.h"
 #include "core/recording.h"
 #include "core/rig.h"
@@ -114,21 +115,24 @@ class SequenceReconstructor {
 
  private:
   struct Stored {
-    int id;
     Eigen::Vector3d position;
     PositionCovariance covariance;
+    int id;
     float residual_m;
     float residual_px;
     uint8_t camera_mask;
     bool two_view;
   };
+  // Frame f's markers: stored_[frame_end_[f - 1], frame_end_[f]) (from 0 for f = 0).
+  size_t FrameBegin(size_t f) const { return f == 0 ? 0 : frame_end_[f - 1]; }
   PipelineOptions options_;
   TimeAligner aligner_;
   Reconstructor reconstructor_;
   Tracker tracker_;
   FrameResult last_;
   std::vector<Eigen::Vector3d> predicted_, positions_;  // scratch of Push (the tracker's predictions, the markers)
-  std::vector<std::vector<Stored>> frames_;
+  std::vector<Stored, HugePageAllocator<Stored>> stored_;  // every frame's markers, frame after frame
+  std::vector<size_t> frame_end_;
   int64_t ghosts_ = 0;
   std::vector<CameraSummary> cameras_;
   CameraCheck check_;
