@@ -127,8 +127,8 @@ struct Reconstructor::Impl {
     double inv_cell = 1.0 / 16.0;  // 1 / cell: the cell of a coordinate by a multiply (monotonic, as the division)
     std::vector<GridEntry> grid;
     std::vector<int> row_start;  // grid[row_start[y], row_start[y + 1]) are grid row y's
-    // Scratch of the grid's sort: each blob's column and row, the blobs by column, the next slots.
-    std::vector<int> blob_col, blob_row, by_col, fill;
+    // Scratch of the grid's sort: each usable blob's cell and row, the next slot of each row.
+    std::vector<int> blob_cell, blob_row, fill;
     std::vector<int> first_link;  // per blob: its first entry in hyp_links (hypotheses holding it), -1: none
     std::vector<int> taken;       // accepted marker of each blob, -1 if free
     // Blob supports a hypothesis of 3 or more views (as registered; only read before conflict
@@ -321,38 +321,39 @@ struct Reconstructor::Impl {
     }
   }
 
-  // cd->grid: the usable blobs sorted by (cell, blob) without a comparison sort, by two counting
-  // sorts (a radix sort): by column (blobs ascending), then, stably, by row.
+  // cd->grid: the usable blobs sorted by (cell, blob): a counting sort by grid row, each blob
+  // inserted (in blob order) after the entries of its row with lower or equal cells, so equal cells
+  // keep blob order (a row holds a few blobs: 50 markers over 64 rows).
   static void SortGrid(CameraData* cd, size_t n) {
-    cd->blob_col.assign(n, -1);
+    cd->blob_cell.resize(n);
     cd->blob_row.resize(n);
     cd->row_start.assign(cd->cells_y + 1, 0);
-    cd->fill.assign(cd->cells_x + 1, 0);
     int usable = 0;
     for (size_t b = 0; b < n; ++b) {
-      const Eigen::Vector2d& p = cd->blobs[b].pixel;
-      if (!cd->blobs[b].ok) continue;
-      const int cx = FloorClamped(p.x() * cd->inv_cell, 0, cd->cells_x - 1);
-      const int cy = FloorClamped(p.y() * cd->inv_cell, 0, cd->cells_y - 1);
-      cd->blob_col[b] = cx;
+      const BlobData& bd = cd->blobs[b];
+      if (!bd.ok) continue;
+      const int cx = FloorClamped(bd.pixel.x() * cd->inv_cell, 0, cd->cells_x - 1);
+      const int cy = FloorClamped(bd.pixel.y() * cd->inv_cell, 0, cd->cells_y - 1);
+      cd->blob_cell[b] = cy * cd->cells_x + cx;
       cd->blob_row[b] = cy;
-      ++cd->fill[cx + 1];
       ++cd->row_start[cy + 1];
       ++usable;
     }
-    PrefixSums(&cd->fill);
-    cd->by_col.resize(usable);
-    for (size_t b = 0; b < n; ++b)
-      if (cd->blob_col[b] >= 0) cd->by_col[cd->fill[cd->blob_col[b]]++] = static_cast<int>(b);
     PrefixSums(&cd->row_start);
     cd->fill.assign(cd->row_start.begin(), cd->row_start.end() - 1);
     cd->grid.resize(usable);
-    for (const int b : cd->by_col) {
-      GridEntry& e = cd->grid[cd->fill[cd->blob_row[b]]++];
-      e.x = cd->blobs[b].pixel.x();
-      e.y = cd->blobs[b].pixel.y();
-      e.cell = cd->blob_row[b] * cd->cells_x + cd->blob_col[b];
-      e.blob = b;
+    for (size_t b = 0; b < n; ++b) {
+      if (!cd->blobs[b].ok) continue;
+      const int cell = cd->blob_cell[b];
+      const int row = cd->blob_row[b];
+      // Into its row's part, after the entries of lower or equal cells placed so far (insertion).
+      GridEntry* const first = cd->grid.data() + cd->row_start[row];
+      GridEntry* e = cd->grid.data() + cd->fill[row]++;
+      for (; e > first && (e - 1)->cell > cell; --e) *e = *(e - 1);
+      e->x = cd->blobs[b].pixel.x();
+      e->y = cd->blobs[b].pixel.y();
+      e->cell = cell;
+      e->blob = static_cast<int>(b);
     }
   }
 

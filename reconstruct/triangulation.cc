@@ -141,12 +141,12 @@ std::optional<Eigen::Vector3d> TriangulateMidpoint(const Ray& ray_a, const Ray& 
 
 namespace {
 
-// Distance (metres) from a point to a ray (to the ray's origin if the point is behind it).
-double PointRayDistance(const Ray& ray, const Eigen::Vector3d& point) {
+// Squared distance (m²) from a point to a ray (to the ray's origin if the point is behind it).
+double PointRaySquaredDistance(const Ray& ray, const Eigen::Vector3d& point) {
   const Eigen::Vector3d d = point - ray.origin;
   const double along = d.dot(ray.direction);
-  if (along <= 0.0) return d.norm();
-  return (d - along * ray.direction).norm();
+  if (along <= 0.0) return d.squaredNorm();
+  return (d - along * ray.direction).squaredNorm();
 }
 
 }  // namespace
@@ -223,18 +223,17 @@ bool LineariseViews(const std::vector<ProjectionCamera>& cameras,
   return true;
 }
 
-// Linearise's loop where every camera is a pinhole: the same operations as LineariseViews', each
-// pair of them for u and v done as one two-lane operation (Eigen's SSE2 packets): a column of J is
-// (du/dX_c, dv/dX_c) = (f_u, f_v) ((R_0c, R_1c) - (x, y) R_2c), and each sum of a u and a v term
-// the sum of the two lanes (addition commutes, so the values are the same to the last bit). No call
-// in the loop, so the sums stay in registers.
+// Linearise's loop where every camera is a pinhole, with each pair of operations for u and v done
+// as one two-lane operation (Eigen's SSE2 packets): a column of J is (du/dX_c, dv/dX_c) =
+// (f_u, f_v) ((R_0c, R_1c) - (x, y) R_2c). The sums are kept per lane (the u terms and the v terms)
+// and the lanes added once at the end; no call in the loop, so they stay in registers.
 bool LinearisePinholeViews(const std::vector<ProjectionCamera>& cameras,
                            const std::vector<Observation>& observations,
                            const Eigen::Vector3d& point,
                            Linearisation* lin,
                            double* errors) {
-  double s00 = 0.0, s01 = 0.0, s02 = 0.0, s11 = 0.0, s12 = 0.0, s22 = 0.0, sum_sq = 0.0;
-  double g0 = 0.0, g1 = 0.0, g2 = 0.0;
+  Eigen::Array2d s00 = Eigen::Array2d::Zero(), s01 = s00, s02 = s00, s11 = s00, s12 = s00, s22 = s00, sum_sq = s00;
+  Eigen::Array2d g0 = s00, g1 = s00, g2 = s00;
   for (size_t i = 0; i < observations.size(); ++i) {
     const Observation& o = observations[i];
     const ProjectionCamera& camera = cameras[o.camera];
@@ -251,22 +250,22 @@ bool LinearisePinholeViews(const std::vector<ProjectionCamera>& cameras,
     const Eigen::Array2d c0 = f * (R.col(0).head<2>().array() - xy * R(2, 0));
     const Eigen::Array2d c1 = f * (R.col(1).head<2>().array() - xy * R(2, 1));
     const Eigen::Array2d c2 = f * (R.col(2).head<2>().array() - xy * R(2, 2));
-    s00 += (c0 * c0).sum();
-    s01 += (c0 * c1).sum();
-    s02 += (c0 * c2).sum();
-    s11 += (c1 * c1).sum();
-    s12 += (c1 * c2).sum();
-    s22 += (c2 * c2).sum();
-    g0 += (r * c0).sum();
-    g1 += (r * c1).sum();
-    g2 += (r * c2).sum();
-    const double r2 = (r * r).sum();
-    if (errors) errors[i] = std::sqrt(r2);
+    s00 += c0 * c0;
+    s01 += c0 * c1;
+    s02 += c0 * c2;
+    s11 += c1 * c1;
+    s12 += c1 * c2;
+    s22 += c2 * c2;
+    g0 += r * c0;
+    g1 += r * c1;
+    g2 += r * c2;
+    const Eigen::Array2d r2 = r * r;
+    if (errors) errors[i] = std::sqrt(r2.sum());
     sum_sq += r2;
   }
-  lin->JtJ << s00, s01, s02, s01, s11, s12, s02, s12, s22;
-  lin->Jtr = Eigen::Vector3d(g0, g1, g2);
-  lin->sum_sq = sum_sq;
+  lin->JtJ << s00.sum(), s01.sum(), s02.sum(), s01.sum(), s11.sum(), s12.sum(), s02.sum(), s12.sum(), s22.sum();
+  lin->Jtr = Eigen::Vector3d(g0.sum(), g1.sum(), g2.sum());
+  lin->sum_sq = sum_sq.sum();
   return true;
 }
 
@@ -311,10 +310,7 @@ bool Finish(const RefineOptions& options,
   for (double e : out->errors_px) out->max_error_px = std::max(out->max_error_px, e);
   out->covariance = options.pixel_sigma * options.pixel_sigma * ldlt.Inverse();
   double ray_sq = 0.0;
-  for (const Ray& ray : rays) {
-    const double d = PointRayDistance(ray, point);
-    ray_sq += d * d;
-  }
+  for (const Ray& ray : rays) ray_sq += PointRaySquaredDistance(ray, point);
   out->residual_m = std::sqrt(ray_sq / static_cast<double>(n));
   return out->position.allFinite() && out->covariance.allFinite() && std::isfinite(out->residual_px);
 }
