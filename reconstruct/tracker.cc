@@ -4,7 +4,6 @@
 #include <cmath>
 #include <numeric>
 #include <sstream>
-#include <tuple>
 #include <utility>
 
 #include "core/error.h"
@@ -125,17 +124,23 @@ void Tracker::Associate(const std::vector<int>& tracks,
       parent[Find(parent, k)] = Find(parent, nt + m);
     }
   }
-  // Edges grouped by component (within one, in the order of track and measurement).
-  for (Edge& e : edges) e.root = Find(parent, e.track);
-  std::sort(edges.begin(), edges.end(), [](const Edge& x, const Edge& y) {
-    return std::tie(x.root, x.track, x.meas) < std::tie(y.root, y.track, y.meas);
-  });
-  for (size_t begin = 0; begin < edges.size();) {
-    size_t end = begin;
-    while (end < edges.size() && edges[end].root == edges[begin].root) ++end;
-    const Edge* const ce = edges.data() + begin;
-    const size_t ce_size = end - begin;
-    begin = end;
+  // Edges grouped by component, by a counting sort on the root (the order within a component does
+  // not matter: its tracks and measurements are sorted below before the assignment is solved).
+  std::vector<int>& start = scratch_.component_start;
+  start.assign(nt + nm + 1, 0);
+  for (Edge& e : edges) {
+    e.root = Find(parent, e.track);
+    ++start[e.root + 1];
+  }
+  for (int r = 0; r < nt + nm; ++r) start[r + 1] += start[r];
+  std::vector<Edge>& grouped = scratch_.grouped;
+  grouped.resize(edges.size());
+  scratch_.fill.assign(start.begin(), start.end() - 1);
+  for (const Edge& e : edges) grouped[scratch_.fill[e.root]++] = e;
+  for (int r = 0; r < nt + nm; ++r) {
+    const Edge* const ce = grouped.data() + start[r];
+    const size_t ce_size = static_cast<size_t>(start[r + 1] - start[r]);
+    if (ce_size == 0) continue;
     if (ce_size == 1) {
       (*meas_of_track)[tracks[ce[0].track]] = meas[ce[0].meas];
       (*track_of_meas)[meas[ce[0].meas]] = tracks[ce[0].track];
