@@ -172,12 +172,36 @@ uint8_t EdgeGapMethod(uint8_t method) {
   }
 }
 
+double SupportDeformation(const std::vector<Eigen::Vector3d>& support_at_ref,
+                          const std::vector<Eigen::Vector3d>& support_now,
+                          const Eigen::Vector3d& marker_at_ref) {
+  GLINT_CHECK(support_at_ref.size() == support_now.size());
+  const size_t n = support_at_ref.size();
+  if (n < 2) return 0.0;
+  double change2 = 0.0;
+  for (size_t a = 0; a < n; ++a)
+    for (size_t b = a + 1; b < n; ++b) {
+      const double d = (support_now[a] - support_now[b]).norm() - (support_at_ref[a] - support_at_ref[b]).norm();
+      change2 += d * d;
+    }
+  const double deformation2 = change2 / static_cast<double>(n * (n - 1) / 2);
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& p : support_at_ref) centroid += p;
+  centroid /= static_cast<double>(n);
+  double spread2 = 0.0;
+  for (const Eigen::Vector3d& p : support_at_ref) spread2 += (p - centroid).squaredNorm();
+  spread2 /= static_cast<double>(n);
+  if (!(spread2 > 0.0)) return std::sqrt(deformation2);
+  return std::sqrt(deformation2 * (1.0 + (marker_at_ref - centroid).squaredNorm() / spread2));
+}
+
 PositionCovariance FillCovariance(uint8_t method,
                                   double horizon_s,
                                   const PositionCovariance& from,
-                                  int missing_neighbours) {
+                                  int missing_neighbours,
+                                  double deformation_m) {
   const double sigma = FillSigma(method, horizon_s) * NeighbourGrowth(method, missing_neighbours);
-  Eigen::Matrix3d m = sigma * sigma * Eigen::Matrix3d::Identity();
+  Eigen::Matrix3d m = (sigma * sigma + deformation_m * deformation_m) * Eigen::Matrix3d::Identity();
   if (from.Known()) m += from.Matrix();
   return PositionCovariance::From(m);
 }
@@ -210,6 +234,25 @@ bool Measured(const Trajectories& t, int f, int m) {
   return t.At(f, m).Valid() && t.At(f, m).provenance == Provenance::kMeasured;
 }
 
+// SupportDeformation of the neighbours in `support` measured at both `from` and `f` (scratch in
+// *at_ref, *now).
+double EdgeDeformation(const Trajectories& input,
+                       const std::vector<int>& support,
+                       int m,
+                       int from,
+                       int f,
+                       std::vector<Eigen::Vector3d>* at_ref,
+                       std::vector<Eigen::Vector3d>* now) {
+  at_ref->clear();
+  now->clear();
+  for (const int j : support)
+    if (Measured(input, from, j) && Measured(input, f, j)) {
+      at_ref->push_back(input.At(from, j).position);
+      now->push_back(input.At(f, j).position);
+    }
+  return SupportDeformation(*at_ref, *now, input.At(from, m).position);
+}
+
 }  // namespace
 
 std::vector<int> SupportNeighbours(const ConstraintMatrix& cm, int marker) {
@@ -223,6 +266,7 @@ void AttachFillUncertainty(const Trajectories& input, Trajectories* filled) {
   GLINT_CHECK_MSG(input.Rate() > 0.0, "AttachFillUncertainty needs a frame rate > 0, got " << input.Rate());
   const double dt = 1.0 / input.Rate();
   ConstraintMatrix cm;  // built when a sample of a neighbour method needs it
+  std::vector<Eigen::Vector3d> at_ref, now;
   for (int m = 0; m < input.NumMarkers(); ++m) {
     std::vector<int> last, next, support;
     bool support_known = false;
@@ -242,13 +286,16 @@ void AttachFillUncertainty(const Trajectories& input, Trajectories* filled) {
       const bool edge = s.provenance == Provenance::kFilled && (last[f] < 0 || next[f] < 0);
       const uint8_t method = edge ? EdgeGapMethod(s.method) : s.method;
       int missing = 0;
+      double deformation = 0.0;
       if (NeighbourGrowth(method, kSupportNeighbours) > 1.0) {
         if (cm.NumMarkers() == 0) cm = MeasuredConstraints(input);
         if (!support_known) support = SupportNeighbours(cm, m);
         support_known = true;
         missing = MissingSupport(support, [&](int j) { return Measured(input, f, j); });
+        if (edge) deformation = EdgeDeformation(input, support, m, from, f, &at_ref, &now);
       }
-      s.covariance = FillCovariance(method, std::abs(f - from) * dt, input.At(from, m).covariance, missing);
+      s.covariance =
+          FillCovariance(method, std::abs(f - from) * dt, input.At(from, m).covariance, missing, deformation);
     }
   }
 }

@@ -18,6 +18,8 @@
 #include <utility>
 #include <vector>
 
+#include <Eigen/Core>
+
 #include "core/trajectories.h"
 #include "predict/constraint_matrix.h"
 #include "predict/method.h"
@@ -65,13 +67,35 @@ int MissingSupport(const std::vector<int>& support, const IsMeasured& is_measure
   return missing;
 }
 
+// σ per axis (m) of a fill that carries a marker with its support from the reference frame (the
+// measurement it was carried from) to now, from how much the support itself deformed meanwhile: the
+// rigid-body assumption of the fill, tested by the neighbours that are measured at both frames.
+// D = the RMS change of their pairwise distances; the marker moves against them as much (D), and
+// the frame they define turns by about D / s (s: their RMS distance from their centroid), which moves
+// a marker L from that centroid by L D / s, after the target registration error of Fitzpatrick, West
+// and Maurer 1998 (the target's error grows with its distance from the fiducials' centroid):
+//   σ_d = D sqrt(1 + L² / s²).
+// Used for edge-gap fills only (AttachFillUncertainty): there the marker was never measured beyond
+// the gap's one side, so its neighbours were ranked over that stretch alone (a trajectory the
+// tracker began late or ended early: often under 2 s) and can look rigid there and not be; only their
+// deformation says so (session 14, tests/reconstruct/pipeline_test.cc: such fills with all three
+// neighbours measured were 25-66 % inside their 95 % ellipsoid without this term). Elsewhere the
+// tables already hold the deformation of neighbours ranked over whole takes: added to every fill of
+// `glint bench fill` (no edge gaps there) it put "1 marker" at 98.5-99 % covered. 0 with fewer than
+// 2 neighbours. support_at_ref[k] and support_now[k] are the same neighbour.
+double SupportDeformation(const std::vector<Eigen::Vector3d>& support_at_ref,
+                          const std::vector<Eigen::Vector3d>& support_now,
+                          const Eigen::Vector3d& marker_at_ref);
+
 // Σ of such a sample carried from a measurement whose covariance is `from` (unknown: the fill's
 // alone), with `missing_neighbours` of its kSupportNeighbours most rigid neighbours not measured
-// (NeighbourGrowth).
+// (NeighbourGrowth) and its support deformed by `deformation_m` (SupportDeformation, added in
+// quadrature to the table's σ).
 PositionCovariance FillCovariance(uint8_t method,
                                   double horizon_s,
                                   const PositionCovariance& from,
-                                  int missing_neighbours = 0);
+                                  int missing_neighbours = 0,
+                                  double deformation_m = 0.0);
 
 // The method whose tables describe a sample that `method` filled in an edge gap (a gap that reaches
 // the first or last frame, so only one side was measured): an offline method fills it from that side
@@ -86,7 +110,9 @@ uint8_t EdgeGapMethod(uint8_t method);
 // before filling, same shape) did not have: from the measured samples of `input` around it, the last
 // one before for a predicted sample (Provenance::kPredicted) and the nearer one for a filled sample,
 // grown for the marker's most rigid neighbours missing at that frame (NeighbourGrowth; the
-// neighbours ranked by a constraint matrix of `input`'s measured frames).
+// neighbours ranked by a constraint matrix of `input`'s measured frames) and, in an edge gap, for the
+// deformation of those measured both there and at the measurement it was carried from
+// (SupportDeformation).
 // input.Rate() > 0; samples with no measurement on the used side keep an unknown covariance.
 void AttachFillUncertainty(const Trajectories& input, Trajectories* filled);
 

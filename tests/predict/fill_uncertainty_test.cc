@@ -5,6 +5,7 @@
 // of the time.
 #include "predict/fill_uncertainty.h"
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -132,6 +133,60 @@ TEST(FillUncertainty, AnEdgeGapTakesTheOneSidedTables) {
               FillCovariance(EdgeGapMethod(offline), 0.02, unknown, none).RmsError(),
               1e-9);
   EXPECT_NE(filled.At(13, 0).covariance.RmsError(), filled.At(5, 0).covariance.RmsError());
+}
+
+// The deformation of a fill's support: none under a rigid motion; a stretch of the support by a
+// known amount, with the marker at its centroid (no lever) and then far from it.
+TEST(FillUncertainty, SupportDeformationIsTheChangeOfTheNeighboursDistances) {
+  const std::vector<Eigen::Vector3d> ref = {{0.1, 0, 0}, {-0.05, 0.0866, 0}, {-0.05, -0.0866, 0}};
+  const Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  const Eigen::Matrix3d turn = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  std::vector<Eigen::Vector3d> moved, stretched;
+  for (const Eigen::Vector3d& p : ref) {
+    moved.push_back(turn * p + Eigen::Vector3d(0.3, -1.0, 2.0));
+    stretched.push_back(1.1 * p);
+  }
+  EXPECT_NEAR(SupportDeformation(ref, moved, centroid), 0.0, 1e-12);
+  // Every pairwise distance (0.1732 m) grows by 10 %: D = 0.01732 m; at the centroid no lever.
+  const double d = 0.1 * (ref[0] - ref[1]).norm();
+  EXPECT_NEAR(SupportDeformation(ref, stretched, centroid), d, 1e-6);
+  // 0.3 m from the centroid of a support of RMS radius 0.1 m: sqrt(1 + 9) times as much.
+  EXPECT_NEAR(SupportDeformation(ref, stretched, Eigen::Vector3d(0, 0, 0.3)), d * std::sqrt(10.0), 1e-6);
+  EXPECT_EQ(SupportDeformation({ref[0]}, {stretched[0]}, centroid), 0.0);  // one neighbour: no distance
+}
+
+// In an edge gap the support's deformation adds to σ; in an interior gap (where the tables already
+// hold it) it does not. Four markers; b, c, d move apart (the "body" is not rigid) while a is
+// filled at the start (an edge gap, 0-9) and in the middle (an interior gap, 20-29).
+TEST(FillUncertainty, AnEdgeGapFillGrowsWithItsNeighboursDeformation) {
+  Trajectories input({"a", "b", "c", "d"}, 40, 100.0);
+  const std::vector<Eigen::Vector3d> body = {{0, 0, 0}, {0.1, 0, 0}, {0, 0.1, 0}, {0, 0, 0.1}};
+  const auto at = [&](int f, int m) { return (m == 0 ? 1.0 : 1.0 + 0.004 * f) * body[m]; };
+  for (int f = 0; f < 40; ++f)
+    for (int m = 0; m < 4; ++m)
+      if (!(m == 0 && (f < 10 || (f >= 20 && f < 30)))) input.SetMeasured(f, m, at(f, m));
+  Trajectories filled = input;
+  for (int f = 0; f < 40; ++f)
+    if (!input.At(f, 0).Valid()) {
+      filled.At(f, 0).position = at(f, 0);
+      filled.At(f, 0).provenance = Provenance::kFilled;
+      filled.At(f, 0).method = static_cast<uint8_t>(FillMethod::kRigidOffline);
+    }
+  AttachFillUncertainty(input, &filled);
+  const uint8_t offline = static_cast<uint8_t>(FillMethod::kRigidOffline);
+  const PositionCovariance unknown;
+  const auto support = [&](int f) { return std::vector<Eigen::Vector3d>{at(f, 1), at(f, 2), at(f, 3)}; };
+  // Frame 4: edge, 0.06 s from frame 10, the support stretched from frame 10 to frame 4.
+  const double deformation = SupportDeformation(support(10), support(4), at(10, 0));
+  EXPECT_GT(deformation, 0.001);
+  EXPECT_NEAR(filled.At(4, 0).covariance.RmsError(),
+              FillCovariance(EdgeGapMethod(offline), 0.06, unknown, 0, deformation).RmsError(),
+              1e-6 * filled.At(4, 0).covariance.RmsError());
+  EXPECT_GT(filled.At(4, 0).covariance.RmsError(), FillCovariance(EdgeGapMethod(offline), 0.06, unknown, 0).RmsError());
+  // Frame 22: interior, 0.03 s from frame 19: the table alone.
+  EXPECT_NEAR(filled.At(22, 0).covariance.RmsError(),
+              FillCovariance(offline, 0.03, unknown, 0).RmsError(),
+              1e-6 * filled.At(22, 0).covariance.RmsError());
 }
 
 // The coverage of the 95 % ellipsoid for `method` on gaps of 0.1 to 1 s in the 120 Hz recordings the

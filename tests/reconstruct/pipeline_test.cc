@@ -324,13 +324,16 @@ TEST_F(EndToEnd, MiscalibratedCameraIsExcludedFromEveryFrame) {
 // Filled samples are split by the gap of the reconstructed trajectory they are in (session 11,
 // docs/accuracy.md):
 //  - interior: measured on both sides, neither side gross: a fill of a gap. Those of the inserted gaps
-//    are asserted to be covered at least 93 % (they are 98-99.5 % here: over-covered, see the note);
+//    are asserted to be covered at least 93 % (they are 99.9 % here: over-covered, the takes' slow
+//    first 8 s, see the note);
 //  - edge: the gap reaches the take's first or last frame: the tracker began the trajectory late or
 //    ended it early (a track break; 99 % of the pipeline's own edge-gap samples have their marker
 //    measured by another trajectory at that frame), and the fill extrapolates it from one side for up
-//    to seconds. Printed, not asserted (75-90 % covered);
+//    to seconds, with neighbours ranked over the trajectory's short life; its σ has the deformation
+//    of those neighbours (predict::SupportDeformation; 92-96 % covered, 77-88 % without);
 //  - identity: a side of the gap is a gross measured sample: the trajectory follows another marker
 //    there, so the fill's error is not a fill error. Counted, left out.
+// All filled samples that are not left out, pooled, are asserted 93-97 % covered, as measured ones.
 struct CoverageCount {
   int64_t samples = 0, inside = 0, gross = 0;
   // The share inside among the samples that are not gross.
@@ -349,6 +352,17 @@ struct FilledCoverage {
   CoverageCount interior, edge;
   int64_t identity = 0;
 };
+
+// Every filled sample that is not left out (identity), of both gap classes.
+CoverageCount Pooled(const FilledCoverage& a, const FilledCoverage& b) {
+  CoverageCount p;
+  for (const CoverageCount* c : {&a.interior, &a.edge, &b.interior, &b.edge}) {
+    p.samples += c->samples;
+    p.inside += c->inside;
+    p.gross += c->gross;
+  }
+  return p;
+}
 
 // What a take's cameras see of the truth with markers hidden: its frame sets, and the rig (with the
 // centroid noise it states) to reconstruct them with.
@@ -548,6 +562,8 @@ void ExpectCoverage(const char* what, uint32_t first_seed, const ObserveFn& obse
               static_cast<long long>(measured.gross));
   PrintFilled("inserted", inserted);
   PrintFilled("own", own);
+  const CoverageCount filled = Pooled(inserted, own);
+  std::printf("  filled, all: %.1f %% of %lld\n", 100.0 * filled.Share(), static_cast<long long>(filled.samples));
   EXPECT_GT(measured.samples, 10000);
   EXPECT_LT(measured.gross, measured.samples / 20);
   EXPECT_GE(measured.Share(), 0.93);
@@ -556,6 +572,11 @@ void ExpectCoverage(const char* what, uint32_t first_seed, const ObserveFn& obse
   EXPECT_LT(inserted.interior.gross, inserted.interior.samples / 100);
   EXPECT_GE(inserted.interior.Share(), 0.93);
   EXPECT_GT(inserted.edge.samples, 0);
+  // The predicted samples as the measured ones (issue 19 item 1), edge gaps with the deformation of
+  // their neighbours (predict::SupportDeformation).
+  EXPECT_LT(filled.gross, filled.samples / 100);
+  EXPECT_GE(filled.Share(), 0.93);
+  EXPECT_LE(filled.Share(), 0.97);
 }
 
 TEST(PipelineUncertainty, MeasuredSamplesFollowChiSquared) { ExpectCoverage("projected", 19, ProjectedTake); }
