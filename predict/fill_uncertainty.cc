@@ -7,6 +7,7 @@
 
 #include "core/error.h"
 #include "predict/constraint_matrix.h"
+#include "predict/offline.h"
 
 namespace glint::predict {
 
@@ -234,10 +235,11 @@ bool Measured(const Trajectories& t, int f, int m) {
   return t.At(f, m).Valid() && t.At(f, m).provenance == Provenance::kMeasured;
 }
 
-// SupportDeformation of the neighbours in `support` measured at both `from` and `f` (scratch in
-// *at_ref, *now).
+// SupportDeformation of the kSupportNeighbours first of `candidates` (most rigid first) measured at
+// both `from` and `f`: the neighbours a rigid fill carries marker m with there (scratch in *at_ref,
+// *now).
 double EdgeDeformation(const Trajectories& input,
-                       const std::vector<int>& support,
+                       const std::vector<int>& candidates,
                        int m,
                        int from,
                        int f,
@@ -245,11 +247,12 @@ double EdgeDeformation(const Trajectories& input,
                        std::vector<Eigen::Vector3d>* now) {
   at_ref->clear();
   now->clear();
-  for (const int j : support)
-    if (Measured(input, from, j) && Measured(input, f, j)) {
-      at_ref->push_back(input.At(from, j).position);
-      now->push_back(input.At(f, j).position);
-    }
+  for (const int j : candidates) {
+    if (static_cast<int>(at_ref->size()) == kSupportNeighbours) break;
+    if (!Measured(input, from, j) || !Measured(input, f, j)) continue;
+    at_ref->push_back(input.At(from, j).position);
+    now->push_back(input.At(f, j).position);
+  }
   return SupportDeformation(*at_ref, *now, input.At(from, m).position);
 }
 
@@ -268,7 +271,7 @@ void AttachFillUncertainty(const Trajectories& input, Trajectories* filled) {
   ConstraintMatrix cm;  // built when a sample of a neighbour method needs it
   std::vector<Eigen::Vector3d> at_ref, now;
   for (int m = 0; m < input.NumMarkers(); ++m) {
-    std::vector<int> last, next, support;
+    std::vector<int> last, next, support, candidates;
     bool support_known = false;
     for (int f = 0; f < input.NumFrames(); ++f) {
       Sample& s = filled->At(f, m);
@@ -289,10 +292,13 @@ void AttachFillUncertainty(const Trajectories& input, Trajectories* filled) {
       double deformation = 0.0;
       if (NeighbourGrowth(method, kSupportNeighbours) > 1.0) {
         if (cm.NumMarkers() == 0) cm = MeasuredConstraints(input);
-        if (!support_known) support = SupportNeighbours(cm, m);
+        if (!support_known) {
+          support = SupportNeighbours(cm, m);
+          candidates = cm.RigidNeighbours(m, RigidOfflineOptions().max_neighbour_range);
+        }
         support_known = true;
         missing = MissingSupport(support, [&](int j) { return Measured(input, f, j); });
-        if (edge) deformation = EdgeDeformation(input, support, m, from, f, &at_ref, &now);
+        if (edge) deformation = EdgeDeformation(input, candidates, m, from, f, &at_ref, &now);
       }
       s.covariance =
           FillCovariance(method, std::abs(f - from) * dt, input.At(from, m).covariance, missing, deformation);

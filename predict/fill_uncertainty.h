@@ -111,8 +111,9 @@ uint8_t EdgeGapMethod(uint8_t method);
 // one before for a predicted sample (Provenance::kPredicted) and the nearer one for a filled sample,
 // grown for the marker's most rigid neighbours missing at that frame (NeighbourGrowth; the
 // neighbours ranked by a constraint matrix of `input`'s measured frames) and, in an edge gap, for the
-// deformation of those measured both there and at the measurement it was carried from
-// (SupportDeformation).
+// deformation (SupportDeformation) of its kSupportNeighbours most rigid neighbours measured both there
+// and at the measurement it was carried from (ranked as the rigid fillers rank them, range up to
+// RigidOfflineOptions::max_neighbour_range: the neighbours such a fill carries the marker with).
 // input.Rate() > 0; samples with no measurement on the used side keep an unknown covariance.
 void AttachFillUncertainty(const Trajectories& input, Trajectories* filled);
 
