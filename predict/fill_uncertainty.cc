@@ -201,8 +201,9 @@ PositionCovariance FillCovariance(uint8_t method,
                                   const PositionCovariance& from,
                                   int missing_neighbours,
                                   double deformation_m) {
-  const double sigma = FillSigma(method, horizon_s) * NeighbourGrowth(method, missing_neighbours);
-  Eigen::Matrix3d m = (sigma * sigma + deformation_m * deformation_m) * Eigen::Matrix3d::Identity();
+  const double sigma =
+      std::max(FillSigma(method, horizon_s) * NeighbourGrowth(method, missing_neighbours), deformation_m);
+  Eigen::Matrix3d m = sigma * sigma * Eigen::Matrix3d::Identity();
   if (from.Known()) m += from.Matrix();
   return PositionCovariance::From(m);
 }

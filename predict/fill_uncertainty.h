@@ -89,8 +89,9 @@ double SupportDeformation(const std::vector<Eigen::Vector3d>& support_at_ref,
 
 // Σ of such a sample carried from a measurement whose covariance is `from` (unknown: the fill's
 // alone), with `missing_neighbours` of its kSupportNeighbours most rigid neighbours not measured
-// (NeighbourGrowth) and its support deformed by `deformation_m` (SupportDeformation, added in
-// quadrature to the table's σ).
+// (NeighbourGrowth) and its support deformed by `deformation_m` (SupportDeformation: a floor under
+// the table's σ, which already holds the deformation of a support that stays rigid as its ranking
+// says; added in quadrature instead, edge gaps of the pipeline tests were 95-98 % covered).
 PositionCovariance FillCovariance(uint8_t method,
                                   double horizon_s,
                                   const PositionCovariance& from,

@@ -155,13 +155,13 @@ TEST(FillUncertainty, SupportDeformationIsTheChangeOfTheNeighboursDistances) {
   EXPECT_EQ(SupportDeformation({ref[0]}, {stretched[0]}, centroid), 0.0);  // one neighbour: no distance
 }
 
-// In an edge gap the support's deformation adds to σ; in an interior gap (where the tables already
+// In an edge gap the support's deformation is a floor under σ; in an interior gap (where the tables already
 // hold it) it does not. Four markers; b, c, d move apart (the "body" is not rigid) while a is
 // filled at the start (an edge gap, 0-9) and in the middle (an interior gap, 20-29).
 TEST(FillUncertainty, AnEdgeGapFillGrowsWithItsNeighboursDeformation) {
   Trajectories input({"a", "b", "c", "d"}, 40, 100.0);
   const std::vector<Eigen::Vector3d> body = {{0, 0, 0}, {0.1, 0, 0}, {0, 0.1, 0}, {0, 0, 0.1}};
-  const auto at = [&](int f, int m) { return (m == 0 ? 1.0 : 1.0 + 0.004 * f) * body[m]; };
+  const auto at = [&](int f, int m) { return (m == 0 ? 1.0 : 1.0 + 0.01 * f) * body[m]; };
   for (int f = 0; f < 40; ++f)
     for (int m = 0; m < 4; ++m)
       if (!(m == 0 && (f < 10 || (f >= 20 && f < 30)))) input.SetMeasured(f, m, at(f, m));
@@ -178,7 +178,7 @@ TEST(FillUncertainty, AnEdgeGapFillGrowsWithItsNeighboursDeformation) {
   const auto support = [&](int f) { return std::vector<Eigen::Vector3d>{at(f, 1), at(f, 2), at(f, 3)}; };
   // Frame 4: edge, 0.06 s from frame 10, the support stretched from frame 10 to frame 4.
   const double deformation = SupportDeformation(support(10), support(4), at(10, 0));
-  EXPECT_GT(deformation, 0.001);
+  EXPECT_GT(deformation, 2.0 * FillSigma(EdgeGapMethod(offline), 0.06));  // over the table: the floor
   EXPECT_NEAR(filled.At(4, 0).covariance.RmsError(),
               FillCovariance(EdgeGapMethod(offline), 0.06, unknown, 0, deformation).RmsError(),
               1e-6 * filled.At(4, 0).covariance.RmsError());

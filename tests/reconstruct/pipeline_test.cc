@@ -331,13 +331,13 @@ TEST_F(EndToEnd, MiscalibratedCameraIsExcludedFromEveryFrame) {
 //    ended it early (a track break; 99 % of the pipeline's own edge-gap samples have their marker
 //    measured by another trajectory at that frame), and the fill extrapolates it from one side for up
 //    to seconds, with neighbours ranked over the trajectory's short life; its σ has the deformation
-//    of those neighbours (predict::SupportDeformation). Asserted at least 93 % (97.7-97.8 % here;
-//    94.9-98.2 % at seeds 101, 203 and 307; without it 78-80 % here, 62-75 % there);
+//    of those neighbours as a floor (predict::SupportDeformation). Asserted 93-97 % (96.9 % here;
+//    93.9-96.9 % at seeds 101, 203 and 307; without it 78-80 % here, 62-75 % there);
 //  - identity: a side of the gap is a gross measured sample: the trajectory follows another marker
 //    there, so the fill's error is not a fill error. Counted, left out.
-// All filled samples that are not left out, pooled: asserted at least 93 % (98.1-98.2 % here,
-// 96.0-98.3 % at the other seeds; without it 84.9-88.4 % and 74.5-81.9 %): the upper bound
-// of 97 % is not met, so it is not asserted.
+// All filled samples that are not left out, pooled: asserted at least 93 % (97.6-97.8 % here,
+// 94.1-97.5 % at the other seeds; without it 84.9-88.4 % and 74.5-81.9 %): over-covered by the
+// interior fills, so the upper bound of 97 % is not asserted on them.
 struct CoverageCount {
   int64_t samples = 0, inside = 0, gross = 0;
   // The share inside among the samples that are not gross.
@@ -581,10 +581,11 @@ void ExpectCoverage(const char* what, uint32_t first_seed, const ObserveFn& obse
   EXPECT_LT(inserted.interior.gross, inserted.interior.samples / 100);
   EXPECT_GE(inserted.interior.Share(), 0.93);
   EXPECT_GT(inserted.edge.samples, 0);
-  // Edge gaps with the deformation of their neighbours (predict::SupportDeformation): at least 93 %,
-  // as the interior ones, and so all filled samples (not at most 97 %: both are over-covered here).
+  // Edge gaps with the deformation of their neighbours (predict::SupportDeformation) as the measured
+  // samples; all filled samples at least 93 % (the interior ones are over-covered here).
   EXPECT_LT(edge.gross, edge.samples / 100);
   EXPECT_GE(edge.Share(), 0.93);
+  EXPECT_LE(edge.Share(), 0.97);
   EXPECT_GE(filled.Share(), 0.93);
 }
 
