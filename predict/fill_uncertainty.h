@@ -14,11 +14,10 @@
 // Fill errors are not Gaussian (heavy tails, and they grow fast then level off), so the table is
 // fitted to the 95 % quantile, the number the coverage check reads, not to the mean.
 
+#include <Eigen/Core>
 #include <string>
 #include <utility>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "core/trajectories.h"
 #include "predict/constraint_matrix.h"
@@ -81,7 +80,7 @@ int MissingSupport(const std::vector<int>& support, const IsMeasured& is_measure
 // deformation says so (session 14, tests/reconstruct/pipeline_test.cc: such fills with all three
 // neighbours measured were 25-66 % inside their 95 % ellipsoid without this term). Elsewhere the
 // tables already hold the deformation of neighbours ranked over whole takes: added to every fill of
-// `glint bench fill` (no edge gaps there) it put "1 marker" at 98.5-99 % covered. 0 with fewer than
+// `glint bench fill` (no edge gaps there) it put "1 marker" at 97.8-99 % covered. 0 with fewer than
 // 2 neighbours. support_at_ref[k] and support_now[k] are the same neighbour.
 double SupportDeformation(const std::vector<Eigen::Vector3d>& support_at_ref,
                           const std::vector<Eigen::Vector3d>& support_now,
