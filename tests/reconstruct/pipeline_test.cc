@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <initializer_list>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -324,13 +325,19 @@ TEST_F(EndToEnd, MiscalibratedCameraIsExcludedFromEveryFrame) {
 // Filled samples are split by the gap of the reconstructed trajectory they are in (session 11,
 // docs/accuracy.md):
 //  - interior: measured on both sides, neither side gross: a fill of a gap. Those of the inserted gaps
-//    are asserted to be covered at least 93 % (they are 98-99.5 % here: over-covered, see the note);
+//    are asserted to be covered at least 93 % (they are 99.9 % here: over-covered, the takes' slow
+//    first 8 s, see the note);
 //  - edge: the gap reaches the take's first or last frame: the tracker began the trajectory late or
 //    ended it early (a track break; 99 % of the pipeline's own edge-gap samples have their marker
 //    measured by another trajectory at that frame), and the fill extrapolates it from one side for up
-//    to seconds. Printed, not asserted (75-90 % covered);
+//    to seconds, with neighbours ranked over the trajectory's short life; its σ has the deformation
+//    of those neighbours as a floor (predict::SupportDeformation). Asserted 93-97 % (96.9 % here;
+//    93.9-96.9 % at seeds 101, 203 and 307; without it 78-80 % here, 62-75 % there);
 //  - identity: a side of the gap is a gross measured sample: the trajectory follows another marker
 //    there, so the fill's error is not a fill error. Counted, left out.
+// All filled samples that are not left out, pooled: asserted at least 93 % (97.6-97.8 % here,
+// 94.1-97.5 % at the other seeds; without it 84.9-88.4 % and 74.5-81.9 %): over-covered by the
+// interior fills, so the upper bound of 97 % is not asserted on them.
 struct CoverageCount {
   int64_t samples = 0, inside = 0, gross = 0;
   // The share inside among the samples that are not gross.
@@ -349,6 +356,17 @@ struct FilledCoverage {
   CoverageCount interior, edge;
   int64_t identity = 0;
 };
+
+// The counts of `counts` together.
+CoverageCount Pooled(std::initializer_list<const CoverageCount*> counts) {
+  CoverageCount p;
+  for (const CoverageCount* c : counts) {
+    p.samples += c->samples;
+    p.inside += c->inside;
+    p.gross += c->gross;
+  }
+  return p;
+}
 
 // What a take's cameras see of the truth with markers hidden: its frame sets, and the rig (with the
 // centroid noise it states) to reconstruct them with.
@@ -548,6 +566,13 @@ void ExpectCoverage(const char* what, uint32_t first_seed, const ObserveFn& obse
               static_cast<long long>(measured.gross));
   PrintFilled("inserted", inserted);
   PrintFilled("own", own);
+  const CoverageCount edge = Pooled({&inserted.edge, &own.edge});
+  const CoverageCount filled = Pooled({&inserted.interior, &inserted.edge, &own.interior, &own.edge});
+  std::printf("  filled, edge gaps: %.1f %% of %lld; all: %.1f %% of %lld\n",
+              100.0 * edge.Share(),
+              static_cast<long long>(edge.samples),
+              100.0 * filled.Share(),
+              static_cast<long long>(filled.samples));
   EXPECT_GT(measured.samples, 10000);
   EXPECT_LT(measured.gross, measured.samples / 20);
   EXPECT_GE(measured.Share(), 0.93);
@@ -556,6 +581,12 @@ void ExpectCoverage(const char* what, uint32_t first_seed, const ObserveFn& obse
   EXPECT_LT(inserted.interior.gross, inserted.interior.samples / 100);
   EXPECT_GE(inserted.interior.Share(), 0.93);
   EXPECT_GT(inserted.edge.samples, 0);
+  // Edge gaps with the deformation of their neighbours (predict::SupportDeformation) as the measured
+  // samples; all filled samples at least 93 % (the interior ones are over-covered here).
+  EXPECT_LT(edge.gross, edge.samples / 100);
+  EXPECT_GE(edge.Share(), 0.93);
+  EXPECT_LE(edge.Share(), 0.97);
+  EXPECT_GE(filled.Share(), 0.93);
 }
 
 TEST(PipelineUncertainty, MeasuredSamplesFollowChiSquared) { ExpectCoverage("projected", 19, ProjectedTake); }
