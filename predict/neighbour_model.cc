@@ -3,6 +3,9 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "core/error.h"
 #include "core/options.h"
@@ -26,8 +29,9 @@ void NeighbourModel::Reset(const std::vector<Eigen::Vector3d>& reference_neighbo
   reference_target_ = reference_target;
   aligner_.Reset(reference_, weights, options_.min_sv_ratio);
   const int d = 3 * NumNeighbours();
-  xtx_.setZero(d, d);
-  xty_.setZero(d, 3);
+  stride_ = (d + 3) / 4 * 4;
+  features_.clear();
+  targets_.clear();
   b_.setZero(d, 3);
   samples_ = 0;
   max_residual_ = 0.0;
@@ -64,40 +68,90 @@ bool NeighbourModel::SampleFeatures(const std::vector<Eigen::Vector3d>& neighbou
 
 void NeighbourModel::AddFeatures(const Eigen::VectorXd& x, const Eigen::Vector3d& y) {
   GLINT_CHECK(x.size() == 3 * NumNeighbours());
-  xtx_.selfadjointView<Eigen::Lower>().rankUpdate(x);
-  xty_.noalias() += x * y.transpose();
+  // Kept, XᵀX and XᵀY are formed in Solve (Gram below).
+  features_.insert(features_.end(), x.data(), x.data() + x.size());
+  features_.resize(features_.size() + (stride_ - x.size()), 0.0);
+  targets_.insert(targets_.end(), y.data(), y.data() + 3);
   ++samples_;
   max_residual_ = std::max(max_residual_, y.norm());
 }
 
 namespace {
-// Solves A B = Y for B, A symmetric positive definite given by its lower triangle in *a, which is
-// overwritten by its Cholesky factor L (A = L Lᵀ). False where A is not positive definite.
+// out(r, c) = Σ_k rows_k[r] * columns_k[c] for r < d and c < num_columns, the sum over the samples k
+// in order from 0 (as rank-one updates of a zero matrix would give it, bit for bit); with `upper`,
+// only r <= c (and the rest of that block of four rows). rows: `samples` x `stride` (stride a
+// multiple of 4, zero padded), row-major; columns: `samples` x `column_stride`. Four entries of a
+// column at a time, kept in registers over the samples (issue 20: the rank-one updates of the 15x15
+// XᵀX, each loading and storing the whole triangle, were a fifth of a short gap's fill time).
+void Gram(const double* rows,
+          int stride,
+          int d,
+          const double* columns,
+          int column_stride,
+          int num_columns,
+          int samples,
+          bool upper,
+          Eigen::MatrixXd* out) {
+  for (int c = 0; c < num_columns; ++c) {
+    const int end = upper ? std::min(d, c + 1) : d;
+    double* column = out->data() + static_cast<size_t>(c) * d;
+    for (int r0 = 0; r0 < end; r0 += 4) {
+      const double* row = rows + r0;
+      const double* w = columns + c;
+      double a[4];
+#if defined(__SSE2__)
+      __m128d a01 = _mm_setzero_pd(), a23 = _mm_setzero_pd();  // two lanes each, no reassociation
+      for (int k = 0; k < samples; ++k, row += stride, w += column_stride) {
+        const __m128d wk = _mm_set1_pd(*w);
+        a01 = _mm_add_pd(a01, _mm_mul_pd(_mm_loadu_pd(row), wk));
+        a23 = _mm_add_pd(a23, _mm_mul_pd(_mm_loadu_pd(row + 2), wk));
+      }
+      _mm_storeu_pd(a, a01);
+      _mm_storeu_pd(a + 2, a23);
+#else
+      a[0] = a[1] = a[2] = a[3] = 0.0;
+      for (int k = 0; k < samples; ++k, row += stride, w += column_stride)
+        for (int q = 0; q < 4; ++q) a[q] += row[q] * *w;
+#endif
+      for (int r = r0; r < std::min(d, r0 + 4); ++r) column[r] = a[r - r0];
+    }
+  }
+}
+
+// Solves A B = Y for B, A symmetric positive definite given by its upper triangle in *a, which is
+// overwritten by the Cholesky factor U (A = UᵀU; U = Lᵀ of A = L Lᵀ). Column-major, so that every
+// inner product runs down contiguous columns. False where A is not positive definite.
 bool CholeskySolveInPlace(Eigen::MatrixXd* a, const Eigen::MatrixXd& y, Eigen::MatrixXd* b) {
-  Eigen::MatrixXd& l = *a;
-  const int d = static_cast<int>(l.rows());
+  const int d = static_cast<int>(a->rows());
+  double* u = a->data();
+  const auto column = [&](int j) { return u + static_cast<size_t>(j) * d; };
   for (int j = 0; j < d; ++j) {
-    double diagonal = l(j, j);
-    for (int k = 0; k < j; ++k) diagonal -= l(j, k) * l(j, k);
+    const double* uj = column(j);
+    double diagonal = uj[j];
+    for (int k = 0; k < j; ++k) diagonal -= uj[k] * uj[k];
     if (!(diagonal > 0.0)) return false;
-    l(j, j) = std::sqrt(diagonal);
+    const double ujj = std::sqrt(diagonal);
+    column(j)[j] = ujj;
     for (int i = j + 1; i < d; ++i) {
-      double v = l(i, j);
-      for (int k = 0; k < j; ++k) v -= l(i, k) * l(j, k);
-      l(i, j) = v / l(j, j);
+      double* ui = column(i);
+      double v = ui[j];
+      for (int k = 0; k < j; ++k) v -= ui[k] * uj[k];
+      ui[j] = v / ujj;
     }
   }
   *b = y;
   for (int c = 0; c < static_cast<int>(y.cols()); ++c) {
-    for (int i = 0; i < d; ++i) {  // L z = y
-      double v = (*b)(i, c);
-      for (int k = 0; k < i; ++k) v -= l(i, k) * (*b)(k, c);
-      (*b)(i, c) = v / l(i, i);
+    double* bc = b->data() + static_cast<size_t>(c) * d;
+    for (int i = 0; i < d; ++i) {  // Uᵀ z = y
+      const double* ui = column(i);
+      double v = bc[i];
+      for (int k = 0; k < i; ++k) v -= ui[k] * bc[k];
+      bc[i] = v / ui[i];
     }
-    for (int i = d - 1; i >= 0; --i) {  // Lᵀ b = z
-      double v = (*b)(i, c);
-      for (int k = i + 1; k < d; ++k) v -= l(k, i) * (*b)(k, c);
-      (*b)(i, c) = v / l(i, i);
+    for (int i = d - 1; i >= 0; --i) {  // U b = z
+      double v = bc[i];
+      for (int k = i + 1; k < d; ++k) v -= column(k)[i] * bc[k];
+      bc[i] = v / column(i)[i];
     }
   }
   return true;
@@ -108,12 +162,15 @@ void NeighbourModel::Solve() {
   const int d = 3 * NumNeighbours();
   b_.setZero(d, 3);
   if (!options_.regression || samples_ == 0 || d == 0) return;
-  const double lambda = options_.ridge * xtx_.trace() / d;
+  l_.resize(d, d);
+  xty_.resize(d, 3);
+  Gram(features_.data(), stride_, d, features_.data(), stride_, d, samples_, true, &l_);  // XᵀX, upper
+  Gram(features_.data(), stride_, d, targets_.data(), 3, 3, samples_, false, &xty_);     // XᵀY
+  const double lambda = options_.ridge * l_.diagonal().sum() / d;
   if (!(lambda > 0.0)) return;  // no deformation seen: plain rigid
-  // XᵀX + λI is positive definite (λ > 0): Cholesky by hand on the lower triangle that AddSample
-  // fills (issue 20: Eigen's pivoting LDLT of the 15x15 system, with its blocked kernels, was a
-  // tenth of a short gap's fill time).
-  l_ = xtx_;
+  // XᵀX + λI is positive definite (λ > 0): Cholesky by hand on the upper triangle (issue 20:
+  // Eigen's pivoting LDLT of the 15x15 system, with its blocked kernels, was a tenth of a short
+  // gap's fill time).
   l_.diagonal().array() += lambda;
   if (!CholeskySolveInPlace(&l_, xty_, &b_) || !b_.allFinite()) b_.setZero(d, 3);
 }

@@ -85,10 +85,12 @@ class NeighbourModel {
   std::vector<Eigen::Vector3d> reference_;
   Eigen::Vector3d reference_target_ = Eigen::Vector3d::Zero();
   geometry::RigidAligner aligner_;  // reference_ with the Kabsch weights, centred once
-  Eigen::MatrixXd xtx_;             // 3K x 3K
-  Eigen::MatrixXd xty_;             // 3K x 3
+  int stride_ = 0;                  // 3K rounded up to a multiple of 4
+  std::vector<double> features_;    // the samples' x, one row of stride_ each (zero padded)
+  std::vector<double> targets_;     // the samples' y, 3 each
+  Eigen::MatrixXd xty_;             // scratch of Solve: XᵀY, 3K x 3
   Eigen::MatrixXd b_;               // 3K x 3 (zero: plain rigid)
-  Eigen::MatrixXd l_;               // scratch of Solve: the Cholesky factor
+  Eigen::MatrixXd l_;               // scratch of Solve: XᵀX + λI, then its Cholesky factor
   int samples_ = 0;
   double max_residual_ = 0.0;  // largest |y| among the samples, m
   mutable Eigen::VectorXd x_;  // scratch

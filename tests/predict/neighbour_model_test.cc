@@ -1,5 +1,6 @@
 #include "predict/neighbour_model.h"
 
+#include <Eigen/Dense>
 #include <Eigen/Geometry>
 #include <cmath>
 #include <random>
@@ -73,6 +74,54 @@ TEST(NeighbourModel, RegressionLearnsTheHingeThatRigidMisses) {
   }
   EXPECT_GT(rigid_error, 0.2);                 // 20 frames: about 1 cm and more each
   EXPECT_LT(learnt_error, 0.5 * rigid_error);  // linear in the residuals: not exact for a hinge, but far better
+}
+
+// The regression is the ridge solution B = (XᵀX + λI)⁻¹ XᵀY, λ = ridge * trace(XᵀX) / 3K, of the
+// samples' features (checked against Eigen's LDLT on the same X and Y): Bᵀx = y - Residual.
+TEST(NeighbourModel, RegressionIsTheRidgeSolution) {
+  // Neighbours 0, 1 and the one across the hinge, then all four: 3K = 9 and 12, with and without
+  // padding of the feature rows.
+  const auto pick = [](const std::vector<Eigen::Vector3d>& all, int k) {
+    return k == 3 ? std::vector<Eigen::Vector3d>{all[0], all[1], all[3]} : all;
+  };
+  for (int k_neighbours : {3, 4}) {
+    const Hinge ref = HingeAt(0.0);
+    const std::vector<Eigen::Vector3d> reference = pick(ref.neighbours, k_neighbours);
+    NeighbourModel model;
+    model.Reset(reference, ref.target, std::vector<double>(k_neighbours, 1.0));
+    const int d = 3 * k_neighbours;
+    std::vector<Eigen::VectorXd> xs;
+    std::vector<Eigen::Vector3d> ys;
+    for (double t = -2.0; t < 0.0; t += 0.07) {
+      const Hinge h = HingeAt(t);
+      const std::vector<Eigen::Vector3d> now = pick(h.neighbours, k_neighbours);
+      Eigen::VectorXd x;
+      Eigen::Vector3d y;
+      ASSERT_TRUE(model.SampleFeatures(now, h.target, &x, &y));
+      model.AddFeatures(x, y);
+      xs.push_back(x);
+      ys.push_back(y);
+    }
+    model.Solve();
+    Eigen::MatrixXd xtx = Eigen::MatrixXd::Zero(d, d), xty = Eigen::MatrixXd::Zero(d, 3);
+    for (size_t s = 0; s < xs.size(); ++s) {
+      xtx += xs[s] * xs[s].transpose();
+      xty += xs[s] * ys[s].transpose();
+    }
+    const double lambda = NeighbourModelOptions().ridge * xtx.trace() / d;
+    const Eigen::MatrixXd b = (xtx + lambda * Eigen::MatrixXd::Identity(d, d)).ldlt().solve(xty);
+    ASSERT_GT(b.norm(), 0.0);
+    for (double t : {0.1, 0.4}) {
+      const Hinge h = HingeAt(t);
+      const std::vector<Eigen::Vector3d> now = pick(h.neighbours, k_neighbours);
+      Eigen::VectorXd x;
+      Eigen::Vector3d y, residual;
+      ASSERT_TRUE(model.SampleFeatures(now, h.target, &x, &y));
+      ASSERT_TRUE(model.Residual(now, h.target, &residual));
+      const Eigen::Vector3d expected = b.transpose() * x;
+      EXPECT_LT((y - residual - expected).norm(), 1e-9 * expected.norm()) << k_neighbours << " neighbours, t " << t;
+    }
+  }
 }
 
 TEST(NeighbourModel, CorrectionIsCappedByWhatTrainingSaw) {
