@@ -89,12 +89,14 @@ void ConstraintMatrix::Update(const std::vector<Eigen::Vector3d>& positions, con
     }
   if (count_measured > 0) mean /= count_measured;
   for (int i = 0; i < n_; ++i) {
-    const bool m = measured[i] != 0;
-    const Eigen::Vector3d p = m ? Eigen::Vector3d(positions[i] - mean) : Eigen::Vector3d::Zero();
-    x_[i] = static_cast<float>(p.x());
-    y_[i] = static_cast<float>(p.y());
-    z_[i] = static_cast<float>(p.z());
-    mask_[i] = m ? 1.0f : 0.0f;
+    if (measured[i]) {
+      x_[i] = static_cast<float>(positions[i].x() - mean.x());
+      y_[i] = static_cast<float>(positions[i].y() - mean.y());
+      z_[i] = static_cast<float>(positions[i].z() - mean.z());
+      mask_[i] = 1.0f;
+    } else {
+      x_[i] = y_[i] = z_[i] = mask_[i] = 0.0f;
+    }
   }
   // Squared distances (no square root per pair and frame); a pair with an unmeasured marker gets
   // +huge for the minimum and 0 for the maximum, so that it changes nothing, without a branch.

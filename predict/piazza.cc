@@ -150,13 +150,15 @@ std::optional<Eigen::Vector3d> PiazzaPredict(const PiazzaOptions& options,
 Backlog::Backlog(int capacity) : ring_(static_cast<size_t>(std::max(capacity, 1))) {}
 
 void Backlog::Push(const Eigen::Vector3d& position) {
+  // No division: the causal fillers push every marker every frame (issue 20).
   const int cap = Capacity();
   if (size_ < cap) {
-    ring_[(head_ + size_) % cap] = position;
+    const int slot = head_ + size_;
+    ring_[slot < cap ? slot : slot - cap] = position;
     ++size_;
   } else {
     ring_[head_] = position;
-    head_ = (head_ + 1) % cap;
+    if (++head_ == cap) head_ = 0;
   }
 }
 

@@ -315,7 +315,7 @@ void RigidFiller::Push(const std::vector<Sample>& frame, std::vector<Sample>* fi
       history_measured_[base + i] = previous_measured_[i];
       history_positions_[base + i] = frame[i].position;
     }
-    history_head_ = (history_head_ + 1) % history_frames_;
+    if (++history_head_ == history_frames_) history_head_ = 0;
     history_size_ = std::min(history_size_ + 1, history_frames_);
   }
 }

@@ -24,6 +24,7 @@
 
 #include <vector>
 
+#include "core/error.h"
 #include "geometry/align.h"
 #include "predict/causal_filler.h"
 #include "predict/neighbour_model.h"
@@ -135,8 +136,10 @@ class RigidFiller : public CausalFiller {
   bool ValidationErrors(int i, const std::vector<int>& set, double* e1, double* e2);
   // gap.drift_velocity from the model's residuals on the frames before the gap.
   void FitDrift(int i, const std::vector<int>& set);
-  size_t HistorySlot(int k) const {
-    return static_cast<size_t>(((history_head_ - 1 - k) % history_frames_ + history_frames_) % history_frames_);
+  size_t HistorySlot(int k) const {  // no division (issue 20)
+    GLINT_CHECK(k >= 0 && k < history_frames_);
+    const int slot = history_head_ - 1 - k;
+    return static_cast<size_t>(slot < 0 ? slot + history_frames_ : slot);
   }
 
   RigidFillerOptions options_;
