@@ -33,8 +33,9 @@ std::optional<Similarity3> AlignPoints(const std::vector<Eigen::Vector3d>& from,
 // The same rigid fit (no scale) of one fixed `from` set, weighted, onto many `to` sets (issue 20: the
 // causal fill fits the same reference configuration to dozens of frames per gap). The reference is
 // centred once; since Σ w (from - mf) = 0, the cross-covariance needs no centring of `to`:
-// cov = Σ w (to - to_0) (from - mf)ᵀ / Σ w, t = mt - R mf. Same rotation and rejections as AlignPoints (equal
-// to rounding).
+// cov = Σ w (to - to_0) (from - mf)ᵀ / Σ w, t = mt - R mf. The rotation by Horn's quaternion method
+// where it is well determined (align.cc), else as AlignPoints. Same rotation and rejections as
+// AlignPoints (equal to rounding).
 class RigidAligner {
  public:
   // False (and Fit always false) for fewer than 3 points, a negative weight or no positive total.
@@ -47,6 +48,7 @@ class RigidAligner {
   std::vector<Eigen::Vector3d> centred_;  // from - mf
   std::vector<double> weights_;           // w / Σ w
   Eigen::Vector3d mean_ = Eigen::Vector3d::Zero();
+  double var_from_ = 0.0;  // Σ w |from - mf|² / Σ w
   double min_sv_ratio_ = 1e-9;
   bool ok_ = false;
 };

@@ -127,6 +127,58 @@ TEST(AlignPoints, AgreesWithTheSvdOnEveryKindOfSet) {
   EXPECT_GT(well_determined, 1800);
 }
 
+// The aligner's quaternion path (Horn 1987) on every kind of set: 3 to 8 points, planar triples,
+// turns near 180 degrees (the quaternion's w near 0), noisy and mirrored targets, thin sets; far from
+// the origin. Where d2 >= 1e-3 d1 (thinner sets go through AlignPoints' eigen-decomposition, tested
+// above) the same fit as the SVD (the objective tr(Rᵀ cov) to 1e-12 of d1) and, where the rotation is
+// well determined, the same transform.
+TEST(RigidAligner, AgreesWithTheSvdOnEveryKindOfSet) {
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::normal_distribution<double> noise(0.0, 1.0);
+  int compared = 0, well_determined = 0;
+  for (int trial = 0; trial < 2000; ++trial) {
+    const int n = 3 + trial % 6;
+    const Eigen::Vector3d axis = Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized();
+    const double angle = trial % 7 == 3 ? M_PI - std::pow(10.0, -1.0 - trial % 9) : 3.1 * u(rng);
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(angle, axis).toRotationMatrix();
+    const double thin = trial % 5 == 0 ? std::pow(10.0, -1.0 - trial % 7) : 1.0;
+    const double sigma = trial % 3 == 0 ? 0.3 : (trial % 3 == 1 ? 1e-3 : 0.0);
+    const bool mirrored = trial % 4 == 1;
+    const Eigen::Vector3d t(u(rng), u(rng), 500.0 * u(rng));
+    std::vector<Eigen::Vector3d> a, b;
+    for (int i = 0; i < n; ++i) {
+      a.emplace_back(u(rng), thin * u(rng), u(rng) * (trial % 2 ? 1.0 : 0.2));
+      Eigen::Vector3d p = R * a.back();
+      if (mirrored) p.x() = -p.x();
+      b.push_back(p + t + sigma * Eigen::Vector3d(noise(rng), noise(rng), noise(rng)));
+    }
+    double cond = 0.0;
+    Eigen::Matrix3d cov;
+    const Similarity3 ref = ReferenceAlign(a, b, &cond, &cov);
+    RigidAligner aligner;
+    ASSERT_TRUE(aligner.Reset(a, {}, 1e-12));
+    Similarity3 got;
+    ASSERT_TRUE(aligner.Fit(b.data(), &got)) << "trial " << trial;
+    EXPECT_NEAR(got.R.determinant(), 1.0, 1e-12) << "trial " << trial;
+    const Eigen::Vector3d d = cov.jacobiSvd().singularValues();
+    if (d[1] < 1e-3 * d[0]) continue;
+    ++compared;
+    EXPECT_NEAR(got.R.cwiseProduct(cov).sum(), ref.R.cwiseProduct(cov).sum(), 1e-12 * d[0]) << "trial " << trial;
+    if (cond >= 100.0) continue;
+    ++well_determined;
+    EXPECT_LT((got.R - ref.R).norm(), 1e-10 * std::max(10.0, cond)) << "trial " << trial << ", cond " << cond;
+    Eigen::Vector3d ma = Eigen::Vector3d::Zero(), mb = Eigen::Vector3d::Zero();
+    for (int i = 0; i < n; ++i) {
+      ma += a[i] / n;
+      mb += b[i] / n;
+    }
+    EXPECT_LT((got.t - (mb - ref.R * ma)).norm(), 1e-10 * std::max(10.0, cond) * 500.0) << "trial " << trial;
+  }
+  EXPECT_GT(compared, 1700);
+  EXPECT_GT(well_determined, 1500);
+}
+
 // The pre-centred aligner agrees with AlignPoints (no scale) on random weighted sets, noisy and
 // exact, and rejects what it rejects.
 TEST(RigidAligner, AgreesWithAlignPoints) {
