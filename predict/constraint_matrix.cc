@@ -37,36 +37,44 @@ ConstraintMatrix::ConstraintMatrix(int num_markers, const ConstraintMatrixOption
   y_.assign(stride_, 0.0f);
   z_.assign(stride_, 0.0f);
   mask_.assign(stride_, 0.0f);
+  penalty_.assign(stride_, 1e30f);  // = Update's kHuge: the padding is unmeasured
 }
 
 namespace {
 #if defined(GLINT_CM_AVX)
-// One row of Update, eight pairs per instruction (AVX, dispatched at run time; issue 20). The same
-// operations in the same order as the SSE2 loop (no FMA), so the results are equal bit for bit.
-__attribute__((target("avx"))) void UpdateRowAvx(int begin,
-                                                 int stride,
-                                                 float xi,
-                                                 float yi,
-                                                 float zi,
-                                                 const float* __restrict xs,
-                                                 const float* __restrict ys,
-                                                 const float* __restrict zs,
-                                                 const float* __restrict mask,
-                                                 float* __restrict mn,
-                                                 float* __restrict mx,
-                                                 float* __restrict count,
-                                                 float huge_value) {
-  const __m256 vx = _mm256_set1_ps(xi), vy = _mm256_set1_ps(yi), vz = _mm256_set1_ps(zi);
-  const __m256 one = _mm256_set1_ps(1.0f), huge = _mm256_set1_ps(huge_value);
-  for (int j = begin; j < stride; j += 8) {
-    const __m256 dx = _mm256_sub_ps(vx, _mm256_loadu_ps(xs + j)), dy = _mm256_sub_ps(vy, _mm256_loadu_ps(ys + j)),
-                 dz = _mm256_sub_ps(vz, _mm256_loadu_ps(zs + j));
-    const __m256 d2 = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)), _mm256_mul_ps(dz, dz));
-    const __m256 m = _mm256_loadu_ps(mask + j);
-    const __m256 for_min = _mm256_add_ps(d2, _mm256_mul_ps(_mm256_sub_ps(one, m), huge));
-    _mm256_storeu_ps(mn + j, _mm256_min_ps(for_min, _mm256_loadu_ps(mn + j)));
-    _mm256_storeu_ps(mx + j, _mm256_max_ps(_mm256_mul_ps(d2, m), _mm256_loadu_ps(mx + j)));
-    _mm256_storeu_ps(count + j, _mm256_add_ps(_mm256_loadu_ps(count + j), m));
+// Update's rows, those of the measured markers, eight pairs per instruction (AVX, dispatched at run
+// time; issue 20): row i from the block of eight holding j = i + 1 to the end (stride, a multiple of
+// 8). The same operations in the same order as the SSE2 loop (no FMA), so the results are equal bit
+// for bit. One call per frame, not per row.
+__attribute__((target("avx"))) void UpdateRowsAvx(int n,
+                                                  int stride,
+                                                  const uint8_t* measured,
+                                                  const float* __restrict xs,
+                                                  const float* __restrict ys,
+                                                  const float* __restrict zs,
+                                                  const float* __restrict mask,
+                                                  const float* __restrict penalty,
+                                                  float* __restrict min2,
+                                                  float* __restrict max2,
+                                                  float* __restrict counts) {
+  for (int i = 0; i < n; ++i) {
+    if (!measured[i]) continue;
+    const size_t row = static_cast<size_t>(i) * stride;
+    float* __restrict mn = min2 + row;
+    float* __restrict mx = max2 + row;
+    float* __restrict count = counts + row;
+    const __m256 vx = _mm256_set1_ps(xs[i]), vy = _mm256_set1_ps(ys[i]), vz = _mm256_set1_ps(zs[i]);
+    for (int j = (i + 1) / 8 * 8; j < stride; j += 8) {
+      const __m256 dx = _mm256_sub_ps(vx, _mm256_loadu_ps(xs + j)), dy = _mm256_sub_ps(vy, _mm256_loadu_ps(ys + j)),
+                   dz = _mm256_sub_ps(vz, _mm256_loadu_ps(zs + j));
+      const __m256 d2 =
+          _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)), _mm256_mul_ps(dz, dz));
+      const __m256 m = _mm256_loadu_ps(mask + j);
+      const __m256 for_min = _mm256_add_ps(d2, _mm256_loadu_ps(penalty + j));
+      _mm256_storeu_ps(mn + j, _mm256_min_ps(for_min, _mm256_loadu_ps(mn + j)));
+      _mm256_storeu_ps(mx + j, _mm256_max_ps(_mm256_mul_ps(d2, m), _mm256_loadu_ps(mx + j)));
+      _mm256_storeu_ps(count + j, _mm256_add_ps(_mm256_loadu_ps(count + j), m));
+    }
   }
 }
 bool CpuHasAvx() {
@@ -88,6 +96,9 @@ void ConstraintMatrix::Update(const std::vector<Eigen::Vector3d>& positions, con
       ++count_measured;
     }
   if (count_measured > 0) mean /= count_measured;
+  // Squared distances (no square root per pair and frame); a pair with an unmeasured marker gets
+  // +huge (penalty_) for the minimum and 0 for the maximum, so that it changes nothing, without a branch.
+  constexpr float kHuge = 1e30f;
   for (int i = 0; i < n_; ++i) {
     if (measured[i]) {
       x_[i] = static_cast<float>(positions[i].x() - mean.x());
@@ -97,41 +108,36 @@ void ConstraintMatrix::Update(const std::vector<Eigen::Vector3d>& positions, con
     } else {
       x_[i] = y_[i] = z_[i] = mask_[i] = 0.0f;
     }
+    penalty_[i] = (1.0f - mask_[i]) * kHuge;
   }
-  // Squared distances (no square root per pair and frame); a pair with an unmeasured marker gets
-  // +huge for the minimum and 0 for the maximum, so that it changes nothing, without a branch.
-  constexpr float kHuge = 1e30f;
   const int n = n_, stride = stride_;  // locals: the stores below could otherwise alias the members
+  const float* __restrict xs = x_.data();
+  const float* __restrict ys = y_.data();
+  const float* __restrict zs = z_.data();
+  const float* __restrict mask = mask_.data();
+  const float* __restrict penalty = penalty_.data();
 #if defined(GLINT_CM_AVX)
-  const bool avx = options_.allow_avx && CpuHasAvx();
+  if (options_.allow_avx && CpuHasAvx()) {
+    UpdateRowsAvx(n, stride, measured.data(), xs, ys, zs, mask, penalty, min2_.data(), max2_.data(), count_.data());
+    return;
+  }
 #endif
   for (int i = 0; i < n; ++i) {
     if (!measured[i]) continue;
-    const float xi = x_[i], yi = y_[i], zi = z_[i];
+    const float xi = xs[i], yi = ys[i], zi = zs[i];
     float* __restrict mn = &min2_[static_cast<size_t>(i) * stride];
     float* __restrict mx = &max2_[static_cast<size_t>(i) * stride];
     float* __restrict count = &count_[static_cast<size_t>(i) * stride];
-    const float* __restrict xs = x_.data();
-    const float* __restrict ys = y_.data();
-    const float* __restrict zs = z_.data();
-    const float* __restrict mask = mask_.data();
     // From the block holding j = i + 1 to the end of the row, four pairs at a time (SSE, the x86-64
     // baseline): the entries before i + 1 in that block and the padding get values never read.
-#if defined(GLINT_CM_AVX)
-    if (avx) {  // from the block of eight holding j = i + 1 (stride is a multiple of 8)
-      UpdateRowAvx((i + 1) / 8 * 8, stride, xi, yi, zi, xs, ys, zs, mask, mn, mx, count, kHuge);
-      continue;
-    }
-#endif
 #if defined(__SSE2__)
     const __m128 vx = _mm_set1_ps(xi), vy = _mm_set1_ps(yi), vz = _mm_set1_ps(zi);
-    const __m128 one = _mm_set1_ps(1.0f), huge = _mm_set1_ps(kHuge);
     for (int j = (i + 1) / 4 * 4; j < stride; j += 4) {
       const __m128 dx = _mm_sub_ps(vx, _mm_loadu_ps(xs + j)), dy = _mm_sub_ps(vy, _mm_loadu_ps(ys + j)),
                    dz = _mm_sub_ps(vz, _mm_loadu_ps(zs + j));
       const __m128 d2 = _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
       const __m128 m = _mm_loadu_ps(mask + j);
-      const __m128 for_min = _mm_add_ps(d2, _mm_mul_ps(_mm_sub_ps(one, m), huge));
+      const __m128 for_min = _mm_add_ps(d2, _mm_loadu_ps(penalty + j));
       _mm_storeu_ps(mn + j, _mm_min_ps(for_min, _mm_loadu_ps(mn + j)));
       _mm_storeu_ps(mx + j, _mm_max_ps(_mm_mul_ps(d2, m), _mm_loadu_ps(mx + j)));
       _mm_storeu_ps(count + j, _mm_add_ps(_mm_loadu_ps(count + j), m));
@@ -141,7 +147,7 @@ void ConstraintMatrix::Update(const std::vector<Eigen::Vector3d>& positions, con
       const float dx = xi - xs[j], dy = yi - ys[j], dz = zi - zs[j];
       const float d2 = dx * dx + dy * dy + dz * dz;
       const float m = mask[j];
-      const float for_min = d2 + (1.0f - m) * kHuge, for_max = d2 * m;
+      const float for_min = d2 + penalty[j], for_max = d2 * m;
       mn[j] = for_min < mn[j] ? for_min : mn[j];
       mx[j] = for_max > mx[j] ? for_max : mx[j];
       count[j] += m;
@@ -206,12 +212,14 @@ std::vector<int> ConstraintMatrix::RigidNeighbours(int i) const { return RigidNe
 std::vector<int> ConstraintMatrix::RigidNeighbours(int i, double max_range) const {
   // Each range once (two square roots), not in every comparison of the sort.
   std::vector<std::pair<double, int>> ranked;
+  ranked.reserve(n_);
   for (int j = 0; j < n_; ++j) {
     if (j == i || At(i, j).count < options_.min_frames) continue;
     const double range = Range(i, j);
     if (range <= max_range) ranked.emplace_back(range, j);
   }
-  std::stable_sort(ranked.begin(), ranked.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  // Ties in order of j, as a stable sort of the j-ordered list would leave them (without its buffer).
+  std::sort(ranked.begin(), ranked.end());
   std::vector<int> out;
   out.reserve(ranked.size());
   for (const auto& [range, j] : ranked) out.push_back(j);

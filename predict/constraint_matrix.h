@@ -93,6 +93,7 @@ class ConstraintMatrix {
   std::vector<float> count_;             // frames measured together, per pair (float: one vector loop)
   std::vector<float> x_, y_, z_, mask_;  // scratch: this frame's coordinates about the measured
                                          // markers' mean (0 where not measured), 1/0
+  std::vector<float> penalty_;           // scratch: (1 - mask) * huge, added to the minimum's candidate
 };
 
 // The constraint matrix of `t`'s measured samples (Provenance::kMeasured), every frame in order.
