@@ -65,7 +65,9 @@ struct Minors4 {
     c[1] = a[2][0] * a[3][2] - a[3][0] * a[2][2];
     c[0] = a[2][0] * a[3][1] - a[3][0] * a[2][1];
   }
-  double Determinant() const { return s[0] * c[5] - s[1] * c[4] + s[2] * c[3] + s[3] * c[2] - s[4] * c[1] + s[5] * c[0]; }
+  double Determinant() const {
+    return s[0] * c[5] - s[1] * c[4] + s[2] * c[3] + s[3] * c[2] - s[4] * c[1] + s[5] * c[0];
+  }
   // The adjugate (det · inverse) of `a`, row-major.
   void Adjugate(const double (&a)[4][4], double (&adj)[4][4]) const {
     adj[0][0] = a[1][1] * c[5] - a[1][2] * c[4] + a[1][3] * c[3];
@@ -106,8 +108,8 @@ bool RotationFromQuaternion(const Eigen::Matrix3d& cov, double bound, double min
   const double i2 = c0.squaredNorm() + c1.squaredNorm() + c2.squaredNorm();  // Σ of the 2x2 minors²
   if (!(f > 0.0) || !(i2 >= 3.0 * min_sv_ratio * min_sv_ratio * f * f) || !(bound > 0.0)) return false;
   const double det_s = S.col(0).dot(c0);
-  const double sxx = S(0, 0), sxy = S(0, 1), sxz = S(0, 2), syx = S(1, 0), syy = S(1, 1), syz = S(1, 2),
-               szx = S(2, 0), szy = S(2, 1), szz = S(2, 2);
+  const double sxx = S(0, 0), sxy = S(0, 1), sxz = S(0, 2), syx = S(1, 0), syy = S(1, 1), syz = S(1, 2), szx = S(2, 0),
+               szy = S(2, 1), szz = S(2, 2);
   double n[4][4] = {{sxx + syy + szz, syz - szy, szx - sxz, sxy - syx},
                     {syz - szy, sxx - syy - szz, sxy + syx, szx + sxz},
                     {szx - sxz, sxy + syx, -sxx + syy - szz, syz + szy},
@@ -139,7 +141,7 @@ bool RotationFromQuaternion(const Eigen::Matrix3d& cov, double bound, double min
   if (!(norm > 0.0) || !std::isfinite(norm)) return false;
   const double inv = 1.0 / norm, w = q[0] * inv, x = q[1] * inv, y = q[2] * inv, z = q[3] * inv;
   *R << 1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y),  //
-      2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x),      //
+      2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x),    //
       2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y);
   return R->allFinite();
 }

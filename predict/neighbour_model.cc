@@ -165,7 +165,7 @@ void NeighbourModel::Solve() {
   l_.resize(d, d);
   xty_.resize(d, 3);
   Gram(features_.data(), stride_, d, features_.data(), stride_, d, samples_, true, &l_);  // XᵀX, upper
-  Gram(features_.data(), stride_, d, targets_.data(), 3, 3, samples_, false, &xty_);     // XᵀY
+  Gram(features_.data(), stride_, d, targets_.data(), 3, 3, samples_, false, &xty_);      // XᵀY
   const double lambda = options_.ridge * l_.diagonal().sum() / d;
   if (!(lambda > 0.0)) return;  // no deformation seen: plain rigid
   // XᵀX + λI is positive definite (λ > 0): Cholesky by hand on the upper triangle (issue 20:

@@ -305,16 +305,21 @@ void RigidFiller::Push(const std::vector<Sample>& frame, std::vector<Sample>* fi
     ++gap.frames;
   }
   fallback_.Commit(*filled);
+  // This frame becomes the last one, and the newest of the history ring (one pass over the markers).
+  uint8_t* history_measured =
+      history_frames_ > 0 ? &history_measured_[static_cast<size_t>(history_head_) * n_] : nullptr;
+  Eigen::Vector3d* history_positions =
+      history_frames_ > 0 ? &history_positions_[static_cast<size_t>(history_head_) * n_] : nullptr;
   for (int i = 0; i < n_; ++i) {
-    previous_measured_[i] = IsMeasured(frame[i]);
-    if (previous_measured_[i]) previous_[i] = frame[i].position;
+    const bool measured = IsMeasured(frame[i]);
+    previous_measured_[i] = measured;
+    if (measured) previous_[i] = frame[i].position;
+    if (history_measured) {
+      history_measured[i] = measured;
+      history_positions[i] = frame[i].position;
+    }
   }
   if (history_frames_ > 0) {
-    const size_t base = static_cast<size_t>(history_head_) * n_;
-    for (int i = 0; i < n_; ++i) {
-      history_measured_[base + i] = previous_measured_[i];
-      history_positions_[base + i] = frame[i].position;
-    }
     if (++history_head_ == history_frames_) history_head_ = 0;
     history_size_ = std::min(history_size_ + 1, history_frames_);
   }
