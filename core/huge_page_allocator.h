@@ -5,7 +5,7 @@
 // advised as transparent huge pages (madvise MADV_HUGEPAGE; Linux's Documentation/admin-guide/mm/
 // transhuge.rst). Memory from malloc is backed one 4 KiB page fault at a time as it is first
 // written; on the virtual machine we measure on a fault costs 8–16 µs, and a take of 50 markers
-// faulted one page nearly every frame (0.92 a frame: 6–15 % of a fresh reconstruction's time,
+// faulted one page nearly every frame (0.92 a frame: 6–18 % of a fresh reconstruction's time,
 // docs/performance.md). A huge page is one fault per 2 MiB (0.2–0.8 µs per 4 KiB of it there).
 // Where the kernel gives no huge page (THP off, or no free 2 MiB page) the block is backed page by
 // page as before: nothing fails.
