@@ -469,7 +469,7 @@ struct BlobDetector::Impl::Frame {
       if (peak >= max_value) blob.flags |= Blob2D::kSaturated;
       if (touches) blob.flags |= Blob2D::kTouchesBorder;
       Blob2D halves[2];
-      if (o.split_touching && blob.area >= o.split_min_area && blob.roundness < o.split_roundness &&
+      if (o.split_touching && blob.roundness < o.split_roundness && blob.area >= o.split_min_area &&
           Split(sum, halves)) {
         ++stats.split;
         for (Blob2D& h : halves) {

@@ -55,6 +55,15 @@ void ComponentBuilder::Begin(int row_width) {
 }
 
 void ComponentBuilder::Label(const Run* runs, int first, int end, const uint8_t* masked) {
+  if (masked != nullptr) {
+    LabelRuns<true>(runs, first, end, masked);
+  } else {
+    LabelRuns<false>(runs, first, end, nullptr);
+  }
+}
+
+template <bool kMasked>
+void ComponentBuilder::LabelRuns(const Run* runs, int first, int end, const uint8_t* masked) {
   if (next_.size() < static_cast<size_t>(end)) next_.resize(std::max<size_t>(end, 2 * next_.size()));
   Rows rows{prev_, prev_count_, cur_, cur_count_};
   int* const next = next_.data();
@@ -89,7 +98,7 @@ void ComponentBuilder::Label(const Run* runs, int first, int end, const uint8_t*
         label = Merge(label, c, comps, next, rows);
     }
     next[r] = -1;
-    const bool m = masked != nullptr && masked[r] != 0;
+    const bool m = kMasked && masked[r] != 0;
     if (label < 0) {
       if (num_comps == capacity) {
         comps_.resize(std::max(64, 2 * capacity));
@@ -106,7 +115,7 @@ void ComponentBuilder::Label(const Run* runs, int first, int end, const uint8_t*
       c.x_min = std::min(c.x_min, x0);
       c.x_max = std::max(c.x_max, x1 - 1);
       c.y_max = y;  // rows come in order
-      c.masked = c.masked || m;
+      if constexpr (kMasked) c.masked = c.masked || m;
     }
     rows.cur[k] = {x0, x1, label};
     rows.cur_count = k + 1;

@@ -67,6 +67,11 @@ class ComponentBuilder {
   int next(int i) const { return next_[i]; }
 
  private:
+  // Label with the mask test compiled in or out: without a mask, 7 instructions fewer per run of
+  // the 54 (callgrind, 640x480 with 60 markers).
+  template <bool kMasked>
+  void LabelRuns(const Run* runs, int first, int end, const uint8_t* masked);
+
   std::vector<Component> comps_;  // num_comps_ used
   std::vector<int> next_;         // per run
   std::vector<RowRun> kept_[2];   // the two kept rows' storage
