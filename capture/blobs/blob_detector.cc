@@ -468,20 +468,21 @@ struct BlobDetector::Impl::Frame {
       blob.peak = peak;
       if (peak >= max_value) blob.flags |= Blob2D::kSaturated;
       if (touches) blob.flags |= Blob2D::kTouchesBorder;
-      Blob2D halves[2];
-      if (o.split_touching && blob.roundness < o.split_roundness && blob.area >= o.split_min_area &&
-          Split(sum, halves)) {
-        ++stats.split;
-        for (Blob2D& h : halves) {
-          h.flags |= blob.flags | Blob2D::kSplit;
-          if (static_cast<int>(result->blobs.size()) >= o.max_blobs) {
-            result->cap_hit = true;
-            break;
+      if (o.split_touching && blob.roundness < o.split_roundness && blob.area >= o.split_min_area) {
+        Blob2D halves[2];  // constructed only here: 20 instructions a blob otherwise
+        if (Split(sum, halves)) {
+          ++stats.split;
+          for (Blob2D& h : halves) {
+            h.flags |= blob.flags | Blob2D::kSplit;
+            if (static_cast<int>(result->blobs.size()) >= o.max_blobs) {
+              result->cap_hit = true;
+              break;
+            }
+            result->blobs.push_back(h);
           }
-          result->blobs.push_back(h);
+          if (result->cap_hit) break;
+          continue;
         }
-        if (result->cap_hit) break;
-        continue;
       }
       if (blob.roundness < o.min_roundness) {
         ++stats.rejected;

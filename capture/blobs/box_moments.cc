@@ -7,11 +7,20 @@
 namespace glint::blobs {
 namespace {
 
-// The sum of the four 32-bit lanes of v, each an unsigned value.
-inline uint64_t SumLanes(__m128i v) {
-  alignas(16) uint32_t lane[4];
-  _mm_store_si128(reinterpret_cast<__m128i*>(lane), v);
-  return uint64_t{lane[0]} + lane[1] + lane[2] + lane[3];
+// The sums of the four 32-bit lanes of each of a, b, c, d, e, f into sum[0..5], for lanes whose
+// four-lane sums fit 32 bits: by a transpose of adds, one store for each of the two groups (six
+// reductions one by one took 54 of the ~560 instructions of a marker's moments).
+inline void SumLanes6(__m128i a, __m128i b, __m128i c, __m128i d, __m128i e, __m128i f, uint64_t sum[6]) {
+  // (a0+a2, b0+b2, a1+a3, b1+b3), then with the same of c and d: (Σa, Σb, Σc, Σd).
+  const __m128i ab = _mm_add_epi32(_mm_unpacklo_epi32(a, b), _mm_unpackhi_epi32(a, b));
+  const __m128i cd = _mm_add_epi32(_mm_unpacklo_epi32(c, d), _mm_unpackhi_epi32(c, d));
+  const __m128i abcd = _mm_add_epi32(_mm_unpacklo_epi64(ab, cd), _mm_unpackhi_epi64(ab, cd));
+  const __m128i ef = _mm_add_epi32(_mm_unpacklo_epi32(e, f), _mm_unpackhi_epi32(e, f));
+  const __m128i ef2 = _mm_add_epi32(ef, _mm_srli_si128(ef, 8));  // (Σe, Σf, -, -)
+  alignas(16) uint32_t lane[8];
+  _mm_store_si128(reinterpret_cast<__m128i*>(lane), abcd);
+  _mm_store_si128(reinterpret_cast<__m128i*>(lane + 4), ef2);
+  for (int i = 0; i < 6; ++i) sum[i] = lane[i];
 }
 
 // Adds the bright pixels of the n rows of the 16-pixel column chunk at p (its first `lanes` columns)
@@ -40,10 +49,13 @@ int ChunkMoments(
     cw = _mm_add_epi32(cw, bw);
     bwd = _mm_add_epi32(bwd, awd);
   }
-  // With n ≤ kMaxBoxHeight every lane stays below 2^32 (C of Σw, the largest, at most
-  // 2040·n(n+1)(n+2)/6 ≈ 7.3e8).
-  const uint64_t W = SumLanes(aw), Swu = SumLanes(bw), Swuu = 2 * SumLanes(cw) - Swu;
-  const uint64_t Swd = SumLanes(awd), Swdu = SumLanes(bwd), Swdd = SumLanes(wdd);
+  // With n ≤ kMaxBoxHeight the four lanes of each sum add up below 2^32: C of Σw, the largest, is
+  // two lanes (those of the sums of absolute differences) of at most 2040·n(n+1)(n+2)/6 ≈ 7.3e8;
+  // B of Σw·d, the next, at most 255·(0 + 1 + ... + 15)·n(n+1)/2 ≈ 2.5e8 over its four lanes.
+  uint64_t sum[6];
+  SumLanes6(aw, bw, cw, awd, bwd, wdd, sum);
+  const uint64_t W = sum[0], Swu = sum[1], Swuu = 2 * sum[2] - Swu;
+  const uint64_t Swd = sum[3], Swdu = sum[4], Swdd = sum[5];
   // x = x0 + d and y = y0 + n - u.
   const uint64_t X = static_cast<uint64_t>(x0), Y = static_cast<uint64_t>(y0 + n);
   m->w += W;
