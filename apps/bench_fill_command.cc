@@ -2,6 +2,7 @@
 // gaps inserted at random markers and onsets with a fixed seed, filled by every method, compared with
 // the truth. Prints a table, optionally writes PNG plots and prints one JSON object.
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -9,6 +10,7 @@
 #include <fstream>
 #include <iostream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <CLI/CLI.hpp>
@@ -62,8 +64,89 @@ struct Row {
 
 // The single-marker errors of one method pooled over every file and gap length, for --uncertainty.
 struct Pooled {
-  std::vector<double> errors, horizons_s, mahalanobis2;
+  std::vector<double> errors, horizons_s, mahalanobis2, motion_m;
 };
+
+// The factor that puts 95 % of squared Mahalanobis distances `d2` inside: sqrt(95th percentile / χ²₃).
+double NeededFactor(std::vector<double> d2) {
+  const size_t q = static_cast<size_t>(0.95 * static_cast<double>(d2.size() - 1));
+  std::nth_element(d2.begin(), d2.begin() + static_cast<long>(q), d2.end());
+  return std::sqrt(d2[q] / predict::kChi2Dof3Quantile95);
+}
+
+// The fit behind predict::MotionFactor and the offline NeighbourGrowth of one method, from its
+// samples per condition (1 marker, 3 markers, limb). d² without the factor (d² times factor²: the
+// input carries no covariance and interior fills no deformation floor) of the single-marker samples
+// with a SupportMotion, in kBins bins of equal count by motion: per bin the factor needed (95 % of
+// the bin inside); the slope a of a least-squares line through log factor against log motion (mm),
+// b so that exp(b) motion^a puts 95 % of them all inside, and its range over the bins (lo, hi).
+// Then with that factor (clamped as MotionFactor clamps it): every condition's coverage and the
+// factor its NeighbourGrowth must be multiplied by to reach 95 %. Printed to paste into
+// fill_uncertainty.cc.
+void PrintMotionFit(const predict::MethodInfo& method, const std::vector<Pooled>& conditions) {
+  const uint8_t id = static_cast<uint8_t>(method.method);
+  auto bare = [&](const Pooled& p, size_t i) {
+    const double f = predict::MotionFactor(id, p.motion_m[i]);
+    return p.mahalanobis2[i] * f * f;
+  };
+  std::vector<std::pair<double, double>> samples;  // motion m, d² without the factor
+  const Pooled& single = conditions[0];
+  for (size_t i = 0; i < single.motion_m.size(); ++i)
+    if (single.motion_m[i] >= 0.0 && single.mahalanobis2[i] >= 0.0)
+      samples.emplace_back(single.motion_m[i], bare(single, i));
+  constexpr size_t kBins = 8;
+  if (samples.size() < 20 * kBins) return;
+  std::sort(samples.begin(), samples.end());
+  std::vector<double> x, y;  // log motion mm, log factor needed, of the bins within MotionFactor's bounds
+  std::printf("%-14s", method.name);
+  for (size_t b = 0; b < kBins; ++b) {
+    const size_t lo = samples.size() * b / kBins, hi = samples.size() * (b + 1) / kBins;
+    std::vector<double> d2;
+    for (size_t i = lo; i < hi; ++i) d2.push_back(samples[i].second);
+    const double needed = NeededFactor(d2), mm = 1e3 * samples[(lo + hi) / 2].first;
+    std::printf(" %.2g:x%.2f", mm, needed);
+    if (needed < predict::kMotionFactorFloor || needed > predict::kMotionFactorCeiling) continue;
+    x.push_back(std::log(std::max(1e-3, mm)));
+    y.push_back(std::log(needed));
+  }
+  if (x.size() < 2) return;
+  const double n = static_cast<double>(x.size());
+  double mx = 0.0, my = 0.0, sxx = 0.0, sxy = 0.0;
+  for (size_t b = 0; b < x.size(); ++b) mx += x[b] / n, my += y[b] / n;
+  for (size_t b = 0; b < x.size(); ++b) sxx += (x[b] - mx) * (x[b] - mx), sxy += (x[b] - mx) * (y[b] - my);
+  const double a = sxx > 0.0 ? sxy / sxx : 0.0;
+  double c = my - a * mx, hi = 0.0;
+  auto fitted = [&](double motion_m) {
+    const double f = std::exp(c) * std::pow(std::max(1e-3, 1e3 * motion_m), a);
+    return std::clamp(std::min(f, hi), predict::kMotionFactorFloor, predict::kMotionFactorCeiling);
+  };
+  auto single_coverage = [&] {
+    std::vector<double> d2;
+    for (const auto& [motion, bare_d2] : samples) d2.push_back(bare_d2 / (fitted(motion) * fitted(motion)));
+    return predict::Coverage95(d2);
+  };
+  // b (with the top of the line's range over the bins, hi, moving along) by bisection: 95 % of the
+  // single-marker samples inside.
+  double step = 2.0;
+  for (int it = 0; it < 40; ++it, step *= 0.5) {
+    hi = std::exp(c + a * x.back());
+    c += single_coverage() < 0.95 ? step : -step;
+  }
+  hi = std::exp(c + a * x.back());
+  std::printf("\n%-14s fit: {%.3f, %.3f, %.3f} (a, b, hi);", "", a, c, hi);
+  for (size_t k = 0; k < conditions.size(); ++k) {
+    const Pooled& p = conditions[k];
+    std::vector<double> d2;
+    for (size_t i = 0; i < p.mahalanobis2.size(); ++i) {
+      if (p.mahalanobis2[i] < 0.0) continue;
+      const double f = p.motion_m[i] >= 0.0 ? fitted(p.motion_m[i]) : 1.0;
+      d2.push_back(p.motion_m[i] >= 0.0 ? bare(p, i) / (f * f) : p.mahalanobis2[i]);
+    }
+    if (d2.size() < 20) continue;
+    std::printf(" condition %zu: %.1f %%, growth x%.3f", k, 100.0 * predict::Coverage95(d2), NeededFactor(d2));
+  }
+  std::printf("\n");
+}
 
 // Per method: the coverage of the 95 % ellipsoid by the table in predict/fill_uncertainty.cc, and
 // (for `fit`, the single-marker condition the tables are of) the table these errors give (horizon s:
@@ -227,6 +310,7 @@ void RunBenchFill(const BenchFillArgs& a) {
             u.errors.insert(u.errors.end(), one.errors.begin(), one.errors.end());
             u.horizons_s.insert(u.horizons_s.end(), one.horizons_s.begin(), one.horizons_s.end());
             u.mahalanobis2.insert(u.mahalanobis2.end(), one.mahalanobis2.begin(), one.mahalanobis2.end());
+            u.motion_m.insert(u.motion_m.end(), one.motion_m.begin(), one.motion_m.end());
           }
           pooled.errors.insert(pooled.errors.end(), one.errors.begin(), one.errors.end());
           pooled.horizon_sum.resize(one.horizon_sum.size(), 0.0);
@@ -250,6 +334,15 @@ void RunBenchFill(const BenchFillArgs& a) {
     PrintUncertainty("1 marker", true, methods, for_uncertainty[0]);
     PrintUncertainty("3 markers", false, methods, for_uncertainty[1]);
     if (a.limb > 0) PrintUncertainty(limb_label, false, methods, for_uncertainty[2]);
+    std::printf(
+        "\nmotion factor (predict::MotionFactor) fitted on the 1-marker gaps; per bin of SupportMotion: motion mm: "
+        "factor needed; then per condition (0: 1 marker, 1: 3 markers, 2: limb) the coverage with the fitted "
+        "factor and the factor its NeighbourGrowth needs for 95 %%\n");
+    for (size_t k = 0; k < methods.size(); ++k) {
+      std::vector<Pooled> conditions;
+      for (int cluster = 0; cluster < (a.limb > 0 ? 3 : 2); ++cluster) conditions.push_back(for_uncertainty[cluster][k]);
+      PrintMotionFit(methods[k], conditions);
+    }
   }
 
   if (a.per_file && !a.json) {

@@ -134,6 +134,7 @@ void EvaluateGaps(const GapProtocolOptions& options,
   using Clock = std::chrono::steady_clock;
   std::unique_ptr<CausalFiller> filler = info->causal ? MakeCausalFiller(method) : nullptr;
   std::vector<Sample> frame, filled;
+  std::vector<double> motion;  // per sample of a trial, AttachFillUncertainty's
   for (const GapTrial& trial : trials) {
     const int begin = std::max(0, trial.onset - ctx);
     const int gap_end = trial.onset + trial.length;
@@ -168,7 +169,7 @@ void EvaluateGaps(const GapProtocolOptions& options,
       best = std::min(best, seconds);
     }
     errors->seconds += best;
-    AttachFillUncertainty(input, &output);
+    AttachFillUncertainty(input, &output, &motion);
     errors->missing_samples += static_cast<int64_t>(trial.length) * trial.markers.size();
 
     double trial_sum = 0.0;
@@ -190,6 +191,7 @@ void EvaluateGaps(const GapProtocolOptions& options,
         const int frames = after ? std::min(k + 1, trial.length - k) : k + 1;
         errors->horizons_s.push_back(frames / complete.Rate());
         errors->mahalanobis2.push_back(s.covariance.Mahalanobis2(error));
+        errors->motion_m.push_back(motion[static_cast<size_t>(onset + k) * input.NumMarkers() + m]);
         for (size_t h = 0; h < options.horizons.size(); ++h)
           if (k == static_cast<int>(std::lround(options.horizons[h] * complete.Rate()))) {
             errors->horizon_sum[h] += e;

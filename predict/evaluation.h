@@ -56,6 +56,7 @@ struct GapErrors {
   std::vector<double> errors;        // one per missing sample (marker-frame) of every trial
   std::vector<double> horizons_s;    // per error: s from the measurement the method used (fill_uncertainty.h)
   std::vector<double> mahalanobis2;  // per error: eᵀ Σ⁻¹ e under the sample's covariance; -1 where unknown
+  std::vector<double> motion_m;      // per error: its SupportMotion (fill_uncertainty.h, m); -1 where none
   std::vector<double> horizon_sum;   // per horizon: summed error over the trials reaching it
   std::vector<int> horizon_count;
   std::vector<double> trial_mean;  // per trial: the mean error over its scored samples (0 if none)

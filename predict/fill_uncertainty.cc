@@ -146,7 +146,7 @@ double FillSigma(uint8_t method, double horizon_s) { return FillSigma(FillErrorM
 
 double NeighbourGrowth(uint8_t method, int missing) {
   static constexpr double kCausal[kSupportNeighbours + 1] = {1.0, 2.1, 3.2, 27.0};
-  static constexpr double kOffline[kSupportNeighbours + 1] = {1.0, 1.85, 2.7, 23.0};
+  static constexpr double kOffline[kSupportNeighbours + 1] = {1.0, 2.58, 4.16, 23.0};
   const int k = std::clamp(missing, 0, kSupportNeighbours);
   switch (static_cast<FillMethod>(method)) {
     case FillMethod::kRigid:
@@ -196,13 +196,69 @@ double SupportDeformation(const std::vector<Eigen::Vector3d>& support_at_ref,
   return std::sqrt(deformation2 * (1.0 + (marker_at_ref - centroid).squaredNorm() / spread2));
 }
 
+double SupportMotion(const Trajectories& t, int marker, const std::vector<int>& support, int last_measured) {
+  const int window = std::max(2, static_cast<int>(std::lround(kMotionWindowS * t.Rate())));
+  const int first = std::max(0, last_measured - kMotionLookBack * window + 1);
+  double sum_var = 0.0;
+  int used = 0;
+  for (const int j : support) {
+    double sum = 0.0, sum2 = 0.0, noise = 0.0;
+    int n = 0;
+    for (int f = last_measured; f >= first && n < window; --f) {
+      const Sample& p = t.At(f, marker);
+      const Sample& q = t.At(f, j);
+      if (!p.Valid() || !q.Valid() || p.provenance != Provenance::kMeasured || q.provenance != Provenance::kMeasured)
+        continue;
+      const Eigen::Vector3d v = p.position - q.position;
+      const double d = v.norm();
+      sum += d;
+      sum2 += d * d;
+      for (const Sample* s : {&p, &q})
+        if (d > 0.0 && s->covariance.Known()) noise += v.dot(s->covariance.Matrix() * v) / (d * d);
+      ++n;
+    }
+    if (2 * n < window) continue;
+    const double mean = sum / n;
+    sum_var += std::max(0.0, sum2 / n - mean * mean - noise / n);
+    ++used;
+  }
+  return used ? std::sqrt(sum_var / used) : -1.0;
+}
+
+double MotionFactor(uint8_t method, double motion_m) {
+  struct Fit {
+    double a = 0.0, b = 0.0;  // factor exp(b) motion_mm^a
+    double hi = 1.0;          // its top over the fit's bins (their bottom is under kMotionFactorFloor)
+  };
+  // Session 14, `glint bench fill --limb 6 --uncertainty --repeats 1` ("motion factor" lines): the
+  // factor the single-marker gaps need rises from ×0.01-0.02 at 0.025 mm of motion (a still body: the
+  // HDM take's first seconds) to ×1.6-1.7 at 7.7 mm; with these, 1 marker 95.0 %.
+  static constexpr Fit kRigidOffline = {0.677, -0.705, 1.959};
+  static constexpr Fit kSegmentOffline = {0.646, -0.676, 1.895};
+  const Fit* fit = nullptr;
+  switch (static_cast<FillMethod>(method)) {
+    case FillMethod::kRigidOffline:
+      fit = &kRigidOffline;
+      break;
+    case FillMethod::kSegmentOffline:
+      fit = &kSegmentOffline;
+      break;
+    default:
+      return 1.0;
+  }
+  if (!(motion_m >= 0.0)) return 1.0;
+  const double factor = std::exp(fit->b) * std::pow(std::max(1e-3, 1e3 * motion_m), fit->a);
+  return std::clamp(std::min(factor, fit->hi), kMotionFactorFloor, kMotionFactorCeiling);
+}
+
 PositionCovariance FillCovariance(uint8_t method,
                                   double horizon_s,
                                   const PositionCovariance& from,
                                   int missing_neighbours,
-                                  double deformation_m) {
-  const double sigma =
-      std::max(FillSigma(method, horizon_s) * NeighbourGrowth(method, missing_neighbours), deformation_m);
+                                  double deformation_m,
+                                  double motion_factor) {
+  const double sigma = std::max(
+      FillSigma(method, horizon_s) * NeighbourGrowth(method, missing_neighbours) * motion_factor, deformation_m);
   Eigen::Matrix3d m = sigma * sigma * Eigen::Matrix3d::Identity();
   if (from.Known()) m += from.Matrix();
   return PositionCovariance::From(m);
@@ -265,15 +321,19 @@ std::vector<int> SupportNeighbours(const ConstraintMatrix& cm, int marker) {
   return out;
 }
 
-void AttachFillUncertainty(const Trajectories& input, Trajectories* filled) {
+void AttachFillUncertainty(const Trajectories& input, Trajectories* filled, std::vector<double>* motion) {
   GLINT_CHECK(filled->NumMarkers() == input.NumMarkers() && filled->NumFrames() == input.NumFrames());
   GLINT_CHECK_MSG(input.Rate() > 0.0, "AttachFillUncertainty needs a frame rate > 0, got " << input.Rate());
   const double dt = 1.0 / input.Rate();
+  if (motion) motion->assign(static_cast<size_t>(input.NumFrames()) * input.NumMarkers(), -1.0);
   ConstraintMatrix cm;  // built when a sample of a neighbour method needs it
   std::vector<Eigen::Vector3d> at_ref, now;
   for (int m = 0; m < input.NumMarkers(); ++m) {
     std::vector<int> last, next, support, candidates;
     bool support_known = false;
+    int motion_of = -1;  // the last measurement before the gap whose SupportMotion is gap_motion
+    double gap_motion = -1.0;
+    std::vector<int> gap_support, ranked;
     for (int f = 0; f < input.NumFrames(); ++f) {
       Sample& s = filled->At(f, m);
       if (!s.Valid() || s.provenance == Provenance::kMeasured || input.At(f, m).Valid()) continue;
@@ -290,7 +350,7 @@ void AttachFillUncertainty(const Trajectories& input, Trajectories* filled) {
       const bool edge = s.provenance == Provenance::kFilled && (last[f] < 0 || next[f] < 0);
       const uint8_t method = edge ? EdgeGapMethod(s.method) : s.method;
       int missing = 0;
-      double deformation = 0.0;
+      double deformation = 0.0, factor = 1.0;
       if (NeighbourGrowth(method, kSupportNeighbours) > 1.0) {
         if (cm.NumMarkers() == 0) cm = MeasuredConstraints(input);
         if (!support_known) {
@@ -298,11 +358,26 @@ void AttachFillUncertainty(const Trajectories& input, Trajectories* filled) {
           candidates = cm.RigidNeighbours(m, RigidOfflineOptions().max_neighbour_range);
         }
         support_known = true;
-        missing = MissingSupport(support, [&](int j) { return Measured(input, f, j); });
-        if (edge) deformation = EdgeDeformation(input, candidates, m, from, f, &at_ref, &now);
+        if (s.provenance == Provenance::kFilled && !edge) {
+          if (last[f] != motion_of) {
+            gap_support.clear();
+            if (ranked.empty()) ranked = cm.RigidNeighbours(m);
+            for (const int j : ranked)
+              if (static_cast<int>(gap_support.size()) < kSupportNeighbours && Measured(input, last[f], j))
+                gap_support.push_back(j);
+            gap_motion = SupportMotion(input, m, gap_support, last[f]);
+          }
+          motion_of = last[f];
+          factor = MotionFactor(method, gap_motion);
+          missing = MissingSupport(gap_support, [&](int j) { return Measured(input, f, j); });
+          if (motion) (*motion)[static_cast<size_t>(f) * input.NumMarkers() + m] = gap_motion;
+        } else {
+          missing = MissingSupport(support, [&](int j) { return Measured(input, f, j); });
+          if (edge) deformation = EdgeDeformation(input, candidates, m, from, f, &at_ref, &now);
+        }
       }
-      s.covariance =
-          FillCovariance(method, std::abs(f - from) * dt, input.At(from, m).covariance, missing, deformation);
+      s.covariance = FillCovariance(
+          method, std::abs(f - from) * dt, input.At(from, m).covariance, missing, deformation, factor);
     }
   }
 }

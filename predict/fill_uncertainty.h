@@ -48,7 +48,8 @@ double FillSigma(const std::vector<FillErrorKnot>& knots, double horizon_s);
 // ×1.85/2.7/23 put 3 markers at 94.5-95.3 % and limb 6 at 94.8-95.4 % (another seed, 777: 94.5-95.9 %);
 // session 10's ×2.0/3.0/13.5 and ×1.8/2.6/11.8, the mean ratios of 95th-percentile errors to
 // "1 marker", left the limb at 90 % (91.7-92.0 % at seed 777): the ratio varies with the gap length and
-// the coverage of the pooled errors is set by the worst lengths.
+// the coverage of the pooled errors is set by the worst lengths. Session 14: the offline factors refitted
+// with MotionFactor (×2.58/4.16/23, from ×1.85/2.7/23): 3 markers 94.5-95.1 %, limb 95.1-95.6 %.
 double NeighbourGrowth(uint8_t method, int missing);
 inline constexpr int kSupportNeighbours = 3;  // the most rigid neighbours counted for NeighbourGrowth
 
@@ -86,16 +87,44 @@ double SupportDeformation(const std::vector<Eigen::Vector3d>& support_at_ref,
                           const std::vector<Eigen::Vector3d>& support_now,
                           const Eigen::Vector3d& marker_at_ref);
 
+// How much the body moves against the marker's rigid fill near a gap, from the measured frames
+// before it alone (so a live filler can have it when the gap begins): the RMS over `support`
+// (SupportNeighbours) of the standard deviation of the marker's distance to each over the
+// kMotionWindowS of frames that end at `last_measured` (the marker's last measurement before the
+// gap), counting the frames where both are measured and the neighbours measured so for at least half
+// the window; the part of each variance the samples' own covariances explain (uᵀ(Σ_marker +
+// Σ_neighbour)u along the line between them, averaged; unknown counts 0) taken out, since noise is
+// not motion. m; -1 when no neighbour qualifies. A rigid fill carries the marker as if these
+// distances were fixed: on a still body they nearly are and the fill errs far less than the tables'
+// σ (the average over the bench's recordings), on a fast one more.
+inline constexpr double kMotionWindowS = 0.5;
+inline constexpr int kMotionLookBack = 4;  // windows back from the last measurement searched for them
+double SupportMotion(const Trajectories& t, int marker, const std::vector<int>& support, int last_measured);
+
+// How many times σ of an interior-gap fill of `method` grows (or shrinks) for a SupportMotion of
+// `motion_m` (-1, unknown: 1): exp(b) (motion in mm)^a, clamped to [kMotionFactorFloor,
+// kMotionFactorCeiling] and to the range the fit saw, for the offline methods that carry a marker
+// with its neighbours (1 for the others). Fitted with NeighbourGrowth by `glint bench fill --limb 6
+// --uncertainty` ("motion factor" lines).
+double MotionFactor(uint8_t method, double motion_m);
+// The bounds of MotionFactor. The floor: the bench's still stretches wanted ×0.01-0.04 (session
+// 13), a σ of a few µm that would make any unmodelled error (a reconstruction bias, a neighbour's
+// slip) look impossible; the ceiling: the tables were measured on fast motion already.
+inline constexpr double kMotionFactorFloor = 0.1;
+inline constexpr double kMotionFactorCeiling = 2.0;
+
 // Σ of such a sample carried from a measurement whose covariance is `from` (unknown: the fill's
 // alone), with `missing_neighbours` of its kSupportNeighbours most rigid neighbours not measured
-// (NeighbourGrowth) and its support deformed by `deformation_m` (SupportDeformation: a floor under
-// the table's σ, which already holds the deformation of a support that stays rigid as its ranking
-// says; added in quadrature instead, edge gaps of the pipeline tests were 95-98 % covered).
+// (NeighbourGrowth), σ scaled by `motion_factor` (MotionFactor) and its support deformed by
+// `deformation_m` (SupportDeformation: a floor under the table's σ, which already holds the
+// deformation of a support that stays rigid as its ranking says; added in quadrature instead, edge
+// gaps of the pipeline tests were 95-98 % covered).
 PositionCovariance FillCovariance(uint8_t method,
                                   double horizon_s,
                                   const PositionCovariance& from,
                                   int missing_neighbours = 0,
-                                  double deformation_m = 0.0);
+                                  double deformation_m = 0.0,
+                                  double motion_factor = 1.0);
 
 // The method whose tables describe a sample that `method` filled in an edge gap (a gap that reaches
 // the first or last frame, so only one side was measured): an offline method fills it from that side
@@ -114,8 +143,15 @@ uint8_t EdgeGapMethod(uint8_t method);
 // deformation (SupportDeformation) of its kSupportNeighbours most rigid neighbours measured both there
 // and at the measurement it was carried from (ranked as the rigid fillers rank them, range up to
 // RigidOfflineOptions::max_neighbour_range: the neighbours such a fill carries the marker with).
+// An interior-gap fill's σ is scaled by the MotionFactor of its SupportMotion before the gap, and its
+// support is the kSupportNeighbours most rigid neighbours measured at the gap's last measured frame
+// (the ones the fill can carry it with: in a tracked take the most rigid by the whole take are often
+// trajectories that ended or began elsewhere; counted missing, they grew σ of the pipeline tests'
+// own interior gaps ×23 and the factor could not be measured on them).
 // input.Rate() > 0; samples with no measurement on the used side keep an unknown covariance.
-void AttachFillUncertainty(const Trajectories& input, Trajectories* filled);
+// `motion`: if given, set to the SupportMotion of every sample MotionFactor applies to, at
+// f * NumMarkers() + m (-1 elsewhere or where unknown), for `glint bench fill`'s fit.
+void AttachFillUncertainty(const Trajectories& input, Trajectories* filled, std::vector<double>* motion = nullptr);
 
 // The table that fits fill errors (m, Euclidean) at their horizons (s): the horizons binned by octaves
 // from 1/120 s, and per bin of 20 or more errors a knot at the median horizon with σ = the 95th
