@@ -107,6 +107,81 @@ TEST(FillUncertainty, GrowsForEachMissingRigidNeighbour) {
   EXPECT_EQ(NeighbourGrowth(static_cast<uint8_t>(FillMethod::kKalman), 3), 1.0);  // no neighbours used
 }
 
+// The motion before a gap: the spread of the marker's distances to its neighbours over
+// kMotionWindowS before its last measurement, less what the samples' covariances explain.
+TEST(FillUncertainty, SupportMotionIsTheSpreadOfTheNeighboursDistances) {
+  const int frames = 120;  // 1 s at 120 Hz: the window is the last 60
+  Trajectories t({"a", "b", "c"}, frames, 120.0);
+  for (int f = 0; f < frames; ++f) {
+    t.SetMeasured(f, 0, Eigen::Vector3d::Zero());
+    // b sways 2 mm along the line to a (std 2/sqrt(2) mm over whole periods of 30 frames); c jitters
+    // ±1 mm, all of it explained by its stated covariance of 1 mm per axis.
+    t.SetMeasured(f, 1, Eigen::Vector3d(0.1 + 0.002 * std::sin(2 * M_PI * f / 30.0), 0, 0));
+    t.SetMeasured(f, 2, Eigen::Vector3d(0, 0.2 + (f % 2 ? 0.001 : -0.001), 0));
+    t.At(f, 2).covariance = PositionCovariance::Isotropic(0.001);
+  }
+  EXPECT_NEAR(SupportMotion(t, 0, {1}, frames - 1), 0.002 / std::sqrt(2.0), 1e-6);
+  EXPECT_NEAR(SupportMotion(t, 0, {2}, frames - 1), 0.0, 1e-5);
+  EXPECT_NEAR(SupportMotion(t, 0, {1, 2}, frames - 1), 0.001, 1e-5);  // RMS of 1.41 mm and 0
+  // Fewer than half the window measured together within kMotionLookBack windows: no motion.
+  for (int f = 0; f < frames; ++f)
+    if (f % 5 != 0) t.SetMissing(f, 1);
+  EXPECT_EQ(SupportMotion(t, 0, {1}, frames - 1), -1.0);
+  EXPECT_EQ(SupportMotion(t, 0, {}, frames - 1), -1.0);
+}
+
+TEST(FillUncertainty, MotionFactorRisesWithTheMotionWithinItsBounds) {
+  const uint8_t offline = static_cast<uint8_t>(FillMethod::kRigidOffline);
+  EXPECT_EQ(MotionFactor(offline, -1.0), 1.0);  // unknown
+  EXPECT_EQ(MotionFactor(static_cast<uint8_t>(FillMethod::kSpline), 0.005), 1.0);
+  EXPECT_EQ(MotionFactor(static_cast<uint8_t>(FillMethod::kRigid), 0.005), 1.0);  // causal: not an interior fill
+  EXPECT_LT(MotionFactor(offline, 0.0005), MotionFactor(offline, 0.001));
+  EXPECT_LT(MotionFactor(offline, 0.001), MotionFactor(offline, 0.005));
+  EXPECT_EQ(MotionFactor(offline, 0.0), kMotionFactorFloor);  // a still body
+  EXPECT_GT(MotionFactor(offline, 0.01), 1.3);
+  EXPECT_EQ(MotionFactor(offline, 1.0), MotionFactor(offline, 0.1));  // capped
+  EXPECT_LE(MotionFactor(offline, 1.0), kMotionFactorCeiling);
+}
+
+// An interior gap's fill (a hidden over frames 200-209, its neighbours b, c and e measured): σ scaled
+// by the motion before the gap, b still or swaying by 3 mm; d, the most rigid of all over its life
+// but a trajectory that ended before the gap, is not a neighbour the fill had, so not counted missing.
+TEST(FillUncertainty, AnInteriorFillFollowsTheMotionBeforeItsGap) {
+  const uint8_t offline = static_cast<uint8_t>(FillMethod::kRigidOffline);
+  std::vector<double> sigma;
+  for (const double sway : {0.0, 0.003}) {
+    Trajectories input({"a", "b", "c", "d", "e"}, 400, 120.0);
+    for (int f = 0; f < 400; ++f) {
+      const Eigen::Vector3d walk(0.001 * f, 0, 0);
+      input.SetMeasured(f, 1, walk + Eigen::Vector3d(0.1 + sway * std::sin(f / 5.0), 0, 0));
+      input.SetMeasured(f, 2, walk + Eigen::Vector3d(0, 0.1, 0));
+      if (f < 100) input.SetMeasured(f, 3, walk + Eigen::Vector3d(0, 0, 0.05));
+      input.SetMeasured(f, 4, walk + Eigen::Vector3d(0, 0, 0.1 + 2.5e-6 * f));  // drifts 1 mm over the take
+      if (f < 200 || f >= 210) input.SetMeasured(f, 0, walk);
+    }
+    Trajectories filled = input;
+    for (int f = 200; f < 210; ++f) {
+      filled.At(f, 0).position = input.At(199, 0).position;
+      filled.At(f, 0).provenance = Provenance::kFilled;
+      filled.At(f, 0).method = offline;
+    }
+    std::vector<double> motion;
+    AttachFillUncertainty(input, &filled, &motion);
+    const double m = motion[202 * 5 + 0];
+    EXPECT_NEAR(m, SupportMotion(input, 0, {1, 2, 4}, 199), 1e-12);
+    EXPECT_EQ(m > 1e-3, sway > 0.0) << m;  // b's distance to a: std 2.1 mm when it sways
+    EXPECT_EQ(motion[50 * 5 + 0], -1.0);   // measured
+    // b, c and e measured at the gap's start and in it: none missing.
+    const double expected =
+        FillCovariance(offline, 3 / 120.0, PositionCovariance(), 0, 0.0, MotionFactor(offline, m)).RmsError();
+    EXPECT_NEAR(filled.At(202, 0).covariance.RmsError(), expected, 1e-6 * expected);
+    sigma.push_back(filled.At(202, 0).covariance.RmsError());
+  }
+  const double table = FillCovariance(offline, 3 / 120.0, PositionCovariance(), 0).RmsError();
+  EXPECT_LT(sigma[0], 0.2 * table);  // still: near the floor
+  EXPECT_GT(sigma[1], 3.0 * sigma[0]);
+}
+
 // A filled sample of an edge gap (one side measured) is judged by the one-sided tables of
 // EdgeGapMethod; an interior one by its own method's.
 TEST(FillUncertainty, AnEdgeGapTakesTheOneSidedTables) {
