@@ -146,7 +146,7 @@ double FillSigma(uint8_t method, double horizon_s) { return FillSigma(FillErrorM
 
 double NeighbourGrowth(uint8_t method, int missing) {
   static constexpr double kCausal[kSupportNeighbours + 1] = {1.0, 2.1, 3.2, 27.0};
-  static constexpr double kOffline[kSupportNeighbours + 1] = {1.0, 2.58, 4.16, 23.0};
+  static constexpr double kOffline[kSupportNeighbours + 1] = {1.0, 2.33, 3.66, 23.0};
   const int k = std::clamp(missing, 0, kSupportNeighbours);
   switch (static_cast<FillMethod>(method)) {
     case FillMethod::kRigid:
@@ -233,8 +233,8 @@ double MotionFactor(uint8_t method, double motion_m) {
   // Session 14, `glint bench fill --limb 6 --uncertainty --repeats 1` ("motion factor" lines): the
   // factor the single-marker gaps need rises from ×0.01-0.02 at 0.025 mm of motion (a still body: the
   // HDM take's first seconds) to ×1.6-1.7 at 7.7 mm; with these, 1 marker 95.0 %.
-  static constexpr Fit kRigidOffline = {0.677, -0.705, 1.959};
-  static constexpr Fit kSegmentOffline = {0.646, -0.676, 1.895};
+  static constexpr Fit kRigidOffline = {0.621, -0.687, 1.782};
+  static constexpr Fit kSegmentOffline = {0.573, -0.638, 1.696};
   const Fit* fit = nullptr;
   switch (static_cast<FillMethod>(method)) {
     case FillMethod::kRigidOffline:

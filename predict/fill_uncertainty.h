@@ -49,7 +49,7 @@ double FillSigma(const std::vector<FillErrorKnot>& knots, double horizon_s);
 // session 10's ×2.0/3.0/13.5 and ×1.8/2.6/11.8, the mean ratios of 95th-percentile errors to
 // "1 marker", left the limb at 90 % (91.7-92.0 % at seed 777): the ratio varies with the gap length and
 // the coverage of the pooled errors is set by the worst lengths. Session 14: the offline factors refitted
-// with MotionFactor (×2.58/4.16/23, from ×1.85/2.7/23): 3 markers 94.5-95.1 %, limb 95.1-95.6 %.
+// with MotionFactor (×2.33/3.66/23, from ×1.85/2.7/23): 3 markers 94.5-95.1 %, limb 95.8-96.1 %.
 double NeighbourGrowth(uint8_t method, int missing);
 inline constexpr int kSupportNeighbours = 3;  // the most rigid neighbours counted for NeighbourGrowth
 
@@ -107,10 +107,11 @@ double SupportMotion(const Trajectories& t, int marker, const std::vector<int>& 
 // with its neighbours (1 for the others). Fitted with NeighbourGrowth by `glint bench fill --limb 6
 // --uncertainty` ("motion factor" lines).
 double MotionFactor(uint8_t method, double motion_m);
-// The bounds of MotionFactor. The floor: the bench's still stretches wanted ×0.01-0.04 (session
-// 13), a σ of a few µm that would make any unmodelled error (a reconstruction bias, a neighbour's
-// slip) look impossible; the ceiling: the tables were measured on fast motion already.
-inline constexpr double kMotionFactorFloor = 0.1;
+// The bounds of MotionFactor. The floor: the bench's still stretches want ×0.01-0.13, a σ of a few µm
+// that would make any unmodelled error (a reconstruction bias, a neighbour's slip) look impossible
+// (at ×0.1 the pipeline tests' interior fills fell to 89.8-92.6 % at seed 101, at ×0.25 91.3-92.8 %);
+// the ceiling: the tables were measured on fast motion already.
+inline constexpr double kMotionFactorFloor = 0.25;
 inline constexpr double kMotionFactorCeiling = 2.0;
 
 // Σ of such a sample carried from a measurement whose covariance is `from` (unknown: the fill's

@@ -178,8 +178,8 @@ TEST(FillUncertainty, AnInteriorFillFollowsTheMotionBeforeItsGap) {
     sigma.push_back(filled.At(202, 0).covariance.RmsError());
   }
   const double table = FillCovariance(offline, 3 / 120.0, PositionCovariance(), 0).RmsError();
-  EXPECT_LT(sigma[0], 0.2 * table);  // still: near the floor
-  EXPECT_GT(sigma[1], 3.0 * sigma[0]);
+  EXPECT_NEAR(sigma[0], kMotionFactorFloor * table, 1e-6 * table);  // still: the floor
+  EXPECT_GT(sigma[1], 2.0 * sigma[0]);
 }
 
 // A filled sample of an edge gap (one side measured) is judged by the one-sided tables of
