@@ -324,9 +324,10 @@ TEST_F(EndToEnd, MiscalibratedCameraIsExcludedFromEveryFrame) {
 // identity, which no position covariance describes; fewer than 5 %).
 // Filled samples are split by the gap of the reconstructed trajectory they are in (session 11,
 // docs/accuracy.md):
-//  - interior: measured on both sides, neither side gross: a fill of a gap. Those of the inserted gaps
-//    are asserted to be covered at least 93 % (they are 99.9 % here: over-covered, the takes' slow
-//    first 8 s, see the note);
+//  - interior: measured on both sides, neither side gross: a fill of a gap; its σ follows the motion
+//    before the gap (predict::MotionFactor, session 14). Those of the inserted gaps are asserted to be
+//    covered at least 93 % (97.8 % / 96.4 % here, 91.3-98.3 % at seeds 101, 203, 307; 97.8-99.9 %
+//    before the motion factor: the takes' slow first 8 s against tables of faster motion);
 //  - edge: the gap reaches the take's first or last frame: the tracker began the trajectory late or
 //    ended it early (a track break; 99 % of the pipeline's own edge-gap samples have their marker
 //    measured by another trajectory at that frame), and the fill extrapolates it from one side for up
@@ -335,9 +336,10 @@ TEST_F(EndToEnd, MiscalibratedCameraIsExcludedFromEveryFrame) {
 //    93.9-96.9 % at seeds 101, 203 and 307; without it 78-80 % here, 62-75 % there);
 //  - identity: a side of the gap is a gross measured sample: the trajectory follows another marker
 //    there, so the fill's error is not a fill error. Counted, left out.
-// All filled samples that are not left out, pooled: asserted at least 93 % (97.6-97.8 % here,
-// 94.1-97.5 % at the other seeds; without it 84.9-88.4 % and 74.5-81.9 %): over-covered by the
-// interior fills, so the upper bound of 97 % is not asserted on them.
+// All filled samples that are not left out, pooled: asserted at least 93 % (97.2 % / 96.3 % here,
+// 93.2-96.5 % at the other seeds; before the motion factor 97.6-97.8 % and 94.1-97.5 %, before the
+// edge floor 84.9-88.4 % and 74.5-81.9 %). The upper bound of 97 % is not asserted: the
+// projected take is at 97.2 %, and the seeds spread the interior fills over 91-98 %.
 struct CoverageCount {
   int64_t samples = 0, inside = 0, gross = 0;
   // The share inside among the samples that are not gross.
