@@ -88,11 +88,11 @@ double SupportDeformation(const std::vector<Eigen::Vector3d>& support_at_ref,
                           const Eigen::Vector3d& marker_at_ref);
 
 // How much the body moves against the marker's rigid fill near a gap, from the measured frames
-// before it alone (so a live filler can have it when the gap begins): the RMS over `support`
-// (SupportNeighbours) of the standard deviation of the marker's distance to each over the
-// kMotionWindowS of frames that end at `last_measured` (the marker's last measurement before the
-// gap), counting the frames where both are measured and the neighbours measured so for at least half
-// the window; the part of each variance the samples' own covariances explain (uᵀ(Σ_marker +
+// before it alone (so a live filler could have it when the gap begins; live predictions do not use it
+// yet: MotionFactor is for interior fills): the RMS over `support` (its most rigid neighbours) of the
+// standard deviation of the marker's distance to each over the last kMotionWindowS worth of frames
+// up to `last_measured` (the marker's last measurement before the gap) where both are measured,
+// searched back kMotionLookBack windows, the neighbours with at least half a window so; the part of each variance the samples' own covariances explain (uᵀ(Σ_marker +
 // Σ_neighbour)u along the line between them, averaged; unknown counts 0) taken out, since noise is
 // not motion. m; -1 when no neighbour qualifies. A rigid fill carries the marker as if these
 // distances were fixed: on a still body they nearly are and the fill errs far less than the tables'
@@ -103,7 +103,7 @@ double SupportMotion(const Trajectories& t, int marker, const std::vector<int>& 
 
 // How many times σ of an interior-gap fill of `method` grows (or shrinks) for a SupportMotion of
 // `motion_m` (-1, unknown: 1): exp(b) (motion in mm)^a, clamped to [kMotionFactorFloor,
-// kMotionFactorCeiling] and to the range the fit saw, for the offline methods that carry a marker
+// kMotionFactorCeiling] and to the top of the range the fit saw, for the offline methods that carry a marker
 // with its neighbours (1 for the others). Fitted with NeighbourGrowth by `glint bench fill --limb 6
 // --uncertainty` ("motion factor" lines).
 double MotionFactor(uint8_t method, double motion_m);
