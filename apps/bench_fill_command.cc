@@ -340,7 +340,8 @@ void RunBenchFill(const BenchFillArgs& a) {
         "factor and the factor its NeighbourGrowth needs for 95 %%\n");
     for (size_t k = 0; k < methods.size(); ++k) {
       std::vector<Pooled> conditions;
-      for (int cluster = 0; cluster < (a.limb > 0 ? 3 : 2); ++cluster) conditions.push_back(for_uncertainty[cluster][k]);
+      for (int cluster = 0; cluster < (a.limb > 0 ? 3 : 2); ++cluster)
+        conditions.push_back(for_uncertainty[cluster][k]);
       PrintMotionFit(methods[k], conditions);
     }
   }

@@ -376,8 +376,8 @@ void AttachFillUncertainty(const Trajectories& input, Trajectories* filled, std:
           if (edge) deformation = EdgeDeformation(input, candidates, m, from, f, &at_ref, &now);
         }
       }
-      s.covariance = FillCovariance(
-          method, std::abs(f - from) * dt, input.At(from, m).covariance, missing, deformation, factor);
+      s.covariance =
+          FillCovariance(method, std::abs(f - from) * dt, input.At(from, m).covariance, missing, deformation, factor);
     }
   }
 }

@@ -92,11 +92,11 @@ double SupportDeformation(const std::vector<Eigen::Vector3d>& support_at_ref,
 // yet: MotionFactor is for interior fills): the RMS over `support` (its most rigid neighbours) of the
 // standard deviation of the marker's distance to each over the last kMotionWindowS worth of frames
 // up to `last_measured` (the marker's last measurement before the gap) where both are measured,
-// searched back kMotionLookBack windows, the neighbours with at least half a window so; the part of each variance the samples' own covariances explain (uᵀ(Σ_marker +
-// Σ_neighbour)u along the line between them, averaged; unknown counts 0) taken out, since noise is
-// not motion. m; -1 when no neighbour qualifies. A rigid fill carries the marker as if these
-// distances were fixed: on a still body they nearly are and the fill errs far less than the tables'
-// σ (the average over the bench's recordings), on a fast one more.
+// searched back kMotionLookBack windows, the neighbours with at least half a window so; the part of each variance the
+// samples' own covariances explain (uᵀ(Σ_marker + Σ_neighbour)u along the line between them, averaged; unknown counts
+// 0) taken out, since noise is not motion. m; -1 when no neighbour qualifies. A rigid fill carries the marker as if
+// these distances were fixed: on a still body they nearly are and the fill errs far less than the tables' σ (the
+// average over the bench's recordings), on a fast one more.
 inline constexpr double kMotionWindowS = 0.5;
 inline constexpr int kMotionLookBack = 4;  // windows back from the last measurement searched for them
 double SupportMotion(const Trajectories& t, int marker, const std::vector<int>& support, int last_measured);
