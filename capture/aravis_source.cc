@@ -65,7 +65,8 @@ bool SetStreamReceiveBuffer(uint16_t port, int bytes) {
     int type = 0;
     socklen_t type_length = sizeof type;
     if (getsockname(static_cast<int>(fd), reinterpret_cast<sockaddr*>(&address), &length) != 0) continue;
-    if (address.ss_family != AF_INET || ntohs(reinterpret_cast<const sockaddr_in*>(&address)->sin_port) != port) continue;
+    if (address.ss_family != AF_INET || ntohs(reinterpret_cast<const sockaddr_in*>(&address)->sin_port) != port)
+      continue;
     if (getsockopt(static_cast<int>(fd), SOL_SOCKET, SO_TYPE, &type, &type_length) != 0 || type != SOCK_DGRAM) continue;
     found = setsockopt(static_cast<int>(fd), SOL_SOCKET, SO_RCVBUF, &bytes, sizeof bytes) == 0 || found;
   }

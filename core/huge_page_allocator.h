@@ -12,11 +12,11 @@
 //
 // Blocks are at least 2 MiB of address space; only the pages written are backed.
 
-#include <sys/mman.h>
-
 #include <cstddef>
 #include <cstdint>
 #include <new>
+
+#include <sys/mman.h>
 
 namespace glint {
 

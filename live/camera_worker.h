@@ -88,7 +88,7 @@ struct CameraWorkerContext {
   std::function<void(const std::string&)> message;           // thread-safe
   std::function<void(const std::string&)> recording_failed;  // called once, with the error
   const std::atomic<bool>* stop = nullptr;
-  StartGate* gate = nullptr;              // null: grab at once
+  StartGate* gate = nullptr;  // null: grab at once
   // s a free-running camera waits at the gate for its first frame before it counts as started (a
   // camera may begin sending well after its acquisition started: Aravis's fake, up to 100 ms).
   double first_frame_timeout = 1.0;

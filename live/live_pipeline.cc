@@ -140,7 +140,7 @@ struct LivePipeline::Impl {
   // Under stats_mutex.
   mutable std::mutex stats_mutex;
   LiveStats stats;
-  double first_output_host = 0.0;  // monotonic s when the first set was handed to the sinks (stats_mutex)
+  double first_output_host = 0.0;   // monotonic s when the first set was handed to the sinks (stats_mutex)
   double first_settled_host = 0.0;  // ... the first set grouped on settled clocks (stats_mutex)
   std::string recording_error;
   std::unique_ptr<TrajectoryCollector> collector;

@@ -78,8 +78,8 @@ struct LivePipelineOptions {
   bool lossless = false;
   double lossless_max_delay_frames = 600.0;
 
-  double duration = 0.0;         // s of running; 0: until stopped or every source has ended
-  int64_t max_frames = 0;        // LiveFrames to output; 0: no limit
+  double duration = 0.0;   // s of running; 0: until stopped or every source has ended
+  int64_t max_frames = 0;  // LiveFrames to output; 0: no limit
   // s without a frame from a streaming camera before it is reported stalled; also the longest the run's
   // start waits for a started camera's first frame
   double stall_timeout = 1.0;

@@ -111,27 +111,29 @@ std::string FormatRunSummary(const LiveStats& s) {
     out += buf;
   }
   if (s.first_output_after >= 0.0) {
-    std::snprintf(buf,
-                  sizeof(buf),
-                  "  first output %.3f s after the start (every camera sending); its latency %.3f ms; the first second's "
-                  "p99 %.3f ms, max %.3f ms\n",
-                  s.first_output_after,
-                  1e3 * s.first_latency,
-                  1e3 * s.end_to_end_first_second.Quantile(0.99),
-                  1e3 * s.end_to_end_first_second.max());
+    std::snprintf(
+        buf,
+        sizeof(buf),
+        "  first output %.3f s after the start (every camera sending); its latency %.3f ms; the first second's "
+        "p99 %.3f ms, max %.3f ms\n",
+        s.first_output_after,
+        1e3 * s.first_latency,
+        1e3 * s.end_to_end_first_second.Quantile(0.99),
+        1e3 * s.end_to_end_first_second.max());
     out += buf;
   }
   if (s.settled_after >= 0.0) {
-    std::snprintf(buf,
-                  sizeof(buf),
-                  "  clock models settled (%d frames per camera) %.3f s after the start; end to end of the first set after "
-                  "it %.3f ms, of the second after it p99 %.3f ms, max %.3f ms (frame period %.3f ms)\n",
-                  capture::kClockSettledFrames,
-                  s.settled_after,
-                  1e3 * s.first_settled_latency,
-                  1e3 * s.end_to_end_settled_second.Quantile(0.99),
-                  1e3 * s.end_to_end_settled_second.max(),
-                  1e3 * s.frame_period);
+    std::snprintf(
+        buf,
+        sizeof(buf),
+        "  clock models settled (%d frames per camera) %.3f s after the start; end to end of the first set after "
+        "it %.3f ms, of the second after it p99 %.3f ms, max %.3f ms (frame period %.3f ms)\n",
+        capture::kClockSettledFrames,
+        s.settled_after,
+        1e3 * s.first_settled_latency,
+        1e3 * s.end_to_end_settled_second.Quantile(0.99),
+        1e3 * s.end_to_end_settled_second.max(),
+        1e3 * s.frame_period);
     out += buf;
   }
   return out;

@@ -18,8 +18,8 @@
 #include <vector>
 
 #include "capture/recording_blobs.h"
-#include "core/huge_page_allocator.h"
 #include "core/frame_set.h"
+#include "core/huge_page_allocator.h"
 #include "core/recording.h"
 #include "core/rig.h"
 #include "core/trajectories.h"
@@ -130,7 +130,7 @@ class SequenceReconstructor {
   Reconstructor reconstructor_;
   Tracker tracker_;
   FrameResult last_;
-  std::vector<Eigen::Vector3d> predicted_, positions_;  // scratch of Push (the tracker's predictions, the markers)
+  std::vector<Eigen::Vector3d> predicted_, positions_;     // scratch of Push (the tracker's predictions, the markers)
   std::vector<Stored, HugePageAllocator<Stored>> stored_;  // every frame's markers, frame after frame
   std::vector<size_t> frame_end_;
   int64_t ghosts_ = 0;

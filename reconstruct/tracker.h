@@ -137,7 +137,7 @@ class Tracker {
     std::vector<int> meas_of_track, track_of_meas, all_tracks, valid_meas, index_of_id, lost, leftover, measured_now;
     std::vector<double> gates, wide;
     std::vector<Track> next;
-    std::vector<Edge> edges, grouped;              // gated pairs; the same grouped by component
+    std::vector<Edge> edges, grouped;  // gated pairs; the same grouped by component
     std::vector<int> parent, ts, ms, component_start, fill;
     std::vector<std::pair<double, int>> by_x;
     std::vector<double> cost;

@@ -22,7 +22,7 @@ struct FakeCameraScript {
   double stall_for = 0.0;     // s: > 0: the stall ends after this long (paced frames then catch up)
   int wrong_size_from = -1;   // frames [from, to) are delivered at half the size
   int wrong_size_to = -1;
-  int throw_at = -1;  // >= 0: Grab throws std::runtime_error at this frame (as OpenCV may)
+  int throw_at = -1;          // >= 0: Grab throws std::runtime_error at this frame (as OpenCV may)
   bool free_running = false;  // streams from Start() on, as a live camera does (CameraSource::free_running)
 };
 
