@@ -42,8 +42,6 @@ class Ldlt3 {
     l21_ = d_[1] != 0.0 ? m21 / d_[1] : 0.0;
     m22 -= l21_ * m21;
     d_[2] = m22;
-    // Solves multiply by the reciprocal pivots (one division each here, not one per solve).
-    for (int k = 0; k < 3; ++k) inv_d_[k] = Reciprocal(d_[k]);
   }
 
   // False if the matrix had a NaN or an infinity.
@@ -56,9 +54,9 @@ class Ldlt3 {
     double y0 = b(perm_[0]), y1 = b(perm_[1]), y2 = b(perm_[2]);
     y1 -= l10_ * y0;
     y2 -= l20_ * y0 + l21_ * y1;
-    y0 *= inv_d_[0];
-    y1 *= inv_d_[1];
-    y2 *= inv_d_[2];
+    y0 = Divide(y0, d_[0]);
+    y1 = Divide(y1, d_[1]);
+    y2 = Divide(y2, d_[2]);
     y1 -= l21_ * y2;
     y0 -= l10_ * y1 + l20_ * y2;
     Eigen::Vector3d x;
@@ -75,12 +73,11 @@ class Ldlt3 {
   }
 
  private:
-  static double Reciprocal(double d) { return std::abs(d) > std::numeric_limits<double>::min() ? 1.0 / d : 0.0; }
+  static double Divide(double y, double d) { return std::abs(d) > std::numeric_limits<double>::min() ? y / d : 0.0; }
 
   int perm_[3] = {0, 1, 2};  // row k of the factor is row perm_[k] of A
   double l10_ = 0.0, l20_ = 0.0, l21_ = 0.0;
   double d_[3] = {0.0, 0.0, 0.0};
-  double inv_d_[3] = {0.0, 0.0, 0.0};  // 1 / d_, 0 for a zero pivot
 };
 
 }  // namespace glint::reconstruct

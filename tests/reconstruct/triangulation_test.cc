@@ -210,14 +210,13 @@ std::pair<Eigen::Vector3d, double> RowByRowLdltSolve(const Eigen::Matrix3d& a, c
     for (int i = k + 1; i < 3; ++i)
       for (int j = k + 1; j < 3; ++j) m[i][j] -= m[i][k] * t[j];
   }
-  // Solved with the pivots' reciprocals (0 for a zero pivot), as Ldlt3 solves.
-  auto reciprocal = [](double p) { return std::abs(p) > std::numeric_limits<double>::min() ? 1.0 / p : 0.0; };
+  auto divide = [](double y, double p) { return std::abs(p) > std::numeric_limits<double>::min() ? y / p : 0.0; };
   double y0 = b(perm[0]), y1 = b(perm[1]), y2 = b(perm[2]);
   y1 -= m[1][0] * y0;
   y2 -= m[2][0] * y0 + m[2][1] * y1;
-  y0 *= reciprocal(d[0]);
-  y1 *= reciprocal(d[1]);
-  y2 *= reciprocal(d[2]);
+  y0 = divide(y0, d[0]);
+  y1 = divide(y1, d[1]);
+  y2 = divide(y2, d[2]);
   y1 -= m[2][1] * y2;
   y0 -= m[1][0] * y1 + m[2][0] * y2;
   Eigen::Vector3d x;
