@@ -36,8 +36,9 @@ LiveFiller::LiveFiller(const LiveFillerOptions& options) : options_(options) {
   frame_.resize(options_.slots);
   last_measured_.assign(options_.slots, Measurement());
   output_.assign(options_.slots, Output());
-  previous_position_.assign(options_.slots, Eigen::Vector3d::Zero());
-  previous_measured_.assign(options_.slots, 0);
+  const int window = std::max(2, static_cast<int>(std::lround(predict::kMotionWindowS * options_.rate_hz)));
+  history_frames_ = predict::kMotionLookBack * window + 1;
+  history_.assign(static_cast<size_t>(history_frames_) * options_.slots, Sample());
 }
 
 void LiveFiller::ResetSlots(const std::vector<int>& keep_ids) {
@@ -46,8 +47,8 @@ void LiveFiller::ResetSlots(const std::vector<int>& keep_ids) {
   slot_of_id_.clear();
   last_measured_.assign(options_.slots, Measurement());
   output_.assign(options_.slots, Output());
-  previous_measured_.assign(options_.slots, 0);
   id_of_slot_.assign(options_.slots, -1);
+  history_since_ = frames_;
   next_slot_ = 0;
   for (int id : keep_ids) {
     if (next_slot_ >= options_.slots) break;
@@ -105,8 +106,17 @@ void LiveFiller::Push(const std::vector<LiveMarker>& measured,
     s.residual = m.residual_m;
     s.camera_mask = static_cast<uint8_t>(m.camera_mask & 0x7f);
     s.provenance = Provenance::kMeasured;
-    last_measured_[it->second] = Measurement{frames_, m.covariance, {}, m.position};  // a new JumpFloor
+    Measurement& last = last_measured_[it->second];
+    last = Measurement();  // a new JumpFloor, support and motion factor
+    last.frame = frames_;
+    last.covariance = m.covariance;
     RecordOutput(it->second, m.position);
+  }
+  Sample* row = &history_[static_cast<size_t>(frames_ % history_frames_) * options_.slots];
+  std::copy(frame_.begin(), frame_.end(), row);
+  for (const LiveMarker& m : measured) {
+    const auto it = slot_of_id_.find(m.id);
+    if (it != slot_of_id_.end()) row[it->second].covariance = m.covariance;
   }
   filler_->Push(frame_, &filled_);
   // The filler's own ranking of the neighbours (rigid, segment), as offline for the same method.
@@ -137,40 +147,40 @@ void LiveFiller::Push(const std::vector<LiveMarker>& measured,
       last.jump.Step(s.position, out.position, out.previous, 1.0 / options_.rate_hz);
     RecordOutput(it->second, s.position);
     if (last.frame >= 0) {
+      if (grows) TakeSupport(it->second, *ranking);
       const double young = grows ? YoungSupportFloor(it->second, *ranking) : 0.0;
-      p.covariance =
-          predict::FillCovariance(s.method, horizon_s, last.covariance, missing, std::max(last.jump.Sigma(), young));
+      p.covariance = predict::FillCovariance(
+          s.method, horizon_s, last.covariance, missing, std::max(last.jump.Sigma(), young), last.motion_factor);
     }
     predicted->push_back(p);
-  }
-  for (size_t k = 0; k < frame_.size(); ++k) {
-    previous_measured_[k] = frame_[k].provenance == Provenance::kMeasured;
-    if (previous_measured_[k]) previous_position_[k] = frame_[k].position;
   }
   ++frames_;
 }
 
-double LiveFiller::YoungSupportFloor(int slot, const predict::ConstraintMatrix& ranking) {
+void LiveFiller::TakeSupport(int slot, const predict::ConstraintMatrix& ranking) {
   Measurement& last = last_measured_[slot];
-  if (!last.support_taken) {  // the gap's first prediction: its support at the measurement before it
-    last.support_taken = true;
-    if (last.frame == frames_ - 1)
-      for (int j : ranking.RigidNeighbours(slot))
-        if (previous_measured_[j]) {
-          last.support.push_back(j);
-          last.support_at_ref.push_back(previous_position_[j]);
-        }
-  }
+  if (last.support_taken) return;
+  last.support_taken = true;
+  const int64_t oldest = std::max(history_since_, frames_ - history_frames_ + 1);
+  static const Sample kNone;
+  const auto at = [&](int64_t f, int j) -> const Sample& {
+    return f < oldest || f > frames_ ? kNone : history_[static_cast<size_t>(f % history_frames_) * options_.slots + j];
+  };
+  for (int j : ranking.RigidNeighbours(slot))
+    if (at(last.frame, j).provenance == Provenance::kMeasured) last.support.push_back(j);
+  // As offline (predict::AttachFillUncertainty): the motion of the most rigid of them before the gap.
+  const std::vector<int> first(
+      last.support.begin(), last.support.begin() + std::min<size_t>(last.support.size(), predict::kSupportNeighbours));
+  last.motion_factor = predict::MotionFactor(static_cast<uint8_t>(options_.method),
+                                             predict::SupportMotionOf(at, options_.rate_hz, slot, first, last.frame));
+}
+
+double LiveFiller::YoungSupportFloor(int slot, const predict::ConstraintMatrix& ranking) {
+  const Measurement& last = last_measured_[slot];
   std::vector<int> used;
-  std::vector<Eigen::Vector3d> at_ref, now;
-  for (size_t k = 0; k < last.support.size() && used.size() < predict::kSupportNeighbours; ++k) {
-    const int j = last.support[k];
-    if (frame_[j].provenance != Provenance::kMeasured) continue;
-    used.push_back(j);
-    at_ref.push_back(last.support_at_ref[k]);
-    now.push_back(frame_[j].position);
-  }
-  return predict::YoungSupportDeformation(ranking, slot, used, at_ref, now, last.position);
+  for (size_t k = 0; k < last.support.size() && used.size() < predict::kSupportNeighbours; ++k)
+    if (frame_[last.support[k]].provenance == Provenance::kMeasured) used.push_back(last.support[k]);
+  return predict::YoungSupportDrift(ranking, slot, used, frames_ - last.frame);
 }
 
 }  // namespace glint::live

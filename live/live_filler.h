@@ -15,10 +15,11 @@
 // constraint matrix of the slots' measured frames since the last reset (CausalFiller::NeighbourRanking):
 // as offline (AttachFillUncertainty) for the same causal method, with the ranking of the past instead
 // of the whole take; and, for those methods, with the fill's jumps against its own motion since that
-// measurement as a floor under σ (predict::ExtrapolationDisagreement), as offline. Where the
-// neighbours that carry it were measured with it on only a few frames (a young support: the tracks
-// of a stream are as old as their last re-acquisition), the deformation of that support since the
-// measurement is a floor too (predict::YoungSupportDeformation), as offline for edge gaps.
+// measurement as a floor under σ (predict::ExtrapolationDisagreement), as offline. Where the gap is
+// longer than its support has been seen with it (a young support: the tracks of a stream are as old
+// as their last re-acquisition), the support's ranges carried on over the rest of the gap are a floor
+// too (predict::YoungSupportDrift). σ is scaled by the motion factor of the support's motion before
+// the gap (predict::MotionFactor of predict::SupportMotionOf over the slots' last frames), as offline.
 
 #include <cstdint>
 #include <memory>
@@ -69,17 +70,22 @@ class LiveFiller {
     int64_t frame = -1;  // Push count at the slot's last measurement (-1: none since the reset)
     PositionCovariance covariance;
     predict::JumpFloor jump;  // of the predictions since
-    Eigen::Vector3d position = Eigen::Vector3d::Zero();
     // Taken at the gap's first prediction: the slot's rigid neighbours (most rigid first) measured at
-    // that measurement, and their positions there (for predict::YoungSupportDeformation).
+    // that measurement (for predict::YoungSupportDrift), and the motion factor of the first
+    // kSupportNeighbours of them (predict::MotionFactor).
     bool support_taken = false;
     std::vector<int> support;
-    std::vector<Eigen::Vector3d> support_at_ref;
+    double motion_factor = 1.0;
   };
-  // The young support's deformation of slot `slot` now (0 where it does not apply).
+  // Takes slot `slot`'s support and motion factor at its gap's first prediction (Measurement).
+  void TakeSupport(int slot, const predict::ConstraintMatrix& ranking);
+  // The young support's drift of slot `slot` now (0 where it does not apply).
   double YoungSupportFloor(int slot, const predict::ConstraintMatrix& ranking);
-  std::vector<Eigen::Vector3d> previous_position_;  // per slot, the previous Push's measurement
-  std::vector<char> previous_measured_;             // per slot, measured in the previous Push
+  // The slots' measured samples (with their covariance) of the last history_frames_ Push calls, a
+  // ring (frame f at row f % history_frames_): SupportMotionOf's look-back and one frame.
+  int history_frames_ = 0;
+  std::vector<Sample> history_;
+  int64_t history_since_ = 0;  // Push count at the last reset: no history before it
   // Per slot, its outputs (measured or predicted) of the last two frames, for the JumpFloor.
   struct Output {
     int64_t frame = -1;  // Push count of the slot's last output (-1: none since the reset)

@@ -196,15 +196,17 @@ double SupportDeformation(const std::vector<Eigen::Vector3d>& support_at_ref,
   return std::sqrt(deformation2 * (1.0 + (marker_at_ref - centroid).squaredNorm() / spread2));
 }
 
-double YoungSupportDeformation(const ConstraintMatrix& cm,
-                               int marker,
-                               const std::vector<int>& support,
-                               const std::vector<Eigen::Vector3d>& at_ref,
-                               const std::vector<Eigen::Vector3d>& now,
-                               const Eigen::Vector3d& marker_at_ref) {
-  bool young = false;
-  for (int j : support) young = young || cm.Count(marker, j) < kYoungSupportFrames;
-  return young ? SupportDeformation(at_ref, now, marker_at_ref) : 0.0;
+double YoungSupportDrift(const ConstraintMatrix& cm,
+                         int marker,
+                         const std::vector<int>& support,
+                         int64_t horizon_frames) {
+  double drift = 0.0;
+  for (const int j : support) {
+    const int n = cm.Count(marker, j);
+    if (n < 1 || horizon_frames <= n) continue;
+    drift = std::max(drift, cm.Range(marker, j) * static_cast<double>(horizon_frames - n) / n);
+  }
+  return drift;
 }
 
 double ExtrapolationDisagreement(const Eigen::Vector3d& fill,
@@ -219,32 +221,11 @@ double ExtrapolationDisagreement(const Eigen::Vector3d& fill,
 }
 
 double SupportMotion(const Trajectories& t, int marker, const std::vector<int>& support, int last_measured) {
-  const int window = std::max(2, static_cast<int>(std::lround(kMotionWindowS * t.Rate())));
-  const int first = std::max(0, last_measured - kMotionLookBack * window + 1);
-  double sum_var = 0.0;
-  int used = 0;
-  for (const int j : support) {
-    double sum = 0.0, sum2 = 0.0, noise = 0.0;
-    int n = 0;
-    for (int f = last_measured; f >= first && n < window; --f) {
-      const Sample& p = t.At(f, marker);
-      const Sample& q = t.At(f, j);
-      if (!p.Valid() || !q.Valid() || p.provenance != Provenance::kMeasured || q.provenance != Provenance::kMeasured)
-        continue;
-      const Eigen::Vector3d v = p.position - q.position;
-      const double d = v.norm();
-      sum += d;
-      sum2 += d * d;
-      for (const Sample* s : {&p, &q})
-        if (d > 0.0 && s->covariance.Known()) noise += v.dot(s->covariance.Matrix() * v) / (d * d);
-      ++n;
-    }
-    if (2 * n < window) continue;
-    const double mean = sum / n;
-    sum_var += std::max(0.0, sum2 / n - mean * mean - noise / n);
-    ++used;
-  }
-  return used ? std::sqrt(sum_var / used) : -1.0;
+  return SupportMotionOf([&](int64_t f, int j) -> const Sample& { return t.At(static_cast<int>(f), j); },
+                         t.Rate(),
+                         marker,
+                         support,
+                         last_measured);
 }
 
 double MotionFactor(uint8_t method, double motion_m) {
@@ -257,8 +238,16 @@ double MotionFactor(uint8_t method, double motion_m) {
   // HDM take's first seconds) to ×1.6-1.7 at 7.7 mm; with these, 1 marker 95.0 %.
   static constexpr Fit kRigidOffline = {0.621, -0.687, 1.782};
   static constexpr Fit kSegmentOffline = {0.573, -0.638, 1.696};
+  // Session 17, the same bench, the causal segment's predictions (SupportMotion before the gap, as a
+  // live filler has it): ×0.05 at 0.025 mm to ×1.56 at 7.2 mm; with it 1 marker 95.0 %, 3 markers
+  // 94.1 %, limb 94.7 % (95.3 / 96.1 / 95.2 % without). Not rigid: its 3 markers fell to 92.4 % with
+  // its own fit ({0.325, -0.309, 1.398}), the causal NeighbourGrowth being shared with segment.
+  static constexpr Fit kSegment = {0.317, -0.303, 1.383};
   const Fit* fit = nullptr;
   switch (static_cast<FillMethod>(method)) {
+    case FillMethod::kSegment:
+      fit = &kSegment;
+      break;
     case FillMethod::kRigidOffline:
       fit = &kRigidOffline;
       break;
@@ -382,7 +371,7 @@ void AttachFillUncertainty(const Trajectories& input, Trajectories* filled, std:
           candidates = cm.RigidNeighbours(m, RigidOfflineOptions().max_neighbour_range);
         }
         support_known = true;
-        if (s.provenance == Provenance::kFilled && !edge) {
+        if (!edge && last[f] >= 0) {
           if (last[f] != motion_of) {
             gap_support.clear();
             if (ranked.empty()) ranked = cm.RigidNeighbours(m);
@@ -393,8 +382,10 @@ void AttachFillUncertainty(const Trajectories& input, Trajectories* filled, std:
           }
           motion_of = last[f];
           factor = MotionFactor(method, gap_motion);
-          missing = MissingSupport(gap_support, [&](int j) { return Measured(input, f, j); });
           if (motion) (*motion)[static_cast<size_t>(f) * input.NumMarkers() + m] = gap_motion;
+        }
+        if (s.provenance == Provenance::kFilled && !edge) {
+          missing = MissingSupport(gap_support, [&](int j) { return Measured(input, f, j); });
         } else {
           missing = MissingSupport(support, [&](int j) { return Measured(input, f, j); });
           if (edge) deformation = EdgeDeformation(input, candidates, m, from, f, &at_ref, &now);

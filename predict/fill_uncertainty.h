@@ -15,7 +15,9 @@
 // fitted to the 95 % quantile, the number the coverage check reads, not to the mean.
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <string>
 #include <utility>
 #include <vector>
@@ -127,29 +129,31 @@ double SupportDeformation(const std::vector<Eigen::Vector3d>& support_at_ref,
                           const std::vector<Eigen::Vector3d>& support_now,
                           const Eigen::Vector3d& marker_at_ref);
 
-// SupportDeformation of `support` (neighbours of `marker` in `cm`, measured at the reference frame,
-// `at_ref`, and now, `now`) where the support is young: some of it seen with the marker on fewer than
-// kYoungSupportFrames frames (cm.Count); 0 elsewhere. A floor under the σ of a live prediction
-// (live/live_filler.h): a stream's tracks are as old as their last re-acquisition, and neighbours
-// seen with the marker that briefly are ranked on a stretch too short to show that they deform, as
-// offline for edge gaps. Session 16 (tests/live/live_uncertainty_test.cc): predictions whose support
-// was seen with the marker on under 30 frames were 39-81 % inside their 95 % ellipsoid against
-// 95-98 % for the others. With the tracker's re-acquisition contest and segment's pose features, the
-// floor at 6 frames puts the predicted samples at 96.3 / 96.5 % (rendered / projected, the tests'
-// seeds) and 91.7 / 89.1, 95.7 / 95.5, 94.2 / 94.5 % at seeds 101, 203, 307. Before the pose
-// features, 5 frames gave 91.0-96.2 % and 7 (and 10) over-covered the projected take at the tests'
-// seed (97.9 %); docs/accuracy.md, session 16.
-inline constexpr int kYoungSupportFrames = 6;
-double YoungSupportDeformation(const ConstraintMatrix& cm,
-                               int marker,
-                               const std::vector<int>& support,
-                               const std::vector<Eigen::Vector3d>& at_ref,
-                               const std::vector<Eigen::Vector3d>& now,
-                               const Eigen::Vector3d& marker_at_ref);
+// σ per axis (m) of a live prediction `horizon_frames` after the marker's last measurement, from how
+// briefly its support has been seen with it: for each neighbour j of `support`, seen with `marker`
+// on n_j frames (cm.Count) over which their distance ranged r_j (cm.Range), that range carried on at
+// its rate over the frames of the gap beyond n_j, r_j (h − n_j) / n_j (0 where h <= n_j); the largest
+// over the support. A floor under the σ of a live prediction (live/live_filler.h): a stream's tracks
+// are as old as their last re-acquisition, and the tables' σ is that of neighbours ranked on whole
+// pasts. The ranking vouches for a pair's rigidity over as many frames as it has seen them together
+// (the change over n_j frames is within r_j, which is what it ranked); a gap longer than that goes
+// where the ranking has not looked, and a pair that changed by r_j in n_j frames changes by about
+// as much again in every n_j frames more. No constant: the extrapolated change is taken as σ per
+// axis. Replaces session 16's floor (the support's deformation since the measurement where a
+// neighbour was seen with the marker on under 6 frames, a threshold chosen by a sweep and sharp:
+// 5 frames put 2 of 8 runs inside, 7 put the projected tests' seed over 97 %). Session 17, with the
+// causal motion factor (MotionFactor) and this floor instead: live predicted samples (rendered /
+// projected) inside 93-97 % at all 4 seed sets (docs/accuracy.md, session 17); scaled ×0.7-1.4
+// (simulated on per-sample prints) it keeps 7 of the 8 runs inside. The largest, not the RMS: one
+// neighbour on another segment carries the marker off (the RMS: seed 101 projected 91.5 %, simulated).
+double YoungSupportDrift(const ConstraintMatrix& cm,
+                         int marker,
+                         const std::vector<int>& support,
+                         int64_t horizon_frames);
 
 // How much the body moves against the marker's rigid fill near a gap, from the measured frames
-// before it alone (so a live filler could have it when the gap begins; live predictions do not use it
-// yet: MotionFactor is for interior fills): the RMS over `support` (its most rigid neighbours) of the
+// before it alone (so a live filler has it when the gap begins: live/live_filler.h; MotionFactor is
+// for interior fills and causal predictions): the RMS over `support` (its most rigid neighbours) of the
 // standard deviation of the marker's distance to each over the last kMotionWindowS worth of frames
 // up to `last_measured` (the marker's last measurement before the gap) where both are measured,
 // searched back kMotionLookBack windows, the neighbours with at least half a window so; the part of each variance the
@@ -160,12 +164,18 @@ double YoungSupportDeformation(const ConstraintMatrix& cm,
 inline constexpr double kMotionWindowS = 0.5;
 inline constexpr int kMotionLookBack = 4;  // windows back from the last measurement searched for them
 double SupportMotion(const Trajectories& t, int marker, const std::vector<int>& support, int last_measured);
+// The same over any store of samples: at(f, j) is the Sample of marker j at frame f, for every frame
+// from max(0, last_measured - kMotionLookBack windows + 1) to last_measured; `rate_hz` its frame rate.
+// Live (live/live_filler.h) a ring of the slots' last frames.
+template <class At>
+double SupportMotionOf(
+    const At& at, double rate_hz, int marker, const std::vector<int>& support, int64_t last_measured);
 
-// How many times σ of an interior-gap fill of `method` grows (or shrinks) for a SupportMotion of
-// `motion_m` (-1, unknown: 1): exp(b) (motion in mm)^a, clamped to [kMotionFactorFloor,
-// kMotionFactorCeiling] and to the top of the range the fit saw, for the offline methods that carry a marker
-// with its neighbours (1 for the others). Fitted with NeighbourGrowth by `glint bench fill --limb 6
-// --uncertainty` ("motion factor" lines).
+// How many times σ of an interior-gap fill or a causal prediction of `method` grows (or shrinks) for a
+// SupportMotion of `motion_m` (-1, unknown: 1): exp(b) (motion in mm)^a, clamped to
+// [kMotionFactorFloor, kMotionFactorCeiling] and to the top of the range the fit saw, for the offline
+// methods that carry a marker with its neighbours and for segment (1 for the others). Fitted with
+// NeighbourGrowth by `glint bench fill --limb 6 --uncertainty` ("motion factor" lines).
 double MotionFactor(uint8_t method, double motion_m);
 // The bounds of MotionFactor. The floor: the bench's still stretches want ×0.01-0.13, a σ of a few µm
 // that would make any unmodelled error (a reconstruction bias, a neighbour's slip) look impossible
@@ -204,9 +214,10 @@ uint8_t EdgeGapMethod(uint8_t method);
 // deformation (SupportDeformation) of its kSupportNeighbours most rigid neighbours measured both there
 // and at the measurement it was carried from (ranked as the rigid fillers rank them, range up to
 // RigidOfflineOptions::max_neighbour_range: the neighbours such a fill carries the marker with).
-// An interior-gap fill's σ is scaled by the MotionFactor of its SupportMotion before the gap, and its
-// support is the kSupportNeighbours most rigid neighbours measured at the gap's last measured frame
-// (the ones the fill can carry it with: in a tracked take the most rigid by the whole take are often
+// An interior-gap fill's σ, and a predicted sample's (session 17), is scaled by the MotionFactor of its
+// SupportMotion before the gap over the kSupportNeighbours most rigid neighbours measured at the gap's
+// last measured frame, and an interior fill counts its missing neighbours among the same ones (the
+// ones the fill can carry it with: in a tracked take the most rigid by the whole take are often
 // trajectories that ended or began elsewhere; counted missing, they grew σ of the pipeline tests'
 // own interior gaps ×23 and the factor could not be measured on them).
 // input.Rate() > 0; samples with no measurement on the used side keep an unknown covariance.
@@ -226,5 +237,35 @@ inline constexpr double kChi2Dof3Quantile95 = 7.8147;
 // The share of squared Mahalanobis distances (negative ones, unknown, are not counted) below
 // kChi2Dof3Quantile95; 0 when none is known.
 double Coverage95(const std::vector<double>& mahalanobis2);
+
+template <class At>
+double SupportMotionOf(
+    const At& at, double rate_hz, int marker, const std::vector<int>& support, int64_t last_measured) {
+  const int window = std::max(2, static_cast<int>(std::lround(kMotionWindowS * rate_hz)));
+  const int64_t first = std::max<int64_t>(0, last_measured - kMotionLookBack * window + 1);
+  double sum_var = 0.0;
+  int used = 0;
+  for (const int j : support) {
+    double sum = 0.0, sum2 = 0.0, noise = 0.0;
+    int n = 0;
+    for (int64_t f = last_measured; f >= first && n < window; --f) {
+      const Sample& p = at(f, marker);
+      const Sample& q = at(f, j);
+      if (p.provenance != Provenance::kMeasured || q.provenance != Provenance::kMeasured) continue;
+      const Eigen::Vector3d v = p.position - q.position;
+      const double d = v.norm();
+      sum += d;
+      sum2 += d * d;
+      for (const Sample* s : {&p, &q})
+        if (d > 0.0 && s->covariance.Known()) noise += v.dot(s->covariance.Matrix() * v) / (d * d);
+      ++n;
+    }
+    if (2 * n < window) continue;
+    const double mean = sum / n;
+    sum_var += std::max(0.0, sum2 / n - mean * mean - noise / n);
+    ++used;
+  }
+  return used ? std::sqrt(sum_var / used) : -1.0;
+}
 
 }  // namespace glint::predict

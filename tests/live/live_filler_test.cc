@@ -98,9 +98,11 @@ Eigen::Vector3d BodyMarker(int m, int f) {
 // The live filler's covariance of a predicted marker grows with its rigid neighbours that are
 // missing too (predict::NeighbourGrowth), and is the offline one (AttachFillUncertainty through
 // FillWithMethod) for the same causal method: marker 0 hidden over frames 240-299 alone, then with
-// its two most rigid neighbours over 480-539.
+// its two most rigid neighbours over 480-539. Rigid: segment's σ also has the motion factor of its
+// support (below), and its causal ranking orders this body's third and fourth neighbours otherwise
+// than the whole take's.
 TEST(LiveFiller, PredictedCovarianceGrowsWithMissingNeighboursAsOffline) {
-  const predict::FillMethod method = predict::kBestCausal;
+  const predict::FillMethod method = predict::FillMethod::kRigid;
   const int markers = 12, frames = 600;
   const PositionCovariance measured_cov = PositionCovariance::Isotropic(0.0003);
   Trajectories input(std::vector<std::string>(markers, "m"), frames, 120.0);
@@ -164,6 +166,45 @@ TEST(LiveFiller, PredictedCovarianceGrowsWithMissingNeighboursAsOffline) {
     EXPECT_GT(with, 1.5 * alone) << k;
   }
   EXPECT_GT(predict::NeighbourGrowth(id, 2), 1.0);
+}
+
+// Segment's σ is scaled by the motion factor of the support's motion before the gap
+// (predict::MotionFactor of SupportMotionOf over the filler's ring of past frames): a rigid body that
+// only turns and moves (no sway) has none, so its predictions take the factor's floor.
+TEST(LiveFiller, ASegmentPredictionOfAStillSupportTakesTheMotionFactorsFloor) {
+  const int markers = 6, frames = 300;
+  const PositionCovariance measured_cov = PositionCovariance::Isotropic(1e-8);
+  LiveFillerOptions o;
+  o.method = predict::FillMethod::kSegment;
+  o.slots = 8;
+  LiveFiller filler(o);
+  std::vector<int> held(markers);
+  for (int m = 0; m < markers; ++m) held[m] = m;
+  const auto rigid = [](int m, int f) {
+    const double t = f / 120.0;
+    const Eigen::Vector3d local(0.1 * std::cos(1.1 * m), 0.1 * std::sin(1.1 * m), 0.03 * m);
+    return Eigen::Vector3d(0.2 * t, 0.0, 1.0) + Eigen::AngleAxisd(0.8 * t, Eigen::Vector3d::UnitZ()) * local;
+  };
+  int checked = 0;
+  for (int f = 0; f < frames; ++f) {
+    std::vector<LiveMarker> measured;
+    for (int m = 0; m < markers; ++m) {
+      if (m == 0 && f >= 240) continue;
+      measured.push_back(Measured(m, rigid(m, f)));
+      measured.back().covariance = measured_cov;
+    }
+    std::vector<LiveMarker> predicted;
+    filler.Push(measured, held, &predicted);
+    if (f < 240) continue;
+    ASSERT_EQ(predicted.size(), 1u) << "frame " << f;
+    const double h = (f - 239) / 120.0;
+    const uint8_t id = static_cast<uint8_t>(predict::FillMethod::kSegment);
+    const double expected =
+        predict::FillCovariance(id, h, measured_cov, 0, 0.0, predict::kMotionFactorFloor).RmsError();
+    EXPECT_NEAR(predicted[0].covariance.RmsError(), expected, 1e-3 * expected) << "frame " << f;
+    ++checked;
+  }
+  EXPECT_EQ(checked, 60);
 }
 
 // A marker measured in the stream's first frame and predicted in its second has no earlier output:

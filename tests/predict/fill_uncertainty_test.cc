@@ -345,28 +345,30 @@ TEST(FillUncertainty, RealGapsFallInsideThe95PercentEllipsoid) {
 }
 
 }  // namespace
-// The young support's deformation: SupportDeformation where some of the support was seen with the
-// marker on fewer than kYoungSupportFrames frames, 0 where all of it is older.
-TEST(FillUncertainty, YoungSupportDeformationOnlyForASupportSeenBriefly) {
-  const std::vector<Eigen::Vector3d> at_ref = {{0, 0, 0}, {0.1, 0, 0}, {0, 0.1, 0}};
-  const std::vector<Eigen::Vector3d> now = {{0, 0, 0}, {0.12, 0, 0}, {0, 0.1, 0}};  // one moved 2 cm
-  const Eigen::Vector3d marker(0.05, 0.05, 0.0);
-  const double deformation = SupportDeformation(at_ref, now, marker);
-  ASSERT_GT(deformation, 0.005);
-  const auto matrix_of = [](int frames_together_with_2) {
-    ConstraintMatrix cm(4);
-    std::vector<Eigen::Vector3d> p = {{0.05, 0.05, 0}, {0, 0, 0}, {0.1, 0, 0}, {0, 0.1, 0}};
-    for (int f = 0; f < 40; ++f) {
-      std::vector<uint8_t> valid = {1, 1, 1, static_cast<uint8_t>(f < frames_together_with_2 ? 1 : 0)};
-      cm.Update(p, valid);
-    }
-    return cm;
-  };
-  const std::vector<int> support = {1, 2, 3};
-  EXPECT_EQ(YoungSupportDeformation(matrix_of(40), 0, support, at_ref, now, marker), 0.0);
-  EXPECT_EQ(YoungSupportDeformation(matrix_of(kYoungSupportFrames), 0, support, at_ref, now, marker), 0.0);
-  EXPECT_DOUBLE_EQ(YoungSupportDeformation(matrix_of(kYoungSupportFrames - 1), 0, support, at_ref, now, marker),
-                   deformation);
+
+// A support seen with the marker on n frames over which their distance ranged r: 0 while the gap is
+// no longer than n, then r per n frames beyond; the largest over the support; a support seen on as
+// many frames as the gap is long or more gives nothing.
+TEST(FillUncertainty, YoungSupportDriftCarriesTheRangeOnBeyondTheFramesSeen) {
+  // Marker 0 with neighbours 1 (still: range 0), 2 (moving away 1 mm per frame on its 10 frames with
+  // the marker) and 3 (seen on 40 frames, range 4 mm).
+  ConstraintMatrix moving(4);
+  for (int f = 0; f < 40; ++f) {
+    const double d2 = 0.1 + 0.001 * std::min(f, 9);
+    const double d3 = 0.2 + (f % 2 == 0 ? 0.0 : 0.004);
+    const std::vector<Eigen::Vector3d> p = {{0, 0, 0}, {0.1, 0, 0}, {0, d2, 0}, {0, 0, d3}};
+    const std::vector<uint8_t> valid = {1, 1, static_cast<uint8_t>(f < 10 ? 1 : 0), 1};
+    moving.Update(p, valid);
+  }
+  ASSERT_EQ(moving.Count(0, 2), 10);
+  const double r2 = moving.Range(0, 2), r3 = moving.Range(0, 3);
+  ASSERT_NEAR(r2, 0.009, 1e-5);
+  ASSERT_NEAR(r3, 0.004, 1e-5);
+  EXPECT_EQ(YoungSupportDrift(moving, 0, {1, 2, 3}, 10), 0.0);  // the gap no longer than any support's age
+  EXPECT_NEAR(YoungSupportDrift(moving, 0, {1, 2, 3}, 30), r2 * 20 / 10, 1e-12);
+  EXPECT_NEAR(YoungSupportDrift(moving, 0, {1, 3}, 60), r3 * 20 / 40, 1e-12);  // neighbour 1 ranges 0
+  EXPECT_EQ(YoungSupportDrift(moving, 0, {1, 3}, 40), 0.0);
+  EXPECT_EQ(YoungSupportDrift(moving, 0, {}, 100), 0.0);
 }
 
 }  // namespace glint::predict
