@@ -131,7 +131,7 @@ TEST(LiveUncertainty, PredictedSamplesFollowChiSquared) {
   ExpectLiveCoverage("projected", 19, reconstruct::testing::ProjectedTake, 0.93);
 }
 
-// The projected takes at three more seed pairs (0.8 s): 93.1 % (101), 95.5 % (203) and 95.0 % (307);
+// The projected takes at three more seed pairs (0.7 s): 93.1 % (101), 95.5 % (203) and 95.0 % (307);
 // with session 16's floor 89.1, 95.5, 94.5 %, before it 85.7, 91.8 and 92.2 %.
 TEST(LiveUncertainty, PredictedSamplesFollowChiSquaredAtOtherSeeds) {
   ExpectLiveCoverage("projected, seeds 101", 101, reconstruct::testing::ProjectedTake, 0.93);
