@@ -327,23 +327,28 @@ TEST_F(EndToEnd, MiscalibratedCameraIsExcludedFromEveryFrame) {
 // docs/accuracy.md):
 //  - interior: measured on both sides, neither side gross: a fill of a gap; its σ follows the motion
 //    before the gap (predict::MotionFactor, session 14). Those of the inserted gaps are asserted to be
-//    covered at least 93 % (97.8 % / 96.4 % here, 91.3-98.3 % at seeds 101, 203, 307; 97.8-99.9 %
-//    before the motion factor: the takes' slow first 8 s against tables of faster motion);
+//    covered at least 93 % (projected / rendered 97.6 % / 97.5 % here; 91.1 / 93.2, 97.9 / 98.3,
+//    95.5 / 96.0 % at seeds 101, 203, 307; 97.8-99.9 % before the motion factor: the takes' slow
+//    first 8 s against tables of faster motion);
 //  - edge: the gap reaches the take's first or last frame: the tracker began the trajectory late or
 //    ended it early (a track break; 99 % of the pipeline's own edge-gap samples have their marker
 //    measured by another trajectory at that frame), and the fill extrapolates it from one side for up
 //    to seconds, with neighbours ranked over the trajectory's short life; its σ has the deformation
-//    of those neighbours as a floor (predict::SupportDeformation). Asserted 93-97 % (96.3 % here,
-//    96.9 % before predict::KeepIntactSupport; 93.9-96.9 % at seeds 101, 203 and 307 before it;
-//    without the floor 78-80 % here, 62-75 % there);
+//    of those neighbours as a floor (predict::SupportDeformation). Asserted 93-97 % (94.0 % / 96.1 %
+//    here; 97.5 / 93.9, 96.0 / 95.7, 95.7 / 96.0 % at seeds 101, 203, 307; without the floor 78-80 %
+//    here, 62-75 % there);
 //  - identity: a side of the gap is a gross measured sample: the trajectory follows another marker
 //    there, so the fill's error is not a fill error. Counted, left out.
-// All filled samples that are not left out, pooled: asserted 93-97 % (96.3 % / 96.0 % here, 97.2 % /
-// 96.3 % before rigid-offline left out support neighbours that broke away, predict::KeepIntactSupport;
-// 93.2-96.5 % at the other seeds before it; before the motion factor 97.6-97.8 % and 94.1-97.5 %,
-// before the edge floor 84.9-88.4 % and 74.5-81.9 %). The seeds spread the interior fills over
-// 91-98 %. The pipeline's own interior gaps (147 samples rendered, 63.3 %; 48.3 % before) are printed,
-// not asserted: tracking errors (docs/accuracy.md, session 15).
+// All filled samples that are not left out, pooled: asserted 93-97 % (95.5 % / 96.5 % here; 96.0 /
+// 93.8, 95.8 / 95.7, 95.7 / 96.0 % at the other seeds; before the motion factor 97.6-97.8 % and
+// 94.1-97.5 %, before the edge floor 84.9-88.4 % and 74.5-81.9 %). The pipeline's own interior gaps
+// (101 samples rendered, 86.1 %) are printed, not asserted: tracking errors (docs/accuracy.md,
+// session 15).
+// The seed spread is sampling spread (session 17, docs/accuracy.md): a gap's samples are in or out
+// together, and a run has 132-147 inserted interior gaps and 15-35 edge gaps. Runs drawn from the
+// four seeds' pooled gaps (interior 95.6 % / 96.3 % covered) fall 92.3-98.0 % / 92.9-98.6 % in 95 %
+// of draws (edge, pooled 96.1 % / 95.3 %: 90.6-99.2 % for 15-20 gaps), so the bands asserted here
+// hold at the tests' seeds, not at every seed.
 
 // The filled samples of a take by the gap they are in (above), of the inserted gaps and of the
 // pipeline's own.
