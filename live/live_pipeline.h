@@ -38,6 +38,7 @@
 
 #include <atomic>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -74,9 +75,14 @@ struct LivePipelineOptions {
   int camera_queue_capacity = 4;  // detected frames waiting for the grouper, per camera (one shared queue)
   int set_queue_capacity = 4;     // frame sets waiting for reconstruction
   // Wait for room instead of dropping (replays). Replayed cameras run ahead of time at different
-  // speeds, so a set then waits up to lossless_max_delay_frames for a missing camera.
+  // speeds, so a set then waits up to lossless_max_delay_frames (periods of newer data) for a missing
+  // camera: by default until it delivers or ends. A bound lets a replay's other cameras run that far
+  // ahead and then loses the late camera's frames: with 600, a camera thread descheduled while five
+  // blob-only cameras replayed on lost up to 1305 of 1320 frames as late (41 of 100 runs under two
+  // busy loops, LivePipelineRefinedRig, session 17). Unbounded, the grouper holds the sets of the
+  // cameras that ran ahead (their blobs), at most the take's.
   bool lossless = false;
-  double lossless_max_delay_frames = 600.0;
+  double lossless_max_delay_frames = std::numeric_limits<double>::infinity();
 
   double duration = 0.0;   // s of running; 0: until stopped or every source has ended
   int64_t max_frames = 0;  // LiveFrames to output; 0: no limit

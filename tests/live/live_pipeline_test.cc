@@ -328,6 +328,25 @@ TEST(LivePipeline, FramesOfTheWrongSizeAreRejectedAndCountedInOneLine) {
   EXPECT_EQ(stats.grouper.missing, 15);
 }
 
+// A lossless replay loses nothing to scheduling: one camera held up (here 0.3 s after its 10th frame,
+// below the stall timeout) while the others replay their whole take ahead of it. With sets waiting at
+// most 600 periods for it, its frames 10 to ~900 came late and were lost (as a camera thread
+// descheduled on a loaded machine lost up to 1305 of 1320 in LivePipelineRefinedRig).
+TEST(LivePipeline, ALosslessReplayWaitsForACameraThatFellBehind) {
+  FakeCameraScript s;
+  s.frames = 1500;
+  FakeCameraScript held = s;
+  held.stall_after = 10;
+  held.stall_for = 0.3;
+  LivePipeline pipeline(FakeOptions(), SmallRig(3), Fakes({s, held, s}));
+  const LiveStats stats = pipeline.Run();
+  EXPECT_EQ(stats.cameras[1].frames, 1500);
+  EXPECT_EQ(stats.grouper.late, 0);
+  EXPECT_EQ(stats.grouper.missing, 0);
+  EXPECT_EQ(stats.grouper.complete_sets, 1500);
+  EXPECT_EQ(stats.frames_output, 1500);
+}
+
 TEST(LivePipeline, AStalledCameraIsReportedAndTheGrouperGoesOn) {
   FakeCameraScript s;
   s.frames = 100;
