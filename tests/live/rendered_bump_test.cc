@@ -105,7 +105,7 @@ Outcome RunRenderedTake(
     if (now == reconstruct::DriftStatus::kRecovered && last != now) out.recovered_s = set.timestamp;
     last = now;
   }
-  const Pose& estimated = stage.RefinedRig().cameras[bumped].cam_from_world;
+  const Pose estimated = stage.RefinedRig().cameras[bumped].cam_from_world;  // a copy: the rig is a temporary
   out.centre_mm = 1e3 * (estimated.SourceOriginInTarget() - turned.SourceOriginInTarget()).norm();
   out.rotation_deg = Eigen::AngleAxisd(estimated.rotation * turned.rotation.conjugate()).angle() * 180.0 / M_PI;
   return out;
