@@ -21,6 +21,12 @@ option(GLINT_FUZZ "Build only the libFuzzer harnesses of fuzz/ and what they nee
 if(GLINT_SANITIZE OR GLINT_FUZZ)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
   add_link_options(-fsanitize=address,undefined)
+  # Eigen takes glibc's malloc as 16-byte aligned except under ASan (__SANITIZE_ADDRESS__), where it
+  # hands out blocks offset into its own over-allocation. The prebuilt libceres.a is not sanitized
+  # and frees with plain free(): Eigen code instantiated in our objects and in Ceres's (the covariance's
+  # dynamic matrices) then freed a pointer malloc never returned (ASan bad-free, session 17). ASan's
+  # malloc is 16-byte aligned on x86-64 too, so both sides use plain malloc/free, as unsanitized.
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
 endif()
 if(GLINT_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
