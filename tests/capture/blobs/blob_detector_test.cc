@@ -530,7 +530,8 @@ TEST(RunScan, DividerMatchesDivision) {
   for (int k = 0; k < 200; ++k) divisors.push_back(1 + static_cast<int>(rng() % 100000));
   for (const int d : divisors) {
     const blobs::Divider div(d);
-    std::vector<int> values = {0, 1, d - 1, d, d + 1, INT_MAX, INT_MAX - 1};
+    std::vector<int> values = {0, 1, d - 1, d, INT_MAX, INT_MAX - 1};
+    if (d < INT_MAX) values.push_back(d + 1);  // INT_MAX + 1 would overflow
     for (int m : {1, 2, 1000, 1 << 20})
       if (static_cast<int64_t>(d) * m <= INT_MAX) {
         values.push_back(d * m);
