@@ -199,7 +199,7 @@ Eigen::Vector3d NeighbourModel::LocalCorrection(const Eigen::VectorXd& x, double
     const double* f = &features_[static_cast<size_t>(s) * stride_];
     double d2 = 0.0;
     for (int c = 0; c < d; ++c) d2 += (f[c] - x[c]) * (f[c] - x[c]);
-    const double* z = &poses_[static_cast<size_t>(s) * dz];
+    const double* z = poses_.data() + static_cast<size_t>(s) * dz;  // no pose markers: dz = 0, poses_ empty
     double z2 = 0.0;
     for (int c = 0; c < dz; ++c) z2 += (z[c] - x[d + c]) * (z[c] - x[d + c]);
     nearest_[s] = {d2 + pose_w2 * z2, s};
