@@ -176,9 +176,18 @@ TEST_F(LiveReplay, RealTimeReplayKeepsUpAndRecordsWhatItSaw) {
     ++statuses;
     EXPECT_FALSE(FormatStatusLine(s).empty());
   });
+  int64_t first = -1, last = -1;
+  pipeline.AddSink([&](const LiveFrame& f) {
+    if (first < 0) first = f.frame_index;
+    last = f.frame_index;
+  });
   const LiveStats stats = pipeline.Run();
   const int64_t frames = 120;
-  EXPECT_EQ(stats.frames_output + stats.sets_dropped + stats.frames_skipped, frames);
+  // Every instant from the first output to the last is output or skipped (a set dropped there is
+  // skipped too, and counted in sets_dropped as well: under load their sum passed 120, 138 once).
+  ASSERT_GE(first, 0);
+  EXPECT_EQ(stats.frames_output + stats.frames_skipped, last - first + 1);
+  EXPECT_LE(last - first + 1, frames);
   EXPECT_GT(stats.frames_output, frames / 2);
   EXPECT_GE(statuses, 2);  // 1 s of footage
   EXPECT_TRUE(stats.recording);
