@@ -114,10 +114,8 @@ void LiveFiller::Push(const std::vector<LiveMarker>& measured,
   }
   Sample* row = &history_[static_cast<size_t>(frames_ % history_frames_) * options_.slots];
   std::copy(frame_.begin(), frame_.end(), row);
-  for (const LiveMarker& m : measured) {
-    const auto it = slot_of_id_.find(m.id);
-    if (it != slot_of_id_.end()) row[it->second].covariance = m.covariance;
-  }
+  for (size_t k = 0; k < frame_.size(); ++k)  // with the covariance the filler's input leaves out
+    if (frame_[k].provenance == Provenance::kMeasured) row[k].covariance = last_measured_[k].covariance;
   filler_->Push(frame_, &filled_);
   // The filler's own ranking of the neighbours (rigid, segment), as offline for the same method.
   const predict::ConstraintMatrix* ranking = filler_->NeighbourRanking();
