@@ -269,8 +269,10 @@ void PrintCalibration(const calibration::RigCalibration& r) {
   if (r.has_floor)
     std::printf("  floor: from the L-frame, fit residual %.2f mm (z up, origin at its corner)\n",
                 1000.0 * r.floor.rms_m);
+  else if (w.world_camera >= 0)
+    std::printf("  floor: none given (world frame: camera %s's)\n", r.rig.cameras[w.world_camera].name.c_str());
   else
-    std::printf("  floor: none given (world frame: camera %s's)\n", r.rig.cameras[0].name.c_str());
+    std::printf("  floor: none given (world frame: the starting rig's)\n");
 }
 
 // Frames of a trajectory with at least one valid sample.

@@ -863,6 +863,7 @@ WandResult CalibrateWand(const WandOptions& options,
   step(1);
   WandResult result;
   const Gauge gauge = InitialisePoses(options, initial, &wp, &result);
+  result.world_camera = options.use_initial_poses ? -1 : gauge.root;
   step(2);
   const auto init_end = std::chrono::steady_clock::now();
   result.init_seconds = std::chrono::duration<double>(init_end - start).count();

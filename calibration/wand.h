@@ -158,6 +158,8 @@ struct WandResult {
   Trajectories wand_path;
   std::vector<std::pair<int, int>> tree;  // view-graph edges used to chain the poses (parent, child);
                                           // empty with use_initial_poses
+  int world_camera = -1;  // the camera whose frame is the world frame (the tree's root, the best connected
+                          // camera, not always camera 0); -1 with use_initial_poses (the initial rig's)
   BundleSummary bundle;                   // the last solve
   BundleCovariance covariance;            // its covariance (WandOptions::covariance)
   int time_offset_rounds = 0;             // estimate-correct-solve rounds run (estimate_time_offsets)

@@ -155,6 +155,33 @@ TEST(Wand, TheResultSaysWhereTheWandWasSeen) {
   EXPECT_LT(worst_mm, 3.0);
 }
 
+// The world frame is the frame of the view graph's root, the best connected camera, which need not be
+// camera 0; WandResult::world_camera names it (glint calibrate wand prints it without a floor).
+TEST(Wand, TheResultNamesTheCameraWhoseFrameIsTheWorld) {
+  const Rig truth = TruthRig();
+  WandSimulationOptions sim;
+  sim.frames = 300;
+  sim.seed = 23;
+  WandSequence seq = SimulateWand(sim, truth);
+  // cam0 sees the wand in every third frame only: it shares the fewest samples and is not the root.
+  for (size_t f = 0; f < seq.frames.size(); ++f)
+    if (f % 3 != 0) seq.frames[f].cameras[0].blobs.blobs.clear();
+  const WandResult r = CalibrateWand(WandOptions(), RoughRig(truth), {seq});
+  ASSERT_GE(r.world_camera, 0);
+  ASSERT_LT(r.world_camera, truth.NumCameras());
+  EXPECT_NE(r.world_camera, 0);
+  for (int c = 0; c < truth.NumCameras(); ++c) {
+    const Pose& pose = r.rig.cameras[c].cam_from_world;
+    const double turn = Eigen::AngleAxisd(pose.rotation).angle(), shift = pose.translation.norm();
+    if (c == r.world_camera) {
+      EXPECT_LT(turn, 1e-12) << r.rig.cameras[c].name;
+      EXPECT_LT(shift, 1e-12) << r.rig.cameras[c].name;
+    } else {
+      EXPECT_GT(shift, 1.0) << r.rig.cameras[c].name;  // the ring's cameras are metres apart
+    }
+  }
+}
+
 // The coarse solves on a subsample of the frames only save time: the answer is the one of the whole
 // problem from the first solve on.
 TEST(Wand, CoarseToFineReachesTheSameSolution) {
