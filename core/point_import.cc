@@ -197,11 +197,11 @@ ImportedPoints ReadCaliscopeXy(const std::string& path) {
     for (const char* n : names)
       if (column.count(n)) return column[n];
     throw Error(path +
-                ": line 1: expected caliscope's columns sync_index, cam_id (or port), point_id, img_loc_x, "
-                "img_loc_y; \"" +
+                ": line 1: expected caliscope's columns sync_index, cam_id (or port), point_id (or keypoint_id), "
+                "img_loc_x, img_loc_y; \"" +
                 std::string(*names.begin()) + "\" is missing");
   };
-  const size_t sync = need({"sync_index"}), cam = need({"cam_id", "port"}), point = need({"point_id"}),
+  const size_t sync = need({"sync_index"}), cam = need({"cam_id", "port"}), point = need({"point_id", "keypoint_id"}),
                x_col = need({"img_loc_x"}), y_col = need({"img_loc_y"});
   const bool has_time = column.count("frame_time") > 0;
   const size_t time_col = has_time ? column["frame_time"] : 0;

@@ -15,7 +15,8 @@
 //   reconstructed homogeneous 3D point and its distorted image point; the same 3D point in several
 //   files is one frame (matched by its exact text), frames numbered in order of first appearance.
 // - caliscope's xy.csv (docs/triangulation_api.md): a header naming sync_index, cam_id (older files:
-//   port), point_id, img_loc_x, img_loc_y and optionally frame_time (seconds); OpenCV pixels.
+//   port), point_id (its calibration board's files: keypoint_id, the corner, beside object_id),
+//   img_loc_x, img_loc_y and optionally frame_time (seconds); OpenCV pixels.
 // - Plain per-camera CSV: one file per camera named after it (cam0.csv), rows frame,x,y (OpenCV
 //   pixels), an optional header line whose first field is not a number, and an optional fourth
 //   column t (seconds).

@@ -119,6 +119,15 @@ TEST(PointImport, CaliscopeXyByColumnName) {
   EXPECT_DOUBLE_EQ(p.rows[0].blob.x, 100.25);  // OpenCV pixels, as they are
   ASSERT_EQ(p.times.size(), 2u);               // one per camera frame
   EXPECT_DOUBLE_EQ(p.times[1].t, 0.1001);
+  // caliscope's board calibration names the point column keypoint_id (../shared/data's session A).
+  dir.Write("xy.csv",
+            "sync_index,cam_id,frame_index,frame_time,object_id,keypoint_id,img_loc_x,img_loc_y,board_loc_x,board_loc_y\n"
+            "35,2,34,25.0009787,0,2,532.4757,633.4533,0.162,0.054\n");
+  const ImportedPoints board = ReadCaliscopeXy(path);
+  ASSERT_EQ(board.rows.size(), 1u);
+  EXPECT_EQ(board.cameras, (std::vector<std::string>{"cam2"}));
+  EXPECT_EQ(board.rows[0].frame, 35);
+  EXPECT_DOUBLE_EQ(board.rows[0].blob.x, 532.4757);
   dir.Write("xy.csv", "sync_index,port,img_loc_x,img_loc_y\n0,0,1,2\n");
   EXPECT_NE(ErrorOf([&] { ReadCaliscopeXy(path); }).find("\"point_id\" is missing"), std::string::npos);
 }
