@@ -3,6 +3,7 @@
 // A camera whose rig source is itself of backend "node" (the host's view) is opened from its
 // "local" object, so that host and nodes can share one rig file.
 
+#include <algorithm>
 #include <atomic>
 #include <csignal>
 #include <cstdio>
@@ -69,6 +70,8 @@ void RunNode(const NodeArgs& a) {
     for (int c = 0; c < rig.NumCameras(); ++c)
       if (rig.cameras[c].name == name) index = c;
     if (index < 0) throw Error("--cameras: " + a.rig + " has no camera \"" + name + "\"");
+    if (std::find(names.begin(), names.end(), name) != names.end())
+      throw Error("--cameras: camera \"" + name + "\" is named twice");
     names.push_back(name);
     sources.push_back(OpenNodeCamera(rig, index, a.rig));
   }
@@ -119,7 +122,7 @@ void AddNodeCommand(CLI::App& app) {
       ->check(CLI::Range(1, 100000));
   cmd->add_option("--threshold", args->server.detector.threshold, "Blob detection threshold (pixel value)")
       ->capture_default_str()
-      ->check(FiniteRange(0, 65535));
+      ->check(FiniteRange(1, 65535));
   cmd->add_option("--record",
                   args->server.record_folder,
                   "Record the cameras' raw frames and blobs into this new folder (as glint live --record)");

@@ -10,6 +10,8 @@
 #include <random>
 #include <thread>
 
+#include <arpa/inet.h>
+
 #include "capture/blobs/detector_mask.h"
 #include "capture/host_clock.h"
 #include "capture/picture.h"
@@ -23,9 +25,40 @@
 
 namespace glint::nodes {
 
+namespace {
+
+// What is wrong with a tcp://ADDR:PORT endpoint (PORT 1..65535, or * for any free one), or "".
+// ZeroMQ itself takes a port over 65535 modulo 65536 and a missing one as an error without the reason.
+std::string TcpEndpointProblem(const std::string& endpoint) {
+  const std::string rest = endpoint.substr(6);
+  const size_t colon = rest.rfind(':');
+  if (colon == std::string::npos || colon == 0) return "expected tcp://ADDR:PORT";
+  const std::string port = rest.substr(colon + 1);
+  if (port == "*") return "";
+  const bool digits = !port.empty() && port.size() <= 5 && std::all_of(port.begin(), port.end(), [](char c) {
+    return c >= '0' && c <= '9';
+  });
+  if (!digits || std::stoi(port) < 1 || std::stoi(port) > 65535)
+    return "port \"" + port + "\": expected 1..65535 (or * for any free port)";
+  return "";
+}
+
+bool IsIpAddress(const std::string& text) {
+  in6_addr address;
+  return ::inet_pton(AF_INET, text.c_str(), &address) == 1 || ::inet_pton(AF_INET6, text.c_str(), &address) == 1;
+}
+
+}  // namespace
+
 std::string NodeServerOptions::Check() const {
   if (listen.rfind("tcp://", 0) != 0 && listen.rfind("ipc://", 0) != 0 && listen.rfind("inproc://", 0) != 0)
-    return "NodeServerOptions.listen \"" + listen + "\": expected tcp://ADDR:PORT";
+    return "NodeServerOptions.listen (--listen) \"" + listen + "\": expected tcp://ADDR:PORT";
+  if (listen.rfind("tcp://", 0) == 0)
+    if (const std::string why = TcpEndpointProblem(listen); !why.empty())
+      return "NodeServerOptions.listen (--listen) \"" + listen + "\": " + why;
+  if (!host.empty() && !IsIpAddress(host))
+    return "NodeServerOptions.host (--host) \"" + host +
+           "\": expected the host's IP address (a ZeroMQ peer address: IPv4 or IPv6, no name)";
   if (token.size() > kMaxNameBytes) return "NodeServerOptions.token: at most 255 bytes";
   if (queue < 1) return "NodeServerOptions.queue must be at least 1";
   if (high_water_mark < 1) return "NodeServerOptions.high_water_mark must be at least 1";
