@@ -237,7 +237,8 @@ void AddRigMapCommand(CLI::App& app) {
   CLI::App* cmd =
       app.add_subcommand("rig-map", "Map the volume: cameras that see a marker and the expected 3D precision");
   cmd->footer(
-      "Centroid noise per camera: --noise, else the rig file's wand_rms_px (from glint calibrate wand), else 0.1 px.\n"
+      "Centroid noise per camera: --noise, else the rig file's wand_noise_px (from glint calibrate wand), else its\n"
+      "wand_rms_px / sqrt(2) (older rigs), else 0.1 px.\n"
       "Example: glint rig-map rig.json --out map.png");
   cmd->add_option("RIG", args->rig, "Rig file (rig.json)")->required()->check(CLI::ExistingFile);
   cmd->add_option("--out", args->out, "Figure to write (PNG)")->required();

@@ -24,7 +24,7 @@ struct VolumeMapOptions {
   double min_blob_px = 2.0;        // a marker imaged smaller than this (diameter, px) is not seen
   double image_margin_px = 4.0;    // a point projecting closer to the image border is not seen
   // Centroid noise per axis (px): `noise_px` for every camera when > 0; else from the rig file's
-  // wand_rms_px (the calibration's RMS reprojection error, / sqrt(2) per axis); else default_noise_px.
+  // wand_noise_px, else its wand_rms_px / sqrt(2) (geometry::RigCentroidNoise); else default_noise_px.
   double noise_px = 0.0;
   double default_noise_px = 0.1;
   int max_points = 4000000;  // refuse grids larger than this (spacing too fine for the volume)
