@@ -7,6 +7,7 @@
 #include <CLI/CLI.hpp>
 
 #include "apps/commands.h"
+#include "apps/flag_checks.h"
 #include "core/error.h"
 #include "core/options.h"
 #include "core/trc.h"
@@ -77,16 +78,21 @@ void RunFill(const FillArgs& a) {
               static_cast<long long>(filled),
               static_cast<long long>(output.Count(Provenance::kMissing)),
               a.out.c_str());
+  // What the method itself did not fill (a marker never measured, a causal method before a marker's
+  // first sample) is left missing too, beside what the limits took back.
+  const int64_t unfilled = output.Count(Provenance::kMissing) - cut.Total();
   if (limits.enabled && input.Count(Provenance::kMissing) > 0)
     std::printf(
         "%lld samples left missing: edge gaps longer than %g s (%lld), no support (%lld; gaps longer than "
-        "%g s without %d rigid neighbours measured)\n",
+        "%g s without %d rigid neighbours measured), not filled by the method (%lld: "
+        "e.g. a marker never measured)\n",
         static_cast<long long>(output.Count(Provenance::kMissing)),
         limits.max_edge,
         static_cast<long long>(cut.edge),
         static_cast<long long>(cut.unsupported),
         limits.max_unsupported,
-        limits.min_neighbours);
+        limits.min_neighbours,
+        static_cast<long long>(unfilled));
 }
 
 }  // namespace
@@ -101,11 +107,11 @@ void AddFillCommand(CLI::App& app) {
   cmd->add_option("out", args->out, "Output trajectory file (format from the extension)");
   cmd->add_option(
          "--max-edge", args->max_edge, "Longest extrapolation (s) without rigid neighbours measured (default 0.1)")
-      ->check(CLI::Range(0.0, 1e6));
+      ->check(FiniteRange(0.0, 1e6));
   cmd->add_option("--max-unsupported",
                   args->max_unsupported,
                   "Longest interior gap (s) filled without rigid neighbours measured (default 0.25)")
-      ->check(CLI::Range(0.0, 1e6));
+      ->check(FiniteRange(0.0, 1e6));
   cmd->add_flag("--no-limits", args->no_limits, "Fill every sample, supported or not");
   cmd->footer(
       "A file with no gaps comes out equal. A marker missing from the first frame stays missing until it\n"
