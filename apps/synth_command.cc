@@ -160,7 +160,7 @@ void ListSceneNames() {
     std::printf("  %-8s %5.1f s  %s\n", s.name.c_str(), s.default_duration, s.description.c_str());
   std::printf("  %-8s %5.1f s  %s\n",
               "board",
-              SheetTakeOptions().frames / SheetTakeOptions().rate_hz,
+              SheetTakeOptions().frames / SynthArgs().rate,  // its frames at the command's --rate
               "a ChArUco board (--board SPEC) carried through the volume, turned once about the vertical (images for "
               "glint calibrate board)");
   std::printf("Or real motion: glint synth --motion FILE.c3d|.trc|.csv (placed in the volume, floor at z = 0).\n");
