@@ -299,7 +299,9 @@ void AddLiveCommand(CLI::App& app) {
   cmd->add_option("--rigid-body", args->rigid_bodies, "Rigid-body definition (JSON) to track (repeatable)");
   cmd->add_option("--sync",
                   args->sync,
-                  "Frame grouping: frame-id (hardware-triggered cameras, recorded footage), timestamp, or auto")
+                  "Frame grouping: frame-id (hardware-triggered cameras, recorded footage), timestamp, or auto "
+                  "(frame-id when every camera is local recorded footage or hardware-triggered, else timestamp: "
+                  "node cameras replaying footage need --sync frame-id)")
       ->capture_default_str();
   cmd->add_option("--rate", args->rate, "Frame rate in Hz (default: the sources' frame_rate, else 120)")
       ->check(FiniteRange(0.001, kMaxRateHz));
