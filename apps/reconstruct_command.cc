@@ -51,6 +51,13 @@ std::string PosePath(const std::string& out, const std::string& body) {
   return (p.parent_path() / (p.stem().string() + "." + body + ".csv")).string();
 }
 
+// Throws glint::Error from `where` unless `name` can name the pose file OUT.<name>.csv.
+void CheckBodyName(const std::string& where, const std::string& name) {
+  if (name.empty() || name == "." || name == ".." || name.find_first_of("/\\") != std::string::npos)
+    throw Error(where + ": rigid body name \"" + name +
+                "\": expected a name without / or \\ (its poses go to OUT.<name>.csv)");
+}
+
 std::vector<std::string> SplitCommas(const std::string& text) {
   std::vector<std::string> out;
   std::stringstream ss(text);
@@ -63,6 +70,8 @@ std::vector<std::string> SplitCommas(const std::string& text) {
 void RunDefineRigidBody(const ReconstructArgs& a) {
   if (std::filesystem::path(a.out).extension() != ".json")
     throw Error("--out " + a.out + ": a rigid-body definition is written as .json");
+  CheckBodyName("--define-rigid-body", a.define_name);
+  CheckOutputFile("--out", a.out);
   const Trajectories traj = ReadTrajectories(a.recording);
   const reconstruct::RigidBodyDefinition body =
       reconstruct::DefineRigidBodyFromTrajectories(a.define_name, traj, SplitCommas(a.define_markers), a.define_frame);
@@ -104,7 +113,12 @@ void RunReconstruct(const ReconstructArgs& a) {
       if (bodies[k].name == bodies.back().name)
         throw Error(path + ": rigid body \"" + bodies.back().name + "\" is defined twice (by " + a.rigid_bodies[k] +
                     " too); the pose files are named after the bodies");
+    CheckBodyName(path, bodies.back().name);
   }
+  // Before the work, not after it: the trajectories and every body's poses.
+  CheckOutputFile("--out", a.out);
+  for (size_t k = 0; k < bodies.size(); ++k)
+    CheckOutputFile("--rigid-body " + a.rigid_bodies[k] + ": its poses,", PosePath(a.out, bodies[k].name));
 
   reconstruct::PipelineOptions options;
   options.rate_hz = a.rate;
