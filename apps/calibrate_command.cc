@@ -16,6 +16,7 @@
 #include <unistd.h>
 
 #include "apps/commands.h"
+#include "apps/flag_checks.h"
 #include "calibration/board.h"
 #include "calibration/board_rig.h"
 #include "calibration/board_session.h"
@@ -513,7 +514,8 @@ void AddCalibrateCommand(CLI::App& app) {
   wd->add_option("--focal",
                  wa->focal,
                  "Nominal focal length, px (starting intrinsics: principal point at the centre, "
-                 "no distortion)");
+                 "no distortion)")
+      ->check(FiniteRange(1.0, 1e6));
   wd->add_option("-o,--out", wa->out, "Rig file to write")->required();
   wd->add_option("--report", wa->report_png, "Report picture to write (.png)");
   wd->add_option("--report-json", wa->report_json, "Report to write as JSON");
@@ -523,7 +525,9 @@ void AddCalibrateCommand(CLI::App& app) {
                  "The L-frame's marker centres x,y,z,... in m (default: 0,0 / 0.15,0 / 0.40,0 / 0,0.30, 7 mm up)")
       ->delimiter(',');
   wd->add_flag("--detect", wa->detect, "Detect blobs in the images even where blobs.csv exists");
-  wd->add_option("--threshold", wa->threshold, "Blob detection threshold (pixel value)")->capture_default_str();
+  wd->add_option("--threshold", wa->threshold, "Blob detection threshold (pixel value)")
+      ->capture_default_str()
+      ->check(FiniteRange(1, 65535));
   wd->add_flag("--refine-principal-point", wa->refine_principal_point, "Also refine cx, cy");
   wd->add_flag("--fixed-intrinsics", wa->fixed_intrinsics, "Hold the starting intrinsics (poses only)");
   wd->add_option("--scale-distance",

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "apps/commands.h"
+#include "apps/flag_checks.h"
 #include "capture/blobs/blob_detector.h"
 #include "capture/blobs/detection_workers.h"
 #include "capture/image_io.h"
@@ -176,9 +177,15 @@ void AddDetectCommand(CLI::App& app) {
          "--relative", a->options.relative_threshold, "Threshold above the local background instead (0: absolute)")
       ->capture_default_str();
   cmd->add_option("--bits", a->options.bit_depth, "Bit depth of 16-bit images (10, 12, 16)")->capture_default_str();
-  cmd->add_option("--min-area", a->options.min_area, "Smallest blob, pixels")->capture_default_str();
-  cmd->add_option("--max-area", a->options.max_area, "Largest blob, pixels")->capture_default_str();
-  cmd->add_option("--min-roundness", a->options.min_roundness, "Minor/major axis ratio")->capture_default_str();
+  cmd->add_option("--min-area", a->options.min_area, "Smallest blob, pixels")
+      ->capture_default_str()
+      ->check(FiniteRange(1, 1e9));
+  cmd->add_option("--max-area", a->options.max_area, "Largest blob, pixels")
+      ->capture_default_str()
+      ->check(FiniteRange(1, 1e9));
+  cmd->add_option("--min-roundness", a->options.min_roundness, "Minor/major axis ratio")
+      ->capture_default_str()
+      ->check(FiniteRange(0, 1));
   cmd->add_option("--max-blobs", a->options.max_blobs, "Cap per frame")->capture_default_str();
   cmd->add_option("--roi", a->roi, "Region of interest X,Y,WIDTH,HEIGHT")->delimiter(',');
   cmd->add_flag(

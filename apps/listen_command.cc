@@ -354,7 +354,7 @@ void AddListenCommand(CLI::App& app) {
                   "or a multicast group to join (iface=NAME picks the interface)")
       ->required();
   cmd->add_flag("--json", args->json, "one JSON object per frame with every marker and body; the summary last");
-  cmd->add_option("--frames", args->frames, "stop after N frames (0: no limit)")->check(CLI::NonNegativeNumber);
+  cmd->add_option("--frames", args->frames, "stop after N frames (0: no limit)")->check(FiniteRange(0, 1e15));
   cmd->add_option("--duration", args->duration, "stop after S seconds (0: no limit)")->check(FiniteRange(0, 1e7));
   cmd->add_flag("--quiet", args->quiet, "no line per frame: the summary only");
   cmd->callback([args] { RunListen(*args); });

@@ -292,7 +292,7 @@ void AddLiveCommand(CLI::App& app) {
                   "Where to write the rig with the re-estimated poses of the cameras that moved: at the end, and "
                   "when the process gets SIGUSR1 (kill -USR1 PID); may be the --rig file itself");
   cmd->add_option("--duration", args->duration, "Stop after this many seconds")->check(FiniteRange(0, 1e7));
-  cmd->add_option("--frames", args->frames, "Stop after this many output frames")->check(CLI::NonNegativeNumber);
+  cmd->add_option("--frames", args->frames, "Stop after this many output frames")->check(FiniteRange(0, 1e15));
   cmd->add_option("--fill", args->fill, "Causal gap-filling method (glint fill --list), or 'causal' for the best")
       ->capture_default_str();
   cmd->add_flag("--no-fill", args->no_fill, "Output the measured markers only");

@@ -228,9 +228,15 @@ void AddReconstructCommand(CLI::App& app) {
   cmd->add_flag("--detect", args->detect, "Detect blobs in the images even where RECORDING/blobs.csv exists");
   cmd->add_option("--rate", args->rate, "Frame rate in Hz (default: from timestamps.csv, else 120)")
       ->check(FiniteRange(0.001, kMaxRateHz));
-  cmd->add_option("--threshold", args->threshold, "Blob detection threshold (pixel value)")->capture_default_str();
-  cmd->add_option("--min-views", args->min_views, "Cameras a marker needs (>= 2)")->capture_default_str();
-  cmd->add_option("--min-track-frames", args->min_track_frames, "Shorter tracks are dropped")->capture_default_str();
+  cmd->add_option("--threshold", args->threshold, "Blob detection threshold (pixel value)")
+      ->capture_default_str()
+      ->check(FiniteRange(1, 65535));
+  cmd->add_option("--min-views", args->min_views, "Cameras a marker needs (>= 2)")
+      ->capture_default_str()
+      ->check(FiniteRange(2, 1000));
+  cmd->add_option("--min-track-frames", args->min_track_frames, "Shorter tracks are dropped")
+      ->capture_default_str()
+      ->check(FiniteRange(1, 1e9));
   cmd->add_flag("--no-camera-check",
                 args->no_camera_check,
                 "Keep every camera, even one whose calibration disagrees with the others");
