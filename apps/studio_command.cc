@@ -99,7 +99,7 @@ void AddStudioCommand(CLI::App& app) {
                   args->bind,
                   "Address to listen on; any other than 127.0.0.1 requires a random token (printed in the URL)")
       ->capture_default_str();
-  cmd->add_option("--speed", args->speed, "Replay speed of --recording (1: its own frame rate)")->capture_default_str();
+  cmd->add_option("--speed", args->speed, "Replay speed of --recording, (0, 16] (1: its own frame rate)")->capture_default_str();
   cmd->add_flag("--no-loop", args->no_loop, "Replay --recording once");
   cmd->add_option("--web", args->web, "Folder of the built web app (default: the build's studio/web)");
   cmd->footer(
