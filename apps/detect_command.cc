@@ -157,6 +157,8 @@ void RunDetect(DetectArgs a) {
   if (!why.empty()) throw Error("detector options: " + why);
   std::error_code ec;
   if (std::filesystem::is_directory(a.input, ec)) return DetectRecording(a);
+  if (!std::filesystem::exists(a.input, ec))  // before OpenCV's imread, which prints a warning of its own
+    throw Error(a.input + ": no such file or folder (expected an image or a recording folder)");
   capture::BlobDetector detector(a.options);
   PrintBlobs(a, DetectImage(detector, capture::ReadGrayImage(a.input)));
 }

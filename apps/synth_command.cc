@@ -366,7 +366,9 @@ void AddSynthCommand(CLI::App& app) {
                   "A camera bumped during the take (repeatable): CAMERA:SECONDS:DEGREES, turned about its centre from "
                   "SECONDS on; rig.json stays the calibrated rig, truth/rig_bumped.json holds the bumped one");
   cmd->add_flag("--no-scene-gaps", args->no_scene_gaps, "Leave out the scene's own scripted gaps (the walker's ankle)");
-  cmd->add_option("--diameter", args->diameter, "Marker diameter, m (0: the scene's)")->capture_default_str();
+  cmd->add_option("--diameter", args->diameter, "Marker diameter, m (0: the scene's)")
+      ->capture_default_str()
+      ->check(FiniteRange(0, 1));
   cmd->add_option("--blur", args->blur, "Lens blur sigma, pixels")->capture_default_str();
   cmd->add_option("--peak", args->peak, "Marker blob peak above background, DN")->capture_default_str();
   cmd->add_option("--background", args->background, "Dark background level, DN")->capture_default_str();
