@@ -12,6 +12,7 @@
 #include <CLI/CLI.hpp>
 
 #include "apps/commands.h"
+#include "apps/flag_checks.h"
 #include "nodes/node_source.h"
 #include "studio/studio.h"
 #include "studio/web_server.h"
@@ -31,6 +32,7 @@ struct StudioArgs {
 };
 
 void RunStudio(const StudioArgs& a) {
+  if (!a.refined_rig.empty()) CheckOutputFile("--refined-rig", a.refined_rig);  // at start, as glint live does
   studio::StudioOptions o;
   o.rig_path = a.rig;
   o.recording = a.recording;
@@ -99,7 +101,8 @@ void AddStudioCommand(CLI::App& app) {
                   args->bind,
                   "Address to listen on; any other than 127.0.0.1 requires a random token (printed in the URL)")
       ->capture_default_str();
-  cmd->add_option("--speed", args->speed, "Replay speed of --recording, (0, 16] (1: its own frame rate)")->capture_default_str();
+  cmd->add_option("--speed", args->speed, "Replay speed of --recording, (0, 16] (1: its own frame rate)")
+      ->capture_default_str();
   cmd->add_flag("--no-loop", args->no_loop, "Replay --recording once");
   cmd->add_option("--web", args->web, "Folder of the built web app (default: the build's studio/web)");
   cmd->footer(

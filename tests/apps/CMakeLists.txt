@@ -16,3 +16,26 @@ add_test(NAME cli.live_refined_rig_folder_missing
 set_tests_properties(cli.live_refined_rig_folder_missing PROPERTIES
                      PASS_REGULAR_EXPRESSION "--refined-rig /nonexistent-folder/rig.json: the folder /nonexistent-folder does not exist"
                      TIMEOUT 30)
+
+# Found walking the docs as a new user (session 18): each bad input refused at once, naming the flag.
+add_test(NAME cli.studio_refined_rig_folder_missing
+         COMMAND glint studio --recording /nonexistent-folder/take --refined-rig /nonexistent-folder/rig.json)
+set_tests_properties(cli.studio_refined_rig_folder_missing PROPERTIES
+                     PASS_REGULAR_EXPRESSION "--refined-rig /nonexistent-folder/rig.json: the folder /nonexistent-folder does not exist"
+                     TIMEOUT 30)
+# A body name is part of its pose file's name (OUT.<name>.csv): a / was refused only after the work.
+add_test(NAME cli.rigid_body_name_with_slash
+         COMMAND glint reconstruct --define-rigid-body a/b --markers M1,M2,M3 /nonexistent-folder/t.c3d --out body.json)
+set_tests_properties(cli.rigid_body_name_with_slash PROPERTIES
+                     PASS_REGULAR_EXPRESSION "--define-rigid-body: rigid body name \"a/b\": expected a name without /"
+                     TIMEOUT 30)
+# NaN passes CLI::Range; it was taken as the default.
+add_test(NAME cli.fill_max_edge_nan COMMAND glint fill --max-edge nan a.c3d b.c3d)
+set_tests_properties(cli.fill_max_edge_nan PROPERTIES
+                     PASS_REGULAR_EXPRESSION "--max-edge: expected a finite number in \\[0, 1e\\+06\\], found \"nan\""
+                     TIMEOUT 30)
+# A wrong focal length was reported as a missing one.
+add_test(NAME cli.calibrate_wand_negative_focal
+         COMMAND glint calibrate wand /nonexistent-folder/take --focal -5 --out rig.json)
+set_tests_properties(cli.calibrate_wand_negative_focal PROPERTIES
+                     PASS_REGULAR_EXPRESSION "--focal: expected a finite number in \\[1, 1e\\+06\\], found \"-5\"" TIMEOUT 30)
