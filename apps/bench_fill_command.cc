@@ -495,7 +495,10 @@ void AddBenchFillCommand(CLI::App& bench) {
   CLI::App* cmd =
       bench.add_subcommand("fill", "Gap filling on complete real recordings: error per method and gap length");
   cmd->add_flag("--json", args->json, "Print one JSON object instead of the table");
-  cmd->add_option("--data", args->data, "Data folder holding mocap_120hz/ (default: $GLINT_DATA, else ../shared/data from the current folder)");
+  cmd->add_option(
+      "--data",
+      args->data,
+      "Data folder holding mocap_120hz/ (default: $GLINT_DATA, else ../shared/data from the current folder)");
   cmd->add_option("--file", args->files, "Complete trajectory file(s) to use instead of the 120 Hz set");
   cmd->add_flag(
       "--other", args->other, "Use the other complete files of mocap/ (tennis, Qualisys, Dance, walk, run, sprint)");

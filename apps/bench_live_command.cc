@@ -619,7 +619,9 @@ void PrintBenchLiveTable(const BenchLiveArgs& a, const BenchLiveResult& b) {
   std::printf("  worst instants (index: ms):");
   for (const auto& [latency, index] : r.worst) std::printf(" %lld: %.2f", static_cast<long long>(index), 1e3 * latency);
   if (r.steady.count() == 0)  // a replay of 0.5 s or less has none: no 0.000 ms made up
-    std::printf("\n  steady state (from 0.5 s on, at the sink after the UDP send): no instants (the replay is 0.5 s or shorter)\n");
+    std::printf(
+        "\n  steady state (from 0.5 s on, at the sink after the UDP send): no instants (the replay is 0.5 s or "
+        "shorter)\n");
   else
     std::printf("\n  steady state (from 0.5 s on, at the sink after the UDP send): median %.3f ms, p99 %.3f ms\n",
                 1e3 * r.steady.Quantile(0.5),
@@ -730,7 +732,8 @@ void AddBenchLiveCommand(CLI::App& bench) {
   CLI::App* cmd = bench.add_subcommand(
       "live", "The live pipeline at camera rate (default 4 x 1280x1024 cameras at 120 fps): drops, latency");
   cmd->add_flag("--json", args->json, "Machine-readable output");
-  cmd->add_option("--data", args->data, "Shared data folder (default: $GLINT_DATA, else ../shared/data from the current folder)");
+  cmd->add_option(
+      "--data", args->data, "Shared data folder (default: $GLINT_DATA, else ../shared/data from the current folder)");
   cmd->add_option("--duration", args->duration, "Seconds of motion to render and replay")->capture_default_str();
   cmd->add_option("--rate", args->rate, "Camera frame rate, Hz")->check(CLI::Range(1.0, 2000.0))->capture_default_str();
   cmd->add_option("--cameras", args->cameras, "Cameras of the replayed ring")

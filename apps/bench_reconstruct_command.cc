@@ -463,7 +463,9 @@ void AddBenchReconstructCommand(CLI::App& bench) {
   auto args = std::make_shared<BenchReconstructArgs>();
   CLI::App* cmd = bench.add_subcommand("reconstruct", "Correspondence, triangulation and tracking: speed and accuracy");
   cmd->add_flag("--json", args->json, "Print one JSON object instead of the table");
-  cmd->add_option("--data", args->data, "Folder holding mocap_120hz/ (default: $GLINT_DATA, else ../shared/data from the current folder)");
+  cmd->add_option("--data",
+                  args->data,
+                  "Folder holding mocap_120hz/ (default: $GLINT_DATA, else ../shared/data from the current folder)");
   cmd->add_option("--noise", args->noise, "Centroid noise, px")->capture_default_str();
   cmd->add_option("--motion", args->motion, "C3D/TRC full-body motion (default: DATA/mocap_120hz/85_02.c3d)");
   cmd->add_option("--occlusion", args->occlusion, "body: the body hides markers (capsules from its markers); none")

@@ -158,8 +158,6 @@ struct WandResult {
   Trajectories wand_path;
   std::vector<std::pair<int, int>> tree;  // view-graph edges used to chain the poses (parent, child);
                                           // empty with use_initial_poses
-  int world_camera = -1;  // the camera whose frame is the world frame (the tree's root, the best connected
-                          // camera, not always camera 0); -1 with use_initial_poses (the initial rig's)
   BundleSummary bundle;                   // the last solve
   BundleCovariance covariance;            // its covariance (WandOptions::covariance)
   int time_offset_rounds = 0;             // estimate-correct-solve rounds run (estimate_time_offsets)
@@ -170,6 +168,9 @@ struct WandResult {
   double init_seconds = 0.0;              // observations, pairwise poses, view graph, chaining
   double bundle_seconds = 0.0;            // every bundle adjustment with the outlier rounds between
   double seconds = 0.0;                   // the whole calibration
+  // The camera whose frame is the world frame: the tree's root, the best connected camera (not always
+  // camera 0); -1 with use_initial_poses (the initial rig's world frame).
+  int world_camera = -1;
 };
 
 // Calibrates the rig. `initial` gives the cameras' names, image sizes and starting intrinsics (its

@@ -35,9 +35,8 @@ std::string TcpEndpointProblem(const std::string& endpoint) {
   if (colon == std::string::npos || colon == 0) return "expected tcp://ADDR:PORT";
   const std::string port = rest.substr(colon + 1);
   if (port == "*") return "";
-  const bool digits = !port.empty() && port.size() <= 5 && std::all_of(port.begin(), port.end(), [](char c) {
-    return c >= '0' && c <= '9';
-  });
+  const bool digits = !port.empty() && port.size() <= 5 &&
+                      std::all_of(port.begin(), port.end(), [](char c) { return c >= '0' && c <= '9'; });
   if (!digits || std::stoi(port) < 1 || std::stoi(port) > 65535)
     return "port \"" + port + "\": expected 1..65535 (or * for any free port)";
   return "";

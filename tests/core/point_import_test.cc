@@ -120,9 +120,10 @@ TEST(PointImport, CaliscopeXyByColumnName) {
   ASSERT_EQ(p.times.size(), 2u);               // one per camera frame
   EXPECT_DOUBLE_EQ(p.times[1].t, 0.1001);
   // caliscope's board calibration names the point column keypoint_id (../shared/data's session A).
-  dir.Write("xy.csv",
-            "sync_index,cam_id,frame_index,frame_time,object_id,keypoint_id,img_loc_x,img_loc_y,board_loc_x,board_loc_y\n"
-            "35,2,34,25.0009787,0,2,532.4757,633.4533,0.162,0.054\n");
+  dir.Write(
+      "xy.csv",
+      "sync_index,cam_id,frame_index,frame_time,object_id,keypoint_id,img_loc_x,img_loc_y,board_loc_x,board_loc_y\n"
+      "35,2,34,25.0009787,0,2,532.4757,633.4533,0.162,0.054\n");
   const ImportedPoints board = ReadCaliscopeXy(path);
   ASSERT_EQ(board.rows.size(), 1u);
   EXPECT_EQ(board.cameras, (std::vector<std::string>{"cam2"}));
