@@ -7,7 +7,9 @@
 
 #include <unistd.h>
 
+#include "capture/mirrored_cameras.h"
 #include "core/error.h"
+#include "reconstruct/time_alignment.h"
 
 namespace glint::apps {
 
@@ -33,6 +35,17 @@ void CheckOutputFile(const std::string& flag, const std::string& path) {
     throw Error(flag + " " + path + ": the folder " + parent.string() + " does not exist");
   if (::access(parent.c_str(), W_OK) != 0)
     throw Error(flag + " " + path + ": the folder " + parent.string() + " is not writable");
+}
+
+Rig ReadRigForUse(const std::string& path) {
+  Rig rig = ReadRig(path);
+  try {
+    capture::MirroredCameras(rig);
+    reconstruct::RigTimeOffsets(rig);
+  } catch (const Error& e) {
+    throw Error(path + ": " + e.what());
+  }
+  return rig;
 }
 
 }  // namespace glint::apps

@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "apps/commands.h"
+#include "apps/flag_checks.h"
 #include "core/c3d.h"
 #include "core/error.h"
 #include "core/recording.h"
@@ -205,7 +206,7 @@ void TrajectoryInfo(const InfoArgs& args) {
 }
 
 void RigInfo(const InfoArgs& args) {
-  const Rig rig = ReadRig(args.path);
+  const Rig rig = ReadRigForUse(args.path);
   json j;
   j["file"] = args.path;
   j["format"] = "glint-rig";

@@ -148,7 +148,7 @@ void RunLive(const LiveArgs& a) {
       throw Error("--fill " + a.fill + ": not a causal method (live output can use only the past); try --fill causal");
     o.fill.method = method->method;
   }
-  const Rig rig = ReadRig(a.rig);
+  const Rig rig = ReadRigForUse(a.rig);
   for (const std::string& path : a.rigid_bodies) o.rigid_bodies.push_back(reconstruct::ReadRigidBody(path));
   std::vector<std::unique_ptr<live::LiveStream>> streams;
   for (const std::string& url : a.streams) streams.push_back(live::OpenLiveStream(url));

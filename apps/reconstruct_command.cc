@@ -105,7 +105,7 @@ void RunReconstruct(const ReconstructArgs& a) {
     rig_path = (std::filesystem::path(a.recording) / kRecordingRigFile).string();
     if (!std::filesystem::exists(rig_path)) throw Error("no --rig given and " + rig_path + " does not exist");
   }
-  const Rig rig = ReadRig(rig_path);
+  const Rig rig = ReadRigForUse(rig_path);
   std::vector<reconstruct::RigidBodyDefinition> bodies;
   for (const std::string& path : a.rigid_bodies) {
     bodies.push_back(reconstruct::ReadRigidBody(path));

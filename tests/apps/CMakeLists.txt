@@ -39,3 +39,9 @@ add_test(NAME cli.calibrate_wand_negative_focal
          COMMAND glint calibrate wand /nonexistent-folder/take --focal -5 --out rig.json)
 set_tests_properties(cli.calibrate_wand_negative_focal PROPERTIES
                      PASS_REGULAR_EXPRESSION "--focal: expected a finite number in \\[1, 1e\\+06\\], found \"-5\"" TIMEOUT 30)
+# A camera field the pipeline reads later ("mirrored", "time_offset_s") was refused without the file's
+# name, and glint info did not check it at all.
+add_test(NAME cli.info_rig_mirrored_not_boolean COMMAND glint info ${CMAKE_CURRENT_SOURCE_DIR}/rig_mirrored_yes.json)
+set_tests_properties(cli.info_rig_mirrored_not_boolean PROPERTIES
+                     PASS_REGULAR_EXPRESSION "rig_mirrored_yes.json: rig camera \"cam1\": \"mirrored\" is \"yes\"; expected true"
+                     TIMEOUT 30)
