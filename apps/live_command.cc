@@ -148,7 +148,7 @@ void RunLive(const LiveArgs& a) {
       throw Error("--fill " + a.fill + ": not a causal method (live output can use only the past); try --fill causal");
     o.fill.method = method->method;
   }
-  const Rig rig = ReadRig(a.rig);
+  const Rig rig = ReadRigForUse(a.rig);
   for (const std::string& path : a.rigid_bodies) o.rigid_bodies.push_back(reconstruct::ReadRigidBody(path));
   std::vector<std::unique_ptr<live::LiveStream>> streams;
   for (const std::string& url : a.streams) streams.push_back(live::OpenLiveStream(url));
@@ -292,14 +292,16 @@ void AddLiveCommand(CLI::App& app) {
                   "Where to write the rig with the re-estimated poses of the cameras that moved: at the end, and "
                   "when the process gets SIGUSR1 (kill -USR1 PID); may be the --rig file itself");
   cmd->add_option("--duration", args->duration, "Stop after this many seconds")->check(FiniteRange(0, 1e7));
-  cmd->add_option("--frames", args->frames, "Stop after this many output frames")->check(CLI::NonNegativeNumber);
+  cmd->add_option("--frames", args->frames, "Stop after this many output frames")->check(FiniteRange(0, 1e15));
   cmd->add_option("--fill", args->fill, "Causal gap-filling method (glint fill --list), or 'causal' for the best")
       ->capture_default_str();
   cmd->add_flag("--no-fill", args->no_fill, "Output the measured markers only");
   cmd->add_option("--rigid-body", args->rigid_bodies, "Rigid-body definition (JSON) to track (repeatable)");
   cmd->add_option("--sync",
                   args->sync,
-                  "Frame grouping: frame-id (hardware-triggered cameras, recorded footage), timestamp, or auto")
+                  "Frame grouping: frame-id (hardware-triggered cameras, recorded footage), timestamp, or auto "
+                  "(frame-id when every camera is local recorded footage or hardware-triggered, else timestamp: "
+                  "node cameras replaying footage need --sync frame-id)")
       ->capture_default_str();
   cmd->add_option("--rate", args->rate, "Frame rate in Hz (default: the sources' frame_rate, else 120)")
       ->check(FiniteRange(0.001, kMaxRateHz));
