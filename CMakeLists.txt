@@ -17,6 +17,16 @@ endif()
 option(GLINT_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(GLINT_SANITIZE "Build everything with AddressSanitizer and UndefinedBehaviorSanitizer (scripts/sanitize)" OFF)
 option(GLINT_FUZZ "Build only the libFuzzer harnesses of fuzz/ and what they need (clang; scripts/fuzz)" OFF)
+option(GLINT_TSAN "Build everything with ThreadSanitizer (scripts/tsan)" OFF)
+
+if(GLINT_TSAN AND (GLINT_SANITIZE OR GLINT_FUZZ))
+  message(FATAL_ERROR "GLINT_TSAN cannot be combined with GLINT_SANITIZE or GLINT_FUZZ (ThreadSanitizer "
+                      "and AddressSanitizer cannot share a process): configure a separate build directory")
+endif()
+if(GLINT_TSAN)
+  add_compile_options(-fsanitize=thread -g -O1 -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+endif()
 
 if(GLINT_SANITIZE OR GLINT_FUZZ)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
