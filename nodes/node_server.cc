@@ -113,7 +113,7 @@ struct NodeServer::Impl {
   PtpReading ptp;               // under mutex: ptp4l's latest answer
   double host_realtime = 0.0;   // under mutex: the latest hello's (host realtime - monotonic)
   std::thread ptp_thread;
-  double start_time = 0.0;
+  std::atomic<double> start_time{0.0};  // CLOCK_MONOTONIC when Run began (0: not yet); Stats() reads it from any thread
 
   double Now() const { return capture::MonotonicNow() + o.clock_offset; }
   std::vector<std::string> Names() const {
@@ -722,7 +722,7 @@ void NodeServer::Run(const std::atomic<bool>& stop, const std::function<void(con
     cam->thread = std::thread([&m, cam] { m.Capture(*cam); });
   }
   if (!m.o.ptp.socket.empty()) m.ptp_thread = std::thread([&m, &stop] { m.PollPtp(stop); });
-  double last_report = m.start_time;
+  double last_report = m.start_time.load();
   while (!stop.load()) {
     zmq::pollitem_t items[] = {{static_cast<void*>(m.router), 0, ZMQ_POLLIN, 0},
                                {static_cast<void*>(m.pull), 0, ZMQ_POLLIN, 0},
@@ -750,7 +750,8 @@ void NodeServer::Run(const std::atomic<bool>& stop, const std::function<void(con
 NodeServerStats NodeServer::Stats() const {
   const Impl& m = *impl_;
   NodeServerStats s;
-  s.elapsed = m.start_time > 0.0 ? capture::MonotonicNow() - m.start_time : 0.0;
+  const double start = m.start_time.load();
+  s.elapsed = start > 0.0 ? capture::MonotonicNow() - start : 0.0;
   for (const auto& c : m.cameras) {
     NodeCameraCounters k;
     k.name = c->name;
