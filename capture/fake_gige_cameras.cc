@@ -153,7 +153,10 @@ struct FakeGigECameras::Impl {
     Impl* owner = nullptr;
     int index = 0;
     std::string address, serial;
-    ArvGvFakeCamera* gv = nullptr;
+    // Stored (release) once the camera is set up and before the fill callback is installed; Fill
+    // loads it (acquire) on the fake's thread, so what was set before is visible there. Aravis's own
+    // hand-over of the callback is a GMutex (futex), which ThreadSanitizer cannot see.
+    std::atomic<ArvGvFakeCamera*> gv{nullptr};
     std::atomic<int64_t> served{0};
     bool stalled = false;
     uint32_t saved_trigger_mode = 0, saved_trigger_source = 0;
@@ -174,7 +177,7 @@ struct FakeGigECameras::Impl {
     auto* cam = static_cast<Camera*>(data);
     const FakeGigECamerasOptions& o = cam->owner->options;
     const int64_t k = cam->served++;
-    ArvFakeCamera* fake = arv_gv_fake_camera_get_fake_camera(cam->gv);
+    ArvFakeCamera* fake = arv_gv_fake_camera_get_fake_camera(cam->gv.load(std::memory_order_acquire));
     // The fake sends a frame at every multiple of its frame period on the real-time clock (waking a
     // little late, or a whole period late under load): stamp the frame with that instant, taken onto
     // CLOCK_MONOTONIC, as a camera stamps the start of its exposure.
@@ -212,7 +215,7 @@ struct FakeGigECameras::Impl {
                   ":3956 (port in use, or the address is missing: more than one camera needs "
                   "EnterPrivateNetworkNamespace())");
     }
-    cam->gv = gv;
+    cam->gv.store(gv, std::memory_order_release);
     ArvFakeCamera* fake = arv_gv_fake_camera_get_fake_camera(gv);
     arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_WIDTH, static_cast<guint32>(options.width));
     arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_HEIGHT, static_cast<guint32>(options.height));
