@@ -103,7 +103,8 @@ class NodeServer {
 
   // Serves until `stop` is set; `status` (may be empty) is called about once a second from this thread.
   void Run(const std::atomic<bool>& stop, const std::function<void(const NodeServerStats&)>& status = {});
-  NodeServerStats Stats() const;  // thread-safe: may be called while Run serves on another thread
+  // Thread-safe: may be called while Run serves on another thread.
+  NodeServerStats Stats() const;
   std::string endpoint() const;  // the bound endpoint (the real port when `listen` asked for port 0 / *)
 
  private:
