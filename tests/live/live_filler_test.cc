@@ -180,7 +180,7 @@ TEST(LiveFiller, ASegmentPredictionOfAStillSupportTakesTheMotionFactorsFloor) {
   LiveFiller filler(o);
   std::vector<int> held(markers);
   for (int m = 0; m < markers; ++m) held[m] = m;
-  const auto rigid = [](int m, int f) {
+  const auto rigid = [](int m, int f) -> Eigen::Vector3d {
     const double t = f / 120.0;
     const Eigen::Vector3d local(0.1 * std::cos(1.1 * m), 0.1 * std::sin(1.1 * m), 0.03 * m);
     return Eigen::Vector3d(0.2 * t, 0.0, 1.0) + Eigen::AngleAxisd(0.8 * t, Eigen::Vector3d::UnitZ()) * local;
