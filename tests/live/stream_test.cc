@@ -65,14 +65,22 @@ TEST(LiveStreamUrl, WritesWhatItReads) {
 }
 
 TEST(LiveStreamUrl, BadUrlsSayWhatIsWrong) {
-  EXPECT_NE(UrlError("tcp://host:1").find("expected udp://HOST:PORT or osc://HOST:PORT"), std::string::npos);
+  EXPECT_NE(UrlError("tcp://host:1").find("expected udp://HOST:PORT, osc://HOST:PORT, vrpn://[ADDR][:PORT] or "
+                                          "natnet://[ADDR]"),
+            std::string::npos);
+  EXPECT_NE(UrlError("vrpn://host:1").find("vrpn:// is a server"), std::string::npos);
   EXPECT_NE(UrlError("udp://host").find("expected HOST:PORT"), std::string::npos);
   EXPECT_NE(UrlError("udp://::1:9000").find("IPv6 address goes in brackets"), std::string::npos);
   EXPECT_NE(UrlError("udp://:9000").find("the host is empty"), std::string::npos);
   EXPECT_NE(UrlError("udp://h:0").find("port '0' is not a whole number in 1..65535"), std::string::npos);
   EXPECT_NE(UrlError("udp://h:12x").find("port '12x'"), std::string::npos);
-  EXPECT_NE(UrlError("udp://h:1?mtu=20").find("max_datagram_bytes 20 is not 0 or in 512..65507"), std::string::npos);
-  EXPECT_NE(UrlError("osc://h:1?mtu=100").find("512..65507 for osc"), std::string::npos);
+  // The key the user wrote, not the options field behind it.
+  EXPECT_NE(UrlError("udp://h:1?mtu=20").find("mtu '20' is not 0 (the default) or a number of bytes in 512..65507"),
+            std::string::npos);
+  EXPECT_NE(UrlError("osc://h:1?mtu=100").find("mtu '100' is not 0 (the default) or a number of bytes in 512..65507 "
+                                               "for osc"),
+            std::string::npos);
+  EXPECT_EQ(UrlError("osc://h:1?mtu=100").find("max_datagram_bytes"), std::string::npos);
   EXPECT_NE(UrlError("udp://h:1?colour=red").find("unknown option 'colour'"), std::string::npos);
   EXPECT_NE(UrlError("udp://h:1?version=3").find("version"), std::string::npos);
   EXPECT_NE(UrlError("osc://h:1?version=2").find("unknown option 'version'"), std::string::npos);
@@ -80,6 +88,19 @@ TEST(LiveStreamUrl, BadUrlsSayWhatIsWrong) {
   EXPECT_NE(UrlError("osc://h:1?dialect=vicon").find("expected glint or natnet"), std::string::npos);
   EXPECT_NE(UrlError("udp://[::1:9000").find("[IPV6]:PORT"), std::string::npos);
   EXPECT_EQ(UrlError("udp://h:1"), "");
+}
+
+TEST(LiveStream, UnknownSchemeListsEveryStream) {
+  for (const std::string url : {"tcp://host:1", "host:1", "VRPN://host"}) {
+    try {
+      OpenLiveStream(url);
+      FAIL() << "expected glint::Error for " << url;
+    } catch (const Error& e) {
+      EXPECT_EQ(std::string(e.what()), "live stream URL '" + url +
+                                           "': expected udp://HOST:PORT, osc://HOST:PORT, vrpn://[ADDR][:PORT] or "
+                                           "natnet://[ADDR]");
+    }
+  }
 }
 
 TEST(LiveStream, UnresolvableHostIsAClearError) {
