@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -33,6 +35,63 @@ struct View {
     return cv::Point(static_cast<int>(std::lround(x)), static_cast<int>(std::lround(y)));
   }
 };
+
+// A camera's label: its text and the camera's centre in the picture.
+struct Label {
+  std::string text;
+  cv::Point anchor;
+};
+
+constexpr int kLabelFont = cv::FONT_HERSHEY_SIMPLEX;
+constexpr double kLabelScale = 0.45;
+constexpr int kLabelGap = 6;  // px between a camera and its label, and between two labels
+
+// The label's box on the side of the camera away from the view's middle (so that it reads outward,
+// off the frustum), moved inside the view.
+cv::Rect OutwardBox(const cv::Point& anchor, const cv::Size& text, const cv::Rect& area) {
+  const cv::Point middle(area.x + area.width / 2, area.y + area.height / 2);
+  const int x = anchor.x >= middle.x ? anchor.x + kLabelGap : anchor.x - kLabelGap - text.width;
+  const int y = anchor.y > middle.y ? anchor.y + kLabelGap : anchor.y - kLabelGap - text.height;
+  const int right = area.x + area.width - text.width - 2;
+  const int bottom = area.y + area.height - text.height - 2;
+  return cv::Rect(std::clamp(x, area.x + 2, std::max(area.x + 2, right)),
+                  std::clamp(y, area.y + 2, std::max(area.y + 2, bottom)),
+                  text.width,
+                  text.height);
+}
+
+bool Overlaps(const cv::Rect& box, const std::vector<cv::Rect>& taken) {
+  const cv::Rect padded(box.x - kLabelGap / 2, box.y - kLabelGap / 2, box.width + kLabelGap, box.height + kLabelGap);
+  return std::any_of(taken.begin(), taken.end(), [&](const cv::Rect& t) { return (padded & t).area() > 0; });
+}
+
+// Draws the labels inside `area`, each outward of its camera, stepping a label down (then up) past
+// the ones already placed when they would overlap, as cameras stacked in one view do.
+void DrawLabels(cv::Mat& img, const std::vector<Label>& labels, const cv::Rect& area) {
+  std::vector<cv::Rect> taken;
+  for (const Label& label : labels) {
+    int baseline = 0;
+    const cv::Size text = cv::getTextSize(label.text, kLabelFont, kLabelScale, 1, &baseline);
+    const cv::Size box_size(text.width, text.height + baseline);
+    const cv::Rect first = OutwardBox(label.anchor, box_size, area);
+    cv::Rect box = first;
+    const int step = box_size.height + kLabelGap;
+    for (int k = 1; Overlaps(box, taken) && k <= 2 * area.height / step; ++k) {
+      const int dy = (k + 1) / 2 * step * (k % 2 == 1 ? 1 : -1);  // down, up, further down, ...
+      box = first + cv::Point(0, dy);
+      if (box.y < area.y + 2 || box.br().y > area.br().y - 2) box = first;
+    }
+    taken.push_back(box);
+    cv::putText(img,
+                label.text,
+                cv::Point(box.x, box.y + text.height),
+                kLabelFont,
+                kLabelScale,
+                cv::Scalar(40, 40, 40),
+                1,
+                cv::LINE_AA);
+  }
+}
 
 }  // namespace
 
@@ -108,6 +167,7 @@ void WriteReportPng(const std::string& path, const CalibrationReport& rep) {
     view.scale = 0.8 * std::min(view.area.width, view.area.height) / span;
     cv::rectangle(img, view.area, cv::Scalar(200, 200, 200), 1);
     for (const auto& p : rep.points) cv::circle(img, view.Map(p), 1, cv::Scalar(180, 150, 120), cv::FILLED);
+    std::vector<Label> labels;
     for (int c = 0; c < rep.rig.NumCameras(); ++c) {
       const Camera& cam = rep.rig.cameras[c];
       const double rms = c < static_cast<int>(rep.cameras.size()) ? rep.cameras[c].rms_px : 0.0;
@@ -131,9 +191,9 @@ void WriteReportPng(const std::string& path, const CalibrationReport& rep) {
       }
       char label[96];
       std::snprintf(label, sizeof(label), "%s %.2fpx", cam.name.c_str(), rms);
-      cv::putText(
-          img, label, o + cv::Point(6, -6), cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(40, 40, 40), 1, cv::LINE_AA);
+      labels.push_back({label, o});
     }
+    DrawLabels(img, labels, view.area);
   }
   cv::putText(img,
               "top (x right, y up)",
