@@ -37,6 +37,20 @@ void CheckOutputFile(const std::string& flag, const std::string& path) {
     throw Error(flag + " " + path + ": the folder " + parent.string() + " is not writable");
 }
 
+void CheckOutputFolder(const std::string& flag, const std::string& path) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::path folder = fs::absolute(fs::path(path), ec).lexically_normal();
+  fs::path existing = folder;
+  while (!fs::exists(existing, ec) && existing.has_relative_path()) existing = existing.parent_path();
+  if (existing == folder && !fs::is_directory(existing, ec))
+    throw Error(flag + " " + path + ": is a file; expected a folder");
+  if (!fs::is_directory(existing, ec))
+    throw Error(flag + " " + path + ": " + existing.string() + " is a file, so the folder cannot be made");
+  if (::access(existing.c_str(), W_OK) != 0)
+    throw Error(flag + " " + path + ": the folder " + existing.string() + " is not writable");
+}
+
 Rig ReadRigForUse(const std::string& path) {
   Rig rig = ReadRig(path);
   try {

@@ -18,6 +18,10 @@ CLI::Validator FiniteRange(double lo, double hi);
 // writable); nothing is left behind.
 void CheckOutputFile(const std::string& flag, const std::string& path);
 
+// Throws glint::Error naming `flag` unless `path` is a writable folder or can be created as one (no
+// file in the way; its nearest existing ancestor is a writable folder); nothing is created.
+void CheckOutputFolder(const std::string& flag, const std::string& path);
+
 // ReadRig(path), and the camera fields the pipeline reads later checked now, naming the file: each
 // camera's "mirrored" (capture/mirrored_cameras.h) and "time_offset_s" (reconstruct/time_alignment.h).
 Rig ReadRigForUse(const std::string& path);

@@ -33,6 +33,7 @@ struct StudioArgs {
 
 void RunStudio(const StudioArgs& a) {
   if (!a.refined_rig.empty()) CheckOutputFile("--refined-rig", a.refined_rig);  // at start, as glint live does
+  if (!a.record_to.empty()) CheckOutputFolder("--record-to", a.record_to);
   studio::StudioOptions o;
   o.rig_path = a.rig;
   o.recording = a.recording;

@@ -23,6 +23,12 @@ add_test(NAME cli.studio_refined_rig_folder_missing
 set_tests_properties(cli.studio_refined_rig_folder_missing PROPERTIES
                      PASS_REGULAR_EXPRESSION "--refined-rig /nonexistent-folder/rig.json: the folder /nonexistent-folder does not exist"
                      TIMEOUT 30)
+# --record-to is a folder the page's takes go in: a file there was accepted and failed at the first take.
+add_test(NAME cli.studio_record_to_is_a_file
+         COMMAND glint studio --recording /nonexistent-folder/take --record-to ${PROJECT_SOURCE_DIR}/data/rigs/ring4.json)
+set_tests_properties(cli.studio_record_to_is_a_file PROPERTIES
+                     PASS_REGULAR_EXPRESSION "--record-to [^ ]*data/rigs/ring4.json: is a file; expected a folder"
+                     TIMEOUT 30)
 # A body name is part of its pose file's name (OUT.<name>.csv): a / was refused only after the work.
 add_test(NAME cli.rigid_body_name_with_slash
          COMMAND glint reconstruct --define-rigid-body a/b --markers M1,M2,M3 /nonexistent-folder/t.c3d --out body.json)
