@@ -195,7 +195,7 @@ struct WandArgs {
 Rig StartingRig(const WandArgs& a) {
   Rig base;
   if (!a.rig_guess.empty()) {
-    base = ReadRig(a.rig_guess);
+    base = ReadRigForUse(a.rig_guess);
   } else {
     const RecordingIndex index = ReadRecordingIndex(a.recording);
     base = index.has_rig ? index.rig : calibration::RigFromRecordingImages(index);
@@ -459,7 +459,7 @@ struct FloorArgs {
 
 void RunFloor(const FloorArgs& a) {
   Progress progress(a.quiet);
-  const Rig rig = ReadRig(a.rig);
+  const Rig rig = ReadRigForUse(a.rig);
   const std::vector<Eigen::Vector3d> known = LFrameMarkerPositions(a.lframe_points);
   progress.Say("reading the L-frame blobs of " + a.lframe);
   const auto frames = capture::RecordingBlobs(capture::RecordingBlobsOptions(), rig, a.lframe);

@@ -5,6 +5,7 @@
 #include <atomic>
 #include <csignal>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 #include <string>
 #include <vector>
@@ -13,6 +14,7 @@
 
 #include "apps/commands.h"
 #include "apps/flag_checks.h"
+#include "core/recording.h"
 #include "nodes/node_source.h"
 #include "studio/studio.h"
 #include "studio/web_server.h"
@@ -30,6 +32,19 @@ struct StudioArgs {
   double speed = 1.0;
   bool no_loop = false;
 };
+
+// The rig file the studio will run on (its --rig, else the recording's rig.json, as studio::Studio
+// chooses), read as glint live reads it: bad camera fields are refused at start naming the file.
+// Nothing to check in setup mode, where the page writes the rig.
+void CheckStudioRig(const studio::StudioOptions& o) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (!o.rig_path.empty() && fs::exists(o.rig_path, ec)) {
+    ReadRigForUse(o.rig_path);
+  } else if (!o.recording.empty() && fs::is_regular_file(fs::path(o.recording) / kRecordingRigFile, ec)) {
+    ReadRigForUse((fs::path(o.recording) / kRecordingRigFile).string());
+  }
+}
 
 void RunStudio(const StudioArgs& a) {
   if (!a.refined_rig.empty()) CheckOutputFile("--refined-rig", a.refined_rig);  // at start, as glint live does
@@ -58,6 +73,7 @@ void RunStudio(const StudioArgs& a) {
   const auto old_int = std::signal(SIGINT, OnStudioInterrupt);
   const auto old_term = std::signal(SIGTERM, OnStudioInterrupt);
   for (bool again = true; again;) {
+    CheckStudioRig(o);
     auto s = std::make_unique<studio::Studio>(o);
     std::printf("glint studio: open %s\n", s->Url().c_str());
     std::fflush(stdout);

@@ -51,3 +51,13 @@ add_test(NAME cli.info_rig_mirrored_not_boolean COMMAND glint info ${CMAKE_CURRE
 set_tests_properties(cli.info_rig_mirrored_not_boolean PROPERTIES
                      PASS_REGULAR_EXPRESSION "rig_mirrored_yes.json: rig camera \"cam1\": \"mirrored\" is \"yes\"; expected true"
                      TIMEOUT 30)
+# studio and calibrate read the rig the same way (before, studio asked for the first camera's source).
+add_test(NAME cli.studio_rig_mirrored_not_boolean COMMAND glint studio --rig ${CMAKE_CURRENT_SOURCE_DIR}/rig_mirrored_yes.json)
+set_tests_properties(cli.studio_rig_mirrored_not_boolean PROPERTIES
+                     PASS_REGULAR_EXPRESSION "rig_mirrored_yes.json: rig camera \"cam1\": \"mirrored\" is \"yes\"; expected true"
+                     TIMEOUT 30)
+add_test(NAME cli.calibrate_floor_rig_mirrored_not_boolean
+         COMMAND glint calibrate floor ${CMAKE_CURRENT_SOURCE_DIR}/rig_mirrored_yes.json /nonexistent-folder/lframe --out x.json)
+set_tests_properties(cli.calibrate_floor_rig_mirrored_not_boolean PROPERTIES
+                     PASS_REGULAR_EXPRESSION "rig_mirrored_yes.json: rig camera \"cam1\": \"mirrored\" is \"yes\"; expected true"
+                     TIMEOUT 30)
