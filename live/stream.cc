@@ -23,8 +23,7 @@ constexpr int kDefaultOscDatagramBytes = 8192;
 const char* Scheme(StreamProtocol protocol) { return protocol == StreamProtocol::kUdp ? "udp" : "osc"; }
 
 // Every scheme OpenLiveStream accepts, as the user writes them.
-constexpr const char* kEveryStreamScheme =
-    "udp://HOST:PORT, osc://HOST:PORT, vrpn://[ADDR][:PORT] or natnet://[ADDR]";
+constexpr const char* kEveryStreamScheme = "udp://HOST:PORT, osc://HOST:PORT, vrpn://[ADDR][:PORT] or natnet://[ADDR]";
 
 bool StartsWith(const std::string& text, const char* prefix) { return text.rfind(prefix, 0) == 0; }
 
@@ -59,8 +58,9 @@ void ParseQuery(const std::string& url, const std::string& query, LiveStreamOpti
           static_cast<int>(o->protocol == StreamProtocol::kUdp ? kUdpMinDatagramBytes : kOscMinDatagramBytes);
       o->max_datagram_bytes = ParseInt(url, "mtu", value, 0, static_cast<int>(kUdpMaxDatagramBytes));
       if (o->max_datagram_bytes != 0 && o->max_datagram_bytes < min_bytes) {
-        BadUrl(url, "mtu '" + value + "' is not 0 (the default) or a number of bytes in " + std::to_string(min_bytes) +
-                        ".." + std::to_string(kUdpMaxDatagramBytes) + " for " + Scheme(o->protocol));
+        BadUrl(url,
+               "mtu '" + value + "' is not 0 (the default) or a number of bytes in " + std::to_string(min_bytes) +
+                   ".." + std::to_string(kUdpMaxDatagramBytes) + " for " + Scheme(o->protocol));
       }
     } else if (key == "ttl") {
       o->multicast_ttl = ParseInt(url, "ttl", value, 0, 255);
@@ -207,8 +207,10 @@ LiveStreamOptions ParseLiveStreamUrl(const std::string& url) {
   } else if (scheme == "osc") {
     o.protocol = StreamProtocol::kOsc;
   } else if (scheme == "vrpn" || scheme == "natnet") {
-    BadUrl(url, scheme + ":// is a server that clients connect to, not a datagram stream: expected udp://HOST:PORT "
-                         "or osc://HOST:PORT");
+    BadUrl(url,
+           scheme +
+               ":// is a server that clients connect to, not a datagram stream: expected udp://HOST:PORT "
+               "or osc://HOST:PORT");
   } else {
     BadUrl(url, std::string("expected ") + kEveryStreamScheme);
   }
@@ -268,7 +270,8 @@ std::unique_ptr<LiveStream> OpenLiveStream(const LiveStreamOptions& options) {
 std::unique_ptr<LiveStream> OpenLiveStream(const std::string& url) {
   if (StartsWith(url, "vrpn://")) return OpenVrpnServer(ParseVrpnUrl(url));
   if (StartsWith(url, "natnet://")) return OpenNatNetServer(ParseNatNetUrl(url));
-  if (!StartsWith(url, "udp://") && !StartsWith(url, "osc://")) BadUrl(url, std::string("expected ") + kEveryStreamScheme);
+  if (!StartsWith(url, "udp://") && !StartsWith(url, "osc://"))
+    BadUrl(url, std::string("expected ") + kEveryStreamScheme);
   return OpenLiveStream(ParseLiveStreamUrl(url));
 }
 

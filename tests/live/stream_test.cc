@@ -65,8 +65,9 @@ TEST(LiveStreamUrl, WritesWhatItReads) {
 }
 
 TEST(LiveStreamUrl, BadUrlsSayWhatIsWrong) {
-  EXPECT_NE(UrlError("tcp://host:1").find("expected udp://HOST:PORT, osc://HOST:PORT, vrpn://[ADDR][:PORT] or "
-                                          "natnet://[ADDR]"),
+  EXPECT_NE(UrlError("tcp://host:1")
+                .find("expected udp://HOST:PORT, osc://HOST:PORT, vrpn://[ADDR][:PORT] or "
+                      "natnet://[ADDR]"),
             std::string::npos);
   EXPECT_NE(UrlError("vrpn://host:1").find("vrpn:// is a server"), std::string::npos);
   EXPECT_NE(UrlError("udp://host").find("expected HOST:PORT"), std::string::npos);
@@ -77,8 +78,9 @@ TEST(LiveStreamUrl, BadUrlsSayWhatIsWrong) {
   // The key the user wrote, not the options field behind it.
   EXPECT_NE(UrlError("udp://h:1?mtu=20").find("mtu '20' is not 0 (the default) or a number of bytes in 512..65507"),
             std::string::npos);
-  EXPECT_NE(UrlError("osc://h:1?mtu=100").find("mtu '100' is not 0 (the default) or a number of bytes in 512..65507 "
-                                               "for osc"),
+  EXPECT_NE(UrlError("osc://h:1?mtu=100")
+                .find("mtu '100' is not 0 (the default) or a number of bytes in 512..65507 "
+                      "for osc"),
             std::string::npos);
   EXPECT_EQ(UrlError("osc://h:1?mtu=100").find("max_datagram_bytes"), std::string::npos);
   EXPECT_NE(UrlError("udp://h:1?colour=red").find("unknown option 'colour'"), std::string::npos);
@@ -96,9 +98,10 @@ TEST(LiveStream, UnknownSchemeListsEveryStream) {
       OpenLiveStream(url);
       FAIL() << "expected glint::Error for " << url;
     } catch (const Error& e) {
-      EXPECT_EQ(std::string(e.what()), "live stream URL '" + url +
-                                           "': expected udp://HOST:PORT, osc://HOST:PORT, vrpn://[ADDR][:PORT] or "
-                                           "natnet://[ADDR]");
+      EXPECT_EQ(std::string(e.what()),
+                "live stream URL '" + url +
+                    "': expected udp://HOST:PORT, osc://HOST:PORT, vrpn://[ADDR][:PORT] or "
+                    "natnet://[ADDR]");
     }
   }
 }
