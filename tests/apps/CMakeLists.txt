@@ -23,6 +23,12 @@ add_test(NAME cli.studio_refined_rig_folder_missing
 set_tests_properties(cli.studio_refined_rig_folder_missing PROPERTIES
                      PASS_REGULAR_EXPRESSION "--refined-rig /nonexistent-folder/rig.json: the folder /nonexistent-folder does not exist"
                      TIMEOUT 30)
+# --record-to is a folder the page's takes go in: a file there was accepted and failed at the first take.
+add_test(NAME cli.studio_record_to_is_a_file
+         COMMAND glint studio --recording /nonexistent-folder/take --record-to ${PROJECT_SOURCE_DIR}/data/rigs/ring4.json)
+set_tests_properties(cli.studio_record_to_is_a_file PROPERTIES
+                     PASS_REGULAR_EXPRESSION "--record-to [^ ]*data/rigs/ring4.json: is a file; expected a folder"
+                     TIMEOUT 30)
 # A body name is part of its pose file's name (OUT.<name>.csv): a / was refused only after the work.
 add_test(NAME cli.rigid_body_name_with_slash
          COMMAND glint reconstruct --define-rigid-body a/b --markers M1,M2,M3 /nonexistent-folder/t.c3d --out body.json)
@@ -43,5 +49,15 @@ set_tests_properties(cli.calibrate_wand_negative_focal PROPERTIES
 # name, and glint info did not check it at all.
 add_test(NAME cli.info_rig_mirrored_not_boolean COMMAND glint info ${CMAKE_CURRENT_SOURCE_DIR}/rig_mirrored_yes.json)
 set_tests_properties(cli.info_rig_mirrored_not_boolean PROPERTIES
+                     PASS_REGULAR_EXPRESSION "rig_mirrored_yes.json: rig camera \"cam1\": \"mirrored\" is \"yes\"; expected true"
+                     TIMEOUT 30)
+# studio and calibrate read the rig the same way (before, studio asked for the first camera's source).
+add_test(NAME cli.studio_rig_mirrored_not_boolean COMMAND glint studio --rig ${CMAKE_CURRENT_SOURCE_DIR}/rig_mirrored_yes.json)
+set_tests_properties(cli.studio_rig_mirrored_not_boolean PROPERTIES
+                     PASS_REGULAR_EXPRESSION "rig_mirrored_yes.json: rig camera \"cam1\": \"mirrored\" is \"yes\"; expected true"
+                     TIMEOUT 30)
+add_test(NAME cli.calibrate_floor_rig_mirrored_not_boolean
+         COMMAND glint calibrate floor ${CMAKE_CURRENT_SOURCE_DIR}/rig_mirrored_yes.json /nonexistent-folder/lframe --out x.json)
+set_tests_properties(cli.calibrate_floor_rig_mirrored_not_boolean PROPERTIES
                      PASS_REGULAR_EXPRESSION "rig_mirrored_yes.json: rig camera \"cam1\": \"mirrored\" is \"yes\"; expected true"
                      TIMEOUT 30)
