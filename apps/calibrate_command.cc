@@ -225,6 +225,22 @@ std::string ScaleLine(const calibration::RigCalibration& r) {
   return "ARBITRARY SCALE (the unit is " + r.scale_unit + ", not a metre)";
 }
 
+// The warning for focal lengths the recording leaves weakly determined (WandResult::focal_weak).
+void PrintWeakFocal(const calibration::RigCalibration& r) {
+  double worst = 0.0;
+  for (int c = 0; c < r.rig.NumCameras(); ++c)
+    worst = std::max(worst, r.wand.cameras[c].focal_sigma_px / r.rig.cameras[c].intrinsics.fx);
+  std::printf("  WARNING: the focal lengths are weakly determined by this recording (sd up to %.1f %% of f).\n",
+              100.0 * worst);
+  if (!r.wand.scale_known)
+    std::printf(
+        "  With a one-marker wand the focal length trades off against the scene's depth: the camera\n"
+        "  positions can be off by several per cent, whatever sets the scale (L-frame, --scale-distance).\n");
+  std::printf(
+      "  Fix the focal lengths from an intrinsics calibration (glint calibrate intrinsics, then --rig-guess\n"
+      "  RIG --fixed-intrinsics), or record a three-marker wand too (this recording then goes with --wand1).\n");
+}
+
 void PrintCalibration(const calibration::RigCalibration& r) {
   const calibration::WandResult& w = r.wand;
   std::printf("wand calibration: %d cameras, RMS %.3f px, %s, %.2f s\n",
@@ -241,23 +257,34 @@ void PrintCalibration(const calibration::RigCalibration& r) {
         r.wand_check_samples,
         w.wand_error_mean_mm,
         w.wand_error_std_mm);
-  std::printf(
-      "  %-10s %8s %8s %9s %8s %8s  %s\n", "camera", "samples", "rejected", "coverage", "RMS px", "f px", "centre (m)");
+  std::printf("  %-10s %8s %8s %9s %8s %8s %8s  %s\n",
+              "camera",
+              "samples",
+              "rejected",
+              "coverage",
+              "RMS px",
+              "f px",
+              "f sd px",
+              "centre (m)");
   for (int c = 0; c < r.rig.NumCameras(); ++c) {
     const calibration::CameraStats& s = w.cameras[c];
     const Camera& cam = r.rig.cameras[c];
     const Eigen::Vector3d p = cam.CentreInWorld();
-    std::printf("  %-10s %8d %8d %8.0f%% %8.3f %8.1f  (%.3f, %.3f, %.3f)\n",
+    char sd[32] = "-";
+    if (s.focal_sigma_px > 0.0) std::snprintf(sd, sizeof sd, "%.2f", s.focal_sigma_px);
+    std::printf("  %-10s %8d %8d %8.0f%% %8.3f %8.1f %8s  (%.3f, %.3f, %.3f)\n",
                 s.name.c_str(),
                 s.samples,
                 s.rejected,
                 100.0 * s.grid.Coverage(),
                 s.rms_px,
                 cam.intrinsics.fx,
+                sd,
                 p.x(),
                 p.y(),
                 p.z());
   }
+  if (w.focal_weak) PrintWeakFocal(r);
   if (w.time_offset_rounds > 0) {
     std::printf("  time offsets (exposure after %s's, from the wand's motion, %d rounds, frame period %.3f ms):",
                 r.rig.cameras[0].name.c_str(),

@@ -1,5 +1,6 @@
 #include "calibration/bundle_covariance.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -179,6 +180,16 @@ std::optional<CalibrationCovariance> BundleCovariance::CameraCovariance(int c,
     if (offset[d] >= 0 && d < static_cast<int>(names.size()))
       out.cross[names[d]] = joint.block(offset[c], offset[d], n, n);
   return out;
+}
+
+std::optional<double> BundleCovariance::IntrinsicSigma(int c, int intrinsic) const {
+  if (!usable || c < 0 || c >= static_cast<int>(offset.size()) || offset[c] < 0) return std::nullopt;
+  for (size_t k = 0; k < intrinsics.size(); ++k)
+    if (intrinsics[k] == intrinsic) {
+      const int row = offset[c] + 6 + static_cast<int>(k);
+      return std::sqrt(std::max(joint(row, row), 0.0));
+    }
+  return std::nullopt;
 }
 
 void AttachCalibrationCovariance(const BundleCovariance& covariance, Rig* rig) {

@@ -42,6 +42,9 @@ struct BundleCovariance {
 
   // Camera c's covariance with its cross blocks to the later cameras, named by `names` (rig order).
   std::optional<CalibrationCovariance> CameraCovariance(int c, const std::vector<std::string>& names) const;
+  // The standard deviation of camera c's intrinsic `intrinsic` (index into the 9: 0 fx, 1 fy, ...)
+  // when the solve refined it and the covariance is usable.
+  std::optional<double> IntrinsicSigma(int c, int intrinsic) const;
 };
 
 // The covariance at the problem's current values, for the same options (refined intrinsics, gauge)

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <map>
+#include <optional>
 #include <sstream>
 
 #include "calibration/board_timing.h"
@@ -404,6 +405,7 @@ std::string WandOptions::Check() const {
   if (time_offset_rounds < 1) return std::string("wand calibration: time_offset_rounds must be >= 1");
   if (!(time_offset_tolerance >= 0.0)) return std::string("wand calibration: time_offset_tolerance must be >= 0");
   if (!(max_time_offset > 0.0)) return std::string("wand calibration: max_time_offset must be > 0 (frames)");
+  if (std::string problem = positive(weak_focal_fraction, "weak_focal_fraction"); !problem.empty()) return problem;
   return {};
 }
 
@@ -665,6 +667,17 @@ BundleSummary SolveWithOutlierRounds(const WandOptions& options, const BundleOpt
 
 // The calibrated rig and the figures per camera: samples, rejections, RMS, coverage. Throws for a
 // non-finite solution.
+// Each camera's focal-length sigma from the covariance and whether any is weakly determined
+// (WandOptions::weak_focal_fraction).
+void FocalResults(const WandOptions& options, WandResult* result) {
+  for (int c = 0; c < static_cast<int>(result->cameras.size()); ++c) {
+    const std::optional<double> sigma = result->covariance.IntrinsicSigma(c, 0);
+    if (!sigma) continue;
+    result->cameras[c].focal_sigma_px = *sigma;
+    if (*sigma > options.weak_focal_fraction * result->rig.cameras[c].intrinsics.fx) result->focal_weak = true;
+  }
+}
+
 void CameraResults(const WandOptions& options, const Rig& initial, const WandProblem& wp, WandResult* result) {
   const BundleProblem& bp = wp.bp;
   const int N = initial.NumCameras();
@@ -902,6 +915,7 @@ WandResult CalibrateWand(const WandOptions& options,
     result.covariance = ComputeBundleCovariance(ba, wp.bp);
     AttachCalibrationCovariance(result.covariance, &result.rig);
     AttachWandNoise(result.covariance, &result.rig);
+    FocalResults(options, &result);
   }
   if (options.estimate_time_offsets) TimeOffsetResults(time_offsets, result.frame_period_s, &result);
   WandLengthResults(spec ? spec->Length() : 0.0, wp, &result);

@@ -105,6 +105,12 @@ struct WandOptions {
   // The calibration's own uncertainty: each camera's pose and refined intrinsics covariance from the
   // last bundle adjustment (bundle_covariance.h), written into the rig ("calibration_covariance").
   bool covariance = true;
+  // A camera's focal length counts as weakly determined (WandResult::focal_weak) when its standard
+  // deviation exceeds this fraction of it. A one-marker wand alone with the focal lengths free can
+  // leave them coupled to the scene's depth: on a rendered 4-camera ring (300 frames, 21-25 % of each
+  // image covered) sigma 25.5 px of 550 (4.6 %), the result 8 px low and the camera ring 5 % small
+  // once the L-frame sets the scale; a three-marker wand on the same ring: 0.06 px.
+  double weak_focal_fraction = 0.005;
 
   [[nodiscard]] std::string Check() const;  // empty if usable, else what is wrong (core/options.h)
 };
@@ -134,6 +140,9 @@ struct CameraStats {
   double rms_px = 0.0;         // RMS reprojection error of the inliers, pixels
   CoverageGrid grid;           // inlier samples over the image
   double time_offset_s = 0.0;  // WandOptions::estimate_time_offsets: exposes this long after camera 0, s
+  // The standard deviation of the calibrated fx from the covariance (WandOptions::covariance), px; 0
+  // when the focal length was held or there is no covariance.
+  double focal_sigma_px = 0.0;
 };
 
 struct WandResult {
@@ -160,6 +169,9 @@ struct WandResult {
                                           // empty with use_initial_poses
   BundleSummary bundle;                   // the last solve
   BundleCovariance covariance;            // its covariance (WandOptions::covariance)
+  // Some camera's focal_sigma_px exceeds WandOptions::weak_focal_fraction of its focal length: the
+  // recording does not pin the focal lengths down, and with them the rig's depth and scale.
+  bool focal_weak = false;
   int time_offset_rounds = 0;             // estimate-correct-solve rounds run (estimate_time_offsets)
   double frame_period_s = 0.0;            // the recordings' frame period (from their timestamps), s
   int inlier_observations = 0;            // marker observations in the last solve (2 residuals each)

@@ -166,6 +166,11 @@ TEST(OneMarkerWand, ScaleFromTheLFrame) {
   EXPECT_EQ(r.scale, ScaleSource::kLFrame);
   EXPECT_TRUE(r.has_floor);
   ExpectAccurate(r, "one-marker wand + L-frame");
+  // 2000 frames over 8 cameras pin the focal lengths down (unlike 300 over a small 4-camera ring,
+  // one_marker_focal_test.cc).
+  std::printf("  focal sd cam0 %.3f px of %.1f\n", r.wand.cameras[0].focal_sigma_px, r.rig.cameras[0].intrinsics.fx);
+  EXPECT_GT(r.wand.cameras[0].focal_sigma_px, 0.0);
+  EXPECT_FALSE(r.wand.focal_weak);
   // The L-frame's 0.4 m arm sets the scale to 0.2 % (measured: 1.0016), and the floor frame is the
   // truth's world frame: every camera within 2 cm of where it is, in metres.
   EXPECT_NEAR(CompareRigs(truth, r.rig, true).reference_from_estimate.scale, 1.0, 0.003);
