@@ -232,10 +232,11 @@ void PrintWeakFocal(const calibration::RigCalibration& r) {
     worst = std::max(worst, r.wand.cameras[c].focal_sigma_px / r.rig.cameras[c].intrinsics.fx);
   std::printf("  WARNING: the focal lengths are weakly determined by this recording (sd up to %.1f %% of f).\n",
               100.0 * worst);
-  if (!r.wand.scale_known)
+  if (r.scale == calibration::ScaleSource::kLFrame)
     std::printf(
-        "  With a one-marker wand the focal length trades off against the scene's depth: the camera\n"
-        "  positions can be off by several per cent, whatever sets the scale (L-frame, --scale-distance).\n");
+        "  The L-frame is triangulated with these focal lengths: the scale it gives can be off by several\n"
+        "  per cent (a 1.5 %% focal error made it 5 %% off on a 4-camera ring); a measured distance between\n"
+        "  two camera centres (--scale-distance) does not depend on them.\n");
   std::printf(
       "  Fix the focal lengths from an intrinsics calibration (glint calibrate intrinsics, then --rig-guess\n"
       "  RIG --fixed-intrinsics), or record a three-marker wand too (this recording then goes with --wand1).\n");

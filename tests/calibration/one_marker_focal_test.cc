@@ -4,7 +4,9 @@
 // the ring 5 % small with RMS 0.018 px, i.e. the data fit as well as the truth does). The same take
 // here as projected centroids: the calibration must say so (WandResult::focal_weak, each camera's
 // focal_sigma_px, with the truth inside its 3 sigma), and with the true focal length held the L-frame
-// must give the cameras where they are.
+// must give the cameras where they are. The camera layout itself is right up to a similarity (the
+// rendered take: 0.6 mm); what the focal length's error moves is the scale the L-frame gives (it is
+// triangulated with these focal lengths: the rendered take's 1.5 % low focal made it 5 % large).
 
 #include <cmath>
 #include <cstdio>
@@ -14,6 +16,7 @@
 
 #include "calibration/calibration_session.h"
 #include "calibration/floor.h"
+#include "calibration/rig_comparison.h"
 #include "capture/synthetic/rig_layouts.h"
 #include "capture/synthetic/scenes.h"
 #include "core/camera.h"
@@ -87,9 +90,15 @@ TEST(OneMarkerFocal, SmallRingSaysTheFocalLengthIsWeaklyDetermined) {
   const Rig truth = SmallRing();
   const RigCalibration r = Calibrate(RigCalibrationOptions(), 560.0);  // focal, k1, k2 refined
   const double error_m = MaxCentreError(truth, r.rig);
-  std::printf("one-marker wand, 4-camera 640x512 ring, focal free: centres up to %.3f m off, RMS %.3f px\n",
-              error_m,
-              r.wand.rms_px);
+  const RigComparison similar = CompareRigs(truth, r.rig, true);
+  std::printf(
+      "one-marker wand, 4-camera 640x512 ring, focal free: centres up to %.3f m off, %.4f m after a similarity "
+      "(scale %.4f), RMS %.3f px\n",
+      error_m,
+      similar.max_centre_error_m,
+      similar.reference_from_estimate.scale,
+      r.wand.rms_px);
+  EXPECT_LT(similar.max_centre_error_m, 0.005);  // the layout is right; its scale is not pinned down
   EXPECT_EQ(r.scale, ScaleSource::kLFrame);
   EXPECT_TRUE(r.wand.focal_weak);
   for (int c = 0; c < truth.NumCameras(); ++c) {
