@@ -169,9 +169,6 @@ struct WandResult {
                                           // empty with use_initial_poses
   BundleSummary bundle;                   // the last solve
   BundleCovariance covariance;            // its covariance (WandOptions::covariance)
-  // Some camera's focal_sigma_px exceeds WandOptions::weak_focal_fraction of its focal length: the
-  // recording does not pin the focal lengths down, and with them the rig's depth and scale.
-  bool focal_weak = false;
   int time_offset_rounds = 0;             // estimate-correct-solve rounds run (estimate_time_offsets)
   double frame_period_s = 0.0;            // the recordings' frame period (from their timestamps), s
   int inlier_observations = 0;            // marker observations in the last solve (2 residuals each)
@@ -183,6 +180,9 @@ struct WandResult {
   // The camera whose frame is the world frame: the tree's root, the best connected camera (not always
   // camera 0); -1 with use_initial_poses (the initial rig's world frame).
   int world_camera = -1;
+  // Some camera's focal_sigma_px exceeds WandOptions::weak_focal_fraction of its focal length: the
+  // recording does not pin the focal lengths down, and with them the rig's depth and scale.
+  bool focal_weak = false;
 };
 
 // Calibrates the rig. `initial` gives the cameras' names, image sizes and starting intrinsics (its

@@ -26,6 +26,7 @@
 #include "core/point_import.h"
 #include "core/recording.h"
 #include "core/trc.h"
+#include "projected_frames.h"
 #include "ring_rigs.h"
 
 namespace glint::calibration {
@@ -57,27 +58,8 @@ const OneMarkerSession& Session() {
 // Glint's L-frame lying at the world origin, projected into every camera for `frames` frames with
 // Gaussian centroid noise.
 std::vector<FrameSet> ProjectedLFrame(const Rig& rig, int frames, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> noise(0.0, kNoisePx);
-  std::vector<FrameSet> out(frames);
-  for (int f = 0; f < frames; ++f) {
-    out[f].index = f;
-    out[f].cameras.resize(rig.NumCameras());
-    for (int c = 0; c < rig.NumCameras(); ++c) {
-      CameraObservation& o = out[f].cameras[c];
-      o.camera = c;
-      o.present = true;
-      for (const Eigen::Vector3d& X : GlintLFrameMarkers()) {
-        Eigen::Vector2d px;
-        if (!Project(rig.cameras[c], X, &px)) continue;
-        Blob2D b;
-        b.x = px.x() + noise(rng);
-        b.y = px.y() + noise(rng);
-        o.blobs.blobs.push_back(b);
-      }
-    }
-  }
-  return out;
+  return testing::ProjectedFrames(
+      rig, std::vector<std::vector<Eigen::Vector3d>>(frames, GlintLFrameMarkers()), kNoisePx, seed);
 }
 
 RigCalibrationOptions Options() { return RigCalibrationOptions(); }  // focal, k1, k2 refined

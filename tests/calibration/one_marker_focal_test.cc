@@ -10,7 +10,6 @@
 
 #include <cmath>
 #include <cstdio>
-#include <random>
 
 #include <gtest/gtest.h>
 
@@ -19,7 +18,7 @@
 #include "calibration/rig_comparison.h"
 #include "capture/synthetic/rig_layouts.h"
 #include "capture/synthetic/scenes.h"
-#include "core/camera.h"
+#include "tests/calibration/projected_frames.h"
 
 namespace glint::calibration {
 namespace {
@@ -33,31 +32,6 @@ Rig SmallRing() {
   ring.height = 512;
   ring.focal_length = 550.0;
   return synthetic::MakeRingRig(ring);
-}
-
-// Every camera's projection of `points` (one marker list per frame), with Gaussian centroid noise.
-std::vector<FrameSet> Projected(const Rig& rig, const std::vector<std::vector<Eigen::Vector3d>>& points, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> noise(0.0, kNoisePx);
-  std::vector<FrameSet> out(points.size());
-  for (size_t f = 0; f < points.size(); ++f) {
-    out[f].index = static_cast<int>(f);
-    out[f].cameras.resize(rig.NumCameras());
-    for (int c = 0; c < rig.NumCameras(); ++c) {
-      CameraObservation& o = out[f].cameras[c];
-      o.camera = c;
-      o.present = true;
-      for (const Eigen::Vector3d& X : points[f]) {
-        Eigen::Vector2d px;
-        if (!Project(rig.cameras[c], X, &px)) continue;
-        Blob2D b;
-        b.x = px.x() + noise(rng);
-        b.y = px.y() + noise(rng);
-        o.blobs.blobs.push_back(b);
-      }
-    }
-  }
-  return out;
 }
 
 // The renderer's "wand1" scene, 10 s at 30 Hz (300 frames, as the walk's take).
@@ -75,8 +49,12 @@ RigCalibration Calibrate(const RigCalibrationOptions& options, double start_foca
   const Rig truth = SmallRing();
   const std::vector<std::vector<Eigen::Vector3d>> lframe(30, GlintLFrameMarkers());
   WandSequence wand;
-  wand.frames = Projected(truth, Wand1Path(), 3);
-  return CalibrateRig(options, NominalRig(truth, start_focal), {wand}, Projected(truth, lframe, 4), GlintLFrameMarkers());
+  wand.frames = testing::ProjectedFrames(truth, Wand1Path(), kNoisePx, 3);
+  return CalibrateRig(options,
+                      NominalRig(truth, start_focal),
+                      {wand},
+                      testing::ProjectedFrames(truth, lframe, kNoisePx, 4),
+                      GlintLFrameMarkers());
 }
 
 double MaxCentreError(const Rig& truth, const Rig& rig) {
@@ -104,7 +82,7 @@ TEST(OneMarkerFocal, SmallRingSaysTheFocalLengthIsWeaklyDetermined) {
   for (int c = 0; c < truth.NumCameras(); ++c) {
     const double f = r.rig.cameras[c].intrinsics.fx, sd = r.wand.cameras[c].focal_sigma_px;
     std::printf("  %s f %.1f px (truth 550), sd %.2f px\n", r.rig.cameras[c].name.c_str(), f, sd);
-    EXPECT_GT(sd, 0.01 * f) << c;            // measured: ~25 px
+    EXPECT_GT(sd, 0.01 * f) << c;                   // measured: 15 px (the rendered take: 25.5)
     EXPECT_LT(std::abs(f - 550.0), 3.0 * sd) << c;  // the truth is inside what it says
   }
 }
