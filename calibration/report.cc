@@ -46,6 +46,7 @@ CalibrationReport MakeReport(const WandResult& r) {
   rep.wand_error_std_mm = r.wand_error_std_mm;
   rep.wand_samples = r.wand_samples;
   rep.points = r.points;
+  rep.focal_weak = r.focal_weak;
   return rep;
 }
 
@@ -54,6 +55,7 @@ std::string ReportJson(const CalibrationReport& rep) {
   doc["format"] = "glint-calibration-report";
   doc["version"] = 1;
   doc["rms_px"] = Finite(rep.rms_px);
+  doc["focal_weak"] = rep.focal_weak;
   if (rep.has_wand)
     doc["wand"] = {{"samples", rep.wand_samples},
                    {"length_error_mean_mm", Finite(rep.wand_error_mean_mm)},
@@ -69,6 +71,8 @@ std::string ReportJson(const CalibrationReport& rep) {
       j["samples"] = st.samples;
       j["rejected"] = st.rejected;
       j["rms_px"] = Finite(st.rms_px);
+      j["focal_px"] = Finite(cam.intrinsics.fx);
+      j["focal_sd_px"] = Finite(st.focal_sigma_px);  // 0: held, or no covariance
       j["coverage"] = Finite(st.grid.Coverage());
       j["grid"] = {{"cols", st.grid.cols}, {"rows", st.grid.rows}, {"counts", st.grid.counts}};
     }

@@ -19,6 +19,7 @@ struct CalibrationReport {
   double wand_error_mean_mm = 0.0, wand_error_std_mm = 0.0;
   int wand_samples = 0;
   std::vector<Eigen::Vector3d> points;  // sample positions to draw (world, metres), may be empty
+  bool focal_weak = false;              // WandResult::focal_weak
 };
 
 CalibrationReport MakeReport(const WandResult& result);

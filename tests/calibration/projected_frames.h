@@ -2,10 +2,9 @@
 // Blob frames of known points projected into every camera of a rig with Gaussian centroid noise
 // (the calibration tests' L-frames and one-marker paths, without rendering).
 
+#include <Eigen/Core>
 #include <random>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "core/camera.h"
 #include "core/frame_set.h"

@@ -20,6 +20,7 @@ CalibrationReport SomeReport() {
     st.name = cam.name;
     st.samples = 100;
     st.rms_px = 0.2;
+    st.focal_sigma_px = 12.5;
     st.grid = CoverageGrid(8, 6, cam.intrinsics.width, cam.intrinsics.height);
     st.grid.Add(10, 10);
     rep.cameras.push_back(st);
@@ -28,6 +29,7 @@ CalibrationReport SomeReport() {
   rep.has_wand = true;
   rep.wand_samples = 10;
   rep.wand_error_std_mm = 0.1;
+  rep.focal_weak = true;
   return rep;
 }
 
@@ -37,6 +39,9 @@ TEST(Report, JsonHoldsPerCameraFigures) {
   EXPECT_EQ(doc["cameras"][0]["samples"], 100);
   EXPECT_NEAR(doc["cameras"][0]["coverage"].get<double>(), 1.0 / 48.0, 1e-12);
   EXPECT_NEAR(doc["wand"]["length_error_std_mm"].get<double>(), 0.1, 1e-12);
+  EXPECT_EQ(doc["cameras"][0]["focal_px"].get<double>(), 1100.0);
+  EXPECT_EQ(doc["cameras"][0]["focal_sd_px"].get<double>(), 12.5);
+  EXPECT_TRUE(doc["focal_weak"].get<bool>());
 }
 
 TEST(Report, PngIsWritten) {
