@@ -26,6 +26,7 @@
 #include "core/point_import.h"
 #include "core/recording.h"
 #include "core/trc.h"
+#include "projected_frames.h"
 #include "ring_rigs.h"
 
 namespace glint::calibration {
@@ -57,27 +58,8 @@ const OneMarkerSession& Session() {
 // Glint's L-frame lying at the world origin, projected into every camera for `frames` frames with
 // Gaussian centroid noise.
 std::vector<FrameSet> ProjectedLFrame(const Rig& rig, int frames, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> noise(0.0, kNoisePx);
-  std::vector<FrameSet> out(frames);
-  for (int f = 0; f < frames; ++f) {
-    out[f].index = f;
-    out[f].cameras.resize(rig.NumCameras());
-    for (int c = 0; c < rig.NumCameras(); ++c) {
-      CameraObservation& o = out[f].cameras[c];
-      o.camera = c;
-      o.present = true;
-      for (const Eigen::Vector3d& X : GlintLFrameMarkers()) {
-        Eigen::Vector2d px;
-        if (!Project(rig.cameras[c], X, &px)) continue;
-        Blob2D b;
-        b.x = px.x() + noise(rng);
-        b.y = px.y() + noise(rng);
-        o.blobs.blobs.push_back(b);
-      }
-    }
-  }
-  return out;
+  return testing::ProjectedFrames(
+      rig, std::vector<std::vector<Eigen::Vector3d>>(frames, GlintLFrameMarkers()), kNoisePx, seed);
 }
 
 RigCalibrationOptions Options() { return RigCalibrationOptions(); }  // focal, k1, k2 refined
@@ -166,6 +148,11 @@ TEST(OneMarkerWand, ScaleFromTheLFrame) {
   EXPECT_EQ(r.scale, ScaleSource::kLFrame);
   EXPECT_TRUE(r.has_floor);
   ExpectAccurate(r, "one-marker wand + L-frame");
+  // 2000 frames over 8 cameras pin the focal lengths down (unlike 300 over a small 4-camera ring,
+  // one_marker_focal_test.cc).
+  std::printf("  focal sd cam0 %.3f px of %.1f\n", r.wand.cameras[0].focal_sigma_px, r.rig.cameras[0].intrinsics.fx);
+  EXPECT_GT(r.wand.cameras[0].focal_sigma_px, 0.0);
+  EXPECT_FALSE(r.wand.focal_weak);
   // The L-frame's 0.4 m arm sets the scale to 0.2 % (measured: 1.0016), and the floor frame is the
   // truth's world frame: every camera within 2 cm of where it is, in metres.
   EXPECT_NEAR(CompareRigs(truth, r.rig, true).reference_from_estimate.scale, 1.0, 0.003);
