@@ -792,9 +792,9 @@ Studio::Studio(const StudioOptions& options) : impl_(std::make_unique<Impl>()) {
         m.controls.back()[field] = saved[field];
   }
   if (!m.setup) {
-    std::string why;
-    m.volume_text = VolumeLayerJson(m.rig, VolumeLayerOptions(), &why).value_or("");
-    if (m.volume_text.empty()) std::fprintf(stderr, "glint studio: no map of the volume: %s\n", why.c_str());
+    std::string no_map;
+    m.volume_text = VolumeLayerJson(m.rig, VolumeLayerOptions(), &no_map).value_or("");
+    if (m.volume_text.empty()) std::fprintf(stderr, "glint studio: no map of the volume: %s\n", no_map.c_str());
     const bool from_rig_file = !options.rig_path.empty() && std::filesystem::exists(options.rig_path);
     m.LoadWandSamples(from_rig_file ? options.rig_path
                       : m.recording ? (std::filesystem::path(options.recording) / "rig.json").string()
