@@ -665,8 +665,6 @@ BundleSummary SolveWithOutlierRounds(const WandOptions& options, const BundleOpt
   return summary;
 }
 
-// The calibrated rig and the figures per camera: samples, rejections, RMS, coverage. Throws for a
-// non-finite solution.
 // Each camera's focal-length sigma from the covariance and whether any is weakly determined
 // (WandOptions::weak_focal_fraction).
 void FocalResults(const WandOptions& options, WandResult* result) {
@@ -678,6 +676,8 @@ void FocalResults(const WandOptions& options, WandResult* result) {
   }
 }
 
+// The calibrated rig and the figures per camera: samples, rejections, RMS, coverage. Throws for a
+// non-finite solution.
 void CameraResults(const WandOptions& options, const Rig& initial, const WandProblem& wp, WandResult* result) {
   const BundleProblem& bp = wp.bp;
   const int N = initial.NumCameras();

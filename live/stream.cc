@@ -212,7 +212,8 @@ LiveStreamOptions ParseLiveStreamUrl(const std::string& url) {
                ":// is a server that clients connect to, not a datagram stream: expected udp://HOST:PORT "
                "or osc://HOST:PORT");
   } else {
-    BadUrl(url, std::string("expected ") + kEveryStreamScheme);
+    // The datagram streams only (glint listen receives these); OpenLiveStream lists every stream.
+    BadUrl(url, "expected udp://HOST:PORT or osc://HOST:PORT");
   }
   std::string rest = url.substr(sep + 3);
   const size_t question = rest.find('?');

@@ -27,24 +27,27 @@ namespace glint::nodes {
 
 namespace {
 
-// What is wrong with a tcp://ADDR:PORT endpoint (PORT 1..65535, or * for any free one), or "".
+// What is wrong with a tcp://ADDR:PORT endpoint (PORT 1..65535, or 0 or * for any free one), or "".
 // ZeroMQ itself takes a port over 65535 modulo 65536 and a missing one as an error without the reason.
 std::string TcpEndpointProblem(const std::string& endpoint) {
   const std::string rest = endpoint.substr(6);
+  const size_t bracket = rest.rfind(']');  // tcp://[IPV6]:PORT: the port's colon comes after the ']'
   const size_t colon = rest.rfind(':');
-  if (colon == std::string::npos || colon == 0) return "expected tcp://ADDR:PORT";
+  if (colon == std::string::npos || colon == 0 || (bracket != std::string::npos && colon < bracket))
+    return "expected tcp://ADDR:PORT";
   const std::string port = rest.substr(colon + 1);
-  if (port == "*") return "";
+  if (port == "*" || port == "0") return "";
   const bool digits = !port.empty() && port.size() <= 5 &&
                       std::all_of(port.begin(), port.end(), [](char c) { return c >= '0' && c <= '9'; });
-  if (!digits || std::stoi(port) < 1 || std::stoi(port) > 65535)
-    return "port \"" + port + "\": expected 1..65535 (or * for any free port)";
+  if (!digits || std::stoi(port) > 65535)
+    return "port \"" + port + "\": expected 1..65535 (or 0 or * for any free port)";
   return "";
 }
 
-bool IsIpAddress(const std::string& text) {
-  in6_addr address;
-  return ::inet_pton(AF_INET, text.c_str(), &address) == 1 || ::inet_pton(AF_INET6, text.c_str(), &address) == 1;
+// The node's sockets are IPv4 (ZeroMQ's default): a host connects from an IPv4 address.
+bool IsIpv4Address(const std::string& text) {
+  in_addr address;
+  return ::inet_pton(AF_INET, text.c_str(), &address) == 1;
 }
 
 }  // namespace
@@ -55,9 +58,9 @@ std::string NodeServerOptions::Check() const {
   if (listen.rfind("tcp://", 0) == 0)
     if (const std::string why = TcpEndpointProblem(listen); !why.empty())
       return "NodeServerOptions.listen (--listen) \"" + listen + "\": " + why;
-  if (!host.empty() && !IsIpAddress(host))
+  if (!host.empty() && !IsIpv4Address(host))
     return "NodeServerOptions.host (--host) \"" + host +
-           "\": expected the host's IP address (a ZeroMQ peer address: IPv4 or IPv6, no name)";
+           "\": expected the host's IPv4 address (the address its connection comes from; no name)";
   if (token.size() > kMaxNameBytes) return "NodeServerOptions.token: at most 255 bytes";
   if (queue < 1) return "NodeServerOptions.queue must be at least 1";
   if (high_water_mark < 1) return "NodeServerOptions.high_water_mark must be at least 1";

@@ -65,10 +65,7 @@ TEST(LiveStreamUrl, WritesWhatItReads) {
 }
 
 TEST(LiveStreamUrl, BadUrlsSayWhatIsWrong) {
-  EXPECT_NE(UrlError("tcp://host:1")
-                .find("expected udp://HOST:PORT, osc://HOST:PORT, vrpn://[ADDR][:PORT] or "
-                      "natnet://[ADDR]"),
-            std::string::npos);
+  EXPECT_NE(UrlError("tcp://host:1").find("expected udp://HOST:PORT or osc://HOST:PORT"), std::string::npos);
   EXPECT_NE(UrlError("vrpn://host:1").find("vrpn:// is a server"), std::string::npos);
   EXPECT_NE(UrlError("udp://host").find("expected HOST:PORT"), std::string::npos);
   EXPECT_NE(UrlError("udp://::1:9000").find("IPv6 address goes in brackets"), std::string::npos);
