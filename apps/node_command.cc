@@ -112,7 +112,7 @@ void AddNodeCommand(CLI::App& app) {
   cmd->add_option("--cameras", args->cameras, "Comma-separated rig cameras this node runs, as cam3,cam4")->required();
   cmd->add_option("--listen", args->server.listen, "ZeroMQ endpoint to listen on, tcp://ADDR:PORT")
       ->capture_default_str();
-  cmd->add_option("--host", args->server.host, "Serve only this host IP address (default: any host with the token)");
+  cmd->add_option("--host", args->server.host, "Serve only this host IPv4 address (default: any host with the token)");
   cmd->add_option("--token", args->server.token, "Serve only hosts whose rig source carries this \"token\"");
   cmd->add_option("--queue", args->server.queue, "Frames queued for sending before frames are dropped")
       ->capture_default_str()
